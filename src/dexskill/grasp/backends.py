@@ -1,0 +1,250 @@
+"""Solver back ends: HiGHS (LP) and Clarabel (SOCP), each kept alive between solves.
+
+A back end is built once for a problem structure (`ContactLimits.structure_key`)
+and then updated in place: HiGHS gets only the coefficients and bounds that
+changed and re-solves from its previous basis (a hot start); Clarabel gets new
+values for the same sparsity pattern and skips its symbolic set-up.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any, Protocol
+
+import clarabel
+import highspy
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from dexskill.grasp.problem import LinearForm
+
+
+class SolveStatus(Enum):
+    """Outcome of an internal-force optimisation."""
+
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    """No intensities balance the load inside the limits."""
+    UNBOUNDED = "unbounded"
+    """The objective can improve without end (max-margin with no force ceiling)."""
+    FAILED = "failed"
+    """The solver stopped without a verdict (numerical trouble, iteration limit)."""
+
+
+@dataclass(frozen=True)
+class RawSolution:
+    status: SolveStatus
+    x: NDArray[np.float64] | None
+    objective: float
+
+
+class Backend(Protocol):
+    def update(self, form: LinearForm) -> None: ...
+
+    def solve(self) -> RawSolution: ...
+
+
+_highs_banner_shown = False
+
+
+def new_highs() -> highspy.Highs:
+    """A silent HiGHS instance.
+
+    HiGHS prints its banner on stdout when the first instance of a process is
+    created, before any option can be set; that would corrupt ``--json``
+    output, so the first construction runs with file descriptor 1 sent to
+    /dev/null.
+    """
+    global _highs_banner_shown
+    if _highs_banner_shown:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 1)
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+        _highs_banner_shown = True
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("presolve", "off")
+    h.setOptionValue("solver", "simplex")
+    return h
+
+
+class HighsBackend:
+    """The linearised problem on HiGHS's dual simplex."""
+
+    def __init__(self, form: LinearForm) -> None:
+        self._h = new_highs()
+        lp = highspy.HighsLp()
+        n_rows, n_cols = form.A.shape
+        lp.num_col_, lp.num_row_ = n_cols, n_rows
+        lp.col_cost_ = form.cost
+        lp.col_lower_, lp.col_upper_ = form.col_lo, form.col_hi
+        lp.row_lower_, lp.row_upper_ = form.row_lo, form.row_hi
+        csc = sp.csc_matrix(form.A)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = csc.indptr
+        lp.a_matrix_.index_ = csc.indices
+        lp.a_matrix_.value_ = csc.data
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n_cols, n_rows
+        self._check(self._h.passModel(lp), "passModel")
+        # Our own copy of what HiGHS holds, to send only what changed.
+        self._A = form.A.copy()
+        self._row_lo, self._row_hi = form.row_lo.copy(), form.row_hi.copy()
+        self._col_lo, self._col_hi = form.col_lo.copy(), form.col_hi.copy()
+        self._cost = form.cost.copy()
+
+    @staticmethod
+    def _check(status: Any, what: str) -> None:
+        if status == highspy.HighsStatus.kError:
+            raise RuntimeError(f"HiGHS {what} failed")
+
+    def update(self, form: LinearForm) -> None:
+        h = self._h
+        rows, cols = np.nonzero(form.A != self._A)
+        for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+            h.changeCoeff(r, c, float(form.A[r, c]))
+        self._A[rows, cols] = form.A[rows, cols]
+        changed = np.nonzero((form.row_lo != self._row_lo) | (form.row_hi != self._row_hi))[0]
+        if changed.size:
+            lo, hi = form.row_lo[changed], form.row_hi[changed]
+            h.changeRowsBounds(changed.size, changed.astype(np.int32), lo, hi)
+            self._row_lo[changed], self._row_hi[changed] = lo, hi
+        changed = np.nonzero((form.col_lo != self._col_lo) | (form.col_hi != self._col_hi))[0]
+        if changed.size:
+            lo, hi = form.col_lo[changed], form.col_hi[changed]
+            h.changeColsBounds(changed.size, changed.astype(np.int32), lo, hi)
+            self._col_lo[changed], self._col_hi[changed] = lo, hi
+
+    def solve(self) -> RawSolution:
+        h = self._h
+        h.run()
+        status = h.getModelStatus()
+        ms = highspy.HighsModelStatus
+        if status == ms.kOptimal:
+            x = np.array(h.getSolution().col_value)
+            return RawSolution(SolveStatus.OPTIMAL, x, float(self._cost @ x))
+        if status == ms.kInfeasible:
+            return RawSolution(SolveStatus.INFEASIBLE, None, np.nan)
+        if status == ms.kUnbounded:
+            return RawSolution(SolveStatus.UNBOUNDED, None, np.nan)
+        if status == ms.kUnboundedOrInfeasible:
+            return RawSolution(self._feasibility(), None, np.nan)
+        return RawSolution(SolveStatus.FAILED, None, np.nan)
+
+    def _feasibility(self) -> SolveStatus:
+        """Tell infeasible from unbounded by solving with a zero objective."""
+        h = self._h
+        n = self._cost.size
+        idx = np.arange(n, dtype=np.int32)
+        h.changeColsCost(n, idx, np.zeros(n))
+        h.run()
+        feasible = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+        h.changeColsCost(n, idx, self._cost)
+        return SolveStatus.UNBOUNDED if feasible else SolveStatus.INFEASIBLE
+
+
+_CLARABEL_STATUS = {
+    "Solved": SolveStatus.OPTIMAL,
+    "PrimalInfeasible": SolveStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": SolveStatus.INFEASIBLE,
+    "DualInfeasible": SolveStatus.UNBOUNDED,
+    "AlmostDualInfeasible": SolveStatus.UNBOUNDED,
+}
+
+
+class ClarabelBackend:
+    """The exact-cone problem on Clarabel's interior-point method.
+
+    Clarabel's standard form is ``A x + s = b`` with s in a product of cones:
+    zero (equalities), non-negative (bounds) and second-order (friction). The
+    map from a `LinearForm` to it is worked out once per structure, as index
+    arrays, so an update is a few vectorised gathers.
+    """
+
+    def __init__(self, form: LinearForm) -> None:
+        n_rows, n_cols = form.A.shape
+        in_soc = np.zeros(n_rows, dtype=bool)
+        for start, stop in form.soc_blocks:
+            in_soc[start:stop] = True
+        # Sources index the stacked matrix [A; I] and the stacked bounds
+        # [row_lo, row_hi, col_lo, col_hi, 0].
+        zero_slot = 2 * n_rows + 2 * n_cols
+        src: list[int] = []
+        sign: list[float] = []
+        bsrc: list[int] = []
+
+        def add(row: int, sgn: float, bound: int) -> None:
+            src.append(row)
+            sign.append(sgn)
+            bsrc.append(bound)
+
+        for r in range(form.n_eq):
+            add(r, 1.0, r)
+        for r in range(form.n_eq, n_rows):
+            if in_soc[r]:
+                continue
+            if np.isfinite(form.row_lo[r]):
+                add(r, -1.0, r)
+            if np.isfinite(form.row_hi[r]):
+                add(r, 1.0, n_rows + r)
+        for i in range(n_cols):
+            if np.isfinite(form.col_lo[i]):
+                add(n_rows + i, -1.0, 2 * n_rows + i)
+            if np.isfinite(form.col_hi[i]):
+                add(n_rows + i, 1.0, 2 * n_rows + n_cols + i)
+        n_nonneg = len(src) - form.n_eq
+        cones: list[Any] = [clarabel.ZeroConeT(form.n_eq)]
+        if n_nonneg:
+            cones.append(clarabel.NonnegativeConeT(n_nonneg))
+        for start, stop in form.soc_blocks:
+            for r in range(start, stop):
+                add(r, 1.0, zero_slot)
+            cones.append(clarabel.SecondOrderConeT(stop - start))
+        src_rows = np.array(src, dtype=np.intp)
+        signs = np.array(sign)
+        pattern = np.vstack([form.pattern, np.eye(n_cols, dtype=bool)])[src_rows]
+        # CSC order (column by column, rows ascending) of Clarabel's A, and
+        # where each entry comes from in the flattened [A; I] of a LinearForm.
+        cols, rows = np.nonzero(pattern.T)
+        self._data_src = src_rows[rows] * n_cols + cols
+        self._data_sign = signs[rows]
+        self._eye_flat = np.eye(n_cols).ravel()
+        self._b_src = np.array(bsrc, dtype=np.intp)
+        self._b_sign = signs
+        data, b = self._standard_form(form)
+        a_csc = sp.csc_matrix((data, (rows, cols)), shape=pattern.shape)
+        a_csc.sort_indices()
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False
+        settings.input_sparse_dropzeros = False
+        P = sp.csc_matrix((n_cols, n_cols))
+        self._solver = clarabel.DefaultSolver(P, form.cost.copy(), a_csc, b, cones, settings)
+
+    def _standard_form(self, form: LinearForm) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The non-zeros of Clarabel's A (CSC order) and its b, for this form."""
+        stacked = np.concatenate([form.A.ravel(), self._eye_flat])
+        bounds = np.concatenate([form.row_lo, form.row_hi, form.col_lo, form.col_hi, [0.0]])
+        return self._data_sign * stacked[self._data_src], self._b_sign * bounds[self._b_src]
+
+    def update(self, form: LinearForm) -> None:
+        data, b = self._standard_form(form)
+        self._solver.update(A=data, b=b)
+
+    def solve(self) -> RawSolution:
+        result = self._solver.solve()
+        status = _CLARABEL_STATUS.get(str(result.status), SolveStatus.FAILED)
+        if status is not SolveStatus.OPTIMAL:
+            return RawSolution(status, None, np.nan)
+        return RawSolution(status, np.array(result.x), float(result.obj_val))

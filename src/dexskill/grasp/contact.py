@@ -1,0 +1,195 @@
+"""Contact models and the `Contact` value.
+
+A contact transmits a few *unit wrenches* to the object; their intensities are
+the entries of the vector c of seed 000 eq. 2. The order of the unit wrenches
+of one contact is fixed: normal force, tangential force along t1, tangential
+force along t2, then (soft finger only) the torsion about the normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dexskill.core.errors import ConfigError
+
+_ORTHO_TOL = 1e-6
+
+
+class ContactModel(Enum):
+    """How many wrench components a contact transmits (Salisbury's contact types)."""
+
+    FRICTIONLESS = "frictionless"
+    """Normal force only (1 wrench)."""
+    POINT_FRICTION = "point_friction"
+    """Normal and two tangential forces inside a Coulomb cone (3 wrenches)."""
+    SOFT_FINGER = "soft_finger"
+    """Point friction plus torsion about the normal (4 wrenches)."""
+
+    @property
+    def n_wrenches(self) -> int:
+        """Number of columns this contact adds to W."""
+        return {"frictionless": 1, "point_friction": 3, "soft_finger": 4}[self.value]
+
+    @property
+    def has_friction(self) -> bool:
+        return self is not ContactModel.FRICTIONLESS
+
+
+def default_tangent(normal: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A unit vector perpendicular to ``normal``, chosen deterministically.
+
+    It is the projection of the world axis least aligned with the normal, so
+    it never degenerates.
+    """
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(normal)))] = 1.0
+    t1 = axis - normal * float(normal @ axis)
+    return t1 / np.linalg.norm(t1)
+
+
+def _unit(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    vec = np.asarray(value, dtype=float)
+    if vec.shape != (3,):
+        raise ConfigError(f"contact {name}: expected 3 numbers, got shape {vec.shape}")
+    if not np.all(np.isfinite(vec)):
+        raise ConfigError(f"contact {name}: must be finite, got {vec.tolist()}")
+    norm = float(np.linalg.norm(vec))
+    if norm < 1e-12:
+        raise ConfigError(f"contact {name}: must be a non-zero vector, got {vec.tolist()}")
+    return vec / norm
+
+
+def _frozen(vec: NDArray[np.float64]) -> NDArray[np.float64]:
+    vec = np.array(vec, dtype=float)
+    vec.flags.writeable = False
+    return vec
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One finger contact on the object, expressed in the object frame.
+
+    Args:
+        position: contact point [m], object frame, about the reference point
+            (the origin) that the moments of W are taken about. Shape (3,).
+        normal: inward unit normal, pointing *into* the object (the direction
+            a pushing finger's force acts). Normalised on construction.
+        model: the contact model.
+        mu: Coulomb friction coefficient [-], >= 0; ignored when frictionless.
+        torsion_mu: soft finger only: torsional friction coefficient [m], > 0;
+            the torsion is bounded by ``torsion_mu * c_normal`` [N·m].
+        tangent: first tangent direction t1 (projected onto the tangent plane);
+            default `default_tangent`. t2 is ``normal x t1`` unless ``tangents``
+            gives both.
+        tangents: both tangent directions (t1, t2), when the sign of t2 matters
+            (seed 000's pen uses t1 = +x and t2 = +z on every finger).
+        min_normal: smallest normal force f0 [N] (eq. 17), >= 0.
+        max_normal: optional largest normal force [N].
+        slip: when the contact slides, the direction of the object's velocity
+            relative to the finger at the contact (object frame). Kinetic
+            friction then acts on the object opposite to it, on the cone
+            boundary (design.md, note on eq. 18). A finger sliding towards −x
+            over the object has slip +x. ``None`` for a sticking contact.
+    """
+
+    position: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    model: ContactModel = ContactModel.POINT_FRICTION
+    mu: float = 0.5
+    torsion_mu: float = 0.0
+    tangent: NDArray[np.float64] | None = None
+    tangents: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    min_normal: float = 0.0
+    max_normal: float | None = None
+    slip: NDArray[np.float64] | None = None
+    t1: NDArray[np.float64] = field(init=False, repr=False)
+    t2: NDArray[np.float64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        position = np.asarray(self.position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ConfigError(f"contact position: expected 3 finite numbers, got {position.tolist()}")
+        set_(self, "position", _frozen(position))
+        normal = _unit(self.normal, "normal")
+        set_(self, "normal", _frozen(normal))
+        if not isinstance(self.model, ContactModel):
+            allowed = ", ".join(m.value for m in ContactModel)
+            raise ConfigError(f"contact model: unknown {self.model!r}; allowed: {allowed}")
+        if not np.isfinite(self.mu) or self.mu < 0:
+            raise ConfigError(f"contact mu: must be a finite number >= 0, got {self.mu}")
+        if self.model is ContactModel.SOFT_FINGER and not (
+            np.isfinite(self.torsion_mu) and self.torsion_mu > 0
+        ):
+            raise ConfigError(
+                f"contact torsion_mu: a soft finger needs a torsional coefficient > 0 [m], "
+                f"got {self.torsion_mu}"
+            )
+        if not np.isfinite(self.min_normal) or self.min_normal < 0:
+            raise ConfigError(f"contact min_normal: must be a finite number >= 0, got {self.min_normal}")
+        if self.max_normal is not None and not (
+            np.isfinite(self.max_normal) and self.max_normal >= self.min_normal
+        ):
+            raise ConfigError(
+                f"contact max_normal: must be finite and >= min_normal ({self.min_normal}), "
+                f"got {self.max_normal}"
+            )
+        t1, t2 = self._tangent_frame(normal)
+        set_(self, "t1", _frozen(t1))
+        set_(self, "t2", _frozen(t2))
+        if self.slip is not None:
+            slip = np.asarray(self.slip, dtype=float)
+            if slip.shape != (3,) or not np.all(np.isfinite(slip)):
+                raise ConfigError(f"contact slip: expected 3 finite numbers, got {slip.tolist()}")
+            tangential = slip - normal * float(normal @ slip)
+            norm = float(np.linalg.norm(tangential))
+            if norm < 1e-12:
+                raise ConfigError("contact slip: must have a component in the tangent plane")
+            set_(self, "slip", _frozen(tangential / norm))
+
+    def _tangent_frame(
+        self, normal: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if self.tangents is not None:
+            if self.tangent is not None:
+                raise ConfigError("contact: give 'tangent' or 'tangents', not both")
+            t1 = _unit(self.tangents[0], "tangents[0]")
+            t2 = _unit(self.tangents[1], "tangents[1]")
+            dots = (abs(t1 @ normal), abs(t2 @ normal), abs(t1 @ t2))
+            if max(dots) > _ORTHO_TOL:
+                raise ConfigError(
+                    "contact tangents: must be orthogonal to each other and to the normal"
+                )
+            return t1, t2
+        if self.tangent is None:
+            t1 = default_tangent(normal)
+        else:
+            raw = _unit(self.tangent, "tangent")
+            t1 = raw - normal * float(normal @ raw)
+            norm = float(np.linalg.norm(t1))
+            if norm < 1e-9:
+                raise ConfigError("contact tangent: must not be parallel to the normal")
+            t1 = t1 / norm
+        return t1, np.cross(normal, t1)
+
+    @property
+    def n_wrenches(self) -> int:
+        return self.model.n_wrenches
+
+    @property
+    def sliding(self) -> bool:
+        return self.slip is not None and self.model.has_friction
+
+    def slip_tangent_coords(self) -> NDArray[np.float64]:
+        """The slip direction in (t1, t2) coordinates, shape (2,); zeros if sticking."""
+        if self.slip is None:
+            return np.zeros(2)
+        return np.array([float(self.slip @ self.t1), float(self.slip @ self.t2)])
+
+    def directions(self) -> NDArray[np.float64]:
+        """Unit directions (normal, t1, t2) as rows, shape (3, 3), object frame."""
+        return np.stack([self.normal, self.t1, self.t2])

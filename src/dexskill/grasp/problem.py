@@ -1,0 +1,216 @@
+"""The internal-force optimisation problem, written once for both solvers.
+
+Unknowns ``x = [c (n), t]``: the contact intensities and, for the max–min
+margin objective only, the margin t [N]. Constraints:
+
+* equilibrium ``W c = -f`` (eq. 2), 6 rows;
+* a sliding contact: kinetic friction on the cone boundary, opposite the slip,
+  ``c_t = -mu c_n s`` (design.md, note on eq. 18), and no torsion;
+* normal bounds ``f0 <= c_n (- t)`` and ``c_n (+ t) <= f_max`` (eq. 17);
+* friction of a sticking contact: for the LP, linear rows ``a·c - t <= 0``
+  (eqs. 19–22, or an inscribed K-facet pyramid); for the SOCP, exact cones.
+
+Every friction row is scaled so that its slack is a tangential force [N]; the
+margin t of Kerr & Roth's objective is therefore in newtons everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.grasp.contact import ContactModel
+from dexskill.grasp.limits import ContactLimits
+
+
+class Method(Enum):
+    """How friction is modelled and which solver runs."""
+
+    LP = "lp"
+    """Linearised cones, HiGHS dual simplex."""
+    SOCP = "socp"
+    """Exact Coulomb (and elliptic soft-finger) cones, Clarabel."""
+
+
+class Objective(Enum):
+    """What the internal forces optimise."""
+
+    MIN_NORMAL = "min-normal"
+    """Minimise the total normal (grip) force, every normal >= f0."""
+    MAX_MARGIN = "max-margin"
+    """Kerr & Roth: maximise the smallest margin to the friction and force limits."""
+
+
+def friction_rows(
+    model: ContactModel, mu: float, torsion_mu: float, facets: int | None
+) -> NDArray[np.float64]:
+    """Linear friction rows of one sticking contact, shape (r, k).
+
+    Each row a satisfies ``a · c_contact <= 0`` inside the (linearised) cone,
+    with the normal coefficient last written into column 0. ``facets=None``
+    gives the paper's form, ``|c_t1| <= mu c_n`` and ``|c_t2| <= mu c_n`` (and
+    ``|tau| <= torsion_mu c_n`` for a soft finger, scaled by mu/torsion_mu).
+    An integer K gives the pyramid with K facets inscribed in the cone; for a
+    soft finger, combined with the torsion so that the polytope stays inside
+    the elliptic cone (its L1 combination).
+    """
+    if model is ContactModel.FRICTIONLESS:
+        return np.zeros((0, 1))
+    k = model.n_wrenches
+    rows: list[NDArray[np.float64]] = []
+    if facets is None:
+        for col in (1, 2):
+            for sign in (1.0, -1.0):
+                row = np.zeros(k)
+                row[col], row[0] = sign, -mu
+                rows.append(row)
+        if model is ContactModel.SOFT_FINGER:
+            for sign in (1.0, -1.0):
+                row = np.zeros(k)
+                row[3], row[0] = sign * mu / torsion_mu, -mu
+                rows.append(row)
+        return np.array(rows)
+    mu_eff = mu * np.cos(np.pi / facets)
+    angles = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets
+    signs = (1.0, -1.0) if model is ContactModel.SOFT_FINGER else (0.0,)
+    for theta in angles:
+        for sign in signs:
+            row = np.zeros(k)
+            row[0], row[1], row[2] = -mu_eff, np.cos(theta), np.sin(theta)
+            if model is ContactModel.SOFT_FINGER:
+                row[3] = sign * mu_eff / torsion_mu
+            rows.append(row)
+    return np.array(rows)
+
+
+@dataclass
+class LinearForm:
+    """The problem as ``row_lo <= A x <= row_hi``, ``col_lo <= x <= col_hi``, min ``cost·x``.
+
+    ``pattern`` marks the entries of A that are structurally present (they may
+    be zero now and not later, as a moment arm passing through zero).
+    ``soc_blocks`` lists, for the SOCP only, row ranges whose values
+    ``s = -A x`` (head first) must lie in a second-order cone.
+    """
+
+    A: NDArray[np.float64]
+    pattern: NDArray[np.bool_]
+    row_lo: NDArray[np.float64]
+    row_hi: NDArray[np.float64]
+    col_lo: NDArray[np.float64]
+    col_hi: NDArray[np.float64]
+    cost: NDArray[np.float64]
+    n_eq: int
+    soc_blocks: list[tuple[int, int]]
+
+
+class _Builder:
+    def __init__(self, n_cols: int, max_rows: int) -> None:
+        self.A = np.zeros((max_rows, n_cols))
+        self.pattern = np.zeros((max_rows, n_cols), dtype=bool)
+        self.lo = np.zeros(max_rows)
+        self.hi = np.zeros(max_rows)
+        self.n = 0
+
+    def row(self, cols: list[int], values: list[float], lo: float, hi: float) -> int:
+        r = self.n
+        self.A[r, cols] = values
+        self.pattern[r, cols] = True
+        self.lo[r], self.hi[r] = lo, hi
+        self.n += 1
+        return r
+
+
+def assemble(
+    W: NDArray[np.float64],
+    wrench: NDArray[np.float64],
+    limits: ContactLimits,
+    *,
+    method: Method,
+    objective: Objective,
+    facets: int | None,
+) -> LinearForm:
+    """Write the problem for the current W, external wrench f and limits."""
+    n = W.shape[1]
+    margin = objective is Objective.MAX_MARGIN
+    n_cols = n + (1 if margin else 0)
+    t_col = n
+    slices = limits.slices()
+    cone_rows = [
+        friction_rows(m, float(limits.mu[j]), float(limits.torsion_mu[j]), facets)
+        for j, m in enumerate(limits.models)
+    ]
+    max_rows = 6 + 4 * limits.n_contacts + 1
+    max_rows += sum(r.shape[0] if method is Method.LP else 4 for r in cone_rows)
+    b = _Builder(n_cols, max_rows)
+    t_cols, t_vals = ([t_col], [1.0]) if margin else ([], [])
+    inf = np.inf
+
+    cols = list(range(n))
+    for i in range(6):
+        b.row(cols, list(W[i]), -wrench[i], -wrench[i])
+    for j, model in enumerate(limits.models):
+        if not (model.has_friction and limits.sliding[j]):
+            continue
+        i0 = slices[j].start
+        for axis in (0, 1):
+            b.row([i0 + 1 + axis, i0], [1.0, limits.mu[j] * limits.slip[j, axis]], 0.0, 0.0)
+        if model is ContactModel.SOFT_FINGER:
+            b.row([i0 + 3], [1.0], 0.0, 0.0)
+    n_eq = b.n
+
+    if margin:
+        for j in range(limits.n_contacts):
+            i0 = slices[j].start
+            b.row([i0, t_col], [1.0, -1.0], limits.min_normal[j], inf)
+            if np.isfinite(limits.max_normal[j]):
+                b.row([i0, t_col], [1.0, 1.0], -inf, limits.max_normal[j])
+
+    soc_blocks: list[tuple[int, int]] = []
+    for j, model in enumerate(limits.models):
+        if not model.has_friction or limits.sliding[j]:
+            continue
+        sl = slices[j]
+        c_cols = list(range(sl.start, sl.stop))
+        if method is Method.LP:
+            for row in cone_rows[j]:
+                b.row(c_cols + t_cols, list(row) + t_vals, -inf, 0.0)
+        else:
+            # s = -A x = (mu c_n - t, c_t1, c_t2[, mu/torsion_mu tau]) in the cone.
+            start = b.n
+            b.row([sl.start] + t_cols, [-limits.mu[j]] + t_vals, -inf, inf)
+            b.row([sl.start + 1], [-1.0], -inf, inf)
+            b.row([sl.start + 2], [-1.0], -inf, inf)
+            if model is ContactModel.SOFT_FINGER:
+                b.row([sl.start + 3], [-limits.mu[j] / limits.torsion_mu[j]], -inf, inf)
+            soc_blocks.append((start, b.n))
+
+    col_lo = np.full(n_cols, -inf)
+    col_hi = np.full(n_cols, inf)
+    normal = limits.normal_index()
+    col_lo[normal] = limits.min_normal
+    col_hi[normal] = limits.max_normal
+    for j, model in enumerate(limits.models):
+        if model is ContactModel.SOFT_FINGER and limits.sliding[j]:
+            col_lo[slices[j].start + 3] = col_hi[slices[j].start + 3] = 0.0
+    cost = np.zeros(n_cols)
+    if margin:
+        col_lo[t_col], col_hi[t_col] = 0.0, inf
+        cost[t_col] = -1.0
+    else:
+        cost[normal] = 1.0
+    m = b.n
+    return LinearForm(
+        A=b.A[:m],
+        pattern=b.pattern[:m],
+        row_lo=b.lo[:m],
+        row_hi=b.hi[:m],
+        col_lo=col_lo,
+        col_hi=col_hi,
+        cost=cost,
+        n_eq=n_eq,
+        soc_blocks=soc_blocks,
+    )

@@ -1,0 +1,151 @@
+"""Grasp scenarios from TOML: contacts on an object and the load it carries.
+
+Format (docs/scenario.md)::
+
+    [object]
+    wrench = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]   # f [N, N·m]; contacts give W c = -f
+    # or: mass = 0.1 and gravity = [0, 0, -9.81]
+
+    [[contact]]
+    position = [0.03, 0.0, 0.0]   # m, object frame
+    normal = [-1.0, 0.0, 0.0]     # inward unit normal
+    model = "point_friction"      # frictionless | point_friction | soft_finger
+    mu = 0.5
+    min_normal = 0.1              # optional f0 (N)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.core.config import (
+    as_enum,
+    as_float,
+    as_vector,
+    load_toml,
+    reject_unknown,
+    require,
+)
+from dexskill.core.errors import ConfigError
+from dexskill.grasp.contact import Contact, ContactModel
+
+STANDARD_GRAVITY = (0.0, 0.0, -9.81)
+MIN_CONTACTS = 2
+
+_OBJECT_KEYS = ("wrench", "mass", "gravity", "name")
+_CONTACT_KEYS = (
+    "position",
+    "normal",
+    "model",
+    "mu",
+    "torsion_mu",
+    "tangent",
+    "tangents",
+    "min_normal",
+    "max_normal",
+    "slip",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspScenario:
+    """Contacts and the external wrench f on the object [N, N·m], shape (6,)."""
+
+    contacts: tuple[Contact, ...]
+    wrench: NDArray[np.float64]
+    name: str = "grasp"
+
+
+def _contact(table: Any, where: str) -> Contact:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table")
+    reject_unknown(table, _CONTACT_KEYS, where)
+    model = as_enum(ContactModel, table.get("model", ContactModel.POINT_FRICTION.value), f"{where}.model")
+    kwargs: dict[str, Any] = {
+        "position": as_vector(require(table, "position", where), f"{where}.position", 3),
+        "normal": as_vector(require(table, "normal", where), f"{where}.normal", 3),
+        "model": model,
+        "min_normal": as_float(table.get("min_normal", 0.0), f"{where}.min_normal", minimum=0.0),
+    }
+    if model.has_friction:
+        kwargs["mu"] = as_float(require(table, "mu", where), f"{where}.mu", minimum=0.0)
+    if model is ContactModel.SOFT_FINGER:
+        kwargs["torsion_mu"] = as_float(
+            require(table, "torsion_mu", where), f"{where}.torsion_mu", minimum=0.0
+        )
+    if "max_normal" in table:
+        kwargs["max_normal"] = as_float(table["max_normal"], f"{where}.max_normal", minimum=0.0)
+    if "tangent" in table:
+        kwargs["tangent"] = as_vector(table["tangent"], f"{where}.tangent", 3)
+    if "tangents" in table:
+        pair = table["tangents"]
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ConfigError(f"{where}.tangents: expected two 3-vectors [[..], [..]]")
+        kwargs["tangents"] = tuple(as_vector(v, f"{where}.tangents[{i}]", 3) for i, v in enumerate(pair))
+    if "slip" in table:
+        kwargs["slip"] = as_vector(table["slip"], f"{where}.slip", 3)
+    try:
+        return Contact(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _wrench(table: Any, where: str) -> NDArray[np.float64]:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table")
+    reject_unknown(table, _OBJECT_KEYS, where)
+    if "wrench" in table:
+        if "mass" in table:
+            raise ConfigError(f"{where}: give 'wrench' or 'mass', not both")
+        return as_vector(table["wrench"], f"{where}.wrench", 6)
+    if "mass" in table:
+        mass = as_float(table["mass"], f"{where}.mass", minimum=0.0)
+        gravity = as_vector(table.get("gravity", list(STANDARD_GRAVITY)), f"{where}.gravity", 3)
+        return np.concatenate([mass * gravity, np.zeros(3)])
+    raise ConfigError(f"{where}: missing key 'wrench' (or 'mass')")
+
+
+def scenario_from_dict(data: dict[str, Any], *, where: str = "scenario") -> GraspScenario:
+    """Build a scenario from parsed TOML; every error names the field."""
+    reject_unknown(data, ("object", "contact"), where)
+    wrench = _wrench(require(data, "object", where), f"{where}: [object]")
+    tables = require(data, "contact", where)
+    if not isinstance(tables, list):
+        raise ConfigError(f"{where}: 'contact' must be an array of tables [[contact]]")
+    if len(tables) < MIN_CONTACTS:
+        raise ConfigError(
+            f"{where}: too few contacts: need at least {MIN_CONTACTS} [[contact]] tables, "
+            f"got {len(tables)}"
+        )
+    contacts = tuple(_contact(t, f"{where}: contact[{i}]") for i, t in enumerate(tables))
+    name = data["object"].get("name", "grasp")
+    return GraspScenario(contacts=contacts, wrench=wrench, name=str(name))
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Scenarios shipped with dexskill, by name (file stem)."""
+    folder = resources.files("dexskill.data") / "scenarios"
+    return {
+        Path(str(entry)).stem: Path(str(entry))
+        for entry in folder.iterdir()
+        if str(entry).endswith(".toml")
+    }
+
+
+def load_scenario(path_or_name: str | Path) -> GraspScenario:
+    """Load a scenario TOML file, or a shipped one by name."""
+    path = Path(path_or_name)
+    if not path.exists():
+        shipped = shipped_scenarios()
+        if str(path_or_name) in shipped:
+            path = shipped[str(path_or_name)]
+        else:
+            names = ", ".join(sorted(shipped))
+            raise ConfigError(f"{path_or_name}: no such file, nor a shipped scenario ({names})")
+    return scenario_from_dict(load_toml(path), where=str(path))

@@ -1,0 +1,246 @@
+"""The sliding-contact skill of seed 000 §3.2 and §4.2: a pen held by four fingers
+that slide one after another.
+
+Geometry (fig. 10 and eq. 14; the pen's axis is x, gravity is −y): the pen is
+a cylinder of radius r about the x axis. Finger 1 touches the top at
+x = −φ1, finger 2 the bottom at x = −φ2, finger 3 the bottom at x = +φ3 and
+finger 4 the top at x = +φ4. Each contact is a point contact with friction
+whose tangents are t1 = +x and t2 = +z; W is built from this geometry by
+`dexskill.grasp.wrench_matrix_batch`, not typed in from eq. 14.
+
+Sliding (eq. 15, with design.md's correction): finger i slides during
+t_{i−1} <= t < t_i at speed α_i towards −x, so φ1 and φ2 grow while φ3 and
+φ4 shrink. Repeating the four steps moves the pen to the right (+x) in the
+hand. A finger moving towards −x over the pen makes the pen slip +x relative
+to it, so kinetic friction on the pen is −μ c_n along x (c2 = −0.025 N while
+finger 1 slides with c1 = 0.1 N).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.core.errors import ConfigError
+from dexskill.grasp import (
+    Contact,
+    ContactLimits,
+    ContactModel,
+    GraspTrajectory,
+    Method,
+    SolveStatus,
+    solve_trajectory,
+    wrench_matrix_batch,
+)
+
+N_FINGERS = 4
+# Per finger: which side of the pen (+1 top, −1 bottom) and the sign of x = side_x·φ.
+_TOP_BOTTOM = np.array([1.0, -1.0, -1.0, 1.0])
+_SIDE_X = np.array([-1.0, -1.0, 1.0, 1.0])
+_T1 = np.array([1.0, 0.0, 0.0])
+_T2 = np.array([0.0, 0.0, 1.0])
+
+
+def _positive(value: float, name: str) -> float:
+    if not np.isfinite(value) or value <= 0:
+        raise ConfigError(f"pen {name}: must be a finite number > 0, got {value}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class PenScenario:
+    """Parameters of the pen skill; defaults are the paper's (§4.2), in SI units.
+
+    Args:
+        mu: Coulomb coefficient [-].
+        radius_m: pen radius r [m].
+        weight_n: pen weight mg [N].
+        f0_n: smallest normal force f0 [N] (eq. 17).
+        l_m: initial distances l_i of fingers 1–4 from the centre of mass [m].
+        alpha_m_s: sliding speeds α_i [m/s].
+        t_switch_s: switching times t_0 … t_4 [s]; finger i slides in [t_{i−1}, t_i).
+        duration_s: end of the time grid [s].
+        length_m: pen length [m]; every contact must stay on the pen.
+    """
+
+    mu: float = 0.25
+    radius_m: float = 0.01
+    weight_n: float = 1.0
+    f0_n: float = 0.1
+    l_m: tuple[float, float, float, float] = (0.03, 0.02, 0.02, 0.03)
+    alpha_m_s: tuple[float, float, float, float] = (0.01, 0.01, 0.01, 0.01)
+    t_switch_s: tuple[float, float, float, float, float] = (0.0, 1.0, 2.0, 3.0, 4.0)
+    duration_s: float = 4.5
+    length_m: float = 0.10
+    _direction: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.mu) or self.mu < 0:
+            raise ConfigError(f"pen mu: must be a finite number >= 0, got {self.mu}")
+        _positive(self.radius_m, "radius_m")
+        _positive(self.length_m, "length_m")
+        _positive(self.duration_s, "duration_s")
+        if not np.isfinite(self.weight_n) or self.weight_n < 0:
+            raise ConfigError(f"pen weight_n: must be a finite number >= 0, got {self.weight_n}")
+        if not np.isfinite(self.f0_n) or self.f0_n < 0:
+            raise ConfigError(f"pen f0_n: must be a finite number >= 0, got {self.f0_n}")
+        for name, values, size in (
+            ("l_m", self.l_m, N_FINGERS),
+            ("alpha_m_s", self.alpha_m_s, N_FINGERS),
+            ("t_switch_s", self.t_switch_s, N_FINGERS + 1),
+        ):
+            if len(values) != size or not np.all(np.isfinite(values)):
+                raise ConfigError(f"pen {name}: expected {size} finite numbers, got {list(values)}")
+        if min(self.l_m) < 0 or min(self.alpha_m_s) < 0:
+            raise ConfigError("pen l_m and alpha_m_s: must be >= 0")
+        if np.any(np.diff(self.t_switch_s) < 0):
+            raise ConfigError(f"pen t_switch_s: must not decrease, got {list(self.t_switch_s)}")
+        # Sliding towards −x: fingers at x = −φ see φ grow, those at x = +φ see it shrink.
+        object.__setattr__(self, "_direction", -_SIDE_X)
+        x_end = _SIDE_X * self.phi(np.array([self.t_switch_s[-1]]))[0]
+        half = self.length_m / 2.0
+        if np.any(np.abs(x_end) > half + 1e-12) or np.any(np.abs(_SIDE_X * np.array(self.l_m)) > half):
+            raise ConfigError(
+                f"pen: a finger slides off the pen (contacts must stay within ±{half:g} m of the centre)"
+            )
+
+    @property
+    def wrench(self) -> NDArray[np.float64]:
+        """External wrench f = [0, −mg, 0, 0, 0, 0] (eq. 16)."""
+        return np.array([0.0, -self.weight_n, 0.0, 0.0, 0.0, 0.0])
+
+    def phi(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Distances φ_i(t) of the fingers from the centre of mass [m], shape (T, 4) (eq. 15)."""
+        t = np.asarray(t_s, dtype=float)[:, None]
+        start = np.array(self.t_switch_s[:-1])
+        stop = np.array(self.t_switch_s[1:])
+        elapsed = np.clip(t, start, stop) - start
+        return np.array(self.l_m) + self._direction * np.array(self.alpha_m_s) * elapsed
+
+    def sliding_finger(self, t_s: float) -> int | None:
+        """The finger (1–4) sliding at time t, or None."""
+        for i in range(N_FINGERS):
+            if self.t_switch_s[i] <= t_s < self.t_switch_s[i + 1]:
+                return i + 1
+        return None
+
+    def positions(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Contact points [m], pen frame, shape (T, 4, 3)."""
+        phi = self.phi(t_s)
+        p = np.zeros(phi.shape + (3,))
+        p[..., 0] = _SIDE_X * phi
+        p[..., 1] = _TOP_BOTTOM * self.radius_m
+        return p
+
+    def normals(self) -> NDArray[np.float64]:
+        """Inward normals, shape (4, 3): down on the top fingers, up on the bottom ones."""
+        n = np.zeros((N_FINGERS, 3))
+        n[:, 1] = -_TOP_BOTTOM
+        return n
+
+    def slip(self) -> NDArray[np.float64]:
+        """Slip of the pen relative to a sliding finger: +x (the finger moves −x)."""
+        return np.array([1.0, 0.0, 0.0])
+
+    def contacts_at(self, t_s: float) -> tuple[Contact, ...]:
+        """The four contacts at time t as `Contact` values."""
+        p = self.positions(np.array([t_s]))[0]
+        sliding = self.sliding_finger(t_s)
+        return tuple(
+            Contact(
+                position=p[i],
+                normal=self.normals()[i],
+                model=ContactModel.POINT_FRICTION,
+                mu=self.mu,
+                tangents=(_T1, _T2),
+                min_normal=self.f0_n,
+                slip=self.slip() if sliding == i + 1 else None,
+            )
+            for i in range(N_FINGERS)
+        )
+
+    def wrench_matrices(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """W(t), shape (T, 6, 12), from the contact geometry."""
+        models = [ContactModel.POINT_FRICTION] * N_FINGERS
+        return wrench_matrix_batch(self.positions(t_s), self.normals(), _T1, _T2, models)
+
+    def limits_at(self) -> Callable[[float], ContactLimits]:
+        """Contact limits as a function of time (one object per sliding phase)."""
+        cache: dict[int | None, ContactLimits] = {}
+
+        def limits(t_s: float) -> ContactLimits:
+            finger = self.sliding_finger(t_s)
+            if finger not in cache:
+                cache[finger] = ContactLimits.from_contacts(self.contacts_at(t_s))
+            return cache[finger]
+
+        return limits
+
+    def time_grid(self, dt_s: float) -> NDArray[np.float64]:
+        """Samples 0, dt, … up to ``duration_s`` inclusive [s]."""
+        _positive(dt_s, "dt")
+        count = int(np.floor(self.duration_s / dt_s + 1e-9)) + 1
+        return np.round(np.arange(count) * dt_s, 12)
+
+
+@dataclass(frozen=True, eq=False)
+class PenResult:
+    """The pen skill over time: the trajectory plus φ(t) and the sliding finger."""
+
+    scenario: PenScenario
+    trajectory: GraspTrajectory
+    phi_m: NDArray[np.float64]
+    sliding: tuple[int | None, ...]
+
+    def to_json(self) -> dict[str, object]:
+        """The document printed by ``dexskill pen --json`` (SI units)."""
+        tr = self.trajectory
+        return {
+            "t": tr.t_s.tolist(),
+            "c": [_nan_to_none(row) for row in tr.c],
+            "phi": self.phi_m.tolist(),
+            "sliding": list(self.sliding),
+            "total_normal": _nan_to_none(tr.total_normal),
+            "residual": _nan_to_none(tr.residual),
+            "status": [s.value for s in tr.status],
+        }
+
+
+def _nan_to_none(values: NDArray[np.float64]) -> list[float | None]:
+    return [None if not np.isfinite(v) else float(v) for v in values]
+
+
+def solve_pen(
+    scenario: PenScenario,
+    *,
+    method: Method = Method.LP,
+    dt_s: float = 0.01,
+    facets: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> PenResult:
+    """The optimal intensities c1…c12 over the time grid (fig. 12)."""
+    t = scenario.time_grid(dt_s)
+    trajectory = solve_trajectory(
+        t,
+        scenario.wrench_matrices(t),
+        scenario.wrench,
+        scenario.limits_at(),
+        method=method,
+        facets=facets,
+        progress=progress,
+    )
+    return PenResult(
+        scenario=scenario,
+        trajectory=trajectory,
+        phi_m=scenario.phi(t),
+        sliding=tuple(scenario.sliding_finger(float(x)) for x in t),
+    )
+
+
+def infeasible_samples(result: PenResult) -> list[float]:
+    """Times [s] at which no intensities satisfy the limits."""
+    tr = result.trajectory
+    return [float(t) for t, s in zip(tr.t_s, tr.status, strict=True) if s is not SolveStatus.OPTIMAL]

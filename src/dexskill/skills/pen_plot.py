@@ -1,0 +1,53 @@
+"""The fig. 12 plot of the pen skill: intensities per finger over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from dexskill.skills.pen import N_FINGERS, PenResult  # noqa: E402
+
+_POSITION = ("top, x = −φ1", "bottom, x = −φ2", "bottom, x = +φ3", "top, x = +φ4")
+
+
+def plot_pen(result: PenResult, path: str | Path) -> Path:
+    """Write a 4-panel figure like seed 000 fig. 12 and return its path.
+
+    One panel per finger: the normal intensity and the two tangential ones
+    (along the pen axis x and across it, z), the interval in which that
+    finger slides shaded, and the friction bounds ±μ·c_normal dotted.
+    """
+    path = Path(path)
+    tr = result.trajectory
+    sc = result.scenario
+    fig, axes = plt.subplots(N_FINGERS, 1, figsize=(8.0, 9.5), sharex=True, constrained_layout=True)
+    for i, ax in enumerate(axes):
+        j = 3 * i
+        start, stop = sc.t_switch_s[i], sc.t_switch_s[i + 1]
+        ax.axvspan(start, stop, color="0.88", label=f"finger {i + 1} sliding")
+        ax.plot(tr.t_s, tr.c[:, j], color="C0", lw=2, label=f"c{j + 1}: normal")
+        ax.plot(tr.t_s, tr.c[:, j + 1], color="C1", lw=1.6, label=f"c{j + 2}: tangential, x (pen axis)")
+        ax.plot(tr.t_s, tr.c[:, j + 2], color="C2", lw=1.6, ls="--", label=f"c{j + 3}: tangential, z")
+        bound = sc.mu * tr.c[:, j]
+        ax.plot(tr.t_s, bound, color="0.4", lw=0.8, ls=":", label="±μ·normal (friction limit)")
+        ax.plot(tr.t_s, -bound, color="0.4", lw=0.8, ls=":")
+        ax.axhline(0.0, color="0.6", lw=0.5)
+        ax.set_ylabel("intensity [N]")
+        ax.set_title(f"finger {i + 1} ({_POSITION[i]})", loc="left", fontsize=10)
+        ax.legend(loc="upper right", fontsize=7, ncol=2, framealpha=0.9)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time t [s]")
+    fig.suptitle(
+        f"Pen sliding skill (seed 000 fig. 12): μ = {sc.mu:g}, r = {sc.radius_m * 100:g} cm, "
+        f"mg = {sc.weight_n:g} N, f0 = {sc.f0_n:g} N; "
+        f"total normal force {tr.total_normal.min():.3g}–{tr.total_normal.max():.3g} N",
+        fontsize=10,
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
