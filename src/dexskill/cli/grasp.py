@@ -29,9 +29,15 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document o
 @grasp_app.command("solve")
 def solve(
     scenario: ScenarioArg,
-    method: Annotated[Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")] = Method.LP,
-    objective: Annotated[Objective, typer.Option(help="min-normal: least total grip force; max-margin: Kerr & Roth.")] = Objective.MIN_NORMAL,
-    facets: Annotated[int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")] = None,
+    method: Annotated[
+        Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")
+    ] = Method.LP,
+    objective: Annotated[
+        Objective, typer.Option(help="min-normal: least total grip force; max-margin: Kerr & Roth.")
+    ] = Objective.MIN_NORMAL,
+    facets: Annotated[
+        int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
+    ] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Optimal contact intensities c = c_p + N f_int for the scenario's load."""
@@ -59,12 +65,17 @@ def solve(
             for j, (contact, sl) in enumerate(zip(sc.contacts, sol.limits.slices(), strict=True)):
                 cj = sol.c[sl]
                 table.add_row(
-                    str(j), contact.model.value, f"{cj[0]:.4f}",
-                    " ".join(f"{v:+.4f}" for v in cj[1:]), f"{sol.friction_margin[j]:.4f}",
+                    str(j),
+                    contact.model.value,
+                    f"{cj[0]:.4f}",
+                    " ".join(f"{v:+.4f}" for v in cj[1:]),
+                    f"{sol.friction_margin[j]:.4f}",
                 )
             err.print(table)
-            err.print(f"objective {sol.objective_value:.6g}; total normal {sol.total_normal:.6g} N; "
-                      f"residual {sol.residual:.2e}")
+            err.print(
+                f"objective {sol.objective_value:.6g}; total normal {sol.total_normal:.6g} N; "
+                f"residual {sol.residual:.2e}"
+            )
     if sol.status is not SolveStatus.OPTIMAL:
         raise typer.Exit(1)
 
@@ -81,5 +92,7 @@ def quality(
     if json_out:
         print_json({"force_closure": q.force_closure, "epsilon": q.epsilon})
     else:
-        err.print(f"{sc.name}: force closure {'yes' if q.force_closure else 'no'}; "
-                  f"ε = {q.epsilon:.4g} (torques scaled by {q.torque_scale_m:g} m, {q.edges} edges)")
+        err.print(
+            f"{sc.name}: force closure {'yes' if q.force_closure else 'no'}; "
+            f"ε = {q.epsilon:.4g} (torques scaled by {q.torque_scale_m:g} m, {q.edges} edges)"
+        )

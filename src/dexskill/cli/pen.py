@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Annotated
 
@@ -33,8 +34,12 @@ def pen(
     t3: Annotated[float, typer.Option(help="Finger 3 stops, finger 4 starts [s].")] = 3.0,
     t4: Annotated[float, typer.Option(help="Finger 4 stops [s].")] = 4.0,
     duration: Annotated[float, typer.Option(help="End of the time grid [s].")] = 4.5,
-    method: Annotated[Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")] = Method.LP,
-    facets: Annotated[int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")] = None,
+    method: Annotated[
+        Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")
+    ] = Method.LP,
+    facets: Annotated[
+        int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
+    ] = None,
     dt: Annotated[float, typer.Option(help="Time step [s].")] = 0.01,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
     plot: Annotated[Path | None, typer.Option(help="Write the fig. 12 plot to this PNG file.")] = None,
@@ -51,8 +56,11 @@ def pen(
         duration_s=duration,
     )
     with Progress(
-        TextColumn("pen skill"), BarColumn(), TextColumn("{task.completed}/{task.total} samples"),
-        console=err, transient=True,
+        TextColumn("pen skill"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} samples"),
+        console=err,
+        transient=True,
     ) as bar:
         task = bar.add_task("solve", total=None)
         result = solve_pen(
@@ -73,12 +81,12 @@ def pen(
         table = Table(title="pen skill: intensities in the middle of each phase [N]")
         table.add_column("")
         starts = [*scenario.t_switch_s, scenario.duration_s]
-        samples = [
-            int(abs(tr.t_s - (a + b) / 2).argmin()) for a, b in zip(starts[:-1], starts[1:], strict=True)
-        ]
+        samples = [int(abs(tr.t_s - (a + b) / 2).argmin()) for a, b in itertools.pairwise(starts)]
         for k in samples:
             finger = result.sliding[k]
-            table.add_column(f"t={tr.t_s[k]:.2f} s\n" + (f"finger {finger} slides" if finger else "all stick"))
+            table.add_column(
+                f"t={tr.t_s[k]:.2f} s\n" + (f"finger {finger} slides" if finger else "all stick")
+            )
         for i in range(12):
             table.add_row(f"c{i + 1}", *[f"{tr.c[k, i]:+.4f}" for k in samples])
         table.add_row("Σ normal", *[f"{tr.total_normal[k]:.4f}" for k in samples])

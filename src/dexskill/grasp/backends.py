@@ -118,7 +118,8 @@ class HighsBackend:
         changed = np.nonzero((form.row_lo != self._row_lo) | (form.row_hi != self._row_hi))[0]
         if changed.size:
             lo, hi = form.row_lo[changed], form.row_hi[changed]
-            h.changeRowsBounds(changed.size, changed.astype(np.int32), lo, hi)
+            # present in highspy at run time but missing from its type stub
+            h.changeRowsBounds(changed.size, changed.astype(np.int32), lo, hi)  # type: ignore[attr-defined]
             self._row_lo[changed], self._row_hi[changed] = lo, hi
         changed = np.nonzero((form.col_lo != self._col_lo) | (form.col_hi != self._col_hi))[0]
         if changed.size:
@@ -223,6 +224,7 @@ class ClarabelBackend:
         self._b_src = np.array(bsrc, dtype=np.intp)
         self._b_sign = signs
         data, b = self._standard_form(form)
+        self._data = data
         a_csc = sp.csc_matrix((data, (rows, cols)), shape=pattern.shape)
         a_csc.sort_indices()
         settings = clarabel.DefaultSettings()
@@ -240,7 +242,11 @@ class ClarabelBackend:
 
     def update(self, form: LinearForm) -> None:
         data, b = self._standard_form(form)
-        self._solver.update(A=data, b=b)
+        if np.array_equal(data, self._data):
+            self._solver.update(b=b)  # a new load on the same grasp: skip re-scaling A
+        else:
+            self._solver.update(A=data, b=b)
+            self._data = data
 
     def solve(self) -> RawSolution:
         result = self._solver.solve()

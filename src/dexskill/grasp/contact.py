@@ -151,9 +151,7 @@ class Contact:
                 raise ConfigError("contact slip: must have a component in the tangent plane")
             set_(self, "slip", _frozen(tangential / norm))
 
-    def _tangent_frame(
-        self, normal: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def _tangent_frame(self, normal: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self.tangents is not None:
             if self.tangent is not None:
                 raise ConfigError("contact: give 'tangent' or 'tangents', not both")
@@ -161,9 +159,7 @@ class Contact:
             t2 = _unit(self.tangents[1], "tangents[1]")
             dots = (abs(t1 @ normal), abs(t2 @ normal), abs(t1 @ t2))
             if max(dots) > _ORTHO_TOL:
-                raise ConfigError(
-                    "contact tangents: must be orthogonal to each other and to the normal"
-                )
+                raise ConfigError("contact tangents: must be orthogonal to each other and to the normal")
             return t1, t2
         if self.tangent is None:
             t1 = default_tangent(normal)

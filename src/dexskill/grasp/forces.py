@@ -122,26 +122,30 @@ class ForceOptimizer:
         self._key: tuple[object, ...] | None = None
         self._template: LinearForm | None = None
         self._values_key: tuple[object, ...] | None = None
+        self._limits: ContactLimits | None = None
         self.n_builds = 0
         """How many times a solver instance was built (the rest were updates)."""
 
-    def _form(
-        self, W: NDArray[np.float64], f: NDArray[np.float64], limits: ContactLimits
-    ) -> LinearForm:
+    def _form(self, W: NDArray[np.float64], f: NDArray[np.float64], limits: ContactLimits) -> LinearForm:
         """The problem for this sample: the cached one with new W and f when the limits are unchanged."""
         values_key = (
-            limits.structure_key(),
-            limits.mu.tobytes(),
-            limits.torsion_mu.tobytes(),
-            limits.min_normal.tobytes(),
-            limits.max_normal.tobytes(),
-            limits.slip.tobytes(),
+            None
+            if limits is self._limits
+            else (
+                limits.structure_key(),
+                limits.mu.tobytes(),
+                limits.torsion_mu.tobytes(),
+                limits.min_normal.tobytes(),
+                limits.max_normal.tobytes(),
+                limits.slip.tobytes(),
+            )
         )
-        if self._template is None or values_key != self._values_key:
+        if self._template is None or (limits is not self._limits and values_key != self._values_key):
             self._template = assemble(
                 W, f, limits, method=self.method, objective=self.objective, facets=self.facets
             )
             self._values_key = values_key
+            self._limits = limits
         else:
             # Equilibrium is always the first six rows over the first n columns.
             form = self._template
@@ -155,24 +159,18 @@ class ForceOptimizer:
             raise ConfigError("contacts: need at least one contact")
         return self.solve_matrix(wrench_matrix(contacts), wrench, ContactLimits.from_contacts(contacts))
 
-    def solve_matrix(
-        self, W: ArrayLike, wrench: ArrayLike, limits: ContactLimits
-    ) -> ForceSolution:
+    def solve_matrix(self, W: ArrayLike, wrench: ArrayLike, limits: ContactLimits) -> ForceSolution:
         """As `solve`, with W (6 x n) already built and the limits given separately."""
         W = np.asarray(W, dtype=float)
         f = np.asarray(wrench, dtype=float)
         if f.shape != (6,) or not np.all(np.isfinite(f)):
             raise ConfigError(f"wrench: expected 6 finite numbers [N, N·m], got {f.tolist()}")
         if W.shape != (6, limits.n_wrenches) or not np.all(np.isfinite(W)):
-            raise ConfigError(
-                f"W: expected a finite (6, {limits.n_wrenches}) matrix, got shape {W.shape}"
-            )
+            raise ConfigError(f"W: expected a finite (6, {limits.n_wrenches}) matrix, got shape {W.shape}")
         form = self._form(W, f, limits)
         key = limits.structure_key()
         if self._backend is None or key != self._key:
-            self._backend = (
-                HighsBackend(form) if self.method is Method.LP else ClarabelBackend(form)
-            )
+            self._backend = HighsBackend(form) if self.method is Method.LP else ClarabelBackend(form)
             self._key = key
             self.n_builds += 1
         else:

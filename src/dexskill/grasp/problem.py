@@ -181,7 +181,7 @@ def assemble(
         else:
             # s = -A x = (mu c_n - t, c_t1, c_t2[, mu/torsion_mu tau]) in the cone.
             start = b.n
-            b.row([sl.start] + t_cols, [-limits.mu[j]] + t_vals, -inf, inf)
+            b.row([sl.start, *t_cols], [-limits.mu[j], *t_vals], -inf, inf)
             b.row([sl.start + 1], [-1.0], -inf, inf)
             b.row([sl.start + 2], [-1.0], -inf, inf)
             if model is ContactModel.SOFT_FINGER:

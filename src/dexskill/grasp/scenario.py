@@ -120,8 +120,7 @@ def scenario_from_dict(data: dict[str, Any], *, where: str = "scenario") -> Gras
         raise ConfigError(f"{where}: 'contact' must be an array of tables [[contact]]")
     if len(tables) < MIN_CONTACTS:
         raise ConfigError(
-            f"{where}: too few contacts: need at least {MIN_CONTACTS} [[contact]] tables, "
-            f"got {len(tables)}"
+            f"{where}: too few contacts: need at least {MIN_CONTACTS} [[contact]] tables, got {len(tables)}"
         )
     contacts = tuple(_contact(t, f"{where}: contact[{i}]") for i, t in enumerate(tables))
     name = data["object"].get("name", "grasp")
@@ -132,9 +131,7 @@ def shipped_scenarios() -> dict[str, Path]:
     """Scenarios shipped with dexskill, by name (file stem)."""
     folder = resources.files("dexskill.data") / "scenarios"
     return {
-        Path(str(entry)).stem: Path(str(entry))
-        for entry in folder.iterdir()
-        if str(entry).endswith(".toml")
+        Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")
     }
 
 

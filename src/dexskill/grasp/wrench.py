@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 
 from dexskill.grasp.contact import Contact, ContactModel
 
-
 # Cyclic index shifts for a cross product written out (np.cross is slow on tiny arrays).
 _NEXT = [1, 2, 0]
 _PREV = [2, 0, 1]

@@ -130,7 +130,7 @@ class PenScenario:
     def positions(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
         """Contact points [m], pen frame, shape (T, 4, 3)."""
         phi = self.phi(t_s)
-        p = np.zeros(phi.shape + (3,))
+        p = np.zeros((*phi.shape, 3))
         p[..., 0] = _SIDE_X * phi
         p[..., 1] = _TOP_BOTTOM * self.radius_m
         return p

@@ -7,9 +7,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from dexskill.skills.pen import N_FINGERS, PenResult  # noqa: E402
+from dexskill.skills.pen import N_FINGERS, PenResult
 
 _POSITION = ("top, x = −φ1", "bottom, x = −φ2", "bottom, x = +φ3", "top, x = +φ4")
 

@@ -1,0 +1,41 @@
+"""Shared strategies and helpers: random grasps for property tests."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from dexskill.grasp import Contact, ContactModel
+
+
+def random_contacts(
+    rng: np.random.Generator,
+    count: int,
+    *,
+    models: tuple[ContactModel, ...] = (ContactModel.POINT_FRICTION, ContactModel.SOFT_FINGER),
+    mu_range: tuple[float, float] = (0.3, 1.0),
+    radius: float = 0.05,
+    min_normal: float = 0.0,
+    max_normal: float | None = None,
+) -> list[Contact]:
+    """Contacts on a sphere of the given radius, normals towards its centre."""
+    contacts = []
+    for _ in range(count):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        model = models[int(rng.integers(len(models)))]
+        contacts.append(
+            Contact(
+                position=radius * direction,
+                normal=-direction,
+                model=model,
+                mu=float(rng.uniform(*mu_range)),
+                torsion_mu=0.005 if model is ContactModel.SOFT_FINGER else 0.0,
+                min_normal=min_normal,
+                max_normal=max_normal,
+            )
+        )
+    return contacts
+
+
+seeds = st.integers(min_value=0, max_value=2**32 - 1)

@@ -1,0 +1,30 @@
+"""Every package's public surface names things that exist."""
+
+import importlib
+
+import pytest
+
+PACKAGES = ["dexskill.core", "dexskill.grasp", "dexskill.skills", "dexskill.cli"]
+
+
+@pytest.mark.parametrize("name", PACKAGES)
+def test_every_exported_name_resolves(name: str) -> None:
+    module = importlib.import_module(name)
+    exported = module.__all__
+    assert exported, f"{name} exports nothing"
+    missing = [n for n in exported if not hasattr(module, n)]
+    assert missing == []
+    assert len(set(exported)) == len(exported)
+
+
+def test_layers_only_import_downwards() -> None:
+    """grasp must not import skills or cli (design.md's layers)."""
+    import pathlib
+
+    root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
+    for path in (root / "grasp").glob("*.py"):
+        text = path.read_text()
+        assert "dexskill.skills" not in text and "dexskill.cli" not in text, path
+    for path in (root / "core").glob("*.py"):
+        text = path.read_text()
+        assert "dexskill.grasp" not in text, path
