@@ -24,7 +24,7 @@ def plot_pen(result: PenResult, path: str | Path) -> Path:
     path = Path(path)
     tr = result.trajectory
     sc = result.scenario
-    fig, axes = plt.subplots(N_FINGERS, 1, figsize=(8.0, 9.5), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(N_FINGERS, 1, figsize=(11.0, 9.5), sharex=True, constrained_layout=True)
     for i, ax in enumerate(axes):
         j = 3 * i
         start, stop = sc.t_switch_s[i], sc.t_switch_s[i + 1]
@@ -38,7 +38,7 @@ def plot_pen(result: PenResult, path: str | Path) -> Path:
         ax.axhline(0.0, color="0.6", lw=0.5)
         ax.set_ylabel("intensity [N]")
         ax.set_title(f"finger {i + 1} ({_POSITION[i]})", loc="left", fontsize=10)
-        ax.legend(loc="upper right", fontsize=7, ncol=2, framealpha=0.9)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time t [s]")
     fig.suptitle(
