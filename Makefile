@@ -22,7 +22,6 @@ $(DEV_STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	mkdir -p out
 	$(BIN)/dexskill pen --plot out/pen_fig12.png --json > out/pen.json
-	$(BIN)/dexskill pen --plot out/pen_fig12.png
 	@echo "wrote out/pen_fig12.png and out/pen.json"
 
 lint: $(DEV_STAMP)

@@ -77,23 +77,21 @@ def pen(
     tr = result.trajectory
     if json_out:
         print_json(result.to_json())
-    else:
-        table = Table(title="pen skill: intensities in the middle of each phase [N]")
-        table.add_column("")
-        starts = [*scenario.t_switch_s, scenario.duration_s]
-        samples = [int(abs(tr.t_s - (a + b) / 2).argmin()) for a, b in itertools.pairwise(starts)]
-        for k in samples:
-            finger = result.sliding[k]
-            table.add_column(
-                f"t={tr.t_s[k]:.2f} s\n" + (f"finger {finger} slides" if finger else "all stick")
-            )
-        for i in range(12):
-            table.add_row(f"c{i + 1}", *[f"{tr.c[k, i]:+.4f}" for k in samples])
-        table.add_row("Σ normal", *[f"{tr.total_normal[k]:.4f}" for k in samples])
-        err.print(table)
-        err.print(f"max equilibrium residual {tr.residual.max():.2e}; solver builds {tr.n_builds}")
-        if plot is not None:
-            err.print(f"plot written to {plot}")
+    # The summary goes to stderr in both modes; stdout holds only the JSON.
+    table = Table(title="pen skill: intensities in the middle of each phase [N]")
+    table.add_column("")
+    starts = [*scenario.t_switch_s, scenario.duration_s]
+    samples = [int(abs(tr.t_s - (a + b) / 2).argmin()) for a, b in itertools.pairwise(starts)]
+    for k in samples:
+        finger = result.sliding[k]
+        table.add_column(f"t={tr.t_s[k]:.2f} s\n" + (f"finger {finger} slides" if finger else "all stick"))
+    for i in range(12):
+        table.add_row(f"c{i + 1}", *[f"{tr.c[k, i]:+.4f}" for k in samples])
+    table.add_row("Σ normal", *[f"{tr.total_normal[k]:.4f}" for k in samples])
+    err.print(table)
+    err.print(f"max equilibrium residual {tr.residual.max():.2e}; solver builds {tr.n_builds}")
+    if plot is not None:
+        err.print(f"plot written to {plot}")
     bad = infeasible_samples(result)
     if bad:
         err.print(f"no feasible intensities at {len(bad)} samples, first at t = {bad[0]:g} s")

@@ -73,8 +73,20 @@ def wrench_matrix(contacts: Sequence[Contact]) -> NDArray[np.float64]:
     """
     if not contacts:
         return np.zeros((6, 0))
-    positions = np.stack([c.position for c in contacts])[None]
-    normals = np.stack([c.normal for c in contacts])
-    t1 = np.stack([c.t1 for c in contacts])
-    t2 = np.stack([c.t2 for c in contacts])
-    return wrench_matrix_batch(positions, normals, t1, t2, [c.model for c in contacts])[0]
+    # One instant: fill the columns directly (the batched path costs more than the maths here).
+    W = np.zeros((6, sum(c.model.n_wrenches for c in contacts)))
+    col = 0
+    for c in contacts:
+        k = c.model.n_wrenches
+        dirs = (c.normal, c.t1, c.t2)[: min(k, 3)]
+        p = c.position
+        for d in dirs:
+            W[:3, col] = d
+            W[3, col] = p[1] * d[2] - p[2] * d[1]
+            W[4, col] = p[2] * d[0] - p[0] * d[2]
+            W[5, col] = p[0] * d[1] - p[1] * d[0]
+            col += 1
+        if k == 4:
+            W[3:, col] = c.normal
+            col += 1
+    return W
