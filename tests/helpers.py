@@ -39,3 +39,36 @@ def random_contacts(
 
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
+
+
+def soft_pinch(*, min_normal: float = 0.0) -> list[Contact]:
+    """Two antipodal soft fingertips pinching along x, 3 cm from the centre."""
+    return [
+        Contact(
+            position=[s * 0.03, 0, 0],
+            normal=[-s, 0, 0],
+            model=ContactModel.SOFT_FINGER,
+            mu=0.8,
+            torsion_mu=0.004,
+            min_normal=min_normal,
+        )
+        for s in (1.0, -1.0)
+    ]
+
+
+TWO_FINGER_SCENARIO = """
+[object]
+wrench = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
+
+[[contact]]
+position = [0.03, 0.0, 0.0]
+normal = [-1.0, 0.0, 0.0]
+model = "point_friction"
+mu = 0.5
+min_normal = 0.1
+
+[[contact]]
+position = [-0.03, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+mu = 0.5
+"""

@@ -17,7 +17,7 @@ from dexskill.grasp import (
     optimize_forces,
     wrench_matrix,
 )
-from tests.helpers import random_contacts, seeds
+from tests.helpers import random_contacts, seeds, soft_pinch
 
 GRAVITY_1N = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
 
@@ -192,17 +192,7 @@ def test_a_sliding_contact_sits_on_its_cone_opposite_the_slip(method: Method) ->
 def test_soft_fingers_resist_a_twist_through_torsion(method: Method) -> None:
     """A two-finger pinch twisted about its axis can only answer with torsion."""
     twist = 0.004  # N·m about x
-    contacts = [
-        Contact(
-            position=[s * 0.03, 0, 0],
-            normal=[-s, 0, 0],
-            model=ContactModel.SOFT_FINGER,
-            mu=0.8,
-            torsion_mu=0.004,
-            min_normal=0.1,
-        )
-        for s in (1.0, -1.0)
-    ]
+    contacts = soft_pinch(min_normal=0.1)
     f = np.array([0.0, 0.0, -1.0, twist, 0.0, 0.0])
     sol = optimize_forces(contacts, f, method=method)
     _check_feasible(sol, tol=1e-8)

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 
 from dexskill.grasp import Contact, ContactModel, ferrari_canny_l1, is_force_closure, primitive_wrenches
-from tests.helpers import random_contacts, seeds
+from tests.helpers import random_contacts, seeds, soft_pinch
 
 
 @settings(max_examples=40, deadline=None)
@@ -41,16 +41,7 @@ def test_epsilon_is_scale_free_and_grows_with_friction() -> None:
 
 def test_epsilon_of_an_antipodal_soft_pinch_is_bounded_by_the_cone() -> None:
     """The ball inside the hull cannot be larger than the shortest primitive wrench."""
-    contacts = [
-        Contact(
-            position=[s * 0.03, 0, 0],
-            normal=[-s, 0, 0],
-            model=ContactModel.SOFT_FINGER,
-            mu=0.8,
-            torsion_mu=0.004,
-        )
-        for s in (1.0, -1.0)
-    ]
+    contacts = soft_pinch()
     q = ferrari_canny_l1(contacts)
     assert q.force_closure
     P = primitive_wrenches(contacts)

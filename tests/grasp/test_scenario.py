@@ -7,23 +7,9 @@ import pytest
 
 from dexskill.core import ConfigError
 from dexskill.grasp import ContactModel, load_scenario, optimize_forces, shipped_scenarios
+from tests.helpers import TWO_FINGER_SCENARIO
 
-GOOD = """
-[object]
-wrench = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
-
-[[contact]]
-position = [0.03, 0.0, 0.0]
-normal = [-1.0, 0.0, 0.0]
-model = "point_friction"
-mu = 0.5
-min_normal = 0.1
-
-[[contact]]
-position = [-0.03, 0.0, 0.0]
-normal = [1.0, 0.0, 0.0]
-mu = 0.5
-"""
+GOOD = TWO_FINGER_SCENARIO
 
 
 def test_every_shipped_scenario_loads_and_solves() -> None:

@@ -178,12 +178,8 @@ class ForceOptimizer:
         raw = self._backend.solve()
         n = W.shape[1]
         c = None if raw.x is None else raw.x[:n]
-        if raw.x is None:
-            value = float("nan")
-        elif self.objective is Objective.MAX_MARGIN:
-            value = float(raw.x[n])
-        else:
-            value = float(c[limits.normal_index()].sum()) if c is not None else float("nan")
+        # The solvers minimise cost·x: Σ c_n for min-normal, −t for max-margin.
+        value = -raw.objective if self.objective is Objective.MAX_MARGIN else raw.objective
         return ForceSolution(
             status=raw.status,
             method=self.method,
