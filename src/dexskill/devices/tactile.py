@@ -1,0 +1,179 @@
+"""The Weiss WTS-FT tactile fingertip frame (seed 001 §II, fig. 2).
+
+A WTS-FT pad is a matrix of 4 × 8 square texels of 3.8 mm (15.2 × 30.4 mm).
+Each texel reports a 12-bit count, 0 … 4095, for a normal force of 0 … 1.23 N.
+Seed 001 treats the contact as a point: its position is the barycentre of the
+contact region and its force the sum of the texel forces.
+
+Pad frame (``pad``): origin at the centre of the sensing area, on its surface;
+x across the pad (4 columns), y along the finger towards the tip (8 rows),
+z the outward normal, pointing from the fingertip into the object. A frame's
+``counts`` are indexed ``[row, column]``: row 0 is the proximal end, column 0
+lies at −x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError, SafetyStop
+
+ROWS = 8
+COLUMNS = 4
+TEXEL_PITCH_M = 0.0038
+FULL_SCALE_COUNTS = 4095
+FULL_SCALE_FORCE_N = 1.23
+NEWTONS_PER_COUNT = FULL_SCALE_FORCE_N / FULL_SCALE_COUNTS
+PAD_WIDTH_M = COLUMNS * TEXEL_PITCH_M
+PAD_LENGTH_M = ROWS * TEXEL_PITCH_M
+DEFAULT_THRESHOLD_N = 0.01
+"""Texels below this force are treated as noise when locating the contact (≈ 33 counts)."""
+
+
+def texel_centres_pad() -> np.ndarray:
+    """Texel centres in the pad frame [m], shape (ROWS, COLUMNS, 3), z = 0."""
+    x = (np.arange(COLUMNS) - (COLUMNS - 1) / 2) * TEXEL_PITCH_M
+    y = (np.arange(ROWS) - (ROWS - 1) / 2) * TEXEL_PITCH_M
+    grid = np.zeros((ROWS, COLUMNS, 3))
+    grid[..., 0] = x[None, :]
+    grid[..., 1] = y[:, None]
+    return grid
+
+
+_TEXEL_CENTRES = texel_centres_pad()
+_TEXEL_CENTRES.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class TactileContact:
+    """The point contact seed 001 reads from one frame.
+
+    ``point_pad`` [m] is the force-weighted barycentre of the texels above the
+    threshold, in the pad frame (z = 0); ``force_n`` the sum of their forces.
+    ``saturated`` is true when any of those texels is at full scale: the force
+    is then a lower bound.
+    """
+
+    point_pad: np.ndarray
+    force_n: float
+    n_texels: int
+    saturated: bool
+
+    def point_in(self, T_frame_pad: np.ndarray) -> np.ndarray:
+        """The contact point in another frame, given that frame's pose of the pad (4, 4)."""
+        T = np.asarray(T_frame_pad, dtype=float)
+        if T.shape != (4, 4):
+            raise ConfigError(f"T_frame_pad must be a 4x4 homogeneous transform, got shape {T.shape}")
+        return np.asarray(T[:3, :3] @ self.point_pad + T[:3, 3])
+
+
+@dataclass(frozen=True, eq=False)
+class TactileFrame:
+    """One WTS-FT reading: counts (ROWS, COLUMNS) in 0 … 4095 and a timestamp [s].
+
+    A frame that is not finite, has the wrong shape or holds counts outside
+    the 12-bit range is corrupt: constructing it raises ``SafetyStop`` so it
+    never reaches a controller.
+    """
+
+    counts: np.ndarray
+    timestamp_s: float = 0.0
+    _forces_n: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        raw = np.asarray(self.counts)
+        if raw.shape != (ROWS, COLUMNS):
+            raise SafetyStop(f"tactile frame must have shape ({ROWS}, {COLUMNS}), got {raw.shape}")
+        if not np.issubdtype(raw.dtype, np.number):
+            raise SafetyStop(f"tactile frame must be numeric, got dtype {raw.dtype}")
+        if not np.all(np.isfinite(raw)):
+            raise SafetyStop("tactile frame contains NaN or infinite counts")
+        if raw.min() < 0 or raw.max() > FULL_SCALE_COUNTS:
+            raise SafetyStop(
+                f"tactile counts must lie in 0…{FULL_SCALE_COUNTS}, got {raw.min()}…{raw.max()}"
+            )
+        if not np.all(raw == np.round(raw)):
+            raise SafetyStop("tactile counts must be whole numbers")
+        if not np.isfinite(self.timestamp_s):
+            raise SafetyStop(f"tactile frame timestamp must be finite, got {self.timestamp_s}")
+        counts = raw.astype(np.uint16)
+        counts.setflags(write=False)
+        forces = counts * NEWTONS_PER_COUNT
+        forces.setflags(write=False)
+        object.__setattr__(self, "counts", counts)
+        object.__setattr__(self, "timestamp_s", float(self.timestamp_s))
+        object.__setattr__(self, "_forces_n", forces)
+
+    @classmethod
+    def from_forces(
+        cls,
+        forces_n: np.ndarray,
+        timestamp_s: float = 0.0,
+        *,
+        noise_std_n: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> TactileFrame:
+        """Quantise texel forces [N] (ROWS, COLUMNS) as the sensor would.
+
+        Gaussian noise of ``noise_std_n`` is added before quantisation (it
+        needs ``rng``); the result is rounded to counts and clipped to
+        0 … 4095, so a texel above 1.23 N reads full scale.
+        """
+        forces = np.asarray(forces_n, dtype=float)
+        if forces.shape != (ROWS, COLUMNS):
+            raise SafetyStop(f"texel forces must have shape ({ROWS}, {COLUMNS}), got {forces.shape}")
+        if not np.all(np.isfinite(forces)):
+            raise SafetyStop("texel forces contain NaN or infinite values")
+        if noise_std_n < 0:
+            raise ConfigError(f"noise_std_n must be ≥ 0, got {noise_std_n}")
+        if noise_std_n > 0:
+            if rng is None:
+                raise ConfigError("noise_std_n > 0 needs a numpy.random.Generator in rng")
+            forces = forces + rng.normal(0.0, noise_std_n, size=forces.shape)
+        counts = np.clip(np.rint(forces / NEWTONS_PER_COUNT), 0, FULL_SCALE_COUNTS)
+        return cls(counts.astype(np.uint16), timestamp_s)
+
+    @classmethod
+    def zeros(cls, timestamp_s: float = 0.0) -> TactileFrame:
+        """A frame with no contact."""
+        return cls(np.zeros((ROWS, COLUMNS), dtype=np.uint16), timestamp_s)
+
+    @property
+    def forces_n(self) -> np.ndarray:
+        """Texel forces [N], shape (ROWS, COLUMNS)."""
+        return self._forces_n
+
+    @property
+    def total_force_n(self) -> float:
+        """Sum of all texel forces [N] (seed 001's contact force, before thresholding)."""
+        return float(self._forces_n.sum())
+
+    @property
+    def saturated_mask(self) -> np.ndarray:
+        """Texels at full scale, shape (ROWS, COLUMNS), bool."""
+        return np.asarray(self.counts >= FULL_SCALE_COUNTS)
+
+    @property
+    def saturated(self) -> bool:
+        """True when any texel reads full scale: forces are then lower bounds."""
+        return bool(self.saturated_mask.any())
+
+    def contact(self, *, threshold_n: float = DEFAULT_THRESHOLD_N) -> TactileContact | None:
+        """The point contact (barycentre and summed force), or None when no texel exceeds the threshold."""
+        if threshold_n < 0:
+            raise ConfigError(f"threshold_n must be ≥ 0, got {threshold_n}")
+        active = self._forces_n > threshold_n
+        n = int(active.sum())
+        if n == 0:
+            return None
+        weights = np.where(active, self._forces_n, 0.0)
+        force = float(weights.sum())
+        point = np.einsum("rc,rck->k", weights, _TEXEL_CENTRES) / force
+        return TactileContact(
+            point_pad=point,
+            force_n=force,
+            n_texels=n,
+            saturated=bool(self.saturated_mask[active].any()),
+        )
