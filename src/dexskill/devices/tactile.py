@@ -46,7 +46,7 @@ _TEXEL_CENTRES = texel_centres_pad()
 _TEXEL_CENTRES.setflags(write=False)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TactileContact:
     """The point contact seed 001 reads from one frame.
 
@@ -60,6 +60,13 @@ class TactileContact:
     force_n: float
     n_texels: int
     saturated: bool
+
+    def __post_init__(self) -> None:
+        point = np.array(self.point_pad, dtype=float)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise ConfigError(f"point_pad must be a finite 3-vector [m], got {self.point_pad}")
+        point.setflags(write=False)
+        object.__setattr__(self, "point_pad", point)
 
     def point_in(self, T_frame_pad: np.ndarray) -> np.ndarray:
         """The contact point in another frame, given that frame's pose of the pad (4, 4)."""
@@ -86,18 +93,20 @@ class TactileFrame:
         raw = np.asarray(self.counts)
         if raw.shape != (ROWS, COLUMNS):
             raise SafetyStop(f"tactile frame must have shape ({ROWS}, {COLUMNS}), got {raw.shape}")
-        if not np.issubdtype(raw.dtype, np.number):
-            raise SafetyStop(f"tactile frame must be numeric, got dtype {raw.dtype}")
+        if raw.dtype.kind not in "iuf":
+            raise SafetyStop(
+                f"tactile frame must hold numeric (integer or real) counts, got dtype {raw.dtype}"
+            )
         if not np.all(np.isfinite(raw)):
             raise SafetyStop("tactile frame contains NaN or infinite counts")
         if raw.min() < 0 or raw.max() > FULL_SCALE_COUNTS:
-            raise SafetyStop(
-                f"tactile counts must lie in 0…{FULL_SCALE_COUNTS}, got {raw.min()}…{raw.max()}"
-            )
+            raise SafetyStop(f"tactile counts must lie in 0…{FULL_SCALE_COUNTS}, got {raw.min()}…{raw.max()}")
         if not np.all(raw == np.round(raw)):
             raise SafetyStop("tactile counts must be whole numbers")
-        if not np.isfinite(self.timestamp_s):
-            raise SafetyStop(f"tactile frame timestamp must be finite, got {self.timestamp_s}")
+        if not isinstance(self.timestamp_s, (int, float, np.integer, np.floating)) or not np.isfinite(
+            self.timestamp_s
+        ):
+            raise SafetyStop(f"tactile frame timestamp must be a finite number [s], got {self.timestamp_s!r}")
         counts = raw.astype(np.uint16)
         counts.setflags(write=False)
         forces = counts * NEWTONS_PER_COUNT
@@ -126,13 +135,17 @@ class TactileFrame:
             raise SafetyStop(f"texel forces must have shape ({ROWS}, {COLUMNS}), got {forces.shape}")
         if not np.all(np.isfinite(forces)):
             raise SafetyStop("texel forces contain NaN or infinite values")
-        if noise_std_n < 0:
-            raise ConfigError(f"noise_std_n must be ≥ 0, got {noise_std_n}")
+        if np.any(forces < 0):
+            raise SafetyStop(f"texel forces must be ≥ 0 N (a pad cannot pull), got minimum {forces.min()}")
+        if not (np.isfinite(noise_std_n) and noise_std_n >= 0):
+            raise ConfigError(f"noise_std_n must be a finite value ≥ 0, got {noise_std_n}")
         if noise_std_n > 0:
             if rng is None:
                 raise ConfigError("noise_std_n > 0 needs a numpy.random.Generator in rng")
             forces = forces + rng.normal(0.0, noise_std_n, size=forces.shape)
-        counts = np.clip(np.rint(forces / NEWTONS_PER_COUNT), 0, FULL_SCALE_COUNTS)
+        # Clip before dividing so a huge force saturates instead of overflowing.
+        counts = np.rint(np.clip(forces, 0.0, 2 * FULL_SCALE_FORCE_N) / NEWTONS_PER_COUNT)
+        counts = np.clip(counts, 0, FULL_SCALE_COUNTS)
         return cls(counts.astype(np.uint16), timestamp_s)
 
     @classmethod
@@ -161,9 +174,12 @@ class TactileFrame:
         return bool(self.saturated_mask.any())
 
     def contact(self, *, threshold_n: float = DEFAULT_THRESHOLD_N) -> TactileContact | None:
-        """The point contact (barycentre and summed force), or None when no texel exceeds the threshold."""
-        if threshold_n < 0:
-            raise ConfigError(f"threshold_n must be ≥ 0, got {threshold_n}")
+        """The point contact (barycentre and summed force), or None when no texel exceeds the threshold.
+
+        Texels at or below ``threshold_n`` are noise and take no part.
+        """
+        if not (np.isfinite(threshold_n) and threshold_n >= 0):
+            raise ConfigError(f"threshold_n must be a finite value ≥ 0 N, got {threshold_n}")
         active = self._forces_n > threshold_n
         n = int(active.sum())
         if n == 0:

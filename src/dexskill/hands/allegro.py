@@ -1,0 +1,328 @@
+"""Kinematics of the right Allegro hand with WTS-FT fingertips, in numpy.
+
+Every number comes from ``shared/reference/allegro-hand.md`` §1 (the ROS URDF
+v3/v4, identical to MuJoCo Menagerie's model): finger base poses (§1.3), link
+offsets and joint axes (§1.4), joint limits (§1.5, the first column) and the
+joint order of §1.1 (index 0–3, middle 4–7, ring 8–11, thumb 12–15).
+
+Frames:
+
+- ``palm``: the URDF base frame. +z along the fingers, +y from ring towards
+  index, +x the palmar side (fingers flex towards +x).
+- ``link j`` of a finger (j = 0 … 3): the frame after joint j's rotation, at
+  that joint's anchor. Link 3 is the distal link; the fingertip is fixed to it.
+- ``pad``: the WTS-FT sensing area on the palmar side of the distal link (see
+  :mod:`dexskill.devices.tactile` for its axes).
+- ``plane``: the finger's working plane Π_i of seed 001 §III-B with its frame
+  Σ_i. Π_i passes through the frames of the last three links. Index, middle
+  and ring: joint 0 (roll) fixes the plane, joints 1–3 move in it, and Σ_i is
+  the link-0 frame. Thumb: joint 12 abducts, joint 13 fixes the plane,
+  joints 14–15 move in it, and Σ_T is the link-1 (joint 13) frame. In-plane
+  coordinates (u, v) are the Σ frame's x and z components; its y axis is the
+  plane normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError
+
+
+class Finger(Enum):
+    """The four fingers in the URDF / CAN order."""
+
+    INDEX = 0
+    MIDDLE = 1
+    RING = 2
+    THUMB = 3
+
+    @property
+    def joints(self) -> slice:
+        """This finger's slice of the 16-vector of joints."""
+        return slice(4 * self.value, 4 * self.value + 4)
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+N_JOINTS = 16
+FINGERS = tuple(Finger)
+
+# ---------------------------------------------------------------- geometry (§1.3, §1.4)
+
+
+def _quat_to_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
+    q = np.array([w, x, y, z]) / np.linalg.norm([w, x, y, z])
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _rot_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+BASE_POS_PALM = np.array(
+    [
+        [0.0, 0.0435, -0.001542],
+        [0.0, 0.0, 0.0007],
+        [0.0, -0.0435, -0.001542],
+        [-0.0182, 0.019333, -0.045987],
+    ]
+)
+"""Joint-0 anchor of each finger in the palm frame [m], shape (4, 3)."""
+
+BASE_ROT_PALM = np.stack(
+    [
+        _rot_x(-0.0872665),
+        np.eye(3),
+        _rot_x(0.0872665),
+        _quat_to_matrix(0.477714, -0.521334, -0.521334, -0.477714),
+    ]
+)
+"""Orientation of each finger's base frame in the palm frame, shape (4, 3, 3)."""
+
+JOINT_OFFSETS = np.array(
+    [
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0164], [0.0, 0.0, 0.054], [0.0, 0.0, 0.0384]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0164], [0.0, 0.0, 0.054], [0.0, 0.0, 0.0384]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0164], [0.0, 0.0, 0.054], [0.0, 0.0, 0.0384]],
+        [[0.0, 0.0, 0.0], [-0.027, 0.005, 0.0399], [0.0, 0.0, 0.0177], [0.0, 0.0, 0.0514]],
+    ]
+)
+"""Anchor of joint j in the frame of link j−1 [m], shape (4 fingers, 4 joints, 3); joint 0 is the base."""
+
+JOINT_AXES = np.array(
+    [
+        [[0.0, 0, 1], [0, 1, 0], [0, 1, 0], [0, 1, 0]],
+        [[0.0, 0, 1], [0, 1, 0], [0, 1, 0], [0, 1, 0]],
+        [[0.0, 0, 1], [0, 1, 0], [0, 1, 0], [0, 1, 0]],
+        [[-1.0, 0, 0], [0, 0, 1], [0, 1, 0], [0, 1, 0]],
+    ]
+)
+"""Joint axes in their own link frames, shape (4, 4, 3)."""
+
+TIP_CENTRE_DISTAL = np.array([[0.0, 0.0, 0.0267]] * 3 + [[0.0, 0.0, 0.0423]])
+"""Centre of the stock tip sphere in the distal-link frame [m], shape (4, 3) (§1.6)."""
+
+LOWER_LIMITS = np.array(
+    [-0.47, -0.196, -0.174, -0.227] * 3 + [0.263, -0.105, -0.189, -0.162],
+)
+UPPER_LIMITS = np.array(
+    [0.47, 1.61, 1.709, 1.618] * 3 + [1.396, 1.163, 1.644, 1.719],
+)
+"""Joint position limits [rad], shape (16,) (§1.5, ROS URDF = Menagerie)."""
+
+HOME_POSE = np.deg2rad(np.array([0, -10, 45, 45, 0, -10, 45, 45, 5, -5, 50, 45, 60, 25, 15, 45], dtype=float))
+"""The ROS driver's home pose [rad] (§2.2)."""
+
+# ---------------------------------------------------------------- the WTS-FT fingertip
+
+PAD_WIDTH_M = 0.0152
+PAD_LENGTH_M = 0.0304
+"""The WTS-FT sensing area, 4 × 8 texels of 3.8 mm (seed 001 §II), across × along the finger [m]."""
+
+PAD_RADIUS_M = 0.012
+"""Radius of the fingertip's rounded palmar face [m] (the stock tip sphere's, §1.6)."""
+
+PAD_SURFACE_X = PAD_RADIUS_M
+"""Height of the pad's crest above the distal link's axis [m], on its palmar (+x) side.
+
+The WTS-FT's mechanical drawing is not public (allegro-hand.md §1.6, §7). The
+fingertip is modelled as a rounded (cylindrical) face of radius 12 mm around
+the distal link's axis, like the stock tip; the 4 × 8 sensing matrix wraps
+its palmar side: 30.4 mm along the finger, centred on the stock tip centre,
+and 15.2 mm of arc across it (±36°).
+"""
+
+PAD_CENTRE_DISTAL = TIP_CENTRE_DISTAL + np.array([PAD_SURFACE_X, 0.0, 0.0])
+"""Pad-frame origin (the crest of the sensing area) in the distal-link frame [m], shape (4, 3)."""
+
+R_DISTAL_PAD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+"""Pad axes in the distal frame: x_pad = y_distal (across), y_pad = z_distal (tipwards), z_pad = x_distal."""
+
+
+def pad_surface(points_pad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where sensor coordinates lie on the rounded fingertip.
+
+    ``points_pad`` (..., 2 or 3) are matrix coordinates in the pad frame
+    (x across, y along, in metres of arc; a z column is ignored). Returns the
+    surface points and outward unit normals in the pad frame, each (..., 3):
+    x across maps to the arc angle x / r around the fingertip's axis, which
+    runs along y at depth r below the crest.
+    """
+    pts = np.asarray(points_pad, dtype=float)
+    angle = pts[..., 0] / PAD_RADIUS_M
+    s, c = np.sin(angle), np.cos(angle)
+    normal = np.stack([s, np.zeros_like(s), c], axis=-1)
+    point = np.stack([PAD_RADIUS_M * s, pts[..., 1], PAD_RADIUS_M * (c - 1.0)], axis=-1)
+    return point, normal
+
+
+# ---------------------------------------------------------------- masses (§1.7)
+
+LINK_MASSES = np.array(
+    [
+        [0.0119, 0.065, 0.0355, 0.0096 + 0.0168],
+        [0.0119, 0.065, 0.0355, 0.0096 + 0.0168],
+        [0.0119, 0.065, 0.0355, 0.0096 + 0.0168],
+        [0.0176, 0.0119, 0.038, 0.0388 + 0.0168],
+    ]
+)
+"""Mass of each link [kg], shape (4, 4); the fingertip (0.0168 kg) is merged into the distal link."""
+
+PALM_MASS = 0.4154
+
+
+def _link_coms() -> np.ndarray:
+    """Centre of mass of each link in its own frame [m], shape (4, 4, 3).
+
+    The public inertials put every COM on its joint axis, which makes each
+    link's own gravity torque vanish (allegro-hand.md §1.7). Here each link's
+    COM lies halfway to the next joint, and the distal link's (with its
+    fingertip) at the tip centre, so gravity compensation has something to
+    compensate. The masses are the published ones.
+    """
+    coms = np.zeros((4, 4, 3))
+    coms[:, :3] = JOINT_OFFSETS[:, 1:] / 2
+    coms[:, 3] = TIP_CENTRE_DISTAL * 0.7
+    return coms
+
+
+LINK_COMS = _link_coms()
+
+# ---------------------------------------------------------------- forward kinematics
+
+
+def _axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rodrigues' rotations for unit axes (..., 3) by angles (...) → (..., 3, 3)."""
+    x, y, z = axes[..., 0], axes[..., 1], axes[..., 2]
+    c, s = np.cos(angles), np.sin(angles)
+    C = 1 - c
+    R = np.empty((*angles.shape, 3, 3))
+    R[..., 0, 0] = c + x * x * C
+    R[..., 0, 1] = x * y * C - z * s
+    R[..., 0, 2] = x * z * C + y * s
+    R[..., 1, 0] = y * x * C + z * s
+    R[..., 1, 1] = c + y * y * C
+    R[..., 1, 2] = y * z * C - x * s
+    R[..., 2, 0] = z * x * C - y * s
+    R[..., 2, 1] = z * y * C + x * s
+    R[..., 2, 2] = c + z * z * C
+    return R
+
+
+def check_joint_vector(q: np.ndarray, *, name: str = "q") -> np.ndarray:
+    """A (16,) float array of joint positions, or ConfigError naming what is wrong."""
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (N_JOINTS,):
+        raise ConfigError(f"{name} must have shape (16,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class HandKinematics:
+    """Forward kinematics of the whole hand at one configuration (all in the palm frame).
+
+    ``R_palm_link`` (4 fingers, 4 links, 3, 3) and ``p_palm_link`` (4, 4, 3) [m]
+    are the link frames; ``axis_palm`` (4, 4, 3) the joint axes.
+    """
+
+    q: np.ndarray
+    R_palm_link: np.ndarray
+    p_palm_link: np.ndarray
+    axis_palm: np.ndarray
+
+    def tip_centre(self, finger: Finger) -> np.ndarray:
+        """Centre of the stock tip sphere [m], shape (3,)."""
+        i = finger.value
+        return np.asarray(self.p_palm_link[i, 3] + self.R_palm_link[i, 3] @ TIP_CENTRE_DISTAL[i])
+
+    def point(self, finger: Finger, p_distal: np.ndarray, *, link: int = 3) -> np.ndarray:
+        """A point fixed to a link, given in that link's frame [m] → palm frame (3,)."""
+        i = finger.value
+        return np.asarray(self.p_palm_link[i, link] + self.R_palm_link[i, link] @ np.asarray(p_distal))
+
+    def T_palm_pad(self, finger: Finger) -> np.ndarray:
+        """Pose of the WTS-FT pad frame in the palm frame, (4, 4)."""
+        i = finger.value
+        T = np.eye(4)
+        T[:3, :3] = self.R_palm_link[i, 3] @ R_DISTAL_PAD
+        T[:3, 3] = self.p_palm_link[i, 3] + self.R_palm_link[i, 3] @ PAD_CENTRE_DISTAL[i]
+        return T
+
+    def T_palm_plane(self, finger: Finger) -> np.ndarray:
+        """Pose of the working-plane frame Σ_i in the palm frame, (4, 4)."""
+        i = finger.value
+        link = 1 if finger is Finger.THUMB else 0
+        T = np.eye(4)
+        T[:3, :3] = self.R_palm_link[i, link]
+        T[:3, 3] = self.p_palm_link[i, link]
+        return T
+
+    def point_jacobian(self, finger: Finger, p_palm: np.ndarray, *, link: int = 3) -> np.ndarray:
+        """Jacobian of a point fixed to ``link`` w.r.t. that finger's 4 joints, (3, 4) [m/rad]."""
+        i = finger.value
+        J = np.zeros((3, 4))
+        p = np.asarray(p_palm, dtype=float)
+        for j in range(link + 1):
+            J[:, j] = np.cross(self.axis_palm[i, j], p - self.p_palm_link[i, j])
+        return J
+
+
+def forward_kinematics(q: np.ndarray) -> HandKinematics:
+    """Link frames of all four fingers at the joint vector ``q`` (16,) [rad]."""
+    q = check_joint_vector(q)
+    angles = q.reshape(4, 4)
+    R_joint = _axis_rotations(JOINT_AXES, angles)
+    R = np.empty((4, 4, 3, 3))
+    p = np.empty((4, 4, 3))
+    R_parent = BASE_ROT_PALM
+    p[:, 0] = BASE_POS_PALM
+    R[:, 0] = R_parent @ R_joint[:, 0]
+    for j in range(1, 4):
+        p[:, j] = p[:, j - 1] + np.einsum("fab,fb->fa", R[:, j - 1], JOINT_OFFSETS[:, j])
+        R[:, j] = R[:, j - 1] @ R_joint[:, j]
+    axis_parent = np.empty((4, 4, 3, 3))
+    axis_parent[:, 0] = BASE_ROT_PALM
+    axis_parent[:, 1:] = R[:, :3]
+    axes = np.einsum("fjab,fjb->fja", axis_parent, JOINT_AXES)
+    return HandKinematics(q=q, R_palm_link=R, p_palm_link=p, axis_palm=axes)
+
+
+def gravity_torques(q: np.ndarray, g_palm: np.ndarray) -> np.ndarray:
+    """Joint torques [N m] (16,) that hold the hand still against gravity ``g_palm`` [m/s²].
+
+    τ = −Σ_l J_l(com)ᵀ m_l g, the torque a gravity compensation adds; equals
+    MuJoCo's ``qfrc_bias`` at zero velocity for the generated model.
+    """
+    kin = forward_kinematics(q)
+    g = np.asarray(g_palm, dtype=float)
+    com = kin.p_palm_link + np.einsum("fjab,fjb->fja", kin.R_palm_link, LINK_COMS)
+    weight = LINK_MASSES[..., None] * g  # (4, 4, 3)
+    tau = np.zeros((4, 4))
+    for j in range(4):
+        # Links j … 3 of each finger hang from joint j.
+        lever = com[:, j:] - kin.p_palm_link[:, j : j + 1]
+        moment = np.cross(lever, weight[:, j:]).sum(axis=1)
+        tau[:, j] = -np.einsum("fa,fa->f", kin.axis_palm[:, j], moment)
+    return tau.reshape(16)
+
+
+def within_limits(q: np.ndarray, *, tol: float = 0.0) -> np.ndarray:
+    """Boolean mask (16,) of joints inside their limits (± tol [rad])."""
+    arr = np.asarray(q, dtype=float)
+    return np.asarray((arr >= LOWER_LIMITS - tol) & (arr <= UPPER_LIMITS + tol))

@@ -1,0 +1,208 @@
+"""MJCF of the right Allegro hand with WTS-FT fingertips, generated from :mod:`dexskill.hands.allegro`.
+
+The model is written from the same constants as the numpy kinematics, so the
+two cannot drift apart (a test compares them over random poses). Choices, and
+the problems users report that they avoid (allegro-hand.md §6):
+
+- **No self-collision.** Hand geoms have ``contype=1 conaffinity=2``; objects
+  take ``contype=2 conaffinity=1``. Hand–object pairs collide, hand–hand pairs
+  never do, so the palm cannot lock joint 0 (Wonik ros2_v5 #5) and the fingers
+  do not touch at rest.
+- **Primitive collision geoms**: capsules along the links, a box for the palm,
+  and on each distal link a capsule of the fingertip's radius whose palmar
+  face carries the WTS-FT pad.
+- **Position actuators** with kp [N m/rad] and kv [N m s/rad], a force range of
+  ±0.7 N m (the manufacturer's maximum joint torque), joint damping and
+  armature (IsaacGym's identified values, allegro-hand.md §2.3).
+- **Inertias** are those of solid boxes around each link with the published
+  masses, so they are positive definite (Drake found the published tensors
+  are not).
+
+Frames and names: bodies ``{finger}_link{j}``, joints ``{finger}_j{j}``,
+actuators ``{finger}_a{j}``, the stock tip centre site ``{finger}_tip``, the
+pad frame site ``{finger}_pad`` and the pad geom ``{finger}_pad``; the palm
+body ``palm`` coincides with the world frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexskill.hands.allegro import (
+    BASE_POS_PALM,
+    BASE_ROT_PALM,
+    JOINT_AXES,
+    JOINT_OFFSETS,
+    LINK_COMS,
+    LINK_MASSES,
+    LOWER_LIMITS,
+    PAD_CENTRE_DISTAL,
+    PAD_LENGTH_M,
+    PAD_RADIUS_M,
+    R_DISTAL_PAD,
+    TIP_CENTRE_DISTAL,
+    UPPER_LIMITS,
+    Finger,
+)
+
+HAND_CONTYPE = 1
+HAND_CONAFFINITY = 2
+PAD_MARGIN_M = 0.001
+"""The fingertip's cylindrical face runs 1 mm beyond the sensing area at each end."""
+LINK_RADIUS_M = 0.0095
+
+
+@dataclass(frozen=True)
+class ServoGains:
+    """Joint servo parameters of the model (allegro-hand.md §2.3).
+
+    ``kp`` [N m/rad] and ``kv`` [N m s/rad] act in MuJoCo's position actuators;
+    HORA and Isaac Lab use 3.0 / 0.1 for the Allegro. ``max_torque_nm`` is the
+    actuator force range.
+    """
+
+    kp: float = 3.0
+    kv: float = 0.1
+    damping: float = 0.02
+    armature: float = 0.001
+    max_torque_nm: float = 0.7
+
+
+def _fmt(values: np.ndarray | list[float] | tuple[float, ...]) -> str:
+    return " ".join(f"{float(v):.12g}" for v in values)
+
+
+def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    out = np.array(q)
+    return out / np.linalg.norm(out) * (1 if out[0] >= 0 else -1)
+
+
+def _box_inertia(mass: float, full: np.ndarray) -> np.ndarray:
+    a, b, c = full
+    return mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+def _segment(finger: Finger, link: int) -> np.ndarray:
+    """Vector from this link's joint to the next joint (or to the tip centre), link frame [m]."""
+    i = finger.value
+    return JOINT_OFFSETS[i, link + 1] if link < 3 else TIP_CENTRE_DISTAL[i]
+
+
+def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
+    i = finger.value
+    name = f"{finger.label}_link{link}"
+    joint = 4 * i + link
+    pos = BASE_POS_PALM[i] if link == 0 else JOINT_OFFSETS[i, link]
+    quat = _matrix_to_quat(BASE_ROT_PALM[i]) if link == 0 else np.array([1.0, 0, 0, 0])
+    seg = _segment(finger, link)
+    length = float(np.linalg.norm(seg))
+    full = np.array([2 * LINK_RADIUS_M, 2 * LINK_RADIUS_M, max(length, 2 * LINK_RADIUS_M)])
+    lines = [
+        f'{indent}<body name="{name}" pos="{_fmt(pos)}" quat="{_fmt(quat)}">',
+        f'{indent}  <joint name="{finger.label}_j{link}" axis="{_fmt(JOINT_AXES[i, link])}" '
+        f'range="{LOWER_LIMITS[joint]:.9g} {UPPER_LIMITS[joint]:.9g}"/>',
+        f'{indent}  <inertial pos="{_fmt(LINK_COMS[i, link])}" mass="{LINK_MASSES[i, link]:.9g}" '
+        f'diaginertia="{_fmt(_box_inertia(LINK_MASSES[i, link], full))}"/>',
+    ]
+    if link < 3:
+        end = seg
+        lines.append(
+            f'{indent}  <geom name="{name}_col" type="capsule" size="{LINK_RADIUS_M}" '
+            f'fromto="0 0 0 {_fmt(end)}" class="allegro_link"/>'
+        )
+    if link == 3:
+        lines.extend(_fingertip_xml(finger, indent + "  "))
+    else:
+        lines.append(_link_xml(finger, link + 1, indent + "  ", gains))
+    lines.append(f"{indent}</body>")
+    return "\n".join(lines)
+
+
+def _fingertip_xml(finger: Finger, indent: str) -> list[str]:
+    """The WTS-FT fingertip: a capsule around the distal axis whose palmar face carries the pad."""
+    i = finger.value
+    label = finger.label
+    half = PAD_LENGTH_M / 2 + PAD_MARGIN_M
+    z = TIP_CENTRE_DISTAL[i, 2]
+    pad_quat = _matrix_to_quat(R_DISTAL_PAD)
+    return [
+        f'{indent}<geom name="{label}_pad" type="capsule" size="{PAD_RADIUS_M:.12g}" '
+        f'fromto="0 0 {z - half:.12g} 0 0 {z + half:.12g}" class="allegro_pad"/>',
+        f'{indent}<site name="{label}_pad" pos="{_fmt(PAD_CENTRE_DISTAL[i])}" quat="{_fmt(pad_quat)}" '
+        f'size="0.002" rgba="0 0.8 0.2 1"/>',
+        f'{indent}<site name="{label}_tip" pos="{_fmt(TIP_CENTRE_DISTAL[i])}" size="0.002" rgba="1 1 0 1"/>',
+    ]
+
+
+def hand_defaults_xml(gains: ServoGains = ServoGains()) -> str:
+    """The ``<default>`` classes the hand bodies use."""
+    return f"""  <default>
+    <default class="allegro">
+      <joint damping="{gains.damping:.9g}" armature="{gains.armature:.9g}" limited="true"/>
+      <position kp="{gains.kp:.9g}" kv="{gains.kv:.9g}" forcelimited="true"
+                forcerange="{-gains.max_torque_nm:.9g} {gains.max_torque_nm:.9g}" ctrllimited="false"/>
+      <default class="allegro_link">
+        <geom contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001"
+              rgba="0.15 0.15 0.17 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+      </default>
+      <default class="allegro_pad">
+        <geom contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001"
+              rgba="0.85 0.85 0.8 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+      </default>
+    </default>
+  </default>"""
+
+
+def hand_body_xml(gains: ServoGains = ServoGains(), *, indent: str = "    ") -> str:
+    """The palm body with the four fingers, for a ``<worldbody>``."""
+    lines = [
+        f'{indent}<body name="palm" childclass="allegro">',
+        f'{indent}  <geom name="palm_col" type="box" pos="-0.0093 0 -0.0475" size="0.0204 0.0565 0.0475" '
+        f'class="allegro_link"/>',
+    ]
+    for finger in Finger:
+        lines.append(_link_xml(finger, 0, indent + "  ", gains))
+    lines.append(f"{indent}</body>")
+    return "\n".join(lines)
+
+
+def hand_actuators_xml(*, indent: str = "    ") -> str:
+    """One position actuator per joint, in joint order, for an ``<actuator>`` section."""
+    return "\n".join(
+        f'{indent}<position name="{f.label}_a{j}" joint="{f.label}_j{j}" class="allegro"/>'
+        for f in Finger
+        for j in range(4)
+    )
+
+
+def hand_mjcf(gains: ServoGains = ServoGains()) -> str:
+    """A standalone model of the hand alone, fixed at the world origin (palm frame = world frame)."""
+    return f"""<mujoco model="allegro_right_wtsft">
+  <!-- Generated by dexskill.hands.allegro_mjcf from allegro-hand.md §1; do not edit by hand. -->
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
+{hand_defaults_xml(gains)}
+  <worldbody>
+{hand_body_xml(gains)}
+  </worldbody>
+  <actuator>
+{hand_actuators_xml()}
+  </actuator>
+</mujoco>
+"""

@@ -1,0 +1,298 @@
+"""Working planes Π_i of the Allegro fingers and inverse kinematics inside them (seed 001 §III-B).
+
+A finger moves a point of its fingertip (the *tool point*, given in the
+distal-link frame — usually the tactile contact point) inside its working
+plane. The plane itself is fixed by the joint that is not an in-plane flexion:
+joint 0 for index, middle and ring, joint 13 for the thumb. IK keeps that
+joint as it is and solves the in-plane joints:
+
+- **Index, middle, ring** have three in-plane joints for a 2-D point, one too
+  many. The redundancy is resolved by the *pitch* φ = q1 + q2 + q3, the
+  distal link's angle in the plane. By default φ is held at its current value,
+  so the pad translates without turning. When no pose with that pitch is
+  within the joint limits, the feasible pitch nearest to it is used (scanned
+  outwards in steps of 0.25° over every pitch the limits allow, then refined
+  by bisection to 1e-9 rad).
+  Of the two elbow solutions, the one nearer the current pose is preferred.
+- **Thumb** has two in-plane joints (14, 15) for a 2-D point: at most two
+  solutions; the one within limits and nearer the current pose is taken.
+
+The outcome is an :class:`IKResult`: reachable (with joint values), outside
+joint limits (a geometric solution exists but none respects the limits), or
+out of reach (the point is farther or nearer than the links allow). A pose is
+never clipped to the limits silently.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError
+from dexskill.hands.allegro import (
+    JOINT_OFFSETS,
+    LOWER_LIMITS,
+    PAD_CENTRE_DISTAL,
+    UPPER_LIMITS,
+    Finger,
+    forward_kinematics,
+)
+
+_PITCH_SCAN_STEP = np.deg2rad(0.25)
+# Every pitch the joint limits allow, q1 + q2 + q3 ∈ [−0.60, 4.94] rad, is within this of any other.
+_PITCH_SCAN_RANGE = float(np.sum(UPPER_LIMITS[1:4] - LOWER_LIMITS[1:4]))
+
+
+class IKStatus(Enum):
+    REACHABLE = "reachable"
+    OUTSIDE_LIMITS = "outside-limits"
+    OUT_OF_REACH = "out-of-reach"
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """Outcome of an in-plane IK request; tests as true only when reachable.
+
+    ``q`` (4,) holds the finger's joints [rad] when reachable, else None.
+    ``p_plane_target`` (2,) is the requested point in plane coordinates [m]
+    and ``off_plane_m`` how far a 3-D target lay from the plane (0 for 2-D
+    requests).
+    """
+
+    status: IKStatus
+    q: np.ndarray | None
+    p_plane_target: np.ndarray
+    off_plane_m: float = 0.0
+
+    def __bool__(self) -> bool:
+        return self.status is IKStatus.REACHABLE
+
+
+def default_tool_point(finger: Finger) -> np.ndarray:
+    """The pad centre in the distal-link frame [m], (3,)."""
+    return np.asarray(PAD_CENTRE_DISTAL[finger.value].copy())
+
+
+def _finger_q(q: np.ndarray) -> np.ndarray:
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (4,) or not np.all(np.isfinite(arr)):
+        raise ConfigError(f"a finger's joint vector must be 4 finite values, got {arr}")
+    return arr
+
+
+def _full_q(finger: Finger, q_finger: np.ndarray) -> np.ndarray:
+    q = np.zeros(16)
+    q[finger.joints] = q_finger
+    return q
+
+
+def plane_pose(finger: Finger, q_finger: np.ndarray) -> np.ndarray:
+    """Pose of Σ_i in the palm frame (4, 4) for the finger's joints (4,)."""
+    return forward_kinematics(_full_q(finger, _finger_q(q_finger))).T_palm_plane(finger)
+
+
+def to_plane(T_palm_plane: np.ndarray, p_palm: np.ndarray) -> tuple[np.ndarray, float]:
+    """Project a palm-frame point onto Π: its (u, v) [m] and its signed distance from the plane [m]."""
+    R, t = T_palm_plane[:3, :3], T_palm_plane[:3, 3]
+    local = R.T @ (np.asarray(p_palm, dtype=float) - t)
+    return np.array([local[0], local[2]]), float(local[1])
+
+
+def from_plane(T_palm_plane: np.ndarray, p_plane: np.ndarray, *, normal_offset_m: float = 0.0) -> np.ndarray:
+    """A point of Π given by (u, v) [m] (and an offset along the normal) in the palm frame."""
+    u, v = np.asarray(p_plane, dtype=float)
+    return np.asarray(T_palm_plane[:3, :3] @ np.array([u, normal_offset_m, v]) + T_palm_plane[:3, 3])
+
+
+def _rotate(offset: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
+    """In-plane image of a distal-frame (x, z) offset after a rotation by ``angle`` about y."""
+    c, s = np.cos(angle), np.sin(angle)
+    ox, oz = offset
+    return np.stack([ox * c + oz * s, -ox * s + oz * c], axis=-1)
+
+
+def in_plane_point(finger: Finger, q_finger: np.ndarray, tool_distal: np.ndarray) -> np.ndarray:
+    """Plane coordinates (2,) of the tool point for the finger's joints, by the planar chain."""
+    q = _finger_q(q_finger)
+    tool = np.asarray(tool_distal, dtype=float)
+    if finger is Finger.THUMB:
+        base = np.array([0.0, JOINT_OFFSETS[3, 2, 2]])
+        l1 = JOINT_OFFSETS[3, 3, 2]
+        a1 = q[2]
+        j_last = base + l1 * np.array([np.sin(a1), np.cos(a1)])
+        return np.asarray(j_last + _rotate(tool[[0, 2]], q[2] + q[3]))
+    i = finger.value
+    base = np.array([0.0, JOINT_OFFSETS[i, 1, 2]])
+    l1, l2 = JOINT_OFFSETS[i, 2, 2], JOINT_OFFSETS[i, 3, 2]
+    a1, a2 = q[1], q[1] + q[2]
+    j3 = base + l1 * np.array([np.sin(a1), np.cos(a1)]) + l2 * np.array([np.sin(a2), np.cos(a2)])
+    return np.asarray(j3 + _rotate(tool[[0, 2]], q[1] + q[2] + q[3]))
+
+
+def _two_link(d: np.ndarray, l1: float, l2: float) -> list[tuple[float, float]] | None:
+    """Both (θ1, θ2) with l1·e(θ1) + l2·e(θ1+θ2) = d, e(a) = (sin a, cos a); None out of reach."""
+    r2 = float(d @ d)
+    c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    if c2 > 1.0 + 1e-12 or c2 < -1.0 - 1e-12:
+        return None
+    c2 = min(1.0, max(-1.0, c2))
+    out = []
+    for t2 in (np.arccos(c2), -np.arccos(c2)):
+        t1 = np.arctan2(d[0], d[1]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
+        out.append((float(t1), float(t2)))
+    return out
+
+
+def _wrap_near(angle: float, reference: float) -> float:
+    return float(reference + (angle - reference + np.pi) % (2 * np.pi) - np.pi)
+
+
+def _within(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    return bool(np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12))
+
+
+def _finger_solutions(
+    finger: Finger, target: np.ndarray, pitch: float, q_now: np.ndarray, tool_xz: np.ndarray
+) -> tuple[list[np.ndarray], bool]:
+    """Joint vectors reaching ``target`` with distal pitch ``pitch``; and whether any is geometric."""
+    i = finger.value
+    base = np.array([0.0, JOINT_OFFSETS[i, 1, 2]])
+    l1, l2 = JOINT_OFFSETS[i, 2, 2], JOINT_OFFSETS[i, 3, 2]
+    j3 = target - _rotate(tool_xz, pitch)
+    pairs = _two_link(j3 - base, l1, l2)
+    if pairs is None:
+        return [], False
+    sols = []
+    for t1, t2 in pairs:
+        q1 = _wrap_near(t1, q_now[1])
+        q2 = _wrap_near(t2, q_now[2])
+        q3 = _wrap_near(pitch - q1 - q2, q_now[3])
+        sols.append(np.array([q_now[0], q1, q2, q3]))
+    return sols, True
+
+
+def _pick(sols: list[np.ndarray], q_now: np.ndarray, finger: Finger) -> np.ndarray | None:
+    lo, hi = LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints]
+    ok = [s for s in sols if _within(s, lo, hi)]
+    if not ok:
+        return None
+    return min(ok, key=lambda s: float(np.sum((s - q_now) ** 2)))
+
+
+def solve_in_plane(
+    finger: Finger,
+    p_plane_target: np.ndarray,
+    q_finger: np.ndarray,
+    *,
+    tool_distal: np.ndarray | None = None,
+    pitch_rad: float | None = None,
+) -> IKResult:
+    """Joints that put the tool point at ``p_plane_target`` (u, v) [m] in the finger's current plane.
+
+    ``q_finger`` (4,) is the current pose: it fixes the plane and picks among
+    solutions. ``pitch_rad`` (index, middle, ring only) asks for a given
+    distal pitch instead of holding the current one.
+    """
+    q_now = _finger_q(q_finger)
+    target = np.asarray(p_plane_target, dtype=float)
+    if target.shape != (2,) or not np.all(np.isfinite(target)):
+        raise ConfigError(f"p_plane_target must be 2 finite plane coordinates [m], got {target}")
+    tool = default_tool_point(finger) if tool_distal is None else np.asarray(tool_distal, dtype=float)
+    if tool.shape != (3,) or not np.all(np.isfinite(tool)):
+        raise ConfigError(f"tool_distal must be a finite 3-vector [m], got {tool}")
+    tool_xz = tool[[0, 2]]
+    if finger is Finger.THUMB:
+        return _solve_thumb(target, q_now, tool_xz)
+    pitch_now = float(q_now[1] + q_now[2] + q_now[3]) if pitch_rad is None else float(pitch_rad)
+    sols, geometric = _finger_solutions(finger, target, pitch_now, q_now, tool_xz)
+    best = _pick(sols, q_now, finger)
+    if best is not None:
+        return IKResult(IKStatus.REACHABLE, best, target)
+    if pitch_rad is not None:
+        status = IKStatus.OUTSIDE_LIMITS if geometric else IKStatus.OUT_OF_REACH
+        return IKResult(status, None, target)
+    i = finger.value
+    reach = JOINT_OFFSETS[i, 2, 2] + JOINT_OFFSETS[i, 3, 2] + float(np.hypot(*tool_xz))
+    if np.hypot(target[0], target[1] - JOINT_OFFSETS[i, 1, 2]) > reach:
+        return IKResult(IKStatus.OUT_OF_REACH, None, target)
+    return _scan_pitch(finger, target, q_now, tool_xz, pitch_now, geometric)
+
+
+def _scan_pitch(
+    finger: Finger,
+    target: np.ndarray,
+    q_now: np.ndarray,
+    tool_xz: np.ndarray,
+    pitch_now: float,
+    geometric: bool,
+) -> IKResult:
+    """The feasible pitch nearest the current one, by a scan outwards and bisection at the boundary."""
+    steps = int(_PITCH_SCAN_RANGE / _PITCH_SCAN_STEP)
+    for k in range(1, steps + 1):
+        for sign in (1.0, -1.0):
+            pitch = pitch_now + sign * k * _PITCH_SCAN_STEP
+            sols, geo = _finger_solutions(finger, target, pitch, q_now, tool_xz)
+            geometric = geometric or geo
+            if _pick(sols, q_now, finger) is None:
+                continue
+            inside, outside = pitch, pitch - sign * _PITCH_SCAN_STEP
+            for _ in range(40):
+                mid = 0.5 * (inside + outside)
+                mid_sols, _geo = _finger_solutions(finger, target, mid, q_now, tool_xz)
+                if _pick(mid_sols, q_now, finger) is None:
+                    outside = mid
+                else:
+                    inside = mid
+            sols, _geo = _finger_solutions(finger, target, inside, q_now, tool_xz)
+            best = _pick(sols, q_now, finger)
+            assert best is not None  # `inside` is feasible by construction
+            return IKResult(IKStatus.REACHABLE, best, target)
+    status = IKStatus.OUTSIDE_LIMITS if geometric else IKStatus.OUT_OF_REACH
+    return IKResult(status, None, target)
+
+
+def _solve_thumb(target: np.ndarray, q_now: np.ndarray, tool_xz: np.ndarray) -> IKResult:
+    base = np.array([0.0, JOINT_OFFSETS[3, 2, 2]])
+    l1 = float(JOINT_OFFSETS[3, 3, 2])
+    l2 = float(np.hypot(*tool_xz))
+    # The tool offset makes the second link's direction lead joint 15 by alpha.
+    alpha = float(np.arctan2(tool_xz[0], tool_xz[1]))
+    pairs = _two_link(target - base, l1, l2)
+    if pairs is None:
+        return IKResult(IKStatus.OUT_OF_REACH, None, target)
+    sols = []
+    for t1, t2 in pairs:
+        q14 = _wrap_near(t1, q_now[2])
+        q15 = _wrap_near(t2 - alpha, q_now[3])
+        sols.append(np.array([q_now[0], q_now[1], q14, q15]))
+    best = _pick(sols, q_now, Finger.THUMB)
+    if best is None:
+        return IKResult(IKStatus.OUTSIDE_LIMITS, None, target)
+    return IKResult(IKStatus.REACHABLE, best, target)
+
+
+def solve_point(
+    finger: Finger,
+    p_palm_target: np.ndarray,
+    q_finger: np.ndarray,
+    *,
+    tool_distal: np.ndarray | None = None,
+    pitch_rad: float | None = None,
+) -> IKResult:
+    """IK for a palm-frame point: projected onto the current plane Π_i, then :func:`solve_in_plane`."""
+    p = np.asarray(p_palm_target, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ConfigError(f"p_palm_target must be a finite 3-vector [m], got {p}")
+    T = plane_pose(finger, q_finger)
+    uv, off = to_plane(T, p)
+    result = solve_in_plane(finger, uv, q_finger, tool_distal=tool_distal, pitch_rad=pitch_rad)
+    return IKResult(result.status, result.q, result.p_plane_target, off_plane_m=off)
+
+
+def in_workspace(
+    finger: Finger, p_plane_target: np.ndarray, q_finger: np.ndarray, *, tool_distal: np.ndarray | None = None
+) -> bool:
+    """Whether the finger can put its tool point at (u, v) in its plane within its joint limits."""
+    return bool(solve_in_plane(finger, p_plane_target, q_finger, tool_distal=tool_distal))
