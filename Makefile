@@ -5,7 +5,11 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint typecheck bench clean
+.PHONY: demo test lint typecheck bench clean sysdeps
+
+# Offscreen rendering (MuJoCo on EGL) needs Mesa's EGL; installed with apt when we are root
+# and the libraries are missing, and skipped quietly elsewhere.
+EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +28,10 @@ demo: $(STAMP)
 	$(BIN)/dexskill pen --plot out/pen_fig12.png --json > out/pen.json
 	@echo "wrote out/pen_fig12.png and out/pen.json"
 
+sysdeps:
+	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && ! ldconfig -p | grep -q libEGL_mesa; then \
+		apt-get update -qq && apt-get install -y -qq --no-install-recommends $(EGL_PACKAGES); fi
+
 lint: $(DEV_STAMP)
 	$(BIN)/ruff check src tests bench
 	$(BIN)/ruff format --check src tests bench
@@ -31,11 +39,12 @@ lint: $(DEV_STAMP)
 typecheck: $(DEV_STAMP)
 	$(BIN)/mypy
 
-test: lint typecheck
-	$(BIN)/pytest
+test: sysdeps lint typecheck
+	MUJOCO_GL=egl $(BIN)/pytest
 
 bench: $(DEV_STAMP)
 	$(BIN)/python bench/bench_force_solvers.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_world.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

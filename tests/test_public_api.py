@@ -4,7 +4,16 @@ import importlib
 
 import pytest
 
-PACKAGES = ["dexskill.core", "dexskill.grasp", "dexskill.skills", "dexskill.cli"]
+PACKAGES = [
+    "dexskill.core",
+    "dexskill.grasp",
+    "dexskill.hands",
+    "dexskill.devices",
+    "dexskill.sim",
+    "dexskill.control",
+    "dexskill.skills",
+    "dexskill.cli",
+]
 
 
 @pytest.mark.parametrize("name", PACKAGES)
@@ -28,3 +37,20 @@ def test_layers_only_import_downwards() -> None:
     for path in (root / "core").glob("*.py"):
         text = path.read_text()
         assert "dexskill.grasp" not in text, path
+
+
+def test_control_never_imports_the_simulator() -> None:
+    """design.md: controllers see a hand only through HandInterface, so they run on real hardware too."""
+    import pathlib
+
+    root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
+    for layer, forbidden in (
+        ("control", ("dexskill.sim", "dexskill.skills", "dexskill.cli", "mujoco")),
+        ("sim", ("dexskill.control", "dexskill.skills", "dexskill.cli")),
+        ("hands", ("dexskill.devices", "dexskill.sim", "dexskill.control")),
+        ("devices", ("dexskill.sim", "dexskill.control")),
+    ):
+        for path in (root / layer).glob("*.py"):
+            text = path.read_text()
+            for name in forbidden:
+                assert f"import {name}" not in text and f"from {name}" not in text, (path, name)

@@ -153,11 +153,11 @@ def test_mjcf_model_has_what_the_issue_names(hand_model: mujoco.MjModel) -> None
     assert m.nq == 16 and m.nu == 16
     for f in FINGERS:
         pad = m.geom(f"{f.label}_pad")
-        # The fingertip's cylindrical face holds the 30.4 mm of sensing matrix plus 1 mm at each end,
-        # and its 12-mm radius gives the 15.2 mm of arc a ±36° span.
-        assert pad.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE
-        assert 2 * pad.size[1] - 0.002 == pytest.approx(PAD_LENGTH_M)
+        # The fingertip is the stock 12-mm tip sphere; its palmar side carries 15.2 × 30.4 mm of arc.
+        assert pad.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
+        assert pad.size[0] == pytest.approx(0.012)
         assert PAD_WIDTH_M / pad.size[0] == pytest.approx(np.deg2rad(72.6), abs=0.01)
+        assert PAD_LENGTH_M / pad.size[0] < np.pi  # the matrix stays on the palmar half
     assert pytest.approx((SENSOR_WIDTH_M, SENSOR_LENGTH_M)) == (PAD_WIDTH_M, PAD_LENGTH_M)
     assert np.all(m.dof_damping > 0) and np.all(m.dof_armature > 0)
     assert np.all(m.actuator_forcerange[:, 1] == pytest.approx(0.7))

@@ -13,6 +13,7 @@ import typer
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err
 from dexskill.cli.pen import pen
+from dexskill.cli.sim import sim_app
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
@@ -24,6 +25,7 @@ app = typer.Typer(
 )
 app.command(name="pen")(pen)
 app.add_typer(grasp_app, name="grasp")
+app.add_typer(sim_app, name="sim")
 
 
 def main() -> None:

@@ -1,5 +1,6 @@
-"""Devices: the WTS-FT tactile array (frames); the glove comes later."""
+"""Devices: the WTS-FT tactile array (frames) and the controller–hand protocol; the glove comes later."""
 
+from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import (
     COLUMNS,
     FULL_SCALE_COUNTS,
@@ -11,6 +12,7 @@ from dexskill.devices.tactile import (
     TEXEL_PITCH_M,
     TactileContact,
     TactileFrame,
+    quantise,
     texel_centres_pad,
 )
 
@@ -23,7 +25,9 @@ __all__ = [
     "PAD_WIDTH_M",
     "ROWS",
     "TEXEL_PITCH_M",
+    "HandInterface",
     "TactileContact",
     "TactileFrame",
+    "quantise",
     "texel_centres_pad",
 ]

@@ -42,6 +42,13 @@ def texel_centres_pad() -> np.ndarray:
     return grid
 
 
+def quantise(forces_n: np.ndarray) -> np.ndarray:
+    """Texel forces [N] (any shape) → 12-bit counts (uint16), rounded and saturated at full scale."""
+    # Clip before dividing so a huge force saturates instead of overflowing.
+    counts = np.rint(np.clip(forces_n, 0.0, 2 * FULL_SCALE_FORCE_N) / NEWTONS_PER_COUNT)
+    return np.minimum(counts, FULL_SCALE_COUNTS).astype(np.uint16)
+
+
 _TEXEL_CENTRES = texel_centres_pad()
 _TEXEL_CENTRES.setflags(write=False)
 
@@ -143,10 +150,25 @@ class TactileFrame:
             if rng is None:
                 raise ConfigError("noise_std_n > 0 needs a numpy.random.Generator in rng")
             forces = forces + rng.normal(0.0, noise_std_n, size=forces.shape)
-        # Clip before dividing so a huge force saturates instead of overflowing.
-        counts = np.rint(np.clip(forces, 0.0, 2 * FULL_SCALE_FORCE_N) / NEWTONS_PER_COUNT)
-        counts = np.clip(counts, 0, FULL_SCALE_COUNTS)
-        return cls(counts.astype(np.uint16), timestamp_s)
+        return cls(quantise(forces), timestamp_s)
+
+    @classmethod
+    def from_counts_unchecked(cls, counts: np.ndarray, timestamp_s: float) -> TactileFrame:
+        """A frame from counts already known to be valid uint16 in 0 … 4095 (a simulator's own output).
+
+        Skips the checks of the constructor, which cost more than the
+        synthesis at a 333 Hz control rate; device input must use the
+        constructor.
+        """
+        frame = object.__new__(cls)
+        c = counts.astype(np.uint16, copy=True)
+        c.setflags(write=False)
+        forces = c * NEWTONS_PER_COUNT
+        forces.setflags(write=False)
+        object.__setattr__(frame, "counts", c)
+        object.__setattr__(frame, "timestamp_s", float(timestamp_s))
+        object.__setattr__(frame, "_forces_n", forces)
+        return frame
 
     @classmethod
     def zeros(cls, timestamp_s: float = 0.0) -> TactileFrame:

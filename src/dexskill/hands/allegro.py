@@ -134,40 +134,54 @@ PAD_LENGTH_M = 0.0304
 """The WTS-FT sensing area, 4 × 8 texels of 3.8 mm (seed 001 §II), across × along the finger [m]."""
 
 PAD_RADIUS_M = 0.012
-"""Radius of the fingertip's rounded palmar face [m] (the stock tip sphere's, §1.6)."""
+"""Radius of the fingertip [m]: the stock tip sphere's (§1.6)."""
 
 PAD_SURFACE_X = PAD_RADIUS_M
-"""Height of the pad's crest above the distal link's axis [m], on its palmar (+x) side.
-
-The WTS-FT's mechanical drawing is not public (allegro-hand.md §1.6, §7). The
-fingertip is modelled as a rounded (cylindrical) face of radius 12 mm around
-the distal link's axis, like the stock tip; the 4 × 8 sensing matrix wraps
-its palmar side: 30.4 mm along the finger, centred on the stock tip centre,
-and 15.2 mm of arc across it (±36°).
-"""
+"""Height of the pad's crest above the distal link's axis [m], on its palmar (+x) side."""
 
 PAD_CENTRE_DISTAL = TIP_CENTRE_DISTAL + np.array([PAD_SURFACE_X, 0.0, 0.0])
-"""Pad-frame origin (the crest of the sensing area) in the distal-link frame [m], shape (4, 3)."""
+"""Pad-frame origin (the crest of the sensing area) in the distal-link frame [m], shape (4, 3).
+
+The WTS-FT's mechanical drawing is not public (allegro-hand.md §1.6, §7). The
+fingertip is modelled with the stock tip's envelope, a 12-mm sphere around
+the tip centre, and the 4 × 8 sensing matrix wraps its palmar side: centred
+on the point that faces the palm (+x of the distal link), 15.2 mm of arc
+across the finger (±36°) and 30.4 mm along it (±73°, over the tip's end).
+"""
 
 R_DISTAL_PAD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 """Pad axes in the distal frame: x_pad = y_distal (across), y_pad = z_distal (tipwards), z_pad = x_distal."""
 
 
 def pad_surface(points_pad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where sensor coordinates lie on the rounded fingertip.
+    """Where sensor coordinates lie on the spherical fingertip.
 
-    ``points_pad`` (..., 2 or 3) are matrix coordinates in the pad frame
-    (x across, y along, in metres of arc; a z column is ignored). Returns the
-    surface points and outward unit normals in the pad frame, each (..., 3):
-    x across maps to the arc angle x / r around the fingertip's axis, which
-    runs along y at depth r below the crest.
+    ``points_pad`` (..., 2 or 3) are matrix coordinates in the pad frame (x
+    across, y along, in metres of arc from the crest; a z column is ignored).
+    Returns the surface points and outward unit normals in the pad frame,
+    each (..., 3). The arc x / r turns the normal across the finger and y / r
+    along it: n = (sin a cos b, sin b, cos a cos b); the sphere's centre lies
+    at depth r below the crest.
     """
     pts = np.asarray(points_pad, dtype=float)
-    angle = pts[..., 0] / PAD_RADIUS_M
-    s, c = np.sin(angle), np.cos(angle)
-    normal = np.stack([s, np.zeros_like(s), c], axis=-1)
-    point = np.stack([PAD_RADIUS_M * s, pts[..., 1], PAD_RADIUS_M * (c - 1.0)], axis=-1)
+    a = pts[..., 0] / PAD_RADIUS_M
+    b = pts[..., 1] / PAD_RADIUS_M
+    cb = np.cos(b)
+    normal = np.stack([np.sin(a) * cb, np.sin(b), np.cos(a) * cb], axis=-1)
+    point = PAD_RADIUS_M * normal
+    point[..., 2] -= PAD_RADIUS_M
     return point, normal
+
+
+def pad_coordinates(p_pad: np.ndarray) -> np.ndarray:
+    """Matrix coordinates (..., 2) [m of arc] of pad-frame points (..., 3); the inverse of pad_surface."""
+    p = np.asarray(p_pad, dtype=float)
+    v = p.copy()
+    v[..., 2] += PAD_RADIUS_M
+    r = np.linalg.norm(v, axis=-1)
+    b = np.arcsin(np.clip(v[..., 1] / r, -1.0, 1.0))
+    a = np.arctan2(v[..., 0], v[..., 2])
+    return np.stack([a * PAD_RADIUS_M, b * PAD_RADIUS_M], axis=-1)
 
 
 # ---------------------------------------------------------------- masses (§1.7)
@@ -283,43 +297,69 @@ class HandKinematics:
         return J
 
 
+def _skew(v: np.ndarray) -> np.ndarray:
+    K = np.zeros((*v.shape[:-1], 3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return K
+
+
+# Rodrigues' formula with the fixed axes precomputed: R(θ) = I + sin θ K + (1 − cos θ) K².
+_K = _skew(JOINT_AXES)
+_K2 = _K @ _K
+
+
+def _chain(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Link rotations (4, 4, 3, 3), anchors (4, 4, 3) and joint axes (4, 4, 3), all in the palm frame."""
+    angles = q.reshape(4, 4, 1, 1)
+    R_joint = np.eye(3) + np.sin(angles) * _K + (1.0 - np.cos(angles)) * _K2
+    R = np.empty((4, 4, 3, 3))
+    p = np.empty((4, 4, 3))
+    p[:, 0] = BASE_POS_PALM
+    R[:, 0] = BASE_ROT_PALM @ R_joint[:, 0]
+    for j in range(1, 4):
+        p[:, j] = p[:, j - 1] + (R[:, j - 1] @ JOINT_OFFSETS[:, j, :, None])[..., 0]
+        R[:, j] = R[:, j - 1] @ R_joint[:, j]
+    # A joint's axis is fixed in its parent frame, and a rotation about it leaves it unchanged.
+    axes = (R @ JOINT_AXES[..., None])[..., 0]
+    return R, p, axes
+
+
 def forward_kinematics(q: np.ndarray) -> HandKinematics:
     """Link frames of all four fingers at the joint vector ``q`` (16,) [rad]."""
     q = check_joint_vector(q)
-    angles = q.reshape(4, 4)
-    R_joint = _axis_rotations(JOINT_AXES, angles)
-    R = np.empty((4, 4, 3, 3))
-    p = np.empty((4, 4, 3))
-    R_parent = BASE_ROT_PALM
-    p[:, 0] = BASE_POS_PALM
-    R[:, 0] = R_parent @ R_joint[:, 0]
-    for j in range(1, 4):
-        p[:, j] = p[:, j - 1] + np.einsum("fab,fb->fa", R[:, j - 1], JOINT_OFFSETS[:, j])
-        R[:, j] = R[:, j - 1] @ R_joint[:, j]
-    axis_parent = np.empty((4, 4, 3, 3))
-    axis_parent[:, 0] = BASE_ROT_PALM
-    axis_parent[:, 1:] = R[:, :3]
-    axes = np.einsum("fjab,fjb->fja", axis_parent, JOINT_AXES)
+    R, p, axes = _chain(q)
     return HandKinematics(q=q, R_palm_link=R, p_palm_link=p, axis_palm=axes)
+
+
+# For each joint j, which links hang from it: links j … 3 of the same finger.
+_DOWNSTREAM = np.triu(np.ones((4, 4)))
+_MASS_BELOW = _DOWNSTREAM @ LINK_MASSES[..., None]  # (4, 4, 1): mass hanging from each joint
 
 
 def gravity_torques(q: np.ndarray, g_palm: np.ndarray) -> np.ndarray:
     """Joint torques [N m] (16,) that hold the hand still against gravity ``g_palm`` [m/s²].
 
-    τ = −Σ_l J_l(com)ᵀ m_l g, the torque a gravity compensation adds; equals
-    MuJoCo's ``qfrc_bias`` at zero velocity for the generated model.
+    τ_j = −a_j · Σ_{l ≥ j} (c_l − p_j) × m_l g, the torque a gravity
+    compensation adds; equals MuJoCo's ``qfrc_bias`` at zero velocity for the
+    generated model. As every link feels the same g, the sum is
+    (Σ m_l c_l − p_j Σ m_l) × g: one cross product per joint. Runs at the
+    control rate, so it skips the argument checks.
     """
-    kin = forward_kinematics(q)
-    g = np.asarray(g_palm, dtype=float)
-    com = kin.p_palm_link + np.einsum("fjab,fjb->fja", kin.R_palm_link, LINK_COMS)
-    weight = LINK_MASSES[..., None] * g  # (4, 4, 3)
-    tau = np.zeros((4, 4))
-    for j in range(4):
-        # Links j … 3 of each finger hang from joint j.
-        lever = com[:, j:] - kin.p_palm_link[:, j : j + 1]
-        moment = np.cross(lever, weight[:, j:]).sum(axis=1)
-        tau[:, j] = -np.einsum("fa,fa->f", kin.axis_palm[:, j], moment)
-    return tau.reshape(16)
+    R, p, axes = _chain(np.asarray(q, dtype=float))
+    com = p + (R @ LINK_COMS[..., None])[..., 0]  # (4, 4, 3)
+    lever = _DOWNSTREAM @ (LINK_MASSES[..., None] * com) - _MASS_BELOW * p
+    moment = _cross(lever, np.asarray(g_palm, dtype=float))
+    return np.asarray(-(axes * moment).sum(axis=-1).reshape(16))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the last axis (numpy's np.cross is several times slower on small arrays)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def within_limits(q: np.ndarray, *, tol: float = 0.0) -> np.ndarray:

@@ -9,8 +9,8 @@ the problems users report that they avoid (allegro-hand.md §6):
   never do, so the palm cannot lock joint 0 (Wonik ros2_v5 #5) and the fingers
   do not touch at rest.
 - **Primitive collision geoms**: capsules along the links, a box for the palm,
-  and on each distal link a capsule of the fingertip's radius whose palmar
-  face carries the WTS-FT pad.
+  and on each distal link a sphere of the stock tip's size whose palmar side
+  carries the WTS-FT pad.
 - **Position actuators** with kp [N m/rad] and kv [N m s/rad], a force range of
   ±0.7 N m (the manufacturer's maximum joint torque), joint damping and
   armature (IsaacGym's identified values, allegro-hand.md §2.3).
@@ -39,7 +39,6 @@ from dexskill.hands.allegro import (
     LINK_MASSES,
     LOWER_LIMITS,
     PAD_CENTRE_DISTAL,
-    PAD_LENGTH_M,
     PAD_RADIUS_M,
     R_DISTAL_PAD,
     TIP_CENTRE_DISTAL,
@@ -49,8 +48,6 @@ from dexskill.hands.allegro import (
 
 HAND_CONTYPE = 1
 HAND_CONAFFINITY = 2
-PAD_MARGIN_M = 0.001
-"""The fingertip's cylindrical face runs 1 mm beyond the sensing area at each end."""
 LINK_RADIUS_M = 0.0095
 
 
@@ -120,12 +117,12 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
         f'{indent}  <inertial pos="{_fmt(LINK_COMS[i, link])}" mass="{LINK_MASSES[i, link]:.9g}" '
         f'diaginertia="{_fmt(_box_inertia(LINK_MASSES[i, link], full))}"/>',
     ]
-    if link < 3:
-        end = seg
-        lines.append(
-            f'{indent}  <geom name="{name}_col" type="capsule" size="{LINK_RADIUS_M}" '
-            f'fromto="0 0 0 {_fmt(end)}" class="allegro_link"/>'
-        )
+    # The distal link's capsule stops where the fingertip sphere takes over.
+    end = seg if link < 3 else seg - np.array([0.0, 0.0, PAD_RADIUS_M])
+    lines.append(
+        f'{indent}  <geom name="{name}_col" type="capsule" size="{LINK_RADIUS_M}" '
+        f'fromto="0 0 0 {_fmt(end)}" class="allegro_link"/>'
+    )
     if link == 3:
         lines.extend(_fingertip_xml(finger, indent + "  "))
     else:
@@ -135,15 +132,13 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
 
 
 def _fingertip_xml(finger: Finger, indent: str) -> list[str]:
-    """The WTS-FT fingertip: a capsule around the distal axis whose palmar face carries the pad."""
+    """The WTS-FT fingertip: a sphere of the stock tip's size whose palmar side carries the pad."""
     i = finger.value
     label = finger.label
-    half = PAD_LENGTH_M / 2 + PAD_MARGIN_M
-    z = TIP_CENTRE_DISTAL[i, 2]
     pad_quat = _matrix_to_quat(R_DISTAL_PAD)
     return [
-        f'{indent}<geom name="{label}_pad" type="capsule" size="{PAD_RADIUS_M:.12g}" '
-        f'fromto="0 0 {z - half:.12g} 0 0 {z + half:.12g}" class="allegro_pad"/>',
+        f'{indent}<geom name="{label}_pad" type="sphere" size="{PAD_RADIUS_M:.12g}" '
+        f'pos="{_fmt(TIP_CENTRE_DISTAL[i])}" class="allegro_pad"/>',
         f'{indent}<site name="{label}_pad" pos="{_fmt(PAD_CENTRE_DISTAL[i])}" quat="{_fmt(pad_quat)}" '
         f'size="0.002" rgba="0 0.8 0.2 1"/>',
         f'{indent}<site name="{label}_tip" pos="{_fmt(TIP_CENTRE_DISTAL[i])}" size="0.002" rgba="1 1 0 1"/>',

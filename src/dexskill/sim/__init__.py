@@ -9,3 +9,35 @@ import os
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
+
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec, Shape, load_object, object_from_dict, shipped_objects
+from dexskill.sim.recorder import Episode, Recorder, StepRecord, list_episodes, load_episode
+from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
+from dexskill.sim.scene import SceneOptions
+from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
+from dexskill.sim.world import GRASP_SITE_PALM, PadContact, World, WorldConfig
+
+__all__ = [
+    "GRASP_SITE_PALM",
+    "CameraView",
+    "Episode",
+    "ObjectGeometry",
+    "ObjectSpec",
+    "PadContact",
+    "PadModel",
+    "Recorder",
+    "SceneOptions",
+    "SceneRenderer",
+    "Shape",
+    "StepRecord",
+    "TactileSynthesizer",
+    "VideoWriter",
+    "World",
+    "WorldConfig",
+    "list_episodes",
+    "load_episode",
+    "load_object",
+    "object_from_dict",
+    "shipped_objects",
+]

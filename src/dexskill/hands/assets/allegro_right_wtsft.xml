@@ -35,7 +35,8 @@
             <body name="index_link3" pos="0 0 0.0384" quat="1 0 0 0">
               <joint name="index_j3" axis="0 1 0" range="-0.227 1.618"/>
               <inertial pos="0 0 0.01869" mass="0.0264" diaginertia="2.362558e-06 2.362558e-06 1.5884e-06"/>
-              <geom name="index_pad" type="capsule" size="0.012" fromto="0 0 0.0105 0 0 0.0429" class="allegro_pad"/>
+              <geom name="index_link3_col" type="capsule" size="0.0095" fromto="0 0 0 0 0 0.0147" class="allegro_link"/>
+              <geom name="index_pad" type="sphere" size="0.012" pos="0 0 0.0267" class="allegro_pad"/>
               <site name="index_pad" pos="0.012 0 0.0267" quat="0.5 0.5 0.5 0.5" size="0.002" rgba="0 0.8 0.2 1"/>
               <site name="index_tip" pos="0 0 0.0267" size="0.002" rgba="1 1 0 1"/>
             </body>
@@ -57,7 +58,8 @@
             <body name="middle_link3" pos="0 0 0.0384" quat="1 0 0 0">
               <joint name="middle_j3" axis="0 1 0" range="-0.227 1.618"/>
               <inertial pos="0 0 0.01869" mass="0.0264" diaginertia="2.362558e-06 2.362558e-06 1.5884e-06"/>
-              <geom name="middle_pad" type="capsule" size="0.012" fromto="0 0 0.0105 0 0 0.0429" class="allegro_pad"/>
+              <geom name="middle_link3_col" type="capsule" size="0.0095" fromto="0 0 0 0 0 0.0147" class="allegro_link"/>
+              <geom name="middle_pad" type="sphere" size="0.012" pos="0 0 0.0267" class="allegro_pad"/>
               <site name="middle_pad" pos="0.012 0 0.0267" quat="0.5 0.5 0.5 0.5" size="0.002" rgba="0 0.8 0.2 1"/>
               <site name="middle_tip" pos="0 0 0.0267" size="0.002" rgba="1 1 0 1"/>
             </body>
@@ -79,7 +81,8 @@
             <body name="ring_link3" pos="0 0 0.0384" quat="1 0 0 0">
               <joint name="ring_j3" axis="0 1 0" range="-0.227 1.618"/>
               <inertial pos="0 0 0.01869" mass="0.0264" diaginertia="2.362558e-06 2.362558e-06 1.5884e-06"/>
-              <geom name="ring_pad" type="capsule" size="0.012" fromto="0 0 0.0105 0 0 0.0429" class="allegro_pad"/>
+              <geom name="ring_link3_col" type="capsule" size="0.0095" fromto="0 0 0 0 0 0.0147" class="allegro_link"/>
+              <geom name="ring_pad" type="sphere" size="0.012" pos="0 0 0.0267" class="allegro_pad"/>
               <site name="ring_pad" pos="0.012 0 0.0267" quat="0.5 0.5 0.5 0.5" size="0.002" rgba="0 0.8 0.2 1"/>
               <site name="ring_tip" pos="0 0 0.0267" size="0.002" rgba="1 1 0 1"/>
             </body>
@@ -101,7 +104,8 @@
             <body name="thumb_link3" pos="0 0 0.0514" quat="1 0 0 0">
               <joint name="thumb_j3" axis="0 1 0" range="-0.162 1.719"/>
               <inertial pos="0 0 0.02961" mass="0.0556" diaginertia="9.96301033333e-06 9.96301033333e-06 3.34526666667e-06"/>
-              <geom name="thumb_pad" type="capsule" size="0.012" fromto="0 0 0.0261 0 0 0.0585" class="allegro_pad"/>
+              <geom name="thumb_link3_col" type="capsule" size="0.0095" fromto="0 0 0 0 0 0.0303" class="allegro_link"/>
+              <geom name="thumb_pad" type="sphere" size="0.012" pos="0 0 0.0423" class="allegro_pad"/>
               <site name="thumb_pad" pos="0.012 0 0.0423" quat="0.5 0.5 0.5 0.5" size="0.002" rgba="0 0.8 0.2 1"/>
               <site name="thumb_tip" pos="0 0 0.0423" size="0.002" rgba="1 1 0 1"/>
             </body>

@@ -1,0 +1,172 @@
+"""``dexskill sim``: the virtual world — the object library and the initial grasp of seed 001 §IV."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from dexskill.cli.output import err, print_json
+from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
+from dexskill.core.errors import ConfigError
+from dexskill.hands import Finger
+from dexskill.sim import (
+    GRASP_SITE_PALM,
+    CameraView,
+    ObjectGeometry,
+    Recorder,
+    SceneRenderer,
+    VideoWriter,
+    World,
+    load_object,
+    shipped_objects,
+)
+
+sim_app = typer.Typer(help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True)
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
+FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+SETTLE_S = 0.5
+VIDEO_FPS = 30.0
+
+
+@sim_app.command("objects")
+def objects(json_out: JsonOpt = False) -> None:
+    """List the shipped objects with their shape, size and mass."""
+    rows: list[dict[str, Any]] = []
+    for name in shipped_objects():
+        spec = load_object(name)
+        geometry = ObjectGeometry.from_spec(spec)
+        rows.append(
+            {
+                "name": name,
+                "shape": spec.shape.value,
+                "width_m": geometry.max_width_m,
+                "length_m": float(geometry.extents_m[2]),
+                "mass_kg": spec.mass_kg,
+                "friction": spec.friction,
+            }
+        )
+    if json_out:
+        print_json({"objects": rows})
+        return
+    table = Table()
+    for col in ("name", "shape", "width [mm]", "length [mm]", "mass [kg]", "friction"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(
+            r["name"],
+            r["shape"],
+            f"{r['width_m'] * 1000:.0f}",
+            f"{r['length_m'] * 1000:.0f}",
+            f"{r['mass_kg']:g}",
+            f"{r['friction']:g}",
+        )
+    err.print(table)
+
+
+@sim_app.command("grasp")
+def grasp(
+    object_name: Annotated[
+        str, typer.Option("--object", help="A shipped object's name or an object TOML file.")
+    ],
+    force: Annotated[float, typer.Option(help="Desired contact force of each finger, F_d [N].")] = 5.0,
+    hold: Annotated[float, typer.Option(help="How long to hold the object against gravity [s].")] = 3.0,
+    seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
+    record: Annotated[Path | None, typer.Option(help="Record every control step to this HDF5 file.")] = None,
+    video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Close thumb, index and middle on the object until each feels F_d, let go of it, hold it.
+
+    The object is first held where the user would put it (a weld), the
+    fingers close until every tactile force settles at F_d, the weld is
+    released and the grasp has to carry the object against gravity for
+    ``--hold`` seconds while the fingers keep regulating their force.
+    """
+    if not (np.isfinite(force) and 0.5 <= force <= 10.0):
+        raise ConfigError(f"--force must lie in 0.5…10 N, got {force}")
+    if not (np.isfinite(hold) and 0.0 < hold <= 60.0):
+        raise ConfigError(f"--hold must lie in (0, 60] s, got {hold}")
+    spec = load_object(object_name)
+    world = World(spec, q_initial=TRIPOD_PRESHAPE, rng=np.random.default_rng(seed))
+    world.command_joints(TRIPOD_PRESHAPE)
+    routine = ForceGrasp(world, GraspConfig(force_target_n=force))
+    with contextlib.ExitStack() as stack:
+        recorder = stack.enter_context(Recorder(record, mode="a")) if record is not None else None
+        if recorder is not None:
+            recorder.begin_episode(
+                f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}
+            )
+            world.attach_recorder(recorder)
+        filming = _Filming(world, video, stack) if video is not None else None
+        on_iteration = filming.capture if filming is not None else None
+        outcome = routine.close(on_iteration=on_iteration)
+        world.release_object()
+        routine.hold(SETTLE_S, on_iteration=on_iteration)
+        start, _ = world.object_pose()
+        history: list[dict[Finger, float]] = []
+        slip = 0.0
+        for _ in range(max(1, round(hold / (routine.config.steps_per_iteration * world.control_period_s)))):
+            history.append(routine.iterate())
+            if on_iteration is not None:
+                on_iteration(history[-1])
+            pos, _ = world.object_pose()
+            slip = max(slip, float(np.linalg.norm(pos - start)))
+            if world.object_dropped():
+                break
+        if recorder is not None:
+            world.attach_recorder(None)
+            recorder.end_episode(attrs={"grasp": outcome.status.value, "dropped": world.object_dropped()})
+    forces = np.array([[h[f] for f in FINGERS] for h in history])
+    report: dict[str, Any] = {
+        "object": spec.name,
+        "grasp": outcome.status.value,
+        "dropped": bool(world.object_dropped()),
+        "slip_mm": slip * 1000.0,
+        "fingers": {
+            f.label: {
+                "mean_n": float(forces[:, i].mean()),
+                "min_n": float(forces[:, i].min()),
+                "max_n": float(forces[:, i].max()),
+            }
+            for i, f in enumerate(FINGERS)
+        },
+    }
+    if json_out:
+        print_json(report)
+    else:
+        table = Table(title=f"{spec.name}: grasp {outcome.status.value}, dropped: {report['dropped']}")
+        for col in ("finger", "mean [N]", "min [N]", "max [N]"):
+            table.add_column(col)
+        for label, row in report["fingers"].items():
+            table.add_row(label, f"{row['mean_n']:.2f}", f"{row['min_n']:.2f}", f"{row['max_n']:.2f}")
+        err.print(table)
+        err.print(f"object moved {report['slip_mm']:.2f} mm while held")
+    if report["dropped"] or outcome.status.value != "grasped":
+        raise typer.Exit(1)
+
+
+class _Filming:
+    """Renders a frame every 1/30 s of simulated time while the routine runs."""
+
+    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
+        self.world = world
+        view = CameraView(
+            lookat=tuple(GRASP_SITE_PALM), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0
+        )
+        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
+        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
+        self.next_t = 0.0
+
+    def capture(self, _forces: dict[Finger, float]) -> None:
+        if self.world.time_s + 1e-9 < self.next_t:
+            return
+        self.next_t += 1.0 / VIDEO_FPS
+        image = self.renderer.render(
+            self.world.data, self.world.tactile_frames(), caption=f"t = {self.world.time_s:.2f} s"
+        )
+        self.writer.append(image)

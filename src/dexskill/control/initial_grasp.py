@@ -1,0 +1,257 @@
+"""The initial grasp of seed 001 §IV: close thumb, index and middle until each feels F_d.
+
+Model-free, like the rotation controller that follows it: the routine reads
+only joint positions and tactile frames through :class:`HandInterface`.
+Each finger's commanded fingertip point — its *virtual contact point* — moves
+inside the finger's working plane along the pad's own normal, the direction
+the pad faces:
+
+- before contact (force below ``contact_threshold_n``) at ``approach_speed_m_s``;
+- in contact by Δd = gain·(F_d − F), bounded by ``max_step_m``, so a force
+  that is too low pushes the virtual point deeper into the object and one
+  that is too high pulls it back. Within ``deadband_n`` of F_d it stays.
+
+The grasp is settled once every finger has been within ``tolerance_n`` of
+F_d for ``settle_iterations`` iterations in a row. :meth:`ForceGrasp.hold`
+keeps regulating afterwards, for as long as the caller wants.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError
+from dexskill.devices.hand_interface import HandInterface
+from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
+from dexskill.hands.working_plane import (
+    default_tool_point,
+    in_plane_point,
+    plane_pose,
+    solve_in_plane,
+)
+
+TRIPOD_PRESHAPE = np.array(
+    [
+        0.0,
+        -0.1408,
+        1.709,
+        0.0481,
+        0.0,
+        -0.1367,
+        1.709,
+        0.135,
+        0.0,
+        -0.19,
+        -0.17,
+        -0.22,
+        1.2966,
+        0.3177,
+        0.5432,
+        0.2409,
+    ]
+)
+"""An open tripod [rad]: index and middle above, thumb below-front, ring folded back out of the way.
+
+Each fingertip sits 8 mm off a 32-mm-radius object lying across the fingers
+in front of the palm; found by searching the hand's kinematics for fingertip
+spheres that face a common axis (docs/world.md).
+"""
+
+
+class GraspStatus(Enum):
+    GRASPED = "grasped"
+    TIMEOUT = "timeout"
+    UNREACHABLE = "unreachable"
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """Parameters of the closing routine (SI units)."""
+
+    fingers: tuple[Finger, ...] = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+    force_target_n: float = 5.0
+    tolerance_n: float = 0.5
+    deadband_n: float = 0.1
+    contact_threshold_n: float = 0.2
+    approach_speed_m_s: float = 0.02
+    gain_m_per_n: float = 0.0008
+    max_step_m: float = 0.001
+    steps_per_iteration: int = 5
+    settle_iterations: int = 10
+    timeout_s: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "force_target_n",
+            "tolerance_n",
+            "approach_speed_m_s",
+            "gain_m_per_n",
+            "max_step_m",
+            "timeout_s",
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be > 0, got {value}")
+        if not self.fingers:
+            raise ConfigError("fingers must name at least one finger")
+        if self.steps_per_iteration < 1 or self.settle_iterations < 1:
+            raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
+
+
+@dataclass(frozen=True)
+class GraspOutcome:
+    """How the closing ended; tests as true when grasped."""
+
+    status: GraspStatus
+    time_s: float
+    iterations: int
+    forces_n: dict[Finger, float]
+    blocked: tuple[Finger, ...] = ()
+
+    def __bool__(self) -> bool:
+        return self.status is GraspStatus.GRASPED
+
+
+@dataclass
+class _FingerState:
+    finger: Finger
+    target_uv: np.ndarray
+    direction_uv: np.ndarray
+    q: np.ndarray
+    blocked: bool = False
+
+
+@dataclass
+class ForceGrasp:
+    """Closes the chosen fingers on whatever lies between them, then holds the force."""
+
+    hand: HandInterface
+    config: GraspConfig = field(default_factory=GraspConfig)
+    _states: list[_FingerState] = field(init=False, default_factory=list)
+    _q_cmd: np.ndarray = field(init=False)
+    iterations: int = field(init=False, default=0)
+    targets: dict[Finger, float] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.targets = {f: self.config.force_target_n for f in self.config.fingers}
+        # Start from where the joints are; a joint resting a hair beyond its limit (a servo
+        # sags against its stop) is commanded at the limit, never beyond.
+        q = np.clip(np.asarray(self.hand.joint_positions(), dtype=float), LOWER_LIMITS, UPPER_LIMITS)
+        self._q_cmd = q.copy()
+        kin = forward_kinematics(q)
+        tips = {f: kin.point(f, default_tool_point(f)) for f in self.config.fingers}
+        for finger in self.config.fingers:
+            qf = q[finger.joints]
+            tool = default_tool_point(finger)
+            uv = in_plane_point(finger, qf, tool)
+            others = [tips[f] for f in self.config.fingers if f is not finger]
+            if finger is Finger.THUMB and others:
+                # The thumb closes towards the fingers it opposes; its two in-plane joints
+                # cannot hold the pad's orientation, so its own normal would soon leave reach.
+                direction = self._towards(finger, qf, np.mean(others, axis=0))
+            else:
+                direction = self._pad_direction(finger, q)
+            self._states.append(_FingerState(finger, uv, direction, qf.copy()))
+
+    @staticmethod
+    def _pad_direction(finger: Finger, q: np.ndarray) -> np.ndarray:
+        """The pad normal projected on the finger's working plane, as a unit (u, v) vector."""
+        kin = forward_kinematics(q)
+        n = kin.T_palm_pad(finger)[:3, 2]
+        T = plane_pose(finger, q[finger.joints])
+        local = T[:3, :3].T @ n
+        uv = np.array([local[0], local[2]])
+        return uv / np.linalg.norm(uv)
+
+    @staticmethod
+    def _towards(finger: Finger, q_finger: np.ndarray, p_palm: np.ndarray) -> np.ndarray:
+        """Unit (u, v) direction in the finger's plane from its tool point towards a palm point."""
+        T = plane_pose(finger, q_finger)
+        local = T[:3, :3].T @ (p_palm - T[:3, 3])
+        d = np.array([local[0], local[2]]) - in_plane_point(finger, q_finger, default_tool_point(finger))
+        return d / np.linalg.norm(d)
+
+    def forces(self) -> dict[Finger, float]:
+        """The tactile contact force of each controlled finger [N] (0 without contact)."""
+        frames = self.hand.tactile_frames()
+        out = {}
+        for state in self._states:
+            contact = frames[state.finger.value].contact()
+            out[state.finger] = 0.0 if contact is None else contact.force_n
+        return out
+
+    def iterate(self) -> dict[Finger, float]:
+        """One iteration: read forces, move each virtual point, solve IK, command, advance time."""
+        cfg = self.config
+        forces = self.forces()
+        dt = cfg.steps_per_iteration * self.hand.control_period_s
+        for state in self._states:
+            force = forces[state.finger]
+            if force < cfg.contact_threshold_n:
+                step = cfg.approach_speed_m_s * dt
+            else:
+                error = self.targets[state.finger] - force
+                step = (
+                    0.0
+                    if abs(error) <= cfg.deadband_n
+                    else float(np.clip(cfg.gain_m_per_n * error, -cfg.max_step_m, cfg.max_step_m))
+                )
+            if step == 0.0:
+                continue
+            target = state.target_uv + step * state.direction_uv
+            result = solve_in_plane(state.finger, target, state.q)
+            if result and result.q is not None:
+                state.target_uv = target
+                state.q = result.q
+                state.blocked = False
+                self._q_cmd[state.finger.joints] = result.q
+            else:
+                state.blocked = True
+        self.hand.command_joints(self._q_cmd)
+        self.hand.step(cfg.steps_per_iteration)
+        self.iterations += 1
+        return forces
+
+    def close(self, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None) -> GraspOutcome:
+        """Iterate until every force has settled within tolerance of F_d, or the timeout."""
+        cfg = self.config
+        start = self.hand.time_s
+        settled = 0
+        forces = self.forces()
+        while self.hand.time_s - start < cfg.timeout_s:
+            forces = self.iterate()
+            if on_iteration is not None:
+                on_iteration(forces)
+            ok = all(abs(f - self.targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
+            settled = settled + 1 if ok else 0
+            if settled >= cfg.settle_iterations:
+                return GraspOutcome(GraspStatus.GRASPED, self.hand.time_s - start, self.iterations, forces)
+        blocked = tuple(s.finger for s in self._states if s.blocked)
+        status = GraspStatus.UNREACHABLE if blocked else GraspStatus.TIMEOUT
+        return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
+
+    def hold(
+        self, duration_s: float, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None
+    ) -> list[dict[Finger, float]]:
+        """Keep regulating the grip for ``duration_s``; returns the forces read at each iteration."""
+        history: list[dict[Finger, float]] = []
+        end = self.hand.time_s + duration_s
+        while self.hand.time_s < end - 1e-12:
+            forces = self.iterate()
+            history.append(forces)
+            if on_iteration is not None:
+                on_iteration(forces)
+        return history
+
+    @property
+    def commanded(self) -> np.ndarray:
+        """The joint targets last commanded [rad] (16,)."""
+        return self._q_cmd.copy()
+
+    def virtual_points(self) -> Sequence[np.ndarray]:
+        """Each controlled finger's virtual contact point in its plane (u, v) [m]."""
+        return [s.target_uv.copy() for s in self._states]

@@ -1,0 +1,126 @@
+"""The MJCF of the virtual world: the Allegro hand, one object, gravity, a floor.
+
+The palm frame is the world frame. The hand lies palm up, as MuJoCo
+Menagerie mounts it: the palm normal (+x) points up, so gravity pulls along
+−x, towards the palm. The object is a free body that starts held in place by a
+weld (the user's hand of seed 001 fig. 6, which puts the object in the hand's
+workspace) until :meth:`World.release_object`.
+
+Contact settings (inhand-and-simulation.md §3.3–3.4): elliptic cones with
+impratio 10 and two no-slip iterations remove the ≈ 1 mm/s creep a held
+object otherwise shows; condim 4 (torsional friction) on every hand–object
+pair; stiff contacts (solref 4 ms ≥ 2·dt, solimp 0.95–0.99); dt = 1 ms with
+the implicit-fast integrator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError
+from dexskill.hands.allegro_mjcf import (
+    HAND_CONAFFINITY,
+    HAND_CONTYPE,
+    ServoGains,
+    hand_actuators_xml,
+    hand_body_xml,
+    hand_defaults_xml,
+)
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec
+
+OBJECT_CONTYPE = HAND_CONAFFINITY
+OBJECT_CONAFFINITY = HAND_CONTYPE
+FLOOR_X_M = -0.25
+"""Height of the floor below the palm (along −x) [m]; an object that reaches it has been dropped."""
+
+
+@dataclass(frozen=True)
+class SceneOptions:
+    """Physics options of the world."""
+
+    timestep_s: float = 0.001
+    noslip_iterations: int = 2
+    impratio: float = 10.0
+    gravity: tuple[float, float, float] = (-9.81, 0.0, 0.0)
+    gains: ServoGains = field(default_factory=ServoGains)
+
+    def __post_init__(self) -> None:
+        if not (0 < self.timestep_s <= 0.005):
+            raise ConfigError(f"timestep_s must lie in (0, 0.005] s, got {self.timestep_s}")
+        if self.noslip_iterations < 0:
+            raise ConfigError(f"noslip_iterations must be ≥ 0, got {self.noslip_iterations}")
+        if len(self.gravity) != 3 or not np.all(np.isfinite(self.gravity)):
+            raise ConfigError(f"gravity must be three finite numbers [m/s^2], got {self.gravity}")
+
+
+def _fmt(values: np.ndarray | tuple[float, ...] | list[float]) -> str:
+    return " ".join(f"{float(v):.12g}" for v in values)
+
+
+def scene_mjcf(
+    spec: ObjectSpec | None,
+    geometry: ObjectGeometry | None,
+    *,
+    object_pos: np.ndarray,
+    object_quat: np.ndarray,
+    options: SceneOptions = SceneOptions(),
+) -> str:
+    """The whole world as an MJCF string; without an object when ``spec`` is None."""
+    assets = ""
+    object_xml = ""
+    equality = ""
+    if spec is not None and geometry is not None:
+        assets = geometry.mjcf_assets("object")
+        geoms = geometry.mjcf_geoms(
+            "object",
+            contype=str(OBJECT_CONTYPE),
+            conaffinity=str(OBJECT_CONAFFINITY),
+            condim="4",
+            friction=f"{spec.friction:.9g} 0.005 0.0001",
+            solref="0.004 1",
+            solimp="0.95 0.99 0.001",
+            rgba="0.25 0.55 0.85 1",
+        )
+        object_xml = f"""
+    <body name="object" pos="{_fmt(object_pos)}" quat="{_fmt(object_quat)}">
+      <freejoint name="object_free"/>
+      {geometry.mjcf_inertial(spec.mass_kg, spec.com_offset)}
+      {geoms}
+    </body>"""
+        equality = """
+  <equality>
+    <weld name="object_hold" body1="object" solref="0.002 1" solimp="0.99 0.999 0.001"/>
+  </equality>"""
+    return f"""<mujoco model="dexskill_world">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{options.timestep_s:.9g}" integrator="implicitfast" cone="elliptic"
+          impratio="{options.impratio:.9g}" noslip_iterations="{options.noslip_iterations}"
+          gravity="{_fmt(options.gravity)}">
+    <flag multiccd="enable"/>
+  </option>
+  <visual>
+    <quality shadowsize="1024"/>
+    <global offwidth="800" offheight="600"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6"/>
+  </visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.82" rgb2="0.7 0.7 0.7"
+             width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8"/>
+    {assets}
+  </asset>
+{hand_defaults_xml(options.gains)}
+  <worldbody>
+    <light name="key" pos="0.4 -0.3 0.6" dir="-0.5 0.4 -0.8" diffuse="0.6 0.6 0.6"/>
+    <geom name="floor" type="plane" pos="{FLOOR_X_M} 0 0" zaxis="1 0 0" size="0.5 0.5 0.01" material="floor"
+          contype="{OBJECT_CONAFFINITY}" conaffinity="{OBJECT_CONTYPE}"/>
+{hand_body_xml(options.gains)}{object_xml}
+  </worldbody>{equality}
+  <actuator>
+{hand_actuators_xml()}
+  </actuator>
+</mujoco>
+"""

@@ -1,0 +1,463 @@
+"""The virtual world (seed 000 §2.2): the Allegro hand, one object, gravity, tactile fingertips.
+
+:class:`World` implements :class:`dexskill.devices.HandInterface`, so a
+controller sees it exactly as it would see the real hand: joint positions,
+WTS-FT frames, joint targets, time. Everything else — the object's pose, the
+true contacts, the contact wrench, the force-display torques — is ground
+truth for metrics, recording and the operator's glove, never for a
+model-free controller.
+
+One control period (3 ms, the Allegro's 333 Hz) is several physics steps
+(1 ms). Per period the world refreshes the servo's feed-forward (integral and
+gravity compensation), steps the physics, then synthesises the four tactile
+frames and, if a recorder is attached, records the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from dexskill.core.errors import ConfigError, SafetyStop
+from dexskill.devices.tactile import (
+    PAD_LENGTH_M,
+    PAD_WIDTH_M,
+    TEXEL_PITCH_M,
+    TactileContact,
+    TactileFrame,
+    quantise,
+)
+from dexskill.hands.allegro import (
+    FINGERS,
+    HOME_POSE,
+    LOWER_LIMITS,
+    N_JOINTS,
+    UPPER_LIMITS,
+    forward_kinematics,
+    pad_coordinates,
+    pad_surface,
+)
+from dexskill.hands.servo import JointServo, ServoConfig
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.recorder import Recorder, StepRecord
+from dexskill.sim.scene import FLOOR_X_M, SceneOptions, scene_mjcf
+from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
+
+GRASP_SITE_PALM = np.array([0.0859, 0.025, 0.0233])
+"""Where the object's centre is put in the palm frame [m]: between thumb, index and middle.
+
+It is where a 32-mm-radius object rests on the thumb's tip in
+:data:`dexskill.control.initial_grasp.TRIPOD_PRESHAPE`, centred between the
+index and middle working planes.
+"""
+
+AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
+"""Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
+so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
+
+MAX_OBJECT_WIDTH_M = 0.09
+"""Widest object the tripod opens around [m]."""
+
+_SENSING_HALF = np.array([PAD_WIDTH_M / 2, PAD_LENGTH_M / 2]) + TEXEL_PITCH_M / 2
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything about the world that is not the object."""
+
+    control_period_s: float = 0.003
+    scene: SceneOptions = field(default_factory=SceneOptions)
+    servo: ServoConfig = field(default_factory=ServoConfig)
+    pad: PadModel = field(default_factory=PadModel)
+
+    def __post_init__(self) -> None:
+        ratio = self.control_period_s / self.scene.timestep_s
+        if not (self.control_period_s > 0 and ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
+            raise ConfigError(
+                f"control_period_s ({self.control_period_s}) must be a whole multiple of the physics "
+                f"timestep ({self.scene.timestep_s})"
+            )
+
+    @property
+    def substeps(self) -> int:
+        return round(self.control_period_s / self.scene.timestep_s)
+
+
+@dataclass(frozen=True)
+class PadContact:
+    """Ground truth of one pad: the force-weighted contact point (world) and the normal force [N] on it."""
+
+    point_world: np.ndarray | None
+    normal_force_n: float
+    sensed_force_n: float
+
+
+@dataclass
+class _Ids:
+    pad_geoms: np.ndarray
+    pad_sites: np.ndarray
+    object_body: int
+    object_geoms: np.ndarray
+    object_qpos: int
+    object_qvel: int
+    hold_eq: int
+    finger_bodies: list[np.ndarray] = field(default_factory=list)
+
+
+class World:
+    """The hand and one object in MuJoCo, stepped at the control rate.
+
+    ``obj`` None gives the hand alone. ``object_pos`` / ``object_quat`` (palm
+    frame, w x y z) default to :data:`GRASP_SITE_PALM` with the object's axis
+    across the fingers. ``rng`` seeds the tactile noise.
+    """
+
+    def __init__(
+        self,
+        obj: ObjectSpec | None = None,
+        *,
+        config: WorldConfig = WorldConfig(),
+        q_initial: np.ndarray | None = None,
+        object_pos: np.ndarray | None = None,
+        object_quat: np.ndarray | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.config = config
+        self.spec = obj
+        self.geometry = ObjectGeometry.from_spec(obj) if obj is not None else None
+        if obj is not None and self.geometry is not None and self.geometry.max_width_m > MAX_OBJECT_WIDTH_M:
+            raise ConfigError(
+                f"object {obj.name!r} is {self.geometry.max_width_m * 1000:.0f} mm across; the hand's tripod "
+                f"grasp takes objects up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm"
+            )
+        pos = GRASP_SITE_PALM if object_pos is None else np.asarray(object_pos, dtype=float)
+        quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
+        self.xml = scene_mjcf(obj, self.geometry, object_pos=pos, object_quat=quat, options=config.scene)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self._rng = rng if rng is not None else np.random.default_rng(0)
+        self._ids = self._lookup_ids()
+        self._pad_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
+        self._pad_of_geom[self._ids.pad_geoms] = np.arange(4)
+        self._servo = JointServo(config.servo, np.array(config.scene.gravity, dtype=float))
+        self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
+        q0 = HOME_POSE if q_initial is None else np.asarray(q_initial, dtype=float)
+        self._check_target(q0)
+        self.data.qpos[:N_JOINTS] = q0
+        self._q_target = q0.copy()
+        self._tau_ff = np.zeros(N_JOINTS)
+        self._apply_ctrl()
+        mujoco.mj_forward(self.model, self.data)
+        self._frames: tuple[TactileFrame, ...] = tuple(TactileFrame.zeros(0.0) for _ in FINGERS)
+        self._pad_truth: tuple[PadContact, ...] = tuple(PadContact(None, 0.0, 0.0) for _ in FINGERS)
+        self._recorder: Recorder | None = None
+        self._update_tactile()
+
+    # ------------------------------------------------------------------ setup
+
+    def _lookup_ids(self) -> _Ids:
+        m = self.model
+        pad_geoms = np.array([m.geom(f"{f.label}_pad").id for f in FINGERS])
+        pad_sites = np.array([m.site(f"{f.label}_pad").id for f in FINGERS])
+        if self.spec is None:
+            return _Ids(pad_geoms, pad_sites, -1, np.zeros(0, dtype=int), -1, -1, -1)
+        body = m.body("object").id
+        geoms = np.flatnonzero(m.geom_bodyid == body)
+        jnt = m.joint("object_free").id
+        return _Ids(
+            pad_geoms,
+            pad_sites,
+            body,
+            geoms,
+            int(m.jnt_qposadr[jnt]),
+            int(m.jnt_dofadr[jnt]),
+            m.equality("object_hold").id,
+        )
+
+    # ------------------------------------------------------------------ HandInterface
+
+    @property
+    def control_period_s(self) -> float:
+        return self.config.control_period_s
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def joint_positions(self) -> np.ndarray:
+        """Measured joint positions [rad] (16,)."""
+        return np.array(self.data.qpos[:N_JOINTS])
+
+    def joint_velocities(self) -> np.ndarray:
+        """Measured joint velocities [rad/s] (16,)."""
+        return np.array(self.data.qvel[:N_JOINTS])
+
+    def tactile_frames(self) -> Sequence[TactileFrame]:
+        """The WTS-FT frames of index, middle, ring and thumb, from the last control step."""
+        return self._frames
+
+    def command_joints(self, q_target: np.ndarray) -> None:
+        """Set the servo targets [rad] (16,); a NaN or a target beyond a limit raises SafetyStop."""
+        q = np.asarray(q_target, dtype=float)
+        self._check_target(q)
+        self._q_target = q.copy()
+
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` control periods."""
+        if n_steps < 0:
+            raise ConfigError(f"n_steps must be ≥ 0, got {n_steps}")
+        m, d = self.model, self.data
+        dt = self.config.control_period_s
+        for _ in range(n_steps):
+            self._tau_ff = self._servo.feedforward(self._q_target, d.qpos[:N_JOINTS], dt)
+            self._apply_ctrl()
+            for _sub in range(self.config.substeps):
+                mujoco.mj_step(m, d)
+            self._update_tactile()
+            if self._recorder is not None:
+                self._recorder.append(self.step_record())
+
+    # ------------------------------------------------------------------ internals
+
+    @staticmethod
+    def _check_target(q: np.ndarray) -> None:
+        if q.shape != (N_JOINTS,):
+            raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
+        bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
+        if bad.size:
+            j = int(bad[0])
+            raise SafetyStop(
+                f"joint {j} command {q[j]:.4f} rad is outside its limits "
+                f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad"
+            )
+
+    def _apply_ctrl(self) -> None:
+        kp = self.config.scene.gains.kp
+        self.data.ctrl[:N_JOINTS] = self._q_target + self._tau_ff / kp
+
+    def _pad_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per pad: total normal force, normal force on the sensing area, force-weighted point (world)."""
+        d = self.data
+        total = np.zeros(4)
+        sensed = np.zeros(4)
+        points = np.full((4, 3), np.nan)
+        ncon = d.ncon
+        if ncon == 0 or self.spec is None:
+            return total, sensed, points
+        con = d.contact
+        geom = con.geom[:ncon]
+        efc = con.efc_address[:ncon]
+        pad = np.maximum(self._pad_of_geom[geom[:, 0]], self._pad_of_geom[geom[:, 1]])
+        hit = (pad >= 0) & (efc >= 0)
+        if not hit.any():
+            return total, sensed, points
+        pad = pad[hit]
+        pos = con.pos[:ncon][hit]
+        fn = np.maximum(d.efc_force[efc[hit]], 0.0)  # elliptic cones: the first row is the normal force
+        total = np.bincount(pad, weights=fn, minlength=4).astype(float)
+        weighted = np.stack([np.bincount(pad, weights=fn * pos[:, k], minlength=4) for k in range(3)], axis=1)
+        loaded = total > 0
+        points[loaded] = weighted[loaded] / total[loaded, None]
+        sites = self._ids.pad_sites[pad]
+        local = np.einsum("ca,cab->cb", pos - d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3))
+        # Matrix coordinates of each contact on the spherical fingertip.
+        arc = pad_coordinates(local)
+        inside = np.all(np.abs(arc) <= _SENSING_HALF, axis=1)
+        sensed = np.bincount(pad, weights=fn * inside, minlength=4).astype(float)
+        return total, sensed, points
+
+    def _update_tactile(self) -> None:
+        t = self.time_s
+        if self._synth is None:
+            self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
+            return
+        d = self.data
+        total, sensed, points = self._pad_forces()
+        self._pad_truth = tuple(
+            PadContact(
+                None if np.isnan(points[i, 0]) else points[i].copy(), float(total[i]), float(sensed[i])
+            )
+            for i in range(4)
+        )
+        T_pads = np.tile(np.eye(4), (4, 1, 1))
+        sites = self._ids.pad_sites
+        T_pads[:, :3, :3] = d.site_xmat[sites].reshape(4, 3, 3)
+        T_pads[:, :3, 3] = d.site_xpos[sites]
+        forces = self._synth.texel_forces(T_pads, self.T_world_object(), sensed)
+        noise = self.config.pad.noise_std_n
+        if noise > 0:
+            forces += self._rng.normal(0.0, noise, size=forces.shape)
+        counts = quantise(forces)
+        self._frames = tuple(TactileFrame.from_counts_unchecked(counts[i], t) for i in range(4))
+
+    # ------------------------------------------------------------------ ground truth and extras
+
+    def _require_object(self) -> None:
+        if self.spec is None:
+            raise ConfigError("this world has no object")
+
+    def T_world_object(self) -> np.ndarray:
+        """Pose of the object frame (its geometric centre) in the world = palm frame, (4, 4)."""
+        self._require_object()
+        T = np.eye(4)
+        b = self._ids.object_body
+        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[b]
+        return T
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object position [m] (3,) and orientation (w, x, y, z) (4,) in the palm frame."""
+        self._require_object()
+        a = self._ids.object_qpos
+        return np.array(self.data.qpos[a : a + 3]), np.array(self.data.qpos[a + 3 : a + 7])
+
+    def object_velocity(self) -> np.ndarray:
+        """Object linear [m/s] and angular [rad/s] velocity in the world frame, (6,)."""
+        self._require_object()
+        a = self._ids.object_qvel
+        v = np.array(self.data.qvel[a : a + 6])
+        # MuJoCo's free-joint angular velocity is in the body frame; report it in the world frame.
+        R = self.data.xmat[self._ids.object_body].reshape(3, 3)
+        v[3:] = R @ v[3:]
+        return v
+
+    def object_dropped(self) -> bool:
+        """True once the object has fallen to the floor or far from the hand."""
+        if self.spec is None:
+            return False
+        pos, _ = self.object_pose()
+        return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - GRASP_SITE_PALM) > 0.15)
+
+    def hold_object(self, held: bool = True) -> None:
+        """Engage (or release) the weld that holds the object where the user put it."""
+        self._require_object()
+        self.data.eq_active[self._ids.hold_eq] = 1 if held else 0
+
+    def release_object(self) -> None:
+        self.hold_object(False)
+
+    def pad_contacts(self) -> tuple[PadContact, ...]:
+        """Ground-truth contact of each pad at the last control step."""
+        return self._pad_truth
+
+    def tactile_contacts_palm(self) -> list[tuple[TactileContact, np.ndarray] | None]:
+        """Each pad's tactile contact and its point in the palm frame, from the frames and measured joints."""
+        kin = forward_kinematics(self.joint_positions())
+        out: list[tuple[TactileContact, np.ndarray] | None] = []
+        for finger, frame in zip(FINGERS, self._frames, strict=True):
+            contact = frame.contact()
+            out.append(
+                None if contact is None else (contact, _surface_point_palm(kin.T_palm_pad(finger), contact))
+            )
+        return out
+
+    def finger_contact_forces(self) -> np.ndarray:
+        """Net force [N] each finger applies to the object, world frame, shape (4, 3)."""
+        return self._finger_wrenches()[0]
+
+    def object_contact_wrench(self) -> np.ndarray:
+        """Net wrench of all hand contacts on the object about its centre of mass [N, N m], (6,)."""
+        forces, moments = self._finger_wrenches()
+        return np.concatenate([forces.sum(axis=0), moments.sum(axis=0)])
+
+    def feedback_torques(self) -> np.ndarray:
+        """Joint torques [N m] (16,) the contacts load each finger with: τ = Jᵀ f (seed 000 §2.2).
+
+        These are what a force display feeds back to the operator's glove.
+        """
+        m, d = self.model, self.data
+        tau = np.zeros(N_JOINTS)
+        jacp = np.zeros((3, m.nv))
+        for body, point, f_on_hand in self._hand_contacts():
+            jacp[:] = 0.0
+            mujoco.mj_jac(m, d, jacp, None, point, body)
+            tau += jacp[:, :N_JOINTS].T @ f_on_hand
+        return tau
+
+    def _hand_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        object_geoms = set(self._ids.object_geoms.tolist())
+        for k in range(d.ncon):
+            c = d.contact[k]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if (g1 in object_geoms) == (g2 in object_geoms):
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            frame = c.frame.reshape(3, 3)
+            f_on_g2 = frame.T @ f6[:3]  # MuJoCo: the force geom1 exerts on geom2, in the contact frame
+            hand_geom, f_on_hand = (g1, -f_on_g2) if g2 in object_geoms else (g2, f_on_g2)
+            out.append((int(m.geom_bodyid[hand_geom]), np.array(c.pos), f_on_hand))
+        return out
+
+    def _finger_wrenches(self) -> tuple[np.ndarray, np.ndarray]:
+        self._require_object()
+        forces = np.zeros((4, 3))
+        moments = np.zeros((4, 3))
+        com = self.data.xipos[self._ids.object_body]
+        finger_of_body = {
+            int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
+        }
+        for body, point, f_on_hand in self._hand_contacts():
+            i = finger_of_body.get(body)
+            if i is None:
+                continue  # the palm
+            f_obj = -f_on_hand
+            forces[i] += f_obj
+            moments[i] += np.cross(point - com, f_obj)
+        return forces, moments
+
+    # ------------------------------------------------------------------ recording
+
+    def attach_recorder(self, recorder: Recorder | None) -> None:
+        """Record every control step into ``recorder`` (None detaches)."""
+        self._recorder = recorder
+
+    def step_record(self) -> StepRecord:
+        """This control step as a recorder row."""
+        counts = np.stack([f.counts for f in self._frames])
+        points = np.full((4, 3), np.nan)
+        forces = np.zeros(4)
+        kin = forward_kinematics(self.joint_positions())
+        for i, (finger, frame) in enumerate(zip(FINGERS, self._frames, strict=True)):
+            contact = frame.contact()
+            if contact is not None:
+                points[i] = _surface_point_palm(kin.T_palm_pad(finger), contact)
+                forces[i] = contact.force_n
+        if self.spec is not None:
+            pos, quat = self.object_pose()
+            vel = self.object_velocity()
+        else:
+            pos, quat, vel = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6)
+        return StepRecord(
+            t_s=self.time_s,
+            q_cmd=self._q_target.copy(),
+            q=self.joint_positions(),
+            qd=self.joint_velocities(),
+            tau=np.array(self.data.actuator_force[:N_JOINTS]),
+            tactile_counts=counts,
+            contact_point_palm=points,
+            contact_force_n=forces,
+            object_pos=pos,
+            object_quat=quat,
+            object_vel=vel,
+        )
+
+    @property
+    def q_target(self) -> np.ndarray:
+        """The current servo targets [rad] (16,)."""
+        return self._q_target.copy()
+
+
+def _surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.ndarray:
+    """A tactile barycentre (matrix coordinates) as a point on the rounded fingertip, palm frame [m]."""
+    point, _normal = pad_surface(contact.point_pad)
+    return np.asarray(T_palm_pad[:3, :3] @ point + T_palm_pad[:3, 3])

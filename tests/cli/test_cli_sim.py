@@ -1,0 +1,59 @@
+"""``dexskill sim`` as a user runs it."""
+
+import json
+import pathlib
+
+import pytest
+
+from tests.cli.test_cli import run
+
+
+def test_sim_objects_lists_the_shipped_library() -> None:
+    result = run("sim", "objects", "--json")
+    assert result.returncode == 0, result.stderr
+    names = {o["name"] for o in json.loads(result.stdout)["objects"]}
+    assert names == {"bottle", "curvy-bottle", "flat-jar"}
+    for o in json.loads(result.stdout)["objects"]:
+        assert 0.05 <= o["width_m"] <= 0.08  # sized for an Allegro precision grasp
+
+
+@pytest.mark.parametrize(
+    ("toml", "message"),
+    [
+        ('name = "x"\nshape = "sphere"\nradius = 0.03\nmass = -0.1\n', "mass"),
+        ('name = "x"\nshape = "torus"\nradius = 0.03\nmass = 0.1\n', "cylinder"),
+        ('name = "x"\nshape = "mesh"\nfile = "missing.stl"\nmass = 0.1\n', "missing.stl"),
+        ('name = "x"\nshape = "sphere"\nradius = 0.08\nmass = 0.1\n', "takes objects up to"),
+        ('name = "x"\nshape = "sphere"\nradius = = 0.03\n', "TOML"),
+    ],
+)
+def test_sim_grasp_rejects_bad_objects(tmp_path: pathlib.Path, toml: str, message: str) -> None:
+    path = tmp_path / "obj.toml"
+    path.write_text(toml)
+    result = run("sim", "grasp", "--object", str(path), "--json")
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_sim_grasp_rejects_an_unknown_name() -> None:
+    result = run("sim", "grasp", "--object", "teapot")
+    assert result.returncode == 2 and "bottle" in result.stderr
+
+
+@pytest.mark.slow
+def test_sim_grasp_reports_in_the_documented_schema(tmp_path: pathlib.Path) -> None:
+    from dexskill.sim import load_episode
+
+    h5 = tmp_path / "run.h5"
+    result = run("sim", "grasp", "--object", "flat-jar", "--hold", "0.3", "--json", "--record", str(h5))
+    assert result.returncode in (0, 1), result.stderr
+    report = json.loads(result.stdout)
+    assert set(report) >= {"object", "dropped", "slip_mm", "fingers"}
+    assert set(report["fingers"]) == {"index", "middle", "thumb"}
+    for row in report["fingers"].values():
+        assert row["min_n"] <= row["mean_n"] <= row["max_n"]
+    assert (result.returncode == 0) == (not report["dropped"] and report["grasp"] == "grasped")
+    episode = load_episode(h5)
+    assert episode.n_steps > 100 and episode.attrs["object"] == "flat-jar"
