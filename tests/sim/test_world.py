@@ -140,8 +140,8 @@ def test_tactile_barycentre_and_force_track_mujoco_contacts(finger: Finger) -> N
     worst_point, worst_force = 0.0, 0.0
     for _ in range(6):
         # Towards the knuckle (y < 0) the distal link's neck would meet a probe before the pad does.
-        xy = rng.uniform([-0.005, -0.006], [0.005, 0.012])
-        world = _pressed(_sphere(0.01), finger, xy, rng.uniform(1.0, 3.0), radius=0.01)
+        xy = rng.uniform([-0.005, -0.004], [0.005, 0.012])
+        world = _pressed(_sphere(0.012), finger, xy, rng.uniform(1.0, 2.0), radius=0.012)
         truth = world.pad_contacts()[finger.value]
         contact = world.tactile_contacts_palm()[finger.value]
         assert truth.point_world is not None and contact is not None

@@ -51,6 +51,7 @@ def quantise(forces_n: np.ndarray) -> np.ndarray:
 
 _TEXEL_CENTRES = texel_centres_pad()
 _TEXEL_CENTRES.setflags(write=False)
+_TEXEL_CENTRES_FLAT = _TEXEL_CENTRES.reshape(-1, 3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +96,7 @@ class TactileFrame:
     counts: np.ndarray
     timestamp_s: float = 0.0
     _forces_n: np.ndarray = field(init=False, repr=False, compare=False)
+    _contacts: dict[float, TactileContact | None] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         raw = np.asarray(self.counts)
@@ -121,6 +123,7 @@ class TactileFrame:
         object.__setattr__(self, "counts", counts)
         object.__setattr__(self, "timestamp_s", float(self.timestamp_s))
         object.__setattr__(self, "_forces_n", forces)
+        object.__setattr__(self, "_contacts", {})
 
     @classmethod
     def from_forces(
@@ -168,6 +171,7 @@ class TactileFrame:
         object.__setattr__(frame, "counts", c)
         object.__setattr__(frame, "timestamp_s", float(timestamp_s))
         object.__setattr__(frame, "_forces_n", forces)
+        object.__setattr__(frame, "_contacts", {})
         return frame
 
     @classmethod
@@ -202,16 +206,25 @@ class TactileFrame:
         """
         if not (np.isfinite(threshold_n) and threshold_n >= 0):
             raise ConfigError(f"threshold_n must be a finite value ≥ 0 N, got {threshold_n}")
-        active = self._forces_n > threshold_n
-        n = int(active.sum())
+        # A frame is immutable, so its contact at a given threshold is computed once.
+        if threshold_n in self._contacts:
+            return self._contacts[threshold_n]
+        result = self._locate(threshold_n)
+        self._contacts[threshold_n] = result
+        return result
+
+    def _locate(self, threshold_n: float) -> TactileContact | None:
+        forces = self._forces_n.ravel()
+        active = forces > threshold_n
+        n = int(np.count_nonzero(active))
         if n == 0:
             return None
-        weights = np.where(active, self._forces_n, 0.0)
+        weights = forces * active
         force = float(weights.sum())
-        point = np.einsum("rc,rck->k", weights, _TEXEL_CENTRES) / force
+        point = (weights @ _TEXEL_CENTRES_FLAT) / force
         return TactileContact(
             point_pad=point,
             force_n=force,
             n_texels=n,
-            saturated=bool(self.saturated_mask[active].any()),
+            saturated=bool((self.counts.ravel()[active] >= FULL_SCALE_COUNTS).any()),
         )

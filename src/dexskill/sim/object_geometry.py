@@ -257,6 +257,9 @@ class ObjectGeometry:
     pieces: tuple[ConvexPiece, ...]
     _ray_planes: Array = field(repr=False)  # rows [n, -d], (faces * pieces, 4), face-major
     _ray_normals_neg: Array = field(repr=False)  # rows -n, (faces * pieces, 3)
+    _plane_cache: dict[tuple[int, ...], tuple[Array, Array, int]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     @classmethod
     def from_spec(cls, spec: ObjectSpec) -> ObjectGeometry:
@@ -367,7 +370,9 @@ class ObjectGeometry:
 
     # --- rays ---------------------------------------------------------------------------
 
-    def ray_distance(self, origins: ArrayLike, directions: ArrayLike) -> Array:
+    def ray_distance(
+        self, origins: ArrayLike, directions: ArrayLike, *, pieces: tuple[int, ...] | None = None
+    ) -> Array:
         """Distance along each ray to where it enters the solid, object frame.
 
         Args:
@@ -388,6 +393,10 @@ class ObjectGeometry:
             inside one piece gives that piece's entry. Rays that only graze
             the surface (tangent, or lying in a face) may be reported either way.
 
+        ``pieces`` restricts a mesh or a stack of slices to those convex pieces
+        (indices into `pieces`), e.g. the ones a fingertip touches; None casts
+        against all of them.
+
         Timing for 32 rays (best of repeats; Intel Xeon, 2 cores, numpy 2.4):
         sphere 9 µs, ellipsoid and box 11 µs, cylinder 16 µs, prism (flat-jar)
         12 µs, revolution of 7 slices (bottle) 33 µs, of 10 slices
@@ -401,7 +410,7 @@ class ObjectGeometry:
         shape = self.spec.shape
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.pieces:
-                return self._ray_pieces(o, u)
+                return self._ray_pieces(o, u, pieces)
             if shape is Shape.SPHERE:
                 return _ray_sphere(o, u, float(self.size[0]))
             if shape is Shape.BOX:
@@ -410,7 +419,23 @@ class ObjectGeometry:
                 return _ray_cylinder(o, u, float(self.size[0]), float(self.size[1]))
             return _ray_ellipsoid(o, u, self.size)
 
-    def _ray_pieces(self, o: Array, u: Array) -> Array:
+    def _planes_of(self, pieces: tuple[int, ...] | None) -> tuple[Array, Array, int]:
+        """The stacked face planes of a subset of the pieces (cached per subset)."""
+        k = len(self.pieces)
+        if pieces is None or len(pieces) >= k:
+            return self._ray_planes, self._ray_normals_neg, k
+        cached = self._plane_cache.get(pieces)
+        if cached is None:
+            sel = np.asarray(pieces, dtype=np.intp)
+            if sel.size == 0 or sel.min() < 0 or sel.max() >= k:
+                raise ValueError(f"ray_distance: pieces must be indices in 0…{k - 1}, got {pieces}")
+            planes = np.ascontiguousarray(self._ray_planes.reshape(-1, k, 4)[:, sel].reshape(-1, 4))
+            normals = np.ascontiguousarray(self._ray_normals_neg.reshape(-1, k, 3)[:, sel].reshape(-1, 3))
+            cached = (planes, normals, len(sel))
+            self._plane_cache[pieces] = cached
+        return cached
+
+    def _ray_pieces(self, o: Array, u: Array, pieces: tuple[int, ...] | None = None) -> Array:
         # Face n . x <= d along x = o + t u, with num = d - n . o and den = n . u: an entering
         # face (den < 0) bounds t >= num / den, an exiting one (den > 0) t <= num / den.
         # s = num / den and bound = +inf (entering) or -inf (exiting), by den's sign bit, give
@@ -423,17 +448,18 @@ class ObjectGeometry:
         o_h = np.empty((4, n))  # homogeneous origins, so that one product gives n . o - d
         o_h[:3] = o.T
         o_h[3] = 1.0
-        s = self._ray_planes @ o_h  # -num, (faces * pieces, n)
-        den_neg = self._ray_normals_neg @ np.ascontiguousarray(u.T)
+        planes, normals_neg, k = self._planes_of(pieces)
+        s = planes @ o_h  # -num, (faces * pieces, n)
+        den_neg = normals_neg @ np.ascontiguousarray(u.T)
         np.divide(s, den_neg, out=s)
         bound = np.copysign(np.inf, den_neg, out=den_neg)
-        width = len(self.pieces) * n
+        width = k * n
         t_in = np.fmax.reduce(np.minimum(s, bound).reshape(-1, width), axis=0)
         t_out = np.fmin.reduce(np.maximum(s, bound, out=s).reshape(-1, width), axis=0)
         t_in = _interval_hit(t_in, t_out)
-        if len(self.pieces) == 1:
+        if k == 1:
             return t_in
-        return t_in.reshape(len(self.pieces), n).min(axis=0)
+        return t_in.reshape(k, n).min(axis=0)
 
 
 def _union_mass(pieces: tuple[ConvexPiece, ...]) -> tuple[float, Array, Array]:

@@ -18,7 +18,8 @@ So the sum of the texels equals the simulated normal force (before
 quantisation and saturation), the patch follows the object's shape (a sphere
 lights a disc, a cylinder a strip, a flat face the whole pad), and the
 barycentre sits where the object touches. Each texel is sampled on an
-``n × n`` grid.
+``n × n`` grid (1 by default: the synthesis runs at the control rate; 2 gives smoother
+patches at four times the cost).
 
 Stiffness: k = 2·10⁸ N/m³ is an elastomer of about 0.4 MPa over 2 mm. At 5 N
 it gives a patch of about 11 mm on a 30-mm sphere and a 7-mm strip on a
@@ -48,7 +49,7 @@ class PadModel:
     """
 
     stiffness_n_per_m3: float = 5.0e7
-    samples_per_texel: int = 2
+    samples_per_texel: int = 1
     noise_std_n: float = 0.002
     backoff_m: float = 0.004
 
@@ -120,13 +121,16 @@ class TactileSynthesizer:
         T_world_pads: np.ndarray,
         T_world_object: np.ndarray,
         normal_force_n: np.ndarray,
+        *,
+        pieces: tuple[int, ...] | None = None,
     ) -> np.ndarray:
         """Texel forces [N], shape (P, ROWS, COLUMNS), before quantisation and noise.
 
         ``T_world_pads`` (P, 4, 4) are the pad frames, ``T_world_object``
         (4, 4) the object frame, ``normal_force_n`` (P,) the normal force on
         each pad's sensing area. Only pads with a positive force cost a ray
-        cast.
+        cast; ``pieces`` limits the cast to the object's convex pieces that
+        can be under the pads (see :meth:`ObjectGeometry.ray_distance`).
         """
         pads = np.asarray(T_world_pads, dtype=float)
         force = np.asarray(normal_force_n, dtype=float)
@@ -144,7 +148,7 @@ class TactileSynthesizer:
         dirs = np.einsum("pab,sb->psa", R_op, self._normals_pad)
         origins = np.einsum("pab,sb->psa", R_op, self._points_pad) + t_op[:, None, :]
         origins -= self.model.backoff_m * dirs
-        dist = self.geometry.ray_distance(origins.reshape(-1, 3), dirs.reshape(-1, 3))
+        dist = self.geometry.ray_distance(origins.reshape(-1, 3), dirs.reshape(-1, 3), pieces=pieces)
         gaps = dist.reshape(active.size, self._n_samples) - self.model.backoff_m
         loads = winkler_loads(gaps, force[active], self._k_area)
         # Samples are stored texel by texel (see _sample_grid), n² per texel.

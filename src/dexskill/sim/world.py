@@ -143,6 +143,9 @@ class World:
         self._ids = self._lookup_ids()
         self._pad_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
         self._pad_of_geom[self._ids.pad_geoms] = np.arange(4)
+        # Object geoms are named object_{i} after the convex piece they hold (ObjectGeometry.mjcf_geoms).
+        self._piece_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
+        self._piece_of_geom[self._ids.object_geoms] = np.arange(len(self._ids.object_geoms))
         self._servo = JointServo(config.servo, np.array(config.scene.gravity, dtype=float))
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
         q0 = HOME_POSE if q_initial is None else np.asarray(q_initial, dtype=float)
@@ -272,12 +275,35 @@ class World:
         sensed = np.bincount(pad, weights=fn * inside, minlength=4).astype(float)
         return total, sensed, points
 
+    def _pad_poses(self) -> np.ndarray:
+        """Pad frames in the palm frame (4, 4, 4) from the simulated links (numpy FK at measured q)."""
+        d = self.data
+        T = np.empty((4, 4, 4))
+        T[:, 3] = (0.0, 0.0, 0.0, 1.0)
+        sites = self._ids.pad_sites
+        T[:, :3, :3] = d.site_xmat[sites].reshape(4, 3, 3)
+        T[:, :3, 3] = d.site_xpos[sites]
+        return T
+
+    def _touched_pieces(self) -> tuple[int, ...] | None:
+        """The object's convex pieces in contact with a pad, and their neighbours in the stack."""
+        n = len(self._ids.object_geoms)
+        if n <= 1 or self.data.ncon == 0:
+            return None
+        geom = self.data.contact.geom[: self.data.ncon]
+        on_pad = (self._pad_of_geom[geom[:, 0]] >= 0) | (self._pad_of_geom[geom[:, 1]] >= 0)
+        piece = self._piece_of_geom[geom[on_pad].ravel()]
+        piece = piece[piece >= 0]
+        if piece.size == 0:
+            return None
+        near = np.unique(np.clip(np.concatenate([piece - 1, piece, piece + 1]), 0, n - 1))
+        return tuple(int(i) for i in near)
+
     def _update_tactile(self) -> None:
         t = self.time_s
         if self._synth is None:
             self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
             return
-        d = self.data
         total, sensed, points = self._pad_forces()
         self._pad_truth = tuple(
             PadContact(
@@ -285,11 +311,10 @@ class World:
             )
             for i in range(4)
         )
-        T_pads = np.tile(np.eye(4), (4, 1, 1))
-        sites = self._ids.pad_sites
-        T_pads[:, :3, :3] = d.site_xmat[sites].reshape(4, 3, 3)
-        T_pads[:, :3, 3] = d.site_xpos[sites]
-        forces = self._synth.texel_forces(T_pads, self.T_world_object(), sensed)
+        T_pads = self._pad_poses()
+        forces = self._synth.texel_forces(
+            T_pads, self.T_world_object(), sensed, pieces=self._touched_pieces()
+        )
         noise = self.config.pad.noise_std_n
         if noise > 0:
             forces += self._rng.normal(0.0, noise, size=forces.shape)
@@ -426,11 +451,11 @@ class World:
         counts = np.stack([f.counts for f in self._frames])
         points = np.full((4, 3), np.nan)
         forces = np.zeros(4)
-        kin = forward_kinematics(self.joint_positions())
-        for i, (finger, frame) in enumerate(zip(FINGERS, self._frames, strict=True)):
+        T_pads = self._pad_poses()
+        for i, frame in enumerate(self._frames):
             contact = frame.contact()
             if contact is not None:
-                points[i] = _surface_point_palm(kin.T_palm_pad(finger), contact)
+                points[i] = _surface_point_palm(T_pads[i], contact)
                 forces[i] = contact.force_n
         if self.spec is not None:
             pos, quat = self.object_pose()
@@ -439,10 +464,10 @@ class World:
             pos, quat, vel = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6)
         return StepRecord(
             t_s=self.time_s,
-            q_cmd=self._q_target.copy(),
-            q=self.joint_positions(),
-            qd=self.joint_velocities(),
-            tau=np.array(self.data.actuator_force[:N_JOINTS]),
+            q_cmd=self._q_target,
+            q=self.data.qpos[:N_JOINTS],
+            qd=self.data.qvel[:N_JOINTS],
+            tau=self.data.actuator_force[:N_JOINTS],
             tactile_counts=counts,
             contact_point_palm=points,
             contact_force_n=forces,
