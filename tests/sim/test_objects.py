@@ -431,3 +431,23 @@ def test_spec_rejects_a_size_of_another_shape() -> None:
         ObjectSpec(name="s", shape=Shape.SPHERE, mass_kg=1.0)
     with pytest.raises(ConfigError, match="mass must be a number > 0"):
         ObjectSpec(name="s", shape=Shape.SPHERE, mass_kg="heavy", radius=0.1)  # type: ignore[arg-type]
+
+
+def test_ray_distance_over_a_subset_of_pieces_composes() -> None:
+    """Casting against all slices equals the minimum over casts against each slice alone."""
+    geometry = ObjectGeometry.from_spec(load_object("curvy-bottle"))
+    rng = np.random.default_rng(3)
+    origins = rng.normal(size=(200, 3)) * 0.1
+    targets = rng.normal(size=(200, 3)) * 0.02
+    directions = targets - origins
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    full = geometry.ray_distance(origins, directions)
+    per_piece = np.stack(
+        [geometry.ray_distance(origins, directions, pieces=(i,)) for i in range(len(geometry.pieces))]
+    )
+    np.testing.assert_array_equal(full, per_piece.min(axis=0))
+    assert np.isfinite(full).sum() > 50
+    pair = geometry.ray_distance(origins, directions, pieces=(0, 1))
+    np.testing.assert_array_equal(pair, per_piece[:2].min(axis=0))
+    with pytest.raises(ValueError, match="pieces"):
+        geometry.ray_distance(origins, directions, pieces=(len(geometry.pieces),))

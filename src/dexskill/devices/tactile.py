@@ -175,6 +175,27 @@ class TactileFrame:
         return frame
 
     @classmethod
+    def stack_unchecked(cls, counts: np.ndarray, timestamp_s: float) -> tuple[TactileFrame, ...]:
+        """One frame per pad from counts (P, ROWS, COLUMNS) already known to be valid (a simulator's own).
+
+        The same frames as :meth:`from_counts_unchecked` pad by pad, with one
+        copy and one conversion to forces for all pads: the frames are
+        read-only views into them.
+        """
+        c = counts.astype(np.uint16, copy=True)
+        c.setflags(write=False)
+        forces = c * NEWTONS_PER_COUNT
+        forces.setflags(write=False)
+        t = float(timestamp_s)
+        frames = []
+        for i in range(c.shape[0]):
+            frame = object.__new__(cls)
+            # A frozen dataclass: fill its instance dict directly, as object.__setattr__ would.
+            vars(frame).update(counts=c[i], timestamp_s=t, _forces_n=forces[i], _contacts={})
+            frames.append(frame)
+        return tuple(frames)
+
+    @classmethod
     def zeros(cls, timestamp_s: float = 0.0) -> TactileFrame:
         """A frame with no contact."""
         return cls(np.zeros((ROWS, COLUMNS), dtype=np.uint16), timestamp_s)
@@ -222,9 +243,13 @@ class TactileFrame:
         weights = forces * active
         force = float(weights.sum())
         point = (weights @ _TEXEL_CENTRES_FLAT) / force
-        return TactileContact(
+        # A positive sum of finite texel forces gives a finite point: skip TactileContact's checks.
+        point.setflags(write=False)
+        contact = object.__new__(TactileContact)
+        vars(contact).update(
             point_pad=point,
             force_n=force,
             n_texels=n,
             saturated=bool((self.counts.ravel()[active] >= FULL_SCALE_COUNTS).any()),
         )
+        return contact

@@ -309,16 +309,21 @@ _K = _skew(JOINT_AXES)
 _K2 = _K @ _K
 
 
+_EYE3 = np.eye(3)
+_OFFSETS_COL = tuple(np.ascontiguousarray(JOINT_OFFSETS[:, j, :, None]) for j in range(4))
+"""Joint offsets of joint j as column vectors (4, 3, 1), built once: _chain runs at the control rate."""
+
+
 def _chain(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Link rotations (4, 4, 3, 3), anchors (4, 4, 3) and joint axes (4, 4, 3), all in the palm frame."""
     angles = q.reshape(4, 4, 1, 1)
-    R_joint = np.eye(3) + np.sin(angles) * _K + (1.0 - np.cos(angles)) * _K2
+    R_joint = _EYE3 + np.sin(angles) * _K + (1.0 - np.cos(angles)) * _K2
     R = np.empty((4, 4, 3, 3))
     p = np.empty((4, 4, 3))
     p[:, 0] = BASE_POS_PALM
     R[:, 0] = BASE_ROT_PALM @ R_joint[:, 0]
     for j in range(1, 4):
-        p[:, j] = p[:, j - 1] + (R[:, j - 1] @ JOINT_OFFSETS[:, j, :, None])[..., 0]
+        p[:, j] = p[:, j - 1] + (R[:, j - 1] @ _OFFSETS_COL[j])[..., 0]
         R[:, j] = R[:, j - 1] @ R_joint[:, j]
     # A joint's axis is fixed in its parent frame, and a rotation about it leaves it unchanged.
     axes = (R @ JOINT_AXES[..., None])[..., 0]
@@ -349,8 +354,14 @@ def gravity_torques(q: np.ndarray, g_palm: np.ndarray) -> np.ndarray:
     R, p, axes = _chain(np.asarray(q, dtype=float))
     com = p + (R @ LINK_COMS[..., None])[..., 0]  # (4, 4, 3)
     lever = _DOWNSTREAM @ (LINK_MASSES[..., None] * com) - _MASS_BELOW * p
-    moment = _cross(lever, np.asarray(g_palm, dtype=float))
+    g = np.asarray(g_palm, dtype=float)
+    # lever × g, written out for a single g (3,): cheaper than _cross's general broadcasting.
+    moment = lever[..., _CROSS_A] * g[_CROSS_B] - lever[..., _CROSS_B] * g[_CROSS_A]
     return np.asarray(-(axes * moment).sum(axis=-1).reshape(16))
+
+
+_CROSS_A = np.array([1, 2, 0])
+_CROSS_B = np.array([2, 0, 1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ Joint order everywhere is the Allegro URDF / CAN order: index 0–3, middle
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -343,6 +343,13 @@ class Recorder:
         self._file: h5py.File | None = self._open(mode)
         # One (chunk_steps, width) buffer per dtype, allocated once and reused by every episode.
         self._buffers = tuple(np.empty((self._chunk_steps, p.width), dtype=p.dtype) for p in _PACKS)
+        # Per field, a (chunk_steps, *shape) view of its columns, for append_values.
+        self._field_views = tuple(
+            self._buffers[slot.pack][:, slot.start : slot.stop].reshape(
+                (self._chunk_steps, *slot.spec.shape), copy=False
+            )
+            for slot in _SLOTS
+        )
         self._n_buffered = 0
         self._n_flushed = 0
         self._group: h5py.Group | None = None
@@ -461,6 +468,24 @@ class Recorder:
         i = self._n_buffered
         for buffer, row in zip(self._buffers, step._packed, strict=True):
             buffer[i] = row
+        self._n_buffered = i + 1
+        if self._n_buffered == self._chunk_steps:
+            self._flush()
+
+    def append_values(self, values: Sequence[float | np.ndarray]) -> None:
+        """Buffer one step given as its field values in :data:`STEP_FIELDS` order, unchecked.
+
+        The trusted fast path for a simulator's own, already valid state (the
+        world records every control step): it writes the same rows as
+        ``append(StepRecord(...))`` without building and validating a record.
+        Values must already have each field's shape and dtype; anything else
+        from outside the simulator goes through :meth:`append`.
+        """
+        if self._group is None:
+            raise ConfigError("append_values() needs an open episode: call begin_episode(name) first")
+        i = self._n_buffered
+        for view, value in zip(self._field_views, values, strict=True):
+            view[i] = value
         self._n_buffered = i + 1
         if self._n_buffered == self._chunk_steps:
             self._flush()

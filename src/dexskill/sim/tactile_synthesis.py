@@ -94,11 +94,14 @@ def winkler_loads(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float
     cums = np.cumsum(np.where(finite, order, 0.0), axis=1)
     m = np.arange(1, S + 1)
     delta_m = (force[active, None] / k_area_n_per_m + cums) / m  # δ if exactly m samples are loaded
-    nxt = np.concatenate([order[:, 1:], np.full((order.shape[0], 1), np.inf)], axis=1)
-    valid = finite & (delta_m <= nxt)
+    # Valid where δ stays at or below the next gap (the last one has no next: an infinite gap).
+    valid = np.empty_like(finite)
+    np.less_equal(delta_m[:, :-1], order[:, 1:], out=valid[:, :-1])
+    np.less_equal(delta_m[:, -1], np.inf, out=valid[:, -1])
+    valid &= finite
     first = np.argmax(valid, axis=1)
     delta = delta_m[np.arange(order.shape[0]), first]
-    loads[active] = k_area_n_per_m * np.clip(delta[:, None] - g, 0.0, None)
+    loads[active] = k_area_n_per_m * np.maximum(delta[:, None] - g, 0.0)
     return loads
 
 
@@ -112,6 +115,8 @@ class TactileSynthesizer:
         self.geometry = geometry
         self.model = model
         self._points_pad, self._normals_pad = pad_surface(_sample_grid(model.samples_per_texel))
+        # Normals then points, one row each per sample: both go through the pad rotation in one einsum.
+        self._normals_points_pad = np.concatenate([self._normals_pad, self._points_pad])
         n2 = model.samples_per_texel**2
         self._k_area = model.stiffness_n_per_m3 * (TEXEL_PITCH_M**2 / n2)
         self._n_samples = self._points_pad.shape[0]
@@ -145,11 +150,13 @@ class TactileSynthesizer:
         # Samples on the rounded pad and their normals, expressed in the object frame.
         R_op = np.einsum("ab,pbc->pac", R_ow, R_wp)
         t_op = (t_wp - T_world_object[:3, 3]) @ R_ow.T
-        dirs = np.einsum("pab,sb->psa", R_op, self._normals_pad)
-        origins = np.einsum("pab,sb->psa", R_op, self._points_pad) + t_op[:, None, :]
+        S = self._n_samples
+        rotated = np.einsum("pab,sb->psa", R_op, self._normals_points_pad)
+        dirs = rotated[:, :S]
+        origins = rotated[:, S:] + t_op[:, None, :]
         origins -= self.model.backoff_m * dirs
         dist = self.geometry.ray_distance(origins.reshape(-1, 3), dirs.reshape(-1, 3), pieces=pieces)
-        gaps = dist.reshape(active.size, self._n_samples) - self.model.backoff_m
+        gaps = dist.reshape(active.size, S) - self.model.backoff_m
         loads = winkler_loads(gaps, force[active], self._k_area)
         # Samples are stored texel by texel (see _sample_grid), n² per texel.
         out[active] = loads.reshape(active.size, ROWS * COLUMNS, -1).sum(axis=2)

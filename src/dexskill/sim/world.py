@@ -23,8 +23,10 @@ import numpy as np
 
 from dexskill.core.errors import ConfigError, SafetyStop
 from dexskill.devices.tactile import (
+    COLUMNS,
     PAD_LENGTH_M,
     PAD_WIDTH_M,
+    ROWS,
     TEXEL_PITCH_M,
     TactileContact,
     TactileFrame,
@@ -61,6 +63,21 @@ so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
 
 MAX_OBJECT_WIDTH_M = 0.09
 """Widest object the tripod opens around [m]."""
+
+_RecordValues = tuple[
+    float,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+]
+"""One control step's fields, in the order of StepRecord and STEP_FIELDS."""
 
 _SENSING_HALF = np.array([PAD_WIDTH_M / 2, PAD_LENGTH_M / 2]) + TEXEL_PITCH_M / 2
 
@@ -157,6 +174,7 @@ class World:
         mujoco.mj_forward(self.model, self.data)
         self._frames: tuple[TactileFrame, ...] = tuple(TactileFrame.zeros(0.0) for _ in FINGERS)
         self._pad_truth: tuple[PadContact, ...] = tuple(PadContact(None, 0.0, 0.0) for _ in FINGERS)
+        self._counts = np.zeros((4, ROWS, COLUMNS), dtype=np.uint16)
         self._recorder: Recorder | None = None
         self._update_tactile()
 
@@ -220,9 +238,10 @@ class World:
             self._apply_ctrl()
             for _sub in range(self.config.substeps):
                 mujoco.mj_step(m, d)
-            self._update_tactile()
+            T_pads = self._update_tactile()
             if self._recorder is not None:
-                self._recorder.append(self.step_record())
+                # The world's own state is valid by construction: skip StepRecord's validation.
+                self._recorder.append_values(self._record_values(T_pads))
 
     # ------------------------------------------------------------------ internals
 
@@ -264,7 +283,10 @@ class World:
         pos = con.pos[:ncon][hit]
         fn = np.maximum(d.efc_force[efc[hit]], 0.0)  # elliptic cones: the first row is the normal force
         total = np.bincount(pad, weights=fn, minlength=4).astype(float)
-        weighted = np.stack([np.bincount(pad, weights=fn * pos[:, k], minlength=4) for k in range(3)], axis=1)
+        moments = fn[:, None] * pos
+        weighted = np.empty((4, 3))
+        for k in range(3):
+            weighted[:, k] = np.bincount(pad, weights=moments[:, k], minlength=4)
         loaded = total > 0
         points[loaded] = weighted[loaded] / total[loaded, None]
         sites = self._ids.pad_sites[pad]
@@ -296,30 +318,35 @@ class World:
         piece = piece[piece >= 0]
         if piece.size == 0:
             return None
-        near = np.unique(np.clip(np.concatenate([piece - 1, piece, piece + 1]), 0, n - 1))
-        return tuple(int(i) for i in near)
+        # Each touched piece and its neighbours, sorted and without repeats.
+        near = np.zeros(n + 2, dtype=bool)
+        near[piece] = True
+        near[piece + 1] = True
+        near[piece + 2] = True
+        return tuple(np.flatnonzero(near[1:-1]).tolist())
 
-    def _update_tactile(self) -> None:
+    def _update_tactile(self) -> np.ndarray:
+        """Synthesise the four frames (and the pads' ground truth); returns the pad poses it used."""
         t = self.time_s
+        T_pads = self._pad_poses()
         if self._synth is None:
             self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
-            return
+            return T_pads
         total, sensed, points = self._pad_forces()
+        totals, senseds = total.tolist(), sensed.tolist()
         self._pad_truth = tuple(
-            PadContact(
-                None if np.isnan(points[i, 0]) else points[i].copy(), float(total[i]), float(sensed[i])
-            )
+            PadContact(None if np.isnan(points[i, 0]) else points[i].copy(), totals[i], senseds[i])
             for i in range(4)
         )
-        T_pads = self._pad_poses()
         forces = self._synth.texel_forces(
             T_pads, self.T_world_object(), sensed, pieces=self._touched_pieces()
         )
         noise = self.config.pad.noise_std_n
         if noise > 0:
             forces += self._rng.normal(0.0, noise, size=forces.shape)
-        counts = quantise(forces)
-        self._frames = tuple(TactileFrame.from_counts_unchecked(counts[i], t) for i in range(4))
+        self._counts = quantise(forces)
+        self._frames = TactileFrame.stack_unchecked(self._counts, t)
+        return T_pads
 
     # ------------------------------------------------------------------ ground truth and extras
 
@@ -448,32 +475,40 @@ class World:
 
     def step_record(self) -> StepRecord:
         """This control step as a recorder row."""
-        counts = np.stack([f.counts for f in self._frames])
+        return StepRecord(*self._record_values(self._pad_poses()))
+
+    def _record_values(self, T_pads: np.ndarray) -> _RecordValues:
+        """This control step's recorded fields in STEP_FIELDS order, given the pad poses (4, 4, 4).
+
+        Arrays may be views of the simulator's buffers: the recorder copies them.
+        """
         points = np.full((4, 3), np.nan)
         forces = np.zeros(4)
-        T_pads = self._pad_poses()
-        for i, frame in enumerate(self._frames):
-            contact = frame.contact()
-            if contact is not None:
-                points[i] = _surface_point_palm(T_pads[i], contact)
+        contacts = [(i, c) for i, c in enumerate(f.contact() for f in self._frames) if c is not None]
+        if contacts:
+            # All barycentres onto the rounded fingertip at once, then each into the palm frame.
+            surface, _normals = pad_surface(np.stack([c.point_pad for _, c in contacts]))
+            for (i, contact), point in zip(contacts, surface, strict=True):
+                points[i] = T_pads[i, :3, :3] @ point + T_pads[i, :3, 3]
                 forces[i] = contact.force_n
         if self.spec is not None:
             pos, quat = self.object_pose()
             vel = self.object_velocity()
         else:
             pos, quat, vel = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6)
-        return StepRecord(
-            t_s=self.time_s,
-            q_cmd=self._q_target,
-            q=self.data.qpos[:N_JOINTS],
-            qd=self.data.qvel[:N_JOINTS],
-            tau=self.data.actuator_force[:N_JOINTS],
-            tactile_counts=counts,
-            contact_point_palm=points,
-            contact_force_n=forces,
-            object_pos=pos,
-            object_quat=quat,
-            object_vel=vel,
+        d = self.data
+        return (
+            float(d.time),
+            self._q_target,
+            d.qpos[:N_JOINTS],
+            d.qvel[:N_JOINTS],
+            d.actuator_force[:N_JOINTS],
+            self._counts,
+            points,
+            forces,
+            pos,
+            quat,
+            vel,
         )
 
     @property
