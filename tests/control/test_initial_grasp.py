@@ -1,0 +1,111 @@
+"""The initial-grasp routine against a hand that exposes nothing but HandInterface.
+
+The stand-in hand is kinematic: joints go where they are commanded, and each
+fingertip pressing into a wall (a plane through a point, facing the finger) reads
+a force k·depth on its WTS-FT frame. The routine must bring every force to F_d
+using only what the protocol offers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pytest
+
+from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig, GraspStatus
+from dexskill.devices import HandInterface, TactileFrame
+from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.hands import Finger, forward_kinematics
+
+STIFFNESS_N_PER_M = 400.0
+
+
+class WallHand:
+    """A HandInterface whose fingertips press into one wall per finger."""
+
+    def __init__(self, q: np.ndarray, gap_m: float = 0.004) -> None:
+        self._q = np.array(q, dtype=float)
+        self._t = 0.0
+        kin = forward_kinematics(self._q)
+        # Each wall sits gap_m beyond the pad crest, facing back along the pad normal.
+        self.walls = {}
+        for f in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB):
+            T = kin.T_palm_pad(f)
+            self.walls[f] = (T[:3, 3] + gap_m * T[:3, 2], T[:3, 2])
+
+    @property
+    def control_period_s(self) -> float:
+        return 0.003
+
+    @property
+    def time_s(self) -> float:
+        return self._t
+
+    def joint_positions(self) -> np.ndarray:
+        return self._q.copy()
+
+    def tactile_frames(self) -> Sequence[TactileFrame]:
+        kin = forward_kinematics(self._q)
+        frames = []
+        for f in Finger:
+            forces = np.zeros((ROWS, COLUMNS))
+            if f in self.walls:
+                point, normal = self.walls[f]
+                depth = float((kin.T_palm_pad(f)[:3, 3] - point) @ normal)
+                if depth > 0:
+                    forces[2:6, 1:3] = STIFFNESS_N_PER_M * depth / 8.0  # 8 texels: up to 9.8 N
+            frames.append(TactileFrame.from_forces(forces, self._t))
+        return frames
+
+    def command_joints(self, q_target: np.ndarray) -> None:
+        self._q = np.array(q_target, dtype=float)
+
+    def step(self, n_steps: int = 1) -> None:
+        self._t += n_steps * self.control_period_s
+
+
+def test_the_stand_in_is_a_hand_interface() -> None:
+    assert isinstance(WallHand(TRIPOD_PRESHAPE), HandInterface)
+
+
+@pytest.mark.parametrize("target", [2.0, 5.0])
+def test_every_finger_settles_at_the_desired_force(target: float) -> None:
+    hand = WallHand(TRIPOD_PRESHAPE)
+    outcome = ForceGrasp(hand, GraspConfig(force_target_n=target, tolerance_n=0.2)).close()
+    assert outcome.status is GraspStatus.GRASPED
+    for finger, force in outcome.forces_n.items():
+        assert force == pytest.approx(target, abs=0.2), finger
+    # The ring finger, not part of the grasp, was never moved.
+    np.testing.assert_array_equal(
+        hand.joint_positions()[Finger.RING.joints], TRIPOD_PRESHAPE[Finger.RING.joints]
+    )
+
+
+def test_nothing_to_touch_times_out() -> None:
+    hand = WallHand(TRIPOD_PRESHAPE)
+    hand.walls = {}
+    outcome = ForceGrasp(hand, GraspConfig(timeout_s=0.5)).close()
+    assert not outcome
+    assert outcome.status in (GraspStatus.TIMEOUT, GraspStatus.UNREACHABLE)
+    assert all(force == 0.0 for force in outcome.forces_n.values())
+
+
+def test_hold_keeps_regulating_when_the_wall_moves() -> None:
+    hand = WallHand(TRIPOD_PRESHAPE)
+    grasp = ForceGrasp(hand, GraspConfig(tolerance_n=0.2))
+    assert grasp.close()
+    point, normal = hand.walls[Finger.INDEX]
+    hand.walls[Finger.INDEX] = (point - 0.003 * normal, normal)  # the object swells by 3 mm
+    history = grasp.hold(1.0)
+    assert history[0][Finger.INDEX] > 5.5  # the step in the force was felt ...
+    assert history[-1][Finger.INDEX] == pytest.approx(5.0, abs=0.2)  # ... and regulated away
+
+
+def test_bad_config_is_rejected() -> None:
+    from dexskill.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="force_target_n"):
+        GraspConfig(force_target_n=-1.0)
+    with pytest.raises(ConfigError, match="fingers"):
+        GraspConfig(fingers=())
