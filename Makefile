@@ -33,8 +33,8 @@ sysdeps:
 		apt-get update -qq && apt-get install -y -qq --no-install-recommends $(EGL_PACKAGES); fi
 
 lint: $(DEV_STAMP)
-	$(BIN)/ruff check src tests bench
-	$(BIN)/ruff format --check src tests bench
+	$(BIN)/ruff check src tests bench examples
+	$(BIN)/ruff format --check src tests bench examples
 
 typecheck: $(DEV_STAMP)
 	$(BIN)/mypy
