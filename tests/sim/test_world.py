@@ -229,3 +229,17 @@ def test_tip_centres_in_the_world_match_the_kinematics() -> None:
         np.testing.assert_allclose(
             world.data.site_xpos[site], kin.point(finger, TIP_CENTRE_DISTAL[finger.value])
         )
+
+
+@pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
+def test_every_shipped_object_starts_clear_of_the_open_hand(name: str) -> None:
+    """Each shipped object fits the world: placed at the grasp site, the open tripod does not touch it."""
+    from dexskill.control import TRIPOD_PRESHAPE
+    from dexskill.sim import load_object
+
+    world = World(load_object(name), q_initial=TRIPOD_PRESHAPE)
+    world.command_joints(TRIPOD_PRESHAPE)
+    world.step(20)
+    assert world.data.ncon == 0
+    assert not world.object_dropped()
+    assert all(p.normal_force_n == 0.0 for p in world.pad_contacts())
