@@ -31,9 +31,10 @@ def test_two_fingers_against_one_thumb_cannot_balance_at_equal_force(mu: float) 
     assert optimize_forces(contacts, weight).status is SolveStatus.INFEASIBLE
 
 
-@pytest.mark.parametrize("mu", [0.8, 1.0])
+@pytest.mark.parametrize("mu", [0.5, 1.0])
 def test_three_normals_120_degrees_apart_balance(mu: float) -> None:
-    contacts = _contacts([0.0, 120.0, 240.0], [0.025, -0.025, 0.0], mu)
+    # In one plane, so that the comparison is about the spread alone (no moments from offsets along the axis).
+    contacts = _contacts([0.0, 120.0, 240.0], [0.0, 0.0, 0.0], mu)
     weight = np.array([0.0, 0.0, -1.47, 0.0, 0.0, 0.0])
     solution = optimize_forces(contacts, weight)
     assert solution.status is SolveStatus.OPTIMAL
