@@ -156,29 +156,10 @@ class TactileFrame:
         return cls(quantise(forces), timestamp_s)
 
     @classmethod
-    def from_counts_unchecked(cls, counts: np.ndarray, timestamp_s: float) -> TactileFrame:
-        """A frame from counts already known to be valid uint16 in 0 … 4095 (a simulator's own output).
-
-        Skips the checks of the constructor, which cost more than the
-        synthesis at a 333 Hz control rate; device input must use the
-        constructor.
-        """
-        frame = object.__new__(cls)
-        c = counts.astype(np.uint16, copy=True)
-        c.setflags(write=False)
-        forces = c * NEWTONS_PER_COUNT
-        forces.setflags(write=False)
-        object.__setattr__(frame, "counts", c)
-        object.__setattr__(frame, "timestamp_s", float(timestamp_s))
-        object.__setattr__(frame, "_forces_n", forces)
-        object.__setattr__(frame, "_contacts", {})
-        return frame
-
-    @classmethod
     def stack_unchecked(cls, counts: np.ndarray, timestamp_s: float) -> tuple[TactileFrame, ...]:
         """One frame per pad from counts (P, ROWS, COLUMNS) already known to be valid (a simulator's own).
 
-        The same frames as :meth:`from_counts_unchecked` pad by pad, with one
+        The same frames as the constructor would build pad by pad (without its checks), with one
         copy and one conversion to forces for all pads: the frames are
         read-only views into them.
         """

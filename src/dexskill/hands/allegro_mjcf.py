@@ -67,7 +67,7 @@ class ServoGains:
     max_torque_nm: float = 0.7
 
 
-def _fmt(values: np.ndarray | list[float] | tuple[float, ...]) -> str:
+def mjcf_numbers(values: np.ndarray | list[float] | tuple[float, ...]) -> str:
     return " ".join(f"{float(v):.12g}" for v in values)
 
 
@@ -111,17 +111,17 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
     length = float(np.linalg.norm(seg))
     full = np.array([2 * LINK_RADIUS_M, 2 * LINK_RADIUS_M, max(length, 2 * LINK_RADIUS_M)])
     lines = [
-        f'{indent}<body name="{name}" pos="{_fmt(pos)}" quat="{_fmt(quat)}">',
-        f'{indent}  <joint name="{finger.label}_j{link}" axis="{_fmt(JOINT_AXES[i, link])}" '
+        f'{indent}<body name="{name}" pos="{mjcf_numbers(pos)}" quat="{mjcf_numbers(quat)}">',
+        f'{indent}  <joint name="{finger.label}_j{link}" axis="{mjcf_numbers(JOINT_AXES[i, link])}" '
         f'range="{LOWER_LIMITS[joint]:.9g} {UPPER_LIMITS[joint]:.9g}"/>',
-        f'{indent}  <inertial pos="{_fmt(LINK_COMS[i, link])}" mass="{LINK_MASSES[i, link]:.9g}" '
-        f'diaginertia="{_fmt(_box_inertia(LINK_MASSES[i, link], full))}"/>',
+        f'{indent}  <inertial pos="{mjcf_numbers(LINK_COMS[i, link])}" mass="{LINK_MASSES[i, link]:.9g}" '
+        f'diaginertia="{mjcf_numbers(_box_inertia(LINK_MASSES[i, link], full))}"/>',
     ]
     # The distal link's capsule stops where the fingertip sphere takes over.
     end = seg if link < 3 else seg - np.array([0.0, 0.0, PAD_RADIUS_M])
     lines.append(
         f'{indent}  <geom name="{name}_col" type="capsule" size="{LINK_RADIUS_M}" '
-        f'fromto="0 0 0 {_fmt(end)}" class="allegro_link"/>'
+        f'fromto="0 0 0 {mjcf_numbers(end)}" class="allegro_link"/>'
     )
     if link == 3:
         lines.extend(_fingertip_xml(finger, indent + "  "))
@@ -138,10 +138,11 @@ def _fingertip_xml(finger: Finger, indent: str) -> list[str]:
     pad_quat = _matrix_to_quat(R_DISTAL_PAD)
     return [
         f'{indent}<geom name="{label}_pad" type="sphere" size="{PAD_RADIUS_M:.12g}" '
-        f'pos="{_fmt(TIP_CENTRE_DISTAL[i])}" class="allegro_pad"/>',
-        f'{indent}<site name="{label}_pad" pos="{_fmt(PAD_CENTRE_DISTAL[i])}" quat="{_fmt(pad_quat)}" '
-        f'size="0.002" rgba="0 0.8 0.2 1"/>',
-        f'{indent}<site name="{label}_tip" pos="{_fmt(TIP_CENTRE_DISTAL[i])}" size="0.002" rgba="1 1 0 1"/>',
+        f'pos="{mjcf_numbers(TIP_CENTRE_DISTAL[i])}" class="allegro_pad"/>',
+        f'{indent}<site name="{label}_pad" pos="{mjcf_numbers(PAD_CENTRE_DISTAL[i])}" '
+        f'quat="{mjcf_numbers(pad_quat)}" size="0.002" rgba="0 0.8 0.2 1"/>',
+        f'{indent}<site name="{label}_tip" pos="{mjcf_numbers(TIP_CENTRE_DISTAL[i])}" '
+        f'size="0.002" rgba="1 1 0 1"/>',
     ]
 
 

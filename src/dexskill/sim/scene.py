@@ -27,6 +27,7 @@ from dexskill.hands.allegro_mjcf import (
     hand_actuators_xml,
     hand_body_xml,
     hand_defaults_xml,
+    mjcf_numbers,
 )
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
@@ -56,10 +57,6 @@ class SceneOptions:
             raise ConfigError(f"gravity must be three finite numbers [m/s^2], got {self.gravity}")
 
 
-def _fmt(values: np.ndarray | tuple[float, ...] | list[float]) -> str:
-    return " ".join(f"{float(v):.12g}" for v in values)
-
-
 def scene_mjcf(
     spec: ObjectSpec | None,
     geometry: ObjectGeometry | None,
@@ -85,7 +82,7 @@ def scene_mjcf(
             rgba="0.25 0.55 0.85 1",
         )
         object_xml = f"""
-    <body name="object" pos="{_fmt(object_pos)}" quat="{_fmt(object_quat)}">
+    <body name="object" pos="{mjcf_numbers(object_pos)}" quat="{mjcf_numbers(object_quat)}">
       <freejoint name="object_free"/>
       {geometry.mjcf_inertial(spec.mass_kg, spec.com_offset)}
       {geoms}
@@ -98,7 +95,7 @@ def scene_mjcf(
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{options.timestep_s:.9g}" integrator="implicitfast" cone="elliptic"
           impratio="{options.impratio:.9g}" noslip_iterations="{options.noslip_iterations}"
-          gravity="{_fmt(options.gravity)}">
+          gravity="{mjcf_numbers(options.gravity)}">
     <flag multiccd="enable"/>
   </option>
   <visual>

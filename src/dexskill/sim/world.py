@@ -38,7 +38,6 @@ from dexskill.hands.allegro import (
     LOWER_LIMITS,
     N_JOINTS,
     UPPER_LIMITS,
-    forward_kinematics,
     pad_coordinates,
     pad_surface,
 )
@@ -153,6 +152,7 @@ class World:
             )
         pos = GRASP_SITE_PALM if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
+        self._object_start = pos.copy()
         self.xml = scene_mjcf(obj, self.geometry, object_pos=pos, object_quat=quat, options=config.scene)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
@@ -163,6 +163,10 @@ class World:
         # Object geoms are named object_{i} after the convex piece they hold (ObjectGeometry.mjcf_geoms).
         self._piece_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
         self._piece_of_geom[self._ids.object_geoms] = np.arange(len(self._ids.object_geoms))
+        self._object_geom_set = frozenset(self._ids.object_geoms.tolist())
+        self._finger_of_body = {
+            int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
+        }
         self._servo = JointServo(config.servo, np.array(config.scene.gravity, dtype=float))
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
         q0 = HOME_POSE if q_initial is None else np.asarray(q_initial, dtype=float)
@@ -384,7 +388,7 @@ class World:
         if self.spec is None:
             return False
         pos, _ = self.object_pose()
-        return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - GRASP_SITE_PALM) > 0.15)
+        return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - self._object_start) > 0.15)
 
     def hold_object(self, held: bool = True) -> None:
         """Engage (or release) the weld that holds the object where the user put it."""
@@ -400,13 +404,11 @@ class World:
 
     def tactile_contacts_palm(self) -> list[tuple[TactileContact, np.ndarray] | None]:
         """Each pad's tactile contact and its point in the palm frame, from the frames and measured joints."""
-        kin = forward_kinematics(self.joint_positions())
+        T_pads = self._pad_poses()
         out: list[tuple[TactileContact, np.ndarray] | None] = []
-        for finger, frame in zip(FINGERS, self._frames, strict=True):
+        for i, frame in enumerate(self._frames):
             contact = frame.contact()
-            out.append(
-                None if contact is None else (contact, _surface_point_palm(kin.T_palm_pad(finger), contact))
-            )
+            out.append(None if contact is None else (contact, _surface_point_palm(T_pads[i], contact)))
         return out
 
     def finger_contact_forces(self) -> np.ndarray:
@@ -437,7 +439,7 @@ class World:
         m, d = self.model, self.data
         out = []
         f6 = np.zeros(6)
-        object_geoms = set(self._ids.object_geoms.tolist())
+        object_geoms = self._object_geom_set
         for k in range(d.ncon):
             c = d.contact[k]
             g1, g2 = int(c.geom[0]), int(c.geom[1])
@@ -455,11 +457,8 @@ class World:
         forces = np.zeros((4, 3))
         moments = np.zeros((4, 3))
         com = self.data.xipos[self._ids.object_body]
-        finger_of_body = {
-            int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
-        }
         for body, point, f_on_hand in self._hand_contacts():
-            i = finger_of_body.get(body)
+            i = self._finger_of_body.get(body)
             if i is None:
                 continue  # the palm
             f_obj = -f_on_hand
