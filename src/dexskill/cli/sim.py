@@ -116,16 +116,16 @@ def grasp(
                 on_iteration(history[-1])
             pos, _ = world.object_pose()
             slip = max(slip, float(np.linalg.norm(pos - start)))
-            if world.object_dropped():
+            if _lost(world, history[-1]):
                 break
         if recorder is not None:
             world.attach_recorder(None)
-            recorder.end_episode(attrs={"grasp": outcome.status.value, "dropped": world.object_dropped()})
+            recorder.end_episode(attrs={"grasp": outcome.status.value, "dropped": _lost(world, history[-1])})
     forces = np.array([[h[f] for f in FINGERS] for h in history])
     report: dict[str, Any] = {
         "object": spec.name,
         "grasp": outcome.status.value,
-        "dropped": bool(world.object_dropped()),
+        "dropped": _lost(world, history[-1]),
         "slip_mm": slip * 1000.0,
         "fingers": {
             f.label: {
@@ -148,6 +148,12 @@ def grasp(
         err.print(f"object moved {report['slip_mm']:.2f} mm while held")
     if report["dropped"] or outcome.status.value != "grasped":
         raise typer.Exit(1)
+
+
+def _lost(world: World, forces: dict[Finger, float]) -> bool:
+    """The grasp no longer holds the object: it fell, or a grasping finger no longer feels it."""
+    no_contact = any(force < GraspConfig().contact_threshold_n for force in forces.values())
+    return bool(world.object_dropped() or no_contact)
 
 
 class _Filming:
