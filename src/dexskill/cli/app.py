@@ -13,6 +13,7 @@ import typer
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err
 from dexskill.cli.pen import pen
+from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.core.errors import DexskillError
 
@@ -24,6 +25,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.command(name="pen")(pen)
+app.command(name="rotate")(rotate)
 app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 

@@ -1,0 +1,197 @@
+"""``dexskill rotate``: seed 001's in-hand rotation experiment in the virtual world."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.progress import Progress
+from rich.table import Table
+
+from dexskill.cli.output import _clean, err, print_json
+from dexskill.control.directions import PAPER_PROTOCOL, Phase, load_protocol
+from dexskill.core.errors import ConfigError
+from dexskill.sim import CameraView, Recorder, SceneRenderer, VideoWriter, World, load_object, shipped_objects
+from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
+from dexskill.skills.rotation_plot import plot_forces, plot_joints, plot_rotation
+
+VIDEO_FPS = 30.0
+
+
+class _Film:
+    """Renders a frame every 1/30 s of simulated time."""
+
+    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
+        x, y, z = (float(v) for v in world.object_pose()[0])
+        view = CameraView(lookat=(x, y, z), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0)
+        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
+        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
+        self.next_t = 0.0
+
+    def capture(self, world: World, sample: Sample) -> None:
+        if world.time_s + 1e-9 < self.next_t:
+            return
+        self.next_t += 1.0 / VIDEO_FPS
+        caption = (
+            f"{sample.stage}  t = {world.time_s:.2f} s  turn {np.degrees(sample.true_angle_rad):+.1f} deg"
+        )
+        self.writer.append(self.renderer.render(world.data, world.tactile_frames(), caption=caption))
+
+
+def _protocol(text: str) -> tuple[Phase, ...]:
+    if text == "paper":
+        return PAPER_PROTOCOL
+    return load_protocol(Path(text))
+
+
+def run_one(
+    name: str,
+    options: RotationOptions,
+    out: Path | None,
+    *,
+    video: bool,
+    progress: Progress | None = None,
+) -> RotationRun:
+    """One object's experiment, writing recording, plots, video and metrics under ``out``."""
+    spec = load_object(name)
+    task = progress.add_task(f"{spec.name}", total=None) if progress is not None else None
+    with contextlib.ExitStack() as stack:
+        recorder = None
+        film: list[_Film] = []
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            recorder = stack.enter_context(Recorder(out / "recording.h5", mode="w"))
+
+        def prepare(world: World) -> None:
+            if recorder is not None:
+                recorder.begin_episode(f"rotate-{spec.name}-seed{options.seed}", attrs={"object": spec.name})
+                world.attach_recorder(recorder)
+            if out is not None and video:
+                film.append(_Film(world, out / "video.mp4", stack))
+
+        def on_sample(world: World, sample: Sample) -> None:
+            if film:
+                film[0].capture(world, sample)
+            if progress is not None and task is not None:
+                progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
+
+        run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare)
+        if recorder is not None:
+            recorder.end_episode(attrs={"dropped": run.dropped, "grasp": run.grasp_status})
+    if progress is not None and task is not None:
+        progress.remove_task(task)
+    if out is not None:
+        if run.samples:
+            plot_joints(run, out / "joints.png")
+            plot_forces(run, out / "forces.png")
+            plot_rotation(run, out / "rotation.png")
+        (out / "metrics.json").write_text(json.dumps(_clean(run.metrics()), indent=2, allow_nan=False) + "\n")
+    return run
+
+
+def _summary_json(run: RotationRun) -> dict[str, Any]:
+    m = run.metrics()
+    keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n", "max_estimate_error_deg")
+    doc = {k: m[k] for k in keys}
+    doc["phases"] = [
+        {k: p[k] for k in ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")}
+        for p in m["phases"]
+    ]
+    if not run.grasped or run.message:
+        doc["message"] = run.message
+    return doc
+
+
+def _markdown(runs: list[RotationRun]) -> str:
+    lines = [
+        "| object | dropped | cw [deg] | ccw [deg] | est. error max [deg] "
+        "| force RMS I/M/T [N] | force max I/M/T [N] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for run in runs:
+        m = run.metrics()
+        turns = {p["direction"]: p["rotation_deg"] for p in m["phases"]}
+        rms = "/".join(f"{v:.2f}" for v in m["force_error_rms_n"].values())
+        mx = "/".join(f"{v:.2f}" for v in m["force_error_max_n"].values())
+        lines.append(
+            f"| {run.object_name} | {run.dropped} | {turns.get('cw', float('nan')):.1f} | "
+            f"{turns.get('ccw', float('nan')):.1f} | {m['max_estimate_error_deg']:.2f} | {rms} | {mx} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def rotate(
+    object_name: Annotated[
+        str | None, typer.Option("--object", help="A shipped object's name or an object TOML file.")
+    ] = None,
+    all_objects: Annotated[
+        bool, typer.Option("--all", help="Run every shipped object; write a summary.")
+    ] = False,
+    protocol: Annotated[str, typer.Option(help="'paper' or a protocol TOML file.")] = "paper",
+    seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
+    video: Annotated[bool, typer.Option(help="Film the run (needs --out).")] = True,
+    friction_scale: Annotated[float, typer.Option(help="Multiply the object's friction.")] = 1.0,
+    mass_scale: Annotated[float, typer.Option(help="Multiply the object's mass.")] = 1.0,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
+) -> None:
+    """Grasp an unknown object, turn it clockwise and counter-clockwise to the workspace limits, let go.
+
+    The controller (seed 001 Algorithm 1) reads only tactile frames and joint
+    angles; the metrics compare its work with the simulator's truth.
+    Exit code 1 when the object was dropped or could not be grasped.
+    """
+    if (object_name is None) == (not all_objects):
+        raise ConfigError("give either --object NAME|FILE.toml or --all")
+    for flag, value in (("--friction-scale", friction_scale), ("--mass-scale", mass_scale)):
+        if not (np.isfinite(value) and 0.1 <= value <= 10.0):
+            raise ConfigError(f"{flag} must lie in 0.1…10, got {value}")
+    options = RotationOptions(
+        protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
+    )
+    names = shipped_objects() if all_objects else [str(object_name)]
+    runs = []
+    with Progress(console=err, transient=True) as progress:
+        for name in names:
+            target = None if out is None else (out / Path(name).stem if all_objects else out)
+            runs.append(run_one(name, options, target, video=video, progress=progress))
+    if all_objects:
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "summary.md").write_text(_markdown(runs))
+            summary = {"runs": [_summary_json(r) for r in runs]}
+            (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
+        if json_out:
+            print_json({"runs": [_summary_json(r) for r in runs]})
+    elif json_out:
+        print_json(_summary_json(runs[0]))
+    if not json_out:
+        for run in runs:
+            _print(run)
+    if any(r.dropped or not r.grasped for r in runs):
+        raise typer.Exit(1)
+
+
+def _print(run: RotationRun) -> None:
+    m = run.metrics()
+    if run.message:
+        err.print(f"{run.object_name}: {run.message}", markup=False)
+    table = Table(title=f"{run.object_name}: dropped {run.dropped}")
+    for col in ("phase", "iterations", "turn [deg]", "estimate [deg]", "ended by"):
+        table.add_column(col)
+    for p in m["phases"]:
+        table.add_row(
+            p["direction"],
+            str(p["iterations"]),
+            f"{p['rotation_deg']:+.1f}",
+            f"{p['estimated_rotation_deg']:+.1f}",
+            p["ended_by"],
+        )
+    err.print(table)
+    if run.rotating():
+        rms = ", ".join(f"{k} {v:.2f}" for k, v in m["force_error_rms_n"].items())
+        err.print(f"force error RMS [N]: {rms}; estimate error max {m['max_estimate_error_deg']:.2f} deg")

@@ -1,0 +1,132 @@
+"""Where the direction commands R_k come from: a script, the keyboard, or any callable.
+
+A rotation *phase* turns one way for a number of iterations or until the
+workspace limit (the next targets leave some finger's workspace). A protocol is
+a list of phases; seed 001 §IV's is clockwise until the limit, then
+counter-clockwise until the limit (:data:`PAPER_PROTOCOL`). Protocol TOML::
+
+    [[phase]]
+    direction = "cw"         # cw | ccw | stop
+    until = "limit"          # limit | iterations
+    iterations = 200         # the count, or a cap when until = "limit"
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+import termios
+import tty
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from dexskill.control.virtual_contact import Direction
+from dexskill.core.config import load_toml
+from dexskill.core.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Phase:
+    direction: Direction
+    until_limit: bool = True
+    iterations: int = 200
+
+    def __post_init__(self) -> None:
+        if self.iterations < 1:
+            raise ConfigError(f"a phase needs at least one iteration, got {self.iterations}")
+        if self.direction is Direction.STOP and self.until_limit:
+            raise ConfigError("a stop phase cannot run until the workspace limit; give iterations")
+
+
+PAPER_PROTOCOL = (Phase(Direction.CW), Phase(Direction.CCW, iterations=400))
+"""Seed 001 §IV: clockwise until the limit, then counter-clockwise until the limit."""
+
+
+def protocol_from_dict(data: dict[str, Any], *, source: str = "protocol") -> tuple[Phase, ...]:
+    phases = data.get("phase")
+    if not isinstance(phases, list) or not phases:
+        raise ConfigError(f"{source}: needs at least one [[phase]] table")
+    out = []
+    for i, entry in enumerate(phases):
+        where = f"{source}: phase {i + 1}"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{where}: must be a table")
+        unknown = set(entry) - {"direction", "until", "iterations"}
+        if unknown:
+            raise ConfigError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+        if "direction" not in entry or not isinstance(entry["direction"], str):
+            raise ConfigError(f"{where}: direction must be one of cw, ccw, stop")
+        direction = Direction.parse(entry["direction"])
+        until = entry.get("until", "limit" if direction is not Direction.STOP else "iterations")
+        if until not in ("limit", "iterations"):
+            raise ConfigError(f"{where}: until must be 'limit' or 'iterations', got {until!r}")
+        iterations = entry.get("iterations", 200)
+        if not isinstance(iterations, int) or isinstance(iterations, bool):
+            raise ConfigError(f"{where}: iterations must be an integer, got {iterations!r}")
+        try:
+            out.append(Phase(direction, until == "limit", iterations))
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    return tuple(out)
+
+
+def load_protocol(path: Path) -> tuple[Phase, ...]:
+    return protocol_from_dict(load_toml(path), source=str(path))
+
+
+_KEYS = {
+    b"\x1b[D": Direction.CCW,  # left arrow
+    b"\x1b[C": Direction.CW,  # right arrow
+    b"c": Direction.CW,
+    b"w": Direction.CCW,
+    b"s": Direction.STOP,
+    b" ": Direction.STOP,
+}
+QUIT_KEYS = (b"q", b"\x03", b"\x04")
+
+
+class KeyboardDirections:
+    """Direction commands from a terminal: ← / w counter-clockwise, → / c clockwise, s / space stop, q quit.
+
+    The last key pressed stays in force until another one is. Use as a
+    context manager: it puts the terminal in cbreak mode and restores it.
+    """
+
+    def __init__(self, fd: int | None = None) -> None:
+        self.fd = sys.stdin.fileno() if fd is None else fd
+        if not os.isatty(self.fd):
+            raise ConfigError("keyboard directions need a terminal (stdin is not a tty)")
+        self.current = Direction.STOP
+        self.quit = False
+        self._saved: list[Any] | None = None
+
+    def __enter__(self) -> KeyboardDirections:
+        self._saved = termios.tcgetattr(self.fd)
+        tty.setcbreak(self.fd)
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self._saved is not None:
+            termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+
+    def poll(self) -> Direction | None:
+        """The direction in force after reading pending keys; None once the user quits."""
+        while select.select([self.fd], [], [], 0)[0]:
+            data = os.read(self.fd, 8)
+            if not data or any(data.startswith(k) for k in QUIT_KEYS):
+                self.quit = True
+                break
+            for key, direction in _KEYS.items():
+                if data.startswith(key):
+                    self.current = direction
+        return None if self.quit else self.current
+
+    def __iter__(self) -> Iterator[Direction]:
+        while (direction := self.poll()) is not None:
+            yield direction

@@ -1,0 +1,62 @@
+"""How strong the grasp is right now, from the sensed contacts (issue 4, beyond seed 001).
+
+The contacts the fingertips feel — tactile barycentres on the fingertip and
+the fingertip's normal there, through the measured joints — become
+:class:`dexskill.grasp.Contact` s about their centroid, with an assumed
+friction coefficient (the object is unknown: take a cautious μ). Two figures
+follow:
+
+- **ε**, the Ferrari–Canny L1 quality of the contact set
+  (:func:`dexskill.grasp.ferrari_canny_l1`): 0 when the contacts no longer
+  form a force-closure grasp.
+- **friction margin** [N]: Kerr & Roth's max–min margin of contact
+  intensities that balance each other (no load is known) with every normal
+  force within ±``band`` of what the pad measures: how far the measured grip
+  stays inside the friction cones. Negative or missing means the measured
+  forces cannot be balanced inside the cones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexskill.control.touch import SensedContact
+from dexskill.grasp import Contact, Objective, ferrari_canny_l1, optimize_forces
+
+
+@dataclass(frozen=True)
+class GraspHealth:
+    """ε [N per N] and friction margin [N] (NaN when fewer than 2 contacts or infeasible)."""
+
+    n_contacts: int
+    epsilon: float
+    friction_margin_n: float
+
+
+@dataclass(frozen=True)
+class GraspMonitor:
+    mu: float = 0.5
+    band: float = 0.2
+
+    def assess(self, contacts: Sequence[SensedContact]) -> GraspHealth:
+        present = [c for c in contacts if c.force_n > 0]
+        if len(present) < 2:
+            return GraspHealth(len(present), 0.0, float("nan"))
+        centre = np.mean([c.p_palm for c in present], axis=0)
+        model = [
+            Contact(
+                position=c.p_palm - centre,
+                normal=c.normal_palm,
+                mu=self.mu,
+                min_normal=(1 - self.band) * c.force_n,
+                max_normal=(1 + self.band) * c.force_n,
+            )
+            for c in present
+        ]
+        quality = ferrari_canny_l1(model)
+        solution = optimize_forces(model, np.zeros(6), objective=Objective.MAX_MARGIN)
+        margin = solution.objective_value if solution else float("nan")
+        return GraspHealth(len(present), quality.epsilon, float(margin))

@@ -1,0 +1,85 @@
+"""How far the object has turned, from touch and joints alone (beyond seed 001, which could not say).
+
+While a contact sticks, the object's material point at the contact moves with
+the fingertip's material point there, whatever the object's shape. Between two
+iterations the sensed contacts give those fingertip points (tactile
+barycentre, placed on the fingertip by the measured joints); the new joint
+angles say where each has gone. A rigid motion of the object — a translation
+δt and a turn δθ about the palm's y axis — must explain those displacements
+in the contacts' tangent planes (the normal components are the pads'
+compression, not object motion):
+
+    t_a · (δt + δθ ŷ × (c_i − c̄)) = t_a · δ_i      for each contact i, tangent a
+
+Two contacts give four equations for the four unknowns, three give six; the
+least-squares δθ is accumulated. Slip breaks the assumption, and the error
+that results is what the experiment reports against the simulator's truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dexskill.control.touch import SensedContact, sense_contacts
+from dexskill.devices.tactile import TactileFrame
+from dexskill.grasp.contact import default_tangent
+from dexskill.hands.allegro import Finger, forward_kinematics
+
+_Y = np.array([0.0, 1.0, 0.0])
+
+
+def rigid_increment(
+    before: Sequence[SensedContact], after_points: Sequence[np.ndarray]
+) -> tuple[np.ndarray, float]:
+    """Least-squares (δt [m] (3,), δθ about +y [rad]) from contacts and where their fingertip points went."""
+    if len(before) < 2:
+        raise ValueError("a rigid increment needs at least two contacts")
+    centre = np.mean([c.p_palm for c in before], axis=0)
+    rows, rhs = [], []
+    for contact, moved in zip(before, after_points, strict=True):
+        delta = np.asarray(moved) - contact.p_palm
+        t1 = default_tangent(contact.normal_palm)
+        t2 = np.cross(contact.normal_palm, t1)
+        lever = np.cross(_Y, contact.p_palm - centre)
+        for t in (t1, t2):
+            rows.append(np.concatenate([t, [t @ lever]]))
+            rhs.append(t @ delta)
+    solution, *_ = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)
+    return solution[:3], float(solution[3])
+
+
+@dataclass
+class RotationEstimator:
+    """Accumulates the object's turn about the palm's y axis [rad] from successive (q, frames)."""
+
+    fingers: tuple[Finger, ...] = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+    angle_rad: float = field(init=False, default=0.0)
+    updates: int = field(init=False, default=0)
+    skipped: int = field(init=False, default=0)
+    _last: list[SensedContact] = field(init=False, default_factory=list)
+
+    def reset(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> None:
+        """Start from zero at this configuration."""
+        self.angle_rad = 0.0
+        self.updates = 0
+        self.skipped = 0
+        self._last = self._sense(q, frames)
+
+    def _sense(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> list[SensedContact]:
+        return [c for c in sense_contacts(q, frames, self.fingers).values() if c is not None]
+
+    def update(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> float:
+        """Move on to the new measurement; returns the accumulated angle [rad]."""
+        if len(self._last) >= 2:
+            kin = forward_kinematics(q)
+            moved = [kin.point(c.finger, c.p_distal) for c in self._last]
+            _dt, dtheta = rigid_increment(self._last, moved)
+            self.angle_rad += dtheta
+            self.updates += 1
+        else:
+            self.skipped += 1
+        self._last = self._sense(q, frames)
+        return self.angle_rad

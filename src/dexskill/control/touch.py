@@ -1,0 +1,59 @@
+"""What the fingertips feel, in the palm frame: tactile barycentres placed by the finger's kinematics.
+
+Model-free in the sense of seed 001: the object is unknown, but the hand's own
+geometry is not. A WTS-FT frame gives the barycentre of the pressed texels in
+matrix coordinates; the rounded fingertip (:func:`dexskill.hands.pad_surface`)
+turns that into a point and an outward normal on the pad, and the forward
+kinematics of the *measured* joints put both in the palm frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexskill.devices.tactile import TactileContact, TactileFrame
+from dexskill.hands.allegro import Finger, HandKinematics, forward_kinematics, pad_surface
+
+
+@dataclass(frozen=True, eq=False)
+class SensedContact:
+    """One fingertip's contact as the hand senses it (palm frame).
+
+    ``normal_palm`` is the fingertip's outward unit normal at the contact —
+    the direction the finger pushes the object. ``p_distal`` is the same
+    point in the distal-link frame: the material point of the fingertip that
+    touches, which the rotation estimate follows as the joints move.
+    """
+
+    finger: Finger
+    p_palm: np.ndarray
+    normal_palm: np.ndarray
+    p_distal: np.ndarray
+    force_n: float
+    saturated: bool
+
+
+def sense_contact(finger: Finger, contact: TactileContact, kin: HandKinematics) -> SensedContact:
+    """Place one tactile contact with the kinematics of the measured joints."""
+    point_pad, normal_pad = pad_surface(contact.point_pad[:2])
+    T = kin.T_palm_pad(finger)
+    p_palm = T[:3, :3] @ point_pad + T[:3, 3]
+    normal = T[:3, :3] @ normal_pad
+    i = finger.value
+    p_distal = kin.R_palm_link[i, 3].T @ (p_palm - kin.p_palm_link[i, 3])
+    return SensedContact(finger, p_palm, normal, p_distal, contact.force_n, contact.saturated)
+
+
+def sense_contacts(
+    q: np.ndarray, frames: Sequence[TactileFrame], fingers: Iterable[Finger]
+) -> dict[Finger, SensedContact | None]:
+    """Each listed finger's sensed contact, or None where its pad feels nothing."""
+    kin = forward_kinematics(q)
+    out: dict[Finger, SensedContact | None] = {}
+    for finger in fingers:
+        contact = frames[finger.value].contact()
+        out[finger] = None if contact is None else sense_contact(finger, contact, kin)
+    return out

@@ -1,0 +1,352 @@
+"""Model-free in-hand rotation through commanded virtual contact points (seed 001 §III-B, Algorithm 1).
+
+The fingers are position-controlled, so a finger presses on the object only
+because its commanded fingertip point — its *virtual contact point* P_i —
+lies inside the object. Each iteration k:
+
+1. read the direction R_k (clockwise, counter-clockwise or stop);
+2. compute the working planes Π_i (fixed by the joint that is not an in-plane
+   flexion, :mod:`dexskill.hands.working_plane`);
+3. project the virtual points onto them — for each leading finger (index,
+   middle) the thumb's point P_T as well;
+4. leading fingers: P*_i = P_i ± ζ along the in-plane perpendicular to the
+   segment P_i → P_T; the sign makes the points turn about the thumb in the
+   commanded sense about the palm's y axis (counter-clockwise seen from +y is
+   positive);
+5. Δd_i from the force error e_i = F_i − F_d (below), and P_i,k+1 = P*_i moved
+   by Δd_i along the line to P_T (positive Δd closes on the thumb);
+6. the thumb, the supporting finger, only by Δd_T along the line to the
+   leading fingers' mean point;
+7. in-plane IK for all three; the hand moves only if every target lies in its
+   finger's workspace. Otherwise nothing is commanded and the iteration
+   reports the workspace limit.
+
+The Δd law (design.md, note on seed 001): as printed,
+Δd = 2λ(e + e²) for e ≤ 0 and −λe for e > 0 with Δd the change of the
+distance; read literally it changes sign at e = −1 N. The text's intent is
+implemented by default: too much force moves the point away from the thumb by
+λe, too little moves it towards the thumb by 2λ(|e| + e²), faster, because
+losing the object is worse than squeezing it. ``DeltaLaw.PRINTED`` keeps the
+printed expression (with the printed sign: positive Δd towards the thumb) so
+the two can be compared. Either way a step is bounded by ``max_step_m``.
+
+Safety (issue 4): a force above ``force_ceiling_n`` backs that finger off by
+``backoff_m`` and suspends the rotation step for the iteration; a finger whose
+force stays below ``contact_floor_n`` for ``lost_iterations`` iterations in a
+row stops the controller (it holds its last targets) and reports the contact
+lost. Joint targets are checked against the limits before they are sent.
+
+Only joint positions and tactile frames are read, through
+:class:`dexskill.devices.HandInterface`; the object's pose and shape are never
+known.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from dexskill.core.errors import ConfigError
+from dexskill.devices.hand_interface import HandInterface
+from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
+from dexskill.hands.working_plane import (
+    IKStatus,
+    default_tool_point,
+    from_plane,
+    plane_pose,
+    solve_in_plane,
+    to_plane,
+)
+
+LEADING = (Finger.INDEX, Finger.MIDDLE)
+SUPPORT = Finger.THUMB
+GRASP_FINGERS = (*LEADING, SUPPORT)
+_Y_PALM = np.array([0.0, 1.0, 0.0])
+
+
+class Direction(Enum):
+    """A rotation command about the palm's y axis; the value is the sign of the rotation."""
+
+    CW = -1
+    CCW = 1
+    STOP = 0
+
+    @classmethod
+    def parse(cls, text: str) -> Direction:
+        key = text.strip().lower()
+        aliases = {"cw": cls.CW, "clockwise": cls.CW, "ccw": cls.CCW, "counterclockwise": cls.CCW}
+        aliases |= {"counter-clockwise": cls.CCW, "stop": cls.STOP, "s": cls.STOP}
+        if key not in aliases:
+            raise ConfigError(f"direction: unknown {text!r}; use cw, ccw or stop")
+        return aliases[key]
+
+
+class DeltaLaw(Enum):
+    INTENDED = "intended"
+    PRINTED = "printed"
+
+
+class StepStatus(Enum):
+    """What an iteration did."""
+
+    MOVED = "moved"
+    HELD = "held"  # a stop command: only the force adjustment ran
+    WORKSPACE_LIMIT = "workspace-limit"
+    FORCE_CEILING = "force-ceiling"
+    CONTACT_LOST = "contact-lost"
+
+
+@dataclass(frozen=True)
+class VirtualContactConfig:
+    """Parameters of Algorithm 1 (SI units); defaults from seed 001 §IV."""
+
+    force_target_n: float = 5.0
+    lambda_m_per_n: float = 0.001
+    zeta_m: float = 0.001
+    law: DeltaLaw = DeltaLaw.INTENDED
+    max_step_m: float = 0.002
+    deadband_n: float = 0.1
+    force_ceiling_n: float = 12.0
+    backoff_m: float = 0.001
+    contact_floor_n: float = 0.3
+    lost_iterations: int = 5
+    steps_per_iteration: int = 20
+    support_force_n: float | None = None
+    """The thumb's own target [N]; None uses ``force_target_n``."""
+
+    def __post_init__(self) -> None:
+        positive = {
+            "force_target_n": self.force_target_n,
+            "lambda_m_per_n": self.lambda_m_per_n,
+            "zeta_m": self.zeta_m,
+            "max_step_m": self.max_step_m,
+            "backoff_m": self.backoff_m,
+        }
+        for name, value in positive.items():
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a finite number > 0, got {value}")
+        if not (np.isfinite(self.force_ceiling_n) and self.force_ceiling_n > self.force_target_n):
+            raise ConfigError(
+                f"force_ceiling_n ({self.force_ceiling_n}) must exceed force_target_n ({self.force_target_n})"
+            )
+        if not (0 <= self.contact_floor_n < self.force_target_n):
+            raise ConfigError(f"contact_floor_n must lie in [0, force_target_n), got {self.contact_floor_n}")
+        if self.lost_iterations < 1 or self.steps_per_iteration < 1:
+            raise ConfigError("lost_iterations and steps_per_iteration must be at least 1")
+        if self.deadband_n < 0:
+            raise ConfigError(f"deadband_n must be >= 0, got {self.deadband_n}")
+        if self.support_force_n is not None and not (
+            np.isfinite(self.support_force_n) and 0 < self.support_force_n < self.force_ceiling_n
+        ):
+            raise ConfigError(f"support_force_n must lie in (0, force_ceiling_n), got {self.support_force_n}")
+
+    def target(self, finger: Finger) -> float:
+        if finger is SUPPORT and self.support_force_n is not None:
+            return self.support_force_n
+        return self.force_target_n
+
+
+def delta_d(error_n: float, config: VirtualContactConfig) -> float:
+    """The adjustment Δd [m] of the distance to the thumb for a force error e = F − F_d [N].
+
+    Positive Δd moves the virtual point towards the thumb (more force).
+    """
+    lam = config.lambda_m_per_n
+    e = float(error_n)
+    if abs(e) <= config.deadband_n:
+        return 0.0
+    if config.law is DeltaLaw.PRINTED:
+        raw = 2.0 * lam * (e + e * e) if e <= 0 else -lam * e
+    else:
+        raw = 2.0 * lam * (abs(e) + e * e) if e <= 0 else -lam * e
+    return float(np.clip(raw, -config.max_step_m, config.max_step_m))
+
+
+@dataclass(frozen=True, eq=False)
+class IterationReport:
+    """One iteration of Algorithm 1: what was read, decided and commanded."""
+
+    iteration: int
+    time_s: float
+    direction: Direction
+    status: StepStatus
+    forces_n: dict[Finger, float]
+    q_command: np.ndarray
+    virtual_points_palm: dict[Finger, np.ndarray]
+    blocked: tuple[Finger, ...] = ()
+    reason: str = ""
+
+    @property
+    def moved(self) -> bool:
+        return self.status in (StepStatus.MOVED, StepStatus.HELD, StepStatus.FORCE_CEILING)
+
+
+@dataclass
+class VirtualContactController:
+    """Algorithm 1 on a :class:`HandInterface`.
+
+    ``q_command`` (16,) are the joint targets the initial grasp left in
+    place: their fingertip points are the first virtual contact points (the
+    measured joints lie short of them, on the object's surface).
+    """
+
+    hand: HandInterface
+    q_command: np.ndarray
+    config: VirtualContactConfig = field(default_factory=VirtualContactConfig)
+    iteration: int = field(init=False, default=0)
+    stopped: bool = field(init=False, default=False)
+    _points: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
+    _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        q = np.asarray(self.q_command, dtype=float)
+        if q.shape != (16,) or not np.all(np.isfinite(q)):
+            raise ConfigError(f"q_command must be 16 finite joint targets [rad], got shape {q.shape}")
+        if np.any(q < LOWER_LIMITS - 1e-9) or np.any(q > UPPER_LIMITS + 1e-9):
+            raise ConfigError("q_command lies beyond a joint limit")
+        self.q_command = q.copy()
+        kin = forward_kinematics(q)
+        self._points = {f: kin.point(f, default_tool_point(f)) for f in GRASP_FINGERS}
+        self._low_count = dict.fromkeys(GRASP_FINGERS, 0)
+
+    # ------------------------------------------------------------------ sensing
+
+    def forces(self) -> dict[Finger, float]:
+        """The tactile contact force of each grasping finger [N] (0 without contact)."""
+        frames = self.hand.tactile_frames()
+        out = {}
+        for finger in GRASP_FINGERS:
+            contact = frames[finger.value].contact()
+            out[finger] = 0.0 if contact is None else contact.force_n
+        return out
+
+    @property
+    def virtual_points(self) -> dict[Finger, np.ndarray]:
+        """The current virtual contact points P_i in the palm frame [m]."""
+        return {f: p.copy() for f, p in self._points.items()}
+
+    # ------------------------------------------------------------------ one iteration
+
+    def _plane(self, finger: Finger) -> np.ndarray:
+        return plane_pose(finger, self.q_command[finger.joints])
+
+    def _leading_target(
+        self, finger: Finger, direction: Direction, force: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """P_i,k+1 for a leading finger as (u, v) in its plane, and that plane's pose."""
+        cfg = self.config
+        T = self._plane(finger)
+        p, _ = to_plane(T, self._points[finger])
+        p_thumb, _ = to_plane(T, self._points[SUPPORT])
+        seg = p_thumb - p
+        length = float(np.linalg.norm(seg))
+        if length < 1e-6:
+            raise ConfigError(f"{finger.label}'s virtual point coincides with the thumb's")
+        to_thumb = seg / length
+        # The in-plane perpendicular whose 3-D image turns the finger about the thumb positively
+        # about the palm's y axis: the rotation ω × r for ω = +y, projected onto the plane.
+        r3 = self._points[finger] - self._points[SUPPORT]
+        turn3 = np.cross(_Y_PALM, r3)
+        turn_uv, _ = to_plane(T, T[:3, 3] + turn3)
+        perp = np.array([-to_thumb[1], to_thumb[0]])
+        if perp @ turn_uv < 0:
+            perp = -perp
+        p_star = p + direction.value * cfg.zeta_m * perp
+        seg_star = p_thumb - p_star
+        to_thumb_star = seg_star / np.linalg.norm(seg_star)
+        step = delta_d(force - cfg.target(finger), cfg)
+        return p_star + step * to_thumb_star, T
+
+    def _support_target(self, force: float) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.config
+        T = self._plane(SUPPORT)
+        p, _ = to_plane(T, self._points[SUPPORT])
+        lead = np.mean([self._points[f] for f in LEADING], axis=0)
+        p_lead, _ = to_plane(T, lead)
+        seg = p_lead - p
+        to_lead = seg / np.linalg.norm(seg)
+        step = delta_d(force - cfg.target(SUPPORT), cfg)
+        return p + step * to_lead, T
+
+    def iterate(self, direction: Direction) -> IterationReport:
+        """Run one iteration of Algorithm 1 and advance the hand by ``steps_per_iteration`` periods."""
+        cfg = self.config
+        forces = self.forces()
+        if self.stopped:
+            return self._report(direction, StepStatus.CONTACT_LOST, forces, reason="controller stopped")
+        for finger, force in forces.items():
+            self._low_count[finger] = self._low_count[finger] + 1 if force < cfg.contact_floor_n else 0
+        lost = tuple(f for f, n in self._low_count.items() if n >= cfg.lost_iterations)
+        if lost:
+            self.stopped = True
+            names = ", ".join(f.label for f in lost)
+            return self._report(direction, StepStatus.CONTACT_LOST, forces, lost, f"no contact on {names}")
+
+        over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
+        targets: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
+        if over:
+            # Back every overloaded finger off, leave the others where they are, do not turn.
+            for finger in over:
+                T = self._plane(finger)
+                p, _ = to_plane(T, self._points[finger])
+                other = (
+                    self._points[SUPPORT]
+                    if finger is not SUPPORT
+                    else np.mean([self._points[f] for f in LEADING], axis=0)
+                )
+                q_other, _ = to_plane(T, other)
+                away = p - q_other
+                targets[finger] = (p + cfg.backoff_m * away / np.linalg.norm(away), T)
+            status = StepStatus.FORCE_CEILING
+        else:
+            for finger in LEADING:
+                targets[finger] = self._leading_target(finger, direction, forces[finger])
+            targets[SUPPORT] = self._support_target(forces[SUPPORT])
+            status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
+
+        q_next = self.q_command.copy()
+        blocked = []
+        for finger, (uv, _T) in targets.items():
+            result = solve_in_plane(finger, uv, self.q_command[finger.joints])
+            if result.status is not IKStatus.REACHABLE or result.q is None:
+                blocked.append(finger)
+                continue
+            q_next[finger.joints] = result.q
+        if blocked:
+            reason = ", ".join(f.label for f in blocked) + " would leave the workspace"
+            self.hand.step(cfg.steps_per_iteration)
+            return self._report(direction, StepStatus.WORKSPACE_LIMIT, forces, tuple(blocked), reason)
+        if np.any(q_next < LOWER_LIMITS - 1e-9) or np.any(q_next > UPPER_LIMITS + 1e-9):
+            raise AssertionError(
+                "IK returned a joint beyond its limit"
+            )  # it never does: limits are its constraint
+        q_next = np.clip(q_next, LOWER_LIMITS, UPPER_LIMITS)  # rounding at a limit, ≤ 1e-12 rad
+        for finger, (uv, T) in targets.items():
+            self._points[finger] = from_plane(T, uv)
+        self.q_command = q_next
+        self.hand.command_joints(q_next)
+        self.hand.step(cfg.steps_per_iteration)
+        self.iteration += 1
+        return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
+
+    def _report(
+        self,
+        direction: Direction,
+        status: StepStatus,
+        forces: dict[Finger, float],
+        fingers: tuple[Finger, ...] = (),
+        reason: str = "",
+    ) -> IterationReport:
+        return IterationReport(
+            iteration=self.iteration,
+            time_s=self.hand.time_s,
+            direction=direction,
+            status=status,
+            forces_n=forces,
+            q_command=self.q_command.copy(),
+            virtual_points_palm=self.virtual_points,
+            blocked=fingers,
+            reason=reason,
+        )

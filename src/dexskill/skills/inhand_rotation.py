@@ -1,0 +1,358 @@
+"""The in-hand rotation experiment of seed 001 §IV, in the virtual world, with the metrics it lacked.
+
+One run: the object is put in the open tripod (held by the user: a weld), the
+fingers close until each feels F_d (:class:`dexskill.control.ForceGrasp`), the
+object is let go, then the protocol's phases turn it — by default clockwise
+until the workspace limit, counter-clockwise until the limit — and the hand
+finally opens. The five regions of the paper's figs. 7–8 are the stages
+``initial``, ``grasp``, ``cw``, ``ccw``, ``release``.
+
+The controller sees only joints and tactile frames. The metrics also read the
+simulator's truth: the object's turn about the palm's y axis (its swing–twist
+angle), drops, and how far each contact slid over the object's surface.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
+from dexskill.control.directions import PAPER_PROTOCOL, Phase
+from dexskill.control.grasp_monitor import GraspMonitor
+from dexskill.control.rotation_estimate import RotationEstimator
+from dexskill.control.touch import sense_contacts
+from dexskill.control.virtual_contact import (
+    GRASP_FINGERS,
+    Direction,
+    StepStatus,
+    VirtualContactConfig,
+    VirtualContactController,
+)
+from dexskill.hands.allegro import forward_kinematics
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.world import World
+from dexskill.skills.grasp_setups import GraspSetup, grasp_setup
+
+SETTLE_S = 0.3
+RELEASE_S = 0.3
+LOST_REPORT_S = 0.5
+
+
+@dataclass(frozen=True)
+class RotationOptions:
+    """Everything about a run that is not the object."""
+
+    protocol: tuple[Phase, ...] = PAPER_PROTOCOL
+    controller: VirtualContactConfig = field(default_factory=VirtualContactConfig)
+    grasp: GraspConfig = field(default_factory=GraspConfig)
+    seed: int = 0
+    friction_scale: float = 1.0
+    mass_scale: float = 1.0
+    monitor: GraspMonitor = field(default_factory=GraspMonitor)
+
+
+@dataclass
+class Sample:
+    """One controller-rate sample of the whole run (every stage)."""
+
+    time_s: float
+    stage: str
+    q_command: np.ndarray
+    q_measured: np.ndarray
+    forces_n: np.ndarray  # index, middle, thumb
+    true_angle_rad: float
+    estimated_angle_rad: float
+    epsilon: float = float("nan")
+    friction_margin_n: float = float("nan")
+    status: str = ""
+
+
+@dataclass
+class PhaseResult:
+    direction: Direction
+    iterations: int = 0
+    ended_by: str = ""
+    start_angle_rad: float = 0.0
+    end_angle_rad: float = 0.0
+    start_estimate_rad: float = 0.0
+    end_estimate_rad: float = 0.0
+
+    @property
+    def rotation_deg(self) -> float:
+        return float(np.degrees(self.end_angle_rad - self.start_angle_rad))
+
+    @property
+    def estimated_rotation_deg(self) -> float:
+        return float(np.degrees(self.end_estimate_rad - self.start_estimate_rad))
+
+
+@dataclass
+class RotationRun:
+    """Everything a run produced: samples for the plots, phases and metrics."""
+
+    object_name: str
+    grasp_status: str
+    samples: list[Sample] = field(default_factory=list)
+    phases: list[PhaseResult] = field(default_factory=list)
+    dropped: bool = False
+    lost_at_s: float | None = None
+    lost_detected_at_s: float | None = None
+    slip_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    message: str = ""
+    force_targets_n: np.ndarray = field(default_factory=lambda: np.full(3, 5.0))
+
+    @property
+    def grasped(self) -> bool:
+        return self.grasp_status == GraspStatus.GRASPED.value
+
+    def rotating(self) -> list[Sample]:
+        return [s for s in self.samples if s.stage in ("cw", "ccw") and s.status == StepStatus.MOVED.value]
+
+    def metrics(self) -> dict[str, Any]:
+        """The issue's JSON plus the longer metrics (rotation per iteration, slip, grasp health)."""
+        rot = self.rotating()
+        errors = np.array([s.forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
+        names = [f.label for f in GRASP_FINGERS]
+
+        def per_finger(values: np.ndarray) -> dict[str, float]:
+            return {n: float(v) for n, v in zip(names, values, strict=True)}
+
+        est_error = [
+            abs(s.estimated_angle_rad - s.true_angle_rad) for s in self.samples if s.stage != "initial"
+        ]
+        nan3 = np.full(3, np.nan)
+        return {
+            "object": self.object_name,
+            "grasp": self.grasp_status,
+            "dropped": self.dropped,
+            "message": self.message,
+            "phases": [
+                {
+                    "direction": p.direction.name.lower(),
+                    "iterations": p.iterations,
+                    "rotation_deg": p.rotation_deg,
+                    "estimated_rotation_deg": p.estimated_rotation_deg,
+                    "rotation_per_iteration_deg": p.rotation_deg / p.iterations if p.iterations else 0.0,
+                    "ended_by": p.ended_by,
+                }
+                for p in self.phases
+            ],
+            "force_error_mean_n": per_finger(errors.mean(axis=0) if len(rot) else nan3),
+            "force_error_rms_n": per_finger(np.sqrt((errors**2).mean(axis=0)) if len(rot) else nan3),
+            "force_error_max_n": per_finger(np.abs(errors).max(axis=0) if len(rot) else nan3),
+            "force_targets_n": per_finger(self.force_targets_n),
+            "max_estimate_error_deg": float(np.degrees(max(est_error))) if est_error else float("nan"),
+            "slip_mm": per_finger(self.slip_m * 1000.0),
+            "lost_at_s": self.lost_at_s,
+            "lost_detected_at_s": self.lost_detected_at_s,
+            "min_epsilon": _nanmin([s.epsilon for s in rot]),
+            "min_friction_margin_n": _nanmin([s.friction_margin_n for s in rot]),
+        }
+
+
+def _nanmin(values: Sequence[float]) -> float:
+    arr = np.array(values, dtype=float)
+    return float(np.nanmin(arr)) if arr.size and np.any(np.isfinite(arr)) else float("nan")
+
+
+def twist_about_y(quat_now: np.ndarray, quat_start: np.ndarray) -> float:
+    """The object's turn about the palm's y axis since ``quat_start`` (w, x, y, z) [rad], swing–twist."""
+    r_now = Rotation.from_quat(np.roll(quat_now, -1))
+    r_start = Rotation.from_quat(np.roll(quat_start, -1))
+    _x, y, _z, w = (r_now * r_start.inv()).as_quat()
+    return float(2.0 * np.arctan2(y, w)) if w >= 0 else float(2.0 * np.arctan2(-y, -w))
+
+
+class _Slip:
+    """Accumulates how far each contact's fingertip and object points part, from the simulator's truth."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.total = np.zeros(3)
+        self._last: list[tuple[int, np.ndarray, np.ndarray] | None] = [None] * 3
+
+    def update(self) -> None:
+        w = self.world
+        T_obj = w.T_world_object()
+        kin = forward_kinematics(w.joint_positions())
+        truth = w.pad_contacts()
+        current: list[tuple[int, np.ndarray, np.ndarray] | None] = []
+        for k, finger in enumerate(GRASP_FINGERS):
+            previous = self._last[k]
+            if previous is not None:
+                _, p_distal, p_object = previous
+                p_finger = kin.point(finger, p_distal)
+                p_obj = T_obj[:3, :3] @ p_object + T_obj[:3, 3]
+                self.total[k] += float(np.linalg.norm(p_finger - p_obj))
+            point = truth[finger.value].point_world
+            if point is None:
+                current.append(None)
+                continue
+            i = finger.value
+            p_distal_now = kin.R_palm_link[i, 3].T @ (point - kin.p_palm_link[i, 3])
+            p_object_now = T_obj[:3, :3].T @ (point - T_obj[:3, 3])
+            current.append((k, p_distal_now, p_object_now))
+        self._last = current
+
+
+@dataclass
+class _Runner:
+    spec: ObjectSpec
+    options: RotationOptions
+    setup: GraspSetup
+    on_sample: Callable[[World, Sample], None] | None = None
+    world: World = field(init=False)
+    run: RotationRun = field(init=False)
+    _quat0: np.ndarray = field(init=False)
+    _estimator: RotationEstimator = field(init=False, default_factory=RotationEstimator)
+
+    def __post_init__(self) -> None:
+        opts = self.options
+        spec = dataclasses.replace(
+            self.spec,
+            friction=self.spec.friction * opts.friction_scale,
+            mass_kg=self.spec.mass_kg * opts.mass_scale,
+        )
+        self.world = World(
+            spec,
+            q_initial=self.setup.q_preshape,
+            object_pos=self.setup.object_pos,
+            object_quat=self.setup.object_quat,
+            rng=np.random.default_rng(opts.seed),
+        )
+        self.world.command_joints(self.setup.q_preshape)
+        self.run = RotationRun(self.spec.name, grasp_status="not-started")
+        self._quat0 = self.world.object_pose()[1]
+
+    def sample(self, stage: str, *, status: str = "", health: tuple[float, float] | None = None) -> None:
+        w = self.world
+        forces = np.zeros(3)
+        for k, finger in enumerate(GRASP_FINGERS):
+            contact = w.tactile_frames()[finger.value].contact()
+            forces[k] = 0.0 if contact is None else contact.force_n
+        eps, margin = health if health is not None else (float("nan"), float("nan"))
+        s = Sample(
+            time_s=w.time_s,
+            stage=stage,
+            q_command=w.q_target,
+            q_measured=w.joint_positions(),
+            forces_n=forces,
+            true_angle_rad=twist_about_y(w.object_pose()[1], self._quat0),
+            estimated_angle_rad=self._estimator.angle_rad,
+            epsilon=eps,
+            friction_margin_n=margin,
+            status=status,
+        )
+        self.run.samples.append(s)
+        if self.on_sample is not None:
+            self.on_sample(w, s)
+
+    def execute(self) -> RotationRun:
+        opts, w, run = self.options, self.world, self.run
+        self.sample("initial")
+        w.step(round(0.05 / w.control_period_s))
+        self.sample("initial")
+        routine = ForceGrasp(w, opts.grasp)
+        outcome = routine.close(on_iteration=lambda _f: self.sample("grasp"))
+        run.grasp_status = outcome.status.value
+        if outcome.status is not GraspStatus.GRASPED:
+            forces = ", ".join(f"{f.label} {v:.2f} N" for f, v in outcome.forces_n.items())
+            blocked = ", ".join(f.label for f in outcome.blocked)
+            why = f"; {blocked} reached the edge of the workspace" if blocked else ""
+            run.message = (
+                f"{self.spec.name} cannot be grasped: the closing routine ended {outcome.status.value} "
+                f"after {outcome.time_s:.2f} s ({forces}){why}"
+            )
+            return run
+        w.release_object()
+        routine.hold(SETTLE_S, on_iteration=lambda _f: self.sample("grasp"))
+        if self._lost():
+            run.dropped = True
+            run.lost_at_s = w.time_s
+            run.message = f"{self.spec.name} slipped out of the grasp when it was let go"
+            return run
+        run.force_targets_n = np.array([opts.controller.target(f) for f in GRASP_FINGERS])
+        controller = VirtualContactController(w, routine.commanded, opts.controller)
+        self._estimator.reset(w.joint_positions(), w.tactile_frames())
+        slip = _Slip(w)
+        slip.update()
+        for phase in opts.protocol:
+            self._phase(phase, controller, slip)
+            if run.dropped or controller.stopped:
+                break
+        run.slip_m = slip.total
+        self._release()
+        return run
+
+    def _lost(self) -> bool:
+        return self.world.object_dropped()
+
+    def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
+        w, run = self.world, self.run
+        stage = phase.direction.name.lower()
+        result = PhaseResult(phase.direction)
+        result.start_angle_rad = run.samples[-1].true_angle_rad
+        result.start_estimate_rad = self._estimator.angle_rad
+        run.phases.append(result)
+        for _ in range(phase.iterations):
+            report = controller.iterate(phase.direction)
+            self._estimator.update(w.joint_positions(), w.tactile_frames())
+            slip.update()
+            contacts = [
+                c for c in sense_contacts(w.joint_positions(), w.tactile_frames(), GRASP_FINGERS).values()
+            ]
+            health = self.options.monitor.assess([c for c in contacts if c is not None])
+            self.sample(stage, status=report.status.value, health=(health.epsilon, health.friction_margin_n))
+            if report.status is StepStatus.MOVED:
+                result.iterations += 1
+            if run.lost_at_s is None and self._lost():
+                run.lost_at_s = w.time_s
+            if report.status is StepStatus.CONTACT_LOST:
+                run.dropped = True
+                run.lost_detected_at_s = w.time_s
+                result.ended_by = f"contact lost ({report.reason})"
+                run.message = f"{self.spec.name}: {report.reason} at t = {w.time_s:.2f} s"
+                break
+            if run.lost_at_s is not None and w.time_s - run.lost_at_s > LOST_REPORT_S:
+                run.dropped = True
+                run.lost_detected_at_s = w.time_s
+                result.ended_by = "object lost"
+                break
+            if report.status is StepStatus.WORKSPACE_LIMIT and phase.until_limit:
+                result.ended_by = f"workspace limit ({report.reason})"
+                break
+        else:
+            result.ended_by = "iterations" if not phase.until_limit else "iteration cap"
+        result.end_angle_rad = run.samples[-1].true_angle_rad
+        result.end_estimate_rad = self._estimator.angle_rad
+        if run.lost_at_s is not None:
+            run.dropped = True
+
+    def _release(self) -> None:
+        w = self.world
+        w.command_joints(self.setup.q_preshape)
+        period = w.control_period_s
+        for _ in range(round(RELEASE_S / (10 * period))):
+            w.step(10)
+            self.sample("release")
+
+
+def run_rotation(
+    spec: ObjectSpec,
+    options: RotationOptions | None = None,
+    *,
+    setup: GraspSetup | None = None,
+    on_sample: Callable[[World, Sample], None] | None = None,
+    prepare: Callable[[World], None] | None = None,
+) -> RotationRun:
+    """Run the experiment on one object. ``prepare`` sees the world before anything moves (recorders)."""
+    runner = _Runner(spec, options or RotationOptions(), setup or grasp_setup(spec), on_sample)
+    if prepare is not None:
+        prepare(runner.world)
+    return runner.execute()
