@@ -8,61 +8,13 @@ using only what the protocol offers.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 import pytest
 
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig, GraspStatus
-from dexskill.devices import HandInterface, TactileFrame
-from dexskill.devices.tactile import COLUMNS, ROWS
-from dexskill.hands import Finger, forward_kinematics
-
-STIFFNESS_N_PER_M = 400.0
-
-
-class WallHand:
-    """A HandInterface whose fingertips press into one wall per finger."""
-
-    def __init__(self, q: np.ndarray, gap_m: float = 0.004) -> None:
-        self._q = np.array(q, dtype=float)
-        self._t = 0.0
-        kin = forward_kinematics(self._q)
-        # Each wall sits gap_m beyond the pad crest, facing back along the pad normal.
-        self.walls = {}
-        for f in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB):
-            T = kin.T_palm_pad(f)
-            self.walls[f] = (T[:3, 3] + gap_m * T[:3, 2], T[:3, 2])
-
-    @property
-    def control_period_s(self) -> float:
-        return 0.003
-
-    @property
-    def time_s(self) -> float:
-        return self._t
-
-    def joint_positions(self) -> np.ndarray:
-        return self._q.copy()
-
-    def tactile_frames(self) -> Sequence[TactileFrame]:
-        kin = forward_kinematics(self._q)
-        frames = []
-        for f in Finger:
-            forces = np.zeros((ROWS, COLUMNS))
-            if f in self.walls:
-                point, normal = self.walls[f]
-                depth = float((kin.T_palm_pad(f)[:3, 3] - point) @ normal)
-                if depth > 0:
-                    forces[2:6, 1:3] = STIFFNESS_N_PER_M * depth / 8.0  # 8 texels: up to 9.8 N
-            frames.append(TactileFrame.from_forces(forces, self._t))
-        return frames
-
-    def command_joints(self, q_target: np.ndarray) -> None:
-        self._q = np.array(q_target, dtype=float)
-
-    def step(self, n_steps: int = 1) -> None:
-        self._t += n_steps * self.control_period_s
+from dexskill.devices import HandInterface
+from dexskill.hands import Finger
+from tests.control.stand_in import WallHand
 
 
 def test_the_stand_in_is_a_hand_interface() -> None:

@@ -9,11 +9,12 @@ follow:
 - **ε**, the Ferrari–Canny L1 quality of the contact set
   (:func:`dexskill.grasp.ferrari_canny_l1`): 0 when the contacts no longer
   form a force-closure grasp.
-- **friction margin** [N]: Kerr & Roth's max–min margin of contact
-  intensities that balance each other (no load is known) with every normal
-  force within ±``band`` of what the pad measures: how far the measured grip
-  stays inside the friction cones. Negative or missing means the measured
-  forces cannot be balanced inside the cones.
+- **friction margin** [N]: the smallest μ·c_n − |c_t| over the contacts, for
+  the contact intensities that balance each other (no load is known) with
+  every normal force within ±``band`` of what its pad measures, chosen by
+  Kerr & Roth's max–min margin: how far the measured grip stays inside the
+  friction cones. NaN means the measured forces cannot be balanced inside
+  the cones at all.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from dexskill.control.touch import SensedContact
-from dexskill.grasp import Contact, Objective, ferrari_canny_l1, optimize_forces
+from dexskill.core.errors import ConfigError
+from dexskill.grasp import Contact, Objective, ferrari_canny_l1, friction_margin, optimize_forces
 
 
 @dataclass(frozen=True)
@@ -38,8 +40,16 @@ class GraspHealth:
 
 @dataclass(frozen=True)
 class GraspMonitor:
+    """``mu``: the friction coefficient assumed for the unknown object; ``band``: normal-force tolerance."""
+
     mu: float = 0.5
     band: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.mu) and self.mu > 0):
+            raise ConfigError(f"mu must be a finite number > 0, got {self.mu}")
+        if not (0 < self.band < 1):
+            raise ConfigError(f"band must lie in (0, 1), got {self.band}")
 
     def assess(self, contacts: Sequence[SensedContact]) -> GraspHealth:
         present = [c for c in contacts if c.force_n > 0]
@@ -58,5 +68,9 @@ class GraspMonitor:
         ]
         quality = ferrari_canny_l1(model)
         solution = optimize_forces(model, np.zeros(6), objective=Objective.MAX_MARGIN)
-        margin = solution.objective_value if solution else float("nan")
+        margin = (
+            float(np.min(friction_margin(solution.c, solution.limits)))
+            if solution and solution.c is not None
+            else float("nan")
+        )
         return GraspHealth(len(present), quality.epsilon, float(margin))

@@ -1,0 +1,76 @@
+"""A kinematic stand-in hand that offers nothing but HandInterface.
+
+Joints go where they are commanded. Each grasping fingertip presses into a wall
+of its own (a plane through a point, facing the finger) and its WTS-FT frame
+reads k·depth of the pad crest beyond that plane, spread over 16 texels (up to
+19.7 N before saturation). Sliding along a wall changes nothing, so the
+rotation controller can turn until a finger reaches its workspace limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from dexskill.devices import TactileFrame
+from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.hands import Finger, forward_kinematics
+from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
+
+STIFFNESS_N_PER_M = 400.0
+GRASPING = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+
+
+class WallHand:
+    """A HandInterface whose fingertips press into one wall per finger."""
+
+    def __init__(self, q: np.ndarray, gap_m: float = 0.004) -> None:
+        self._q = np.array(q, dtype=float)
+        self._t = 0.0
+        self.commands = 0
+        kin = forward_kinematics(self._q)
+        # Each wall sits gap_m beyond the pad crest (a negative gap: pressed in already), facing the finger.
+        self.walls: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
+        for f in GRASPING:
+            T = kin.T_palm_pad(f)
+            self.walls[f] = (T[:3, 3] + gap_m * T[:3, 2], T[:3, 2])
+
+    @property
+    def control_period_s(self) -> float:
+        return 0.003
+
+    @property
+    def time_s(self) -> float:
+        return self._t
+
+    def joint_positions(self) -> np.ndarray:
+        return self._q.copy()
+
+    def force(self, finger: Finger) -> float:
+        """The force the wall pushes back with [N] (what the frame encodes, before quantisation)."""
+        if finger not in self.walls:
+            return 0.0
+        point, normal = self.walls[finger]
+        depth = float((forward_kinematics(self._q).T_palm_pad(finger)[:3, 3] - point) @ normal)
+        return STIFFNESS_N_PER_M * max(depth, 0.0)
+
+    def tactile_frames(self) -> Sequence[TactileFrame]:
+        frames = []
+        for f in Finger:
+            forces = np.zeros((ROWS, COLUMNS))
+            forces[2:6, :] = self.force(f) / 16.0
+            frames.append(TactileFrame.from_forces(forces, self._t))
+        return frames
+
+    def command_joints(self, q_target: np.ndarray) -> None:
+        q = np.asarray(q_target, dtype=float)
+        assert q.shape == (16,) and np.all(np.isfinite(q)), "a bad target reached the hand"
+        # The same 1e-9 rad tolerance as World: IK may land a rounding error beyond a limit it sits on.
+        inside = np.all(q >= LOWER_LIMITS - 1e-9) and np.all(q <= UPPER_LIMITS + 1e-9)
+        assert inside, "a target beyond a limit reached the hand"
+        self._q = q.copy()
+        self.commands += 1
+
+    def step(self, n_steps: int = 1) -> None:
+        self._t += n_steps * self.control_period_s

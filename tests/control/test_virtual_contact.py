@@ -1,0 +1,190 @@
+"""Algorithm 1 (seed 001 §III-B) against a stand-in hand that offers only HandInterface."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.control.virtual_contact import (
+    DeltaLaw,
+    Direction,
+    StepStatus,
+    VirtualContactConfig,
+    VirtualContactController,
+    delta_d,
+)
+from dexskill.core.errors import ConfigError
+from dexskill.hands import Finger, forward_kinematics
+from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
+from dexskill.hands.working_plane import plane_pose, to_plane
+from tests.control.stand_in import STIFFNESS_N_PER_M, WallHand
+
+F_D = 5.0
+PRESSED_M = -F_D / STIFFNESS_N_PER_M  # walls this far inside the pads: every finger feels F_d
+
+
+def _pressed_hand() -> WallHand:
+    return WallHand(TRIPOD_PRESHAPE, gap_m=PRESSED_M)
+
+
+def test_the_controller_module_never_loads_the_simulator() -> None:
+    code = (
+        "import sys, dexskill.control.virtual_contact, dexskill.control.rotation_estimate, "
+        "dexskill.control.grasp_monitor, dexskill.control.directions\n"
+        "bad = sorted(m for m in sys.modules if m.startswith(('dexskill.sim', 'mujoco')))\n"
+        "print(','.join(bad))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+# ---------------------------------------------------------------- the Δd law
+
+
+def test_intended_law_moves_away_when_too_hard_and_closes_faster_when_too_soft() -> None:
+    cfg = VirtualContactConfig(max_step_m=1.0)
+    for e in (0.3, 0.8, 2.0):
+        too_hard, too_soft = delta_d(e, cfg), delta_d(-e, cfg)
+        assert too_hard == pytest.approx(-cfg.lambda_m_per_n * e)
+        assert too_soft > 0 and too_soft > abs(too_hard)
+
+
+def test_printed_law_changes_sign_at_minus_one_newton() -> None:
+    cfg = VirtualContactConfig(law=DeltaLaw.PRINTED, max_step_m=1.0)
+    assert delta_d(-0.5, cfg) < 0  # literally: a slightly-too-soft finger opens
+    assert delta_d(-2.0, cfg) > 0
+    assert delta_d(-1.0, cfg) == pytest.approx(0.0)
+
+
+def test_every_step_is_bounded_and_the_deadband_holds_still() -> None:
+    cfg = VirtualContactConfig()
+    assert delta_d(-5.0, cfg) == pytest.approx(cfg.max_step_m)  # 2λ(5 + 25) = 60 mm unbounded
+    assert delta_d(0.05, cfg) == 0.0
+
+
+# ---------------------------------------------------------------- one iteration
+
+
+def _plane_points(controller: VirtualContactController, finger: Finger) -> tuple[np.ndarray, np.ndarray]:
+    T = plane_pose(finger, controller.q_command[finger.joints])
+    p, _ = to_plane(T, controller.virtual_points[finger])
+    thumb, _ = to_plane(T, controller.virtual_points[Finger.THUMB])
+    return p, thumb
+
+
+@pytest.mark.parametrize("direction", [Direction.CCW, Direction.CW])
+def test_leading_fingers_step_zeta_perpendicular_to_the_thumb_in_the_commanded_sense(
+    direction: Direction,
+) -> None:
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    before = controller.virtual_points
+    seg = {f: _plane_points(controller, f) for f in (Finger.INDEX, Finger.MIDDLE)}
+    report = controller.iterate(direction)
+    assert report.status is StepStatus.MOVED
+    after = controller.virtual_points
+    zeta = controller.config.zeta_m
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        p0, thumb = seg[finger]
+        p1, _ = _plane_points(controller, finger)
+        step = p1 - p0
+        assert np.linalg.norm(step) == pytest.approx(zeta, rel=1e-6)
+        assert abs(step @ (thumb - p0)) < 1e-9  # perpendicular to the segment to the thumb
+        # The finger turns about the thumb in the commanded sense about the palm's +y.
+        r = before[finger] - before[Finger.THUMB]
+        turn = np.cross(r, after[finger] - before[finger])[1]
+        assert np.sign(turn) == direction.value
+    # Within the deadband the thumb keeps its point, the supporting finger.
+    np.testing.assert_allclose(after[Finger.THUMB], before[Finger.THUMB], atol=1e-12)
+    # The hand really was commanded to those points.
+    kin = forward_kinematics(hand.joint_positions())
+    from dexskill.hands.working_plane import default_tool_point
+
+    for finger in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB):
+        np.testing.assert_allclose(kin.point(finger, default_tool_point(finger)), after[finger], atol=1e-9)
+
+
+def test_stop_holds_the_points_and_only_regulates_force() -> None:
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    before = controller.virtual_points
+    report = controller.iterate(Direction.STOP)
+    assert report.status is StepStatus.HELD
+    for finger, point in controller.virtual_points.items():
+        np.testing.assert_allclose(point, before[finger], atol=1e-12)
+
+
+def test_force_errors_are_regulated_away_while_turning() -> None:
+    hand = WallHand(TRIPOD_PRESHAPE, gap_m=-2.0 / STIFFNESS_N_PER_M)  # every finger starts at 2 N
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    history = [controller.iterate(Direction.CCW) for _ in range(40)]
+    assert all(r.status is StepStatus.MOVED for r in history)
+    final = {f: hand.force(f) for f in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)}
+    for finger, force in final.items():
+        assert force == pytest.approx(F_D, abs=0.25), finger
+
+
+def test_turning_ends_at_the_workspace_limit_and_never_commands_beyond_a_joint_limit() -> None:
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    statuses = []
+    for _ in range(400):
+        report = controller.iterate(Direction.CW)
+        statuses.append(report.status)
+        q = hand.joint_positions()
+        assert np.all(q >= LOWER_LIMITS - 1e-9) and np.all(q <= UPPER_LIMITS + 1e-9)
+        if report.status is StepStatus.WORKSPACE_LIMIT:
+            break
+    assert statuses[-1] is StepStatus.WORKSPACE_LIMIT, "400 mm of turning never met a limit"
+    assert report.blocked and "workspace" in report.reason
+    commands = hand.commands
+    assert controller.iterate(Direction.CW).status is StepStatus.WORKSPACE_LIMIT
+    assert hand.commands == commands  # a blocked step sends nothing
+
+
+def test_a_force_above_the_ceiling_backs_that_finger_off_without_turning() -> None:
+    hand = _pressed_hand()
+    point, normal = hand.walls[Finger.INDEX]
+    hand.walls[Finger.INDEX] = (point - 0.025 * normal, normal)  # 15 N on the index
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    before = controller.virtual_points
+    report = controller.iterate(Direction.CCW)
+    assert report.status is StepStatus.FORCE_CEILING
+    assert report.blocked == (Finger.INDEX,)
+    after = controller.virtual_points
+    d_before = np.linalg.norm(before[Finger.INDEX] - before[Finger.THUMB])
+    d_after = np.linalg.norm(after[Finger.INDEX] - after[Finger.THUMB])
+    assert d_after - d_before == pytest.approx(controller.config.backoff_m, rel=0.05)
+    np.testing.assert_allclose(after[Finger.MIDDLE], before[Finger.MIDDLE], atol=1e-12)
+    assert hand.force(Finger.INDEX) < 15.0
+
+
+def test_a_lost_contact_stops_the_controller_within_its_iteration_budget() -> None:
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    assert controller.iterate(Direction.CCW).status is StepStatus.MOVED
+    del hand.walls[Finger.MIDDLE]  # the object left the middle finger
+    reports = [controller.iterate(Direction.CCW) for _ in range(controller.config.lost_iterations + 2)]
+    lost_at = next(i for i, r in enumerate(reports) if r.status is StepStatus.CONTACT_LOST)
+    assert lost_at == controller.config.lost_iterations - 1
+    assert reports[lost_at].blocked == (Finger.MIDDLE,)
+    commands = hand.commands
+    assert controller.iterate(Direction.CCW).status is StepStatus.CONTACT_LOST
+    assert hand.commands == commands and controller.stopped
+
+
+def test_bad_configuration_and_commands_are_refused() -> None:
+    with pytest.raises(ConfigError, match="force_ceiling_n"):
+        VirtualContactConfig(force_ceiling_n=4.0)
+    with pytest.raises(ConfigError, match="zeta_m"):
+        VirtualContactConfig(zeta_m=0.0)
+    beyond = TRIPOD_PRESHAPE.copy()
+    beyond[1] = UPPER_LIMITS[1] + 0.1
+    with pytest.raises(ConfigError, match="limit"):
+        VirtualContactController(_pressed_hand(), beyond)
+    with pytest.raises(ConfigError, match="direction"):
+        Direction.parse("sideways")
