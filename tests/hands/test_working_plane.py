@@ -134,3 +134,29 @@ def test_bad_ik_input_is_a_config_error() -> None:
         solve_in_plane(Finger.INDEX, np.array([0.0, 0.1]), np.zeros(3))
     with pytest.raises(ConfigError, match="shape"):
         forward_kinematics(np.zeros(15))
+
+
+def test_a_finger_along_a_joint_stop_gets_the_pitch_the_scan_would_find() -> None:
+    """Two paths to the nearest feasible pitch agree: the secant on the limit and the scan with bisection."""
+    from dexskill.hands.working_plane import _scan_pitch
+
+    rng = np.random.default_rng(7)
+    compared = 0
+    for _ in range(200):
+        q = np.array([0.0, rng.uniform(-0.1, 0.8), UPPER_LIMITS[2], rng.uniform(-0.1, 1.0)])  # on the j2 stop
+        tool = default_tool_point(Finger.INDEX)
+        here = in_plane_point(Finger.INDEX, q, tool)
+        target = here + rng.normal(0, 0.001, 2)
+        result = solve_in_plane(Finger.INDEX, target, q)
+        scanned = _scan_pitch(Finger.INDEX, target, q, tool[[0, 2]], float(q[1:].sum()), True)
+        assert bool(result) == bool(scanned)
+        if not result:
+            continue
+        assert result.q is not None and scanned.q is not None
+        np.testing.assert_allclose(in_plane_point(Finger.INDEX, result.q, tool), target, atol=1e-9)
+        pitch_now = float(q[1:].sum())
+        # Both stop on the limit; the scan's bisection within the 1e-9 rad limit tolerance of it.
+        assert abs(result.q[1:].sum() - pitch_now) <= abs(scanned.q[1:].sum() - pitch_now) + 1e-8
+        assert np.all(result.q >= LOWER_LIMITS[:4]) and np.all(result.q <= UPPER_LIMITS[:4])
+        compared += 1
+    assert compared > 100

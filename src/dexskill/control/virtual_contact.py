@@ -55,7 +55,6 @@ from dexskill.hands.working_plane import (
     IKStatus,
     default_tool_point,
     from_plane,
-    plane_pose,
     solve_in_plane,
     to_plane,
 )
@@ -63,7 +62,6 @@ from dexskill.hands.working_plane import (
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 SUPPORT = Finger.THUMB
 GRASP_FINGERS = (*LEADING, SUPPORT)
-_Y_PALM = np.array([0.0, 1.0, 0.0])
 
 
 class Direction(Enum):
@@ -199,6 +197,8 @@ class VirtualContactController:
     stopped: bool = field(init=False, default=False)
     _points: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
+    _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
+    _planes_key: bytes = field(init=False, default=b"")
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -230,7 +230,19 @@ class VirtualContactController:
     # ------------------------------------------------------------------ one iteration
 
     def _plane(self, finger: Finger) -> np.ndarray:
-        return plane_pose(finger, self.q_command[finger.joints])
+        return self._planes[finger]
+
+    def _update_planes(self) -> None:
+        """Π_i from the commanded joints, recomputed only when a plane-fixing joint changed.
+
+        A plane is fixed by the finger's joint 0 (joints 12 and 13 for the thumb); in-plane IK
+        never moves it, so during a rotation the planes are computed once.
+        """
+        key = self.q_command[[0, 4, 12, 13]].tobytes()
+        if key != self._planes_key:
+            kin = forward_kinematics(self.q_command)
+            self._planes = {f: kin.T_palm_plane(f) for f in GRASP_FINGERS}
+            self._planes_key = key
 
     def _leading_target(
         self, finger: Finger, direction: Direction, force: float
@@ -248,7 +260,7 @@ class VirtualContactController:
         # The in-plane perpendicular whose 3-D image turns the finger about the thumb positively
         # about the palm's y axis: the rotation ω × r for ω = +y, projected onto the plane.
         r3 = self._points[finger] - self._points[SUPPORT]
-        turn3 = np.cross(_Y_PALM, r3)
+        turn3 = np.array([r3[2], 0.0, -r3[0]])  # ŷ × r
         turn_uv, _ = to_plane(T, T[:3, 3] + turn3)
         perp = np.array([-to_thumb[1], to_thumb[0]])
         if perp @ turn_uv < 0:
@@ -274,6 +286,7 @@ class VirtualContactController:
         """Run one iteration of Algorithm 1 and advance the hand by ``steps_per_iteration`` periods."""
         cfg = self.config
         forces = self.forces()
+        self._update_planes()
         if self.stopped:
             return self._report(direction, StepStatus.CONTACT_LOST, forces, reason="controller stopped")
         for finger, force in forces.items():

@@ -25,6 +25,7 @@ never clipped to the limits silently.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -131,26 +132,40 @@ def in_plane_point(finger: Finger, q_finger: np.ndarray, tool_distal: np.ndarray
     return np.asarray(j3 + _rotate(tool[[0, 2]], q[1] + q[2] + q[3]))
 
 
-def _two_link(d: np.ndarray, l1: float, l2: float) -> list[tuple[float, float]] | None:
+def _two_link(d: np.ndarray | tuple[float, float], l1: float, l2: float) -> list[tuple[float, float]] | None:
     """Both (θ1, θ2) with l1·e(θ1) + l2·e(θ1+θ2) = d, e(a) = (sin a, cos a); None out of reach."""
-    r2 = float(d @ d)
-    c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    # Scalar math on floats: this runs several times per IK call, at the control rate.
+    dx, dz = float(d[0]), float(d[1])
+    c2 = (dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     if c2 > 1.0 + 1e-12 or c2 < -1.0 - 1e-12:
         return None
     c2 = min(1.0, max(-1.0, c2))
+    heading = math.atan2(dx, dz)
     out = []
-    for t2 in (np.arccos(c2), -np.arccos(c2)):
-        t1 = np.arctan2(d[0], d[1]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
-        out.append((float(t1), float(t2)))
+    for t2 in (math.acos(c2), -math.acos(c2)):
+        t1 = heading - math.atan2(l2 * math.sin(t2), l1 + l2 * c2)
+        out.append((t1, t2))
     return out
 
 
 def _wrap_near(angle: float, reference: float) -> float:
-    return float(reference + (angle - reference + np.pi) % (2 * np.pi) - np.pi)
+    return reference + (angle - reference + math.pi) % (2 * math.pi) - math.pi
+
+
+LIMIT_TOLERANCE_RAD = 1e-9
+"""How far beyond a limit a solution may land by rounding; it is then put on the limit.
+
+A pose sitting on a joint stop (the tripod preshape has one) solves to that stop
+± a few 1e-16 rad. Without this tolerance such a pose reads as infeasible and IK
+falls back to scanning the pitch on every call. It equals the hand interface's
+own tolerance for a target (``World`` accepts 1e-9 rad beyond a limit).
+"""
 
 
 def _within(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-    return bool(np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12))
+    # Four floats: plain Python compares them several times faster than two numpy reductions.
+    tol = LIMIT_TOLERANCE_RAD
+    return all(a - tol <= v <= b + tol for v, a, b in zip(q.tolist(), lo.tolist(), hi.tolist(), strict=True))
 
 
 def _finger_solutions(
@@ -158,19 +173,27 @@ def _finger_solutions(
 ) -> tuple[list[np.ndarray], bool]:
     """Joint vectors reaching ``target`` with distal pitch ``pitch``; and whether any is geometric."""
     i = finger.value
-    base = np.array([0.0, JOINT_OFFSETS[i, 1, 2]])
-    l1, l2 = JOINT_OFFSETS[i, 2, 2], JOINT_OFFSETS[i, 3, 2]
-    j3 = target - _rotate(tool_xz, pitch)
-    pairs = _two_link(j3 - base, l1, l2)
+    l1, l2 = _L1[i], _L2[i]
+    c, s = math.cos(pitch), math.sin(pitch)
+    ox, oz = float(tool_xz[0]), float(tool_xz[1])
+    # The last joint's position: the target less the tool offset turned by the pitch (see _rotate).
+    j3 = (float(target[0]) - (ox * c + oz * s), float(target[1]) - (-ox * s + oz * c) - _BASE_Z[i])
+    pairs = _two_link(j3, l1, l2)
     if pairs is None:
         return [], False
+    q0, r1, r2, r3 = (float(v) for v in q_now)
     sols = []
     for t1, t2 in pairs:
-        q1 = _wrap_near(t1, q_now[1])
-        q2 = _wrap_near(t2, q_now[2])
-        q3 = _wrap_near(pitch - q1 - q2, q_now[3])
-        sols.append(np.array([q_now[0], q1, q2, q3]))
+        q1 = _wrap_near(t1, r1)
+        q2 = _wrap_near(t2, r2)
+        q3 = _wrap_near(pitch - q1 - q2, r3)
+        sols.append(np.array([q0, q1, q2, q3]))
     return sols, True
+
+
+_BASE_Z = [float(JOINT_OFFSETS[i, 1, 2]) for i in range(3)]
+_L1 = [float(JOINT_OFFSETS[i, 2, 2]) for i in range(3)]
+_L2 = [float(JOINT_OFFSETS[i, 3, 2]) for i in range(3)]
 
 
 def _pick(sols: list[np.ndarray], q_now: np.ndarray, finger: Finger) -> np.ndarray | None:
@@ -178,7 +201,8 @@ def _pick(sols: list[np.ndarray], q_now: np.ndarray, finger: Finger) -> np.ndarr
     ok = [s for s in sols if _within(s, lo, hi)]
     if not ok:
         return None
-    return min(ok, key=lambda s: float(np.sum((s - q_now) ** 2)))
+    best = min(ok, key=lambda s: float(np.sum((s - q_now) ** 2)))
+    return np.clip(best, lo, hi)
 
 
 def solve_in_plane(
@@ -217,7 +241,55 @@ def solve_in_plane(
     reach = JOINT_OFFSETS[i, 2, 2] + JOINT_OFFSETS[i, 3, 2] + float(np.hypot(*tool_xz))
     if np.hypot(target[0], target[1] - JOINT_OFFSETS[i, 1, 2]) > reach:
         return IKResult(IKStatus.OUT_OF_REACH, None, target)
+    at_limit = _limit_pitch(finger, target, q_now, tool_xz, pitch_now, sols)
+    if at_limit is not None:
+        return IKResult(IKStatus.REACHABLE, at_limit, target)
     return _scan_pitch(finger, target, q_now, tool_xz, pitch_now, geometric)
+
+
+def _limit_pitch(
+    finger: Finger,
+    target: np.ndarray,
+    q_now: np.ndarray,
+    tool_xz: np.ndarray,
+    pitch_now: float,
+    sols: list[np.ndarray],
+) -> np.ndarray | None:
+    """The pose at the nearest pitch that puts a violated joint on its limit, when it lies within a scan step.
+
+    A finger running along a joint stop (a rotation pushes it there) needs a new
+    pitch at every step; the scan and its bisection cost ~80 solutions each time.
+    The boundary the bisection converges to is where the violating joint equals
+    its limit: a secant search on the pitch finds it in a few solutions. Anything
+    it does not settle is left to the scan.
+    """
+    lo, hi = LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints]
+    best: tuple[float, np.ndarray] | None = None
+    for branch, sol in enumerate(sols):
+        for j in (1, 2, 3):
+            limit = float(lo[j]) if sol[j] < lo[j] else float(hi[j]) if sol[j] > hi[j] else None
+            if limit is None:
+                continue
+
+            def excess(pitch: float, branch: int = branch, j: int = j, limit: float = limit) -> float | None:
+                cand, _geo = _finger_solutions(finger, target, pitch, q_now, tool_xz)
+                return None if len(cand) <= branch else float(cand[branch][j]) - limit
+
+            p0, p1 = pitch_now, pitch_now + 1e-4
+            f0, f1 = float(sol[j]) - limit, excess(p1)
+            for _ in range(12):
+                if f1 is None or f1 == f0:
+                    break
+                p0, p1, f0 = p1, p1 - f1 * (p1 - p0) / (f1 - f0), f1
+                f1 = excess(p1)
+                if f1 is not None and abs(f1) < 1e-13:
+                    break
+            if f1 is None or abs(f1) >= 1e-12 or abs(p1 - pitch_now) > _PITCH_SCAN_STEP:
+                continue
+            found = _pick(_finger_solutions(finger, target, p1, q_now, tool_xz)[0], q_now, finger)
+            if found is not None and (best is None or abs(p1 - pitch_now) < best[0]):
+                best = (abs(p1 - pitch_now), found)
+    return None if best is None else best[1]
 
 
 def _scan_pitch(
