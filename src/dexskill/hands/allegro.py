@@ -43,13 +43,14 @@ class Finger(Enum):
     @property
     def joints(self) -> slice:
         """This finger's slice of the 16-vector of joints."""
-        return slice(4 * self.value, 4 * self.value + 4)
+        return _JOINT_SLICES[self._value_]
 
     @property
     def label(self) -> str:
         return self.name.lower()
 
 
+_JOINT_SLICES = tuple(slice(4 * i, 4 * i + 4) for i in range(4))
 N_JOINTS = 16
 FINGERS = tuple(Finger)
 

@@ -201,7 +201,7 @@ def _pick(sols: list[np.ndarray], q_now: np.ndarray, finger: Finger) -> np.ndarr
     ok = [s for s in sols if _within(s, lo, hi)]
     if not ok:
         return None
-    best = min(ok, key=lambda s: float(np.sum((s - q_now) ** 2)))
+    best = ok[0] if len(ok) == 1 else min(ok, key=lambda s: float(np.dot(s - q_now, s - q_now)))
     return np.clip(best, lo, hi)
 
 

@@ -1,0 +1,112 @@
+"""Speed of the rotation controller (seed 001 Algorithm 1) and of the whole three-object experiment.
+
+1. One controller iteration — read the forces, planes, projections, Δd, the
+   ζ step, in-plane IK of index, middle and thumb, the workspace test —
+   against the Allegro's 3-ms control cycle, the baseline the issue names.
+   The hand is a null hand that answers instantly (fixed tactile frames, joints
+   taken as commanded), so only the controller is timed. The sweep turns
+   clockwise and counter-clockwise in blocks of 10 iterations, so that fingers
+   also run along their joint stops.
+2. ``dexskill rotate --all``'s work — the three shipped objects, grasp,
+   both rotation phases, release — in wall-clock seconds, beside the simulated
+   time it covers.
+
+    python bench/bench_rotation.py [--iterations 2000] [--skip-experiment]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from collections.abc import Sequence
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.control.virtual_contact import Direction, VirtualContactController
+from dexskill.devices import TactileFrame
+from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.sim import load_object, shipped_objects
+from dexskill.skills.inhand_rotation import run_rotation
+
+CYCLE_S = 0.003
+
+
+class NullHand:
+    """A HandInterface that costs nothing: fixed 5-N frames, joints where they were commanded."""
+
+    def __init__(self, q: np.ndarray) -> None:
+        self._q = np.array(q, dtype=float)
+        forces = np.zeros((ROWS, COLUMNS))
+        forces[2:6, :] = 5.0 / 16
+        self._frames = [TactileFrame.from_forces(forces, 0.0) for _ in range(4)]
+        self._t = 0.0
+
+    @property
+    def control_period_s(self) -> float:
+        return CYCLE_S
+
+    @property
+    def time_s(self) -> float:
+        return self._t
+
+    def joint_positions(self) -> np.ndarray:
+        return self._q
+
+    def tactile_frames(self) -> Sequence[TactileFrame]:
+        return self._frames
+
+    def command_joints(self, q_target: np.ndarray) -> None:
+        self._q = q_target
+
+    def step(self, n_steps: int = 1) -> None:
+        self._t += n_steps * CYCLE_S
+
+
+def time_iterations(count: int) -> np.ndarray:
+    controller = VirtualContactController(NullHand(TRIPOD_PRESHAPE), TRIPOD_PRESHAPE)
+    out = np.empty(count)
+    for k in range(count):
+        direction = Direction.CW if (k // 10) % 2 == 0 else Direction.CCW
+        t0 = time.perf_counter()
+        controller.iterate(direction)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--iterations", type=int, default=2000)
+    parser.add_argument("--skip-experiment", action="store_true")
+    args = parser.parse_args()
+    cpu = platform.processor() or platform.machine()
+    print(f"machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    times = time_iterations(args.iterations)
+    median = float(np.median(times))
+    print(
+        f"controller iteration: median {median * 1e6:.0f} µs, p95 {np.percentile(times, 95) * 1e6:.0f} µs "
+        f"= {median / CYCLE_S * 100:.1f} % of the 3-ms cycle (target ≤ 150 µs, ≤ 5 %)"
+    )
+    if args.skip_experiment:
+        return
+    wall, sim = 0.0, 0.0
+    for name in shipped_objects():
+        t0 = time.perf_counter()
+        run = run_rotation(load_object(name))
+        elapsed = time.perf_counter() - t0
+        wall += elapsed
+        simulated = run.samples[-1].time_s if run.samples else 0.0
+        sim += simulated
+        turns = ", ".join(f"{p.direction.name.lower()} {p.rotation_deg:+.1f}°" for p in run.phases)
+        print(f"  {name}: {elapsed:.1f} s wall for {simulated:.1f} s simulated ({turns or run.message})")
+    print(f"three-object experiment: {wall:.1f} s wall (target ≤ 60 s), {sim:.1f} s simulated")
+
+
+if __name__ == "__main__":
+    main()
