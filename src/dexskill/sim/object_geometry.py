@@ -257,7 +257,11 @@ class ObjectGeometry:
     pieces: tuple[ConvexPiece, ...]
     _ray_planes: Array = field(repr=False)  # rows [n, -d], (faces * pieces, 4), face-major
     _ray_normals_neg: Array = field(repr=False)  # rows -n, (faces * pieces, 3)
+    _piece_boxes: Array = field(repr=False)  # bounding boxes of the pieces, rows lo then hi, (2, pieces, 3)
     _plane_cache: dict[tuple[int, ...], tuple[Array, Array, int]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    _frame_plane_cache: dict[tuple[int, bytes], tuple[Array, int]] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
 
@@ -319,6 +323,9 @@ class ObjectGeometry:
             pieces=pieces,
             _ray_planes=_frozen(np.column_stack([normals.reshape(-1, 3), -offsets.reshape(-1)])),
             _ray_normals_neg=_frozen(-normals.reshape(-1, 3)),
+            _piece_boxes=_frozen(
+                [[p.vertices_m.min(axis=0) for p in pieces], [p.vertices_m.max(axis=0) for p in pieces]]
+            ).reshape(2, len(pieces), 3),
         )
 
     # --- MJCF -------------------------------------------------------------------------
@@ -407,17 +414,115 @@ class ObjectGeometry:
         u = np.asarray(directions, dtype=float)
         if o.ndim != 2 or o.shape[1] != 3 or u.shape != o.shape:
             raise ValueError(f"ray_distance: expected two (n, 3) arrays, got {o.shape} and {u.shape}")
-        shape = self.spec.shape
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.pieces:
                 return self._ray_pieces(o, u, pieces)
-            if shape is Shape.SPHERE:
-                return _ray_sphere(o, u, float(self.size[0]))
-            if shape is Shape.BOX:
-                return _ray_box(o, u, self.size)
-            if shape is Shape.CYLINDER:
-                return _ray_cylinder(o, u, float(self.size[0]), float(self.size[1]))
-            return _ray_ellipsoid(o, u, self.size)
+            return self._ray_primitive(o, u)
+
+    def cast_bundle(
+        self,
+        bundle: RayBundle,
+        T_object_frames: ArrayLike,
+        *,
+        pieces: tuple[int, ...] | None = None,
+        max_distance: ArrayLike | None = None,
+    ) -> Array:
+        """`ray_distance` of the same S rays cast from P frames at once.
+
+        Args:
+            bundle: S rays fixed in a frame (a fingertip pad's samples and normals).
+            T_object_frames: poses of the P frames in the object frame. (P, 4, 4)
+            pieces: as in `ray_distance`.
+            max_distance: (P,) [m] or None. Where given, an answer above
+                ``max_distance[p]`` for a ray of frame p may be inf instead of its
+                value (answers up to it are exact): a piece of a stack whose bounding
+                box no ray of any frame reaches within its distance is skipped.
+
+        Returns:
+            (P, S) [m]: entry ``[p, s]`` is ``ray_distance`` of ray s of the bundle moved by
+            ``T_object_frames[p]``, to round-off. For a polytope, rays and face planes meet
+            in two matrix products, ``planes @ T @ [o; 1]`` and ``planes @ T @ [-u; 0]``, for
+            all frames at once.
+        """
+        T = np.asarray(T_object_frames, dtype=float)
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise ValueError(f"cast_bundle: expected (P, 4, 4) frames, got {T.shape}")
+        P, S = len(T), bundle.size
+        moved = T @ bundle.homogeneous  # (P, 4, 2S): homogeneous origins, then negated directions
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if not self.pieces:
+                o = moved[:, :3, :S].transpose(0, 2, 1).reshape(-1, 3)
+                u = -moved[:, :3, S:].transpose(0, 2, 1).reshape(-1, 3)
+                return self._ray_primitive(o, u).reshape(P, S)
+            planes: Array
+            if max_distance is None or len(self.pieces) == 1:
+                planes, _, k = self._planes_of(pieces)  # (faces * k, 4), the same for every frame
+            else:
+                reach = np.broadcast_to(np.asarray(max_distance, dtype=float), (P,))
+                planes, k = self._planes_per_frame(self._pieces_reached(moved, reach, pieces))
+                if k == 0:
+                    return np.full((P, S), np.inf)
+            # (P, faces * k, S): n . o - d, and -n . u; two products, so that both are contiguous.
+            return _polytope_entry(planes @ moved[:, :, :S], planes @ moved[:, :, S:], k)
+
+    def _pieces_reached(self, moved: Array, reach: Array, pieces: tuple[int, ...] | None) -> Array:
+        """Which pieces (of ``pieces``, or all) each frame's ray segments may reach, (P, pieces) bool.
+
+        ``moved`` (P, 4, 2S) as in `cast_bundle`. Segment s of frame p runs from its origin
+        ``reach[p]`` along the ray, so it lies in the box of its two ends; a piece whose bounding
+        box misses the box of all of a frame's segments is entered by none of them within reach
+        (and an origin inside a piece is inside its box).
+        """
+        S = moved.shape[2] // 2
+        origins = moved[:, :3, :S]
+        ends = origins - moved[:, :3, S:] * reach[:, None, None]
+        lo = np.minimum(origins, ends).min(axis=2)[:, None]  # (P, 1, 3)
+        hi = np.maximum(origins, ends).max(axis=2)[:, None]
+        box_lo, box_hi = self._piece_boxes
+        reached = ((lo <= box_hi) & (hi >= box_lo)).all(axis=2)
+        if pieces is not None:
+            self._planes_of(pieces)  # checks the indices
+            allowed = np.zeros(len(self.pieces), dtype=bool)
+            allowed[list(pieces)] = True
+            reached &= allowed
+        return reached
+
+    def _planes_per_frame(self, reached: Array) -> tuple[Array, int]:
+        """Face planes of the pieces each frame reaches, (P, faces * k, 4), and k (cached per pattern).
+
+        Frame p gets the planes of its own reached pieces, face-major as `_ray_planes`, padded
+        to the largest count k with an empty piece (0 . x <= -1: every ray misses it).
+        """
+        key = (reached.shape[0], reached.tobytes())
+        cached = self._frame_plane_cache.get(key)
+        if cached is None:
+            n_pieces = len(self.pieces)
+            k = int(reached.sum(axis=1).max())
+            faces = self._ray_planes.reshape(-1, n_pieces, 4)
+            empty = np.broadcast_to([0.0, 0.0, 0.0, 1.0], (len(faces), 1, 4))
+            planes = np.concatenate([faces, empty], axis=1)  # (faces, pieces + 1, 4)
+            index = np.full((reached.shape[0], k), n_pieces)
+            for p, row in enumerate(reached):
+                chosen = np.flatnonzero(row)
+                index[p, : len(chosen)] = chosen
+            per_frame = np.ascontiguousarray(
+                planes[:, index].transpose(1, 0, 2, 3).reshape(len(index), -1, 4)
+            )
+            if len(self._frame_plane_cache) >= 1024:  # patterns are few; bound the cache all the same
+                self._frame_plane_cache.clear()
+            cached = (per_frame, k)
+            self._frame_plane_cache[key] = cached
+        return cached
+
+    def _ray_primitive(self, o: Array, u: Array) -> Array:
+        shape = self.spec.shape
+        if shape is Shape.SPHERE:
+            return _ray_sphere(o, u, float(self.size[0]))
+        if shape is Shape.BOX:
+            return _ray_box(o, u, self.size)
+        if shape is Shape.CYLINDER:
+            return _ray_cylinder(o, u, float(self.size[0]), float(self.size[1]))
+        return _ray_ellipsoid(o, u, self.size)
 
     def _planes_of(self, pieces: tuple[int, ...] | None) -> tuple[Array, Array, int]:
         """The stacked face planes of a subset of the pieces (cached per subset)."""
@@ -436,30 +541,69 @@ class ObjectGeometry:
         return cached
 
     def _ray_pieces(self, o: Array, u: Array, pieces: tuple[int, ...] | None = None) -> Array:
-        # Face n . x <= d along x = o + t u, with num = d - n . o and den = n . u: an entering
-        # face (den < 0) bounds t >= num / den, an exiting one (den > 0) t <= num / den.
-        # s = num / den and bound = +inf (entering) or -inf (exiting), by den's sign bit, give
-        #   entry bound min(s, bound): s or -inf;   exit bound max(s, bound): +inf or s.
-        # A face parallel to the ray (den = +-0) gets s = +-inf, which is right for either sign
-        # of zero: no bound when the origin is inside the face's half-space, a miss when outside.
-        # 0 / 0 (the ray lies in the face's plane) is NaN, which fmax / fmin skip: no bound.
-        # np.where would be slower here than these element-wise ufuncs.
         n = len(o)
         o_h = np.empty((4, n))  # homogeneous origins, so that one product gives n . o - d
         o_h[:3] = o.T
         o_h[3] = 1.0
         planes, normals_neg, k = self._planes_of(pieces)
-        s = planes @ o_h  # -num, (faces * pieces, n)
-        den_neg = normals_neg @ np.ascontiguousarray(u.T)
-        np.divide(s, den_neg, out=s)
-        bound = np.copysign(np.inf, den_neg, out=den_neg)
-        width = k * n
-        t_in = np.fmax.reduce(np.minimum(s, bound).reshape(-1, width), axis=0)
-        t_out = np.fmin.reduce(np.maximum(s, bound, out=s).reshape(-1, width), axis=0)
-        t_in = _interval_hit(t_in, t_out)
-        if k == 1:
-            return t_in
-        return t_in.reshape(k, n).min(axis=0)
+        return _polytope_entry(planes @ o_h, normals_neg @ np.ascontiguousarray(u.T), k)
+
+
+def _polytope_entry(s: Array, den_neg: Array, k: int) -> Array:
+    """Entry parameter of n rays into k convex pieces from their face terms; overwrites both inputs.
+
+    ``s`` (..., faces * pieces, n) is n . o - d for each face (face-major rows, as `_ray_planes`)
+    and ray, ``den_neg`` (the same shape) is -n . u. Returns (..., n): the smallest entry over
+    the pieces a ray reaches, inf where it reaches none.
+
+    Face n . x <= d along x = o + t u: an entering face (n . u < 0) bounds t >= s / den_neg, an
+    exiting one (n . u > 0) t <= s / den_neg. With q = s / den_neg and bound = +inf (entering)
+    or -inf (exiting), by den_neg's sign bit: entry bound min(q, bound), q or -inf; exit bound
+    max(q, bound), +inf or q. A face parallel to the ray (den_neg = +-0) gets q = +-inf, which
+    is right for either sign of zero: no bound when the origin is inside the face's half-space,
+    a miss when outside. 0 / 0 (the ray lies in the face's plane) is NaN, which fmax / fmin
+    skip: no bound. np.where would be slower here than these element-wise ufuncs.
+    """
+    *lead, _, n = s.shape
+    np.divide(s, den_neg, out=s)
+    bound = np.copysign(np.inf, den_neg, out=den_neg)
+    blocks = (*lead, -1, k * n)  # (..., faces, pieces * n)
+    t_in = np.fmax.reduce(np.minimum(s, bound).reshape(blocks), axis=-2)
+    t_out = np.fmin.reduce(np.maximum(s, bound, out=s).reshape(blocks), axis=-2)
+    t_in = _interval_hit(t_in, t_out)
+    if k == 1:
+        return t_in
+    return t_in.reshape(*lead, k, n).min(axis=-2)
+
+
+@dataclass(frozen=True, eq=False)
+class RayBundle:
+    """S rays fixed in a frame, ready to be cast from many poses of that frame (`cast_bundle`).
+
+    Attributes:
+        homogeneous: ``[[o_1 … o_S, -u_1 … -u_S], [1 … 1, 0 … 0]]``, origins [m] and negated
+            directions as homogeneous columns. (4, 2S)
+    """
+
+    homogeneous: Array
+
+    @classmethod
+    def from_rays(cls, origins: ArrayLike, directions: ArrayLike) -> RayBundle:
+        """From ray origins [m] (S, 3) and directions (S, 3) in the bundle's frame."""
+        o = np.asarray(origins, dtype=float)
+        u = np.asarray(directions, dtype=float)
+        if o.ndim != 2 or o.shape[1] != 3 or u.shape != o.shape:
+            raise ValueError(f"RayBundle: expected two (S, 3) arrays, got {o.shape} and {u.shape}")
+        h = np.zeros((4, 2 * len(o)))
+        h[:3, : len(o)] = o.T
+        h[3, : len(o)] = 1.0
+        h[:3, len(o) :] = -u.T
+        return cls(_frozen(h))
+
+    @property
+    def size(self) -> int:
+        """S, the number of rays."""
+        return self.homogeneous.shape[1] // 2
 
 
 def _union_mass(pieces: tuple[ConvexPiece, ...]) -> tuple[float, Array, Array]:

@@ -10,7 +10,7 @@ within the indentation δ of the undeformed pad surface — where
 - g, the gap from each sample point of the pad to the object's surface along
   the pad's local normal (the fingertip is rounded across, see
   :func:`dexskill.hands.allegro.pad_surface`), comes from ray casting against the object's exact collision
-  geometry (:meth:`ObjectGeometry.ray_distance`);
+  geometry (:meth:`ObjectGeometry.cast_bundle`, all loaded pads in one pass);
 - δ is chosen so that the patch carries exactly the normal force MuJoCo's
   contacts apply to the pad's sensing area.
 
@@ -35,7 +35,7 @@ import numpy as np
 from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M, texel_centres_pad
 from dexskill.hands.allegro import pad_surface
-from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.object_geometry import ObjectGeometry, RayBundle
 
 
 @dataclass(frozen=True)
@@ -83,26 +83,37 @@ def winkler_loads(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float
     """
     gaps = np.asarray(gaps_m, dtype=float)
     force = np.asarray(force_n, dtype=float)
-    P, S = gaps.shape
-    loads = np.zeros((P, S))
-    active = (force > 0) & np.isfinite(gaps).any(axis=1)
-    if not active.any():
-        return loads
-    g = gaps[active]
-    order = np.sort(g, axis=1)
-    finite = np.isfinite(order)
-    cums = np.cumsum(np.where(finite, order, 0.0), axis=1)
-    m = np.arange(1, S + 1)
-    delta_m = (force[active, None] / k_area_n_per_m + cums) / m  # δ if exactly m samples are loaded
-    # Valid where δ stays at or below the next gap (the last one has no next: an infinite gap).
-    valid = np.empty_like(finite)
-    np.less_equal(delta_m[:, :-1], order[:, 1:], out=valid[:, :-1])
-    np.less_equal(delta_m[:, -1], np.inf, out=valid[:, -1])
-    valid &= finite
-    first = np.argmax(valid, axis=1)
-    delta = delta_m[np.arange(order.shape[0]), first]
-    loads[active] = k_area_n_per_m * np.maximum(delta[:, None] - g, 0.0)
+    loads = np.zeros(gaps.shape)
+    active = force > 0
+    if active.any():
+        loads[active] = _winkler(gaps[active], force[active], k_area_n_per_m)
     return loads
+
+
+def _winkler(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> np.ndarray:
+    """`winkler_loads` for pads that all carry a force > 0: (P, S) gaps [m], (P,) forces [N].
+
+    The loads sum to F when F / kA = Σ_s max(0, δ − g_s). Since max(0, x) ≥ x, for the m
+    smallest gaps F / kA ≥ m δ − (g_(1) + … + g_(m)), so δ ≤ δ_m = (F / kA + g_(1) + … + g_(m)) / m
+    for every m, with equality for the m of the samples actually loaded: δ = min_m δ_m. One
+    sort, one cumulative sum and one minimum, with no search for the loaded count. An infinite
+    gap makes its δ_m and all after it infinite, so they never win; a pad with no finite gap at
+    all gets δ = inf, clipped to a finite huge value so that its loads are 0, not NaN.
+    """
+    S = gaps_m.shape[1]
+    level = np.cumsum(np.sort(gaps_m, axis=1), axis=1)
+    level += (force_n / k_area_n_per_m)[:, None]
+    level *= _INV_COUNTS[S]
+    delta = np.minimum(level.min(axis=1), _HUGE_M)
+    loads = np.subtract(delta[:, None], gaps_m)
+    np.maximum(loads, 0.0, out=loads)
+    loads *= k_area_n_per_m
+    return loads
+
+
+_HUGE_M = 1e300
+_GAP_EXPECTED_M = 0.001  # the smallest gap of a loaded pad, at most (it is about 0: the pad touches)
+_INV_COUNTS = {s: 1.0 / np.arange(1, s + 1) for s in (ROWS * COLUMNS * n * n for n in range(1, 9))}
 
 
 class TactileSynthesizer:
@@ -114,12 +125,14 @@ class TactileSynthesizer:
     def __init__(self, geometry: ObjectGeometry, model: PadModel = PadModel()) -> None:
         self.geometry = geometry
         self.model = model
-        self._points_pad, self._normals_pad = pad_surface(_sample_grid(model.samples_per_texel))
-        # Normals then points, one row each per sample: both go through the pad rotation in one einsum.
-        self._normals_points_pad = np.concatenate([self._normals_pad, self._points_pad])
+        points_pad, normals_pad = pad_surface(_sample_grid(model.samples_per_texel))
+        # Rays start backoff_m behind the pad surface; the Winkler solution is the same for
+        # gaps all shifted by backoff_m (δ shifts with them), so the ray parameters are used as
+        # the gaps and the shift is never subtracted.
+        self._rays = RayBundle.from_rays(points_pad - model.backoff_m * normals_pad, normals_pad)
         n2 = model.samples_per_texel**2
         self._k_area = model.stiffness_n_per_m3 * (TEXEL_PITCH_M**2 / n2)
-        self._n_samples = self._points_pad.shape[0]
+        self._per_texel = n2
 
     def texel_forces(
         self,
@@ -136,6 +149,11 @@ class TactileSynthesizer:
         each pad's sensing area. Only pads with a positive force cost a ray
         cast; ``pieces`` limits the cast to the object's convex pieces that
         can be under the pads (see :meth:`ObjectGeometry.ray_distance`).
+
+        All loaded pads go through one pass: one product moves every pad's
+        sample rays into the object frame and meets them with the object's
+        face planes (:meth:`ObjectGeometry.cast_bundle`), and one sort solves
+        the Winkler layer of every pad (`_winkler`).
         """
         pads = np.asarray(T_world_pads, dtype=float)
         force = np.asarray(normal_force_n, dtype=float)
@@ -144,20 +162,30 @@ class TactileSynthesizer:
         active = np.flatnonzero(force > 0)
         if active.size == 0:
             return out.reshape(P, ROWS, COLUMNS)
-        R_wp = pads[active, :3, :3]
-        t_wp = pads[active, :3, 3]
-        R_ow = T_world_object[:3, :3].T
-        # Samples on the rounded pad and their normals, expressed in the object frame.
-        R_op = np.einsum("ab,pbc->pac", R_ow, R_wp)
-        t_op = (t_wp - T_world_object[:3, 3]) @ R_ow.T
-        S = self._n_samples
-        rotated = np.einsum("pab,sb->psa", R_op, self._normals_points_pad)
-        dirs = rotated[:, :S]
-        origins = rotated[:, S:] + t_op[:, None, :]
-        origins -= self.model.backoff_m * dirs
-        dist = self.geometry.ray_distance(origins.reshape(-1, 3), dirs.reshape(-1, 3), pieces=pieces)
-        gaps = dist.reshape(active.size, S) - self.model.backoff_m
-        loads = winkler_loads(gaps, force[active], self._k_area)
-        # Samples are stored texel by texel (see _sample_grid), n² per texel.
-        out[active] = loads.reshape(active.size, ROWS * COLUMNS, -1).sum(axis=2)
+        T_object_pads = _rigid_inverse(np.asarray(T_world_object, dtype=float)) @ pads[active]
+        force = force[active]
+        # Only gaps below δ carry load, and δ ≤ min gap + F / kA (see _winkler). Expecting the
+        # smallest gap below _GAP_EXPECTED_M, rays are needed only up to that plus F / kA behind
+        # the backoff; where a pad's smallest gap turns out larger, the pads are cast again in full.
+        reach = self.model.backoff_m + _GAP_EXPECTED_M
+        ray_t = self.geometry.cast_bundle(
+            self._rays, T_object_pads, pieces=pieces, max_distance=reach + force / self._k_area
+        )
+        if not np.all(ray_t.min(axis=1) <= reach):
+            ray_t = self.geometry.cast_bundle(self._rays, T_object_pads, pieces=pieces)
+        loads = _winkler(ray_t, force, self._k_area)
+        if self._per_texel == 1:
+            out[active] = loads
+        else:  # samples are stored texel by texel (see _sample_grid), n² per texel
+            out[active] = loads.reshape(active.size, ROWS * COLUMNS, -1).sum(axis=2)
         return out.reshape(P, ROWS, COLUMNS)
+
+
+def _rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse (4, 4) of a rigid transform (4, 4): [Rᵀ, −Rᵀ t]."""
+    inv = np.zeros((4, 4))
+    R_t = T[:3, :3].T
+    inv[:3, :3] = R_t
+    inv[:3, 3] = R_t @ -T[:3, 3]
+    inv[3, 3] = 1.0
+    return inv
