@@ -1,0 +1,340 @@
+"""The sensor glove of seed 000 §2.3: samples, a feedback channel and three sources.
+
+A :class:`GloveSample` is the 10 sensor angles ψ of one instant and its
+timestamp; :data:`CHANNELS` fixes their order. A :class:`GloveSource` yields
+samples and takes :class:`GloveFeedback` (the force display's joint torques)
+back. Sources:
+
+- :class:`CsvGloveSource` plays a CSV file: columns ``t_s`` then
+  ``<channel>_deg`` for the 10 channels (:func:`csv_header`).
+- :class:`SerialGloveSource` reads a line-based serial device through pyserial
+  (the line format is below).
+- :class:`dexskill.devices.glove_emulator.GloveEmulator` is a synthetic user.
+
+Serial line protocol (ASCII, one message per line, ``\\n`` or ``\\r\\n``)::
+
+    glove → host   G,<seq>,<t_s>,<ψ1_deg>,…,<ψ10_deg>[*HH]
+    host → glove   F,<seq>,<τ1_Nm>,…,<τ9_Nm>*HH
+
+``seq`` is a counter, ``t_s`` the glove's clock [s], the ψ in :data:`CHANNELS`
+order in degrees; ``*HH`` is the optional NMEA checksum (XOR of every byte
+between the first character and ``*``, two hex digits). Feedback torques are
+θ1, θ2, θ3 of index, others, thumb (:data:`FEEDBACK_JOINTS`), each line
+checksummed. A malformed line is skipped; ``max_bad_lines`` in a row, or no
+line for ``timeout_s``, raises :class:`GloveStalled`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.core.errors import ConfigError, DeviceError
+from dexskill.hands.human import GLOVE_FINGERS, GloveFinger
+
+FloatArray = NDArray[np.float64]
+
+
+class Channel(Enum):
+    """The glove's 10 sensors, in sample order (3 wrist, 3 index, 2 thumb, 2 for the other fingers)."""
+
+    WRIST_FLEXION = "wrist_flexion"
+    WRIST_DEVIATION = "wrist_deviation"
+    WRIST_ROTATION = "wrist_rotation"
+    INDEX_PSI1 = "index_psi1"
+    INDEX_PSI2 = "index_psi2"
+    INDEX_ABDUCTION = "index_abduction"
+    THUMB_PSI1 = "thumb_psi1"
+    THUMB_PSI2 = "thumb_psi2"
+    OTHERS_PSI1 = "others_psi1"
+    OTHERS_PSI2 = "others_psi2"
+
+
+CHANNELS = tuple(Channel)
+N_CHANNELS = 10
+FLEX_CHANNELS: dict[GloveFinger, tuple[int, int]] = {
+    GloveFinger.INDEX: (3, 4),
+    GloveFinger.OTHERS: (8, 9),
+    GloveFinger.THUMB: (6, 7),
+}
+"""Sample indices of (ψ1, ψ2) per glove finger."""
+
+FEEDBACK_JOINTS = tuple(f"{finger.label}_theta{j}" for finger in GLOVE_FINGERS for j in (1, 2, 3))
+"""Order of the 9 force-display torques: θ1, θ2, θ3 of index, others, thumb."""
+
+
+class GloveStalled(DeviceError):
+    """The glove stopped sending samples (or sends only garbage)."""
+
+
+@dataclass(frozen=True, eq=False)
+class GloveSample:
+    """One glove reading: time [s] and the 10 sensor angles ψ [rad] in :data:`CHANNELS` order."""
+
+    t_s: float
+    psi_rad: FloatArray
+
+    def __post_init__(self) -> None:
+        psi = np.array(self.psi_rad, dtype=float)
+        if psi.shape != (N_CHANNELS,):
+            raise DeviceError(f"a glove sample has {N_CHANNELS} sensor angles, got shape {psi.shape}")
+        if not (math.isfinite(self.t_s) and np.all(np.isfinite(psi))):
+            raise DeviceError(f"glove sample at t = {self.t_s} s has a non-finite value: {psi}")
+        psi.flags.writeable = False
+        object.__setattr__(self, "t_s", float(self.t_s))
+        object.__setattr__(self, "psi_rad", psi)
+
+    def flex(self, finger: GloveFinger) -> FloatArray:
+        """(ψ1, ψ2) [rad] of one glove finger."""
+        i, j = FLEX_CHANNELS[finger]
+        return self.psi_rad[[i, j]]
+
+
+@dataclass(frozen=True, eq=False)
+class GloveFeedback:
+    """Force-display torques [N m] (9,) for :data:`FEEDBACK_JOINTS`, at simulation time ``t_s``."""
+
+    t_s: float
+    torque_nm: FloatArray
+
+    def __post_init__(self) -> None:
+        tau = np.array(self.torque_nm, dtype=float)
+        if tau.shape != (len(FEEDBACK_JOINTS),) or not np.all(np.isfinite(tau)):
+            raise DeviceError(f"glove feedback needs 9 finite torques [N m], got {self.torque_nm}")
+        object.__setattr__(self, "torque_nm", tau)
+
+
+class GloveSource(ABC):
+    """A stream of glove samples with a feedback channel. Use as a context manager or iterate."""
+
+    @abstractmethod
+    def read(self) -> GloveSample | None:
+        """The next sample; None at the end of a finite stream; GloveStalled when the device went quiet."""
+
+    def send_feedback(self, feedback: GloveFeedback) -> None:  # noqa: B027 - a source may have no actuators
+        """Hand the force display's torques to the glove; sources without actuators ignore them."""
+
+    def close(self) -> None:  # noqa: B027 - nothing to release by default
+        """Release the device."""
+
+    @property
+    def description(self) -> str:
+        return type(self).__name__
+
+    def __iter__(self) -> Iterator[GloveSample]:
+        while (sample := self.read()) is not None:
+            yield sample
+
+    def __enter__(self) -> GloveSource:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------- CSV
+
+
+def csv_header() -> list[str]:
+    """Columns of a glove CSV: ``t_s`` and ``<channel>_deg`` for the 10 channels."""
+    return ["t_s", *(f"{c.value}_deg" for c in CHANNELS)]
+
+
+def write_samples_csv(path: str | Path, samples: list[GloveSample]) -> None:
+    """Write samples as a glove CSV (angles in degrees)."""
+    with Path(path).open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(csv_header())
+        for s in samples:
+            writer.writerow([f"{s.t_s:.6f}", *(f"{v:.4f}" for v in np.rad2deg(s.psi_rad))])
+
+
+class CsvGloveSource(GloveSource):
+    """Plays back a glove CSV (see :func:`csv_header`); times must increase."""
+
+    def __init__(self, path: str | Path) -> None:
+        self._path = Path(path)
+        if not self._path.is_file():
+            raise ConfigError(f"glove CSV {self._path} does not exist")
+        with self._path.open(newline="") as fh:
+            rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
+        if not rows:
+            raise ConfigError(f"{self._path} is empty; expected the header {','.join(csv_header())}")
+        header, body = [h.strip() for h in rows[0]], rows[1:]
+        missing = [c for c in csv_header() if c not in header]
+        if missing:
+            raise ConfigError(f"{self._path}: missing columns {missing}; a glove CSV has {csv_header()}")
+        cols = [header.index(c) for c in csv_header()]
+        try:
+            data = np.array([[float(r[i]) for i in cols] for r in body], dtype=float)
+        except (ValueError, IndexError) as exc:
+            raise ConfigError(f"{self._path}: every row needs 11 numbers ({exc})") from None
+        if data.size and not np.all(np.isfinite(data)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+            raise ConfigError(f"{self._path}: row {bad + 1} holds NaN or infinite values")
+        if data.shape[0] > 1 and np.any(np.diff(data[:, 0]) <= 0):
+            raise ConfigError(f"{self._path}: t_s must increase from row to row")
+        self._data = data.reshape(-1, 11)
+        self._i = 0
+
+    @property
+    def description(self) -> str:
+        return f"csv:{self._path}"
+
+    def read(self) -> GloveSample | None:
+        if self._i >= self._data.shape[0]:
+            return None
+        row = self._data[self._i]
+        self._i += 1
+        return GloveSample(float(row[0]), np.deg2rad(row[1:]))
+
+
+# ---------------------------------------------------------------- serial line protocol
+
+
+def checksum(body: str) -> str:
+    """NMEA checksum of ``body`` (the text between the message type's first character and ``*``)."""
+    value = 0
+    for byte in body.encode("ascii"):
+        value ^= byte
+    return f"{value:02X}"
+
+
+def format_sample_line(seq: int, sample: GloveSample) -> str:
+    """The line a glove sends for ``sample`` (with checksum, ending in ``\\r\\n``)."""
+    values = ",".join(f"{v:.3f}" for v in np.rad2deg(sample.psi_rad))
+    body = f"G,{seq},{sample.t_s:.4f},{values}"
+    return f"{body}*{checksum(body)}\r\n"
+
+
+def format_feedback_line(seq: int, feedback: GloveFeedback) -> str:
+    values = ",".join(f"{v:.5f}" for v in feedback.torque_nm)
+    body = f"F,{seq},{values}"
+    return f"{body}*{checksum(body)}\r\n"
+
+
+def parse_sample_line(line: str) -> GloveSample:
+    """A ``G,…`` line as a sample; DeviceError says what is wrong with it."""
+    text = line.strip()
+    if "*" in text:
+        text, _, given = text.partition("*")
+        if given.upper() != checksum(text):
+            raise DeviceError(f"glove line {line.strip()!r}: checksum {given} should be {checksum(text)}")
+    fields = text.split(",")
+    if fields[0] != "G":
+        raise DeviceError(f"glove line {line.strip()!r} is not a sample (expected 'G,seq,t_s,ψ1…ψ10')")
+    if len(fields) != 3 + N_CHANNELS:
+        raise DeviceError(f"glove line {line.strip()!r} has {len(fields) - 3} angles, expected {N_CHANNELS}")
+    try:
+        t_s = float(fields[2])
+        psi = np.deg2rad(np.array([float(v) for v in fields[3:]]))
+    except ValueError as exc:
+        raise DeviceError(f"glove line {line.strip()!r}: {exc}") from None
+    return GloveSample(t_s, psi)
+
+
+def parse_feedback_line(line: str) -> GloveFeedback:
+    text, _, given = line.strip().partition("*")
+    if given.upper() != checksum(text):
+        raise DeviceError(f"feedback line {line.strip()!r} has a bad or missing checksum")
+    fields = text.split(",")
+    if fields[0] != "F" or len(fields) != 2 + len(FEEDBACK_JOINTS):
+        raise DeviceError(f"feedback line {line.strip()!r} is not 'F,seq,τ1…τ9'")
+    return GloveFeedback(0.0, np.array([float(v) for v in fields[2:]]))
+
+
+class SerialGloveSource(GloveSource):
+    """A glove on a serial port, read with pyserial.
+
+    ``port`` is a device path or a pyserial URL (``/dev/ttyUSB0``,
+    ``loop://``, ``socket://host:port``), or an already open
+    ``serial.Serial``. ``timeout_s`` is how long a quiet line is tolerated
+    before :class:`GloveStalled`.
+    """
+
+    def __init__(
+        self,
+        port: Any,
+        *,
+        baudrate: int = 115200,
+        timeout_s: float = 0.5,
+        max_bad_lines: int = 5,
+    ) -> None:
+        import serial
+
+        if not (timeout_s > 0):
+            raise ConfigError(f"timeout_s must be > 0, got {timeout_s}")
+        self._timeout_s = float(timeout_s)
+        self._max_bad = int(max_bad_lines)
+        if isinstance(port, str):
+            try:
+                self._port: Any = serial.serial_for_url(port, baudrate=baudrate, timeout=0.01)
+            except (serial.SerialException, ValueError) as exc:
+                raise DeviceError(f"cannot open glove port {port}: {exc}") from None
+            self._name = port
+        else:
+            self._port = port
+            self._name = str(getattr(port, "port", port))
+        self._buffer = b""
+        self._seq = 0
+        self.bad_lines = 0
+
+    @property
+    def description(self) -> str:
+        return f"serial:{self._name}"
+
+    def _readline(self, deadline: float) -> bytes:
+        import serial
+
+        while b"\n" not in self._buffer:
+            if time.monotonic() > deadline:
+                raise GloveStalled(
+                    f"glove on {self._name} sent no complete line for {self._timeout_s:g} s; "
+                    "check the cable and that the glove is streaming"
+                )
+            try:
+                waiting = self._port.in_waiting
+                chunk = self._port.read(waiting if waiting else 1)
+            except (serial.SerialException, OSError) as exc:
+                raise GloveStalled(f"glove on {self._name} failed: {exc}") from None
+            self._buffer += chunk
+        line, _, self._buffer = self._buffer.partition(b"\n")
+        return line
+
+    def read(self) -> GloveSample | None:
+        deadline = time.monotonic() + self._timeout_s
+        bad = 0
+        while True:
+            raw = self._readline(deadline)
+            try:
+                return parse_sample_line(raw.decode("ascii"))
+            except (DeviceError, UnicodeDecodeError) as exc:
+                bad += 1
+                self.bad_lines += 1
+                if bad >= self._max_bad:
+                    raise GloveStalled(
+                        f"glove on {self._name}: {bad} malformed lines in a row, last: {exc}"
+                    ) from None
+
+    def send_feedback(self, feedback: GloveFeedback) -> None:
+        self._seq += 1
+        try:
+            self._port.write(format_feedback_line(self._seq, feedback).encode("ascii"))
+        except OSError as exc:
+            raise DeviceError(f"cannot send feedback to the glove on {self._name}: {exc}") from None
+
+    def close(self) -> None:
+        self._port.close()

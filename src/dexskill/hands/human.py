@@ -1,0 +1,275 @@
+"""The operator's hand as the sensor glove of seed 000 §2.3 sees it, with per-user phalanx lengths.
+
+The glove has 10 degrees of freedom: 3 at the wrist, 3 at the index finger,
+2 at the thumb and 2 "for the rest of the fingers" (3 + 3 + 2 + 2 = 10). The
+middle, ring and little fingers therefore share one pair of sensors and move
+as one chain here (:attr:`GloveFinger.OTHERS`, drawn with the middle
+finger's lengths); the index finger's third degree of freedom is its
+abduction. Each of the three calibrated chains (index, others, thumb) is a
+planar 3-link finger θ1, θ2, θ3 (MCP, PIP, DIP; for the thumb CMC flexion,
+MCP, IP), the model of seed 000 fig. 6.
+
+Finger plane frame: origin at the first joint, x along the extended finger
+(distal), y towards the palmar side, so that flexion (positive θ) moves the
+tip towards +y. Angles [rad], lengths [m].
+
+Default phalanx lengths are fractions of the hand length (wrist crease to
+middle fingertip), after Buchholz, Armstrong & Goldstein 1992 as quoted in
+``reference/glove-retargeting-skills.md`` §1.2: index proximal / middle /
+distal ≈ 0.245 / 0.143 / 0.097 HL; the middle finger's and the thumb's are
+scaled from the same source's proportions and are approximate.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from enum import Enum
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize_scalar
+
+from dexskill.core.config import as_float, load_toml, reject_unknown
+from dexskill.core.errors import ConfigError
+
+FloatArray = NDArray[np.float64]
+
+
+class GloveFinger(Enum):
+    """The glove's three calibrated finger chains, in the order the glove channels list them."""
+
+    INDEX = "index"
+    OTHERS = "others"
+    THUMB = "thumb"
+
+    @property
+    def label(self) -> str:
+        return self.value
+
+
+GLOVE_FINGERS = tuple(GloveFinger)
+
+HAND_LENGTH_M = 0.19
+"""Default hand length [m] (an adult's, wrist crease to middle fingertip)."""
+
+PHALANX_FRACTIONS: dict[GloveFinger, tuple[float, float, float]] = {
+    GloveFinger.INDEX: (0.245, 0.143, 0.097),
+    GloveFinger.OTHERS: (0.266, 0.170, 0.108),
+    GloveFinger.THUMB: (0.251, 0.196, 0.158),
+}
+"""Proximal, middle, distal segment lengths as fractions of the hand length (see the module doc)."""
+
+LOWER_LIMITS_RAD = np.deg2rad(np.array([-30.0, -10.0, -10.0]))
+UPPER_LIMITS_RAD = np.deg2rad(np.array([100.0, 120.0, 100.0]))
+"""Joint ranges of a finger chain [rad] (θ1, θ2, θ3): reference §1.2's ranges of motion, with margin."""
+
+DIP_PIP_COUPLING = 2.0 / 3.0
+"""θ3 ≈ (2/3) θ2, the classic rule (Rijpkema & Girard 1991) used as a soft "natural look" preference."""
+
+
+class IKStatus(Enum):
+    """Outcome of a planar finger IK."""
+
+    SOLVED = "solved"
+    OUT_OF_REACH = "out_of_reach"
+    OUTSIDE_LIMITS = "outside_limits"
+
+
+@dataclass(frozen=True)
+class FingerIK:
+    """Result of an IK solve: tests as true when solved; ``theta_rad`` (3,) is NaN otherwise."""
+
+    status: IKStatus
+    theta_rad: FloatArray
+
+    def __bool__(self) -> bool:
+        return self.status is IKStatus.SOLVED
+
+
+@dataclass(frozen=True)
+class FingerChain:
+    """A planar 3-link finger with segment lengths ``lengths_m`` (3,) [m]."""
+
+    lengths_m: FloatArray
+
+    def __post_init__(self) -> None:
+        lengths = np.asarray(self.lengths_m, dtype=float)
+        if lengths.shape != (3,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+            raise ConfigError(f"phalanx lengths must be 3 positive numbers [m], got {self.lengths_m}")
+        if np.any(lengths > 0.2):
+            raise ConfigError(f"phalanx lengths are in metres; {lengths.tolist()} is not a human finger")
+        lengths.flags.writeable = False
+        object.__setattr__(self, "lengths_m", lengths)
+
+    @property
+    def reach_m(self) -> float:
+        return float(self.lengths_m.sum())
+
+    def fk(self, theta_rad: FloatArray) -> FloatArray:
+        """Fingertip (x, y) [m] in the finger plane for angles (..., 3) [rad] → (..., 2)."""
+        th = np.asarray(theta_rad, dtype=float)
+        if th.shape[-1:] != (3,):
+            raise ConfigError(f"finger angles must have a last axis of 3 (θ1, θ2, θ3), got {th.shape}")
+        phi = np.cumsum(th, axis=-1)
+        L = self.lengths_m
+        return np.stack([(L * np.cos(phi)).sum(-1), (L * np.sin(phi)).sum(-1)], axis=-1)
+
+    def joints(self, theta_rad: FloatArray) -> FloatArray:
+        """Positions of the joints and the tip (..., 4, 2) [m], for drawing the finger."""
+        th = np.asarray(theta_rad, dtype=float)
+        phi = np.cumsum(th, axis=-1)
+        steps = self.lengths_m[..., :, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        zero = np.zeros((*th.shape[:-1], 1, 2))
+        return np.concatenate([zero, np.cumsum(steps, axis=-2)], axis=-2)
+
+    def ik(self, tip_m: FloatArray, theta1_rad: float) -> FingerIK:
+        """θ2, θ3 that put the tip (2,) [m] where asked, with θ1 given; the flexed (θ3 ≥ 0) branch.
+
+        This is seed 000 §2.4's step "an inverse kinematic model is used to
+        solve for the two remaining angles".
+        """
+        theta = _ik2(np.asarray(tip_m, dtype=float), float(theta1_rad), self.lengths_m)
+        if theta is None:
+            return FingerIK(IKStatus.OUT_OF_REACH, np.full(3, np.nan))
+        if not _inside(theta):
+            return FingerIK(IKStatus.OUTSIDE_LIMITS, theta)
+        return FingerIK(IKStatus.SOLVED, theta)
+
+    def natural_ik(
+        self,
+        tip_m: FloatArray,
+        theta1_estimate_rad: float,
+        *,
+        coupling: float = DIP_PIP_COUPLING,
+        estimate_weight: float = 0.05,
+        search_rad: float = np.deg2rad(45.0),
+    ) -> FingerIK:
+        """The §2.4 "natural look": on the tip-fixed self-motion, the posture nearest θ3 = c·θ2.
+
+        Minimises ``estimate_weight``·(θ1 − θ1_est)² + (θ3 − c θ2)² over θ1
+        within ±``search_rad`` of the rough estimate, with θ2, θ3 from
+        :meth:`ik`, inside the joint limits. The tip stays exactly on the
+        measured point; the estimate only breaks ties (weight ≪ 1, since §2.4
+        calls it "very approximate"). A tip beyond reach is pulled in to
+        99.99 % of the reach first (measurement noise at full extension).
+        """
+        tip = np.asarray(tip_m, dtype=float)
+        if tip.shape != (2,) or not np.all(np.isfinite(tip)):
+            raise ConfigError(f"fingertip must be a finite (x, y) pair [m], got {tip_m}")
+        r = float(np.linalg.norm(tip))
+        if r > 0.9999 * self.reach_m:
+            tip = tip * (0.9999 * self.reach_m / r)
+
+        def cost(theta1: float) -> float:
+            theta = _ik2(tip, theta1, self.lengths_m)
+            if theta is None or not _inside(theta):
+                return 1e6
+            return float(
+                estimate_weight * (theta1 - theta1_estimate_rad) ** 2 + (theta[2] - coupling * theta[1]) ** 2
+            )
+
+        grid = np.linspace(theta1_estimate_rad - search_rad, theta1_estimate_rad + search_rad, 91)
+        costs = np.array([cost(g) for g in grid])
+        i = int(np.argmin(costs))
+        if costs[i] >= 1e6:
+            return FingerIK(IKStatus.OUT_OF_REACH, np.full(3, np.nan))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
+        theta1 = float(res.x) if cost(float(res.x)) <= costs[i] else float(grid[i])
+        theta = _ik2(tip, theta1, self.lengths_m)
+        assert theta is not None  # cost() was finite at theta1, so the IK exists
+        return FingerIK(IKStatus.SOLVED, theta)
+
+
+def _ik2(tip: FloatArray, theta1: float, L: FloatArray) -> FloatArray | None:
+    """Two-link IK from the PIP joint; None when the tip is out of the distal pair's reach."""
+    base = L[0] * np.array([np.cos(theta1), np.sin(theta1)])
+    d = tip - base
+    c3 = (float(d @ d) - L[1] ** 2 - L[2] ** 2) / (2 * L[1] * L[2])
+    if not -1.0 <= c3 <= 1.0:
+        return None
+    theta3 = float(np.arccos(c3))
+    theta2 = float(np.arctan2(d[1], d[0]) - np.arctan2(L[2] * np.sin(theta3), L[1] + L[2] * np.cos(theta3)))
+    theta2 -= theta1
+    theta2 = (theta2 + np.pi) % (2 * np.pi) - np.pi  # a fist wraps past 180° of total flexion
+    return np.array([theta1, theta2, theta3])
+
+
+def _inside(theta: FloatArray) -> bool:
+    return bool(np.all(theta >= LOWER_LIMITS_RAD - 1e-9) and np.all(theta <= UPPER_LIMITS_RAD + 1e-9))
+
+
+# ---------------------------------------------------------------- the user profile
+
+
+@dataclass(frozen=True)
+class UserProfile:
+    """One operator: a name, a hand length and the three finger chains (defaults scale with the hand).
+
+    TOML (all lengths in metres; ``[fingers.*]`` tables are optional)::
+
+        name = "alice"
+        hand_length_m = 0.18
+        [fingers.index]
+        phalanges_m = [0.044, 0.026, 0.018]
+    """
+
+    name: str
+    hand_length_m: float = HAND_LENGTH_M
+    fingers: dict[GloveFinger, FingerChain] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ConfigError(f"user name must be a non-empty string, got {self.name!r}")
+        if not (np.isfinite(self.hand_length_m) and 0.12 <= self.hand_length_m <= 0.26):
+            raise ConfigError(f"hand_length_m must lie in 0.12…0.26 m, got {self.hand_length_m}")
+        chains = dict(self.fingers)
+        for finger in GLOVE_FINGERS:
+            if finger not in chains:
+                chains[finger] = FingerChain(np.array(PHALANX_FRACTIONS[finger]) * self.hand_length_m)
+        object.__setattr__(self, "fingers", chains)
+
+    def chain(self, finger: GloveFinger) -> FingerChain:
+        return self.fingers[finger]
+
+    @classmethod
+    def from_dict(cls, table: dict[str, Any], where: str = "user") -> UserProfile:
+        reject_unknown(table, ("name", "hand_length_m", "fingers"), where)
+        if "name" not in table:
+            raise ConfigError(f"{where}: missing key 'name'")
+        hand = as_float(table.get("hand_length_m", HAND_LENGTH_M), f"{where}.hand_length_m", minimum=0.0)
+        fingers: dict[GloveFinger, FingerChain] = {}
+        raw = table.get("fingers", {})
+        if not isinstance(raw, dict):
+            raise ConfigError(f"{where}.fingers must be a table of index, others, thumb")
+        allowed = [f.value for f in GLOVE_FINGERS]
+        for key, sub in raw.items():
+            if key not in allowed:
+                raise ConfigError(f"{where}.fingers.{key}: unknown finger; allowed: {', '.join(allowed)}")
+            if not isinstance(sub, dict):
+                raise ConfigError(f"{where}.fingers.{key} must be a table with phalanges_m")
+            reject_unknown(sub, ("phalanges_m",), f"{where}.fingers.{key}")
+            fingers[GloveFinger(key)] = FingerChain(np.asarray(sub.get("phalanges_m"), dtype=float))
+        return cls(name=str(table["name"]), hand_length_m=hand, fingers=fingers)
+
+    def to_toml(self) -> str:
+        lines = [f'name = "{self.name}"', f"hand_length_m = {self.hand_length_m:.6g}"]
+        for finger in GLOVE_FINGERS:
+            values = ", ".join(f"{v:.6g}" for v in self.fingers[finger].lengths_m)
+            lines += ["", f"[fingers.{finger.value}]", f"phalanges_m = [{values}]"]
+        return "\n".join(lines) + "\n"
+
+
+def load_user(path: str | Path) -> UserProfile:
+    """Read a user profile TOML (see :class:`UserProfile`)."""
+    return UserProfile.from_dict(load_toml(path), where=str(path))
+
+
+def default_user() -> UserProfile:
+    """The shipped profile ``data/glove/default-user.toml`` (an average adult hand)."""
+    text = (resources.files("dexskill.data") / "glove" / "default-user.toml").read_text()
+    return UserProfile.from_dict(tomllib.loads(text), where="default-user.toml")

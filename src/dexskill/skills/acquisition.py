@@ -1,0 +1,477 @@
+"""Skill acquisition, IAS flow 1 (seed 000 §2.2): the glove drives a hand in the virtual world.
+
+Per glove sample: the user's calibration turns the readings ψ into the
+operator's joint angles θ; :class:`AllegroMapping` turns θ into Allegro joint
+targets; the world runs until the next sample is due; the contact forces'
+joint torques τ = Jᵀ f (:meth:`dexskill.sim.World.feedback_torques`) go back
+through the mapping's transpose onto the glove's feedback channel (the force
+display); and everything is recorded — the world's own recorder plus the raw
+glove samples, the calibrated angles, the commands, the finger forces, both
+sets of feedback torques and the calibration used (docs/glove.md, "HDF5").
+
+The glove-to-Allegro joint mapping. The Allegro is larger than a human hand
+(reference §1.2: about 131 mm from MCP to tip against 88 mm) and its thumb is
+built differently, so no joint-by-joint identity makes it grasp. The mapping
+is affine per Allegro joint, each driven by one human angle:
+q_j = q_open,j + s_j (θ_k − θ_open,k), clipped to the joint's limits. It is
+pinned by two postures: the operator's open hand gives the Allegro's open
+tripod (:data:`dexskill.control.TRIPOD_PRESHAPE`), and the operator's grasp
+posture gives the tripod closed on the shipped bottle at 3 N per finger
+(found by :class:`dexskill.control.ForceGrasp`, constants below). Index and
+middle (the glove's "others" chain) drive Allegro joints 1 and 3 from the
+operator's MCP θ1 and PIP θ2 (the Allegro's PIP, joint 2, already sits at its
+limit in the tripod); the thumb's θ1 and θ2 drive Allegro joints 14 and 15;
+the index abduction sensor drives joint 0; the ring finger (the glove shares
+one chain for middle, ring and little) stays folded out of the way, and the
+thumb's rotation joints 12–13 stay at the tripod's. The wrist is recorded but
+not applied: the world's palm is fixed. Since q = a + S θ, the torques that
+the operator should feel are τ_θ = Sᵀ τ_q.
+
+"Lift": the world's palm cannot move, so the task lifts the object by taking
+away what supports it — the weld that holds the object where it was put is
+released, and the grasp alone must carry the object against gravity.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.core.errors import ConfigError, DeviceError, StoreError
+from dexskill.devices.glove import (
+    CHANNELS,
+    FEEDBACK_JOINTS,
+    N_CHANNELS,
+    GloveFeedback,
+    GloveSource,
+    GloveStalled,
+)
+from dexskill.devices.glove_calibration import GloveCalibration
+from dexskill.devices.glove_emulator import Motion
+from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
+from dexskill.hands.human import GLOVE_FINGERS
+from dexskill.sim.recorder import Recorder
+from dexskill.sim.world import World
+
+FloatArray = NDArray[np.float64]
+
+TRIPOD_OPEN = np.array(
+    [
+        0.0,
+        -0.1408,
+        1.709,
+        0.0481,
+        0.0,
+        -0.1367,
+        1.709,
+        0.135,
+        0.0,
+        -0.19,
+        -0.17,
+        -0.22,
+        1.2966,
+        0.3177,
+        0.5432,
+        0.2409,
+    ]
+)
+"""The open tripod [rad] (= dexskill.control.TRIPOD_PRESHAPE; repeated so skills need not import control)."""
+
+ACQUISITION_WORLD_CONFIG_PERIOD_S = 0.005
+"""Control period of the acquisition world [s]: twice the glove rate (commands change at 100 Hz), which
+leaves the loop 8× real-time headroom where the 3-ms default leaves 6× (docs/benchmarks.md)."""
+
+TRIPOD_CLOSED_BOTTLE = np.array(
+    [
+        0.0,
+        0.0415,
+        1.709,
+        0.3855,
+        0.0,
+        0.0553,
+        1.709,
+        0.504,
+        0.0,
+        -0.19,
+        -0.17,
+        -0.22,
+        1.2966,
+        0.3177,
+        0.9012,
+        -0.149,
+    ]
+)
+"""Servo targets [rad] of ForceGrasp closed on the shipped bottle at 3 N per finger."""
+
+HUMAN_OPEN_DEG = np.array([[5.0, 10.0, 7.0], [5.0, 10.0, 7.0], [5.0, 5.0, 3.5]])
+HUMAN_GRASP_DEG = np.array([[45.0, 55.0, 38.5], [45.0, 55.0, 38.5], [35.0, 35.0, 24.5]])
+"""The operator's open hand and grasp posture [deg], rows index, others, thumb; columns θ1, θ2, θ3."""
+
+ABDUCTION = 3
+"""Source code for "the index abduction sensor" in :attr:`AllegroMapping.source_finger`."""
+
+
+@dataclass(frozen=True, eq=False)
+class AllegroMapping:
+    """Human angles → Allegro joints: q_j = q_open,j + s_j (θ[f_j, k_j] − θ_open[f_j, k_j]).
+
+    ``source_finger`` (16,) is the glove finger index (0 index, 1 others, 2
+    thumb), :data:`ABDUCTION` for the abduction sensor, or −1 for a joint
+    held at ``q_open``; ``source_joint`` (16,) the human joint (0–2);
+    ``scale`` (16,) s_j [rad/rad].
+    """
+
+    q_open: FloatArray
+    theta_open: FloatArray
+    source_finger: NDArray[np.intp]
+    source_joint: NDArray[np.intp]
+    scale: FloatArray
+    _driven: NDArray[np.intp] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if np.shape(self.q_open) != (N_JOINTS,) or np.shape(self.scale) != (N_JOINTS,):
+            raise ConfigError("an Allegro mapping needs q_open and scale of shape (16,)")
+        if np.shape(self.theta_open) != (3, 3):
+            raise ConfigError("theta_open must be (3 fingers, 3 joints)")
+        driven = np.flatnonzero((self.source_finger >= 0) & (self.source_finger < 3))
+        object.__setattr__(self, "_driven", driven)
+
+    @classmethod
+    def tripod(cls) -> AllegroMapping:
+        """The default (module doc): open hand → open tripod, grasp posture → tripod closed on the bottle."""
+        src_f = np.full(N_JOINTS, -1, dtype=np.intp)
+        src_k = np.zeros(N_JOINTS, dtype=np.intp)
+        for allegro_joint, finger, joint in (
+            (1, 0, 0),
+            (3, 0, 1),
+            (5, 1, 0),
+            (7, 1, 1),
+            (14, 2, 0),
+            (15, 2, 1),
+        ):
+            src_f[allegro_joint], src_k[allegro_joint] = finger, joint
+        src_f[0] = ABDUCTION
+        theta_open = np.deg2rad(HUMAN_OPEN_DEG)
+        span = np.deg2rad(HUMAN_GRASP_DEG) - theta_open
+        scale = np.zeros(N_JOINTS)
+        for j in range(N_JOINTS):
+            if 0 <= src_f[j] < 3:
+                scale[j] = (TRIPOD_CLOSED_BOTTLE[j] - TRIPOD_OPEN[j]) / span[src_f[j], src_k[j]]
+        scale[0] = 1.0
+        return cls(TRIPOD_OPEN.copy(), theta_open, src_f, src_k, scale)
+
+    def to_allegro(self, theta_rad: FloatArray, abduction_rad: float = 0.0) -> FloatArray:
+        """Allegro joint targets (16,) [rad] for human angles (3, 3) [rad], clipped to the joint limits."""
+        q = self.q_open.copy()
+        d = self._driven
+        q[d] += self.scale[d] * (
+            theta_rad[self.source_finger[d], self.source_joint[d]]
+            - self.theta_open[self.source_finger[d], self.source_joint[d]]
+        )
+        q[0] = self.q_open[0] + self.scale[0] * abduction_rad
+        return np.clip(q, LOWER_LIMITS, UPPER_LIMITS)
+
+    def to_human_torques(self, tau_allegro_nm: FloatArray) -> FloatArray:
+        """Force-display torques (3, 3) [N m] on the operator's joints: τ_θ = Sᵀ τ_q."""
+        out = np.zeros((3, 3))
+        d = self._driven
+        np.add.at(out, (self.source_finger[d], self.source_joint[d]), self.scale[d] * tau_allegro_nm[d])
+        return out
+
+    def describe(self) -> list[dict[str, Any]]:
+        names = ("index", "others", "thumb")
+        rows = []
+        for j in range(N_JOINTS):
+            f = int(self.source_finger[j])
+            source = (
+                "fixed"
+                if f < 0
+                else "index_abduction"
+                if f == ABDUCTION
+                else f"{names[f]}_theta{self.source_joint[j] + 1}"
+            )
+            rows.append(
+                {
+                    "allegro_joint": j,
+                    "source": source,
+                    "q_open_rad": float(self.q_open[j]),
+                    "scale": float(self.scale[j]),
+                }
+            )
+        return rows
+
+
+# ---------------------------------------------------------------------- tasks
+
+
+@dataclass(frozen=True)
+class Task:
+    """An acquisition task: the object, when its support is released, and the emulator's script."""
+
+    name: str
+    object_name: str | None
+    release_at_s: float | None
+    motion: Motion
+    description: str
+
+
+def _grasp_and_lift() -> Task:
+    open_ = np.deg2rad(HUMAN_OPEN_DEG)
+    grasp = np.deg2rad(HUMAN_GRASP_DEG)
+    motion = Motion(np.array([0.0, 0.3, 1.3, 3.3]), np.stack([open_, open_, grasp, grasp]))
+    return Task(
+        "grasp-and-lift",
+        "bottle",
+        1.8,
+        motion,
+        "open hand 0.3 s, close on the object in 1 s, hold; at 1.8 s its support goes and the grasp "
+        "carries it to 3.3 s",
+    )
+
+
+def _free_motion() -> Task:
+    open_ = np.deg2rad(HUMAN_OPEN_DEG)
+    grasp = np.deg2rad(HUMAN_GRASP_DEG)
+    motion = Motion(np.array([0.0, 0.5, 1.0, 1.5]), np.stack([open_, grasp, open_, grasp]))
+    return Task("free-motion", None, None, motion, "no object: open, close, open, close in 1.5 s")
+
+
+TASKS: dict[str, Callable[[], Task]] = {"grasp-and-lift": _grasp_and_lift, "free-motion": _free_motion}
+
+
+def get_task(name: str) -> Task:
+    if name not in TASKS:
+        raise ConfigError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
+    return TASKS[name]()
+
+
+# ---------------------------------------------------------------------- the loop
+
+
+class EndedBy(Enum):
+    SOURCE_END = "source-end"
+    STALLED = "glove-stalled"
+
+
+@dataclass
+class GloveLog:
+    """Per glove sample, what the acquisition did (the HDF5 ``glove`` group, docs/glove.md)."""
+
+    t_s: list[float] = field(default_factory=list)
+    world_t_s: list[float] = field(default_factory=list)
+    world_step: list[int] = field(default_factory=list)
+    psi_rad: list[FloatArray] = field(default_factory=list)
+    theta_rad: list[FloatArray] = field(default_factory=list)
+    q_cmd: list[FloatArray] = field(default_factory=list)
+    finger_force_n: list[FloatArray] = field(default_factory=list)
+    feedback_allegro_nm: list[FloatArray] = field(default_factory=list)
+    feedback_glove_nm: list[FloatArray] = field(default_factory=list)
+    loop_s: list[float] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    def arrays(self) -> dict[str, NDArray[Any]]:
+        shapes = {
+            "t_s": (),
+            "world_t_s": (),
+            "world_step": (),
+            "psi_rad": (N_CHANNELS,),
+            "theta_rad": (3, 3),
+            "q_cmd": (N_JOINTS,),
+            "finger_force_n": (4, 3),
+            "feedback_allegro_nm": (N_JOINTS,),
+            "feedback_glove_nm": (len(FEEDBACK_JOINTS),),
+            "loop_s": (),
+        }
+        out = {}
+        for name, shape in shapes.items():
+            values = getattr(self, name)
+            dtype = np.int64 if name == "world_step" else np.float64
+            out[name] = np.asarray(values, dtype=dtype).reshape((len(values), *shape))
+        return out
+
+
+@dataclass(frozen=True)
+class AcquisitionResult:
+    """How an acquisition ended, with what it measured."""
+
+    ended_by: EndedBy
+    n_samples: int
+    n_world_steps: int
+    duration_s: float
+    object_dropped: bool
+    max_finger_force_n: float
+    mean_loop_s: float
+    error: str = ""
+
+    def __bool__(self) -> bool:
+        return self.ended_by is EndedBy.SOURCE_END and not self.object_dropped
+
+
+def acquire(
+    source: GloveSource,
+    calibration: GloveCalibration,
+    world: World,
+    *,
+    task: Task,
+    mapping: AllegroMapping | None = None,
+    log: GloveLog | None = None,
+    on_sample: Callable[[World], None] | None = None,
+    sample_period_s: float = 0.01,
+) -> AcquisitionResult:
+    """Run flow 1 until the source ends or stalls; fills ``log`` per sample.
+
+    The world advances until the next sample is due (one ``sample_period_s``
+    past this one). A stall (:class:`GloveStalled`) stops the loop at once —
+    the hand keeps its last targets and the world is not stepped further —
+    and ends the result with :attr:`EndedBy.STALLED`; what was logged stays.
+    """
+    mapping = AllegroMapping.tripod() if mapping is None else mapping
+    log = GloveLog() if log is None else log
+    dt = world.control_period_s
+    t0: float | None = None
+    released = task.release_at_s is None or world.spec is None
+    ended_by, error = EndedBy.SOURCE_END, ""
+    steps = 0
+    max_force = 0.0
+    while True:
+        start = time.perf_counter()
+        try:
+            sample = source.read()
+        except GloveStalled as exc:
+            ended_by, error = EndedBy.STALLED, str(exc)
+            break
+        if sample is None:
+            break
+        if t0 is None:
+            t0 = sample.t_s
+        t_rel = sample.t_s - t0
+        theta = calibration.apply(sample)
+        q = mapping.to_allegro(theta, float(sample.psi_rad[5]))
+        world.command_joints(q)
+        log.t_s.append(sample.t_s)
+        log.world_t_s.append(world.time_s)
+        log.world_step.append(steps)
+        if not released and t_rel >= task.release_at_s - 1e-9:  # type: ignore[operator]
+            world.release_object()
+            released = True
+        n = max(0, int(np.ceil((t_rel + sample_period_s - world.time_s) / dt - 1e-6)))
+        world.step(n)
+        steps += n
+        tau = world.feedback_torques()
+        forces = world.finger_contact_forces() if world.spec is not None else np.zeros((4, 3))
+        max_force = max(max_force, float(np.linalg.norm(forces, axis=1).max()))
+        human_tau = mapping.to_human_torques(tau).reshape(-1)
+        source.send_feedback(GloveFeedback(world.time_s, human_tau))
+        log.psi_rad.append(sample.psi_rad)
+        log.theta_rad.append(theta)
+        log.q_cmd.append(q)
+        log.finger_force_n.append(forces)
+        log.feedback_allegro_nm.append(tau)
+        log.feedback_glove_nm.append(human_tau)
+        if on_sample is not None:
+            on_sample(world)
+        log.loop_s.append(time.perf_counter() - start)
+    return AcquisitionResult(
+        ended_by=ended_by,
+        n_samples=len(log),
+        n_world_steps=steps,
+        duration_s=world.time_s,
+        object_dropped=world.object_dropped() if world.spec is not None else False,
+        max_finger_force_n=max_force,
+        mean_loop_s=float(np.mean(log.loop_s)) if log.loop_s else 0.0,
+        error=error,
+    )
+
+
+GLOVE_GROUP = "glove"
+GLOVE_SCHEMA = "glove/1"
+
+
+def write_glove_group(
+    path: str | Path,
+    episode: str,
+    log: GloveLog,
+    calibration: GloveCalibration,
+    *,
+    source: str,
+    attrs: dict[str, str | int | float | bool] | None = None,
+) -> None:
+    """Add the ``<episode>/glove`` group (docs/glove.md) to a closed recording."""
+    try:
+        with h5py.File(path, "a") as f:
+            if episode not in f:
+                raise StoreError(f"{path} has no episode {episode!r} to add the glove data to")
+            group = f[episode].require_group(GLOVE_GROUP)
+            for name, values in log.arrays().items():
+                if name in group:
+                    del group[name]
+                group.create_dataset(name, data=values)
+            group.attrs["schema"] = GLOVE_SCHEMA
+            group.attrs["calibration_json"] = calibration.to_json()
+            group.attrs["user"] = calibration.user
+            group.attrs["source"] = source
+            group.attrs["channels"] = ",".join(c.value for c in CHANNELS)
+            group.attrs["feedback_joints"] = ",".join(FEEDBACK_JOINTS)
+            group.attrs["theta_fingers"] = ",".join(f.value for f in GLOVE_FINGERS)
+            for key, value in (attrs or {}).items():
+                group.attrs[key] = value
+    except OSError as exc:
+        raise StoreError(f"cannot write the glove data to {path}: {exc}") from exc
+
+
+def record_acquisition(
+    source: GloveSource,
+    calibration: GloveCalibration,
+    world: World,
+    *,
+    task: Task,
+    path: str | Path,
+    episode: str,
+    mapping: AllegroMapping | None = None,
+    on_sample: Callable[[World], None] | None = None,
+) -> AcquisitionResult:
+    """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
+
+    The episode gets ``ended_by`` and, on a stall, the error; its world steps
+    are written by the recorder as they come, so nothing before a stall is lost.
+    """
+    log = GloveLog()
+    result: AcquisitionResult | None = None
+    try:
+        with Recorder(path, mode="a") as recorder:
+            recorder.begin_episode(
+                episode, attrs={"task": task.name, "user": calibration.user, "source": source.description}
+            )
+            world.attach_recorder(recorder)
+            try:
+                result = acquire(
+                    source, calibration, world, task=task, mapping=mapping, log=log, on_sample=on_sample
+                )
+            finally:
+                world.attach_recorder(None)
+            recorder.end_episode(
+                attrs={
+                    "ended_by": result.ended_by.value,
+                    "error": result.error,
+                    "dropped": result.object_dropped,
+                }
+            )
+    finally:
+        if Path(path).exists():
+            write_glove_group(path, episode, log, calibration, source=source.description)
+    return result
+
+
+def stalled_error(result: AcquisitionResult, path: str | Path | None) -> DeviceError:
+    where = f"; the {result.n_samples} samples before it are saved in {path}" if path is not None else ""
+    return GloveStalled(f"{result.error}{where}")
