@@ -1,0 +1,45 @@
+"""``dexskill rotate`` as a user runs it: bad input ends with a message, never a traceback."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import pytest
+
+from tests.cli.test_cli import run
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ((), "either --object"),
+        (("--object", "bottle", "--all"), "either --object"),
+        (("--object", "teapot"), "bottle"),
+        (("--object", "bottle", "--mass-scale", "0"), "--mass-scale"),
+        (("--object", "bottle", "--protocol", "missing.toml"), "missing.toml"),
+    ],
+)
+def test_bad_arguments_are_named(args: tuple[str, ...], message: str) -> None:
+    result = run("rotate", *args, "--json")
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert result.stdout == ""
+
+
+def test_an_object_too_large_for_the_hand_is_refused(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "drum.toml"
+    path.write_text('name = "drum"\nshape = "cylinder"\nradius = 0.06\nheight = 0.1\nmass = 0.2\n')
+    result = run("rotate", "--object", str(path), "--json")
+    assert result.returncode == 2
+    assert "takes objects up to" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_an_object_too_small_to_touch_ends_with_a_message(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "pea.toml"
+    path.write_text('name = "pea"\nshape = "sphere"\nradius = 0.006\nmass = 0.01\n')
+    result = run("rotate", "--object", str(path), "--json", "--no-video")
+    assert result.returncode == 1, result.stderr
+    report = json.loads(result.stdout)
+    assert report["phases"] == [] and "cannot be grasped" in report["message"]
+    assert "Traceback" not in result.stderr
