@@ -10,6 +10,8 @@ import sys
 
 import typer
 
+from dexskill.cli.acquire import acquire
+from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err
 from dexskill.cli.pen import pen
@@ -28,6 +30,8 @@ app.command(name="pen")(pen)
 app.command(name="rotate")(rotate)
 app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
+app.add_typer(glove_app, name="glove")
+app.command(name="acquire")(acquire)
 
 
 def main() -> None:

@@ -54,6 +54,7 @@ ALPHAS = (1e-3, 1e-2, 1e-1, 1.0)
 """Weight-decay candidates the cross-validation chooses from (scikit-learn's ``alpha``)."""
 
 MAX_ITER = 3000
+SLOW_MAX_ITER = 20000
 TOLERANCE = 1e-7
 
 
@@ -334,32 +335,36 @@ def fit_network(
     folds: int = 5,
     restarts: int = 3,
     seed: int = 0,
-    max_iter: int = MAX_ITER,
+    max_iter: int | None = None,
 ) -> FingerCalibration:
     """Train fig. 7's 2-10-3 network on one finger's patterns.
 
     ``alpha`` None chooses the weight decay from ``alphas`` by ``folds``-fold
     cross-validation (joint RMSE over all three outputs; a tie goes to the
     larger α); the chosen network is then trained on all patterns with
-    ``restarts`` seeded restarts.
+    ``restarts`` seeded restarts. ``max_iter`` defaults to 3000 L-BFGS
+    iterations, 20000 for a weight decay below 1e-3 (which fits slowly).
     """
     if restarts < 1 or folds < 2:
         raise ConfigError(f"restarts must be ≥ 1 and folds ≥ 2, got {restarts} and {folds}")
     cv: dict[float, float] = {}
+    iterations = MAX_ITER if max_iter is None else max_iter
     if alpha is None:
         parts = _folds(len(patterns), folds, seed)
         for a in alphas:
             errors = []
             for part in parts:
                 train = np.setdiff1d(np.arange(len(patterns)), part)
-                model = _network_from(patterns.subset(train), a, restarts=1, seed=seed, max_iter=max_iter)
+                model = _network_from(patterns.subset(train), a, restarts=1, seed=seed, max_iter=iterations)
                 errors.append(model.apply(patterns.psi_rad[part]) - patterns.theta_rad[part])
             cv[a] = float(np.sqrt(np.mean(np.square(np.concatenate(errors)))))
         best = min(cv.values())
         alpha = max(a for a, v in cv.items() if v <= best * (1 + 1e-9))
     elif not (np.isfinite(alpha) and alpha >= 0):
         raise ConfigError(f"alpha must be a finite number ≥ 0, got {alpha}")
-    cal = _network_from(patterns, float(alpha), restarts=restarts, seed=seed, max_iter=max_iter)
+    if max_iter is None and alpha < 1e-3:
+        iterations = SLOW_MAX_ITER
+    cal = _network_from(patterns, float(alpha), restarts=restarts, seed=seed, max_iter=iterations)
     return replace(cal, cv_rmse_rad=cv)
 
 

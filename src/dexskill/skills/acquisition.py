@@ -85,7 +85,7 @@ TRIPOD_OPEN = np.array(
 )
 """The open tripod [rad] (= dexskill.control.TRIPOD_PRESHAPE; repeated so skills need not import control)."""
 
-ACQUISITION_WORLD_CONFIG_PERIOD_S = 0.005
+ACQUISITION_CONTROL_PERIOD_S = 0.005
 """Control period of the acquisition world [s]: twice the glove rate (commands change at 100 Hz), which
 leaves the loop 8× real-time headroom where the 3-ms default leaves 6× (docs/benchmarks.md)."""
 

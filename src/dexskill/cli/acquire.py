@@ -1,0 +1,162 @@
+"""``dexskill acquire``: skill acquisition (IAS flow 1) — a glove drives the hand in the virtual world."""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from dexskill.cli.output import err, print_json
+from dexskill.core.errors import ConfigError
+from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSource
+from dexskill.devices.glove_calibration import GloveCalibration
+from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
+from dexskill.hands.human import load_user
+from dexskill.sim import (
+    GRASP_SITE_PALM,
+    CameraView,
+    SceneRenderer,
+    VideoWriter,
+    World,
+    WorldConfig,
+    load_object,
+)
+from dexskill.skills.acquisition import (
+    ACQUISITION_CONTROL_PERIOD_S,
+    TASKS,
+    TRIPOD_OPEN,
+    AcquisitionResult,
+    EndedBy,
+    get_task,
+    record_acquisition,
+    stalled_error,
+)
+
+VIDEO_FPS = 30.0
+
+
+def _source(
+    spec: str, user_file: Path, seed: int, task_motion: Any, realtime: bool
+) -> tuple[GloveSource, Any]:
+    kind, _, arg = spec.partition(":")
+    if kind == "emulator" and not arg:
+        profile = load_user(user_file)
+        rng = np.random.default_rng(seed)
+        emulated = replace(EmulatedUser.random(rng, hand_length_m=profile.hand_length_m), profile=profile)
+        return GloveEmulator(
+            emulated, task_motion, np.random.default_rng(seed + 1), realtime=realtime
+        ), emulated
+    if kind == "csv" and arg:
+        return CsvGloveSource(arg), None
+    if kind == "serial" and arg:
+        return SerialGloveSource(arg), None
+    raise ConfigError(f"--source {spec!r}: use emulator, csv:FILE or serial:PORT")
+
+
+def acquire(
+    user: Annotated[Path, typer.Option(help="The operator's profile (TOML: name, hand_length_m, fingers).")],
+    source: Annotated[str, typer.Option(help="emulator, csv:FILE or serial:PORT.")],
+    task: Annotated[str, typer.Option(help=f"The task: {', '.join(TASKS)}.")],
+    record: Annotated[Path, typer.Option(help="HDF5 recording to add the episode to.")],
+    calibration: Annotated[
+        Path | None,
+        typer.Option(help="The user's calibration file; the emulator calibrates its user when omitted."),
+    ] = None,
+    object_name: Annotated[
+        str | None, typer.Option("--object", help="Object instead of the task's (shipped name or TOML).")
+    ] = None,
+    video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
+    realtime: Annotated[
+        bool, typer.Option(help="Pace the emulator on the wall clock like hardware.")
+    ] = False,
+    seed: Annotated[int, typer.Option(help="Seed of the emulated user and of the tactile noise.")] = 0,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
+) -> None:
+    """Stream the glove through the user's calibration into the world, feed forces back, record everything.
+
+    Exit 0 when the task ran to the end with the object held, 1 when it was
+    dropped, 2 on bad input or when the glove stalled (what was recorded up
+    to then stays in the file).
+    """
+    chosen = get_task(task)
+    glove, emulated = _source(source, user, seed, chosen.motion, realtime)
+    with glove:
+        if calibration is not None:
+            cal = GloveCalibration.load(calibration)
+        elif emulated is not None:
+            err.print("calibrating the emulated user (30 patterns per finger) …")
+            cal = calibrate(emulated, np.random.default_rng(seed + 2))
+        else:
+            raise ConfigError("--calibration is required for a csv or serial source")
+        name = object_name if object_name is not None else chosen.object_name
+        spec = load_object(name) if name is not None else None
+        world = World(
+            spec,
+            config=WorldConfig(control_period_s=ACQUISITION_CONTROL_PERIOD_S),
+            q_initial=TRIPOD_OPEN,
+            rng=np.random.default_rng(seed),
+        )
+        if spec is not None:
+            world.hold_object(True)
+        start = world.object_pose()[0] if spec is not None else np.zeros(3)
+        episode = f"{chosen.name}-{cal.user}-seed{seed}"
+        with contextlib.ExitStack() as stack:
+            on_sample = _Filming(world, video, stack).capture if video is not None else None
+            result = record_acquisition(
+                glove, cal, world, task=chosen, path=record, episode=episode, on_sample=on_sample
+            )
+    slip = float(np.linalg.norm(world.object_pose()[0] - start)) if spec is not None else 0.0
+    _report(result, episode, record, slip, json_out)
+    if result.ended_by is EndedBy.STALLED:
+        raise stalled_error(result, record)
+    if result.object_dropped:
+        raise typer.Exit(1)
+
+
+def _report(result: AcquisitionResult, episode: str, record: Path, slip_m: float, json_out: bool) -> None:
+    doc = {
+        "episode": episode,
+        "record": str(record),
+        "ended_by": result.ended_by.value,
+        "samples": result.n_samples,
+        "world_steps": result.n_world_steps,
+        "duration_s": result.duration_s,
+        "dropped": result.object_dropped,
+        "object_moved_m": slip_m,
+        "max_finger_force_n": result.max_finger_force_n,
+        "mean_loop_s": result.mean_loop_s,
+        "realtime_headroom": 0.01 / result.mean_loop_s if result.mean_loop_s > 0 else None,
+    }
+    if json_out:
+        print_json(doc)
+        return
+    err.print(
+        f"{episode}: {result.n_samples} samples, {result.n_world_steps} world steps, ended by "
+        f"{result.ended_by.value}, dropped: {result.object_dropped}, moved {slip_m * 1000:.1f} mm, "
+        f"max finger force {result.max_finger_force_n:.2f} N, {result.mean_loop_s * 1000:.2f} ms per sample"
+    )
+
+
+class _Filming:
+    """Renders a frame every 1/30 s of simulated time."""
+
+    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
+        self.world = world
+        view = CameraView(
+            lookat=tuple(GRASP_SITE_PALM), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0
+        )
+        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
+        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
+        self.next_t = 0.0
+
+    def capture(self, world: World) -> None:
+        if world.time_s + 1e-9 < self.next_t:
+            return
+        self.next_t += 1.0 / VIDEO_FPS
+        self.writer.append(
+            self.renderer.render(world.data, world.tactile_frames(), caption=f"t = {world.time_s:.2f} s")
+        )

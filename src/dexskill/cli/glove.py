@@ -1,0 +1,262 @@
+"""``dexskill glove``: train, apply and compare per-user glove calibrations (seed 000 §2.4, §4.1)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from dexskill.cli.output import err, print_json
+from dexskill.core.errors import CalibrationError, ConfigError
+from dexskill.devices.glove_calibration import (
+    CalibrationModel,
+    CrossValidation,
+    FingerCalibration,
+    GloveCalibration,
+    cross_validate,
+    fit_network,
+)
+from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv
+from dexskill.hands.human import GloveFinger, UserProfile, default_user, load_user
+
+glove_app = typer.Typer(help="The sensor glove: per-user neural-network calibration.", no_args_is_help=True)
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
+FingerOpt = Annotated[str, typer.Option("--finger", help="Glove finger: index, others or thumb.")]
+JOINTS = ("theta1", "theta2", "theta3")
+
+
+def _finger(name: str) -> GloveFinger:
+    try:
+        return GloveFinger(name)
+    except ValueError:
+        raise ConfigError(
+            f"--finger {name!r} is not a glove finger; allowed: {', '.join(f.value for f in GloveFinger)}"
+        ) from None
+
+
+def _per_joint_deg(values_rad: np.ndarray) -> dict[str, float]:
+    return {j: float(v) for j, v in zip(JOINTS, np.rad2deg(values_rad), strict=True)}
+
+
+@glove_app.command("calibrate")
+def calibrate(
+    patterns: Annotated[Path, typer.Option(help="Training patterns CSV (psi1_deg,psi2_deg,theta1_deg,…).")],
+    user: Annotated[str, typer.Option(help="The user these patterns belong to.")],
+    out: Annotated[
+        Path | None, typer.Option(help="Calibration file to write (or add this finger to).")
+    ] = None,
+    finger: FingerOpt = "index",
+    alpha: Annotated[
+        float | None, typer.Option(help="Weight decay; default: chosen by 5-fold cross-validation.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the network's initial weights and the folds.")] = 0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Train the 2-10-3 network of fig. 7 on one finger's patterns; report the training error per joint."""
+    f = _finger(finger)
+    data = read_patterns_csv(patterns, finger=f)
+    cal = fit_network(data, alpha=alpha, seed=seed)
+    path = out if out is not None else Path(f"{user}.glove.json")
+    fingers: dict[GloveFinger, FingerCalibration] = {}
+    if path.exists():
+        existing = GloveCalibration.load(path)
+        if existing.user != user:
+            raise CalibrationError(f"{path} holds user {existing.user!r}, not {user!r}; choose another --out")
+        fingers = dict(existing.fingers)
+    fingers[f] = cal
+    GloveCalibration(user, fingers).save(path)
+    report: dict[str, Any] = {
+        "user": user,
+        "finger": f.value,
+        "model": cal.model.value,
+        "n_patterns": cal.n_patterns,
+        "alpha": cal.alpha,
+        "converged": cal.converged,
+        "training_rmse_deg": _per_joint_deg(cal.training_rmse_rad),
+        "training_rmse_all_deg": float(np.rad2deg(np.sqrt(np.mean(cal.training_rmse_rad**2)))),
+        "cv_rmse_deg": {f"{a:g}": float(np.rad2deg(v)) for a, v in cal.cv_rmse_rad.items()},
+        "out": str(path),
+    }
+    if json_out:
+        print_json(report)
+        return
+    table = Table(title=f"{user}: {f.value} finger, {cal.model.value}, α = {cal.alpha:g}")
+    for col in ("joint", "training RMSE [deg]"):
+        table.add_column(col)
+    for joint, value in report["training_rmse_deg"].items():
+        table.add_row(joint, f"{value:.2f}")
+    err.print(table)
+    err.print(f"wrote {path}")
+
+
+def _read_readings(path: Path) -> np.ndarray:
+    if not path.is_file():
+        raise ConfigError(f"readings file {path} does not exist")
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
+    if not rows or "psi1_deg" not in rows[0] or "psi2_deg" not in rows[0]:
+        raise ConfigError(f"{path}: a readings CSV needs the columns psi1_deg,psi2_deg")
+    header = [h.strip() for h in rows[0]]
+    i, j = header.index("psi1_deg"), header.index("psi2_deg")
+    try:
+        values = np.array([[float(r[i]), float(r[j])] for r in rows[1:]], dtype=float).reshape(-1, 2)
+    except (ValueError, IndexError):
+        raise ConfigError(f"{path}: every row needs two numbers psi1_deg, psi2_deg") from None
+    if not np.all(np.isfinite(values)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(values), axis=1))[0])
+        raise ConfigError(f"{path}: data row {bad + 1} holds NaN or infinite values")
+    return np.deg2rad(values)
+
+
+@glove_app.command("apply")
+def apply(
+    calibration: Annotated[Path, typer.Option(help="A calibration file from `dexskill glove calibrate`.")],
+    input_csv: Annotated[Path, typer.Option("--input", help="Readings CSV with psi1_deg,psi2_deg.")],
+    output: Annotated[Path, typer.Option(help="Angles CSV to write: theta1_deg,theta2_deg,theta3_deg.")],
+    finger: FingerOpt = "index",
+    json_out: JsonOpt = False,
+) -> None:
+    """Map sensor readings to joint angles with a user's calibration."""
+    cal = GloveCalibration.load(calibration).finger(_finger(finger))
+    theta = np.rad2deg(cal.apply(_read_readings(input_csv)))
+    with output.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow([f"{j}_deg" for j in JOINTS])
+        for row in theta:
+            writer.writerow([f"{v:.4f}" for v in row])
+    if json_out:
+        print_json({"rows": int(theta.shape[0]), "output": str(output), "finger": finger})
+    else:
+        err.print(f"wrote {theta.shape[0]} rows to {output}")
+
+
+def _cv_report(cv: CrossValidation, profile: UserProfile, finger: GloveFinger) -> dict[str, Any]:
+    tip = cv.tip_error_m(profile.chain(finger))
+    return {
+        "joint_rmse_deg": _per_joint_deg(cv.joint_rmse_rad),
+        "rmse_deg": float(np.rad2deg(cv.rmse_rad)),
+        "tip_error_mean_m": float(tip.mean()),
+        "tip_error_max_m": float(tip.max()),
+        "alpha": cv.alpha,
+    }
+
+
+@glove_app.command("compare")
+def compare(
+    patterns: Annotated[Path, typer.Option(help="Training patterns CSV.")],
+    finger: FingerOpt = "index",
+    user: Annotated[
+        Path | None,
+        typer.Option(help="User TOML for the phalanx lengths (default: the shipped average hand)."),
+    ] = None,
+    folds: Annotated[int, typer.Option(help="Folds of the cross-validation; 0 = leave-one-out.")] = 0,
+    plot: Annotated[Path | None, typer.Option(help="Folder for the fig. 8 and fig. 11 style plots.")] = None,
+    alpha: Annotated[
+        float | None,
+        typer.Option(help="The network's weight decay; default: chosen by 5-fold cross-validation."),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the network's initial weights and the folds.")] = 0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Network against the linear calibrations by cross-validation: joint RMSE [deg], fingertip error [mm]."""
+    if folds < 0 or folds == 1:
+        raise ConfigError(f"--folds must be 0 (leave-one-out) or ≥ 2, got {folds}")
+    f = _finger(finger)
+    data = read_patterns_csv(patterns, finger=f)
+    profile = default_user() if user is None else load_user(user)
+    results = {
+        model: cross_validate(
+            data, model, folds=None if folds == 0 else folds, seed=seed, **({"alpha": alpha} if alpha else {})
+        )
+        for model in CalibrationModel
+    }
+    report: dict[str, Any] = {
+        "finger": f.value,
+        "n_patterns": len(data),
+        "validation": "leave-one-out" if folds == 0 else f"{folds}-fold",
+        "phalanges_m": profile.chain(f).lengths_m.tolist(),
+        "models": {m.value: _cv_report(cv, profile, f) for m, cv in results.items()},
+    }
+    net = report["models"][CalibrationModel.NETWORK.value]["rmse_deg"]
+    report["network_vs_linear"] = report["models"][CalibrationModel.LINEAR.value]["rmse_deg"] / net
+    report["network_vs_affine"] = report["models"][CalibrationModel.AFFINE.value]["rmse_deg"] / net
+    if plot is not None:
+        report["plots"] = _plots(plot, data, results, profile, f, seed)
+    if json_out:
+        print_json(report)
+        return
+    table = Table(title=f"{f.value} finger, {len(data)} patterns, {report['validation']}")
+    for col in ("model", "θ1 [deg]", "θ2 [deg]", "θ3 [deg]", "all [deg]", "tip mean [mm]", "tip max [mm]"):
+        table.add_column(col)
+    for name, r in report["models"].items():
+        j = r["joint_rmse_deg"]
+        table.add_row(
+            name,
+            *(f"{j[k]:.2f}" for k in JOINTS),
+            f"{r['rmse_deg']:.2f}",
+            f"{r['tip_error_mean_m'] * 1000:.1f}",
+            f"{r['tip_error_max_m'] * 1000:.1f}",
+        )
+    err.print(table)
+
+
+def _plots(
+    folder: Path,
+    data: TrainingPatterns,
+    results: dict[CalibrationModel, CrossValidation],
+    profile: UserProfile,
+    finger: GloveFinger,
+    seed: int,
+) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    alpha = results[CalibrationModel.NETWORK].alpha
+    fitted = fit_network(data, alpha=alpha, seed=seed)
+    out = np.rad2deg(fitted.apply(data.psi_rad))
+    target = np.rad2deg(data.theta_rad)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True)
+    k = np.arange(1, len(data) + 1)
+    for j, ax in enumerate(axes):
+        ax.plot(k, target[:, j], "o", label="target (pattern)")
+        ax.plot(k, out[:, j], "x", label="network output")
+        ax.set_title(f"OUT{j + 1} = θ{j + 1}")
+        ax.set_xlabel("pattern")
+        ax.set_ylabel("angle [deg]")
+    axes[0].legend()
+    fig.suptitle(
+        f"Network outputs after learning ({finger.value}, α = {fitted.alpha:g}) — cf. seed 000 fig. 8"
+    )
+    fig8 = folder / "fig8_network_outputs.png"
+    fig.savefig(fig8, dpi=110)
+    plt.close(fig)
+
+    chain = profile.chain(finger)
+    linear = results[CalibrationModel.LINEAR]
+    worst = int(np.argmax(linear.tip_error_m(chain)))
+    fig, ax = plt.subplots(figsize=(5.5, 4.5), constrained_layout=True)
+    for theta, style, label in (
+        (data.theta_rad[worst], "k-o", "measured pose (target)"),
+        (linear.predicted_rad[worst], "r--s", "linear combination θ = Gψ (fig. 11a)"),
+        (results[CalibrationModel.AFFINE].predicted_rad[worst], "y:D", "affine θ = Gψ + b"),
+        (results[CalibrationModel.NETWORK].predicted_rad[worst], "b-.^", "2-10-3 network (fig. 11b)"),
+    ):
+        pts = chain.joints(theta) * 1000
+        ax.plot(pts[:, 0], pts[:, 1], style, label=label)
+    ax.set_aspect("equal")
+    ax.invert_yaxis()
+    ax.set_xlabel("x along the finger [mm]")
+    ax.set_ylabel("y palmar [mm]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Held-out pattern {worst + 1}, cf. fig. 11", fontsize=10)
+    fig11 = folder / "fig11_finger.png"
+    fig.savefig(fig11, dpi=110)
+    plt.close(fig)
+    return {"fig8": str(fig8), "fig11": str(fig11)}
