@@ -6,11 +6,16 @@ Runs, side by side in one process, on the same model in the same grasp state:
 - full: ``World.step`` (servo feed-forward, physics, tactile synthesis of the
   four pads with noise, and recording to HDF5).
 
-Also times the tactile synthesis alone per loaded fingertip, and the
-recorder's peak memory over 1 and 10 minutes of simulated time (each in a
-fresh subprocess, ``ru_maxrss``).
+Also times the tactile synthesis per loaded fingertip, for each shipped object
+held in the tripod: ``TactileSynthesizer.texel_forces`` alone, against a
+baseline that casts ray by ray (``ObjectGeometry.ray_distance`` then
+``winkler_loads``, the path the synthesis took before it was batched) on the
+same poses, with their largest disagreement; and the world's whole tactile
+update (contacts read from MuJoCo, synthesis, noise, quantisation, frames).
+Last, the recorder's peak memory over 1 and 10 minutes of simulated time (each
+in a fresh subprocess, ``ru_maxrss``).
 
-    python bench/bench_world.py [--minutes 10]
+    python bench/bench_world.py [--minutes 10] [--skip-rss]
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -30,7 +37,11 @@ import mujoco
 import numpy as np
 
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
-from dexskill.sim import Recorder, World, load_object
+from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
+from dexskill.hands.allegro import pad_surface
+from dexskill.sim import Recorder, TactileSynthesizer, World, load_object, shipped_objects
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.tactile_synthesis import PadModel, _sample_grid, winkler_loads
 
 
 def grasping_world(name: str = "bottle") -> World:
@@ -66,13 +77,76 @@ def time_full(world: World, periods: int, h5: Path) -> float:
     return elapsed / periods
 
 
-def time_tactile(world: World, repeats: int) -> tuple[float, int]:
-    """CPU seconds per call of the tactile synthesis, and how many pads were loaded."""
-    loaded = sum(p.sensed_force_n > 0 for p in world.pad_contacts())
-    t0 = time.process_time()
-    for _ in range(repeats):
-        world._update_tactile()  # the synthesis the step runs, without the physics
-    return (time.process_time() - t0) / repeats, int(loaded)
+def _cpu_per_call(call: Callable[[], object], repeats: int, runs: int = 5) -> float:
+    """Median over ``runs`` of the CPU seconds per call, ``repeats`` calls a run."""
+    times = []
+    for _ in range(runs):
+        t0 = time.process_time()
+        for _ in range(repeats):
+            call()
+        times.append((time.process_time() - t0) / repeats)
+    return float(np.median(times))
+
+
+class PerRayBaseline:
+    """Texel forces ray by ray: each pad's sample rays moved into the object frame, then
+    `ObjectGeometry.ray_distance` and `winkler_loads` (the unbatched path)."""
+
+    def __init__(self, geometry: ObjectGeometry, model: PadModel) -> None:
+        self.geometry, self.model = geometry, model
+        self.points, self.normals = pad_surface(_sample_grid(model.samples_per_texel))
+        self.k_area = model.stiffness_n_per_m3 * TEXEL_PITCH_M**2 / model.samples_per_texel**2
+
+    def texel_forces(
+        self, T_world_pads: np.ndarray, T_world_object: np.ndarray, force_n: np.ndarray
+    ) -> np.ndarray:
+        R_ow = T_world_object[:3, :3].T
+        gaps = np.full((len(T_world_pads), len(self.points)), np.inf)
+        for p in np.flatnonzero(force_n > 0):
+            R = R_ow @ T_world_pads[p, :3, :3]
+            t = R_ow @ (T_world_pads[p, :3, 3] - T_world_object[:3, 3])
+            dirs = self.normals @ R.T
+            origins = self.points @ R.T + t - self.model.backoff_m * dirs
+            gaps[p] = self.geometry.ray_distance(origins, dirs) - self.model.backoff_m
+        loads = winkler_loads(gaps, force_n, self.k_area)
+        return loads.reshape(len(T_world_pads), ROWS * COLUMNS, -1).sum(axis=2).reshape(-1, ROWS, COLUMNS)
+
+
+@dataclass(frozen=True)
+class TactileTiming:
+    """CPU seconds per call for one object held in the tripod, and the check that both paths agree."""
+
+    name: str
+    loaded: int
+    synthesis_s: float
+    baseline_s: float
+    world_update_s: float
+    max_difference_n: float
+
+
+def time_tactile(name: str, repeats: int) -> TactileTiming:
+    """Tactile synthesis on a tripod grasp of ``name``: batched, per ray, and the world's whole update."""
+    world = grasping_world(name)
+    assert world.geometry is not None
+    T_pads = world._pad_poses()
+    T_object = world.T_world_object()
+    sensed = np.array([p.sensed_force_n for p in world.pad_contacts()])
+    synth = TactileSynthesizer(world.geometry, world.config.pad)
+    baseline = PerRayBaseline(world.geometry, world.config.pad)
+    difference = float(
+        np.abs(
+            synth.texel_forces(T_pads, T_object, sensed) - baseline.texel_forces(T_pads, T_object, sensed)
+        ).max()
+    )
+    return TactileTiming(
+        name=name,
+        loaded=int((sensed > 0).sum()),
+        synthesis_s=_cpu_per_call(lambda: synth.texel_forces(T_pads, T_object, sensed), repeats),
+        baseline_s=_cpu_per_call(lambda: baseline.texel_forces(T_pads, T_object, sensed), repeats),
+        # What the step runs after the physics: contacts, synthesis, noise, quantisation, frames.
+        world_update_s=_cpu_per_call(world._update_tactile, repeats),
+        max_difference_n=difference,
+    )
 
 
 def recording_rss(minutes: float) -> None:
@@ -96,6 +170,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--rss-child", type=float, default=None)
+    parser.add_argument("--skip-rss", action="store_true", help="skip the peak-memory recordings")
     args = parser.parse_args()
     if args.rss_child is not None:
         recording_rss(args.rss_child)
@@ -107,7 +182,6 @@ def main() -> None:
         for _ in range(5):
             bare.append(time_bare(world, periods))
             full.append(time_full(world, periods, Path(tmp) / "bench.h5"))
-    tactile, loaded = time_tactile(world, 2000)
     b, f = float(np.median(bare)), float(np.median(full))
     period = world.control_period_s
     print(f"machine: {os.cpu_count()} CPUs; mujoco {mujoco.__version__}; numpy {np.__version__}")
@@ -116,11 +190,16 @@ def main() -> None:
     )
     print(f"World.step (all):  {f * 1e6:8.1f} µs per 3-ms period  (RTF {period / f:5.1f}x)")
     print(f"overhead: {100 * (f / b - 1):5.1f} % over bare mj_step (target <= 35 %); RTF target >= 20x")
-    print(
-        f"tactile synthesis: {tactile * 1e6:7.1f} µs per frame for {loaded} loaded pads "
-        f"= {tactile * 1e6 / max(loaded, 1):6.1f} µs per loaded fingertip (target <= 30)"
-    )
-    for minutes in (1.0, args.minutes):
+    print("tactile synthesis, µs per loaded fingertip (target <= 30):")
+    print("  object        pads  texel_forces  per-ray baseline  world update  max |difference| [N]")
+    for name in shipped_objects():
+        t = time_tactile(name, 2000)
+        n = max(t.loaded, 1)
+        print(
+            f"  {t.name:12s}  {t.loaded:4d}  {t.synthesis_s * 1e6 / n:12.1f}  {t.baseline_s * 1e6 / n:16.1f}"
+            f"  {t.world_update_s * 1e6 / n:12.1f}  {t.max_difference_n:.1e}"
+        )
+    for minutes in () if args.skip_rss else (1.0, args.minutes):
         out = subprocess.run(
             [sys.executable, __file__, "--rss-child", str(minutes)],
             capture_output=True,
