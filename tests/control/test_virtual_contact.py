@@ -188,3 +188,59 @@ def test_bad_configuration_and_commands_are_refused() -> None:
         VirtualContactController(_pressed_hand(), beyond)
     with pytest.raises(ConfigError, match="direction"):
         Direction.parse("sideways")
+
+
+# ---------------------------------------------------------------- the supporting thumb
+
+
+def test_balance_of_parallel_fingers_is_their_sum_and_of_spread_ones_less() -> None:
+    from dexskill.control.support import balance_force
+    from dexskill.control.touch import SensedContact
+
+    def contact(finger: Finger, normal: list[float], force: float) -> SensedContact:
+        n = np.array(normal, dtype=float) / np.linalg.norm(normal)
+        return SensedContact(finger, np.zeros(3), n, np.zeros(3), force, False)
+
+    down, up = [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]
+    parallel = {Finger.INDEX: contact(Finger.INDEX, down, 5), Finger.MIDDLE: contact(Finger.MIDDLE, down, 4)}
+    assert balance_force({**parallel, Finger.THUMB: contact(Finger.THUMB, up, 5)}) == pytest.approx(9.0)
+    s, c = np.sin(np.radians(60)), np.cos(np.radians(60))
+    spread = {
+        Finger.INDEX: contact(Finger.INDEX, [0, s, -c], 5),
+        Finger.MIDDLE: contact(Finger.MIDDLE, [0, -s, -c], 5),
+        Finger.THUMB: contact(Finger.THUMB, up, 5),
+    }
+    assert balance_force(spread) == pytest.approx(5.0)  # three normals 120° apart
+    assert balance_force({**spread, Finger.MIDDLE: None}) is None
+
+
+def test_a_balancing_thumb_settles_where_the_fingers_push_it() -> None:
+    from dexskill.control.support import SupportMode
+
+    hand = _pressed_hand()
+    cfg = VirtualContactConfig(support=SupportMode.BALANCE)
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, cfg)
+    for _ in range(60):
+        controller.iterate(Direction.STOP)
+    # The balance computed here from the pads' own normals, independently of the controller's touch model.
+    kin = forward_kinematics(hand.joint_positions())
+    n = {f: kin.T_palm_pad(f)[:3, 2] for f in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)}
+    push = hand.force(Finger.INDEX) * n[Finger.INDEX] + hand.force(Finger.MIDDLE) * n[Finger.MIDDLE]
+    expected = float(-(push @ n[Finger.THUMB]))
+    assert expected > 6.0  # these fingers push the thumb harder than F_d
+    assert hand.force(Finger.THUMB) == pytest.approx(expected, abs=0.3)
+    assert hand.force(Finger.INDEX) == pytest.approx(F_D, abs=0.2)
+
+
+def test_a_holding_thumb_keeps_its_point_whatever_it_feels() -> None:
+    from dexskill.control.support import SupportMode
+
+    hand = WallHand(TRIPOD_PRESHAPE, gap_m=-2.0 / STIFFNESS_N_PER_M)  # every finger at 2 N
+    controller = VirtualContactController(
+        hand, TRIPOD_PRESHAPE, VirtualContactConfig(support=SupportMode.HOLD)
+    )
+    start = controller.virtual_points[Finger.THUMB]
+    for _ in range(10):
+        controller.iterate(Direction.CCW)
+    np.testing.assert_allclose(controller.virtual_points[Finger.THUMB], start, atol=1e-12)
+    assert hand.force(Finger.INDEX) > 2.5  # the others did close

@@ -48,6 +48,8 @@ from enum import Enum
 
 import numpy as np
 
+from dexskill.control.support import SupportMode, balance_force
+from dexskill.control.touch import sense_contacts
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -111,8 +113,10 @@ class VirtualContactConfig:
     contact_floor_n: float = 0.3
     lost_iterations: int = 5
     steps_per_iteration: int = 20
+    support: SupportMode = SupportMode.FORCE
+    """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
     support_force_n: float | None = None
-    """The thumb's own target [N]; None uses ``force_target_n``."""
+    """The thumb's own target [N] in FORCE mode; None uses ``force_target_n``."""
 
     def __post_init__(self) -> None:
         positive = {
@@ -195,6 +199,7 @@ class VirtualContactController:
     config: VirtualContactConfig = field(default_factory=VirtualContactConfig)
     iteration: int = field(init=False, default=0)
     stopped: bool = field(init=False, default=False)
+    thumb_target_n: float | None = field(init=False, default=None)
     _points: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
@@ -221,6 +226,19 @@ class VirtualContactController:
             contact = frames[finger.value].contact()
             out[finger] = 0.0 if contact is None else contact.force_n
         return out
+
+    def support_target(self, forces: dict[Finger, float]) -> float | None:
+        """The thumb's force target this iteration [N]; None when it is to hold its point."""
+        cfg = self.config
+        if cfg.support is SupportMode.FORCE:
+            return cfg.target(SUPPORT)
+        if cfg.support is SupportMode.HOLD:
+            return None
+        contacts = sense_contacts(self.hand.joint_positions(), self.hand.tactile_frames(), GRASP_FINGERS)
+        balance = balance_force(contacts)
+        if balance is None:
+            return cfg.target(SUPPORT)  # a finger lost touch: fall back to F_d until it is back
+        return float(np.clip(balance, cfg.contact_floor_n, cfg.force_ceiling_n))
 
     @property
     def virtual_points(self) -> dict[Finger, np.ndarray]:
@@ -271,15 +289,17 @@ class VirtualContactController:
         step = delta_d(force - cfg.target(finger), cfg)
         return p_star + step * to_thumb_star, T
 
-    def _support_target(self, force: float) -> tuple[np.ndarray, np.ndarray]:
+    def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
         T = self._plane(SUPPORT)
         p, _ = to_plane(T, self._points[SUPPORT])
+        if target is None:
+            return p, T
         lead = np.mean([self._points[f] for f in LEADING], axis=0)
         p_lead, _ = to_plane(T, lead)
         seg = p_lead - p
         to_lead = seg / np.linalg.norm(seg)
-        step = delta_d(force - cfg.target(SUPPORT), cfg)
+        step = delta_d(force - target, cfg)
         return p + step * to_lead, T
 
     def iterate(self, direction: Direction) -> IterationReport:
@@ -316,7 +336,8 @@ class VirtualContactController:
         else:
             for finger in LEADING:
                 targets[finger] = self._leading_target(finger, direction, forces[finger])
-            targets[SUPPORT] = self._support_target(forces[SUPPORT])
+            self.thumb_target_n = self.support_target(forces)
+            targets[SUPPORT] = self._support_target(forces[SUPPORT], self.thumb_target_n)
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
 
         q_next = self.q_command.copy()
