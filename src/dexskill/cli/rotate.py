@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -13,7 +14,8 @@ from rich.progress import Progress
 from rich.table import Table
 
 from dexskill.cli.output import _clean, err, print_json
-from dexskill.control.directions import PAPER_PROTOCOL, Phase, load_protocol
+from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
+from dexskill.control.virtual_contact import Direction
 from dexskill.core.errors import ConfigError
 from dexskill.sim import CameraView, Recorder, SceneRenderer, VideoWriter, World, load_object, shipped_objects
 from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
@@ -55,6 +57,7 @@ def run_one(
     *,
     video: bool,
     progress: Progress | None = None,
+    directions: Iterator[Direction] | None = None,
 ) -> RotationRun:
     """One object's experiment, writing recording, plots, video and metrics under ``out``."""
     spec = load_object(name)
@@ -79,7 +82,7 @@ def run_one(
             if progress is not None and task is not None:
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
 
-        run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare)
+        run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare, directions=directions)
         if recorder is not None:
             recorder.end_episode(attrs={"dropped": run.dropped, "grasp": run.grasp_status})
     if progress is not None and task is not None:
@@ -137,6 +140,9 @@ def rotate(
     video: Annotated[bool, typer.Option(help="Film the run (needs --out).")] = True,
     friction_scale: Annotated[float, typer.Option(help="Multiply the object's friction.")] = 1.0,
     mass_scale: Annotated[float, typer.Option(help="Multiply the object's mass.")] = 1.0,
+    keyboard: Annotated[
+        bool, typer.Option(help="Turn by hand: ← / w ccw, → / c cw, s stop, q quit (instead of --protocol).")
+    ] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
 ) -> None:
     """Grasp an unknown object, turn it clockwise and counter-clockwise to the workspace limits, let go.
@@ -154,6 +160,14 @@ def rotate(
         protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
     )
     names = shipped_objects() if all_objects else [str(object_name)]
+    if keyboard:
+        if all_objects:
+            raise ConfigError("--keyboard turns one object: give --object")
+        err.print("keys: ← or w counter-clockwise, → or c clockwise, s or space stop, q quit")
+        with KeyboardDirections() as keys:
+            run = run_one(names[0], options, out, video=video, directions=iter(keys))
+        _print(run)
+        raise typer.Exit(1 if run.dropped or not run.grasped else 0)
     runs = []
     with Progress(console=err, transient=True) as progress:
         for name in names:

@@ -15,7 +15,7 @@ angle), drops, and how far each contact slid over the object's surface.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -207,6 +207,7 @@ class _Runner:
     options: RotationOptions
     setup: GraspSetup
     on_sample: Callable[[World, Sample], None] | None = None
+    directions: Iterable[Direction] | None = None
     world: World = field(init=False)
     run: RotationRun = field(init=False)
     _quat0: np.ndarray = field(init=False)
@@ -282,10 +283,13 @@ class _Runner:
         self._estimator.reset(w.joint_positions(), w.tactile_frames())
         slip = _Slip(w)
         slip.update()
-        for phase in opts.protocol:
-            self._phase(phase, controller, slip)
-            if run.dropped or controller.stopped:
-                break
+        if self.directions is not None:
+            self._interactive(self.directions, controller, slip)
+        else:
+            for phase in opts.protocol:
+                self._phase(phase, controller, slip)
+                if run.dropped or controller.stopped:
+                    break
         run.slip_m = slip.total
         self._release()
         return run
@@ -293,46 +297,77 @@ class _Runner:
     def _lost(self) -> bool:
         return self.world.object_dropped()
 
-    def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
-        w, run = self.world, self.run
-        stage = phase.direction.name.lower()
-        result = PhaseResult(phase.direction)
-        result.start_angle_rad = run.samples[-1].true_angle_rad
+    def _open_phase(self, direction: Direction) -> PhaseResult:
+        result = PhaseResult(direction)
+        result.start_angle_rad = self.run.samples[-1].true_angle_rad
         result.start_estimate_rad = self._estimator.angle_rad
-        run.phases.append(result)
+        self.run.phases.append(result)
+        return result
+
+    def _close_phase(self, result: PhaseResult) -> None:
+        result.end_angle_rad = self.run.samples[-1].true_angle_rad
+        result.end_estimate_rad = self._estimator.angle_rad
+        if self.run.lost_at_s is not None:
+            self.run.dropped = True
+
+    def _iterate(
+        self, direction: Direction, controller: VirtualContactController, slip: _Slip, result: PhaseResult
+    ) -> tuple[StepStatus, str | None]:
+        """One iteration with its metrics: its status, and why the run must end (None: it goes on)."""
+        w, run = self.world, self.run
+        report = controller.iterate(direction)
+        self._estimator.update(w.joint_positions(), w.tactile_frames())
+        slip.update()
+        contacts = sense_contacts(w.joint_positions(), w.tactile_frames(), GRASP_FINGERS).values()
+        health = self.options.monitor.assess([c for c in contacts if c is not None])
+        stage = direction.name.lower() if direction is not Direction.STOP else "hold"
+        self.sample(stage, status=report.status.value, health=(health.epsilon, health.friction_margin_n))
+        if report.status is StepStatus.MOVED:
+            result.iterations += 1
+        if run.lost_at_s is None and self._lost():
+            run.lost_at_s = w.time_s
+        if report.status is StepStatus.CONTACT_LOST:
+            run.dropped = True
+            run.lost_detected_at_s = w.time_s
+            run.message = f"{self.spec.name}: {report.reason} at t = {w.time_s:.2f} s"
+            return report.status, f"contact lost ({report.reason})"
+        if run.lost_at_s is not None and w.time_s - run.lost_at_s > LOST_REPORT_S:
+            run.dropped = True
+            run.lost_detected_at_s = w.time_s
+            return report.status, "object lost"
+        if report.status is StepStatus.WORKSPACE_LIMIT:
+            return report.status, f"workspace limit ({report.reason})"
+        return report.status, None
+
+    def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
+        result = self._open_phase(phase.direction)
         for _ in range(phase.iterations):
-            report = controller.iterate(phase.direction)
-            self._estimator.update(w.joint_positions(), w.tactile_frames())
-            slip.update()
-            contacts = [
-                c for c in sense_contacts(w.joint_positions(), w.tactile_frames(), GRASP_FINGERS).values()
-            ]
-            health = self.options.monitor.assess([c for c in contacts if c is not None])
-            self.sample(stage, status=report.status.value, health=(health.epsilon, health.friction_margin_n))
-            if report.status is StepStatus.MOVED:
-                result.iterations += 1
-            if run.lost_at_s is None and self._lost():
-                run.lost_at_s = w.time_s
-            if report.status is StepStatus.CONTACT_LOST:
-                run.dropped = True
-                run.lost_detected_at_s = w.time_s
-                result.ended_by = f"contact lost ({report.reason})"
-                run.message = f"{self.spec.name}: {report.reason} at t = {w.time_s:.2f} s"
-                break
-            if run.lost_at_s is not None and w.time_s - run.lost_at_s > LOST_REPORT_S:
-                run.dropped = True
-                run.lost_detected_at_s = w.time_s
-                result.ended_by = "object lost"
-                break
-            if report.status is StepStatus.WORKSPACE_LIMIT and phase.until_limit:
-                result.ended_by = f"workspace limit ({report.reason})"
+            status, ended = self._iterate(phase.direction, controller, slip, result)
+            if ended is not None and (status is not StepStatus.WORKSPACE_LIMIT or phase.until_limit):
+                result.ended_by = ended
                 break
         else:
             result.ended_by = "iterations" if not phase.until_limit else "iteration cap"
-        result.end_angle_rad = run.samples[-1].true_angle_rad
-        result.end_estimate_rad = self._estimator.angle_rad
-        if run.lost_at_s is not None:
-            run.dropped = True
+        self._close_phase(result)
+
+    def _interactive(
+        self, directions: Iterable[Direction], controller: VirtualContactController, slip: _Slip
+    ) -> None:
+        """Follow live commands (keyboard, viewer); a phase per run of one direction, a limit only pauses."""
+        result: PhaseResult | None = None
+        for direction in directions:
+            if result is None or direction is not result.direction:
+                if result is not None:
+                    result.ended_by = "command"
+                    self._close_phase(result)
+                result = self._open_phase(direction)
+            status, ended = self._iterate(direction, controller, slip, result)
+            if ended is not None and status is not StepStatus.WORKSPACE_LIMIT:
+                result.ended_by = ended
+                break
+        if result is not None:
+            result.ended_by = result.ended_by or "user quit"
+            self._close_phase(result)
 
     def _release(self) -> None:
         w = self.world
@@ -350,9 +385,15 @@ def run_rotation(
     setup: GraspSetup | None = None,
     on_sample: Callable[[World, Sample], None] | None = None,
     prepare: Callable[[World], None] | None = None,
+    directions: Iterable[Direction] | None = None,
 ) -> RotationRun:
-    """Run the experiment on one object. ``prepare`` sees the world before anything moves (recorders)."""
-    runner = _Runner(spec, options or RotationOptions(), setup or grasp_setup(spec), on_sample)
+    """Run the experiment on one object.
+
+    ``prepare`` sees the world before anything moves (recorders, cameras).
+    ``directions``, when given, replaces the protocol by live commands (the
+    keyboard, the web viewer): one iteration per command, until it ends.
+    """
+    runner = _Runner(spec, options or RotationOptions(), setup or grasp_setup(spec), on_sample, directions)
     if prepare is not None:
         prepare(runner.world)
     return runner.execute()

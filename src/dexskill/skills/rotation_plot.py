@@ -14,12 +14,13 @@ from matplotlib.axes import Axes
 from dexskill.control.virtual_contact import GRASP_FINGERS
 from dexskill.skills.inhand_rotation import RotationRun
 
-STAGES = ("initial", "grasp", "cw", "ccw", "release")
+STAGES = ("initial", "grasp", "cw", "ccw", "hold", "release")
 _STAGE_TEXT = {
     "initial": "open hand",
     "grasp": "closing to F_d",
     "cw": "clockwise",
     "ccw": "counter-clockwise",
+    "hold": "stopped",
     "release": "release",
 }
 
