@@ -265,6 +265,7 @@ def _fit_mlp(
     """The best of ``restarts`` L-BFGS fits (lowest loss), and whether it converged."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
+    from threadpoolctl import threadpool_limits
 
     best: Any = None
     best_converged = True
@@ -279,7 +280,8 @@ def _fit_mlp(
             random_state=seed + k,
         )
         # L-BFGS stopping at max_iter is reported, not fatal: record it in the calibration instead.
-        with warnings.catch_warnings(record=True) as caught:
+        # A 63-weight problem: BLAS threads only add synchronisation (3× slower on a busy 2-core machine).
+        with warnings.catch_warnings(record=True) as caught, threadpool_limits(limits=1):
             warnings.simplefilter("always", ConvergenceWarning)
             net.fit(x, y)
         # sklearn also warns when L-BFGS ends on a failed line search (status ABNORMAL): that is the

@@ -190,9 +190,9 @@ def _ik2(tip: FloatArray, theta1: float, L: FloatArray) -> FloatArray | None:
     base = L[0] * np.array([np.cos(theta1), np.sin(theta1)])
     d = tip - base
     c3 = (float(d @ d) - L[1] ** 2 - L[2] ** 2) / (2 * L[1] * L[2])
-    if not -1.0 <= c3 <= 1.0:
+    if not -1.0 - 1e-9 <= c3 <= 1.0 + 1e-9:
         return None
-    theta3 = float(np.arccos(c3))
+    theta3 = float(np.arccos(min(1.0, max(-1.0, c3))))  # a straight finger sits on the boundary
     theta2 = float(np.arctan2(d[1], d[0]) - np.arctan2(L[2] * np.sin(theta3), L[1] + L[2] * np.cos(theta3)))
     theta2 -= theta1
     theta2 = (theta2 + np.pi) % (2 * np.pi) - np.pi  # a fist wraps past 180° of total flexion

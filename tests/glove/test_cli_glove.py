@@ -1,0 +1,193 @@
+"""``dexskill glove`` and ``dexskill acquire`` as a user runs them."""
+
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from dexskill.cli.app import main
+from dexskill.devices.glove_patterns import table1_patterns
+
+TABLE1 = str(Path(__file__).parents[2] / "src/dexskill/data/glove/table1_index.csv")
+
+
+@dataclass
+class Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def run(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Result]:
+    """The ``dexskill`` entry point in-process (a subprocess, as tests/cli uses, costs 1.5 s a call)."""
+
+    def invoke(*args: str) -> Result:
+        capsys.readouterr()
+        monkeypatch.setattr(sys, "argv", ["dexskill", *args])
+        with pytest.raises(SystemExit) as exit_info:
+            main()
+        captured = capsys.readouterr()
+        return Result(int(exit_info.value.code or 0), captured.out, captured.err)
+
+    return invoke
+
+
+def test_calibrate_table1_reports_training_error_per_joint(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    out = tmp_path / "paper.json"
+    proc = run(
+        "glove",
+        "calibrate",
+        "--patterns",
+        TABLE1,
+        "--user",
+        "paper",
+        "--alpha",
+        "1e-4",
+        "--out",
+        str(out),
+        "--json",
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert set(doc["training_rmse_deg"]) == {"theta1", "theta2", "theta3"}
+    assert doc["training_rmse_all_deg"] < 1.0
+    assert out.is_file()
+
+    readings = tmp_path / "readings.csv"
+    t1 = table1_patterns()
+    readings.write_text(
+        "psi1_deg,psi2_deg\n" + "\n".join(f"{a:.2f},{b:.2f}" for a, b in np.rad2deg(t1.psi_rad))
+    )
+    angles = tmp_path / "angles.csv"
+    proc = run("glove", "apply", "--calibration", str(out), "--input", str(readings), "--output", str(angles))
+    assert proc.returncode == 0, proc.stderr
+    lines = angles.read_text().splitlines()
+    assert lines[0] == "theta1_deg,theta2_deg,theta3_deg" and len(lines) == 21
+    got = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert np.sqrt(np.mean((got - np.rad2deg(t1.theta_rad)) ** 2)) < 1.0
+
+    proc = run(
+        "glove",
+        "apply",
+        "--calibration",
+        str(out),
+        "--finger",
+        "thumb",
+        "--input",
+        str(readings),
+        "--output",
+        str(angles),
+    )
+    assert proc.returncode == 2 and "has no thumb calibration" in proc.stderr
+
+
+def test_compare_leave_one_out_with_plots(tmp_path: Path, run: Callable[..., Result]) -> None:
+    proc = run("glove", "compare", "--patterns", TABLE1, "--json", "--plot", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    models = doc["models"]
+    assert doc["validation"] == "leave-one-out"
+    assert models["network-2-10-3"]["rmse_deg"] < models["linear"]["rmse_deg"]
+    assert models["network-2-10-3"]["tip_error_mean_m"] < models["linear"]["tip_error_mean_m"]
+    assert doc["network_vs_linear"] > 1.25
+    for key in ("fig8", "fig11"):
+        assert Path(doc["plots"][key]).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("psi1_deg,psi2_deg,theta1_deg\n1,2,3\n", "missing columns theta2_deg, theta3_deg"),
+        ("psi1_deg,psi2_deg,theta1_deg,theta2_deg,theta3_deg\n" + "1,2,3,4,5\n" * 3, "needs at least 10"),
+    ],
+)
+def test_bad_patterns_exit_2_with_a_message(
+    tmp_path: Path, run: Callable[..., Result], body: str, message: str
+) -> None:
+    path = tmp_path / "p.csv"
+    path.write_text(body)
+    proc = run(
+        "glove", "calibrate", "--patterns", str(path), "--user", "x", "--out", str(tmp_path / "c.json")
+    )
+    assert proc.returncode == 2
+    assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_acquire_with_the_emulator_records_a_grasp_and_lift(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    user = tmp_path / "bob.toml"
+    user.write_text('name = "bob"\nhand_length_m = 0.2\n')
+    record = tmp_path / "run.h5"
+    proc = run(
+        "acquire", "--user", str(user), "--source", "emulator", "--task", "grasp-and-lift",
+        "--record", str(record), "--json",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["ended_by"] == "source-end" and not doc["dropped"] and doc["samples"] == 331
+    with h5py.File(record) as f:
+        episode = f[doc["episode"]]
+        for name in ("q", "q_cmd", "tau", "contact_force_n", "object_pos"):
+            assert episode[name].shape[0] == doc["world_steps"]
+        for name in (
+            "t_s",
+            "psi_rad",
+            "theta_rad",
+            "finger_force_n",
+            "feedback_allegro_nm",
+            "feedback_glove_nm",
+        ):
+            assert episode["glove"][name].shape[0] == 331
+        assert episode["glove"].attrs["user"] == "bob"
+
+
+def test_acquire_rejects_bad_sources(tmp_path: Path, run: Callable[..., Result]) -> None:
+    user = tmp_path / "bob.toml"
+    user.write_text('name = "bob"\n')
+    proc = run(
+        "acquire",
+        "--user",
+        str(user),
+        "--source",
+        "bluetooth",
+        "--task",
+        "grasp-and-lift",
+        "--record",
+        str(tmp_path / "r.h5"),
+    )
+    assert proc.returncode == 2 and "use emulator, csv:FILE or serial:PORT" in proc.stderr
+    proc = run(
+        "acquire",
+        "--user",
+        str(user),
+        "--source",
+        "emulator",
+        "--task",
+        "juggle",
+        "--record",
+        str(tmp_path / "r.h5"),
+    )
+    assert proc.returncode == 2 and "known tasks: grasp-and-lift, free-motion" in proc.stderr
+    glove_csv = tmp_path / "g.csv"
+    glove_csv.write_text("t_s\n")
+    proc = run(
+        "acquire",
+        "--user",
+        str(user),
+        "--source",
+        f"csv:{glove_csv}",
+        "--task",
+        "free-motion",
+        "--record",
+        str(tmp_path / "r.h5"),
+    )
+    assert proc.returncode == 2 and "missing columns" in proc.stderr
