@@ -458,7 +458,9 @@ class ObjectGeometry:
             if max_distance is None or len(self.pieces) == 1:
                 planes, _, k = self._planes_of(pieces)  # (faces * k, 4), the same for every frame
             else:
-                reach = np.broadcast_to(np.asarray(max_distance, dtype=float), (P,))
+                reach = np.asarray(max_distance, dtype=float)
+                if reach.shape != (P,):
+                    reach = np.full(P, float(reach))  # one distance for every frame
                 planes, k = self._planes_per_frame(self._pieces_reached(moved, reach, pieces))
                 if k == 0:
                     return np.full((P, S), np.inf)

@@ -101,7 +101,9 @@ def _winkler(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> 
     all gets δ = inf, clipped to a finite huge value so that its loads are 0, not NaN.
     """
     S = gaps_m.shape[1]
-    level = np.cumsum(np.sort(gaps_m, axis=1), axis=1)
+    order = gaps_m.copy()
+    order.sort(axis=1)
+    level = order.cumsum(axis=1)
     level += (force_n / k_area_n_per_m)[:, None]
     level *= _INV_COUNTS[S]
     delta = np.minimum(level.min(axis=1), _HUGE_M)
@@ -159,7 +161,7 @@ class TactileSynthesizer:
         force = np.asarray(normal_force_n, dtype=float)
         P = pads.shape[0]
         out = np.zeros((P, ROWS * COLUMNS))
-        active = np.flatnonzero(force > 0)
+        active = (force > 0).nonzero()[0]
         if active.size == 0:
             return out.reshape(P, ROWS, COLUMNS)
         T_object_pads = _rigid_inverse(np.asarray(T_world_object, dtype=float)) @ pads[active]
@@ -171,7 +173,7 @@ class TactileSynthesizer:
         ray_t = self.geometry.cast_bundle(
             self._rays, T_object_pads, pieces=pieces, max_distance=reach + force / self._k_area
         )
-        if not np.all(ray_t.min(axis=1) <= reach):
+        if not ray_t.min(axis=1).max() <= reach:  # (a NaN recasts too)
             ray_t = self.geometry.cast_bundle(self._rays, T_object_pads, pieces=pieces)
         loads = _winkler(ray_t, force, self._k_area)
         if self._per_texel == 1:
