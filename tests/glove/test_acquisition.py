@@ -94,10 +94,9 @@ def test_grasp_and_lift_is_recorded_consistently(tmp_path: Path, session) -> Non
     dt = ACQUISITION_CONTROL_PERIOD_S
     # Consistent in time: each sample is commanded at its own time, and the world's next steps carry it.
     assert np.allclose(world_t, t - t[0], atol=dt + 1e-9)
-    assert np.all(np.diff(step) == 2)  # 10 ms per sample, 5 ms per world step
+    assert np.all(np.diff(step) == 1)  # one 10-ms world step per 10-ms sample
     assert np.allclose(episode.t_s[step], world_t + dt)
     assert np.allclose(episode.q_cmd[step], q_cmd)
-    assert np.allclose(episode.q_cmd[step + 1], q_cmd)
     # The calibrated angles are those of the stored calibration for the stored readings.
     assert np.allclose(theta[100, 0], cal.finger(GloveFinger.INDEX).apply(psi[100, 3:5]))
     # Holding after the release at 1.8 s: the three grasping fingers press, and the glove feels it.
@@ -121,7 +120,7 @@ def test_a_stalled_emulator_stops_the_world_and_keeps_the_recording(tmp_path: Pa
     assert "went quiet" in result.error
     assert world.time_s == pytest.approx(1.0, abs=0.011)  # no steps after the stall
     episode = load_episode(path, "e")
-    assert episode.n_steps == result.n_world_steps == 200
+    assert episode.n_steps == result.n_world_steps == 100
     assert episode.attrs["ended_by"] == "glove-stalled"
     with h5py.File(path) as f:
         assert f["e/glove/t_s"].shape == (100,)
@@ -147,4 +146,4 @@ def test_a_serial_glove_that_stops_sending_stops_the_world(tmp_path: Path, sessi
         os.close(slave)
     assert result.ended_by is EndedBy.STALLED and result.n_samples == 30
     assert "sent no complete line" in result.error
-    assert load_episode(tmp_path / "s.h5", "s").n_steps == 60
+    assert load_episode(tmp_path / "s.h5", "s").n_steps == 30

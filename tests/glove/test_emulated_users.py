@@ -78,3 +78,15 @@ def test_motion_interpolates_and_holds() -> None:
     motion = Motion(np.array([0.0, 1.0]), np.stack([a, b]))
     assert np.allclose(motion.at(0.5), 0.5)
     assert np.allclose(motion.at(2.0), 1.0)
+
+
+def test_a_glove_sample_matches_the_per_finger_sensor_model() -> None:
+    """The emulator's fast three-finger path against SensorResponse.read, finger by finger."""
+    user = EmulatedUser.random(np.random.default_rng(9))
+    theta = np.deg2rad([[30.0, 40.0, 28.0], [10.0, 70.0, 50.0], [20.0, 30.0, 20.0]])
+    sample = user.sample(0.0, theta, None, abduction_rad=0.1)
+    for k, finger in enumerate((GloveFinger.INDEX, GloveFinger.OTHERS, GloveFinger.THUMB)):
+        assert np.allclose(sample.flex(finger), user.readings(finger, theta[k], None)[0], atol=1e-15)
+    assert sample.psi_rad[5] == pytest.approx(0.1)
+    noisy = user.sample(0.0, theta, np.random.default_rng(0))
+    assert 0 < np.abs(noisy.psi_rad - sample.psi_rad + np.r_[0, 0, 0, 0, 0, 0.1, 0, 0, 0, 0]).max() < 0.05

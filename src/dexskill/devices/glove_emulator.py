@@ -187,15 +187,51 @@ class EmulatedUser:
         wrist_rad: FloatArray | None = None,
         abduction_rad: float = 0.0,
     ) -> GloveSample:
-        """The glove's 10 readings for a hand posture ``theta_rad`` (3 fingers, 3) [rad]."""
-        psi = np.zeros(len(Channel))
-        wrist = np.zeros(3) if wrist_rad is None else np.asarray(wrist_rad, dtype=float)
-        psi[0:3] = wrist if rng is None else wrist + rng.normal(0.0, 0.003, 3)
-        psi[5] = abduction_rad if rng is None else abduction_rad + rng.normal(0.0, 0.003)
-        for k, finger in enumerate(GLOVE_FINGERS):
-            i, j = FLEX_CHANNELS[finger]
-            psi[[i, j]] = self.readings(finger, theta_rad[k][None, :], rng)[0]
+        """The glove's 10 readings for a hand posture ``theta_rad`` (3 fingers, 3) [rad].
+
+        The same model as :meth:`SensorResponse.read`, for the three fingers at
+        once: this runs once per glove sample inside the acquisition loop.
+        """
+        o, g, b, e, sigma = self._stacked
+        th = np.asarray(theta_rad, dtype=float)
+        u = np.empty((3, 2))
+        u[:, 0] = th[:, 0] + 0.15 * th[:, 1]
+        u[:, 1] = th[:, 1] + 0.6 * th[:, 2] - 0.1 * th[:, 0]
+        product = e * th[:, 0] * th[:, 1]
+        flex = o + g * (u + b * u * u)
+        flex[:, 0] += product
+        flex[:, 1] -= product
+        psi = np.empty(len(Channel))
+        psi[0:3] = np.zeros(3) if wrist_rad is None else wrist_rad
+        psi[5] = abduction_rad
+        psi[_FLEX_INDEX] = flex
+        if rng is not None:
+            noise = rng.normal(0.0, 1.0, len(Channel))
+            noise[_FLEX_INDEX] *= sigma[:, None]
+            noise[_OTHER_INDEX] *= 0.003
+            psi += noise
         return GloveSample(t_s, psi)
+
+    @property
+    def _stacked(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        cached = self.__dict__.get("_stack_cache")
+        if cached is None:
+            sensors = [self.sensors[f] for f in GLOVE_FINGERS]
+            cached = (
+                np.stack([s.offset_rad for s in sensors]),
+                np.stack([s.gain for s in sensors]),
+                np.stack([s.curvature for s in sensors]),
+                np.array([s.cross for s in sensors]),
+                np.array([s.noise_rad for s in sensors]),
+            )
+            object.__setattr__(self, "_stack_cache", cached)
+        return cached
+
+
+_FLEX_INDEX = np.array([FLEX_CHANNELS[f] for f in GLOVE_FINGERS])
+"""(3, 2) sample indices of each glove finger's ψ1, ψ2."""
+_OTHER_INDEX = np.array([0, 1, 2, 5])
+"""Wrist and abduction channels."""
 
 
 def calibrate(

@@ -85,9 +85,15 @@ TRIPOD_OPEN = np.array(
 )
 """The open tripod [rad] (= dexskill.control.TRIPOD_PRESHAPE; repeated so skills need not import control)."""
 
-ACQUISITION_CONTROL_PERIOD_S = 0.005
-"""Control period of the acquisition world [s]: twice the glove rate (commands change at 100 Hz), which
-leaves the loop 8× real-time headroom where the 3-ms default leaves 6× (docs/benchmarks.md)."""
+ACQUISITION_CONTROL_PERIOD_S = 0.01
+"""Control period of the acquisition world [s]: the glove's own 10 ms.
+
+The glove's commands change once per sample, the servo's PD runs inside MuJoCo
+at the 1-ms physics rate either way, and the servo feed-forward, the tactile
+frames and the recorder row are refreshed once per sample. The world's 3-ms
+default would redo that work 3.3 times per sample and leave the loop about 1.7×
+less real-time headroom (docs/benchmarks.md).
+"""
 
 TRIPOD_CLOSED_BOTTLE = np.array(
     [
@@ -339,7 +345,7 @@ def acquire(
     log = GloveLog() if log is None else log
     dt = world.control_period_s
     t0: float | None = None
-    released = task.release_at_s is None or world.spec is None
+    release_at = None if world.spec is None else task.release_at_s
     ended_by, error = EndedBy.SOURCE_END, ""
     steps = 0
     max_force = 0.0
@@ -361,9 +367,9 @@ def acquire(
         log.t_s.append(sample.t_s)
         log.world_t_s.append(world.time_s)
         log.world_step.append(steps)
-        if not released and t_rel >= task.release_at_s - 1e-9:  # type: ignore[operator]
+        if release_at is not None and t_rel >= release_at - 1e-9:
             world.release_object()
-            released = True
+            release_at = None
         n = max(0, int(np.ceil((t_rel + sample_period_s - world.time_s) / dt - 1e-6)))
         world.step(n)
         steps += n
@@ -439,13 +445,14 @@ def record_acquisition(
     episode: str,
     mapping: AllegroMapping | None = None,
     on_sample: Callable[[World], None] | None = None,
+    log: GloveLog | None = None,
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
 
     The episode gets ``ended_by`` and, on a stall, the error; its world steps
     are written by the recorder as they come, so nothing before a stall is lost.
     """
-    log = GloveLog()
+    log = GloveLog() if log is None else log
     result: AcquisitionResult | None = None
     try:
         with Recorder(path, mode="a") as recorder:
