@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from dexskill.cli.app import main
+from dexskill.devices.glove import write_samples_csv
+from dexskill.devices.glove_emulator import EmulatedUser, calibrate
 from dexskill.devices.glove_patterns import table1_patterns
+from dexskill.skills.acquisition import get_task
 
 TABLE1 = str(Path(__file__).parents[2] / "src/dexskill/data/glove/table1_index.csv")
 
@@ -191,3 +194,36 @@ def test_acquire_rejects_bad_sources(tmp_path: Path, run: Callable[..., Result])
         str(tmp_path / "r.h5"),
     )
     assert proc.returncode == 2 and "missing columns" in proc.stderr
+
+
+def test_acquire_from_a_csv_stream_with_a_saved_calibration(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    """The hardware path without hardware: a recorded glove stream and the user's calibration file."""
+    rng = np.random.default_rng(4)
+    user = EmulatedUser.random(rng, name="carol")
+    cal = calibrate(user, rng, n_patterns=12)
+    cal_path = tmp_path / "carol.glove.json"
+    cal.save(cal_path)
+    motion = get_task("free-motion").motion
+    samples = [user.sample(0.01 * k, motion.at(0.01 * k), rng) for k in range(100)]
+    stream = tmp_path / "stream.csv"
+    write_samples_csv(stream, samples)
+    profile = tmp_path / "carol.toml"
+    profile.write_text('name = "carol"\n')
+    record = tmp_path / "r.h5"
+    proc = run(
+        "acquire", "--user", str(profile), "--source", f"csv:{stream}", "--calibration", str(cal_path),
+        "--task", "free-motion", "--record", str(record), "--json",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["samples"] == 100 and doc["ended_by"] == "source-end"
+    with h5py.File(record) as f:
+        psi = f[doc["episode"]]["glove/psi_rad"][()]
+    assert np.allclose(psi, [s.psi_rad for s in samples], atol=np.deg2rad(1e-4))
+    proc = run(
+        "acquire", "--user", str(profile), "--source", f"csv:{stream}", "--task", "free-motion",
+        "--record", str(record),
+    )  # fmt: skip
+    assert proc.returncode == 2 and "--calibration is required" in proc.stderr

@@ -82,3 +82,14 @@ def test_patterns_from_measurements_put_the_model_tip_on_the_measured_point() ->
     assert np.all(np.abs(patterns.theta_rad[:, 2] / patterns.theta_rad[:, 1] - 0.7) < 0.08)
     with pytest.raises(CalibrationError, match="row 1: fingertip"):
         patterns_from_measurements(GloveFinger.INDEX, chain, psi[:1], np.array([[0.0, 0.0]]), np.zeros(1))
+
+
+def test_cross_validation_folds_of_a_minimal_set_still_train() -> None:
+    """MIN_PATTERNS guards the user's file; the folds cut from it may be smaller."""
+    from dexskill.devices.glove_calibration import CalibrationModel, cross_validate
+
+    t1 = table1_patterns()
+    small = t1.subset(np.arange(MIN_PATTERNS))
+    assert len(small.subset(np.arange(5))) == 5
+    cv = cross_validate(small, CalibrationModel.AFFINE, folds=5)
+    assert cv.predicted_rad.shape == (MIN_PATTERNS, 3) and np.all(np.isfinite(cv.predicted_rad))

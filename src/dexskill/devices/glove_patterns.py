@@ -78,7 +78,16 @@ class TrainingPatterns:
         return int(self.psi_rad.shape[0])
 
     def subset(self, rows: NDArray[np.intp]) -> TrainingPatterns:
-        return TrainingPatterns(self.finger, self.psi_rad[rows], self.theta_rad[rows], self.source)
+        """These rows, for cross-validation: already checked, so a fold may hold fewer than MIN_PATTERNS."""
+        part = object.__new__(TrainingPatterns)
+        for name, value in (
+            ("finger", self.finger),
+            ("psi_rad", self.psi_rad[rows]),
+            ("theta_rad", self.theta_rad[rows]),
+            ("source", self.source),
+        ):
+            object.__setattr__(part, name, value)
+        return part
 
     def to_csv(self) -> str:
         out = StringIO()
