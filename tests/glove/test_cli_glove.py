@@ -1,6 +1,7 @@
 """``dexskill glove`` and ``dexskill acquire`` as a user runs them."""
 
 import json
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -12,11 +13,20 @@ import pytest
 
 from dexskill.cli.app import main
 from dexskill.devices.glove import write_samples_csv
-from dexskill.devices.glove_emulator import EmulatedUser, calibrate
+from dexskill.devices.glove_calibration import GloveCalibration, fit_linear
+from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_patterns import table1_patterns
+from dexskill.hands.human import GLOVE_FINGERS
+from dexskill.sim import load_episode
 from dexskill.skills.acquisition import get_task
 
 TABLE1 = str(Path(__file__).parents[2] / "src/dexskill/data/glove/table1_index.csv")
+
+
+def _quick_calibration(user: EmulatedUser, rng: np.random.Generator) -> GloveCalibration:
+    """Affine calibrations (microseconds to fit): these tests are about the stream, not the network."""
+    fingers = {f: fit_linear(user.measure_patterns(f, 12, rng), offset=True) for f in GLOVE_FINGERS}
+    return GloveCalibration(user.profile.name, fingers)
 
 
 @dataclass
@@ -202,7 +212,7 @@ def test_acquire_from_a_csv_stream_with_a_saved_calibration(
     """The hardware path without hardware: a recorded glove stream and the user's calibration file."""
     rng = np.random.default_rng(4)
     user = EmulatedUser.random(rng, name="carol")
-    cal = calibrate(user, rng, n_patterns=12)
+    cal = _quick_calibration(user, rng)
     cal_path = tmp_path / "carol.glove.json"
     cal.save(cal_path)
     motion = get_task("free-motion").motion
@@ -227,3 +237,27 @@ def test_acquire_from_a_csv_stream_with_a_saved_calibration(
         "--record", str(record),
     )  # fmt: skip
     assert proc.returncode == 2 and "--calibration is required" in proc.stderr
+
+
+def test_acquire_from_a_silent_serial_glove_exits_2_and_keeps_the_file(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    master, slave = os.openpty()
+    try:
+        rng = np.random.default_rng(5)
+        cal_path = tmp_path / "dan.glove.json"
+        _quick_calibration(EmulatedUser.random(rng, name="dan"), rng).save(cal_path)
+        profile = tmp_path / "dan.toml"
+        profile.write_text('name = "dan"\n')
+        record = tmp_path / "r.h5"
+        proc = run(
+            "acquire", "--user", str(profile), "--source", f"serial:{os.ttyname(slave)}",
+            "--calibration", str(cal_path), "--task", "grasp-and-lift", "--record", str(record),
+        )  # fmt: skip
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert proc.returncode == 2
+    assert "sent no complete line" in proc.stderr and f"saved in {record}" in proc.stderr
+    episode = load_episode(record)
+    assert episode.attrs["ended_by"] == "glove-stalled" and episode.n_steps == 0
