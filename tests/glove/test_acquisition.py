@@ -9,7 +9,8 @@ import pytest
 import serial
 
 from dexskill.control import TRIPOD_PRESHAPE
-from dexskill.devices.glove import SerialGloveSource, format_sample_line
+from dexskill.core.errors import DeviceError
+from dexskill.devices.glove import GloveSample, GloveSource, SerialGloveSource, format_sample_line
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
@@ -147,3 +148,29 @@ def test_a_serial_glove_that_stops_sending_stops_the_world(tmp_path: Path, sessi
     assert result.ended_by is EndedBy.STALLED and result.n_samples == 30
     assert "sent no complete line" in result.error
     assert load_episode(tmp_path / "s.h5", "s").n_steps == 30
+
+
+class _Breaks(GloveSource):
+    """Four good samples, then a device error that is not a stall (a driver bug, say)."""
+
+    def __init__(self, user: EmulatedUser) -> None:
+        self.user, self.k = user, 0
+
+    def read(self) -> GloveSample | None:
+        if self.k == 4:
+            raise DeviceError("driver crashed")
+        self.k += 1
+        return self.user.sample(0.01 * self.k, np.zeros((3, 3)), None)
+
+
+def test_an_error_inside_the_loop_propagates_and_keeps_what_was_recorded(tmp_path: Path, session) -> None:  # type: ignore[no-untyped-def]
+    user, cal = session
+    path = tmp_path / "crash.h5"
+    with pytest.raises(DeviceError, match="driver crashed"):
+        record_acquisition(
+            _Breaks(user), cal, _world(None), task=get_task("free-motion"), path=path, episode="c"
+        )
+    episode = load_episode(path, "c")
+    assert not episode.attrs["complete"] and episode.n_steps == 4
+    with h5py.File(path) as f:
+        assert f["c/glove/t_s"].shape == (4,) and f["c/glove/theta_rad"].shape == (4, 3, 3)

@@ -350,7 +350,6 @@ def acquire(
     steps = 0
     max_force = 0.0
     while True:
-        start = time.perf_counter()
         try:
             sample = source.read()
         except GloveStalled as exc:
@@ -358,15 +357,15 @@ def acquire(
             break
         if sample is None:
             break
+        # Timed from the sample's arrival: waiting for the glove is not the loop's work.
+        start = time.perf_counter()
         if t0 is None:
             t0 = sample.t_s
         t_rel = sample.t_s - t0
         theta = calibration.apply(sample)
         q = mapping.to_allegro(theta, float(sample.psi_rad[5]))
         world.command_joints(q)
-        log.t_s.append(sample.t_s)
-        log.world_t_s.append(world.time_s)
-        log.world_step.append(steps)
+        t_command, first_step = world.time_s, steps
         if release_at is not None and t_rel >= release_at - 1e-9:
             world.release_object()
             release_at = None
@@ -378,14 +377,18 @@ def acquire(
         max_force = max(max_force, float(np.linalg.norm(forces, axis=1).max()))
         human_tau = mapping.to_human_torques(tau).reshape(-1)
         source.send_feedback(GloveFeedback(world.time_s, human_tau))
+        if on_sample is not None:
+            on_sample(world)
+        # One row at a time, after everything that could raise: the log's columns never differ in length.
+        log.t_s.append(sample.t_s)
+        log.world_t_s.append(t_command)
+        log.world_step.append(first_step)
         log.psi_rad.append(sample.psi_rad)
         log.theta_rad.append(theta)
         log.q_cmd.append(q)
         log.finger_force_n.append(forces)
         log.feedback_allegro_nm.append(tau)
         log.feedback_glove_nm.append(human_tau)
-        if on_sample is not None:
-            on_sample(world)
         log.loop_s.append(time.perf_counter() - start)
     return AcquisitionResult(
         ended_by=ended_by,
@@ -454,11 +457,13 @@ def record_acquisition(
     """
     log = GloveLog() if log is None else log
     result: AcquisitionResult | None = None
+    begun = False
     try:
         with Recorder(path, mode="a") as recorder:
             recorder.begin_episode(
                 episode, attrs={"task": task.name, "user": calibration.user, "source": source.description}
             )
+            begun = True
             world.attach_recorder(recorder)
             try:
                 result = acquire(
@@ -474,7 +479,7 @@ def record_acquisition(
                 }
             )
     finally:
-        if Path(path).exists():
+        if begun:  # the episode exists: add what the glove did, also when the loop raised
             write_glove_group(path, episode, log, calibration, source=source.description)
     return result
 
