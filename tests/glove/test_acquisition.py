@@ -9,7 +9,7 @@ import pytest
 import serial
 
 from dexskill.control import TRIPOD_PRESHAPE
-from dexskill.core.errors import DeviceError
+from dexskill.core.errors import CalibrationError, DeviceError
 from dexskill.devices.glove import GloveSample, GloveSource, SerialGloveSource, format_sample_line
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
@@ -174,3 +174,13 @@ def test_an_error_inside_the_loop_propagates_and_keeps_what_was_recorded(tmp_pat
     assert not episode.attrs["complete"] and episode.n_steps == 4
     with h5py.File(path) as f:
         assert f["c/glove/t_s"].shape == (4,) and f["c/glove/theta_rad"].shape == (4, 3, 3)
+
+
+def test_a_calibration_without_every_finger_is_refused_before_recording(tmp_path: Path, session) -> None:  # type: ignore[no-untyped-def]
+    user, cal = session
+    partial = GloveCalibration(cal.user, {GloveFinger.INDEX: cal.finger(GloveFinger.INDEX)})
+    path = tmp_path / "none.h5"
+    glove = GloveEmulator(user, get_task("free-motion").motion, np.random.default_rng(0))
+    with pytest.raises(CalibrationError, match="has no others calibration; it holds: index"):
+        record_acquisition(glove, partial, _world(None), task=get_task("free-motion"), path=path, episode="x")
+    assert not path.exists()

@@ -341,6 +341,7 @@ def acquire(
     the hand keeps its last targets and the world is not stepped further —
     and ends the result with :attr:`EndedBy.STALLED`; what was logged stays.
     """
+    _require_every_finger(calibration)
     mapping = AllegroMapping.tripod() if mapping is None else mapping
     log = GloveLog() if log is None else log
     dt = world.control_period_s
@@ -402,6 +403,12 @@ def acquire(
     )
 
 
+def _require_every_finger(calibration: GloveCalibration) -> None:
+    """Fail before the world moves, not at the first sample: the loop needs all three chains."""
+    for finger in GLOVE_FINGERS:
+        calibration.finger(finger)
+
+
 GLOVE_GROUP = "glove"
 GLOVE_SCHEMA = "glove/1"
 
@@ -455,6 +462,7 @@ def record_acquisition(
     The episode gets ``ended_by`` and, on a stall, the error; its world steps
     are written by the recorder as they come, so nothing before a stall is lost.
     """
+    _require_every_finger(calibration)
     log = GloveLog() if log is None else log
     result: AcquisitionResult | None = None
     begun = False
