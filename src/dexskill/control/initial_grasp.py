@@ -3,8 +3,9 @@
 Model-free, like the rotation controller that follows it: the routine reads
 only joint positions and tactile frames through :class:`HandInterface`.
 Each finger's commanded fingertip point — its *virtual contact point* — moves
-inside the finger's working plane along the pad's own normal, the direction
-the pad faces:
+inside the finger's working plane: index and middle along the line to the
+thumb (``Closing.TOWARDS_THUMB``, the direction of Algorithm 1's Δd; or along
+their pad normals), the thumb towards the two of them:
 
 - before contact (force below ``contact_threshold_n``) at ``approach_speed_m_s``;
 - in contact by Δd = gain·(F_d − F), bounded by ``max_step_m``, so a force
@@ -13,7 +14,11 @@ the pad faces:
 
 The grasp is settled once every finger has been within ``tolerance_n`` of
 F_d for ``settle_iterations`` iterations in a row. :meth:`ForceGrasp.hold`
-keeps regulating afterwards, for as long as the caller wants.
+keeps regulating afterwards, for as long as the caller wants; there the thumb
+becomes the supporting finger of seed 001 and by default keeps its point
+(``support_when_held``), so that the object cannot be chased across the hand:
+with index and middle side by side, all three regulating the same F_d have no
+common equilibrium unless friction makes one (docs/world.md).
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from enum import Enum
 
 import numpy as np
 
+from dexskill.control.support import SupportMode, balance_force
+from dexskill.control.touch import sense_contacts
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -62,6 +69,13 @@ spheres that face a common axis (docs/world.md).
 """
 
 
+class Closing(Enum):
+    """Which way index and middle close (the thumb always closes towards them)."""
+
+    TOWARDS_THUMB = "towards-thumb"  # along the line to the thumb, like Algorithm 1's Δd
+    PAD_NORMAL = "pad-normal"  # along the pad's own normal
+
+
 class GraspStatus(Enum):
     GRASPED = "grasped"
     TIMEOUT = "timeout"
@@ -83,6 +97,9 @@ class GraspConfig:
     steps_per_iteration: int = 5
     settle_iterations: int = 10
     timeout_s: float = 4.0
+    closing: Closing = Closing.TOWARDS_THUMB
+    support_when_held: SupportMode = SupportMode.HOLD
+    """What the thumb regulates once the grasp has settled (:meth:`ForceGrasp.hold`)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -135,6 +152,7 @@ class ForceGrasp:
     _q_cmd: np.ndarray = field(init=False)
     iterations: int = field(init=False, default=0)
     targets: dict[Finger, float] = field(init=False, default_factory=dict)
+    _held: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
         self.targets = {f: self.config.force_target_n for f in self.config.fingers}
@@ -153,6 +171,14 @@ class ForceGrasp:
                 # The thumb closes towards the fingers it opposes; its two in-plane joints
                 # cannot hold the pad's orientation, so its own normal would soon leave reach.
                 direction = self._towards(finger, qf, np.mean(others, axis=0))
+            elif (
+                self.config.closing is Closing.TOWARDS_THUMB
+                and Finger.THUMB in tips
+                and finger is not Finger.THUMB
+            ):
+                # Pressing along the pad normal drags a curved object sideways through friction
+                # (the servo's stiffness is not isotropic); the line to the thumb pinches it.
+                direction = self._towards(finger, qf, tips[Finger.THUMB])
             else:
                 direction = self._pad_direction(finger, q)
             self._states.append(_FingerState(finger, uv, direction, qf.copy()))
@@ -191,6 +217,11 @@ class ForceGrasp:
         dt = cfg.steps_per_iteration * self.hand.control_period_s
         for state in self._states:
             force = forces[state.finger]
+            if state.finger is Finger.THUMB and self._held:
+                support = self._support_target(forces)
+                if support is None:
+                    continue  # the supporting thumb keeps its point
+                self.targets[Finger.THUMB] = support
             if force < cfg.contact_threshold_n:
                 step = cfg.approach_speed_m_s * dt
             else:
@@ -234,10 +265,27 @@ class ForceGrasp:
         status = GraspStatus.UNREACHABLE if blocked else GraspStatus.TIMEOUT
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
 
+    def _support_target(self, forces: dict[Finger, float]) -> float | None:
+        mode = self.config.support_when_held
+        if mode is SupportMode.HOLD:
+            return None
+        if mode is SupportMode.FORCE:
+            return self.config.force_target_n
+        contacts = sense_contacts(
+            self.hand.joint_positions(), self.hand.tactile_frames(), self.config.fingers
+        )
+        balance = balance_force(contacts)
+        return self.config.force_target_n if balance is None else balance
+
     def hold(
         self, duration_s: float, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None
     ) -> list[dict[Finger, float]]:
-        """Keep regulating the grip for ``duration_s``; returns the forces read at each iteration."""
+        """Keep regulating the grip for ``duration_s``; returns the forces read at each iteration.
+
+        The thumb does what ``support_when_held`` says: by default it keeps its point,
+        the supporting finger of seed 001, while index and middle regulate F_d.
+        """
+        self._held = True
         history: list[dict[Finger, float]] = []
         end = self.hand.time_s + duration_s
         while self.hand.time_s < end - 1e-12:

@@ -11,9 +11,10 @@ compression, not object motion):
 
     t_a · (δt + δθ ŷ × (c_i − c̄)) = t_a · δ_i      for each contact i, tangent a
 
-Two contacts give four equations for the four unknowns, three give six; the
-least-squares δθ is accumulated. Slip breaks the assumption, and the error
-that results is what the experiment reports against the simulator's truth.
+Three contacts give six equations for the four unknowns; the least-squares δθ
+is accumulated. An increment during which a finger lost or found its contact
+is skipped (and counted). Slip breaks the assumption, and the error that
+results is what the experiment reports against the simulator's truth.
 """
 
 from __future__ import annotations
@@ -72,8 +73,15 @@ class RotationEstimator:
         return [c for c in sense_contacts(q, frames, self.fingers).values() if c is not None]
 
     def update(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> float:
-        """Move on to the new measurement; returns the accumulated angle [rad]."""
-        if len(self._last) >= 2:
+        """Move on to the new measurement; returns the accumulated angle [rad].
+
+        An increment counts only when every finger touched at both ends of it: a
+        contact that was lost (or has just been made) was not sticking, and two
+        contacts alone let a roll about the line between them pass for a turn.
+        """
+        now = self._sense(q, frames)
+        touching = {c.finger for c in now}
+        if len(self._last) == len(self.fingers) and touching == {c.finger for c in self._last}:
             kin = forward_kinematics(q)
             moved = [kin.point(c.finger, c.p_distal) for c in self._last]
             _dt, dtheta = rigid_increment(self._last, moved)
@@ -81,5 +89,5 @@ class RotationEstimator:
             self.updates += 1
         else:
             self.skipped += 1
-        self._last = self._sense(q, frames)
+        self._last = now
         return self.angle_rad

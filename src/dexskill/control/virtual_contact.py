@@ -52,6 +52,7 @@ from dexskill.control.support import SupportMode, balance_force
 from dexskill.control.touch import sense_contacts
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
+from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
 from dexskill.hands.working_plane import (
     IKStatus,
@@ -60,6 +61,12 @@ from dexskill.hands.working_plane import (
     solve_in_plane,
     to_plane,
 )
+
+_EDGE_CENTRES = np.array([(COLUMNS - 1) / 2, (ROWS - 1) / 2]) * TEXEL_PITCH_M
+"""Pad coordinates [m] of the outermost texel centres, across and along: a barycentre cannot go beyond."""
+
+_EDGE_GRACE_ITERATIONS = 3
+_EDGE_MOTION_M = 5e-5
 
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 SUPPORT = Finger.THUMB
@@ -94,6 +101,7 @@ class StepStatus(Enum):
     MOVED = "moved"
     HELD = "held"  # a stop command: only the force adjustment ran
     WORKSPACE_LIMIT = "workspace-limit"
+    SENSOR_EDGE = "sensor-edge"  # a contact reached the edge of its pad: turning on would lose it
     FORCE_CEILING = "force-ceiling"
     CONTACT_LOST = "contact-lost"
 
@@ -113,10 +121,16 @@ class VirtualContactConfig:
     contact_floor_n: float = 0.3
     lost_iterations: int = 5
     steps_per_iteration: int = 20
+    edge_margin_m: float = 0.0002
+    """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
     """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
     support_force_n: float | None = None
     """The thumb's own target [N] in FORCE mode; None uses ``force_target_n``."""
+    support_gain: float = 1.0
+    """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
+    support_deadband_n: float | None = None
+    """The thumb's own deadband [N] (None: ``deadband_n``); a wide one lets it keep its point."""
 
     def __post_init__(self) -> None:
         positive = {
@@ -150,15 +164,20 @@ class VirtualContactConfig:
         return self.force_target_n
 
 
-def delta_d(error_n: float, config: VirtualContactConfig) -> float:
+def delta_d(error_n: float, config: VirtualContactConfig, *, deadband_n: float | None = None) -> float:
     """The adjustment Δd [m] of the distance to the thumb for a force error e = F − F_d [N].
 
-    Positive Δd moves the virtual point towards the thumb (more force).
+    Positive Δd moves the virtual point towards the thumb (more force). Within
+    the deadband (``config.deadband_n`` unless given) nothing moves; beyond it
+    the law acts on the part of the error outside the band.
     """
     lam = config.lambda_m_per_n
     e = float(error_n)
-    if abs(e) <= config.deadband_n:
+    band = config.deadband_n if deadband_n is None else deadband_n
+    if abs(e) <= band:
         return 0.0
+    if deadband_n is not None:
+        e -= np.sign(e) * band
     if config.law is DeltaLaw.PRINTED:
         raw = 2.0 * lam * (e + e * e) if e <= 0 else -lam * e
     else:
@@ -204,6 +223,9 @@ class VirtualContactController:
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _planes_key: bytes = field(init=False, default=b"")
+    _last_pad_points: dict[Finger, np.ndarray | None] = field(init=False, default_factory=dict)
+    _last_direction: Direction = field(init=False, default=Direction.STOP)
+    _same_direction: int = field(init=False, default=0)
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -299,7 +321,7 @@ class VirtualContactController:
         p_lead, _ = to_plane(T, lead)
         seg = p_lead - p
         to_lead = seg / np.linalg.norm(seg)
-        step = delta_d(force - target, cfg)
+        step = cfg.support_gain * delta_d(force - target, cfg, deadband_n=cfg.support_deadband_n)
         return p + step * to_lead, T
 
     def iterate(self, direction: Direction) -> IterationReport:
@@ -318,6 +340,7 @@ class VirtualContactController:
             return self._report(direction, StepStatus.CONTACT_LOST, forces, lost, f"no contact on {names}")
 
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
+        edge = self._sensor_edge(direction)
         targets: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
         if over:
             # Back every overloaded finger off, leave the others where they are, do not turn.
@@ -334,11 +357,14 @@ class VirtualContactController:
                 targets[finger] = (p + cfg.backoff_m * away / np.linalg.norm(away), T)
             status = StepStatus.FORCE_CEILING
         else:
+            turn = Direction.STOP if edge else direction
             for finger in LEADING:
-                targets[finger] = self._leading_target(finger, direction, forces[finger])
+                targets[finger] = self._leading_target(finger, turn, forces[finger])
             self.thumb_target_n = self.support_target(forces)
             targets[SUPPORT] = self._support_target(forces[SUPPORT], self.thumb_target_n)
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
+            if edge:
+                status = StepStatus.SENSOR_EDGE
 
         q_next = self.q_command.copy()
         blocked = []
@@ -363,7 +389,39 @@ class VirtualContactController:
         self.hand.command_joints(q_next)
         self.hand.step(cfg.steps_per_iteration)
         self.iteration += 1
+        if edge:
+            names = ", ".join(f.label for f in edge)
+            return self._report(direction, status, forces, edge, f"{names} contact at the edge of its pad")
         return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
+
+    def _sensor_edge(self, direction: Direction) -> tuple[Finger, ...]:
+        """Fingers whose contact sits at the edge of the sensing area and moved outwards turning this way.
+
+        Turning on would roll the contact off the pad: the force would read zero while the
+        finger still presses, and the grasp would be lost to the controller's eyes.
+        """
+        frames = self.hand.tactile_frames()
+        now = {}
+        for finger in GRASP_FINGERS:
+            contact = frames[finger.value].contact()
+            now[finger] = None if contact is None else np.asarray(contact.point_pad[:2], dtype=float)
+        limit = _EDGE_CENTRES - self.config.edge_margin_m
+        self._same_direction = self._same_direction + 1 if direction is self._last_direction else 0
+        self._last_direction = direction
+        out = []
+        # Just after a reversal the pads' compliance can still carry a contact outwards by a hair:
+        # judge only once the new direction has run for a few iterations, and only clear motion.
+        if direction is not Direction.STOP and self._same_direction >= _EDGE_GRACE_ITERATIONS:
+            for finger, point in now.items():
+                before = self._last_pad_points.get(finger)
+                if point is None or before is None:
+                    continue
+                outward = (np.abs(point) >= limit) & (np.abs(point) > np.abs(before) + _EDGE_MOTION_M)
+                if outward.any():
+                    out.append(finger)
+        if not out:
+            self._last_pad_points = now
+        return tuple(out)
 
     def _report(
         self,

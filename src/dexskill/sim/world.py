@@ -60,6 +60,9 @@ AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
 """Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
 so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
 
+RELEASE_RAMP_S = 0.3
+"""How long the user's hand takes to let go of the object [s] (:meth:`World.release_object`)."""
+
 MAX_OBJECT_WIDTH_M = 0.09
 """Widest object the tripod opens around [m]."""
 
@@ -180,6 +183,11 @@ class World:
         self._pad_truth: tuple[PadContact, ...] = tuple(PadContact(None, 0.0, 0.0) for _ in FINGERS)
         self._counts = np.zeros((4, ROWS, COLUMNS), dtype=np.uint16)
         self._recorder: Recorder | None = None
+        self._release_from_s: float | None = None
+        self._release_ramp_s = RELEASE_RAMP_S
+        if self.spec is not None:
+            self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
+            self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
         self._update_tactile()
 
     # ------------------------------------------------------------------ setup
@@ -240,6 +248,7 @@ class World:
         for _ in range(n_steps):
             self._tau_ff = self._servo.feedforward(self._q_target, d.qpos[:N_JOINTS], dt)
             self._apply_ctrl()
+            self._soften_weld()
             for _sub in range(self.config.substeps):
                 mujoco.mj_step(m, d)
             T_pads = self._update_tactile()
@@ -391,12 +400,51 @@ class World:
         return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - self._object_start) > 0.15)
 
     def hold_object(self, held: bool = True) -> None:
-        """Engage (or release) the weld that holds the object where the user put it."""
+        """Engage (or release at once) the weld that holds the object where the user put it."""
         self._require_object()
-        self.data.eq_active[self._ids.hold_eq] = 1 if held else 0
+        eq = self._ids.hold_eq
+        self._release_from_s = None
+        self.model.eq_solref[eq] = self._weld_solref
+        self.model.eq_solimp[eq] = self._weld_solimp
+        self.data.eq_active[eq] = 1 if held else 0
 
-    def release_object(self) -> None:
-        self.hold_object(False)
+    def release_object(self, ramp_s: float = RELEASE_RAMP_S) -> None:
+        """Let go of the object like a hand does: the weld softens over ``ramp_s`` seconds, then it is gone.
+
+        A weld switched off at once hands the grip a step load: whatever the weld
+        carried (the fingers' push that gravity does not balance) becomes an
+        impulse, and the object jumps. Softening it — its time constant up from
+        2 ms to 2 s and its impedance down from 0.999 to 0.001, geometrically —
+        lets the contacts take the load over while the fingers keep regulating.
+        ``ramp_s`` 0 releases at once.
+        """
+        self._require_object()
+        if not (np.isfinite(ramp_s) and ramp_s >= 0):
+            raise ConfigError(f"ramp_s must be a finite number ≥ 0, got {ramp_s}")
+        if ramp_s == 0 or not self.data.eq_active[self._ids.hold_eq]:
+            self.hold_object(False)
+            return
+        self._release_from_s = float(self.data.time)
+        self._release_ramp_s = float(ramp_s)
+
+    @property
+    def object_held(self) -> bool:
+        """Whether the weld still holds the object (also while it is being released)."""
+        return self.spec is not None and bool(self.data.eq_active[self._ids.hold_eq])
+
+    def _soften_weld(self) -> None:
+        start = self._release_from_s
+        if start is None:
+            return
+        frac = (float(self.data.time) - start) / self._release_ramp_s
+        eq = self._ids.hold_eq
+        if frac >= 1.0:
+            self.hold_object(False)
+            return
+        self.model.eq_solref[eq, 0] = self._weld_solref[0] * 1000.0**frac
+        impedance = self._weld_solimp[0] * (1e-3 / self._weld_solimp[0]) ** frac
+        self.model.eq_solimp[eq, 0] = impedance
+        self.model.eq_solimp[eq, 1] = impedance
 
     def pad_contacts(self) -> tuple[PadContact, ...]:
         """Ground-truth contact of each pad at the last control step."""

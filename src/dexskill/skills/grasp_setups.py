@@ -25,11 +25,53 @@ class GraspSetup:
     object_quat: np.ndarray
 
 
-DEFAULT_SETUP = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
+def _joints(*, index: list[float], middle: list[float], ring: list[float], thumb: list[float]) -> np.ndarray:
+    return np.array(index + middle + ring + thumb)
 
-_SHIPPED: dict[str, GraspSetup] = {}
+
+OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
+"""The generic open tripod around a 32-mm-radius object lying across the fingers (docs/world.md)."""
+
+# Found by simulation in the loop (docs/world.md, "Holding the shipped objects"): the object lies
+# across the fingers, tilted as the user would hand it over, and every pad sits 3-5 mm off it,
+# facing the direction it will close in.
+SHIPPED_SETUPS: dict[str, GraspSetup] = {
+    "bottle": GraspSetup(
+        q_preshape=_joints(
+            index=[-0.06284, -0.08517, 1.70900, 0.00844],
+            middle=[-0.06056, 0.02060, 1.70900, 0.02484],
+            ring=[0.00000, -0.19000, -0.17000, -0.22000],
+            thumb=[1.39600, 0.47441, 0.58241, 0.32349],
+        ),
+        object_pos=np.array([0.08770, 0.02845, 0.02488]),
+        object_quat=np.array([0.53842, -0.42000, 0.47655, 0.55371]),
+    ),
+    "curvy-bottle": GraspSetup(
+        q_preshape=_joints(
+            index=[0.04483, -0.00743, 1.70900, 0.05841],
+            middle=[-0.04159, -0.12102, 1.55754, 0.60992],
+            ring=[0.00000, -0.19000, -0.17000, -0.22000],
+            thumb=[1.34662, 0.57985, 0.58883, 0.47212],
+        ),
+        object_pos=np.array([0.08214, 0.03430, 0.01860]),
+        object_quat=np.array([0.41019, -0.49564, -0.48855, -0.58941]),
+    ),
+    "flat-jar": GraspSetup(
+        q_preshape=_joints(
+            index=[-0.06178, -0.05809, 1.70900, -0.13321],
+            middle=[-0.03148, 0.07771, 1.66853, -0.16157],
+            ring=[0.00000, -0.19000, -0.17000, -0.22000],
+            thumb=[1.39600, 0.50023, 0.41305, 0.59187],
+        ),
+        object_pos=np.array([0.08465, 0.00018, 0.01814]),
+        object_quat=np.array([0.70260, -0.62843, -0.21451, -0.25577]),
+    ),
+}
+
+DEFAULT_SETUP = SHIPPED_SETUPS["bottle"]
+"""For an object of the user's own: where the regular bottle goes (60 mm across, lying across the fingers)."""
 
 
 def grasp_setup(spec: ObjectSpec) -> GraspSetup:
-    """The shipped setup for a shipped object's name, else the default tripod."""
-    return _SHIPPED.get(spec.name, DEFAULT_SETUP)
+    """The shipped setup for a shipped object's name, else the bottle's."""
+    return SHIPPED_SETUPS.get(spec.name, DEFAULT_SETUP)

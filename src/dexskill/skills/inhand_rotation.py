@@ -71,6 +71,7 @@ class Sample:
     epsilon: float = float("nan")
     friction_margin_n: float = float("nan")
     status: str = ""
+    object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
 
 
 @dataclass
@@ -123,8 +124,12 @@ class RotationRun:
         def per_finger(values: np.ndarray) -> dict[str, float]:
             return {n: float(v) for n, v in zip(names, values, strict=True)}
 
+        # Once the object is lost the truth runs away from any estimate: judge the estimate until then.
+        until = min(t for t in (self.lost_at_s, self.lost_detected_at_s, np.inf) if t is not None)
         est_error = [
-            abs(s.estimated_angle_rad - s.true_angle_rad) for s in self.samples if s.stage != "initial"
+            abs(s.estimated_angle_rad - s.true_angle_rad)
+            for s in self.samples
+            if np.isfinite(s.estimated_angle_rad) and s.time_s < until
         ]
         nan3 = np.full(3, np.nan)
         return {
@@ -211,6 +216,7 @@ class _Runner:
     world: World = field(init=False)
     run: RotationRun = field(init=False)
     _quat0: np.ndarray = field(init=False)
+    _estimating: bool = field(init=False, default=False)
     _estimator: RotationEstimator = field(init=False, default_factory=RotationEstimator)
 
     def __post_init__(self) -> None:
@@ -245,10 +251,11 @@ class _Runner:
             q_measured=w.joint_positions(),
             forces_n=forces,
             true_angle_rad=twist_about_y(w.object_pose()[1], self._quat0),
-            estimated_angle_rad=self._estimator.angle_rad,
+            estimated_angle_rad=self._estimator.angle_rad if self._estimating else float("nan"),
             epsilon=eps,
             friction_margin_n=margin,
             status=status,
+            object_quat=w.object_pose()[1],
         )
         self.run.samples.append(s)
         if self.on_sample is not None:
@@ -280,7 +287,12 @@ class _Runner:
             return run
         run.force_targets_n = np.array([opts.controller.target(f) for f in GRASP_FINGERS])
         controller = VirtualContactController(w, routine.commanded, opts.controller)
+        # Angles count from here: the grasp has settled, the rotation starts (truth and estimate alike).
         self._estimator.reset(w.joint_positions(), w.tactile_frames())
+        self._quat0 = w.object_pose()[1]
+        self._estimating = True
+        for earlier in run.samples:  # the grasp's own motion, counted from the same start
+            earlier.true_angle_rad = twist_about_y(earlier.object_quat, self._quat0)
         slip = _Slip(w)
         slip.update()
         if self.directions is not None:
@@ -337,6 +349,8 @@ class _Runner:
             return report.status, "object lost"
         if report.status is StepStatus.WORKSPACE_LIMIT:
             return report.status, f"workspace limit ({report.reason})"
+        if report.status is StepStatus.SENSOR_EDGE:
+            return StepStatus.WORKSPACE_LIMIT, f"sensor edge ({report.reason})"
         return report.status, None
 
     def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
