@@ -57,3 +57,23 @@ def test_sim_grasp_reports_in_the_documented_schema(tmp_path: pathlib.Path) -> N
     assert (result.returncode == 0) == (not report["dropped"] and report["grasp"] == "grasped")
     episode = load_episode(h5)
     assert episode.n_steps > 100 and episode.attrs["object"] == "flat-jar"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
+def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
+    """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, index and middle at 5 ± 1 N.
+
+    The thumb, the supporting finger that keeps its point, carries what the fingers
+    push: 5.2–6.5 N on these objects (docs/world.md).
+    """
+    result = run("sim", "grasp", "--object", name, "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["grasp"] == "grasped" and not report["dropped"]
+    assert report["slip_mm"] <= 1.0
+    for finger in ("index", "middle"):
+        row = report["fingers"][finger]
+        assert 4.0 <= row["min_n"] and row["max_n"] <= 6.0, (finger, row)
+    thumb = report["fingers"]["thumb"]
+    assert 4.0 <= thumb["min_n"] and thumb["max_n"] <= 7.0, thumb

@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from dexskill.cli.output import err, print_json
-from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
+from dexskill.control import ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError
 from dexskill.hands import Finger
 from dexskill.sim import (
@@ -25,6 +25,8 @@ from dexskill.sim import (
     load_object,
     shipped_objects,
 )
+from dexskill.sim.world import RELEASE_RAMP_S
+from dexskill.skills.grasp_setups import grasp_setup
 
 sim_app = typer.Typer(help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True)
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
@@ -82,18 +84,27 @@ def grasp(
 ) -> None:
     """Close thumb, index and middle on the object until each feels F_d, let go of it, hold it.
 
-    The object is first held where the user would put it (a weld), the
-    fingers close until every tactile force settles at F_d, the weld is
-    released and the grasp has to carry the object against gravity for
-    ``--hold`` seconds while the fingers keep regulating their force.
+    The object is first held where the user would put it (a weld; each
+    shipped object has its place, docs/world.md), the fingers close until
+    every tactile force settles at F_d, the weld lets go over 0.3 s, the grasp
+    settles for 0.5 s and then has to carry the object against gravity for
+    ``--hold`` seconds while index and middle keep regulating their force and
+    the thumb, the supporting finger, keeps its point.
     """
     if not (np.isfinite(force) and 0.5 <= force <= 10.0):
         raise ConfigError(f"--force must lie in 0.5…10 N, got {force}")
     if not (np.isfinite(hold) and 0.0 < hold <= 60.0):
         raise ConfigError(f"--hold must lie in (0, 60] s, got {hold}")
     spec = load_object(object_name)
-    world = World(spec, q_initial=TRIPOD_PRESHAPE, rng=np.random.default_rng(seed))
-    world.command_joints(TRIPOD_PRESHAPE)
+    setup = grasp_setup(spec)
+    world = World(
+        spec,
+        q_initial=setup.q_preshape,
+        object_pos=setup.object_pos,
+        object_quat=setup.object_quat,
+        rng=np.random.default_rng(seed),
+    )
+    world.command_joints(setup.q_preshape)
     routine = ForceGrasp(world, GraspConfig(force_target_n=force))
     with contextlib.ExitStack() as stack:
         recorder = stack.enter_context(Recorder(record, mode="a")) if record is not None else None
@@ -105,8 +116,8 @@ def grasp(
         filming = _Filming(world, video, stack) if video is not None else None
         on_iteration = filming.capture if filming is not None else None
         outcome = routine.close(on_iteration=on_iteration)
-        world.release_object()
-        routine.hold(SETTLE_S, on_iteration=on_iteration)
+        world.release_object()  # the user's hand lets go over RELEASE_RAMP_S
+        routine.hold(RELEASE_RAMP_S + SETTLE_S, on_iteration=on_iteration)
         start, _ = world.object_pose()
         history: list[dict[Finger, float]] = []
         slip = 0.0
