@@ -37,8 +37,8 @@ from dexskill.hands.allegro import (
     HOME_POSE,
     LOWER_LIMITS,
     N_JOINTS,
+    PAD_RADIUS_M,
     UPPER_LIMITS,
-    pad_coordinates,
     pad_surface,
 )
 from dexskill.hands.servo import JointServo, ServoConfig
@@ -82,6 +82,8 @@ _RecordValues = tuple[
 """One control step's fields, in the order of StepRecord and STEP_FIELDS."""
 
 _SENSING_HALF = np.array([PAD_WIDTH_M / 2, PAD_LENGTH_M / 2]) + TEXEL_PITCH_M / 2
+_TAN_SIN_HALF = (np.tan(_SENSING_HALF[0] / PAD_RADIUS_M), np.sin(_SENSING_HALF[1] / PAD_RADIUS_M))
+_PADS = np.arange(4)
 
 
 @dataclass(frozen=True)
@@ -163,9 +165,6 @@ class World:
         self._ids = self._lookup_ids()
         self._pad_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
         self._pad_of_geom[self._ids.pad_geoms] = np.arange(4)
-        # Object geoms are named object_{i} after the convex piece they hold (ObjectGeometry.mjcf_geoms).
-        self._piece_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
-        self._piece_of_geom[self._ids.object_geoms] = np.arange(len(self._ids.object_geoms))
         self._object_geom_set = frozenset(self._ids.object_geoms.tolist())
         self._finger_of_body = {
             int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
@@ -180,7 +179,8 @@ class World:
         self._apply_ctrl()
         mujoco.mj_forward(self.model, self.data)
         self._frames: tuple[TactileFrame, ...] = tuple(TactileFrame.zeros(0.0) for _ in FINGERS)
-        self._pad_truth: tuple[PadContact, ...] = tuple(PadContact(None, 0.0, 0.0) for _ in FINGERS)
+        self._pad_arrays = (np.zeros(4), np.zeros(4), np.full((4, 3), np.nan))
+        self._pad_truth: tuple[PadContact, ...] | None = None
         self._counts = np.zeros((4, ROWS, COLUMNS), dtype=np.uint16)
         self._recorder: Recorder | None = None
         self._release_from_s: float | None = None
@@ -279,35 +279,35 @@ class World:
     def _pad_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: total normal force, normal force on the sensing area, force-weighted point (world)."""
         d = self.data
-        total = np.zeros(4)
-        sensed = np.zeros(4)
         points = np.full((4, 3), np.nan)
         ncon = d.ncon
         if ncon == 0 or self.spec is None:
-            return total, sensed, points
+            return np.zeros(4), np.zeros(4), points
         con = d.contact
-        geom = con.geom[:ncon]
         efc = con.efc_address[:ncon]
+        geom = con.geom[:ncon]
         pad = np.maximum(self._pad_of_geom[geom[:, 0]], self._pad_of_geom[geom[:, 1]])
-        hit = (pad >= 0) & (efc >= 0)
-        if not hit.any():
-            return total, sensed, points
+        hit = np.flatnonzero((pad >= 0) & (efc >= 0))
+        if hit.size == 0:
+            return np.zeros(4), np.zeros(4), points
         pad = pad[hit]
-        pos = con.pos[:ncon][hit]
-        fn = np.maximum(d.efc_force[efc[hit]], 0.0)  # elliptic cones: the first row is the normal force
-        total = np.bincount(pad, weights=fn, minlength=4).astype(float)
-        moments = fn[:, None] * pos
-        weighted = np.empty((4, 3))
-        for k in range(3):
-            weighted[:, k] = np.bincount(pad, weights=moments[:, k], minlength=4)
-        loaded = total > 0
-        points[loaded] = weighted[loaded] / total[loaded, None]
+        pos = con.pos[hit]
+        # Elliptic cones: the first row is the normal force. One column per pad: (n, 4).
+        per_pad = np.equal.outer(pad, _PADS) * np.maximum(d.efc_force[efc[hit]], 0.0)[:, None]
+        total = per_pad.sum(axis=0)
         sites = self._ids.pad_sites[pad]
-        local = np.einsum("ca,cab->cb", pos - d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3))
-        # Matrix coordinates of each contact on the spherical fingertip.
-        arc = pad_coordinates(local)
-        inside = np.all(np.abs(arc) <= _SENSING_HALF, axis=1)
-        sensed = np.bincount(pad, weights=fn * inside, minlength=4).astype(float)
+        # Each contact from the centre of the spherical fingertip, pad axes.
+        v = np.einsum("ca,cab->cb", pos - d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3))
+        v[:, 2] += PAD_RADIUS_M
+        # Inside the sensing area, |pad_coordinates| <= _SENSING_HALF, without the trigonometry:
+        # |atan2(x, z)| <= A is z > 0 and |x| <= tan(A) z, and |arcsin(y / |v|)| <= B is |y| <= sin(B) |v|
+        # (both half-angles are below 90 degrees).
+        inside = (np.abs(v[:, 0]) <= _TAN_SIN_HALF[0] * v[:, 2]) & (
+            np.abs(v[:, 1]) <= _TAN_SIN_HALF[1] * np.sqrt(np.einsum("ca,ca->c", v, v))
+        )
+        sensed = inside @ per_pad
+        loaded = total > 0
+        points[loaded] = (pos.T @ per_pad[:, loaded] / total[loaded]).T
         return total, sensed, points
 
     def _pad_poses(self) -> np.ndarray:
@@ -320,24 +320,6 @@ class World:
         T[:, :3, 3] = d.site_xpos[sites]
         return T
 
-    def _touched_pieces(self) -> tuple[int, ...] | None:
-        """The object's convex pieces in contact with a pad, and their neighbours in the stack."""
-        n = len(self._ids.object_geoms)
-        if n <= 1 or self.data.ncon == 0:
-            return None
-        geom = self.data.contact.geom[: self.data.ncon]
-        on_pad = (self._pad_of_geom[geom[:, 0]] >= 0) | (self._pad_of_geom[geom[:, 1]] >= 0)
-        piece = self._piece_of_geom[geom[on_pad].ravel()]
-        piece = piece[piece >= 0]
-        if piece.size == 0:
-            return None
-        # Each touched piece and its neighbours, sorted and without repeats.
-        near = np.zeros(n + 2, dtype=bool)
-        near[piece] = True
-        near[piece + 1] = True
-        near[piece + 2] = True
-        return tuple(np.flatnonzero(near[1:-1]).tolist())
-
     def _update_tactile(self) -> np.ndarray:
         """Synthesise the four frames (and the pads' ground truth); returns the pad poses it used."""
         t = self.time_s
@@ -346,14 +328,10 @@ class World:
             self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
             return T_pads
         total, sensed, points = self._pad_forces()
-        totals, senseds = total.tolist(), sensed.tolist()
-        self._pad_truth = tuple(
-            PadContact(None if np.isnan(points[i, 0]) else points[i].copy(), totals[i], senseds[i])
-            for i in range(4)
-        )
-        forces = self._synth.texel_forces(
-            T_pads, self.T_world_object(), sensed, pieces=self._touched_pieces()
-        )
+        self._pad_arrays = (total, sensed, points)
+        self._pad_truth = None  # built from the arrays when asked for (pad_contacts)
+        # The synthesis finds the object's pieces the pads reach by itself.
+        forces = self._synth.texel_forces(T_pads, self.T_world_object(), sensed)
         noise = self.config.pad.noise_std_n
         if noise > 0:
             forces += self._rng.normal(0.0, noise, size=forces.shape)
@@ -448,6 +426,13 @@ class World:
 
     def pad_contacts(self) -> tuple[PadContact, ...]:
         """Ground-truth contact of each pad at the last control step."""
+        if self._pad_truth is None:
+            total, sensed, points = self._pad_arrays
+            totals, senseds = total.tolist(), sensed.tolist()
+            self._pad_truth = tuple(
+                PadContact(None if np.isnan(points[i, 0]) else points[i].copy(), totals[i], senseds[i])
+                for i in range(4)
+            )
         return self._pad_truth
 
     def tactile_contacts_palm(self) -> list[tuple[TactileContact, np.ndarray] | None]:
