@@ -1,11 +1,52 @@
-"""Controllers that talk to a hand only through :class:`dexskill.devices.HandInterface`."""
+"""Controllers that see a hand only through :class:`dexskill.devices.HandInterface`: grasp and rotation."""
 
+from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
+from dexskill.control.grasp_monitor import GraspHealth, GraspMonitor
 from dexskill.control.initial_grasp import (
     TRIPOD_PRESHAPE,
+    Closing,
     ForceGrasp,
     GraspConfig,
     GraspOutcome,
     GraspStatus,
 )
+from dexskill.control.rotation_estimate import RotationEstimator, rigid_increment
+from dexskill.control.support import SupportMode, balance_force
+from dexskill.control.touch import SensedContact, sense_contacts
+from dexskill.control.virtual_contact import (
+    DeltaLaw,
+    Direction,
+    IterationReport,
+    StepStatus,
+    VirtualContactConfig,
+    VirtualContactController,
+    delta_d,
+)
 
-__all__ = ["TRIPOD_PRESHAPE", "ForceGrasp", "GraspConfig", "GraspOutcome", "GraspStatus"]
+__all__ = [
+    "PAPER_PROTOCOL",
+    "TRIPOD_PRESHAPE",
+    "Closing",
+    "DeltaLaw",
+    "Direction",
+    "ForceGrasp",
+    "GraspConfig",
+    "GraspHealth",
+    "GraspMonitor",
+    "GraspOutcome",
+    "GraspStatus",
+    "IterationReport",
+    "KeyboardDirections",
+    "Phase",
+    "RotationEstimator",
+    "SensedContact",
+    "StepStatus",
+    "SupportMode",
+    "VirtualContactConfig",
+    "VirtualContactController",
+    "balance_force",
+    "delta_d",
+    "load_protocol",
+    "rigid_increment",
+    "sense_contacts",
+]

@@ -1,5 +1,23 @@
-"""Devices: the WTS-FT tactile array (frames) and the controller–hand protocol; the glove comes later."""
+"""Devices: the WTS-FT tactile array, the sensor glove and its calibration, the controller–hand protocol."""
 
+from dexskill.devices.glove import (
+    CsvGloveSource,
+    GloveFeedback,
+    GloveSample,
+    GloveSource,
+    GloveStalled,
+    SerialGloveSource,
+)
+from dexskill.devices.glove_calibration import (
+    CalibrationModel,
+    FingerCalibration,
+    GloveCalibration,
+    cross_validate,
+    fit_linear,
+    fit_network,
+)
+from dexskill.devices.glove_emulator import EmulatedUser
+from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, table1_patterns
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import (
     COLUMNS,
@@ -25,9 +43,25 @@ __all__ = [
     "PAD_WIDTH_M",
     "ROWS",
     "TEXEL_PITCH_M",
+    "CalibrationModel",
+    "CsvGloveSource",
+    "EmulatedUser",
+    "FingerCalibration",
+    "GloveCalibration",
+    "GloveFeedback",
+    "GloveSample",
+    "GloveSource",
+    "GloveStalled",
     "HandInterface",
+    "SerialGloveSource",
     "TactileContact",
     "TactileFrame",
+    "TrainingPatterns",
+    "cross_validate",
+    "fit_linear",
+    "fit_network",
     "quantise",
+    "read_patterns_csv",
+    "table1_patterns",
     "texel_centres_pad",
 ]

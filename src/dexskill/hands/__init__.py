@@ -1,4 +1,4 @@
-"""Kinematics, working planes, servo and MJCF of the right Allegro hand with WTS-FT fingertips."""
+"""Kinematics of the right Allegro hand with WTS-FT fingertips, its MJCF and servo; the human hand."""
 
 from dexskill.hands.allegro import (
     FINGERS,
@@ -15,6 +15,7 @@ from dexskill.hands.allegro import (
     within_limits,
 )
 from dexskill.hands.allegro_mjcf import ServoGains, hand_mjcf
+from dexskill.hands.human import FingerChain, GloveFinger, UserProfile, default_user, load_user
 from dexskill.hands.servo import JointServo, ServoConfig
 from dexskill.hands.working_plane import (
     IKResult,
@@ -38,19 +39,24 @@ __all__ = [
     "PAD_WIDTH_M",
     "UPPER_LIMITS",
     "Finger",
+    "FingerChain",
+    "GloveFinger",
     "HandKinematics",
     "IKResult",
     "IKStatus",
     "JointServo",
     "ServoConfig",
     "ServoGains",
+    "UserProfile",
     "default_tool_point",
+    "default_user",
     "forward_kinematics",
     "from_plane",
     "gravity_torques",
     "hand_mjcf",
     "in_plane_point",
     "in_workspace",
+    "load_user",
     "plane_pose",
     "solve_in_plane",
     "solve_point",
