@@ -43,3 +43,15 @@ def test_an_object_too_small_to_touch_ends_with_a_message(tmp_path: pathlib.Path
     report = json.loads(result.stdout)
     assert report["phases"] == [] and "cannot be grasped" in report["message"]
     assert "Traceback" not in result.stderr
+
+
+def test_an_object_too_heavy_to_hold_ends_with_a_message(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "anvil.toml"
+    path.write_text(
+        'name = "anvil"\nshape = "cylinder"\nradius = 0.03\nheight = 0.13\nmass = 5.0\nfriction = 1.0\n'
+    )
+    result = run("rotate", "--object", str(path), "--json", "--no-video")
+    assert result.returncode == 1, result.stderr
+    report = json.loads(result.stdout)
+    assert report["dropped"] and "slipped out" in report["message"]
+    assert "Traceback" not in result.stderr

@@ -74,6 +74,6 @@ def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
     assert report["slip_mm"] <= 1.0
     for finger in ("index", "middle"):
         row = report["fingers"][finger]
-        assert 4.0 <= row["min_n"] and row["max_n"] <= 6.0, (finger, row)
+        assert row["min_n"] >= 4.0 and row["max_n"] <= 6.0, (finger, row)
     thumb = report["fingers"]["thumb"]
-    assert 4.0 <= thumb["min_n"] and thumb["max_n"] <= 7.0, thumb
+    assert thumb["min_n"] >= 4.0 and thumb["max_n"] <= 7.0, thumb

@@ -280,10 +280,13 @@ class _Runner:
             return run
         w.release_object()
         routine.hold(SETTLE_S, on_iteration=lambda _f: self.sample("grasp"))
-        if self._lost():
+        untouched = [f.label for f, v in routine.forces().items() if v < opts.controller.contact_floor_n]
+        if self._lost() or untouched:
             run.dropped = True
             run.lost_at_s = w.time_s
-            run.message = f"{self.spec.name} slipped out of the grasp when it was let go"
+            run.lost_detected_at_s = w.time_s
+            felt = f" ({', '.join(untouched)} no longer touch it)" if untouched else ""
+            run.message = f"{self.spec.name} slipped out of the grasp when it was let go{felt}"
             return run
         run.force_targets_n = np.array([opts.controller.target(f) for f in GRASP_FINGERS])
         controller = VirtualContactController(w, routine.commanded, opts.controller)
@@ -357,12 +360,29 @@ class _Runner:
         result = self._open_phase(phase.direction)
         for _ in range(phase.iterations):
             status, ended = self._iterate(phase.direction, controller, slip, result)
+            if ended is not None and status is StepStatus.WORKSPACE_LIMIT and self._touch_missing(controller):
+                # A finger without touch runs into its limit chasing the object: that is no limit of the
+                # rotation. Hold still until the contact is back or the controller declares it lost.
+                status, ended = self._wait_for_touch(controller, slip, result)
             if ended is not None and (status is not StepStatus.WORKSPACE_LIMIT or phase.until_limit):
                 result.ended_by = ended
                 break
         else:
             result.ended_by = "iterations" if not phase.until_limit else "iteration cap"
         self._close_phase(result)
+
+    def _touch_missing(self, controller: VirtualContactController) -> bool:
+        return min(controller.forces().values()) < controller.config.contact_floor_n
+
+    def _wait_for_touch(
+        self, controller: VirtualContactController, slip: _Slip, result: PhaseResult
+    ) -> tuple[StepStatus, str | None]:
+        status, ended = StepStatus.HELD, None
+        for _ in range(controller.config.lost_iterations + 1):
+            status, ended = self._iterate(Direction.STOP, controller, slip, result)
+            if status is StepStatus.CONTACT_LOST or not self._touch_missing(controller):
+                break
+        return status, ended
 
     def _interactive(
         self, directions: Iterable[Direction], controller: VirtualContactController, slip: _Slip

@@ -1,0 +1,75 @@
+"""The rotation experiment in the virtual world: stop commands, lost objects, bad objects, the twist."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dexskill.control import Direction
+from dexskill.sim import World, load_object
+from dexskill.skills import RotationOptions, run_rotation
+from dexskill.skills.inhand_rotation import Sample, twist_about_y
+
+
+def _quat(rotvec: list[float]) -> np.ndarray:
+    return np.roll(Rotation.from_rotvec(rotvec).as_quat(), 1)  # w, x, y, z
+
+
+@pytest.mark.parametrize("angle", [-0.7, -0.1, 0.05, 1.2])
+def test_the_twist_about_y_is_the_turn_about_y_and_ignores_other_axes(angle: float) -> None:
+    start = _quat([0.3, -0.2, 0.5])
+    turned = np.roll(
+        (Rotation.from_rotvec([0, angle, 0]) * Rotation.from_quat(np.roll(start, -1))).as_quat(), 1
+    )
+    assert twist_about_y(turned, start) == pytest.approx(angle, abs=1e-9)
+    tilted = np.roll(
+        (Rotation.from_rotvec([0.4, 0, 0]) * Rotation.from_quat(np.roll(start, -1))).as_quat(), 1
+    )
+    assert twist_about_y(tilted, start) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_a_stop_command_halts_the_turn_at_once_and_the_grasp_holds() -> None:
+    commands = [Direction.CW] * 6 + [Direction.STOP] * 15
+    run = run_rotation(load_object("flat-jar"), directions=iter(commands))
+    assert run.grasped and not run.dropped, run.message
+    held = [s for s in run.samples if s.stage == "hold"]
+    assert len(held) == 15
+    turned = [s for s in run.samples if s.stage == "cw"]
+    assert np.degrees(abs(turned[-1].true_angle_rad)) > 3.0  # it was turning ...
+    drift = np.degrees(abs(held[-1].true_angle_rad - held[0].true_angle_rad))
+    assert drift < 1.0  # ... and stopped where it was told to (the grip still settles a little)
+    for s in held:
+        assert np.all(s.forces_n > 3.0)
+
+
+@pytest.mark.slow
+def test_a_lost_object_is_reported_within_half_a_second() -> None:
+    gone_at: list[float] = []
+
+    def snatch(world: World, sample: Sample) -> None:
+        if sample.stage == "cw" and not gone_at:
+            world.data.qpos[world._ids.object_qpos : world._ids.object_qpos + 3] += [0.0, 0.0, 0.2]
+            world.data.qvel[world._ids.object_qvel : world._ids.object_qvel + 6] = 0.0
+            gone_at.append(world.time_s)
+
+    run = run_rotation(load_object("bottle"), on_sample=snatch)
+    assert gone_at and run.dropped
+    assert run.lost_detected_at_s is not None
+    assert run.lost_detected_at_s - gone_at[0] <= 0.5
+    assert "no contact" in run.message
+
+
+@pytest.mark.slow
+def test_an_object_too_heavy_to_hold_ends_with_a_message() -> None:
+    run = run_rotation(load_object("bottle"), RotationOptions(mass_scale=30.0))
+    assert run.dropped and not run.phases
+    assert "slipped out" in run.message
+
+
+def test_commands_that_end_at_once_give_an_empty_run_without_error() -> None:
+    run = run_rotation(load_object("flat-jar"), directions=itertools.islice(iter([Direction.CW]), 0))
+    assert run.grasped and run.phases == [] and not run.dropped
