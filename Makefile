@@ -23,10 +23,11 @@ $(DEV_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@ $(STAMP)
 
-demo: $(STAMP)
+# The main job: seed 001's in-hand rotation of the regular bottle, with plots, video and metrics.
+demo: sysdeps $(STAMP)
 	mkdir -p out
-	$(BIN)/dexskill pen --plot out/pen_fig12.png --json > out/pen.json
-	@echo "wrote out/pen_fig12.png and out/pen.json"
+	MUJOCO_GL=egl $(BIN)/dexskill rotate --object bottle --out out --json > out/summary.json
+	@echo "wrote out/joints.png, out/forces.png, out/rotation.png, out/video.mp4, out/metrics.json, out/recording.h5"
 
 sysdeps:
 	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && ! ldconfig -p | grep -q libEGL_mesa; then \
