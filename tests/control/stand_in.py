@@ -29,6 +29,7 @@ class WallHand:
         self._q = np.array(q, dtype=float)
         self._t = 0.0
         self.commands = 0
+        self.lit_rows: dict[Finger, slice] = {}  # which texel rows a finger's contact lights (default 2–5)
         kin = forward_kinematics(self._q)
         # Each wall sits gap_m beyond the pad crest (a negative gap: pressed in already), facing the finger.
         self.walls: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
@@ -59,7 +60,8 @@ class WallHand:
         frames = []
         for f in Finger:
             forces = np.zeros((ROWS, COLUMNS))
-            forces[2:6, :] = self.force(f) / 16.0
+            rows = self.lit_rows.get(f, slice(2, 6))
+            forces[rows, :] = self.force(f) / (4.0 * len(range(ROWS)[rows]))
             frames.append(TactileFrame.from_forces(forces, self._t))
         return frames
 

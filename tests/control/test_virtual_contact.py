@@ -118,14 +118,19 @@ def test_stop_holds_the_points_and_only_regulates_force() -> None:
         np.testing.assert_allclose(point, before[finger], atol=1e-12)
 
 
-def test_force_errors_are_regulated_away_while_turning() -> None:
+def test_force_errors_are_regulated_away_and_a_weak_grip_waits_before_turning() -> None:
     hand = WallHand(TRIPOD_PRESHAPE, gap_m=-2.0 / STIFFNESS_N_PER_M)  # every finger starts at 2 N
     controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
     history = [controller.iterate(Direction.CCW) for _ in range(40)]
-    assert all(r.status is StepStatus.MOVED for r in history)
-    final = {f: hand.force(f) for f in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)}
-    for finger, force in final.items():
-        assert force == pytest.approx(F_D, abs=0.25), finger
+    assert history[0].status is StepStatus.WEAK_GRIP  # 2 N < weak_grip_n: no turn yet, only closing
+    assert "too weak" in history[0].reason
+    assert history[-1].status is StepStatus.MOVED
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        assert hand.force(finger) == pytest.approx(F_D, abs=0.25), finger
+    # The supporting thumb regulates only outside its wider deadband.
+    band = controller.config.support_deadband_n
+    assert band is not None
+    assert abs(hand.force(Finger.THUMB) - F_D) <= band + 0.25
 
 
 def test_turning_ends_at_the_workspace_limit_and_never_commands_beyond_a_joint_limit() -> None:
@@ -218,7 +223,7 @@ def test_a_balancing_thumb_settles_where_the_fingers_push_it() -> None:
     from dexskill.control.support import SupportMode
 
     hand = _pressed_hand()
-    cfg = VirtualContactConfig(support=SupportMode.BALANCE)
+    cfg = VirtualContactConfig(support=SupportMode.BALANCE, support_deadband_n=None)
     controller = VirtualContactController(hand, TRIPOD_PRESHAPE, cfg)
     for _ in range(60):
         controller.iterate(Direction.STOP)
@@ -244,3 +249,21 @@ def test_a_holding_thumb_keeps_its_point_whatever_it_feels() -> None:
         controller.iterate(Direction.CCW)
     np.testing.assert_allclose(controller.virtual_points[Finger.THUMB], start, atol=1e-12)
     assert hand.force(Finger.INDEX) > 2.5  # the others did close
+
+
+def test_a_contact_rolling_off_its_pad_ends_the_turn_but_not_the_reverse() -> None:
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    statuses = []
+    # The index contact rolls towards the tip end of its pad while the hand turns clockwise.
+    for rows in [slice(3, 7)] * 6 + [slice(4, 8)] * 2 + [slice(6, 8)] * 2 + [slice(7, 8)] * 2:
+        hand.lit_rows[Finger.INDEX] = rows
+        statuses.append(controller.iterate(Direction.CW).status)
+    assert StepStatus.SENSOR_EDGE in statuses
+    first = statuses.index(StepStatus.SENSOR_EDGE)
+    assert all(s is StepStatus.MOVED for s in statuses[:first])
+    report = controller.iterate(Direction.CW)
+    assert report.status is StepStatus.SENSOR_EDGE and report.blocked == (Finger.INDEX,)
+    # Turning back rolls the contact inwards: allowed.
+    hand.lit_rows[Finger.INDEX] = slice(5, 8)
+    assert controller.iterate(Direction.CCW).status is StepStatus.MOVED

@@ -243,3 +243,25 @@ def test_every_shipped_object_starts_clear_of_the_open_hand(name: str) -> None:
     assert world.data.ncon == 0
     assert not world.object_dropped()
     assert all(p.normal_force_n == 0.0 for p in world.pad_contacts())
+
+
+@pytest.mark.parametrize("friction", [0.5, 1.5])
+def test_the_object_s_friction_is_the_contact_s(friction: float) -> None:
+    """MuJoCo would take the larger of the pair; the object's own coefficient must count."""
+    import dataclasses
+
+    from dexskill.control import ForceGrasp, GraspConfig
+    from dexskill.sim import World, load_object
+    from dexskill.skills.grasp_setups import SHIPPED_SETUPS
+
+    setup = SHIPPED_SETUPS["flat-jar"]
+    spec = dataclasses.replace(load_object("flat-jar"), friction=friction)
+    world = World(
+        spec, q_initial=setup.q_preshape, object_pos=setup.object_pos, object_quat=setup.object_quat
+    )
+    world.command_joints(setup.q_preshape)
+    ForceGrasp(world, GraspConfig(timeout_s=1.0)).close()
+    contacts = [world.data.contact[k] for k in range(world.data.ncon)]
+    assert contacts
+    for c in contacts:
+        assert c.friction[0] == pytest.approx(friction)

@@ -73,3 +73,50 @@ def test_an_object_too_heavy_to_hold_ends_with_a_message() -> None:
 def test_commands_that_end_at_once_give_an_empty_run_without_error() -> None:
     run = run_rotation(load_object("flat-jar"), directions=itertools.islice(iter([Direction.CW]), 0))
     assert run.grasped and run.phases == [] and not run.dropped
+
+
+SWEEP = [
+    ("friction", 1.0, 1.0),
+    ("friction", 0.7, 1.0),
+    ("friction", 1.5, 1.0),
+    ("mass", 1.0, 0.5),
+    ("mass", 1.0, 2.0),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
+@pytest.mark.parametrize(("what", "friction", "mass"), SWEEP)
+def test_every_object_and_variation_ends_in_a_report_and_a_loss_is_caught_in_time(
+    name: str, what: str, friction: float, mass: float
+) -> None:
+    """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2): the run always ends in order.
+
+    What is guaranteed here is safety, not success: a drop is detected by touch
+    within 0.5 s of the simulator seeing it, and named. docs/rotation.md has the
+    measured turns; most variations of the curvy bottle still drop it.
+    """
+    run = run_rotation(load_object(name), RotationOptions(friction_scale=friction, mass_scale=mass))
+    m = run.metrics()
+    assert m["object"] == name
+    if not run.grasped or run.dropped:
+        assert run.message, "a failed run must say why"
+    if run.dropped and run.lost_at_s is not None and run.lost_detected_at_s is not None:
+        assert run.lost_detected_at_s - run.lost_at_s <= 0.5
+    for phase in m["phases"]:
+        assert phase["ended_by"]
+    for s in run.samples:
+        assert np.all(s.q_command >= -2.0) and np.all(np.isfinite(s.q_command))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bottle", "flat-jar"])
+def test_the_bottle_and_the_jar_turn_15_degrees_each_way_without_a_drop(name: str) -> None:
+    run = run_rotation(load_object(name))
+    assert run.grasped and not run.dropped, run.message
+    turns = {p.direction: p.rotation_deg for p in run.phases}
+    assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
+    # The touch estimate has the sign and the order of magnitude; slip makes it overshoot (docs/rotation.md).
+    for p in run.phases:
+        assert np.sign(p.estimated_rotation_deg) == np.sign(p.rotation_deg)
+        assert 0.5 * abs(p.rotation_deg) < abs(p.estimated_rotation_deg) < 2.0 * abs(p.rotation_deg)

@@ -65,7 +65,7 @@ from dexskill.hands.working_plane import (
 _EDGE_CENTRES = np.array([(COLUMNS - 1) / 2, (ROWS - 1) / 2]) * TEXEL_PITCH_M
 """Pad coordinates [m] of the outermost texel centres, across and along: a barycentre cannot go beyond."""
 
-_EDGE_GRACE_ITERATIONS = 3
+_EDGE_GRACE_ITERATIONS = 6
 _EDGE_MOTION_M = 5e-5
 
 LEADING = (Finger.INDEX, Finger.MIDDLE)
@@ -102,6 +102,9 @@ class StepStatus(Enum):
     HELD = "held"  # a stop command: only the force adjustment ran
     WORKSPACE_LIMIT = "workspace-limit"
     SENSOR_EDGE = "sensor-edge"  # a contact reached the edge of its pad: turning on would lose it
+    WEAK_GRIP = (
+        "weak-grip"  # a finger's force fell below weak_grip_n: the turn waits, force regulation goes on
+    )
     FORCE_CEILING = "force-ceiling"
     CONTACT_LOST = "contact-lost"
 
@@ -121,7 +124,9 @@ class VirtualContactConfig:
     contact_floor_n: float = 0.3
     lost_iterations: int = 5
     steps_per_iteration: int = 20
-    edge_margin_m: float = 0.0002
+    weak_grip_n: float = 2.5
+    """Below this force on any finger the turn stops (a limit): turning on would lose the object."""
+    edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
     """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
@@ -129,7 +134,7 @@ class VirtualContactConfig:
     """The thumb's own target [N] in FORCE mode; None uses ``force_target_n``."""
     support_gain: float = 1.0
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
-    support_deadband_n: float | None = None
+    support_deadband_n: float | None = 1.0
     """The thumb's own deadband [N] (None: ``deadband_n``); a wide one lets it keep its point."""
 
     def __post_init__(self) -> None:
@@ -341,6 +346,11 @@ class VirtualContactController:
 
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
+        weak = (
+            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_n)
+            if direction is not Direction.STOP
+            else ()
+        )
         targets: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
         if over:
             # Back every overloaded finger off, leave the others where they are, do not turn.
@@ -357,7 +367,7 @@ class VirtualContactController:
                 targets[finger] = (p + cfg.backoff_m * away / np.linalg.norm(away), T)
             status = StepStatus.FORCE_CEILING
         else:
-            turn = Direction.STOP if edge else direction
+            turn = Direction.STOP if edge or weak else direction
             for finger in LEADING:
                 targets[finger] = self._leading_target(finger, turn, forces[finger])
             self.thumb_target_n = self.support_target(forces)
@@ -365,6 +375,8 @@ class VirtualContactController:
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
             if edge:
                 status = StepStatus.SENSOR_EDGE
+            elif weak:
+                status = StepStatus.WEAK_GRIP
 
         q_next = self.q_command.copy()
         blocked = []
@@ -374,6 +386,12 @@ class VirtualContactController:
                 blocked.append(finger)
                 continue
             q_next[finger.joints] = result.q
+        if blocked == [SUPPORT] and SUPPORT not in over:
+            # The thumb's own step is only its force adjustment Δd_T; at the edge of its workspace
+            # it keeps its point, as a supporting finger does, and the turn goes on.
+            T = self._plane(SUPPORT)
+            targets[SUPPORT] = (to_plane(T, self._points[SUPPORT])[0], T)
+            blocked = []
         if blocked:
             reason = ", ".join(f.label for f in blocked) + " would leave the workspace"
             self.hand.step(cfg.steps_per_iteration)
@@ -392,6 +410,9 @@ class VirtualContactController:
         if edge:
             names = ", ".join(f.label for f in edge)
             return self._report(direction, status, forces, edge, f"{names} contact at the edge of its pad")
+        if weak and not over:
+            names = ", ".join(f"{f.label} {forces[f]:.1f} N" for f in weak)
+            return self._report(direction, status, forces, weak, f"grip too weak to turn on ({names})")
         return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
 
     def _sensor_edge(self, direction: Direction) -> tuple[Finger, ...]:

@@ -79,6 +79,9 @@ def scene_mjcf(
             friction=f"{spec.friction:.9g} 0.005 0.0001",
             solref="0.004 1",
             solimp="0.95 0.99 0.001",
+            # MuJoCo takes the larger friction of a pair; with priority the object's own counts,
+            # so an object of μ 0.7 is slippery against the 1.0 rubber of the fingertips.
+            priority="1",
             rgba="0.25 0.55 0.85 1",
         )
         object_xml = f"""

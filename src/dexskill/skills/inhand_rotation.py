@@ -129,7 +129,7 @@ class RotationRun:
         est_error = [
             abs(s.estimated_angle_rad - s.true_angle_rad)
             for s in self.samples
-            if np.isfinite(s.estimated_angle_rad) and s.time_s < until
+            if np.isfinite(s.estimated_angle_rad) and s.time_s < until and s.stage != "release"
         ]
         nan3 = np.full(3, np.nan)
         return {
@@ -354,6 +354,8 @@ class _Runner:
             return report.status, f"workspace limit ({report.reason})"
         if report.status is StepStatus.SENSOR_EDGE:
             return StepStatus.WORKSPACE_LIMIT, f"sensor edge ({report.reason})"
+        if report.status is StepStatus.WEAK_GRIP:
+            return StepStatus.WORKSPACE_LIMIT, f"weak grip ({report.reason})"
         return report.status, None
 
     def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
