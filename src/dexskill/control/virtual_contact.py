@@ -43,6 +43,7 @@ known.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -295,24 +296,27 @@ class VirtualContactController:
         """P_i,k+1 for a leading finger as (u, v) in its plane, and that plane's pose."""
         cfg = self.config
         T = self._plane(finger)
-        p, _ = to_plane(T, self._points[finger])
-        p_thumb, _ = to_plane(T, self._points[SUPPORT])
+        R, origin = T[:3, :3], T[:3, 3]
+        # The finger's and the thumb's points, and the turn ŷ × r (ω = +y) as a direction, in Σ_i at once.
+        r3 = self._points[finger] - self._points[SUPPORT]
+        local = (
+            np.stack([self._points[finger] - origin, self._points[SUPPORT] - origin, [r3[2], 0.0, -r3[0]]])
+            @ R
+        )[:, [0, 2]]
+        p, p_thumb, turn_uv = local[0], local[1], local[2]
         seg = p_thumb - p
-        length = float(np.linalg.norm(seg))
+        length = math.hypot(seg[0], seg[1])
         if length < 1e-6:
             raise ConfigError(f"{finger.label}'s virtual point coincides with the thumb's")
         to_thumb = seg / length
         # The in-plane perpendicular whose 3-D image turns the finger about the thumb positively
-        # about the palm's y axis: the rotation ω × r for ω = +y, projected onto the plane.
-        r3 = self._points[finger] - self._points[SUPPORT]
-        turn3 = np.array([r3[2], 0.0, -r3[0]])  # ŷ × r
-        turn_uv, _ = to_plane(T, T[:3, 3] + turn3)
+        # about the palm's y axis.
         perp = np.array([-to_thumb[1], to_thumb[0]])
         if perp @ turn_uv < 0:
             perp = -perp
         p_star = p + direction.value * cfg.zeta_m * perp
         seg_star = p_thumb - p_star
-        to_thumb_star = seg_star / np.linalg.norm(seg_star)
+        to_thumb_star = seg_star / math.hypot(seg_star[0], seg_star[1])
         step = delta_d(force - cfg.target(finger), cfg)
         return p_star + step * to_thumb_star, T
 
@@ -396,7 +400,7 @@ class VirtualContactController:
             reason = ", ".join(f.label for f in blocked) + " would leave the workspace"
             self.hand.step(cfg.steps_per_iteration)
             return self._report(direction, StepStatus.WORKSPACE_LIMIT, forces, tuple(blocked), reason)
-        if np.any(q_next < LOWER_LIMITS - 1e-9) or np.any(q_next > UPPER_LIMITS + 1e-9):
+        if not ((q_next >= LOWER_LIMITS - 1e-9) & (q_next <= UPPER_LIMITS + 1e-9)).all():
             raise AssertionError(
                 "IK returned a joint beyond its limit"
             )  # it never does: limits are its constraint

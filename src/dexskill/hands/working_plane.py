@@ -76,9 +76,14 @@ def default_tool_point(finger: Finger) -> np.ndarray:
     return np.asarray(PAD_CENTRE_DISTAL[finger.value].copy())
 
 
+def _finite(values: np.ndarray) -> bool:
+    # A handful of floats at the control rate: plain Python beats numpy's reduction machinery.
+    return all(map(math.isfinite, values.tolist()))
+
+
 def _finger_q(q: np.ndarray) -> np.ndarray:
     arr = np.asarray(q, dtype=float)
-    if arr.shape != (4,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (4,) or not _finite(arr):
         raise ConfigError(f"a finger's joint vector must be 4 finite values, got {arr}")
     return arr
 
@@ -221,10 +226,10 @@ def solve_in_plane(
     """
     q_now = _finger_q(q_finger)
     target = np.asarray(p_plane_target, dtype=float)
-    if target.shape != (2,) or not np.all(np.isfinite(target)):
+    if target.shape != (2,) or not _finite(target):
         raise ConfigError(f"p_plane_target must be 2 finite plane coordinates [m], got {target}")
     tool = default_tool_point(finger) if tool_distal is None else np.asarray(tool_distal, dtype=float)
-    if tool.shape != (3,) or not np.all(np.isfinite(tool)):
+    if tool.shape != (3,) or not _finite(tool):
         raise ConfigError(f"tool_distal must be a finite 3-vector [m], got {tool}")
     tool_xz = tool[[0, 2]]
     if finger is Finger.THUMB:
