@@ -46,6 +46,7 @@ test: sysdeps lint typecheck
 bench: $(DEV_STAMP)
 	$(BIN)/python bench/bench_force_solvers.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_world.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_rotation.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_glove.py
 
 clean:
