@@ -38,13 +38,13 @@ def _regions(run: RotationRun) -> list[tuple[str, float, float]]:
 
 
 def _mark(ax: Axes, regions: list[tuple[str, float, float]], *, label: bool) -> None:
-    for k, (stage, start, _end) in enumerate(regions):
+    for k, (_stage, start, _end) in enumerate(regions):
         if k > 0:
             ax.axvline(start, color="0.3", ls="--", lw=0.9)
         if label:
             end = regions[k + 1][1] if k + 1 < len(regions) else regions[-1][2]
             ax.annotate(
-                f"{STAGES.index(stage) + 1}",
+                f"{k + 1}",
                 xy=(0.5 * (start + end), 1.0),
                 xycoords=("data", "axes fraction"),
                 ha="center",
@@ -55,7 +55,7 @@ def _mark(ax: Axes, regions: list[tuple[str, float, float]], *, label: bool) -> 
 
 
 def _legend_text(regions: list[tuple[str, float, float]]) -> str:
-    return "   ".join(f"({STAGES.index(s) + 1}) {_STAGE_TEXT[s]}" for s, _a, _b in regions)
+    return "   ".join(f"({k + 1}) {_STAGE_TEXT[s]}" for k, (s, _a, _b) in enumerate(regions))
 
 
 def plot_joints(run: RotationRun, path: str | Path) -> Path:
