@@ -55,3 +55,34 @@ def test_an_object_too_heavy_to_hold_ends_with_a_message(tmp_path: pathlib.Path)
     report = json.loads(result.stdout)
     assert report["dropped"] and "slipped out" in report["message"]
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.slow
+def test_keyboard_turns_then_quits_through_a_real_terminal(tmp_path: pathlib.Path) -> None:
+    import os
+    import subprocess
+    import sys
+    import time
+
+    master, slave = os.openpty()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dexskill", "rotate", "--object", "flat-jar", "--keyboard", "--no-video"],
+        stdin=slave,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    os.close(slave)
+    try:
+        time.sleep(4.0)  # the grasp closes first; keys typed meanwhile wait in the terminal
+        os.write(master, b"c")
+        time.sleep(1.5)
+        os.write(master, b"q")
+        _out, err = proc.communicate(timeout=60)
+    finally:
+        os.close(master)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "cw" in err and "user quit" in err  # a clockwise phase ran, and the user ended it
+    assert "Traceback" not in err

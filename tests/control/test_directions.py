@@ -73,3 +73,16 @@ def test_keys_on_a_terminal_become_directions() -> None:
 def test_keyboard_needs_a_terminal(tmp_path: Path) -> None:
     with (tmp_path / "f").open("w") as f, pytest.raises(ConfigError, match="terminal"):
         KeyboardDirections(f.fileno())
+
+
+def test_keys_typed_together_are_each_obeyed() -> None:
+    master, slave = os.openpty()
+    try:
+        with KeyboardDirections(slave) as keys:
+            os.write(master, b"w\x1b[Cs")  # ccw, then → (cw), then stop, in one read
+            assert keys.poll() is Direction.STOP
+            os.write(master, b"cq")
+            assert keys.poll() is None
+    finally:
+        os.close(master)
+        os.close(slave)

@@ -117,14 +117,17 @@ class KeyboardDirections:
 
     def poll(self) -> Direction | None:
         """The direction in force after reading pending keys; None once the user quits."""
-        while select.select([self.fd], [], [], 0)[0]:
-            data = os.read(self.fd, 8)
-            if not data or any(data.startswith(k) for k in QUIT_KEYS):
+        while not self.quit and select.select([self.fd], [], [], 0)[0]:
+            data = os.read(self.fd, 64)
+            if not data:
                 self.quit = True
-                break
-            for key, direction in _KEYS.items():
-                if data.startswith(key):
-                    self.current = direction
+            while data and not self.quit:
+                key = data[:3] if data.startswith(b"\x1b[") else data[:1]
+                data = data[len(key) :]
+                if key in QUIT_KEYS:
+                    self.quit = True
+                elif key in _KEYS:
+                    self.current = _KEYS[key]
         return None if self.quit else self.current
 
     def __iter__(self) -> Iterator[Direction]:
