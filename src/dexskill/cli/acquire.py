@@ -10,6 +10,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from dexskill.cli.filming import Film
 from dexskill.cli.output import err, print_json
 from dexskill.core.errors import ConfigError
 from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSource
@@ -17,10 +18,6 @@ from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.hands.human import load_user
 from dexskill.sim import (
-    GRASP_SITE_PALM,
-    CameraView,
-    SceneRenderer,
-    VideoWriter,
     World,
     WorldConfig,
     load_object,
@@ -35,8 +32,6 @@ from dexskill.skills.acquisition import (
     record_acquisition,
     stalled_error,
 )
-
-VIDEO_FPS = 30.0
 
 
 def _source(
@@ -105,7 +100,8 @@ def acquire(
         start = world.object_pose()[0] if spec is not None else np.zeros(3)
         episode = f"{chosen.name}-{cal.user}-seed{seed}"
         with contextlib.ExitStack() as stack:
-            on_sample = _Filming(world, video, stack).capture if video is not None else None
+            film = Film(world, video, stack) if video is not None else None
+            on_sample = (lambda _w: film.capture()) if film is not None else None
             result = record_acquisition(
                 glove, cal, world, task=chosen, path=record, episode=episode, on_sample=on_sample
             )
@@ -139,24 +135,3 @@ def _report(result: AcquisitionResult, episode: str, record: Path, slip_m: float
         f"{result.ended_by.value}, dropped: {result.object_dropped}, moved {slip_m * 1000:.1f} mm, "
         f"max finger force {result.max_finger_force_n:.2f} N, {result.mean_loop_s * 1000:.2f} ms per sample"
     )
-
-
-class _Filming:
-    """Renders a frame every 1/30 s of simulated time."""
-
-    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
-        self.world = world
-        view = CameraView(
-            lookat=tuple(GRASP_SITE_PALM), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0
-        )
-        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
-        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
-        self.next_t = 0.0
-
-    def capture(self, world: World) -> None:
-        if world.time_s + 1e-9 < self.next_t:
-            return
-        self.next_t += 1.0 / VIDEO_FPS
-        self.writer.append(
-            self.renderer.render(world.data, world.tactile_frames(), caption=f"t = {world.time_s:.2f} s")
-        )

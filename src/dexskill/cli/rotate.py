@@ -13,35 +13,14 @@ import typer
 from rich.progress import Progress
 from rich.table import Table
 
+from dexskill.cli.filming import Film
 from dexskill.cli.output import _clean, err, print_json
 from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
 from dexskill.control.virtual_contact import Direction
 from dexskill.core.errors import ConfigError
-from dexskill.sim import CameraView, Recorder, SceneRenderer, VideoWriter, World, load_object, shipped_objects
+from dexskill.sim import Recorder, World, load_object, shipped_objects
 from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
 from dexskill.skills.rotation_plot import plot_forces, plot_joints, plot_rotation
-
-VIDEO_FPS = 30.0
-
-
-class _Film:
-    """Renders a frame every 1/30 s of simulated time."""
-
-    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
-        x, y, z = (float(v) for v in world.object_pose()[0])
-        view = CameraView(lookat=(x, y, z), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0)
-        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
-        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
-        self.next_t = 0.0
-
-    def capture(self, world: World, sample: Sample) -> None:
-        if world.time_s + 1e-9 < self.next_t:
-            return
-        self.next_t += 1.0 / VIDEO_FPS
-        caption = (
-            f"{sample.stage}  t = {world.time_s:.2f} s  turn {np.degrees(sample.true_angle_rad):+.1f} deg"
-        )
-        self.writer.append(self.renderer.render(world.data, world.tactile_frames(), caption=caption))
 
 
 def _protocol(text: str) -> tuple[Phase, ...]:
@@ -64,7 +43,7 @@ def run_one(
     task = progress.add_task(f"{spec.name}", total=None) if progress is not None else None
     with contextlib.ExitStack() as stack:
         recorder = None
-        film: list[_Film] = []
+        film: list[Film] = []
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             recorder = stack.enter_context(Recorder(out / "recording.h5", mode="w"))
@@ -74,11 +53,12 @@ def run_one(
                 recorder.begin_episode(f"rotate-{spec.name}-seed{options.seed}", attrs={"object": spec.name})
                 world.attach_recorder(recorder)
             if out is not None and video:
-                film.append(_Film(world, out / "video.mp4", stack))
+                film.append(Film(world, out / "video.mp4", stack))
 
         def on_sample(world: World, sample: Sample) -> None:
             if film:
-                film[0].capture(world, sample)
+                turn = np.degrees(sample.true_angle_rad)
+                film[0].capture(f"{sample.stage}  t = {world.time_s:.2f} s  turn {turn:+.1f} deg")
             if progress is not None and task is not None:
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
 

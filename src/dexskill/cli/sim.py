@@ -10,17 +10,14 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from dexskill.cli.filming import Film
 from dexskill.cli.output import err, print_json
 from dexskill.control import ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError
 from dexskill.hands import Finger
 from dexskill.sim import (
-    GRASP_SITE_PALM,
-    CameraView,
     ObjectGeometry,
     Recorder,
-    SceneRenderer,
-    VideoWriter,
     World,
     load_object,
     shipped_objects,
@@ -32,7 +29,6 @@ sim_app = typer.Typer(help="The MuJoCo virtual world with the Allegro hand.", no
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 SETTLE_S = 0.5
-VIDEO_FPS = 30.0
 
 
 @sim_app.command("objects")
@@ -113,8 +109,8 @@ def grasp(
                 f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}
             )
             world.attach_recorder(recorder)
-        filming = _Filming(world, video, stack) if video is not None else None
-        on_iteration = filming.capture if filming is not None else None
+        filming = Film(world, video, stack) if video is not None else None
+        on_iteration = (lambda _forces: filming.capture()) if filming is not None else None
         outcome = routine.close(on_iteration=on_iteration)
         world.release_object()  # the user's hand lets go over RELEASE_RAMP_S
         routine.hold(RELEASE_RAMP_S + SETTLE_S, on_iteration=on_iteration)
@@ -165,25 +161,3 @@ def _lost(world: World, forces: dict[Finger, float]) -> bool:
     """The grasp no longer holds the object: it fell, or a grasping finger no longer feels it."""
     no_contact = any(force < GraspConfig().contact_threshold_n for force in forces.values())
     return bool(world.object_dropped() or no_contact)
-
-
-class _Filming:
-    """Renders a frame every 1/30 s of simulated time while the routine runs."""
-
-    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
-        self.world = world
-        view = CameraView(
-            lookat=tuple(GRASP_SITE_PALM), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0
-        )
-        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
-        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
-        self.next_t = 0.0
-
-    def capture(self, _forces: dict[Finger, float]) -> None:
-        if self.world.time_s + 1e-9 < self.next_t:
-            return
-        self.next_t += 1.0 / VIDEO_FPS
-        image = self.renderer.render(
-            self.world.data, self.world.tactile_frames(), caption=f"t = {self.world.time_s:.2f} s"
-        )
-        self.writer.append(image)

@@ -45,6 +45,7 @@ import h5py
 import numpy as np
 from numpy.typing import NDArray
 
+from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.core.errors import ConfigError, DeviceError, StoreError
 from dexskill.devices.glove import (
     CHANNELS,
@@ -63,27 +64,8 @@ from dexskill.sim.world import World
 
 FloatArray = NDArray[np.float64]
 
-TRIPOD_OPEN = np.array(
-    [
-        0.0,
-        -0.1408,
-        1.709,
-        0.0481,
-        0.0,
-        -0.1367,
-        1.709,
-        0.135,
-        0.0,
-        -0.19,
-        -0.17,
-        -0.22,
-        1.2966,
-        0.3177,
-        0.5432,
-        0.2409,
-    ]
-)
-"""The open tripod [rad] (= dexskill.control.TRIPOD_PRESHAPE; repeated so skills need not import control)."""
+TRIPOD_OPEN = TRIPOD_PRESHAPE
+"""The open tripod [rad] the glove's open hand maps to (dexskill.control.TRIPOD_PRESHAPE)."""
 
 ACQUISITION_CONTROL_PERIOD_S = 0.01
 """Control period of the acquisition world [s]: the glove's own 10 ms.

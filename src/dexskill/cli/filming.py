@@ -1,0 +1,31 @@
+"""Filming a run for the commands' ``--video``: a frame every 1/30 s of simulated time, tactile maps too."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+from dexskill.sim import CameraView, SceneRenderer, VideoWriter, World
+
+VIDEO_FPS = 30.0
+
+
+class Film:
+    """Renders the world into an MP4 at ``VIDEO_FPS`` of simulated time; the camera looks at the object."""
+
+    def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
+        self.world = world
+        x, y, z = (float(v) for v in world.object_pose()[0]) if world.spec is not None else (0.09, 0.02, 0.02)
+        view = CameraView(lookat=(x, y, z), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0)
+        self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
+        self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
+        self.next_t = 0.0
+
+    def capture(self, caption: str | None = None) -> None:
+        """Add a frame if one is due; ``caption`` defaults to the time."""
+        world = self.world
+        if world.time_s + 1e-9 < self.next_t:
+            return
+        self.next_t += 1.0 / VIDEO_FPS
+        text = f"t = {world.time_s:.2f} s" if caption is None else caption
+        self.writer.append(self.renderer.render(world.data, world.tactile_frames(), caption=text))
