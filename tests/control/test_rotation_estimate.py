@@ -34,28 +34,49 @@ def test_a_small_rigid_turn_about_y_is_recovered(seed: int) -> None:
     shift = rng.normal(0, 0.001, 3)
     R = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
     moved = [R @ (c.p_palm - pivot) + pivot + shift for c in contacts]
-    _dt, dtheta = rigid_increment(contacts, moved)
+    _dt, domega = rigid_increment(contacts, moved)
     # The estimate is first order in the turn: the error is O(angle²).
-    assert dtheta == pytest.approx(angle, abs=2 * angle**2 + 1e-12)
+    np.testing.assert_allclose(domega, [0.0, angle, 0.0], atol=2 * angle**2 + 1e-12)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_small_rotation_about_any_axis_is_recovered_whole(seed: int) -> None:
+    """A tilt about x or z must not leak into the turn about y (it did with a y-only model)."""
+    rng = np.random.default_rng(100 + seed)
+    contacts = _contacts(rng)
+    rotvec = rng.uniform(-0.01, 0.01, 3)
+    pivot = rng.normal(0.09, 0.02, 3)
+    R = Rotation.from_rotvec(rotvec).as_matrix()
+    moved = [R @ (c.p_palm - pivot) + pivot for c in contacts]
+    _dt, domega = rigid_increment(contacts, moved)
+    np.testing.assert_allclose(domega, rotvec, atol=3 * float(rotvec @ rotvec) + 1e-12)
+
+
+def test_the_twist_of_a_rotation_is_its_angle_about_y() -> None:
+    from dexskill.control.rotation_estimate import twist_about_y
+
+    for angle in (-0.6, 0.2, 1.1):
+        assert twist_about_y(Rotation.from_rotvec([0, angle, 0]).as_matrix()) == pytest.approx(angle)
+    assert twist_about_y(Rotation.from_rotvec([0.5, 0, 0]).as_matrix()) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_pad_compression_along_the_normals_does_not_count_as_turning() -> None:
     contacts = _contacts(np.random.default_rng(0))
     moved = [c.p_palm + 0.0005 * c.normal_palm for c in contacts]  # each pad pressed 0.5 mm deeper
-    _dt, dtheta = rigid_increment(contacts, moved)
-    assert dtheta == pytest.approx(0.0, abs=1e-12)
+    _dt, domega = rigid_increment(contacts, moved)
+    np.testing.assert_allclose(domega, 0.0, atol=1e-12)
 
 
 def test_a_pure_translation_is_no_turn() -> None:
     contacts = _contacts(np.random.default_rng(1))
     shift = np.array([0.002, -0.001, 0.003])
-    dt, dtheta = rigid_increment(contacts, [c.p_palm + shift for c in contacts])
-    assert dtheta == pytest.approx(0.0, abs=1e-12)
+    dt, domega = rigid_increment(contacts, [c.p_palm + shift for c in contacts])
+    np.testing.assert_allclose(domega, 0.0, atol=1e-12)
     # Only the tangential components are seen; the shift's part along every normal is not.
     assert np.linalg.norm(dt) <= np.linalg.norm(shift) + 1e-12
 
 
-def test_one_contact_is_not_enough() -> None:
-    contacts = _contacts(np.random.default_rng(2))[:1]
-    with pytest.raises(ValueError, match="two contacts"):
-        rigid_increment(contacts, [contacts[0].p_palm])
+def test_two_contacts_are_not_enough() -> None:
+    contacts = _contacts(np.random.default_rng(2))[:2]
+    with pytest.raises(ValueError, match="three contacts"):
+        rigid_increment(contacts, [c.p_palm for c in contacts])

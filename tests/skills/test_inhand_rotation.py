@@ -116,7 +116,5 @@ def test_the_bottle_and_the_jar_turn_15_degrees_each_way_without_a_drop(name: st
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
-    # The touch estimate has the sign and the order of magnitude; slip makes it overshoot (docs/rotation.md).
-    for p in run.phases:
-        assert np.sign(p.estimated_rotation_deg) == np.sign(p.rotation_deg)
-        assert 0.5 * abs(p.rotation_deg) < abs(p.estimated_rotation_deg) < 2.0 * abs(p.rotation_deg)
+    # Issue 4: the estimate from touch and joints stays within 3° of the truth over the whole run.
+    assert run.metrics()["max_estimate_error_deg"] <= 3.0

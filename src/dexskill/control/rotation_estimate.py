@@ -4,17 +4,21 @@ While a contact sticks, the object's material point at the contact moves with
 the fingertip's material point there, whatever the object's shape. Between two
 iterations the sensed contacts give those fingertip points (tactile
 barycentre, placed on the fingertip by the measured joints); the new joint
-angles say where each has gone. A rigid motion of the object — a translation
-δt and a turn δθ about the palm's y axis — must explain those displacements
-in the contacts' tangent planes (the normal components are the pads'
-compression, not object motion):
+angles say where each has gone. A small rigid motion of the object — a
+translation δt and a rotation δω — must explain those displacements in the
+contacts' tangent planes (the normal components are the pads' compression,
+not object motion):
 
-    t_a · (δt + δθ ŷ × (c_i − c̄)) = t_a · δ_i      for each contact i, tangent a
+    t_a · (δt + δω × (c_i − c̄)) = t_a · δ_i      for each contact i, tangent a
 
-Three contacts give six equations for the four unknowns; the least-squares δθ
-is accumulated. An increment during which a finger lost or found its contact
-is skipped (and counted). Slip breaks the assumption, and the error that
-results is what the experiment reports against the simulator's truth.
+Three contacts give six equations for the six unknowns (least squares when
+there are more). The increments are composed into the object's rotation, and
+its turn about the palm's y axis is read from that as the swing–twist angle,
+the same measure the experiment takes of the simulator's truth. Solving for the
+full δω matters: a turn about y alone would have to absorb the object's small
+tilts about x and z, and overshoots by half again (measured). An increment
+during which a finger lost or found its contact is skipped (and counted). Slip
+breaks the assumption; the error that results is what the experiment reports.
 """
 
 from __future__ import annotations
@@ -23,33 +27,43 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from dexskill.control.touch import SensedContact, sense_contacts
 from dexskill.devices.tactile import TactileFrame
 from dexskill.grasp.contact import default_tangent
 from dexskill.hands.allegro import Finger, forward_kinematics
 
-_Y = np.array([0.0, 1.0, 0.0])
-
 
 def rigid_increment(
     before: Sequence[SensedContact], after_points: Sequence[np.ndarray]
-) -> tuple[np.ndarray, float]:
-    """Least-squares (δt [m] (3,), δθ about +y [rad]) from contacts and where their fingertip points went."""
-    if len(before) < 2:
-        raise ValueError("a rigid increment needs at least two contacts")
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares (δt [m] (3,), δω [rad] (3,)) from contacts and where their fingertip points went."""
+    if len(before) < 3:
+        raise ValueError("a rigid increment needs at least three contacts")
     centre = np.mean([c.p_palm for c in before], axis=0)
     rows, rhs = [], []
     for contact, moved in zip(before, after_points, strict=True):
         delta = np.asarray(moved) - contact.p_palm
         t1 = default_tangent(contact.normal_palm)
         t2 = np.cross(contact.normal_palm, t1)
-        lever = np.cross(_Y, contact.p_palm - centre)
+        r = contact.p_palm - centre
         for t in (t1, t2):
-            rows.append(np.concatenate([t, [t @ lever]]))
+            rows.append(np.concatenate([t, np.cross(r, t)]))  # t · (δω × r) = δω · (r × t)
             rhs.append(t @ delta)
     solution, *_ = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)
-    return solution[:3], float(solution[3])
+    return solution[:3], solution[3:]
+
+
+def twist_about_y(R: np.ndarray) -> float:
+    """The swing–twist angle [rad] of a rotation matrix about the palm's y axis."""
+    w, _x, y, _z = _quaternion(R)
+    return float(2.0 * np.arctan2(y, w)) if w >= 0 else float(2.0 * np.arctan2(-y, -w))
+
+
+def _quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return float(w), float(x), float(y), float(z)
 
 
 @dataclass
@@ -58,6 +72,9 @@ class RotationEstimator:
 
     fingers: tuple[Finger, ...] = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
     angle_rad: float = field(init=False, default=0.0)
+    max_increment_rad: float = 0.05
+    """An increment larger than this (≈ 3°, several times what one iteration turns) is slip, not a turn."""
+    R_turned: np.ndarray = field(init=False, default_factory=lambda: np.eye(3))
     updates: int = field(init=False, default=0)
     skipped: int = field(init=False, default=0)
     _last: list[SensedContact] = field(init=False, default_factory=list)
@@ -65,6 +82,7 @@ class RotationEstimator:
     def reset(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> None:
         """Start from zero at this configuration."""
         self.angle_rad = 0.0
+        self.R_turned = np.eye(3)
         self.updates = 0
         self.skipped = 0
         self._last = self._sense(q, frames)
@@ -84,9 +102,13 @@ class RotationEstimator:
         if len(self._last) == len(self.fingers) and touching == {c.finger for c in self._last}:
             kin = forward_kinematics(q)
             moved = [kin.point(c.finger, c.p_distal) for c in self._last]
-            _dt, dtheta = rigid_increment(self._last, moved)
-            self.angle_rad += dtheta
-            self.updates += 1
+            _dt, domega = rigid_increment(self._last, moved)
+            if float(np.linalg.norm(domega)) <= self.max_increment_rad:
+                self.R_turned = Rotation.from_rotvec(domega).as_matrix() @ self.R_turned
+                self.angle_rad = twist_about_y(self.R_turned)
+                self.updates += 1
+            else:
+                self.skipped += 1  # a contact sliding away, not a turn: ζ = 1 mm turns the object ~1°
         else:
             self.skipped += 1
         self._last = now

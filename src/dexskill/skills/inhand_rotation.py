@@ -26,6 +26,7 @@ from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
 from dexskill.control.directions import PAPER_PROTOCOL, Phase
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.rotation_estimate import RotationEstimator
+from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
 from dexskill.control.touch import sense_contacts
 from dexskill.control.virtual_contact import (
     GRASP_FINGERS,
@@ -170,8 +171,7 @@ def twist_about_y(quat_now: np.ndarray, quat_start: np.ndarray) -> float:
     """The object's turn about the palm's y axis since ``quat_start`` (w, x, y, z) [rad], swing–twist."""
     r_now = Rotation.from_quat(np.roll(quat_now, -1))
     r_start = Rotation.from_quat(np.roll(quat_start, -1))
-    _x, y, _z, w = (r_now * r_start.inv()).as_quat()
-    return float(2.0 * np.arctan2(y, w)) if w >= 0 else float(2.0 * np.arctan2(-y, -w))
+    return matrix_twist_about_y((r_now * r_start.inv()).as_matrix())
 
 
 class _Slip:
