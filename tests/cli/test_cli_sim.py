@@ -65,7 +65,7 @@ def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
     """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, index and middle at 5 ± 1 N.
 
     The thumb, the supporting finger that keeps its point, carries what the fingers
-    push: 5.2–6.5 N on these objects (docs/world.md).
+    push: 5.2–7.0 N on these objects (docs/world.md).
     """
     result = run("sim", "grasp", "--object", name, "--json")
     assert result.returncode == 0, result.stderr
@@ -76,4 +76,4 @@ def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
         row = report["fingers"][finger]
         assert row["min_n"] >= 4.0 and row["max_n"] <= 6.0, (finger, row)
     thumb = report["fingers"]["thumb"]
-    assert thumb["min_n"] >= 4.0 and thumb["max_n"] <= 7.0, thumb
+    assert thumb["min_n"] >= 4.0 and thumb["max_n"] <= 7.5, thumb

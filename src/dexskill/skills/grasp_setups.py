@@ -34,7 +34,8 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 
 # Found by simulation in the loop (docs/world.md, "Holding the shipped objects"): the object lies
 # across the fingers, tilted as the user would hand it over, and every pad sits 3-5 mm off it,
-# facing the direction it will close in.
+# facing the direction it will close in. The curvy bottle's was searched with the rotation
+# itself in the loop, so that its contacts start nearer the pads' centres (docs/rotation.md).
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
         q_preshape=_joints(
@@ -48,13 +49,13 @@ SHIPPED_SETUPS: dict[str, GraspSetup] = {
     ),
     "curvy-bottle": GraspSetup(
         q_preshape=_joints(
-            index=[0.04483, -0.00743, 1.70900, 0.05841],
-            middle=[-0.04159, -0.12102, 1.55754, 0.60992],
+            index=[0.13617, -0.00168, 1.61445, -0.07739],
+            middle=[0.01405, -0.19600, 1.53014, 0.59148],
             ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.34662, 0.57985, 0.58883, 0.47212],
+            thumb=[1.38004, 0.32922, 0.55687, 0.63374],
         ),
-        object_pos=np.array([0.08214, 0.03430, 0.01860]),
-        object_quat=np.array([0.41019, -0.49564, -0.48855, -0.58941]),
+        object_pos=np.array([0.07727, 0.03284, 0.02350]),
+        object_quat=np.array([0.41526, -0.52236, -0.47581, -0.57298]),
     ),
     "flat-jar": GraspSetup(
         q_preshape=_joints(
