@@ -26,6 +26,7 @@ never clipped to the limits silently.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -167,15 +168,23 @@ own tolerance for a target (``World`` accepts 1e-9 rad beyond a limit).
 """
 
 
-def _within(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+_LO = [LOWER_LIMITS[4 * i : 4 * i + 4].tolist() for i in range(4)]
+_HI = [UPPER_LIMITS[4 * i : 4 * i + 4].tolist() for i in range(4)]
+
+Solution = tuple[float, float, float, float]
+"""A finger's four joints [rad] as plain floats: IK builds and compares many at the control rate."""
+
+
+def _within(q: Sequence[float], finger: Finger) -> bool:
     # Four floats: plain Python compares them several times faster than two numpy reductions.
     tol = LIMIT_TOLERANCE_RAD
-    return all(a - tol <= v <= b + tol for v, a, b in zip(q.tolist(), lo.tolist(), hi.tolist(), strict=True))
+    lo, hi = _LO[finger.value], _HI[finger.value]
+    return all(a - tol <= v <= b + tol for v, a, b in zip(q, lo, hi, strict=True))
 
 
 def _finger_solutions(
     finger: Finger, target: np.ndarray, pitch: float, q_now: np.ndarray, tool_xz: np.ndarray
-) -> tuple[list[np.ndarray], bool]:
+) -> tuple[list[Solution], bool]:
     """Joint vectors reaching ``target`` with distal pitch ``pitch``; and whether any is geometric."""
     i = finger.value
     l1, l2 = _L1[i], _L2[i]
@@ -186,13 +195,13 @@ def _finger_solutions(
     pairs = _two_link(j3, l1, l2)
     if pairs is None:
         return [], False
-    q0, r1, r2, r3 = (float(v) for v in q_now)
+    q0, r1, r2, r3 = q_now.tolist()
     sols = []
     for t1, t2 in pairs:
         q1 = _wrap_near(t1, r1)
         q2 = _wrap_near(t2, r2)
         q3 = _wrap_near(pitch - q1 - q2, r3)
-        sols.append(np.array([q0, q1, q2, q3]))
+        sols.append((q0, q1, q2, q3))
     return sols, True
 
 
@@ -201,13 +210,16 @@ _L1 = [float(JOINT_OFFSETS[i, 2, 2]) for i in range(3)]
 _L2 = [float(JOINT_OFFSETS[i, 3, 2]) for i in range(3)]
 
 
-def _pick(sols: list[np.ndarray], q_now: np.ndarray, finger: Finger) -> np.ndarray | None:
-    lo, hi = LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints]
-    ok = [s for s in sols if _within(s, lo, hi)]
+def _pick(sols: Sequence[Sequence[float]], q_now: np.ndarray, finger: Finger) -> np.ndarray | None:
+    ok = [s for s in sols if _within(s, finger)]
     if not ok:
         return None
-    best = ok[0] if len(ok) == 1 else min(ok, key=lambda s: float(np.dot(s - q_now, s - q_now)))
-    return np.clip(best, lo, hi)
+    if len(ok) == 1:
+        best = ok[0]
+    else:
+        now = q_now.tolist()
+        best = min(ok, key=lambda s: sum((a - b) ** 2 for a, b in zip(s, now, strict=True)))
+    return np.clip(np.array(best), LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints])
 
 
 def solve_in_plane(
@@ -258,7 +270,7 @@ def _limit_pitch(
     q_now: np.ndarray,
     tool_xz: np.ndarray,
     pitch_now: float,
-    sols: list[np.ndarray],
+    sols: list[Solution],
 ) -> np.ndarray | None:
     """The pose at the nearest pitch that puts a violated joint on its limit, when it lies within a scan step.
 
@@ -339,11 +351,10 @@ def _solve_thumb(target: np.ndarray, q_now: np.ndarray, tool_xz: np.ndarray) -> 
     pairs = _two_link(target - base, l1, l2)
     if pairs is None:
         return IKResult(IKStatus.OUT_OF_REACH, None, target)
+    q12, q13, r14, r15 = q_now.tolist()
     sols = []
     for t1, t2 in pairs:
-        q14 = _wrap_near(t1, q_now[2])
-        q15 = _wrap_near(t2 - alpha, q_now[3])
-        sols.append(np.array([q_now[0], q_now[1], q14, q15]))
+        sols.append((q12, q13, _wrap_near(t1, r14), _wrap_near(t2 - alpha, r15)))
     best = _pick(sols, q_now, Finger.THUMB)
     if best is None:
         return IKResult(IKStatus.OUTSIDE_LIMITS, None, target)
