@@ -86,3 +86,26 @@ def test_keyboard_turns_then_quits_through_a_real_terminal(tmp_path: pathlib.Pat
     assert proc.returncode == 0, err
     assert "cw" in err and "user quit" in err  # a clockwise phase ran, and the user ended it
     assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_out_holds_recording_plots_log_and_metrics(tmp_path: pathlib.Path) -> None:
+    import csv
+
+    from dexskill.sim import load_episode
+
+    result = run("rotate", "--object", "flat-jar", "--out", str(tmp_path), "--no-video", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert set(summary) >= {"object", "dropped", "phases", "force_error_rms_n", "max_estimate_error_deg"}
+    assert [p["direction"] for p in summary["phases"]] == ["cw", "ccw"]
+    for name in ("joints.png", "forces.png", "rotation.png", "metrics.json", "iterations.csv"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["phases"][0]["rotation_deg"] == pytest.approx(summary["phases"][0]["rotation_deg"])
+    with (tmp_path / "iterations.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    stages = [r["stage"] for r in rows]
+    assert stages[0] == "initial" and stages[-1] == "release" and "cw" in stages and "ccw" in stages
+    episode = load_episode(tmp_path / "recording.h5")
+    assert episode.attrs["object"] == "flat-jar" and episode.n_steps > 1000

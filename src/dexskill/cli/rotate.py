@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -73,7 +74,41 @@ def run_one(
             plot_forces(run, out / "forces.png")
             plot_rotation(run, out / "rotation.png")
         (out / "metrics.json").write_text(json.dumps(_clean(run.metrics()), indent=2, allow_nan=False) + "\n")
+        _write_log(run, out / "iterations.csv")
     return run
+
+
+def _write_log(run: RotationRun, path: Path) -> None:
+    """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health."""
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(
+            [
+                "t_s",
+                "stage",
+                "status",
+                "force_index_n",
+                "force_middle_n",
+                "force_thumb_n",
+                "true_angle_deg",
+                "estimated_angle_deg",
+                "epsilon",
+                "friction_margin_n",
+            ]
+        )
+        for s in run.samples:
+            writer.writerow(
+                [
+                    f"{s.time_s:.3f}",
+                    s.stage,
+                    s.status,
+                    *(f"{v:.4f}" for v in s.forces_n),
+                    f"{np.degrees(s.true_angle_rad):.4f}",
+                    f"{np.degrees(s.estimated_angle_rad):.4f}",
+                    f"{s.epsilon:.5f}",
+                    f"{s.friction_margin_n:.4f}",
+                ]
+            )
 
 
 def _summary_json(run: RotationRun) -> dict[str, Any]:
