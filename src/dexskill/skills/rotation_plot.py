@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from dexskill.control.virtual_contact import GRASP_FINGERS
 from dexskill.skills.inhand_rotation import RotationRun
@@ -23,6 +24,13 @@ _STAGE_TEXT = {
     "hold": "stopped",
     "release": "release",
 }
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _regions(run: RotationRun) -> list[tuple[str, float, float]]:
@@ -80,10 +88,7 @@ def plot_joints(run: RotationRun, path: str | Path) -> Path:
         f"{run.object_name}: commanded (dashed) and reached (solid) joint values\n{_legend_text(regions)}",
         fontsize=10,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_forces(run: RotationRun, path: str | Path) -> Path:
@@ -110,10 +115,7 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
         f"{run.object_name}: fingertip forces; dotted: F_d, grey: ±0.5 N\n{_legend_text(regions)}",
         fontsize=10,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_rotation(run: RotationRun, path: str | Path) -> Path:
@@ -143,7 +145,4 @@ def plot_rotation(run: RotationRun, path: str | Path) -> Path:
     ax2.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.08, 1.0), fontsize=8, frameon=False)
     ax2.set_xlabel("time [s]")
     fig.suptitle(f"{run.object_name}: how far it turned, and how well it was held", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
