@@ -34,18 +34,19 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 
 # Found by simulation in the loop (docs/world.md, "Holding the shipped objects"): the object lies
 # across the fingers, tilted as the user would hand it over, and every pad sits 3-5 mm off it,
-# facing the direction it will close in. The curvy bottle's was searched with the rotation
-# itself in the loop, so that its contacts start nearer the pads' centres (docs/rotation.md).
+# facing the direction it will close in. Then searched again with the whole rotation experiment in
+# the loop, over nominal and ×0.7 / ×1.5 friction and ×0.5 / ×2 mass, so that the contacts start
+# near the pads' centres and every variation turns 15° each way (docs/rotation.md).
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
         q_preshape=_joints(
-            index=[-0.06284, -0.08517, 1.70900, 0.00844],
-            middle=[-0.06056, 0.02060, 1.70900, 0.02484],
+            index=[0.05418, -0.06292, 1.70900, -0.14147],
+            middle=[0.03245, -0.04945, 1.66592, -0.11637],
             ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.39600, 0.47441, 0.58241, 0.32349],
+            thumb=[1.39600, 0.33817, 0.52442, 0.63578],
         ),
-        object_pos=np.array([0.08770, 0.02845, 0.02488]),
-        object_quat=np.array([0.53842, -0.42000, 0.47655, 0.55371]),
+        object_pos=np.array([0.07992, 0.01186, 0.02796]),
+        object_quat=np.array([0.30799, -0.31959, -0.66264, -0.60325]),
     ),
     "curvy-bottle": GraspSetup(
         q_preshape=_joints(
@@ -59,13 +60,13 @@ SHIPPED_SETUPS: dict[str, GraspSetup] = {
     ),
     "flat-jar": GraspSetup(
         q_preshape=_joints(
-            index=[-0.06178, -0.05809, 1.70900, -0.13321],
-            middle=[-0.03148, 0.07771, 1.66853, -0.16157],
+            index=[-0.07155, -0.16705, 1.44864, 0.52720],
+            middle=[-0.04525, 0.07422, 1.50116, -0.13391],
             ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.39600, 0.50023, 0.41305, 0.59187],
+            thumb=[1.39219, 0.42616, 0.51719, 0.60883],
         ),
-        object_pos=np.array([0.08465, 0.00018, 0.01814]),
-        object_quat=np.array([0.70260, -0.62843, -0.21451, -0.25577]),
+        object_pos=np.array([0.07704, 0.00588, 0.02696]),
+        object_quat=np.array([0.68658, -0.65008, -0.21121, -0.24776]),
     ),
 }
 
