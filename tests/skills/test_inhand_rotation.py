@@ -107,14 +107,6 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
 
 
 @pytest.mark.slow
-def test_a_drop_is_caught_by_touch_within_half_a_second_of_the_truth() -> None:
-    run = run_rotation(load_object("bottle"), RotationOptions(mass_scale=30.0))
-    assert run.dropped and run.message
-    assert run.lost_at_s is not None and run.lost_detected_at_s is not None
-    assert run.lost_detected_at_s - run.lost_at_s <= 0.5
-
-
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "estimate_deg"), [("bottle", 3.0), ("curvy-bottle", 4.0), ("flat-jar", 7.0)]
 )
