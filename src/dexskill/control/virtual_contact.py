@@ -65,6 +65,7 @@ from dexskill.hands.working_plane import (
 
 _EDGE_CENTRES = np.array([(COLUMNS - 1) / 2, (ROWS - 1) / 2]) * TEXEL_PITCH_M
 """Pad coordinates [m] of the outermost texel centres, across and along: a barycentre cannot go beyond."""
+_EDGE_CENTRES_XY = (float(_EDGE_CENTRES[0]), float(_EDGE_CENTRES[1]))
 
 _EDGE_GRACE_ITERATIONS = 6
 _EDGE_MOTION_M = 5e-5
@@ -188,7 +189,7 @@ def delta_d(error_n: float, config: VirtualContactConfig, *, deadband_n: float |
         raw = 2.0 * lam * (e + e * e) if e <= 0 else -lam * e
     else:
         raw = 2.0 * lam * (abs(e) + e * e) if e <= 0 else -lam * e
-    return float(np.clip(raw, -config.max_step_m, config.max_step_m))
+    return max(-config.max_step_m, min(config.max_step_m, float(raw)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,7 +230,7 @@ class VirtualContactController:
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _planes_key: bytes = field(init=False, default=b"")
-    _last_pad_points: dict[Finger, np.ndarray | None] = field(init=False, default_factory=dict)
+    _last_pad_points: dict[Finger, tuple[float, float] | None] = field(init=False, default_factory=dict)
     _last_direction: Direction = field(init=False, default=Direction.STOP)
     _same_direction: int = field(init=False, default=0)
 
@@ -323,13 +324,14 @@ class VirtualContactController:
     def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
         T = self._plane(SUPPORT)
-        p, _ = to_plane(T, self._points[SUPPORT])
+        R, origin = T[:3, :3], T[:3, 3]
+        lead = 0.5 * (self._points[LEADING[0]] + self._points[LEADING[1]])
+        local = (np.stack([self._points[SUPPORT] - origin, lead - origin]) @ R)[:, [0, 2]]
+        p, p_lead = local[0], local[1]
         if target is None:
             return p, T
-        lead = np.mean([self._points[f] for f in LEADING], axis=0)
-        p_lead, _ = to_plane(T, lead)
         seg = p_lead - p
-        to_lead = seg / np.linalg.norm(seg)
+        to_lead = seg / math.hypot(seg[0], seg[1])
         step = cfg.support_gain * delta_d(force - target, cfg, deadband_n=cfg.support_deadband_n)
         return p + step * to_lead, T
 
@@ -426,11 +428,15 @@ class VirtualContactController:
         finger still presses, and the grasp would be lost to the controller's eyes.
         """
         frames = self.hand.tactile_frames()
-        now = {}
+        now: dict[Finger, tuple[float, float] | None] = {}
         for finger in GRASP_FINGERS:
             contact = frames[finger.value].contact()
-            now[finger] = None if contact is None else np.asarray(contact.point_pad[:2], dtype=float)
-        limit = _EDGE_CENTRES - self.config.edge_margin_m
+            now[finger] = (
+                None if contact is None else (float(contact.point_pad[0]), float(contact.point_pad[1]))
+            )
+        # Two floats per finger at the control rate: plain Python, not numpy.
+        margin = self.config.edge_margin_m
+        limit_x, limit_y = _EDGE_CENTRES_XY[0] - margin, _EDGE_CENTRES_XY[1] - margin
         self._same_direction = self._same_direction + 1 if direction is self._last_direction else 0
         self._last_direction = direction
         out = []
@@ -441,8 +447,10 @@ class VirtualContactController:
                 before = self._last_pad_points.get(finger)
                 if point is None or before is None:
                     continue
-                outward = (np.abs(point) >= limit) & (np.abs(point) > np.abs(before) + _EDGE_MOTION_M)
-                if outward.any():
+                x, y = abs(point[0]), abs(point[1])
+                if (x >= limit_x and x > abs(before[0]) + _EDGE_MOTION_M) or (
+                    y >= limit_y and y > abs(before[1]) + _EDGE_MOTION_M
+                ):
                     out.append(finger)
         if not out:
             self._last_pad_points = now
