@@ -29,8 +29,7 @@ from enum import Enum
 
 import numpy as np
 
-from dexskill.control.support import SupportMode, balance_force
-from dexskill.control.touch import sense_contacts
+from dexskill.control.support import SupportMode, support_target
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -218,7 +217,7 @@ class ForceGrasp:
         for state in self._states:
             force = forces[state.finger]
             if state.finger is Finger.THUMB and self._held:
-                support = self._support_target(forces)
+                support = self._support_target()
                 if support is None:
                     continue  # the supporting thumb keeps its point
                 self.targets[Finger.THUMB] = support
@@ -265,17 +264,9 @@ class ForceGrasp:
         status = GraspStatus.UNREACHABLE if blocked else GraspStatus.TIMEOUT
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
 
-    def _support_target(self, forces: dict[Finger, float]) -> float | None:
-        mode = self.config.support_when_held
-        if mode is SupportMode.HOLD:
-            return None
-        if mode is SupportMode.FORCE:
-            return self.config.force_target_n
-        contacts = sense_contacts(
-            self.hand.joint_positions(), self.hand.tactile_frames(), self.config.fingers
-        )
-        balance = balance_force(contacts)
-        return self.config.force_target_n if balance is None else balance
+    def _support_target(self) -> float | None:
+        cfg = self.config
+        return support_target(cfg.support_when_held, self.hand, cfg.fingers, cfg.force_target_n)
 
     def hold(
         self, duration_s: float, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None

@@ -87,6 +87,11 @@ class RotationEstimator:
         self.skipped = 0
         self._last = self._sense(q, frames)
 
+    @property
+    def contacts(self) -> list[SensedContact]:
+        """The contacts sensed at the last reset or update."""
+        return list(self._last)
+
     def _sense(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> list[SensedContact]:
         return [c for c in sense_contacts(q, frames, self.fingers).values() if c is not None]
 

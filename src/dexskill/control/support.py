@@ -13,10 +13,11 @@ barycentres (:mod:`dexskill.control.touch`) — no object model involved.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from enum import Enum
 
-from dexskill.control.touch import SensedContact
+from dexskill.control.touch import SensedContact, sense_contacts
+from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import Finger
 
 
@@ -38,3 +39,26 @@ def balance_force(
         return None
     push = sum((c.force_n * c.normal_palm for c in leading if c is not None), start=0.0 * thumb.normal_palm)
     return float(-(push @ thumb.normal_palm))
+
+
+def support_target(
+    mode: SupportMode,
+    hand: HandInterface,
+    fingers: Sequence[Finger],
+    own_target_n: float,
+    *,
+    bounds_n: tuple[float, float] | None = None,
+) -> float | None:
+    """The thumb's force target [N] under ``mode``; None when it is to keep its point.
+
+    BALANCE falls back to ``own_target_n`` while a finger has lost touch, and is
+    clipped to ``bounds_n`` when given.
+    """
+    if mode is SupportMode.HOLD:
+        return None
+    if mode is SupportMode.FORCE:
+        return own_target_n
+    balance = balance_force(sense_contacts(hand.joint_positions(), hand.tactile_frames(), fingers))
+    if balance is None:
+        return own_target_n
+    return balance if bounds_n is None else min(max(balance, bounds_n[0]), bounds_n[1])

@@ -49,8 +49,7 @@ from enum import Enum
 
 import numpy as np
 
-from dexskill.control.support import SupportMode, balance_force
-from dexskill.control.touch import sense_contacts
+from dexskill.control.support import SupportMode, support_target
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
@@ -259,15 +258,8 @@ class VirtualContactController:
     def support_target(self, forces: dict[Finger, float]) -> float | None:
         """The thumb's force target this iteration [N]; None when it is to hold its point."""
         cfg = self.config
-        if cfg.support is SupportMode.FORCE:
-            return cfg.target(SUPPORT)
-        if cfg.support is SupportMode.HOLD:
-            return None
-        contacts = sense_contacts(self.hand.joint_positions(), self.hand.tactile_frames(), GRASP_FINGERS)
-        balance = balance_force(contacts)
-        if balance is None:
-            return cfg.target(SUPPORT)  # a finger lost touch: fall back to F_d until it is back
-        return float(np.clip(balance, cfg.contact_floor_n, cfg.force_ceiling_n))
+        bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
+        return support_target(cfg.support, self.hand, GRASP_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
 
     @property
     def virtual_points(self) -> dict[Finger, np.ndarray]:

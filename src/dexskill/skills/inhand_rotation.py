@@ -27,7 +27,6 @@ from dexskill.control.directions import PAPER_PROTOCOL, Phase
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
-from dexskill.control.touch import sense_contacts
 from dexskill.control.virtual_contact import (
     GRASP_FINGERS,
     Direction,
@@ -333,8 +332,7 @@ class _Runner:
         report = controller.iterate(direction)
         self._estimator.update(w.joint_positions(), w.tactile_frames())
         slip.update()
-        contacts = sense_contacts(w.joint_positions(), w.tactile_frames(), GRASP_FINGERS).values()
-        health = self.options.monitor.assess([c for c in contacts if c is not None])
+        health = self.options.monitor.assess(self._estimator.contacts)  # sensed once, by the estimator
         stage = direction.name.lower() if direction is not Direction.STOP else "hold"
         self.sample(stage, status=report.status.value, health=(health.epsilon, health.friction_margin_n))
         if report.status is StepStatus.MOVED:
