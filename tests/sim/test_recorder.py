@@ -15,6 +15,9 @@ from hypothesis import strategies as st
 
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.sim.recorder import (
+    PACK_DTYPES,
+    PACK_WIDTHS,
+    PACKED_FIELDS,
     SCHEMA_ATTR,
     SCHEMA_VERSION,
     STEP_FIELDS,
@@ -105,6 +108,33 @@ def test_a_recorded_episode_reloads_exactly(tmp_path: Path) -> None:
         "complete": True,
     }
     assert all(isinstance(v, str | int | float | bool) for v in episode.attrs.values())
+
+
+def test_rows_written_in_place_reload_as_the_steps(tmp_path: Path) -> None:
+    """The simulator's path: each field placed by PACKED_FIELDS into the buffers, across chunk ends."""
+    rng = np.random.default_rng(4)
+    steps = [random_step(rng, 0.003 * i) for i in range(23)]
+    assert sorted(PACKED_FIELDS) == sorted(spec.name for spec in STEP_FIELDS)
+    with Recorder(tmp_path / "run.h5", chunk_steps=8) as recorder:
+        recorder.begin_episode("packed")
+        for step in steps:
+            buffers, i = recorder.packed_row()
+            assert [b.shape[1] for b in buffers] == list(PACK_WIDTHS)
+            assert [b.dtype for b in buffers] == list(PACK_DTYPES)
+            for name, place in PACKED_FIELDS.items():
+                buffers[place.pack][i, place.start : place.stop] = np.ravel(getattr(step, name))
+            recorder.commit_row()
+        assert recorder.n_steps == len(steps) and recorder.buffered_steps == len(steps) % 8
+        recorder.end_episode()
+    assert_episode_equals(load_episode(tmp_path / "run.h5", "packed"), steps)
+
+
+def test_in_place_rows_need_an_open_episode(tmp_path: Path) -> None:
+    with Recorder(tmp_path / "run.h5") as recorder:
+        with pytest.raises(ConfigError, match="begin_episode"):
+            recorder.packed_row()
+        with pytest.raises(ConfigError, match="begin_episode"):
+            recorder.commit_row()
 
 
 def test_nan_contact_points_round_trip_as_nan(tmp_path: Path) -> None:

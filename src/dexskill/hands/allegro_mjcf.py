@@ -101,7 +101,7 @@ def _segment(finger: Finger, link: int) -> np.ndarray:
     return JOINT_OFFSETS[i, link + 1] if link < 3 else TIP_CENTRE_DISTAL[i]
 
 
-def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
+def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains, gravcomp: bool) -> str:
     i = finger.value
     name = f"{finger.label}_link{link}"
     joint = 4 * i + link
@@ -110,10 +110,13 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
     seg = _segment(finger, link)
     length = float(np.linalg.norm(seg))
     full = np.array([2 * LINK_RADIUS_M, 2 * LINK_RADIUS_M, max(length, 2 * LINK_RADIUS_M)])
+    # Gravity compensation by MuJoCo (at every physics step, from the model's own masses): the
+    # link's weight is cancelled through its joint's actuator, so it counts against the ±0.7 N m.
+    comp_body, comp_joint = (' gravcomp="1"', ' actuatorgravcomp="true"') if gravcomp else ("", "")
     lines = [
-        f'{indent}<body name="{name}" pos="{mjcf_numbers(pos)}" quat="{mjcf_numbers(quat)}">',
+        f'{indent}<body name="{name}" pos="{mjcf_numbers(pos)}" quat="{mjcf_numbers(quat)}"{comp_body}>',
         f'{indent}  <joint name="{finger.label}_j{link}" axis="{mjcf_numbers(JOINT_AXES[i, link])}" '
-        f'range="{LOWER_LIMITS[joint]:.9g} {UPPER_LIMITS[joint]:.9g}"/>',
+        f'range="{LOWER_LIMITS[joint]:.9g} {UPPER_LIMITS[joint]:.9g}"{comp_joint}/>',
         f'{indent}  <inertial pos="{mjcf_numbers(LINK_COMS[i, link])}" mass="{LINK_MASSES[i, link]:.9g}" '
         f'diaginertia="{mjcf_numbers(_box_inertia(LINK_MASSES[i, link], full))}"/>',
     ]
@@ -126,7 +129,7 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains) -> str:
     if link == 3:
         lines.extend(_fingertip_xml(finger, indent + "  "))
     else:
-        lines.append(_link_xml(finger, link + 1, indent + "  ", gains))
+        lines.append(_link_xml(finger, link + 1, indent + "  ", gains, gravcomp))
     lines.append(f"{indent}</body>")
     return "\n".join(lines)
 
@@ -165,15 +168,21 @@ def hand_defaults_xml(gains: ServoGains = ServoGains()) -> str:
   </default>"""
 
 
-def hand_body_xml(gains: ServoGains = ServoGains(), *, indent: str = "    ") -> str:
-    """The palm body with the four fingers, for a ``<worldbody>``."""
+def hand_body_xml(
+    gains: ServoGains = ServoGains(), *, indent: str = "    ", gravity_compensation: bool = False
+) -> str:
+    """The palm body with the four fingers, for a ``<worldbody>``.
+
+    ``gravity_compensation`` makes MuJoCo cancel the links' weight through the joint actuators
+    (body ``gravcomp`` with joint ``actuatorgravcomp``), as the Allegro's PID loop does.
+    """
     lines = [
         f'{indent}<body name="palm" childclass="allegro">',
         f'{indent}  <geom name="palm_col" type="box" pos="-0.0093 0 -0.0475" size="0.0204 0.0565 0.0475" '
         f'class="allegro_link"/>',
     ]
     for finger in Finger:
-        lines.append(_link_xml(finger, 0, indent + "  ", gains))
+        lines.append(_link_xml(finger, 0, indent + "  ", gains, gravity_compensation))
     lines.append(f"{indent}</body>")
     return "\n".join(lines)
 

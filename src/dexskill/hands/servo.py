@@ -12,10 +12,15 @@ finger push (its *virtual contact points*). The whole command is limited to
 the actuator's ±0.7 N m by the model.
 
 In simulation the proportional and derivative terms act inside MuJoCo's
-position actuator at every physics step, as the hand's current loop would;
-the integral and gravity terms are refreshed at the control rate and enter as
-an offset of the actuator's set point (``ctrl = q* + τ_ff / kp``), which adds
-exactly τ_ff to the actuator force.
+position actuator at every physics step, as the hand's current loop would, and
+so does the gravity term: MuJoCo computes τ_g(q) from the model at every step
+and adds it through the joint's actuator (body ``gravcomp`` with joint
+``actuatorgravcomp``, :func:`dexskill.hands.allegro_mjcf.hand_body_xml`), where
+it counts against the ±0.7 N m like the rest. The integral is refreshed at the
+control rate and enters as an offset of the actuator's set point
+(``ctrl = q* + τ_I / kp``), which adds exactly τ_I to the actuator force.
+:func:`dexskill.hands.allegro.gravity_torques` is the same τ_g in numpy, for a
+controller that needs it outside the simulator (and a test holds the two equal).
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dexskill.core.errors import ConfigError
-from dexskill.hands.allegro import N_JOINTS, gravity_torques
+from dexskill.hands.allegro import N_JOINTS
 
 
 @dataclass(frozen=True)
@@ -45,17 +50,16 @@ class ServoConfig:
 
 @dataclass
 class JointServo:
-    """Feed-forward part of the PID (integral + gravity), updated once per control period."""
+    """The integral part of the PID, updated once per control period (gravity is MuJoCo's)."""
 
     config: ServoConfig
-    g_palm: np.ndarray
     integral_nm: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
 
     def reset(self) -> None:
         self.integral_nm[:] = 0.0
 
     def feedforward(self, q_target: np.ndarray, q: np.ndarray, dt_s: float) -> np.ndarray:
-        """τ_ff = ki ∫e dt (clamped) + τ_g(q) [N m], shape (16,), advancing the integral by dt_s."""
+        """τ_I = ki ∫e dt (clamped) [N m], shape (16,), advancing the integral by dt_s."""
         if self.config.ki > 0:
             self.integral_nm += self.config.ki * (q_target - q) * dt_s
             np.clip(
@@ -64,7 +68,4 @@ class JointServo:
                 self.config.integral_limit_nm,
                 out=self.integral_nm,
             )
-        tau = self.integral_nm.copy()
-        if self.config.gravity_compensation:
-            tau += gravity_torques(q, self.g_palm)
-        return tau
+        return self.integral_nm.copy()

@@ -147,6 +147,25 @@ _SLOTS = tuple(
 )
 """Every field's slot, in :data:`STEP_FIELDS` order."""
 
+
+@dataclass(frozen=True)
+class PackedField:
+    """Where a field lives in the packed rows: ``row[start:stop]`` of pack ``pack`` (Recorder.packed_row)."""
+
+    pack: int
+    start: int
+    stop: int
+
+
+PACK_DTYPES: tuple[np.dtype[Any], ...] = tuple(pack.dtype for pack in _PACKS)
+"""The dtype of each packed row, in order."""
+PACK_WIDTHS: tuple[int, ...] = tuple(pack.width for pack in _PACKS)
+"""The length of each packed row, in order."""
+PACKED_FIELDS: dict[str, PackedField] = {
+    slot.spec.name: PackedField(slot.pack, slot.start, slot.stop) for slot in _SLOTS
+}
+"""Every field's place in the packed rows, by name."""
+
 # StepRecord.__post_init__ runs at the control rate: give it plain tuples, not attribute chains.
 _BUILD = tuple(
     (
@@ -487,6 +506,26 @@ class Recorder:
         for view, value in zip(self._field_views, values, strict=True):
             view[i] = value
         self._n_buffered = i + 1
+        if self._n_buffered == self._chunk_steps:
+            self._flush()
+
+    def packed_row(self) -> tuple[tuple[np.ndarray, ...], int]:
+        """The in-memory buffers and the index of the row the next step goes to, for writing in place.
+
+        The fastest path, for a simulator that builds its rows itself: write row ``i`` of
+        each buffer (``buffers[k]`` is (chunk_steps, ``PACK_WIDTHS[k]``) of ``PACK_DTYPES[k]``,
+        each field where :data:`PACKED_FIELDS` puts it), then call :meth:`commit_row`.
+        Nothing is checked: the same rows as ``append_values`` would write.
+        """
+        if self._group is None:
+            raise ConfigError("packed_row() needs an open episode: call begin_episode(name) first")
+        return self._buffers, self._n_buffered
+
+    def commit_row(self) -> None:
+        """Count the row written through :meth:`packed_row`; a full buffer is written to the file."""
+        if self._group is None:
+            raise ConfigError("commit_row() needs an open episode: call begin_episode(name) first")
+        self._n_buffered += 1
         if self._n_buffered == self._chunk_steps:
             self._flush()
 

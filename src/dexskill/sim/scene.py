@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dexskill.core.errors import ConfigError
+from dexskill.hands.allegro import FINGERS
 from dexskill.hands.allegro_mjcf import (
     HAND_CONAFFINITY,
     HAND_CONTYPE,
@@ -34,6 +35,8 @@ from dexskill.sim.objects import ObjectSpec
 
 OBJECT_CONTYPE = HAND_CONAFFINITY
 OBJECT_CONAFFINITY = HAND_CONTYPE
+PAD_CONTACT_SLOTS = 12
+"""Contacts each pad's ``contact`` sensor reports (a pad meets a few convex pieces, a few points each)."""
 FLOOR_X_M = -0.25
 """Height of the floor below the palm (along −x) [m]; an object that reaches it has been dropped."""
 
@@ -64,11 +67,16 @@ def scene_mjcf(
     object_pos: np.ndarray,
     object_quat: np.ndarray,
     options: SceneOptions = SceneOptions(),
+    gravity_compensation: bool = True,
 ) -> str:
-    """The whole world as an MJCF string; without an object when ``spec`` is None."""
+    """The whole world as an MJCF string; without an object when ``spec`` is None.
+
+    ``gravity_compensation``: MuJoCo cancels the hand links' weight through their actuators.
+    """
     assets = ""
     object_xml = ""
     equality = ""
+    sensors = ""
     if spec is not None and geometry is not None:
         assets = geometry.mjcf_assets("object")
         geoms = geometry.mjcf_geoms(
@@ -94,6 +102,17 @@ def scene_mjcf(
   <equality>
     <weld name="object_hold" body1="object" solref="0.002 1" solimp="0.99 0.999 0.001"/>
   </equality>"""
+        # Each pad's contacts with the object, computed by MuJoCo: the world's tactile synthesis
+        # reads their forces and points from sensordata instead of walking the contact list.
+        rows = "\n".join(
+            f'    <contact name="{f.label}_pad_contacts" geom1="{f.label}_pad" body2="object" '
+            f'num="{PAD_CONTACT_SLOTS}" data="found force pos" reduce="none"/>'
+            for f in FINGERS
+        )
+        sensors = f"""
+  <sensor>
+{rows}
+  </sensor>"""
     return f"""<mujoco model="dexskill_world">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{options.timestep_s:.9g}" integrator="implicitfast" cone="elliptic"
@@ -117,8 +136,8 @@ def scene_mjcf(
     <light name="key" pos="0.4 -0.3 0.6" dir="-0.5 0.4 -0.8" diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" pos="{FLOOR_X_M} 0 0" zaxis="1 0 0" size="0.5 0.5 0.01" material="floor"
           contype="{OBJECT_CONAFFINITY}" conaffinity="{OBJECT_CONTYPE}"/>
-{hand_body_xml(options.gains)}{object_xml}
-  </worldbody>{equality}
+{hand_body_xml(options.gains, gravity_compensation=gravity_compensation)}{object_xml}
+  </worldbody>{equality}{sensors}
   <actuator>
 {hand_actuators_xml()}
   </actuator>

@@ -35,7 +35,9 @@ import numpy as np
 from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M, texel_centres_pad
 from dexskill.hands.allegro import pad_surface
+from dexskill.sim import kernels
 from dexskill.sim.object_geometry import ObjectGeometry, RayBundle
+from dexskill.sim.objects import Shape
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,7 @@ class TactileSynthesizer:
         n2 = model.samples_per_texel**2
         self._k_area = model.stiffness_n_per_m3 * (TEXEL_PITCH_M**2 / n2)
         self._per_texel = n2
+        self._compiled = _CompiledSolid.of(geometry, points_pad - model.backoff_m * normals_pad, normals_pad)
 
     def texel_forces(
         self,
@@ -181,6 +184,107 @@ class TactileSynthesizer:
         else:  # samples are stored texel by texel (see _sample_grid), n² per texel
             out[active] = loads.reshape(active.size, ROWS * COLUMNS, -1).sum(axis=2)
         return out.reshape(P, ROWS, COLUMNS)
+
+    def texel_forces_into(
+        self,
+        site_xpos: np.ndarray,
+        site_xmat: np.ndarray,
+        pad_sites: np.ndarray,
+        xpos: np.ndarray,
+        xmat: np.ndarray,
+        body: int,
+        normal_force_n: np.ndarray,
+        out: np.ndarray,
+    ) -> None:
+        """:meth:`texel_forces` compiled (:func:`dexskill.sim.kernels.texel_forces`), on MuJoCo's arrays.
+
+        The pads are the ``site_xpos`` (·, 3) / ``site_xmat`` (·, 9) rows ``pad_sites`` (P,),
+        the object the ``xpos`` / ``xmat`` row ``body``; ``normal_force_n`` (P,) as in
+        :meth:`texel_forces`. Writes ``out`` (P, ROWS · COLUMNS) [N].
+        """
+        c = self._compiled
+        kernels.texel_forces(
+            site_xpos, site_xmat, pad_sites, xpos, xmat, body, normal_force_n,
+            c.ray_origins, c.ray_directions, c.kind, c.size, c.planes, c.n_faces, c.box_lo, c.box_hi,
+            self._k_area, self.reach_m, self.inv_counts, self._per_texel, out,
+        )  # fmt: skip
+
+    @property
+    def compiled_solid(self) -> _CompiledSolid:
+        """The object's solid and the pad's rays for :func:`dexskill.sim.kernels.texel_forces`."""
+        return self._compiled
+
+    @property
+    def k_area_n_per_m(self) -> float:
+        """The Winkler modulus times a sample's area, kA [N/m]."""
+        return self._k_area
+
+    @property
+    def reach_m(self) -> float:
+        """How far rays are cast when the pad is expected in touch: the backoff and 1 mm [m]."""
+        return self.model.backoff_m + _GAP_EXPECTED_M
+
+    @property
+    def samples_per_texel(self) -> int:
+        """n², the samples summed into each texel."""
+        return self._per_texel
+
+    @property
+    def inv_counts(self) -> np.ndarray:
+        """1 / m for m = 1 … S, the Winkler solution's divisors (S rays per pad)."""
+        return _INV_COUNTS[self._compiled.ray_origins.shape[0]]
+
+
+_KIND_OF_SHAPE = {
+    Shape.SPHERE: kernels.KIND_SPHERE,
+    Shape.BOX: kernels.KIND_BOX,
+    Shape.CYLINDER: kernels.KIND_CYLINDER,
+    Shape.ELLIPSOID: kernels.KIND_ELLIPSOID,
+}
+
+
+@dataclass(frozen=True)
+class _CompiledSolid:
+    """The object's solid and the pad's rays as the compiled synthesis takes them.
+
+    ``planes`` (pieces, faces, 4) rows [n, −d] of each piece's faces n · x ≤ d, padded with
+    0 · x ≤ 1; ``n_faces`` (pieces,); ``box_lo`` / ``box_hi`` (pieces, 3) the pieces'
+    bounding boxes; ``kind`` a :mod:`kernels` code, ``size`` the primitive's MJCF size; rays
+    (S, 3) in the pad frame.
+    """
+
+    kind: int
+    size: np.ndarray
+    planes: np.ndarray
+    n_faces: np.ndarray
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    ray_origins: np.ndarray
+    ray_directions: np.ndarray
+
+    @classmethod
+    def of(cls, geometry: ObjectGeometry, origins: np.ndarray, directions: np.ndarray) -> _CompiledSolid:
+        pieces = geometry.pieces
+        faces = max((len(p.offsets_m) for p in pieces), default=1)
+        planes = np.zeros((max(len(pieces), 1), faces, 4))
+        planes[:, :, 3] = -1.0
+        for k, piece in enumerate(pieces):
+            planes[k, : len(piece.offsets_m), :3] = piece.normals
+            planes[k, : len(piece.offsets_m), 3] = -piece.offsets_m
+        boxes = np.zeros((2, max(len(pieces), 1), 3))
+        for k, piece in enumerate(pieces):
+            boxes[0, k] = piece.vertices_m.min(axis=0)
+            boxes[1, k] = piece.vertices_m.max(axis=0)
+        return cls(
+            kind=kernels.KIND_POLYTOPE if pieces else _KIND_OF_SHAPE[geometry.spec.shape],
+            size=np.zeros(3) if pieces else np.array(geometry.size, dtype=float),
+            planes=planes,
+            n_faces=np.array([len(p.offsets_m) for p in pieces] or [0], dtype=np.int64),
+            box_lo=np.ascontiguousarray(boxes[0]),
+            box_hi=np.ascontiguousarray(boxes[1]),
+            ray_origins=np.ascontiguousarray(origins, dtype=float),
+            ray_directions=np.ascontiguousarray(directions, dtype=float),
+        )
 
 
 def _rigid_inverse(T: np.ndarray) -> np.ndarray:

@@ -8,15 +8,19 @@ truth for metrics, recording and the operator's glove, never for a
 model-free controller.
 
 One control period (3 ms, the Allegro's 333 Hz) is several physics steps
-(1 ms). Per period the world refreshes the servo's feed-forward (integral and
-gravity compensation), steps the physics, then synthesises the four tactile
-frames and, if a recorder is attached, records the step.
+(1 ms). Per period the world refreshes the servo's integral (MuJoCo
+compensates gravity at every physics step), steps the physics, then
+synthesises the four tactile frames and, if a recorder is attached, records the
+step. That per-period work runs compiled (:mod:`dexskill.sim.kernels`) unless
+``WorldConfig(compiled=False)`` asks for the numpy reference path; the two
+give the same frames and rows.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -24,13 +28,11 @@ import numpy as np
 from dexskill.core.errors import ConfigError, SafetyStop
 from dexskill.devices.tactile import (
     COLUMNS,
-    PAD_LENGTH_M,
-    PAD_WIDTH_M,
     ROWS,
-    TEXEL_PITCH_M,
     TactileContact,
     TactileFrame,
     quantise,
+    texel_centres_pad,
 )
 from dexskill.hands.allegro import (
     FINGERS,
@@ -42,10 +44,11 @@ from dexskill.hands.allegro import (
     pad_surface,
 )
 from dexskill.hands.servo import JointServo, ServoConfig
+from dexskill.sim import kernels
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
-from dexskill.sim.recorder import Recorder, StepRecord
-from dexskill.sim.scene import FLOOR_X_M, SceneOptions, scene_mjcf
+from dexskill.sim.recorder import PACKED_FIELDS, Recorder, StepRecord
+from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneOptions, scene_mjcf
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
 
 GRASP_SITE_PALM = np.array([0.0859, 0.025, 0.0233])
@@ -81,8 +84,7 @@ _RecordValues = tuple[
 ]
 """One control step's fields, in the order of StepRecord and STEP_FIELDS."""
 
-_SENSING_HALF = np.array([PAD_WIDTH_M / 2, PAD_LENGTH_M / 2]) + TEXEL_PITCH_M / 2
-_TAN_SIN_HALF = (np.tan(_SENSING_HALF[0] / PAD_RADIUS_M), np.sin(_SENSING_HALF[1] / PAD_RADIUS_M))
+_TAN_SIN_HALF = (kernels.TAN_HALF_ACROSS, kernels.SIN_HALF_ALONG)  # the pad's sensing area
 _PADS = np.arange(4)
 
 
@@ -94,6 +96,8 @@ class WorldConfig:
     scene: SceneOptions = field(default_factory=SceneOptions)
     servo: ServoConfig = field(default_factory=ServoConfig)
     pad: PadModel = field(default_factory=PadModel)
+    compiled: bool = True
+    """Run the per-period work through :mod:`dexskill.sim.kernels`; False: the numpy reference."""
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s / self.scene.timestep_s
@@ -158,7 +162,14 @@ class World:
         pos = GRASP_SITE_PALM if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
         self._object_start = pos.copy()
-        self.xml = scene_mjcf(obj, self.geometry, object_pos=pos, object_quat=quat, options=config.scene)
+        self.xml = scene_mjcf(
+            obj,
+            self.geometry,
+            object_pos=pos,
+            object_quat=quat,
+            options=config.scene,
+            gravity_compensation=config.servo.gravity_compensation,
+        )
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self._rng = rng if rng is not None else np.random.default_rng(0)
@@ -169,7 +180,7 @@ class World:
         self._finger_of_body = {
             int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
         }
-        self._servo = JointServo(config.servo, np.array(config.scene.gravity, dtype=float))
+        self._servo = JointServo(config.servo)
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
         q0 = HOME_POSE if q_initial is None else np.asarray(q_initial, dtype=float)
         self._check_target(q0)
@@ -178,7 +189,7 @@ class World:
         self._tau_ff = np.zeros(N_JOINTS)
         self._apply_ctrl()
         mujoco.mj_forward(self.model, self.data)
-        self._frames: tuple[TactileFrame, ...] = tuple(TactileFrame.zeros(0.0) for _ in FINGERS)
+        self._frames: tuple[TactileFrame, ...] | None = tuple(TactileFrame.zeros(0.0) for _ in FINGERS)
         self._pad_arrays = (np.zeros(4), np.zeros(4), np.full((4, 3), np.nan))
         self._pad_truth: tuple[PadContact, ...] | None = None
         self._counts = np.zeros((4, ROWS, COLUMNS), dtype=np.uint16)
@@ -188,6 +199,7 @@ class World:
         if self.spec is not None:
             self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
             self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
+        self._fast = _FastPath.of(self) if config.compiled and self._synth is not None else None
         self._update_tactile()
 
     # ------------------------------------------------------------------ setup
@@ -231,13 +243,15 @@ class World:
 
     def tactile_frames(self) -> Sequence[TactileFrame]:
         """The WTS-FT frames of index, middle, ring and thumb, from the last control step."""
+        if self._frames is None:  # the compiled path builds them only when asked
+            self._frames = TactileFrame.stack_unchecked(self._counts, float(self.data.time))
         return self._frames
 
     def command_joints(self, q_target: np.ndarray) -> None:
         """Set the servo targets [rad] (16,); a NaN or a target beyond a limit raises SafetyStop."""
         q = np.asarray(q_target, dtype=float)
         self._check_target(q)
-        self._q_target = q.copy()
+        self._q_target[:] = q  # in place: the compiled path holds this array
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` control periods."""
@@ -245,6 +259,9 @@ class World:
             raise ConfigError(f"n_steps must be ≥ 0, got {n_steps}")
         m, d = self.model, self.data
         dt = self.config.control_period_s
+        if self._fast is not None:
+            self._step_compiled(n_steps)
+            return
         for _ in range(n_steps):
             self._tau_ff = self._servo.feedforward(self._q_target, d.qpos[:N_JOINTS], dt)
             self._apply_ctrl()
@@ -255,6 +272,27 @@ class World:
             if self._recorder is not None:
                 # The world's own state is valid by construction: skip StepRecord's validation.
                 self._recorder.append_values(self._record_values(T_pads))
+
+    def _step_compiled(self, n_steps: int) -> None:
+        m, d, fast = self.model, self.data, self._fast
+        assert fast is not None
+        servo = self.config.servo
+        dt = self.config.control_period_s
+        kp = self.config.scene.gains.kp
+        integral = self._servo.integral_nm
+        substeps = self.config.substeps
+        for _ in range(n_steps):
+            kernels.servo_ctrl(
+                self._q_target, fast.qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, fast.ctrl16
+            )
+            if self._release_from_s is not None:
+                self._soften_weld()
+            mujoco.mj_step(m, d, substeps)
+            fast.tactile()
+            self._frames = None
+            self._pad_truth = None
+            if self._recorder is not None:
+                fast.record(self._recorder)
 
     # ------------------------------------------------------------------ internals
 
@@ -299,7 +337,7 @@ class World:
         # Each contact from the centre of the spherical fingertip, pad axes.
         v = np.einsum("ca,cab->cb", pos - d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3))
         v[:, 2] += PAD_RADIUS_M
-        # Inside the sensing area, |pad_coordinates| <= _SENSING_HALF, without the trigonometry:
+        # Inside the sensing area (the texels and half a pitch around), without the trigonometry:
         # |atan2(x, z)| <= A is z > 0 and |x| <= tan(A) z, and |arcsin(y / |v|)| <= B is |y| <= sin(B) |v|
         # (both half-angles are below 90 degrees).
         inside = (np.abs(v[:, 0]) <= _TAN_SIN_HALF[0] * v[:, 2]) & (
@@ -324,6 +362,11 @@ class World:
         """Synthesise the four frames (and the pads' ground truth); returns the pad poses it used."""
         t = self.time_s
         T_pads = self._pad_poses()
+        if self._fast is not None:
+            self._fast.tactile()
+            self._frames = None
+            self._pad_truth = None
+            return T_pads
         if self._synth is None:
             self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
             return T_pads
@@ -439,7 +482,7 @@ class World:
         """Each pad's tactile contact and its point in the palm frame, from the frames and measured joints."""
         T_pads = self._pad_poses()
         out: list[tuple[TactileContact, np.ndarray] | None] = []
-        for i, frame in enumerate(self._frames):
+        for i, frame in enumerate(self.tactile_frames()):
             contact = frame.contact()
             out.append(None if contact is None else (contact, _surface_point_palm(T_pads[i], contact)))
         return out
@@ -516,7 +559,7 @@ class World:
         """
         points = np.full((4, 3), np.nan)
         forces = np.zeros(4)
-        contacts = [(i, c) for i, c in enumerate(f.contact() for f in self._frames) if c is not None]
+        contacts = [(i, c) for i, c in enumerate(f.contact() for f in self.tactile_frames()) if c is not None]
         if contacts:
             # All barycentres onto the rounded fingertip at once, then each into the palm frame.
             surface, _normals = pad_surface(np.stack([c.point_pad for _, c in contacts]))
@@ -534,7 +577,7 @@ class World:
             self._q_target,
             d.qpos[:N_JOINTS],
             d.qvel[:N_JOINTS],
-            d.actuator_force[:N_JOINTS],
+            d.qfrc_actuator[:N_JOINTS],
             self._counts,
             points,
             forces,
@@ -553,3 +596,144 @@ def _surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.n
     """A tactile barycentre (matrix coordinates) as a point on the rounded fingertip, palm frame [m]."""
     point, _normal = pad_surface(contact.point_pad)
     return np.asarray(T_palm_pad[:3, :3] @ point + T_palm_pad[:3, 3])
+
+
+_FLOAT_FIELDS = (
+    "t_s",
+    "q_cmd",
+    "q",
+    "qd",
+    "tau",
+    "contact_point_palm",
+    "contact_force_n",
+    "object_pos",
+    "object_quat",
+    "object_vel",
+)
+
+
+class _FastPath:
+    """The compiled per-period work of a world with an object: views of MuJoCo's buffers, scratch.
+
+    The views stay valid for the world's life: MuJoCo never moves an MjData's arrays. The
+    arguments of :func:`kernels.period` that never change are built once, in ``_fixed``.
+    """
+
+    def __init__(self, world: World, *, slots: int = PAD_CONTACT_SLOTS) -> None:
+        m, d = world.model, world.data
+        self.world = world
+        synth = world._synth
+        assert synth is not None
+        self.qpos16 = d.qpos[:N_JOINTS]
+        self.ctrl16 = d.ctrl[:N_JOINTS]
+        ids = np.array(
+            [
+                [m.sensor_adr[m.sensor(f"{f.label}_pad_contacts").id] for f in FINGERS],
+                world._ids.pad_sites,
+            ],
+            dtype=np.int64,
+        )
+        self.body = int(world._ids.object_body)
+        self.sums = np.zeros((4, 5))  # total and sensed normal force [N], contact point (world) [m]
+        self.sums[:, 2:] = np.nan
+        self.forces = np.zeros((4, ROWS * COLUMNS))
+        self.counts = np.zeros((4, ROWS * COLUMNS), dtype=np.uint16)
+        self.contacts = np.zeros((4, 4))  # tactile contact point (world) [m] and force [N]
+        self.contacts[:, :3] = np.nan
+        counts = PACKED_FIELDS["tactile_counts"]
+        self.float_pack = PACKED_FIELDS["t_s"].pack
+        assert all(PACKED_FIELDS[name].pack == self.float_pack for name in _FLOAT_FIELDS)
+        self.counts_pack, self.counts_start = counts.pack, counts.start
+        self.offsets = np.array([PACKED_FIELDS[name].start for name in _FLOAT_FIELDS], dtype=np.int64)
+        self.noise_std = world.config.pad.noise_std_n
+        self.noise = np.zeros((_NOISE_BLOCK, 4, ROWS * COLUMNS))  # standard normal draws
+        self.noise_next = _NOISE_BLOCK
+        self.object_qpos = int(world._ids.object_qpos)
+        self.object_qvel = int(world._ids.object_qvel)
+        solid = synth.compiled_solid
+        # ``slots`` below the sensors' own makes every touch overflow them (the fallback, tested).
+        self._fixed_head: tuple[Any, ...] = (
+            d.sensordata,
+            slots,
+            ids,
+            d.site_xpos,
+            d.site_xmat,
+            d.xpos,
+            d.xmat,
+            self.body,
+        )
+        self._fixed_tail: tuple[Any, ...] = (
+            np.stack([solid.ray_origins, solid.ray_directions]),
+            solid.kind,
+            solid.size,
+            solid.planes,
+            solid.n_faces,
+            np.stack([solid.box_lo, solid.box_hi]),
+            synth.inv_counts,
+            synth.k_area_n_per_m,
+            synth.reach_m,
+            synth.samples_per_texel,
+        )
+        self._scratch: tuple[Any, ...] = (
+            np.ascontiguousarray(texel_centres_pad().reshape(-1, 3)[:, :2]),
+            self.sums,
+            self.forces,
+            self.counts,
+            self.contacts,
+        )
+        self._record_fixed: tuple[Any, ...] = (
+            self.offsets,
+            self.counts,
+            self.counts_start,
+            world._q_target,
+            d.qpos,
+            d.qvel,
+            d.qfrc_actuator,
+            self.contacts,
+            self.object_qpos,
+            self.object_qvel,
+            d.xmat,
+            self.body,
+        )
+        # World keeps its ground truth and counts in these arrays from now on.
+        world._pad_arrays = (self.sums[:, 0], self.sums[:, 1], self.sums[:, 2:])
+        world._counts = self.counts.reshape(4, ROWS, COLUMNS)
+
+    @classmethod
+    def of(cls, world: World) -> _FastPath:
+        return cls(world)
+
+    def tactile(self) -> None:
+        """Contacts → pads → texels → noise → counts and tactile contacts, for this period."""
+        noise = (self._noise_row(), self.noise_std)
+        if kernels.period(*(self._fixed_head + self._fixed_tail + noise + self._scratch + (False,))):
+            # More contacts on a pad than its sensor holds: take the sums from MuJoCo's contact list.
+            total, sensed, points = self.world._pad_forces()
+            self.sums[:, 0], self.sums[:, 1], self.sums[:, 2:] = total, sensed, points
+            kernels.period(*(self._fixed_head + self._fixed_tail + noise + self._scratch + (True,)))
+
+    def _noise_row(self) -> np.ndarray:
+        """This period's standard normal draws (4, texels), from the world's rng a block at a time.
+
+        ``rng.normal(0, σ)`` is σ times ``rng.standard_normal()`` draw for draw, so the frames
+        carry the same noise as the numpy path's, which draws period by period.
+        """
+        if self.noise_next == _NOISE_BLOCK:
+            if self.noise_std > 0:
+                self.world._rng.standard_normal(out=self.noise)
+            self.noise_next = 0
+        row = self.noise[self.noise_next]
+        self.noise_next += 1
+        return row
+
+    def record(self, recorder: Recorder) -> None:
+        """This period's row, written straight into the recorder's buffers."""
+        buffers, i = recorder.packed_row()
+        kernels.record_row(
+            buffers[self.float_pack], buffers[self.counts_pack], i, self.world.data.time, *self._record_fixed
+        )
+        recorder.commit_row()
+
+
+_NOISE_BLOCK = 256
+"""Control periods of tactile noise drawn at once (the same stream as drawing period by period)."""
