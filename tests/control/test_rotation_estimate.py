@@ -6,8 +6,17 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dexskill.control.rotation_estimate import rigid_increment
-from dexskill.control.touch import SensedContact
+from dexskill.control.initial_grasp import TRIPOD_PRESHAPE
+from dexskill.control.rotation_estimate import (
+    RotationEstimator,
+    contact_displacements,
+    fit_rigid_displacement,
+    rigid_increment,
+    rotation_from_gibbs,
+    twist_about_y,
+)
+from dexskill.control.touch import SensedContact, sense_contacts
+from dexskill.devices.tactile import COLUMNS, ROWS, TactileFrame
 from dexskill.hands import Finger
 
 FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
@@ -53,8 +62,6 @@ def test_a_small_rotation_about_any_axis_is_recovered_whole(seed: int) -> None:
 
 
 def test_the_twist_of_a_rotation_is_its_angle_about_y() -> None:
-    from dexskill.control.rotation_estimate import twist_about_y
-
     for angle in (-0.6, 0.2, 1.1):
         assert twist_about_y(Rotation.from_rotvec([0, angle, 0]).as_matrix()) == pytest.approx(angle)
     assert twist_about_y(Rotation.from_rotvec([0.5, 0, 0]).as_matrix()) == pytest.approx(0.0, abs=1e-12)
@@ -80,3 +87,165 @@ def test_two_contacts_are_not_enough() -> None:
     contacts = _contacts(np.random.default_rng(2))[:2]
     with pytest.raises(ValueError, match="three contacts"):
         rigid_increment(contacts, [c.p_palm for c in contacts])
+
+
+# ---------------------------------------------------------------- the estimator's fit: all three components
+
+
+def _random_rotation(rng: np.random.Generator, max_angle_rad: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    return Rotation.from_rotvec(rng.uniform(-max_angle_rad, max_angle_rad) * axis / np.linalg.norm(axis))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_closed_form_fit_is_the_least_squares_fit_with_every_component_weighed_alike(seed: int) -> None:
+    """Two code paths: the 3 × 3 solve against nine rows of tangents and normals, on displacements
+    that are not rigid (so the residual is not zero and the two must agree on the same minimum)."""
+    rng = np.random.default_rng(200 + seed)
+    contacts = _contacts(rng)
+    moved = [c.p_palm + rng.normal(0.0, 0.001, 3) for c in contacts]
+    dt_lsq, domega_lsq = rigid_increment(contacts, moved, normal_weight=1.0)
+    points = np.array([c.p_palm for c in contacts])
+    dt, domega = fit_rigid_displacement(points, np.array(moved) - points)
+    np.testing.assert_allclose(dt, dt_lsq, atol=1e-12)
+    np.testing.assert_allclose(domega, domega_lsq, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_finite_rigid_motion_is_recovered_exactly_from_midpoints(seed: int) -> None:
+    """Displacements placed halfway along their paths give the Gibbs vector of a 20° turn to rounding."""
+    rng = np.random.default_rng(300 + seed)
+    rotation = _random_rotation(rng, np.radians(20.0))
+    t = rng.normal(0.0, 0.01, 3)
+    start = rng.normal(0.09, 0.03, (3, 3))
+    end = rotation.apply(start) + t
+    _dt, gibbs = fit_rigid_displacement(0.5 * (start + end), end - start)
+    np.testing.assert_allclose(rotation_from_gibbs(gibbs), rotation.as_matrix(), atol=1e-12)
+    angle = rotation.magnitude()
+    assert np.linalg.norm(gibbs) == pytest.approx(2.0 * np.tan(angle / 2.0), rel=1e-9)
+
+
+def test_collinear_points_or_too_few_are_refused() -> None:
+    points = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.02, 0.0, 0.0]])
+    with pytest.raises(np.linalg.LinAlgError):
+        fit_rigid_displacement(points, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="n ≥ 3"):
+        fit_rigid_displacement(points[:2], np.zeros((2, 3)))
+
+
+# ---------------------------------------------------------------- rolling contacts
+
+TIP_RADIUS_M, OBJECT_RADIUS_M = 0.012, 0.035
+
+
+def _rot_y(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rolling_tripod(turn_rad: float, step: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Three spherical fingertips rolling without slip on a cylinder (axis ∥ y) that turns and shifts.
+
+    Built from the no-slip condition alone, independently of the estimator: with the contact at angle β
+    around the cylinder (turning at φ̇ about its own axis), the fingertip centre sits at (a + b) u(β) and
+    the fingertip's material point at the contact moves as the object's when the fingertip turns at
+    ψ̇ = ((a + b) β̇ − b φ̇) / a. Returns, at the start and after ``step`` of the motion, each
+    fingertip's pose (R (3, 3, 3), p (3, 3)) and its contact point in its own frame (3, 3).
+    """
+    a, b = TIP_RADIUS_M, OBJECT_RADIUS_M
+    centre0 = np.array([0.09, 0.02, 0.03])
+    shift = np.array([0.0005, 0.0, -0.0003])
+    fingers = [  # contact angle β [rad] and its rate per step, y of the contact [m], fingertip angle ψ
+        (0.0, np.radians(1.0), 0.02, 0.3),
+        (np.radians(10.0), np.radians(0.8), -0.02, -0.2),
+        (np.radians(200.0), np.radians(-1.2), 0.0, 2.9),
+    ]
+    out = []
+    for s in (0.0, step):
+        centre = centre0 + s * shift
+        R, p, local = [], [], []
+        for beta0, beta_rate, y, psi0 in fingers:
+            beta = beta0 + s * beta_rate
+            psi = psi0 + ((a + b) * s * beta_rate - b * s * turn_rad) / a
+            radial = np.array([np.sin(beta), 0.0, np.cos(beta)])
+            tip = centre + (a + b) * radial + [0.0, y, 0.0]
+            contact = centre + b * radial + [0.0, y, 0.0]
+            R.append(_rot_y(psi))
+            p.append(tip)
+            local.append(_rot_y(psi).T @ (contact - tip))
+        out.append((np.array(R), np.array(p), np.array(local)))
+    return out
+
+
+def _turn_error_rad(step: float, *, follow_end_contact: bool) -> float:
+    turn = np.radians(2.0)
+    (R0, p0, local0), (R1, p1, local1) = _rolling_tripod(turn, step)
+    end_contact = local1 if follow_end_contact else local0
+    points, deltas = contact_displacements(local0, end_contact, R0, p0, R1, p1)
+    _dt, gibbs = fit_rigid_displacement(points, deltas)
+    return twist_about_y(rotation_from_gibbs(gibbs)) - turn * step
+
+
+def test_rolling_contacts_give_the_turn_to_third_order() -> None:
+    """The fingertip point midway between the start and end contacts moves as the object, to O(s³)."""
+    errors = [abs(_turn_error_rad(step, follow_end_contact=True)) for step in (1.0, 0.5, 0.25)]
+    assert errors[0] < 0.01 * np.radians(2.0)
+    # Halving the roll divides a third-order error by eight (a second-order one only by four).
+    assert errors[0] / errors[1] > 6.5
+    assert errors[1] / errors[2] > 6.5
+
+
+def test_following_only_the_start_contact_is_worse_when_the_fingertips_roll() -> None:
+    midway = abs(_turn_error_rad(0.25, follow_end_contact=True))
+    start_only = abs(_turn_error_rad(0.25, follow_end_contact=False))
+    assert start_only > 3.0 * midway
+
+
+def test_the_twist_formula_matches_the_quaternion() -> None:
+    """2 atan2(R₀₂ − R₂₀, 1 + tr R) against scipy's quaternion taken with w ≥ 0."""
+    for R in Rotation.random(200, random_state=7):
+        _x, y, _z, w = R.as_quat()
+        expected = 2.0 * np.arctan2(y, w) if w >= 0 else 2.0 * np.arctan2(-y, -w)
+        assert twist_about_y(R.as_matrix()) == pytest.approx(expected, abs=1e-9)
+
+
+# ---------------------------------------------------------------- the estimator on tactile frames
+
+
+def _frames(pressed: dict[Finger, tuple[int, int]]) -> list[TactileFrame]:
+    """One frame per pad; each pressed pad has a 2 × 2 patch of 0.5 N texels at (row, column)."""
+    frames = []
+    for finger in Finger:
+        forces = np.zeros((ROWS, COLUMNS))
+        if finger in pressed:
+            row, col = pressed[finger]
+            forces[row : row + 2, col : col + 2] = 0.5
+        frames.append(TactileFrame.from_forces(forces))
+    return frames
+
+
+def test_the_estimator_reports_the_contacts_as_sense_contacts_places_them() -> None:
+    """The grasp monitor reads these: they must be the same values, bit for bit."""
+    est = RotationEstimator()
+    frames = _frames({Finger.INDEX: (2, 1), Finger.MIDDLE: (4, 0), Finger.THUMB: (3, 2)})
+    est.reset(TRIPOD_PRESHAPE, frames)
+    sensed = sense_contacts(TRIPOD_PRESHAPE, frames, FINGERS)
+    assert [c.finger for c in est.contacts] == list(FINGERS)
+    for mine, theirs in zip(est.contacts, sensed.values(), strict=True):
+        assert theirs is not None
+        assert np.array_equal(mine.p_palm, theirs.p_palm) and np.array_equal(mine.p_distal, theirs.p_distal)
+        assert np.array_equal(mine.normal_palm, theirs.normal_palm) and mine.force_n == theirs.force_n
+
+
+def test_the_estimator_counts_a_still_hand_as_no_turn_and_skips_a_lost_contact() -> None:
+    est = RotationEstimator()
+    touching = {Finger.INDEX: (2, 1), Finger.MIDDLE: (4, 0), Finger.THUMB: (3, 2)}
+    est.reset(TRIPOD_PRESHAPE, _frames(touching))
+    assert est.update(TRIPOD_PRESHAPE, _frames(touching)) == pytest.approx(0.0, abs=1e-15)
+    assert (est.updates, est.skipped) == (1, 0)
+    lost = {f: rc for f, rc in touching.items() if f is not Finger.THUMB}
+    bent = TRIPOD_PRESHAPE + 0.05
+    est.update(bent, _frames(lost))
+    est.update(bent, _frames(touching))  # found again: this increment is skipped too
+    assert (est.updates, est.skipped, est.angle_rad) == (1, 2, pytest.approx(0.0, abs=1e-15))
+    assert [c.finger for c in est.contacts] == list(FINGERS)

@@ -107,17 +107,12 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("name", "estimate_deg"), [("bottle", 3.0), ("curvy-bottle", 4.0), ("flat-jar", 7.0)]
-)
-def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
-    name: str, estimate_deg: float
-) -> None:
+@pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
+def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(name: str) -> None:
     run = run_rotation(load_object(name))
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
-    # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run:
-    # met on the bottle (2.4°); a contact that slides on the curvy bottle (3.7°) and on the jar's flat
-    # faces (6.2°) costs more (docs/rotation.md).
-    assert run.metrics()["max_estimate_error_deg"] <= estimate_deg
+    # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run
+    # (measured 0.5°, 0.2°, 0.5°; docs/rotation.md).
+    assert run.metrics()["max_estimate_error_deg"] <= 3.0
