@@ -2,13 +2,17 @@
 
 Runs, side by side in one process, on the same model in the same grasp state:
 
-- bare: ``mujoco.mj_step`` three times per 3-ms control period (dt = 1 ms);
-- full: ``World.step`` (servo feed-forward, physics, tactile synthesis of the
-  four pads with noise, and recording to HDF5).
+- bare: ``mujoco.mj_step`` three times per 3-ms control period (dt = 1 ms), on
+  the world's own model (with the pads' ``contact`` sensors and the actuators'
+  gravity compensation, which MuJoCo computes inside ``mj_step``), and for
+  comparison on the same model without the pad sensors;
+- full: ``World.step`` (servo integral, physics, tactile synthesis of the four
+  pads with noise, and recording to HDF5) on its compiled path, and on the numpy
+  reference path (``WorldConfig(compiled=False)``).
 
 Also times the tactile synthesis per loaded fingertip, for each shipped object
-held in the tripod: ``TactileSynthesizer.texel_forces`` alone, against a
-baseline that casts ray by ray (``ObjectGeometry.ray_distance`` then
+held in the tripod: the compiled ``TactileSynthesizer.texel_forces_into`` and the
+numpy ``texel_forces`` alone, against a baseline that casts ray by ray (``ObjectGeometry.ray_distance`` then
 ``winkler_loads``, the path the synthesis took before it was batched) on the
 same poses, with their largest disagreement; and the world's whole tactile
 update (contacts read from MuJoCo, synthesis, noise, quantisation, frames).
@@ -39,24 +43,39 @@ import numpy as np
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
 from dexskill.hands.allegro import pad_surface
-from dexskill.sim import Recorder, TactileSynthesizer, World, load_object, shipped_objects
+from dexskill.sim import Recorder, TactileSynthesizer, World, WorldConfig, load_object, shipped_objects
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.tactile_synthesis import PadModel, _sample_grid, winkler_loads
 
 
-def grasping_world(name: str = "bottle") -> World:
+def grasping_world(name: str = "bottle", *, compiled: bool = True) -> World:
     """The shipped object held by the weld with thumb, index and middle pressing on it."""
-    world = World(load_object(name), q_initial=TRIPOD_PRESHAPE, rng=np.random.default_rng(0))
+    world = World(
+        load_object(name),
+        q_initial=TRIPOD_PRESHAPE,
+        rng=np.random.default_rng(0),
+        config=WorldConfig(compiled=compiled),
+    )
     world.command_joints(TRIPOD_PRESHAPE)
     ForceGrasp(world, GraspConfig(timeout_s=2.0)).close()
     return world
 
 
-def time_bare(world: World, periods: int) -> float:
-    """CPU seconds per control period of bare mj_step (a copy of the data, same state)."""
-    m = world.model
-    d = mujoco.MjData(m)
-    mujoco.mj_copyData(d, m, world.data)
+def time_bare(world: World, periods: int, *, pad_sensors: bool = True) -> float:
+    """CPU seconds per control period of bare mj_step (a copy of the data, same state).
+
+    ``pad_sensors`` False: the same world compiled without its pads' ``contact`` sensors.
+    """
+    if pad_sensors:
+        m = world.model
+        d = mujoco.MjData(m)
+        mujoco.mj_copyData(d, m, world.data)
+    else:
+        head, rest = world.xml.split("<sensor>")
+        m = mujoco.MjModel.from_xml_string(head + rest.split("</sensor>", 1)[1])
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = world.data.qpos, world.data.qvel, world.data.ctrl
+        mujoco.mj_forward(m, d)
     substeps = world.config.substeps
     t0 = time.process_time()
     for _ in range(periods):
@@ -118,6 +137,7 @@ class TactileTiming:
 
     name: str
     loaded: int
+    compiled_s: float
     synthesis_s: float
     baseline_s: float
     world_update_s: float
@@ -133,18 +153,28 @@ def time_tactile(name: str, repeats: int) -> TactileTiming:
     sensed = np.array([p.sensed_force_n for p in world.pad_contacts()])
     synth = TactileSynthesizer(world.geometry, world.config.pad)
     baseline = PerRayBaseline(world.geometry, world.config.pad)
-    difference = float(
-        np.abs(
-            synth.texel_forces(T_pads, T_object, sensed) - baseline.texel_forces(T_pads, T_object, sensed)
-        ).max()
+    reference = synth.texel_forces(T_pads, T_object, sensed)
+    d = world.data
+    sites = np.asarray(world._ids.pad_sites, dtype=np.int64)
+    body = int(world._ids.object_body)
+    out = np.zeros((4, ROWS * COLUMNS))
+
+    def compiled() -> None:
+        synth.texel_forces_into(d.site_xpos, d.site_xmat, sites, d.xpos, d.xmat, body, sensed, out)
+
+    compiled()
+    difference = max(
+        float(np.abs(reference - baseline.texel_forces(T_pads, T_object, sensed)).max()),
+        float(np.abs(reference.reshape(4, -1) - out).max()),
     )
     return TactileTiming(
         name=name,
         loaded=int((sensed > 0).sum()),
+        compiled_s=_cpu_per_call(compiled, repeats),
         synthesis_s=_cpu_per_call(lambda: synth.texel_forces(T_pads, T_object, sensed), repeats),
         baseline_s=_cpu_per_call(lambda: baseline.texel_forces(T_pads, T_object, sensed), repeats),
         # What the step runs after the physics: contacts, synthesis, noise, quantisation, frames.
-        world_update_s=_cpu_per_call(world._update_tactile, repeats),
+        world_update_s=_cpu_per_call(world._fast.tactile if world._fast else world._update_tactile, repeats),
         max_difference_n=difference,
     )
 
@@ -176,28 +206,38 @@ def main() -> None:
         recording_rss(args.rss_child)
         return
     world = grasping_world()
+    reference_world = grasping_world(compiled=False)
     periods = 3000
-    bare, full = [], []
+    bare, bare_plain, full, numpy_path = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(5):
+        for _ in range(5):  # interleaved, so that machine load hits all alike
             bare.append(time_bare(world, periods))
+            bare_plain.append(time_bare(world, periods, pad_sensors=False))
             full.append(time_full(world, periods, Path(tmp) / "bench.h5"))
-    b, f = float(np.median(bare)), float(np.median(full))
+            numpy_path.append(time_full(reference_world, periods // 5, Path(tmp) / "reference.h5"))
+    b, b0, f, r = (float(np.median(x)) for x in (bare, bare_plain, full, numpy_path))
     period = world.control_period_s
     print(f"machine: {os.cpu_count()} CPUs; mujoco {mujoco.__version__}; numpy {np.__version__}")
+    n = world.config.substeps
+    print(f"bare mj_step x{n}:                  {b * 1e6:7.1f} µs per 3-ms period  (RTF {period / b:5.1f}x)")
     print(
-        f"bare mj_step x{world.config.substeps}: {b * 1e6:8.1f} µs per 3-ms period  (RTF {period / b:5.1f}x)"
+        f"bare mj_step x{n}, no pad sensors:  {b0 * 1e6:7.1f} µs per 3-ms period  (RTF {period / b0:5.1f}x)"
     )
-    print(f"World.step (all):  {f * 1e6:8.1f} µs per 3-ms period  (RTF {period / f:5.1f}x)")
+    print(f"World.step (all, compiled):       {f * 1e6:7.1f} µs per 3-ms period  (RTF {period / f:5.1f}x)")
+    print(f"World.step (all, numpy reference): {r * 1e6:6.1f} µs per 3-ms period  (RTF {period / r:5.1f}x)")
     print(f"overhead: {100 * (f / b - 1):5.1f} % over bare mj_step (target <= 35 %); RTF target >= 20x")
+    print(f"          {100 * (f / b0 - 1):5.1f} % over bare mj_step without the pad sensors")
+    print(f"compiled / numpy reference: {f / r:.3f} ({r / f:.1f}x faster)")
     print("tactile synthesis, µs per loaded fingertip (target <= 30):")
-    print("  object        pads  texel_forces  per-ray baseline  world update  max |difference| [N]")
+    print(
+        "  object        pads  compiled  numpy texel_forces  per-ray baseline  world update  max |diff| [N]"
+    )
     for name in shipped_objects():
         t = time_tactile(name, 2000)
         n = max(t.loaded, 1)
         print(
-            f"  {t.name:12s}  {t.loaded:4d}  {t.synthesis_s * 1e6 / n:12.1f}  {t.baseline_s * 1e6 / n:16.1f}"
-            f"  {t.world_update_s * 1e6 / n:12.1f}  {t.max_difference_n:.1e}"
+            f"  {t.name:12s}  {t.loaded:4d}  {t.compiled_s * 1e6 / n:8.1f}  {t.synthesis_s * 1e6 / n:18.1f}"
+            f"  {t.baseline_s * 1e6 / n:16.1f}  {t.world_update_s * 1e6 / n:12.1f}  {t.max_difference_n:.1e}"
         )
     for minutes in () if args.skip_rss else (1.0, args.minutes):
         out = subprocess.run(
