@@ -40,13 +40,13 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
         q_preshape=_joints(
-            index=[0.05418, -0.06292, 1.70900, -0.14147],
-            middle=[0.03245, -0.04945, 1.66592, -0.11637],
+            index=[0.01907, -0.04438, 1.64205, -0.02428],
+            middle=[-0.09795, -0.08127, 1.59084, -0.10731],
             ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.39600, 0.33817, 0.52442, 0.63578],
+            thumb=[1.39600, 0.45145, 0.57064, 0.77996],
         ),
-        object_pos=np.array([0.07992, 0.01186, 0.02796]),
-        object_quat=np.array([0.30799, -0.31959, -0.66264, -0.60325]),
+        object_pos=np.array([0.07692, 0.00886, 0.02496]),
+        object_quat=np.array([0.33875, -0.34298, -0.64559, -0.59231]),
     ),
     "curvy-bottle": GraspSetup(
         q_preshape=_joints(
