@@ -53,10 +53,11 @@ def _mark(ax: Axes, regions: list[tuple[str, float, float]], *, label: bool) -> 
             end = regions[k + 1][1] if k + 1 < len(regions) else regions[-1][2]
             ax.annotate(
                 f"{k + 1}",
-                xy=(0.5 * (start + end), 1.0),
+                # Just inside the top of the axes, clear of the title's region legend.
+                xy=(0.5 * (start + end), 0.98),
                 xycoords=("data", "axes fraction"),
                 ha="center",
-                va="bottom",
+                va="top",
                 fontsize=9,
                 bbox={"boxstyle": "circle,pad=0.2", "fc": "white", "ec": "0.3"},
             )
