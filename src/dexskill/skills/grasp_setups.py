@@ -50,13 +50,13 @@ SHIPPED_SETUPS: dict[str, GraspSetup] = {
     ),
     "curvy-bottle": GraspSetup(
         q_preshape=_joints(
-            index=[0.13617, -0.00168, 1.61445, -0.07739],
-            middle=[0.01405, -0.19600, 1.53014, 0.59148],
+            index=[0.11381, 0.01264, 1.61468, -0.14615],
+            middle=[-0.02278, -0.14315, 1.52980, 0.40319],
             ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.38004, 0.32922, 0.55687, 0.63374],
+            thumb=[1.38037, 0.38589, 0.57443, 0.68474],
         ),
-        object_pos=np.array([0.07727, 0.03284, 0.02350]),
-        object_quat=np.array([0.41526, -0.52236, -0.47581, -0.57298]),
+        object_pos=np.array([0.07812, 0.03032, 0.02224]),
+        object_quat=np.array([0.42787, -0.54080, -0.48641, -0.53653]),
     ),
     "flat-jar": GraspSetup(
         q_preshape=_joints(
