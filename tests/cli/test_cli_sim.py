@@ -62,18 +62,32 @@ def test_sim_grasp_reports_in_the_documented_schema(tmp_path: pathlib.Path) -> N
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
 def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
-    """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, index and middle at 5 ± 1 N.
+    """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, every finger at 5 ± 1 N.
 
     The thumb, the supporting finger that keeps its point, carries what the fingers
-    push: 5.2–7.0 N on these objects (docs/world.md).
+    push; sharing the error (the default) puts index and middle as far below F_d as
+    the thumb sits above it: the mean leading force plus the thumb's is 2 F_d.
     """
     result = run("sim", "grasp", "--object", name, "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["grasp"] == "grasped" and not report["dropped"]
     assert report["slip_mm"] <= 1.0
+    rows = report["fingers"]
+    for finger in ("index", "middle", "thumb"):
+        assert rows[finger]["min_n"] >= 4.0 and rows[finger]["max_n"] <= 6.0, (finger, rows[finger])
+    mean = {f: 0.5 * (rows[f]["min_n"] + rows[f]["max_n"]) for f in rows}
+    assert 0.5 * (mean["index"] + mean["middle"]) + mean["thumb"] == pytest.approx(10.0, abs=0.2)
+
+
+@pytest.mark.slow
+def test_without_sharing_the_leading_fingers_hold_f_d_and_the_thumb_carries_more() -> None:
+    """--no-share: index and middle regulate F_d; the curvy bottle's thumb then sits above 6 N."""
+    shared = json.loads(run("sim", "grasp", "--object", "curvy-bottle", "--json").stdout)["fingers"]
+    result = run("sim", "grasp", "--object", "curvy-bottle", "--no-share", "--json")
+    assert result.returncode == 0, result.stderr
+    plain = json.loads(result.stdout)["fingers"]
     for finger in ("index", "middle"):
-        row = report["fingers"][finger]
-        assert row["min_n"] >= 4.0 and row["max_n"] <= 6.0, (finger, row)
-    thumb = report["fingers"]["thumb"]
-    assert thumb["min_n"] >= 4.0 and thumb["max_n"] <= 7.5, thumb
+        assert plain[finger]["min_n"] >= 4.5 and plain[finger]["max_n"] <= 5.5, plain[finger]
+        assert plain[finger]["min_n"] > shared[finger]["max_n"]
+    assert plain["thumb"]["min_n"] > 6.0 and plain["thumb"]["min_n"] > shared["thumb"]["max_n"]

@@ -76,6 +76,15 @@ def grasp(
     seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
     record: Annotated[Path | None, typer.Option(help="Record every control step to this HDF5 file.")] = None,
     video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
+    share: Annotated[
+        bool,
+        typer.Option(
+            "--share/--no-share",
+            help="Once held, share the force error: index and middle aim at 2 F_d / (1 + c), c the "
+            "thumb's measured share of their push, so the thumb is as far above F_d as they are below "
+            "(--no-share: they aim at F_d and the thumb carries the rest).",
+        ),
+    ] = True,
     json_out: JsonOpt = False,
 ) -> None:
     """Close thumb, index and middle on the object until each feels F_d, let go of it, hold it.
@@ -85,7 +94,9 @@ def grasp(
     every tactile force settles at F_d, the weld lets go over 0.3 s, the grasp
     settles for 0.5 s and then has to carry the object against gravity for
     ``--hold`` seconds while index and middle keep regulating their force and
-    the thumb, the supporting finger, keeps its point.
+    the thumb, the supporting finger, keeps its point. The thumb carries what the
+    two of them push, more than F_d with them side by side; with ``--share`` (the
+    default) they aim low enough that all three miss F_d by the same amount.
     """
     if not (np.isfinite(force) and 0.5 <= force <= 10.0):
         raise ConfigError(f"--force must lie in 0.5…10 N, got {force}")
@@ -101,7 +112,7 @@ def grasp(
         rng=np.random.default_rng(seed),
     )
     world.command_joints(setup.q_preshape)
-    routine = ForceGrasp(world, GraspConfig(force_target_n=force))
+    routine = ForceGrasp(world, GraspConfig(force_target_n=force, share_load=share))
     with contextlib.ExitStack() as stack:
         recorder = stack.enter_context(Recorder(record, mode="a")) if record is not None else None
         if recorder is not None:

@@ -99,6 +99,15 @@ class GraspConfig:
     closing: Closing = Closing.TOWARDS_THUMB
     support_when_held: SupportMode = SupportMode.HOLD
     """What the thumb regulates once the grasp has settled (:meth:`ForceGrasp.hold`)."""
+    share_load: bool = False
+    """Once held with the thumb keeping its point, aim index and middle at 2 F_d / (1 + c).
+
+    c = F_T / mean(F_I, F_M) is the thumb's share of the leading fingers' push, read by
+    touch at every iteration. The supporting thumb carries what they push (with index and
+    middle side by side, c ≈ 2 cos θ of their normals), so all three at F_d is not a
+    static grasp; with this target the leading fingers sit as far below F_d as the thumb
+    sits above it, the smallest largest error the geometry allows (docs/world.md).
+    """
 
     def __post_init__(self) -> None:
         for name in (
@@ -116,6 +125,10 @@ class GraspConfig:
             raise ConfigError("fingers must name at least one finger")
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
             raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
+
+
+_SHARE_BOUNDS = (0.5, 2.0)
+"""The thumb's share c that `share_load` believes: beyond it the grasp is not a tripod pinch."""
 
 
 @dataclass(frozen=True)
@@ -214,6 +227,8 @@ class ForceGrasp:
         cfg = self.config
         forces = self.forces()
         dt = cfg.steps_per_iteration * self.hand.control_period_s
+        if self._held and cfg.share_load and cfg.support_when_held is SupportMode.HOLD:
+            self._share_load(forces)
         for state in self._states:
             force = forces[state.finger]
             if state.finger is Finger.THUMB and self._held:
@@ -263,6 +278,19 @@ class ForceGrasp:
         blocked = tuple(s.finger for s in self._states if s.blocked)
         status = GraspStatus.UNREACHABLE if blocked else GraspStatus.TIMEOUT
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
+
+    def _share_load(self, forces: dict[Finger, float]) -> None:
+        """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c."""
+        cfg = self.config
+        leading = [f for f in forces if f is not Finger.THUMB]
+        if Finger.THUMB not in forces or not leading:
+            return
+        if min(forces.values()) < cfg.contact_threshold_n:
+            return  # a finger without touch: keep the targets as they are
+        share = forces[Finger.THUMB] / float(np.mean([forces[f] for f in leading]))
+        share = min(max(share, _SHARE_BOUNDS[0]), _SHARE_BOUNDS[1])
+        for finger in leading:
+            self.targets[finger] = 2.0 * cfg.force_target_n / (1.0 + share)
 
     def _support_target(self) -> float | None:
         cfg = self.config
