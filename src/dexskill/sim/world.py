@@ -199,7 +199,7 @@ class World:
         if self.spec is not None:
             self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
             self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
-        self._fast = _FastPath.of(self) if config.compiled and self._synth is not None else None
+        self._fast = _FastPath(self) if config.compiled and self._synth is not None else None
         self._update_tactile()
 
     # ------------------------------------------------------------------ setup
@@ -698,10 +698,6 @@ class _FastPath:
         # World keeps its ground truth and counts in these arrays from now on.
         world._pad_arrays = (self.sums[:, 0], self.sums[:, 1], self.sums[:, 2:])
         world._counts = self.counts.reshape(4, ROWS, COLUMNS)
-
-    @classmethod
-    def of(cls, world: World) -> _FastPath:
-        return cls(world)
 
     def tactile(self) -> None:
         """Contacts → pads → texels → noise → counts and tactile contacts, for this period."""
