@@ -61,3 +61,51 @@ def test_bad_config_is_rejected() -> None:
         GraspConfig(force_target_n=-1.0)
     with pytest.raises(ConfigError, match="fingers"):
         GraspConfig(fingers=())
+
+
+class _CarryingThumbHand(WallHand):
+    """A tripod whose thumb, keeping its point, reads ``base`` plus ``share`` × the leading fingers' mean.
+
+    That is how the supporting thumb behaves in the world: it carries what index and middle
+    push, on top of its own servo's press.
+    """
+
+    def __init__(self, base_n: float, share: float) -> None:
+        super().__init__(TRIPOD_PRESHAPE)
+        self.base_n, self.share = base_n, share
+        self.held = False
+
+    def force(self, finger: Finger) -> float:
+        if finger is Finger.THUMB and self.held:
+            lead = 0.5 * (super().force(Finger.INDEX) + super().force(Finger.MIDDLE))
+            return self.base_n + self.share * lead
+        return super().force(finger)
+
+
+@pytest.mark.parametrize(("base", "share"), [(2.0, 0.8), (0.5, 1.3)])
+def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
+    """F_T = a + b F_lead: the fixed point F_lead = (2 F_d − a) / (1 + b), the thumb as far above F_d."""
+    hand = _CarryingThumbHand(base, share)
+    grasp = ForceGrasp(hand, GraspConfig(share_load=True, tolerance_n=0.2, deadband_n=0.02))
+    assert grasp.close()
+    hand.held = True
+    grasp.hold(3.0)
+    lead = (10.0 - base) / (1.0 + share)
+    forces = grasp.forces()
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        assert forces[finger] == pytest.approx(lead, abs=0.05), finger
+        assert grasp.targets[finger] == pytest.approx(lead, abs=0.05)
+    assert forces[Finger.THUMB] - 5.0 == pytest.approx(5.0 - lead, abs=0.1)
+    grasp.targets[Finger.INDEX] = 0.0  # a copy: the routine's own targets are not touched
+    assert grasp.targets[Finger.INDEX] == pytest.approx(lead, abs=0.05)
+
+
+def test_without_sharing_the_leading_fingers_keep_f_d() -> None:
+    hand = _CarryingThumbHand(2.0, 0.8)
+    grasp = ForceGrasp(hand, GraspConfig(tolerance_n=0.2, deadband_n=0.02))
+    assert grasp.close()
+    hand.held = True
+    grasp.hold(3.0)
+    forces = grasp.forces()
+    assert forces[Finger.INDEX] == pytest.approx(5.0, abs=0.1)
+    assert forces[Finger.THUMB] == pytest.approx(2.0 + 0.8 * 5.0, abs=0.15)

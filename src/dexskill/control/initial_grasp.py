@@ -163,11 +163,11 @@ class ForceGrasp:
     _states: list[_FingerState] = field(init=False, default_factory=list)
     _q_cmd: np.ndarray = field(init=False)
     iterations: int = field(init=False, default=0)
-    targets: dict[Finger, float] = field(init=False, default_factory=dict)
+    _targets: dict[Finger, float] = field(init=False, default_factory=dict)
     _held: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
-        self.targets = {f: self.config.force_target_n for f in self.config.fingers}
+        self._targets = {f: self.config.force_target_n for f in self.config.fingers}
         # Start from where the joints are; a joint resting a hair beyond its limit (a servo
         # sags against its stop) is commanded at the limit, never beyond.
         q = np.clip(np.asarray(self.hand.joint_positions(), dtype=float), LOWER_LIMITS, UPPER_LIMITS)
@@ -235,11 +235,11 @@ class ForceGrasp:
                 support = self._support_target()
                 if support is None:
                     continue  # the supporting thumb keeps its point
-                self.targets[Finger.THUMB] = support
+                self._targets[Finger.THUMB] = support
             if force < cfg.contact_threshold_n:
                 step = cfg.approach_speed_m_s * dt
             else:
-                error = self.targets[state.finger] - force
+                error = self._targets[state.finger] - force
                 step = (
                     0.0
                     if abs(error) <= cfg.deadband_n
@@ -271,7 +271,7 @@ class ForceGrasp:
             forces = self.iterate()
             if on_iteration is not None:
                 on_iteration(forces)
-            ok = all(abs(f - self.targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
+            ok = all(abs(f - self._targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
             settled = settled + 1 if ok else 0
             if settled >= cfg.settle_iterations:
                 return GraspOutcome(GraspStatus.GRASPED, self.hand.time_s - start, self.iterations, forces)
@@ -290,7 +290,7 @@ class ForceGrasp:
         share = forces[Finger.THUMB] / float(np.mean([forces[f] for f in leading]))
         share = min(max(share, _SHARE_BOUNDS[0]), _SHARE_BOUNDS[1])
         for finger in leading:
-            self.targets[finger] = 2.0 * cfg.force_target_n / (1.0 + share)
+            self._targets[finger] = 2.0 * cfg.force_target_n / (1.0 + share)
 
     def _support_target(self) -> float | None:
         cfg = self.config
@@ -313,6 +313,11 @@ class ForceGrasp:
             if on_iteration is not None:
                 on_iteration(forces)
         return history
+
+    @property
+    def targets(self) -> dict[Finger, float]:
+        """Each controlled finger's current force target [N] (a copy): F_d, or what holding set."""
+        return dict(self._targets)
 
     @property
     def commanded(self) -> np.ndarray:
