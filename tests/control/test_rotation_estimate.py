@@ -13,6 +13,7 @@ from dexskill.control.rotation_estimate import (
     fit_rigid_displacement,
     rigid_increment,
     rotation_from_gibbs,
+    turn_about_contact_line,
     twist_about_y,
 )
 from dexskill.control.touch import SensedContact, sense_contacts
@@ -249,3 +250,96 @@ def test_the_estimator_counts_a_still_hand_as_no_turn_and_skips_a_lost_contact()
     est.update(bent, _frames(touching))  # found again: this increment is skipped too
     assert (est.updates, est.skipped, est.angle_rad) == (1, 2, pytest.approx(0.0, abs=1e-15))
     assert [c.finger for c in est.contacts] == list(FINGERS)
+
+
+# ---------------------------------------------------------------- two contacts: the turn about their line
+
+
+def _two_contacts_moved(rotation: Rotation, t: np.ndarray, rng: np.random.Generator):
+    """Two contacts carried rigidly by (rotation, t): midpoints, displacements, start and end normals."""
+    start = np.array([[0.10, 0.02, 0.05], [0.10, -0.02, 0.05]]) + rng.normal(0.0, 0.003, (2, 3))
+    normals = np.array([[-1.0, 0.0, 0.2], [-1.0, 0.1, -0.1]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    end = rotation.apply(start) + t
+    return 0.5 * (start + end), end - start, normals, rotation.apply(normals)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_turn_about_the_line_between_two_contacts_is_read_from_their_normals(seed: int) -> None:
+    """The displacements alone see nothing of it: they are zero for a turn about that very line."""
+    rng = np.random.default_rng(400 + seed)
+    start = np.array([[0.10, 0.02, 0.05], [0.10, -0.02, 0.05]]) + rng.normal(0.0, 0.003, (2, 3))
+    axis = (start[1] - start[0]) / np.linalg.norm(start[1] - start[0])
+    angle = rng.uniform(-0.06, 0.06)
+    rotation = Rotation.from_rotvec(angle * axis)
+    t = start[0] - rotation.apply(start[0])  # about the line through the points: they do not move
+    points, deltas, n0, n1 = _two_contacts_moved(rotation, t, np.random.default_rng(400 + seed))
+    np.testing.assert_allclose(deltas, 0.0, atol=1e-15)
+    gibbs = turn_about_contact_line(points, deltas, n0, n1)
+    np.testing.assert_allclose(rotation_from_gibbs(gibbs), rotation.as_matrix(), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_two_contacts_carried_rigidly_give_the_whole_small_rotation(seed: int) -> None:
+    rng = np.random.default_rng(500 + seed)
+    turn_y = np.array([0.0, rng.choice([-0.04, 0.04]), 0.0])
+    rotation = Rotation.from_rotvec(rng.uniform(-0.01, 0.01, 3) + turn_y)
+    t = rng.normal(0.0, 0.001, 3)
+    points, deltas, n0, n1 = _two_contacts_moved(rotation, t, np.random.default_rng(500 + seed))
+    gibbs = turn_about_contact_line(points, deltas, n0, n1)
+    angle = rotation.magnitude()
+    # Exact across the line, second order along it (the normals' turn is not quite the Gibbs component).
+    np.testing.assert_allclose(rotation_from_gibbs(gibbs), rotation.as_matrix(), atol=angle**2 + 1e-12)
+    assert twist_about_y(rotation_from_gibbs(gibbs)) == pytest.approx(
+        twist_about_y(rotation.as_matrix()), abs=angle**2 + 1e-12
+    )
+    # The line runs nearly along y: without the normals' turn most of the twist would be lost.
+    g_across = turn_about_contact_line(points, deltas, n0, n0)
+    assert abs(twist_about_y(rotation_from_gibbs(g_across))) < 0.5 * abs(twist_about_y(rotation.as_matrix()))
+
+
+def test_two_contacts_that_coincide_or_the_wrong_count_are_refused() -> None:
+    p = np.zeros((2, 3))
+    n = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="coincide"):
+        turn_about_contact_line(p, p, n, n)
+    with pytest.raises(ValueError, match="two points"):
+        turn_about_contact_line(np.zeros((3, 3)), np.zeros((3, 3)), n, n)
+
+
+def test_with_two_contact_turns_a_lost_thumb_still_counts_and_one_contact_does_not() -> None:
+    touching = {Finger.INDEX: (2, 1), Finger.MIDDLE: (4, 0), Finger.THUMB: (3, 2)}
+    lost = {f: rc for f, rc in touching.items() if f is not Finger.THUMB}
+    est = RotationEstimator(two_contact_turns=True)
+    est.reset(TRIPOD_PRESHAPE, _frames(touching))
+    assert est.update(TRIPOD_PRESHAPE, _frames(lost)) == pytest.approx(0.0, abs=1e-15)
+    assert est.update(TRIPOD_PRESHAPE, _frames(lost)) == pytest.approx(0.0, abs=1e-15)
+    assert (est.updates, est.skipped) == (2, 0)
+    est.update(TRIPOD_PRESHAPE, _frames({Finger.INDEX: (2, 1)}))
+    assert (est.updates, est.skipped) == (2, 1)
+
+
+def test_with_two_contact_turns_the_fingertips_turning_together_about_their_line_is_a_turn() -> None:
+    """Index and middle bend alike, their barycentres stay put on the pads: the object turns with them.
+
+    Independent: the turn about the index–middle line of the two distal links, from the forward kinematics."""
+    from dexskill.hands.allegro import forward_kinematics
+
+    touching = {Finger.INDEX: (2, 1), Finger.MIDDLE: (4, 0)}
+    est = RotationEstimator(fingers=(Finger.INDEX, Finger.MIDDLE), two_contact_turns=True)
+    q0 = TRIPOD_PRESHAPE.copy()
+    est.reset(q0, _frames(touching))
+    line = est.contacts[1].p_palm - est.contacts[0].p_palm
+    u = line / np.linalg.norm(line)
+    q1 = q0.copy()
+    q1[3] += 0.02  # the index's distal joint
+    q1[7] += 0.02  # the middle's
+    angle = est.update(q1, _frames(touching))
+    k0, k1 = forward_kinematics(q0), forward_kinematics(q1)
+    turns = [
+        Rotation.from_matrix(k1.R_palm_link[f.value, 3] @ k0.R_palm_link[f.value, 3].T).as_rotvec() @ u
+        for f in touching
+    ]
+    expected = twist_about_y(Rotation.from_rotvec(np.mean(turns) * u).as_matrix())
+    assert abs(expected) > 1e-3
+    assert angle == pytest.approx(expected, rel=0.1)

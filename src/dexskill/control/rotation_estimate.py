@@ -41,8 +41,25 @@ The increments are composed into the object's rotation, and its turn about the
 palm's y axis is read from that as the swing–twist angle, the same measure the
 experiment takes of the simulator's truth. Solving for the full rotation
 matters: a turn about y alone would have to absorb the object's small tilts
-about x and z, and overshoots by half again (measured). An increment during
-which a finger lost or found its contact is skipped (and counted). Slip breaks
+about x and z, and overshoots by half again (measured).
+
+Two contacts: when the thumb lets go (the heavy objects, at the end of a
+turn) index and middle alone still hold the object, and it goes on turning —
+3–4° in that one iteration, then back by as much while the hand holds. Their
+displacements give every rotation but the one about the line between them,
+and that line lies along the palm's y axis: the very turn wanted. Skipped,
+those increments were the whole of the mass-2 runs' error. The turn about the
+line is read from the contacts' normals instead (:func:`turn_about_contact_line`,
+with ``two_contact_turns``): the fingertip's normal at the contact, placed by
+the tactile barycentre and the joints, is the object's surface normal there,
+and it turns with the object. On a flat face it turns exactly as much; on a
+convex one the contact also rolls over the object, whose curvature is not
+known, and of the object's turn relative to the fingertip the normal follows
+only 1/(1 + κ_object/κ_tip): without slip the reading errs low, not high. It
+is noisier than the displacements (the barycentre's path over the pad is
+short), so it is used only where they cannot see. An increment with fewer
+than two contacts, or with two when ``two_contact_turns`` is off, is skipped
+(and counted). Slip breaks
 the assumption, and with three contacts it cannot be told from a turn: the
 nine equations leave three residuals, but a sliding contact's error lies
 mostly in the span of the six unknowns (down-weighting the contact with the
@@ -171,6 +188,52 @@ def contact_displacements(
     return 0.5 * (start + end), end - start
 
 
+def turn_about_contact_line(
+    points_palm: np.ndarray,
+    displacements: np.ndarray,
+    normals_start_palm: np.ndarray,
+    normals_end_palm: np.ndarray,
+) -> np.ndarray:
+    """The Gibbs vector g (3,) of an increment from two contacts (their points and normals).
+
+    ``points_palm`` (2, 3) [m] and ``displacements`` (2, 3) [m] are as
+    :func:`fit_rigid_displacement` takes them (placed halfway); the normals
+    (2, 3) are the contacts' unit normals at the start and the end. With u the
+    unit vector along the line between the points (length L), the rotation
+    across the line is exact from the displacements, g⊥ = u × (δ₁ − δ₀) / L
+    (δ₁ − δ₀ = g × (p₁ − p₀) for a rigid motion). Along the line they say
+    nothing; there the turn θ is the mean turn of the two normals about u
+    once g⊥'s rotation is taken out of them, and g = g⊥ + 2 tan(θ/2) u
+    (exact for a turn about the line alone, second order otherwise). The
+    normals turn with the object where it is flat under the contact and less
+    where it curves (the module docstring).
+    """
+    points = np.asarray(points_palm, dtype=float)
+    deltas = np.asarray(displacements, dtype=float)
+    if points.shape != (2, 3) or deltas.shape != (2, 3):
+        raise ValueError(
+            f"need two points and displacements of shape (2, 3), got {points.shape} and {deltas.shape}"
+        )
+    line = points[1] - points[0]
+    length = math.sqrt(float(line @ line))
+    if length < 1e-6:
+        raise ValueError("the two contacts coincide: no line between them")
+    u = line / length
+    g_across = np.cross(u, deltas[1] - deltas[0]) / length
+    # A normal not square to the line turns about it under g⊥ too: take that turn out first.
+    across = rotation_from_gibbs(g_across)
+    turns = []
+    for a, b in zip(
+        np.asarray(normals_start_palm, dtype=float), np.asarray(normals_end_palm, dtype=float), strict=True
+    ):
+        a = across @ a
+        a = a - (a @ u) * u
+        b = b - (b @ u) * u
+        turns.append(math.atan2(float(u @ np.cross(a, b)), float(a @ b)))
+    theta = 0.5 * (turns[0] + turns[1])
+    return g_across + 2.0 * math.tan(0.5 * theta) * u
+
+
 def rotation_from_gibbs(g: np.ndarray) -> np.ndarray:
     """The rotation (3, 3) whose Gibbs vector is g = 2 tan(θ/2) n (3,).
 
@@ -204,12 +267,17 @@ class RotationEstimator:
     One iteration turns the object by 1–3° about y, and near the end of a phase
     it can also tilt by up to 3° about x: a 3° bound dropped real increments.
     """
+    two_contact_turns: bool = False
+    """Count an increment over which only two fingers touched, the turn about their line read
+    from their normals (:func:`turn_about_contact_line`); off, such increments are skipped."""
     R_turned: np.ndarray = field(init=False, default_factory=lambda: np.eye(3))
     updates: int = field(init=False, default=0)
     skipped: int = field(init=False, default=0)
     _touching: tuple[Finger, ...] = field(init=False, default=())
     _p_distal: np.ndarray = field(init=False, default_factory=lambda: np.zeros((0, 3)))
     """The touching fingers' contact points in their distal frames [m], (len(_touching), 3)."""
+    _n_distal: np.ndarray = field(init=False, default_factory=lambda: np.zeros((0, 3)))
+    """Their contact normals in the distal frames, (len(_touching), 3)."""
     _R_palm_distal: np.ndarray = field(init=False, default_factory=lambda: np.zeros((0, 3, 3)))
     _p_palm_distal: np.ndarray = field(init=False, default_factory=lambda: np.zeros((0, 3)))
     """The touching fingers' distal-link poses in the palm frame, (len(_touching), 3, 3) and (…, 3) [m]."""
@@ -247,8 +315,9 @@ class RotationEstimator:
                 points_pad.append(contact.point_pad[:2])
         self._touching = tuple(touching)
         index = [f.value for f in touching]
-        on_pad, _normals = pad_surface(np.array(points_pad).reshape(-1, 2))
+        on_pad, normals = pad_surface(np.array(points_pad).reshape(-1, 2))
         self._p_distal = on_pad @ R_DISTAL_PAD.T + PAD_CENTRE_DISTAL[index]
+        self._n_distal = normals @ R_DISTAL_PAD.T
         self._R_palm_distal = kin.R_palm_link[index, 3]
         self._p_palm_distal = kin.p_palm_link[index, 3]
         self._kin = kin
@@ -258,23 +327,48 @@ class RotationEstimator:
     def update(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> float:
         """Move on to the new measurement; returns the accumulated angle [rad].
 
-        An increment counts only when every finger touched at both ends of it: a
-        contact that was lost (or has just been made) was not sticking, and two
-        contacts alone let a roll about the line between them pass for a turn.
+        An increment counts when every finger touched at both ends of it. With
+        ``two_contact_turns`` one over which two fingers touched at both ends
+        counts too (the third lost, found, or missing throughout), its turn
+        about their line read from their normals; otherwise it is skipped: a
+        contact that was lost (or has just been made) was not sticking, and
+        two contacts' displacements alone leave the turn about the line
+        between them unseen.
         """
-        touching_start, p_distal_start = self._touching, self._p_distal
+        touching_start, p_distal_start, n_distal_start = self._touching, self._p_distal, self._n_distal
         R_start, p_start = self._R_palm_distal, self._p_palm_distal
         self._remember(forward_kinematics(q), frames)
-        if len(touching_start) == len(self.fingers) == len(self._touching):
+        gibbs = None
+        if len(touching_start) == len(self.fingers) == len(self._touching) >= 3:
             points, deltas = contact_displacements(
                 p_distal_start, self._p_distal, R_start, p_start, self._R_palm_distal, self._p_palm_distal
             )
             _dt, gibbs = fit_rigid_displacement(points, deltas)
-            # |g| = 2 tan(θ/2) ≥ θ, and within 0.1 % of it below 6°.
-            if math.sqrt(float(gibbs @ gibbs)) <= self.max_increment_rad:
-                self.R_turned = rotation_from_gibbs(gibbs) @ self.R_turned
-                self.angle_rad = twist_about_y(self.R_turned)
-                self.updates += 1
-                return self.angle_rad
+        elif self.two_contact_turns:
+            both = [f for f in touching_start if f in self._touching]
+            if len(both) == 2:
+                a = [touching_start.index(f) for f in both]
+                b = [self._touching.index(f) for f in both]
+                R_end = self._R_palm_distal[b]
+                points, deltas = contact_displacements(
+                    p_distal_start[a],
+                    self._p_distal[b],
+                    R_start[a],
+                    p_start[a],
+                    R_end,
+                    self._p_palm_distal[b],
+                )
+                gibbs = turn_about_contact_line(
+                    points,
+                    deltas,
+                    np.einsum("nij,nj->ni", R_start[a], n_distal_start[a]),
+                    np.einsum("nij,nj->ni", R_end, self._n_distal[b]),
+                )
+        # |g| = 2 tan(θ/2) ≥ θ, and within 0.1 % of it below 6°.
+        if gibbs is not None and math.sqrt(float(gibbs @ gibbs)) <= self.max_increment_rad:
+            self.R_turned = rotation_from_gibbs(gibbs) @ self.R_turned
+            self.angle_rad = twist_about_y(self.R_turned)
+            self.updates += 1
+            return self.angle_rad
         self.skipped += 1
         return self.angle_rad

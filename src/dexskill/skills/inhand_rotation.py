@@ -216,7 +216,9 @@ class _Runner:
     run: RotationRun = field(init=False)
     _quat0: np.ndarray = field(init=False)
     _estimating: bool = field(init=False, default=False)
-    _estimator: RotationEstimator = field(init=False, default_factory=RotationEstimator)
+    _estimator: RotationEstimator = field(
+        init=False, default_factory=lambda: RotationEstimator(two_contact_turns=True)
+    )
 
     def __post_init__(self) -> None:
         opts = self.options
