@@ -75,13 +75,6 @@ SIN_HALF_ALONG = math.sin(_SENSING_HALF_ALONG)
 """A contact is on the sensing area when, seen from the fingertip sphere's centre in pad axes,
 |x| ≤ tan(half across) z and |y| ≤ sin(half along) |v| (both half-angles are below 90°)."""
 
-# Module constants are compile-time constants to numba.
-PAD_RADIUS = PAD_RADIUS_M
-NEWTONS_PER_COUNT_ = NEWTONS_PER_COUNT
-FULL_SCALE_COUNTS_ = FULL_SCALE_COUNTS
-FULL_SCALE_FORCE_N_ = FULL_SCALE_FORCE_N
-THRESHOLD_N = DEFAULT_THRESHOLD_N
-
 
 @_compiled
 def servo_ctrl(
@@ -600,7 +593,7 @@ def period(
             ids[1],
             TAN_HALF_ACROSS,
             SIN_HALF_ALONG,
-            PAD_RADIUS,
+            PAD_RADIUS_M,
             sums[:, 0],
             sums[:, 1],
             sums[:, 2:5],
@@ -633,12 +626,12 @@ def period(
         forces,
         noise,
         noise_std_n,
-        NEWTONS_PER_COUNT_,
-        FULL_SCALE_COUNTS_,
-        FULL_SCALE_FORCE_N_,
-        THRESHOLD_N,
+        NEWTONS_PER_COUNT,
+        FULL_SCALE_COUNTS,
+        FULL_SCALE_FORCE_N,
+        DEFAULT_THRESHOLD_N,
         centres,
-        PAD_RADIUS,
+        PAD_RADIUS_M,
         site_xpos,
         site_xmat,
         ids[1],

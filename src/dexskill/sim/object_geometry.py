@@ -328,6 +328,24 @@ class ObjectGeometry:
             ).reshape(2, len(pieces), 3),
         )
 
+    @property
+    def piece_planes(self) -> Array:
+        """Face planes of each convex piece, rows [n, −d] of n · x ≤ d, (pieces, faces, 4).
+
+        Pieces with fewer faces are padded with 0 · x ≤ 1, which bounds nothing.
+        """
+        k = len(self.pieces)
+        return (
+            np.ascontiguousarray(self._ray_planes.reshape(-1, k, 4).transpose(1, 0, 2))
+            if k
+            else np.zeros((0, 0, 4))
+        )
+
+    @property
+    def piece_boxes(self) -> Array:
+        """Bounding boxes of the pieces [m], object frame: low corners then high, (2, pieces, 3)."""
+        return self._piece_boxes
+
     # --- MJCF -------------------------------------------------------------------------
 
     def mjcf_assets(self, prefix: str) -> str:

@@ -205,7 +205,7 @@ class TactileSynthesizer:
         c = self._compiled
         kernels.texel_forces(
             site_xpos, site_xmat, pad_sites, xpos, xmat, body, normal_force_n,
-            c.ray_origins, c.ray_directions, c.kind, c.size, c.planes, c.n_faces, c.box_lo, c.box_hi,
+            c.rays[0], c.rays[1], c.kind, c.size, c.planes, c.n_faces, c.boxes[0], c.boxes[1],
             self._k_area, self.reach_m, self.inv_counts, self._per_texel, out,
         )  # fmt: skip
 
@@ -232,7 +232,7 @@ class TactileSynthesizer:
     @property
     def inv_counts(self) -> np.ndarray:
         """1 / m for m = 1 … S, the Winkler solution's divisors (S rays per pad)."""
-        return _INV_COUNTS[self._compiled.ray_origins.shape[0]]
+        return _INV_COUNTS[self._compiled.rays.shape[1]]
 
 
 _KIND_OF_SHAPE = {
@@ -248,42 +248,34 @@ class _CompiledSolid:
     """The object's solid and the pad's rays as the compiled synthesis takes them.
 
     ``planes`` (pieces, faces, 4) rows [n, −d] of each piece's faces n · x ≤ d, padded with
-    0 · x ≤ 1; ``n_faces`` (pieces,); ``box_lo`` / ``box_hi`` (pieces, 3) the pieces'
-    bounding boxes; ``kind`` a :mod:`kernels` code, ``size`` the primitive's MJCF size; rays
-    (S, 3) in the pad frame.
+    0 · x ≤ 1; ``n_faces`` (pieces,); ``boxes`` (2, pieces, 3) the pieces' bounding boxes, low
+    then high corners; ``kind`` a :mod:`kernels` code, ``size`` the primitive's MJCF size;
+    ``rays`` (2, S, 3) the ray origins then directions in the pad frame.
     """
 
     kind: int
     size: np.ndarray
     planes: np.ndarray
     n_faces: np.ndarray
-    box_lo: np.ndarray
-    box_hi: np.ndarray
-    ray_origins: np.ndarray
-    ray_directions: np.ndarray
+    boxes: np.ndarray
+    rays: np.ndarray
 
     @classmethod
     def of(cls, geometry: ObjectGeometry, origins: np.ndarray, directions: np.ndarray) -> _CompiledSolid:
         pieces = geometry.pieces
-        faces = max((len(p.offsets_m) for p in pieces), default=1)
-        planes = np.zeros((max(len(pieces), 1), faces, 4))
-        planes[:, :, 3] = -1.0
-        for k, piece in enumerate(pieces):
-            planes[k, : len(piece.offsets_m), :3] = piece.normals
-            planes[k, : len(piece.offsets_m), 3] = -piece.offsets_m
-        boxes = np.zeros((2, max(len(pieces), 1), 3))
-        for k, piece in enumerate(pieces):
-            boxes[0, k] = piece.vertices_m.min(axis=0)
-            boxes[1, k] = piece.vertices_m.max(axis=0)
+        if pieces:
+            planes = geometry.piece_planes
+            boxes = geometry.piece_boxes
+        else:  # a primitive: the polytope arrays are never read, but numba wants them typed
+            planes = np.zeros((1, 1, 4))
+            boxes = np.zeros((2, 1, 3))
         return cls(
             kind=kernels.KIND_POLYTOPE if pieces else _KIND_OF_SHAPE[geometry.spec.shape],
             size=np.zeros(3) if pieces else np.array(geometry.size, dtype=float),
             planes=planes,
             n_faces=np.array([len(p.offsets_m) for p in pieces] or [0], dtype=np.int64),
-            box_lo=np.ascontiguousarray(boxes[0]),
-            box_hi=np.ascontiguousarray(boxes[1]),
-            ray_origins=np.ascontiguousarray(origins, dtype=float),
-            ray_directions=np.ascontiguousarray(directions, dtype=float),
+            boxes=np.ascontiguousarray(boxes, dtype=float),
+            rays=np.ascontiguousarray(np.stack([origins, directions]), dtype=float),
         )
 
 

@@ -200,7 +200,10 @@ class World:
             self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
             self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
         self._fast = _FastPath(self) if config.compiled and self._synth is not None else None
-        self._update_tactile()
+        if self._fast is not None:
+            self._update_tactile_compiled(self._fast)
+        else:
+            self._update_tactile()
 
     # ------------------------------------------------------------------ setup
 
@@ -273,6 +276,12 @@ class World:
                 # The world's own state is valid by construction: skip StepRecord's validation.
                 self._recorder.append_values(self._record_values(T_pads))
 
+    def _update_tactile_compiled(self, fast: _FastPath) -> None:
+        """`_update_tactile` on the compiled path: frames and ground truth are built when asked for."""
+        fast.tactile()
+        self._frames = None
+        self._pad_truth = None
+
     def _step_compiled(self, n_steps: int) -> None:
         m, d, fast = self.model, self.data, self._fast
         assert fast is not None
@@ -288,9 +297,7 @@ class World:
             if self._release_from_s is not None:
                 self._soften_weld()
             mujoco.mj_step(m, d, substeps)
-            fast.tactile()
-            self._frames = None
-            self._pad_truth = None
+            self._update_tactile_compiled(fast)
             if self._recorder is not None:
                 fast.record(self._recorder)
 
@@ -362,11 +369,6 @@ class World:
         """Synthesise the four frames (and the pads' ground truth); returns the pad poses it used."""
         t = self.time_s
         T_pads = self._pad_poses()
-        if self._fast is not None:
-            self._fast.tactile()
-            self._frames = None
-            self._pad_truth = None
-            return T_pads
         if self._synth is None:
             self._frames = tuple(TactileFrame.zeros(t) for _ in FINGERS)
             return T_pads
@@ -663,12 +665,12 @@ class _FastPath:
             self.body,
         )
         self._fixed_tail: tuple[Any, ...] = (
-            np.stack([solid.ray_origins, solid.ray_directions]),
+            solid.rays,
             solid.kind,
             solid.size,
             solid.planes,
             solid.n_faces,
-            np.stack([solid.box_lo, solid.box_hi]),
+            solid.boxes,
             synth.inv_counts,
             synth.k_area_n_per_m,
             synth.reach_m,
