@@ -62,27 +62,46 @@ def test_keyboard_turns_then_quits_through_a_real_terminal(tmp_path: pathlib.Pat
     import os
     import subprocess
     import sys
+    import threading
     import time
 
     master, slave = os.openpty()
     proc = subprocess.Popen(
         [sys.executable, "-m", "dexskill", "rotate", "--object", "flat-jar", "--keyboard", "--no-video"],
         stdin=slave,
-        stdout=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
     os.close(slave)
+    lines: list[str] = []
+    live = threading.Event()
+
+    def read_stderr() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            lines.append(line)
+            if "keys are live" in line:
+                live.set()
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
     try:
-        time.sleep(4.0)  # the grasp closes first; keys typed meanwhile wait in the terminal
+        # a fresh install compiles the world's kernels first; wait for the grasp, not a fixed time
+        assert live.wait(timeout=180), "".join(lines)
         os.write(master, b"c")
         time.sleep(1.5)
         os.write(master, b"q")
-        _out, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
     finally:
         os.close(master)
         if proc.poll() is None:
             proc.kill()
+        proc.wait()
+        reader.join(timeout=10)
+        assert proc.stderr is not None
+        proc.stderr.close()
+    err = "".join(lines)
     assert proc.returncode == 0, err
     assert "cw" in err and "user quit" in err  # a clockwise phase ran, and the user ended it
     assert "Traceback" not in err

@@ -180,7 +180,7 @@ def rotate(
             raise ConfigError("--keyboard turns one object: give --object")
         err.print("keys: ← or w counter-clockwise, → or c clockwise, s or space stop, q quit")
         with KeyboardDirections() as keys:
-            run = run_one(names[0], options, out, video=video, directions=iter(keys))
+            run = run_one(names[0], options, out, video=video, directions=_announced(keys))
         _print(run)
         raise typer.Exit(1 if run.dropped or not run.grasped else 0)
     runs = []
@@ -203,6 +203,12 @@ def rotate(
             _print(run)
     if any(r.dropped or not r.grasped for r in runs):
         raise typer.Exit(1)
+
+
+def _announced(keys: KeyboardDirections) -> Iterator[Direction]:
+    """The keyboard's directions, saying once when the grasp is closed and keys take effect."""
+    err.print("grasp closed: keys are live")
+    yield from keys
 
 
 def _print(run: RotationRun) -> None:
