@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
 from dexskill.hands import Finger, forward_kinematics
@@ -76,3 +77,22 @@ class WallHand:
 
     def step(self, n_steps: int = 1) -> None:
         self._t += n_steps * self.control_period_s
+
+
+class CarryingThumbHand(WallHand):
+    """A tripod whose thumb, keeping its point, reads ``base`` plus ``share`` × the leading fingers' mean.
+
+    That is how the supporting thumb behaves in the world: it carries what index and middle
+    push, on top of its own servo's press.
+    """
+
+    def __init__(self, base_n: float, share: float, *, gap_m: float = 0.004, held: bool = False) -> None:
+        super().__init__(TRIPOD_PRESHAPE, gap_m=gap_m)
+        self.base_n, self.share = base_n, share
+        self.held = held
+
+    def force(self, finger: Finger) -> float:
+        if finger is Finger.THUMB and self.held:
+            lead = 0.5 * (super().force(Finger.INDEX) + super().force(Finger.MIDDLE))
+            return self.base_n + self.share * lead
+        return super().force(finger)

@@ -14,7 +14,7 @@ import pytest
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig, GraspStatus
 from dexskill.devices import HandInterface
 from dexskill.hands import Finger
-from tests.control.stand_in import WallHand
+from tests.control.stand_in import CarryingThumbHand, WallHand
 
 
 def test_the_stand_in_is_a_hand_interface() -> None:
@@ -63,29 +63,10 @@ def test_bad_config_is_rejected() -> None:
         GraspConfig(fingers=())
 
 
-class _CarryingThumbHand(WallHand):
-    """A tripod whose thumb, keeping its point, reads ``base`` plus ``share`` × the leading fingers' mean.
-
-    That is how the supporting thumb behaves in the world: it carries what index and middle
-    push, on top of its own servo's press.
-    """
-
-    def __init__(self, base_n: float, share: float) -> None:
-        super().__init__(TRIPOD_PRESHAPE)
-        self.base_n, self.share = base_n, share
-        self.held = False
-
-    def force(self, finger: Finger) -> float:
-        if finger is Finger.THUMB and self.held:
-            lead = 0.5 * (super().force(Finger.INDEX) + super().force(Finger.MIDDLE))
-            return self.base_n + self.share * lead
-        return super().force(finger)
-
-
 @pytest.mark.parametrize(("base", "share"), [(2.0, 0.8), (0.5, 1.3)])
 def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
     """F_T = a + b F_lead: the fixed point F_lead = (2 F_d − a) / (1 + b), the thumb as far above F_d."""
-    hand = _CarryingThumbHand(base, share)
+    hand = CarryingThumbHand(base, share)
     grasp = ForceGrasp(hand, GraspConfig(share_load=True, tolerance_n=0.2, deadband_n=0.02))
     assert grasp.close()
     hand.held = True
@@ -101,7 +82,7 @@ def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, sh
 
 
 def test_without_sharing_the_leading_fingers_keep_f_d() -> None:
-    hand = _CarryingThumbHand(2.0, 0.8)
+    hand = CarryingThumbHand(2.0, 0.8)
     grasp = ForceGrasp(hand, GraspConfig(tolerance_n=0.2, deadband_n=0.02))
     assert grasp.close()
     hand.held = True

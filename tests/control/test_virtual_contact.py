@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.control.support import SupportMode
 from dexskill.control.virtual_contact import (
     DeltaLaw,
     Direction,
@@ -21,7 +22,7 @@ from dexskill.core.errors import ConfigError
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
 from dexskill.hands.working_plane import plane_pose, to_plane
-from tests.control.stand_in import STIFFNESS_N_PER_M, WallHand
+from tests.control.stand_in import STIFFNESS_N_PER_M, CarryingThumbHand, WallHand
 
 F_D = 5.0
 PRESSED_M = -F_D / STIFFNESS_N_PER_M  # walls this far inside the pads: every finger feels F_d
@@ -267,3 +268,23 @@ def test_a_contact_rolling_off_its_pad_ends_the_turn_but_not_the_reverse() -> No
     # Turning back rolls the contact inwards: allowed.
     hand.lit_rows[Finger.INDEX] = slice(5, 8)
     assert controller.iterate(Direction.CCW).status is StepStatus.MOVED
+
+
+@pytest.mark.parametrize(("base", "share"), [(1.0, 1.0), (0.5, 1.4)])
+def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
+    """A thumb that carries base + share × the leading push: with share_load all three miss F_d alike."""
+    hand = CarryingThumbHand(base, share, gap_m=PRESSED_M, held=True)
+    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, deadband_n=0.02)
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config)
+    for _ in range(80):
+        controller.iterate(Direction.STOP)
+    lead = (2 * F_D - base) / (1.0 + share)  # the fixed point of 2 F_d / (1 + F_T / F_lead)
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        assert hand.force(finger) == pytest.approx(lead, abs=0.1), finger
+    assert hand.force(Finger.THUMB) - F_D == pytest.approx(F_D - lead, abs=0.15)
+    unshared = VirtualContactController(
+        CarryingThumbHand(base, share, gap_m=PRESSED_M, held=True),
+        TRIPOD_PRESHAPE,
+        VirtualContactConfig(support=SupportMode.HOLD, deadband_n=0.02),
+    )
+    assert unshared.leading_target(unshared.forces()) == F_D

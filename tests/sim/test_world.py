@@ -265,3 +265,24 @@ def test_the_object_s_friction_is_the_contact_s(friction: float) -> None:
     assert contacts
     for c in contacts:
         assert c.friction[0] == pytest.approx(friction)
+
+
+def test_object_contacts_agree_with_the_pad_sums_and_push_into_the_object() -> None:
+    """Per pad, the contact list's normal forces add up to what the pad sensors measure (another path)."""
+    world = _pressed(_cylinder(0.03), Finger.MIDDLE, np.zeros(2), 5.0, radius=0.03)
+    contacts = world.object_contacts()
+    on_pad = [c for c in contacts if c.pad == Finger.MIDDLE.value]
+    assert on_pad
+    total = sum(c.normal_force_n for c in on_pad)
+    assert total == pytest.approx(world.pad_contacts()[Finger.MIDDLE.value].normal_force_n, rel=1e-6)
+    centre, weight = world.object_weight()
+    assert np.allclose(weight, [0.0, 0.0, 0.0])  # this world has no gravity
+    for c in on_pad:
+        assert np.linalg.norm(c.normal) == pytest.approx(1.0)
+        # The can's axis lies across the pad: the normal points from the pad towards the axis.
+        radial = centre - c.point
+        assert c.normal @ radial > 0.5 * np.linalg.norm(radial)
+        assert c.mu == pytest.approx(1.0) and c.torsion_mu == pytest.approx(0.005)
+    weighted = World(_sphere(mass=0.05))
+    down = weighted.model.opt.gravity / np.linalg.norm(weighted.model.opt.gravity)
+    assert weighted.object_weight()[1] == pytest.approx(0.05 * 9.81 * down)

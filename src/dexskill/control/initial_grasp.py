@@ -29,7 +29,7 @@ from enum import Enum
 
 import numpy as np
 
-from dexskill.control.support import SupportMode, support_target
+from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -125,10 +125,6 @@ class GraspConfig:
             raise ConfigError("fingers must name at least one finger")
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
             raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
-
-
-_SHARE_BOUNDS = (0.5, 2.0)
-"""The thumb's share c that `share_load` believes: beyond it the grasp is not a tripod pinch."""
 
 
 @dataclass(frozen=True)
@@ -287,10 +283,9 @@ class ForceGrasp:
             return
         if min(forces.values()) < cfg.contact_threshold_n:
             return  # a finger without touch: keep the targets as they are
-        share = forces[Finger.THUMB] / float(np.mean([forces[f] for f in leading]))
-        share = min(max(share, _SHARE_BOUNDS[0]), _SHARE_BOUNDS[1])
+        target = shared_leading_target(forces[Finger.THUMB], [forces[f] for f in leading], cfg.force_target_n)
         for finger in leading:
-            self._targets[finger] = 2.0 * cfg.force_target_n / (1.0 + share)
+            self._targets[finger] = target
 
     def _support_target(self) -> float | None:
         cfg = self.config

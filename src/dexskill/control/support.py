@@ -41,6 +41,24 @@ def balance_force(
     return float(-(push @ thumb.normal_palm))
 
 
+SHARE_BOUNDS = (0.5, 2.0)
+"""The thumb's share c that :func:`shared_leading_target` believes: beyond it the grasp is no tripod pinch."""
+
+
+def shared_leading_target(thumb_n: float, leading_n: Sequence[float], force_target_n: float) -> float:
+    """The leading fingers' target 2 F_d / (1 + c) that shares the force error with the thumb [N].
+
+    c = F_T / mean(F_leading) is the thumb's share of the leading fingers' push,
+    read by touch. The supporting thumb carries what they push, so all three at
+    F_d is no static grasp; at this target the leading fingers sit as far below
+    F_d as the thumb sits above it: the smallest largest error the geometry allows
+    (docs/world.md). c is clipped to :data:`SHARE_BOUNDS`.
+    """
+    share = thumb_n / (sum(leading_n) / len(leading_n))
+    share = min(max(share, SHARE_BOUNDS[0]), SHARE_BOUNDS[1])
+    return 2.0 * force_target_n / (1.0 + share)
+
+
 def support_target(
     mode: SupportMode,
     hand: HandInterface,

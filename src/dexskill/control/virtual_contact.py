@@ -49,7 +49,7 @@ from enum import Enum
 
 import numpy as np
 
-from dexskill.control.support import SupportMode, support_target
+from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
@@ -137,6 +137,13 @@ class VirtualContactConfig:
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
     support_deadband_n: float | None = 1.0
     """The thumb's own deadband [N] (None: ``deadband_n``); a wide one lets it keep its point."""
+    share_load: bool = False
+    """Aim index and middle at 2 F_d / (1 + c), c = F_T / mean(F_I, F_M) read by touch each iteration.
+
+    The thumb carries what the leading fingers push; with this target all three
+    miss F_d by about the same amount instead of the thumb alone missing it by
+    twice that (:func:`dexskill.control.support.shared_leading_target`).
+    """
 
     def __post_init__(self) -> None:
         positive = {
@@ -232,6 +239,7 @@ class VirtualContactController:
     _last_pad_points: dict[Finger, tuple[float, float] | None] = field(init=False, default_factory=dict)
     _last_direction: Direction = field(init=False, default=Direction.STOP)
     _same_direction: int = field(init=False, default=0)
+    _leading_force_target: float = field(init=False, default=0.0)
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -260,6 +268,13 @@ class VirtualContactController:
         cfg = self.config
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
         return support_target(cfg.support, self.hand, GRASP_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
+
+    def leading_target(self, forces: dict[Finger, float]) -> float:
+        """Index's and middle's force target this iteration [N]: F_d, or its share when ``share_load``."""
+        cfg = self.config
+        if not cfg.share_load or min(forces.values()) < cfg.contact_floor_n:
+            return cfg.force_target_n
+        return shared_leading_target(forces[SUPPORT], [forces[f] for f in LEADING], cfg.force_target_n)
 
     @property
     def virtual_points(self) -> dict[Finger, np.ndarray]:
@@ -310,7 +325,7 @@ class VirtualContactController:
         p_star = p + direction.value * cfg.zeta_m * perp
         seg_star = p_thumb - p_star
         to_thumb_star = seg_star / math.hypot(seg_star[0], seg_star[1])
-        step = delta_d(force - cfg.target(finger), cfg)
+        step = delta_d(force - self._leading_force_target, cfg)
         return p_star + step * to_thumb_star, T
 
     def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -366,6 +381,7 @@ class VirtualContactController:
             status = StepStatus.FORCE_CEILING
         else:
             turn = Direction.STOP if edge or weak else direction
+            self._leading_force_target = self.leading_target(forces)
             for finger in LEADING:
                 targets[finger] = self._leading_target(finger, turn, forces[finger])
             self.thumb_target_n = self.support_target(forces)

@@ -18,6 +18,7 @@ from dexskill.grasp.quality import (
     primitive_wrenches,
 )
 from dexskill.grasp.scenario import GraspScenario, load_scenario, scenario_from_dict, shipped_scenarios
+from dexskill.grasp.target_forces import TargetForces, nearest_to_targets
 from dexskill.grasp.trajectory import GraspTrajectory, grip_transforms, solve_trajectory
 from dexskill.grasp.wrench import column_slices, wrench_matrix, wrench_matrix_batch
 
@@ -34,6 +35,7 @@ __all__ = [
     "Method",
     "Objective",
     "SolveStatus",
+    "TargetForces",
     "column_slices",
     "default_tangent",
     "ferrari_canny_l1",
@@ -42,6 +44,7 @@ __all__ = [
     "grip_transforms",
     "is_force_closure",
     "load_scenario",
+    "nearest_to_targets",
     "null_space_basis",
     "optimize_forces",
     "primitive_wrenches",

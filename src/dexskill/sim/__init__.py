@@ -16,12 +16,13 @@ from dexskill.sim.recorder import Episode, Recorder, StepRecord, list_episodes, 
 from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
-from dexskill.sim.world import GRASP_SITE_PALM, PadContact, World, WorldConfig
+from dexskill.sim.world import GRASP_SITE_PALM, ObjectContact, PadContact, World, WorldConfig
 
 __all__ = [
     "GRASP_SITE_PALM",
     "CameraView",
     "Episode",
+    "ObjectContact",
     "ObjectGeometry",
     "ObjectSpec",
     "PadContact",

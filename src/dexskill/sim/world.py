@@ -121,6 +121,23 @@ class PadContact:
     sensed_force_n: float
 
 
+@dataclass(frozen=True, eq=False)
+class ObjectContact:
+    """Ground truth of one hand–object contact point, world frame.
+
+    ``pad`` is the fingertip pad (0–3, hand finger order) the contact lies on,
+    or None for any other part of the hand; ``normal`` points into the object;
+    ``mu`` and ``torsion_mu`` are the friction coefficients MuJoCo applies.
+    """
+
+    pad: int | None
+    point: np.ndarray
+    normal: np.ndarray
+    normal_force_n: float
+    mu: float
+    torsion_mu: float
+
+
 @dataclass
 class _Ids:
     pad_geoms: np.ndarray
@@ -511,6 +528,42 @@ class World:
             mujoco.mj_jac(m, d, jacp, None, point, body)
             tau += jacp[:, :N_JOINTS].T @ f_on_hand
         return tau
+
+    def object_contacts(self) -> list[ObjectContact]:
+        """Every hand–object contact the physics holds now: where, which way, how hard, what friction."""
+        self._require_object()
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        object_geoms = self._object_geom_set
+        for k in range(d.ncon):
+            c = d.contact[k]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if (g1 in object_geoms) == (g2 in object_geoms):
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            normal = np.array(c.frame[:3])  # from geom1 to geom2
+            hand_geom = g1 if g2 in object_geoms else g2
+            if g1 in object_geoms:
+                normal = -normal
+            pad = int(self._pad_of_geom[hand_geom])
+            out.append(
+                ObjectContact(
+                    pad=None if pad < 0 else pad,
+                    point=np.array(c.pos),
+                    normal=normal,
+                    normal_force_n=float(f6[0]),
+                    mu=float(c.friction[0]),
+                    torsion_mu=float(c.friction[2]),
+                )
+            )
+        return out
+
+    def object_weight(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's centre of mass (world) [m] and the gravity force on it [N]."""
+        self._require_object()
+        body = self._ids.object_body
+        return self.data.xipos[body].copy(), self.model.body_mass[body] * self.model.opt.gravity
 
     def _hand_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""

@@ -34,6 +34,7 @@ from dexskill.control.virtual_contact import (
     VirtualContactConfig,
     VirtualContactController,
 )
+from dexskill.grasp import Contact, ContactModel, nearest_to_targets
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
@@ -72,6 +73,8 @@ class Sample:
     friction_margin_n: float = float("nan")
     status: str = ""
     object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    true_forces_n: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))  # simulator, per pad
+    force_floor_n: float = float("nan")
 
 
 @dataclass
@@ -119,6 +122,10 @@ class RotationRun:
         """The issue's JSON plus the longer metrics (rotation per iteration, slip, grasp health)."""
         rot = self.rotating()
         errors = np.array([s.forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
+        true_errors = (
+            np.array([s.true_forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
+        )
+        floors = np.array([s.force_floor_n for s in rot if np.isfinite(s.force_floor_n)])
         names = [f.label for f in GRASP_FINGERS]
 
         def per_finger(values: np.ndarray) -> dict[str, float]:
@@ -152,6 +159,11 @@ class RotationRun:
             "force_error_rms_n": per_finger(np.sqrt((errors**2).mean(axis=0)) if len(rot) else nan3),
             "force_error_max_n": per_finger(np.abs(errors).max(axis=0) if len(rot) else nan3),
             "force_targets_n": per_finger(self.force_targets_n),
+            "true_force_error_rms_n": per_finger(
+                np.sqrt((true_errors**2).mean(axis=0)) if len(rot) else nan3
+            ),
+            "true_force_error_max_n": per_finger(np.abs(true_errors).max(axis=0) if len(rot) else nan3),
+            "force_floor_n": _floor_summary(floors),
             "max_estimate_error_deg": float(np.degrees(max(est_error))) if est_error else float("nan"),
             "slip_mm": per_finger(self.slip_m * 1000.0),
             "lost_at_s": self.lost_at_s,
@@ -159,6 +171,48 @@ class RotationRun:
             "min_epsilon": _nanmin([s.epsilon for s in rot]),
             "min_friction_margin_n": _nanmin([s.friction_margin_n for s in rot]),
         }
+
+
+def _floor_summary(floors: np.ndarray) -> dict[str, float]:
+    """What statics allowed while rotating (see :func:`force_floor`).
+
+    ``median`` and ``max`` of the per-iteration floor; ``rms_bound``: no set of
+    balanced forces can give every finger an RMS error below it, since at each
+    iteration the squared errors of the three fingers add up to at least the
+    floor squared.
+    """
+    if not floors.size:
+        return {"median": float("nan"), "max": float("nan"), "rms_bound": float("nan")}
+    return {
+        "median": float(np.median(floors)),
+        "max": float(floors.max()),
+        "rms_bound": float(np.sqrt(np.mean(floors**2) / 3.0)),
+    }
+
+
+def force_floor(world: World, targets_n: np.ndarray) -> float:
+    """The smallest max |F_i − F_d,i| over index, middle and thumb that statics allows now [N].
+
+    Built from the simulator's contacts (truth, never shown to the controller):
+    every hand–object contact with MuJoCo's friction and torsion coefficients,
+    the object's weight as the load, the contacts on each grasping fingertip's
+    pad summed against its target (:func:`dexskill.grasp.nearest_to_targets`).
+    Quasi-static: the object's own acceleration is left out. NaN when a
+    fingertip does not touch.
+    """
+    com, gravity = world.object_weight()
+    contacts: list[Contact] = []
+    groups: dict[int, list[int]] = {f.value: [] for f in GRASP_FINGERS}
+    for c in world.object_contacts():
+        model = ContactModel.SOFT_FINGER if c.torsion_mu > 0 else ContactModel.POINT_FRICTION
+        if c.pad in groups:
+            groups[c.pad].append(len(contacts))
+        contacts.append(Contact(c.point - com, c.normal, model=model, mu=c.mu, torsion_mu=c.torsion_mu))
+    if any(not members for members in groups.values()):
+        return float("nan")
+    wrench = np.concatenate([gravity, np.zeros(3)])
+    result = nearest_to_targets(contacts, wrench, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
+    return result.spread_n
 
 
 def _nanmin(values: Sequence[float]) -> float:
@@ -238,12 +292,20 @@ class _Runner:
         self.run = RotationRun(self.spec.name, grasp_status="not-started")
         self._quat0 = self.world.object_pose()[1]
 
-    def sample(self, stage: str, *, status: str = "", health: tuple[float, float] | None = None) -> None:
+    def sample(
+        self,
+        stage: str,
+        *,
+        status: str = "",
+        health: tuple[float, float] | None = None,
+        floor_n: float = float("nan"),
+    ) -> None:
         w = self.world
         forces = np.zeros(3)
         for k, finger in enumerate(GRASP_FINGERS):
             contact = w.tactile_frames()[finger.value].contact()
             forces[k] = 0.0 if contact is None else contact.force_n
+        truth = w.pad_contacts()
         eps, margin = health if health is not None else (float("nan"), float("nan"))
         s = Sample(
             time_s=w.time_s,
@@ -257,6 +319,8 @@ class _Runner:
             friction_margin_n=margin,
             status=status,
             object_quat=w.object_pose()[1],
+            true_forces_n=np.array([truth[f.value].normal_force_n for f in GRASP_FINGERS]),
+            force_floor_n=floor_n,
         )
         self.run.samples.append(s)
         if self.on_sample is not None:
@@ -336,7 +400,15 @@ class _Runner:
         slip.update()
         health = self.options.monitor.assess(self._estimator.contacts)  # sensed once, by the estimator
         stage = direction.name.lower() if direction is not Direction.STOP else "hold"
-        self.sample(stage, status=report.status.value, health=(health.epsilon, health.friction_margin_n))
+        floor = (
+            force_floor(w, self.run.force_targets_n) if report.status is StepStatus.MOVED else float("nan")
+        )
+        self.sample(
+            stage,
+            status=report.status.value,
+            health=(health.epsilon, health.friction_margin_n),
+            floor_n=floor,
+        )
         if report.status is StepStatus.MOVED:
             result.iterations += 1
         if run.lost_at_s is None and self._lost():

@@ -93,19 +93,38 @@ def plot_joints(run: RotationRun, path: str | Path) -> Path:
 
 
 def plot_forces(run: RotationRun, path: str | Path) -> Path:
-    """Fig. 8: each fingertip's measured force, with its target and the ±0.5 N band."""
+    """Fig. 8: each fingertip's measured force, with its target and the ±0.5 N band.
+
+    Beyond the paper: the simulator's true normal force on each pad (thin), and
+    the statics floor while rotating (dashed black, F_d ± floor): no balanced
+    set of contact forces brings every finger nearer F_d than that.
+    """
     path = Path(path)
     t = np.array([s.time_s for s in run.samples])
     forces = np.array([s.forces_n for s in run.samples])
+    true = np.array([s.true_forces_n for s in run.samples])
+    floor = np.array([s.force_floor_n for s in run.samples])
     regions = _regions(run)
     fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
     for k, finger in enumerate(GRASP_FINGERS):
         ax.plot(t, forces[:, k], color=f"C{k}", lw=1.5, label=f"{finger.label} (tactile sum)")
+        ax.plot(t, true[:, k], color=f"C{k}", lw=0.7, alpha=0.7, label=f"{finger.label} (simulator truth)")
         target = float(run.force_targets_n[k])
         ax.axhline(target, color=f"C{k}", lw=0.8, ls=":")
     targets = sorted(set(np.round(run.force_targets_n, 3)))
     for target in targets:
         ax.axhspan(target - 0.5, target + 0.5, color="0.9", zorder=0)
+    if np.any(np.isfinite(floor)):
+        centre = float(np.mean(run.force_targets_n))
+        for sign in (1.0, -1.0):
+            ax.plot(
+                t,
+                centre + sign * floor,
+                color="k",
+                lw=0.9,
+                ls="--",
+                label="F_d ± statics floor" if sign > 0 else None,
+            )
     _mark(ax, regions, label=True)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("measured force [N]")
@@ -113,7 +132,8 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.set_title(
-        f"{run.object_name}: fingertip forces; dotted: F_d, grey: ±0.5 N\n{_legend_text(regions)}",
+        f"{run.object_name}: fingertip forces; dotted: F_d, grey: ±0.5 N, dashed: the closest to F_d "
+        f"statics allows\n{_legend_text(regions)}",
         fontsize=10,
     )
     return _save(fig, path)

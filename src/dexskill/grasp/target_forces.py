@@ -1,0 +1,123 @@
+"""How close statics lets every normal force come to its target.
+
+A grip-force controller regulates each finger's normal force towards a target
+F_d,i. Whether all of them can be met at once is not the controller's choice:
+the contact forces must balance the load, and each must lie in its friction
+cone. With two fingers pushing side by side against a thumb (seed 001's
+tripod), the thumb carries both pushes, and no controller can hold all three
+at the same F_d.
+
+:func:`nearest_to_targets` answers the question exactly, as a linear program
+(HiGHS): over every set of contact intensities with ``W c = -f`` inside the
+friction limits, the smallest possible ``t = max_i |c_n,i - F_d,i|``. The
+cones are relaxed to the box ``|c_t1|, |c_t2| <= mu c_n`` (and
+``|tau| <= torsion_mu c_n`` for a soft finger), which contains the Coulomb and
+elliptic cones, so the spread it returns is a lower bound for any friction
+model inside that box, MuJoCo's elliptic cones included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import linprog
+
+from dexskill.core.errors import ConfigError
+from dexskill.grasp.contact import Contact, ContactModel
+from dexskill.grasp.problem import friction_rows
+from dexskill.grasp.wrench import column_slices, wrench_matrix
+
+
+@dataclass(frozen=True, eq=False)
+class TargetForces:
+    """The balanced contact forces nearest to the targets, or None fields when nothing balances.
+
+    Attributes:
+        spread_n: the smallest achievable max_i |c_n,i - F_d,i| [N]; inf when no
+            contact forces inside the friction limits balance the load.
+        c: the contact intensities reaching it (W c = -f), shape (n,), or None.
+        normal_n: their normal force per group [N], shape (g,), or None.
+    """
+
+    spread_n: float
+    c: NDArray[np.float64] | None
+    normal_n: NDArray[np.float64] | None
+
+    def __bool__(self) -> bool:
+        return self.c is not None
+
+
+def nearest_to_targets(
+    contacts: Sequence[Contact],
+    wrench: ArrayLike,
+    targets_n: ArrayLike | float,
+    *,
+    groups: Sequence[Sequence[int]] | None = None,
+) -> TargetForces:
+    """Balanced contact forces whose normals come closest to ``targets_n`` (the L-infinity distance).
+
+    Args:
+        contacts: the contacts, positions about the point the wrench is taken about.
+        wrench: external wrench f on the object besides the contacts [N, N·m], (6,).
+        targets_n: one target normal force per group [N], or one for all.
+        groups: which contacts' normal forces add up to each target (a pad that
+            touches in several points feels their sum); default one group per
+            contact. Contacts in no group balance the load with any normal force.
+    """
+    if not contacts:
+        raise ConfigError("nearest_to_targets needs at least one contact")
+    f = np.asarray(wrench, dtype=float)
+    if f.shape != (6,) or not np.all(np.isfinite(f)):
+        raise ConfigError(f"wrench: expected 6 finite numbers, got shape {f.shape}")
+    m = len(contacts)
+    members = [list(g) for g in groups] if groups is not None else [[i] for i in range(m)]
+    if not members or any(not g for g in members) or any(not 0 <= i < m for g in members for i in g):
+        raise ConfigError(f"groups must be non-empty lists of contact indices below {m}")
+    targets = np.broadcast_to(np.asarray(targets_n, dtype=float), (len(members),)).copy()
+    if not np.all(np.isfinite(targets)) or np.any(targets < 0):
+        raise ConfigError(f"targets_n must be finite and >= 0, got {targets.tolist()}")
+    W = wrench_matrix(contacts)
+    n = W.shape[1]
+    slices = column_slices([c.model for c in contacts])
+    normal_cols = np.array([s.start for s in slices])
+    # Unknowns x = [c (n), t]. Inequalities A_ub x <= b_ub.
+    rows: list[NDArray[np.float64]] = []
+    rhs: list[float] = []
+    for contact, cols in zip(contacts, slices, strict=True):
+        if contact.model is ContactModel.FRICTIONLESS:
+            continue
+        for a in friction_rows(contact.model, contact.mu, contact.torsion_mu, None):
+            row = np.zeros(n + 1)
+            row[cols] = a
+            rows.append(row)
+            rhs.append(0.0)
+    for members_i, target in zip(members, targets, strict=True):
+        for sign in (1.0, -1.0):
+            row = np.zeros(n + 1)
+            row[normal_cols[members_i]], row[n] = sign, -1.0
+            rows.append(row)
+            rhs.append(sign * target)
+    bounds: list[tuple[float | None, float | None]] = [(None, None)] * (n + 1)
+    for col in normal_cols:
+        bounds[col] = (0.0, None)
+    bounds[n] = (0.0, None)
+    cost = np.zeros(n + 1)
+    cost[n] = 1.0
+    result = linprog(
+        cost,
+        A_ub=np.array(rows),
+        b_ub=np.array(rhs),
+        A_eq=np.hstack([W, np.zeros((6, 1))]),
+        b_eq=-f,
+        bounds=bounds,
+        method="highs",
+    )
+    if result.status != 0:
+        return TargetForces(float("inf"), None, None)
+    x = np.asarray(result.x, dtype=float)
+    c = x[:n]
+    normal = np.array([c[normal_cols[g]].sum() for g in members])
+    return TargetForces(float(x[n]), c, normal)
