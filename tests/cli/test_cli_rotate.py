@@ -126,5 +126,9 @@ def test_out_holds_recording_plots_log_and_metrics(tmp_path: pathlib.Path) -> No
         rows = list(csv.DictReader(f))
     stages = [r["stage"] for r in rows]
     assert stages[0] == "initial" and stages[-1] == "release" and "cw" in stages and "ccw" in stages
+    turning = [r for r in rows if r["status"] == "moved"]
+    floors = [float(r["force_floor_n"]) for r in turning]
+    assert all(f > 0 for f in floors)  # side by side against the thumb: never all three at F_d
+    assert float(turning[0]["true_force_thumb_n"]) > float(turning[0]["force_thumb_n"]) - 0.5
     episode = load_episode(tmp_path / "recording.h5")
     assert episode.attrs["object"] == "flat-jar" and episode.n_steps > 1000

@@ -79,7 +79,11 @@ def run_one(
 
 
 def _write_log(run: RotationRun, path: Path) -> None:
-    """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health."""
+    """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health.
+
+    ``true_force_*`` are the simulator's normal forces on the pads; ``force_floor_n`` is the
+    statics floor (:func:`dexskill.skills.inhand_rotation.force_floor`), NaN off the turn.
+    """
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(
@@ -90,6 +94,10 @@ def _write_log(run: RotationRun, path: Path) -> None:
                 "force_index_n",
                 "force_middle_n",
                 "force_thumb_n",
+                "true_force_index_n",
+                "true_force_middle_n",
+                "true_force_thumb_n",
+                "force_floor_n",
                 "true_angle_deg",
                 "estimated_angle_deg",
                 "epsilon",
@@ -103,6 +111,8 @@ def _write_log(run: RotationRun, path: Path) -> None:
                     s.stage,
                     s.status,
                     *(f"{v:.4f}" for v in s.forces_n),
+                    *(f"{v:.4f}" for v in s.true_forces_n),
+                    f"{s.force_floor_n:.4f}",
                     f"{np.degrees(s.true_angle_rad):.4f}",
                     f"{np.degrees(s.estimated_angle_rad):.4f}",
                     f"{s.epsilon:.5f}",
