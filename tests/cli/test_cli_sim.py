@@ -78,6 +78,12 @@ def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
         assert rows[finger]["min_n"] >= 4.0 and rows[finger]["max_n"] <= 6.0, (finger, rows[finger])
     mean = {f: 0.5 * (rows[f]["min_n"] + rows[f]["max_n"]) for f in rows}
     assert 0.5 * (mean["index"] + mean["middle"]) + mean["thumb"] == pytest.approx(10.0, abs=0.2)
+    # What the pads sense is at most what they carry (the sensing area is part of the pad), and the
+    # true forces balance the object, so they can never beat the statics floor of the same contacts.
+    true = {f: rows[f]["true_mean_n"] for f in rows}
+    for finger in rows:
+        assert true[finger] >= rows[finger]["mean_n"] - 0.1, finger
+    assert max(abs(v - 5.0) for v in true.values()) >= report["force_floor_n"] - 0.05
 
 
 @pytest.mark.slow

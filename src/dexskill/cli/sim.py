@@ -24,6 +24,7 @@ from dexskill.sim import (
 )
 from dexskill.sim.world import RELEASE_RAMP_S
 from dexskill.skills.grasp_setups import grasp_setup
+from dexskill.skills.inhand_rotation import force_floor
 
 sim_app = typer.Typer(help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True)
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
@@ -127,9 +128,12 @@ def grasp(
         routine.hold(RELEASE_RAMP_S + SETTLE_S, on_iteration=on_iteration)
         start, _ = world.object_pose()
         history: list[dict[Finger, float]] = []
+        truth: list[list[float]] = []
         slip = 0.0
         for _ in range(max(1, round(hold / (routine.config.steps_per_iteration * world.control_period_s)))):
             history.append(routine.iterate())
+            pads = world.pad_contacts()
+            truth.append([pads[f.value].normal_force_n for f in FINGERS])
             if on_iteration is not None:
                 on_iteration(history[-1])
             pos, _ = world.object_pose()
@@ -140,6 +144,8 @@ def grasp(
             world.attach_recorder(None)
             recorder.end_episode(attrs={"grasp": outcome.status.value, "dropped": _lost(world, history[-1])})
     forces = np.array([[h[f] for f in FINGERS] for h in history])
+    true_forces = np.array(truth)
+    floor = force_floor(world, np.full(len(FINGERS), force))  # index, middle, thumb: its order
     report: dict[str, Any] = {
         "object": spec.name,
         "grasp": outcome.status.value,
@@ -150,20 +156,33 @@ def grasp(
                 "mean_n": float(forces[:, i].mean()),
                 "min_n": float(forces[:, i].min()),
                 "max_n": float(forces[:, i].max()),
+                "true_mean_n": float(true_forces[:, i].mean()),
             }
             for i, f in enumerate(FINGERS)
         },
+        "force_floor_n": floor,
     }
     if json_out:
         print_json(report)
     else:
         table = Table(title=f"{spec.name}: grasp {outcome.status.value}, dropped: {report['dropped']}")
-        for col in ("finger", "mean [N]", "min [N]", "max [N]"):
+        for col in ("finger", "mean [N]", "min [N]", "max [N]", "true mean [N]"):
             table.add_column(col)
         for label, row in report["fingers"].items():
-            table.add_row(label, f"{row['mean_n']:.2f}", f"{row['min_n']:.2f}", f"{row['max_n']:.2f}")
+            table.add_row(
+                label,
+                f"{row['mean_n']:.2f}",
+                f"{row['min_n']:.2f}",
+                f"{row['max_n']:.2f}",
+                f"{row['true_mean_n']:.2f}",
+            )
         err.print(table)
         err.print(f"object moved {report['slip_mm']:.2f} mm while held")
+        err.print(
+            f"statics floor: no balanced grasp on these contacts has every finger within "
+            f"{report['force_floor_n']:.2f} N of {force:g} N (tactile forces: what the pads sense; "
+            "true: the simulator's normal force on each pad)"
+        )
     if report["dropped"] or outcome.status.value != "grasped":
         raise typer.Exit(1)
 
