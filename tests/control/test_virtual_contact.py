@@ -288,3 +288,16 @@ def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share
         VirtualContactConfig(support=SupportMode.HOLD, deadband_n=0.02),
     )
     assert unshared.leading_target(unshared.forces()) == F_D
+
+
+def test_the_weak_grip_limit_follows_f_d_unless_given() -> None:
+    assert VirtualContactConfig().weak_grip_threshold_n == pytest.approx(F_D - 1.5)
+    assert VirtualContactConfig(force_target_n=3.0).weak_grip_threshold_n == pytest.approx(1.5)
+    assert VirtualContactConfig(force_target_n=1.0).weak_grip_threshold_n == pytest.approx(0.3)  # the floor
+    assert VirtualContactConfig(weak_grip_n=2.0).weak_grip_threshold_n == 2.0
+    with pytest.raises(ConfigError, match="weak_grip_n"):
+        VirtualContactConfig(weak_grip_n=5.0)
+    # A finger 1.6 N below F_d stops the turn; 1.4 N below does not.
+    for below, status in ((1.6, StepStatus.WEAK_GRIP), (1.4, StepStatus.MOVED)):
+        hand = WallHand(TRIPOD_PRESHAPE, gap_m=-(F_D - below) / STIFFNESS_N_PER_M)
+        assert VirtualContactController(hand, TRIPOD_PRESHAPE).iterate(Direction.CW).status is status

@@ -92,7 +92,7 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
 ) -> None:
     """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2), the controller not told.
 
-    Measured: every run turns 16.9–26.5° clockwise and 19.2–76.1° counter-clockwise
+    Measured: every run turns 16.9–26.5° clockwise and 18.8–76.1° counter-clockwise
     (docs/rotation.md). The bottle clears 15° with 6° to spare; the curvy bottle and
     the jar with 1.9–2.7° — asserted here with 3° of headroom against chaotic contact
     details.

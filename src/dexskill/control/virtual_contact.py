@@ -69,6 +69,9 @@ _EDGE_CENTRES_XY = (float(_EDGE_CENTRES[0]), float(_EDGE_CENTRES[1]))
 _EDGE_GRACE_ITERATIONS = 6
 _EDGE_MOTION_M = 5e-5
 
+WEAK_GRIP_MARGIN_N = 1.5
+"""How far below F_d a finger's force may sink before the turn stops (the default ``weak_grip_n``)."""
+
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 SUPPORT = Finger.THUMB
 GRASP_FINGERS = (*LEADING, SUPPORT)
@@ -125,8 +128,15 @@ class VirtualContactConfig:
     contact_floor_n: float = 0.3
     lost_iterations: int = 5
     steps_per_iteration: int = 20
-    weak_grip_n: float = 2.5
-    """Below this force on any finger the turn stops (a limit): turning on would lose the object."""
+    weak_grip_n: float | None = None
+    """Below this force on any finger the turn stops (a limit); None: F_d − 1.5 N.
+
+    Near the end of a phase a leading finger runs into its joint limits and can no
+    longer press: its force sinks while the turn goes on. Stopping 1.5 N below F_d
+    keeps every finger's error within the 1.5 N the rotation is asked for, and keeps
+    the grip that holds the object; the sweep (docs/rotation.md) still turns every
+    object at least 15° each way.
+    """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
@@ -166,10 +176,21 @@ class VirtualContactConfig:
             raise ConfigError("lost_iterations and steps_per_iteration must be at least 1")
         if self.deadband_n < 0:
             raise ConfigError(f"deadband_n must be >= 0, got {self.deadband_n}")
+        if self.weak_grip_n is not None and not (
+            np.isfinite(self.weak_grip_n) and 0 <= self.weak_grip_n < self.force_target_n
+        ):
+            raise ConfigError(f"weak_grip_n must lie in [0, force_target_n), got {self.weak_grip_n}")
         if self.support_force_n is not None and not (
             np.isfinite(self.support_force_n) and 0 < self.support_force_n < self.force_ceiling_n
         ):
             raise ConfigError(f"support_force_n must lie in (0, force_ceiling_n), got {self.support_force_n}")
+
+    @property
+    def weak_grip_threshold_n(self) -> float:
+        """The force [N] below which the turn stops: ``weak_grip_n``, or F_d − 1.5 N (at least the floor)."""
+        if self.weak_grip_n is not None:
+            return self.weak_grip_n
+        return max(self.force_target_n - WEAK_GRIP_MARGIN_N, self.contact_floor_n)
 
     def target(self, finger: Finger) -> float:
         if finger is SUPPORT and self.support_force_n is not None:
@@ -360,7 +381,7 @@ class VirtualContactController:
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
         weak = (
-            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_n)
+            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n)
             if direction is not Direction.STOP
             else ()
         )
