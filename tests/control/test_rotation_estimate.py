@@ -343,3 +343,33 @@ def test_with_two_contact_turns_the_fingertips_turning_together_about_their_line
     expected = twist_about_y(Rotation.from_rotvec(np.mean(turns) * u).as_matrix())
     assert abs(expected) > 1e-3
     assert angle == pytest.approx(expected, rel=0.1)
+
+
+@pytest.mark.parametrize(("bend", "counted"), [(0.25, True), (0.35, False)])
+def test_with_two_contacts_a_large_turn_read_from_the_normals_counts_up_to_its_bound(
+    bend: float, counted: bool
+) -> None:
+    """A 14° turn about the index–middle line counts (the normals read it); beyond ≈ 17° it is slip."""
+    from dexskill.hands.allegro import forward_kinematics
+
+    touching = {Finger.INDEX: (2, 1), Finger.MIDDLE: (4, 0)}
+    est = RotationEstimator(fingers=(Finger.INDEX, Finger.MIDDLE), two_contact_turns=True)
+    q0 = TRIPOD_PRESHAPE.copy()
+    est.reset(q0, _frames(touching))
+    q1 = q0.copy()
+    q1[3] += bend
+    q1[7] += bend
+    line = est.contacts[1].p_palm - est.contacts[0].p_palm
+    u = line / np.linalg.norm(line)
+    angle = est.update(q1, _frames(touching))
+    assert (est.updates, est.skipped) == ((1, 0) if counted else (0, 1))
+    if counted:
+        k0, k1 = forward_kinematics(q0), forward_kinematics(q1)
+        turns = [
+            Rotation.from_matrix(k1.R_palm_link[f.value, 3] @ k0.R_palm_link[f.value, 3].T).as_rotvec() @ u
+            for f in touching
+        ]
+        expected = twist_about_y(Rotation.from_rotvec(np.mean(turns) * u).as_matrix())
+        assert angle == pytest.approx(expected, rel=0.1)
+    else:
+        assert angle == 0.0

@@ -270,6 +270,13 @@ class RotationEstimator:
     two_contact_turns: bool = False
     """Count an increment over which only two fingers touched, the turn about their line read
     from their normals (:func:`turn_about_contact_line`); off, such increments are skipped."""
+    max_normal_turn_rad: float = 0.3
+    """With two contacts, the largest increment (≈ 17°) that counts: its turn about their line is read
+    from the normals, which a sliding contact does not inflate as it does displacements.
+
+    When the thumb slides over an edge of the flat-faced jar, the object spins 14° in one
+    iteration under index and middle, and their normals turn by as much (docs/rotation.md).
+    """
     R_turned: np.ndarray = field(init=False, default_factory=lambda: np.eye(3))
     updates: int = field(init=False, default=0)
     skipped: int = field(init=False, default=0)
@@ -339,6 +346,7 @@ class RotationEstimator:
         R_start, p_start = self._R_palm_distal, self._p_palm_distal
         self._remember(forward_kinematics(q), frames)
         gibbs = None
+        bound = self.max_increment_rad
         if len(touching_start) == len(self.fingers) == len(self._touching) >= 3:
             points, deltas = contact_displacements(
                 p_distal_start, self._p_distal, R_start, p_start, self._R_palm_distal, self._p_palm_distal
@@ -364,8 +372,9 @@ class RotationEstimator:
                     np.einsum("nij,nj->ni", R_start[a], n_distal_start[a]),
                     np.einsum("nij,nj->ni", R_end, self._n_distal[b]),
                 )
+                bound = max(bound, 2.0 * math.tan(0.5 * self.max_normal_turn_rad))
         # |g| = 2 tan(θ/2) ≥ θ, and within 0.1 % of it below 6°.
-        if gibbs is not None and math.sqrt(float(gibbs @ gibbs)) <= self.max_increment_rad:
+        if gibbs is not None and math.sqrt(float(gibbs @ gibbs)) <= bound:
             self.R_turned = rotation_from_gibbs(gibbs) @ self.R_turned
             self.angle_rad = twist_about_y(self.R_turned)
             self.updates += 1
