@@ -18,7 +18,7 @@ give the same frames and rows.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -532,26 +532,14 @@ class World:
     def object_contacts(self) -> list[ObjectContact]:
         """Every hand–object contact the physics holds now: where, which way, how hard, what friction."""
         self._require_object()
-        m, d = self.model, self.data
         out = []
-        f6 = np.zeros(6)
-        object_geoms = self._object_geom_set
-        for k in range(d.ncon):
-            c = d.contact[k]
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if (g1 in object_geoms) == (g2 in object_geoms):
-                continue
-            mujoco.mj_contactForce(m, d, k, f6)
-            normal = np.array(c.frame[:3])  # from geom1 to geom2
-            hand_geom = g1 if g2 in object_geoms else g2
-            if g1 in object_geoms:
-                normal = -normal
+        for c, hand_geom, towards_object, f6 in self._contact_forces():
             pad = int(self._pad_of_geom[hand_geom])
             out.append(
                 ObjectContact(
                     pad=None if pad < 0 else pad,
                     point=np.array(c.pos),
-                    normal=normal,
+                    normal=towards_object * np.array(c.frame[:3]),
                     normal_force_n=float(f6[0]),
                     mu=float(c.friction[0]),
                     torsion_mu=float(c.friction[2]),
@@ -567,8 +555,18 @@ class World:
 
     def _hand_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""
-        m, d = self.model, self.data
         out = []
+        for c, hand_geom, towards_object, f6 in self._contact_forces():
+            # MuJoCo: the force geom1 exerts on geom2, in the contact frame; the hand feels the opposite
+            # of what it exerts on the object.
+            f_on_hand = -towards_object * (c.frame.reshape(3, 3).T @ f6[:3])
+            out.append((int(self.model.geom_bodyid[hand_geom]), np.array(c.pos), f_on_hand))
+        return out
+
+    def _contact_forces(self) -> Iterator[tuple[Any, int, float, np.ndarray]]:
+        """Each hand–object contact: MuJoCo's record, the hand's geom, +1 when the contact frame's
+        normal points from the hand into the object (−1 the other way), its force in the contact frame."""
+        m, d = self.model, self.data
         f6 = np.zeros(6)
         object_geoms = self._object_geom_set
         for k in range(d.ncon):
@@ -576,12 +574,8 @@ class World:
             g1, g2 = int(c.geom[0]), int(c.geom[1])
             if (g1 in object_geoms) == (g2 in object_geoms):
                 continue
-            mujoco.mj_contactForce(m, d, k, f6)
-            frame = c.frame.reshape(3, 3)
-            f_on_g2 = frame.T @ f6[:3]  # MuJoCo: the force geom1 exerts on geom2, in the contact frame
-            hand_geom, f_on_hand = (g1, -f_on_g2) if g2 in object_geoms else (g2, f_on_g2)
-            out.append((int(m.geom_bodyid[hand_geom]), np.array(c.pos), f_on_hand))
-        return out
+            mujoco.mj_contactForce(m, d, k, f6)  # the frame's normal runs from geom1 to geom2
+            yield (c, g1, 1.0, f6) if g2 in object_geoms else (c, g2, -1.0, f6)
 
     def _finger_wrenches(self) -> tuple[np.ndarray, np.ndarray]:
         self._require_object()
