@@ -113,6 +113,18 @@ def bench_apply(patterns: TrainingPatterns) -> dict[str, Any]:
     return out
 
 
+def _held_bottle(period_s: float) -> World:
+    """The acquisition's world: the bottle held where the user puts it, the hand open."""
+    world = World(
+        load_object("bottle"),
+        config=WorldConfig(control_period_s=period_s),
+        q_initial=TRIPOD_OPEN,
+        rng=np.random.default_rng(0),
+    )
+    world.hold_object(True)
+    return world
+
+
 def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repeats: int) -> dict[str, Any]:
     task = get_task("grasp-and-lift")
     per_sample: list[float] = []
@@ -122,13 +134,7 @@ def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repea
     dropped: list[bool] = []
     commands: list[np.ndarray] = []
     for k in range(repeats):
-        world = World(
-            load_object("bottle"),
-            config=WorldConfig(control_period_s=period_s),
-            q_initial=TRIPOD_OPEN,
-            rng=np.random.default_rng(0),
-        )
-        world.hold_object(True)
+        world = _held_bottle(period_s)
         glove = GloveEmulator(user, task.motion, np.random.default_rng(1))
         log = GloveLog()
         with tempfile.TemporaryDirectory() as tmp:
@@ -147,13 +153,7 @@ def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repea
     bare: list[float] = []
     bare_cpu: list[float] = []
     for k in range(repeats):
-        world = World(
-            load_object("bottle"),
-            config=WorldConfig(control_period_s=period_s),
-            q_initial=TRIPOD_OPEN,
-            rng=np.random.default_rng(0),
-        )
-        world.hold_object(True)
+        world = _held_bottle(period_s)
         with tempfile.TemporaryDirectory() as tmp, Recorder(Path(tmp) / "w.h5") as recorder:
             recorder.begin_episode(f"w{k}")
             world.attach_recorder(recorder)
