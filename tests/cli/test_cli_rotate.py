@@ -87,8 +87,12 @@ def test_keyboard_turns_then_quits_through_a_real_terminal(tmp_path: pathlib.Pat
     reader = threading.Thread(target=read_stderr, daemon=True)
     reader.start()
     try:
-        # a fresh install compiles the world's kernels first; wait for the grasp, not a fixed time
-        assert live.wait(timeout=180), "".join(lines)
+        # A fresh install compiles the world's kernels first: wait for the grasp, not a fixed time,
+        # and give up at once if the command ends before it gets there.
+        deadline = time.monotonic() + 180
+        while not live.wait(timeout=1.0) and reader.is_alive() and time.monotonic() < deadline:
+            pass
+        assert live.is_set(), "".join(lines)
         os.write(master, b"c")
         time.sleep(1.5)
         os.write(master, b"q")
@@ -100,7 +104,8 @@ def test_keyboard_turns_then_quits_through_a_real_terminal(tmp_path: pathlib.Pat
         proc.wait()
         reader.join(timeout=10)
         assert proc.stderr is not None
-        proc.stderr.close()
+        if not reader.is_alive():  # closing under a reader still blocked in it would block too
+            proc.stderr.close()
     err = "".join(lines)
     assert proc.returncode == 0, err
     assert "cw" in err and "user quit" in err  # a clockwise phase ran, and the user ended it

@@ -373,3 +373,26 @@ def test_with_two_contacts_a_large_turn_read_from_the_normals_counts_up_to_its_b
         assert angle == pytest.approx(expected, rel=0.1)
     else:
         assert angle == 0.0
+
+
+def test_bounds_on_an_increment_must_be_angles_below_half_a_turn() -> None:
+    from dexskill.core.errors import ConfigError
+
+    for bad in (
+        {"max_increment_rad": 0.0},
+        {"max_normal_turn_rad": 4.0},
+        {"max_normal_turn_rad": float("nan")},
+    ):
+        with pytest.raises(ConfigError, match="must lie in"):
+            RotationEstimator(**bad)
+
+
+def test_with_two_contacts_only_the_turn_about_their_line_gets_the_wider_bound() -> None:
+    est = RotationEstimator()  # 0.1 rad for displacements, 0.3 rad about a two-contact line
+    u = np.array([0.0, 1.0, 0.0])
+    about = 2.0 * np.tan(0.5 * 0.25) * u  # 14° about the line: counted
+    across = 2.0 * np.tan(0.5 * 0.15) * np.array([1.0, 0.0, 0.0])  # 8.6° across it: a slide
+    assert est.plausible(about, u)
+    assert not est.plausible(about + across, u)
+    assert not est.plausible(about)  # with three contacts the whole increment is bounded by 0.1 rad
+    assert est.plausible(0.5 * across)

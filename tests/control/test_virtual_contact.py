@@ -290,14 +290,37 @@ def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share
     assert unshared.leading_target(unshared.forces()) == F_D
 
 
-def test_the_weak_grip_limit_follows_f_d_unless_given() -> None:
-    assert VirtualContactConfig().weak_grip_threshold_n == pytest.approx(F_D - 1.5)
-    assert VirtualContactConfig(force_target_n=3.0).weak_grip_threshold_n == pytest.approx(1.5)
-    assert VirtualContactConfig(force_target_n=1.0).weak_grip_threshold_n == pytest.approx(0.3)  # the floor
-    assert VirtualContactConfig(weak_grip_n=2.0).weak_grip_threshold_n == 2.0
+def test_the_weak_grip_limit_follows_each_finger_s_target_unless_given() -> None:
+    assert VirtualContactConfig().weak_grip_threshold_n(F_D) == pytest.approx(F_D - 1.5)
+    assert VirtualContactConfig().weak_grip_threshold_n(3.0) == pytest.approx(1.5)
+    assert VirtualContactConfig().weak_grip_threshold_n(1.0) == pytest.approx(0.3)  # the contact floor
+    assert VirtualContactConfig(weak_grip_n=2.0).weak_grip_threshold_n(F_D) == 2.0
     with pytest.raises(ConfigError, match="weak_grip_n"):
         VirtualContactConfig(weak_grip_n=5.0)
     # A finger 1.6 N below F_d stops the turn; 1.4 N below does not.
     for below, status in ((1.6, StepStatus.WEAK_GRIP), (1.4, StepStatus.MOVED)):
         hand = WallHand(TRIPOD_PRESHAPE, gap_m=-(F_D - below) / STIFFNESS_N_PER_M)
         assert VirtualContactController(hand, TRIPOD_PRESHAPE).iterate(Direction.CW).status is status
+
+
+def test_a_shared_load_or_a_low_thumb_target_does_not_stop_every_turn() -> None:
+    """The leading fingers aiming at 2 F_d / (1 + c) well below F_d − 1.5 N still turn."""
+    hand = CarryingThumbHand(0.0, 2.0, gap_m=PRESSED_M, held=True)  # c = 2: they aim at 3.33 N
+    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, deadband_n=0.02)
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config)
+    for _ in range(80):
+        controller.iterate(Direction.STOP)  # settle at the shared target first
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        assert hand.force(finger) == pytest.approx(2 * F_D / 3, abs=0.1)  # below F_d − 1.5 N
+    history = [controller.iterate(Direction.CW) for _ in range(3)]
+    assert all(r.status is StepStatus.MOVED for r in history), [r.reason for r in history]
+    low_thumb = VirtualContactConfig(support_force_n=3.0)
+    hand = WallHand(TRIPOD_PRESHAPE, gap_m=PRESSED_M)
+    hand.walls[Finger.THUMB] = (
+        hand.walls[Finger.THUMB][0] + (2.0 / STIFFNESS_N_PER_M) * hand.walls[Finger.THUMB][1],
+        hand.walls[Finger.THUMB][1],
+    )  # the thumb reads 3 N: on its own target
+    assert hand.force(Finger.THUMB) == pytest.approx(3.0)
+    assert VirtualContactController(hand, TRIPOD_PRESHAPE, low_thumb).iterate(Direction.CW).status is (
+        StepStatus.MOVED
+    )

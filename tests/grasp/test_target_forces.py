@@ -92,9 +92,14 @@ def test_groups_sum_a_pads_contacts_and_ungrouped_contacts_are_free() -> None:
     contacts = _ring([0.0, 0.0, 175.0, 185.0], [0.02, -0.02, 0.0, 0.0], ContactModel.FRICTIONLESS)
     grouped = nearest_to_targets(contacts, NO_LOAD, 5.0, groups=[[0], [1], [2, 3]])
     assert grouped.spread_n == pytest.approx(5.0 / 3.0, abs=0.05)
-    helper = _ring([0.0, 0.0, 180.0, 180.0], [0.02, -0.02, 0.01, -0.01], ContactModel.FRICTIONLESS)
-    free = nearest_to_targets(helper, NO_LOAD, 5.0, groups=[[0], [1], [2]])
-    assert free.spread_n == pytest.approx(0.0, abs=1e-7)  # the fourth contact carries the rest
+    # A helper beside the thumb: free, it carries what the thumb's low target leaves (0 spread);
+    # targeted too, the two must share, and all four miss their targets by 1 N.
+    helper = _ring([0.0, 0.0, 180.0, 180.0], [0.02, -0.02, 0.0, 0.0], ContactModel.FRICTIONLESS)
+    free = nearest_to_targets(helper, NO_LOAD, [5.0, 5.0, 3.0], groups=[[0], [1], [2]])
+    assert free.spread_n == pytest.approx(0.0, abs=1e-7)
+    assert free.c is not None and free.c[3] == pytest.approx(7.0, abs=1e-6)  # the free contact's load
+    targeted = nearest_to_targets(helper, NO_LOAD, [5.0, 5.0, 3.0, 3.0])
+    assert targeted.spread_n == pytest.approx(1.0, abs=1e-7)
 
 
 def test_an_unbalanceable_load_is_reported_not_solved() -> None:
@@ -120,3 +125,12 @@ def test_bad_input_names_the_problem(
     contacts = _ring([0.0, 180.0], [0.0, 0.0], ContactModel.FRICTIONLESS)
     with pytest.raises(ConfigError, match=match):
         nearest_to_targets(contacts, wrench, targets, groups=groups)
+
+
+def test_a_frictionless_soft_finger_still_bounds_its_torsion() -> None:
+    from dexskill.grasp.problem import friction_rows
+
+    rows = friction_rows(ContactModel.SOFT_FINGER, 0.0, 0.005, None)
+    c = np.array([5.0, 0.0, 0.0, 1.0])  # 1 N m of torsion on 5 N: far beyond 0.005 m x 5 N
+    assert (rows @ c).max() > 0  # some row is violated
+    assert (rows @ np.array([5.0, 0.0, 0.0, 0.02])).max() <= 0  # 0.02 N m is within 0.025

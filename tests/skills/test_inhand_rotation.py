@@ -114,7 +114,7 @@ def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
     # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run
-    # (measured 1.2°, 0.6°, 0.5°; docs/rotation.md).
+    # (measured 0.9°, 0.6°, 0.4°; docs/rotation.md).
     assert run.metrics()["max_estimate_error_deg"] <= 3.0
     # The simulator's own contact forces balance the object, so they can never come closer to F_d
     # than the statics floor computed from the same contacts (an LP over every balanced force set).

@@ -178,11 +178,12 @@ def grasp(
             )
         err.print(table)
         err.print(f"object moved {report['slip_mm']:.2f} mm while held")
-        err.print(
-            f"statics floor: no balanced grasp on these contacts has every finger within "
-            f"{report['force_floor_n']:.2f} N of {force:g} N (tactile forces: what the pads sense; "
-            "true: the simulator's normal force on each pad)"
-        )
+        if np.isfinite(report["force_floor_n"]):
+            err.print(
+                f"statics floor: no balanced grasp on these contacts has every finger's true force within "
+                f"{report['force_floor_n']:.2f} N of {force:g} N (tactile forces: what the pads sense; "
+                "true: the simulator's normal force on each pad)"
+            )
     if report["dropped"] or outcome.status.value != "grasped":
         raise typer.Exit(1)
 

@@ -106,7 +106,7 @@ class GraspConfig:
     touch at every iteration. The supporting thumb carries what they push (with index and
     middle side by side, c ≈ 2 cos θ of their normals), so all three at F_d is not a
     static grasp; with this target the leading fingers sit as far below F_d as the thumb
-    sits above it, the smallest largest error the geometry allows (docs/world.md).
+    sits above it (:func:`dexskill.control.support.shared_leading_target`, docs/world.md).
     """
 
     def __post_init__(self) -> None:

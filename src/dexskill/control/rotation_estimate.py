@@ -76,6 +76,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dexskill.control.touch import SensedContact, sense_contact
+from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import TactileFrame
 from dexskill.grasp.contact import default_tangent
 from dexskill.hands.allegro import (
@@ -292,6 +293,12 @@ class RotationEstimator:
     _frames: Sequence[TactileFrame] = field(init=False, default=())
     _contacts: list[SensedContact] | None = field(init=False, default=None)
 
+    def __post_init__(self) -> None:
+        for name in ("max_increment_rad", "max_normal_turn_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 < value < math.pi):
+                raise ConfigError(f"{name} must lie in (0, π) rad, got {value}")
+
     def reset(self, q: np.ndarray, frames: Sequence[TactileFrame]) -> None:
         """Start from zero at this configuration."""
         self.angle_rad = 0.0
@@ -346,7 +353,7 @@ class RotationEstimator:
         R_start, p_start = self._R_palm_distal, self._p_palm_distal
         self._remember(forward_kinematics(q), frames)
         gibbs = None
-        bound = self.max_increment_rad
+        line_u: np.ndarray | None = None  # with two contacts: the unit vector along their line
         if len(touching_start) == len(self.fingers) == len(self._touching) >= 3:
             points, deltas = contact_displacements(
                 p_distal_start, self._p_distal, R_start, p_start, self._R_palm_distal, self._p_palm_distal
@@ -372,12 +379,28 @@ class RotationEstimator:
                     np.einsum("nij,nj->ni", R_start[a], n_distal_start[a]),
                     np.einsum("nij,nj->ni", R_end, self._n_distal[b]),
                 )
-                bound = max(bound, 2.0 * math.tan(0.5 * self.max_normal_turn_rad))
-        # |g| = 2 tan(θ/2) ≥ θ, and within 0.1 % of it below 6°.
-        if gibbs is not None and math.sqrt(float(gibbs @ gibbs)) <= bound:
+                line = points[1] - points[0]
+                line_u = line / math.sqrt(float(line @ line))
+        if gibbs is not None and self.plausible(gibbs, line_u):
             self.R_turned = rotation_from_gibbs(gibbs) @ self.R_turned
             self.angle_rad = twist_about_y(self.R_turned)
             self.updates += 1
             return self.angle_rad
         self.skipped += 1
         return self.angle_rad
+
+    def plausible(self, gibbs: np.ndarray, line_u: np.ndarray | None = None) -> bool:
+        """Whether an increment is a turn rather than a contact sliding away.
+
+        |g| = 2 tan(θ/2) ≥ θ, within 0.1 % of it below 6°. With three contacts the whole
+        increment is bounded by ``max_increment_rad``; with two, only the part across
+        their line (from displacements) is, and the turn about the line (from the
+        normals) by ``max_normal_turn_rad``.
+        """
+        if line_u is None:
+            return math.sqrt(float(gibbs @ gibbs)) <= self.max_increment_rad
+        along = float(gibbs @ line_u)
+        across = gibbs - along * line_u
+        return math.sqrt(float(across @ across)) <= self.max_increment_rad and abs(along) <= 2.0 * math.tan(
+            0.5 * self.max_normal_turn_rad
+        )

@@ -51,8 +51,10 @@ def shared_leading_target(thumb_n: float, leading_n: Sequence[float], force_targ
     c = F_T / mean(F_leading) is the thumb's share of the leading fingers' push,
     read by touch. The supporting thumb carries what they push, so all three at
     F_d is no static grasp; at this target the leading fingers sit as far below
-    F_d as the thumb sits above it: the smallest largest error the geometry allows
-    (docs/world.md). c is clipped to :data:`SHARE_BOUNDS`.
+    F_d as the thumb sits above it — with parallel normals and no help from friction,
+    the smallest largest error the geometry allows (the statics floor of
+    docs/rotation.md can be lower where friction helps). c is clipped to
+    :data:`SHARE_BOUNDS`.
     """
     share = thumb_n / (sum(leading_n) / len(leading_n))
     share = min(max(share, SHARE_BOUNDS[0]), SHARE_BOUNDS[1])

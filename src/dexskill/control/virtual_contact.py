@@ -129,13 +129,15 @@ class VirtualContactConfig:
     lost_iterations: int = 5
     steps_per_iteration: int = 20
     weak_grip_n: float | None = None
-    """Below this force on any finger the turn stops (a limit); None: F_d − 1.5 N.
+    """Below this force on any finger the turn stops (a limit); None: 1.5 N below that finger's target.
 
     Near the end of a phase a leading finger runs into its joint limits and can no
-    longer press: its force sinks while the turn goes on. Stopping 1.5 N below F_d
-    keeps every finger's error within the 1.5 N the rotation is asked for, and keeps
-    the grip that holds the object; the sweep (docs/rotation.md) still turns every
-    object at least 15° each way.
+    longer press: its force sinks while the turn goes on. Stopping once it is 1.5 N
+    below its target ends the phase before the grip that holds the object weakens
+    further (it bounds how far a finger falls short, one iteration late, not how far
+    the thumb overshoots); the sweep (docs/rotation.md) still turns every object at
+    least 15° each way. Measured from each finger's own target, so a shared load or a
+    lower thumb target does not stop every turn.
     """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
@@ -185,12 +187,14 @@ class VirtualContactConfig:
         ):
             raise ConfigError(f"support_force_n must lie in (0, force_ceiling_n), got {self.support_force_n}")
 
-    @property
-    def weak_grip_threshold_n(self) -> float:
-        """The force [N] below which the turn stops: ``weak_grip_n``, or F_d − 1.5 N (at least the floor)."""
+    def weak_grip_threshold_n(self, target_n: float) -> float:
+        """The force [N] below which a finger aiming at ``target_n`` stops the turn.
+
+        ``weak_grip_n`` when given, else 1.5 N below the target (at least the contact floor).
+        """
         if self.weak_grip_n is not None:
             return self.weak_grip_n
-        return max(self.force_target_n - WEAK_GRIP_MARGIN_N, self.contact_floor_n)
+        return max(target_n - WEAK_GRIP_MARGIN_N, self.contact_floor_n)
 
     def target(self, finger: Finger) -> float:
         if finger is SUPPORT and self.support_force_n is not None:
@@ -380,8 +384,10 @@ class VirtualContactController:
 
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
+        self._leading_force_target = self.leading_target(forces)
+        aims = {f: self._leading_force_target for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
         weak = (
-            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n)
+            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
             if direction is not Direction.STOP
             else ()
         )
@@ -402,7 +408,6 @@ class VirtualContactController:
             status = StepStatus.FORCE_CEILING
         else:
             turn = Direction.STOP if edge or weak else direction
-            self._leading_force_target = self.leading_target(forces)
             for finger in LEADING:
                 targets[finger] = self._leading_target(finger, turn, forces[finger])
             self.thumb_target_n = self.support_target(forces)

@@ -68,9 +68,12 @@ def friction_rows(
                 row[col], row[0] = sign, -mu
                 rows.append(row)
         if model is ContactModel.SOFT_FINGER:
+            # Scaled by mu so the slack reads in newtons like the tangential rows; with mu = 0
+            # that scale would erase the row, so it keeps |tau| <= torsion_mu c_n unscaled.
+            scale = mu if mu > 0 else 1.0
             for sign in (1.0, -1.0):
                 row = np.zeros(k)
-                row[3], row[0] = sign * mu / torsion_mu, -mu
+                row[3], row[0] = sign * scale / torsion_mu, -scale
                 rows.append(row)
         return np.array(rows)
     mu_eff = mu * np.cos(np.pi / facets)

@@ -575,7 +575,7 @@ class World:
             if (g1 in object_geoms) == (g2 in object_geoms):
                 continue
             mujoco.mj_contactForce(m, d, k, f6)  # the frame's normal runs from geom1 to geom2
-            yield (c, g1, 1.0, f6) if g2 in object_geoms else (c, g2, -1.0, f6)
+            yield (c, g1, 1.0, f6.copy()) if g2 in object_geoms else (c, g2, -1.0, f6.copy())
 
     def _finger_wrenches(self) -> tuple[np.ndarray, np.ndarray]:
         self._require_object()

@@ -56,6 +56,8 @@ class RotationOptions:
     friction_scale: float = 1.0
     mass_scale: float = 1.0
     monitor: GraspMonitor = field(default_factory=GraspMonitor)
+    statics_floor: bool = True
+    """Solve the statics floor (:func:`force_floor`, one LP) at every rotating iteration."""
 
 
 @dataclass
@@ -125,7 +127,7 @@ class RotationRun:
         true_errors = (
             np.array([s.true_forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
         )
-        floors = np.array([s.force_floor_n for s in rot if np.isfinite(s.force_floor_n)])
+        floors = np.array([s.force_floor_n for s in rot])
         names = [f.label for f in GRASP_FINGERS]
 
         def per_finger(values: np.ndarray) -> dict[str, float]:
@@ -174,19 +176,23 @@ class RotationRun:
 
 
 def _floor_summary(floors: np.ndarray) -> dict[str, float]:
-    """What statics allowed while rotating (see :func:`force_floor`).
+    """What statics allowed while rotating (see :func:`force_floor`), one floor per rotating sample.
 
-    ``median`` and ``max`` of the per-iteration floor; ``rms_bound``: no set of
-    balanced forces can give every finger an RMS error below it, since at each
-    iteration the squared errors of the three fingers add up to at least the
-    floor squared.
+    ``median`` and ``max`` of the solved floors; ``rms_bound``: on these contacts no
+    set of balanced forces gives every finger an RMS error below it, since at each
+    iteration the squared errors of the three fingers add up to at least the floor
+    squared (a sample without a solved floor counts as 0, which keeps it a bound);
+    ``unsolved``: samples without one (a pad without touch, or the LP failed).
     """
-    if not floors.size:
-        return {"median": float("nan"), "max": float("nan"), "rms_bound": float("nan")}
+    solved = floors[np.isfinite(floors)]
+    if not solved.size:
+        nan = float("nan")
+        return {"median": nan, "max": nan, "rms_bound": nan, "unsolved": int(floors.size)}
     return {
-        "median": float(np.median(floors)),
-        "max": float(floors.max()),
-        "rms_bound": float(np.sqrt(np.mean(floors**2) / 3.0)),
+        "median": float(np.median(solved)),
+        "max": float(solved.max()),
+        "rms_bound": float(np.sqrt(np.sum(solved**2) / (3.0 * floors.size))),
+        "unsolved": int(floors.size - solved.size),
     }
 
 
@@ -194,13 +200,15 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
     """The smallest max |F_i − F_d,i| over index, middle and thumb that statics allows now [N].
 
     Built from the simulator's contacts (truth, never shown to the controller):
-    every hand–object contact with MuJoCo's friction and torsion coefficients,
-    the object's weight as the load, the contacts on each grasping fingertip's
-    pad summed against its target (:func:`dexskill.grasp.nearest_to_targets`).
-    Quasi-static: the object's own acceleration is left out. NaN when a
-    fingertip does not touch.
+    every hand–object contact with MuJoCo's friction and torsion coefficients, the
+    contacts on each grasping fingertip's pad summed against its target
+    (:func:`dexskill.grasp.nearest_to_targets`). The load is what the contacts
+    carry now — the object's weight and its inertia, read as the net contact
+    wrench — so the simulator's own contact forces are one of the sets the LP
+    ranges over, and never beat it. NaN when a fingertip does not touch; inf if
+    the LP finds nothing (it should not: the true forces are feasible).
     """
-    com, gravity = world.object_weight()
+    com, _gravity = world.object_weight()
     contacts: list[Contact] = []
     groups: dict[int, list[int]] = {f.value: [] for f in GRASP_FINGERS}
     for c in world.object_contacts():
@@ -210,8 +218,8 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
         contacts.append(Contact(c.point - com, c.normal, model=model, mu=c.mu, torsion_mu=c.torsion_mu))
     if any(not members for members in groups.values()):
         return float("nan")
-    wrench = np.concatenate([gravity, np.zeros(3)])
-    result = nearest_to_targets(contacts, wrench, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
+    load = -world.object_contact_wrench()  # W c = -f: f is what the contacts balance
+    result = nearest_to_targets(contacts, load, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
     return result.spread_n
 
 
@@ -400,8 +408,9 @@ class _Runner:
         slip.update()
         health = self.options.monitor.assess(self._estimator.contacts)  # sensed once, by the estimator
         stage = direction.name.lower() if direction is not Direction.STOP else "hold"
+        moved = report.status is StepStatus.MOVED
         floor = (
-            force_floor(w, self.run.force_targets_n) if report.status is StepStatus.MOVED else float("nan")
+            force_floor(w, self.run.force_targets_n) if moved and self.options.statics_floor else float("nan")
         )
         self.sample(
             stage,

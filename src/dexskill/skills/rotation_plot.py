@@ -114,8 +114,8 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
     targets = sorted(set(np.round(run.force_targets_n, 3)))
     for target in targets:
         ax.axhspan(target - 0.5, target + 0.5, color="0.9", zorder=0)
-    if np.any(np.isfinite(floor)):
-        centre = float(np.mean(run.force_targets_n))
+    if np.any(np.isfinite(floor)) and np.ptp(run.force_targets_n) == 0:  # one F_d: one band around it
+        centre = float(run.force_targets_n[0])
         for sign in (1.0, -1.0):
             ax.plot(
                 t,
