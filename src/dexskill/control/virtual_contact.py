@@ -261,6 +261,10 @@ class VirtualContactController:
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _planes_key: bytes = field(init=False, default=b"")
+    _plane_axes: dict[Finger, tuple[list[float], list[float], list[float]]] = field(
+        init=False, default_factory=dict
+    )
+    """Each plane's u and v axes (the frame's x and z) and origin in the palm frame, as floats."""
     _last_pad_points: dict[Finger, tuple[float, float] | None] = field(init=False, default_factory=dict)
     _last_direction: Direction = field(init=False, default=Direction.STOP)
     _same_direction: int = field(init=False, default=0)
@@ -321,6 +325,9 @@ class VirtualContactController:
         if key != self._planes_key:
             kin = forward_kinematics(self.q_command)
             self._planes = {f: kin.T_palm_plane(f) for f in GRASP_FINGERS}
+            self._plane_axes = {
+                f: (T[:3, 0].tolist(), T[:3, 2].tolist(), T[:3, 3].tolist()) for f, T in self._planes.items()
+            }
             self._planes_key = key
 
     def _leading_target(
@@ -329,43 +336,49 @@ class VirtualContactController:
         """P_i,k+1 for a leading finger as (u, v) in its plane, and that plane's pose."""
         cfg = self.config
         T = self._plane(finger)
-        R, origin = T[:3, :3], T[:3, 3]
-        # The finger's and the thumb's points, and the turn ŷ × r (ω = +y) as a direction, in Σ_i at once.
-        r3 = self._points[finger] - self._points[SUPPORT]
-        local = (
-            np.stack([self._points[finger] - origin, self._points[SUPPORT] - origin, [r3[2], 0.0, -r3[0]]])
-            @ R
-        )[:, [0, 2]]
-        p, p_thumb, turn_uv = local[0], local[1], local[2]
-        seg = p_thumb - p
-        length = math.hypot(seg[0], seg[1])
+        a, c, o = self._plane_axes[finger]
+        # The finger's and the thumb's points, and the turn ŷ × r (ω = +y) as a direction, in Σ_i.
+        # Three 3-vectors into 2-D: plain floats, where numpy's per-call cost would dominate.
+        x0, x1, x2 = self._points[finger].tolist()
+        t0, t1, t2 = self._points[SUPPORT].tolist()
+        pu = (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2]
+        pv = (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2]
+        tu = (t0 - o[0]) * a[0] + (t1 - o[1]) * a[1] + (t2 - o[2]) * a[2]
+        tv = (t0 - o[0]) * c[0] + (t1 - o[1]) * c[1] + (t2 - o[2]) * c[2]
+        rx, rz = x0 - t0, x2 - t2
+        turn_u, turn_v = rz * a[0] - rx * a[2], rz * c[0] - rx * c[2]
+        length = math.hypot(tu - pu, tv - pv)
         if length < 1e-6:
             raise ConfigError(f"{finger.label}'s virtual point coincides with the thumb's")
-        to_thumb = seg / length
+        du, dv = (tu - pu) / length, (tv - pv) / length
         # The in-plane perpendicular whose 3-D image turns the finger about the thumb positively
         # about the palm's y axis.
-        perp = np.array([-to_thumb[1], to_thumb[0]])
-        if perp @ turn_uv < 0:
-            perp = -perp
-        p_star = p + direction.value * cfg.zeta_m * perp
-        seg_star = p_thumb - p_star
-        to_thumb_star = seg_star / math.hypot(seg_star[0], seg_star[1])
+        nu, nv = -dv, du
+        if nu * turn_u + nv * turn_v < 0:
+            nu, nv = -nu, -nv
+        shift = direction.value * cfg.zeta_m
+        su, sv = pu + shift * nu, pv + shift * nv
+        length_star = math.hypot(tu - su, tv - sv)
         step = delta_d(force - self._leading_force_target, cfg)
-        return p_star + step * to_thumb_star, T
+        return np.array([su + step * (tu - su) / length_star, sv + step * (tv - sv) / length_star]), T
 
     def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
         T = self._plane(SUPPORT)
-        R, origin = T[:3, :3], T[:3, 3]
-        lead = 0.5 * (self._points[LEADING[0]] + self._points[LEADING[1]])
-        local = (np.stack([self._points[SUPPORT] - origin, lead - origin]) @ R)[:, [0, 2]]
-        p, p_lead = local[0], local[1]
+        a, c, o = self._plane_axes[SUPPORT]
+        x0, x1, x2 = self._points[SUPPORT].tolist()
+        i0, i1, i2 = self._points[LEADING[0]].tolist()
+        m0, m1, m2 = self._points[LEADING[1]].tolist()
+        l0, l1, l2 = 0.5 * (i0 + m0), 0.5 * (i1 + m1), 0.5 * (i2 + m2)
+        pu = (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2]
+        pv = (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2]
         if target is None:
-            return p, T
-        seg = p_lead - p
-        to_lead = seg / math.hypot(seg[0], seg[1])
+            return np.array([pu, pv]), T
+        lu = (l0 - o[0]) * a[0] + (l1 - o[1]) * a[1] + (l2 - o[2]) * a[2]
+        lv = (l0 - o[0]) * c[0] + (l1 - o[1]) * c[1] + (l2 - o[2]) * c[2]
+        length = math.hypot(lu - pu, lv - pv)
         step = cfg.support_gain * delta_d(force - target, cfg, deadband_n=cfg.support_deadband_n)
-        return p + step * to_lead, T
+        return np.array([pu + step * (lu - pu) / length, pv + step * (lv - pv) / length]), T
 
     def iterate(self, direction: Direction) -> IterationReport:
         """Run one iteration of Algorithm 1 and advance the hand by ``steps_per_iteration`` periods."""
