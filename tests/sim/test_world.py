@@ -286,3 +286,15 @@ def test_object_contacts_agree_with_the_pad_sums_and_push_into_the_object() -> N
     weighted = World(_sphere(mass=0.05))
     down = weighted.model.opt.gravity / np.linalg.norm(weighted.model.opt.gravity)
     assert weighted.object_weight()[1] == pytest.approx(0.05 * 9.81 * down)
+
+
+def test_object_contacts_add_up_to_the_net_contact_wrench() -> None:
+    """Their forces and moments about the centre of mass are object_contact_wrench's (another walk)."""
+    world = _pressed(_sphere(), Finger.INDEX, np.zeros(2), 3.0, radius=0.02)
+    com, _ = world.object_weight()
+    contacts = world.object_contacts()
+    force = sum((c.force for c in contacts), start=np.zeros(3))
+    moment = sum((np.cross(c.point - com, c.force) for c in contacts), start=np.zeros(3))
+    np.testing.assert_allclose(np.concatenate([force, moment]), world.object_contact_wrench(), atol=1e-12)
+    for c in contacts:  # the normal part of the force is the normal force
+        assert c.force @ c.normal == pytest.approx(c.normal_force_n, rel=1e-9)

@@ -127,6 +127,7 @@ class ObjectContact:
 
     ``pad`` is the fingertip pad (0–3, hand finger order) the contact lies on,
     or None for any other part of the hand; ``normal`` points into the object;
+    ``force`` is the whole force the hand applies to the object there [N];
     ``mu`` and ``torsion_mu`` are the friction coefficients MuJoCo applies.
     """
 
@@ -134,6 +135,7 @@ class ObjectContact:
     point: np.ndarray
     normal: np.ndarray
     normal_force_n: float
+    force: np.ndarray
     mu: float
     torsion_mu: float
 
@@ -541,6 +543,7 @@ class World:
                     point=np.array(c.pos),
                     normal=towards_object * np.array(c.frame[:3]),
                     normal_force_n=float(f6[0]),
+                    force=towards_object * (c.frame.reshape(3, 3).T @ f6[:3]),
                     mu=float(c.friction[0]),
                     torsion_mu=float(c.friction[2]),
                 )

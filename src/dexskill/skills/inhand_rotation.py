@@ -211,14 +211,17 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
     com, _gravity = world.object_weight()
     contacts: list[Contact] = []
     groups: dict[int, list[int]] = {f.value: [] for f in GRASP_FINGERS}
+    load = np.zeros(6)  # W c = -f: f is what the contacts balance, minus their net wrench about the com
     for c in world.object_contacts():
         model = ContactModel.SOFT_FINGER if c.torsion_mu > 0 else ContactModel.POINT_FRICTION
         if c.pad in groups:
             groups[c.pad].append(len(contacts))
-        contacts.append(Contact(c.point - com, c.normal, model=model, mu=c.mu, torsion_mu=c.torsion_mu))
+        arm = c.point - com
+        contacts.append(Contact(arm, c.normal, model=model, mu=c.mu, torsion_mu=c.torsion_mu))
+        load[:3] -= c.force
+        load[3:] -= np.cross(arm, c.force)
     if any(not members for members in groups.values()):
         return float("nan")
-    load = -world.object_contact_wrench()  # W c = -f: f is what the contacts balance
     result = nearest_to_targets(contacts, load, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
     return result.spread_n
 
