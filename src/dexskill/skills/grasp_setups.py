@@ -9,11 +9,16 @@ then finds the contacts itself, from touch alone.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.core.errors import ConfigError, UnreachableTarget
+from dexskill.hands import Finger, forward_kinematics
+from dexskill.hands.working_plane import plane_pose, solve_in_plane, to_plane
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
 
@@ -77,3 +82,73 @@ DEFAULT_SETUP = SHIPPED_SETUPS["bottle"]
 def grasp_setup(spec: ObjectSpec) -> GraspSetup:
     """The shipped setup for a shipped object's name, else the bottle's."""
     return SHIPPED_SETUPS.get(spec.name, DEFAULT_SETUP)
+
+
+def staggered(
+    setup: GraspSetup, turns_rad: Mapping[Finger, float], *, max_facing_error_rad: float = 0.6
+) -> GraspSetup:
+    """The setup with some fingers' preshape turned round the object's axis.
+
+    Each finger named (index, middle or ring) keeps its plane (joint 0) and
+    its fingertip's gap to the axis: its pad crest turns about the point where
+    the object's axis (its local z) crosses the finger's working plane, by the
+    angle given [rad], positive about the palm's +y (the object's
+    counter-clockwise turn, seed 001's convention). Its pad normal turns by as
+    much, or, where the joint limits do not allow that, as nearly as they do,
+    up to ``max_facing_error_rad`` short of it (the default, 34°, is under
+    half the 73° the sensing area wraps along the rounded tip either side of
+    its crest).
+    Index and middle turned opposite ways press on the object at different
+    angles round it, which spreads their normals apart: a tripod whose
+    statics admits every finger near F_d (docs/rotation.md, "A staggered tripod").
+
+    Raises ConfigError for the thumb (its plane has two in-plane joints, so
+    its pad cannot turn independently of its position), for an axis lying in
+    the plane, and :class:`UnreachableTarget` when the turned point is out of
+    the finger's reach or its pad would face further away than allowed.
+    """
+    q = np.array(setup.q_preshape, dtype=float)
+    axis = Rotation.from_quat(np.roll(setup.object_quat, -1)).as_matrix()[:, 2]
+    kin = forward_kinematics(q)
+    for finger, turn in turns_rad.items():
+        if finger is Finger.THUMB:
+            raise ConfigError("the thumb cannot be staggered: its pad cannot turn in its plane on its own")
+        if not np.isfinite(turn):
+            raise ConfigError(f"the {finger.label} turn must be a finite angle [rad], got {turn}")
+        q_finger = q[finger.joints]
+        T_plane = plane_pose(finger, q_finger)
+        normal = T_plane[:3, 1]
+        crossing = float(axis @ normal)
+        if abs(crossing) < 1e-3:
+            raise ConfigError(f"the object's axis lies in the {finger.label} finger's working plane")
+        on_axis = setup.object_pos + ((T_plane[:3, 3] - setup.object_pos) @ normal) / crossing * axis
+        centre, _ = to_plane(T_plane, on_axis)
+        crest, _ = to_plane(T_plane, kin.T_palm_pad(finger)[:3, 3])
+        # The plane's (u, v) run along its x and z: a turn by +a in them is a turn by −a about its y.
+        a = -float(turn) * float(np.sign(normal[1]))
+        c, s = np.cos(a), np.sin(a)
+        rel = crest - centre
+        target = centre + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
+        # The pad's normal, at in-plane angle −(q1 + q2 + q3), turns with it.
+        pitch = float(q_finger[1] + q_finger[2] + q_finger[3]) - a
+        result = solve_in_plane(finger, target, q_finger, pitch_rad=pitch)
+        if result.q is None:
+            # Past the limits the pad faces as nearly as they allow: IK seeded with that pitch keeps
+            # the nearest feasible one.
+            seed = q_finger.copy()
+            seed[3] += pitch - float(q_finger[1] + q_finger[2] + q_finger[3])
+            result = solve_in_plane(finger, target, seed)
+        if result.q is None:
+            raise UnreachableTarget(
+                f"the {finger.label} finger cannot be turned {np.degrees(turn):+.1f}° round the object: "
+                f"{result.status.value}"
+            )
+        facing_error = abs(float(result.q[1] + result.q[2] + result.q[3]) - pitch)
+        if facing_error > max_facing_error_rad:
+            raise UnreachableTarget(
+                f"the {finger.label} finger turned {np.degrees(turn):+.1f}° round the object would face "
+                f"{np.degrees(facing_error):.0f}° away from it "
+                f"(joint limits; at most {np.degrees(max_facing_error_rad):.0f}°)"
+            )
+        q[finger.joints] = result.q
+    return GraspSetup(q, np.array(setup.object_pos), np.array(setup.object_quat))

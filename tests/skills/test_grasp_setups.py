@@ -1,0 +1,85 @@
+"""Staggering a setup's fingers round the object, checked by forward kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dexskill.core.errors import ConfigError, UnreachableTarget
+from dexskill.hands import Finger, forward_kinematics
+from dexskill.skills.grasp_setups import SHIPPED_SETUPS, GraspSetup, staggered
+
+BOTTLE = SHIPPED_SETUPS["bottle"]
+
+
+def _axis(setup: GraspSetup) -> np.ndarray:
+    return Rotation.from_quat(np.roll(setup.object_quat, -1)).as_matrix()[:, 2]
+
+
+def _pad(setup: GraspSetup, finger: Finger) -> tuple[np.ndarray, np.ndarray]:
+    """Pad crest and pad normal in the palm frame."""
+    T = forward_kinematics(setup.q_preshape).T_palm_pad(finger)
+    return T[:3, 3], T[:3, 2]
+
+
+def _signed_angle_about(axis: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    a = a - (a @ axis) * axis
+    b = b - (b @ axis) * axis
+    return float(np.arctan2(axis @ np.cross(a, b), a @ b))
+
+
+def test_no_turn_keeps_the_preshape() -> None:
+    same = staggered(BOTTLE, {Finger.INDEX: 0.0, Finger.MIDDLE: 0.0})
+    np.testing.assert_allclose(same.q_preshape, BOTTLE.q_preshape, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("finger", "turn", "facing_exact"),
+    [
+        (Finger.INDEX, 0.4, True),
+        (Finger.MIDDLE, 0.3, True),
+        (Finger.INDEX, 0.7, False),
+        (Finger.MIDDLE, -0.2, False),
+    ],
+)
+def test_pad_turns_round_the_axis_keeping_its_gap(finger: Finger, turn: float, facing_exact: bool) -> None:
+    """Within the joint limits the pad normal turns as far as the pad; past them within 0.6 rad of it."""
+    moved = staggered(BOTTLE, {finger: turn})
+    before, n_before = _pad(BOTTLE, finger)
+    after, n_after = _pad(moved, finger)
+    kin = forward_kinematics(BOTTLE.q_preshape)
+    plane_normal = kin.T_palm_plane(finger)[:3, 1]
+    axis = _axis(BOTTLE)
+    # Where the axis crosses the finger's (unchanged) plane.
+    centre = (
+        BOTTLE.object_pos
+        + ((kin.T_palm_plane(finger)[:3, 3] - BOTTLE.object_pos) @ plane_normal)
+        / (axis @ plane_normal)
+        * axis
+    )
+    y = plane_normal * np.sign(plane_normal[1])  # the plane's normal on the palm's +y side
+    assert np.linalg.norm(after - centre) == pytest.approx(np.linalg.norm(before - centre), abs=1e-9)
+    assert _signed_angle_about(y, before - centre, after - centre) == pytest.approx(turn, abs=1e-9)
+    normal_turn = _signed_angle_about(y, n_before, n_after)
+    if facing_exact:
+        assert normal_turn == pytest.approx(turn, abs=1e-9)
+    else:
+        assert 1e-6 < abs(normal_turn - turn) <= 0.6 + 1e-9
+    # The other fingers and the object stay put.
+    others = np.ones(16, dtype=bool)
+    others[finger.joints] = False
+    np.testing.assert_array_equal(moved.q_preshape[others], BOTTLE.q_preshape[others])
+    np.testing.assert_array_equal(moved.object_pos, BOTTLE.object_pos)
+
+
+def test_bad_requests_name_the_problem() -> None:
+    with pytest.raises(ConfigError, match="thumb"):
+        staggered(BOTTLE, {Finger.THUMB: 0.1})
+    with pytest.raises(ConfigError, match="finite"):
+        staggered(BOTTLE, {Finger.INDEX: float("nan")})
+    with pytest.raises(UnreachableTarget, match="face"):
+        staggered(BOTTLE, {Finger.MIDDLE: -0.6})
+    far = GraspSetup(BOTTLE.q_preshape, BOTTLE.object_pos + np.array([0.1, 0.0, 0.0]), BOTTLE.object_quat)
+    with pytest.raises(UnreachableTarget, match="out-of-reach"):
+        staggered(far, {Finger.INDEX: 0.5})
