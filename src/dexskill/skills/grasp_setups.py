@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.core.errors import ConfigError, UnreachableTarget
 from dexskill.hands import Finger, forward_kinematics
-from dexskill.hands.working_plane import plane_pose, solve_in_plane, to_plane
+from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
 
@@ -116,7 +116,7 @@ def staggered(
         if not np.isfinite(turn):
             raise ConfigError(f"the {finger.label} turn must be a finite angle [rad], got {turn}")
         q_finger = q[finger.joints]
-        T_plane = plane_pose(finger, q_finger)
+        T_plane = kin.T_palm_plane(finger)  # the plane depends on this finger's joints alone
         normal = T_plane[:3, 1]
         crossing = float(axis @ normal)
         if abs(crossing) < 1e-3:
