@@ -160,3 +160,38 @@ def test_a_finger_along_a_joint_stop_gets_the_pitch_the_scan_would_find() -> Non
         assert np.all(result.q >= LOWER_LIMITS[:4]) and np.all(result.q <= UPPER_LIMITS[:4])
         compared += 1
     assert compared > 100
+
+
+def test_nearest_pitch_keeps_the_pitch_asked_or_the_feasible_one_nearest_it() -> None:
+    """Against a grid of exact-pitch solves: no feasible pitch on it lies nearer the one asked.
+
+    Pitch is an angle: distances are taken modulo 2π.
+    """
+
+    def apart(a: float, b: float) -> float:
+        return abs((a - b + np.pi) % (2 * np.pi) - np.pi)
+
+    rng = np.random.default_rng(11)
+    finger = Finger.INDEX
+    tool = default_tool_point(finger)
+    grid = np.arange(-0.6, 4.95, np.deg2rad(0.5))
+    exact = fallbacks = 0
+    for _ in range(60):
+        q = _random_pose(rng)[finger.joints]
+        target = in_plane_point(finger, _random_pose(rng)[finger.joints], tool)
+        asked = float(rng.uniform(-0.5, 3.0))
+        result = solve_in_plane(finger, target, q, pitch_rad=asked, nearest_pitch=True)
+        feasible = [p for p in grid if solve_in_plane(finger, target, q, pitch_rad=float(p))]
+        if not feasible:
+            continue
+        assert result and result.q is not None
+        np.testing.assert_allclose(in_plane_point(finger, result.q, tool), target, atol=1e-9)
+        assert np.all(result.q >= LOWER_LIMITS[:4] - 1e-12) and np.all(result.q <= UPPER_LIMITS[:4] + 1e-12)
+        got = float(result.q[1:].sum())
+        if solve_in_plane(finger, target, q, pitch_rad=asked):
+            assert apart(got, asked) < 1e-12
+            exact += 1
+        else:
+            assert apart(got, asked) <= min(apart(float(p), asked) for p in feasible) + 1e-6
+            fallbacks += 1
+    assert exact > 5 and fallbacks > 5

@@ -229,12 +229,15 @@ def solve_in_plane(
     *,
     tool_distal: np.ndarray | None = None,
     pitch_rad: float | None = None,
+    nearest_pitch: bool = False,
 ) -> IKResult:
     """Joints that put the tool point at ``p_plane_target`` (u, v) [m] in the finger's current plane.
 
     ``q_finger`` (4,) is the current pose: it fixes the plane and picks among
     solutions. ``pitch_rad`` (index, middle, ring only) asks for a given
-    distal pitch instead of holding the current one.
+    distal pitch instead of holding the current one; with ``nearest_pitch``,
+    when no pose within the limits has that pitch, the feasible pitch nearest
+    to it is used, found as when holding the current one.
     """
     q_now = _finger_q(q_finger)
     target = np.asarray(p_plane_target, dtype=float)
@@ -251,7 +254,7 @@ def solve_in_plane(
     best = _pick(sols, q_now, finger)
     if best is not None:
         return IKResult(IKStatus.REACHABLE, best, target)
-    if pitch_rad is not None:
+    if pitch_rad is not None and not nearest_pitch:
         status = IKStatus.OUTSIDE_LIMITS if geometric else IKStatus.OUT_OF_REACH
         return IKResult(status, None, target)
     i = finger.value

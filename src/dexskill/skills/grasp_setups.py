@@ -131,13 +131,8 @@ def staggered(
         target = centre + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
         # The pad's normal, at in-plane angle −(q1 + q2 + q3), turns with it.
         pitch = float(q_finger[1] + q_finger[2] + q_finger[3]) - a
-        result = solve_in_plane(finger, target, q_finger, pitch_rad=pitch)
-        if result.q is None:
-            # Past the limits the pad faces as nearly as they allow: IK seeded with that pitch keeps
-            # the nearest feasible one.
-            seed = q_finger.copy()
-            seed[3] += pitch - float(q_finger[1] + q_finger[2] + q_finger[3])
-            result = solve_in_plane(finger, target, seed)
+        # Past the limits the pad faces as nearly as they allow.
+        result = solve_in_plane(finger, target, q_finger, pitch_rad=pitch, nearest_pitch=True)
         if result.q is None:
             raise UnreachableTarget(
                 f"the {finger.label} finger cannot be turned {np.degrees(turn):+.1f}° round the object: "
