@@ -11,7 +11,8 @@
    noise only ever adds time (the same code measured 138–201 µs run to run).
 2. ``dexskill rotate --all``'s work — the three shipped objects, grasp,
    both rotation phases, release — in wall-clock seconds, beside the simulated
-   time it covers.
+   time it covers, and the same runs without the statics floor's LP (a
+   diagnostic the controller never reads), to show what the floor costs.
 
     python bench/bench_rotation.py [--iterations 2000] [--repeats 5] [--skip-experiment]
 """
@@ -33,7 +34,7 @@ from dexskill.control.virtual_contact import Direction, VirtualContactController
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
 from dexskill.sim import load_object, shipped_objects
-from dexskill.skills.inhand_rotation import run_rotation
+from dexskill.skills.inhand_rotation import RotationOptions, run_rotation
 
 CYCLE_S = 0.003
 
@@ -113,6 +114,13 @@ def main() -> None:
         turns = ", ".join(f"{p.direction.name.lower()} {p.rotation_deg:+.1f}°" for p in run.phases)
         print(f"  {name}: {elapsed:.1f} s wall for {simulated:.1f} s simulated ({turns or run.message})")
     print(f"three-object experiment: {wall:.1f} s wall (target ≤ 60 s), {sim:.1f} s simulated")
+    # The statics floor (one LP per rotating iteration) is a diagnostic: the same runs without it.
+    bare = 0.0
+    for name in shipped_objects():
+        t0 = time.perf_counter()
+        run_rotation(load_object(name), RotationOptions(statics_floor=False))
+        bare += time.perf_counter() - t0
+    print(f"  without the statics floor: {bare:.1f} s wall; the floor's LPs take {wall - bare:.1f} s")
 
 
 if __name__ == "__main__":

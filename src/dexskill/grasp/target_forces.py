@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linprog
 
 from dexskill.core.errors import ConfigError
+from dexskill.grasp.backends import HighsBackend, SolveStatus
 from dexskill.grasp.contact import Contact, ContactModel
-from dexskill.grasp.problem import friction_rows
+from dexskill.grasp.problem import LinearForm, friction_rows
 from dexskill.grasp.wrench import column_slices, wrench_matrix
 
 
@@ -83,9 +83,10 @@ def nearest_to_targets(
     n = W.shape[1]
     slices = column_slices([c.model for c in contacts])
     normal_cols = np.array([s.start for s in slices])
-    # Unknowns x = [c (n), t]. Inequalities A_ub x <= b_ub.
+    # Unknowns x = [c (n), t]: six equalities W c = -f, then rows a·x <= 0 for friction
+    # and ±(sum of a group's normals) - t <= ±target for the distance to the targets.
     rows: list[NDArray[np.float64]] = []
-    rhs: list[float] = []
+    hi: list[float] = []
     for contact, cols in zip(contacts, slices, strict=True):
         if contact.model is ContactModel.FRICTIONLESS:
             continue
@@ -93,31 +94,34 @@ def nearest_to_targets(
             row = np.zeros(n + 1)
             row[cols] = a
             rows.append(row)
-            rhs.append(0.0)
+            hi.append(0.0)
     for members_i, target in zip(members, targets, strict=True):
         for sign in (1.0, -1.0):
             row = np.zeros(n + 1)
             row[normal_cols[members_i]], row[n] = sign, -1.0
             rows.append(row)
-            rhs.append(sign * target)
-    bounds: list[tuple[float | None, float | None]] = [(None, None)] * (n + 1)
-    for col in normal_cols:
-        bounds[col] = (0.0, None)
-    bounds[n] = (0.0, None)
+            hi.append(sign * target)
+    A = np.vstack([np.hstack([W, np.zeros((6, 1))]), *rows])
+    col_lo = np.full(n + 1, -np.inf)
+    col_lo[normal_cols] = 0.0
+    col_lo[n] = 0.0
     cost = np.zeros(n + 1)
     cost[n] = 1.0
-    result = linprog(
-        cost,
-        A_ub=np.array(rows),
-        b_ub=np.array(rhs),
-        A_eq=np.hstack([W, np.zeros((6, 1))]),
-        b_eq=-f,
-        bounds=bounds,
-        method="highs",
+    form = LinearForm(
+        A=A,
+        pattern=A != 0,
+        row_lo=np.concatenate([-f, np.full(len(rows), -np.inf)]),
+        row_hi=np.concatenate([-f, hi]),
+        col_lo=col_lo,
+        col_hi=np.full(n + 1, np.inf),
+        cost=cost,
+        n_eq=6,
+        soc_blocks=[],
     )
-    if result.status != 0:
+    solution = HighsBackend(form).solve()
+    if solution.status is not SolveStatus.OPTIMAL or solution.x is None:
         return TargetForces(float("inf"), None, None)
-    x = np.asarray(result.x, dtype=float)
+    x = solution.x
     c = x[:n]
     normal = np.array([c[normal_cols[g]].sum() for g in members])
     return TargetForces(float(x[n]), c, normal)
