@@ -268,7 +268,6 @@ class VirtualContactController:
     _last_pad_points: dict[Finger, tuple[float, float] | None] = field(init=False, default_factory=dict)
     _last_direction: Direction = field(init=False, default=Direction.STOP)
     _same_direction: int = field(init=False, default=0)
-    _leading_force_target: float = field(init=False, default=0.0)
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -331,7 +330,7 @@ class VirtualContactController:
             self._planes_key = key
 
     def _leading_target(
-        self, finger: Finger, direction: Direction, force: float
+        self, finger: Finger, direction: Direction, force: float, target: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """P_i,k+1 for a leading finger as (u, v) in its plane, and that plane's pose."""
         cfg = self.config
@@ -359,7 +358,7 @@ class VirtualContactController:
         shift = direction.value * cfg.zeta_m
         su, sv = pu + shift * nu, pv + shift * nv
         length_star = math.hypot(tu - su, tv - sv)
-        step = delta_d(force - self._leading_force_target, cfg)
+        step = delta_d(force - target, cfg)
         return np.array([su + step * (tu - su) / length_star, sv + step * (tv - sv) / length_star]), T
 
     def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -367,13 +366,13 @@ class VirtualContactController:
         T = self._plane(SUPPORT)
         a, c, o = self._plane_axes[SUPPORT]
         x0, x1, x2 = self._points[SUPPORT].tolist()
-        i0, i1, i2 = self._points[LEADING[0]].tolist()
-        m0, m1, m2 = self._points[LEADING[1]].tolist()
-        l0, l1, l2 = 0.5 * (i0 + m0), 0.5 * (i1 + m1), 0.5 * (i2 + m2)
         pu = (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2]
         pv = (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2]
         if target is None:
             return np.array([pu, pv]), T
+        i0, i1, i2 = self._points[LEADING[0]].tolist()
+        m0, m1, m2 = self._points[LEADING[1]].tolist()
+        l0, l1, l2 = 0.5 * (i0 + m0), 0.5 * (i1 + m1), 0.5 * (i2 + m2)
         lu = (l0 - o[0]) * a[0] + (l1 - o[1]) * a[1] + (l2 - o[2]) * a[2]
         lv = (l0 - o[0]) * c[0] + (l1 - o[1]) * c[1] + (l2 - o[2]) * c[2]
         length = math.hypot(lu - pu, lv - pv)
@@ -397,8 +396,8 @@ class VirtualContactController:
 
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
-        self._leading_force_target = self.leading_target(forces)
-        aims = {f: self._leading_force_target for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
+        leading_aim = self.leading_target(forces)
+        aims = {f: leading_aim for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
         weak = (
             tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
             if direction is not Direction.STOP
@@ -422,7 +421,7 @@ class VirtualContactController:
         else:
             turn = Direction.STOP if edge or weak else direction
             for finger in LEADING:
-                targets[finger] = self._leading_target(finger, turn, forces[finger])
+                targets[finger] = self._leading_target(finger, turn, forces[finger], leading_aim)
             self.thumb_target_n = self.support_target(forces)
             targets[SUPPORT] = self._support_target(forces[SUPPORT], self.thumb_target_n)
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD

@@ -265,7 +265,9 @@ class _CompiledSolid:
         pieces = geometry.pieces
         if pieces:
             planes = geometry.piece_planes
-            boxes = geometry.piece_boxes
+            # A writable copy of the geometry's frozen boxes: numba types a read-only array apart and
+            # would compile every kernel a second time for mesh objects.
+            boxes = np.array(geometry.piece_boxes, dtype=float)
         else:  # a primitive: the polytope arrays are never read, but numba wants them typed
             planes = np.zeros((1, 1, 4))
             boxes = np.zeros((2, 1, 3))

@@ -421,7 +421,7 @@ class _Runner:
             health=(health.epsilon, health.friction_margin_n),
             floor_n=floor,
         )
-        if report.status is StepStatus.MOVED:
+        if moved:
             result.iterations += 1
         if run.lost_at_s is None and self._lost():
             run.lost_at_s = w.time_s
