@@ -535,15 +535,15 @@ class World:
         """Every hand–object contact the physics holds now: where, which way, how hard, what friction."""
         self._require_object()
         out = []
-        for c, hand_geom, towards_object, f6 in self._contact_forces():
+        for c, hand_geom, towards_object, normal_n, on_object in self._contact_forces():
             pad = int(self._pad_of_geom[hand_geom])
             out.append(
                 ObjectContact(
                     pad=None if pad < 0 else pad,
                     point=np.array(c.pos),
                     normal=towards_object * np.array(c.frame[:3]),
-                    normal_force_n=float(f6[0]),
-                    force=towards_object * (c.frame.reshape(3, 3).T @ f6[:3]),
+                    normal_force_n=normal_n,
+                    force=on_object,
                     mu=float(c.friction[0]),
                     torsion_mu=float(c.friction[2]),
                 )
@@ -559,16 +559,15 @@ class World:
     def _hand_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""
         out = []
-        for c, hand_geom, towards_object, f6 in self._contact_forces():
-            # MuJoCo: the force geom1 exerts on geom2, in the contact frame; the hand feels the opposite
-            # of what it exerts on the object.
-            f_on_hand = -towards_object * (c.frame.reshape(3, 3).T @ f6[:3])
-            out.append((int(self.model.geom_bodyid[hand_geom]), np.array(c.pos), f_on_hand))
+        for c, hand_geom, _towards_object, _normal_n, on_object in self._contact_forces():
+            # The hand feels the opposite of what it exerts on the object.
+            out.append((int(self.model.geom_bodyid[hand_geom]), np.array(c.pos), -on_object))
         return out
 
-    def _contact_forces(self) -> Iterator[tuple[Any, int, float, np.ndarray]]:
+    def _contact_forces(self) -> Iterator[tuple[Any, int, float, float, np.ndarray]]:
         """Each hand–object contact: MuJoCo's record, the hand's geom, +1 when the contact frame's
-        normal points from the hand into the object (−1 the other way), its force in the contact frame."""
+        normal points from the hand into the object (−1 the other way), the normal force [N], and the
+        force the hand exerts on the object, world frame [N] (3,)."""
         m, d = self.model, self.data
         f6 = np.zeros(6)
         object_geoms = self._object_geom_set
@@ -577,8 +576,11 @@ class World:
             g1, g2 = int(c.geom[0]), int(c.geom[1])
             if (g1 in object_geoms) == (g2 in object_geoms):
                 continue
-            mujoco.mj_contactForce(m, d, k, f6)  # the frame's normal runs from geom1 to geom2
-            yield (c, g1, 1.0, f6.copy()) if g2 in object_geoms else (c, g2, -1.0, f6.copy())
+            # MuJoCo gives the force geom1 exerts on geom2, in the contact frame (normal geom1 → geom2).
+            mujoco.mj_contactForce(m, d, k, f6)
+            hand, towards_object = (g1, 1.0) if g2 in object_geoms else (g2, -1.0)
+            on_object = towards_object * (c.frame.reshape(3, 3).T @ f6[:3])
+            yield c, hand, towards_object, float(f6[0]), on_object
 
     def _finger_wrenches(self) -> tuple[np.ndarray, np.ndarray]:
         self._require_object()
