@@ -63,6 +63,18 @@ def test_bad_config_is_rejected() -> None:
         GraspConfig(fingers=())
 
 
+def test_sharing_the_load_without_a_thumb_keeping_its_point_is_rejected() -> None:
+    """share_load acts only while the thumb holds its point: asked for otherwise, it says so."""
+    from dexskill.control.support import SupportMode
+    from dexskill.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="support_when_held=balance"):
+        GraspConfig(share_load=True, support_when_held=SupportMode.BALANCE)
+    with pytest.raises(ConfigError, match="share_load needs the thumb"):
+        GraspConfig(share_load=True, fingers=(Finger.INDEX, Finger.MIDDLE))
+    assert GraspConfig(share_load=True).share_load
+
+
 @pytest.mark.parametrize(("base", "share"), [(2.0, 0.8), (0.5, 1.3)])
 def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
     """F_T = a + b F_lead: the fixed point F_lead = (2 F_d − a) / (1 + b), the thumb as far above F_d."""

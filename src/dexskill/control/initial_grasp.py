@@ -125,6 +125,16 @@ class GraspConfig:
             raise ConfigError("fingers must name at least one finger")
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
             raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
+        if self.share_load and (
+            self.support_when_held is not SupportMode.HOLD
+            or Finger.THUMB not in self.fingers
+            or len(self.fingers) < 2
+        ):
+            raise ConfigError(
+                "share_load needs the thumb and at least one other finger, and the thumb keeping its point "
+                f"once held (support_when_held=HOLD), got fingers {[f.label for f in self.fingers]} and "
+                f"support_when_held={self.support_when_held.value}"
+            )
 
 
 @dataclass(frozen=True)
@@ -223,7 +233,7 @@ class ForceGrasp:
         cfg = self.config
         forces = self.forces()
         dt = cfg.steps_per_iteration * self.hand.control_period_s
-        if self._held and cfg.share_load and cfg.support_when_held is SupportMode.HOLD:
+        if self._held and cfg.share_load:
             self._share_load(forces)
         for state in self._states:
             force = forces[state.finger]
@@ -279,8 +289,6 @@ class ForceGrasp:
         """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c."""
         cfg = self.config
         leading = [f for f in forces if f is not Finger.THUMB]
-        if Finger.THUMB not in forces or not leading:
-            return
         if min(forces.values()) < cfg.contact_threshold_n:
             return  # a finger without touch: keep the targets as they are
         target = shared_leading_target(forces[Finger.THUMB], [forces[f] for f in leading], cfg.force_target_n)
