@@ -6,7 +6,7 @@ Side by side on the bottle, index and middle press with parallel normals and
 the thumb must carry both: the statics floor (the smallest max |F_i − F_d|
 any friction-feasible set of forces on those contacts allows) is 1.4 N. Turned
 apart round the bottle's axis their normals spread, and the floor falls. For
-each stagger this closes the grasp, holds it for a second, reports each pad's
+each stagger this closes the grasp, holds it for 1.5 s, reports each pad's
 tactile and true force and the floor, then runs seed 001's experiment from the
 same setup (docs/rotation.md, "A staggered tripod").
 """
@@ -31,14 +31,12 @@ for turn_index, turn_middle in ((0, 0), (20, 0), (40, 0), (40, -15), (20, -15), 
     world = World(
         spec, q_initial=setup.q_preshape, object_pos=setup.object_pos, object_quat=setup.object_quat
     )
-    world.command_joints(setup.q_preshape)
     grasp = ForceGrasp(world, GraspConfig())
     grasp.close()
     world.release_object()
     grasp.hold(1.5)
-    frames = world.tactile_frames()
-    tactile = [c.force_n if (c := frames[f.value].contact()) else 0.0 for f in PADS]
-    true = [sum(c.normal_force_n for c in world.object_contacts() if c.pad == f.value) for f in PADS]
+    tactile = list(grasp.forces().values())
+    true = [world.pad_contacts()[f.value].normal_force_n for f in PADS]
     floor = force_floor(world, np.full(3, 5.0))
     run = run_rotation(spec, RotationOptions(), setup=setup)
     phases = {p["direction"]: p for p in run.metrics()["phases"]}

@@ -1,6 +1,6 @@
 """Which tripods round the regular bottle can the Allegro reach, and how low is their statics floor?
 
-    python examples/tripod_reach.py
+    python examples/tripod_reach.py [--fine]
 
 Issue 4 asks every finger to stay within 0.5 N RMS of F_d while rotating. On a
 given set of contact points, statics bounds how close the three forces can come
@@ -29,12 +29,17 @@ is kept when
 Its floor (``dexskill.grasp.nearest_to_targets``, HiGHS) takes each sphere's
 nearest point on the cylinder as a soft-finger contact with the world's friction
 (μ and torsion 0.005 m), the bottle's weight along the palm's −x, and every
-finger's target F_d = 5 N; it is solved at the sweep's four extremes of friction
-and mass, and the worst is reported. It takes about five minutes on one core.
+finger's target F_d = 5 N. Over the sweep's friction and mass it is worst at
+the lowest friction (a wider cone only widens the feasible set) and at one end
+of the mass range (the optimum of an LP is convex in its right-hand side, and
+the load is linear in the mass), so it is solved at friction ×0.7 with mass ×0.5
+and ×2 and the larger kept. The default grid takes about three minutes on one
+core; ``--fine`` scans the grid docs/rotation.md reports, about ten.
 """
 
 from __future__ import annotations
 
+import argparse
 import itertools
 from dataclasses import dataclass
 
@@ -45,7 +50,7 @@ from scipy.spatial.transform import Rotation
 from dexskill.grasp import nearest_to_targets
 from dexskill.grasp.contact import Contact, ContactModel
 from dexskill.hands import Finger, forward_kinematics
-from dexskill.hands.allegro import LOWER_LIMITS, PAD_RADIUS_M, TIP_CENTRE_DISTAL, UPPER_LIMITS
+from dexskill.hands.allegro import PAD_RADIUS_M, TIP_CENTRE_DISTAL
 from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.sim import World, load_object
 from dexskill.skills.grasp_setups import SHIPPED_SETUPS
@@ -56,8 +61,8 @@ MAX_FACING_RAD = np.radians(50.0)
 MIN_CLEARANCE_M = 0.004
 MAX_TWIST_OFFSET_M = 0.012
 TORSION_MU_M = 0.005
-VARIATIONS = ((1.0, 1.0), (0.7, 1.0), (1.5, 1.0), (1.0, 0.5), (1.0, 2.0), (0.7, 2.0), (0.7, 0.5))
-"""(friction scale, mass scale): the sweep's, and the two corners that combine its low friction with mass."""
+WORST_CASES = ((0.7, 0.5), (0.7, 2.0))
+"""(friction scale, mass scale): the sweep's corners where its floor is largest (see above)."""
 
 spec = load_object("bottle")
 profile = spec.profile
@@ -70,6 +75,45 @@ AXIAL_MID_M = float(0.5 * (_straight.min() + _straight.max()))
 
 
 @dataclass(frozen=True)
+class Placement:
+    """Where the bottle's axis runs for a thumb plane (joint 13) and the leading fingers' abduction."""
+
+    q: np.ndarray  # (16,) the preshape's joints, plane-fixing ones set [rad]
+    planes: dict[Finger, np.ndarray]  # each finger's Σ_i in the palm frame, (4, 4)
+    axis: np.ndarray  # (3,) the bottle's axis, palm frame
+    e1: np.ndarray  # (3,) with e2, the cross-section's basis: e1 towards the palm's +x
+    e2: np.ndarray
+    centres: dict[Finger, np.ndarray]  # where the axis crosses each working plane, palm frame [m]
+    twist_offset_m: float  # the thumb's crossing of the axis from midway between index's and middle's
+    object_pos: np.ndarray  # (3,) the bottle's origin, its straight section centred on the planes [m]
+
+
+def place(centre_xz: tuple[float, float], q13: float, q0: float) -> Placement:
+    """The axis through ``centre_xz`` (palm x, z) [m] along the mean plane normal; joints [rad]."""
+    q = SHIPPED_SETUPS["bottle"].q_preshape.copy()
+    q[12], q[13], q[0], q[4] = 1.396, q13, q0, q0 - 0.1
+    kin = forward_kinematics(q)
+    planes = {f: kin.T_palm_plane(f) for f in PADS}
+    axis = np.mean([T[:3, 1] * np.sign(T[1, 1]) for T in planes.values()], axis=0)
+    axis /= np.linalg.norm(axis)
+    e1 = np.array([1.0, 0.0, 0.0]) - axis[0] * axis
+    e1 /= np.linalg.norm(e1)
+    through = np.array([centre_xz[0], 0.0, centre_xz[1]])
+    along = {f: float((T[:3, 3] - through) @ T[:3, 1] / (axis @ T[:3, 1])) for f, T in planes.items()}
+    mid = 0.5 * (min(along.values()) + max(along.values()))
+    return Placement(
+        q=q,
+        planes=planes,
+        axis=axis,
+        e1=e1,
+        e2=np.cross(e1, axis),
+        centres={f: through + t * axis for f, t in along.items()},
+        twist_offset_m=along[Finger.THUMB] - 0.5 * (along[Finger.INDEX] + along[Finger.MIDDLE]),
+        object_pos=through + (mid - AXIAL_MID_M) * axis,
+    )
+
+
+@dataclass(frozen=True)
 class Tripod:
     q: np.ndarray  # (16,) preshape [rad]
     object_pos: np.ndarray  # (3,) palm frame [m]
@@ -77,62 +121,46 @@ class Tripod:
     axis: np.ndarray  # (3,) the bottle's axis, palm frame
     spheres: dict[Finger, np.ndarray]  # fingertip sphere centres, palm frame [m]
     facing_rad: dict[Finger, float]  # angle between each pad's crest normal and the direction to the axis
-    twist_offset_m: float  # the thumb's crossing of the axis from midway between index's and middle's
 
 
-def design(
-    centre_xz: tuple[float, float], psi_thumb: float, off: float, half: float, q13: float, q0: float
-) -> Tripod | None:
-    """The tripod with the bottle's axis through ``centre_xz`` (palm x, z) [m], angles in [rad].
-
-    None when a fingertip sphere is out of its finger's reach.
-    """
-    q = SHIPPED_SETUPS["bottle"].q_preshape.copy()
-    q[12], q[13], q[0], q[4] = 1.396, q13, q0, q0 - 0.1
-    kin = forward_kinematics(q)
-    normals = [kin.T_palm_plane(f)[:3, 1] for f in PADS]
-    axis = np.mean([n * np.sign(n[1]) for n in normals], axis=0)
-    axis /= np.linalg.norm(axis)
-    e1 = np.array([1.0, 0.0, 0.0]) - axis[0] * axis
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(e1, axis)  # (e1, e2) span the cross-section, e2 ≈ +z
-    through = np.array([centre_xz[0], 0.0, centre_xz[1]])
-    psi = {Finger.THUMB: psi_thumb, Finger.INDEX: psi_thumb + np.pi + off - half}
-    psi[Finger.MIDDLE] = psi_thumb + np.pi + off + half
+def design(at: Placement, psi_thumb: float, off: float, half: float) -> Tripod | None:
+    """The tripod with the thumb's sphere at ``psi_thumb`` round the axis [rad]; None if out of reach."""
+    psi = {
+        Finger.THUMB: psi_thumb,
+        Finger.INDEX: psi_thumb + np.pi + off - half,
+        Finger.MIDDLE: psi_thumb + np.pi + off + half,
+    }
     distance = RADIUS_M + PAD_RADIUS_M + GAP_M
-    along: dict[Finger, float] = {}
+    q = at.q.copy()
     outward: dict[Finger, np.ndarray] = {}
     for finger in PADS:
-        T = kin.T_palm_plane(finger)
-        normal = T[:3, 1]
-        along[finger] = float((T[:3, 3] - through) @ normal / (axis @ normal))
-        outward[finger] = np.cos(psi[finger]) * e1 + np.sin(psi[finger]) * e2
-        sphere = through + along[finger] * axis + distance * outward[finger]
-        uv, _ = to_plane(T, sphere)
-        seed = q[finger.joints].copy()
-        if finger is not Finger.THUMB:
-            # Seed the IK with the pitch that turns the pad's crest (distal +x) towards the axis;
-            # past the limits IK keeps the nearest feasible one.
+        T = at.planes[finger]
+        outward[finger] = np.cos(psi[finger]) * at.e1 + np.sin(psi[finger]) * at.e2
+        uv, _ = to_plane(T, at.centres[finger] + distance * outward[finger])
+        tool = TIP_CENTRE_DISTAL[finger.value]
+        if finger is Finger.THUMB:
+            result = solve_in_plane(finger, uv, q[finger.joints], tool_distal=tool)
+        else:
+            # The pitch that turns the pad's crest (distal +x) towards the axis, or the nearest feasible.
             crest_uv = T[:3, :3].T @ -outward[finger]
-            seed[3] += float(np.arctan2(-crest_uv[2], crest_uv[0])) - seed[1:4].sum()
-            seed = np.clip(seed, LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints])
-        result = solve_in_plane(finger, uv, seed, tool_distal=TIP_CENTRE_DISTAL[finger.value])
+            pitch = float(np.arctan2(-crest_uv[2], crest_uv[0]))
+            result = solve_in_plane(
+                finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch, nearest_pitch=True
+            )
         if result.q is None:
             return None
         q[finger.joints] = result.q
     kin = forward_kinematics(q)
     facing = {f: float(np.arccos(np.clip(kin.T_palm_pad(f)[:3, 2] @ -outward[f], -1.0, 1.0))) for f in PADS}
-    mid = 0.5 * (min(along.values()) + max(along.values()))
     x_local = outward[Finger.THUMB]
-    frame = np.column_stack([x_local, np.cross(axis, x_local), axis])
+    frame = np.column_stack([x_local, np.cross(at.axis, x_local), at.axis])
     return Tripod(
         q=q,
-        object_pos=through + (mid - AXIAL_MID_M) * axis,
+        object_pos=at.object_pos,
         object_quat=np.roll(Rotation.from_matrix(frame).as_quat(), 1),
-        axis=axis,
+        axis=at.axis,
         spheres={f: kin.point(f, TIP_CENTRE_DISTAL[f.value]) for f in PADS},
         facing_rad=facing,
-        twist_offset_m=along[Finger.THUMB] - 0.5 * (along[Finger.INDEX] + along[Finger.MIDDLE]),
     )
 
 
@@ -185,32 +213,47 @@ def floor_n(tripod: Tripod, friction_scale: float, mass_scale: float) -> float:
     return nearest_to_targets(contacts, np.concatenate([weight, np.zeros(3)]), 5.0).spread_n
 
 
+COARSE = (
+    np.linspace(0.06, 0.09, 4),  # axis x [m]
+    np.linspace(-0.01, 0.05, 7),  # axis z [m]
+    np.radians(np.arange(-130, -30, 15)),  # ψ_T
+)
+FINE = (np.linspace(0.065, 0.105, 9), np.linspace(-0.01, 0.05, 13), np.radians(np.arange(-130, -30, 10)))
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--fine", action="store_true", help="the finer grid of docs/rotation.md")
+    xs, zs, psis = FINE if parser.parse_args().fine else COARSE
     clearance = Clearance()
     best: dict[int, tuple[float, int, Tripod]] = {}
-    counts = {"reached": 0, "kept": 0}
-    thumb_places = itertools.product(
-        np.linspace(0.06, 0.09, 4),  # axis x [m]
-        np.linspace(-0.01, 0.05, 7),  # axis z [m]
-        np.radians(np.arange(-130, -30, 15)),  # ψ_T
-        (0.2, 0.35, 0.5),  # thumb joint 13 [rad]
-        (-0.15, 0.05),  # index joint 0 [rad]; the middle's is 0.1 lower
-    )
-    for x, z, psi, q13, q0 in thumb_places:
-        for half_deg, off_deg in itertools.product((0, 10, 20, 30, 40), (-40, -30, -20, -10, 0, 10)):
+    counts = {"placements": 0, "untwisted": 0, "reached": 0, "kept": 0}
+    # Thumb joint 13 [rad], and index joint 0 [rad] (the middle's is 0.1 lower).
+    for x, z, q13, q0 in itertools.product(xs, zs, (0.2, 0.35, 0.5), (-0.15, 0.05)):
+        at = place((x, z), q13, q0)
+        counts["placements"] += 1
+        if abs(at.twist_offset_m) > MAX_TWIST_OFFSET_M:
+            continue
+        counts["untwisted"] += 1
+        for psi, half_deg, off_deg in itertools.product(
+            psis, (0, 10, 20, 30, 40), (-40, -30, -20, -10, 0, 10)
+        ):
             for sign in (1, -1) if half_deg else (1,):
-                tripod = design((x, z), psi, np.radians(off_deg), sign * np.radians(half_deg), q13, q0)
+                tripod = design(at, psi, np.radians(off_deg), sign * np.radians(half_deg))
                 if tripod is None or max(tripod.facing_rad.values()) > MAX_FACING_RAD:
                     continue
                 counts["reached"] += 1
-                if abs(tripod.twist_offset_m) > MAX_TWIST_OFFSET_M or clearance(tripod) < MIN_CLEARANCE_M:
+                if clearance(tripod) < MIN_CLEARANCE_M:
                     continue
                 counts["kept"] += 1
-                worst = max(floor_n(tripod, fs, ms) for fs, ms in VARIATIONS)
+                worst = max(floor_n(tripod, fs, ms) for fs, ms in WORST_CASES)
                 if half_deg not in best or worst < best[half_deg][0]:
                     best[half_deg] = (worst, off_deg, tripod)
-    print(f"designs reached with every pad facing within 50°: {counts['reached']}")
-    print(f"  and clear of the hand, not twisting the bottle: {counts['kept']}")
+    print(f"axis placements: {counts['placements']}, {counts['untwisted']} with the thumb 12 mm from midway")
+    print(f"  designs on those reached with every pad facing within 50°: {counts['reached']}")
+    print(f"  and clear of the rest of the hand by 4 mm: {counts['kept']}")
     print(
         "half-stagger a [deg] | lowest worst-case floor [N] | its offset [deg] | pad facing I / M / T [deg]"
     )
