@@ -1,6 +1,16 @@
-"""Errors and TOML configuration loading shared by every layer."""
+"""Errors, validated configuration loading and safe file I/O shared by every layer."""
 
-from dexskill.core.config import as_enum, as_float, as_vector, load_toml, reject_unknown, require
+from dexskill.core.config import (
+    MAX_MAGNITUDE,
+    as_enum,
+    as_float,
+    as_int,
+    as_vector,
+    load_toml,
+    parse_toml,
+    reject_unknown,
+    require,
+)
 from dexskill.core.errors import (
     CalibrationError,
     ConfigError,
@@ -9,11 +19,23 @@ from dexskill.core.errors import (
     GraspError,
     InfeasibleGrasp,
     SafetyStop,
+    SimulationError,
     StoreError,
     UnreachableTarget,
 )
+from dexskill.core.io import (
+    atomic_write,
+    atomic_write_text,
+    check_name,
+    decode_text,
+    output_dir,
+    output_file,
+    read_bytes,
+    read_text,
+)
 
 __all__ = [
+    "MAX_MAGNITUDE",
     "CalibrationError",
     "ConfigError",
     "DeviceError",
@@ -21,12 +43,23 @@ __all__ = [
     "GraspError",
     "InfeasibleGrasp",
     "SafetyStop",
+    "SimulationError",
     "StoreError",
     "UnreachableTarget",
     "as_enum",
     "as_float",
+    "as_int",
     "as_vector",
+    "atomic_write",
+    "atomic_write_text",
+    "check_name",
+    "decode_text",
     "load_toml",
+    "output_dir",
+    "output_file",
+    "parse_toml",
+    "read_bytes",
+    "read_text",
     "reject_unknown",
     "require",
 ]

@@ -17,22 +17,33 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError
+from dexskill.core.io import read_text
 
 E = TypeVar("E", bound=Enum)
 
 
+MAX_MAGNITUDE = 1e6
+"""The largest absolute value any number in user input may have, in SI units.
+
+Nothing this library models (sizes, masses, forces, times) comes near it, and
+it keeps every product and square of user numbers far from overflow.
+"""
+
+
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing or malformed file raises `ConfigError`."""
-    path = Path(path)
+    """Read a TOML file; a missing, unreadable, non-UTF-8 or malformed file raises `ConfigError`."""
+    text = read_text(path, what="TOML file")
+    return parse_toml(text, source=str(path))
+
+
+def parse_toml(text: str, *, source: str) -> dict[str, Any]:
+    """Parse TOML text; a syntax error raises `ConfigError` naming ``source``."""
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, expected a TOML file") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: malformed TOML: {exc}") from None
+        raise ConfigError(f"{source}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: malformed TOML: nested too deeply") from None
 
 
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:
@@ -42,22 +53,60 @@ def require(table: Mapping[str, Any], key: str, where: str) -> Any:
     return table[key]
 
 
-def as_float(value: Any, where: str, *, minimum: float | None = None) -> float:
-    """A finite real number, optionally bounded below (inclusive)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    number = float(value)
+def as_float(
+    value: Any,
+    where: str,
+    *,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    unit: str = "",
+) -> float:
+    """A finite real number within ``[minimum, maximum]`` (inclusive) and ``±MAX_MAGNITUDE``.
+
+    Raises:
+        ConfigError: not a number, not finite, or out of range; the message
+            names ``where`` and the allowed range.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"{where}: expected a number, got {_short(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
     if not math.isfinite(number):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        raise ConfigError(f"{where}: expected a finite number, got {_short(value)}")
+    suffix = f" {unit}" if unit else ""
+    if abs(number) > MAX_MAGNITUDE:
+        raise ConfigError(f"{where}: |value| must be <= {MAX_MAGNITUDE:g}{suffix}, got {number:g}")
     if minimum is not None and number < minimum:
-        raise ConfigError(f"{where}: must be >= {minimum:g}, got {number:g}")
+        raise ConfigError(f"{where}: must be >= {minimum:g}{suffix}, got {number:g}")
+    if maximum is not None and number > maximum:
+        raise ConfigError(f"{where}: must be <= {maximum:g}{suffix}, got {number:g}")
     return number
+
+
+def as_int(value: Any, where: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """An integer within ``[minimum, maximum]`` (inclusive)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ConfigError(f"{where}: expected an integer, got {_short(value)}")
+    number = int(value)
+    if minimum is not None and number < minimum:
+        raise ConfigError(f"{where}: must be >= {minimum}, got {number}")
+    if maximum is not None and number > maximum:
+        raise ConfigError(f"{where}: must be <= {maximum}, got {number}")
+    return number
+
+
+def _short(value: Any) -> str:
+    """``repr`` of a user value, cut so that an error stays one short line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def as_vector(value: Any, where: str, length: int) -> NDArray[np.float64]:
     """A finite real vector of the given length."""
     if not isinstance(value, Sequence | np.ndarray) or isinstance(value, str):
-        raise ConfigError(f"{where}: expected a list of {length} numbers, got {value!r}")
+        raise ConfigError(f"{where}: expected a list of {length} numbers, got {_short(value)}")
     if len(value) != length:
         raise ConfigError(f"{where}: expected {length} numbers, got {len(value)}")
     return np.array([as_float(v, f"{where}[{i}]") for i, v in enumerate(value)], dtype=float)
@@ -70,7 +119,7 @@ def as_enum(enum_type: type[E], value: Any, where: str) -> E:
         if member.value == value:
             return member
     listed = ", ".join(repr(a) for a in allowed)
-    raise ConfigError(f"{where}: unknown value {value!r}; allowed: {listed}")
+    raise ConfigError(f"{where}: unknown value {_short(value)}; allowed: {listed}")
 
 
 def reject_unknown(table: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
@@ -78,4 +127,4 @@ def reject_unknown(table: Mapping[str, Any], allowed: Sequence[str], where: str)
     unknown = sorted(set(table) - set(allowed))
     if unknown:
         listed = ", ".join(sorted(allowed))
-        raise ConfigError(f"{where}: unknown key '{unknown[0]}'; allowed: {listed}")
+        raise ConfigError(f"{where}: unknown key {_short(unknown[0])}; allowed: {listed}")

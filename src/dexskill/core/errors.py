@@ -45,3 +45,7 @@ class DeviceError(DexskillError):
 
 class SafetyStop(DexskillError):
     """A controller stopped because a safety limit was crossed."""
+
+
+class SimulationError(DexskillError):
+    """The physics diverged or stalled: non-finite state, time running backwards, or a wall-clock limit."""

@@ -1,0 +1,161 @@
+"""Reading user files and writing results without surprises.
+
+Every file dexskill reads from a user goes through `read_text` (UTF-8, a
+byte-order mark tolerated, every OS error turned into `ConfigError` naming
+the file). Every file it writes goes through `atomic_write` or
+`atomic_write_text`: the content lands under a temporary name beside the
+target and is renamed over it, so a crash never leaves half a JSON or CSV
+file and never destroys the previous one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from dexskill.core.errors import ConfigError
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""What a user, object or episode name may be: it becomes part of a file name."""
+
+
+def read_text(path: str | Path, *, what: str = "file") -> str:
+    """The text of a UTF-8 file (a leading byte-order mark dropped).
+
+    Raises:
+        ConfigError: the file is missing, a directory, unreadable or not UTF-8.
+    """
+    return decode_text(read_bytes(path, what=what), source=str(path))
+
+
+def decode_text(data: bytes, *, source: str) -> str:
+    """UTF-8 bytes as text, a byte-order mark dropped; anything else is a `ConfigError`."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{source}: not UTF-8 text (byte {exc.start} is {data[exc.start : exc.start + 1]!r}); "
+            "save the file as UTF-8"
+        ) from None
+
+
+def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
+    """The bytes of a file; every OS error becomes `ConfigError` naming the file."""
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, expected a {what}") from None
+    except PermissionError:
+        raise ConfigError(f"{path}: permission denied reading the {what}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
+
+
+def check_name(name: str, *, what: str) -> str:
+    """A name that is safe as one path component: letters, digits, ``.``, ``_``, ``-``.
+
+    Raises:
+        ConfigError: the name is empty, too long, starts with a dot or dash, or
+            holds a slash or another character outside that set.
+    """
+    if not NAME_PATTERN.fullmatch(name):
+        raise ConfigError(
+            f"{what} {name!r} is not allowed: use 1-64 letters, digits, '.', '_' or '-', "
+            "starting with a letter or digit (it becomes a file name)"
+        )
+    return name
+
+
+def output_file(path: str | Path, *, what: str = "output file") -> Path:
+    """Check that ``path`` can be written as a file; create its parent folder.
+
+    Raises:
+        ConfigError: the path is a directory, its parent is a file, or the
+            folder cannot be created or written.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a directory; the {what} must be a file path")
+    _make_dir(path.parent, what=what)
+    if not os.access(path.parent, os.W_OK):
+        raise ConfigError(f"{path.parent}: permission denied writing the {what}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ConfigError(f"{path}: permission denied writing the {what}")
+    return path
+
+
+def output_dir(
+    path: str | Path, *, overwrite: bool, holds: tuple[str, ...] = (), what: str = "--out"
+) -> Path:
+    """Create a folder for a run's files, refusing one that already holds a run.
+
+    Args:
+        path: the folder.
+        overwrite: replace a previous run's files instead of refusing.
+        holds: file names whose presence means a previous run lives there.
+        what: how the user named the folder (for messages).
+
+    Raises:
+        ConfigError: the path is a file, cannot be created or written, or holds
+            a previous run and ``overwrite`` is false.
+    """
+    path = Path(path)
+    _make_dir(path, what=what)
+    if not os.access(path, os.W_OK):
+        raise ConfigError(f"{what} {path}: permission denied")
+    found = [name for name in holds if (path / name).exists()]
+    if found and not overwrite:
+        raise ConfigError(
+            f"{what} {path}: already holds a run ({found[0]}); choose another folder or pass --overwrite"
+        )
+    return path
+
+
+def _make_dir(path: Path, *, what: str) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ConfigError(f"{path}: exists and is not a folder; the {what} needs a folder there") from None
+    except NotADirectoryError:
+        raise ConfigError(f"{path}: a part of this path is a file, not a folder ({what})") from None
+    except PermissionError:
+        raise ConfigError(f"{path}: permission denied creating the folder for the {what}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot create the folder for the {what}: {exc.strerror or exc}") from None
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, *, what: str = "output file") -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it over ``path`` when the block succeeds.
+
+    A writer that takes a path (``savefig``, an encoder) writes to the yielded
+    path. If the block raises, the temporary file is removed and ``path`` is
+    untouched.
+    """
+    target = output_file(path, what=what)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ConfigError(f"{target}: cannot write the {what}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str, *, what: str = "output file") -> Path:
+    """Write UTF-8 text to ``path`` atomically (write a sibling, then rename)."""
+    with atomic_write(path, what=what) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
