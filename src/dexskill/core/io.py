@@ -126,9 +126,9 @@ def _make_dir(path: Path, *, what: str) -> None:
     except NotADirectoryError:
         raise ConfigError(f"{path}: a part of this path is a file, not a folder ({what})") from None
     except PermissionError:
-        raise ConfigError(f"{path}: permission denied creating the folder for the {what}") from None
+        raise ConfigError(f"{path}: permission denied creating the folder ({what})") from None
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot create the folder for the {what}: {exc.strerror or exc}") from None
+        raise ConfigError(f"{path}: cannot create the folder ({what}): {exc.strerror or exc}") from None
 
 
 @contextlib.contextmanager
@@ -143,6 +143,7 @@ def atomic_write(path: str | Path, *, what: str = "output file") -> Iterator[Pat
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would outlive the rename
     try:
         yield tmp
         os.replace(tmp, target)
@@ -152,6 +153,12 @@ def atomic_write(path: str | Path, *, what: str = "output file") -> Iterator[Pat
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_text(path: str | Path, text: str, *, what: str = "output file") -> Path:
