@@ -1,19 +1,27 @@
-"""The ``dexskill`` Typer application.
+"""The ``dexskill`` Typer application and its one error boundary.
 
 Exit codes: 0 success; 1 the computation ran but found no solution (an
-infeasible grasp); 2 bad input (a one-line message on stderr names the field).
+infeasible grasp, a dropped object); 2 bad input (one line on stderr names the
+file or option, the field and what is allowed); 3 an internal error (a bug: one
+line on stderr, the traceback in a log file); 130 interrupted with Ctrl-C.
 """
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
+import tempfile
+import traceback
+from pathlib import Path
+from types import FrameType
 
 import typer
 
 from dexskill.cli.acquire import acquire
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
-from dexskill.cli.output import err
+from dexskill.cli.output import err, one_line, saved_outputs
 from dexskill.cli.pen import pen
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
@@ -25,6 +33,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
 app.command(name="pen")(pen)
 app.command(name="rotate")(rotate)
@@ -33,24 +42,54 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.command(name="acquire")(acquire)
 
+EXIT_NO_SOLUTION = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
+
+
+class Interrupted(BaseException):
+    """Ctrl-C, raised by our SIGINT handler so that click does not turn it into a bare ``Abort``."""
+
+
+def _on_sigint(_signum: int, _frame: FrameType | None) -> None:
+    raise Interrupted
+
+
+def internal_error_log() -> Path:
+    """Where the traceback of an internal error is written: ``$DEXSKILL_LOG`` or the temp folder."""
+    return Path(os.environ.get("DEXSKILL_LOG", Path(tempfile.gettempdir()) / "dexskill-internal-error.log"))
+
 
 def main() -> None:
-    """Entry point: user errors become one line on stderr and exit code 2."""
+    """Entry point: run the command and map every outcome onto the documented exit codes."""
+    previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
         code = app(standalone_mode=False)
     except DexskillError as exc:
-        err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
-        sys.exit(2)
+        err.print(f"error: {one_line(str(exc))}", soft_wrap=True)
+        sys.exit(EXIT_BAD_INPUT)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except typer.Abort:
-        err.print("aborted", markup=False)
-        sys.exit(130)
-    except typer.TyperException as exc:  # a usage error (bad option) carries its own exit code
-        show = getattr(exc, "show", None)
-        if callable(show):
-            show()
-        else:
-            err.print(f"error: {exc}", markup=False)
-        sys.exit(getattr(exc, "exit_code", 2))
+    except (Interrupted, KeyboardInterrupt, typer.Abort):
+        kept = saved_outputs()
+        what = "; kept: " + ", ".join(str(p) for p in kept) if kept else "; nothing was written"
+        err.print(f"interrupted{what}", soft_wrap=True)
+        sys.exit(EXIT_INTERRUPTED)
+    except typer.TyperException as exc:  # a usage error: a bad option or a missing argument
+        ctx = getattr(exc, "ctx", None)
+        where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        err.print(f"error: {one_line(exc.format_message())}{where}", soft_wrap=True)
+        sys.exit(exc.exit_code)
+    except Exception as exc:  # a bug: say so in one line and keep the traceback for the report
+        log = internal_error_log()
+        try:
+            log.write_text("".join(traceback.format_exception(exc)))
+            pointer = f"; traceback in {log}"
+        except OSError:
+            pointer = ""
+        err.print(f"internal error: {type(exc).__name__}: {one_line(str(exc))}{pointer}", soft_wrap=True)
+        sys.exit(EXIT_INTERNAL)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     sys.exit(code if isinstance(code, int) else 0)

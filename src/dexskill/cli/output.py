@@ -1,15 +1,24 @@
-"""How commands talk: one JSON document on stdout, everything else on stderr."""
+"""How commands talk: one JSON document on stdout, everything else on stderr.
+
+The stderr console never interprets Rich markup, so a user's text (an object
+called ``[/x]``) prints as typed. Progress bars show only on a terminal and
+never under ``--json``.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import sys
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
-err = Console(stderr=True)
+err = Console(stderr=True, markup=False, highlight=False, emoji=False)
+
+_saved: list[Path] = []
 
 
 def _clean(value: Any) -> Any:
@@ -22,7 +31,46 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def clean_json(value: Any) -> Any:
+    """``value`` with NaN and inf replaced by ``None`` (JSON has neither)."""
+    return _clean(value)
+
+
+def json_text(document: dict[str, Any]) -> str:
+    """A JSON document as indented text, NaN and inf as null, ending in a newline."""
+    return json.dumps(_clean(document), indent=2, allow_nan=False) + "\n"
+
+
 def print_json(document: dict[str, Any]) -> None:
     """Print one JSON document on stdout; NaN and inf become null."""
     sys.stdout.write(json.dumps(_clean(document), allow_nan=False) + "\n")
     sys.stdout.flush()
+
+
+def one_line(text: str) -> str:
+    """A message folded onto one line (an error must be one line on stderr)."""
+    return " ".join(text.split())
+
+
+def note_saved(path: Path) -> None:
+    """Remember an output the command has written (or is writing), to name it if interrupted."""
+    if path not in _saved:
+        _saved.append(path)
+
+
+def saved_outputs() -> list[Path]:
+    """The outputs noted so far that exist on disk."""
+    return [p for p in _saved if p.exists()]
+
+
+def progress(*, quiet: bool = False) -> Progress:
+    """A Rich progress bar on stderr, disabled under ``--json`` (``quiet``) or off a terminal."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=quiet or not err.is_terminal,
+    )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import json
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any
@@ -15,10 +14,11 @@ from rich.progress import Progress
 from rich.table import Table
 
 from dexskill.cli.filming import Film
-from dexskill.cli.output import _clean, err, print_json
+from dexskill.cli.output import err, json_text, note_saved, print_json, progress
 from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
 from dexskill.control.virtual_contact import Direction
 from dexskill.core.errors import ConfigError
+from dexskill.core.io import atomic_write, atomic_write_text, output_dir
 from dexskill.sim import Recorder, World, load_object, shipped_objects
 from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
 from dexskill.skills.rotation_plot import plot_forces, plot_joints, plot_rotation
@@ -28,6 +28,10 @@ def _protocol(text: str) -> tuple[Phase, ...]:
     if text == "paper":
         return PAPER_PROTOCOL
     return load_protocol(Path(text))
+
+
+RUN_FILES = ("recording.h5", "metrics.json", "iterations.csv", "summary.json")
+"""Files whose presence in ``--out`` means a run already lives there."""
 
 
 def run_one(
@@ -46,7 +50,7 @@ def run_one(
         recorder = None
         film: list[Film] = []
         if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
+            note_saved(out / "recording.h5")
             recorder = stack.enter_context(Recorder(out / "recording.h5", mode="w"))
 
         def prepare(world: World) -> None:
@@ -73,8 +77,17 @@ def run_one(
             plot_joints(run, out / "joints.png")
             plot_forces(run, out / "forces.png")
             plot_rotation(run, out / "rotation.png")
-        (out / "metrics.json").write_text(json.dumps(_clean(run.metrics()), indent=2, allow_nan=False) + "\n")
+        atomic_write_text(out / "metrics.json", json_text(run.metrics()))
         _write_log(run, out / "iterations.csv")
+        for name in (
+            "joints.png",
+            "forces.png",
+            "rotation.png",
+            "video.mp4",
+            "metrics.json",
+            "iterations.csv",
+        ):
+            note_saved(out / name)
     return run
 
 
@@ -84,7 +97,7 @@ def _write_log(run: RotationRun, path: Path) -> None:
     ``true_force_*`` are the simulator's normal forces on the pads; ``force_floor_n`` is the
     statics floor (:func:`dexskill.skills.inhand_rotation.force_floor`), NaN off the turn.
     """
-    with path.open("w", newline="") as f:
+    with atomic_write(path, what="iteration log") as tmp, tmp.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(
             [
@@ -162,7 +175,15 @@ def rotate(
     protocol: Annotated[str, typer.Option(help="'paper' or a protocol TOML file.")] = "paper",
     seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
-    video: Annotated[bool, typer.Option(help="Film the run (needs --out).")] = True,
+    overwrite: Annotated[
+        bool, typer.Option(help="Replace a previous run's files in --out instead of refusing.")
+    ] = False,
+    video: Annotated[
+        bool | None,
+        typer.Option(
+            "--video/--no-video", help="Film the run into --out/video.mp4 (the default with --out)."
+        ),
+    ] = None,
     friction_scale: Annotated[float, typer.Option(help="Multiply the object's friction.")] = 1.0,
     mass_scale: Annotated[float, typer.Option(help="Multiply the object's mass.")] = 1.0,
     keyboard: Annotated[
@@ -185,25 +206,32 @@ def rotate(
         protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
     )
     names = shipped_objects() if all_objects else [str(object_name)]
+    if video and out is None:
+        raise ConfigError("--video writes --out/video.mp4: give --out DIR")
+    film = out is not None and video is not False
+    for name in names:
+        load_object(name)  # a bad object file is reported before anything is written
+    if out is not None:
+        output_dir(out, overwrite=overwrite, holds=(*RUN_FILES, "summary.md"))
+        for name in names if all_objects else ():
+            output_dir(out / Path(name).stem, overwrite=overwrite, holds=RUN_FILES)
     if keyboard:
         if all_objects:
             raise ConfigError("--keyboard turns one object: give --object")
         err.print("keys: ← or w counter-clockwise, → or c clockwise, s or space stop, q quit")
         with KeyboardDirections() as keys:
-            run = run_one(names[0], options, out, video=video, directions=_announced(keys))
+            run = run_one(names[0], options, out, video=film, directions=_announced(keys))
         _print(run)
         raise typer.Exit(1 if run.dropped or not run.grasped else 0)
     runs = []
-    with Progress(console=err, transient=True) as progress:
+    with progress(quiet=json_out) as bar:
         for name in names:
             target = None if out is None else (out / Path(name).stem if all_objects else out)
-            runs.append(run_one(name, options, target, video=video, progress=progress))
+            runs.append(run_one(name, options, target, video=film, progress=bar))
     if all_objects:
         if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "summary.md").write_text(_markdown(runs))
-            summary = {"runs": [_summary_json(r) for r in runs]}
-            (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
+            atomic_write_text(out / "summary.md", _markdown(runs))
+            atomic_write_text(out / "summary.json", json_text({"runs": [_summary_json(r) for r in runs]}))
         if json_out:
             print_json({"runs": [_summary_json(r) for r in runs]})
     elif json_out:

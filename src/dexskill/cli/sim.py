@@ -11,9 +11,10 @@ import typer
 from rich.table import Table
 
 from dexskill.cli.filming import Film
-from dexskill.cli.output import err, print_json
+from dexskill.cli.output import err, note_saved, print_json
 from dexskill.control import ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError
+from dexskill.core.io import output_file
 from dexskill.hands import Finger
 from dexskill.sim import (
     ObjectGeometry,
@@ -26,7 +27,9 @@ from dexskill.sim.world import RELEASE_RAMP_S
 from dexskill.skills.grasp_setups import grasp_setup
 from dexskill.skills.inhand_rotation import force_floor
 
-sim_app = typer.Typer(help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True)
+sim_app = typer.Typer(
+    help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True, rich_markup_mode=None
+)
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 SETTLE_S = 0.5
@@ -104,6 +107,9 @@ def grasp(
     if not (np.isfinite(hold) and 0.0 < hold <= 60.0):
         raise ConfigError(f"--hold must lie in (0, 60] s, got {hold}")
     spec = load_object(object_name)
+    for path, what in ((record, "--record"), (video, "--video")):
+        if path is not None:
+            note_saved(output_file(path, what=what))
     setup = grasp_setup(spec)
     world = World(
         spec,

@@ -13,6 +13,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from dexskill.control.virtual_contact import GRASP_FINGERS
+from dexskill.core.io import atomic_write
 from dexskill.skills.inhand_rotation import RotationRun
 
 STAGES = ("initial", "grasp", "cw", "ccw", "hold", "release")
@@ -27,9 +28,11 @@ _STAGE_TEXT = {
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_write(path, what="plot") as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path
 
 
