@@ -4,8 +4,15 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
+# Every dependency's exact version; pyproject keeps the lower bounds for library users.
+LOCK := requirements/lock.txt
+PIP_VERSION := 26.3.1
+# CI starts from a fresh venv and must not reuse a wheel cache that another run left behind.
+PIP_INSTALL := $(BIN)/pip install --quiet $(if $(CI),--no-cache-dir,) -c $(LOCK)
+# How many generated inputs `make fuzz` feeds every loader (the suite's bounded run uses far fewer).
+FUZZ_EXAMPLES ?= 10000
 
-.PHONY: demo test lint typecheck bench clean sysdeps
+.PHONY: demo test lint typecheck bench clean sysdeps fuzz lock
 
 # Offscreen rendering (MuJoCo on EGL) needs Mesa's EGL; installed with apt when we are root
 # and the libraries are missing, and skipped quietly elsewhere.
@@ -13,14 +20,14 @@ EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet $(if $(CI),--no-cache-dir,) pip==$(PIP_VERSION)
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e .
+$(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
+	$(PIP_INSTALL) -e .
 	touch $@
 
-$(DEV_STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e '.[dev]'
+$(DEV_STAMP): pyproject.toml $(LOCK) | $(BIN)/python
+	$(PIP_INSTALL) -e '.[dev]'
 	touch $@ $(STAMP)
 
 # The main job: seed 001's in-hand rotation of the regular bottle, with plots, video and metrics.
@@ -48,6 +55,21 @@ bench: $(DEV_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_world.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_rotation.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_glove.py
+
+# The long fuzz run: FUZZ_EXAMPLES generated inputs per loader, counts written to out/fuzz.json.
+fuzz: $(DEV_STAMP)
+	mkdir -p out
+	DEXSKILL_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) DEXSKILL_FUZZ_REPORT=out/fuzz.json $(BIN)/pytest -m fuzz -q
+
+# Re-resolve every dependency at its newest allowed version and pin the result.
+lock: | $(BIN)/python
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/pip install --quiet --upgrade pip
+	.venv-lock/bin/pip install --quiet -e '.[dev]'
+	{ head -3 $(LOCK); .venv-lock/bin/pip freeze --exclude-editable; } > $(LOCK).new
+	mv $(LOCK).new $(LOCK)
+	rm -rf .venv-lock
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
