@@ -38,6 +38,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from dexskill.cli.output import track
 from dexskill.devices.glove import GloveSample
 from dexskill.devices.glove_calibration import GloveCalibration, _fit_mlp, fit_linear, fit_network
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
@@ -184,7 +185,7 @@ def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repea
 
 def bench_accuracy(n_users: int) -> dict[str, Any]:
     rows = []
-    for k in range(n_users):
+    for k in track(range(n_users), "emulated users"):
         rng = np.random.default_rng(1000 + k)
         user = EmulatedUser.random(rng, hand_length_m=0.16 + 0.06 * k / max(1, n_users - 1))
         finger = GloveFinger.INDEX

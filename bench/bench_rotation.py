@@ -29,6 +29,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from dexskill.cli.output import progress
 from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.control.virtual_contact import Direction, VirtualContactController
 from dexskill.devices import TactileFrame
@@ -104,22 +105,27 @@ def main() -> None:
     if args.skip_experiment:
         return
     wall, sim = 0.0, 0.0
-    for name in shipped_objects():
-        t0 = time.perf_counter()
-        run = run_rotation(load_object(name))
-        elapsed = time.perf_counter() - t0
-        wall += elapsed
-        simulated = run.samples[-1].time_s if run.samples else 0.0
-        sim += simulated
-        turns = ", ".join(f"{p.direction.name.lower()} {p.rotation_deg:+.1f}°" for p in run.phases)
-        print(f"  {name}: {elapsed:.1f} s wall for {simulated:.1f} s simulated ({turns or run.message})")
-    print(f"three-object experiment: {wall:.1f} s wall (target ≤ 60 s), {sim:.1f} s simulated")
-    # The statics floor (one LP per rotating iteration) is a diagnostic: the same runs without it.
-    bare = 0.0
-    for name in shipped_objects():
-        t0 = time.perf_counter()
-        run_rotation(load_object(name), RotationOptions(statics_floor=False))
-        bare += time.perf_counter() - t0
+    names = shipped_objects()
+    with progress() as bar:
+        task = bar.add_task("rotation experiment", total=2 * len(names))
+        for name in names:
+            t0 = time.perf_counter()
+            run = run_rotation(load_object(name))
+            elapsed = time.perf_counter() - t0
+            wall += elapsed
+            simulated = run.samples[-1].time_s if run.samples else 0.0
+            sim += simulated
+            turns = ", ".join(f"{p.direction.name.lower()} {p.rotation_deg:+.1f}°" for p in run.phases)
+            print(f"  {name}: {elapsed:.1f} s wall for {simulated:.1f} s simulated ({turns or run.message})")
+            bar.advance(task)
+        print(f"three-object experiment: {wall:.1f} s wall (target ≤ 60 s), {sim:.1f} s simulated")
+        # The statics floor (one LP per rotating iteration) is a diagnostic: the same runs without it.
+        bare = 0.0
+        for name in names:
+            t0 = time.perf_counter()
+            run_rotation(load_object(name), RotationOptions(statics_floor=False))
+            bare += time.perf_counter() - t0
+            bar.advance(task)
     print(f"  without the statics floor: {bare:.1f} s wall; the floor's LPs take {wall - bare:.1f} s")
 
 

@@ -40,6 +40,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
+from dexskill.cli.output import track
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
 from dexskill.hands.allegro import pad_surface
@@ -210,7 +211,7 @@ def main() -> None:
     periods = 3000
     bare, bare_plain, full, numpy_path = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(5):  # interleaved, so that machine load hits all alike
+        for _ in track(range(5), "world timings"):  # interleaved, so that machine load hits all alike
             bare.append(time_bare(world, periods))
             bare_plain.append(time_bare(world, periods, pad_sensors=False))
             full.append(time_full(world, periods, Path(tmp) / "bench.h5"))

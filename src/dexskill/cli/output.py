@@ -10,11 +10,14 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+T = TypeVar("T")
 
 err = Console(stderr=True, markup=False, highlight=False, emoji=False)
 
@@ -61,6 +64,12 @@ def note_saved(path: Path) -> None:
 def saved_outputs() -> list[Path]:
     """The outputs noted so far that exist on disk."""
     return [p for p in _saved if p.exists()]
+
+
+def track(items: Sequence[T], description: str, *, quiet: bool = False) -> Iterator[T]:
+    """Iterate ``items`` under a `progress` bar (for a loop whose length is known)."""
+    with progress(quiet=quiet) as bar:
+        yield from bar.track(items, description=description)
 
 
 def progress(*, quiet: bool = False) -> Progress:
