@@ -59,7 +59,8 @@ bench: $(DEV_STAMP)
 # The long fuzz run: FUZZ_EXAMPLES generated inputs per loader, counts written to out/fuzz.json.
 fuzz: $(DEV_STAMP)
 	mkdir -p out
-	DEXSKILL_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) DEXSKILL_FUZZ_REPORT=out/fuzz.json $(BIN)/pytest -m fuzz -q
+	DEXSKILL_HYPOTHESIS=explore DEXSKILL_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) DEXSKILL_FUZZ_REPORT=out/fuzz.json \
+		MUJOCO_GL=egl $(BIN)/pytest -m fuzz -q
 
 # Re-resolve every dependency at its newest allowed version and pin the result.
 lock: | $(BIN)/python

@@ -4,3 +4,12 @@ import os
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
+
+from hypothesis import settings
+
+# The suite draws the same examples on every run and machine, so that CI's verdict does not
+# depend on luck, and a loaded 2-core runner does not trip hypothesis's per-example deadline.
+# Set DEXSKILL_HYPOTHESIS=explore for fresh random examples (make fuzz explores too).
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("explore", deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("DEXSKILL_HYPOTHESIS", "ci"))
