@@ -83,3 +83,12 @@ def test_an_atomic_write_replaces_and_follows_the_umask(tmp_path: Path) -> None:
     mask = os.umask(0)
     os.umask(mask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_a_folder_that_refuses_new_files_is_a_config_error(tmp_path: Path) -> None:
+    # sysfs refuses new files even to root, which ignores permission bits elsewhere.
+    target = Path("/sys/dexskill-metrics.json") if os.geteuid() == 0 else tmp_path / "ro" / "m.json"
+    if os.geteuid() != 0:
+        target.parent.mkdir(mode=0o500)
+    with pytest.raises(ConfigError, match="permission denied"):
+        atomic_write_text(target, "{}")

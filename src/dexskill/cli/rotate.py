@@ -173,7 +173,7 @@ def rotate(
         bool, typer.Option("--all", help="Run every shipped object; write a summary.")
     ] = False,
     protocol: Annotated[str, typer.Option(help="'paper' or a protocol TOML file.")] = "paper",
-    seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
     overwrite: Annotated[
         bool, typer.Option(help="Replace a previous run's files in --out instead of refusing.")

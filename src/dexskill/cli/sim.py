@@ -77,7 +77,7 @@ def grasp(
     ],
     force: Annotated[float, typer.Option(help="Desired contact force of each finger, F_d [N].")] = 5.0,
     hold: Annotated[float, typer.Option(help="How long to hold the object against gravity [s].")] = 3.0,
-    seed: Annotated[int, typer.Option(help="Seed of the tactile noise.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     record: Annotated[Path | None, typer.Option(help="Record every control step to this HDF5 file.")] = None,
     video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
     share: Annotated[

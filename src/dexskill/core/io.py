@@ -140,7 +140,12 @@ def atomic_write(path: str | Path, *, what: str = "output file") -> Iterator[Pat
     untouched.
     """
     target = output_file(path, what=what)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
+    except PermissionError:
+        raise ConfigError(f"{target}: permission denied writing the {what}") from None
+    except OSError as exc:
+        raise ConfigError(f"{target}: cannot write the {what}: {exc.strerror or exc}") from None
     os.close(fd)
     tmp = Path(tmp_name)
     os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would outlive the rename
