@@ -76,12 +76,13 @@ def as_float(
     if not math.isfinite(number):
         raise ConfigError(f"{where}: expected a finite number, got {_short(value)}")
     suffix = f" {unit}" if unit else ""
-    if abs(number) > MAX_MAGNITUDE:
-        raise ConfigError(f"{where}: |value| must be <= {MAX_MAGNITUDE:g}{suffix}, got {number:g}")
+    # The field's own bounds first: they are the tighter, more telling ones.
     if minimum is not None and number < minimum:
         raise ConfigError(f"{where}: must be >= {minimum:g}{suffix}, got {number:g}")
     if maximum is not None and number > maximum:
         raise ConfigError(f"{where}: must be <= {maximum:g}{suffix}, got {number:g}")
+    if abs(number) > MAX_MAGNITUDE:
+        raise ConfigError(f"{where}: |value| must be <= {MAX_MAGNITUDE:g}{suffix}, got {number:g}")
     return number
 
 
