@@ -14,7 +14,9 @@ from tests.helpers import random_contacts, seeds
     [
         ({"normal": [0.0, 0.0, 0.0]}, "normal: must be a non-zero vector"),
         ({"normal": [np.nan, 0.0, 1.0]}, "normal: must be finite"),
-        ({"mu": -0.1}, "mu: must be a finite number >= 0"),
+        ({"mu": -0.1}, "contact mu: must be >= 0, got -0.1"),
+        ({"mu": 1e-9}, r"contact mu: must be 0 or in \[1e-06, 10\], got 1e-09"),
+        ({"mu": 1e20}, "contact mu: must be <= 10, got 1e\\+20"),
         ({"model": "sticky"}, "allowed: frictionless, point_friction, soft_finger"),
         ({"model": ContactModel.SOFT_FINGER}, "torsion_mu"),
         ({"min_normal": 1.0, "max_normal": 0.5}, "max_normal"),

@@ -230,7 +230,7 @@ def test_reused_optimizer_equals_fresh_solves(method: Method) -> None:
 def test_bad_optimizer_options() -> None:
     with pytest.raises(ConfigError, match="facets: applies to method 'lp' only"):
         ForceOptimizer(Method.SOCP, facets=8)
-    with pytest.raises(ConfigError, match="facets: must be an integer >= 3"):
+    with pytest.raises(ConfigError, match=r"facets: must be an integer in \[3, 64\], got 2"):
         ForceOptimizer(facets=2)
     with pytest.raises(ConfigError, match="wrench: expected 6 finite numbers"):
         optimize_forces(_sphere(), [0.0, np.nan, 0, 0, 0, 0])

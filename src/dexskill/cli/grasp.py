@@ -18,7 +18,10 @@ from dexskill.grasp import (
     wrench_matrix,
 )
 
-grasp_app = typer.Typer(help="Internal forces and quality of a grasp.", no_args_is_help=True)
+# No Rich markup in help: units such as [N] and [m] must show as typed.
+grasp_app = typer.Typer(
+    help="Internal forces and quality of a grasp.", no_args_is_help=True, rich_markup_mode=None
+)
 
 ScenarioArg = Annotated[
     str, typer.Argument(help="Scenario TOML file, or the name of a shipped one.", metavar="SCENARIO.toml")

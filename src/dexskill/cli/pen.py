@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
-from dexskill.cli.output import err, print_json
+from dexskill.cli.output import err, note_saved, print_json, progress
 from dexskill.grasp import Method
 from dexskill.skills.pen import PenScenario, infeasible_samples, solve_pen
 
@@ -55,14 +54,12 @@ def pen(
         t_switch_s=(t0, t1, t2, t3, t4),
         duration_s=duration,
     )
-    with Progress(
-        TextColumn("pen skill"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} samples"),
-        console=err,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("solve", total=None)
+    if plot is not None:
+        from dexskill.skills.pen_plot import check_plot_path, plot_pen
+
+        check_plot_path(plot)  # refuse a bad path before the work, not after it
+    with progress(quiet=json_out) as bar:
+        task = bar.add_task("pen skill", total=None)
         result = solve_pen(
             scenario,
             method=method,
@@ -71,9 +68,8 @@ def pen(
             progress=lambda done, total: bar.update(task, completed=done, total=total),
         )
     if plot is not None:
-        from dexskill.skills.pen_plot import plot_pen
-
         plot_pen(result, plot)
+        note_saved(plot)
     tr = result.trajectory
     if json_out:
         print_json(result.to_json())

@@ -4,6 +4,12 @@ A back end is built once for a problem structure (`ContactLimits.structure_key`)
 and then updated in place: HiGHS gets only the coefficients and bounds that
 changed and re-solves from its previous basis (a hot start); Clarabel gets new
 values for the same sparsity pattern and skips its symbolic set-up.
+
+A solver that stops without a verdict is a value (`SolveStatus.FAILED`); a
+solver that refuses the problem data (HiGHS treats |x| >= 1e20 as infinite
+and rejects such a coefficient) raises `GraspError` naming the call. The
+inputs are bounded where they enter (`dexskill.core.config.MAX_MAGNITUDE`),
+so that should not happen.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from dexskill.core.errors import GraspError
 from dexskill.grasp.problem import LinearForm
 
 
@@ -74,10 +81,18 @@ def new_highs() -> highspy.Highs:
             os.close(saved)
             os.close(devnull)
         _highs_banner_shown = True
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("presolve", "off")
-    h.setOptionValue("solver", "simplex")
+    for option, value in (("output_flag", False), ("presolve", "off"), ("solver", "simplex")):
+        highs_check(h.setOptionValue(option, value), f"setOptionValue({option!r})")
     return h
+
+
+def highs_check(status: Any, what: str) -> None:
+    """Raise `GraspError` naming the HiGHS call when it reports an error (a warning passes)."""
+    if status == highspy.HighsStatus.kError:
+        raise GraspError(
+            f"HiGHS {what} failed: the solver rejected the problem data "
+            "(a coefficient or bound out of its range, or inconsistent sizes)"
+        )
 
 
 class HighsBackend:
@@ -97,41 +112,48 @@ class HighsBackend:
         lp.a_matrix_.index_ = csc.indices
         lp.a_matrix_.value_ = csc.data
         lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n_cols, n_rows
-        self._check(self._h.passModel(lp), "passModel")
+        highs_check(self._h.passModel(lp), "passModel")
         # Our own copy of what HiGHS holds, to send only what changed.
         self._A = form.A.copy()
         self._row_lo, self._row_hi = form.row_lo.copy(), form.row_hi.copy()
         self._col_lo, self._col_hi = form.col_lo.copy(), form.col_hi.copy()
         self._cost = form.cost.copy()
 
-    @staticmethod
-    def _check(status: Any, what: str) -> None:
-        if status == highspy.HighsStatus.kError:
-            raise RuntimeError(f"HiGHS {what} failed")
-
     def update(self, form: LinearForm) -> None:
         h = self._h
         rows, cols = np.nonzero(form.A != self._A)
         for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
-            h.changeCoeff(r, c, float(form.A[r, c]))
+            highs_check(h.changeCoeff(r, c, float(form.A[r, c])), "changeCoeff")
         self._A[rows, cols] = form.A[rows, cols]
         changed = np.nonzero((form.row_lo != self._row_lo) | (form.row_hi != self._row_hi))[0]
         if changed.size:
             lo, hi = form.row_lo[changed], form.row_hi[changed]
             # present in highspy at run time but missing from its type stub
-            h.changeRowsBounds(changed.size, changed.astype(np.int32), lo, hi)  # type: ignore[attr-defined]
+            status = h.changeRowsBounds(changed.size, changed.astype(np.int32), lo, hi)  # type: ignore[attr-defined]
+            highs_check(status, "changeRowsBounds")
             self._row_lo[changed], self._row_hi[changed] = lo, hi
         changed = np.nonzero((form.col_lo != self._col_lo) | (form.col_hi != self._col_hi))[0]
         if changed.size:
             lo, hi = form.col_lo[changed], form.col_hi[changed]
-            h.changeColsBounds(changed.size, changed.astype(np.int32), lo, hi)
+            highs_check(
+                h.changeColsBounds(changed.size, changed.astype(np.int32), lo, hi), "changeColsBounds"
+            )
             self._col_lo[changed], self._col_hi[changed] = lo, hi
 
     def solve(self) -> RawSolution:
         h = self._h
-        h.run()
+        h.run()  # a failed solve shows in the model status (FAILED), not as an error
         status = h.getModelStatus()
         ms = highspy.HighsModelStatus
+        if status == ms.kUnknown:
+            # Dual simplex without presolve can stop with no verdict on a degenerate problem
+            # (pairs of rows that pin an intensity to 0, as for mu = 0); a cold start with
+            # presolve, which removes them, decides it. The next solve starts cold too.
+            h.clearSolver()
+            highs_check(h.setOptionValue("presolve", "on"), "setOptionValue('presolve')")
+            h.run()
+            status = h.getModelStatus()
+            highs_check(h.setOptionValue("presolve", "off"), "setOptionValue('presolve')")
         if status == ms.kOptimal:
             x = np.array(h.getSolution().col_value)
             return RawSolution(SolveStatus.OPTIMAL, x, float(self._cost @ x))
@@ -148,11 +170,15 @@ class HighsBackend:
         h = self._h
         n = self._cost.size
         idx = np.arange(n, dtype=np.int32)
-        h.changeColsCost(n, idx, np.zeros(n))
+        highs_check(h.changeColsCost(n, idx, np.zeros(n)), "changeColsCost")
         h.run()
-        feasible = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
-        h.changeColsCost(n, idx, self._cost)
-        return SolveStatus.UNBOUNDED if feasible else SolveStatus.INFEASIBLE
+        status = h.getModelStatus()
+        highs_check(h.changeColsCost(n, idx, self._cost), "changeColsCost")
+        if status == highspy.HighsModelStatus.kOptimal:
+            return SolveStatus.UNBOUNDED
+        if status == highspy.HighsModelStatus.kInfeasible:
+            return SolveStatus.INFEASIBLE
+        return SolveStatus.FAILED
 
 
 _CLARABEL_STATUS = {
@@ -232,7 +258,10 @@ class ClarabelBackend:
         settings.presolve_enable = False
         settings.input_sparse_dropzeros = False
         P = sp.csc_matrix((n_cols, n_cols))
-        self._solver = clarabel.DefaultSolver(P, form.cost.copy(), a_csc, b, cones, settings)
+        try:
+            self._solver = clarabel.DefaultSolver(P, form.cost.copy(), a_csc, b, cones, settings)
+        except (ValueError, TypeError, RuntimeError) as exc:
+            raise GraspError(f"Clarabel set-up failed: {exc}") from None
 
     def _standard_form(self, form: LinearForm) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The non-zeros of Clarabel's A (CSC order) and its b, for this form."""
@@ -242,14 +271,20 @@ class ClarabelBackend:
 
     def update(self, form: LinearForm) -> None:
         data, b = self._standard_form(form)
-        if np.array_equal(data, self._data):
-            self._solver.update(b=b)  # a new load on the same grasp: skip re-scaling A
-        else:
-            self._solver.update(A=data, b=b)
-            self._data = data
+        try:
+            if np.array_equal(data, self._data):
+                self._solver.update(b=b)  # a new load on the same grasp: skip re-scaling A
+            else:
+                self._solver.update(A=data, b=b)
+                self._data = data
+        except (ValueError, TypeError, RuntimeError) as exc:
+            raise GraspError(f"Clarabel update failed: {exc}") from None
 
     def solve(self) -> RawSolution:
-        result = self._solver.solve()
+        try:
+            result = self._solver.solve()
+        except (ValueError, TypeError, RuntimeError) as exc:
+            raise GraspError(f"Clarabel solve failed: {exc}") from None
         status = _CLARABEL_STATUS.get(str(result.status), SolveStatus.FAILED)
         if status is not SolveStatus.OPTIMAL:
             return RawSolution(status, None, np.nan)

@@ -14,13 +14,17 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dexskill.core.config import MAX_MAGNITUDE
 from dexskill.core.errors import ConfigError
 from dexskill.grasp.backends import Backend, ClarabelBackend, HighsBackend, SolveStatus
 from dexskill.grasp.contact import Contact
 from dexskill.grasp.grip_transform import null_space_basis
 from dexskill.grasp.limits import ContactLimits, friction_margin
-from dexskill.grasp.problem import LinearForm, Method, Objective, assemble
+from dexskill.grasp.problem import MAX_FACETS, LinearForm, Method, Objective, assemble
 from dexskill.grasp.wrench import wrench_matrix
+
+MAX_W_ENTRY = 10 * MAX_MAGNITUDE
+"""Largest |W| entry accepted: unit directions, and moment arms of contacts within 1e6 m."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,8 +99,8 @@ class ForceOptimizer:
             (Clarabel, exact cones).
         objective: `Objective.MIN_NORMAL` or `Objective.MAX_MARGIN`.
         facets: LP only: ``None`` for the paper's per-axis bounds
-            ``|c_t| <= mu c_n`` (eqs. 19–22), or K >= 3 for an inscribed
-            K-facet pyramid (conservative).
+            ``|c_t| <= mu c_n`` (eqs. 19–22), or K in [3, `MAX_FACETS`] for a
+            polytope inscribed in each cone (conservative; see `friction_rows`).
     """
 
     def __init__(
@@ -113,8 +117,8 @@ class ForceOptimizer:
         if facets is not None:
             if method is not Method.LP:
                 raise ConfigError("facets: applies to method 'lp' only (socp uses exact cones)")
-            if isinstance(facets, bool) or not isinstance(facets, int) or facets < 3:
-                raise ConfigError(f"facets: must be an integer >= 3, got {facets!r}")
+            if isinstance(facets, bool) or not isinstance(facets, int) or not 3 <= facets <= MAX_FACETS:
+                raise ConfigError(f"facets: must be an integer in [3, {MAX_FACETS}], got {facets!r}")
         self.method = method
         self.objective = objective
         self.facets = facets
@@ -157,16 +161,27 @@ class ForceOptimizer:
         """Optimal intensities for contacts holding an object under external wrench f."""
         if len(contacts) == 0:
             raise ConfigError("contacts: need at least one contact")
+        for i, contact in enumerate(contacts):
+            if not isinstance(contact, Contact):
+                raise ConfigError(f"contacts[{i}]: expected a Contact, got {type(contact).__name__}")
         return self.solve_matrix(wrench_matrix(contacts), wrench, ContactLimits.from_contacts(contacts))
 
     def solve_matrix(self, W: ArrayLike, wrench: ArrayLike, limits: ContactLimits) -> ForceSolution:
         """As `solve`, with W (6 x n) already built and the limits given separately."""
-        W = np.asarray(W, dtype=float)
-        f = np.asarray(wrench, dtype=float)
-        if f.shape != (6,) or not np.all(np.isfinite(f)):
-            raise ConfigError(f"wrench: expected 6 finite numbers [N, N·m], got {f.tolist()}")
-        if W.shape != (6, limits.n_wrenches) or not np.all(np.isfinite(W)):
-            raise ConfigError(f"W: expected a finite (6, {limits.n_wrenches}) matrix, got shape {W.shape}")
+        if not isinstance(limits, ContactLimits):
+            raise ConfigError(f"limits: expected ContactLimits, got {type(limits).__name__}")
+        W = _array(W, "W")
+        f = _array(wrench, "wrench")
+        # Negated so that NaN fails too; HiGHS would read |x| >= 1e20 as infinite and refuse it.
+        if f.shape != (6,) or not np.all(np.abs(f) <= MAX_MAGNITUDE):
+            raise ConfigError(
+                f"wrench: expected 6 finite numbers within ±{MAX_MAGNITUDE:g} [N, N·m], got {f.tolist()}"
+            )
+        if W.shape != (6, limits.n_wrenches) or not np.all(np.abs(W) <= MAX_W_ENTRY):
+            raise ConfigError(
+                f"W: expected a (6, {limits.n_wrenches}) matrix of finite entries within ±{MAX_W_ENTRY:g}, "
+                f"got shape {W.shape}"
+            )
         form = self._form(W, f, limits)
         key = limits.structure_key()
         if self._backend is None or key != self._key:
@@ -190,6 +205,13 @@ class ForceOptimizer:
             c=c,
             objective_value=value,
         )
+
+
+def _array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: expected an array of numbers, got {value!r:.60}") from None
 
 
 def optimize_forces(

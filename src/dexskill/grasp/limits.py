@@ -13,8 +13,26 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from dexskill.grasp.contact import Contact, ContactModel
+from dexskill.core.config import MAX_MAGNITUDE
+from dexskill.core.errors import ConfigError
+from dexskill.grasp.contact import (
+    MAX_MU,
+    MAX_TORSION_MU_M,
+    MIN_MU,
+    MIN_TORSION_MU_M,
+    Contact,
+    ContactModel,
+)
 from dexskill.grasp.wrench import column_slices
+
+
+def torsion_only(model: ContactModel, mu: float) -> bool:
+    """A soft finger with ``mu = 0``: its cone is the segment ``c_t = 0``, ``|tau| <= torsion_mu c_n``.
+
+    Written as an elliptic second-order cone scaled by mu (`friction_margin`),
+    that segment would lose its torsion bound; every form writes it as rows.
+    """
+    return model is ContactModel.SOFT_FINGER and mu == 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,7 +41,7 @@ class ContactLimits:
 
     Attributes:
         models: contact model of each contact.
-        mu: Coulomb coefficients [-], shape (m,).
+        mu: Coulomb coefficients [-], each 0 or in [`MIN_MU`, `MAX_MU`], shape (m,).
         torsion_mu: torsional coefficients [m], shape (m,) (soft fingers only).
         min_normal: f0 [N], shape (m,).
         max_normal: upper normal bound [N], ``inf`` where none, shape (m,).
@@ -39,6 +57,73 @@ class ContactLimits:
     max_normal: NDArray[np.float64]
     slip: NDArray[np.float64]
     sliding: NDArray[np.bool_]
+
+    def __post_init__(self) -> None:
+        models = tuple(self.models)
+        if not all(isinstance(m, ContactModel) for m in models):
+            allowed = ", ".join(m.value for m in ContactModel)
+            raise ConfigError(f"limits.models: expected ContactModel values ({allowed})")
+        m = len(models)
+        set_ = object.__setattr__
+        set_(self, "models", models)
+        for name, shape in (
+            ("mu", (m,)),
+            ("torsion_mu", (m,)),
+            ("min_normal", (m,)),
+            ("max_normal", (m,)),
+            ("slip", (m, 2)),
+        ):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != shape:
+                raise ConfigError(f"limits.{name}: expected shape {shape}, got {value.shape}")
+            value.flags.writeable = False
+            set_(self, name, value)
+        sliding = np.array(self.sliding, dtype=bool)
+        if sliding.shape != (m,):
+            raise ConfigError(f"limits.sliding: expected shape {(m,)}, got {sliding.shape}")
+        sliding.flags.writeable = False
+        set_(self, "sliding", sliding)
+        soft = np.array([model is ContactModel.SOFT_FINGER for model in models], dtype=bool)
+        # Negated comparisons so that NaN fails them too.
+        checks = (
+            (
+                "mu",
+                ~((self.mu == 0) | ((self.mu >= MIN_MU) & (self.mu <= MAX_MU))),
+                f"0 or in [{MIN_MU:g}, {MAX_MU:g}]",
+            ),
+            (
+                "torsion_mu",
+                ~(
+                    (self.torsion_mu >= np.where(soft, MIN_TORSION_MU_M, 0.0))
+                    & (self.torsion_mu <= MAX_TORSION_MU_M)
+                ),
+                f"in [{MIN_TORSION_MU_M:g}, {MAX_TORSION_MU_M:g}] m for a soft finger, [0, "
+                f"{MAX_TORSION_MU_M:g}] m otherwise",
+            ),
+            (
+                "min_normal",
+                ~((self.min_normal >= 0) & (self.min_normal <= MAX_MAGNITUDE)),
+                f"in [0, {MAX_MAGNITUDE:g}] N",
+            ),
+            (
+                "max_normal",
+                ~(
+                    (self.max_normal >= self.min_normal)
+                    & ((self.max_normal <= MAX_MAGNITUDE) | (self.max_normal == np.inf))
+                ),
+                f"in [min_normal, {MAX_MAGNITUDE:g}] N, or inf for none",
+            ),
+            (
+                "slip",
+                ~np.all(np.abs(self.slip) <= 1.0 + 1e-9, axis=1),
+                "a unit vector or zero, (t1, t2) coordinates",
+            ),
+        )
+        for name, bad, allowed in checks:
+            if np.any(bad):
+                j = int(np.argmax(bad))
+                got = getattr(self, name)[j]
+                raise ConfigError(f"limits.{name}[{j}]: must be {allowed}, got {np.asarray(got).tolist()}")
 
     @classmethod
     def from_contacts(cls, contacts: Sequence[Contact]) -> ContactLimits:
@@ -90,23 +175,36 @@ class ContactLimits:
             self.models,
             tuple(bool(s) for s in self.sliding),
             tuple(bool(np.isfinite(x)) for x in self.max_normal),
+            # A torsion-only soft finger has linear rows, not a cone, in the SOCP.
+            tuple(torsion_only(m, float(mu)) for m, mu in zip(self.models, self.mu, strict=True)),
         )
 
 
 def friction_margin(c: NDArray[np.float64], limits: ContactLimits) -> NDArray[np.float64]:
     """Distance of each contact's force to its exact friction cone [N], shape (m,).
 
-    Point contact: ``mu c_n - ||c_t||``. Soft finger: the elliptic cone,
-    ``mu c_n - ||(c_t1, c_t2, mu/torsion_mu c_tau)||``. Zero on the boundary
-    (a sliding contact), negative outside it, NaN for a frictionless contact.
+    Point contact: ``mu c_n - ||c_t||``. Soft finger: the elliptic cone
+    ``||(c_t/mu, tau/torsion_mu)|| <= c_n`` scaled by mu to a tangential force,
+    ``mu c_n - ||(c_t1, c_t2, mu/torsion_mu c_tau)||``. With ``mu = 0`` that
+    cone is the segment ``c_t = 0``, ``|tau| <= torsion_mu c_n``, all of it
+    boundary: the margin is 0 on it and negative off it, by
+    ``min(-||c_t||, c_n - |tau|/torsion_mu)`` (the torsion's excess in newtons
+    of normal force, which the scaled form would multiply by zero). Zero on the
+    boundary (a sliding contact), negative outside, NaN for a frictionless
+    contact.
     """
     out = np.full(limits.n_contacts, np.nan)
     for j, (model, sl) in enumerate(zip(limits.models, limits.slices(), strict=True)):
         if model is ContactModel.FRICTIONLESS:
             continue
         cj = c[sl]
+        mu = float(limits.mu[j])
         tangential = cj[1:3]
         if model is ContactModel.SOFT_FINGER:
-            tangential = np.append(tangential, cj[3] * limits.mu[j] / limits.torsion_mu[j])
-        out[j] = limits.mu[j] * cj[0] - float(np.linalg.norm(tangential))
+            torsion_mu = float(limits.torsion_mu[j])
+            if torsion_only(model, mu):
+                out[j] = min(-float(np.linalg.norm(tangential)), cj[0] - abs(cj[3]) / torsion_mu)
+                continue
+            tangential = np.append(tangential, cj[3] * mu / torsion_mu)
+        out[j] = mu * cj[0] - float(np.linalg.norm(tangential))
     return out

@@ -7,8 +7,10 @@ margin objective only, the margin t [N]. Constraints:
 * a sliding contact: kinetic friction on the cone boundary, opposite the slip,
   ``c_t = -mu c_n s`` (design.md, note on eq. 18), and no torsion;
 * normal bounds ``f0 <= c_n (- t)`` and ``c_n (+ t) <= f_max`` (eq. 17);
-* friction of a sticking contact: for the LP, linear rows ``a·c - t <= 0``
-  (eqs. 19–22, or an inscribed K-facet pyramid); for the SOCP, exact cones.
+* friction of a sticking contact: for the LP, linear rows ``a·c + t <= 0``
+  (eqs. 19–22, or an inscribed K-facet polytope); for the SOCP, exact cones.
+  All of them bound the same cone (`friction_rows`); a soft finger with
+  mu = 0 has the segment ``c_t = 0``, ``|tau| <= torsion_mu c_n`` in every form.
 
 Every friction row is scaled so that its slack is a tangential force [N]; the
 margin t of Kerr & Roth's objective is therefore in newtons everywhere.
@@ -23,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.grasp.contact import ContactModel
-from dexskill.grasp.limits import ContactLimits
+from dexskill.grasp.limits import ContactLimits, torsion_only
 
 
 class Method(Enum):
@@ -44,49 +46,88 @@ class Objective(Enum):
     """Kerr & Roth: maximise the smallest margin to the friction and force limits."""
 
 
+MAX_FACETS = 64
+"""The most facets a linearised cone may have (a soft finger's grows as facets²/2 rows)."""
+
+
+def sphere_directions(facets: int) -> tuple[NDArray[np.float64], float]:
+    """Unit directions covering the sphere, and how much of the unit ball their polytope holds.
+
+    Longitudes ``2π(k + ½)/K`` (k < K) on ``B = max(2, ceil(K/2))`` latitude
+    steps from pole to pole (the poles once each), shape (K (B - 1) + 2, 3).
+    Every unit vector x lies within half a step of some latitude and
+    ``π/K`` of some longitude, so some direction a has
+    ``a·x >= ratio = cos(π/2B) + cos(π/K) - 1``: the polytope
+    ``{x : a·x <= ratio}`` lies inside the unit ball and holds the ball of
+    radius ``ratio`` (about ``1 - (π/K)²`` for large K).
+    """
+    bands = max(2, -(-facets // 2))
+    theta = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets
+    phi = -0.5 * np.pi + np.pi * np.arange(1, bands) / bands
+    cos_phi, sin_phi = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    ring = np.stack(
+        [cos_phi * np.cos(theta), cos_phi * np.sin(theta), np.broadcast_to(sin_phi, (bands - 1, facets))],
+        axis=-1,
+    ).reshape(-1, 3)
+    directions = np.vstack([ring, [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]])
+    ratio = float(np.cos(0.5 * np.pi / bands) + np.cos(np.pi / facets) - 1.0)
+    return directions, ratio
+
+
 def friction_rows(
     model: ContactModel, mu: float, torsion_mu: float, facets: int | None
 ) -> NDArray[np.float64]:
     """Linear friction rows of one sticking contact, shape (r, k).
 
     Each row a satisfies ``a · c_contact <= 0`` inside the (linearised) cone,
-    with the normal coefficient last written into column 0. ``facets=None``
-    gives the paper's form, ``|c_t1| <= mu c_n`` and ``|c_t2| <= mu c_n`` (and
-    ``|tau| <= torsion_mu c_n`` for a soft finger, scaled by mu/torsion_mu).
-    An integer K gives the pyramid with K facets inscribed in the cone; for a
-    soft finger, combined with the torsion so that the polytope stays inside
-    the elliptic cone (its L1 combination).
+    with the normal coefficient written into column 0; ``-a · c`` is the slack.
+    Every form approximates the same cone: Coulomb's ``||c_t|| <= mu c_n``,
+    and for a soft finger the elliptic ``||(c_t/mu, tau/torsion_mu)|| <= c_n``.
+
+    * ``facets=None``: the paper's box around it, ``|c_t1|, |c_t2| <= mu c_n``
+      and ``|tau| <= torsion_mu c_n`` (eqs. 19–22).
+    * ``facets=K``: a polytope inscribed in it, the K-facet pyramid for a
+      point contact (worst direction ``mu cos(π/K)``) and, for a soft finger,
+      the planes of `sphere_directions` in ``(c_t/mu, tau/torsion_mu)`` at
+      the ratio it gives.
+    * A soft finger with ``mu = 0`` (`torsion_only`): the cone is the segment
+      ``c_t = 0``, ``|tau| <= torsion_mu c_n``, which the box is exactly, so
+      both forms give the box.
+
+    Rows are scaled so that the slack is a tangential force [N] (multiplied by
+    mu), except the torsion rows of a ``mu = 0`` soft finger, which read in
+    newtons of normal force, ``c_n - |tau|/torsion_mu``: scaled by mu they
+    would vanish and leave the torsion unbounded.
     """
     if model is ContactModel.FRICTIONLESS:
         return np.zeros((0, 1))
     k = model.n_wrenches
     rows: list[NDArray[np.float64]] = []
-    if facets is None:
+    if facets is None or torsion_only(model, mu):
         for col in (1, 2):
             for sign in (1.0, -1.0):
                 row = np.zeros(k)
                 row[col], row[0] = sign, -mu
                 rows.append(row)
         if model is ContactModel.SOFT_FINGER:
-            # Scaled by mu so the slack reads in newtons like the tangential rows; with mu = 0
-            # that scale would erase the row, so it keeps |tau| <= torsion_mu c_n unscaled.
             scale = mu if mu > 0 else 1.0
             for sign in (1.0, -1.0):
                 row = np.zeros(k)
                 row[3], row[0] = sign * scale / torsion_mu, -scale
                 rows.append(row)
         return np.array(rows)
-    mu_eff = mu * np.cos(np.pi / facets)
-    angles = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets
-    signs = (1.0, -1.0) if model is ContactModel.SOFT_FINGER else (0.0,)
-    for theta in angles:
-        for sign in signs:
-            row = np.zeros(k)
-            row[0], row[1], row[2] = -mu_eff, np.cos(theta), np.sin(theta)
-            if model is ContactModel.SOFT_FINGER:
-                row[3] = sign * mu_eff / torsion_mu
-            rows.append(row)
-    return np.array(rows)
+    if model is ContactModel.POINT_FRICTION:
+        angles = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets
+        out = np.zeros((facets, k))
+        out[:, 0] = -mu * np.cos(np.pi / facets)
+        out[:, 1], out[:, 2] = np.cos(angles), np.sin(angles)
+        return out
+    directions, ratio = sphere_directions(facets)
+    out = np.zeros((directions.shape[0], k))
+    out[:, 0] = -mu * ratio
+    out[:, 1:3] = directions[:, :2]
+    out[:, 3] = directions[:, 2] * mu / torsion_mu
+    return out
 
 
 @dataclass
@@ -147,7 +188,12 @@ def assemble(
         for j, m in enumerate(limits.models)
     ]
     max_rows = 6 + 4 * limits.n_contacts + 1
-    max_rows += sum(r.shape[0] if method is Method.LP else 4 for r in cone_rows)
+    # The SOCP writes a cone per contact (head and up to 3 entries), except that a
+    # torsion-only soft finger keeps its linear rows: its cone is a segment.
+    max_rows += sum(
+        r.shape[0] if method is Method.LP or torsion_only(m, float(mu)) else 4
+        for r, m, mu in zip(cone_rows, limits.models, limits.mu, strict=True)
+    )
     b = _Builder(n_cols, max_rows)
     t_cols, t_vals = ([t_col], [1.0]) if margin else ([], [])
     inf = np.inf
@@ -178,7 +224,7 @@ def assemble(
             continue
         sl = slices[j]
         c_cols = list(range(sl.start, sl.stop))
-        if method is Method.LP:
+        if method is Method.LP or torsion_only(model, float(limits.mu[j])):
             for row in cone_rows[j]:
                 b.row(c_cols + t_cols, list(row) + t_vals, -inf, 0.0)
         else:

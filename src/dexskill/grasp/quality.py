@@ -21,13 +21,15 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
+from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
-from dexskill.grasp.backends import new_highs
+from dexskill.grasp.backends import highs_check, new_highs
 from dexskill.grasp.contact import Contact, ContactModel
 from dexskill.grasp.grip_transform import wrench_rank
 from dexskill.grasp.wrench import column_slices, wrench_matrix
 
 DEFAULT_EDGES = 8
+MAX_EDGES = 256
 
 
 @dataclass(frozen=True)
@@ -54,8 +56,20 @@ class GraspQuality:
 def _check(contacts: Sequence[Contact], edges: int) -> None:
     if len(contacts) == 0:
         raise ConfigError("contacts: need at least one contact")
-    if isinstance(edges, bool) or not isinstance(edges, int) or edges < 3:
-        raise ConfigError(f"edges: must be an integer >= 3, got {edges!r}")
+    for i, contact in enumerate(contacts):
+        if not isinstance(contact, Contact):
+            raise ConfigError(f"contacts[{i}]: expected a Contact, got {type(contact).__name__}")
+    if isinstance(edges, bool) or not isinstance(edges, int) or not 3 <= edges <= MAX_EDGES:
+        raise ConfigError(f"edges: must be an integer in [3, {MAX_EDGES}], got {edges!r}")
+
+
+def _torque_scale(contacts: Sequence[Contact], torque_scale_m: float | None) -> float:
+    if torque_scale_m is None:
+        return default_torque_scale(contacts)
+    scale = as_float(torque_scale_m, "torque_scale_m", minimum=0.0, unit="m")
+    if scale <= 0:
+        raise ConfigError(f"torque_scale_m: must be a positive length [m], got {scale:g}")
+    return scale
 
 
 def default_torque_scale(contacts: Sequence[Contact]) -> float:
@@ -77,9 +91,7 @@ def primitive_wrenches(
     Frictionless: the normal. Moments are divided by ``torque_scale_m``.
     """
     _check(contacts, edges)
-    scale = default_torque_scale(contacts) if torque_scale_m is None else float(torque_scale_m)
-    if not np.isfinite(scale) or scale <= 0:
-        raise ConfigError(f"torque_scale_m: must be a positive length, got {torque_scale_m!r}")
+    scale = _torque_scale(contacts, torque_scale_m)
     W = wrench_matrix(contacts)
     theta = 2.0 * np.pi * np.arange(edges) / edges
     columns = []
@@ -111,7 +123,8 @@ def ferrari_canny_l1(
     torque_scale_m: float | None = None,
 ) -> GraspQuality:
     """Force closure and ε from the convex hull of the primitive wrenches (Qhull)."""
-    scale = default_torque_scale(contacts) if torque_scale_m is None else float(torque_scale_m)
+    _check(contacts, edges)
+    scale = _torque_scale(contacts, torque_scale_m)
     P = primitive_wrenches(contacts, edges=edges, torque_scale_m=scale)
     if wrench_rank(P) < 6:
         return GraspQuality(False, 0.0, scale, edges)
@@ -147,7 +160,7 @@ def is_force_closure(contacts: Sequence[Contact], *, edges: int = DEFAULT_EDGES)
     csc = sp.csc_matrix(P)
     lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
     lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = csc.indptr, csc.indices, csc.data
-    h.passModel(lp)
-    h.setOptionValue("presolve", "on")
+    highs_check(h.passModel(lp), "passModel")
+    highs_check(h.setOptionValue("presolve", "on"), "setOptionValue('presolve')")
     h.run()
     return bool(h.getModelStatus() == highspy.HighsModelStatus.kOptimal)

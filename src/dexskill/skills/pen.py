@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.grasp import (
     Contact,
@@ -35,6 +36,7 @@ from dexskill.grasp import (
     solve_trajectory,
     wrench_matrix_batch,
 )
+from dexskill.grasp.contact import check_mu
 
 N_FINGERS = 4
 # Per finger: which side of the pen (+1 top, −1 bottom) and the sign of x = side_x·φ.
@@ -44,10 +46,25 @@ _T1 = np.array([1.0, 0.0, 0.0])
 _T2 = np.array([0.0, 0.0, 1.0])
 
 
-def _positive(value: float, name: str) -> float:
-    if not np.isfinite(value) or value <= 0:
-        raise ConfigError(f"pen {name}: must be a finite number > 0, got {value}")
-    return float(value)
+MAX_SIZE_M = 1.0
+"""The largest pen radius, length or finger distance [m]."""
+MIN_SIZE_M = 1e-3
+"""The smallest pen radius or length [m]."""
+MAX_FORCE_N = 1000.0
+"""The largest weight or f0 [N] (about a 100 kg pen)."""
+MAX_SPEED_M_S = 1.0
+"""The fastest sliding speed [m/s]."""
+MAX_TIME_S = 3600.0
+"""The latest switching time and the longest time grid [s]."""
+MIN_DT_S = 1e-4
+"""The smallest time step [s]."""
+MAX_SAMPLES = 100_000
+"""The most samples of a time grid (each is one solve)."""
+
+
+def _within(value: object, name: str, low: float, high: float, unit: str) -> float:
+    """``value`` as a float in [low, high]; the message names ``pen <name>``."""
+    return as_float(value, f"pen {name}", minimum=low, maximum=high, unit=unit)
 
 
 @dataclass(frozen=True)
@@ -78,24 +95,22 @@ class PenScenario:
     _direction: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.mu) or self.mu < 0:
-            raise ConfigError(f"pen mu: must be a finite number >= 0, got {self.mu}")
-        _positive(self.radius_m, "radius_m")
-        _positive(self.length_m, "length_m")
-        _positive(self.duration_s, "duration_s")
-        if not np.isfinite(self.weight_n) or self.weight_n < 0:
-            raise ConfigError(f"pen weight_n: must be a finite number >= 0, got {self.weight_n}")
-        if not np.isfinite(self.f0_n) or self.f0_n < 0:
-            raise ConfigError(f"pen f0_n: must be a finite number >= 0, got {self.f0_n}")
-        for name, values, size in (
-            ("l_m", self.l_m, N_FINGERS),
-            ("alpha_m_s", self.alpha_m_s, N_FINGERS),
-            ("t_switch_s", self.t_switch_s, N_FINGERS + 1),
+        set_ = object.__setattr__
+        set_(self, "mu", check_mu(self.mu, "pen mu"))
+        set_(self, "radius_m", _within(self.radius_m, "radius_m", MIN_SIZE_M, MAX_SIZE_M, "m"))
+        set_(self, "length_m", _within(self.length_m, "length_m", MIN_SIZE_M, MAX_SIZE_M, "m"))
+        set_(self, "duration_s", _within(self.duration_s, "duration_s", MIN_DT_S, MAX_TIME_S, "s"))
+        set_(self, "weight_n", _within(self.weight_n, "weight_n", 0.0, MAX_FORCE_N, "N"))
+        set_(self, "f0_n", _within(self.f0_n, "f0_n", 0.0, MAX_FORCE_N, "N"))
+        for name, values, size, high, unit in (
+            ("l_m", self.l_m, N_FINGERS, MAX_SIZE_M, "m"),
+            ("alpha_m_s", self.alpha_m_s, N_FINGERS, MAX_SPEED_M_S, "m/s"),
+            ("t_switch_s", self.t_switch_s, N_FINGERS + 1, MAX_TIME_S, "s"),
         ):
-            if len(values) != size or not np.all(np.isfinite(values)):
-                raise ConfigError(f"pen {name}: expected {size} finite numbers, got {list(values)}")
-        if min(self.l_m) < 0 or min(self.alpha_m_s) < 0:
-            raise ConfigError("pen l_m and alpha_m_s: must be >= 0")
+            if isinstance(values, str) or not isinstance(values, tuple | list) or len(values) != size:
+                raise ConfigError(f"pen {name}: expected {size} numbers, got {values!r:.60}")
+            checked = tuple(_within(v, f"{name}[{i}]", 0.0, high, unit) for i, v in enumerate(values))
+            set_(self, name, checked)
         if np.any(np.diff(self.t_switch_s) < 0):
             raise ConfigError(f"pen t_switch_s: must not decrease, got {list(self.t_switch_s)}")
         # Sliding towards −x: fingers at x = −φ see φ grow, those at x = +φ see it shrink.
@@ -180,9 +195,14 @@ class PenScenario:
         return limits
 
     def time_grid(self, dt_s: float) -> NDArray[np.float64]:
-        """Samples 0, dt, … up to ``duration_s`` inclusive [s]."""
-        _positive(dt_s, "dt")
+        """Samples 0, dt, … up to ``duration_s`` inclusive [s], at most `MAX_SAMPLES`."""
+        dt_s = _within(dt_s, "dt", MIN_DT_S, MAX_TIME_S, "s")
         count = int(np.floor(self.duration_s / dt_s + 1e-9)) + 1
+        if count > MAX_SAMPLES:
+            raise ConfigError(
+                f"pen dt: {dt_s:g} s over {self.duration_s:g} s gives {count} samples; "
+                f"at most {MAX_SAMPLES} (raise dt or shorten the duration)"
+            )
         return np.round(np.arange(count) * dt_s, 12)
 
 

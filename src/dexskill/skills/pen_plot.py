@@ -9,19 +9,39 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from dexskill.core.errors import ConfigError
+from dexskill.core.io import atomic_write, output_file
 from dexskill.skills.pen import N_FINGERS, PenResult
 
 _POSITION = ("top, x = −φ1", "bottom, x = −φ2", "bottom, x = +φ3", "top, x = +φ4")
 
 
+def check_plot_path(path: str | Path) -> Path:
+    """A path the figure can be written to, in a format matplotlib knows from its suffix.
+
+    Raises:
+        ConfigError: an unknown suffix, or a path that cannot be written.
+    """
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    known = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if fmt not in known:
+        raise ConfigError(f"--plot {path}: unknown image format {fmt!r}; allowed: {', '.join(sorted(known))}")
+    return output_file(path, what="--plot")
+
+
 def plot_pen(result: PenResult, path: str | Path) -> Path:
     """Write a 4-panel figure like seed 000 fig. 12 and return its path.
+
+    The file is written atomically (a sibling, then a rename); its format
+    follows the suffix (PNG when there is none).
 
     One panel per finger: the normal intensity and the two tangential ones
     (along the pen axis x and across it, z), the interval in which that
     finger slides shaded, and the friction bounds ±μ·c_normal dotted.
     """
-    path = Path(path)
+    path = check_plot_path(path)
     tr = result.trajectory
     sc = result.scenario
     fig, axes = plt.subplots(N_FINGERS, 1, figsize=(11.0, 9.5), sharex=True, constrained_layout=True)
@@ -47,7 +67,9 @@ def plot_pen(result: PenResult, path: str | Path) -> Path:
         f"total normal force {tr.total_normal.min():.3g}–{tr.total_normal.max():.3g} N",
         fontsize=10,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_write(path, what="pen plot") as tmp:
+            fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return path
