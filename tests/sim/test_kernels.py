@@ -214,3 +214,30 @@ def test_compiled_world_steps_and_records_as_the_numpy_world(
     for spec in STEP_FIELDS:
         a, b = getattr(ep_c, spec.name), getattr(ep_r, spec.name)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=spec.name)
+
+
+def test_unsound_state_agrees_with_the_numpy_reference() -> None:
+    """Both divergence checks give the same code on sound, non-finite, huge and warned states."""
+    from dexskill.sim.world import _FATAL_WARNINGS, _unsound_state_numpy
+
+    rng = np.random.default_rng(7)
+    n_warnings = _FATAL_WARNINGS.size
+    seen = set()
+    for trial in range(400):
+        qpos, qvel = rng.normal(size=23), rng.normal(size=22)
+        warnings = np.zeros(n_warnings, dtype=np.int32)
+        kind = trial % 5
+        if kind == 1:
+            qpos[rng.integers(23)] = rng.choice([np.nan, np.inf, -np.inf, 2 * kernels.MAX_STATE_VALUE])
+        elif kind == 2:
+            qvel[rng.integers(22)] = rng.choice([np.nan, -np.inf, -2 * kernels.MAX_STATE_VALUE])
+        elif kind == 3:
+            warnings[rng.integers(n_warnings)] = rng.integers(1, 5)
+        elif kind == 4:
+            qvel[0] = kernels.MAX_STATE_VALUE  # the bound itself is sound
+        compiled = kernels.unsound_state(qpos, qvel, warnings, _FATAL_WARNINGS)
+        assert compiled == _unsound_state_numpy(qpos, qvel, warnings), trial
+        seen.add(compiled)
+    fatal = {kernels.STATE_WARNING + int(w) for w in np.flatnonzero(_FATAL_WARNINGS)}
+    assert {kernels.STATE_SOUND, kernels.STATE_BAD_QPOS, kernels.STATE_BAD_QVEL} <= seen
+    assert seen & fatal  # some fatal warnings drawn; the harmless ones read as sound

@@ -336,9 +336,9 @@ def test_spec_fields_are_frozen() -> None:
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"mass": -0.1}, r"mass must be a finite number > 0 \[kg\], got -0.1"),
-        ({"friction": 0}, r"friction must be a finite number > 0"),
-        ({"radius": 0.0}, r"radius must be a finite number > 0 \[m\]"),
+        ({"mass": -0.1}, r"^can\.toml: mass: must be >= 0\.001 kg, got -0\.1; allowed: 0\.001 to 10 kg$"),
+        ({"friction": 0}, r"^can\.toml: friction: must be >= 0\.05, got 0; allowed: 0\.05 to 3$"),
+        ({"radius": 0.0}, r"^can\.toml: radius: must be >= 0\.001 m, got 0; allowed: 0\.001 to 1 m$"),
         ({"shape": "cone"}, r"shape: unknown value 'cone'; allowed: 'cylinder', 'box', 'prism', 'sphere', "),
         (
             {"sides": 6},
@@ -367,20 +367,35 @@ def test_unknown_shape_lists_every_shape() -> None:
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ({"shape": "prism", "radius": 0.03, "height": 0.1, "sides": 2}, "sides must be an integer >= 3"),
+        (
+            {"shape": "prism", "radius": 0.03, "height": 0.1, "sides": 2},
+            "sides: must be >= 3, got 2; allowed: an integer from 3 to 64",
+        ),
         ({"shape": "prism", "radius": 0.03, "height": 0.1, "sides": 6.0}, "sides: expected an integer"),
-        ({"shape": "box", "size": [0.1, -0.1, 0.1]}, r"size must be 3 full extents > 0"),
-        ({"shape": "revolution", "profile": [[0.0, 0.03]]}, "at least 2 .z, radius. pairs"),
+        (
+            {"shape": "box", "size": [0.1, -0.1, 0.1]},
+            r"size\[1\]: must be >= 0\.001 m, got -0\.1; allowed: 0\.001 to 1 m",
+        ),
+        (
+            {"shape": "revolution", "profile": [[0.0, 0.03]]},
+            r"profile: got 1 \[z, radius\] pairs; allowed: 2 to 64 pairs",
+        ),
         (
             {"shape": "revolution", "profile": [[0.0, 0.03], [0.05, 0.03], [0.05, 0.02]]},
-            "profile z must be strictly increasing; point 2 has z = 0.05 after z = 0.05",
+            "profile: z must be strictly increasing; point 2 has z = 0.05 after z = 0.05",
         ),
-        ({"shape": "revolution", "profile": [[0.0, 0.03], [0.05, 0.0]]}, "profile radii must be > 0"),
+        (
+            {"shape": "revolution", "profile": [[0.0, 0.03], [0.05, 0.0]]},
+            r"profile\[1\] radius: must be >= 0\.001 m, got 0; allowed: 0\.001 to 1 m",
+        ),
         (
             {"shape": "revolution", "profile": [[0.0, 0.03], [1e-6, 0.03]]},
-            "at least 0.0001 m apart in z; point 1 is 1e-06 m above point 0",
+            "point 1 is 1e-06 m above point 0; allowed: steps in z of at least 0.0001 m",
         ),
-        ({"shape": "revolution", "profile": [[0.0, 0.03, 1.0]]}, r"profile\[0\]: expected 2 numbers"),
+        (
+            {"shape": "revolution", "profile": [[0.0, 0.03, 1.0], [0.05, 0.03]]},
+            r"profile\[0\]: expected 2 numbers",
+        ),
     ],
 )
 def test_bad_shape_sizes(table: dict[str, Any], message: str) -> None:
@@ -404,12 +419,23 @@ def test_open_mesh_is_rejected(faces: str, tmp_path: Path) -> None:
 
 
 def test_flat_mesh_is_rejected(tmp_path: Path) -> None:
-    """Closed (every edge shared by two triangles) but with no volume."""
+    """Closed (every edge shared by two triangles) but flat: its thickness is below the size bound."""
     vertices = np.array([[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0.05, 0.05, 0.0]])
     faces = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
     trimesh.Trimesh(vertices=vertices, faces=faces, process=False).export(tmp_path / "flat.stl")
-    with pytest.raises(ConfigError, match="encloses no volume"):
+    with pytest.raises(ConfigError, match=r"the mesh is 0.05 x 0.05 x 0 m; allowed: 0.001 to 1 m"):
         object_from_dict({"name": "m", "shape": "mesh", "file": "flat.stl", "mass": 0.1}, base_dir=tmp_path)
+
+
+def test_mesh_of_too_little_volume_is_rejected(tmp_path: Path) -> None:
+    """A corner tetrahedron 1 mm along each axis: every extent allowed, 1/6 mm^3 of solid is not."""
+    vertices = 1e-3 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    faces = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
+    trimesh.Trimesh(vertices=vertices, faces=faces, process=False).export(tmp_path / "tiny.stl")
+    with pytest.raises(
+        ConfigError, match=r"encloses no volume \(1.67e-10 m\^3\); allowed: at least 1e-09 m\^3"
+    ):
+        object_from_dict({"name": "m", "shape": "mesh", "file": "tiny.stl", "mass": 0.1}, base_dir=tmp_path)
 
 
 def test_malformed_toml(tmp_path: Path) -> None:
@@ -429,7 +455,7 @@ def test_spec_rejects_a_size_of_another_shape() -> None:
         ObjectSpec(name="b", shape=Shape.BOX, mass_kg=1.0, size=np.full(3, 0.1), radius=0.1)
     with pytest.raises(ConfigError, match="a sphere needs 'radius'"):
         ObjectSpec(name="s", shape=Shape.SPHERE, mass_kg=1.0)
-    with pytest.raises(ConfigError, match="mass must be a number > 0"):
+    with pytest.raises(ConfigError, match=r"mass: expected a number, got 'heavy'; allowed: 0\.001 to 10 kg"):
         ObjectSpec(name="s", shape=Shape.SPHERE, mass_kg="heavy", radius=0.1)  # type: ignore[arg-type]
 
 

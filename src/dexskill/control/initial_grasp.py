@@ -29,7 +29,9 @@ from enum import Enum
 
 import numpy as np
 
+from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -96,6 +98,11 @@ class GraspConfig:
     steps_per_iteration: int = 5
     settle_iterations: int = 10
     timeout_s: float = 4.0
+    """Sim-time limit [s] of :meth:`ForceGrasp.close`: it ends ``TIMEOUT`` (or ``UNREACHABLE``) after it."""
+    wall_limit_s: float = 60.0
+    """Wall-clock limit [s] of one :meth:`ForceGrasp.close`, and of :meth:`ForceGrasp.hold` per
+    ``timeout_s`` it holds; beyond it the routine raises `SimulationError`. Closing takes about
+    0.2 s of wall-clock time in the simulated world, so only a stalled hand reaches it."""
     closing: Closing = Closing.TOWARDS_THUMB
     support_when_held: SupportMode = SupportMode.HOLD
     """What the thumb regulates once the grasp has settled (:meth:`ForceGrasp.hold`)."""
@@ -117,10 +124,12 @@ class GraspConfig:
             "gain_m_per_n",
             "max_step_m",
             "timeout_s",
+            "wall_limit_s",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{name} must be > 0, got {value}")
+        as_float(self.wall_limit_s, "wall_limit_s", unit="s")  # finite, at most 1e6 s
         if not self.fingers:
             raise ConfigError("fingers must name at least one finger")
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
@@ -267,14 +276,28 @@ class ForceGrasp:
         self.iterations += 1
         return forces
 
-    def close(self, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None) -> GraspOutcome:
-        """Iterate until every force has settled within tolerance of F_d, or the timeout."""
+    def close(
+        self,
+        *,
+        on_iteration: Callable[[dict[Finger, float]], None] | None = None,
+        wall_limit_s: float | None = None,
+    ) -> GraspOutcome:
+        """Iterate until every force has settled within tolerance of F_d, or the timeout.
+
+        Raises:
+            SimulationError: the hand's time did not advance over an iteration, or the
+                routine ran past ``wall_limit_s`` [s] of wall-clock time (default
+                ``GraspConfig.wall_limit_s``) before its sim-time timeout.
+        """
         cfg = self.config
+        guard = LoopGuard("the closing routine", cfg.wall_limit_s if wall_limit_s is None else wall_limit_s)
         start = self.hand.time_s
         settled = 0
         forces = self.forces()
         while self.hand.time_s - start < cfg.timeout_s:
+            before = self.hand.time_s
             forces = self.iterate()
+            guard.check_advanced(before, self.hand.time_s)
             if on_iteration is not None:
                 on_iteration(forces)
             ok = all(abs(f - self._targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
@@ -300,18 +323,35 @@ class ForceGrasp:
         return support_target(cfg.support_when_held, self.hand, cfg.fingers, cfg.force_target_n)
 
     def hold(
-        self, duration_s: float, *, on_iteration: Callable[[dict[Finger, float]], None] | None = None
+        self,
+        duration_s: float,
+        *,
+        on_iteration: Callable[[dict[Finger, float]], None] | None = None,
+        wall_limit_s: float | None = None,
     ) -> list[dict[Finger, float]]:
-        """Keep regulating the grip for ``duration_s``; returns the forces read at each iteration.
+        """Keep regulating the grip for ``duration_s`` [s]; returns the forces read at each iteration.
 
         The thumb does what ``support_when_held`` says: by default it keeps its point,
         the supporting finger of seed 001, while index and middle regulate F_d.
+
+        Raises:
+            SimulationError: the hand's time did not advance over an iteration, or the
+                hold ran past ``wall_limit_s`` [s] of wall-clock time (default
+                ``GraspConfig.wall_limit_s`` per ``timeout_s`` of ``duration_s``, at least
+                ``GraspConfig.wall_limit_s``).
         """
+        cfg = self.config
+        duration_s = as_float(duration_s, "hold: duration_s", minimum=0.0, unit="s")
+        if wall_limit_s is None:
+            wall_limit_s = cfg.wall_limit_s * max(1.0, duration_s / cfg.timeout_s)
+        guard = LoopGuard("holding the grasp", wall_limit_s)
         self._held = True
         history: list[dict[Finger, float]] = []
         end = self.hand.time_s + duration_s
         while self.hand.time_s < end - 1e-12:
+            before = self.hand.time_s
             forces = self.iterate()
+            guard.check_advanced(before, self.hand.time_s)
             history.append(forces)
             if on_iteration is not None:
                 on_iteration(forces)

@@ -640,3 +640,35 @@ def period(
         contacts[:, 3],
     )
     return 0
+
+
+MAX_STATE_VALUE = 1e10
+"""Largest |qpos| or |qvel| MuJoCo takes for sound (its ``mjMAXVAL``); beyond it, or NaN, it resets."""
+
+STATE_SOUND = 0
+STATE_BAD_QPOS = 1
+STATE_BAD_QVEL = 2
+STATE_WARNING = 3
+"""Codes of :func:`unsound_state`; ``STATE_WARNING + w`` is MuJoCo warning ``w`` (``mjtWarning``)."""
+
+
+@_compiled
+def unsound_state(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray, fatal: np.ndarray) -> int:
+    """Whether the physics has diverged, in one pass: `STATE_SOUND` (0) when it has not.
+
+    ``qpos`` (nq,) and ``qvel`` (nv,) are MuJoCo's state; a NaN, an infinity or a value beyond
+    `MAX_STATE_VALUE` gives `STATE_BAD_QPOS` or `STATE_BAD_QVEL`. ``warnings`` (mjNWARNING,) are
+    MuJoCo's warning counters (``data.warning.number``), ``fatal`` (mjNWARNING,) which of them
+    mean divergence; the first fatal counter above 0 gives ``STATE_WARNING + w``. (A NaN fails
+    ``abs(x) <= MAX_STATE_VALUE``.)
+    """
+    for i in range(qpos.shape[0]):
+        if not abs(qpos[i]) <= MAX_STATE_VALUE:
+            return STATE_BAD_QPOS
+    for i in range(qvel.shape[0]):
+        if not abs(qvel[i]) <= MAX_STATE_VALUE:
+            return STATE_BAD_QVEL
+    for w in range(warnings.shape[0]):
+        if fatal[w] and warnings[w] > 0:
+            return STATE_WARNING + w
+    return STATE_SOUND

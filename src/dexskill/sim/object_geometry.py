@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, QhullError
 
 from dexskill.core.errors import ConfigError
-from dexskill.sim.objects import ObjectSpec, Shape, read_mesh
+from dexskill.sim.objects import MIN_SIZE_M, ObjectSpec, Shape, read_mesh
 
 RING_SIDES = 32
 """Vertices of each ring of a revolution slice."""
@@ -184,7 +184,7 @@ def _revolution_pieces(profile: Array) -> tuple[ConvexPiece, ...]:
 
 def _mesh_piece_and_mass(spec: ObjectSpec) -> tuple[ConvexPiece, float, Array, Array]:
     assert spec.mesh_path is not None  # the spec guarantees it for a mesh
-    mesh = read_mesh(spec.mesh_path)
+    mesh = read_mesh(spec.mesh_path, where=f"{spec.where}: file")
     vertices = np.asarray(mesh.vertices, dtype=float)
     centre = 0.5 * (vertices.max(axis=0) + vertices.min(axis=0))
     vertices = vertices - centre
@@ -285,8 +285,8 @@ class ObjectGeometry:
                 volume, centroid, inertia = _union_mass(pieces)
         except QhullError:
             raise ConfigError(
-                f"object {spec.name!r}: a convex piece of its {spec.shape.value} is flat "
-                "(no volume at float32 precision)"
+                f"{spec.where}: {spec.size_key}: a convex piece of its {spec.shape.value} is flat "
+                f"(no volume at float32 precision); allowed: sizes from {MIN_SIZE_M:g} m"
             ) from None
         vertices = np.vstack([p.vertices_m for p in pieces])
         extents = vertices.max(axis=0) - vertices.min(axis=0)

@@ -14,10 +14,20 @@ synthesises the four tactile frames and, if a recorder is attached, records the
 step. That per-period work runs compiled (:mod:`dexskill.sim.kernels`) unless
 ``WorldConfig(compiled=False)`` asks for the numpy reference path; the two
 give the same frames and rows.
+
+A world that diverges (an object too heavy for its inertia, a force far beyond
+what the hand can hold) ends in :class:`dexskill.core.errors.SimulationError` at the
+first control period that shows it: a non-finite or huge state, a MuJoCo
+warning that it reset the data, or time that did not advance. MuJoCo's own
+warnings go to the ``dexskill.sim`` logger, rate-limited, never to
+``MUJOCO_LOG.TXT`` (:func:`route_mujoco_warnings`).
 """
 
 from __future__ import annotations
 
+import logging
+import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,7 +35,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from dexskill.core.errors import ConfigError, SafetyStop
+from dexskill.core.errors import ConfigError, SafetyStop, SimulationError
 from dexskill.devices.tactile import (
     COLUMNS,
     ROWS,
@@ -86,6 +96,70 @@ _RecordValues = tuple[
 
 _TAN_SIN_HALF = (kernels.TAN_HALF_ACROSS, kernels.SIN_HALF_ALONG)  # the pad's sensing area
 _PADS = np.arange(4)
+
+LOGGER = logging.getLogger("dexskill.sim")
+"""Where MuJoCo's warnings go (:func:`route_mujoco_warnings`). A library logs; the application
+decides where to (the NullHandler keeps Python's last-resort handler from printing them)."""
+LOGGER.addHandler(logging.NullHandler())
+
+_W = mujoco.mjtWarning
+_DIVERGED = {
+    int(_W.mjWARN_BADQPOS): "bad qpos",
+    int(_W.mjWARN_BADQVEL): "bad qvel",
+    int(_W.mjWARN_BADQACC): "bad qacc",
+    int(_W.mjWARN_BADCTRL): "bad ctrl",
+    int(_W.mjWARN_CONTACTFULL): "contact buffer full",
+    int(_W.mjWARN_CNSTRFULL): "constraint buffer full",
+}
+"""MuJoCo's warnings that mean the physics diverged (it resets the data on the bad-value ones)."""
+_FATAL_WARNINGS = np.array([w in _DIVERGED for w in range(int(_W.mjNWARNING))])
+
+
+class MujocoWarningLog:
+    """MuJoCo's warning handler: each message to :data:`LOGGER`, at most ``burst`` per ``window_s``.
+
+    A diverging simulation warns at every step (MuJoCo resets its data, which clears the
+    counter that would keep the warning to once); the rest of a window is counted and
+    reported in one line when the next window opens.
+    """
+
+    def __init__(self, *, burst: int = 10, window_s: float = 10.0) -> None:
+        self.burst = burst
+        self.window_s = window_s
+        self._lock = threading.Lock()  # MuJoCo may warn from several threads
+        self._window_start = -np.inf
+        self._logged = 0
+        self._suppressed = 0
+
+    def __call__(self, message: str) -> None:
+        now = time.monotonic()
+        with self._lock:
+            if now - self._window_start >= self.window_s:
+                if self._suppressed:
+                    LOGGER.warning(
+                        "MuJoCo: %d more warnings in the last %g s", self._suppressed, self.window_s
+                    )
+                self._window_start, self._logged, self._suppressed = now, 0, 0
+            if self._logged >= self.burst:
+                self._suppressed += 1
+                return
+            self._logged += 1
+        LOGGER.warning("MuJoCo: %s", message.strip())
+
+
+def route_mujoco_warnings() -> bool:
+    """Send MuJoCo's warnings to the ``dexskill.sim`` logger instead of ``MUJOCO_LOG.TXT`` and stdout.
+
+    MuJoCo's default handler appends every warning to ``MUJOCO_LOG.TXT`` in the working
+    directory (a diverging simulation writes one per step). The handler is process-wide;
+    every :class:`World` installs it, unless the application has set its own
+    (``mujoco.set_mju_user_warning``), which is left alone. Errors need nothing: the Python
+    bindings raise them as exceptions. Returns whether this call installed it.
+    """
+    if mujoco.get_mju_user_warning() is not None:
+        return False
+    mujoco.set_mju_user_warning(MujocoWarningLog())
+    return True
 
 
 @dataclass(frozen=True)
@@ -170,13 +244,15 @@ class World:
         object_quat: np.ndarray | None = None,
         rng: np.random.Generator | None = None,
     ) -> None:
+        route_mujoco_warnings()
         self.config = config
         self.spec = obj
         self.geometry = ObjectGeometry.from_spec(obj) if obj is not None else None
         if obj is not None and self.geometry is not None and self.geometry.max_width_m > MAX_OBJECT_WIDTH_M:
             raise ConfigError(
-                f"object {obj.name!r} is {self.geometry.max_width_m * 1000:.0f} mm across; the hand's tripod "
-                f"grasp takes objects up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm"
+                f"{obj.where}: {obj.size_key}: the object is {self.geometry.max_width_m * 1000:.0f} mm "
+                f"across its axis; allowed: up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm (the hand's tripod "
+                f"grasp takes objects up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm)"
             )
         pos = GRASP_SITE_PALM if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
@@ -189,8 +265,14 @@ class World:
             options=config.scene,
             gravity_compensation=config.servo.gravity_compensation,
         )
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as exc:  # the compiler's verdict on an object the loader let through
+            where = obj.where if obj is not None else "the world"
+            message = " ".join(str(exc).split())
+            raise ConfigError(f"{where}: MuJoCo cannot build the object: {message}") from None
         self.data = mujoco.MjData(self.model)
+        self._warning_counts = self.data.warning.number  # a view: MuJoCo's counters, live
         self._rng = rng if rng is not None else np.random.default_rng(0)
         self._ids = self._lookup_ids()
         self._pad_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
@@ -279,7 +361,7 @@ class World:
         """Advance ``n_steps`` control periods."""
         if n_steps < 0:
             raise ConfigError(f"n_steps must be ≥ 0, got {n_steps}")
-        m, d = self.model, self.data
+        d = self.data
         dt = self.config.control_period_s
         if self._fast is not None:
             self._step_compiled(n_steps)
@@ -288,8 +370,12 @@ class World:
             self._tau_ff = self._servo.feedforward(self._q_target, d.qpos[:N_JOINTS], dt)
             self._apply_ctrl()
             self._soften_weld()
+            t_before = d.time
             for _sub in range(self.config.substeps):
-                mujoco.mj_step(m, d)
+                self._physics(1)
+            code = _unsound_state_numpy(d.qpos, d.qvel, self._warning_counts)
+            if code or not d.time > t_before:
+                self._diverged(code, t_before)
             T_pads = self._update_tactile()
             if self._recorder is not None:
                 # The world's own state is valid by construction: skip StepRecord's validation.
@@ -309,16 +395,61 @@ class World:
         kp = self.config.scene.gains.kp
         integral = self._servo.integral_nm
         substeps = self.config.substeps
+        qpos, qvel, counts = d.qpos, d.qvel, self._warning_counts
         for _ in range(n_steps):
             kernels.servo_ctrl(
                 self._q_target, fast.qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, fast.ctrl16
             )
             if self._release_from_s is not None:
                 self._soften_weld()
-            mujoco.mj_step(m, d, substeps)
+            t_before = d.time
+            try:
+                mujoco.mj_step(m, d, substeps)
+            except mujoco.FatalError as exc:
+                raise self._fatal(exc, t_before) from None
+            code = kernels.unsound_state(qpos, qvel, counts, _FATAL_WARNINGS)
+            if code or not d.time > t_before:
+                self._diverged(code, t_before)
             self._update_tactile_compiled(fast)
             if self._recorder is not None:
                 fast.record(self._recorder)
+
+    # ------------------------------------------------------------------ divergence
+
+    def _physics(self, substeps: int) -> None:
+        """``substeps`` physics steps; MuJoCo's fatal error becomes SimulationError."""
+        t_before = self.data.time
+        try:
+            mujoco.mj_step(self.model, self.data, substeps)
+        except mujoco.FatalError as exc:
+            raise self._fatal(exc, t_before) from None
+
+    def _fatal(self, exc: Exception, t_s: float) -> SimulationError:
+        where = self.spec.where if self.spec is not None else "the world"
+        return SimulationError(f"{where}: MuJoCo stopped at t = {t_s:.3f} s: {' '.join(str(exc).split())}")
+
+    def _diverged(self, code: int, t_before_s: float) -> None:
+        """Raise the SimulationError that says what diverged (``code`` from `kernels.unsound_state`)."""
+        d = self.data
+        if code == kernels.STATE_BAD_QPOS:
+            what = "positions became non-finite or huge"
+        elif code == kernels.STATE_BAD_QVEL:
+            what = "velocities became non-finite or huge"
+        elif code >= kernels.STATE_WARNING:
+            w = code - kernels.STATE_WARNING
+            info = int(d.warning.lastinfo[w])
+            what = f"MuJoCo: {_DIVERGED[w]}"
+            if w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC):
+                body = "the object's" if self.spec is not None and info >= N_JOINTS else "the hand's"
+                what += f" at DOF {info}, {body}, and it reset the simulation"
+        else:
+            what = f"time went from {t_before_s:.6g} s to {float(d.time):.6g} s"
+        if self.spec is None:
+            raise SimulationError(f"the world: the simulation diverged at t = {t_before_s:.3f} s ({what})")
+        raise SimulationError(
+            f"{self.spec.where}: the simulation diverged at t = {t_before_s:.3f} s ({what}); check the "
+            "object's mass, size and com_offset, and the forces applied to it"
+        )
 
     # ------------------------------------------------------------------ internals
 
@@ -644,6 +775,17 @@ class World:
     def q_target(self) -> np.ndarray:
         """The current servo targets [rad] (16,)."""
         return self._q_target.copy()
+
+
+def _unsound_state_numpy(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray) -> int:
+    """`kernels.unsound_state` in numpy, for the reference path."""
+    with np.errstate(invalid="ignore"):
+        if not np.all(np.abs(qpos) <= kernels.MAX_STATE_VALUE):
+            return kernels.STATE_BAD_QPOS
+        if not np.all(np.abs(qvel) <= kernels.MAX_STATE_VALUE):
+            return kernels.STATE_BAD_QVEL
+    raised = np.flatnonzero(_FATAL_WARNINGS & (warnings > 0))
+    return kernels.STATE_WARNING + int(raised[0]) if raised.size else kernels.STATE_SOUND
 
 
 def _surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.ndarray:

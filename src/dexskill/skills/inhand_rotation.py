@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
 from dexskill.control.directions import PAPER_PROTOCOL, Phase
 from dexskill.control.grasp_monitor import GraspMonitor
+from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
 from dexskill.control.virtual_contact import (
@@ -34,6 +35,8 @@ from dexskill.control.virtual_contact import (
     VirtualContactConfig,
     VirtualContactController,
 )
+from dexskill.core.config import as_float
+from dexskill.core.errors import ConfigError
 from dexskill.grasp import Contact, ContactModel, nearest_to_targets
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
@@ -58,6 +61,13 @@ class RotationOptions:
     monitor: GraspMonitor = field(default_factory=GraspMonitor)
     statics_floor: bool = True
     """Solve the statics floor (:func:`force_floor`, one LP) at every rotating iteration."""
+    wall_limit_s: float = 300.0
+    """Wall-clock limit [s] of a run that follows the protocol; beyond it the run raises
+    `SimulationError`. A run takes about 2 s; live commands (``directions``) have no limit
+    but the closing routine's own (``GraspConfig.wall_limit_s``)."""
+
+    def __post_init__(self) -> None:
+        as_float(self.wall_limit_s, "wall_limit_s", minimum=1e-3, unit="s")
 
 
 @dataclass
@@ -281,17 +291,23 @@ class _Runner:
     run: RotationRun = field(init=False)
     _quat0: np.ndarray = field(init=False)
     _estimating: bool = field(init=False, default=False)
+    _guard: LoopGuard | None = field(init=False, default=None)
     _estimator: RotationEstimator = field(
         init=False, default_factory=lambda: RotationEstimator(two_contact_turns=True)
     )
 
     def __post_init__(self) -> None:
         opts = self.options
-        spec = dataclasses.replace(
-            self.spec,
-            friction=self.spec.friction * opts.friction_scale,
-            mass_kg=self.spec.mass_kg * opts.mass_scale,
-        )
+        try:
+            spec = dataclasses.replace(
+                self.spec,
+                friction=self.spec.friction * opts.friction_scale,
+                mass_kg=self.spec.mass_kg * opts.mass_scale,
+            )
+        except ConfigError as exc:
+            raise ConfigError(
+                f"{exc} (after friction_scale {opts.friction_scale:g}, mass_scale {opts.mass_scale:g})"
+            ) from None
         self.world = World(
             spec,
             q_initial=self.setup.q_preshape,
@@ -336,9 +352,14 @@ class _Runner:
         self.run.samples.append(s)
         if self.on_sample is not None:
             self.on_sample(w, s)
+        if self._guard is not None:  # every loop of the run samples once per iteration
+            self._guard.check(w.time_s)
 
     def execute(self) -> RotationRun:
+        """The whole run; `SimulationError` if the world diverges or the run overruns its wall limit."""
         opts, w, run = self.options, self.world, self.run
+        if self.directions is None:
+            self._guard = LoopGuard(f"{self.spec.where}: the rotation run", opts.wall_limit_s)
         self.sample("initial")
         w.step(round(0.05 / w.control_period_s))
         self.sample("initial")
