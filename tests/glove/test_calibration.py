@@ -9,17 +9,30 @@ import pytest
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.devices.glove import GloveSample
 from dexskill.devices.glove_calibration import (
+    ALPHAS,
+    RESTARTS_WEAK_DECAY,
     CalibrationModel,
     GloveCalibration,
     ReferencePoses,
     _fit_mlp,
+    _restart_seeds,
     cross_validate,
+    default_restarts,
     fit_linear,
     fit_network,
     load_finger_calibration,
 )
 from dexskill.devices.glove_patterns import table1_patterns
 from dexskill.hands.human import GloveFinger
+
+TABLE1_RMS_LIMIT_DEG = 1.25
+"""Training RMS [deg] of the α = 1e-4 Table 1 fit that every seed stays under.
+
+docs/glove.md: over seeds 0–23 with the default 20 restarts the RMS over all
+joints spans 0.45°…1.12° (median 0.75°), the worst joint (θ2) up to 1.72°.
+The limits are the spread's maximum with 10 % margin, not seed 0's value.
+"""
+TABLE1_JOINT_LIMIT_DEG = 1.9
 
 
 @pytest.fixture(scope="module")
@@ -28,12 +41,59 @@ def table1_fit():
     return fit_network(table1_patterns(), alpha=1e-4)
 
 
-def test_network_reproduces_table1_within_one_degree(table1_fit) -> None:
+def test_network_reproduces_table1_within_the_spread_over_seeds(table1_fit) -> None:
     t1 = table1_patterns()
     error = np.rad2deg(table1_fit.apply(t1.psi_rad) - t1.theta_rad)
-    assert np.sqrt(np.mean(error**2)) < 1.0
-    assert np.all(np.rad2deg(table1_fit.training_rmse_rad) < 1.0)
+    assert np.sqrt(np.mean(error**2)) < TABLE1_RMS_LIMIT_DEG
+    assert np.allclose(np.sqrt(np.mean(error**2, axis=0)), np.rad2deg(table1_fit.training_rmse_rad))
+    assert np.all(np.rad2deg(table1_fit.training_rmse_rad) < TABLE1_JOINT_LIMIT_DEG)
     assert table1_fit.converged
+    # 20 restarts (the measured default for α < 1e-2) beat the old 3: seed 0's best of 3 was 1.20°.
+    assert default_restarts(1e-4) == RESTARTS_WEAK_DECAY == 20
+
+
+def test_the_same_seed_gives_the_same_calibration_and_another_seed_another() -> None:
+    t1 = table1_patterns()
+    first, second = (fit_network(t1, seed=7, folds=2) for _ in range(2))
+    assert first.alpha == second.alpha and first.cv_rmse_rad == second.cv_rmse_rad
+    for name, value in first.params.items():
+        assert np.array_equal(value, second.params[name]), name
+    assert np.array_equal(first.training_rmse_rad, second.training_rmse_rad)
+    other = fit_network(t1, alpha=first.alpha, seed=8)
+    assert not np.array_equal(other.params["W1"], first.params["W1"])
+
+
+def test_restarts_of_neighbouring_seeds_are_independent() -> None:
+    """Seed s + 1 must not rerun most of seed s's restarts (as ``seed + k`` did)."""
+    seeds = [set(_restart_seeds(s, RESTARTS_WEAK_DECAY)) for s in range(5)]
+    assert all(len(group) == RESTARTS_WEAK_DECAY for group in seeds)
+    assert all(not (seeds[i] & seeds[j]) for i in range(5) for j in range(i + 1, 5))
+    assert _restart_seeds(3, 5) == _restart_seeds(3, 5)
+
+
+def test_progress_counts_every_fit_and_ends_complete() -> None:
+    t1 = table1_patterns()
+    calls: list[tuple[int, int]] = []
+    cal = fit_network(t1, seed=1, folds=2, progress=lambda done, total: calls.append((done, total)))
+    cv_fits = len(ALPHAS) * 2
+    assert [done for done, _ in calls] == list(range(1, cv_fits + default_restarts(cal.alpha) + 1))
+    assert calls[-1][0] == calls[-1][1]
+    assert all(done <= total for done, total in calls)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"alpha": -1.0}, r"alpha \(weight decay\): must be >= 0, got -1"),
+        ({"alpha": float("nan")}, r"alpha \(weight decay\): expected a finite number"),
+        ({"restarts": 0}, "restarts: must be >= 1, got 0"),
+        ({"folds": 1}, "folds: must be >= 2, got 1"),
+        ({"seed": -3}, "seed: must be >= 0, got -3"),
+    ],
+)
+def test_bad_fit_options_name_the_option(options: dict[str, float], message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        fit_network(table1_patterns(), **options)
 
 
 def test_leave_one_out_network_beats_the_papers_linear_calibration() -> None:
@@ -96,7 +156,7 @@ def test_file_round_trip_and_version_and_finger_checks(tmp_path: Path, table1_fi
     path.write_text('{"format": "something-else"}')
     with pytest.raises(CalibrationError, match="not a dexskill glove calibration"):
         GloveCalibration.load(path)
-    with pytest.raises(ConfigError, match="does not exist"):
+    with pytest.raises(ConfigError, match="calibration file not found"):
         GloveCalibration.load(tmp_path / "missing.json")
 
 

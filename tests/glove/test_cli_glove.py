@@ -13,10 +13,10 @@ import pytest
 
 from dexskill.cli.app import main
 from dexskill.devices.glove import write_samples_csv
-from dexskill.devices.glove_calibration import GloveCalibration, fit_linear
+from dexskill.devices.glove_calibration import GloveCalibration, fit_linear, fit_network
 from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_patterns import table1_patterns
-from dexskill.hands.human import GLOVE_FINGERS
+from dexskill.hands.human import GLOVE_FINGERS, GloveFinger
 from dexskill.sim import load_episode
 from dexskill.skills.acquisition import get_task
 
@@ -52,32 +52,29 @@ def run(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> 
 
 
 def test_calibrate_table1_reports_training_error_per_joint(
-    tmp_path: Path, run: Callable[..., Result]
+    tmp_path: Path, run: Callable[..., Result], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    out = tmp_path / "paper.json"
+    """The README's command: the shipped patterns by bare name, the default USER.glove.json."""
+    monkeypatch.chdir(tmp_path)
     proc = run(
-        "glove",
-        "calibrate",
-        "--patterns",
-        TABLE1,
-        "--user",
-        "paper",
-        "--alpha",
-        "1e-4",
-        "--out",
-        str(out),
-        "--json",
+        "glove", "calibrate", "--patterns", "table1_index.csv", "--user", "paper", "--alpha", "1e-2", "--json"
     )
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert set(doc["training_rmse_deg"]) == {"theta1", "theta2", "theta3"}
-    assert doc["training_rmse_all_deg"] < 1.0
-    assert out.is_file()
+    out = tmp_path / "paper.glove.json"
+    assert doc["out"] == "paper.glove.json" and out.is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper.glove.json"]  # no temporary left
+    # The command and the library, same seed: the same network, to the last bit.
+    t1 = table1_patterns()
+    expected = fit_network(t1, alpha=1e-2, seed=0)
+    assert list(doc["training_rmse_deg"].values()) == np.rad2deg(expected.training_rmse_rad).tolist()
+    saved = GloveCalibration.load(out).finger(GloveFinger.INDEX)
+    for name, value in expected.params.items():
+        assert np.array_equal(saved.params[name], value), name
 
     readings = tmp_path / "readings.csv"
-    t1 = table1_patterns()
     readings.write_text(
-        "psi1_deg,psi2_deg\n" + "\n".join(f"{a:.2f},{b:.2f}" for a, b in np.rad2deg(t1.psi_rad))
+        "psi1_deg,psi2_deg\n" + "\n".join(f"{a:.4f},{b:.4f}" for a, b in np.rad2deg(t1.psi_rad))
     )
     angles = tmp_path / "angles.csv"
     proc = run("glove", "apply", "--calibration", str(out), "--input", str(readings), "--output", str(angles))
@@ -85,7 +82,7 @@ def test_calibrate_table1_reports_training_error_per_joint(
     lines = angles.read_text().splitlines()
     assert lines[0] == "theta1_deg,theta2_deg,theta3_deg" and len(lines) == 21
     got = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
-    assert np.sqrt(np.mean((got - np.rad2deg(t1.theta_rad)) ** 2)) < 1.0
+    assert np.allclose(got, np.rad2deg(expected.apply(t1.psi_rad)), atol=2e-4)
 
     proc = run(
         "glove",
@@ -100,6 +97,127 @@ def test_calibrate_table1_reports_training_error_per_joint(
         str(angles),
     )
     assert proc.returncode == 2 and "has no thumb calibration" in proc.stderr
+
+
+def test_two_calibrations_with_the_same_seed_write_the_same_file(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    texts = []
+    for name in ("a.json", "b.json"):
+        proc = run(
+            "glove", "calibrate", "--patterns", TABLE1, "--user", "paper", "--seed", "4",
+            "--alpha", "1e-2", "--out", str(tmp_path / name), "--json",
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        texts.append((tmp_path / name).read_text())
+    assert texts[0] == texts[1]
+
+
+def _one_error_line(proc: Result) -> str:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize("user", ["../x", "a/b", ".hidden", "", "x" * 65])
+def test_a_user_name_that_is_not_one_file_name_exits_2(
+    tmp_path: Path, run: Callable[..., Result], monkeypatch: pytest.MonkeyPatch, user: str
+) -> None:
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    line = _one_error_line(run("glove", "calibrate", "--patterns", TABLE1, "--user", user))
+    assert f"--user {user!r} is not allowed: use 1-64 letters" in line
+    assert list(tmp_path.rglob("*.json")) == []
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        ("0,0,720,0,0", "row 21, theta1_deg = 720 is outside the joint range of theta1, -30…100 deg"),
+        ("500,0,0,0,0", "row 21, psi1_deg = 500 is outside the sensor's range, -180…180 deg"),
+    ],
+)
+def test_out_of_range_patterns_exit_2_naming_the_row_and_column(
+    tmp_path: Path, run: Callable[..., Result], row: str, message: str
+) -> None:
+    path = tmp_path / "p.csv"
+    path.write_text(Path(TABLE1).read_text() + row + "\n")
+    line = _one_error_line(
+        run("glove", "calibrate", "--patterns", str(path), "--user", "x", "--out", str(tmp_path / "c.json"))
+    )
+    assert line == f"error: {path}: {message}"
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_non_utf8_and_bom_patterns(tmp_path: Path, run: Callable[..., Result]) -> None:
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(Path(TABLE1).read_text().replace("Table 1", "Tabl\xe9 1").encode("latin-1"))
+    line = _one_error_line(run("glove", "compare", "--patterns", str(latin), "--folds", "5"))
+    assert f"{latin}: not UTF-8 text" in line
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + b"psi1_deg,psi2_deg\n10,20\n")
+    cal = tmp_path / "c.json"
+    GloveCalibration("u", {GloveFinger.INDEX: fit_linear(table1_patterns())}).save(cal)
+    proc = run(
+        "glove", "apply", "--calibration", str(cal), "--input", str(bom), "--output", str(tmp_path / "o.csv")
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_output_paths_that_cannot_be_written_exit_2(tmp_path: Path, run: Callable[..., Result]) -> None:
+    cal = tmp_path / "c.json"
+    GloveCalibration("u", {GloveFinger.INDEX: fit_linear(table1_patterns())}).save(cal)
+    readings = tmp_path / "r.csv"
+    readings.write_text("psi1_deg,psi2_deg\n10,20\n")
+    line = _one_error_line(
+        run("glove", "apply", "--calibration", str(cal), "--input", str(readings), "--output", str(tmp_path))
+    )
+    assert f"{tmp_path}: is a directory; the --output must be a file path" in line
+    line = _one_error_line(
+        run(
+            "glove",
+            "apply",
+            "--calibration",
+            str(cal),
+            "--input",
+            str(readings),
+            "--output",
+            str(cal / "o.csv"),
+        )
+    )
+    assert f"{cal}: exists and is not a folder; the --output needs a folder there" in line
+    line = _one_error_line(
+        run("glove", "compare", "--patterns", TABLE1, "--folds", "5", "--plot", str(readings))
+    )
+    assert f"{readings}: exists and is not a folder; the --plot needs a folder there" in line
+    line = _one_error_line(
+        run("glove", "calibrate", "--patterns", TABLE1, "--user", "u", "--out", str(tmp_path))
+    )
+    assert "is a directory; the calibration file must be a file path" in line
+    readings.write_text("psi1_deg,psi2_deg\n10,720\n")
+    line = _one_error_line(
+        run(
+            "glove",
+            "apply",
+            "--calibration",
+            str(cal),
+            "--input",
+            str(readings),
+            "--output",
+            str(tmp_path / "o.csv"),
+        )
+    )
+    assert line == f"error: {readings}: row 1, psi2_deg: must be <= 180 deg, got 720"
+
+
+def test_units_show_in_help(run: Callable[..., Result]) -> None:
+    proc = run("glove", "calibrate", "--help")
+    assert proc.returncode == 0
+    assert "[deg]" in " ".join(proc.stdout.split())
+    proc = run("glove", "apply", "--help")
+    assert "theta1_deg,theta2_deg,theta3_deg [deg]" in " ".join(proc.stdout.split())
 
 
 def test_compare_leave_one_out_with_plots(tmp_path: Path, run: Callable[..., Result]) -> None:
@@ -261,3 +379,21 @@ def test_acquire_from_a_silent_serial_glove_exits_2_and_keeps_the_file(
     assert "sent no complete line" in proc.stderr and f"saved in {record}" in proc.stderr
     episode = load_episode(record)
     assert episode.attrs["ended_by"] == "glove-stalled" and episode.n_steps == 0
+
+
+def test_acquire_refuses_a_profile_name_that_is_not_a_file_name_and_odd_outputs(
+    tmp_path: Path, run: Callable[..., Result]
+) -> None:
+    user = tmp_path / "evil.toml"
+    user.write_text('name = "../x"\n')
+    args = ("acquire", "--source", "emulator", "--task", "free-motion")
+    line = _one_error_line(run(*args, "--user", str(user), "--record", str(tmp_path / "r.h5")))
+    assert f"{user}: name: user name '../x' is not allowed" in line
+    assert not (tmp_path / "r.h5").exists()
+    user.write_text('name = "eve"\n')
+    line = _one_error_line(run(*args, "--user", str(user), "--record", str(tmp_path)))
+    assert "is a directory; the --record must be a file path" in line
+    line = _one_error_line(
+        run(*args, "--user", str(user), "--record", str(tmp_path / "r.h5"), "--seed", "-1")
+    )
+    assert line == "error: --seed: must be >= 0, got -1"

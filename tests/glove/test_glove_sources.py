@@ -139,3 +139,10 @@ def test_serial_url_loop_and_a_stream_of_garbage() -> None:
     source.close()
     with pytest.raises(DeviceError, match="cannot open glove port"):
         SerialGloveSource("/dev/nonexistent-glove")
+
+
+def test_a_non_ascii_line_is_a_bad_line_not_a_crash() -> None:
+    with pytest.raises(DeviceError, match="holds non-ASCII characters; the protocol is ASCII"):
+        parse_sample_line("é,0,0.0000,0,0,0,0,0,0,0,0,0,0*69\n")
+    with pytest.raises(DeviceError, match="holds non-ASCII characters"):
+        parse_feedback_line("F,1,0,0,0,0,0,0,0,0,τ*00\n")

@@ -79,7 +79,16 @@ def test_user_profile_from_toml_and_defaults(tmp_path: Path) -> None:
     ("text", "message"),
     [
         ("hand_length_m = 0.18\n", "missing key 'name'"),
-        ('name = "x"\nhand_length_m = 1.8\n', "0.12…0.26 m"),
+        ('name = "x"\nhand_length_m = 1.8\n', r"hand_length_m: must be <= 0\.26 m, got 1\.8"),
+        ('name = "x"\nhand_length_m = 0.05\n', r"hand_length_m: must be >= 0\.12 m"),
+        ('name = "../x"\n', r"name: user name '\.\./x' is not allowed"),
+        ('name = "a/b"\n', r"user name 'a/b' is not allowed: use 1-64 letters"),
+        ("name = 3\n", "name must be a string"),
+        (
+            'name = "x"\n[fingers.index]\nphalanges_m = [0.04, 0.03]\n',
+            r"fingers\.index\.phalanges_m: expected 3",
+        ),
+        ('name = "x"\n[fingers.index]\nphalanges_m = [0.04, 0.03, 1e-9]\n', r"0\.001…0\.2 m"),
         ('name = "x"\n[fingers.pinky]\nphalanges_m = [0.04, 0.03, 0.02]\n', "allowed: index, others, thumb"),
         ('name = "x"\n[fingers.index]\nphalanges_m = [45, 26, 18]\n', "metres"),
         ('name = "x"\ncolour = "red"\n', "colour"),

@@ -1,4 +1,8 @@
-"""``dexskill acquire``: skill acquisition (IAS flow 1) — a glove drives the hand in the virtual world."""
+"""``dexskill acquire``: skill acquisition (IAS flow 1) — a glove drives the hand in the virtual world.
+
+Registered on the main application, whose Typer is built with
+``rich_markup_mode=None``: units in brackets ([s], [deg]) show in ``--help``.
+"""
 
 from __future__ import annotations
 
@@ -11,8 +15,10 @@ import numpy as np
 import typer
 
 from dexskill.cli.filming import Film
-from dexskill.cli.output import err, print_json
+from dexskill.cli.output import err, note_saved, print_json, progress
+from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
+from dexskill.core.io import output_file
 from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSource
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
@@ -68,7 +74,7 @@ def acquire(
     realtime: Annotated[
         bool, typer.Option(help="Pace the emulator on the wall clock like hardware.")
     ] = False,
-    seed: Annotated[int, typer.Option(help="Seed of the emulated user and of the tactile noise.")] = 0,
+    seed: Annotated[int, typer.Option(help="Seed (>= 0) of the emulated user and of the tactile noise.")] = 0,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
 ) -> None:
     """Stream the glove through the user's calibration into the world, feed forces back, record everything.
@@ -78,13 +84,18 @@ def acquire(
     to then stays in the file).
     """
     chosen = get_task(task)
+    seed = as_int(seed, "--seed", minimum=0)
+    record = output_file(record, what="--record")
+    if video is not None:
+        video = output_file(video, what="--video")
     glove, emulated = _source(source, user, seed, chosen.motion, realtime)
     with glove:
         if calibration is not None:
             cal = GloveCalibration.load(calibration)
         elif emulated is not None:
-            err.print("calibrating the emulated user (30 patterns per finger) …")
-            cal = calibrate(emulated, np.random.default_rng(seed + 2))
+            with progress(quiet=json_out) as bar:
+                bar.add_task("calibrating the emulated user (30 patterns per finger)", total=None)
+                cal = calibrate(emulated, np.random.default_rng(seed + 2))
         else:
             raise ConfigError("--calibration is required for a csv or serial source")
         name = object_name if object_name is not None else chosen.object_name
@@ -99,9 +110,23 @@ def acquire(
             world.hold_object(True)
         start = world.object_pose()[0] if spec is not None else np.zeros(3)
         episode = f"{chosen.name}-{cal.user}-seed{seed}"
+        note_saved(record)
         with contextlib.ExitStack() as stack:
             film = Film(world, video, stack) if video is not None else None
-            on_sample = (lambda _w: film.capture()) if film is not None else None
+            bar = stack.enter_context(progress(quiet=json_out))
+            # The emulator's script has a known length; a csv or serial stream has not (total None).
+            expected = (
+                round(float(chosen.motion.times_s[-1]) * glove.rate_hz) + 1
+                if isinstance(glove, GloveEmulator)
+                else None
+            )
+            samples = bar.add_task(f"{chosen.name} ({glove.description})", total=expected)
+
+            def on_sample(_world: World) -> None:
+                bar.advance(samples)
+                if film is not None:
+                    film.capture()
+
             result = record_acquisition(
                 glove, cal, world, task=chosen, path=record, episode=episode, on_sample=on_sample
             )

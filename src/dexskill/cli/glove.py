@@ -1,8 +1,15 @@
-"""``dexskill glove``: train, apply and compare per-user glove calibrations (seed 000 §2.4, §4.1)."""
+"""``dexskill glove``: train, apply and compare per-user glove calibrations (seed 000 §2.4, §4.1).
+
+Inputs are checked where they enter: the user name (it names the default
+calibration file, so no slash and no leading dot), every CSV (UTF-8, columns,
+ranges), every output path (`core.io.output_file`); files are written
+atomically.
+"""
 
 from __future__ import annotations
 
 import csv
+from io import StringIO
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -10,8 +17,11 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from dexskill.cli.output import err, print_json
+from dexskill.cli.output import err, print_json, progress
+from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
+from dexskill.core.io import atomic_write, atomic_write_text, check_name, output_dir, output_file, read_text
+from dexskill.devices.glove import SENSOR_RANGE_DEG
 from dexskill.devices.glove_calibration import (
     CalibrationModel,
     CrossValidation,
@@ -20,10 +30,14 @@ from dexskill.devices.glove_calibration import (
     cross_validate,
     fit_network,
 )
-from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv
+from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, shipped_patterns
 from dexskill.hands.human import GloveFinger, UserProfile, default_user, load_user
 
-glove_app = typer.Typer(help="The sensor glove: per-user neural-network calibration.", no_args_is_help=True)
+glove_app = typer.Typer(
+    help="The sensor glove: per-user neural-network calibration.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+)
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 FingerOpt = Annotated[str, typer.Option("--finger", help="Glove finger: index, others or thumb.")]
 JOINTS = ("theta1", "theta2", "theta3")
@@ -42,31 +56,60 @@ def _per_joint_deg(values_rad: np.ndarray) -> dict[str, float]:
     return {j: float(v) for j, v in zip(JOINTS, np.rad2deg(values_rad), strict=True)}
 
 
+def _alpha(value: float | None) -> float | None:
+    return None if value is None else as_float(value, "--alpha", minimum=0.0)
+
+
+def _seed(value: int) -> int:
+    return as_int(value, "--seed", minimum=0)
+
+
+PatternsOpt = Annotated[
+    str,
+    typer.Option(
+        help="Training patterns CSV (psi1_deg,psi2_deg,theta1_deg,… [deg]), or a shipped one by name: "
+        + ", ".join(shipped_patterns())
+        + "."
+    ),
+]
+
+
 @glove_app.command("calibrate")
 def calibrate(
-    patterns: Annotated[Path, typer.Option(help="Training patterns CSV (psi1_deg,psi2_deg,theta1_deg,…).")],
-    user: Annotated[str, typer.Option(help="The user these patterns belong to.")],
+    patterns: PatternsOpt,
+    user: Annotated[str, typer.Option(help="The user these patterns belong to (letters, digits, . _ -).")],
     out: Annotated[
-        Path | None, typer.Option(help="Calibration file to write (or add this finger to).")
+        Path | None,
+        typer.Option(help="Calibration file to write (or add this finger to); default USER.glove.json."),
     ] = None,
     finger: FingerOpt = "index",
     alpha: Annotated[
-        float | None, typer.Option(help="Weight decay; default: chosen by 5-fold cross-validation.")
+        float | None, typer.Option(help="Weight decay (>= 0); default: chosen by 5-fold cross-validation.")
     ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the network's initial weights and the folds.")] = 0,
+    seed: Annotated[
+        int, typer.Option(help="Seed (>= 0) of the network's initial weights and the folds.")
+    ] = 0,
     json_out: JsonOpt = False,
 ) -> None:
-    """Train the 2-10-3 network of fig. 7 on one finger's patterns; report the training error per joint."""
+    """Train fig. 7's 2-10-3 network on one finger's patterns; report the training error per joint [deg]."""
+    check_name(user, what="--user")
     f = _finger(finger)
-    data = read_patterns_csv(patterns, finger=f)
-    cal = fit_network(data, alpha=alpha, seed=seed)
-    path = out if out is not None else Path(f"{user}.glove.json")
+    path = output_file(out if out is not None else Path(f"{user}.glove.json"), what="calibration file")
     fingers: dict[GloveFinger, FingerCalibration] = {}
     if path.exists():
         existing = GloveCalibration.load(path)
         if existing.user != user:
             raise CalibrationError(f"{path} holds user {existing.user!r}, not {user!r}; choose another --out")
         fingers = dict(existing.fingers)
+    data = read_patterns_csv(patterns, finger=f)
+    with progress(quiet=json_out) as bar:
+        task = bar.add_task(f"calibrating {f.value}", total=None)
+        cal = fit_network(
+            data,
+            alpha=_alpha(alpha),
+            seed=_seed(seed),
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
     fingers[f] = cal
     GloveCalibration(user, fingers).save(path)
     report: dict[str, Any] = {
@@ -75,6 +118,7 @@ def calibrate(
         "model": cal.model.value,
         "n_patterns": cal.n_patterns,
         "alpha": cal.alpha,
+        "seed": seed,
         "converged": cal.converged,
         "training_rmse_deg": _per_joint_deg(cal.training_rmse_rad),
         "training_rmse_all_deg": float(np.rad2deg(np.sqrt(np.mean(cal.training_rmse_rad**2)))),
@@ -94,44 +138,52 @@ def calibrate(
 
 
 def _read_readings(path: Path) -> np.ndarray:
-    if not path.is_file():
-        raise ConfigError(f"readings file {path} does not exist")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
-    if not rows or "psi1_deg" not in rows[0] or "psi2_deg" not in rows[0]:
+    """Readings (n, 2) [rad] from a CSV with the columns psi1_deg, psi2_deg."""
+    text = read_text(path, what="readings CSV")
+    rows = [r for r in csv.reader(line for line in text.splitlines() if not line.startswith("#")) if r]
+    header = [h.strip() for h in rows[0]] if rows else []
+    if "psi1_deg" not in header or "psi2_deg" not in header:
         raise ConfigError(f"{path}: a readings CSV needs the columns psi1_deg,psi2_deg")
-    header = [h.strip() for h in rows[0]]
     i, j = header.index("psi1_deg"), header.index("psi2_deg")
-    try:
-        values = np.array([[float(r[i]), float(r[j])] for r in rows[1:]], dtype=float).reshape(-1, 2)
-    except (ValueError, IndexError):
-        raise ConfigError(f"{path}: every row needs two numbers psi1_deg, psi2_deg") from None
-    if not np.all(np.isfinite(values)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(values), axis=1))[0])
-        raise ConfigError(f"{path}: data row {bad + 1} holds NaN or infinite values")
+    lo, hi = SENSOR_RANGE_DEG
+    values = np.empty((len(rows) - 1, 2))
+    for k, row in enumerate(rows[1:]):
+        for c, (col, name) in enumerate(((i, "psi1_deg"), (j, "psi2_deg"))):
+            where = f"{path}: row {k + 1}, {name}"
+            if col >= len(row):
+                raise ConfigError(f"{where}: missing; every row needs two numbers psi1_deg, psi2_deg")
+            try:
+                number = float(row[col])
+            except ValueError:
+                raise ConfigError(f"{where}: expected a number, got {row[col]!r}") from None
+            values[k, c] = as_float(number, where, minimum=lo, maximum=hi, unit="deg")
     return np.deg2rad(values)
 
 
 @glove_app.command("apply")
 def apply(
     calibration: Annotated[Path, typer.Option(help="A calibration file from `dexskill glove calibrate`.")],
-    input_csv: Annotated[Path, typer.Option("--input", help="Readings CSV with psi1_deg,psi2_deg.")],
-    output: Annotated[Path, typer.Option(help="Angles CSV to write: theta1_deg,theta2_deg,theta3_deg.")],
+    input_csv: Annotated[Path, typer.Option("--input", help="Readings CSV with psi1_deg,psi2_deg [deg].")],
+    output: Annotated[
+        Path, typer.Option(help="Angles CSV to write: theta1_deg,theta2_deg,theta3_deg [deg].")
+    ],
     finger: FingerOpt = "index",
     json_out: JsonOpt = False,
 ) -> None:
     """Map sensor readings to joint angles with a user's calibration."""
+    target = output_file(output, what="--output")
     cal = GloveCalibration.load(calibration).finger(_finger(finger))
     theta = np.rad2deg(cal.apply(_read_readings(input_csv)))
-    with output.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow([f"{j}_deg" for j in JOINTS])
-        for row in theta:
-            writer.writerow([f"{v:.4f}" for v in row])
+    text = StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow([f"{j}_deg" for j in JOINTS])
+    for row in theta:
+        writer.writerow([f"{v:.4f}" for v in row])
+    atomic_write_text(target, text.getvalue(), what="--output")
     if json_out:
-        print_json({"rows": int(theta.shape[0]), "output": str(output), "finger": finger})
+        print_json({"rows": int(theta.shape[0]), "output": str(target), "finger": finger})
     else:
-        err.print(f"wrote {theta.shape[0]} rows to {output}")
+        err.print(f"wrote {theta.shape[0]} rows to {target}")
 
 
 def _cv_report(cv: CrossValidation, profile: UserProfile, finger: GloveFinger) -> dict[str, Any]:
@@ -147,7 +199,7 @@ def _cv_report(cv: CrossValidation, profile: UserProfile, finger: GloveFinger) -
 
 @glove_app.command("compare")
 def compare(
-    patterns: Annotated[Path, typer.Option(help="Training patterns CSV.")],
+    patterns: PatternsOpt,
     finger: FingerOpt = "index",
     user: Annotated[
         Path | None,
@@ -159,19 +211,25 @@ def compare(
         float | None,
         typer.Option(help="The network's weight decay; default: chosen by 5-fold cross-validation."),
     ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the network's initial weights and the folds.")] = 0,
+    seed: Annotated[
+        int, typer.Option(help="Seed (>= 0) of the network's initial weights and the folds.")
+    ] = 0,
     json_out: JsonOpt = False,
 ) -> None:
     """Network against the linear calibrations by cross-validation: joint RMSE [deg], fingertip error [mm]."""
     if folds < 0 or folds == 1:
-        raise ConfigError(f"--folds must be 0 (leave-one-out) or ≥ 2, got {folds}")
+        raise ConfigError(f"--folds must be 0 (leave-one-out) or >= 2, got {folds}")
+    if folds > 0:
+        as_int(folds, "--folds", maximum=1000)
+    seed = _seed(seed)
+    alpha = _alpha(alpha)
+    folder = output_dir(plot, overwrite=True, what="--plot") if plot is not None else None
     f = _finger(finger)
     data = read_patterns_csv(patterns, finger=f)
     profile = default_user() if user is None else load_user(user)
+    options = {} if alpha is None else {"alpha": alpha}
     results = {
-        model: cross_validate(
-            data, model, folds=None if folds == 0 else folds, seed=seed, **({"alpha": alpha} if alpha else {})
-        )
+        model: cross_validate(data, model, folds=None if folds == 0 else folds, seed=seed, **options)
         for model in CalibrationModel
     }
     report: dict[str, Any] = {
@@ -184,8 +242,8 @@ def compare(
     net = report["models"][CalibrationModel.NETWORK.value]["rmse_deg"]
     report["network_vs_linear"] = report["models"][CalibrationModel.LINEAR.value]["rmse_deg"] / net
     report["network_vs_affine"] = report["models"][CalibrationModel.AFFINE.value]["rmse_deg"] / net
-    if plot is not None:
-        report["plots"] = _plots(plot, data, results, profile, f, seed)
+    if folder is not None:
+        report["plots"] = _plots(folder, data, results, profile, f, seed)
     if json_out:
         print_json(report)
         return
@@ -217,7 +275,6 @@ def _plots(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    folder.mkdir(parents=True, exist_ok=True)
     alpha = results[CalibrationModel.NETWORK].alpha
     fitted = fit_network(data, alpha=alpha, seed=seed)
     out = np.rad2deg(fitted.apply(data.psi_rad))
@@ -235,7 +292,8 @@ def _plots(
         f"Network outputs after learning ({finger.value}, α = {fitted.alpha:g}) — cf. seed 000 fig. 8"
     )
     fig8 = folder / "fig8_network_outputs.png"
-    fig.savefig(fig8, dpi=110)
+    with atomic_write(fig8, what="--plot figure") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
 
     chain = profile.chain(finger)
@@ -257,6 +315,7 @@ def _plots(
     ax.legend(fontsize=8)
     ax.set_title(f"Held-out pattern {worst + 1}, cf. fig. 11", fontsize=10)
     fig11 = folder / "fig11_finger.png"
-    fig.savefig(fig11, dpi=110)
+    with atomic_write(fig11, what="--plot figure") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return {"fig8": str(fig8), "fig11": str(fig11)}

@@ -70,6 +70,13 @@ FLEX_CHANNELS: dict[GloveFinger, tuple[int, int]] = {
 }
 """Sample indices of (ψ1, ψ2) per glove finger."""
 
+SENSOR_RANGE_DEG = (-180.0, 180.0)
+"""Readings [deg] a flex sensor can give: a bend over one joint stays within half a turn either way.
+
+A value outside (720°, or a reading in radians × 57 twice) is a unit or
+wrap-around error in the file, not a posture.
+"""
+
 FEEDBACK_JOINTS = tuple(f"{finger.label}_theta{j}" for finger in GLOVE_FINGERS for j in (1, 2, 3))
 """Order of the 9 force-display torques: θ1, θ2, θ3 of index, others, thumb."""
 
@@ -229,6 +236,8 @@ def format_feedback_line(seq: int, feedback: GloveFeedback) -> str:
 def parse_sample_line(line: str) -> GloveSample:
     """A ``G,…`` line as a sample; DeviceError says what is wrong with it."""
     text = line.strip()
+    if not text.isascii():
+        raise DeviceError(f"glove line {text!r} holds non-ASCII characters; the protocol is ASCII")
     if "*" in text:
         text, _, given = text.partition("*")
         if given.upper() != checksum(text):
@@ -247,6 +256,8 @@ def parse_sample_line(line: str) -> GloveSample:
 
 
 def parse_feedback_line(line: str) -> GloveFeedback:
+    if not line.strip().isascii():
+        raise DeviceError(f"feedback line {line.strip()!r} holds non-ASCII characters; the protocol is ASCII")
     text, _, given = line.strip().partition("*")
     if given.upper() != checksum(text):
         raise DeviceError(f"feedback line {line.strip()!r} has a bad or missing checksum")

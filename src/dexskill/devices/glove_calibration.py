@@ -5,8 +5,9 @@ Models (:class:`CalibrationModel`):
 - ``network-2-10-3`` — fig. 7's network: 2 inputs, 10 sigmoid hidden units,
   3 linear outputs, trained by scikit-learn's ``MLPRegressor`` (L-BFGS) on
   standardised inputs and outputs. Its L2 weight decay α is chosen by k-fold
-  cross-validation on the user's patterns unless given; each fit keeps the
-  best of a few seeded restarts.
+  cross-validation on the user's patterns unless given; the final fit keeps
+  the lowest-loss of several seeded restarts (:func:`default_restarts`), so
+  one seed gives one calibration and a bad local minimum is rare.
 - ``linear`` — fig. 11(a)'s baseline: "variable gains for linear combinations
   of the measured angles", θ = G ψ, least squares.
 - ``affine`` — the best linear calibration, θ = G ψ + b, a stronger baseline.
@@ -30,7 +31,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
@@ -40,7 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill import __version__
+from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
+from dexskill.core.io import atomic_write_text, check_name, read_text
 from dexskill.devices.glove import FLEX_CHANNELS, GloveSample
 from dexskill.devices.glove_patterns import TrainingPatterns
 from dexskill.hands.human import GLOVE_FINGERS, FingerChain, GloveFinger
@@ -56,6 +59,36 @@ ALPHAS = (1e-3, 1e-2, 1e-1, 1.0)
 MAX_ITER = 3000
 SLOW_MAX_ITER = 20000
 TOLERANCE = 1e-7
+
+RESTARTS_WEAK_DECAY = 20
+"""Restarts of a fit with α < :data:`WEAK_DECAY`: its loss has many local minima.
+
+Measured on Table 1 at α = 1e-4 (200 single fits, docs/glove.md): one fit
+ends anywhere in 0.39°…2.5° training RMS (median 1.1°); the best of 20 ends
+in 0.39°…1.2° (median 0.56°). Fewer restarts leave a long tail (best of 10:
+up to 1.4°); more cost time for little (a fit takes 0.25–0.45 s).
+"""
+
+RESTARTS = 5
+"""Restarts of a fit with α ≥ :data:`WEAK_DECAY`, where the decay smooths the loss.
+
+On Table 1, 40 single fits at α = 0.01 and 0.1 end within 0.3° and 0.5° of
+each other. At α = 1e-3 (often chosen for 30 emulated patterns) one fit spans
+1.4°…3.6°; the best of 5 has a 95th percentile of 2.4° against 1.7° for the
+best of 20, a compromise that keeps a whole fit within issue 5's 2 s.
+"""
+
+WEAK_DECAY = 1e-3
+"""The α below which a fit gets :data:`RESTARTS_WEAK_DECAY` restarts (and 20000 iterations)."""
+
+
+FitProgress = Callable[[int, int], None]
+"""Called after each L-BFGS fit with (fits done, fits in all), for a progress bar."""
+
+
+def default_restarts(alpha: float) -> int:
+    """How many seeded restarts a fit at weight decay ``alpha`` keeps the best of (measured, above)."""
+    return RESTARTS_WEAK_DECAY if alpha < WEAK_DECAY else RESTARTS
 
 
 class CalibrationModel(Enum):
@@ -259,17 +292,33 @@ def _standardise(a: FloatArray) -> tuple[FloatArray, FloatArray]:
     return mean, np.where(scale > 1e-9, scale, 1.0)
 
 
+def _restart_seeds(seed: int, restarts: int) -> list[int]:
+    """Independent initial-weight seeds of each restart, all drawn from ``seed``.
+
+    Seeds ``seed + k`` would make the restarts of seed 1 mostly those of seed
+    0; a `SeedSequence` gives every (seed, restart) its own stream.
+    """
+    return [int(v) for v in np.random.SeedSequence(seed).generate_state(restarts)]
+
+
 def _fit_mlp(
-    x: FloatArray, y: FloatArray, alpha: float, *, restarts: int, seed: int, max_iter: int
+    x: FloatArray,
+    y: FloatArray,
+    alpha: float,
+    *,
+    restarts: int,
+    seed: int,
+    max_iter: int,
+    after_each: Callable[[], None] | None = None,
 ) -> tuple[Any, bool]:
-    """The best of ``restarts`` L-BFGS fits (lowest loss), and whether it converged."""
+    """The best of ``restarts`` L-BFGS fits (lowest training loss), and whether it converged."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
     from threadpoolctl import threadpool_limits
 
     best: Any = None
     best_converged = True
-    for k in range(restarts):
+    for restart_seed in _restart_seeds(seed, restarts):
         net = MLPRegressor(
             hidden_layer_sizes=(HIDDEN_UNITS,),
             activation="logistic",
@@ -277,7 +326,7 @@ def _fit_mlp(
             alpha=alpha,
             max_iter=max_iter,
             tol=TOLERANCE,
-            random_state=seed + k,
+            random_state=restart_seed,
         )
         # L-BFGS stopping at max_iter is reported, not fatal: record it in the calibration instead.
         # A 63-weight problem: BLAS threads only add synchronisation (3× slower on a busy 2-core machine).
@@ -292,17 +341,27 @@ def _fit_mlp(
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         if best is None or net.loss_ < best.loss_:
             best, best_converged = net, converged
+        if after_each is not None:
+            after_each()
     return best, best_converged
 
 
 def _network_from(
-    patterns: TrainingPatterns, alpha: float, *, restarts: int, seed: int, max_iter: int
+    patterns: TrainingPatterns,
+    alpha: float,
+    *,
+    restarts: int,
+    seed: int,
+    max_iter: int,
+    after_each: Callable[[], None] | None = None,
 ) -> FingerCalibration:
     x_mean, x_scale = _standardise(patterns.psi_rad)
     y_mean, y_scale = _standardise(patterns.theta_rad)
     x = (patterns.psi_rad - x_mean) / x_scale
     y = (patterns.theta_rad - y_mean) / y_scale
-    net, converged = _fit_mlp(x, y, alpha, restarts=restarts, seed=seed, max_iter=max_iter)
+    net, converged = _fit_mlp(
+        x, y, alpha, restarts=restarts, seed=seed, max_iter=max_iter, after_each=after_each
+    )
     W1, W2 = net.coefs_
     b1, b2 = net.intercepts_
     cal = FingerCalibration(
@@ -335,38 +394,66 @@ def fit_network(
     alpha: float | None = None,
     alphas: tuple[float, ...] = ALPHAS,
     folds: int = 5,
-    restarts: int = 3,
+    restarts: int | None = None,
     seed: int = 0,
     max_iter: int | None = None,
+    progress: FitProgress | None = None,
 ) -> FingerCalibration:
-    """Train fig. 7's 2-10-3 network on one finger's patterns.
+    """Train fig. 7's 2-10-3 network on one finger's patterns; the same ``seed`` gives the same weights.
 
     ``alpha`` None chooses the weight decay from ``alphas`` by ``folds``-fold
-    cross-validation (joint RMSE over all three outputs; a tie goes to the
-    larger α); the chosen network is then trained on all patterns with
-    ``restarts`` seeded restarts. ``max_iter`` defaults to 3000 L-BFGS
+    cross-validation (joint RMSE over all three outputs, one fit per fold; a
+    tie goes to the larger α); the chosen network is then trained on all
+    patterns, keeping the lowest-loss of ``restarts`` seeded restarts
+    (default :func:`default_restarts`). ``max_iter`` defaults to 3000 L-BFGS
     iterations, 20000 for a weight decay below 1e-3 (which fits slowly).
+    ``progress`` is called after every fit.
+
+    Raises:
+        ConfigError: ``alpha`` negative or not finite, ``restarts`` < 1,
+            ``folds`` < 2, ``seed`` negative.
     """
-    if restarts < 1 or folds < 2:
-        raise ConfigError(f"restarts must be ≥ 1 and folds ≥ 2, got {restarts} and {folds}")
+    folds = as_int(folds, "folds", minimum=2)
+    seed = as_int(seed, "seed", minimum=0)
+    if alpha is not None:
+        alpha = as_float(alpha, "alpha (weight decay)", minimum=0.0)
+    if restarts is not None:
+        restarts = as_int(restarts, "restarts", minimum=1)
+    parts = _folds(len(patterns), folds, seed) if alpha is None else []
+
+    def final_restarts(a: float) -> int:
+        return restarts if restarts is not None else default_restarts(a)
+
+    # Until cross-validation has chosen α, plan for the most restarts any candidate needs.
+    total = len(alphas) * len(parts) + final_restarts(min(alphas) if alpha is None else alpha)
+    done = 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
     cv: dict[float, float] = {}
     iterations = MAX_ITER if max_iter is None else max_iter
     if alpha is None:
-        parts = _folds(len(patterns), folds, seed)
         for a in alphas:
             errors = []
             for part in parts:
                 train = np.setdiff1d(np.arange(len(patterns)), part)
-                model = _network_from(patterns.subset(train), a, restarts=1, seed=seed, max_iter=iterations)
+                model = _network_from(
+                    patterns.subset(train), a, restarts=1, seed=seed, max_iter=iterations, after_each=tick
+                )
                 errors.append(model.apply(patterns.psi_rad[part]) - patterns.theta_rad[part])
             cv[a] = float(np.sqrt(np.mean(np.square(np.concatenate(errors)))))
         best = min(cv.values())
         alpha = max(a for a, v in cv.items() if v <= best * (1 + 1e-9))
-    elif not (np.isfinite(alpha) and alpha >= 0):
-        raise ConfigError(f"alpha must be a finite number ≥ 0, got {alpha}")
-    if max_iter is None and alpha < 1e-3:
+        total = done + final_restarts(alpha)
+    if max_iter is None and alpha < WEAK_DECAY:
         iterations = SLOW_MAX_ITER
-    cal = _network_from(patterns, float(alpha), restarts=restarts, seed=seed, max_iter=iterations)
+    cal = _network_from(
+        patterns, alpha, restarts=final_restarts(alpha), seed=seed, max_iter=iterations, after_each=tick
+    )
     return replace(cal, cv_rmse_rad=cv)
 
 
@@ -457,8 +544,8 @@ class GloveCalibration:
     fingers: dict[GloveFinger, FingerCalibration]
 
     def __post_init__(self) -> None:
-        if not self.user:
-            raise CalibrationError("a calibration needs the user's name")
+        # The name becomes the default file name and part of the acquisition's HDF5 episode name.
+        check_name(self.user, what="user name")
         for finger, cal in self.fingers.items():
             if cal.finger is not finger:
                 raise CalibrationError(
@@ -496,7 +583,8 @@ class GloveCalibration:
         )
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.to_json() + "\n")
+        """Write the file atomically: a crash leaves the previous file, never half of one."""
+        atomic_write_text(path, self.to_json() + "\n", what="calibration file")
 
     @classmethod
     def from_json(cls, text: str, where: str = "calibration") -> GloveCalibration:
@@ -522,14 +610,18 @@ class GloveCalibration:
                     f"{where}: the entry filed under {key!r} is a calibration of {cal.finger.value!r}"
                 )
             fingers[GloveFinger(key)] = cal
-        return cls(user=str(doc.get("user", "")), fingers=fingers)
+        user = doc.get("user", "")
+        if not isinstance(user, str):
+            raise CalibrationError(f"{where}: user must be a name, got {user!r}")
+        try:
+            return cls(user=user, fingers=fingers)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
 
     @classmethod
     def load(cls, path: str | Path) -> GloveCalibration:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"calibration file {p} does not exist")
-        return cls.from_json(p.read_text(), where=str(p))
+        """Read a calibration file; a missing, unreadable or non-UTF-8 file raises `ConfigError`."""
+        return cls.from_json(read_text(path, what="calibration file"), where=str(path))
 
 
 def load_finger_calibration(path: str | Path, finger: GloveFinger) -> FingerCalibration:

@@ -9,7 +9,14 @@ exactly on the measured point and θ3 is kept as near (2/3)·θ2 as the
 self-motion allows.
 
 CSV columns (degrees): ``psi1_deg,psi2_deg,theta1_deg,theta2_deg,theta3_deg``;
-lines starting with ``#`` are comments.
+lines starting with ``#`` are comments. The file is UTF-8 (a byte-order mark
+is dropped). A shipped file (``table1_index.csv``) is found by its bare name.
+
+Every pattern set is checked where it enters (:class:`TrainingPatterns`):
+each θ inside its joint range (:data:`dexskill.hands.human.LOWER_LIMITS_RAD`
+… ``UPPER_LIMITS_RAD``), each ψ inside the sensor's range
+(:data:`dexskill.devices.glove.SENSOR_RANGE_DEG`), and a set that can teach a
+2-input map: no constant column, readings not all on one line.
 """
 
 from __future__ import annotations
@@ -24,7 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import CalibrationError, ConfigError
-from dexskill.hands.human import DIP_PIP_COUPLING, FingerChain, GloveFinger
+from dexskill.core.io import decode_text, read_text
+from dexskill.devices.glove import SENSOR_RANGE_DEG
+from dexskill.hands.human import (
+    DIP_PIP_COUPLING,
+    LOWER_LIMITS_RAD,
+    UPPER_LIMITS_RAD,
+    FingerChain,
+    GloveFinger,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -33,6 +48,21 @@ MIN_PATTERNS = 10
 """Fewest patterns a calibration accepts: 5-fold cross-validation must leave ≥ 8 to train on."""
 
 _DUPLICATE_TOL_RAD = np.deg2rad(1e-3)
+
+MIN_SPREAD_DEG = 1.0
+"""Least spread [deg] a column (max − min) and the readings across their best-fit line (RMS) must have.
+
+Below it the set is degenerate: a constant θ teaches nothing, and readings
+on one line leave the 2-input map determined along one direction only.
+Table 1 spans ≥ 68° per θ and 18.8° across its line; emulated users ≥ 39°
+and ≥ 11°.
+"""
+
+
+def _ranges_deg() -> tuple[tuple[float, float], ...]:
+    """Allowed (low, high) [deg] per column, in :data:`PATTERN_COLUMNS` order."""
+    joints = zip(np.rad2deg(LOWER_LIMITS_RAD), np.rad2deg(UPPER_LIMITS_RAD), strict=True)
+    return (SENSOR_RANGE_DEG, SENSOR_RANGE_DEG, *((float(lo), float(hi)) for lo, hi in joints))
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +99,8 @@ class TrainingPatterns:
                 f"{where}: rows {int(i[0]) + 1} and {int(j[0]) + 1} have the same sensor readings; "
                 "remove the duplicate"
             )
+        _check_ranges(np.rad2deg(np.hstack([psi, theta])), where)
+        _check_spread(np.rad2deg(psi), np.rad2deg(theta), where)
         psi.flags.writeable = False
         theta.flags.writeable = False
         object.__setattr__(self, "psi_rad", psi)
@@ -98,10 +130,44 @@ class TrainingPatterns:
         return out.getvalue()
 
 
+def _check_ranges(values_deg: FloatArray, where: str) -> None:
+    """Every value (n, 5) [deg] inside its column's range; the first one outside is named."""
+    for col, (name, (lo, hi)) in enumerate(zip(PATTERN_COLUMNS, _ranges_deg(), strict=True)):
+        column = values_deg[:, col]
+        outside = np.flatnonzero((column < lo - 1e-9) | (column > hi + 1e-9))
+        if outside.size:
+            k = int(outside[0])
+            what = "the sensor's range" if col < 2 else f"the joint range of {name[:6]}"
+            raise ConfigError(
+                f"{where}: row {k + 1}, {name} = {column[k]:g} is outside {what}, {lo:g}…{hi:g} deg"
+            )
+
+
+def _check_spread(psi_deg: FloatArray, theta_deg: FloatArray, where: str) -> None:
+    """No constant column and readings that span a plane (see :data:`MIN_SPREAD_DEG`)."""
+    for col, (name, spread) in enumerate(
+        zip(PATTERN_COLUMNS, np.ptp(np.hstack([psi_deg, theta_deg]), axis=0), strict=True)
+    ):
+        if spread < MIN_SPREAD_DEG:
+            moved = "the sensor" if col < 2 else "the joint"
+            raise ConfigError(
+                f"{where}: column {name} is constant (it spans {spread:.2f} deg, at least "
+                f"{MIN_SPREAD_DEG:g} deg needed); the postures must move {moved}"
+            )
+    centred = psi_deg - psi_deg.mean(axis=0)
+    across = float(np.linalg.svd(centred, compute_uv=False)[-1]) / np.sqrt(len(psi_deg))
+    if across < MIN_SPREAD_DEG:
+        raise ConfigError(
+            f"{where}: columns psi1_deg, psi2_deg lie on one line (RMS distance {across:.2f} deg from it, "
+            f"at least {MIN_SPREAD_DEG:g} deg needed); add postures that bend the two sensors differently"
+        )
+
+
 def parse_patterns_csv(
     text: str, *, finger: GloveFinger = GloveFinger.INDEX, where: str = "patterns"
 ) -> TrainingPatterns:
-    """Patterns from CSV text; CalibrationError names a missing column or a bad row."""
+    """Patterns from CSV text; the error names a missing column, a bad row or a value out of range."""
+    text = text.removeprefix("\ufeff")
     rows = [
         r for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#")) if r
     ]
@@ -124,17 +190,41 @@ def parse_patterns_csv(
     return TrainingPatterns(finger, rad[:, :2], rad[:, 2:], source=where)
 
 
-def read_patterns_csv(path: str | Path, *, finger: GloveFinger = GloveFinger.INDEX) -> TrainingPatterns:
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"patterns file {p} does not exist")
-    return parse_patterns_csv(p.read_text(), finger=finger, where=str(p))
+def shipped_patterns() -> list[str]:
+    """Names of the pattern files shipped with dexskill (``table1_index.csv``), sorted."""
+    folder = resources.files("dexskill.data") / "glove"
+    return sorted(entry.name for entry in folder.iterdir() if entry.name.endswith(".csv"))
+
+
+def read_patterns_csv(
+    path_or_name: str | Path, *, finger: GloveFinger = GloveFinger.INDEX
+) -> TrainingPatterns:
+    """Patterns from a CSV file, or from a shipped one by its bare name (``"table1_index.csv"``).
+
+    Raises:
+        ConfigError: no such file nor shipped name (the message lists the
+            shipped ones), unreadable, not UTF-8, or holding bad patterns.
+    """
+    path = Path(path_or_name)
+    shipped = {name: name for name in shipped_patterns()} | {
+        name.removesuffix(".csv"): name for name in shipped_patterns()
+    }
+    if not path.exists() and str(path_or_name) in shipped:
+        return _shipped(shipped[str(path_or_name)], finger)
+    if not path.exists():
+        names = ", ".join(shipped_patterns())
+        raise ConfigError(f"{path}: no such patterns file, nor a shipped one (shipped: {names})")
+    return parse_patterns_csv(read_text(path, what="patterns CSV"), finger=finger, where=str(path))
+
+
+def _shipped(name: str, finger: GloveFinger) -> TrainingPatterns:
+    data = (resources.files("dexskill.data") / "glove" / name).read_bytes()
+    return parse_patterns_csv(decode_text(data, source=name), finger=finger, where=name)
 
 
 def table1_patterns() -> TrainingPatterns:
     """Seed 000 Table 1: the index finger's 20 patterns (how the OCR was read: the CSV's header)."""
-    text = (resources.files("dexskill.data") / "glove" / "table1_index.csv").read_text()
-    return parse_patterns_csv(text, finger=GloveFinger.INDEX, where="table1_index.csv")
+    return _shipped("table1_index.csv", GloveFinger.INDEX)
 
 
 def patterns_from_measurements(

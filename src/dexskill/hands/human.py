@@ -22,7 +22,6 @@ scaled from the same source's proportions and are approximate.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from enum import Enum
 from importlib import resources
@@ -33,8 +32,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
-from dexskill.core.config import as_float, load_toml, reject_unknown
+from dexskill.core.config import as_float, as_vector, load_toml, parse_toml, reject_unknown
 from dexskill.core.errors import ConfigError
+from dexskill.core.io import check_name, decode_text
 
 FloatArray = NDArray[np.float64]
 
@@ -55,6 +55,9 @@ GLOVE_FINGERS = tuple(GloveFinger)
 
 HAND_LENGTH_M = 0.19
 """Default hand length [m] (an adult's, wrist crease to middle fingertip)."""
+
+HAND_LENGTH_RANGE_M = (0.12, 0.26)
+"""Hand lengths [m] a profile may give: a child's to a large adult's."""
 
 PHALANX_FRACTIONS: dict[GloveFinger, tuple[float, float, float]] = {
     GloveFinger.INDEX: (0.245, 0.143, 0.097),
@@ -100,8 +103,10 @@ class FingerChain:
         lengths = np.asarray(self.lengths_m, dtype=float)
         if lengths.shape != (3,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
             raise ConfigError(f"phalanx lengths must be 3 positive numbers [m], got {self.lengths_m}")
-        if np.any(lengths > 0.2):
-            raise ConfigError(f"phalanx lengths are in metres; {lengths.tolist()} is not a human finger")
+        if np.any(lengths < 1e-3) or np.any(lengths > 0.2):
+            raise ConfigError(
+                f"phalanx lengths must lie in 0.001…0.2 m (they are in metres), got {lengths.tolist()}"
+            )
         lengths.flags.writeable = False
         object.__setattr__(self, "lengths_m", lengths)
 
@@ -223,10 +228,12 @@ class UserProfile:
     fingers: dict[GloveFinger, FingerChain] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ConfigError(f"user name must be a non-empty string, got {self.name!r}")
-        if not (np.isfinite(self.hand_length_m) and 0.12 <= self.hand_length_m <= 0.26):
-            raise ConfigError(f"hand_length_m must lie in 0.12…0.26 m, got {self.hand_length_m}")
+        if not isinstance(self.name, str):
+            raise ConfigError(f"user name must be a string, got {self.name!r}")
+        # The name names the user's calibration file and the acquisition's episodes.
+        check_name(self.name, what="user name")
+        lo, hi = HAND_LENGTH_RANGE_M
+        as_float(self.hand_length_m, "hand_length_m", minimum=lo, maximum=hi, unit="m")
         chains = dict(self.fingers)
         for finger in GLOVE_FINGERS:
             if finger not in chains:
@@ -241,7 +248,14 @@ class UserProfile:
         reject_unknown(table, ("name", "hand_length_m", "fingers"), where)
         if "name" not in table:
             raise ConfigError(f"{where}: missing key 'name'")
-        hand = as_float(table.get("hand_length_m", HAND_LENGTH_M), f"{where}.hand_length_m", minimum=0.0)
+        lo, hi = HAND_LENGTH_RANGE_M
+        hand = as_float(
+            table.get("hand_length_m", HAND_LENGTH_M),
+            f"{where}: hand_length_m",
+            minimum=lo,
+            maximum=hi,
+            unit="m",
+        )
         fingers: dict[GloveFinger, FingerChain] = {}
         raw = table.get("fingers", {})
         if not isinstance(raw, dict):
@@ -253,8 +267,19 @@ class UserProfile:
             if not isinstance(sub, dict):
                 raise ConfigError(f"{where}.fingers.{key} must be a table with phalanges_m")
             reject_unknown(sub, ("phalanges_m",), f"{where}.fingers.{key}")
-            fingers[GloveFinger(key)] = FingerChain(np.asarray(sub.get("phalanges_m"), dtype=float))
-        return cls(name=str(table["name"]), hand_length_m=hand, fingers=fingers)
+            lengths = as_vector(sub.get("phalanges_m"), f"{where}: fingers.{key}.phalanges_m", 3)
+            try:
+                fingers[GloveFinger(key)] = FingerChain(lengths)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: fingers.{key}.phalanges_m: {exc}") from None
+        name = table["name"]
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}: name must be a string, got {name!r}")
+        try:
+            check_name(name, what="user name")
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: name: {exc}") from None
+        return cls(name=name, hand_length_m=hand, fingers=fingers)
 
     def to_toml(self) -> str:
         lines = [f'name = "{self.name}"', f"hand_length_m = {self.hand_length_m:.6g}"]
@@ -271,5 +296,6 @@ def load_user(path: str | Path) -> UserProfile:
 
 def default_user() -> UserProfile:
     """The shipped profile ``data/glove/default-user.toml`` (an average adult hand)."""
-    text = (resources.files("dexskill.data") / "glove" / "default-user.toml").read_text()
-    return UserProfile.from_dict(tomllib.loads(text), where="default-user.toml")
+    data = (resources.files("dexskill.data") / "glove" / "default-user.toml").read_bytes()
+    text = decode_text(data, source="default-user.toml")
+    return UserProfile.from_dict(parse_toml(text, source="default-user.toml"), where="default-user.toml")
