@@ -38,8 +38,10 @@ def test_sample_validation_and_flex_channels() -> None:
     assert np.allclose(s.flex(GloveFinger.OTHERS), [0.8, 0.9])
     with pytest.raises(DeviceError, match="10 sensor angles"):
         GloveSample(0.0, np.zeros(9))
-    with pytest.raises(DeviceError, match="non-finite"):
+    with pytest.raises(DeviceError, match="non-finite sensor angles others_psi2"):
         GloveSample(0.0, np.r_[np.zeros(9), np.nan])
+    with pytest.raises(DeviceError, match="= 720 deg is outside the sensor range -180…180 deg"):
+        GloveSample(0.0, np.r_[np.zeros(3), np.deg2rad(720.0), np.zeros(6)])
 
 
 def test_csv_round_trip(tmp_path: Path) -> None:
@@ -63,6 +65,12 @@ def test_csv_errors(tmp_path: Path) -> None:
         CsvGloveSource(path)
     path.write_text(",".join(csv_header()) + "\n" + "\n".join(f"{t}," + ",".join(["1"] * 10) for t in (0, 0)))
     with pytest.raises(ConfigError, match="t_s must increase"):
+        CsvGloveSource(path)
+    path.write_text(",".join(csv_header()) + "\n0," + ",".join(["1"] * 9) + ",-400\n")
+    with pytest.raises(ConfigError, match=r"row 1, .*_deg = -400 is outside the sensor range"):
+        CsvGloveSource(path)
+    path.write_bytes(",".join(csv_header()).encode() + b"\n0," + b",".join([b"1"] * 10) + b"  # caf\xe9\n")
+    with pytest.raises(ConfigError, match="not UTF-8"):
         CsvGloveSource(path)
 
 

@@ -7,9 +7,11 @@ import pytest
 
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.devices.glove_patterns import (
+    MAX_PATTERNS,
     MIN_PATTERNS,
     MIN_SPREAD_DEG,
     PATTERN_COLUMNS,
+    TrainingPatterns,
     parse_patterns_csv,
     patterns_from_measurements,
     read_patterns_csv,
@@ -180,3 +182,14 @@ def test_shipped_patterns_are_found_by_bare_name(tmp_path, monkeypatch: pytest.M
     (tmp_path / "table1_index.csv").write_text(_csv(_rows(20)))
     assert len(read_patterns_csv("table1_index.csv")) == 20
     assert not np.array_equal(read_patterns_csv("table1_index.csv").psi_rad, table1_patterns().psi_rad)
+
+
+def test_a_duplicate_among_the_most_patterns_accepted_is_found_and_more_are_refused() -> None:
+    rng = np.random.default_rng(3)
+    psi = rng.uniform(-1.0, 1.0, (MAX_PATTERNS, 2))
+    theta = rng.uniform(0.1, 0.9, (MAX_PATTERNS, 3))
+    psi[-1] = psi[17] + np.deg2rad(1e-4)  # within the duplicate tolerance, far apart in the file
+    with pytest.raises(CalibrationError, match=f"rows 18 and {MAX_PATTERNS} have the same sensor readings"):
+        TrainingPatterns(GloveFinger.INDEX, psi, theta)
+    with pytest.raises(CalibrationError, match=f"at most {MAX_PATTERNS}"):
+        TrainingPatterns(GloveFinger.INDEX, np.vstack([psi, psi[:1]]), np.vstack([theta, theta[:1]]))

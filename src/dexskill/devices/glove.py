@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError, DeviceError
+from dexskill.core.io import read_text
 from dexskill.hands.human import GLOVE_FINGERS, GloveFinger
 
 FloatArray = NDArray[np.float64]
@@ -97,7 +98,19 @@ class GloveSample:
         if psi.shape != (N_CHANNELS,):
             raise DeviceError(f"a glove sample has {N_CHANNELS} sensor angles, got shape {psi.shape}")
         if not (math.isfinite(self.t_s) and np.all(np.isfinite(psi))):
-            raise DeviceError(f"glove sample at t = {self.t_s} s has a non-finite value: {psi}")
+            bad = [c.value for c, v in zip(CHANNELS, psi, strict=True) if not math.isfinite(v)]
+            raise DeviceError(
+                f"glove sample at t = {self.t_s:g} s: non-finite "
+                + (f"sensor angles {', '.join(bad)}" if bad else "time")
+            )
+        lo, hi = np.deg2rad(SENSOR_RANGE_DEG)
+        outside = [(c.value, v) for c, v in zip(CHANNELS, psi, strict=True) if not lo <= v <= hi]
+        if outside:
+            name, value = outside[0]
+            raise DeviceError(
+                f"glove sample at t = {self.t_s:g} s: {name} = {np.rad2deg(value):.6g} deg is outside the "
+                f"sensor range {SENSOR_RANGE_DEG[0]:g}…{SENSOR_RANGE_DEG[1]:g} deg"
+            )
         psi.flags.writeable = False
         object.__setattr__(self, "t_s", float(self.t_s))
         object.__setattr__(self, "psi_rad", psi)
@@ -174,10 +187,9 @@ class CsvGloveSource(GloveSource):
 
     def __init__(self, path: str | Path) -> None:
         self._path = Path(path)
-        if not self._path.is_file():
-            raise ConfigError(f"glove CSV {self._path} does not exist")
-        with self._path.open(newline="") as fh:
-            rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
+        text = read_text(self._path, what="glove CSV")
+        lines = (line for line in text.splitlines() if not line.startswith("#"))
+        rows = [r for r in csv.reader(lines) if r]
         if not rows:
             raise ConfigError(f"{self._path} is empty; expected the header {','.join(csv_header())}")
         header, body = [h.strip() for h in rows[0]], rows[1:]
@@ -192,6 +204,13 @@ class CsvGloveSource(GloveSource):
         if data.size and not np.all(np.isfinite(data)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
             raise ConfigError(f"{self._path}: row {bad + 1} holds NaN or infinite values")
+        outside = np.argwhere(np.abs(data[:, 1:]) > SENSOR_RANGE_DEG[1])
+        if outside.size:
+            row, col = (int(k) for k in outside[0])
+            raise ConfigError(
+                f"{self._path}: row {row + 1}, {csv_header()[col + 1]} = {data[row, col + 1]:.6g} is outside "
+                f"the sensor range {SENSOR_RANGE_DEG[0]:g}…{SENSOR_RANGE_DEG[1]:g} deg"
+            )
         if data.shape[0] > 1 and np.any(np.diff(data[:, 0]) <= 0):
             raise ConfigError(f"{self._path}: t_s must increase from row to row")
         self._data = data.reshape(-1, 11)

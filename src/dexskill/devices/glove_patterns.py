@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import decode_text, read_text
@@ -46,6 +47,8 @@ FloatArray = NDArray[np.float64]
 PATTERN_COLUMNS = ("psi1_deg", "psi2_deg", "theta1_deg", "theta2_deg", "theta3_deg")
 MIN_PATTERNS = 10
 """Fewest patterns a calibration accepts: 5-fold cross-validation must leave ≥ 8 to train on."""
+MAX_PATTERNS = 10_000
+"""The most training patterns accepted per finger (seed 000 uses 20; a long recording, thousands)."""
 
 _DUPLICATE_TOL_RAD = np.deg2rad(1e-3)
 
@@ -91,13 +94,17 @@ class TrainingPatterns:
                 f"{where}: {n} patterns; the 2-10-3 network needs at least {MIN_PATTERNS} "
                 "(seed 000 uses 20 per finger)"
             )
-        # Two rows with the same readings are either a copy (no information) or a contradiction.
-        d = np.abs(psi[:, None, :] - psi[None, :, :]).max(axis=2)
-        i, j = np.nonzero(np.triu(d <= _DUPLICATE_TOL_RAD, k=1))
-        if i.size:
+        if n > MAX_PATTERNS:
             raise CalibrationError(
-                f"{where}: rows {int(i[0]) + 1} and {int(j[0]) + 1} have the same sensor readings; "
-                "remove the duplicate"
+                f"{where}: {n} patterns; at most {MAX_PATTERNS} are accepted (a calibration uses tens)"
+            )
+        # Two rows with the same readings are either a copy (no information) or a contradiction.
+        # A k-d tree in the max norm finds them in n log n (the all-pairs table took n² memory).
+        pairs = cKDTree(psi).query_pairs(_DUPLICATE_TOL_RAD, p=np.inf, output_type="ndarray")
+        if pairs.size:
+            i, j = sorted(pairs.tolist())[0]
+            raise CalibrationError(
+                f"{where}: rows {i + 1} and {j + 1} have the same sensor readings; remove the duplicate"
             )
         _check_ranges(np.rad2deg(np.hstack([psi, theta])), where)
         _check_spread(np.rad2deg(psi), np.rad2deg(theta), where)
