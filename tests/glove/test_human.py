@@ -99,3 +99,16 @@ def test_bad_profiles_say_what_is_wrong(tmp_path: Path, text: str, message: str)
     path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_user(path)
+
+
+def test_the_shipped_profile_is_found_by_bare_name_and_a_local_file_wins(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    for name in ("default-user", "default-user.toml"):
+        profile = load_user(name)
+        assert (profile.name, profile.hand_length_m) == (default_user().name, default_user().hand_length_m)
+    (tmp_path / "default-user.toml").write_text('name = "mine"\nhand_length_m = 0.17\n')
+    assert load_user("default-user.toml").name == "mine"
+    with pytest.raises(ConfigError, match=r"^me\.toml: no such file, nor a shipped user profile"):
+        load_user("me.toml")

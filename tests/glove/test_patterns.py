@@ -175,7 +175,7 @@ def test_shipped_patterns_are_found_by_bare_name(tmp_path, monkeypatch: pytest.M
         assert np.array_equal(read_patterns_csv(name).theta_rad, table1_patterns().theta_rad)
     with pytest.raises(
         ConfigError,
-        match=r"^nope\.csv: no such patterns file, nor a shipped one \(shipped: table1_index\.csv\)$",
+        match=r"^nope\.csv: no such file, nor a shipped patterns file \(shipped: table1_index\)$",
     ):
         read_patterns_csv("nope.csv")
     # A file of the user's own wins over the shipped name.

@@ -59,7 +59,13 @@ def _source(
 
 
 def acquire(
-    user: Annotated[Path, typer.Option(help="The operator's profile (TOML: name, hand_length_m, fingers).")],
+    user: Annotated[
+        Path,
+        typer.Option(
+            help="The operator's profile: a TOML file (name, hand_length_m, fingers) or a shipped "
+            "name (default-user)."
+        ),
+    ],
     source: Annotated[str, typer.Option(help="emulator, csv:FILE or serial:PORT.")],
     task: Annotated[str, typer.Option(help=f"The task: {', '.join(TASKS)}.")],
     record: Annotated[Path, typer.Option(help="HDF5 recording to add the episode to.")],

@@ -1,0 +1,49 @@
+"""Data shipped with dexskill: scenarios, objects, glove patterns and user profiles.
+
+Every loader that takes a user's file also takes a shipped one by its bare
+name (``bottle``, ``table1_index.csv``, ``default-user``): `locate` is the one
+place that decides which is meant. A file on disk wins over a shipped name.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from dexskill.core.errors import ConfigError
+
+__all__ = ["locate", "shipped"]
+
+
+def shipped(folder: str, suffix: str) -> dict[str, Path]:
+    """The files ``data/<folder>/*<suffix>`` shipped with dexskill, by name (the stem)."""
+    root = resources.files("dexskill.data") / folder
+    return {
+        Path(str(entry)).name.removesuffix(suffix): Path(str(entry))
+        for entry in root.iterdir()
+        if str(entry).endswith(suffix)
+    }
+
+
+def locate(path_or_name: str | Path, *, folder: str, suffix: str, what: str) -> Path:
+    """The file meant by ``path_or_name``: a file on disk, or a shipped one by its name.
+
+    A shipped name may be given with or without its suffix (``bottle`` or
+    ``bottle.toml``).
+
+    Raises:
+        ConfigError: neither exists; the message lists the shipped names.
+    """
+    path = Path(path_or_name)
+    try:
+        on_disk = path.exists()
+    except OSError:  # a name too long for the file system, say: no file we could read
+        on_disk = False
+    if on_disk:
+        return path
+    files = shipped(folder, suffix)
+    name = str(path_or_name).removesuffix(suffix)
+    if name in files:
+        return files[name]
+    names = ", ".join(sorted(files))
+    raise ConfigError(f"{path_or_name!s:.200}: no such file, nor a shipped {what} (shipped: {names})")

@@ -33,6 +33,7 @@ from scipy.spatial import cKDTree
 
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import decode_text, read_text
+from dexskill.data import locate, shipped
 from dexskill.devices.glove import SENSOR_RANGE_DEG
 from dexskill.hands.human import (
     DIP_PIP_COUPLING,
@@ -199,8 +200,7 @@ def parse_patterns_csv(
 
 def shipped_patterns() -> list[str]:
     """Names of the pattern files shipped with dexskill (``table1_index.csv``), sorted."""
-    folder = resources.files("dexskill.data") / "glove"
-    return sorted(entry.name for entry in folder.iterdir() if entry.name.endswith(".csv"))
+    return sorted(f"{name}.csv" for name in shipped("glove", ".csv"))
 
 
 def read_patterns_csv(
@@ -212,15 +212,7 @@ def read_patterns_csv(
         ConfigError: no such file nor shipped name (the message lists the
             shipped ones), unreadable, not UTF-8, or holding bad patterns.
     """
-    path = Path(path_or_name)
-    shipped = {name: name for name in shipped_patterns()} | {
-        name.removesuffix(".csv"): name for name in shipped_patterns()
-    }
-    if not path.exists() and str(path_or_name) in shipped:
-        return _shipped(shipped[str(path_or_name)], finger)
-    if not path.exists():
-        names = ", ".join(shipped_patterns())
-        raise ConfigError(f"{path}: no such patterns file, nor a shipped one (shipped: {names})")
+    path = locate(path_or_name, folder="glove", suffix=".csv", what="patterns file")
     return parse_patterns_csv(read_text(path, what="patterns CSV"), finger=finger, where=str(path))
 
 

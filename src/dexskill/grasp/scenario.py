@@ -17,7 +17,6 @@ Format (docs/scenario.md)::
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +32,7 @@ from dexskill.core.config import (
     require,
 )
 from dexskill.core.errors import ConfigError
+from dexskill.data import locate, shipped
 from dexskill.grasp.contact import MAX_TORSION_MU_M, Contact, ContactModel, check_mu
 
 STANDARD_GRAVITY = (0.0, 0.0, -9.81)
@@ -174,10 +174,7 @@ def scenario_from_dict(data: dict[str, Any], *, where: str = "scenario") -> Gras
 
 def shipped_scenarios() -> dict[str, Path]:
     """Scenarios shipped with dexskill, by name (file stem)."""
-    folder = resources.files("dexskill.data") / "scenarios"
-    return {
-        Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")
-    }
+    return shipped("scenarios", ".toml")
 
 
 def load_scenario(path_or_name: str | Path) -> GraspScenario:
@@ -188,18 +185,5 @@ def load_scenario(path_or_name: str | Path) -> GraspScenario:
             shipped names), a file that is unreadable, not UTF-8 or malformed
             TOML, or any field out of range; every message names the file.
     """
-    path = Path(path_or_name)
-    try:
-        exists = path.exists()
-    except OSError:  # a name too long for the file system, say: not a file we can read
-        exists = False
-    if not exists:
-        shipped = shipped_scenarios()
-        name = str(path_or_name)
-        stem = name.removesuffix(".toml")
-        if stem in shipped:
-            path = shipped[stem]
-        else:
-            names = ", ".join(sorted(shipped))
-            raise ConfigError(f"{name:.200}: no such file, nor a shipped scenario (shipped: {names})")
+    path = locate(path_or_name, folder="scenarios", suffix=".toml", what="scenario")
     return scenario_from_dict(load_toml(path), where=str(path))

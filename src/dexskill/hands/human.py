@@ -35,6 +35,7 @@ from scipy.optimize import minimize_scalar
 from dexskill.core.config import as_float, as_vector, load_toml, parse_toml, reject_unknown
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import check_name, decode_text
+from dexskill.data import locate
 
 FloatArray = NDArray[np.float64]
 
@@ -289,8 +290,13 @@ class UserProfile:
         return "\n".join(lines) + "\n"
 
 
-def load_user(path: str | Path) -> UserProfile:
-    """Read a user profile TOML (see :class:`UserProfile`)."""
+def load_user(path_or_name: str | Path) -> UserProfile:
+    """Read a user profile TOML (see :class:`UserProfile`), or a shipped one by name (``default-user``).
+
+    Raises:
+        ConfigError: no such file nor shipped profile, or the file is invalid.
+    """
+    path = locate(path_or_name, folder="glove", suffix=".toml", what="user profile")
     return UserProfile.from_dict(load_toml(path), where=str(path))
 
 

@@ -32,7 +32,6 @@ import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -51,6 +50,7 @@ from dexskill.core.config import (
 )
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import check_name, read_bytes
+from dexskill.data import locate, shipped
 
 if TYPE_CHECKING:
     import trimesh
@@ -451,16 +451,9 @@ def object_from_dict(
     return ObjectSpec(**kwargs)
 
 
-def _shipped_paths() -> dict[str, Path]:
-    folder = resources.files("dexskill.data") / "objects"
-    return {
-        Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")
-    }
-
-
 def shipped_objects() -> list[str]:
     """Names of the objects shipped with dexskill, sorted."""
-    return sorted(_shipped_paths())
+    return sorted(shipped("objects", ".toml"))
 
 
 def load_object(name_or_path: str | Path) -> ObjectSpec:
@@ -470,11 +463,5 @@ def load_object(name_or_path: str | Path) -> ObjectSpec:
         ConfigError: no such file nor shipped object (the message lists the
             shipped names), or the file is invalid.
     """
-    path = Path(name_or_path)
-    if not path.is_file():
-        shipped = _shipped_paths()
-        if str(name_or_path) not in shipped:
-            names = ", ".join(sorted(shipped))
-            raise ConfigError(f"{name_or_path}: no such file, nor a shipped object (shipped: {names})")
-        path = shipped[str(name_or_path)]
+    path = locate(name_or_path, folder="objects", suffix=".toml", what="object")
     return object_from_dict(load_toml(path), base_dir=path.parent, source=str(path))
