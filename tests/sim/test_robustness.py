@@ -460,3 +460,26 @@ def test_the_installed_entry_point_exits_2_within_30_s(tmp_path: Path) -> None:
     assert proc.returncode == 2
     line = one_line(proc.stderr)
     assert line == f"error: {path}: mass: must be >= 0.001 kg, got 1e-300; allowed: 0.001 to 10 kg"
+
+
+@pytest.mark.parametrize("command", [["rotate", "--no-video"], ["sim", "grasp", "--hold", "0.5"]])
+def test_physics_that_diverges_mid_run_exits_2_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, command: list[str]
+) -> None:
+    """Real MuJoCo divergence (1e12 N on the object once it is let go) through the real entry point."""
+    release = World.release_object
+
+    def release_and_shove(self: World, *args: Any, **kwargs: Any) -> Any:
+        result = release(self, *args, **kwargs)
+        self.data.xfrc_applied[self._ids.object_body, :3] = [1e12, 0.0, 0.0]
+        return result
+
+    monkeypatch.setattr(World, "release_object", release_and_shove)
+    monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
+    code, stderr = cli(capsys, monkeypatch, *command, "--object", "bottle")
+    assert time.perf_counter() - start < 30.0
+    assert code == 2
+    line = one_line(stderr)
+    assert line.startswith("error: ") and "bottle" in line and "diverged" in line, line
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
