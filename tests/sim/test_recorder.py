@@ -357,6 +357,11 @@ def test_write_modes(tmp_path: Path) -> None:
         ({"chunk_steps": 100_001}, "chunk_steps"),
         ({"chunk_steps": True}, "chunk_steps"),
         ({"chunk_steps": 10.0}, "chunk_steps"),
+        ({"flush_interval_s": -0.1}, r"flush_interval_s: must be >= 0 s"),
+        ({"flush_interval_s": 61.0}, r"flush_interval_s: must be <= 60 s"),
+        ({"flush_interval_s": float("nan")}, "flush_interval_s: expected a finite number"),
+        ({"flush_interval_s": "1"}, "flush_interval_s: expected a number"),
+        ({"overwrite": "yes"}, "overwrite must be True or False"),
     ],
 )
 def test_bad_recorder_arguments_are_config_errors(
@@ -395,7 +400,8 @@ def test_memory_stays_flat_over_a_long_recording(tmp_path: Path) -> None:
     chunk_steps = 1000
     n_steps = 200_000
     path = tmp_path / "long.h5"
-    with Recorder(path, chunk_steps=chunk_steps) as recorder:
+    # No timed writes: this counts what the chunk writes alone keep in memory.
+    with Recorder(path, chunk_steps=chunk_steps, flush_interval_s=60.0) as recorder:
         nbytes = recorder.buffer_nbytes
         # One buffer of chunk_steps rows: 94 float64 and 128 uint16 numbers per step.
         assert nbytes == chunk_steps * (94 * 8 + 128 * 2)
@@ -420,9 +426,9 @@ def test_memory_stays_flat_over_a_long_recording(tmp_path: Path) -> None:
             np.testing.assert_array_equal(f["long/tactile_counts"][i], pool[i % len(pool)].tactile_counts)
 
 
-def test_nothing_is_written_until_a_chunk_is_full(tmp_path: Path) -> None:
+def test_without_a_timed_write_nothing_is_written_until_a_chunk_is_full(tmp_path: Path) -> None:
     step = random_step(np.random.default_rng(11), 0.0)
-    with Recorder(tmp_path / "run.h5", chunk_steps=10) as recorder:
+    with Recorder(tmp_path / "run.h5", chunk_steps=10, flush_interval_s=60.0) as recorder:
         recorder.begin_episode("ep")
         for i in range(9):
             recorder.append(step)
