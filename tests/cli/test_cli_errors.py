@@ -14,6 +14,7 @@ import pytest
 
 from dexskill.cli.output import one_line
 from dexskill.core.errors import ConfigError
+from dexskill.sim import inspect_recording
 
 cli_app = import_module("dexskill.cli.app")  # the module; the package's ``app`` is the Typer object
 
@@ -151,3 +152,44 @@ def test_ctrl_c_exits_130_and_names_what_was_kept(tmp_path: Path) -> None:
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert "Traceback" not in stderr
     assert lines[-1].startswith("interrupted; kept: ") and str(out / "recording.h5") in lines[-1]
+
+
+def test_a_recording_left_by_a_killed_writer_is_refused_by_name_then_replaced_with_overwrite(
+    tmp_path: Path,
+) -> None:
+    leftover = tmp_path / "run.h5"
+    with subprocess.Popen(
+        [sys.executable, "-c", KILLED_WRITER, str(leftover)],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).resolve().parents[2],  # the writer imports tests.sim
+    ) as writer:
+        assert writer.stdout is not None and writer.stdout.readline().strip() == "written"
+        writer.kill()
+    assert not inspect_recording(leftover).closed
+    grasp = ("sim", "grasp", "--object", "bottle", "--hold", "0.1", "--record", str(leftover))
+    proc = run(*grasp)
+    assert proc.returncode == 2
+    line = one_error_line(proc)
+    assert str(leftover) in line and "--overwrite" in line
+    assert not inspect_recording(leftover).closed  # refused, kept as it was
+    proc = run(*grasp, "--overwrite")
+    assert proc.returncode in (0, 1), proc.stderr
+    info = inspect_recording(leftover)
+    assert info.closed and info.complete and len(info.episodes) == 1
+
+
+KILLED_WRITER = """
+import sys
+import numpy as np
+from dexskill.sim.recorder import Recorder
+from tests.sim.test_recorder import random_step
+recorder = Recorder(sys.argv[1], flush_interval_s=0.0)
+recorder.begin_episode("killed")
+rng = np.random.default_rng(0)
+for k in range(5):
+    recorder.append(random_step(rng, 0.003 * k))
+print("written", flush=True)
+import time
+time.sleep(60)
+"""

@@ -77,6 +77,10 @@ def acquire(
         str | None, typer.Option("--object", help="Object instead of the task's (shipped name or TOML).")
     ] = None,
     video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
+    overwrite: Annotated[
+        bool,
+        typer.Option(help="Replace a recording its writer did not close (killed) instead of refusing it."),
+    ] = False,
     realtime: Annotated[
         bool, typer.Option(help="Pace the emulator on the wall clock like hardware.")
     ] = False,
@@ -134,7 +138,14 @@ def acquire(
                     film.capture()
 
             result = record_acquisition(
-                glove, cal, world, task=chosen, path=record, episode=episode, on_sample=on_sample
+                glove,
+                cal,
+                world,
+                task=chosen,
+                path=record,
+                episode=episode,
+                on_sample=on_sample,
+                overwrite=overwrite,
             )
     slip = float(np.linalg.norm(world.object_pose()[0] - start)) if spec is not None else 0.0
     _report(result, episode, record, slip, json_out)

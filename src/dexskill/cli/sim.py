@@ -79,6 +79,10 @@ def grasp(
     hold: Annotated[float, typer.Option(help="How long to hold the object against gravity [s].")] = 3.0,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     record: Annotated[Path | None, typer.Option(help="Record every control step to this HDF5 file.")] = None,
+    overwrite: Annotated[
+        bool,
+        typer.Option(help="Replace a recording its writer did not close (killed) instead of refusing it."),
+    ] = False,
     video: Annotated[Path | None, typer.Option(help="Write an MP4 of the run with the tactile maps.")] = None,
     share: Annotated[
         bool,
@@ -121,7 +125,9 @@ def grasp(
     world.command_joints(setup.q_preshape)
     routine = ForceGrasp(world, GraspConfig(force_target_n=force, share_load=share))
     with contextlib.ExitStack() as stack:
-        recorder = stack.enter_context(Recorder(record, mode="a")) if record is not None else None
+        recorder = None
+        if record is not None:
+            recorder = stack.enter_context(Recorder(record, mode="a", overwrite=overwrite))
         if recorder is not None:
             recorder.begin_episode(
                 f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}

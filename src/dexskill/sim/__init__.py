@@ -12,7 +12,16 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape, load_object, object_from_dict, shipped_objects
-from dexskill.sim.recorder import Episode, Recorder, StepRecord, list_episodes, load_episode
+from dexskill.sim.recorder import (
+    Episode,
+    EpisodeInfo,
+    Recorder,
+    RecordingInfo,
+    StepRecord,
+    inspect_recording,
+    list_episodes,
+    load_episode,
+)
 from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
@@ -22,12 +31,14 @@ __all__ = [
     "GRASP_SITE_PALM",
     "CameraView",
     "Episode",
+    "EpisodeInfo",
     "ObjectContact",
     "ObjectGeometry",
     "ObjectSpec",
     "PadContact",
     "PadModel",
     "Recorder",
+    "RecordingInfo",
     "SceneOptions",
     "SceneRenderer",
     "Shape",
@@ -36,6 +47,7 @@ __all__ = [
     "VideoWriter",
     "World",
     "WorldConfig",
+    "inspect_recording",
     "list_episodes",
     "load_episode",
     "load_object",

@@ -438,8 +438,11 @@ def record_acquisition(
     mapping: AllegroMapping | None = None,
     on_sample: Callable[[World], None] | None = None,
     log: GloveLog | None = None,
+    overwrite: bool = False,
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
+
+    ``overwrite`` replaces a recording its writer did not close instead of refusing it.
 
     The episode gets ``ended_by`` and, on a stall, the error; its world steps
     are written by the recorder as they come, so nothing before a stall is lost.
@@ -449,7 +452,7 @@ def record_acquisition(
     result: AcquisitionResult | None = None
     begun = False
     try:
-        with Recorder(path, mode="a") as recorder:
+        with Recorder(path, mode="a", overwrite=overwrite) as recorder:
             recorder.begin_episode(
                 episode, attrs={"task": task.name, "user": calibration.user, "source": source.description}
             )
