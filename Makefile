@@ -12,7 +12,7 @@ PIP_INSTALL := $(BIN)/pip install --quiet $(if $(CI),--no-cache-dir,) -c $(LOCK)
 # How many generated inputs `make fuzz` feeds every loader (the suite's bounded run uses far fewer).
 FUZZ_EXAMPLES ?= 10000
 
-.PHONY: demo test lint typecheck bench clean sysdeps fuzz lock
+.PHONY: demo test lint typecheck bench clean sysdeps fuzz lock docs
 
 # Offscreen rendering (MuJoCo on EGL) needs Mesa's EGL; installed with apt when we are root
 # and the libraries are missing, and skipped quietly elsewhere.
@@ -55,6 +55,11 @@ bench: $(DEV_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_world.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_rotation.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_glove.py
+
+# The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
+docs: $(DEV_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	@echo "wrote out/docs-site/index.html"
 
 # The long fuzz run: FUZZ_EXAMPLES generated inputs per loader, counts written to out/fuzz.json.
 fuzz: $(DEV_STAMP)

@@ -75,6 +75,11 @@ def protocol_from_dict(data: dict[str, Any], *, source: str = "protocol") -> tup
 
 
 def load_protocol(path: Path) -> tuple[Phase, ...]:
+    """The phases of a direction-protocol TOML file (``[[phase]]`` tables: direction, until, iterations).
+
+    Raises:
+        ConfigError: the file is unreadable or malformed, or a phase is invalid; the message names it.
+    """
     return protocol_from_dict(load_toml(path), source=str(path))
 
 

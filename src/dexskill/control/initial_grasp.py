@@ -78,6 +78,8 @@ class Closing(Enum):
 
 
 class GraspStatus(Enum):
+    """How the closing routine ended: every finger at F_d, out of time, or a target out of reach."""
+
     GRASPED = "grasped"
     TIMEOUT = "timeout"
     UNREACHABLE = "unreachable"

@@ -95,6 +95,8 @@ class Direction(Enum):
 
 
 class DeltaLaw(Enum):
+    """Which form of the Δd force law runs: the intended one, or seed 001's as printed (docs/rotation.md)."""
+
     INTENDED = "intended"
     PRINTED = "printed"
 

@@ -92,6 +92,8 @@ def default_restarts(alpha: float) -> int:
 
 
 class CalibrationModel(Enum):
+    """The map from sensor angles to joint angles: the paper's 2-10-3 network, or a linear/affine baseline."""
+
     NETWORK = "network-2-10-3"
     LINEAR = "linear"
     AFFINE = "affine"

@@ -41,7 +41,9 @@ def wrench_matrix_batch(
 
     Args:
         positions: contact points [m], object frame, shape (T, m, 3).
-        normals, t1, t2: unit normal and tangents, shape (T, m, 3) or (m, 3).
+        normals: unit inward normals, shape (T, m, 3) or (m, 3).
+        t1: first unit tangents, shape (T, m, 3) or (m, 3).
+        t2: second unit tangents, shape (T, m, 3) or (m, 3).
         models: the contact model of each of the m contacts.
 
     Returns:

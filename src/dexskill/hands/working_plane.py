@@ -48,6 +48,8 @@ _PITCH_SCAN_RANGE = float(np.sum(UPPER_LIMITS[1:4] - LOWER_LIMITS[1:4]))
 
 
 class IKStatus(Enum):
+    """Outcome of the in-plane IK: reached, reachable only outside the joint limits, or out of reach."""
+
     REACHABLE = "reachable"
     OUTSIDE_LIMITS = "outside-limits"
     OUT_OF_REACH = "out-of-reach"

@@ -174,7 +174,7 @@ class ObjectSpec:
         height: [m] cylinder and prism length along z.
         sides: number of prism sides, `MIN_SIDES` to `MAX_SIDES`; one vertex lies on +x.
         size: [m] full extents along x, y, z of a box or ellipsoid, shape (3,).
-        profile: revolution profile, rows [z, radius] [m], shape (n, 2),
+        profile: revolution profile, rows ``[z, radius]`` [m], shape (n, 2),
             `MIN_PROFILE_POINTS` <= n <= `MAX_PROFILE_POINTS`, z strictly increasing
             in steps of at least `MIN_PROFILE_STEP_M`, |z| <= `MAX_PROFILE_Z_M`.
             The ends are closed by flat caps.

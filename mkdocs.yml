@@ -1,0 +1,57 @@
+# make docs: the guides in docs/ and an API reference generated from the docstrings.
+site_name: dexskill
+site_description: Dexterous multi-fingered manipulation, from grasp mechanics to skills.
+docs_dir: docs
+site_dir: out/docs-site
+strict: true
+theme:
+  name: material
+  features: [navigation.sections, content.code.copy]
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: false
+            show_submodules: false
+            members_order: source
+            filters: ["!^_"]
+            show_signature_annotations: true
+            separate_signature: true
+            merge_init_into_class: true
+nav:
+  - Home: index.md
+  - Guides:
+      - Grasp mechanics: grasp.md
+      - Scenarios: scenario.md
+      - The world: world.md
+      - Objects: objects.md
+      - Recording: recording.md
+      - Rendering: rendering.md
+      - In-hand rotation: rotation.md
+      - The glove: glove.md
+      - Benchmarks: benchmarks.md
+      - Fuzzing: fuzzing.md
+      - Regression: regression.md
+  - Reference:
+      - dexskill.core: reference/core.md
+      - dexskill.grasp: reference/grasp.md
+      - dexskill.hands: reference/hands.md
+      - dexskill.devices: reference/devices.md
+      - dexskill.sim: reference/sim.md
+      - dexskill.control: reference/control.md
+      - dexskill.skills: reference/skills.md
+      - dexskill.cli: reference/cli.md
