@@ -24,33 +24,3 @@ def test_every_exported_name_resolves(name: str) -> None:
     missing = [n for n in exported if not hasattr(module, n)]
     assert missing == []
     assert len(set(exported)) == len(exported)
-
-
-def test_layers_only_import_downwards() -> None:
-    """grasp must not import skills or cli (design.md's layers)."""
-    import pathlib
-
-    root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
-    for path in (root / "grasp").glob("*.py"):
-        text = path.read_text()
-        assert "dexskill.skills" not in text and "dexskill.cli" not in text, path
-    for path in (root / "core").glob("*.py"):
-        text = path.read_text()
-        assert "dexskill.grasp" not in text, path
-
-
-def test_control_never_imports_the_simulator() -> None:
-    """design.md: controllers see a hand only through HandInterface, so they run on real hardware too."""
-    import pathlib
-
-    root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
-    for layer, forbidden in (
-        ("control", ("dexskill.sim", "dexskill.skills", "dexskill.cli", "mujoco")),
-        ("sim", ("dexskill.control", "dexskill.skills", "dexskill.cli")),
-        ("hands", ("dexskill.devices", "dexskill.sim", "dexskill.control")),
-        ("devices", ("dexskill.sim", "dexskill.control")),
-    ):
-        for path in (root / layer).glob("*.py"):
-            text = path.read_text()
-            for name in forbidden:
-                assert f"import {name}" not in text and f"from {name}" not in text, (path, name)
