@@ -24,11 +24,21 @@ from dexskill.grasp import (
     optimize_forces,
 )
 from dexskill.grasp.problem import sphere_directions
+from tests.grasp.registered import EVERY_BACKEND
 from tests.helpers import seeds
 
 TORSION_MU_M = 0.004
 TWIST_NM = 0.1
 FACETS = 16
+EVERY_FORM = [pytest.param(*p.values, None, id=p.id) for p in EVERY_BACKEND] + [
+    pytest.param(Method.LP, FACETS, id=f"lp-{FACETS}-facets")
+]
+"""(method, facets): every registered back end on its own cone form, and the LP's inscribed polytope."""
+
+
+def _is_box(method: Method, facets: int | None) -> bool:
+    """The paper's per-axis box: the LP without facets."""
+    return method is Method.LP and facets is None
 
 
 def _pinch(*, mu: float, max_normal: float | None = None) -> list[Contact]:
@@ -67,36 +77,36 @@ def _check_limits(sol: ForceSolution, *, tol: float, box: bool = False) -> None:
             assert tangential <= limits.mu[j] * cj[0] + tol_j
 
 
-def test_mu_zero_soft_fingers_answer_a_twist_by_torsion_under_both_methods() -> None:
+@pytest.mark.parametrize(("method", "facets"), EVERY_FORM)
+def test_mu_zero_soft_fingers_answer_a_twist_by_torsion_in_every_form(
+    method: Method, facets: int | None
+) -> None:
     """Only torsion resists the twist: each finger needs c_n = twist / (2 torsion_mu) = 12.5 N."""
     f = np.array([0.0, 0.0, 0.0, TWIST_NM, 0.0, 0.0])
     expected = TWIST_NM / TORSION_MU_M  # 25 N in total
-    solutions = {
-        "lp": optimize_forces(_pinch(mu=0.0), f, method=Method.LP),
-        f"lp-{FACETS}": optimize_forces(_pinch(mu=0.0), f, method=Method.LP, facets=FACETS),
-        "socp": optimize_forces(_pinch(mu=0.0), f, method=Method.SOCP),
-    }
-    for name, sol in solutions.items():
-        assert sol.status is SolveStatus.OPTIMAL, name
-        assert sol.total_normal == pytest.approx(expected, rel=1e-6), name
-        _check_limits(sol, tol=1e-6, box=name == "lp")
-        assert sol.c is not None
-        assert np.allclose(sol.c[[1, 2, 5, 6]], 0.0, atol=1e-9), name  # no friction, no tangential force
-        assert np.allclose(np.abs(sol.c[[3, 7]]), TORSION_MU_M * sol.c[[0, 4]], rtol=1e-6), name
-        assert np.allclose(sol.friction_margin, 0.0, atol=1e-6), name  # every force on its segment
+    sol = optimize_forces(_pinch(mu=0.0), f, method=method, facets=facets)
+    assert sol.status is SolveStatus.OPTIMAL
+    assert sol.total_normal == pytest.approx(expected, rel=1e-6)
+    _check_limits(sol, tol=1e-6, box=_is_box(method, facets))
+    assert sol.c is not None
+    assert np.allclose(sol.c[[1, 2, 5, 6]], 0.0, atol=1e-9)  # no friction, no tangential force
+    assert np.allclose(np.abs(sol.c[[3, 7]]), TORSION_MU_M * sol.c[[0, 4]], rtol=1e-6)
+    assert np.allclose(sol.friction_margin, 0.0, atol=1e-6)  # every force on its segment
 
 
-def test_mu_zero_soft_fingers_too_weak_for_the_twist_are_infeasible_under_both_methods() -> None:
+@pytest.mark.parametrize(("method", "facets"), EVERY_FORM)
+def test_mu_zero_soft_fingers_too_weak_for_the_twist_are_infeasible_in_every_form(
+    method: Method, facets: int | None
+) -> None:
     f = np.array([0.0, 0.0, 0.0, TWIST_NM, 0.0, 0.0])
-    for method in Method:
-        sol = optimize_forces(_pinch(mu=0.0, max_normal=10.0), f, method=method)  # 12.5 N needed
-        assert sol.status is SolveStatus.INFEASIBLE, method
-        assert sol.c is None
+    sol = optimize_forces(_pinch(mu=0.0, max_normal=10.0), f, method=method, facets=facets)  # 12.5 N needed
+    assert sol.status is SolveStatus.INFEASIBLE
+    assert sol.c is None
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_mu_zero_soft_fingers_max_margin_is_zero_and_keeps_the_torsion_bound(method: Method) -> None:
-    """With μ = 0 every force is on the cone's boundary: the best margin is 0 under both methods."""
+    """With μ = 0 every force is on the cone's boundary: the best margin is 0 on every back end."""
     f = np.array([0.0, 0.0, 0.0, TWIST_NM, 0.0, 0.0])
     sol = optimize_forces(_pinch(mu=0.0, max_normal=30.0), f, method=method, objective=Objective.MAX_MARGIN)
     assert sol.status is SolveStatus.OPTIMAL
@@ -199,7 +209,7 @@ def test_without_friction_every_form_is_the_same_problem(seed: int) -> None:
         assert exact.total_normal == pytest.approx(box.total_normal, rel=1e-6, abs=1e-8)
 
 
-@pytest.mark.parametrize(("method", "facets"), [(Method.LP, None), (Method.LP, FACETS), (Method.SOCP, None)])
+@pytest.mark.parametrize(("method", "facets"), EVERY_FORM)
 def test_a_reused_optimizer_follows_mu_to_zero_and_back(method: Method, facets: int | None) -> None:
     """μ = 0 changes a soft finger's rows (segment, not cone): the optimizer must rebuild, not patch."""
     f = np.array([0.0, 0.0, -1.0, TWIST_NM, 0.0, 0.0])
@@ -211,5 +221,5 @@ def test_a_reused_optimizer_follows_mu_to_zero_and_back(method: Method, facets: 
         assert hot.status is cold.status
         if cold:
             assert hot.total_normal == pytest.approx(cold.total_normal, rel=1e-7)
-            _check_limits(hot, tol=1e-6, box=facets is None and method is Method.LP)
+            _check_limits(hot, tol=1e-6, box=_is_box(method, facets))
     assert optimizer.n_builds == 4

@@ -1,4 +1,4 @@
-"""Internal-force optimisation (eqs. 17–22): LP on HiGHS, SOCP on Clarabel."""
+"""Internal-force optimisation (eqs. 17–22), on every registered back end unless a test is about one form."""
 
 import numpy as np
 import pytest
@@ -17,6 +17,7 @@ from dexskill.grasp import (
     optimize_forces,
     wrench_matrix,
 )
+from tests.grasp.registered import EVERY_BACKEND
 from tests.helpers import random_contacts, seeds, soft_pinch
 
 GRAVITY_1N = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
@@ -34,7 +35,7 @@ def _check_feasible(sol, *, tol: float = 1e-9) -> None:  # type: ignore[no-untyp
     assert np.all(normals >= sol.limits.min_normal - tol)
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_sphere_holds_its_weight_at_the_friction_limit(method: Method) -> None:
     """Horizontal normals: only friction lifts, so Σ c_n = mg / μ exactly."""
     sol = optimize_forces(_sphere(), GRAVITY_1N, method=method)
@@ -108,21 +109,21 @@ def test_many_facets_lp_and_socp_agree_within_the_inscribed_factor(seed: int) ->
     assert np.all(pyramid.friction_margin >= -1e-9)  # inscribed: inside the exact cone
 
 
-def test_parallel_normals_cannot_hold_the_load() -> None:
+@pytest.mark.parametrize("method", EVERY_BACKEND)
+def test_parallel_normals_cannot_hold_the_load(method: Method) -> None:
     """All fingers push along +x: nothing balances their net push, so infeasible."""
     contacts = [
         Contact(position=[-0.03, y, z], normal=[1, 0, 0], mu=0.5, min_normal=0.1)
         for y, z in ((0.01, 0.0), (-0.01, 0.01), (0.0, -0.01))
     ]
-    for method in Method:
-        sol = optimize_forces(contacts, GRAVITY_1N, method=method)
-        assert sol.status is SolveStatus.INFEASIBLE
-        assert sol.c is None and sol.f_int is None
-        assert not sol
-        assert np.isnan(sol.total_normal)
+    sol = optimize_forces(contacts, GRAVITY_1N, method=method)
+    assert sol.status is SolveStatus.INFEASIBLE
+    assert sol.c is None and sol.f_int is None
+    assert not sol
+    assert np.isnan(sol.total_normal)
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_max_margin_without_a_ceiling_is_unbounded(method: Method) -> None:
     sol = optimize_forces(_sphere(), GRAVITY_1N, method=method, objective=Objective.MAX_MARGIN)
     assert sol.status is SolveStatus.UNBOUNDED
@@ -174,7 +175,7 @@ def test_max_margin_lp_matches_an_independent_formulation() -> None:
     assert socp.objective_value <= t + 1e-7  # the exact cone is inside the paper's box
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_a_sliding_contact_sits_on_its_cone_opposite_the_slip(method: Method) -> None:
     slip = np.array([0.0, 0.6, 0.8])
     contacts = _sphere()
@@ -188,7 +189,7 @@ def test_a_sliding_contact_sits_on_its_cone_opposite_the_slip(method: Method) ->
     assert sol.friction_margin[0] == pytest.approx(0.0, abs=1e-8)
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_soft_fingers_resist_a_twist_through_torsion(method: Method) -> None:
     """A two-finger pinch twisted about its axis can only answer with torsion."""
     twist = 0.004  # N·m about x
@@ -203,7 +204,7 @@ def test_soft_fingers_resist_a_twist_through_torsion(method: Method) -> None:
     assert optimize_forces(point, f, method=method).status is SolveStatus.INFEASIBLE
 
 
-@pytest.mark.parametrize("method", list(Method))
+@pytest.mark.parametrize("method", EVERY_BACKEND)
 def test_reused_optimizer_equals_fresh_solves(method: Method) -> None:
     rng = np.random.default_rng(5)
     contacts = random_contacts(rng, 4, models=(ContactModel.POINT_FRICTION,), min_normal=0.1)

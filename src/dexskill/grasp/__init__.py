@@ -5,7 +5,7 @@ Sign convention everywhere (seed 000 eq. 2): ``W c = -f``, with f the
 external wrench on the object besides the contacts.
 """
 
-from dexskill.grasp.backends import SolveStatus
+from dexskill.grasp.backends import BACKENDS, Backend, RawSolution, SolveStatus, backend_for, register_backend
 from dexskill.grasp.contact import Contact, ContactModel, default_tangent
 from dexskill.grasp.forces import ForceOptimizer, ForceSolution, optimize_forces
 from dexskill.grasp.grip_transform import GripTransform, grip_transform, null_space_basis, wrench_rank
@@ -23,6 +23,8 @@ from dexskill.grasp.trajectory import GraspTrajectory, grip_transforms, solve_tr
 from dexskill.grasp.wrench import column_slices, wrench_matrix, wrench_matrix_batch
 
 __all__ = [
+    "BACKENDS",
+    "Backend",
     "Contact",
     "ContactLimits",
     "ContactModel",
@@ -34,8 +36,10 @@ __all__ = [
     "GripTransform",
     "Method",
     "Objective",
+    "RawSolution",
     "SolveStatus",
     "TargetForces",
+    "backend_for",
     "column_slices",
     "default_tangent",
     "ferrari_canny_l1",
@@ -48,6 +52,7 @@ __all__ = [
     "null_space_basis",
     "optimize_forces",
     "primitive_wrenches",
+    "register_backend",
     "scenario_from_dict",
     "shipped_scenarios",
     "solve_trajectory",

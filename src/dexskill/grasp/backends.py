@@ -1,4 +1,6 @@
-"""Solver back ends: HiGHS (LP) and Clarabel (SOCP), each kept alive between solves.
+"""Solver back ends, one per `Method`: HiGHS (LP) and Clarabel (SOCP), each kept alive between solves.
+
+`BACKENDS` maps a method to its back end; `register_backend` fills it.
 
 A back end is built once for a problem structure (`ContactLimits.structure_key`)
 and then updated in place: HiGHS gets only the coefficients and bounds that
@@ -16,9 +18,11 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any, Protocol
+from types import MappingProxyType
+from typing import Any, Protocol, TypeVar
 
 import clarabel
 import highspy
@@ -26,8 +30,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from dexskill.core.errors import GraspError
-from dexskill.grasp.problem import LinearForm
+from dexskill.core.errors import ConfigError, GraspError
+from dexskill.grasp.problem import LinearForm, Method
 
 
 class SolveStatus(Enum):
@@ -44,15 +48,74 @@ class SolveStatus(Enum):
 
 @dataclass(frozen=True)
 class RawSolution:
+    """What a back end returns: its verdict, the unknowns ``x`` of the `LinearForm` (None unless
+    optimal) and the objective ``cost · x`` (NaN unless optimal)."""
+
     status: SolveStatus
     x: NDArray[np.float64] | None
     objective: float
 
 
 class Backend(Protocol):
-    def update(self, form: LinearForm) -> None: ...
+    """A solver instance built from one `LinearForm` (``Backend(form)``) and updated in place.
 
-    def solve(self) -> RawSolution: ...
+    An update keeps the form's structure (`ContactLimits.structure_key`) and
+    changes only its values, so a back end may start from its last solution.
+    """
+
+    def update(self, form: LinearForm) -> None:
+        """Take the values of ``form``, which has the structure the back end was built for."""
+        ...
+
+    def solve(self) -> RawSolution:
+        """Solve the current form; an outcome without a solution is a status, not an error."""
+        ...
+
+
+BackendFactory = Callable[[LinearForm], Backend]
+"""What builds a back end for a form: a `Backend` class."""
+
+_F = TypeVar("_F", bound=BackendFactory)
+_BACKENDS: dict[Method, BackendFactory] = {}
+BACKENDS: Mapping[Method, BackendFactory] = MappingProxyType(_BACKENDS)
+"""The back end of each `Method`, filled by `register_backend` (read-only)."""
+
+
+def register_backend(method: Method) -> Callable[[_F], _F]:
+    """Class decorator: the back end that solves ``method``'s forms.
+
+    Args:
+        method: the method whose `LinearForm` the back end solves; each method has one back end.
+
+    Raises:
+        ConfigError: ``method`` is not a `Method`, or already has a back end.
+    """
+    if not isinstance(method, Method):
+        raise ConfigError(f"register_backend: expected a Method, got {method!r}")
+
+    def register(factory: _F) -> _F:
+        if method in _BACKENDS:
+            raise ConfigError(
+                f"register_backend: method {method.value!r} already has the back end "
+                f"{getattr(_BACKENDS[method], '__name__', _BACKENDS[method])}"
+            )
+        _BACKENDS[method] = factory
+        return factory
+
+    return register
+
+
+def backend_for(method: Method) -> BackendFactory:
+    """The registered back end of ``method``.
+
+    Raises:
+        ConfigError: no back end is registered for ``method``; the message lists those that are.
+    """
+    try:
+        return _BACKENDS[method]
+    except (KeyError, TypeError):
+        allowed = ", ".join(m.value for m in _BACKENDS)
+        raise ConfigError(f"method: no back end for {method!r}; allowed: {allowed}") from None
 
 
 _highs_banner_shown = False
@@ -95,6 +158,7 @@ def highs_check(status: Any, what: str) -> None:
         )
 
 
+@register_backend(Method.LP)
 class HighsBackend:
     """The linearised problem on HiGHS's dual simplex."""
 
@@ -190,6 +254,7 @@ _CLARABEL_STATUS = {
 }
 
 
+@register_backend(Method.SOCP)
 class ClarabelBackend:
     """The exact-cone problem on Clarabel's interior-point method.
 

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dexskill.core.config import MAX_MAGNITUDE
 from dexskill.core.errors import ConfigError
-from dexskill.grasp.backends import Backend, ClarabelBackend, HighsBackend, SolveStatus
+from dexskill.grasp.backends import BACKENDS, Backend, SolveStatus, backend_for
 from dexskill.grasp.contact import Contact
 from dexskill.grasp.grip_transform import null_space_basis
 from dexskill.grasp.limits import ContactLimits, friction_margin
@@ -96,7 +96,7 @@ class ForceOptimizer:
 
     Args:
         method: `Method.LP` (HiGHS, linearised cones) or `Method.SOCP`
-            (Clarabel, exact cones).
+            (Clarabel, exact cones); the solver is the method's entry in `BACKENDS`.
         objective: `Objective.MIN_NORMAL` or `Objective.MAX_MARGIN`.
         facets: LP only: ``None`` for the paper's per-axis bounds
             ``|c_t| <= mu c_n`` (eqs. 19–22), or K in [3, `MAX_FACETS`] for a
@@ -110,8 +110,9 @@ class ForceOptimizer:
         *,
         facets: int | None = None,
     ) -> None:
-        if not isinstance(method, Method):
-            raise ConfigError(f"method: unknown {method!r}; allowed: lp, socp")
+        if not isinstance(method, Method) or method not in BACKENDS:
+            allowed = ", ".join(m.value for m in BACKENDS)
+            raise ConfigError(f"method: unknown {method!r}; allowed: {allowed}")
         if not isinstance(objective, Objective):
             raise ConfigError(f"objective: unknown {objective!r}; allowed: min-normal, max-margin")
         if facets is not None:
@@ -185,7 +186,7 @@ class ForceOptimizer:
         form = self._form(W, f, limits)
         key = limits.structure_key()
         if self._backend is None or key != self._key:
-            self._backend = HighsBackend(form) if self.method is Method.LP else ClarabelBackend(form)
+            self._backend = backend_for(self.method)(form)
             self._key = key
             self.n_builds += 1
         else:
