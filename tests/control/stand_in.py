@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.core.errors import SafetyStop
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
 from dexskill.hands import Finger, forward_kinematics
@@ -67,11 +68,13 @@ class WallHand:
         return frames
 
     def command_joints(self, q_target: np.ndarray) -> None:
+        # HandInterface's refusal; no controller catches SafetyStop, so a bad target still fails its test.
         q = np.asarray(q_target, dtype=float)
-        assert q.shape == (16,) and np.all(np.isfinite(q)), "a bad target reached the hand"
+        if q.shape != (16,) or not np.all(np.isfinite(q)):
+            raise SafetyStop(f"a bad target reached the hand: {q}")
         # The same 1e-9 rad tolerance as World: IK may land a rounding error beyond a limit it sits on.
-        inside = np.all(q >= LOWER_LIMITS - 1e-9) and np.all(q <= UPPER_LIMITS + 1e-9)
-        assert inside, "a target beyond a limit reached the hand"
+        if not (np.all(q >= LOWER_LIMITS - 1e-9) and np.all(q <= UPPER_LIMITS + 1e-9)):
+            raise SafetyStop(f"a target beyond a limit reached the hand: {q}")
         self._q = q.copy()
         self.commands += 1
 

@@ -12,13 +12,8 @@ import numpy as np
 import pytest
 
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig, GraspStatus
-from dexskill.devices import HandInterface
 from dexskill.hands import Finger
 from tests.control.stand_in import CarryingThumbHand, WallHand
-
-
-def test_the_stand_in_is_a_hand_interface() -> None:
-    assert isinstance(WallHand(TRIPOD_PRESHAPE), HandInterface)
 
 
 @pytest.mark.parametrize("target", [2.0, 5.0])

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from dexskill.core.errors import ConfigError, SafetyStop
-from dexskill.devices import HandInterface, TactileFrame
 from dexskill.devices.tactile import TEXEL_PITCH_M
 from dexskill.hands import HOME_POSE, LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
 from dexskill.hands.allegro import TIP_CENTRE_DISTAL, pad_surface
@@ -28,12 +27,10 @@ def _cylinder(radius: float = 0.03) -> object:
     )
 
 
-def test_world_is_a_hand_interface() -> None:
+def test_world_runs_at_the_allegro_s_control_period() -> None:
+    """The rest of HandInterface's behaviour is tests/devices/test_hand_interface.py, for every hand."""
     world = World()
-    assert isinstance(world, HandInterface)
     assert world.control_period_s == pytest.approx(0.003)
-    frames = world.tactile_frames()
-    assert len(frames) == 4 and all(isinstance(f, TactileFrame) for f in frames)
     t0 = world.time_s
     world.step(10)
     assert world.time_s == pytest.approx(t0 + 0.03)
