@@ -8,12 +8,15 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import imageio_ffmpeg
+import matplotlib
 import mujoco
 import numpy as np
 import pytest
 
 from dexskill.core.errors import ConfigError
 from dexskill.devices import COLUMNS, FULL_SCALE_FORCE_N, ROWS, TactileFrame
+from dexskill.hands import HOME_POSE, Finger
+from dexskill.hands.allegro_mjcf import hand_mjcf
 from dexskill.sim.renderer import (
     BARYCENTRE_COLOUR,
     MACRO_BLOCK_PX,
@@ -89,16 +92,30 @@ def test_composite_shape_and_even_macro_block_size(
     assert boxes[-1][2] <= lay.width and boxes[-1][3] <= lay.caption_box_px[1]
 
 
+def _is_red(rgb: np.ndarray) -> np.ndarray:
+    rgb = rgb.astype(int)
+    return (rgb[..., 0] > 120) & (rgb[..., 1] < 40) & (rgb[..., 2] < 40)
+
+
+def _is_reddish(rgb: np.ndarray) -> bool:
+    """Red, if on a face turned from the light: not the black background, not the grey floor."""
+    r, g, b = (int(v) for v in rgb)
+    return r >= 60 and 4 * max(g, b) <= r
+
+
 def test_three_d_view_shows_the_red_box(
     renderer: SceneRenderer, scene: tuple[mujoco.MjModel, mujoco.MjData]
 ) -> None:
-    image = renderer.render(scene[1], tactile_frames())
-    view = image[:H, :W].astype(int)
-    assert view.var() > 0
-    red = (view[..., 0] > 120) & (view[..., 1] < 40) & (view[..., 2] < 40)
+    model, data = scene
+    image = renderer.render(data, tactile_frames())
+    view = image[:H, :W]
+    red = _is_red(view)
     assert red.sum() > 0.01 * W * H
     # The floor is grey, not red: the box does not fill the view.
     assert red.sum() < 0.5 * W * H
+    # The box is where the camera puts it: its centre's pixel is red.
+    column, row = _pixel_of(VIEW, model, data.body("box").xpos, W, H)
+    assert _is_reddish(view[row, column])
 
 
 def test_lit_texel_is_brighter_than_an_unlit_one(
@@ -112,6 +129,56 @@ def test_lit_texel_is_brighter_than_an_unlit_one(
     assert lit.sum() > patch.sum() > unlit.sum()
     np.testing.assert_array_equal(lit, force_colours(np.array(1.0)).astype(int))
     np.testing.assert_array_equal(unlit, force_colours(np.array(0.0)).astype(int))
+
+
+INFERNO_ENDS = {0.0: (0, 0, 4), 1.0: (252, 255, 164)}
+"""The colour map's ends (black at no force, pale yellow at full scale), written out: a new map shows."""
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.25, 0.5, 0.75, 1.0, 1.5])
+@pytest.mark.parametrize(
+    ("pad", "row", "column"), [(INDEX, 0, 0), (THUMB, ROWS - 1, COLUMNS - 1), (RING, 5, 2)]
+)
+def test_a_pressed_texel_shows_its_force_s_colour_in_its_cell(
+    renderer: SceneRenderer,
+    scene: tuple[mujoco.MjModel, mujoco.MjData],
+    pad: int,
+    row: int,
+    column: int,
+    fraction: float,
+) -> None:
+    """The cell is found from the map's box alone (row 0 at the bottom), the colour from matplotlib."""
+    forces = np.zeros((ROWS, COLUMNS))
+    forces[row, column] = fraction * FULL_SCALE_FORCE_N
+    frame = TactileFrame.from_forces(forces)
+    frames: list[TactileFrame | None] = [None] * 4
+    frames[pad] = frame
+    image = renderer.render(scene[1], frames)
+    lay = renderer.layout
+    x0, _, _, y1 = lay.map_box(pad)
+    cell = lay.cell_px
+
+    # 3 px in from the cell's corner: inside a saturation outline (2 px wide) and clear of the
+    # barycentre dot that a lone pressed texel carries at its centre (radius 3 px at 15 px cells).
+    assert cell == 15
+
+    def fill(r: int, c: int) -> np.ndarray:
+        return image[y1 - (r + 1) * cell + 3, x0 + c * cell + 3].astype(int)
+
+    pressed_n = float(frame.forces_n[row, column])
+    assert pressed_n == pytest.approx(min(fraction, 1.0) * FULL_SCALE_FORCE_N, rel=0.02, abs=0.02)
+    scale = min(pressed_n / FULL_SCALE_FORCE_N, 1.0)
+    expected = np.rint(np.asarray(matplotlib.colormaps["inferno"](scale)[:3]) * 255)
+    np.testing.assert_allclose(fill(row, column), expected, atol=3)
+    end = 0.0 if fraction == 0.0 else (1.0 if fraction >= 1.0 else None)
+    if end is not None:
+        np.testing.assert_allclose(fill(row, column), INFERNO_ENDS[end], atol=2)
+    # The texel beside it, unpressed, shows zero force; the pads without a frame show no data.
+    beside = (row, column - 1) if column > 0 else (row, column + 1)
+    np.testing.assert_allclose(fill(*beside), INFERNO_ENDS[0.0], atol=2)
+    for other in range(4):
+        if other != pad:
+            np.testing.assert_array_equal(pixel(image, lay.cell_centre(other, row, column)), NO_DATA_COLOUR)
 
 
 def test_rows_are_drawn_tip_up_and_columns_left_to_right(renderer: SceneRenderer) -> None:
@@ -194,9 +261,105 @@ def test_render_leaves_model_and_data_unchanged(
 
 
 def test_default_view_follows_the_model(scene: tuple[mujoco.MjModel, mujoco.MjData]) -> None:
-    with SceneRenderer(scene[0], width=W, height=H) as r:
-        image = r.render(scene[1], [None] * 4)
-    assert image[:H, :W].astype(int).var() > 0
+    """With no view, MuJoCo's default free camera for the model: the box is at its pixel."""
+    model, data = scene
+    with SceneRenderer(model, width=W, height=H) as r:
+        image = r.render(data, [None] * 4)
+    camera = mujoco.MjvCamera()
+    mujoco.mjv_defaultFreeCamera(model, camera)
+    default = CameraView(
+        lookat=tuple(camera.lookat),
+        distance_m=camera.distance,
+        azimuth_deg=camera.azimuth,
+        elevation_deg=camera.elevation,
+    )
+    column, row = _pixel_of(default, model, data.body("box").xpos, W, H)
+    assert _is_reddish(image[row, column])
+
+
+# -- the hand, where the camera must see it --------------------------------------------------------
+
+HAND_VIEW = CameraView(lookat=(0.0, 0.0, 0.05), distance_m=0.4, azimuth_deg=180.0, elevation_deg=-20.0)
+"""Looks at the palm's front from 0.4 m, a little from above: every fingertip and the palm in view."""
+
+
+def _camera_frame(view: CameraView) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eye [m, world] and the unit forward, up and right axes of a free camera (MuJoCo's convention)."""
+    az, el = np.radians(view.azimuth_deg), np.radians(view.elevation_deg)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    up = np.array([-np.sin(el) * np.cos(az), -np.sin(el) * np.sin(az), np.cos(el)])
+    eye = np.asarray(view.lookat) - view.distance_m * forward
+    return eye, forward, up, np.cross(forward, up)
+
+
+def _focal_px(model: mujoco.MjModel, height: int) -> float:
+    """Pinhole focal length [px] from the model's vertical field of view."""
+    return 0.5 * height / np.tan(np.radians(model.vis.global_.fovy) / 2)
+
+
+def _pixel_of(
+    view: CameraView, model: mujoco.MjModel, p_world: np.ndarray, w: int, h: int
+) -> tuple[int, int]:
+    """(column, row) of the pixel that a point [m, world] projects into; row 0 is the top."""
+    eye, forward, up, right = _camera_frame(view)
+    v = np.asarray(p_world) - eye
+    f = _focal_px(model, h)
+    x = w / 2 + f * (v @ right) / (v @ forward)
+    y = h / 2 - f * (v @ up) / (v @ forward)
+    column, row = int(np.floor(x)), int(np.floor(y))
+    assert 0 <= column < w and 0 <= row < h, f"{p_world} projects outside the view, to ({x:.1f}, {y:.1f})"
+    return column, row
+
+
+def _geom_seen_at(
+    view: CameraView, model: mujoco.MjModel, data: mujoco.MjData, pixel: tuple[int, int], w: int, h: int
+) -> int:
+    """The geom a ray from the eye through the pixel's centre meets first, or -1 for none."""
+    eye, forward, up, right = _camera_frame(view)
+    f = _focal_px(model, h)
+    column, row = pixel
+    direction = forward + (column + 0.5 - w / 2) / f * right - (row + 0.5 - h / 2) / f * up
+    geom = np.array([-1], dtype=np.int32)
+    mujoco.mj_ray(model, data, eye, direction, None, 1, -1, geom)
+    return int(geom[0])
+
+
+def _background(view: CameraView) -> np.ndarray:
+    """What the renderer draws where nothing is: the view of an empty model, one colour throughout."""
+    empty = mujoco.MjModel.from_xml_string("<mujoco/>")
+    data = mujoco.MjData(empty)
+    mujoco.mj_forward(empty, data)
+    with SceneRenderer(empty, width=W, height=H, view=view) as r:
+        pixels = r.render(data, [None] * 4)[:H, :W].reshape(-1, 3)
+    assert np.all(pixels == pixels[0])
+    return pixels[0]
+
+
+def test_the_hand_is_drawn_where_the_camera_sees_it_and_nothing_elsewhere() -> None:
+    model = mujoco.MjModel.from_xml_string(hand_mjcf())
+    data = mujoco.MjData(model)
+    background = _background(HAND_VIEW)
+    home = HOME_POSE.copy()
+    flexed = HOME_POSE.copy()
+    flexed[Finger.INDEX.joints.start + 1] = 1.4  # the index knuckle bent: its tip drops towards the palm
+    with SceneRenderer(model, width=W, height=H, view=HAND_VIEW) as r:
+        seen = {}
+        for name, pose in (("home", home), ("flexed", flexed)):
+            data.qpos[:] = pose
+            mujoco.mj_forward(model, data)
+            image = r.render(data, [None] * 4)[:H, :W]
+            points = {f"{f.label}_tip": data.site(f"{f.label}_tip").xpos for f in Finger}
+            points["palm"] = data.geom("palm_col").xpos
+            seen[name] = {k: _pixel_of(HAND_VIEW, model, p, W, H) for k, p in points.items()}
+            for what, pixel in seen[name].items():
+                assert _geom_seen_at(HAND_VIEW, model, data, pixel, W, H) >= 0, (name, what)
+                assert not np.array_equal(image[pixel[1], pixel[0]], background), (name, what)
+            if name == "flexed":
+                # Where nothing is, the background: the corners, and where the index tip was.
+                empty = [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1), seen["home"]["index_tip"]]
+                for pixel in empty:
+                    assert _geom_seen_at(HAND_VIEW, model, data, pixel, W, H) == -1, pixel
+                    np.testing.assert_array_equal(image[pixel[1], pixel[0]], background)
 
 
 @pytest.mark.parametrize("n", [0, 3, 5])
