@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from dexskill.core.errors import ConfigError
-from dexskill.sim.recorder import Recorder, inspect_recording, load_episode
+from dexskill.sim import Recorder, inspect_recording, load_episode
 
 pytestmark = pytest.mark.slow
 

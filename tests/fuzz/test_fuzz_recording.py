@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import strategies as st
 
-from dexskill.sim.recorder import Recorder, StepRecord, list_episodes, load_episode
+from dexskill.sim import Recorder, StepRecord, list_episodes, load_episode
 from tests.fuzz.harness import IsolatedCall, fuzz
 from tests.fuzz.mutations import position, weighted
 

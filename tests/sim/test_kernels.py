@@ -11,10 +11,10 @@ from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
 from dexskill.devices.tactile import PAD_LENGTH_M, PAD_WIDTH_M, TEXEL_PITCH_M
 from dexskill.hands.allegro import N_JOINTS, PAD_RADIUS_M, gravity_torques, pad_coordinates
 from dexskill.hands.servo import JointServo, ServoConfig
-from dexskill.sim import kernels
+from dexskill.sim import Recorder, kernels, load_episode
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, load_object, object_from_dict
-from dexskill.sim.recorder import STEP_FIELDS, Recorder, load_episode
+from dexskill.sim.step_schema import STEP_FIELDS
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
 from dexskill.sim.world import World, WorldConfig, _FastPath
 

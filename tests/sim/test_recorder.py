@@ -14,19 +14,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.sim.recorder import (
+from dexskill.sim import Episode, Recorder, StepRecord, list_episodes, load_episode
+from dexskill.sim.recording_file import SCHEMA_ATTR, SCHEMA_VERSION
+from dexskill.sim.step_schema import (
     PACK_DTYPES,
     PACK_WIDTHS,
     PACKED_FIELDS,
-    SCHEMA_ATTR,
-    SCHEMA_VERSION,
     STEP_FIELDS,
-    Episode,
     FieldSpec,
-    Recorder,
-    StepRecord,
-    list_episodes,
-    load_episode,
+    check_step_fields,
 )
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "recording.md"
@@ -626,3 +622,18 @@ def test_the_documentation_describes_every_field() -> None:
         assert row, (
             f"docs/recording.md has no table row for {spec.name} with shape ({shape}) {spec.dtype.name}"
         )
+
+
+def test_step_record_and_episode_are_the_schemas_fields_and_a_drift_fails_at_import() -> None:
+    """StepRecord and Episode spell their fields out for the type checker; check_step_fields holds them."""
+    names = tuple(spec.name for spec in STEP_FIELDS)
+    assert tuple(f.name for f in dataclasses.fields(StepRecord) if f.init) == names
+    assert tuple(f.name for f in dataclasses.fields(Episode) if f.init) == ("name", "attrs", *names)
+
+    @dataclasses.dataclass
+    class Drifted:
+        t_s: float
+        q: np.ndarray  # q_cmd missing
+
+    with pytest.raises(TypeError, match="differ from STEP_FIELDS"):
+        check_step_fields(Drifted)

@@ -26,16 +26,10 @@ import numpy as np
 import pytest
 
 from dexskill.core.errors import ConfigError, StoreError
+from dexskill.sim import Recorder, inspect_recording, list_episodes, load_episode
 from dexskill.sim import recorder as recorder_module
-from dexskill.sim.recorder import (
-    SCHEMA_ATTR,
-    SCHEMA_VERSION,
-    STEP_FIELDS,
-    Recorder,
-    inspect_recording,
-    list_episodes,
-    load_episode,
-)
+from dexskill.sim.recording_file import SCHEMA_ATTR, SCHEMA_VERSION, probe_metadata
+from dexskill.sim.step_schema import STEP_FIELDS
 from tests.sim.test_recorder import assert_episode_equals, random_step
 
 _SNAPSHOTS = itertools.count()
@@ -338,8 +332,8 @@ def test_a_file_whose_metadata_read_does_not_end_is_refused_and_never_opened_her
         opened.append(p)
         return real_file(p, *args, **kwargs)
 
-    monkeypatch.setattr(recorder_module.h5py, "File", recording_file)
-    monkeypatch.setattr(recorder_module._probe, "__kwdefaults__", {"timeout_s": 1e-6})
+    monkeypatch.setattr(h5py, "File", recording_file)
+    monkeypatch.setattr(probe_metadata, "__kwdefaults__", {"timeout_s": 1e-6})
     start = time.monotonic()
     with pytest.raises(
         StoreError, match="did not finish reading its metadata in 1e-06 s; the file is corrupt"

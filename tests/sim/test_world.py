@@ -9,8 +9,8 @@ from dexskill.devices import HandInterface, TactileFrame
 from dexskill.devices.tactile import TEXEL_PITCH_M
 from dexskill.hands import HOME_POSE, LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
 from dexskill.hands.allegro import TIP_CENTRE_DISTAL, pad_surface
+from dexskill.sim import Recorder, load_episode
 from dexskill.sim.objects import object_from_dict
-from dexskill.sim.recorder import Recorder, load_episode
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.world import World, WorldConfig
 

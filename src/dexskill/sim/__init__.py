@@ -12,18 +12,18 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape, load_object, object_from_dict, shipped_objects
-from dexskill.sim.recorder import (
+from dexskill.sim.recorder import Recorder
+from dexskill.sim.recording_reader import (
     Episode,
     EpisodeInfo,
-    Recorder,
     RecordingInfo,
-    StepRecord,
     inspect_recording,
     list_episodes,
     load_episode,
 )
 from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
 from dexskill.sim.scene import SceneOptions
+from dexskill.sim.step_record import StepRecord
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
 from dexskill.sim.world import GRASP_SITE_PALM, ObjectContact, PadContact, World, WorldConfig
 

@@ -1,0 +1,167 @@
+"""A recording's HDF5 file: the schema mark, the writer's flags, and opening it safely for reading.
+
+libhdf5 loops without end or crashes on some corrupt files; :func:`probe_metadata`
+reads a file's metadata in a forked child first, so this process never opens
+such a file. A file a killed writer left open in SWMR mode still opens.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from dexskill.core.errors import StoreError
+
+SCHEMA_ATTR = "dexskill_schema"
+SCHEMA_VERSION = "recording/1"
+
+# HDF5 file format, superblock version 2 and later: byte 11 holds the file consistency flags.
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+FLAG_WRITE = 0x01
+FLAG_SWMR_WRITE = 0x04
+
+
+def python_attrs(attrs: h5py.AttributeManager) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in attrs.items():
+        if isinstance(value, np.generic):
+            value = value.item()
+        elif isinstance(value, bytes):
+            value = value.decode()
+        out[key] = value
+    return out
+
+
+def check_schema(file: h5py.File, path: Path) -> None:
+    try:
+        version = file.attrs.get(SCHEMA_ATTR)
+    except (OSError, KeyError, RuntimeError, ValueError) as exc:  # h5py's verdicts on damaged metadata
+        raise StoreError(f"{path} is not a readable dexskill recording (corrupt metadata: {exc})") from None
+    if isinstance(version, bytes):
+        version = version.decode()
+    if version is None:
+        raise StoreError(f"{path} is not a dexskill recording: its root has no {SCHEMA_ATTR!r} attribute")
+    if version != SCHEMA_VERSION:
+        raise StoreError(
+            f"{path} has recording schema {version!r}; this dexskill reads {SCHEMA_VERSION!r} only"
+        )
+
+
+def read_superblock(path: Path) -> tuple[int, int] | None:
+    """(superblock version, file consistency flags) of an HDF5 file, or None if it does not start as one.
+
+    The flags (HDF5 file format, superblock version 2 and later) are set while
+    a writer holds the file and cleared when it closes it, so a set flag in a
+    file nobody writes marks a writer that was killed.
+    """
+    try:
+        with path.open("rb") as f:
+            head = f.read(12)
+    except OSError as exc:
+        raise StoreError(f"cannot read {path}: {exc.strerror or exc}") from exc
+    if len(head) < 12 or not head.startswith(_HDF5_SIGNATURE):
+        return None
+    version = head[8]
+    return version, head[11] if version >= 2 else 0
+
+
+PROBE_TIMEOUT_S = 5.0
+"""How long :func:`probe_metadata` may take over a recording's metadata before it is corrupt [s].
+
+A sound file takes milliseconds, even a long run's."""
+
+
+def _touch(file: h5py.File) -> None:
+    """Read every attribute and dataset header, and each dataset's first and last row."""
+    dict(file.attrs.items())
+    for group in file.values():
+        dict(group.attrs.items())
+        if isinstance(group, h5py.Group):
+            for dataset in group.values():
+                dict(dataset.attrs.items())
+                if isinstance(dataset, h5py.Dataset) and dataset.ndim and dataset.shape[0]:
+                    _ = dataset[0], dataset[-1]  # the reads are the point
+
+
+def probe_metadata(path: Path, *, swmr: bool, timeout_s: float = PROBE_TIMEOUT_S) -> None:
+    """Read the file's metadata in a forked child before this process touches it.
+
+    libhdf5 loops without end on some corrupt files (a damaged attribute
+    message, found by the fuzz tests), inside C where no signal reaches it. The
+    child takes that risk: if it has not finished in ``timeout_s``, or HDF5
+    crashed it, the file is refused with `StoreError` and this process never
+    opens it. A sound file costs a few milliseconds. Where ``os.fork`` is
+    missing, the probe is skipped.
+    """
+    if not hasattr(os, "fork"):
+        return
+    with warnings.catch_warnings():
+        # Python >= 3.12 warns that forking a threaded process may deadlock; the child
+        # only calls HDF5, and h5py's global lock is held across the fork, so no
+        # other thread is inside it.
+        warnings.filterwarnings("ignore", category=DeprecationWarning, message=".*fork")
+        with h5py._objects.phil:
+            pid = os.fork()
+    if pid == 0:  # the child: read, report by exit code, never return into the caller
+        code = 1
+        try:
+            with h5py.File(path, "r", swmr=swmr) as file:
+                _touch(file)
+            code = 0
+        finally:
+            os._exit(code)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            raise StoreError(
+                f"{path}: the HDF5 library did not finish reading its metadata in {timeout_s:g} s; "
+                "the file is corrupt and was not opened"
+            )
+        time.sleep(0.002)
+    if os.WIFSIGNALED(status):
+        name = signal.Signals(os.WTERMSIG(status)).name
+        raise StoreError(
+            f"{path}: reading its metadata crashed the HDF5 library ({name}); the file is corrupt"
+        )
+
+
+def open_for_reading(path: str | Path) -> tuple[h5py.File, Path, bool]:
+    """The recording open read-only, its path, and whether its writer closed it."""
+    p = Path(path)
+    if not p.is_file():
+        raise StoreError(f"recording {p} does not exist or is not a file")
+    superblock = read_superblock(p)
+    flags = 0 if superblock is None else superblock[1]
+    if flags & FLAG_WRITE and not flags & FLAG_SWMR_WRITE:
+        raise StoreError(
+            f"{p} is held by a writer outside SWMR mode (still running, or killed); HDF5 cannot "
+            f"read it until that writer closes it (`h5clear -s {p}` clears a dead writer's mark)"
+        )
+    # A writer in SWMR mode, running or killed, leaves a file that opens as an SWMR reader.
+    probe_metadata(p, swmr=bool(flags & FLAG_SWMR_WRITE))
+    try:
+        file = h5py.File(p, "r", swmr=bool(flags & FLAG_SWMR_WRITE))
+    except OSError as exc:
+        raise StoreError(f"{p} is not a readable HDF5 recording (corrupt or truncated?): {exc}") from exc
+    try:
+        check_schema(file, p)
+    except StoreError:
+        file.close()
+        raise
+    return file, p, not flags & (FLAG_WRITE | FLAG_SWMR_WRITE)
+
+
+def episode_names(file: h5py.File) -> list[str]:
+    return [name for name, item in file.items() if isinstance(item, h5py.Group)]
