@@ -16,7 +16,7 @@ from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, load_object, object_from_dict
 from dexskill.sim.step_schema import STEP_FIELDS
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
-from dexskill.sim.world import World, WorldConfig, _FastPath
+from dexskill.sim.world import World, WorldConfig
 
 SHAPES = {
     "sphere": {"shape": "sphere", "radius": 0.03},
@@ -177,11 +177,11 @@ def _grasped_run(compiled: bool, name: str, path: Path, *, sensor_slots: int | N
         config=WorldConfig(compiled=compiled),
     )
     if sensor_slots is not None:  # fewer slots than contacts: the compiled path falls back every period
-        fallback = _FastPath(world, slots=sensor_slots)
+        fallback = world._fast_path(slots=sensor_slots)
         assert world._fast is not None
         # Carry on the noise already drawn, so that both paths see the same stream.
         fallback.noise[:], fallback.noise_next = world._fast.noise, world._fast.noise_next
-        world._fast = fallback
+        world._use_fast_path(fallback)
     world.command_joints(TRIPOD_PRESHAPE)
     with Recorder(path, mode="w") as rec:
         rec.begin_episode("run")
@@ -241,3 +241,15 @@ def test_unsound_state_agrees_with_the_numpy_reference() -> None:
     fatal = {kernels.STATE_WARNING + int(w) for w in np.flatnonzero(_FATAL_WARNINGS)}
     assert {kernels.STATE_SOUND, kernels.STATE_BAD_QPOS, kernels.STATE_BAD_QVEL} <= seen
     assert seen & fatal  # some fatal warnings drawn; the harmless ones read as sound
+
+
+def test_the_kernels_record_row_layout_is_the_schemas() -> None:
+    """record_row writes every schema field, at the offsets the schema packs it (derived at import)."""
+    from dexskill.sim.fast_path import record_offsets
+    from dexskill.sim.step_schema import PACKED_FIELDS
+
+    offsets, counts_start = record_offsets()
+    assert set(kernels.RECORD_FLOAT_FIELDS) | {"tactile_counts"} == {spec.name for spec in STEP_FIELDS}
+    for name, start in zip(kernels.RECORD_FLOAT_FIELDS, offsets, strict=True):
+        assert PACKED_FIELDS[name].start == start
+    assert PACKED_FIELDS["tactile_counts"].start == counts_start

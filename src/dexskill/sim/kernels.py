@@ -20,7 +20,7 @@ hold the two equal:
   object's convex pieces or primitive (:class:`TactileSynthesizer`);
 - :func:`frame_row` — noise, 12-bit quantisation, each pad's tactile
   barycentre on the rounded fingertip and the recorder's row
-  (``World._record_values``).
+  (``World._record_fields``).
 
 Divisions by zero give ±inf or NaN as in numpy (``error_model="numpy"``); the
 ray casts rely on that.
@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from typing import Any, NamedTuple, TypeVar, cast
 
 import numba
 import numpy as np
@@ -74,6 +74,112 @@ TAN_HALF_ACROSS = math.tan(_SENSING_HALF_ACROSS)
 SIN_HALF_ALONG = math.sin(_SENSING_HALF_ALONG)
 """A contact is on the sensing area when, seen from the fingertip sphere's centre in pad axes,
 |x| ≤ tan(half across) z and |y| ≤ sin(half along) |v| (both half-angles are below 90°)."""
+
+
+# The compiled path's inputs, grouped. The kernels take them as plain tuples and name them
+# again inside (``MujocoViews(*mujoco)``): numba types a plain tuple in C but a named one in
+# Python, about 0.7 µs a call each.
+
+
+class MujocoViews(NamedTuple):
+    """MuJoCo's buffers the tactile work reads: views of one MjData, valid for its life."""
+
+    sensordata: np.ndarray
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
+    xpos: np.ndarray
+    xmat: np.ndarray
+
+
+class StateViews(NamedTuple):
+    """MuJoCo's buffers a record row reads: views of one MjData, valid for its life."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qfrc_actuator: np.ndarray
+    xmat: np.ndarray
+
+
+class PadAddresses(NamedTuple):
+    """Where the pads are: ``sensor_adr`` (P,) where each pad's ``contact`` sensor starts in
+    ``sensordata``, of ``sensor_slots`` contacts; ``sites`` (P,) the pads' sites."""
+
+    sensor_adr: np.ndarray
+    sites: np.ndarray
+    sensor_slots: int
+
+
+class ObjectAddresses(NamedTuple):
+    """Where the object is: its body, and its free joint's addresses in ``qpos`` and ``qvel``."""
+
+    body: int
+    qpos: int
+    qvel: int
+
+
+class SolidInputs(NamedTuple):
+    """The object's collision solid and the pad's rays (``TactileSynthesizer.compiled_solid``).
+
+    ``rays`` (2, S, 3) origins then directions, pad frame; ``kind`` a ``KIND_*`` code,
+    ``size`` a primitive's MJCF size; for a polytope ``planes`` (pieces, faces, 4),
+    ``n_faces`` (pieces,) and ``boxes`` (2, pieces, 3) low and high corners.
+    """
+
+    rays: np.ndarray
+    kind: int
+    size: np.ndarray
+    planes: np.ndarray
+    n_faces: np.ndarray
+    boxes: np.ndarray
+
+
+class PadLayerInputs(NamedTuple):
+    """The Winkler pad layer and the texels: see :func:`texel_forces` and :func:`frame_row`.
+
+    ``texel_centres`` (texels, 2) pad frame [m].
+    """
+
+    inv_counts: np.ndarray
+    k_area_n_per_m: float
+    reach_m: float
+    samples_per_texel: int
+    texel_centres: np.ndarray
+
+
+class PeriodOutputs(NamedTuple):
+    """What a period writes: ``sums`` (P, 5) each pad's total and sensed normal force [N] and
+    contact point (world) [m]; ``forces`` (P, texels) texel forces [N]; ``counts`` (P, texels)
+    uint16; ``contacts`` (P, 4) each tactile contact's point (world) [m] and force [N]."""
+
+    sums: np.ndarray
+    forces: np.ndarray
+    counts: np.ndarray
+    contacts: np.ndarray
+
+
+class RecordSources(NamedTuple):
+    """Where a record row's values come from besides MuJoCo: ``q_target`` (16,) the servo
+    targets, ``contacts`` and ``counts`` the period's outputs (:class:`PeriodOutputs`)."""
+
+    q_target: np.ndarray
+    contacts: np.ndarray
+    counts: np.ndarray
+
+
+RECORD_FLOAT_FIELDS = (
+    "t_s",
+    "q_cmd",
+    "q",
+    "qd",
+    "tau",
+    "contact_point_palm",
+    "contact_force_n",
+    "object_pos",
+    "object_quat",
+    "object_vel",
+)
+"""The float fields :func:`record_row` writes, in the order of its ``offsets``."""
+_T_S, _Q_CMD, _Q, _QD, _TAU, _POINTS, _FORCES, _OBJECT_POS, _OBJECT_QUAT, _OBJECT_VEL = range(10)
 
 
 @_compiled
@@ -495,49 +601,48 @@ def record_row(
     i: int,
     time_s: float,
     offsets: np.ndarray,
-    counts: np.ndarray,
     counts_offset: int,
-    q_target: np.ndarray,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    qfrc_actuator: np.ndarray,
-    contacts: np.ndarray,
-    object_qpos: int,
-    object_qvel: int,
-    xmat: np.ndarray,
-    body: int,
+    state: tuple[Any, ...],
+    obj: tuple[Any, ...],
+    sources: tuple[Any, ...],
 ) -> None:
     """Row ``i`` of the recorder's packed buffers: ``floats`` (float64) and ``integers`` (uint16).
 
-    ``offsets`` give where each float field starts: time, commanded and measured joints,
-    joint velocities, joint torques (the first ``q_target.shape[0]`` entries of ``qpos``,
-    ``qvel`` and ``qfrc_actuator``), contact points and forces (``contacts`` (P, 4)), object
-    position, orientation and velocity (the free joint at ``object_qpos`` / ``object_qvel``;
-    its angular velocity turned from the body frame into the world by ``xmat[body]``). The
-    tactile ``counts`` (P, texels) go to ``integers`` from ``counts_offset``.
+    ``offsets`` (10,) give where each of :data:`RECORD_FLOAT_FIELDS` starts in ``floats``, and
+    ``counts_offset`` where the tactile counts start in ``integers``. ``state`` is a
+    :class:`StateViews`, ``obj`` an :class:`ObjectAddresses`, ``sources`` a
+    :class:`RecordSources`, as plain tuples. The joint fields are the first
+    ``q_target.shape[0]`` entries of ``qpos``, ``qvel`` and ``qfrc_actuator``; the object's are
+    its free joint's, its angular velocity turned from the body frame into the world.
     """
+    mj = StateViews(*state)
+    at = ObjectAddresses(*obj)
+    src = RecordSources(*sources)
+    qpos, qvel = mj.qpos, mj.qvel
     row = floats[i]
-    n = q_target.shape[0]
-    row[offsets[0]] = time_s
-    for j in range(n):
-        row[offsets[1] + j] = q_target[j]
-        row[offsets[2] + j] = qpos[j]
-        row[offsets[3] + j] = qvel[j]
-        row[offsets[4] + j] = qfrc_actuator[j]
+    row[offsets[_T_S]] = time_s
+    for j in range(src.q_target.shape[0]):
+        row[offsets[_Q_CMD] + j] = src.q_target[j]
+        row[offsets[_Q] + j] = qpos[j]
+        row[offsets[_QD] + j] = qvel[j]
+        row[offsets[_TAU] + j] = mj.qfrc_actuator[j]
+    contacts = src.contacts
     for p in range(contacts.shape[0]):
         for k in range(3):
-            row[offsets[5] + 3 * p + k] = contacts[p, k]
-        row[offsets[6] + p] = contacts[p, 3]
+            row[offsets[_POINTS] + 3 * p + k] = contacts[p, k]
+        row[offsets[_FORCES] + p] = contacts[p, 3]
     for k in range(3):
-        row[offsets[7] + k] = qpos[object_qpos + k]
-        row[offsets[9] + k] = qvel[object_qvel + k]
+        row[offsets[_OBJECT_POS] + k] = qpos[at.qpos + k]
+        row[offsets[_OBJECT_VEL] + k] = qvel[at.qvel + k]
     for k in range(4):
-        row[offsets[8] + k] = qpos[object_qpos + 3 + k]
-    R = xmat[body]
-    wx, wy, wz = qvel[object_qvel + 3], qvel[object_qvel + 4], qvel[object_qvel + 5]
+        row[offsets[_OBJECT_QUAT] + k] = qpos[at.qpos + 3 + k]
+    R = mj.xmat[at.body]
+    w0 = at.qvel + 3
+    wx, wy, wz = qvel[w0], qvel[w0 + 1], qvel[w0 + 2]
     for k in range(3):
-        row[offsets[9] + 3 + k] = R[3 * k] * wx + R[3 * k + 1] * wy + R[3 * k + 2] * wz
+        row[offsets[_OBJECT_VEL] + 3 + k] = R[3 * k] * wx + R[3 * k + 1] * wy + R[3 * k + 2] * wz
     flat = counts_offset
+    counts = src.counts
     for p in range(counts.shape[0]):
         for c in range(counts.shape[1]):
             integers[i, flat] = counts[p, c]
@@ -546,51 +651,41 @@ def record_row(
 
 @_compiled
 def period(
-    sensordata: np.ndarray,
-    slots: int,
-    ids: np.ndarray,
-    site_xpos: np.ndarray,
-    site_xmat: np.ndarray,
-    xpos: np.ndarray,
-    xmat: np.ndarray,
-    body: int,
-    rays: np.ndarray,
-    kind: int,
-    size: np.ndarray,
-    planes: np.ndarray,
-    n_faces: np.ndarray,
-    boxes: np.ndarray,
-    inv_counts: np.ndarray,
-    k_area_n_per_m: float,
-    reach_m: float,
-    samples_per_texel: int,
+    mujoco: tuple[Any, ...],
+    pads: tuple[Any, ...],
+    obj: tuple[Any, ...],
+    solid: tuple[Any, ...],
+    layer: tuple[Any, ...],
+    outputs: tuple[Any, ...],
     noise: np.ndarray,
     noise_std_n: float,
-    centres: np.ndarray,
-    sums: np.ndarray,
-    forces: np.ndarray,
-    counts: np.ndarray,
-    contacts: np.ndarray,
     sums_given: bool,
 ) -> int:
     """One control period's tactile work: :func:`pad_sums`, :func:`texel_forces`, :func:`frame_row`.
 
-    One call instead of three, on arrays grouped to keep the call cheap: ``slots`` contacts
-    per pad sensor; ``ids`` (2, P) the pads' sensor addresses and sites; ``rays`` (2, S, 3)
-    origins and directions; ``boxes`` (2, pieces, 3) low and high corners; ``sums`` (P, 5)
-    each pad's total and sensed normal force and contact point (world), ``contacts`` (P, 4)
-    each tactile contact's point (world) and force. With ``sums_given`` the pads' sums are
+    ``mujoco`` a :class:`MujocoViews`, ``pads`` a :class:`PadAddresses`, ``obj`` an
+    :class:`ObjectAddresses`, ``solid`` a
+    :class:`SolidInputs`, ``layer`` a :class:`PadLayerInputs` and ``outputs`` a
+    :class:`PeriodOutputs`, as plain tuples; ``noise`` (P, texels) standard normal draws
+    scaled by ``noise_std_n`` [N]. With ``sums_given`` the pads' sums in ``outputs.sums`` are
     taken as they are (the caller read MuJoCo's contact list); otherwise, when a pad's sensor
     overflowed, nothing else is done and the count of missed contacts is returned.
     """
+    mj = MujocoViews(*mujoco)
+    at = PadAddresses(*pads)
+    body = ObjectAddresses(*obj).body
+    sd = SolidInputs(*solid)
+    pl = PadLayerInputs(*layer)
+    out = PeriodOutputs(*outputs)
+    sums = out.sums
     if not sums_given:
         missed = pad_sums(
-            sensordata,
-            ids[0],
-            slots,
-            site_xpos,
-            site_xmat,
-            ids[1],
+            mj.sensordata,
+            at.sensor_adr,
+            at.sensor_slots,
+            mj.site_xpos,
+            mj.site_xmat,
+            at.sites,
             TAN_HALF_ACROSS,
             SIN_HALF_ALONG,
             PAD_RADIUS_M,
@@ -601,43 +696,43 @@ def period(
         if missed:
             return missed
     texel_forces(
-        site_xpos,
-        site_xmat,
-        ids[1],
-        xpos,
-        xmat,
+        mj.site_xpos,
+        mj.site_xmat,
+        at.sites,
+        mj.xpos,
+        mj.xmat,
         body,
         sums[:, 1],
-        rays[0],
-        rays[1],
-        kind,
-        size,
-        planes,
-        n_faces,
-        boxes[0],
-        boxes[1],
-        k_area_n_per_m,
-        reach_m,
-        inv_counts,
-        samples_per_texel,
-        forces,
+        sd.rays[0],
+        sd.rays[1],
+        sd.kind,
+        sd.size,
+        sd.planes,
+        sd.n_faces,
+        sd.boxes[0],
+        sd.boxes[1],
+        pl.k_area_n_per_m,
+        pl.reach_m,
+        pl.inv_counts,
+        pl.samples_per_texel,
+        out.forces,
     )
     frame_row(
-        forces,
+        out.forces,
         noise,
         noise_std_n,
         NEWTONS_PER_COUNT,
         FULL_SCALE_COUNTS,
         FULL_SCALE_FORCE_N,
         DEFAULT_THRESHOLD_N,
-        centres,
+        pl.texel_centres,
         PAD_RADIUS_M,
-        site_xpos,
-        site_xmat,
-        ids[1],
-        counts,
-        contacts[:, :3],
-        contacts[:, 3],
+        mj.site_xpos,
+        mj.site_xmat,
+        at.sites,
+        out.counts,
+        out.contacts[:, :3],
+        out.contacts[:, 3],
     )
     return 0
 

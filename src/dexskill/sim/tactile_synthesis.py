@@ -137,7 +137,7 @@ class TactileSynthesizer:
         n2 = model.samples_per_texel**2
         self._k_area = model.stiffness_n_per_m3 * (TEXEL_PITCH_M**2 / n2)
         self._per_texel = n2
-        self._compiled = _CompiledSolid.of(geometry, points_pad - model.backoff_m * normals_pad, normals_pad)
+        self._compiled = _compiled_solid(geometry, points_pad - model.backoff_m * normals_pad, normals_pad)
 
     def texel_forces(
         self,
@@ -210,7 +210,7 @@ class TactileSynthesizer:
         )  # fmt: skip
 
     @property
-    def compiled_solid(self) -> _CompiledSolid:
+    def compiled_solid(self) -> kernels.SolidInputs:
         """The object's solid and the pad's rays for :func:`dexskill.sim.kernels.texel_forces`."""
         return self._compiled
 
@@ -243,42 +243,30 @@ _KIND_OF_SHAPE = {
 }
 
 
-@dataclass(frozen=True)
-class _CompiledSolid:
-    """The object's solid and the pad's rays as the compiled synthesis takes them.
+def _compiled_solid(
+    geometry: ObjectGeometry, origins: np.ndarray, directions: np.ndarray
+) -> kernels.SolidInputs:
+    """The object's solid and the pad's rays (pad frame, (S, 3) each) as the compiled synthesis takes them.
 
-    ``planes`` (pieces, faces, 4) rows [n, −d] of each piece's faces n · x ≤ d, padded with
-    0 · x ≤ 1; ``n_faces`` (pieces,); ``boxes`` (2, pieces, 3) the pieces' bounding boxes, low
-    then high corners; ``kind`` a :mod:`kernels` code, ``size`` the primitive's MJCF size;
-    ``rays`` (2, S, 3) the ray origins then directions in the pad frame.
+    Polytope ``planes`` rows are [n, −d] of each piece's faces n · x ≤ d, padded with 0 · x ≤ 1.
     """
-
-    kind: int
-    size: np.ndarray
-    planes: np.ndarray
-    n_faces: np.ndarray
-    boxes: np.ndarray
-    rays: np.ndarray
-
-    @classmethod
-    def of(cls, geometry: ObjectGeometry, origins: np.ndarray, directions: np.ndarray) -> _CompiledSolid:
-        pieces = geometry.pieces
-        if pieces:
-            planes = geometry.piece_planes
-            # A writable copy of the geometry's frozen boxes: numba types a read-only array apart and
-            # would compile every kernel a second time for mesh objects.
-            boxes = np.array(geometry.piece_boxes, dtype=float)
-        else:  # a primitive: the polytope arrays are never read, but numba wants them typed
-            planes = np.zeros((1, 1, 4))
-            boxes = np.zeros((2, 1, 3))
-        return cls(
-            kind=kernels.KIND_POLYTOPE if pieces else _KIND_OF_SHAPE[geometry.spec.shape],
-            size=np.zeros(3) if pieces else np.array(geometry.size, dtype=float),
-            planes=planes,
-            n_faces=np.array([len(p.offsets_m) for p in pieces] or [0], dtype=np.int64),
-            boxes=np.ascontiguousarray(boxes, dtype=float),
-            rays=np.ascontiguousarray(np.stack([origins, directions]), dtype=float),
-        )
+    pieces = geometry.pieces
+    if pieces:
+        planes = geometry.piece_planes
+        # A writable copy of the geometry's frozen boxes: numba types a read-only array apart and
+        # would compile every kernel a second time for mesh objects.
+        boxes = np.array(geometry.piece_boxes, dtype=float)
+    else:  # a primitive: the polytope arrays are never read, but numba wants them typed
+        planes = np.zeros((1, 1, 4))
+        boxes = np.zeros((2, 1, 3))
+    return kernels.SolidInputs(
+        rays=np.ascontiguousarray(np.stack([origins, directions]), dtype=float),
+        kind=kernels.KIND_POLYTOPE if pieces else _KIND_OF_SHAPE[geometry.spec.shape],
+        size=np.zeros(3) if pieces else np.array(geometry.size, dtype=float),
+        planes=planes,
+        n_faces=np.array([len(p.offsets_m) for p in pieces] or [0], dtype=np.int64),
+        boxes=np.ascontiguousarray(boxes, dtype=float),
+    )
 
 
 def _rigid_inverse(T: np.ndarray) -> np.ndarray:

@@ -42,7 +42,6 @@ from dexskill.devices.tactile import (
     TactileContact,
     TactileFrame,
     quantise,
-    texel_centres_pad,
 )
 from dexskill.hands.allegro import (
     FINGERS,
@@ -55,10 +54,13 @@ from dexskill.hands.allegro import (
 )
 from dexskill.hands.servo import JointServo, ServoConfig
 from dexskill.sim import kernels
+from dexskill.sim.fast_path import FastPath
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
-from dexskill.sim.recorder import PACKED_FIELDS, Recorder, StepRecord
+from dexskill.sim.recorder import Recorder
 from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneOptions, scene_mjcf
+from dexskill.sim.step_record import StepRecord
+from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
 
 GRASP_SITE_PALM = np.array([0.0859, 0.025, 0.0233])
@@ -78,21 +80,6 @@ RELEASE_RAMP_S = 0.3
 
 MAX_OBJECT_WIDTH_M = 0.09
 """Widest object the tripod opens around [m]."""
-
-_RecordValues = tuple[
-    float,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-]
-"""One control step's fields, in the order of StepRecord and STEP_FIELDS."""
 
 _TAN_SIN_HALF = (kernels.TAN_HALF_ACROSS, kernels.SIN_HALF_ALONG)  # the pad's sensing area
 _PADS = np.arange(4)
@@ -300,11 +287,37 @@ class World:
         if self.spec is not None:
             self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
             self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
-        self._fast = _FastPath(self) if config.compiled and self._synth is not None else None
-        if self._fast is not None:
-            self._update_tactile_compiled(self._fast)
+        self._fast: FastPath | None = None
+        if config.compiled and self._synth is not None:
+            fast = self._fast_path()
+            self._use_fast_path(fast)
+            self._update_tactile_compiled(fast)
         else:
             self._update_tactile()
+
+    def _use_fast_path(self, fast: FastPath) -> None:
+        """Step through ``fast`` from now on: its arrays hold the world's ground truth and counts."""
+        self._fast = fast
+        self._pad_arrays = fast.pad_sums
+        self._counts = fast.counts
+
+    def _fast_path(self, *, slots: int = PAD_CONTACT_SLOTS) -> FastPath:
+        """The compiled per-period work of this world (it needs an object); ``slots`` as in FastPath."""
+        assert self._synth is not None
+        return FastPath(
+            self.model,
+            self.data,
+            self._synth,
+            pad_sites=self._ids.pad_sites,
+            object_body=self._ids.object_body,
+            object_qpos=self._ids.object_qpos,
+            object_qvel=self._ids.object_qvel,
+            q_target=self._q_target,
+            noise_std_n=self.config.pad.noise_std_n,
+            rng=self._rng,
+            exact_pad_sums=self._pad_forces,
+            slots=slots,
+        )
 
     # ------------------------------------------------------------------ setup
 
@@ -379,9 +392,10 @@ class World:
             T_pads = self._update_tactile()
             if self._recorder is not None:
                 # The world's own state is valid by construction: skip StepRecord's validation.
-                self._recorder.append_values(self._record_values(T_pads))
+                fields = self._record_fields(T_pads)
+                self._recorder.append_values(tuple(fields[name] for name in FIELD_NAMES))
 
-    def _update_tactile_compiled(self, fast: _FastPath) -> None:
+    def _update_tactile_compiled(self, fast: FastPath) -> None:
         """`_update_tactile` on the compiled path: frames and ground truth are built when asked for."""
         fast.tactile()
         self._frames = None
@@ -396,9 +410,10 @@ class World:
         integral = self._servo.integral_nm
         substeps = self.config.substeps
         qpos, qvel, counts = d.qpos, d.qvel, self._warning_counts
+        qpos16, ctrl16 = d.qpos[:N_JOINTS], d.ctrl[:N_JOINTS]
         for _ in range(n_steps):
             kernels.servo_ctrl(
-                self._q_target, fast.qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, fast.ctrl16
+                self._q_target, qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, ctrl16
             )
             if self._release_from_s is not None:
                 self._soften_weld()
@@ -735,10 +750,10 @@ class World:
 
     def step_record(self) -> StepRecord:
         """This control step as a recorder row."""
-        return StepRecord(*self._record_values(self._pad_poses()))
+        return StepRecord(**self._record_fields(self._pad_poses()))
 
-    def _record_values(self, T_pads: np.ndarray) -> _RecordValues:
-        """This control step's recorded fields in STEP_FIELDS order, given the pad poses (4, 4, 4).
+    def _record_fields(self, T_pads: np.ndarray) -> dict[str, Any]:
+        """This control step's recorded fields by name, given the pad poses (4, 4, 4).
 
         Arrays may be views of the simulator's buffers: the recorder copies them.
         """
@@ -757,19 +772,19 @@ class World:
         else:
             pos, quat, vel = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6)
         d = self.data
-        return (
-            float(d.time),
-            self._q_target,
-            d.qpos[:N_JOINTS],
-            d.qvel[:N_JOINTS],
-            d.qfrc_actuator[:N_JOINTS],
-            self._counts,
-            points,
-            forces,
-            pos,
-            quat,
-            vel,
-        )
+        return {
+            "t_s": float(d.time),
+            "q_cmd": self._q_target,
+            "q": d.qpos[:N_JOINTS],
+            "qd": d.qvel[:N_JOINTS],
+            "tau": d.qfrc_actuator[:N_JOINTS],
+            "tactile_counts": self._counts,
+            "contact_point_palm": points,
+            "contact_force_n": forces,
+            "object_pos": pos,
+            "object_quat": quat,
+            "object_vel": vel,
+        }
 
     @property
     def q_target(self) -> np.ndarray:
@@ -792,140 +807,3 @@ def _surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.n
     """A tactile barycentre (matrix coordinates) as a point on the rounded fingertip, palm frame [m]."""
     point, _normal = pad_surface(contact.point_pad)
     return np.asarray(T_palm_pad[:3, :3] @ point + T_palm_pad[:3, 3])
-
-
-_FLOAT_FIELDS = (
-    "t_s",
-    "q_cmd",
-    "q",
-    "qd",
-    "tau",
-    "contact_point_palm",
-    "contact_force_n",
-    "object_pos",
-    "object_quat",
-    "object_vel",
-)
-
-
-class _FastPath:
-    """The compiled per-period work of a world with an object: views of MuJoCo's buffers, scratch.
-
-    The views stay valid for the world's life: MuJoCo never moves an MjData's arrays. The
-    arguments of :func:`kernels.period` that never change are built once, in ``_fixed``.
-    """
-
-    def __init__(self, world: World, *, slots: int = PAD_CONTACT_SLOTS) -> None:
-        m, d = world.model, world.data
-        self.world = world
-        synth = world._synth
-        assert synth is not None
-        self.qpos16 = d.qpos[:N_JOINTS]
-        self.ctrl16 = d.ctrl[:N_JOINTS]
-        ids = np.array(
-            [
-                [m.sensor_adr[m.sensor(f"{f.label}_pad_contacts").id] for f in FINGERS],
-                world._ids.pad_sites,
-            ],
-            dtype=np.int64,
-        )
-        self.body = int(world._ids.object_body)
-        self.sums = np.zeros((4, 5))  # total and sensed normal force [N], contact point (world) [m]
-        self.sums[:, 2:] = np.nan
-        self.forces = np.zeros((4, ROWS * COLUMNS))
-        self.counts = np.zeros((4, ROWS * COLUMNS), dtype=np.uint16)
-        self.contacts = np.zeros((4, 4))  # tactile contact point (world) [m] and force [N]
-        self.contacts[:, :3] = np.nan
-        counts = PACKED_FIELDS["tactile_counts"]
-        self.float_pack = PACKED_FIELDS["t_s"].pack
-        assert all(PACKED_FIELDS[name].pack == self.float_pack for name in _FLOAT_FIELDS)
-        self.counts_pack, self.counts_start = counts.pack, counts.start
-        self.offsets = np.array([PACKED_FIELDS[name].start for name in _FLOAT_FIELDS], dtype=np.int64)
-        self.noise_std = world.config.pad.noise_std_n
-        self.noise = np.zeros((_NOISE_BLOCK, 4, ROWS * COLUMNS))  # standard normal draws
-        self.noise_next = _NOISE_BLOCK
-        self.object_qpos = int(world._ids.object_qpos)
-        self.object_qvel = int(world._ids.object_qvel)
-        solid = synth.compiled_solid
-        # ``slots`` below the sensors' own makes every touch overflow them (the fallback, tested).
-        self._fixed_head: tuple[Any, ...] = (
-            d.sensordata,
-            slots,
-            ids,
-            d.site_xpos,
-            d.site_xmat,
-            d.xpos,
-            d.xmat,
-            self.body,
-        )
-        self._fixed_tail: tuple[Any, ...] = (
-            solid.rays,
-            solid.kind,
-            solid.size,
-            solid.planes,
-            solid.n_faces,
-            solid.boxes,
-            synth.inv_counts,
-            synth.k_area_n_per_m,
-            synth.reach_m,
-            synth.samples_per_texel,
-        )
-        self._scratch: tuple[Any, ...] = (
-            np.ascontiguousarray(texel_centres_pad().reshape(-1, 3)[:, :2]),
-            self.sums,
-            self.forces,
-            self.counts,
-            self.contacts,
-        )
-        self._record_fixed: tuple[Any, ...] = (
-            self.offsets,
-            self.counts,
-            self.counts_start,
-            world._q_target,
-            d.qpos,
-            d.qvel,
-            d.qfrc_actuator,
-            self.contacts,
-            self.object_qpos,
-            self.object_qvel,
-            d.xmat,
-            self.body,
-        )
-        # World keeps its ground truth and counts in these arrays from now on.
-        world._pad_arrays = (self.sums[:, 0], self.sums[:, 1], self.sums[:, 2:])
-        world._counts = self.counts.reshape(4, ROWS, COLUMNS)
-
-    def tactile(self) -> None:
-        """Contacts → pads → texels → noise → counts and tactile contacts, for this period."""
-        noise = (self._noise_row(), self.noise_std)
-        if kernels.period(*(self._fixed_head + self._fixed_tail + noise + self._scratch + (False,))):
-            # More contacts on a pad than its sensor holds: take the sums from MuJoCo's contact list.
-            total, sensed, points = self.world._pad_forces()
-            self.sums[:, 0], self.sums[:, 1], self.sums[:, 2:] = total, sensed, points
-            kernels.period(*(self._fixed_head + self._fixed_tail + noise + self._scratch + (True,)))
-
-    def _noise_row(self) -> np.ndarray:
-        """This period's standard normal draws (4, texels), from the world's rng a block at a time.
-
-        ``rng.normal(0, σ)`` is σ times ``rng.standard_normal()`` draw for draw, so the frames
-        carry the same noise as the numpy path's, which draws period by period.
-        """
-        if self.noise_next == _NOISE_BLOCK:
-            if self.noise_std > 0:
-                self.world._rng.standard_normal(out=self.noise)
-            self.noise_next = 0
-        row = self.noise[self.noise_next]
-        self.noise_next += 1
-        return row
-
-    def record(self, recorder: Recorder) -> None:
-        """This period's row, written straight into the recorder's buffers."""
-        buffers, i = recorder.packed_row()
-        kernels.record_row(
-            buffers[self.float_pack], buffers[self.counts_pack], i, self.world.data.time, *self._record_fixed
-        )
-        recorder.commit_row()
-
-
-_NOISE_BLOCK = 256
-"""Control periods of tactile noise drawn at once (the same stream as drawing period by period)."""
