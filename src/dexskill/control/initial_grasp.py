@@ -31,6 +31,7 @@ import numpy as np
 
 from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.control.touch import contact_forces_n
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
@@ -232,12 +233,7 @@ class ForceGrasp:
 
     def forces(self) -> dict[Finger, float]:
         """The tactile contact force of each controlled finger [N] (0 without contact)."""
-        frames = self.hand.tactile_frames()
-        out = {}
-        for state in self._states:
-            contact = frames[state.finger.value].contact()
-            out[state.finger] = 0.0 if contact is None else contact.force_n
-        return out
+        return contact_forces_n(self.hand.tactile_frames(), (state.finger for state in self._states))
 
     def iterate(self) -> dict[Finger, float]:
         """One iteration: read forces, move each virtual point, solve IK, command, advance time."""

@@ -57,3 +57,12 @@ def sense_contacts(
         contact = frames[finger.value].contact()
         out[finger] = None if contact is None else sense_contact(finger, contact, kin)
     return out
+
+
+def contact_forces_n(frames: Sequence[TactileFrame], fingers: Iterable[Finger]) -> dict[Finger, float]:
+    """Each listed finger's tactile contact force [N], 0 where its pad feels nothing."""
+    out: dict[Finger, float] = {}
+    for finger in fingers:
+        contact = frames[finger.value].contact()
+        out[finger] = 0.0 if contact is None else contact.force_n
+    return out

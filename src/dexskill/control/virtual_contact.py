@@ -50,6 +50,7 @@ from enum import Enum
 import numpy as np
 
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.control.touch import contact_forces_n
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
@@ -286,12 +287,7 @@ class VirtualContactController:
 
     def forces(self) -> dict[Finger, float]:
         """The tactile contact force of each grasping finger [N] (0 without contact)."""
-        frames = self.hand.tactile_frames()
-        out = {}
-        for finger in GRASP_FINGERS:
-            contact = frames[finger.value].contact()
-            out[finger] = 0.0 if contact is None else contact.force_n
-        return out
+        return contact_forces_n(self.hand.tactile_frames(), GRASP_FINGERS)
 
     def support_target(self, forces: dict[Finger, float]) -> float | None:
         """The thumb's force target this iteration [N]; None when it is to hold its point."""
