@@ -254,11 +254,12 @@ KILLS = [
 ]
 
 
-@pytest.mark.slow
-def test_writers_killed_with_sigkill_keep_every_step_up_to_one_second_before(tmp_path: Path) -> None:
-    repo = Path(__file__).resolve().parents[2]
+def _run_and_kill(
+    tmp_path: Path, repo: Path, wave: list[tuple[int, float, float]], first: int
+) -> list[tuple[Path, list[tuple[int, float]], float]]:
+    """Start one writer per entry, SIGKILL each its time after its first step: (path, markers, kill time)."""
     children = []
-    for n, (chunk_steps, rate, after_s) in enumerate(KILLS):
+    for n, (chunk_steps, rate, after_s) in enumerate(wave, start=first):
         path = tmp_path / f"run{n}.h5"
         proc = subprocess.Popen(
             [sys.executable, "-c", WRITER, str(path), str(chunk_steps), str(rate)],
@@ -293,9 +294,20 @@ def test_writers_killed_with_sigkill_keep_every_step_up_to_one_second_before(tmp
             reader.join(timeout=30)
             assert proc.stdout is not None
             proc.stdout.close()
+    return [(path, markers, killed_at[path]) for path, _, markers, _, _ in children]
+
+
+@pytest.mark.slow
+def test_writers_killed_with_sigkill_keep_every_step_up_to_one_second_before(tmp_path: Path) -> None:
+    repo = Path(__file__).resolve().parents[2]
+    # Two writers at a time: on a 2-core runner, four at once (one as fast as it goes) starve
+    # each other for longer than the bound being measured.
+    killed = [
+        *_run_and_kill(tmp_path, repo, KILLS[:2], 0),
+        *_run_and_kill(tmp_path, repo, KILLS[2:], 2),
+    ]
     losses = {}
-    for path, _, markers, _, _ in children:
-        kill = killed_at[path]
+    for path, markers, kill in killed:
         info = inspect_recording(path)
         assert not info.closed and len(info.episodes) == 1, path.name
         held = info.episodes[0].n_steps
