@@ -131,7 +131,11 @@ class GloveFeedback:
     def __post_init__(self) -> None:
         tau = np.array(self.torque_nm, dtype=float)
         if tau.shape != (len(FEEDBACK_JOINTS),) or not np.all(np.isfinite(tau)):
-            raise DeviceError(f"glove feedback needs 9 finite torques [N m], got {self.torque_nm}")
+            shown = ", ".join(f"{v:g}" for v in tau.ravel()[:12]) if tau.size else "nothing"
+            raise DeviceError(
+                f"glove feedback needs {len(FEEDBACK_JOINTS)} finite torques [N m], got shape "
+                f"{tau.shape}: {shown}"
+            )
         object.__setattr__(self, "torque_nm", tau)
 
 
@@ -198,7 +202,7 @@ class CsvGloveSource(GloveSource):
             raise ConfigError(f"{self._path}: missing columns {missing}; a glove CSV has {csv_header()}")
         cols = [header.index(c) for c in csv_header()]
         try:
-            data = np.array([[float(r[i]) for i in cols] for r in body], dtype=float)
+            data = np.array([[float(r[i]) for i in cols] for r in body], dtype=float).reshape(-1, 11)
         except (ValueError, IndexError) as exc:
             raise ConfigError(f"{self._path}: every row needs 11 numbers ({exc})") from None
         if data.size and not np.all(np.isfinite(data)):
@@ -283,7 +287,11 @@ def parse_feedback_line(line: str) -> GloveFeedback:
     fields = text.split(",")
     if fields[0] != "F" or len(fields) != 2 + len(FEEDBACK_JOINTS):
         raise DeviceError(f"feedback line {line.strip()!r} is not 'F,seq,τ1…τ9'")
-    return GloveFeedback(0.0, np.array([float(v) for v in fields[2:]]))
+    try:
+        torques = np.array([float(v) for v in fields[2:]])
+    except ValueError as exc:
+        raise DeviceError(f"feedback line {line.strip()!r}: {exc}") from None
+    return GloveFeedback(0.0, torques)
 
 
 class SerialGloveSource(GloveSource):

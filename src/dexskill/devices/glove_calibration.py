@@ -39,9 +39,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import expit
 
 from dexskill import __version__
-from dexskill.core.config import as_float, as_int
+from dexskill.core.config import MAX_MAGNITUDE, as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import atomic_write_text, check_name, read_text
 from dexskill.devices.glove import FLEX_CHANNELS, GloveSample
@@ -158,7 +159,7 @@ class FingerCalibration:
         params = {}
         for name, shape in shapes.items():
             value = np.asarray(self.params.get(name), dtype=float)
-            if value.shape != shape or not np.all(np.isfinite(value)):
+            if value.shape != shape or not np.all(np.abs(value) <= MAX_MAGNITUDE):
                 raise CalibrationError(
                     f"{self.finger.value} calibration ({self.model.value}): {name} must be a finite "
                     f"array of shape {shape}, got {value.shape}"
@@ -167,8 +168,13 @@ class FingerCalibration:
         object.__setattr__(self, "params", params)
         for name, n in (("x_mean", 2), ("x_scale", 2), ("y_mean", 3), ("y_scale", 3)):
             value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (n,) or not np.all(np.isfinite(value)):
-                raise CalibrationError(f"{self.finger.value} calibration: {name} must have {n} finite values")
+            if value.shape != (n,) or not np.all(np.abs(value) <= MAX_MAGNITUDE):
+                raise CalibrationError(
+                    f"{self.finger.value} calibration: {name} must have {n} finite values within "
+                    f"±{MAX_MAGNITUDE:g}"
+                )
+            if name.endswith("scale") and not np.all(value > 0):
+                raise CalibrationError(f"{self.finger.value} calibration: {name} must be > 0, got {value}")
             object.__setattr__(self, name, value)
         for name in ("donning_gain", "donning_offset_rad"):
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).reshape(2))
@@ -191,7 +197,7 @@ class FingerCalibration:
         x = psi * self._xs + self._xo
         p = self.params
         if self.model is CalibrationModel.NETWORK:
-            h = 1.0 / (1.0 + np.exp(-(x @ p["W1"] + p["b1"])))
+            h = expit(x @ p["W1"] + p["b1"])  # the logistic unit, without overflow far from 0
             return np.asarray((h @ p["W2"] + p["b2"]) * self.y_scale + self.y_mean)
         return np.asarray(x @ p["G"] + p["b"])
 
@@ -253,6 +259,8 @@ class FingerCalibration:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], where: str = "calibration") -> FingerCalibration:
+        if not isinstance(d, Mapping):
+            raise CalibrationError(f"{where}: a finger calibration must be a table, got {type(d).__name__}")
         try:
             finger = GloveFinger(d["finger"])
             model = CalibrationModel(d["model"])
@@ -279,7 +287,7 @@ class FingerCalibration:
                 donning_gain=np.asarray(donning.get("gain", [1.0, 1.0]), dtype=float),
                 donning_offset_rad=np.asarray(donning.get("offset_rad", [0.0, 0.0]), dtype=float),
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise CalibrationError(
                 f"{where}: malformed finger calibration ({type(exc).__name__}: {exc})"
             ) from None
@@ -603,7 +611,10 @@ class GloveCalibration:
             )
         fingers: dict[GloveFinger, FingerCalibration] = {}
         allowed = [f.value for f in GLOVE_FINGERS]
-        for key, entry in (doc.get("fingers") or {}).items():
+        table = doc.get("fingers") or {}
+        if not isinstance(table, dict):
+            raise CalibrationError(f"{where}: 'fingers' must be a table of finger calibrations")
+        for key, entry in table.items():
             if key not in allowed:
                 raise CalibrationError(f"{where}: unknown finger {key!r}; allowed: {', '.join(allowed)}")
             cal = FingerCalibration.from_dict(entry, where=f"{where} [{key}]")

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dexskill.core.config import MAX_MAGNITUDE, as_float
 from dexskill.core.errors import ConfigError, SafetyStop
 
 ROWS = 8
@@ -206,8 +207,8 @@ class TactileFrame:
 
         Texels at or below ``threshold_n`` are noise and take no part.
         """
-        if not (np.isfinite(threshold_n) and threshold_n >= 0):
-            raise ConfigError(f"threshold_n must be a finite value ≥ 0 N, got {threshold_n}")
+        if not (type(threshold_n) is float and 0.0 <= threshold_n <= MAX_MAGNITUDE):  # the common case, fast
+            threshold_n = as_float(threshold_n, "threshold_n", minimum=0.0, unit="N")
         # A frame is immutable, so its contact at a given threshold is computed once.
         if threshold_n in self._contacts:
             return self._contacts[threshold_n]
