@@ -53,5 +53,6 @@ nav:
       - dexskill.devices: reference/devices.md
       - dexskill.sim: reference/sim.md
       - dexskill.control: reference/control.md
+      - dexskill.experiments: reference/experiments.md
       - dexskill.skills: reference/skills.md
       - dexskill.cli: reference/cli.md

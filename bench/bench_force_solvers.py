@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
 import dexskill.grasp.trajectory as trajectory_module
+from dexskill.experiments.pen import PenScenario
 from dexskill.grasp import (
     Contact,
     ContactLimits,
@@ -46,7 +47,6 @@ from dexskill.grasp import (
     solve_trajectory,
     wrench_matrix,
 )
-from dexskill.skills.pen import PenScenario
 
 RADIUS_M = 0.04
 MU = 0.5

@@ -43,15 +43,15 @@ from dexskill.devices.glove import GloveSample
 from dexskill.devices.glove_calibration import GloveCalibration, _fit_mlp, fit_linear, fit_network
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
-from dexskill.hands.human import GloveFinger
-from dexskill.sim import Recorder, World, WorldConfig, load_object
-from dexskill.skills.acquisition import (
+from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,
     TRIPOD_OPEN,
     GloveLog,
     get_task,
     record_acquisition,
 )
+from dexskill.hands.human import GloveFinger
+from dexskill.sim import Recorder, World, WorldConfig, load_object
 
 
 def best_of(fn: Callable[[], object], repeats: int) -> tuple[float, float]:

@@ -34,8 +34,8 @@ from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.control.virtual_contact import Direction, VirtualContactController
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.sim import load_object, shipped_objects
-from dexskill.skills.inhand_rotation import RotationOptions, run_rotation
 
 CYCLE_S = 0.003
 

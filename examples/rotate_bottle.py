@@ -9,8 +9,8 @@ its work with the simulator's truth.
 from __future__ import annotations
 
 from dexskill.control import Direction, Phase, VirtualContactConfig
+from dexskill.experiments import RotationOptions, plot_forces, plot_joints, plot_rotation, run_rotation
 from dexskill.sim import load_object
-from dexskill.skills import RotationOptions, plot_forces, plot_joints, plot_rotation, run_rotation
 
 # Ten iterations clockwise, five holding still, then counter-clockwise until the workspace ends.
 protocol = (

@@ -16,11 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from dexskill.control import ForceGrasp, GraspConfig
+from dexskill.experiments import RotationOptions, run_rotation
+from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, staggered
+from dexskill.experiments.inhand_rotation import force_floor
 from dexskill.hands import Finger
 from dexskill.sim import World, load_object
-from dexskill.skills import RotationOptions, run_rotation
-from dexskill.skills.grasp_setups import SHIPPED_SETUPS, staggered
-from dexskill.skills.inhand_rotation import force_floor
 
 PADS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 spec = load_object("bottle")

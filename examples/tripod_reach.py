@@ -47,13 +47,13 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from dexskill.experiments.grasp_setups import SHIPPED_SETUPS
 from dexskill.grasp import nearest_to_targets
 from dexskill.grasp.contact import Contact, ContactModel
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.allegro import PAD_RADIUS_M, TIP_CENTRE_DISTAL
 from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.sim import World, load_object
-from dexskill.skills.grasp_setups import SHIPPED_SETUPS
 
 PADS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 GAP_M = 0.004

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "skills", "cli"]
+PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "experiments", "cli"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)

@@ -11,7 +11,7 @@ PACKAGES = [
     "dexskill.devices",
     "dexskill.sim",
     "dexskill.control",
-    "dexskill.skills",
+    "dexskill.experiments",
     "dexskill.cli",
 ]
 
@@ -26,14 +26,22 @@ def test_every_exported_name_resolves(name: str) -> None:
     assert len(set(exported)) == len(exported)
 
 
+def test_skills_is_left_empty_for_the_skill_layer() -> None:
+    """``dexskill.skills`` is the room for seed 000's skill layer; the experiments live elsewhere."""
+    module = importlib.import_module("dexskill.skills")
+    assert module.__all__ == []
+    assert module.__doc__ and "dexskill.experiments" in module.__doc__
+
+
 def test_layers_only_import_downwards() -> None:
-    """grasp must not import skills or cli (design.md's layers)."""
+    """grasp must not import experiments, skills or cli (design.md's layers)."""
     import pathlib
 
     root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
     for path in (root / "grasp").glob("*.py"):
         text = path.read_text()
-        assert "dexskill.skills" not in text and "dexskill.cli" not in text, path
+        for name in ("dexskill.experiments", "dexskill.skills", "dexskill.cli"):
+            assert name not in text, (path, name)
     for path in (root / "core").glob("*.py"):
         text = path.read_text()
         assert "dexskill.grasp" not in text, path
@@ -45,8 +53,8 @@ def test_control_never_imports_the_simulator() -> None:
 
     root = pathlib.Path(importlib.import_module("dexskill").__file__).parent
     for layer, forbidden in (
-        ("control", ("dexskill.sim", "dexskill.skills", "dexskill.cli", "mujoco")),
-        ("sim", ("dexskill.control", "dexskill.skills", "dexskill.cli")),
+        ("control", ("dexskill.sim", "dexskill.experiments", "dexskill.skills", "dexskill.cli", "mujoco")),
+        ("sim", ("dexskill.control", "dexskill.experiments", "dexskill.skills", "dexskill.cli")),
         ("hands", ("dexskill.devices", "dexskill.sim", "dexskill.control")),
         ("devices", ("dexskill.sim", "dexskill.control")),
     ):

@@ -13,10 +13,7 @@ from dexskill.core.errors import CalibrationError, DeviceError
 from dexskill.devices.glove import GloveSample, GloveSource, SerialGloveSource, format_sample_line
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
-from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
-from dexskill.hands.human import GloveFinger
-from dexskill.sim import World, WorldConfig, load_episode, load_object
-from dexskill.skills.acquisition import (
+from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,
     HUMAN_GRASP_DEG,
     HUMAN_OPEN_DEG,
@@ -27,6 +24,9 @@ from dexskill.skills.acquisition import (
     get_task,
     record_acquisition,
 )
+from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
+from dexskill.hands.human import GloveFinger
+from dexskill.sim import World, WorldConfig, load_episode, load_object
 
 
 @pytest.fixture(scope="module")

@@ -16,9 +16,9 @@ from dexskill.devices.glove import write_samples_csv
 from dexskill.devices.glove_calibration import GloveCalibration, fit_linear, fit_network
 from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_patterns import table1_patterns
+from dexskill.experiments.acquisition import get_task
 from dexskill.hands.human import GLOVE_FINGERS, GloveFinger
 from dexskill.sim import load_episode
-from dexskill.skills.acquisition import get_task
 
 TABLE1 = str(Path(__file__).parents[2] / "src/dexskill/data/glove/table1_index.csv")
 

@@ -41,11 +41,11 @@ from dexskill.devices.glove_calibration import (
 )
 from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
+from dexskill.experiments.inhand_rotation import run_rotation
+from dexskill.experiments.pen import PenScenario, solve_pen
 from dexskill.grasp import Method, Objective, load_scenario, optimize_forces, shipped_scenarios
 from dexskill.hands.human import GloveFinger, default_user
 from dexskill.sim import load_object
-from dexskill.skills.inhand_rotation import run_rotation
-from dexskill.skills.pen import PenScenario, solve_pen
 
 GOLDEN = Path(__file__).with_name("golden.json")
 

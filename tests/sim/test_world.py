@@ -251,8 +251,8 @@ def test_the_object_s_friction_is_the_contact_s(friction: float) -> None:
     import dataclasses
 
     from dexskill.control import ForceGrasp, GraspConfig
+    from dexskill.experiments.grasp_setups import SHIPPED_SETUPS
     from dexskill.sim import World, load_object
-    from dexskill.skills.grasp_setups import SHIPPED_SETUPS
 
     setup = SHIPPED_SETUPS["flat-jar"]
     spec = dataclasses.replace(load_object("flat-jar"), friction=friction)

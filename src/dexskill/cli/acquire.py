@@ -22,13 +22,7 @@ from dexskill.core.io import output_file
 from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSource
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
-from dexskill.hands.human import load_user
-from dexskill.sim import (
-    World,
-    WorldConfig,
-    load_object,
-)
-from dexskill.skills.acquisition import (
+from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,
     TASKS,
     TRIPOD_OPEN,
@@ -37,6 +31,12 @@ from dexskill.skills.acquisition import (
     get_task,
     record_acquisition,
     stalled_error,
+)
+from dexskill.hands.human import load_user
+from dexskill.sim import (
+    World,
+    WorldConfig,
+    load_object,
 )
 
 

@@ -10,8 +10,8 @@ import typer
 from rich.table import Table
 
 from dexskill.cli.output import err, note_saved, print_json, progress
+from dexskill.experiments.pen import PenScenario, infeasible_samples, solve_pen
 from dexskill.grasp import Method
-from dexskill.skills.pen import PenScenario, infeasible_samples, solve_pen
 
 
 def pen(
@@ -55,7 +55,7 @@ def pen(
         duration_s=duration,
     )
     if plot is not None:
-        from dexskill.skills.pen_plot import check_plot_path, plot_pen
+        from dexskill.experiments.pen_plot import check_plot_path, plot_pen
 
         check_plot_path(plot)  # refuse a bad path before the work, not after it
     with progress(quiet=json_out) as bar:

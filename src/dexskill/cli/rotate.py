@@ -19,9 +19,9 @@ from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phas
 from dexskill.control.virtual_contact import Direction
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
+from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
+from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
 from dexskill.sim import Recorder, World, load_object, shipped_objects
-from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
-from dexskill.skills.rotation_plot import plot_forces, plot_joints, plot_rotation
 
 
 def _protocol(text: str) -> tuple[Phase, ...]:
@@ -95,7 +95,7 @@ def _write_log(run: RotationRun, path: Path) -> None:
     """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health.
 
     ``true_force_*`` are the simulator's normal forces on the pads; ``force_floor_n`` is the
-    statics floor (:func:`dexskill.skills.inhand_rotation.force_floor`), NaN off the turn.
+    statics floor (:func:`dexskill.experiments.inhand_rotation.force_floor`), NaN off the turn.
     """
     with atomic_write(path, what="iteration log") as tmp, tmp.open("w", newline="") as f:
         writer = csv.writer(f)

@@ -15,6 +15,8 @@ from dexskill.cli.output import err, note_saved, print_json
 from dexskill.control import ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
+from dexskill.experiments.grasp_setups import grasp_setup
+from dexskill.experiments.inhand_rotation import force_floor
 from dexskill.hands import Finger
 from dexskill.sim import (
     ObjectGeometry,
@@ -24,8 +26,6 @@ from dexskill.sim import (
     shipped_objects,
 )
 from dexskill.sim.world import RELEASE_RAMP_S
-from dexskill.skills.grasp_setups import grasp_setup
-from dexskill.skills.inhand_rotation import force_floor
 
 sim_app = typer.Typer(
     help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True, rich_markup_mode=None

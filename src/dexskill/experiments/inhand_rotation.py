@@ -37,11 +37,11 @@ from dexskill.control.virtual_contact import (
 )
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
+from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
 from dexskill.grasp import Contact, ContactModel, nearest_to_targets
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
-from dexskill.skills.grasp_setups import GraspSetup, grasp_setup
 
 SETTLE_S = 0.3
 RELEASE_S = 0.3

@@ -9,9 +9,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import Direction
+from dexskill.experiments import RotationOptions, run_rotation
+from dexskill.experiments.inhand_rotation import Sample, twist_about_y
 from dexskill.sim import World, load_object
-from dexskill.skills import RotationOptions, run_rotation
-from dexskill.skills.inhand_rotation import Sample, twist_about_y
 
 
 def _quat(rotvec: list[float]) -> np.ndarray:

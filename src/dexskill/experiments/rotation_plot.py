@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from dexskill.control.virtual_contact import GRASP_FINGERS
 from dexskill.core.io import atomic_write
-from dexskill.skills.inhand_rotation import RotationRun
+from dexskill.experiments.inhand_rotation import RotationRun
 
 STAGES = ("initial", "grasp", "cw", "ccw", "hold", "release")
 _STAGE_TEXT = {

@@ -5,8 +5,8 @@ import pytest
 from scipy.optimize import linprog
 
 from dexskill.core import ConfigError
+from dexskill.experiments import PenScenario, solve_pen
 from dexskill.grasp import Method
-from dexskill.skills import PenScenario, solve_pen
 
 R = 0.01
 

@@ -7,8 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dexskill.core.errors import ConfigError, UnreachableTarget
+from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, GraspSetup, staggered
 from dexskill.hands import Finger, forward_kinematics
-from dexskill.skills.grasp_setups import SHIPPED_SETUPS, GraspSetup, staggered
 
 BOTTLE = SHIPPED_SETUPS["bottle"]
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, output_file
-from dexskill.skills.pen import N_FINGERS, PenResult
+from dexskill.experiments.pen import N_FINGERS, PenResult
 
 _POSITION = ("top, x = −φ1", "bottom, x = −φ2", "bottom, x = +φ3", "top, x = +φ4")
 

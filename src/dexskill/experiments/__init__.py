@@ -1,0 +1,34 @@
+"""The runs that produce results.
+
+The pen (seed 000 §3.2), in-hand rotation (seed 001), glove acquisition (IAS
+flow 1) and the hand-searched grasp setups they start from.
+
+Each experiment is a library function that returns a result object; the CLI
+only turns options into its arguments and its result into output.
+"""
+
+from dexskill.experiments.acquisition import AcquisitionResult, AllegroMapping, acquire, record_acquisition
+from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, GraspSetup, grasp_setup
+from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, run_rotation
+from dexskill.experiments.pen import PenResult, PenScenario, infeasible_samples, solve_pen
+from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
+
+__all__ = [
+    "SHIPPED_SETUPS",
+    "AcquisitionResult",
+    "AllegroMapping",
+    "GraspSetup",
+    "PenResult",
+    "PenScenario",
+    "RotationOptions",
+    "RotationRun",
+    "acquire",
+    "grasp_setup",
+    "infeasible_samples",
+    "plot_forces",
+    "plot_joints",
+    "plot_rotation",
+    "record_acquisition",
+    "run_rotation",
+    "solve_pen",
+]
