@@ -30,8 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from dexskill.cli.output import progress
-from dexskill.control import TRIPOD_PRESHAPE
-from dexskill.control.virtual_contact import Direction, VirtualContactController
+from dexskill.control import TRIPOD_PRESHAPE, Direction, VirtualContactController
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation

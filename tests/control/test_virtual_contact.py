@@ -8,11 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.control import TRIPOD_PRESHAPE, Direction
 from dexskill.control.support import SupportMode
 from dexskill.control.virtual_contact import (
     DeltaLaw,
-    Direction,
     StepStatus,
     VirtualContactConfig,
     VirtualContactController,
@@ -35,7 +34,7 @@ def _pressed_hand() -> WallHand:
 def test_the_controller_module_never_loads_the_simulator() -> None:
     code = (
         "import sys, dexskill.control.virtual_contact, dexskill.control.rotation_estimate, "
-        "dexskill.control.grasp_monitor, dexskill.control.directions\n"
+        "dexskill.control.grasp_monitor, dexskill.control.protocol\n"
         "bad = sorted(m for m in sys.modules if m.startswith(('dexskill.sim', 'mujoco')))\n"
         "print(','.join(bad))"
     )

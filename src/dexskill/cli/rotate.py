@@ -14,9 +14,9 @@ from rich.progress import Progress
 from rich.table import Table
 
 from dexskill.cli.filming import Film
+from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import err, json_text, note_saved, print_json, progress
-from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
-from dexskill.control.virtual_contact import Direction
+from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
 from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation

@@ -1,6 +1,6 @@
 """Controllers that see a hand only through :class:`dexskill.devices.HandInterface`: grasp and rotation."""
 
-from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
+from dexskill.control.direction import Direction
 from dexskill.control.grasp_monitor import GraspHealth, GraspMonitor
 from dexskill.control.initial_grasp import (
     TRIPOD_PRESHAPE,
@@ -10,12 +10,12 @@ from dexskill.control.initial_grasp import (
     GraspOutcome,
     GraspStatus,
 )
+from dexskill.control.protocol import PAPER_PROTOCOL, Phase, load_protocol
 from dexskill.control.rotation_estimate import RotationEstimator, rigid_increment
 from dexskill.control.support import SupportMode, balance_force
 from dexskill.control.touch import SensedContact, sense_contacts
 from dexskill.control.virtual_contact import (
     DeltaLaw,
-    Direction,
     IterationReport,
     StepStatus,
     VirtualContactConfig,
@@ -36,7 +36,6 @@ __all__ = [
     "GraspOutcome",
     "GraspStatus",
     "IterationReport",
-    "KeyboardDirections",
     "Phase",
     "RotationEstimator",
     "SensedContact",

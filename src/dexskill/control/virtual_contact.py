@@ -49,6 +49,7 @@ from enum import Enum
 
 import numpy as np
 
+from dexskill.control.direction import Direction
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
@@ -75,23 +76,6 @@ WEAK_GRIP_MARGIN_N = 1.5
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 SUPPORT = Finger.THUMB
 GRASP_FINGERS = (*LEADING, SUPPORT)
-
-
-class Direction(Enum):
-    """A rotation command about the palm's y axis; the value is the sign of the rotation."""
-
-    CW = -1
-    CCW = 1
-    STOP = 0
-
-    @classmethod
-    def parse(cls, text: str) -> Direction:
-        key = text.strip().lower()
-        aliases = {"cw": cls.CW, "clockwise": cls.CW, "ccw": cls.CCW, "counterclockwise": cls.CCW}
-        aliases |= {"counter-clockwise": cls.CCW, "stop": cls.STOP, "s": cls.STOP}
-        if key not in aliases:
-            raise ConfigError(f"direction: unknown {text!r}; use cw, ccw or stop")
-        return aliases[key]
 
 
 class DeltaLaw(Enum):

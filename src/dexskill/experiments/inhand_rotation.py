@@ -23,14 +23,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
-from dexskill.control.directions import PAPER_PROTOCOL, Phase
+from dexskill.control.direction import Direction
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
+from dexskill.control.protocol import PAPER_PROTOCOL, Phase
 from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
 from dexskill.control.virtual_contact import (
     GRASP_FINGERS,
-    Direction,
     StepStatus,
     VirtualContactConfig,
     VirtualContactController,
