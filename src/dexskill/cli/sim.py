@@ -12,12 +12,9 @@ from rich.table import Table
 
 from dexskill.cli.filming import Film
 from dexskill.cli.output import err, note_saved, print_json
-from dexskill.control import ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
-from dexskill.experiments.grasp_setups import grasp_setup
-from dexskill.experiments.inhand_rotation import force_floor
-from dexskill.hands import Finger
+from dexskill.experiments.hold import HoldResult, hold_grasp
 from dexskill.sim import (
     ObjectGeometry,
     Recorder,
@@ -25,14 +22,11 @@ from dexskill.sim import (
     load_object,
     shipped_objects,
 )
-from dexskill.sim.world import RELEASE_RAMP_S
 
 sim_app = typer.Typer(
     help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True, rich_markup_mode=None
 )
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
-FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
-SETTLE_S = 0.5
 
 
 @sim_app.command("objects")
@@ -114,93 +108,59 @@ def grasp(
     for path, what in ((record, "--record"), (video, "--video")):
         if path is not None:
             note_saved(output_file(path, what=what))
-    setup = grasp_setup(spec)
-    world = World(
-        spec,
-        q_initial=setup.q_preshape,
-        object_pos=setup.object_pos,
-        object_quat=setup.object_quat,
-        rng=np.random.default_rng(seed),
-    )
-    world.command_joints(setup.q_preshape)
-    routine = ForceGrasp(world, GraspConfig(force_target_n=force, share_load=share))
     with contextlib.ExitStack() as stack:
-        recorder = None
-        if record is not None:
-            recorder = stack.enter_context(Recorder(record, mode="a", overwrite=overwrite))
-        if recorder is not None:
-            recorder.begin_episode(
-                f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}
-            )
-            world.attach_recorder(recorder)
-        filming = Film(world, video, stack) if video is not None else None
-        on_iteration = (lambda _forces: filming.capture()) if filming is not None else None
-        outcome = routine.close(on_iteration=on_iteration)
-        world.release_object()  # the user's hand lets go over RELEASE_RAMP_S
-        routine.hold(RELEASE_RAMP_S + SETTLE_S, on_iteration=on_iteration)
-        start, _ = world.object_pose()
-        history: list[dict[Finger, float]] = []
-        truth: list[list[float]] = []
-        slip = 0.0
-        for _ in range(max(1, round(hold / (routine.config.steps_per_iteration * world.control_period_s)))):
-            history.append(routine.iterate())
-            pads = world.pad_contacts()
-            truth.append([pads[f.value].normal_force_n for f in FINGERS])
-            if on_iteration is not None:
-                on_iteration(history[-1])
-            pos, _ = world.object_pose()
-            slip = max(slip, float(np.linalg.norm(pos - start)))
-            if _lost(world, history[-1]):
-                break
-        if recorder is not None:
+        recorders: list[tuple[Recorder, World]] = []
+        film: list[Film] = []
+
+        def prepare(world: World) -> None:
+            # Opened once the world is built: an object the simulator rejects leaves no file behind.
+            if record is not None:
+                recorder = stack.enter_context(Recorder(record, mode="a", overwrite=overwrite))
+                recorder.begin_episode(
+                    f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}
+                )
+                world.attach_recorder(recorder)
+                recorders.append((recorder, world))
+            if video is not None:
+                film.append(Film(world, video, stack))
+
+        result = hold_grasp(
+            spec,
+            force_n=force,
+            hold_s=hold,
+            seed=seed,
+            share_load=share,
+            prepare=prepare,
+            on_iteration=(lambda _world: film[0].capture()) if video is not None else None,
+        )
+        for recorder, world in recorders:
             world.attach_recorder(None)
-            recorder.end_episode(attrs={"grasp": outcome.status.value, "dropped": _lost(world, history[-1])})
-    forces = np.array([[h[f] for f in FINGERS] for h in history])
-    true_forces = np.array(truth)
-    floor = force_floor(world, np.full(len(FINGERS), force))  # index, middle, thumb: its order
-    report: dict[str, Any] = {
-        "object": spec.name,
-        "grasp": outcome.status.value,
-        "dropped": _lost(world, history[-1]),
-        "slip_mm": slip * 1000.0,
-        "fingers": {
-            f.label: {
-                "mean_n": float(forces[:, i].mean()),
-                "min_n": float(forces[:, i].min()),
-                "max_n": float(forces[:, i].max()),
-                "true_mean_n": float(true_forces[:, i].mean()),
-            }
-            for i, f in enumerate(FINGERS)
-        },
-        "force_floor_n": floor,
-    }
+            recorder.end_episode(attrs={"grasp": result.grasp.value, "dropped": result.dropped})
     if json_out:
-        print_json(report)
+        print_json(result.to_json())
     else:
-        table = Table(title=f"{spec.name}: grasp {outcome.status.value}, dropped: {report['dropped']}")
-        for col in ("finger", "mean [N]", "min [N]", "max [N]", "true mean [N]"):
-            table.add_column(col)
-        for label, row in report["fingers"].items():
-            table.add_row(
-                label,
-                f"{row['mean_n']:.2f}",
-                f"{row['min_n']:.2f}",
-                f"{row['max_n']:.2f}",
-                f"{row['true_mean_n']:.2f}",
-            )
-        err.print(table)
-        err.print(f"object moved {report['slip_mm']:.2f} mm while held")
-        if np.isfinite(report["force_floor_n"]):
-            err.print(
-                f"statics floor: no balanced grasp on these contacts has every finger's true force within "
-                f"{report['force_floor_n']:.2f} N of {force:g} N (tactile forces: what the pads sense; "
-                "true: the simulator's normal force on each pad)"
-            )
-    if report["dropped"] or outcome.status.value != "grasped":
+        _print_hold(result)
+    if not result:
         raise typer.Exit(1)
 
 
-def _lost(world: World, forces: dict[Finger, float]) -> bool:
-    """The grasp no longer holds the object: it fell, or a grasping finger no longer feels it."""
-    no_contact = any(force < GraspConfig().contact_threshold_n for force in forces.values())
-    return bool(world.object_dropped() or no_contact)
+def _print_hold(result: HoldResult) -> None:
+    table = Table(title=f"{result.object_name}: grasp {result.grasp.value}, dropped: {result.dropped}")
+    for col in ("finger", "mean [N]", "min [N]", "max [N]", "true mean [N]"):
+        table.add_column(col)
+    for finger, row in result.fingers.items():
+        table.add_row(
+            finger.label,
+            f"{row.mean_n:.2f}",
+            f"{row.min_n:.2f}",
+            f"{row.max_n:.2f}",
+            f"{row.true_mean_n:.2f}",
+        )
+    err.print(table)
+    err.print(f"object moved {result.slip_m * 1000.0:.2f} mm while held")
+    if np.isfinite(result.force_floor_n):
+        err.print(
+            f"statics floor: no balanced grasp on these contacts has every finger's true force within "
+            f"{result.force_floor_n:.2f} N of {result.force_target_n:g} N (tactile forces: what the pads "
+            "sense; true: the simulator's normal force on each pad)"
+        )

@@ -1,7 +1,7 @@
 """The runs that produce results.
 
-The pen (seed 000 §3.2), in-hand rotation (seed 001), glove acquisition (IAS
-flow 1) and the hand-searched grasp setups they start from.
+The pen (seed 000 §3.2), the hold and in-hand rotation (seed 001), glove
+acquisition (IAS flow 1) and the hand-searched grasp setups they start from.
 
 Each experiment is a library function that returns a result object; the CLI
 only turns options into its arguments and its result into output.
@@ -9,6 +9,7 @@ only turns options into its arguments and its result into output.
 
 from dexskill.experiments.acquisition import AcquisitionResult, AllegroMapping, acquire, record_acquisition
 from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, GraspSetup, grasp_setup
+from dexskill.experiments.hold import FingerHold, HoldResult, hold_grasp
 from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, run_rotation
 from dexskill.experiments.pen import PenResult, PenScenario, infeasible_samples, solve_pen
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
@@ -17,13 +18,16 @@ __all__ = [
     "SHIPPED_SETUPS",
     "AcquisitionResult",
     "AllegroMapping",
+    "FingerHold",
     "GraspSetup",
+    "HoldResult",
     "PenResult",
     "PenScenario",
     "RotationOptions",
     "RotationRun",
     "acquire",
     "grasp_setup",
+    "hold_grasp",
     "infeasible_samples",
     "plot_forces",
     "plot_joints",
