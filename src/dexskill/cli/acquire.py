@@ -118,7 +118,6 @@ def acquire(
         )
         if spec is not None:
             world.hold_object(True)
-        start = world.object_pose()[0] if spec is not None else np.zeros(3)
         episode = f"{chosen.name}-{cal.user}-seed{seed}"
         note_saved(record)
         with contextlib.ExitStack() as stack:
@@ -147,33 +146,20 @@ def acquire(
                 on_sample=on_sample,
                 overwrite=overwrite,
             )
-    slip = float(np.linalg.norm(world.object_pose()[0] - start)) if spec is not None else 0.0
-    _report(result, episode, record, slip, json_out)
+    _report(result, episode, record, json_out)
     if result.ended_by is EndedBy.STALLED:
         raise stalled_error(result, record)
     if result.object_dropped:
         raise typer.Exit(1)
 
 
-def _report(result: AcquisitionResult, episode: str, record: Path, slip_m: float, json_out: bool) -> None:
-    doc = {
-        "episode": episode,
-        "record": str(record),
-        "ended_by": result.ended_by.value,
-        "samples": result.n_samples,
-        "world_steps": result.n_world_steps,
-        "duration_s": result.duration_s,
-        "dropped": result.object_dropped,
-        "object_moved_m": slip_m,
-        "max_finger_force_n": result.max_finger_force_n,
-        "mean_loop_s": result.mean_loop_s,
-        "realtime_headroom": 0.01 / result.mean_loop_s if result.mean_loop_s > 0 else None,
-    }
+def _report(result: AcquisitionResult, episode: str, record: Path, json_out: bool) -> None:
     if json_out:
-        print_json(doc)
+        print_json({"episode": episode, "record": str(record), **result.to_json()})
         return
     err.print(
         f"{episode}: {result.n_samples} samples, {result.n_world_steps} world steps, ended by "
-        f"{result.ended_by.value}, dropped: {result.object_dropped}, moved {slip_m * 1000:.1f} mm, "
+        f"{result.ended_by.value}, dropped: {result.object_dropped}, "
+        f"moved {result.object_moved_m * 1000:.1f} mm, "
         f"max finger force {result.max_finger_force_n:.2f} N, {result.mean_loop_s * 1000:.2f} ms per sample"
     )

@@ -6,7 +6,7 @@ import contextlib
 import csv
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -134,19 +134,6 @@ def _write_log(run: RotationRun, path: Path) -> None:
             )
 
 
-def _summary_json(run: RotationRun) -> dict[str, Any]:
-    m = run.metrics()
-    keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n", "max_estimate_error_deg")
-    doc = {k: m[k] for k in keys}
-    doc["phases"] = [
-        {k: p[k] for k in ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")}
-        for p in m["phases"]
-    ]
-    if not run.grasped or run.message:
-        doc["message"] = run.message
-    return doc
-
-
 def _markdown(runs: list[RotationRun]) -> str:
     lines = [
         "| object | dropped | cw [deg] | ccw [deg] | est. error max [deg] "
@@ -231,11 +218,11 @@ def rotate(
     if all_objects:
         if out is not None:
             atomic_write_text(out / "summary.md", _markdown(runs))
-            atomic_write_text(out / "summary.json", json_text({"runs": [_summary_json(r) for r in runs]}))
+            atomic_write_text(out / "summary.json", json_text({"runs": [r.to_json() for r in runs]}))
         if json_out:
-            print_json({"runs": [_summary_json(r) for r in runs]})
+            print_json({"runs": [r.to_json() for r in runs]})
     elif json_out:
-        print_json(_summary_json(runs[0]))
+        print_json(runs[0].to_json())
     if not json_out:
         for run in runs:
             _print(run)

@@ -290,7 +290,12 @@ class GloveLog:
 
 @dataclass(frozen=True)
 class AcquisitionResult:
-    """How an acquisition ended, with what it measured."""
+    """How an acquisition ended, with what it measured.
+
+    ``object_moved_m`` is how far the object's origin ended from where it started [m]
+    (0 without an object); ``mean_loop_s`` the loop's own time per sample [s], the
+    wait for the glove not counted.
+    """
 
     ended_by: EndedBy
     n_samples: int
@@ -300,9 +305,29 @@ class AcquisitionResult:
     max_finger_force_n: float
     mean_loop_s: float
     error: str = ""
+    object_moved_m: float = 0.0
 
     def __bool__(self) -> bool:
         return self.ended_by is EndedBy.SOURCE_END and not self.object_dropped
+
+    def to_json(self) -> dict[str, Any]:
+        """What ``dexskill acquire --json`` prints after the episode's name and file.
+
+        ``realtime_headroom`` is the glove's sample period over ``mean_loop_s``
+        (above 1: the loop keeps up with the glove); None before any sample.
+        """
+        headroom = ACQUISITION_CONTROL_PERIOD_S / self.mean_loop_s if self.mean_loop_s > 0 else None
+        return {
+            "ended_by": self.ended_by.value,
+            "samples": self.n_samples,
+            "world_steps": self.n_world_steps,
+            "duration_s": self.duration_s,
+            "dropped": self.object_dropped,
+            "object_moved_m": self.object_moved_m,
+            "max_finger_force_n": self.max_finger_force_n,
+            "mean_loop_s": self.mean_loop_s,
+            "realtime_headroom": headroom,
+        }
 
 
 def acquire(
@@ -330,6 +355,7 @@ def acquire(
     t0: float | None = None
     release_at = None if world.spec is None else task.release_at_s
     ended_by, error = EndedBy.SOURCE_END, ""
+    start_m = world.object_pose()[0] if world.spec is not None else None
     steps = 0
     max_force = 0.0
     while True:
@@ -373,6 +399,7 @@ def acquire(
         log.feedback_allegro_nm.append(tau)
         log.feedback_glove_nm.append(human_tau)
         log.loop_s.append(time.perf_counter() - start)
+    moved_m = float(np.linalg.norm(world.object_pose()[0] - start_m)) if start_m is not None else 0.0
     return AcquisitionResult(
         ended_by=ended_by,
         n_samples=len(log),
@@ -382,6 +409,7 @@ def acquire(
         max_finger_force_n=max_force,
         mean_loop_s=float(np.mean(log.loop_s)) if log.loop_s else 0.0,
         error=error,
+        object_moved_m=moved_m,
     )
 
 

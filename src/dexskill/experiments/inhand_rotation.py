@@ -130,6 +130,23 @@ class RotationRun:
     def rotating(self) -> list[Sample]:
         return [s for s in self.samples if s.stage in ("cw", "ccw") and s.status == StepStatus.MOVED.value]
 
+    def to_json(self) -> dict[str, Any]:
+        """The document printed by ``dexskill rotate --json``: the headline of :meth:`metrics`.
+
+        The object, whether it was dropped, per phase its direction, iterations,
+        true and estimated turn [deg] and what ended it, the force errors [N] and the
+        largest estimate error [deg]; ``message`` when the run could not grasp or
+        had something to say.
+        """
+        m = self.metrics()
+        keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n")
+        doc = {k: m[k] for k in (*keys, "max_estimate_error_deg")}
+        phase_keys = ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")
+        doc["phases"] = [{k: p[k] for k in phase_keys} for p in m["phases"]]
+        if not self.grasped or self.message:
+            doc["message"] = self.message
+        return doc
+
     def metrics(self) -> dict[str, Any]:
         """The issue's JSON plus the longer metrics (rotation per iteration, slip, grasp health)."""
         rot = self.rotating()
