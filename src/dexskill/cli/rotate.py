@@ -6,7 +6,7 @@ import contextlib
 import csv
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -14,14 +14,14 @@ from rich.progress import Progress
 from rich.table import Table
 
 from dexskill.cli.filming import Film
+from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import err, json_text, note_saved, print_json, progress
-from dexskill.control.directions import PAPER_PROTOCOL, KeyboardDirections, Phase, load_protocol
-from dexskill.control.virtual_contact import Direction
+from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
+from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
+from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
 from dexskill.sim import Recorder, World, load_object, shipped_objects
-from dexskill.skills.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
-from dexskill.skills.rotation_plot import plot_forces, plot_joints, plot_rotation
 
 
 def _protocol(text: str) -> tuple[Phase, ...]:
@@ -95,7 +95,7 @@ def _write_log(run: RotationRun, path: Path) -> None:
     """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health.
 
     ``true_force_*`` are the simulator's normal forces on the pads; ``force_floor_n`` is the
-    statics floor (:func:`dexskill.skills.inhand_rotation.force_floor`), NaN off the turn.
+    statics floor (:func:`dexskill.experiments.inhand_rotation.force_floor`), NaN off the turn.
     """
     with atomic_write(path, what="iteration log") as tmp, tmp.open("w", newline="") as f:
         writer = csv.writer(f)
@@ -132,19 +132,6 @@ def _write_log(run: RotationRun, path: Path) -> None:
                     f"{s.friction_margin_n:.4f}",
                 ]
             )
-
-
-def _summary_json(run: RotationRun) -> dict[str, Any]:
-    m = run.metrics()
-    keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n", "max_estimate_error_deg")
-    doc = {k: m[k] for k in keys}
-    doc["phases"] = [
-        {k: p[k] for k in ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")}
-        for p in m["phases"]
-    ]
-    if not run.grasped or run.message:
-        doc["message"] = run.message
-    return doc
 
 
 def _markdown(runs: list[RotationRun]) -> str:
@@ -231,11 +218,11 @@ def rotate(
     if all_objects:
         if out is not None:
             atomic_write_text(out / "summary.md", _markdown(runs))
-            atomic_write_text(out / "summary.json", json_text({"runs": [_summary_json(r) for r in runs]}))
+            atomic_write_text(out / "summary.json", json_text({"runs": [r.to_json() for r in runs]}))
         if json_out:
-            print_json({"runs": [_summary_json(r) for r in runs]})
+            print_json({"runs": [r.to_json() for r in runs]})
     elif json_out:
-        print_json(_summary_json(runs[0]))
+        print_json(runs[0].to_json())
     if not json_out:
         for run in runs:
             _print(run)

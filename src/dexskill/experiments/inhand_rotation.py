@@ -23,25 +23,26 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
-from dexskill.control.directions import PAPER_PROTOCOL, Phase
+from dexskill.control.direction import Direction
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
+from dexskill.control.protocol import PAPER_PROTOCOL, Phase
 from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
+from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact import (
     GRASP_FINGERS,
-    Direction,
     StepStatus,
     VirtualContactConfig,
     VirtualContactController,
 )
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
+from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
 from dexskill.grasp import Contact, ContactModel, nearest_to_targets
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
-from dexskill.skills.grasp_setups import GraspSetup, grasp_setup
 
 SETTLE_S = 0.3
 RELEASE_S = 0.3
@@ -129,6 +130,23 @@ class RotationRun:
 
     def rotating(self) -> list[Sample]:
         return [s for s in self.samples if s.stage in ("cw", "ccw") and s.status == StepStatus.MOVED.value]
+
+    def to_json(self) -> dict[str, Any]:
+        """The document printed by ``dexskill rotate --json``: the headline of :meth:`metrics`.
+
+        The object, whether it was dropped, per phase its direction, iterations,
+        true and estimated turn [deg] and what ended it, the force errors [N] and the
+        largest estimate error [deg]; ``message`` when the run could not grasp or
+        had something to say.
+        """
+        m = self.metrics()
+        keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n")
+        doc = {k: m[k] for k in (*keys, "max_estimate_error_deg")}
+        phase_keys = ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")
+        doc["phases"] = [{k: p[k] for k in phase_keys} for p in m["phases"]]
+        if not self.grasped or self.message:
+            doc["message"] = self.message
+        return doc
 
     def metrics(self) -> dict[str, Any]:
         """The issue's JSON plus the longer metrics (rotation per iteration, slip, grasp health)."""
@@ -328,10 +346,7 @@ class _Runner:
         floor_n: float = float("nan"),
     ) -> None:
         w = self.world
-        forces = np.zeros(3)
-        for k, finger in enumerate(GRASP_FINGERS):
-            contact = w.tactile_frames()[finger.value].contact()
-            forces[k] = 0.0 if contact is None else contact.force_n
+        forces = np.array(list(contact_forces_n(w.tactile_frames(), GRASP_FINGERS).values()))
         truth = w.pad_contacts()
         eps, margin = health if health is not None else (float("nan"), float("nan"))
         s = Sample(
