@@ -1,8 +1,9 @@
 """The glove's performance targets, each measured next to a baseline in one process.
 
-- **Fit**: ``fit_network`` (5-fold CV over the weight decay, then 3 restarts)
-  per finger, on Table 1 and on an emulated user's 30 patterns; baseline: the
-  least-squares linear calibration on the same patterns. Target ≤ 2 s.
+- **Fit**: ``fit_network`` (5-fold CV over the weight decay, then the chosen network
+  with its restarts: 20 below alpha = 1e-3, 5 from it up) per finger, on Table 1 and
+  on an emulated user's 30 patterns; baseline: the least-squares linear calibration
+  on the same patterns. Target ≤ 2 s.
 - **Apply**: dexskill's numpy forward pass on stored weights, batched
   (10,000 readings) and one reading at a time; baseline: the fitted
   scikit-learn ``MLPRegressor.predict`` on the same inputs (plus the same
