@@ -35,6 +35,7 @@ plugins:
 nav:
   - Home: index.md
   - Guides:
+      - Architecture: architecture.md
       - Grasp mechanics: grasp.md
       - Scenarios: scenario.md
       - The world: world.md
