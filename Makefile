@@ -33,7 +33,7 @@ $(DEV_STAMP): pyproject.toml $(LOCK) | $(BIN)/python
 # The main job: seed 001's in-hand rotation of the regular bottle, with plots, video and metrics.
 demo: sysdeps $(STAMP)
 	mkdir -p out
-	MUJOCO_GL=egl $(BIN)/dexskill rotate --object bottle --out out --json > out/summary.json
+	MUJOCO_GL=egl $(BIN)/dexskill rotate --object bottle --out out --overwrite --json > out/summary.json
 	@echo "wrote out/joints.png, out/forces.png, out/rotation.png, out/video.mp4, out/metrics.json, out/recording.h5"
 
 sysdeps:
