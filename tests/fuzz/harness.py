@@ -1,6 +1,6 @@
 """The fuzz harness: one loader call under a wall-clock guard, classified and tallied.
 
-The property every loader must keep (issue 13, item 6): any input ends in a
+The property every loader must keep (docs/fuzzing.md): any input ends in a
 result or in a `DexskillError` whose message is one non-empty line, within
 `TIMEOUT_S`. Anything else (a ``KeyError``, a MuJoCo ``ValueError``, a
 ``MemoryError``, a warning turned into an error by the suite's

@@ -21,7 +21,7 @@ from dexskill.hands import (
     hand_mjcf,
 )
 
-# allegro-hand.md §1.4: tip-sphere centres at the ROS home pose [mm].
+# The ROS URDF: tip-sphere centres at the ROS home pose [mm].
 HOME_TIPS_MM = {
     Finger.INDEX: (38.9, 52.7, 103.7),
     Finger.MIDDLE: (38.9, 0.0, 106.4),

@@ -76,7 +76,7 @@ RESTARTS = 5
 On Table 1, 40 single fits at α = 0.01 and 0.1 end within 0.3° and 0.5° of
 each other. At α = 1e-3 (often chosen for 30 emulated patterns) one fit spans
 1.4°…3.6°; the best of 5 has a 95th percentile of 2.4° against 1.7° for the
-best of 20, a compromise that keeps a whole fit within issue 5's 2 s.
+best of 20, a compromise that keeps a whole fit within the 2-s target in docs/benchmarks.md.
 """
 
 WEAK_DECAY = 1e-3

@@ -1,4 +1,4 @@
-"""The protocol between a controller and a hand (design.md): simulated or real.
+"""The protocol between a controller and a hand: simulated or real (docs/architecture.md).
 
 A controller reads joint positions and tactile frames, commands joint
 targets and advances time — nothing else. :class:`dexskill.sim.World`

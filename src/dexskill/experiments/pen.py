@@ -8,7 +8,7 @@ finger 4 the top at x = +φ4. Each contact is a point contact with friction
 whose tangents are t1 = +x and t2 = +z; W is built from this geometry by
 `dexskill.grasp.wrench_matrix_batch`, not typed in from eq. 14.
 
-Sliding (eq. 15, with design.md's correction): finger i slides during
+Sliding (eq. 15, with the correction docs/grasp.md explains): finger i slides during
 t_{i−1} <= t < t_i at speed α_i towards −x, so φ1 and φ2 grow while φ3 and
 φ4 shrink. Repeating the four steps moves the pen to the right (+x) in the
 hand. A finger moving towards −x over the pen makes the pen slip +x relative

@@ -141,7 +141,7 @@ class Contact:
         slip: when the contact slides, the direction of the object's velocity
             relative to the finger at the contact (object frame). Kinetic
             friction then acts on the object opposite to it, on the cone
-            boundary (design.md, note on eq. 18). A finger sliding towards −x
+            boundary (docs/grasp.md, sliding contacts). A finger sliding towards −x
             over the object has slip +x. ``None`` for a sticking contact.
     """
 

@@ -5,7 +5,7 @@ margin objective only, the margin t [N]. Constraints:
 
 * equilibrium ``W c = -f`` (eq. 2), 6 rows;
 * a sliding contact: kinetic friction on the cone boundary, opposite the slip,
-  ``c_t = -mu c_n s`` (design.md, note on eq. 18), and no torsion;
+  ``c_t = -mu c_n s`` (docs/grasp.md, sliding contacts), and no torsion;
 * normal bounds ``f0 <= c_n (- t)`` and ``c_n (+ t) <= f_max`` (eq. 17);
 * friction of a sticking contact: for the LP, linear rows ``a·c + t <= 0``
   (eqs. 19–22, or an inscribed K-facet polytope); for the SOCP, exact cones.

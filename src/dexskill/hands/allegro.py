@@ -1,9 +1,9 @@
 """Kinematics of the right Allegro hand with WTS-FT fingertips, in numpy.
 
-Every number comes from ``shared/reference/allegro-hand.md`` §1 (the ROS URDF
-v3/v4, identical to MuJoCo Menagerie's model): finger base poses (§1.3), link
-offsets and joint axes (§1.4), joint limits (§1.5, the first column) and the
-joint order of §1.1 (index 0–3, middle 4–7, ring 8–11, thumb 12–15).
+Every number comes from the hand's public model, the ROS URDF v3/v4 (identical
+to MuJoCo Menagerie's model): finger base poses, link offsets and joint axes,
+joint limits and the joint order (index 0–3, middle 4–7, ring 8–11, thumb
+12–15).
 
 Frames:
 
@@ -143,7 +143,7 @@ PAD_SURFACE_X = PAD_RADIUS_M
 PAD_CENTRE_DISTAL = TIP_CENTRE_DISTAL + np.array([PAD_SURFACE_X, 0.0, 0.0])
 """Pad-frame origin (the crest of the sensing area) in the distal-link frame [m], shape (4, 3).
 
-The WTS-FT's mechanical drawing is not public (allegro-hand.md §1.6, §7). The
+The WTS-FT's mechanical drawing is not public. The
 fingertip is modelled with the stock tip's envelope, a 12-mm sphere around
 the tip centre, and the 4 × 8 sensing matrix wraps its palmar side: centred
 on the point that faces the palm (+x of the distal link), 15.2 mm of arc
@@ -204,7 +204,7 @@ def _link_coms() -> np.ndarray:
     """Centre of mass of each link in its own frame [m], shape (4, 4, 3).
 
     The public inertials put every COM on its joint axis, which makes each
-    link's own gravity torque vanish (allegro-hand.md §1.7). Here each link's
+    link's own gravity torque vanish. Here each link's
     COM lies halfway to the next joint, and the distal link's (with its
     fingertip) at the tip centre, so gravity compensation has something to
     compensate. The masses are the published ones.

@@ -2,7 +2,7 @@
 
 At the Allegro's 333 Hz the world has, per 3-ms control period, about 60 µs
 of MuJoCo physics and must add at most a third of that for the servo, four
-tactile frames and the recording (issue 3). In numpy each of those is dozens
+tactile frames and the recording. In numpy each of those is dozens
 of calls on arrays of 4–100 elements, and a numpy call costs 1–2 µs whatever
 its size. These kernels do the same arithmetic in loops compiled once by numba
 (cached on disk), so a period costs a handful of calls.

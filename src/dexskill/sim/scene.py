@@ -6,7 +6,7 @@ Menagerie mounts it: the palm normal (+x) points up, so gravity pulls along
 weld (the user's hand of seed 001 fig. 6, which puts the object in the hand's
 workspace) until :meth:`World.release_object`.
 
-Contact settings (inhand-and-simulation.md §3.3–3.4): elliptic cones with
+Contact settings (the ones that MuJoCo users report stop grasped objects creeping): elliptic cones with
 impratio 10 and two no-slip iterations remove the ≈ 1 mm/s creep a held
 object otherwise shows; condim 4 (torsional friction) on every hand–object
 pair; stiff contacts (solref 4 ms ≥ 2·dt, solimp 0.95–0.99); dt = 1 ms with

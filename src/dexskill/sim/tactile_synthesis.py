@@ -1,7 +1,7 @@
 """WTS-FT frames from simulated contacts: an elastic pad layer over the rigid fingertip.
 
 MuJoCo resolves a fingertip–object pair with one or a few contact points
-(allegro-hand.md §5.4), so summing contact forces into texels would light one
+, so summing contact forces into texels would light one
 texel. A real pad is a soft layer: it is pressed over a patch whose size
 depends on the load and on the object's curvature. This module models the
 layer as a Winkler foundation — pressure k·(δ − g) wherever the object comes
