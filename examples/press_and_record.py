@@ -7,7 +7,7 @@ Writes press.h5 and press.mp4 in the current folder.
 
 import numpy as np
 
-from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
+from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, ForceRegulation, GraspConfig
 from dexskill.sim import (
     GRASP_SITE_PALM,
     CameraView,
@@ -21,7 +21,7 @@ from dexskill.sim import (
 
 world = World(load_object("flat-jar"), q_initial=TRIPOD_PRESHAPE, rng=np.random.default_rng(0))
 world.command_joints(TRIPOD_PRESHAPE)
-grasp = ForceGrasp(world, GraspConfig(force_target_n=5.0, timeout_s=2.0))
+grasp = ForceGrasp(world, GraspConfig(regulation=ForceRegulation(5.0), timeout_s=2.0))
 view = CameraView(lookat=tuple(GRASP_SITE_PALM), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0)
 
 with (

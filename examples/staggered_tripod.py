@@ -37,7 +37,7 @@ for turn_index, turn_middle in ((0, 0), (20, 0), (40, 0), (40, -15), (20, -15), 
     grasp.hold(1.5)
     tactile = list(grasp.forces().values())
     true = [world.pad_contacts()[f.value].normal_force_n for f in PADS]
-    floor = force_floor(world, np.full(3, 5.0))
+    floor = force_floor(world, np.array(grasp.config.regulation.targets_n))
     run = run_rotation(spec, RotationOptions(), setup=setup)
     phases = {p["direction"]: p for p in run.metrics()["phases"]}
     turned = " / ".join(f"{phases[d]['rotation_deg']:+.1f}" if d in phases else "-" for d in ("cw", "ccw"))

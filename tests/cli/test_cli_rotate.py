@@ -137,3 +137,42 @@ def test_out_holds_recording_plots_log_and_metrics(tmp_path: pathlib.Path) -> No
     assert float(turning[0]["true_force_thumb_n"]) > float(turning[0]["force_thumb_n"]) - 0.5
     episode = load_episode(tmp_path / "recording.h5")
     assert episode.attrs["object"] == "flat-jar" and episode.n_steps > 1000
+
+
+@pytest.mark.parametrize(
+    ("force", "message"),
+    [
+        ("0.2", "--force: must be >= 0.5 N, got 0.2"),
+        ("11", "--force: must be <= 10 N, got 11"),
+        ("inf", "--force: expected a finite number, got inf"),
+    ],
+)
+def test_a_bad_force_is_one_line_naming_the_option_and_its_range(force: str, message: str) -> None:
+    result = run("rotate", "--object", "flat-jar", "--force", force, "--json")
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines == [f"error: {message}"], result.stderr
+    assert result.stdout == ""
+
+
+def test_force_sets_f_d_of_the_closing_and_the_turn(tmp_path: pathlib.Path) -> None:
+    """``--force 3``: the metrics' targets say 3 N, and the fingers regulated to 3 N, not 5 N."""
+    args = ("--object", "flat-jar", "--force", "3", "--out", str(tmp_path), "--no-video", "--json")
+    result = run("rotate", *args)
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["force_targets_n"] == {"index": 3.0, "middle": 3.0, "thumb": 3.0}
+    assert metrics["phases"] and metrics["phases"][0]["iterations"] > 0
+    # The errors are measured from 3 N: had the fingers kept 5 N, index's and middle's mean error
+    # would be near +2 N. The supporting thumb carries what they push (about 1.2 N more), still
+    # far below 5 N.
+    errors = metrics["force_error_mean_n"]
+    assert abs(errors["index"]) < 0.5 and abs(errors["middle"]) < 0.5, errors
+    assert 0.0 < errors["thumb"] < 2.0, errors
+
+
+def test_sim_grasp_bounds_force_like_rotate() -> None:
+    result = run("sim", "grasp", "--object", "bottle", "--force", "0.2", "--json")
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines == ["error: --force: must be >= 0.5 N, got 0.2"], result.stderr

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig, GraspStatus
+from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.hands import Finger
 from tests.control.stand_in import CarryingThumbHand, WallHand
 
@@ -19,7 +19,7 @@ from tests.control.stand_in import CarryingThumbHand, WallHand
 @pytest.mark.parametrize("target", [2.0, 5.0])
 def test_every_finger_settles_at_the_desired_force(target: float) -> None:
     hand = WallHand(TRIPOD_PRESHAPE)
-    outcome = ForceGrasp(hand, GraspConfig(force_target_n=target, tolerance_n=0.2)).close()
+    outcome = ForceGrasp(hand, GraspConfig(regulation=ForceRegulation(target), tolerance_n=0.2)).close()
     assert outcome.status is GraspStatus.GRASPED
     for finger, force in outcome.forces_n.items():
         assert force == pytest.approx(target, abs=0.2), finger
@@ -52,8 +52,12 @@ def test_hold_keeps_regulating_when_the_wall_moves() -> None:
 def test_bad_config_is_rejected() -> None:
     from dexskill.core.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="force_target_n"):
-        GraspConfig(force_target_n=-1.0)
+    with pytest.raises(ConfigError, match="regulation"):
+        GraspConfig(regulation=5.0)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="tolerance_n"):
+        GraspConfig(tolerance_n=0.0)
+    with pytest.raises(ConfigError, match="fingers: ring has no force target"):
+        GraspConfig(fingers=(Finger.INDEX, Finger.RING))
     with pytest.raises(ConfigError, match="fingers"):
         GraspConfig(fingers=())
 
@@ -74,7 +78,8 @@ def test_sharing_the_load_without_a_thumb_keeping_its_point_is_rejected() -> Non
 def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
     """F_T = a + b F_lead: the fixed point F_lead = (2 F_d − a) / (1 + b), the thumb as far above F_d."""
     hand = CarryingThumbHand(base, share)
-    grasp = ForceGrasp(hand, GraspConfig(share_load=True, tolerance_n=0.2, deadband_n=0.02))
+    config = GraspConfig(share_load=True, tolerance_n=0.2, regulation=ForceRegulation(deadband_n=0.02))
+    grasp = ForceGrasp(hand, config)
     assert grasp.close()
     hand.held = True
     grasp.hold(3.0)
@@ -90,7 +95,7 @@ def test_sharing_the_load_puts_every_finger_equally_far_from_f_d(base: float, sh
 
 def test_without_sharing_the_leading_fingers_keep_f_d() -> None:
     hand = CarryingThumbHand(2.0, 0.8)
-    grasp = ForceGrasp(hand, GraspConfig(tolerance_n=0.2, deadband_n=0.02))
+    grasp = ForceGrasp(hand, GraspConfig(tolerance_n=0.2, regulation=ForceRegulation(deadband_n=0.02)))
     assert grasp.close()
     hand.held = True
     grasp.hold(3.0)

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from dexskill.control import TRIPOD_PRESHAPE, Direction
+from dexskill.control import TRIPOD_PRESHAPE, Direction, ForceRegulation
 from dexskill.control.support import SupportMode
 from dexskill.control.virtual_contact import (
     DeltaLaw,
@@ -25,6 +25,7 @@ from tests.control.stand_in import STIFFNESS_N_PER_M, CarryingThumbHand, WallHan
 
 F_D = 5.0
 PRESSED_M = -F_D / STIFFNESS_N_PER_M  # walls this far inside the pads: every finger feels F_d
+FINE = ForceRegulation(F_D, deadband_n=0.02)
 
 
 def _pressed_hand() -> WallHand:
@@ -273,7 +274,7 @@ def test_a_contact_rolling_off_its_pad_ends_the_turn_but_not_the_reverse() -> No
 def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share: float) -> None:
     """A thumb that carries base + share × the leading push: with share_load all three miss F_d alike."""
     hand = CarryingThumbHand(base, share, gap_m=PRESSED_M, held=True)
-    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, deadband_n=0.02)
+    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, regulation=FINE)
     controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config)
     for _ in range(80):
         controller.iterate(Direction.STOP)
@@ -284,9 +285,9 @@ def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share
     unshared = VirtualContactController(
         CarryingThumbHand(base, share, gap_m=PRESSED_M, held=True),
         TRIPOD_PRESHAPE,
-        VirtualContactConfig(support=SupportMode.HOLD, deadband_n=0.02),
+        VirtualContactConfig(support=SupportMode.HOLD, regulation=FINE),
     )
-    assert unshared.leading_target(unshared.forces()) == F_D
+    assert all(unshared.leading_target(unshared.forces(), f) == F_D for f in (Finger.INDEX, Finger.MIDDLE))
 
 
 def test_the_weak_grip_limit_follows_each_finger_s_target_unless_given() -> None:
@@ -305,7 +306,7 @@ def test_the_weak_grip_limit_follows_each_finger_s_target_unless_given() -> None
 def test_a_shared_load_or_a_low_thumb_target_does_not_stop_every_turn() -> None:
     """The leading fingers aiming at 2 F_d / (1 + c) well below F_d − 1.5 N still turn."""
     hand = CarryingThumbHand(0.0, 2.0, gap_m=PRESSED_M, held=True)  # c = 2: they aim at 3.33 N
-    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, deadband_n=0.02)
+    config = VirtualContactConfig(share_load=True, support=SupportMode.HOLD, regulation=FINE)
     controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config)
     for _ in range(80):
         controller.iterate(Direction.STOP)  # settle at the shared target first
@@ -313,7 +314,7 @@ def test_a_shared_load_or_a_low_thumb_target_does_not_stop_every_turn() -> None:
         assert hand.force(finger) == pytest.approx(2 * F_D / 3, abs=0.1)  # below F_d − 1.5 N
     history = [controller.iterate(Direction.CW) for _ in range(3)]
     assert all(r.status is StepStatus.MOVED for r in history), [r.reason for r in history]
-    low_thumb = VirtualContactConfig(support_force_n=3.0)
+    low_thumb = VirtualContactConfig(regulation=ForceRegulation((F_D, F_D, 3.0)))
     hand = WallHand(TRIPOD_PRESHAPE, gap_m=PRESSED_M)
     hand.walls[Finger.THUMB] = (
         hand.walls[Finger.THUMB][0] + (2.0 / STIFFNESS_N_PER_M) * hand.walls[Finger.THUMB][1],

@@ -103,7 +103,7 @@ def _pressed(
 ) -> World:
     """A world whose object is held (welded) just off ``finger``'s pad at matrix coordinates, and the
     finger pressed onto it by the initial-grasp routine until its tactile force reads ``force_n``."""
-    from dexskill.control.initial_grasp import ForceGrasp, GraspConfig
+    from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig
 
     T = forward_kinematics(POSE).T_palm_pad(finger)
     p_pad, n_pad = pad_surface(np.asarray(point_pad_xy))
@@ -123,7 +123,9 @@ def _pressed(
         rng=np.random.default_rng(1),
     )
     world.command_joints(POSE)
-    config = GraspConfig(fingers=(finger,), force_target_n=force_n, tolerance_n=0.2, timeout_s=2.0)
+    config = GraspConfig(
+        fingers=(finger,), regulation=ForceRegulation(force_n), tolerance_n=0.2, timeout_s=2.0
+    )
     outcome = ForceGrasp(world, config).close()
     assert outcome, f"the finger did not reach {force_n:.2f} N: {outcome}"
     world.step(30)

@@ -16,6 +16,7 @@ from rich.table import Table
 from dexskill.cli.filming import Film
 from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import err, json_text, note_saved, print_json, progress
+from dexskill.cli.sim import force_regulation
 from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
@@ -160,6 +161,10 @@ def rotate(
         bool, typer.Option("--all", help="Run every shipped object; write a summary.")
     ] = False,
     protocol: Annotated[str, typer.Option(help="'paper' or a protocol TOML file.")] = "paper",
+    force: Annotated[
+        float,
+        typer.Option(help="Desired contact force of each finger, F_d [N], in 0.5…10: closing and turning."),
+    ] = 5.0,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
     overwrite: Annotated[
@@ -189,9 +194,10 @@ def rotate(
     for flag, value in (("--friction-scale", friction_scale), ("--mass-scale", mass_scale)):
         if not (np.isfinite(value) and 0.1 <= value <= 10.0):
             raise ConfigError(f"{flag} must lie in 0.1…10, got {value}")
+    regulation = force_regulation(force)
     options = RotationOptions(
         protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
-    )
+    ).with_regulation(regulation)
     names = shipped_objects() if all_objects else [str(object_name)]
     if video and out is None:
         raise ConfigError("--video writes --out/video.mp4: give --out DIR")

@@ -12,6 +12,8 @@ from rich.table import Table
 
 from dexskill.cli.filming import Film
 from dexskill.cli.output import err, note_saved, print_json
+from dexskill.control import FORCE_RANGE_N, ForceRegulation
+from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
 from dexskill.experiments.hold import HoldResult, hold_grasp
@@ -69,7 +71,9 @@ def grasp(
     object_name: Annotated[
         str, typer.Option("--object", help="A shipped object's name or an object TOML file.")
     ],
-    force: Annotated[float, typer.Option(help="Desired contact force of each finger, F_d [N].")] = 5.0,
+    force: Annotated[
+        float, typer.Option(help="Desired contact force of each finger, F_d [N], in 0.5…10.")
+    ] = 5.0,
     hold: Annotated[float, typer.Option(help="How long to hold the object against gravity [s].")] = 3.0,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     record: Annotated[Path | None, typer.Option(help="Record every control step to this HDF5 file.")] = None,
@@ -100,8 +104,7 @@ def grasp(
     two of them push, more than F_d with them side by side; with ``--share`` (the
     default) they aim low enough that all three miss F_d by the same amount.
     """
-    if not (np.isfinite(force) and 0.5 <= force <= 10.0):
-        raise ConfigError(f"--force must lie in 0.5…10 N, got {force}")
+    regulation = force_regulation(force)
     if not (np.isfinite(hold) and 0.0 < hold <= 60.0):
         raise ConfigError(f"--hold must lie in (0, 60] s, got {hold}")
     spec = load_object(object_name)
@@ -126,7 +129,7 @@ def grasp(
 
         result = hold_grasp(
             spec,
-            force_n=force,
+            regulation=regulation,
             hold_s=hold,
             seed=seed,
             share_load=share,
@@ -161,6 +164,22 @@ def _print_hold(result: HoldResult) -> None:
     if np.isfinite(result.force_floor_n):
         err.print(
             f"statics floor: no balanced grasp on these contacts has every finger's true force within "
-            f"{result.force_floor_n:.2f} N of {result.force_target_n:g} N (tactile forces: what the pads "
+            f"{result.force_floor_n:.2f} N of {_targets(result.regulation)} N (tactile forces: what the pads "
             "sense; true: the simulator's normal force on each pad)"
         )
+
+
+def force_regulation(force_n: float) -> ForceRegulation:
+    """The regulation ``--force`` asks for: F_d [N] on every finger, within ``FORCE_RANGE_N``.
+
+    Raises:
+        ConfigError: ``force_n`` out of range, in one line naming ``--force``.
+    """
+    low, high = FORCE_RANGE_N
+    return ForceRegulation(target_n=as_float(force_n, "--force", minimum=low, maximum=high, unit="N"))
+
+
+def _targets(regulation: ForceRegulation) -> str:
+    """F_d as printed: one number when every finger has it, else index/middle/thumb."""
+    targets = regulation.targets_n
+    return f"{targets[0]:g}" if len(set(targets)) == 1 else "/".join(f"{v:g}" for v in targets)

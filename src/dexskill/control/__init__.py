@@ -1,6 +1,7 @@
 """Controllers that see a hand only through :class:`dexskill.devices.HandInterface`: grasp and rotation."""
 
 from dexskill.control.direction import Direction
+from dexskill.control.force_regulation import FORCE_RANGE_N, REGULATED_FINGERS, ForceRegulation
 from dexskill.control.grasp_monitor import GraspHealth, GraspMonitor
 from dexskill.control.initial_grasp import (
     TRIPOD_PRESHAPE,
@@ -24,12 +25,15 @@ from dexskill.control.virtual_contact import (
 )
 
 __all__ = [
+    "FORCE_RANGE_N",
     "PAPER_PROTOCOL",
+    "REGULATED_FINGERS",
     "TRIPOD_PRESHAPE",
     "Closing",
     "DeltaLaw",
     "Direction",
     "ForceGrasp",
+    "ForceRegulation",
     "GraspConfig",
     "GraspHealth",
     "GraspMonitor",

@@ -10,7 +10,10 @@ their pad normals), the thumb towards the two of them:
 - before contact (force below ``contact_threshold_n``) at ``approach_speed_m_s``;
 - in contact by Δd = gain·(F_d − F), bounded by ``max_step_m``, so a force
   that is too low pushes the virtual point deeper into the object and one
-  that is too high pulls it back. Within ``deadband_n`` of F_d it stays.
+  that is too high pulls it back. Within the deadband of F_d it stays.
+
+F_d and the deadband come from the config's :class:`ForceRegulation`, the one
+the rotation controller uses too.
 
 The grasp is settled once every finger has been within ``tolerance_n`` of
 F_d for ``settle_iterations`` iterations in a row. :meth:`ForceGrasp.hold`
@@ -29,6 +32,7 @@ from enum import Enum
 
 import numpy as np
 
+from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.control.touch import contact_forces_n
@@ -90,10 +94,11 @@ class GraspStatus(Enum):
 class GraspConfig:
     """Parameters of the closing routine (SI units)."""
 
-    fingers: tuple[Finger, ...] = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
-    force_target_n: float = 5.0
+    fingers: tuple[Finger, ...] = REGULATED_FINGERS
+    regulation: ForceRegulation = field(default_factory=ForceRegulation)
+    """F_d of each finger and the deadband around it."""
     tolerance_n: float = 0.5
-    deadband_n: float = 0.1
+    """The grasp has settled once every force lies within this much [N] of its target."""
     contact_threshold_n: float = 0.2
     approach_speed_m_s: float = 0.02
     gain_m_per_n: float = 0.0008
@@ -120,8 +125,9 @@ class GraspConfig:
     """
 
     def __post_init__(self) -> None:
+        if not isinstance(self.regulation, ForceRegulation):
+            raise ConfigError(f"regulation: expected a ForceRegulation, got {type(self.regulation).__name__}")
         for name in (
-            "force_target_n",
             "tolerance_n",
             "approach_speed_m_s",
             "gain_m_per_n",
@@ -135,6 +141,10 @@ class GraspConfig:
         as_float(self.wall_limit_s, "wall_limit_s", unit="s")  # finite, at most 1e6 s
         if not self.fingers:
             raise ConfigError("fingers must name at least one finger")
+        unregulated = [f.label for f in self.fingers if f not in REGULATED_FINGERS]
+        if unregulated:
+            allowed = ", ".join(f.label for f in REGULATED_FINGERS)
+            raise ConfigError(f"fingers: {', '.join(unregulated)} has no force target (allowed: {allowed})")
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
             raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
         if self.share_load and (
@@ -185,7 +195,7 @@ class ForceGrasp:
     _held: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
-        self._targets = {f: self.config.force_target_n for f in self.config.fingers}
+        self._targets = {f: self.config.regulation.target_for(f) for f in self.config.fingers}
         # Start from where the joints are; a joint resting a hair beyond its limit (a servo
         # sags against its stop) is commanded at the limit, never beyond.
         q = np.clip(np.asarray(self.hand.joint_positions(), dtype=float), LOWER_LIMITS, UPPER_LIMITS)
@@ -255,7 +265,7 @@ class ForceGrasp:
                 error = self._targets[state.finger] - force
                 step = (
                     0.0
-                    if abs(error) <= cfg.deadband_n
+                    if abs(error) <= cfg.regulation.deadband_n
                     else float(np.clip(cfg.gain_m_per_n * error, -cfg.max_step_m, cfg.max_step_m))
                 )
             if step == 0.0:
@@ -312,13 +322,19 @@ class ForceGrasp:
         leading = [f for f in forces if f is not Finger.THUMB]
         if min(forces.values()) < cfg.contact_threshold_n:
             return  # a finger without touch: keep the targets as they are
-        target = shared_leading_target(forces[Finger.THUMB], [forces[f] for f in leading], cfg.force_target_n)
+        thumb_n = cfg.regulation.target_for(Finger.THUMB)
         for finger in leading:
-            self._targets[finger] = target
+            # With F_d the mean of this finger's and the thumb's targets, 2 F_d / (1 + c) puts the
+            # finger as far below its own target as the thumb sits above its own.
+            mean_n = 0.5 * (cfg.regulation.target_for(finger) + thumb_n)
+            self._targets[finger] = shared_leading_target(
+                forces[Finger.THUMB], [forces[f] for f in leading], mean_n
+            )
 
     def _support_target(self) -> float | None:
         cfg = self.config
-        return support_target(cfg.support_when_held, self.hand, cfg.fingers, cfg.force_target_n)
+        own_n = cfg.regulation.target_for(Finger.THUMB)
+        return support_target(cfg.support_when_held, self.hand, cfg.fingers, own_n)
 
     def hold(
         self,

@@ -50,6 +50,7 @@ from enum import Enum
 import numpy as np
 
 from dexskill.control.direction import Direction
+from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.errors import ConfigError
@@ -104,12 +105,12 @@ class StepStatus(Enum):
 class VirtualContactConfig:
     """Parameters of Algorithm 1 (SI units); defaults from seed 001 §IV."""
 
-    force_target_n: float = 5.0
+    regulation: ForceRegulation = field(default_factory=ForceRegulation)
+    """F_d of each finger and the deadband around it, in which a finger's point stays."""
     lambda_m_per_n: float = 0.001
     zeta_m: float = 0.001
     law: DeltaLaw = DeltaLaw.INTENDED
     max_step_m: float = 0.002
-    deadband_n: float = 0.1
     force_ceiling_n: float = 12.0
     backoff_m: float = 0.001
     contact_floor_n: float = 0.3
@@ -130,12 +131,10 @@ class VirtualContactConfig:
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
     """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
-    support_force_n: float | None = None
-    """The thumb's own target [N] in FORCE mode; None uses ``force_target_n``."""
     support_gain: float = 1.0
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
     support_deadband_n: float | None = 1.0
-    """The thumb's own deadband [N] (None: ``deadband_n``); a wide one lets it keep its point."""
+    """The thumb's own deadband [N] (None: the regulation's); a wide one lets it keep its point."""
     share_load: bool = False
     """Aim index and middle at 2 F_d / (1 + c), c = F_T / mean(F_I, F_M) read by touch each iteration.
 
@@ -145,8 +144,10 @@ class VirtualContactConfig:
     """
 
     def __post_init__(self) -> None:
+        if not isinstance(self.regulation, ForceRegulation):
+            raise ConfigError(f"regulation: expected a ForceRegulation, got {type(self.regulation).__name__}")
+        lowest_n, highest_n = self.regulation.smallest_n, self.regulation.largest_n
         positive = {
-            "force_target_n": self.force_target_n,
             "lambda_m_per_n": self.lambda_m_per_n,
             "zeta_m": self.zeta_m,
             "max_step_m": self.max_step_m,
@@ -155,24 +156,24 @@ class VirtualContactConfig:
         for name, value in positive.items():
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{name} must be a finite number > 0, got {value}")
-        if not (np.isfinite(self.force_ceiling_n) and self.force_ceiling_n > self.force_target_n):
+        if not (np.isfinite(self.force_ceiling_n) and self.force_ceiling_n > highest_n):
             raise ConfigError(
-                f"force_ceiling_n ({self.force_ceiling_n}) must exceed force_target_n ({self.force_target_n})"
+                f"force_ceiling_n ({self.force_ceiling_n}) must exceed every finger's F_d "
+                f"(up to {highest_n:g} N)"
             )
-        if not (0 <= self.contact_floor_n < self.force_target_n):
-            raise ConfigError(f"contact_floor_n must lie in [0, force_target_n), got {self.contact_floor_n}")
+        if not (0 <= self.contact_floor_n < lowest_n):
+            raise ConfigError(
+                f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
+                f"got {self.contact_floor_n}"
+            )
         if self.lost_iterations < 1 or self.steps_per_iteration < 1:
             raise ConfigError("lost_iterations and steps_per_iteration must be at least 1")
-        if self.deadband_n < 0:
-            raise ConfigError(f"deadband_n must be >= 0, got {self.deadband_n}")
         if self.weak_grip_n is not None and not (
-            np.isfinite(self.weak_grip_n) and 0 <= self.weak_grip_n < self.force_target_n
+            np.isfinite(self.weak_grip_n) and 0 <= self.weak_grip_n < lowest_n
         ):
-            raise ConfigError(f"weak_grip_n must lie in [0, force_target_n), got {self.weak_grip_n}")
-        if self.support_force_n is not None and not (
-            np.isfinite(self.support_force_n) and 0 < self.support_force_n < self.force_ceiling_n
-        ):
-            raise ConfigError(f"support_force_n must lie in (0, force_ceiling_n), got {self.support_force_n}")
+            raise ConfigError(
+                f"weak_grip_n must lie in [0, {lowest_n:g}) N, below every F_d, got {self.weak_grip_n}"
+            )
 
     def weak_grip_threshold_n(self, target_n: float) -> float:
         """The force [N] below which a finger aiming at ``target_n`` stops the turn.
@@ -184,21 +185,20 @@ class VirtualContactConfig:
         return max(target_n - WEAK_GRIP_MARGIN_N, self.contact_floor_n)
 
     def target(self, finger: Finger) -> float:
-        if finger is SUPPORT and self.support_force_n is not None:
-            return self.support_force_n
-        return self.force_target_n
+        """F_d of ``finger`` [N], from :attr:`regulation`."""
+        return self.regulation.target_for(finger)
 
 
 def delta_d(error_n: float, config: VirtualContactConfig, *, deadband_n: float | None = None) -> float:
     """The adjustment Δd [m] of the distance to the thumb for a force error e = F − F_d [N].
 
     Positive Δd moves the virtual point towards the thumb (more force). Within
-    the deadband (``config.deadband_n`` unless given) nothing moves; beyond it
+    the deadband (``config.regulation.deadband_n`` unless given) nothing moves; beyond it
     the law acts on the part of the error outside the band.
     """
     lam = config.lambda_m_per_n
     e = float(error_n)
-    band = config.deadband_n if deadband_n is None else deadband_n
+    band = config.regulation.deadband_n if deadband_n is None else deadband_n
     if abs(e) <= band:
         return 0.0
     if deadband_n is not None:
@@ -279,12 +279,18 @@ class VirtualContactController:
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
         return support_target(cfg.support, self.hand, GRASP_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
 
-    def leading_target(self, forces: dict[Finger, float]) -> float:
-        """Index's and middle's force target this iteration [N]: F_d, or its share when ``share_load``."""
+    def leading_target(self, forces: dict[Finger, float], finger: Finger) -> float:
+        """A leading finger's (index's or middle's) force target this iteration [N].
+
+        Its F_d, or its share of the load when ``share_load``.
+        """
         cfg = self.config
         if not cfg.share_load or min(forces.values()) < cfg.contact_floor_n:
-            return cfg.force_target_n
-        return shared_leading_target(forces[SUPPORT], [forces[f] for f in LEADING], cfg.force_target_n)
+            return cfg.target(finger)
+        # With F_d the mean of this finger's and the thumb's targets, 2 F_d / (1 + c) puts the
+        # finger as far below its own target as the thumb sits above its own.
+        mean_n = 0.5 * (cfg.target(finger) + cfg.target(SUPPORT))
+        return shared_leading_target(forces[SUPPORT], [forces[f] for f in LEADING], mean_n)
 
     @property
     def virtual_points(self) -> dict[Finger, np.ndarray]:
@@ -378,8 +384,7 @@ class VirtualContactController:
 
         over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
-        leading_aim = self.leading_target(forces)
-        aims = {f: leading_aim for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
+        aims = {f: self.leading_target(forces, f) for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
         weak = (
             tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
             if direction is not Direction.STOP
@@ -403,7 +408,7 @@ class VirtualContactController:
         else:
             turn = Direction.STOP if edge or weak else direction
             for finger in LEADING:
-                targets[finger] = self._leading_target(finger, turn, forces[finger], leading_aim)
+                targets[finger] = self._leading_target(finger, turn, forces[finger], aims[finger])
             self.thumb_target_n = self.support_target(forces)
             targets[SUPPORT] = self._support_target(forces[SUPPORT], self.thumb_target_n)
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
+from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.virtual_contact import GRASP_FINGERS
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -51,7 +51,7 @@ class HoldResult:
         fingers: per grasping finger (index, middle, thumb), its forces over the hold.
         force_floor_n: the statics floor at the end of the hold
             (:func:`dexskill.experiments.inhand_rotation.force_floor`) [N]; NaN without touch.
-        force_target_n: F_d, the target each finger regulated to [N].
+        regulation: F_d of each finger and the deadband the fingers regulated to.
     """
 
     object_name: str
@@ -60,7 +60,7 @@ class HoldResult:
     slip_m: float
     fingers: dict[Finger, FingerHold]
     force_floor_n: float
-    force_target_n: float
+    regulation: ForceRegulation
 
     def __bool__(self) -> bool:
         return self.grasp is GraspStatus.GRASPED and not self.dropped
@@ -88,7 +88,7 @@ class HoldResult:
 def hold_grasp(
     spec: ObjectSpec,
     *,
-    force_n: float = 5.0,
+    regulation: ForceRegulation | None = None,
     hold_s: float = 3.0,
     seed: int = 0,
     share_load: bool = True,
@@ -101,7 +101,8 @@ def hold_grasp(
 
     Args:
         spec: the object.
-        force_n: F_d, the contact force each finger regulates to [N].
+        regulation: F_d of each finger and its deadband; None: the default
+            :class:`ForceRegulation` (5 N on every finger).
         hold_s: how long the grasp carries the object once settled [s], > 0.
         seed: seed of the tactile noise.
         share_load: once held, index and middle aim at 2 F_d / (1 + c), c the thumb's
@@ -116,7 +117,7 @@ def hold_grasp(
         The closing's status, whether the object was lost, its slip and the forces.
 
     Raises:
-        ConfigError: ``hold_s`` is not a positive number, or ``force_n`` is not a valid F_d.
+        ConfigError: ``hold_s`` is not a positive number.
     """
     hold_s = as_float(hold_s, "hold_s", minimum=0.0, unit="s")
     if hold_s <= 0.0:
@@ -130,7 +131,8 @@ def hold_grasp(
         rng=np.random.default_rng(seed),
     )
     world.command_joints(setup.q_preshape)
-    routine = ForceGrasp(world, GraspConfig(force_target_n=force_n, share_load=share_load))
+    regulation = ForceRegulation() if regulation is None else regulation
+    routine = ForceGrasp(world, GraspConfig(regulation=regulation, share_load=share_load))
     if prepare is not None:
         prepare(world)
     each = (lambda _forces: on_iteration(world)) if on_iteration is not None else None
@@ -169,8 +171,8 @@ def hold_grasp(
             )
             for i, f in enumerate(GRASP_FINGERS)
         },
-        force_floor_n=force_floor(world, np.full(len(GRASP_FINGERS), force_n)),
-        force_target_n=force_n,
+        force_floor_n=force_floor(world, np.array([regulation.target_for(f) for f in GRASP_FINGERS])),
+        regulation=regulation,
     )
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
+from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.direction import Direction
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
@@ -51,7 +51,12 @@ LOST_REPORT_S = 0.5
 
 @dataclass(frozen=True)
 class RotationOptions:
-    """Everything about a run that is not the object."""
+    """Everything about a run that is not the object.
+
+    The closing routine and the controller regulate the same F_d: ``grasp`` and
+    ``controller`` must carry the same :class:`ForceRegulation`
+    (:meth:`with_regulation` sets both).
+    """
 
     protocol: tuple[Phase, ...] = PAPER_PROTOCOL
     controller: VirtualContactConfig = field(default_factory=VirtualContactConfig)
@@ -69,6 +74,24 @@ class RotationOptions:
 
     def __post_init__(self) -> None:
         as_float(self.wall_limit_s, "wall_limit_s", minimum=1e-3, unit="s")
+        if self.grasp.regulation != self.controller.regulation:
+            raise ConfigError(
+                "grasp.regulation and controller.regulation must be the same force regulation, got "
+                f"{self.grasp.regulation} and {self.controller.regulation}"
+            )
+
+    @property
+    def regulation(self) -> ForceRegulation:
+        """The F_d and deadband both the closing routine and the controller regulate to."""
+        return self.controller.regulation
+
+    def with_regulation(self, regulation: ForceRegulation) -> RotationOptions:
+        """These options with ``regulation`` in both the closing routine and the controller."""
+        return dataclasses.replace(
+            self,
+            grasp=dataclasses.replace(self.grasp, regulation=regulation),
+            controller=dataclasses.replace(self.controller, regulation=regulation),
+        )
 
 
 @dataclass
@@ -122,7 +145,8 @@ class RotationRun:
     lost_detected_at_s: float | None = None
     slip_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     message: str = ""
-    force_targets_n: np.ndarray = field(default_factory=lambda: np.full(3, 5.0))
+    force_targets_n: np.ndarray = field(default_factory=lambda: np.array(ForceRegulation().targets_n))
+    """F_d of index, middle and thumb [N], from the run's :class:`ForceRegulation`."""
 
     @property
     def grasped(self) -> bool:
@@ -334,7 +358,11 @@ class _Runner:
             rng=np.random.default_rng(opts.seed),
         )
         self.world.command_joints(self.setup.q_preshape)
-        self.run = RotationRun(self.spec.name, grasp_status="not-started")
+        self.run = RotationRun(
+            self.spec.name,
+            grasp_status="not-started",
+            force_targets_n=np.array([opts.controller.target(f) for f in GRASP_FINGERS]),
+        )
         self._quat0 = self.world.object_pose()[1]
 
     def sample(
@@ -400,7 +428,6 @@ class _Runner:
             felt = f" ({', '.join(untouched)} no longer touch it)" if untouched else ""
             run.message = f"{self.spec.name} slipped out of the grasp when it was let go{felt}"
             return run
-        run.force_targets_n = np.array([opts.controller.target(f) for f in GRASP_FINGERS])
         controller = VirtualContactController(w, routine.commanded, opts.controller)
         # Angles count from here: the grasp has settled, the rotation starts (truth and estimate alike).
         self._estimator.reset(w.joint_positions(), w.tactile_frames())
