@@ -1,4 +1,4 @@
-"""How strong the grasp is right now, from the sensed contacts (issue 4, beyond seed 001).
+"""How strong the grasp is right now, from the sensed contacts (beyond seed 001).
 
 The contacts the fingertips feel — tactile barycentres on the fingertip and
 the fingertip's normal there, through the measured joints — become

@@ -45,8 +45,8 @@ SHARE_BOUNDS = (0.5, 2.0)
 """The thumb's share c that :func:`shared_leading_target` believes: beyond it the grasp is no tripod pinch."""
 
 
-def shared_leading_target(thumb_n: float, leading_n: Sequence[float], force_target_n: float) -> float:
-    """The leading fingers' target 2 F_d / (1 + c) that shares the force error with the thumb [N].
+def shared_leading_target(thumb_n: float, leading_n: Sequence[float], target_n: float) -> float:
+    """The leading fingers' target 2 F_d / (1 + c), F_d = ``target_n``, sharing the error with the thumb [N].
 
     c = F_T / mean(F_leading) is the thumb's share of the leading fingers' push,
     read by touch. The supporting thumb carries what they push, so all three at
@@ -58,7 +58,7 @@ def shared_leading_target(thumb_n: float, leading_n: Sequence[float], force_targ
     """
     share = thumb_n / (sum(leading_n) / len(leading_n))
     share = min(max(share, SHARE_BOUNDS[0]), SHARE_BOUNDS[1])
-    return 2.0 * force_target_n / (1.0 + share)
+    return 2.0 * target_n / (1.0 + share)
 
 
 def support_target(

@@ -21,7 +21,7 @@ lies inside the object. Each iteration k:
    finger's workspace. Otherwise nothing is commanded and the iteration
    reports the workspace limit.
 
-The Δd law (design.md, note on seed 001): as printed,
+The Δd law (docs/rotation.md): as printed,
 Δd = 2λ(e + e²) for e ≤ 0 and −λe for e > 0 with Δd the change of the
 distance; read literally it changes sign at e = −1 N. The text's intent is
 implemented by default: too much force moves the point away from the thumb by
@@ -30,7 +30,7 @@ losing the object is worse than squeezing it. ``DeltaLaw.PRINTED`` keeps the
 printed expression (with the printed sign: positive Δd towards the thumb) so
 the two can be compared. Either way a step is bounded by ``max_step_m``.
 
-Safety (issue 4): a force above ``force_ceiling_n`` backs that finger off by
+Safety (beyond seed 001): a force above ``force_ceiling_n`` backs that finger off by
 ``backoff_m`` and suspends the rotation step for the iteration; a finger whose
 force stays below ``contact_floor_n`` for ``lost_iterations`` iterations in a
 row stops the controller (it holds its last targets) and reports the contact
