@@ -96,7 +96,7 @@ def _write_log(run: RotationRun, path: Path) -> None:
     """One row per sample: what the controller read and did, the truth, the estimate, the grasp's health.
 
     ``true_force_*`` are the simulator's normal forces on the pads; ``force_floor_n`` is the
-    statics floor (:func:`dexskill.experiments.inhand_rotation.force_floor`), NaN off the turn.
+    statics floor (:func:`dexskill.experiments.statics.force_floor`), NaN off the turn.
     """
     with atomic_write(path, what="iteration log") as tmp, tmp.open("w", newline="") as f:
         writer = csv.writer(f)

@@ -20,7 +20,7 @@ from dexskill.control.virtual_contact import GRASP_FINGERS
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import grasp_setup
-from dexskill.experiments.inhand_rotation import force_floor
+from dexskill.experiments.statics import force_floor
 from dexskill.hands import Finger
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import RELEASE_RAMP_S, World
@@ -50,7 +50,7 @@ class HoldResult:
         slip_m: the largest distance the object's origin moved while held [m].
         fingers: per grasping finger (index, middle, thumb), its forces over the hold.
         force_floor_n: the statics floor at the end of the hold
-            (:func:`dexskill.experiments.inhand_rotation.force_floor`) [N]; NaN without touch.
+            (:func:`dexskill.experiments.statics.force_floor`) [N]; NaN without touch.
         regulation: F_d of each finger and the deadband the fingers regulated to.
     """
 

@@ -39,7 +39,7 @@ from dexskill.control.virtual_contact import (
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
-from dexskill.grasp import Contact, ContactModel, nearest_to_targets
+from dexskill.experiments.statics import force_floor
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
@@ -66,7 +66,8 @@ class RotationOptions:
     mass_scale: float = 1.0
     monitor: GraspMonitor = field(default_factory=GraspMonitor)
     statics_floor: bool = True
-    """Solve the statics floor (:func:`force_floor`, one LP) at every rotating iteration."""
+    """Solve the statics floor (one LP, :func:`dexskill.experiments.statics.force_floor`) at every
+    rotating iteration."""
     wall_limit_s: float = 300.0
     """Wall-clock limit [s] of a run that follows the protocol; beyond it the run raises
     `SimulationError`. A run takes about 2 s; live commands (``directions``) have no limit
@@ -228,7 +229,9 @@ class RotationRun:
 
 
 def _floor_summary(floors: np.ndarray) -> dict[str, float]:
-    """What statics allowed while rotating (see :func:`force_floor`), one floor per rotating sample.
+    """What statics allowed while rotating, one floor per rotating sample.
+
+    Each floor is :func:`dexskill.experiments.statics.force_floor` at that sample.
 
     ``median`` and ``max`` of the solved floors; ``rms_bound``: on these contacts no
     set of balanced forces gives every finger an RMS error below it, since at each
@@ -246,36 +249,6 @@ def _floor_summary(floors: np.ndarray) -> dict[str, float]:
         "rms_bound": float(np.sqrt(np.sum(solved**2) / (3.0 * floors.size))),
         "unsolved": int(floors.size - solved.size),
     }
-
-
-def force_floor(world: World, targets_n: np.ndarray) -> float:
-    """The smallest max |F_i − F_d,i| over index, middle and thumb that statics allows now [N].
-
-    Built from the simulator's contacts (truth, never shown to the controller):
-    every hand–object contact with MuJoCo's friction and torsion coefficients, the
-    contacts on each grasping fingertip's pad summed against its target
-    (:func:`dexskill.grasp.nearest_to_targets`). The load is what the contacts
-    carry now — the object's weight and its inertia, read as the net contact
-    wrench — so the simulator's own contact forces are one of the sets the LP
-    ranges over, and never beat it. NaN when a fingertip does not touch; inf if
-    the LP finds nothing (it should not: the true forces are feasible).
-    """
-    com, _gravity = world.object_weight()
-    contacts: list[Contact] = []
-    groups: dict[int, list[int]] = {f.value: [] for f in GRASP_FINGERS}
-    load = np.zeros(6)  # W c = -f: f is what the contacts balance, minus their net wrench about the com
-    for c in world.object_contacts():
-        model = ContactModel.SOFT_FINGER if c.torsion_mu > 0 else ContactModel.POINT_FRICTION
-        if c.pad in groups:
-            groups[c.pad].append(len(contacts))
-        arm = c.point - com
-        contacts.append(Contact(arm, c.normal, model=model, mu=c.mu, torsion_mu=c.torsion_mu))
-        load[:3] -= c.force
-        load[3:] -= np.cross(arm, c.force)
-    if any(not members for members in groups.values()):
-        return float("nan")
-    result = nearest_to_targets(contacts, load, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
-    return result.spread_n
 
 
 def _nanmin(values: Sequence[float]) -> float:
