@@ -19,7 +19,8 @@ from dexskill.core.errors import ConfigError
 from dexskill.hands.allegro import Finger
 
 REGULATED_FINGERS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
-"""The fingers that carry a target, in the order of :attr:`ForceRegulation.targets_n`."""
+"""The tripod's fingers, index, middle and thumb: those that carry a target (in the order of
+:attr:`ForceRegulation.targets_n`), that the rotation controller moves and the estimator reads."""
 
 FORCE_RANGE_N = (0.5, 10.0)
 """The F_d [N] a finger may be given: well above the contact threshold, well below the force ceiling."""

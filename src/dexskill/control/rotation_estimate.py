@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.touch import SensedContact, sense_contact
 from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import TactileFrame
@@ -260,7 +261,7 @@ def twist_about_y(R: np.ndarray) -> float:
 class RotationEstimator:
     """Accumulates the object's turn about the palm's y axis [rad] from successive (q, frames)."""
 
-    fingers: tuple[Finger, ...] = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+    fingers: tuple[Finger, ...] = REGULATED_FINGERS
     angle_rad: float = field(init=False, default=0.0)
     max_increment_rad: float = 0.1
     """An increment larger than this (≈ 6°) is a contact sliding away, not a turn.

@@ -50,7 +50,7 @@ from enum import Enum
 import numpy as np
 
 from dexskill.control.direction import Direction
-from dexskill.control.force_regulation import ForceRegulation
+from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.support import SupportMode, shared_leading_target, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.errors import ConfigError
@@ -77,7 +77,6 @@ WEAK_GRIP_MARGIN_N = 1.5
 
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 SUPPORT = Finger.THUMB
-GRASP_FINGERS = (*LEADING, SUPPORT)
 
 
 class DeltaLaw(Enum):
@@ -264,20 +263,20 @@ class VirtualContactController:
             raise ConfigError("q_command lies beyond a joint limit")
         self.q_command = q.copy()
         kin = forward_kinematics(q)
-        self._points = {f: kin.point(f, default_tool_point(f)) for f in GRASP_FINGERS}
-        self._low_count = dict.fromkeys(GRASP_FINGERS, 0)
+        self._points = {f: kin.point(f, default_tool_point(f)) for f in REGULATED_FINGERS}
+        self._low_count = dict.fromkeys(REGULATED_FINGERS, 0)
 
     # ------------------------------------------------------------------ sensing
 
     def forces(self) -> dict[Finger, float]:
         """The tactile contact force of each grasping finger [N] (0 without contact)."""
-        return contact_forces_n(self.hand.tactile_frames(), GRASP_FINGERS)
+        return contact_forces_n(self.hand.tactile_frames(), REGULATED_FINGERS)
 
     def support_target(self, forces: dict[Finger, float]) -> float | None:
         """The thumb's force target this iteration [N]; None when it is to hold its point."""
         cfg = self.config
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
-        return support_target(cfg.support, self.hand, GRASP_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
+        return support_target(cfg.support, self.hand, REGULATED_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
 
     def leading_target(self, forces: dict[Finger, float], finger: Finger) -> float:
         """A leading finger's (index's or middle's) force target this iteration [N].
@@ -311,7 +310,7 @@ class VirtualContactController:
         key = self.q_command[[0, 4, 12, 13]].tobytes()
         if key != self._planes_key:
             kin = forward_kinematics(self.q_command)
-            self._planes = {f: kin.T_palm_plane(f) for f in GRASP_FINGERS}
+            self._planes = {f: kin.T_palm_plane(f) for f in REGULATED_FINGERS}
             self._plane_axes = {
                 f: (T[:3, 0].tolist(), T[:3, 2].tolist(), T[:3, 3].tolist()) for f, T in self._planes.items()
             }
@@ -382,11 +381,11 @@ class VirtualContactController:
             names = ", ".join(f.label for f in lost)
             return self._report(direction, StepStatus.CONTACT_LOST, forces, lost, f"no contact on {names}")
 
-        over = tuple(f for f in GRASP_FINGERS if forces[f] > cfg.force_ceiling_n)
+        over = tuple(f for f in REGULATED_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
         aims = {f: self.leading_target(forces, f) for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
         weak = (
-            tuple(f for f in GRASP_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
+            tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
             if direction is not Direction.STOP
             else ()
         )
@@ -462,7 +461,7 @@ class VirtualContactController:
         """
         frames = self.hand.tactile_frames()
         now: dict[Finger, tuple[float, float] | None] = {}
-        for finger in GRASP_FINGERS:
+        for finger in REGULATED_FINGERS:
             contact = frames[finger.value].contact()
             now[finger] = (
                 None if contact is None else (float(contact.point_pad[0]), float(contact.point_pad[1]))

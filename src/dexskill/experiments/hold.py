@@ -15,8 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
-from dexskill.control.virtual_contact import GRASP_FINGERS
+from dexskill.control import REGULATED_FINGERS, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import grasp_setup
@@ -148,14 +147,14 @@ def hold_grasp(
     for _ in range(iterations):
         history.append(routine.iterate())
         pads = world.pad_contacts()
-        truth.append([pads[f.value].normal_force_n for f in GRASP_FINGERS])
+        truth.append([pads[f.value].normal_force_n for f in REGULATED_FINGERS])
         if each is not None:
             each(history[-1])
         pos, _ = world.object_pose()
         slip = max(slip, float(np.linalg.norm(pos - start)))
         if _lost(world, history[-1], threshold_n):
             break
-    forces = np.array([[h[f] for f in GRASP_FINGERS] for h in history])
+    forces = np.array([[h[f] for f in REGULATED_FINGERS] for h in history])
     true_forces = np.array(truth)
     return HoldResult(
         object_name=spec.name,
@@ -169,9 +168,9 @@ def hold_grasp(
                 max_n=float(forces[:, i].max()),
                 true_mean_n=float(true_forces[:, i].mean()),
             )
-            for i, f in enumerate(GRASP_FINGERS)
+            for i, f in enumerate(REGULATED_FINGERS)
         },
-        force_floor_n=force_floor(world, np.array([regulation.target_for(f) for f in GRASP_FINGERS])),
+        force_floor_n=force_floor(world, np.array([regulation.target_for(f) for f in REGULATED_FINGERS])),
         regulation=regulation,
     )
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+from dexskill.control import REGULATED_FINGERS, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.direction import Direction
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
@@ -31,7 +31,6 @@ from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
 from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact import (
-    GRASP_FINGERS,
     StepStatus,
     VirtualContactConfig,
     VirtualContactController,
@@ -181,7 +180,7 @@ class RotationRun:
             np.array([s.true_forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
         )
         floors = np.array([s.force_floor_n for s in rot])
-        names = [f.label for f in GRASP_FINGERS]
+        names = [f.label for f in REGULATED_FINGERS]
 
         def per_finger(values: np.ndarray) -> dict[str, float]:
             return {n: float(v) for n, v in zip(names, values, strict=True)}
@@ -277,7 +276,7 @@ class _Slip:
         kin = forward_kinematics(w.joint_positions())
         truth = w.pad_contacts()
         current: list[tuple[int, np.ndarray, np.ndarray] | None] = []
-        for k, finger in enumerate(GRASP_FINGERS):
+        for k, finger in enumerate(REGULATED_FINGERS):
             previous = self._last[k]
             if previous is not None:
                 _, p_distal, p_object = previous
@@ -334,7 +333,7 @@ class _Runner:
         self.run = RotationRun(
             self.spec.name,
             grasp_status="not-started",
-            force_targets_n=np.array([opts.controller.target(f) for f in GRASP_FINGERS]),
+            force_targets_n=np.array([opts.controller.target(f) for f in REGULATED_FINGERS]),
         )
         self._quat0 = self.world.object_pose()[1]
 
@@ -347,7 +346,7 @@ class _Runner:
         floor_n: float = float("nan"),
     ) -> None:
         w = self.world
-        forces = np.array(list(contact_forces_n(w.tactile_frames(), GRASP_FINGERS).values()))
+        forces = np.array(list(contact_forces_n(w.tactile_frames(), REGULATED_FINGERS).values()))
         truth = w.pad_contacts()
         eps, margin = health if health is not None else (float("nan"), float("nan"))
         s = Sample(
@@ -362,7 +361,7 @@ class _Runner:
             friction_margin_n=margin,
             status=status,
             object_quat=w.object_pose()[1],
-            true_forces_n=np.array([truth[f.value].normal_force_n for f in GRASP_FINGERS]),
+            true_forces_n=np.array([truth[f.value].normal_force_n for f in REGULATED_FINGERS]),
             force_floor_n=floor_n,
         )
         self.run.samples.append(s)

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from dexskill.control.virtual_contact import GRASP_FINGERS
+from dexskill.control import REGULATED_FINGERS
 from dexskill.core.io import atomic_write
 from dexskill.experiments.inhand_rotation import RotationRun
 
@@ -77,8 +77,8 @@ def plot_joints(run: RotationRun, path: str | Path) -> Path:
     q_cmd = np.degrees(np.array([s.q_command for s in run.samples]))
     q_meas = np.degrees(np.array([s.q_measured for s in run.samples]))
     regions = _regions(run)
-    fig, axes = plt.subplots(len(GRASP_FINGERS), 1, figsize=(11, 9), sharex=True, constrained_layout=True)
-    for ax, finger in zip(axes, GRASP_FINGERS, strict=True):
+    fig, axes = plt.subplots(len(REGULATED_FINGERS), 1, figsize=(11, 9), sharex=True, constrained_layout=True)
+    for ax, finger in zip(axes, REGULATED_FINGERS, strict=True):
         for j, joint in enumerate(range(finger.joints.start, finger.joints.stop)):
             color = f"C{j}"
             ax.plot(t, q_meas[:, joint], color=color, lw=1.6, label=f"joint {joint} reached")
@@ -109,7 +109,7 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
     floor = np.array([s.force_floor_n for s in run.samples])
     regions = _regions(run)
     fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
-    for k, finger in enumerate(GRASP_FINGERS):
+    for k, finger in enumerate(REGULATED_FINGERS):
         ax.plot(t, forces[:, k], color=f"C{k}", lw=1.5, label=f"{finger.label} (tactile sum)")
         ax.plot(t, true[:, k], color=f"C{k}", lw=0.7, alpha=0.7, label=f"{finger.label} (simulator truth)")
         target = float(run.force_targets_n[k])

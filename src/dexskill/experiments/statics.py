@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dexskill.control.virtual_contact import GRASP_FINGERS
+from dexskill.control import REGULATED_FINGERS
 from dexskill.grasp import Contact, ContactModel, nearest_to_targets
 from dexskill.sim.world import World
 
@@ -26,7 +26,7 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
     """
     com, _gravity = world.object_weight()
     contacts: list[Contact] = []
-    groups: dict[int, list[int]] = {f.value: [] for f in GRASP_FINGERS}
+    groups: dict[int, list[int]] = {f.value: [] for f in REGULATED_FINGERS}
     load = np.zeros(6)  # W c = -f: f is what the contacts balance, minus their net wrench about the com
     for c in world.object_contacts():
         model = ContactModel.SOFT_FINGER if c.torsion_mu > 0 else ContactModel.POINT_FRICTION
@@ -38,5 +38,5 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
         load[3:] -= np.cross(arm, c.force)
     if any(not members for members in groups.values()):
         return float("nan")
-    result = nearest_to_targets(contacts, load, targets_n, groups=[groups[f.value] for f in GRASP_FINGERS])
-    return result.spread_n
+    pads = [groups[f.value] for f in REGULATED_FINGERS]
+    return nearest_to_targets(contacts, load, targets_n, groups=pads).spread_n
