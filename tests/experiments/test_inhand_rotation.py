@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import Direction
-from dexskill.experiments import RotationOptions, run_rotation
+from dexskill.experiments import RotationOptions, RotationRun, run_rotation
 from dexskill.experiments.inhand_rotation import Sample, twist_about_y
 from dexskill.sim import World, load_object
 
@@ -29,6 +29,26 @@ def test_the_twist_about_y_is_the_turn_about_y_and_ignores_other_axes(angle: flo
         (Rotation.from_rotvec([0.4, 0, 0]) * Rotation.from_quat(np.roll(start, -1))).as_quat(), 1
     )
     assert twist_about_y(tilted, start) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_runs_metrics_are_computed_once_and_every_reader_gets_its_own_copy(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls = []
+    compute = RotationRun._compute_metrics
+
+    def counted(run: RotationRun) -> dict[str, object]:
+        calls.append(run)
+        return compute(run)
+
+    monkeypatch.setattr(RotationRun, "_compute_metrics", counted)
+    run = RotationRun("bottle", grasp_status="grasped")
+    first = run.metrics()
+    first["force_error_rms_n"]["index"] = 99.0
+    run.to_json()
+    again = run.metrics()
+    assert len(calls) == 1
+    assert np.isnan(again["force_error_rms_n"]["index"])  # the first reader's edit stayed its own
 
 
 @pytest.mark.slow

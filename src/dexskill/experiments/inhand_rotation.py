@@ -14,6 +14,7 @@ angle), drops, and how far each contact slid over the object's surface.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -147,6 +148,7 @@ class RotationRun:
     message: str = ""
     force_targets_n: np.ndarray = field(default_factory=lambda: np.array(ForceRegulation().targets_n))
     """F_d of index, middle and thumb [N], from the run's :class:`ForceRegulation`."""
+    _metrics: dict[str, Any] | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def grasped(self) -> bool:
@@ -173,7 +175,15 @@ class RotationRun:
         return doc
 
     def metrics(self) -> dict[str, Any]:
-        """The issue's JSON plus the longer metrics (rotation per iteration, slip, grasp health)."""
+        """The headline of :meth:`to_json` and the longer metrics (turn per iteration, slip, grasp health).
+
+        Computed once, at the first call, from the finished run; each call returns its own copy.
+        """
+        if self._metrics is None:
+            self._metrics = self._compute_metrics()
+        return copy.deepcopy(self._metrics)
+
+    def _compute_metrics(self) -> dict[str, Any]:
         rot = self.rotating()
         errors = np.array([s.forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
         true_errors = (
