@@ -46,13 +46,13 @@ from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibra
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
 from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,
-    TRIPOD_OPEN,
     GloveLog,
+    acquisition_world,
     get_task,
     record_acquisition,
 )
 from dexskill.hands.human import GloveFinger
-from dexskill.sim import Recorder, World, WorldConfig, load_object
+from dexskill.sim import Recorder, World, load_object
 
 
 def best_of(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
@@ -117,14 +117,7 @@ def bench_apply(patterns: TrainingPatterns) -> dict[str, Any]:
 
 def _held_bottle(period_s: float) -> World:
     """The acquisition's world: the bottle held where the user puts it, the hand open."""
-    world = World(
-        load_object("bottle"),
-        config=WorldConfig(control_period_s=period_s),
-        q_initial=TRIPOD_OPEN,
-        rng=np.random.default_rng(0),
-    )
-    world.hold_object(True)
-    return world
+    return acquisition_world(load_object("bottle"), np.random.default_rng(0), control_period_s=period_s)
 
 
 def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repeats: int) -> dict[str, Any]:

@@ -21,12 +21,13 @@ from dexskill.experiments.acquisition import (
     TRIPOD_OPEN,
     AllegroMapping,
     EndedBy,
+    acquisition_world,
     get_task,
     record_acquisition,
 )
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
 from dexskill.hands.human import GloveFinger
-from dexskill.sim import World, WorldConfig, load_episode, load_object
+from dexskill.sim import World, load_episode, load_object
 
 
 @pytest.fixture(scope="module")
@@ -37,15 +38,7 @@ def session() -> tuple[EmulatedUser, GloveCalibration]:
 
 
 def _world(task_object: str | None) -> World:
-    world = World(
-        load_object(task_object) if task_object else None,
-        config=WorldConfig(control_period_s=ACQUISITION_CONTROL_PERIOD_S),
-        q_initial=TRIPOD_OPEN,
-        rng=np.random.default_rng(0),
-    )
-    if task_object:
-        world.hold_object(True)
-    return world
+    return acquisition_world(load_object(task_object) if task_object else None, np.random.default_rng(0))
 
 
 def test_mapping_is_pinned_by_the_two_postures_and_its_transpose_is_the_feedback() -> None:

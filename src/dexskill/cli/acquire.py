@@ -23,11 +23,10 @@ from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSourc
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.experiments.acquisition import (
-    ACQUISITION_CONTROL_PERIOD_S,
     TASKS,
-    TRIPOD_OPEN,
     AcquisitionResult,
     EndedBy,
+    acquisition_world,
     get_task,
     record_acquisition,
     stalled_error,
@@ -35,7 +34,6 @@ from dexskill.experiments.acquisition import (
 from dexskill.hands.human import load_user
 from dexskill.sim import (
     World,
-    WorldConfig,
     load_object,
 )
 
@@ -110,14 +108,7 @@ def acquire(
             raise ConfigError("--calibration is required for a csv or serial source")
         name = object_name if object_name is not None else chosen.object_name
         spec = load_object(name) if name is not None else None
-        world = World(
-            spec,
-            config=WorldConfig(control_period_s=ACQUISITION_CONTROL_PERIOD_S),
-            q_initial=TRIPOD_OPEN,
-            rng=np.random.default_rng(seed),
-        )
-        if spec is not None:
-            world.hold_object(True)
+        world = acquisition_world(spec, np.random.default_rng(seed))
         episode = f"{chosen.name}-{cal.user}-seed{seed}"
         note_saved(record)
         with contextlib.ExitStack() as stack:

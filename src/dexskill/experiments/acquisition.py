@@ -59,8 +59,9 @@ from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import Motion
 from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
 from dexskill.hands.human import GLOVE_FINGERS
+from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
-from dexskill.sim.world import World
+from dexskill.sim.world import World, WorldConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -328,6 +329,28 @@ class AcquisitionResult:
             "mean_loop_s": self.mean_loop_s,
             "realtime_headroom": headroom,
         }
+
+
+def acquisition_world(
+    spec: ObjectSpec | None,
+    rng: np.random.Generator,
+    *,
+    control_period_s: float = ACQUISITION_CONTROL_PERIOD_S,
+) -> World:
+    """The world an acquisition drives: the hand open in the tripod, the object held where the user put it.
+
+    Args:
+        spec: the task's object, or None for free motion.
+        rng: the tactile noise's generator.
+        control_period_s: the world's control period [s]; the glove's 10 ms by default.
+
+    Returns:
+        A world whose object (if any) is welded in place until the task releases it.
+    """
+    world = World(spec, config=WorldConfig(control_period_s=control_period_s), q_initial=TRIPOD_OPEN, rng=rng)
+    if spec is not None:
+        world.hold_object(True)
+    return world
 
 
 def acquire(
