@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control.initial_grasp import TRIPOD_PRESHAPE
 from dexskill.control.rotation_estimate import (
+    ContactLineTurn,
     RotationEstimator,
     contact_displacements,
     fit_rigid_displacement,
@@ -275,7 +276,7 @@ def test_a_turn_about_the_line_between_two_contacts_is_read_from_their_normals(s
     t = start[0] - rotation.apply(start[0])  # about the line through the points: they do not move
     points, deltas, n0, n1 = _two_contacts_moved(rotation, t, np.random.default_rng(400 + seed))
     np.testing.assert_allclose(deltas, 0.0, atol=1e-15)
-    gibbs = turn_about_contact_line(points, deltas, n0, n1)
+    gibbs = turn_about_contact_line(points, deltas, n0, n1).gibbs
     np.testing.assert_allclose(rotation_from_gibbs(gibbs), rotation.as_matrix(), atol=1e-12)
 
 
@@ -286,7 +287,7 @@ def test_two_contacts_carried_rigidly_give_the_whole_small_rotation(seed: int) -
     rotation = Rotation.from_rotvec(rng.uniform(-0.01, 0.01, 3) + turn_y)
     t = rng.normal(0.0, 0.001, 3)
     points, deltas, n0, n1 = _two_contacts_moved(rotation, t, np.random.default_rng(500 + seed))
-    gibbs = turn_about_contact_line(points, deltas, n0, n1)
+    gibbs = turn_about_contact_line(points, deltas, n0, n1).gibbs
     angle = rotation.magnitude()
     # Exact across the line, second order along it (the normals' turn is not quite the Gibbs component).
     np.testing.assert_allclose(rotation_from_gibbs(gibbs), rotation.as_matrix(), atol=angle**2 + 1e-12)
@@ -294,7 +295,7 @@ def test_two_contacts_carried_rigidly_give_the_whole_small_rotation(seed: int) -
         twist_about_y(rotation.as_matrix()), abs=angle**2 + 1e-12
     )
     # The line runs nearly along y: without the normals' turn most of the twist would be lost.
-    g_across = turn_about_contact_line(points, deltas, n0, n0)
+    g_across = turn_about_contact_line(points, deltas, n0, n0).gibbs
     assert abs(twist_about_y(rotation_from_gibbs(g_across))) < 0.5 * abs(twist_about_y(rotation.as_matrix()))
 
 
@@ -390,9 +391,9 @@ def test_bounds_on_an_increment_must_be_angles_below_half_a_turn() -> None:
 def test_with_two_contacts_only_the_turn_about_their_line_gets_the_wider_bound() -> None:
     est = RotationEstimator()  # 0.1 rad for displacements, 0.3 rad about a two-contact line
     u = np.array([0.0, 1.0, 0.0])
-    about = 2.0 * np.tan(0.5 * 0.25) * u  # 14° about the line: counted
+    along = 2.0 * np.tan(0.5 * 0.25)  # 14° about the line: counted
     across = 2.0 * np.tan(0.5 * 0.15) * np.array([1.0, 0.0, 0.0])  # 8.6° across it: a slide
-    assert est.plausible(about, u)
-    assert not est.plausible(about + across, u)
-    assert not est.plausible(about)  # with three contacts the whole increment is bounded by 0.1 rad
+    assert est.plausible(ContactLineTurn(np.zeros(3), along, u))
+    assert not est.plausible(ContactLineTurn(across, along, u))
+    assert not est.plausible(along * u)  # with three contacts the whole increment is bounded by 0.1 rad
     assert est.plausible(0.5 * across)

@@ -190,13 +190,32 @@ def contact_displacements(
     return 0.5 * (start + end), end - start
 
 
+@dataclass(frozen=True, eq=False)
+class ContactLineTurn:
+    """An increment read from two contacts: its Gibbs vector, across their line and along it.
+
+    ``line_u`` (3,) is the unit vector from the first contact's point to the second's;
+    ``across`` (3,) the part g⊥ square to it, from the displacements; ``along`` = 2 tan(θ/2)
+    the part along it, from the normals' turn θ [rad].
+    """
+
+    across: np.ndarray
+    along: float
+    line_u: np.ndarray
+
+    @property
+    def gibbs(self) -> np.ndarray:
+        """The whole increment's Gibbs vector g = g⊥ + 2 tan(θ/2) u (3,)."""
+        return self.across + self.along * self.line_u
+
+
 def turn_about_contact_line(
     points_palm: np.ndarray,
     displacements: np.ndarray,
     normals_start_palm: np.ndarray,
     normals_end_palm: np.ndarray,
-) -> np.ndarray:
-    """The Gibbs vector g (3,) of an increment from two contacts (their points and normals).
+) -> ContactLineTurn:
+    """The increment from two contacts (their points and normals), split about their line.
 
     ``points_palm`` (2, 3) [m] and ``displacements`` (2, 3) [m] are as
     :func:`fit_rigid_displacement` takes them (placed halfway); the normals
@@ -233,7 +252,7 @@ def turn_about_contact_line(
         b = b - (b @ u) * u
         turns.append(math.atan2(float(u @ np.cross(a, b)), float(a @ b)))
     theta = 0.5 * (turns[0] + turns[1])
-    return g_across + 2.0 * math.tan(0.5 * theta) * u
+    return ContactLineTurn(g_across, 2.0 * math.tan(0.5 * theta), u)
 
 
 def rotation_from_gibbs(g: np.ndarray) -> np.ndarray:
@@ -353,13 +372,12 @@ class RotationEstimator:
         touching_start, p_distal_start, n_distal_start = self._touching, self._p_distal, self._n_distal
         R_start, p_start = self._R_palm_distal, self._p_palm_distal
         self._remember(forward_kinematics(q), frames)
-        gibbs = None
-        line_u: np.ndarray | None = None  # with two contacts: the unit vector along their line
+        increment: np.ndarray | ContactLineTurn | None = None
         if len(touching_start) == len(self.fingers) == len(self._touching) >= 3:
             points, deltas = contact_displacements(
                 p_distal_start, self._p_distal, R_start, p_start, self._R_palm_distal, self._p_palm_distal
             )
-            _dt, gibbs = fit_rigid_displacement(points, deltas)
+            _dt, increment = fit_rigid_displacement(points, deltas)
         elif self.two_contact_turns:
             both = [f for f in touching_start if f in self._touching]
             if len(both) == 2:
@@ -374,15 +392,14 @@ class RotationEstimator:
                     R_end,
                     self._p_palm_distal[b],
                 )
-                gibbs = turn_about_contact_line(
+                increment = turn_about_contact_line(
                     points,
                     deltas,
                     np.einsum("nij,nj->ni", R_start[a], n_distal_start[a]),
                     np.einsum("nij,nj->ni", R_end, self._n_distal[b]),
                 )
-                line = points[1] - points[0]
-                line_u = line / math.sqrt(float(line @ line))
-        if gibbs is not None and self.plausible(gibbs, line_u):
+        if increment is not None and self.plausible(increment):
+            gibbs = increment.gibbs if isinstance(increment, ContactLineTurn) else increment
             self.R_turned = rotation_from_gibbs(gibbs) @ self.R_turned
             self.angle_rad = twist_about_y(self.R_turned)
             self.updates += 1
@@ -390,18 +407,18 @@ class RotationEstimator:
         self.skipped += 1
         return self.angle_rad
 
-    def plausible(self, gibbs: np.ndarray, line_u: np.ndarray | None = None) -> bool:
+    def plausible(self, increment: np.ndarray | ContactLineTurn) -> bool:
         """Whether an increment is a turn rather than a contact sliding away.
 
-        |g| = 2 tan(θ/2) ≥ θ, within 0.1 % of it below 6°. With three contacts the whole
-        increment is bounded by ``max_increment_rad``; with two, only the part across
-        their line (from displacements) is, and the turn about the line (from the
-        normals) by ``max_normal_turn_rad``.
+        |g| = 2 tan(θ/2) ≥ θ, within 0.1 % of it below 6°. With three contacts (a Gibbs
+        vector (3,)) the whole increment is bounded by ``max_increment_rad``; with two
+        (a :class:`ContactLineTurn`), only the part across their line (from
+        displacements) is, and the turn about the line (from the normals) by
+        ``max_normal_turn_rad``.
         """
-        if line_u is None:
-            return math.sqrt(float(gibbs @ gibbs)) <= self.max_increment_rad
-        along = float(gibbs @ line_u)
-        across = gibbs - along * line_u
-        return math.sqrt(float(across @ across)) <= self.max_increment_rad and abs(along) <= 2.0 * math.tan(
-            0.5 * self.max_normal_turn_rad
-        )
+        if not isinstance(increment, ContactLineTurn):
+            return math.sqrt(float(increment @ increment)) <= self.max_increment_rad
+        across = increment.across
+        return math.sqrt(float(across @ across)) <= self.max_increment_rad and abs(
+            increment.along
+        ) <= 2.0 * math.tan(0.5 * self.max_normal_turn_rad)
