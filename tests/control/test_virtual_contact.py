@@ -287,7 +287,7 @@ def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share
         TRIPOD_PRESHAPE,
         VirtualContactConfig(support=SupportMode.HOLD, regulation=FINE),
     )
-    assert all(unshared.leading_target(unshared.forces(), f) == F_D for f in (Finger.INDEX, Finger.MIDDLE))
+    assert all(unshared.leading_target_n(unshared.forces(), f) == F_D for f in (Finger.INDEX, Finger.MIDDLE))
 
 
 def test_the_weak_grip_limit_follows_each_finger_s_target_unless_given() -> None:

@@ -255,7 +255,7 @@ class ForceGrasp:
         for state in self._states:
             force = forces[state.finger]
             if state.finger is Finger.THUMB and self._held:
-                support = self._support_target()
+                support = self._support_target_n()
                 if support is None:
                     continue  # the supporting thumb keeps its point
                 self._targets[Finger.THUMB] = support
@@ -331,7 +331,7 @@ class ForceGrasp:
                 forces[Finger.THUMB], [forces[f] for f in leading], mean_n
             )
 
-    def _support_target(self) -> float | None:
+    def _support_target_n(self) -> float | None:
         cfg = self.config
         own_n = cfg.regulation.target_for(Finger.THUMB)
         return support_target(cfg.support_when_held, self.hand, cfg.fingers, own_n)

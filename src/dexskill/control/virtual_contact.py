@@ -69,6 +69,22 @@ _EDGE_CENTRES = np.array([(COLUMNS - 1) / 2, (ROWS - 1) / 2]) * TEXEL_PITCH_M
 """Pad coordinates [m] of the outermost texel centres, across and along: a barycentre cannot go beyond."""
 _EDGE_CENTRES_XY = (float(_EDGE_CENTRES[0]), float(_EDGE_CENTRES[1]))
 
+_PlaneAxes = tuple[list[float], list[float], list[float]]
+"""A working plane's u and v axes (its frame's x and z) and origin in the palm frame, as floats."""
+
+
+def _in_plane(x0: float, x1: float, x2: float, axes: _PlaneAxes) -> tuple[float, float]:
+    """The palm-frame point (x0, x1, x2) [m] as (u, v) in a working plane [m].
+
+    Plain floats: at the control rate numpy's per-call cost would dominate three 3-vectors.
+    """
+    a, c, o = axes
+    return (
+        (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2],
+        (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2],
+    )
+
+
 _EDGE_GRACE_ITERATIONS = 6
 _EDGE_MOTION_M = 5e-5
 
@@ -247,10 +263,7 @@ class VirtualContactController:
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _planes_key: bytes = field(init=False, default=b"")
-    _plane_axes: dict[Finger, tuple[list[float], list[float], list[float]]] = field(
-        init=False, default_factory=dict
-    )
-    """Each plane's u and v axes (the frame's x and z) and origin in the palm frame, as floats."""
+    _plane_axes: dict[Finger, _PlaneAxes] = field(init=False, default_factory=dict)
     _last_pad_points: dict[Finger, tuple[float, float] | None] = field(init=False, default_factory=dict)
     _last_direction: Direction = field(init=False, default=Direction.STOP)
     _same_direction: int = field(init=False, default=0)
@@ -272,13 +285,13 @@ class VirtualContactController:
         """The tactile contact force of each grasping finger [N] (0 without contact)."""
         return contact_forces_n(self.hand.tactile_frames(), REGULATED_FINGERS)
 
-    def support_target(self, forces: dict[Finger, float]) -> float | None:
+    def support_target_n(self, forces: dict[Finger, float]) -> float | None:
         """The thumb's force target this iteration [N]; None when it is to hold its point."""
         cfg = self.config
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
         return support_target(cfg.support, self.hand, REGULATED_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
 
-    def leading_target(self, forces: dict[Finger, float], finger: Finger) -> float:
+    def leading_target_n(self, forces: dict[Finger, float], finger: Finger) -> float:
         """A leading finger's (index's or middle's) force target this iteration [N].
 
         Its F_d, or its share of the load when ``share_load``.
@@ -316,21 +329,19 @@ class VirtualContactController:
             }
             self._planes_key = key
 
-    def _leading_target(
+    def _leading_point(
         self, finger: Finger, direction: Direction, force: float, target: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """P_i,k+1 for a leading finger as (u, v) in its plane, and that plane's pose."""
+        """P_i,k+1 for a leading finger as (u, v) in its plane [m], and that plane's pose (4, 4)."""
         cfg = self.config
         T = self._plane(finger)
-        a, c, o = self._plane_axes[finger]
+        axes = self._plane_axes[finger]
+        a, c, _o = axes
         # The finger's and the thumb's points, and the turn ŷ × r (ω = +y) as a direction, in Σ_i.
-        # Three 3-vectors into 2-D: plain floats, where numpy's per-call cost would dominate.
         x0, x1, x2 = self._points[finger].tolist()
         t0, t1, t2 = self._points[SUPPORT].tolist()
-        pu = (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2]
-        pv = (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2]
-        tu = (t0 - o[0]) * a[0] + (t1 - o[1]) * a[1] + (t2 - o[2]) * a[2]
-        tv = (t0 - o[0]) * c[0] + (t1 - o[1]) * c[1] + (t2 - o[2]) * c[2]
+        pu, pv = _in_plane(x0, x1, x2, axes)
+        tu, tv = _in_plane(t0, t1, t2, axes)
         rx, rz = x0 - t0, x2 - t2
         turn_u, turn_v = rz * a[0] - rx * a[2], rz * c[0] - rx * c[2]
         length = math.hypot(tu - pu, tv - pv)
@@ -348,20 +359,22 @@ class VirtualContactController:
         step = delta_d(force - target, cfg)
         return np.array([su + step * (tu - su) / length_star, sv + step * (tv - sv) / length_star]), T
 
-    def _support_target(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
+    def _support_point(self, force: float, target: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """The thumb's next point as (u, v) in its plane [m], and that plane's pose (4, 4).
+
+        Moved by Δd_T towards the leading fingers' mean point; kept where it is when
+        ``target`` [N] is None.
+        """
         cfg = self.config
         T = self._plane(SUPPORT)
-        a, c, o = self._plane_axes[SUPPORT]
+        axes = self._plane_axes[SUPPORT]
         x0, x1, x2 = self._points[SUPPORT].tolist()
-        pu = (x0 - o[0]) * a[0] + (x1 - o[1]) * a[1] + (x2 - o[2]) * a[2]
-        pv = (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2]
+        pu, pv = _in_plane(x0, x1, x2, axes)
         if target is None:
             return np.array([pu, pv]), T
         i0, i1, i2 = self._points[LEADING[0]].tolist()
         m0, m1, m2 = self._points[LEADING[1]].tolist()
-        l0, l1, l2 = 0.5 * (i0 + m0), 0.5 * (i1 + m1), 0.5 * (i2 + m2)
-        lu = (l0 - o[0]) * a[0] + (l1 - o[1]) * a[1] + (l2 - o[2]) * a[2]
-        lv = (l0 - o[0]) * c[0] + (l1 - o[1]) * c[1] + (l2 - o[2]) * c[2]
+        lu, lv = _in_plane(0.5 * (i0 + m0), 0.5 * (i1 + m1), 0.5 * (i2 + m2), axes)
         length = math.hypot(lu - pu, lv - pv)
         step = cfg.support_gain * delta_d(force - target, cfg, deadband_n=cfg.support_deadband_n)
         return np.array([pu + step * (lu - pu) / length, pv + step * (lv - pv) / length]), T
@@ -383,47 +396,27 @@ class VirtualContactController:
 
         over = tuple(f for f in REGULATED_FINGERS if forces[f] > cfg.force_ceiling_n)
         edge = self._sensor_edge(direction)
-        aims = {f: self.leading_target(forces, f) for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
+        aims = {f: self.leading_target_n(forces, f) for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
         weak = (
             tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
             if direction is not Direction.STOP
             else ()
         )
-        targets: dict[Finger, tuple[np.ndarray, np.ndarray]] = {}
         if over:
-            # Back every overloaded finger off, leave the others where they are, do not turn.
-            for finger in over:
-                T = self._plane(finger)
-                p, _ = to_plane(T, self._points[finger])
-                other = (
-                    self._points[SUPPORT]
-                    if finger is not SUPPORT
-                    else np.mean([self._points[f] for f in LEADING], axis=0)
-                )
-                q_other, _ = to_plane(T, other)
-                away = p - q_other
-                targets[finger] = (p + cfg.backoff_m * away / np.linalg.norm(away), T)
+            targets = self._backoff_points(over)
             status = StepStatus.FORCE_CEILING
         else:
             turn = Direction.STOP if edge or weak else direction
-            for finger in LEADING:
-                targets[finger] = self._leading_target(finger, turn, forces[finger], aims[finger])
-            self.thumb_target_n = self.support_target(forces)
-            targets[SUPPORT] = self._support_target(forces[SUPPORT], self.thumb_target_n)
+            targets = {f: self._leading_point(f, turn, forces[f], aims[f]) for f in LEADING}
+            self.thumb_target_n = self.support_target_n(forces)
+            targets[SUPPORT] = self._support_point(forces[SUPPORT], self.thumb_target_n)
             status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
             if edge:
                 status = StepStatus.SENSOR_EDGE
             elif weak:
                 status = StepStatus.WEAK_GRIP
 
-        q_next = self.q_command.copy()
-        blocked = []
-        for finger, (uv, _T) in targets.items():
-            result = solve_in_plane(finger, uv, self.q_command[finger.joints])
-            if result.status is not IKStatus.REACHABLE or result.q is None:
-                blocked.append(finger)
-                continue
-            q_next[finger.joints] = result.q
+        q_next, blocked = self._solve_joints(targets)
         if blocked == [SUPPORT] and SUPPORT not in over:
             # The thumb's own step is only its force adjustment Δd_T; at the edge of its workspace
             # it keeps its point, as a supporting finger does, and the turn goes on.
@@ -452,6 +445,38 @@ class VirtualContactController:
             names = ", ".join(f"{f.label} {forces[f]:.1f} N" for f in weak)
             return self._report(direction, status, forces, weak, f"grip too weak to turn on ({names})")
         return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
+
+    def _backoff_points(self, over: tuple[Finger, ...]) -> dict[Finger, tuple[np.ndarray, np.ndarray]]:
+        """Each overloaded finger's point moved ``backoff_m`` away from its opposite, as (u, v) [m] in
+        its plane with the plane's pose (4, 4); the others stay where they are and nothing turns."""
+        targets = {}
+        for finger in over:
+            T = self._plane(finger)
+            p, _ = to_plane(T, self._points[finger])
+            other = (
+                self._points[SUPPORT]
+                if finger is not SUPPORT
+                else np.mean([self._points[f] for f in LEADING], axis=0)
+            )
+            q_other, _ = to_plane(T, other)
+            away = p - q_other
+            targets[finger] = (p + self.config.backoff_m * away / np.linalg.norm(away), T)
+        return targets
+
+    def _solve_joints(
+        self, targets: dict[Finger, tuple[np.ndarray, np.ndarray]]
+    ) -> tuple[np.ndarray, list[Finger]]:
+        """The joint targets (16,) [rad] that reach each finger's in-plane point, and the fingers
+        whose point lies outside their workspace (their joints left as commanded)."""
+        q_next = self.q_command.copy()
+        blocked = []
+        for finger, (uv, _T) in targets.items():
+            result = solve_in_plane(finger, uv, self.q_command[finger.joints])
+            if result.status is not IKStatus.REACHABLE or result.q is None:
+                blocked.append(finger)
+                continue
+            q_next[finger.joints] = result.q
+        return q_next, blocked
 
     def _sensor_edge(self, direction: Direction) -> tuple[Finger, ...]:
         """Fingers whose contact sits at the edge of the sensing area and moved outwards turning this way.
