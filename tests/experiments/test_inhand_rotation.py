@@ -10,7 +10,8 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control import Direction
 from dexskill.experiments import RotationOptions, RotationRun, run_rotation
-from dexskill.experiments.inhand_rotation import Sample, twist_about_y
+from dexskill.experiments.inhand_rotation import twist_about_y
+from dexskill.experiments.rotation_run import Sample
 from dexskill.sim import World, load_object
 
 

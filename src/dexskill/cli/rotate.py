@@ -20,8 +20,9 @@ from dexskill.cli.sim import force_regulation
 from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
-from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, Sample, run_rotation
+from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
+from dexskill.experiments.rotation_run import RotationRun, Sample
 from dexskill.sim import Recorder, World, load_object, shipped_objects
 
 

@@ -10,9 +10,10 @@ only turns options into its arguments and its result into output.
 from dexskill.experiments.acquisition import AcquisitionResult, AllegroMapping, acquire, record_acquisition
 from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, GraspSetup, grasp_setup
 from dexskill.experiments.hold import FingerHold, HoldResult, hold_grasp
-from dexskill.experiments.inhand_rotation import RotationOptions, RotationRun, run_rotation
+from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.pen import PenResult, PenScenario, infeasible_samples, solve_pen
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
+from dexskill.experiments.rotation_run import RotationRun
 
 __all__ = [
     "SHIPPED_SETUPS",

@@ -14,11 +14,9 @@ angle), drops, and how far each contact slid over the object's surface.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -39,6 +37,7 @@ from dexskill.control.virtual_contact import (
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
+from dexskill.experiments.rotation_run import PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
@@ -93,176 +92,6 @@ class RotationOptions:
             grasp=dataclasses.replace(self.grasp, regulation=regulation),
             controller=dataclasses.replace(self.controller, regulation=regulation),
         )
-
-
-@dataclass
-class Sample:
-    """One controller-rate sample of the whole run (every stage)."""
-
-    time_s: float
-    stage: str
-    q_command: np.ndarray
-    q_measured: np.ndarray
-    forces_n: np.ndarray  # index, middle, thumb
-    true_angle_rad: float
-    estimated_angle_rad: float
-    epsilon: float = float("nan")
-    friction_margin_n: float = float("nan")
-    status: str = ""
-    object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
-    true_forces_n: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))  # simulator, per pad
-    force_floor_n: float = float("nan")
-
-
-@dataclass
-class PhaseResult:
-    direction: Direction
-    iterations: int = 0
-    ended_by: str = ""
-    start_angle_rad: float = 0.0
-    end_angle_rad: float = 0.0
-    start_estimate_rad: float = 0.0
-    end_estimate_rad: float = 0.0
-
-    @property
-    def rotation_deg(self) -> float:
-        return float(np.degrees(self.end_angle_rad - self.start_angle_rad))
-
-    @property
-    def estimated_rotation_deg(self) -> float:
-        return float(np.degrees(self.end_estimate_rad - self.start_estimate_rad))
-
-
-@dataclass
-class RotationRun:
-    """Everything a run produced: samples for the plots, phases and metrics."""
-
-    object_name: str
-    grasp_status: str
-    samples: list[Sample] = field(default_factory=list)
-    phases: list[PhaseResult] = field(default_factory=list)
-    dropped: bool = False
-    lost_at_s: float | None = None
-    lost_detected_at_s: float | None = None
-    slip_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    message: str = ""
-    force_targets_n: np.ndarray = field(default_factory=lambda: np.array(ForceRegulation().targets_n))
-    """F_d of index, middle and thumb [N], from the run's :class:`ForceRegulation`."""
-    _metrics: dict[str, Any] | None = field(default=None, init=False, repr=False, compare=False)
-
-    @property
-    def grasped(self) -> bool:
-        return self.grasp_status == GraspStatus.GRASPED.value
-
-    def rotating(self) -> list[Sample]:
-        return [s for s in self.samples if s.stage in ("cw", "ccw") and s.status == StepStatus.MOVED.value]
-
-    def to_json(self) -> dict[str, Any]:
-        """The document printed by ``dexskill rotate --json``: the headline of :meth:`metrics`.
-
-        The object, whether it was dropped, per phase its direction, iterations,
-        true and estimated turn [deg] and what ended it, the force errors [N] and the
-        largest estimate error [deg]; ``message`` when the run could not grasp or
-        had something to say.
-        """
-        m = self.metrics()
-        keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n")
-        doc = {k: m[k] for k in (*keys, "max_estimate_error_deg")}
-        phase_keys = ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")
-        doc["phases"] = [{k: p[k] for k in phase_keys} for p in m["phases"]]
-        if not self.grasped or self.message:
-            doc["message"] = self.message
-        return doc
-
-    def metrics(self) -> dict[str, Any]:
-        """The headline of :meth:`to_json` and the longer metrics (turn per iteration, slip, grasp health).
-
-        Computed once, at the first call, from the finished run; each call returns its own copy.
-        """
-        if self._metrics is None:
-            self._metrics = self._compute_metrics()
-        return copy.deepcopy(self._metrics)
-
-    def _compute_metrics(self) -> dict[str, Any]:
-        rot = self.rotating()
-        errors = np.array([s.forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
-        true_errors = (
-            np.array([s.true_forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
-        )
-        floors = np.array([s.force_floor_n for s in rot])
-        names = [f.label for f in REGULATED_FINGERS]
-
-        def per_finger(values: np.ndarray) -> dict[str, float]:
-            return {n: float(v) for n, v in zip(names, values, strict=True)}
-
-        # Once the object is lost the truth runs away from any estimate: judge the estimate until then.
-        until = min(t for t in (self.lost_at_s, self.lost_detected_at_s, np.inf) if t is not None)
-        est_error = [
-            abs(s.estimated_angle_rad - s.true_angle_rad)
-            for s in self.samples
-            if np.isfinite(s.estimated_angle_rad) and s.time_s < until and s.stage != "release"
-        ]
-        nan3 = np.full(3, np.nan)
-        return {
-            "object": self.object_name,
-            "grasp": self.grasp_status,
-            "dropped": self.dropped,
-            "message": self.message,
-            "phases": [
-                {
-                    "direction": p.direction.name.lower(),
-                    "iterations": p.iterations,
-                    "rotation_deg": p.rotation_deg,
-                    "estimated_rotation_deg": p.estimated_rotation_deg,
-                    "rotation_per_iteration_deg": p.rotation_deg / p.iterations if p.iterations else 0.0,
-                    "ended_by": p.ended_by,
-                }
-                for p in self.phases
-            ],
-            "force_error_mean_n": per_finger(errors.mean(axis=0) if len(rot) else nan3),
-            "force_error_rms_n": per_finger(np.sqrt((errors**2).mean(axis=0)) if len(rot) else nan3),
-            "force_error_max_n": per_finger(np.abs(errors).max(axis=0) if len(rot) else nan3),
-            "force_targets_n": per_finger(self.force_targets_n),
-            "true_force_error_rms_n": per_finger(
-                np.sqrt((true_errors**2).mean(axis=0)) if len(rot) else nan3
-            ),
-            "true_force_error_max_n": per_finger(np.abs(true_errors).max(axis=0) if len(rot) else nan3),
-            "force_floor_n": _floor_summary(floors),
-            "max_estimate_error_deg": float(np.degrees(max(est_error))) if est_error else float("nan"),
-            "slip_mm": per_finger(self.slip_m * 1000.0),
-            "lost_at_s": self.lost_at_s,
-            "lost_detected_at_s": self.lost_detected_at_s,
-            "min_epsilon": _nanmin([s.epsilon for s in rot]),
-            "min_friction_margin_n": _nanmin([s.friction_margin_n for s in rot]),
-        }
-
-
-def _floor_summary(floors: np.ndarray) -> dict[str, float]:
-    """What statics allowed while rotating, one floor per rotating sample.
-
-    Each floor is :func:`dexskill.experiments.statics.force_floor` at that sample.
-
-    ``median`` and ``max`` of the solved floors; ``rms_bound``: on these contacts no
-    set of balanced forces gives every finger an RMS error below it, since at each
-    iteration the squared errors of the three fingers add up to at least the floor
-    squared (a sample without a solved floor counts as 0, which keeps it a bound);
-    ``unsolved``: samples without one (a pad without touch, or the LP failed).
-    """
-    solved = floors[np.isfinite(floors)]
-    if not solved.size:
-        nan = float("nan")
-        return {"median": nan, "max": nan, "rms_bound": nan, "unsolved": int(floors.size)}
-    return {
-        "median": float(np.median(solved)),
-        "max": float(solved.max()),
-        "rms_bound": float(np.sqrt(np.sum(solved**2) / (3.0 * floors.size))),
-        "unsolved": int(floors.size - solved.size),
-    }
-
-
-def _nanmin(values: Sequence[float]) -> float:
-    arr = np.array(values, dtype=float)
-    return float(np.nanmin(arr)) if arr.size and np.any(np.isfinite(arr)) else float("nan")
 
 
 def twist_about_y(quat_now: np.ndarray, quat_start: np.ndarray) -> float:

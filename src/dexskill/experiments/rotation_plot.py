@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from dexskill.control import REGULATED_FINGERS
 from dexskill.core.io import atomic_write
-from dexskill.experiments.inhand_rotation import RotationRun
+from dexskill.experiments.rotation_run import RotationRun
 
 STAGES = ("initial", "grasp", "cw", "ccw", "hold", "release")
 _STAGE_TEXT = {
