@@ -15,15 +15,17 @@ from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,
+    EndedBy,
+    acquisition_world,
+    get_task,
+    record_acquisition,
+)
+from dexskill.experiments.allegro_mapping import (
     HUMAN_GRASP_DEG,
     HUMAN_OPEN_DEG,
     TRIPOD_CLOSED_BOTTLE,
     TRIPOD_OPEN,
     AllegroMapping,
-    EndedBy,
-    acquisition_world,
-    get_task,
-    record_acquisition,
 )
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
 from dexskill.hands.human import GloveFinger

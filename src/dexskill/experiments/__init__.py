@@ -7,7 +7,8 @@ Each experiment is a library function that returns a result object; the CLI
 only turns options into its arguments and its result into output.
 """
 
-from dexskill.experiments.acquisition import AcquisitionResult, AllegroMapping, acquire, record_acquisition
+from dexskill.experiments.acquisition import AcquisitionResult, acquire, record_acquisition
+from dexskill.experiments.allegro_mapping import AllegroMapping
 from dexskill.experiments.grasp_setups import SHIPPED_SETUPS, GraspSetup, grasp_setup
 from dexskill.experiments.hold import FingerHold, HoldResult, hold_grasp
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
