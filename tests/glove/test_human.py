@@ -12,11 +12,11 @@ from dexskill.hands.human import (
     UPPER_LIMITS_RAD,
     FingerChain,
     GloveFinger,
-    IKStatus,
     UserProfile,
     default_user,
     load_user,
 )
+from dexskill.hands.ik_status import IKStatus
 
 CHAIN = FingerChain(np.array([0.045, 0.026, 0.018]))
 
@@ -38,7 +38,7 @@ def test_ik_inverts_fk_over_the_range_of_motion() -> None:
     theta[:, 2] = np.abs(theta[:, 2])  # the IK returns the flexed-DIP branch
     for th in theta:
         solution = CHAIN.ik(CHAIN.fk(th), th[0])
-        assert solution.status is IKStatus.SOLVED
+        assert solution.status is IKStatus.REACHABLE
         assert np.allclose(solution.theta_rad, th, atol=1e-9)
 
 

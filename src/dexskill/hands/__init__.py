@@ -16,10 +16,10 @@ from dexskill.hands.allegro import (
 )
 from dexskill.hands.allegro_mjcf import ServoGains, hand_mjcf
 from dexskill.hands.human import FingerChain, GloveFinger, UserProfile, default_user, load_user
+from dexskill.hands.ik_status import IKStatus
 from dexskill.hands.servo import JointServo, ServoConfig
 from dexskill.hands.working_plane import (
     IKResult,
-    IKStatus,
     default_tool_point,
     from_plane,
     in_plane_point,

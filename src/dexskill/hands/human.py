@@ -36,6 +36,7 @@ from dexskill.core.config import as_float, as_vector, load_toml, parse_toml, rej
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import check_name, decode_text
 from dexskill.data import locate
+from dexskill.hands.ik_status import IKStatus
 
 FloatArray = NDArray[np.float64]
 
@@ -75,23 +76,15 @@ DIP_PIP_COUPLING = 2.0 / 3.0
 """θ3 ≈ (2/3) θ2, the classic rule (Rijpkema & Girard 1991) used as a soft "natural look" preference."""
 
 
-class IKStatus(Enum):
-    """Outcome of a planar finger IK."""
-
-    SOLVED = "solved"
-    OUT_OF_REACH = "out_of_reach"
-    OUTSIDE_LIMITS = "outside_limits"
-
-
 @dataclass(frozen=True)
 class FingerIK:
-    """Result of an IK solve: tests as true when solved; ``theta_rad`` (3,) is NaN otherwise."""
+    """Result of an IK solve: tests as true when reachable; ``theta_rad`` (3,) is NaN otherwise."""
 
     status: IKStatus
     theta_rad: FloatArray
 
     def __bool__(self) -> bool:
-        return self.status is IKStatus.SOLVED
+        return self.status is IKStatus.REACHABLE
 
 
 @dataclass(frozen=True)
@@ -143,7 +136,7 @@ class FingerChain:
             return FingerIK(IKStatus.OUT_OF_REACH, np.full(3, np.nan))
         if not _inside(theta):
             return FingerIK(IKStatus.OUTSIDE_LIMITS, theta)
-        return FingerIK(IKStatus.SOLVED, theta)
+        return FingerIK(IKStatus.REACHABLE, theta)
 
     def natural_ik(
         self,
@@ -188,7 +181,7 @@ class FingerChain:
         theta1 = float(res.x) if cost(float(res.x)) <= costs[i] else float(grid[i])
         theta = _ik2(tip, theta1, self.lengths_m)
         assert theta is not None  # cost() was finite at theta1, so the IK exists
-        return FingerIK(IKStatus.SOLVED, theta)
+        return FingerIK(IKStatus.REACHABLE, theta)
 
 
 def _ik2(tip: FloatArray, theta1: float, L: FloatArray) -> FloatArray | None:

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
 
@@ -41,18 +40,11 @@ from dexskill.hands.allegro import (
     Finger,
     forward_kinematics,
 )
+from dexskill.hands.ik_status import IKStatus
 
 _PITCH_SCAN_STEP = np.deg2rad(0.25)
 # Every pitch the joint limits allow, q1 + q2 + q3 ∈ [−0.60, 4.94] rad, is within this of any other.
 _PITCH_SCAN_RANGE = float(np.sum(UPPER_LIMITS[1:4] - LOWER_LIMITS[1:4]))
-
-
-class IKStatus(Enum):
-    """Outcome of the in-plane IK: reached, reachable only outside the joint limits, or out of reach."""
-
-    REACHABLE = "reachable"
-    OUTSIDE_LIMITS = "outside-limits"
-    OUT_OF_REACH = "out-of-reach"
 
 
 @dataclass(frozen=True, eq=False)
