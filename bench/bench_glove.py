@@ -41,8 +41,9 @@ import numpy as np
 
 from dexskill.cli.output import track
 from dexskill.devices.glove import GloveSample
-from dexskill.devices.glove_calibration import GloveCalibration, _fit_mlp, fit_linear, fit_network
+from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
+from dexskill.devices.glove_fit import _fit_mlp, fit_linear, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
 from dexskill.experiments.acquisition import (
     ACQUISITION_CONTROL_PERIOD_S,

@@ -10,12 +10,8 @@ import pytest
 
 from dexskill.core.errors import CalibrationError, ConfigError, DeviceError
 from dexskill.devices.glove import CsvGloveSource, GloveFeedback, checksum, csv_header, parse_feedback_line
-from dexskill.devices.glove_calibration import (
-    CalibrationModel,
-    FingerCalibration,
-    GloveCalibration,
-    fit_linear,
-)
+from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration, GloveCalibration
+from dexskill.devices.glove_fit import fit_linear
 from dexskill.devices.glove_patterns import table1_patterns
 from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.human import GloveFinger

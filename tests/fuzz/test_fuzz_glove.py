@@ -25,7 +25,8 @@ from dexskill.devices.glove import (
     parse_feedback_line,
     parse_sample_line,
 )
-from dexskill.devices.glove_calibration import GloveCalibration, fit_linear, fit_network
+from dexskill.devices.glove_calibration import GloveCalibration
+from dexskill.devices.glove_fit import fit_linear, fit_network
 from dexskill.devices.glove_patterns import read_patterns_csv, table1_patterns
 from dexskill.hands.human import GloveFinger, load_user
 from tests.fuzz.harness import fuzz

@@ -9,18 +9,20 @@ import pytest
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.devices.glove import GloveSample
 from dexskill.devices.glove_calibration import (
-    ALPHAS,
-    RESTARTS_WEAK_DECAY,
     CalibrationModel,
     GloveCalibration,
     ReferencePoses,
+    load_finger_calibration,
+)
+from dexskill.devices.glove_fit import (
+    ALPHAS,
+    RESTARTS_WEAK_DECAY,
     _fit_mlp,
     _restart_seeds,
     cross_validate,
     default_restarts,
     fit_linear,
     fit_network,
-    load_finger_calibration,
 )
 from dexskill.devices.glove_patterns import table1_patterns
 from dexskill.hands.human import GloveFinger

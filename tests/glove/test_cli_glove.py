@@ -13,8 +13,9 @@ import pytest
 
 from dexskill.cli.app import main
 from dexskill.devices.glove import write_samples_csv
-from dexskill.devices.glove_calibration import GloveCalibration, fit_linear, fit_network
+from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser
+from dexskill.devices.glove_fit import fit_linear, fit_network
 from dexskill.devices.glove_patterns import table1_patterns
 from dexskill.experiments.acquisition import get_task
 from dexskill.hands.human import GLOVE_FINGERS, GloveFinger

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dexskill.devices.glove_calibration import fit_linear, fit_network
 from dexskill.devices.glove_emulator import EmulatedUser, Motion
+from dexskill.devices.glove_fit import fit_linear, fit_network
 from dexskill.hands.human import GloveFinger
 
 HAND_LENGTHS_M = (0.165, 0.19, 0.215)

@@ -93,7 +93,8 @@ def test_patterns_from_measurements_put_the_model_tip_on_the_measured_point() ->
 
 def test_cross_validation_folds_of_a_minimal_set_still_train() -> None:
     """MIN_PATTERNS guards the user's file; the folds cut from it may be smaller."""
-    from dexskill.devices.glove_calibration import CalibrationModel, cross_validate
+    from dexskill.devices.glove_calibration import CalibrationModel
+    from dexskill.devices.glove_fit import cross_validate
 
     t1 = table1_patterns()
     small = t1.subset(np.arange(MIN_PATTERNS))

@@ -32,14 +32,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from dexskill.devices.glove_calibration import (
-    CalibrationModel,
-    FingerCalibration,
-    cross_validate,
-    fit_linear,
-    fit_network,
-)
+from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration
 from dexskill.devices.glove_emulator import EmulatedUser
+from dexskill.devices.glove_fit import cross_validate, fit_linear, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
 from dexskill.experiments.inhand_rotation import run_rotation
 from dexskill.experiments.pen import PenScenario, solve_pen

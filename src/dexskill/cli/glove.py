@@ -22,14 +22,8 @@ from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, check_name, output_dir, output_file, read_text
 from dexskill.devices.glove import SENSOR_RANGE_DEG
-from dexskill.devices.glove_calibration import (
-    CalibrationModel,
-    CrossValidation,
-    FingerCalibration,
-    GloveCalibration,
-    cross_validate,
-    fit_network,
-)
+from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration, GloveCalibration
+from dexskill.devices.glove_fit import CrossValidation, cross_validate, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, shipped_patterns
 from dexskill.hands.human import GloveFinger, UserProfile, default_user, load_user
 

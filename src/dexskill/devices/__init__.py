@@ -8,15 +8,9 @@ from dexskill.devices.glove import (
     GloveStalled,
     SerialGloveSource,
 )
-from dexskill.devices.glove_calibration import (
-    CalibrationModel,
-    FingerCalibration,
-    GloveCalibration,
-    cross_validate,
-    fit_linear,
-    fit_network,
-)
+from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration, GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser
+from dexskill.devices.glove_fit import cross_validate, fit_linear, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, table1_patterns
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import (

@@ -1,37 +1,18 @@
 """Per-user glove calibration: ψ (2 sensor angles) → θ (3 joint angles) per finger (seed 000 §2.4).
 
-Models (:class:`CalibrationModel`):
-
-- ``network-2-10-3`` — fig. 7's network: 2 inputs, 10 sigmoid hidden units,
-  3 linear outputs, trained by scikit-learn's ``MLPRegressor`` (L-BFGS) on
-  standardised inputs and outputs. Its L2 weight decay α is chosen by k-fold
-  cross-validation on the user's patterns unless given; the final fit keeps
-  the lowest-loss of several seeded restarts (:func:`default_restarts`), so
-  one seed gives one calibration and a bad local minimum is rare.
-- ``linear`` — fig. 11(a)'s baseline: "variable gains for linear combinations
-  of the measured angles", θ = G ψ, least squares.
-- ``affine`` — the best linear calibration, θ = G ψ + b, a stronger baseline.
-
-Applying a calibration is plain numpy on the stored weights (the fitted
-estimator is not kept), so a loaded file needs no scikit-learn and one sample
-costs microseconds.
-
-Re-donning: the glove sits differently each time it is put on, which shifts
-each sensor's offset and gain. A calibration stores the readings of two
-reference postures taken when it was trained — flat hand and fist — and
-:meth:`FingerCalibration.refit_donning` maps a new donning's readings of the
-same two postures back onto them, per sensor ψ' = a ψ + b, without
-retraining.
-
-File format (JSON, ``format = "dexskill.glove-calibration"``, ``version = 1``;
-docs/glove.md lists every field): one user, one entry per finger.
+:class:`FingerCalibration` holds one finger's fitted map (:class:`CalibrationModel`:
+fig. 7's 2-10-3 network, or the linear θ = G ψ and affine θ = G ψ + b
+baselines) and applies it in plain numpy, so a loaded file needs no
+scikit-learn; :meth:`FingerCalibration.refit_donning` corrects a new donning
+from the flat-hand and fist readings. :class:`GloveCalibration` is one user's
+set and its JSON file (docs/glove.md lists every field). The fits live in
+:mod:`dexskill.devices.glove_fit`.
 """
 
 from __future__ import annotations
 
 import json
-import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
@@ -42,11 +23,10 @@ from numpy.typing import NDArray
 from scipy.special import expit
 
 from dexskill import __version__
-from dexskill.core.config import MAX_MAGNITUDE, as_float, as_int
+from dexskill.core.config import MAX_MAGNITUDE
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import atomic_write_text, check_name, read_text
 from dexskill.devices.glove import FLEX_CHANNELS, GloveSample
-from dexskill.devices.glove_patterns import TrainingPatterns
 from dexskill.hands.human import GLOVE_FINGERS, FingerChain, GloveFinger
 
 FloatArray = NDArray[np.float64]
@@ -54,42 +34,6 @@ FloatArray = NDArray[np.float64]
 FILE_FORMAT = "dexskill.glove-calibration"
 FILE_VERSION = 1
 HIDDEN_UNITS = 10
-ALPHAS = (1e-3, 1e-2, 1e-1, 1.0)
-"""Weight-decay candidates the cross-validation chooses from (scikit-learn's ``alpha``)."""
-
-MAX_ITER = 3000
-SLOW_MAX_ITER = 20000
-TOLERANCE = 1e-7
-
-RESTARTS_WEAK_DECAY = 20
-"""Restarts of a fit with α < :data:`WEAK_DECAY`: its loss has many local minima.
-
-Measured on Table 1 at α = 1e-4 (200 single fits, docs/glove.md): one fit
-ends anywhere in 0.39°…2.5° training RMS (median 1.1°); the best of 20 ends
-in 0.39°…1.2° (median 0.56°). Fewer restarts leave a long tail (best of 10:
-up to 1.4°); more cost time for little (a fit takes 0.25–0.45 s).
-"""
-
-RESTARTS = 5
-"""Restarts of a fit with α ≥ :data:`WEAK_DECAY`, where the decay smooths the loss.
-
-On Table 1, 40 single fits at α = 0.01 and 0.1 end within 0.3° and 0.5° of
-each other. At α = 1e-3 (often chosen for 30 emulated patterns) one fit spans
-1.4°…3.6°; the best of 5 has a 95th percentile of 2.4° against 1.7° for the
-best of 20, a compromise that keeps a whole fit within the 2-s target in docs/benchmarks.md.
-"""
-
-WEAK_DECAY = 1e-3
-"""The α below which a fit gets :data:`RESTARTS_WEAK_DECAY` restarts (and 20000 iterations)."""
-
-
-FitProgress = Callable[[int, int], None]
-"""Called after each L-BFGS fit with (fits done, fits in all), for a progress bar."""
-
-
-def default_restarts(alpha: float) -> int:
-    """How many seeded restarts a fit at weight decay ``alpha`` keeps the best of (measured, above)."""
-    return RESTARTS_WEAK_DECAY if alpha < WEAK_DECAY else RESTARTS
 
 
 class CalibrationModel(Enum):
@@ -291,256 +235,6 @@ class FingerCalibration:
             raise CalibrationError(
                 f"{where}: malformed finger calibration ({type(exc).__name__}: {exc})"
             ) from None
-
-
-# ---------------------------------------------------------------------- fitting
-
-
-def _standardise(a: FloatArray) -> tuple[FloatArray, FloatArray]:
-    mean = a.mean(axis=0)
-    scale = a.std(axis=0)
-    return mean, np.where(scale > 1e-9, scale, 1.0)
-
-
-def _restart_seeds(seed: int, restarts: int) -> list[int]:
-    """Independent initial-weight seeds of each restart, all drawn from ``seed``.
-
-    Seeds ``seed + k`` would make the restarts of seed 1 mostly those of seed
-    0; a `SeedSequence` gives every (seed, restart) its own stream.
-    """
-    return [int(v) for v in np.random.SeedSequence(seed).generate_state(restarts)]
-
-
-def _fit_mlp(
-    x: FloatArray,
-    y: FloatArray,
-    alpha: float,
-    *,
-    restarts: int,
-    seed: int,
-    max_iter: int,
-    after_each: Callable[[], None] | None = None,
-) -> tuple[Any, bool]:
-    """The best of ``restarts`` L-BFGS fits (lowest training loss), and whether it converged."""
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.neural_network import MLPRegressor
-    from threadpoolctl import threadpool_limits
-
-    best: Any = None
-    best_converged = True
-    for restart_seed in _restart_seeds(seed, restarts):
-        net = MLPRegressor(
-            hidden_layer_sizes=(HIDDEN_UNITS,),
-            activation="logistic",
-            solver="lbfgs",
-            alpha=alpha,
-            max_iter=max_iter,
-            tol=TOLERANCE,
-            random_state=restart_seed,
-        )
-        # L-BFGS stopping at max_iter is reported, not fatal: record it in the calibration instead.
-        # A 63-weight problem: BLAS threads only add synchronisation (3× slower on a busy 2-core machine).
-        with warnings.catch_warnings(record=True) as caught, threadpool_limits(limits=1):
-            warnings.simplefilter("always", ConvergenceWarning)
-            net.fit(x, y)
-        # sklearn also warns when L-BFGS ends on a failed line search (status ABNORMAL): that is the
-        # optimum to the precision the loss allows, so only hitting max_iter counts as not converged.
-        converged = int(net.n_iter_) < max_iter
-        for w in caught:
-            if not issubclass(w.category, ConvergenceWarning):
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        if best is None or net.loss_ < best.loss_:
-            best, best_converged = net, converged
-        if after_each is not None:
-            after_each()
-    return best, best_converged
-
-
-def _network_from(
-    patterns: TrainingPatterns,
-    alpha: float,
-    *,
-    restarts: int,
-    seed: int,
-    max_iter: int,
-    after_each: Callable[[], None] | None = None,
-) -> FingerCalibration:
-    x_mean, x_scale = _standardise(patterns.psi_rad)
-    y_mean, y_scale = _standardise(patterns.theta_rad)
-    x = (patterns.psi_rad - x_mean) / x_scale
-    y = (patterns.theta_rad - y_mean) / y_scale
-    net, converged = _fit_mlp(
-        x, y, alpha, restarts=restarts, seed=seed, max_iter=max_iter, after_each=after_each
-    )
-    W1, W2 = net.coefs_
-    b1, b2 = net.intercepts_
-    cal = FingerCalibration(
-        finger=patterns.finger,
-        model=CalibrationModel.NETWORK,
-        params={"W1": W1, "b1": b1, "W2": W2, "b2": b2},
-        x_mean=x_mean,
-        x_scale=x_scale,
-        y_mean=y_mean,
-        y_scale=y_scale,
-        alpha=alpha,
-        n_patterns=len(patterns),
-        converged=converged,
-    )
-    return replace(cal, training_rmse_rad=_rmse(cal.apply(patterns.psi_rad) - patterns.theta_rad))
-
-
-def _rmse(error: FloatArray) -> FloatArray:
-    return np.asarray(np.sqrt(np.mean(np.square(error), axis=0)))
-
-
-def _folds(n: int, k: int, seed: int) -> list[NDArray[np.intp]]:
-    order = np.random.default_rng(seed).permutation(n)
-    return [np.sort(part) for part in np.array_split(order, min(k, n))]
-
-
-def fit_network(
-    patterns: TrainingPatterns,
-    *,
-    alpha: float | None = None,
-    alphas: tuple[float, ...] = ALPHAS,
-    folds: int = 5,
-    restarts: int | None = None,
-    seed: int = 0,
-    max_iter: int | None = None,
-    progress: FitProgress | None = None,
-) -> FingerCalibration:
-    """Train fig. 7's 2-10-3 network on one finger's patterns; the same ``seed`` gives the same weights.
-
-    ``alpha`` None chooses the weight decay from ``alphas`` by ``folds``-fold
-    cross-validation (joint RMSE over all three outputs, one fit per fold; a
-    tie goes to the larger α); the chosen network is then trained on all
-    patterns, keeping the lowest-loss of ``restarts`` seeded restarts
-    (default :func:`default_restarts`). ``max_iter`` defaults to 3000 L-BFGS
-    iterations, 20000 for a weight decay below 1e-3 (which fits slowly).
-    ``progress`` is called after every fit.
-
-    Raises:
-        ConfigError: ``alpha`` negative or not finite, ``restarts`` < 1,
-            ``folds`` < 2, ``seed`` negative.
-    """
-    folds = as_int(folds, "folds", minimum=2)
-    seed = as_int(seed, "seed", minimum=0)
-    if alpha is not None:
-        alpha = as_float(alpha, "alpha (weight decay)", minimum=0.0)
-    if restarts is not None:
-        restarts = as_int(restarts, "restarts", minimum=1)
-    parts = _folds(len(patterns), folds, seed) if alpha is None else []
-
-    def final_restarts(a: float) -> int:
-        return restarts if restarts is not None else default_restarts(a)
-
-    # Until cross-validation has chosen α, plan for the most restarts any candidate needs.
-    total = len(alphas) * len(parts) + final_restarts(min(alphas) if alpha is None else alpha)
-    done = 0
-
-    def tick() -> None:
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total)
-
-    cv: dict[float, float] = {}
-    iterations = MAX_ITER if max_iter is None else max_iter
-    if alpha is None:
-        for a in alphas:
-            errors = []
-            for part in parts:
-                train = np.setdiff1d(np.arange(len(patterns)), part)
-                model = _network_from(
-                    patterns.subset(train), a, restarts=1, seed=seed, max_iter=iterations, after_each=tick
-                )
-                errors.append(model.apply(patterns.psi_rad[part]) - patterns.theta_rad[part])
-            cv[a] = float(np.sqrt(np.mean(np.square(np.concatenate(errors)))))
-        best = min(cv.values())
-        alpha = max(a for a, v in cv.items() if v <= best * (1 + 1e-9))
-        total = done + final_restarts(alpha)
-    if max_iter is None and alpha < WEAK_DECAY:
-        iterations = SLOW_MAX_ITER
-    cal = _network_from(
-        patterns, alpha, restarts=final_restarts(alpha), seed=seed, max_iter=iterations, after_each=tick
-    )
-    return replace(cal, cv_rmse_rad=cv)
-
-
-def fit_linear(patterns: TrainingPatterns, *, offset: bool = False) -> FingerCalibration:
-    """Least-squares θ = G ψ (fig. 11(a)); with ``offset`` θ = G ψ + b (the best linear calibration)."""
-    A = np.hstack([patterns.psi_rad, np.ones((len(patterns), 1))]) if offset else patterns.psi_rad
-    coef, *_ = np.linalg.lstsq(A, patterns.theta_rad, rcond=None)
-    G, b = coef[:2], (coef[2] if offset else np.zeros(3))
-    cal = FingerCalibration(
-        finger=patterns.finger,
-        model=CalibrationModel.AFFINE if offset else CalibrationModel.LINEAR,
-        params={"G": np.asarray(G, dtype=float), "b": np.asarray(b, dtype=float)},
-        n_patterns=len(patterns),
-    )
-    return replace(cal, training_rmse_rad=_rmse(cal.apply(patterns.psi_rad) - patterns.theta_rad))
-
-
-def fit(patterns: TrainingPatterns, model: CalibrationModel, **options: Any) -> FingerCalibration:
-    """Fit ``model``; ``options`` go to :func:`fit_network` for the network."""
-    if model is CalibrationModel.NETWORK:
-        return fit_network(patterns, **options)
-    return fit_linear(patterns, offset=model is CalibrationModel.AFFINE)
-
-
-@dataclass(frozen=True, eq=False)
-class CrossValidation:
-    """Held-out predictions of a cross-validation: ``predicted_rad`` (n, 3), one row per pattern."""
-
-    model: CalibrationModel
-    predicted_rad: FloatArray
-    target_rad: FloatArray
-    alpha: float | None
-
-    @property
-    def joint_rmse_rad(self) -> FloatArray:
-        """RMSE per joint θ1, θ2, θ3 [rad] (3,)."""
-        return _rmse(self.predicted_rad - self.target_rad)
-
-    @property
-    def rmse_rad(self) -> float:
-        return float(np.sqrt(np.mean(np.square(self.predicted_rad - self.target_rad))))
-
-    def tip_error_m(self, chain: FingerChain) -> FloatArray:
-        """Distance (n,) [m] between the fingertips of the predicted and of the target angles."""
-        return np.asarray(np.linalg.norm(chain.fk(self.predicted_rad) - chain.fk(self.target_rad), axis=-1))
-
-
-def cross_validate(
-    patterns: TrainingPatterns,
-    model: CalibrationModel,
-    *,
-    folds: int | None = None,
-    seed: int = 0,
-    **options: Any,
-) -> CrossValidation:
-    """Held-out predictions: ``folds`` None is leave-one-out. The network's α is chosen once on all patterns.
-
-    Choosing α on all patterns first (5-fold) and then leaving each pattern
-    out makes the network's figure slightly optimistic; nesting the choice
-    inside every fold would cost 20 × more fits.
-    """
-    n = len(patterns)
-    parts = [np.array([i]) for i in range(n)] if folds is None else _folds(n, folds, seed)
-    alpha = options.pop("alpha", None)
-    if model is CalibrationModel.NETWORK and alpha is None:
-        alpha = fit_network(patterns, seed=seed, restarts=1, **options).alpha
-    predicted = np.empty((n, 3))
-    for part in parts:
-        train = np.setdiff1d(np.arange(n), part)
-        sub = patterns.subset(train)
-        fitted = (
-            fit_network(sub, alpha=alpha, seed=seed, **options)
-            if model is CalibrationModel.NETWORK
-            else fit_linear(sub, offset=model is CalibrationModel.AFFINE)
-        )
-        predicted[part] = fitted.apply(patterns.psi_rad[part])
-    return CrossValidation(model, predicted, np.array(patterns.theta_rad), alpha)
 
 
 # ---------------------------------------------------------------------- a user's set

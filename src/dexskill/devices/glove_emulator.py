@@ -39,11 +39,8 @@ from dexskill.devices.glove import (
     GloveSource,
     GloveStalled,
 )
-from dexskill.devices.glove_calibration import (
-    GloveCalibration,
-    ReferencePoses,
-    fit_network,
-)
+from dexskill.devices.glove_calibration import GloveCalibration, ReferencePoses
+from dexskill.devices.glove_fit import fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, patterns_from_measurements
 from dexskill.hands.human import GLOVE_FINGERS, GloveFinger, UserProfile
 
