@@ -15,7 +15,7 @@ import numpy as np
 import typer
 
 from dexskill.cli.filming import Film
-from dexskill.cli.output import err, note_saved, print_json, progress
+from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
@@ -85,7 +85,7 @@ def acquire(
         bool, typer.Option(help="Pace the emulator on the wall clock like hardware.")
     ] = False,
     seed: Annotated[int, typer.Option(help="Seed (>= 0) of the emulated user and of the tactile noise.")] = 0,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Stream the glove through the user's calibration into the world, feed forces back, record everything.
 

@@ -11,20 +11,21 @@ from __future__ import annotations
 import csv
 from io import StringIO
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import typer
 from rich.table import Table
 
-from dexskill.cli.output import err, print_json, progress
+from dexskill.cli.output import JsonOpt, err, print_json, progress
 from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, check_name, output_dir, output_file, read_text
 from dexskill.devices.glove import SENSOR_RANGE_DEG
 from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration, GloveCalibration
-from dexskill.devices.glove_fit import CrossValidation, cross_validate, fit_network
+from dexskill.devices.glove_fit import CrossValidation, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, shipped_patterns
+from dexskill.devices.glove_results import JOINTS, CalibrationFit, compare_models
 from dexskill.hands.human import GloveFinger, UserProfile, default_user, load_user
 
 glove_app = typer.Typer(
@@ -32,9 +33,12 @@ glove_app = typer.Typer(
     no_args_is_help=True,
     rich_markup_mode=None,
 )
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 FingerOpt = Annotated[str, typer.Option("--finger", help="Glove finger: index, others or thumb.")]
-JOINTS = ("theta1", "theta2", "theta3")
+AlphaOpt = Annotated[
+    float | None,
+    typer.Option(help="The network's weight decay (>= 0); default: chosen by 5-fold cross-validation."),
+]
+SeedOpt = Annotated[int, typer.Option(help="Seed (>= 0) of the network's initial weights and the folds.")]
 
 
 def _finger(name: str) -> GloveFinger:
@@ -44,10 +48,6 @@ def _finger(name: str) -> GloveFinger:
         raise ConfigError(
             f"--finger {name!r} is not a glove finger; allowed: {', '.join(f.value for f in GloveFinger)}"
         ) from None
-
-
-def _per_joint_deg(values_rad: np.ndarray) -> dict[str, float]:
-    return {j: float(v) for j, v in zip(JOINTS, np.rad2deg(values_rad), strict=True)}
 
 
 def _alpha(value: float | None) -> float | None:
@@ -77,12 +77,8 @@ def calibrate(
         typer.Option(help="Calibration file to write (or add this finger to); default USER.glove.json."),
     ] = None,
     finger: FingerOpt = "index",
-    alpha: Annotated[
-        float | None, typer.Option(help="Weight decay (>= 0); default: chosen by 5-fold cross-validation.")
-    ] = None,
-    seed: Annotated[
-        int, typer.Option(help="Seed (>= 0) of the network's initial weights and the folds.")
-    ] = 0,
+    alpha: AlphaOpt = None,
+    seed: SeedOpt = 0,
     json_out: JsonOpt = False,
 ) -> None:
     """Train fig. 7's 2-10-3 network on one finger's patterns; report the training error per joint [deg]."""
@@ -106,19 +102,7 @@ def calibrate(
         )
     fingers[f] = cal
     GloveCalibration(user, fingers).save(path)
-    report: dict[str, Any] = {
-        "user": user,
-        "finger": f.value,
-        "model": cal.model.value,
-        "n_patterns": cal.n_patterns,
-        "alpha": cal.alpha,
-        "seed": seed,
-        "converged": cal.converged,
-        "training_rmse_deg": _per_joint_deg(cal.training_rmse_rad),
-        "training_rmse_all_deg": float(np.rad2deg(np.sqrt(np.mean(cal.training_rmse_rad**2)))),
-        "cv_rmse_deg": {f"{a:g}": float(np.rad2deg(v)) for a, v in cal.cv_rmse_rad.items()},
-        "out": str(path),
-    }
+    report = CalibrationFit(user, cal, seed, path).to_json()
     if json_out:
         print_json(report)
         return
@@ -180,17 +164,6 @@ def apply(
         err.print(f"wrote {theta.shape[0]} rows to {target}")
 
 
-def _cv_report(cv: CrossValidation, profile: UserProfile, finger: GloveFinger) -> dict[str, Any]:
-    tip = cv.tip_error_m(profile.chain(finger))
-    return {
-        "joint_rmse_deg": _per_joint_deg(cv.joint_rmse_rad),
-        "rmse_deg": float(np.rad2deg(cv.rmse_rad)),
-        "tip_error_mean_m": float(tip.mean()),
-        "tip_error_max_m": float(tip.max()),
-        "alpha": cv.alpha,
-    }
-
-
 @glove_app.command("compare")
 def compare(
     patterns: PatternsOpt,
@@ -201,13 +174,8 @@ def compare(
     ] = None,
     folds: Annotated[int, typer.Option(help="Folds of the cross-validation; 0 = leave-one-out.")] = 0,
     plot: Annotated[Path | None, typer.Option(help="Folder for the fig. 8 and fig. 11 style plots.")] = None,
-    alpha: Annotated[
-        float | None,
-        typer.Option(help="The network's weight decay; default: chosen by 5-fold cross-validation."),
-    ] = None,
-    seed: Annotated[
-        int, typer.Option(help="Seed (>= 0) of the network's initial weights and the folds.")
-    ] = 0,
+    alpha: AlphaOpt = None,
+    seed: SeedOpt = 0,
     json_out: JsonOpt = False,
 ) -> None:
     """Network against the linear calibrations by cross-validation: joint RMSE [deg], fingertip error [mm]."""
@@ -221,23 +189,12 @@ def compare(
     f = _finger(finger)
     data = read_patterns_csv(patterns, finger=f)
     profile = default_user() if user is None else load_user(user)
-    options = {} if alpha is None else {"alpha": alpha}
-    results = {
-        model: cross_validate(data, model, folds=None if folds == 0 else folds, seed=seed, **options)
-        for model in CalibrationModel
-    }
-    report: dict[str, Any] = {
-        "finger": f.value,
-        "n_patterns": len(data),
-        "validation": "leave-one-out" if folds == 0 else f"{folds}-fold",
-        "phalanges_m": profile.chain(f).lengths_m.tolist(),
-        "models": {m.value: _cv_report(cv, profile, f) for m, cv in results.items()},
-    }
-    net = report["models"][CalibrationModel.NETWORK.value]["rmse_deg"]
-    report["network_vs_linear"] = report["models"][CalibrationModel.LINEAR.value]["rmse_deg"] / net
-    report["network_vs_affine"] = report["models"][CalibrationModel.AFFINE.value]["rmse_deg"] / net
+    comparison = compare_models(
+        data, profile.chain(f), folds=None if folds == 0 else folds, seed=seed, alpha=alpha
+    )
+    report = comparison.to_json()
     if folder is not None:
-        report["plots"] = _plots(folder, data, results, profile, f, seed)
+        report["plots"] = _plots(folder, data, comparison.results, profile, f, seed)
     if json_out:
         print_json(report)
         return

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from dexskill.cli.output import err, print_json
+from dexskill.cli.output import JsonOpt, err, print_json
 from dexskill.grasp import (
     Method,
     Objective,
@@ -26,7 +26,6 @@ grasp_app = typer.Typer(
 ScenarioArg = Annotated[
     str, typer.Argument(help="Scenario TOML file, or the name of a shipped one.", metavar="SCENARIO.toml")
 ]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 
 
 @grasp_app.command("solve")

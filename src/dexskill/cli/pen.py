@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from dexskill.cli.output import err, note_saved, print_json, progress
+from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
 from dexskill.experiments.pen import PenScenario, infeasible_samples, solve_pen
 from dexskill.grasp import Method
 
@@ -40,7 +40,7 @@ def pen(
         int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
     ] = None,
     dt: Annotated[float, typer.Option(help="Time step [s].")] = 0.01,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
+    json_out: JsonOpt = False,
     plot: Annotated[Path | None, typer.Option(help="Write the fig. 12 plot to this PNG file.")] = None,
 ) -> None:
     """Contact intensities c1…c12 of the pen skill over time (seed 000 §4.2, fig. 12)."""

@@ -15,7 +15,7 @@ from rich.table import Table
 
 from dexskill.cli.filming import Film
 from dexskill.cli.keyboard import KeyboardDirections
-from dexskill.cli.output import err, json_text, note_saved, print_json, progress
+from dexskill.cli.output import JsonOpt, err, json_text, note_saved, print_json, progress
 from dexskill.cli.sim import force_regulation
 from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
 from dexskill.core.errors import ConfigError
@@ -181,7 +181,7 @@ def rotate(
     keyboard: Annotated[
         bool, typer.Option(help="Turn by hand: ← / w ccw, → / c cw, s stop, q quit (instead of --protocol).")
     ] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Grasp an unknown object, turn it clockwise and counter-clockwise to the workspace limits, let go.
 

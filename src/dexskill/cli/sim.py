@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from dexskill.cli.filming import Film
-from dexskill.cli.output import err, note_saved, print_json
+from dexskill.cli.output import JsonOpt, err, note_saved, print_json
 from dexskill.control import FORCE_RANGE_N, ForceRegulation
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -28,7 +28,6 @@ from dexskill.sim import (
 sim_app = typer.Typer(
     help="The MuJoCo virtual world with the Allegro hand.", no_args_is_help=True, rich_markup_mode=None
 )
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 
 
 @sim_app.command("objects")

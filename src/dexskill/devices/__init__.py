@@ -12,6 +12,7 @@ from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibrati
 from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_fit import cross_validate, fit_linear, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, read_patterns_csv, table1_patterns
+from dexskill.devices.glove_results import CalibrationFit, ModelComparison, compare_models
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.devices.tactile import (
     COLUMNS,
@@ -37,6 +38,7 @@ __all__ = [
     "PAD_WIDTH_M",
     "ROWS",
     "TEXEL_PITCH_M",
+    "CalibrationFit",
     "CalibrationModel",
     "CsvGloveSource",
     "EmulatedUser",
@@ -47,10 +49,12 @@ __all__ = [
     "GloveSource",
     "GloveStalled",
     "HandInterface",
+    "ModelComparison",
     "SerialGloveSource",
     "TactileContact",
     "TactileFrame",
     "TrainingPatterns",
+    "compare_models",
     "cross_validate",
     "fit_linear",
     "fit_network",
