@@ -23,10 +23,6 @@ class GraspError(DexskillError):
     """A grasp does not meet a mathematical precondition (e.g. W is rank deficient)."""
 
 
-class InfeasibleGrasp(GraspError):
-    """No contact intensities balance the load inside the friction limits."""
-
-
 class UnreachableTarget(DexskillError):
     """A kinematic target lies outside the reachable workspace."""
 
