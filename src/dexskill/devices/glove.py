@@ -3,25 +3,10 @@
 A :class:`GloveSample` is the 10 sensor angles ψ of one instant and its
 timestamp; :data:`CHANNELS` fixes their order. A :class:`GloveSource` yields
 samples and takes :class:`GloveFeedback` (the force display's joint torques)
-back. Sources:
-
-- :class:`CsvGloveSource` plays a CSV file: columns ``t_s`` then
-  ``<channel>_deg`` for the 10 channels (:func:`csv_header`).
-- :class:`SerialGloveSource` reads a line-based serial device through pyserial
-  (the line format is below).
-- :class:`dexskill.devices.glove_emulator.GloveEmulator` is a synthetic user.
-
-Serial line protocol (ASCII, one message per line, ``\\n`` or ``\\r\\n``)::
-
-    glove → host   G,<seq>,<t_s>,<ψ1_deg>,…,<ψ10_deg>[*HH]
-    host → glove   F,<seq>,<τ1_Nm>,…,<τ9_Nm>*HH
-
-``seq`` is a counter, ``t_s`` the glove's clock [s], the ψ in :data:`CHANNELS`
-order in degrees; ``*HH`` is the optional NMEA checksum (XOR of every byte
-between the first character and ``*``, two hex digits). Feedback torques are
-θ1, θ2, θ3 of index, others, thumb (:data:`FEEDBACK_JOINTS`), each line
-checksummed. A malformed line is skipped; ``max_bad_lines`` in a row, or no
-line for ``timeout_s``, raises :class:`GloveStalled`.
+back: :class:`CsvGloveSource` plays a CSV file (:func:`csv_header`),
+:class:`SerialGloveSource` reads a serial device, and
+:class:`dexskill.devices.glove_emulator.GloveEmulator` is a synthetic user.
+docs/glove.md gives the serial line protocol and its checksums.
 """
 
 from __future__ import annotations

@@ -1,25 +1,11 @@
 """A synthetic glove user: hand size, a nonlinear cross-coupled sensor response, noise, scripted motion.
 
 The emulator stands in for a person wearing the glove, for tests, benchmarks
-and ``dexskill acquire --source emulator``. Its sensor model (per finger,
-angles in rad)::
-
-    u1 = θ1 + 0.15 θ2                  the MCP sensor also bends with the PIP
-    u2 = θ2 + 0.6 θ3 − 0.1 θ1          the PIP sensor spans PIP and part of DIP
-    ψ1 = o1 + g1 (u1 + b1 u1²) + e θ1 θ2
-    ψ2 = o2 + g2 (u2 + b2 u2²) − e θ1 θ2
-    ψ += N(0, σ²),   σ = 0.5 % of the 120° full scale
-
-with per-user offsets o ∈ [−20°, 5°], gains g ∈ [0.9, 1.1], curvatures
-b ∈ [−0.2, −0.12] rad⁻¹ and cross-coupling e ∈ [0.05, 0.1] rad⁻¹, drawn from
-the user's seed. The user's true DIP follows θ3 = k θ2 + N(0, 3°), k ∈
-[0.6, 0.8] — two sensors cannot see the third joint, so this spread is the
-floor of any calibration. Putting the glove on again (:meth:`EmulatedUser.redonned`)
-shifts every sensor's offset by ± a fraction of full scale.
-
-Training patterns are made as §2.4 describes: the true fingertip measured in
-the finger's plane with 0.5 mm noise, θ1 estimated with 5° error, then
-:func:`dexskill.devices.glove_patterns.patterns_from_measurements`.
+and ``dexskill acquire --source emulator``. Per-user sensor offsets, gains,
+curvatures and cross-coupling, and the DIP habit two sensors cannot see, are
+drawn from the user's seed; :meth:`EmulatedUser.redonned` puts the glove on
+again. Training patterns are made as §2.4 describes. docs/glove.md gives the
+sensor model and its ranges.
 """
 
 from __future__ import annotations
@@ -67,7 +53,7 @@ FIST_DEG = {
 
 @dataclass(frozen=True, eq=False)
 class SensorResponse:
-    """One finger's two flex sensors (see the module doc); angles in rad."""
+    """One finger's two flex sensors (the model is in docs/glove.md); angles in rad."""
 
     offset_rad: FloatArray
     gain: FloatArray

@@ -1,22 +1,12 @@
 """Training patterns for the glove calibration (seed 000 §2.4, Table 1).
 
 A pattern pairs one finger's two sensor readings (ψ1, ψ2) with the hand
-model's angles (θ1, θ2, θ3). §2.4 builds them from a fingertip position
-measured in the finger's plane: θ1 is estimated roughly, IK puts the tip on
-the measured point, and the angles are adjusted for a "natural" look —
-here :meth:`dexskill.hands.human.FingerChain.natural_ik`: the tip stays
-exactly on the measured point and θ3 is kept as near (2/3)·θ2 as the
-self-motion allows.
-
-CSV columns (degrees): ``psi1_deg,psi2_deg,theta1_deg,theta2_deg,theta3_deg``;
-lines starting with ``#`` are comments. The file is UTF-8 (a byte-order mark
-is dropped). A shipped file (``table1_index.csv``) is found by its bare name.
-
-Every pattern set is checked where it enters (:class:`TrainingPatterns`):
-each θ inside its joint range (:data:`dexskill.hands.human.LOWER_LIMITS_RAD`
-… ``UPPER_LIMITS_RAD``), each ψ inside the sensor's range
-(:data:`dexskill.devices.glove.SENSOR_RANGE_DEG`), and a set that can teach a
-2-input map: no constant column, readings not all on one line.
+model's angles (θ1, θ2, θ3), built from a fingertip measured in the finger's
+plane by :meth:`dexskill.hands.human.FingerChain.natural_ik`. CSV columns
+(degrees): ``psi1_deg,psi2_deg,theta1_deg,theta2_deg,theta3_deg``, ``#``
+comments, UTF-8; a shipped file is found by its bare name. Every set is
+checked where it enters (:class:`TrainingPatterns`): angles and readings in
+range, and a set that can teach a 2-input map (docs/glove.md).
 """
 
 from __future__ import annotations

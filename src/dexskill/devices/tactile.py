@@ -2,14 +2,11 @@
 
 A WTS-FT pad is a matrix of 4 × 8 square texels of 3.8 mm (15.2 × 30.4 mm).
 Each texel reports a 12-bit count, 0 … 4095, for a normal force of 0 … 1.23 N.
-Seed 001 treats the contact as a point: its position is the barycentre of the
-contact region and its force the sum of the texel forces.
-
-Pad frame (``pad``): origin at the centre of the sensing area, on its surface;
-x across the pad (4 columns), y along the finger towards the tip (8 rows),
-z the outward normal, pointing from the fingertip into the object. A frame's
-``counts`` are indexed ``[row, column]``: row 0 is the proximal end, column 0
-lies at −x.
+Seed 001 treats the contact as a point: the barycentre of the contact region
+and the sum of the texel forces. Pad frame (``pad``): origin at the centre of
+the sensing area, x across (4 columns), y towards the tip (8 rows), z out of
+the finger; ``counts`` are indexed ``[row, column]``, row 0 proximal, column
+0 at −x (docs/world.md).
 """
 
 from __future__ import annotations

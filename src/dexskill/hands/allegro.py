@@ -1,25 +1,12 @@
 """Kinematics of the right Allegro hand with WTS-FT fingertips, in numpy.
 
 Every number comes from the hand's public model, the ROS URDF v3/v4 (identical
-to MuJoCo Menagerie's model): finger base poses, link offsets and joint axes,
-joint limits and the joint order (index 0–3, middle 4–7, ring 8–11, thumb
-12–15).
-
-Frames:
-
-- ``palm``: the URDF base frame. +z along the fingers, +y from ring towards
-  index, +x the palmar side (fingers flex towards +x).
-- ``link j`` of a finger (j = 0 … 3): the frame after joint j's rotation, at
-  that joint's anchor. Link 3 is the distal link; the fingertip is fixed to it.
-- ``pad``: the WTS-FT sensing area on the palmar side of the distal link (see
-  :mod:`dexskill.devices.tactile` for its axes).
-- ``plane``: the finger's working plane Π_i of seed 001 §III-B with its frame
-  Σ_i. Π_i passes through the frames of the last three links. Index, middle
-  and ring: joint 0 (roll) fixes the plane, joints 1–3 move in it, and Σ_i is
-  the link-0 frame. Thumb: joint 12 abducts, joint 13 fixes the plane,
-  joints 14–15 move in it, and Σ_T is the link-1 (joint 13) frame. In-plane
-  coordinates (u, v) are the Σ frame's x and z components; its y axis is the
-  plane normal.
+to MuJoCo Menagerie's model); joint order index 0–3, middle 4–7, ring 8–11,
+thumb 12–15. Frames: ``palm`` (the URDF base: +z along the fingers, +y from
+ring towards index, +x palmar), ``link j`` of each finger, ``pad`` (the WTS-FT
+sensing area, :mod:`dexskill.devices.tactile`) and ``plane``, the working
+plane Π_i of seed 001 §III-B with its frame Σ_i; docs/world.md describes
+each.
 """
 
 from __future__ import annotations

@@ -1,27 +1,12 @@
 """MJCF of the right Allegro hand with WTS-FT fingertips, generated from :mod:`dexskill.hands.allegro`.
 
 The model is written from the same constants as the numpy kinematics, so the
-two cannot drift apart (a test compares them over random poses). Choices, and
-the problems users of the public models report that they avoid:
-
-- **No self-collision.** Hand geoms have ``contype=1 conaffinity=2``; objects
-  take ``contype=2 conaffinity=1``. Hand–object pairs collide, hand–hand pairs
-  never do, so the palm cannot lock joint 0 (Wonik ros2_v5 #5) and the fingers
-  do not touch at rest.
-- **Primitive collision geoms**: capsules along the links, a box for the palm,
-  and on each distal link a sphere of the stock tip's size whose palmar side
-  carries the WTS-FT pad.
-- **Position actuators** with kp [N m/rad] and kv [N m s/rad], a force range of
-  ±0.7 N m (the manufacturer's maximum joint torque), joint damping and
-  armature (IsaacGym's identified values).
-- **Inertias** are those of solid boxes around each link with the published
-  masses, so they are positive definite (Drake found the published tensors
-  are not).
-
-Frames and names: bodies ``{finger}_link{j}``, joints ``{finger}_j{j}``,
-actuators ``{finger}_a{j}``, the stock tip centre site ``{finger}_tip``, the
-pad frame site ``{finger}_pad`` and the pad geom ``{finger}_pad``; the palm
-body ``palm`` coincides with the world frame.
+two cannot drift apart (a test compares them over random poses): no hand
+self-collision, primitive collision geoms, position actuators limited to
+±0.7 N m, box inertias from the published masses. Bodies ``{finger}_link{j}``,
+joints ``{finger}_j{j}``, actuators ``{finger}_a{j}``, sites ``{finger}_tip``
+and ``{finger}_pad``, the pad geom ``{finger}_pad``; the palm body ``palm`` is
+the world frame. docs/world.md gives each choice and what it avoids.
 """
 
 from __future__ import annotations

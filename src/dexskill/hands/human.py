@@ -1,23 +1,11 @@
 """The operator's hand as the sensor glove of seed 000 §2.3 sees it, with per-user phalanx lengths.
 
-The glove has 10 degrees of freedom: 3 at the wrist, 3 at the index finger,
-2 at the thumb and 2 "for the rest of the fingers" (3 + 3 + 2 + 2 = 10). The
-middle, ring and little fingers therefore share one pair of sensors and move
-as one chain here (:attr:`GloveFinger.OTHERS`, drawn with the middle
-finger's lengths); the index finger's third degree of freedom is its
-abduction. Each of the three calibrated chains (index, others, thumb) is a
-planar 3-link finger θ1, θ2, θ3 (MCP, PIP, DIP; for the thumb CMC flexion,
-MCP, IP), the model of seed 000 fig. 6.
-
-Finger plane frame: origin at the first joint, x along the extended finger
-(distal), y towards the palmar side, so that flexion (positive θ) moves the
-tip towards +y. Angles [rad], lengths [m].
-
-Default phalanx lengths are fractions of the hand length (wrist crease to
-middle fingertip), after Buchholz, Armstrong & Goldstein 1992 as quoted in
-``reference/glove-retargeting-skills.md`` §1.2: index proximal / middle /
-distal ≈ 0.245 / 0.143 / 0.097 HL; the middle finger's and the thumb's are
-scaled from the same source's proportions and are approximate.
+Three calibrated chains (:class:`GloveFinger`: index, others — middle, ring
+and little moving as one — and thumb), each a planar 3-link finger θ1, θ2, θ3
+(seed 000 fig. 6). Finger plane frame: origin at the first joint, x along the
+extended finger, y palmar, flexion positive. Angles [rad], lengths [m].
+Default phalanx lengths are fractions of the hand length; docs/glove.md gives
+the reading of the 10 degrees of freedom and the sources of the fractions.
 """
 
 from __future__ import annotations
@@ -66,7 +54,7 @@ PHALANX_FRACTIONS: dict[GloveFinger, tuple[float, float, float]] = {
     GloveFinger.OTHERS: (0.266, 0.170, 0.108),
     GloveFinger.THUMB: (0.251, 0.196, 0.158),
 }
-"""Proximal, middle, distal segment lengths as fractions of the hand length (see the module doc)."""
+"""Proximal, middle, distal segment lengths as fractions of the hand length (docs/glove.md)."""
 
 LOWER_LIMITS_RAD = np.deg2rad(np.array([-30.0, -10.0, -10.0]))
 UPPER_LIMITS_RAD = np.deg2rad(np.array([100.0, 120.0, 100.0]))

@@ -1,26 +1,11 @@
 """The Allegro's joint position servo: PID with gravity compensation (seed 001 §II).
 
-Seed 001's hand runs "an external control loop based on a PID control,
-including gravity compensation". The law, per joint, is
-
-    τ = kp (q* − q) − kv q̇ + ki ∫(q* − q) dt + τ_g(q),
-
-with τ_g from the hand's own model (:func:`dexskill.hands.allegro.gravity_torques`)
-and the integral clamped to ±``integral_limit_nm`` / ki so it cannot wind up
-when a target lies inside an object — which is exactly how seed 001 makes a
-finger push (its *virtual contact points*). The whole command is limited to
-the actuator's ±0.7 N m by the model.
-
-In simulation the proportional and derivative terms act inside MuJoCo's
-position actuator at every physics step, as the hand's current loop would, and
-so does the gravity term: MuJoCo computes τ_g(q) from the model at every step
-and adds it through the joint's actuator (body ``gravcomp`` with joint
-``actuatorgravcomp``, :func:`dexskill.hands.allegro_mjcf.hand_body_xml`), where
-it counts against the ±0.7 N m like the rest. The integral is refreshed at the
-control rate and enters as an offset of the actuator's set point
-(``ctrl = q* + τ_I / kp``), which adds exactly τ_I to the actuator force.
-:func:`dexskill.hands.allegro.gravity_torques` is the same τ_g in numpy, for a
-controller that needs it outside the simulator (and a test holds the two equal).
+Per joint, τ = kp (q* − q) − kv q̇ + ki ∫(q* − q) dt + τ_g(q), the integral
+clamped to ±``integral_limit_nm`` so it cannot wind up when a target lies
+inside an object (how seed 001 makes a finger push). In simulation P, D and
+τ_g act inside MuJoCo's actuator at every physics step; the integral enters
+at the control rate as an offset of the set point (``ctrl = q* + τ_I / kp``).
+docs/world.md explains the split.
 """
 
 from __future__ import annotations

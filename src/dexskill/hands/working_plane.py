@@ -1,26 +1,11 @@
 """Working planes Π_i of the Allegro fingers and inverse kinematics inside them (seed 001 §III-B).
 
-A finger moves a point of its fingertip (the *tool point*, given in the
-distal-link frame — usually the tactile contact point) inside its working
-plane. The plane itself is fixed by the joint that is not an in-plane flexion:
-joint 0 for index, middle and ring, joint 13 for the thumb. IK keeps that
-joint as it is and solves the in-plane joints:
-
-- **Index, middle, ring** have three in-plane joints for a 2-D point, one too
-  many. The redundancy is resolved by the *pitch* φ = q1 + q2 + q3, the
-  distal link's angle in the plane. By default φ is held at its current value,
-  so the pad translates without turning. When no pose with that pitch is
-  within the joint limits, the feasible pitch nearest to it is used (scanned
-  outwards in steps of 0.25° over every pitch the limits allow, then refined
-  by bisection to 1e-9 rad).
-  Of the two elbow solutions, the one nearer the current pose is preferred.
-- **Thumb** has two in-plane joints (14, 15) for a 2-D point: at most two
-  solutions; the one within limits and nearer the current pose is taken.
-
-The outcome is an :class:`IKResult`: reachable (with joint values), outside
-joint limits (a geometric solution exists but none respects the limits), or
-out of reach (the point is farther or nearer than the links allow). A pose is
-never clipped to the limits silently.
+A finger moves a point of its fingertip (the *tool point*, in the distal-link
+frame) inside its working plane, fixed by joint 0 (index, middle, ring) or
+joint 13 (thumb); IK solves the in-plane joints. The fingers' redundancy is
+resolved by the distal pitch q1 + q2 + q3, held unless infeasible. The outcome
+is an :class:`IKResult` (:class:`~dexskill.hands.ik_status.IKStatus`): a pose
+is never clipped to the limits silently. docs/world.md gives the strategy.
 """
 
 from __future__ import annotations
