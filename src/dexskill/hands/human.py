@@ -1,23 +1,11 @@
 """The operator's hand as the sensor glove of seed 000 §2.3 sees it, with per-user phalanx lengths.
 
-The glove has 10 degrees of freedom: 3 at the wrist, 3 at the index finger,
-2 at the thumb and 2 "for the rest of the fingers" (3 + 3 + 2 + 2 = 10). The
-middle, ring and little fingers therefore share one pair of sensors and move
-as one chain here (:attr:`GloveFinger.OTHERS`, drawn with the middle
-finger's lengths); the index finger's third degree of freedom is its
-abduction. Each of the three calibrated chains (index, others, thumb) is a
-planar 3-link finger θ1, θ2, θ3 (MCP, PIP, DIP; for the thumb CMC flexion,
-MCP, IP), the model of seed 000 fig. 6.
-
-Finger plane frame: origin at the first joint, x along the extended finger
-(distal), y towards the palmar side, so that flexion (positive θ) moves the
-tip towards +y. Angles [rad], lengths [m].
-
-Default phalanx lengths are fractions of the hand length (wrist crease to
-middle fingertip), after Buchholz, Armstrong & Goldstein 1992 as quoted in
-``reference/glove-retargeting-skills.md`` §1.2: index proximal / middle /
-distal ≈ 0.245 / 0.143 / 0.097 HL; the middle finger's and the thumb's are
-scaled from the same source's proportions and are approximate.
+Three calibrated chains (:class:`GloveFinger`: index, others — middle, ring
+and little moving as one — and thumb), each a planar 3-link finger θ1, θ2, θ3
+(seed 000 fig. 6). Finger plane frame: origin at the first joint, x along the
+extended finger, y palmar, flexion positive. Angles [rad], lengths [m].
+Default phalanx lengths are fractions of the hand length; docs/glove.md gives
+the reading of the 10 degrees of freedom and the sources of the fractions.
 """
 
 from __future__ import annotations
@@ -36,6 +24,7 @@ from dexskill.core.config import as_float, as_vector, load_toml, parse_toml, rej
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import check_name, decode_text
 from dexskill.data import locate
+from dexskill.hands.ik_status import IKStatus
 
 FloatArray = NDArray[np.float64]
 
@@ -65,7 +54,7 @@ PHALANX_FRACTIONS: dict[GloveFinger, tuple[float, float, float]] = {
     GloveFinger.OTHERS: (0.266, 0.170, 0.108),
     GloveFinger.THUMB: (0.251, 0.196, 0.158),
 }
-"""Proximal, middle, distal segment lengths as fractions of the hand length (see the module doc)."""
+"""Proximal, middle, distal segment lengths as fractions of the hand length (docs/glove.md)."""
 
 LOWER_LIMITS_RAD = np.deg2rad(np.array([-30.0, -10.0, -10.0]))
 UPPER_LIMITS_RAD = np.deg2rad(np.array([100.0, 120.0, 100.0]))
@@ -75,23 +64,15 @@ DIP_PIP_COUPLING = 2.0 / 3.0
 """θ3 ≈ (2/3) θ2, the classic rule (Rijpkema & Girard 1991) used as a soft "natural look" preference."""
 
 
-class IKStatus(Enum):
-    """Outcome of a planar finger IK."""
-
-    SOLVED = "solved"
-    OUT_OF_REACH = "out_of_reach"
-    OUTSIDE_LIMITS = "outside_limits"
-
-
 @dataclass(frozen=True)
 class FingerIK:
-    """Result of an IK solve: tests as true when solved; ``theta_rad`` (3,) is NaN otherwise."""
+    """Result of an IK solve: tests as true when reachable; ``theta_rad`` (3,) is NaN otherwise."""
 
     status: IKStatus
     theta_rad: FloatArray
 
     def __bool__(self) -> bool:
-        return self.status is IKStatus.SOLVED
+        return self.status is IKStatus.REACHABLE
 
 
 @dataclass(frozen=True)
@@ -143,7 +124,7 @@ class FingerChain:
             return FingerIK(IKStatus.OUT_OF_REACH, np.full(3, np.nan))
         if not _inside(theta):
             return FingerIK(IKStatus.OUTSIDE_LIMITS, theta)
-        return FingerIK(IKStatus.SOLVED, theta)
+        return FingerIK(IKStatus.REACHABLE, theta)
 
     def natural_ik(
         self,
@@ -188,7 +169,7 @@ class FingerChain:
         theta1 = float(res.x) if cost(float(res.x)) <= costs[i] else float(grid[i])
         theta = _ik2(tip, theta1, self.lengths_m)
         assert theta is not None  # cost() was finite at theta1, so the IK exists
-        return FingerIK(IKStatus.SOLVED, theta)
+        return FingerIK(IKStatus.REACHABLE, theta)
 
 
 def _ik2(tip: FloatArray, theta1: float, L: FloatArray) -> FloatArray | None:
