@@ -28,7 +28,7 @@ from dexskill.core.errors import ConfigError, StoreError
 from dexskill.sim.recording_file import (
     SCHEMA_ATTR,
     SCHEMA_VERSION,
-    check_schema,
+    open_checked,
     probe_metadata,
     read_superblock,
 )
@@ -140,16 +140,11 @@ def _open_existing(path: Path) -> h5py.File:
     swmr = superblock is not None and superblock[0] >= 3
     flags = h5py.h5f.ACC_RDWR | (h5py.h5f.ACC_SWMR_WRITE if swmr else 0)
     probe_metadata(path, swmr=False)
-    try:
-        file = h5py.File(h5py.h5f.open(os.fsencode(path), flags, fapl=_write_fapl()))
-    except OSError as exc:
-        raise StoreError(f"cannot open {path} as an HDF5 recording: {exc}") from exc
-    try:
-        check_schema(file, path)
-    except StoreError:
-        file.close()
-        raise
-    return file
+    return open_checked(
+        path,
+        lambda: h5py.File(h5py.h5f.open(os.fsencode(path), flags, fapl=_write_fapl())),
+        failure=f"cannot open {path} as an HDF5 recording",
+    )
 
 
 class Recorder:

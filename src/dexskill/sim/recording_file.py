@@ -11,6 +11,7 @@ import os
 import signal
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,25 @@ def check_schema(file: h5py.File, path: Path) -> None:
         raise StoreError(
             f"{path} has recording schema {version!r}; this dexskill reads {SCHEMA_VERSION!r} only"
         )
+
+
+def open_checked(path: Path, open_file: Callable[[], h5py.File], *, failure: str) -> h5py.File:
+    """The file ``open_file()`` opens, once `check_schema` accepts it; closed again if not.
+
+    Raises:
+        StoreError: ``open_file`` fails (``failure``, then h5py's reason), or the file is
+            not a dexskill recording of this schema.
+    """
+    try:
+        file = open_file()
+    except OSError as exc:
+        raise StoreError(f"{failure}: {exc}") from exc
+    try:
+        check_schema(file, path)
+    except StoreError:
+        file.close()
+        raise
+    return file
 
 
 def read_superblock(path: Path) -> tuple[int, int] | None:
@@ -151,15 +171,11 @@ def open_for_reading(path: str | Path) -> tuple[h5py.File, Path, bool]:
         )
     # A writer in SWMR mode, running or killed, leaves a file that opens as an SWMR reader.
     probe_metadata(p, swmr=bool(flags & FLAG_SWMR_WRITE))
-    try:
-        file = h5py.File(p, "r", swmr=bool(flags & FLAG_SWMR_WRITE))
-    except OSError as exc:
-        raise StoreError(f"{p} is not a readable HDF5 recording (corrupt or truncated?): {exc}") from exc
-    try:
-        check_schema(file, p)
-    except StoreError:
-        file.close()
-        raise
+    file = open_checked(
+        p,
+        lambda: h5py.File(p, "r", swmr=bool(flags & FLAG_SWMR_WRITE)),
+        failure=f"{p} is not a readable HDF5 recording (corrupt or truncated?)",
+    )
     return file, p, not flags & (FLAG_WRITE | FLAG_SWMR_WRITE)
 
 

@@ -43,8 +43,10 @@ from PIL import Image, ImageDraw, ImageFont
 
 from dexskill.core.errors import ConfigError
 from dexskill.devices import COLUMNS, FULL_SCALE_FORCE_N, ROWS, TEXEL_PITCH_M, TactileFrame
+from dexskill.hands.allegro import FINGERS
 
-DEFAULT_PAD_NAMES = ("index", "middle", "ring", "thumb")
+DEFAULT_PAD_NAMES = tuple(f.label for f in FINGERS)
+"""The pads' names over the maps: the fingers' labels, in hand order."""
 MIN_VIEW_PX = 64
 """Smallest 3-D view width or height [px] the layout supports."""
 MACRO_BLOCK_PX = 16

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.hands.allegro import N_JOINTS
 
-N_JOINTS = 16
 N_PADS = 4
 
 
