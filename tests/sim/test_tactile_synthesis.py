@@ -19,8 +19,9 @@ import pytest
 
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M
 from dexskill.hands.allegro import pad_surface
-from dexskill.sim.object_geometry import ObjectGeometry, RayBundle
+from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, load_object, object_from_dict
+from dexskill.sim.ray_casting import RayBundle
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer, winkler_loads
 
 INLINE: dict[str, dict[str, Any]] = {

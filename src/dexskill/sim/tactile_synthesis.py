@@ -36,8 +36,9 @@ from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import COLUMNS, ROWS, TEXEL_PITCH_M, texel_centres_pad
 from dexskill.hands.allegro import pad_surface
 from dexskill.sim import kernels
-from dexskill.sim.object_geometry import ObjectGeometry, RayBundle
+from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import Shape
+from dexskill.sim.ray_casting import RayBundle
 
 
 @dataclass(frozen=True)
