@@ -218,10 +218,10 @@ def test_compiled_world_steps_and_records_as_the_numpy_world(
 
 def test_unsound_state_agrees_with_the_numpy_reference() -> None:
     """Both divergence checks give the same code on sound, non-finite, huge and warned states."""
-    from dexskill.sim.world import _FATAL_WARNINGS, _unsound_state_numpy
+    from dexskill.sim.divergence import FATAL_WARNINGS, unsound_state_numpy
 
     rng = np.random.default_rng(7)
-    n_warnings = _FATAL_WARNINGS.size
+    n_warnings = FATAL_WARNINGS.size
     seen = set()
     for trial in range(400):
         qpos, qvel = rng.normal(size=23), rng.normal(size=22)
@@ -235,10 +235,10 @@ def test_unsound_state_agrees_with_the_numpy_reference() -> None:
             warnings[rng.integers(n_warnings)] = rng.integers(1, 5)
         elif kind == 4:
             qvel[0] = kernels.MAX_STATE_VALUE  # the bound itself is sound
-        compiled = kernels.unsound_state(qpos, qvel, warnings, _FATAL_WARNINGS)
-        assert compiled == _unsound_state_numpy(qpos, qvel, warnings), trial
+        compiled = kernels.unsound_state(qpos, qvel, warnings, FATAL_WARNINGS)
+        assert compiled == unsound_state_numpy(qpos, qvel, warnings), trial
         seen.add(compiled)
-    fatal = {kernels.STATE_WARNING + int(w) for w in np.flatnonzero(_FATAL_WARNINGS)}
+    fatal = {kernels.STATE_WARNING + int(w) for w in np.flatnonzero(FATAL_WARNINGS)}
     assert {kernels.STATE_SOUND, kernels.STATE_BAD_QPOS, kernels.STATE_BAD_QVEL} <= seen
     assert seen & fatal  # some fatal warnings drawn; the harmless ones read as sound
 

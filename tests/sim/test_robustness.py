@@ -29,8 +29,8 @@ from dexskill.control.loop_guard import LoopGuard
 from dexskill.core.errors import ConfigError, SimulationError
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.sim import World, WorldConfig
+from dexskill.sim.divergence import LOGGER, MujocoWarningLog, route_mujoco_warnings
 from dexskill.sim.objects import load_object, object_from_dict
-from dexskill.sim.world import LOGGER, MujocoWarningLog, route_mujoco_warnings
 from tests.control.stand_in import WallHand
 
 CAN = {"name": "can", "shape": "cylinder", "radius": 0.03, "height": 0.1, "mass": 0.1}

@@ -10,6 +10,7 @@ import os
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
+from dexskill.sim.ground_truth import ObjectContact, PadContact
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape, load_object, object_from_dict, shipped_objects
 from dexskill.sim.recorder import Recorder
@@ -25,7 +26,7 @@ from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
-from dexskill.sim.world import GRASP_SITE_PALM, ObjectContact, PadContact, World, WorldConfig
+from dexskill.sim.world import GRASP_SITE_PALM, World, WorldConfig
 
 __all__ = [
     "GRASP_SITE_PALM",

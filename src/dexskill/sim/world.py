@@ -15,20 +15,13 @@ step. That per-period work runs compiled (:mod:`dexskill.sim.kernels`) unless
 ``WorldConfig(compiled=False)`` asks for the numpy reference path; the two
 give the same frames and rows.
 
-A world that diverges (an object too heavy for its inertia, a force far beyond
-what the hand can hold) ends in :class:`dexskill.core.errors.SimulationError` at the
-first control period that shows it: a non-finite or huge state, a MuJoCo
-warning that it reset the data, or time that did not advance. MuJoCo's own
-warnings go to the ``dexskill.sim`` logger, rate-limited, never to
-``MUJOCO_LOG.TXT`` (:func:`route_mujoco_warnings`).
+A world that diverges ends in :class:`dexskill.core.errors.SimulationError`
+at the first control period that shows it (:mod:`dexskill.sim.divergence`).
 """
 
 from __future__ import annotations
 
-import logging
-import threading
-import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,14 +41,22 @@ from dexskill.hands.allegro import (
     HOME_POSE,
     LOWER_LIMITS,
     N_JOINTS,
-    PAD_RADIUS_M,
     UPPER_LIMITS,
     pad_surface,
 )
 from dexskill.hands.servo import JointServo, ServoConfig
-from dexskill.sim import kernels
+from dexskill.sim import ground_truth, kernels
+from dexskill.sim.divergence import (
+    FATAL_WARNINGS,
+    diverged_error,
+    fatal_error,
+    route_mujoco_warnings,
+    unsound_state_numpy,
+)
 from dexskill.sim.fast_path import FastPath
+from dexskill.sim.ground_truth import ObjectContact, PadContact
 from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneOptions, scene_mjcf
@@ -75,78 +76,8 @@ AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
 """Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
 so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
 
-RELEASE_RAMP_S = 0.3
-"""How long the user's hand takes to let go of the object [s] (:meth:`World.release_object`)."""
-
 MAX_OBJECT_WIDTH_M = 0.09
 """Widest object the tripod opens around [m]."""
-
-_TAN_SIN_HALF = (kernels.TAN_HALF_ACROSS, kernels.SIN_HALF_ALONG)  # the pad's sensing area
-_PADS = np.arange(4)
-
-LOGGER = logging.getLogger("dexskill.sim")
-"""Where MuJoCo's warnings go (:func:`route_mujoco_warnings`). A library logs; the application
-decides where to (the NullHandler keeps Python's last-resort handler from printing them)."""
-LOGGER.addHandler(logging.NullHandler())
-
-_W = mujoco.mjtWarning
-_DIVERGED = {
-    int(_W.mjWARN_BADQPOS): "bad qpos",
-    int(_W.mjWARN_BADQVEL): "bad qvel",
-    int(_W.mjWARN_BADQACC): "bad qacc",
-    int(_W.mjWARN_BADCTRL): "bad ctrl",
-    int(_W.mjWARN_CONTACTFULL): "contact buffer full",
-    int(_W.mjWARN_CNSTRFULL): "constraint buffer full",
-}
-"""MuJoCo's warnings that mean the physics diverged (it resets the data on the bad-value ones)."""
-_FATAL_WARNINGS = np.array([w in _DIVERGED for w in range(int(_W.mjNWARNING))])
-
-
-class MujocoWarningLog:
-    """MuJoCo's warning handler: each message to :data:`LOGGER`, at most ``burst`` per ``window_s``.
-
-    A diverging simulation warns at every step (MuJoCo resets its data, which clears the
-    counter that would keep the warning to once); the rest of a window is counted and
-    reported in one line when the next window opens.
-    """
-
-    def __init__(self, *, burst: int = 10, window_s: float = 10.0) -> None:
-        self.burst = burst
-        self.window_s = window_s
-        self._lock = threading.Lock()  # MuJoCo may warn from several threads
-        self._window_start = -np.inf
-        self._logged = 0
-        self._suppressed = 0
-
-    def __call__(self, message: str) -> None:
-        now = time.monotonic()
-        with self._lock:
-            if now - self._window_start >= self.window_s:
-                if self._suppressed:
-                    LOGGER.warning(
-                        "MuJoCo: %d more warnings in the last %g s", self._suppressed, self.window_s
-                    )
-                self._window_start, self._logged, self._suppressed = now, 0, 0
-            if self._logged >= self.burst:
-                self._suppressed += 1
-                return
-            self._logged += 1
-        LOGGER.warning("MuJoCo: %s", message.strip())
-
-
-def route_mujoco_warnings() -> bool:
-    """Send MuJoCo's warnings to the ``dexskill.sim`` logger instead of ``MUJOCO_LOG.TXT`` and stdout.
-
-    MuJoCo's default handler appends every warning to ``MUJOCO_LOG.TXT`` in the working
-    directory (a diverging simulation writes one per step). The handler is process-wide;
-    every :class:`World` installs it, unless the application has set its own
-    (``mujoco.set_mju_user_warning``), which is left alone. Errors need nothing: the Python
-    bindings raise them as exceptions. Returns whether this call installed it.
-    """
-    if mujoco.get_mju_user_warning() is not None:
-        return False
-    mujoco.set_mju_user_warning(MujocoWarningLog())
-    return True
 
 
 @dataclass(frozen=True)
@@ -171,34 +102,6 @@ class WorldConfig:
     @property
     def substeps(self) -> int:
         return round(self.control_period_s / self.scene.timestep_s)
-
-
-@dataclass(frozen=True)
-class PadContact:
-    """Ground truth of one pad: the force-weighted contact point (world) and the normal force [N] on it."""
-
-    point_world: np.ndarray | None
-    normal_force_n: float
-    sensed_force_n: float
-
-
-@dataclass(frozen=True, eq=False)
-class ObjectContact:
-    """Ground truth of one hand–object contact point, world frame.
-
-    ``pad`` is the fingertip pad (0–3, hand finger order) the contact lies on,
-    or None for any other part of the hand; ``normal`` points into the object;
-    ``force`` is the whole force the hand applies to the object there [N];
-    ``mu`` and ``torsion_mu`` are the friction coefficients MuJoCo applies.
-    """
-
-    pad: int | None
-    point: np.ndarray
-    normal: np.ndarray
-    normal_force_n: float
-    force: np.ndarray
-    mu: float
-    torsion_mu: float
 
 
 @dataclass
@@ -282,11 +185,7 @@ class World:
         self._pad_truth: tuple[PadContact, ...] | None = None
         self._counts = np.zeros((4, ROWS, COLUMNS), dtype=np.uint16)
         self._recorder: Recorder | None = None
-        self._release_from_s: float | None = None
-        self._release_ramp_s = RELEASE_RAMP_S
-        if self.spec is not None:
-            self._weld_solref = self.model.eq_solref[self._ids.hold_eq].copy()
-            self._weld_solimp = self.model.eq_solimp[self._ids.hold_eq].copy()
+        self._hold = ObjectHold(self.model, self.data, self._ids.hold_eq) if self.spec is not None else None
         self._fast: FastPath | None = None
         if config.compiled and self._synth is not None:
             fast = self._fast_path()
@@ -382,11 +281,12 @@ class World:
         for _ in range(n_steps):
             self._tau_ff = self._servo.feedforward(self._q_target, d.qpos[:N_JOINTS], dt)
             self._apply_ctrl()
-            self._soften_weld()
+            if self._hold is not None:
+                self._hold.soften()
             t_before = d.time
             for _sub in range(self.config.substeps):
                 self._physics(1)
-            code = _unsound_state_numpy(d.qpos, d.qvel, self._warning_counts)
+            code = unsound_state_numpy(d.qpos, d.qvel, self._warning_counts)
             if code or not d.time > t_before:
                 self._diverged(code, t_before)
             T_pads = self._update_tactile()
@@ -411,18 +311,19 @@ class World:
         substeps = self.config.substeps
         qpos, qvel, counts = d.qpos, d.qvel, self._warning_counts
         qpos16, ctrl16 = d.qpos[:N_JOINTS], d.ctrl[:N_JOINTS]
+        hold = self._hold
         for _ in range(n_steps):
             kernels.servo_ctrl(
                 self._q_target, qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, ctrl16
             )
-            if self._release_from_s is not None:
-                self._soften_weld()
+            if hold is not None and hold.release_from_s is not None:
+                hold.soften()
             t_before = d.time
             try:
                 mujoco.mj_step(m, d, substeps)
             except mujoco.FatalError as exc:
                 raise self._fatal(exc, t_before) from None
-            code = kernels.unsound_state(qpos, qvel, counts, _FATAL_WARNINGS)
+            code = kernels.unsound_state(qpos, qvel, counts, FATAL_WARNINGS)
             if code or not d.time > t_before:
                 self._diverged(code, t_before)
             self._update_tactile_compiled(fast)
@@ -439,32 +340,15 @@ class World:
         except mujoco.FatalError as exc:
             raise self._fatal(exc, t_before) from None
 
+    def _where(self) -> str | None:
+        return self.spec.where if self.spec is not None else None
+
     def _fatal(self, exc: Exception, t_s: float) -> SimulationError:
-        where = self.spec.where if self.spec is not None else "the world"
-        return SimulationError(f"{where}: MuJoCo stopped at t = {t_s:.3f} s: {' '.join(str(exc).split())}")
+        return fatal_error(exc, t_s, self._where())
 
     def _diverged(self, code: int, t_before_s: float) -> None:
         """Raise the SimulationError that says what diverged (``code`` from `kernels.unsound_state`)."""
-        d = self.data
-        if code == kernels.STATE_BAD_QPOS:
-            what = "positions became non-finite or huge"
-        elif code == kernels.STATE_BAD_QVEL:
-            what = "velocities became non-finite or huge"
-        elif code >= kernels.STATE_WARNING:
-            w = code - kernels.STATE_WARNING
-            info = int(d.warning.lastinfo[w])
-            what = f"MuJoCo: {_DIVERGED[w]}"
-            if w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC):
-                body = "the object's" if self.spec is not None and info >= N_JOINTS else "the hand's"
-                what += f" at DOF {info}, {body}, and it reset the simulation"
-        else:
-            what = f"time went from {t_before_s:.6g} s to {float(d.time):.6g} s"
-        if self.spec is None:
-            raise SimulationError(f"the world: the simulation diverged at t = {t_before_s:.3f} s ({what})")
-        raise SimulationError(
-            f"{self.spec.where}: the simulation diverged at t = {t_before_s:.3f} s ({what}); check the "
-            "object's mass, size and com_offset, and the forces applied to it"
-        )
+        raise diverged_error(code, t_before_s, self.data, self._where())
 
     # ------------------------------------------------------------------ internals
 
@@ -488,47 +372,13 @@ class World:
 
     def _pad_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: total normal force, normal force on the sensing area, force-weighted point (world)."""
-        d = self.data
-        points = np.full((4, 3), np.nan)
-        ncon = d.ncon
-        if ncon == 0 or self.spec is None:
-            return np.zeros(4), np.zeros(4), points
-        con = d.contact
-        efc = con.efc_address[:ncon]
-        geom = con.geom[:ncon]
-        pad = np.maximum(self._pad_of_geom[geom[:, 0]], self._pad_of_geom[geom[:, 1]])
-        hit = np.flatnonzero((pad >= 0) & (efc >= 0))
-        if hit.size == 0:
-            return np.zeros(4), np.zeros(4), points
-        pad = pad[hit]
-        pos = con.pos[hit]
-        # Elliptic cones: the first row is the normal force. One column per pad: (n, 4).
-        per_pad = np.equal.outer(pad, _PADS) * np.maximum(d.efc_force[efc[hit]], 0.0)[:, None]
-        total = per_pad.sum(axis=0)
-        sites = self._ids.pad_sites[pad]
-        # Each contact from the centre of the spherical fingertip, pad axes.
-        v = np.einsum("ca,cab->cb", pos - d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3))
-        v[:, 2] += PAD_RADIUS_M
-        # Inside the sensing area (the texels and half a pitch around), without the trigonometry:
-        # |atan2(x, z)| <= A is z > 0 and |x| <= tan(A) z, and |arcsin(y / |v|)| <= B is |y| <= sin(B) |v|
-        # (both half-angles are below 90 degrees).
-        inside = (np.abs(v[:, 0]) <= _TAN_SIN_HALF[0] * v[:, 2]) & (
-            np.abs(v[:, 1]) <= _TAN_SIN_HALF[1] * np.sqrt(np.einsum("ca,ca->c", v, v))
-        )
-        sensed = inside @ per_pad
-        loaded = total > 0
-        points[loaded] = (pos.T @ per_pad[:, loaded] / total[loaded]).T
-        return total, sensed, points
+        if self.spec is None:
+            return np.zeros(4), np.zeros(4), np.full((4, 3), np.nan)
+        return ground_truth.pad_force_sums(self.data, self._pad_of_geom, self._ids.pad_sites)
 
     def _pad_poses(self) -> np.ndarray:
         """Pad frames in the palm frame (4, 4, 4) from the simulated links (numpy FK at measured q)."""
-        d = self.data
-        T = np.empty((4, 4, 4))
-        T[:, 3] = (0.0, 0.0, 0.0, 1.0)
-        sites = self._ids.pad_sites
-        T[:, :3, :3] = d.site_xmat[sites].reshape(4, 3, 3)
-        T[:, :3, 3] = d.site_xpos[sites]
-        return T
+        return ground_truth.pad_poses(self.data, self._ids.pad_sites)
 
     def _update_tactile(self) -> np.ndarray:
         """Synthesise the four frames (and the pads' ground truth); returns the pad poses it used."""
@@ -590,59 +440,28 @@ class World:
     def hold_object(self, held: bool = True) -> None:
         """Engage (or release at once) the weld that holds the object where the user put it."""
         self._require_object()
-        eq = self._ids.hold_eq
-        self._release_from_s = None
-        self.model.eq_solref[eq] = self._weld_solref
-        self.model.eq_solimp[eq] = self._weld_solimp
-        self.data.eq_active[eq] = 1 if held else 0
+        assert self._hold is not None
+        self._hold.hold(held)
 
     def release_object(self, ramp_s: float = RELEASE_RAMP_S) -> None:
         """Let go of the object like a hand does: the weld softens over ``ramp_s`` seconds, then it is gone.
 
-        A weld switched off at once hands the grip a step load: whatever the weld
-        carried (the fingers' push that gravity does not balance) becomes an
-        impulse, and the object jumps. Softening it — its time constant up from
-        2 ms to 2 s and its impedance down from 0.999 to 0.001, geometrically —
-        lets the contacts take the load over while the fingers keep regulating.
-        ``ramp_s`` 0 releases at once.
+        A weld switched off at once makes the object jump (:mod:`dexskill.sim.object_hold`);
+        ``ramp_s`` 0 releases at once all the same.
         """
         self._require_object()
-        if not (np.isfinite(ramp_s) and ramp_s >= 0):
-            raise ConfigError(f"ramp_s must be a finite number ≥ 0, got {ramp_s}")
-        if ramp_s == 0 or not self.data.eq_active[self._ids.hold_eq]:
-            self.hold_object(False)
-            return
-        self._release_from_s = float(self.data.time)
-        self._release_ramp_s = float(ramp_s)
+        assert self._hold is not None
+        self._hold.release(ramp_s)
 
     @property
     def object_held(self) -> bool:
         """Whether the weld still holds the object (also while it is being released)."""
-        return self.spec is not None and bool(self.data.eq_active[self._ids.hold_eq])
-
-    def _soften_weld(self) -> None:
-        start = self._release_from_s
-        if start is None:
-            return
-        frac = (float(self.data.time) - start) / self._release_ramp_s
-        eq = self._ids.hold_eq
-        if frac >= 1.0:
-            self.hold_object(False)
-            return
-        self.model.eq_solref[eq, 0] = self._weld_solref[0] * 1000.0**frac
-        impedance = self._weld_solimp[0] * (1e-3 / self._weld_solimp[0]) ** frac
-        self.model.eq_solimp[eq, 0] = impedance
-        self.model.eq_solimp[eq, 1] = impedance
+        return self._hold is not None and self._hold.held
 
     def pad_contacts(self) -> tuple[PadContact, ...]:
         """Ground-truth contact of each pad at the last control step."""
         if self._pad_truth is None:
-            total, sensed, points = self._pad_arrays
-            totals, senseds = total.tolist(), sensed.tolist()
-            self._pad_truth = tuple(
-                PadContact(None if np.isnan(points[i, 0]) else points[i].copy(), totals[i], senseds[i])
-                for i in range(4)
-            )
+            self._pad_truth = ground_truth.pad_contacts(*self._pad_arrays)
         return self._pad_truth
 
     def tactile_contacts_palm(self) -> list[tuple[TactileContact, np.ndarray] | None]:
@@ -651,7 +470,9 @@ class World:
         out: list[tuple[TactileContact, np.ndarray] | None] = []
         for i, frame in enumerate(self.tactile_frames()):
             contact = frame.contact()
-            out.append(None if contact is None else (contact, _surface_point_palm(T_pads[i], contact)))
+            out.append(
+                None if contact is None else (contact, ground_truth.surface_point_palm(T_pads[i], contact))
+            )
         return out
 
     def finger_contact_forces(self) -> np.ndarray:
@@ -668,33 +489,12 @@ class World:
 
         These are what a force display feeds back to the operator's glove.
         """
-        m, d = self.model, self.data
-        tau = np.zeros(N_JOINTS)
-        jacp = np.zeros((3, m.nv))
-        for body, point, f_on_hand in self._hand_contacts():
-            jacp[:] = 0.0
-            mujoco.mj_jac(m, d, jacp, None, point, body)
-            tau += jacp[:, :N_JOINTS].T @ f_on_hand
-        return tau
+        return ground_truth.feedback_torques(self.model, self.data, self._object_geom_set)
 
     def object_contacts(self) -> list[ObjectContact]:
         """Every hand–object contact the physics holds now: where, which way, how hard, what friction."""
         self._require_object()
-        out = []
-        for c, hand_geom, towards_object, normal_n, on_object in self._contact_forces():
-            pad = int(self._pad_of_geom[hand_geom])
-            out.append(
-                ObjectContact(
-                    pad=None if pad < 0 else pad,
-                    point=np.array(c.pos),
-                    normal=towards_object * np.array(c.frame[:3]),
-                    normal_force_n=normal_n,
-                    force=on_object,
-                    mu=float(c.friction[0]),
-                    torsion_mu=float(c.friction[2]),
-                )
-            )
-        return out
+        return ground_truth.object_contacts(self.model, self.data, self._object_geom_set, self._pad_of_geom)
 
     def object_weight(self) -> tuple[np.ndarray, np.ndarray]:
         """The object's centre of mass (world) [m] and the gravity force on it [N]."""
@@ -702,45 +502,11 @@ class World:
         body = self._ids.object_body
         return self.data.xipos[body].copy(), self.model.body_mass[body] * self.model.opt.gravity
 
-    def _hand_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""
-        out = []
-        for c, hand_geom, _towards_object, _normal_n, on_object in self._contact_forces():
-            # The hand feels the opposite of what it exerts on the object.
-            out.append((int(self.model.geom_bodyid[hand_geom]), np.array(c.pos), -on_object))
-        return out
-
-    def _contact_forces(self) -> Iterator[tuple[Any, int, float, float, np.ndarray]]:
-        """Each hand–object contact: MuJoCo's record, the hand's geom, +1 when the contact frame's
-        normal points from the hand into the object (−1 the other way), the normal force [N], and the
-        force the hand exerts on the object, world frame [N] (3,)."""
-        m, d = self.model, self.data
-        f6 = np.zeros(6)
-        object_geoms = self._object_geom_set
-        for k in range(d.ncon):
-            c = d.contact[k]
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if (g1 in object_geoms) == (g2 in object_geoms):
-                continue
-            # MuJoCo gives the force geom1 exerts on geom2, in the contact frame (normal geom1 → geom2).
-            mujoco.mj_contactForce(m, d, k, f6)
-            hand, towards_object = (g1, 1.0) if g2 in object_geoms else (g2, -1.0)
-            on_object = towards_object * (c.frame.reshape(3, 3).T @ f6[:3])
-            yield c, hand, towards_object, float(f6[0]), on_object
-
     def _finger_wrenches(self) -> tuple[np.ndarray, np.ndarray]:
         self._require_object()
-        forces = np.zeros((4, 3))
-        moments = np.zeros((4, 3))
-        com = self.data.xipos[self._ids.object_body]
-        for body, point, f_on_hand in self._hand_contacts():
-            i = self._finger_of_body.get(body)
-            if i is None:
-                continue  # the palm
-            f_obj = -f_on_hand
-            forces[i] += f_obj
-            moments[i] += np.cross(point - com, f_obj)
-        return forces, moments
+        return ground_truth.finger_wrenches(
+            self.model, self.data, self._object_geom_set, self._finger_of_body, self._ids.object_body
+        )
 
     # ------------------------------------------------------------------ recording
 
@@ -790,20 +556,3 @@ class World:
     def q_target(self) -> np.ndarray:
         """The current servo targets [rad] (16,)."""
         return self._q_target.copy()
-
-
-def _unsound_state_numpy(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray) -> int:
-    """`kernels.unsound_state` in numpy, for the reference path."""
-    with np.errstate(invalid="ignore"):
-        if not np.all(np.abs(qpos) <= kernels.MAX_STATE_VALUE):
-            return kernels.STATE_BAD_QPOS
-        if not np.all(np.abs(qvel) <= kernels.MAX_STATE_VALUE):
-            return kernels.STATE_BAD_QVEL
-    raised = np.flatnonzero(_FATAL_WARNINGS & (warnings > 0))
-    return kernels.STATE_WARNING + int(raised[0]) if raised.size else kernels.STATE_SOUND
-
-
-def _surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.ndarray:
-    """A tactile barycentre (matrix coordinates) as a point on the rounded fingertip, palm frame [m]."""
-    point, _normal = pad_surface(contact.point_pad)
-    return np.asarray(T_palm_pad[:3, :3] @ point + T_palm_pad[:3, 3])
