@@ -17,17 +17,16 @@ from dexskill.core.errors import ConfigError
 from dexskill.devices import COLUMNS, FULL_SCALE_FORCE_N, ROWS, TactileFrame
 from dexskill.hands import HOME_POSE, Finger
 from dexskill.hands.allegro_mjcf import hand_mjcf
-from dexskill.sim.renderer import (
+from dexskill.sim.renderer import CameraView, SceneRenderer
+from dexskill.sim.tactile_maps import (
     BARYCENTRE_COLOUR,
     MACRO_BLOCK_PX,
     NO_DATA_COLOUR,
     SATURATION_COLOUR,
-    CameraView,
     CompositeLayout,
-    SceneRenderer,
-    VideoWriter,
     force_colours,
 )
+from dexskill.sim.video import VideoWriter
 
 SCENE = """
 <mujoco>

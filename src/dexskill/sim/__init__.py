@@ -22,10 +22,11 @@ from dexskill.sim.recording_reader import (
     list_episodes,
     load_episode,
 )
-from dexskill.sim.renderer import CameraView, SceneRenderer, VideoWriter
+from dexskill.sim.renderer import CameraView, SceneRenderer
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
+from dexskill.sim.video import VideoWriter
 from dexskill.sim.world import GRASP_SITE_PALM, World, WorldConfig
 
 __all__ = [
