@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from dexskill.core.errors import ConfigError
@@ -143,3 +144,45 @@ def scene_mjcf(
   </actuator>
 </mujoco>
 """
+
+
+@dataclass
+class SceneIds:
+    """MuJoCo ids of the named parts of a `scene_mjcf` model; -1 (or empty) for a world without object.
+
+    Attributes:
+        pad_geoms, pad_sites: the pads' geoms and sites, hand order. (4,)
+        object_body: the object's body.
+        object_geoms: the object's geoms. (pieces,)
+        object_qpos, object_qvel: where the object's free joint starts in qpos (7) and qvel (6).
+        hold_eq: the equality that holds the object (`dexskill.sim.object_hold`).
+    """
+
+    pad_geoms: np.ndarray
+    pad_sites: np.ndarray
+    object_body: int
+    object_geoms: np.ndarray
+    object_qpos: int
+    object_qvel: int
+    hold_eq: int
+    finger_bodies: list[np.ndarray] = field(default_factory=list)
+
+    @classmethod
+    def lookup(cls, m: mujoco.MjModel, *, has_object: bool) -> SceneIds:
+        """The ids in ``m``; ``has_object`` False for the hand alone."""
+        pad_geoms = np.array([m.geom(f"{f.label}_pad").id for f in FINGERS])
+        pad_sites = np.array([m.site(f"{f.label}_pad").id for f in FINGERS])
+        if not has_object:
+            return cls(pad_geoms, pad_sites, -1, np.zeros(0, dtype=int), -1, -1, -1)
+        body = m.body("object").id
+        geoms = np.flatnonzero(m.geom_bodyid == body)
+        jnt = m.joint("object_free").id
+        return cls(
+            pad_geoms,
+            pad_sites,
+            body,
+            geoms,
+            int(m.jnt_qposadr[jnt]),
+            int(m.jnt_dofadr[jnt]),
+            m.equality("object_hold").id,
+        )

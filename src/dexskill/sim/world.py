@@ -1,22 +1,13 @@
-"""The virtual world (seed 000 §2.2): the Allegro hand, one object, gravity, tactile fingertips.
+"""The virtual world: the Allegro hand, one object, gravity, tactile fingertips.
 
-:class:`World` implements :class:`dexskill.devices.HandInterface`, so a
-controller sees it exactly as it would see the real hand: joint positions,
-WTS-FT frames, joint targets, time. Everything else — the object's pose, the
-true contacts, the contact wrench, the force-display torques — is ground
-truth for metrics, recording and the operator's glove, never for a
-model-free controller.
-
-One control period (3 ms, the Allegro's 333 Hz) is several physics steps
-(1 ms). Per period the world refreshes the servo's integral (MuJoCo
-compensates gravity at every physics step), steps the physics, then
-synthesises the four tactile frames and, if a recorder is attached, records the
-step. That per-period work runs compiled (:mod:`dexskill.sim.kernels`) unless
-``WorldConfig(compiled=False)`` asks for the numpy reference path; the two
-give the same frames and rows.
-
-A world that diverges ends in :class:`dexskill.core.errors.SimulationError`
-at the first control period that shows it (:mod:`dexskill.sim.divergence`).
+:class:`World` implements :class:`dexskill.devices.HandInterface`: joint
+positions, WTS-FT frames, joint targets, time. The object's pose and the true
+contacts (:mod:`dexskill.sim.ground_truth`) are for metrics, recording and the
+glove, never for a model-free controller. One control period (3 ms) is several
+1 ms physics steps, then tactile synthesis and recording, compiled
+(:mod:`dexskill.sim.fast_path`) unless ``WorldConfig(compiled=False)`` asks for
+the numpy reference (:mod:`dexskill.sim.reference_path`). Divergence ends in
+SimulationError (:mod:`dexskill.sim.divergence`).
 """
 
 from __future__ import annotations
@@ -34,7 +25,6 @@ from dexskill.devices.tactile import (
     ROWS,
     TactileContact,
     TactileFrame,
-    quantise,
 )
 from dexskill.hands.allegro import (
     FINGERS,
@@ -42,10 +32,9 @@ from dexskill.hands.allegro import (
     LOWER_LIMITS,
     N_JOINTS,
     UPPER_LIMITS,
-    pad_surface,
 )
 from dexskill.hands.servo import JointServo, ServoConfig
-from dexskill.sim import ground_truth, kernels
+from dexskill.sim import ground_truth, kernels, reference_path
 from dexskill.sim.divergence import (
     FATAL_WARNINGS,
     diverged_error,
@@ -59,7 +48,7 @@ from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
-from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneOptions, scene_mjcf
+from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, SceneOptions, scene_mjcf
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
@@ -102,18 +91,6 @@ class WorldConfig:
     @property
     def substeps(self) -> int:
         return round(self.control_period_s / self.scene.timestep_s)
-
-
-@dataclass
-class _Ids:
-    pad_geoms: np.ndarray
-    pad_sites: np.ndarray
-    object_body: int
-    object_geoms: np.ndarray
-    object_qpos: int
-    object_qvel: int
-    hold_eq: int
-    finger_bodies: list[np.ndarray] = field(default_factory=list)
 
 
 class World:
@@ -164,7 +141,7 @@ class World:
         self.data = mujoco.MjData(self.model)
         self._warning_counts = self.data.warning.number  # a view: MuJoCo's counters, live
         self._rng = rng if rng is not None else np.random.default_rng(0)
-        self._ids = self._lookup_ids()
+        self._ids = SceneIds.lookup(self.model, has_object=obj is not None)
         self._pad_of_geom = np.full(self.model.ngeom, -1, dtype=np.intp)
         self._pad_of_geom[self._ids.pad_geoms] = np.arange(4)
         self._object_geom_set = frozenset(self._ids.object_geoms.tolist())
@@ -216,27 +193,6 @@ class World:
             rng=self._rng,
             exact_pad_sums=self._pad_forces,
             slots=slots,
-        )
-
-    # ------------------------------------------------------------------ setup
-
-    def _lookup_ids(self) -> _Ids:
-        m = self.model
-        pad_geoms = np.array([m.geom(f"{f.label}_pad").id for f in FINGERS])
-        pad_sites = np.array([m.site(f"{f.label}_pad").id for f in FINGERS])
-        if self.spec is None:
-            return _Ids(pad_geoms, pad_sites, -1, np.zeros(0, dtype=int), -1, -1, -1)
-        body = m.body("object").id
-        geoms = np.flatnonzero(m.geom_bodyid == body)
-        jnt = m.joint("object_free").id
-        return _Ids(
-            pad_geoms,
-            pad_sites,
-            body,
-            geoms,
-            int(m.jnt_qposadr[jnt]),
-            int(m.jnt_dofadr[jnt]),
-            m.equality("object_hold").id,
         )
 
     # ------------------------------------------------------------------ HandInterface
@@ -390,12 +346,9 @@ class World:
         total, sensed, points = self._pad_forces()
         self._pad_arrays = (total, sensed, points)
         self._pad_truth = None  # built from the arrays when asked for (pad_contacts)
-        # The synthesis finds the object's pieces the pads reach by itself.
-        forces = self._synth.texel_forces(T_pads, self.T_world_object(), sensed)
-        noise = self.config.pad.noise_std_n
-        if noise > 0:
-            forces += self._rng.normal(0.0, noise, size=forces.shape)
-        self._counts = quantise(forces)
+        self._counts = reference_path.tactile_counts(
+            self._synth, T_pads, self.T_world_object(), sensed, self.config.pad.noise_std_n, self._rng
+        )
         self._frames = TactileFrame.stack_unchecked(self._counts, t)
         return T_pads
 
@@ -519,38 +472,10 @@ class World:
         return StepRecord(**self._record_fields(self._pad_poses()))
 
     def _record_fields(self, T_pads: np.ndarray) -> dict[str, Any]:
-        """This control step's recorded fields by name, given the pad poses (4, 4, 4).
-
-        Arrays may be views of the simulator's buffers: the recorder copies them.
-        """
-        points = np.full((4, 3), np.nan)
-        forces = np.zeros(4)
-        contacts = [(i, c) for i, c in enumerate(f.contact() for f in self.tactile_frames()) if c is not None]
-        if contacts:
-            # All barycentres onto the rounded fingertip at once, then each into the palm frame.
-            surface, _normals = pad_surface(np.stack([c.point_pad for _, c in contacts]))
-            for (i, contact), point in zip(contacts, surface, strict=True):
-                points[i] = T_pads[i, :3, :3] @ point + T_pads[i, :3, 3]
-                forces[i] = contact.force_n
-        if self.spec is not None:
-            pos, quat = self.object_pose()
-            vel = self.object_velocity()
-        else:
-            pos, quat, vel = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6)
-        d = self.data
-        return {
-            "t_s": float(d.time),
-            "q_cmd": self._q_target,
-            "q": d.qpos[:N_JOINTS],
-            "qd": d.qvel[:N_JOINTS],
-            "tau": d.qfrc_actuator[:N_JOINTS],
-            "tactile_counts": self._counts,
-            "contact_point_palm": points,
-            "contact_force_n": forces,
-            "object_pos": pos,
-            "object_quat": quat,
-            "object_vel": vel,
-        }
+        """This control step's recorded fields by name, given the pad poses (4, 4, 4)."""
+        state = (*self.object_pose(), self.object_velocity()) if self.spec is not None else None
+        frames = self.tactile_frames()
+        return reference_path.step_fields(self.data, self._q_target, self._counts, frames, T_pads, state)
 
     @property
     def q_target(self) -> np.ndarray:
