@@ -80,6 +80,9 @@ def describe(case: tuple[bytes, bytes]) -> str:
 
 def test_object_loader_and_world_end_in_a_result_or_one_error_line(tmp_path: Path) -> None:
     path = tmp_path / "object.toml"
+    # The first world of a fresh checkout compiles the numba kernels (seconds, more on a
+    # loaded machine): done here, outside the per-input timer, so it cannot count as a hang.
+    World(load_object("bottle")).step(5)
 
     def build(case: tuple[bytes, bytes]) -> None:
         toml, mesh = case

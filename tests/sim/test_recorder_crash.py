@@ -353,3 +353,16 @@ def test_a_file_whose_metadata_read_does_not_end_is_refused_and_never_opened_her
         load_episode(path)
     assert time.monotonic() - start < 2.0
     assert opened == []  # this process never handed the file to HDF5
+
+
+def test_a_superblock_h5py_cannot_decode_is_a_store_error(tmp_path: Path) -> None:
+    """h5py raises RuntimeError (not OSError) for a bad superblock version; the fuzz run found it."""
+    path = tmp_path / "run.h5"
+    with Recorder(path) as recorder:
+        recorder.begin_episode("ep")
+        recorder.end_episode()
+    data = bytearray(path.read_bytes())
+    data[8:15] = b"\xff" * 7  # the superblock's version bytes
+    path.write_bytes(bytes(data))
+    with pytest.raises(StoreError, match="not a readable HDF5 recording"):
+        load_episode(path)

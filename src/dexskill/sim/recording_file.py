@@ -64,8 +64,8 @@ def open_checked(path: Path, open_file: Callable[[], h5py.File], *, failure: str
     """
     try:
         file = open_file()
-    except OSError as exc:
-        raise StoreError(f"{failure}: {exc}") from exc
+    except (OSError, RuntimeError, ValueError, KeyError) as exc:  # h5py's verdicts on a damaged file
+        raise StoreError(f"{failure}: {' '.join(str(exc).split())}") from None
     try:
         check_schema(file, path)
     except StoreError:
