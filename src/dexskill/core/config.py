@@ -31,13 +31,34 @@ it keeps every product and square of user numbers far from overflow.
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing, unreadable, non-UTF-8 or malformed file raises `ConfigError`."""
+    """Read a TOML file.
+
+    Args:
+        path: the file.
+
+    Returns:
+        The parsed top-level table.
+
+    Raises:
+        ConfigError: the file is missing, unreadable, not UTF-8 or malformed.
+    """
     text = read_text(path, what="TOML file")
     return parse_toml(text, source=str(path))
 
 
 def parse_toml(text: str, *, source: str) -> dict[str, Any]:
-    """Parse TOML text; a syntax error raises `ConfigError` naming ``source``."""
+    """Parse TOML text.
+
+    Args:
+        text: the TOML source.
+        source: where the text came from, named in error messages.
+
+    Returns:
+        The parsed top-level table.
+
+    Raises:
+        ConfigError: a syntax error, or nesting too deep; the message names ``source``.
+    """
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -47,7 +68,19 @@ def parse_toml(text: str, *, source: str) -> dict[str, Any]:
 
 
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:
-    """Return ``table[key]``, or raise naming the missing key."""
+    """Look up a key that must be present.
+
+    Args:
+        table: the table read from TOML.
+        key: the key wanted.
+        where: the table's place in the file, for the message.
+
+    Returns:
+        ``table[key]``.
+
+    Raises:
+        ConfigError: the key is missing.
+    """
     if key not in table:
         raise ConfigError(f"{where}: missing key '{key}'")
     return table[key]
@@ -62,6 +95,16 @@ def as_float(
     unit: str = "",
 ) -> float:
     """A finite real number within ``[minimum, maximum]`` (inclusive) and ``±MAX_MAGNITUDE``.
+
+    Args:
+        value: the value read from TOML.
+        where: the field's place in the file, for the message.
+        minimum: the smallest allowed value, or None for no bound.
+        maximum: the largest allowed value, or None for no bound.
+        unit: the unit printed after numbers in the message (``"m"``, ``"N"``).
+
+    Returns:
+        The value as a float.
 
     Raises:
         ConfigError: not a number, not finite, or out of range; the message
@@ -87,7 +130,20 @@ def as_float(
 
 
 def as_int(value: Any, where: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
-    """An integer within ``[minimum, maximum]`` (inclusive)."""
+    """An integer within ``[minimum, maximum]`` (inclusive).
+
+    Args:
+        value: the value read from TOML (a bool is refused).
+        where: the field's place in the file, for the message.
+        minimum: the smallest allowed value, or None for no bound.
+        maximum: the largest allowed value, or None for no bound.
+
+    Returns:
+        The value as an int.
+
+    Raises:
+        ConfigError: not an integer, or out of range.
+    """
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise ConfigError(f"{where}: expected an integer, got {_short(value)}")
     number = int(value)
@@ -105,7 +161,20 @@ def _short(value: Any) -> str:
 
 
 def as_vector(value: Any, where: str, length: int) -> NDArray[np.float64]:
-    """A finite real vector of the given length."""
+    """A finite real vector of the given length.
+
+    Args:
+        value: the list read from TOML.
+        where: the field's place in the file, for the message.
+        length: the number of entries required.
+
+    Returns:
+        The vector, shape ``(length,)``.
+
+    Raises:
+        ConfigError: not a list, the wrong length, or an entry that is not a
+            finite number.
+    """
     if not isinstance(value, Sequence | np.ndarray) or isinstance(value, str):
         raise ConfigError(f"{where}: expected a list of {length} numbers, got {_short(value)}")
     if len(value) != length:
@@ -114,7 +183,19 @@ def as_vector(value: Any, where: str, length: int) -> NDArray[np.float64]:
 
 
 def as_enum(enum_type: type[E], value: Any, where: str) -> E:
-    """An enum member chosen by its value; the message lists the allowed ones."""
+    """An enum member chosen by its value.
+
+    Args:
+        enum_type: the enum class.
+        value: the value read from TOML.
+        where: the field's place in the file, for the message.
+
+    Returns:
+        The member whose value equals ``value``.
+
+    Raises:
+        ConfigError: no member has that value; the message lists the allowed ones.
+    """
     allowed = [member.value for member in enum_type]
     for member in enum_type:
         if member.value == value:
@@ -124,7 +205,16 @@ def as_enum(enum_type: type[E], value: Any, where: str) -> E:
 
 
 def reject_unknown(table: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
-    """Raise on keys that the loader does not know (a typo would otherwise be ignored)."""
+    """Refuse keys that the loader does not know (a typo would otherwise be ignored).
+
+    Args:
+        table: the table read from TOML.
+        allowed: the keys the loader reads.
+        where: the table's place in the file, for the message.
+
+    Raises:
+        ConfigError: a key outside ``allowed``; the message lists the allowed keys.
+    """
     unknown = sorted(set(table) - set(allowed))
     if unknown:
         listed = ", ".join(sorted(allowed))

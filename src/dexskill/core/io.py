@@ -26,6 +26,13 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 def read_text(path: str | Path, *, what: str = "file") -> str:
     """The text of a UTF-8 file (a leading byte-order mark dropped).
 
+    Args:
+        path: the file.
+        what: what the file is, for messages (``"TOML file"``).
+
+    Returns:
+        The decoded text.
+
     Raises:
         ConfigError: the file is missing, a directory, unreadable or not UTF-8.
     """
@@ -33,7 +40,18 @@ def read_text(path: str | Path, *, what: str = "file") -> str:
 
 
 def decode_text(data: bytes, *, source: str) -> str:
-    """UTF-8 bytes as text, a byte-order mark dropped; anything else is a `ConfigError`."""
+    """UTF-8 bytes as text, a byte-order mark dropped.
+
+    Args:
+        data: the raw bytes.
+        source: where the bytes came from, named in the message.
+
+    Returns:
+        The decoded text.
+
+    Raises:
+        ConfigError: the bytes are not UTF-8; the message gives the first bad byte.
+    """
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -44,7 +62,19 @@ def decode_text(data: bytes, *, source: str) -> str:
 
 
 def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
-    """The bytes of a file; every OS error becomes `ConfigError` naming the file."""
+    """The bytes of a file.
+
+    Args:
+        path: the file.
+        what: what the file is, for messages.
+
+    Returns:
+        The file's content.
+
+    Raises:
+        ConfigError: the file is missing, a directory, not readable, or another
+            OS error; the message names the file.
+    """
     path = Path(path)
     try:
         return path.read_bytes()
@@ -61,6 +91,13 @@ def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
 def check_name(name: str, *, what: str) -> str:
     """A name that is safe as one path component: letters, digits, ``.``, ``_``, ``-``.
 
+    Args:
+        name: the user's name (of a user, object or episode).
+        what: what the name is, for the message.
+
+    Returns:
+        ``name``, unchanged.
+
     Raises:
         ConfigError: the name is empty, too long, starts with a dot or dash, or
             holds a slash or another character outside that set.
@@ -75,6 +112,13 @@ def check_name(name: str, *, what: str) -> str:
 
 def output_file(path: str | Path, *, what: str = "output file") -> Path:
     """Check that ``path`` can be written as a file; create its parent folder.
+
+    Args:
+        path: the file to be written.
+        what: what the file is, for messages.
+
+    Returns:
+        ``path`` as a `Path`.
 
     Raises:
         ConfigError: the path is a directory, its parent is a file, or the
@@ -101,6 +145,9 @@ def output_dir(
         overwrite: replace a previous run's files instead of refusing.
         holds: file names whose presence means a previous run lives there.
         what: how the user named the folder (for messages).
+
+    Returns:
+        ``path`` as a `Path`, now an existing writable folder.
 
     Raises:
         ConfigError: the path is a file, cannot be created or written, or holds
@@ -138,6 +185,16 @@ def atomic_write(path: str | Path, *, what: str = "output file") -> Iterator[Pat
     A writer that takes a path (``savefig``, an encoder) writes to the yielded
     path. If the block raises, the temporary file is removed and ``path`` is
     untouched.
+
+    Args:
+        path: the file to be written.
+        what: what the file is, for messages.
+
+    Yields:
+        The temporary path to write to.
+
+    Raises:
+        ConfigError: the target cannot be written, or the rename fails.
     """
     target = output_file(path, what=what)
     try:
@@ -167,7 +224,19 @@ def _umask() -> int:
 
 
 def atomic_write_text(path: str | Path, text: str, *, what: str = "output file") -> Path:
-    """Write UTF-8 text to ``path`` atomically (write a sibling, then rename)."""
+    """Write UTF-8 text to ``path`` atomically (write a sibling, then rename).
+
+    Args:
+        path: the file to be written.
+        text: its content.
+        what: what the file is, for messages.
+
+    Returns:
+        ``path`` as a `Path`.
+
+    Raises:
+        ConfigError: the file cannot be written.
+    """
     with atomic_write(path, what=what) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)

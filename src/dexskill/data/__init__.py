@@ -16,7 +16,15 @@ __all__ = ["locate", "shipped"]
 
 
 def shipped(folder: str, suffix: str) -> dict[str, Path]:
-    """The files ``data/<folder>/*<suffix>`` shipped with dexskill, by name (the stem)."""
+    """The files ``data/<folder>/*<suffix>`` shipped with dexskill, by name (the stem).
+
+    Args:
+        folder: the data folder (``"objects"``, ``"scenarios"``, ``"glove"``).
+        suffix: the file suffix, with its dot (``".toml"``).
+
+    Returns:
+        The shipped files' paths, keyed by file name without ``suffix``.
+    """
     root = resources.files("dexskill.data") / folder
     return {
         Path(str(entry)).name.removesuffix(suffix): Path(str(entry))
@@ -30,6 +38,15 @@ def locate(path_or_name: str | Path, *, folder: str, suffix: str, what: str) -> 
 
     A shipped name may be given with or without its suffix (``bottle`` or
     ``bottle.toml``).
+
+    Args:
+        path_or_name: a path on disk, or a shipped file's name.
+        folder: the data folder searched for shipped files.
+        suffix: the shipped files' suffix, with its dot.
+        what: what the file is, for the message.
+
+    Returns:
+        The path on disk if it exists, else the shipped file's path.
 
     Raises:
         ConfigError: neither exists; the message lists the shipped names.
