@@ -1,17 +1,9 @@
 """Solver back ends, one per `Method`: HiGHS (LP) and Clarabel (SOCP), each kept alive between solves.
 
-`BACKENDS` maps a method to its back end; `register_backend` fills it.
-
-A back end is built once for a problem structure (`ContactLimits.structure_key`)
-and then updated in place: HiGHS gets only the coefficients and bounds that
-changed and re-solves from its previous basis (a hot start); Clarabel gets new
-values for the same sparsity pattern and skips its symbolic set-up.
-
-A solver that stops without a verdict is a value (`SolveStatus.FAILED`); a
-solver that refuses the problem data (HiGHS treats |x| >= 1e20 as infinite
-and rejects such a coefficient) raises `GraspError` naming the call. The
-inputs are bounded where they enter (`dexskill.core.config.MAX_MAGNITUDE`),
-so that should not happen.
+`BACKENDS` maps a method to its back end; `register_backend` fills it and
+`backend_for` reads it. A back end is built once per problem structure and
+updated in place (docs/grasp.md, reuse between solves). A solver without a
+verdict is `SolveStatus.FAILED`; one that refuses its data raises `GraspError`.
 """
 
 from __future__ import annotations
@@ -64,11 +56,25 @@ class Backend(Protocol):
     """
 
     def update(self, form: LinearForm) -> None:
-        """Take the values of ``form``, which has the structure the back end was built for."""
+        """Take the values of ``form``, which has the structure the back end was built for.
+
+        Args:
+            form: the problem with new values and the same `ContactLimits.structure_key`.
+
+        Raises:
+            GraspError: the solver rejects the new data.
+        """
         ...
 
     def solve(self) -> RawSolution:
-        """Solve the current form; an outcome without a solution is a status, not an error."""
+        """Solve the current form; an outcome without a solution is a status, not an error.
+
+        Returns:
+            The verdict, the unknowns x (None unless optimal) and the objective.
+
+        Raises:
+            GraspError: the solver rejects the problem data.
+        """
         ...
 
 
@@ -86,6 +92,9 @@ def register_backend(method: Method) -> Callable[[_F], _F]:
 
     Args:
         method: the method whose `LinearForm` the back end solves; each method has one back end.
+
+    Returns:
+        The decorator, which records the class and returns it unchanged.
 
     Raises:
         ConfigError: ``method`` is not a `Method`, or already has a back end.
@@ -107,6 +116,12 @@ def register_backend(method: Method) -> Callable[[_F], _F]:
 
 def backend_for(method: Method) -> BackendFactory:
     """The registered back end of ``method``.
+
+    Args:
+        method: the solver method.
+
+    Returns:
+        The back-end class, called as ``factory(form)``.
 
     Raises:
         ConfigError: no back end is registered for ``method``; the message lists those that are.
@@ -150,7 +165,15 @@ def new_highs() -> highspy.Highs:
 
 
 def highs_check(status: Any, what: str) -> None:
-    """Raise `GraspError` naming the HiGHS call when it reports an error (a warning passes)."""
+    """Check the status of a HiGHS call (a warning passes).
+
+    Args:
+        status: what the call returned (a ``HighsStatus``).
+        what: the call, named in the message (``"passModel"``).
+
+    Raises:
+        GraspError: the call reported an error.
+    """
     if status == highspy.HighsStatus.kError:
         raise GraspError(
             f"HiGHS {what} failed: the solver rejected the problem data "
@@ -184,6 +207,14 @@ class HighsBackend:
         self._cost = form.cost.copy()
 
     def update(self, form: LinearForm) -> None:
+        """Send HiGHS only the coefficients and bounds that changed; its basis is kept.
+
+        Args:
+            form: the problem with new values and the same structure.
+
+        Raises:
+            GraspError: HiGHS rejects a coefficient or bound.
+        """
         h = self._h
         rows, cols = np.nonzero(form.A != self._A)
         for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
@@ -205,6 +236,14 @@ class HighsBackend:
             self._col_lo[changed], self._col_hi[changed] = lo, hi
 
     def solve(self) -> RawSolution:
+        """Solve from the last basis; a run without a verdict is repeated cold with presolve.
+
+        Returns:
+            The verdict, x (None unless optimal) and ``cost · x``.
+
+        Raises:
+            GraspError: HiGHS rejects an option or the objective change of the feasibility check.
+        """
         h = self._h
         h.run()  # a failed solve shows in the model status (FAILED), not as an error
         status = h.getModelStatus()
@@ -335,6 +374,14 @@ class ClarabelBackend:
         return self._data_sign * stacked[self._data_src], self._b_sign * bounds[self._b_src]
 
     def update(self, form: LinearForm) -> None:
+        """Give Clarabel the new values in the same sparsity pattern (A only when it changed).
+
+        Args:
+            form: the problem with new values and the same structure.
+
+        Raises:
+            GraspError: Clarabel rejects the new data.
+        """
         data, b = self._standard_form(form)
         try:
             if np.array_equal(data, self._data):
@@ -346,6 +393,14 @@ class ClarabelBackend:
             raise GraspError(f"Clarabel update failed: {exc}") from None
 
     def solve(self) -> RawSolution:
+        """Solve by Clarabel's interior-point method (a cold start of the iterates).
+
+        Returns:
+            The verdict, x (None unless optimal) and the objective.
+
+        Raises:
+            GraspError: Clarabel fails with an error instead of a status.
+        """
         try:
             result = self._solver.solve()
         except (ValueError, TypeError, RuntimeError) as exc:

@@ -52,6 +52,7 @@ class ContactModel(Enum):
 
     @property
     def has_friction(self) -> bool:
+        """Whether the contact transmits tangential force."""
         return self is not ContactModel.FRICTIONLESS
 
 
@@ -60,6 +61,12 @@ def default_tangent(normal: NDArray[np.float64]) -> NDArray[np.float64]:
 
     It is the projection of the world axis least aligned with the normal, so
     it never degenerates.
+
+    Args:
+        normal: unit normal, shape (3,).
+
+    Returns:
+        The tangent t1, shape (3,).
     """
     axis = np.zeros(3)
     axis[int(np.argmin(np.abs(normal)))] = 1.0
@@ -69,6 +76,13 @@ def default_tangent(normal: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def check_mu(value: object, where: str) -> float:
     """A Coulomb coefficient: 0, or in [`MIN_MU`, `MAX_MU`].
+
+    Args:
+        value: the coefficient as given [-].
+        where: the field, named in the message.
+
+    Returns:
+        The coefficient as a float.
 
     Raises:
         ConfigError: naming ``where`` and the allowed values.
@@ -228,10 +242,12 @@ class Contact:
 
     @property
     def n_wrenches(self) -> int:
+        """Number of columns this contact adds to W."""
         return self.model.n_wrenches
 
     @property
     def sliding(self) -> bool:
+        """Whether the contact slides (a slip direction and friction)."""
         return self.slip is not None and self.model.has_friction
 
     def slip_tangent_coords(self) -> NDArray[np.float64]:

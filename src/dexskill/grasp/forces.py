@@ -159,7 +159,18 @@ class ForceOptimizer:
         return self._template
 
     def solve(self, contacts: Sequence[Contact], wrench: ArrayLike) -> ForceSolution:
-        """Optimal intensities for contacts holding an object under external wrench f."""
+        """Optimal intensities for contacts holding an object under external wrench f.
+
+        Args:
+            contacts: the contacts, object frame.
+            wrench: external wrench f on the object [N, N·m], shape (6,).
+
+        Returns:
+            The solution; its ``c`` is None unless the status is optimal.
+
+        Raises:
+            ConfigError: no contacts, an entry that is not a `Contact`, or a bad wrench.
+        """
         if len(contacts) == 0:
             raise ConfigError("contacts: need at least one contact")
         for i, contact in enumerate(contacts):
@@ -168,7 +179,21 @@ class ForceOptimizer:
         return self.solve_matrix(wrench_matrix(contacts), wrench, ContactLimits.from_contacts(contacts))
 
     def solve_matrix(self, W: ArrayLike, wrench: ArrayLike, limits: ContactLimits) -> ForceSolution:
-        """As `solve`, with W (6 x n) already built and the limits given separately."""
+        """As `solve`, with W (6 x n) already built and the limits given separately.
+
+        Args:
+            W: contact wrench matrix, shape (6, n), entries within ±`MAX_W_ENTRY`.
+            wrench: external wrench f on the object [N, N·m], shape (6,).
+            limits: friction, normal bounds and slip of the contacts.
+
+        Returns:
+            The solution; its ``c`` is None unless the status is optimal.
+
+        Raises:
+            ConfigError: limits that are not `ContactLimits`, or W or the wrench of
+                the wrong shape or out of range.
+            GraspError: the solver rejects the problem data.
+        """
         if not isinstance(limits, ContactLimits):
             raise ConfigError(f"limits: expected ContactLimits, got {type(limits).__name__}")
         W = _array(W, "W")
@@ -223,5 +248,19 @@ def optimize_forces(
     objective: Objective = Objective.MIN_NORMAL,
     facets: int | None = None,
 ) -> ForceSolution:
-    """One-off internal-force optimisation; use `ForceOptimizer` in a loop."""
+    """One-off internal-force optimisation; use `ForceOptimizer` in a loop.
+
+    Args:
+        contacts: the contacts, object frame.
+        wrench: external wrench f on the object [N, N·m], shape (6,).
+        method: LP (HiGHS) or SOCP (Clarabel).
+        objective: minimum total normal force, or maximum margin.
+        facets: None for the paper's friction box, or K for an inscribed polytope (LP).
+
+    Returns:
+        The solution; its ``c`` is None unless the status is optimal.
+
+    Raises:
+        ConfigError: a bad contact list, wrench or option.
+    """
     return ForceOptimizer(method, objective, facets=facets).solve(contacts, wrench)

@@ -1,19 +1,8 @@
-"""The grip transform G of seed 000 eqs. 3–13.
+"""The grip transform G: W, its right inverse, the null-space basis N and the maps between c, F and twists.
 
-With W (6 x n, eq. 2) of full row rank and N (n x (n-6)) an orthonormal basis
-of its null space:
-
-* particular solution (eq. 4), with the *right* generalised inverse
-  ``W⁺ = Wᵀ (W Wᵀ)⁻¹`` (the paper prints the left one, which does not exist
-  for a wide W): ``c_p = -W⁺ f``;
-* internal forces (eqs. 5–6): ``c_h = N f_int``;
-* ``(Gᵀ)⁻¹ = [W; Nᵀ]`` (eq. 7), which is square and invertible; its inverse is
-  ``Gᵀ = [W⁺ N]``, so ``G = [W⁺ N]ᵀ``;
-* ``F = (Gᵀ)⁻¹ c`` and ``c = Gᵀ F`` (eqs. 9–10) with ``F = [W c; f_int]``.
-  Under eq. 2's sign convention the top of F is ``W c = -f``: the wrench the
-  contacts apply, which the paper calls "the net wrench applied to the object";
-* twists (eqs. 11–12): ``d = G⁻¹ V`` and ``V = G d`` with ``V = [v; v_int]``,
-  so that ``d = Wᵀ v + N v_int`` and the power ``F·V = c·d`` is conserved.
+`GripTransform.from_wrench_matrix` (or `grip_transform`) builds them for one
+instant; `wrench_rank` and `null_space_basis` are the linear algebra under it.
+The formulas, and the paper's misprinted inverse, are in docs/grasp.md.
 """
 
 from __future__ import annotations
@@ -29,7 +18,15 @@ RANK_TOL = 1e-9
 
 
 def wrench_rank(W: NDArray[np.float64], *, tol: float = RANK_TOL) -> int:
-    """Numerical rank of W, singular values below ``tol * max(1, s_max)`` dropped."""
+    """Numerical rank of W, singular values below ``tol * max(1, s_max)`` dropped.
+
+    Args:
+        W: the wrench matrix, shape (6, n).
+        tol: relative tolerance on the singular values.
+
+    Returns:
+        The rank, 0 for an empty W.
+    """
     if W.size == 0:
         return 0
     s = np.linalg.svd(W, compute_uv=False)
@@ -37,7 +34,15 @@ def wrench_rank(W: NDArray[np.float64], *, tol: float = RANK_TOL) -> int:
 
 
 def null_space_basis(W: NDArray[np.float64], *, tol: float = RANK_TOL) -> NDArray[np.float64]:
-    """An orthonormal basis of the null space of W, shape (n, n - rank(W))."""
+    r"""An orthonormal basis of the null space of W.
+
+    Args:
+        W: the wrench matrix, shape (6, n).
+        tol: relative tolerance on the singular values.
+
+    Returns:
+        N, orthonormal columns with W N = 0, shape (n, n - rank(W)).
+    """
     n = W.shape[1]
     if n == 0:
         return np.zeros((0, 0))
@@ -66,7 +71,21 @@ class GripTransform:
 
     @classmethod
     def from_wrench_matrix(cls, W: ArrayLike) -> GripTransform:
-        """Build G from W; raises `GraspError` unless W (6 x n) has rank 6."""
+        r"""Build G from W.
+
+        .. math::
+
+            W^+ = W^\top (W W^\top)^{-1}, \qquad (G^\top)^{-1} = [W; N^\top], \qquad G = [W^+ \; N]^\top
+
+        Args:
+            W: the contact wrench matrix, shape (6, n).
+
+        Returns:
+            The grip transform and its parts.
+
+        Raises:
+            GraspError: W is not (6, n), or its rank is below 6.
+        """
         W = np.asarray(W, dtype=float)
         if W.ndim != 2 or W.shape[0] != 6:
             raise GraspError(f"W must have shape (6, n), got {W.shape}")
@@ -87,38 +106,124 @@ class GripTransform:
         return self.W.shape[1]
 
     def particular(self, f: ArrayLike) -> NDArray[np.float64]:
-        """``c_p = -W⁺ f`` (eq. 4): the least-norm intensities balancing f, shape (n,)."""
+        """The least-norm intensities balancing f (eq. 4).
+
+        .. math::
+
+            c_p = -W^+ f
+
+        Args:
+            f: external wrench on the object [N, N·m], shape (6,).
+
+        Returns:
+            c_p, shape (n,).
+        """
         return -self.W_pinv @ np.asarray(f, dtype=float)
 
     def intensities(self, f: ArrayLike, f_int: ArrayLike) -> NDArray[np.float64]:
-        """``c = c_p + N f_int`` (eqs. 3–6), equal to ``Gᵀ [-f; f_int]`` (eq. 10)."""
+        r"""Intensities from the load and the internal forces (eqs. 3–6, 10).
+
+        .. math::
+
+            c = c_p + N f_{int} = G^\top [-f; f_{int}]
+
+        Args:
+            f: external wrench on the object [N, N·m], shape (6,).
+            f_int: internal-force magnitudes, shape (n - 6,).
+
+        Returns:
+            c, shape (n,).
+        """
         return self.particular(f) + self.N @ np.asarray(f_int, dtype=float)
 
     def internal_forces(self, c: ArrayLike) -> NDArray[np.float64]:
-        """``f_int = Nᵀ c``: internal-force magnitudes of intensities c, shape (n - 6,)."""
+        r"""The internal-force magnitudes of intensities c.
+
+        .. math::
+
+            f_{int} = N^\top c
+
+        Args:
+            c: contact intensities, shape (n,).
+
+        Returns:
+            f_int, shape (n - 6,).
+        """
         return self.N.T @ np.asarray(c, dtype=float)
 
     def generalized_forces(self, c: ArrayLike) -> NDArray[np.float64]:
-        """``F = (Gᵀ)⁻¹ c = [W c; f_int]`` (eq. 9), shape (n,)."""
+        r"""The generalised forces of intensities c (eq. 9).
+
+        .. math::
+
+            F = (G^\top)^{-1} c = [W c; f_{int}]
+
+        Args:
+            c: contact intensities, shape (n,).
+
+        Returns:
+            F, shape (n,).
+        """
         return self.G_inv_T @ np.asarray(c, dtype=float)
 
     def contact_intensities(self, F: ArrayLike) -> NDArray[np.float64]:
-        """``c = Gᵀ F`` (eq. 10), shape (n,)."""
+        r"""The intensities of generalised forces F (eq. 10).
+
+        .. math::
+
+            c = G^\top F
+
+        Args:
+            F: generalised forces ``[W c; f_int]``, shape (n,).
+
+        Returns:
+            c, shape (n,).
+        """
         return self.G.T @ np.asarray(F, dtype=float)
 
     def twist_intensities(self, V: ArrayLike) -> NDArray[np.float64]:
-        """``d = G⁻¹ V = Wᵀ v + N v_int`` (eq. 11), shape (n,).
+        r"""The contact velocities of a generalised twist (eq. 11).
 
-        V stacks the body twist v = [linear [m/s]; angular [rad/s]] (about the
-        reference point) and the (n - 6) deformation velocities v_int.
+        .. math::
+
+            d = G^{-1} V = W^\top v + N v_{int}
+
+        Args:
+            V: the body twist v = [linear [m/s]; angular [rad/s]] (about the
+                reference point) stacked on the (n - 6) deformation velocities
+                v_int, shape (n,).
+
+        Returns:
+            d, shape (n,).
         """
         return self.G_inv_T.T @ np.asarray(V, dtype=float)
 
     def body_twist(self, d: ArrayLike) -> NDArray[np.float64]:
-        """``V = G d`` (eq. 12), shape (n,)."""
+        """The generalised twist of contact velocities d (eq. 12).
+
+        .. math::
+
+            V = G d
+
+        Args:
+            d: contact velocities, shape (n,).
+
+        Returns:
+            V = [v; v_int], shape (n,).
+        """
         return self.G @ np.asarray(d, dtype=float)
 
 
 def grip_transform(W: ArrayLike) -> GripTransform:
-    """Shorthand for `GripTransform.from_wrench_matrix`."""
+    """Shorthand for `GripTransform.from_wrench_matrix`.
+
+    Args:
+        W: the contact wrench matrix, shape (6, n).
+
+    Returns:
+        The grip transform.
+
+    Raises:
+        GraspError: W is not (6, n), or its rank is below 6.
+    """
     return GripTransform.from_wrench_matrix(W)

@@ -31,6 +31,13 @@ def torsion_only(model: ContactModel, mu: float) -> bool:
 
     Written as an elliptic second-order cone scaled by mu (`friction_margin`),
     that segment would lose its torsion bound; every form writes it as rows.
+
+    Args:
+        model: the contact model.
+        mu: its Coulomb coefficient [-].
+
+    Returns:
+        True for a soft finger without Coulomb friction.
     """
     return model is ContactModel.SOFT_FINGER and mu == 0.0
 
@@ -127,6 +134,14 @@ class ContactLimits:
 
     @classmethod
     def from_contacts(cls, contacts: Sequence[Contact]) -> ContactLimits:
+        """The limits that a list of contacts sets.
+
+        Args:
+            contacts: the contacts.
+
+        Returns:
+            Their models, friction coefficients, normal bounds and slip.
+        """
         return cls(
             models=tuple(c.model for c in contacts),
             mu=np.array([c.mu for c in contacts], dtype=float),
@@ -141,10 +156,12 @@ class ContactLimits:
 
     @property
     def n_contacts(self) -> int:
+        """Number of contacts m."""
         return len(self.models)
 
     @cached_property
     def n_wrenches(self) -> int:
+        """Number of intensities n, the columns of W."""
         return sum(m.n_wrenches for m in self.models)
 
     def slices(self) -> list[slice]:
@@ -181,17 +198,26 @@ class ContactLimits:
 
 
 def friction_margin(c: NDArray[np.float64], limits: ContactLimits) -> NDArray[np.float64]:
-    """Distance of each contact's force to its exact friction cone [N], shape (m,).
+    r"""Distance of each contact's force to its exact friction cone [N], shape (m,).
 
-    Point contact: ``mu c_n - ||c_t||``. Soft finger: the elliptic cone
-    ``||(c_t/mu, tau/torsion_mu)|| <= c_n`` scaled by mu to a tangential force,
-    ``mu c_n - ||(c_t1, c_t2, mu/torsion_mu c_tau)||``. With ``mu = 0`` that
-    cone is the segment ``c_t = 0``, ``|tau| <= torsion_mu c_n``, all of it
-    boundary: the margin is 0 on it and negative off it, by
-    ``min(-||c_t||, c_n - |tau|/torsion_mu)`` (the torsion's excess in newtons
-    of normal force, which the scaled form would multiply by zero). Zero on the
-    boundary (a sliding contact), negative outside, NaN for a frictionless
-    contact.
+    Point contact and soft finger (the elliptic cone scaled by mu to a tangential force):
+
+    .. math::
+
+        \mu c_n - \|c_t\|, \qquad \mu c_n - \|(c_{t1}, c_{t2}, \tfrac{\mu}{\mu_\tau} c_\tau)\|
+
+    With ``mu = 0`` a soft finger's cone is the segment ``c_t = 0``,
+    ``|tau| <= torsion_mu c_n``, all of it boundary; the margin is then
+    ``min(-||c_t||, c_n - |tau|/torsion_mu)`` (the torsion's excess in newtons of
+    normal force, which the scaled form would multiply by zero).
+
+    Args:
+        c: contact intensities, shape (n,).
+        limits: the contacts' limits.
+
+    Returns:
+        The margin per contact [N]: zero on the boundary (a sliding contact),
+        negative outside, NaN for a frictionless contact.
     """
     out = np.full(limits.n_contacts, np.nan)
     for j, (model, sl) in enumerate(zip(limits.models, limits.slices(), strict=True)):

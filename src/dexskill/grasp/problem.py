@@ -1,19 +1,9 @@
 """The internal-force optimisation problem, written once for both solvers.
 
-Unknowns ``x = [c (n), t]``: the contact intensities and, for the max–min
-margin objective only, the margin t [N]. Constraints:
-
-* equilibrium ``W c = -f`` (eq. 2), 6 rows;
-* a sliding contact: kinetic friction on the cone boundary, opposite the slip,
-  ``c_t = -mu c_n s`` (docs/grasp.md, sliding contacts), and no torsion;
-* normal bounds ``f0 <= c_n (- t)`` and ``c_n (+ t) <= f_max`` (eq. 17);
-* friction of a sticking contact: for the LP, linear rows ``a·c + t <= 0``
-  (eqs. 19–22, or an inscribed K-facet polytope); for the SOCP, exact cones.
-  All of them bound the same cone (`friction_rows`); a soft finger with
-  mu = 0 has the segment ``c_t = 0``, ``|tau| <= torsion_mu c_n`` in every form.
-
-Every friction row is scaled so that its slack is a tangential force [N]; the
-margin t of Kerr & Roth's objective is therefore in newtons everywhere.
+`assemble` writes it as one `LinearForm` over ``x = [c, t]`` (intensities and,
+for the max-margin objective, the margin t [N]); `friction_rows` and
+`sphere_directions` give the linearised cones. `Method` picks the solver,
+`Objective` what is optimised. The constraints are listed in docs/grasp.md.
 """
 
 from __future__ import annotations
@@ -51,15 +41,22 @@ MAX_FACETS = 64
 
 
 def sphere_directions(facets: int) -> tuple[NDArray[np.float64], float]:
-    """Unit directions covering the sphere, and how much of the unit ball their polytope holds.
+    r"""Unit directions covering the sphere, and how much of the unit ball their polytope holds.
 
-    Longitudes ``2π(k + ½)/K`` (k < K) on ``B = max(2, ceil(K/2))`` latitude
-    steps from pole to pole (the poles once each), shape (K (B - 1) + 2, 3).
-    Every unit vector x lies within half a step of some latitude and
-    ``π/K`` of some longitude, so some direction a has
-    ``a·x >= ratio = cos(π/2B) + cos(π/K) - 1``: the polytope
-    ``{x : a·x <= ratio}`` lies inside the unit ball and holds the ball of
-    radius ``ratio`` (about ``1 - (π/K)²`` for large K).
+    Longitudes ``2π(k + ½)/K`` (k < K) on ``B = max(2, ceil(K/2))``
+    latitude steps from pole to pole (the poles once each). Some direction a lies
+    close to every unit vector x, so the polytope ``{x : a·x <= r}``
+    lies inside the unit ball and holds the ball of radius
+
+    .. math::
+
+        r = \cos\frac{\pi}{2B} + \cos\frac{\pi}{K} - 1 \approx 1 - (\pi/K)^2
+
+    Args:
+        facets: K, the number of longitudes, 3 to `MAX_FACETS`.
+
+    Returns:
+        The directions, shape (K (B - 1) + 2, 3), and the ratio r.
     """
     bands = max(2, -(-facets // 2))
     theta = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets
@@ -77,27 +74,30 @@ def sphere_directions(facets: int) -> tuple[NDArray[np.float64], float]:
 def friction_rows(
     model: ContactModel, mu: float, torsion_mu: float, facets: int | None
 ) -> NDArray[np.float64]:
-    """Linear friction rows of one sticking contact, shape (r, k).
+    r"""Linear friction rows of one sticking contact, shape (r, k).
 
-    Each row a satisfies ``a · c_contact <= 0`` inside the (linearised) cone,
-    with the normal coefficient written into column 0; ``-a · c`` is the slack.
-    Every form approximates the same cone: Coulomb's ``||c_t|| <= mu c_n``,
-    and for a soft finger the elliptic ``||(c_t/mu, tau/torsion_mu)|| <= c_n``.
+    Each row a satisfies ``a · c <= 0`` inside the (linearised) cone,
+    with the normal coefficient in column 0; ``-a · c`` is the slack.
+    Every form approximates the same cone, Coulomb's and, for a soft finger, the
+    elliptic one:
 
-    * ``facets=None``: the paper's box around it, ``|c_t1|, |c_t2| <= mu c_n``
-      and ``|tau| <= torsion_mu c_n`` (eqs. 19–22).
-    * ``facets=K``: a polytope inscribed in it, the K-facet pyramid for a
-      point contact (worst direction ``mu cos(π/K)``) and, for a soft finger,
-      the planes of `sphere_directions` in ``(c_t/mu, tau/torsion_mu)`` at
-      the ratio it gives.
-    * A soft finger with ``mu = 0`` (`torsion_only`): the cone is the segment
-      ``c_t = 0``, ``|tau| <= torsion_mu c_n``, which the box is exactly, so
-      both forms give the box.
+    .. math::
 
-    Rows are scaled so that the slack is a tangential force [N] (multiplied by
-    mu), except the torsion rows of a ``mu = 0`` soft finger, which read in
-    newtons of normal force, ``c_n - |tau|/torsion_mu``: scaled by mu they
-    would vanish and leave the torsion unbounded.
+        \|c_t\| \le \mu c_n, \qquad \|(c_t/\mu, \tau/\mu_\tau)\| \le c_n
+
+    ``facets=None`` gives the paper's box (eqs. 19–22), ``facets=K`` an inscribed
+    polytope, and a soft finger with ``mu = 0`` (`torsion_only`) the segment
+    ``c_t = 0``, ``|tau| <= torsion_mu c_n`` in both forms; docs/grasp.md
+    says how the rows are scaled.
+
+    Args:
+        model: the contact model.
+        mu: Coulomb coefficient [-].
+        torsion_mu: torsional coefficient (μ_τ below) [m] (soft finger only).
+        facets: None for the box, or the polytope's K.
+
+    Returns:
+        The rows over the contact's k intensities, shape (r, k); (0, 1) when frictionless.
     """
     if model is ContactModel.FRICTIONLESS:
         return np.zeros((0, 1))
@@ -177,7 +177,19 @@ def assemble(
     objective: Objective,
     facets: int | None,
 ) -> LinearForm:
-    """Write the problem for the current W, external wrench f and limits."""
+    """Write the problem for the current W, external wrench f and limits.
+
+    Args:
+        W: contact wrench matrix, shape (6, n).
+        wrench: external wrench f on the object [N, N·m], shape (6,).
+        limits: friction, normal bounds and slip of every contact.
+        method: LP (linear rows) or SOCP (second-order cones).
+        objective: minimum normal force or maximum margin.
+        facets: None for the paper's box, or K for an inscribed polytope (LP).
+
+    Returns:
+        The problem, with the equality rows first.
+    """
     n = W.shape[1]
     margin = objective is Objective.MAX_MARGIN
     n_cols = n + (1 if margin else 0)

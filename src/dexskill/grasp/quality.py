@@ -73,7 +73,14 @@ def _torque_scale(contacts: Sequence[Contact], torque_scale_m: float | None) -> 
 
 
 def default_torque_scale(contacts: Sequence[Contact]) -> float:
-    """The largest distance of a contact from the reference point [m] (1 m if all at it)."""
+    """The largest distance of a contact from the reference point [m] (1 m if all at it).
+
+    Args:
+        contacts: the contacts, object frame.
+
+    Returns:
+        The length moments are divided by [m].
+    """
     radius = max(float(np.linalg.norm(c.position)) for c in contacts)
     return radius if radius > 1e-12 else 1.0
 
@@ -84,11 +91,27 @@ def primitive_wrenches(
     edges: int = DEFAULT_EDGES,
     torque_scale_m: float | None = None,
 ) -> NDArray[np.float64]:
-    """Wrenches of unit normal force along the edges of each linearised cone, shape (6, p).
+    r"""Wrenches of unit normal force along the edges of each linearised cone, shape (6, p).
 
-    Point contact: K edges ``n + mu (cos θ t1 + sin θ t2)``. Soft finger:
-    those and the two pure-torsion edges ``n ± torsion_mu·(torsion)``.
-    Frictionless: the normal. Moments are divided by ``torque_scale_m``.
+    Point contact: K edges; soft finger: those and the two pure-torsion edges;
+    frictionless: the normal. Moments are divided by ``torque_scale_m``.
+
+    .. math::
+
+        n + \mu (\cos\theta_k \, t_1 + \sin\theta_k \, t_2), \qquad \theta_k = 2\pi k / K
+
+    Args:
+        contacts: the contacts, object frame.
+        edges: K, cone edges per contact.
+        torque_scale_m: length the moments are divided by [m]; default
+            `default_torque_scale`.
+
+    Returns:
+        The primitive wrenches as columns, shape (6, p).
+
+    Raises:
+        ConfigError: no contacts, an entry that is not a `Contact`, edges out
+            of range, or a non-positive torque scale.
     """
     _check(contacts, edges)
     scale = _torque_scale(contacts, torque_scale_m)
@@ -122,7 +145,21 @@ def ferrari_canny_l1(
     edges: int = DEFAULT_EDGES,
     torque_scale_m: float | None = None,
 ) -> GraspQuality:
-    """Force closure and ε from the convex hull of the primitive wrenches (Qhull)."""
+    """Force closure and ε from the convex hull of the primitive wrenches (Qhull).
+
+    Args:
+        contacts: the contacts, object frame.
+        edges: cone edges per contact.
+        torque_scale_m: length the moments are divided by [m]; default
+            `default_torque_scale`.
+
+    Returns:
+        Force closure and ε (0 without closure), with the scale and edges used.
+
+    Raises:
+        ConfigError: no contacts, an entry that is not a `Contact`, edges out
+            of range, or a non-positive torque scale.
+    """
     _check(contacts, edges)
     scale = _torque_scale(contacts, torque_scale_m)
     P = primitive_wrenches(contacts, edges=edges, torque_scale_m=scale)
@@ -141,11 +178,25 @@ def ferrari_canny_l1(
 
 
 def is_force_closure(contacts: Sequence[Contact], *, edges: int = DEFAULT_EDGES) -> bool:
-    """Force closure by linear programming, independent of the hull.
+    r"""Force closure by linear programming, independent of the hull.
 
     The primitive wrenches P positively span R^6 exactly when P has rank 6
-    and some strictly positive combination of them is zero: find λ >= 1 with
-    P λ = 0 (HiGHS).
+    and some strictly positive combination of them is zero (HiGHS):
+
+    .. math::
+
+        \exists \lambda \ge 1 : \; P \lambda = 0
+
+    Args:
+        contacts: the contacts, object frame.
+        edges: cone edges per contact.
+
+    Returns:
+        True when the contacts can resist any wrench.
+
+    Raises:
+        ConfigError: no contacts, an entry that is not a `Contact`, or edges out of range.
+        GraspError: HiGHS rejects the problem data.
     """
     P = primitive_wrenches(contacts, edges=edges)
     if wrench_rank(P) < 6:

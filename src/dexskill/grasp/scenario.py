@@ -1,17 +1,8 @@
 """Grasp scenarios from TOML: contacts on an object and the load it carries.
 
-Format (docs/scenario.md)::
-
-    [object]
-    wrench = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]   # f [N, N·m]; contacts give W c = -f
-    # or: mass = 0.1 and gravity = [0, 0, -9.81]
-
-    [[contact]]
-    position = [0.03, 0.0, 0.0]   # m, object frame
-    normal = [-1.0, 0.0, 0.0]     # inward unit normal
-    model = "point_friction"      # frictionless | point_friction | soft_finger
-    mu = 0.5
-    min_normal = 0.1              # optional f0 (N)
+`load_scenario` reads a file or a shipped scenario by name,
+`scenario_from_dict` builds a `GraspScenario` from parsed TOML. The format,
+the sign convention and the allowed values are in docs/scenario.md.
 """
 
 from __future__ import annotations
@@ -149,7 +140,19 @@ def _wrench(table: Any, where: str) -> NDArray[np.float64]:
 
 
 def scenario_from_dict(data: dict[str, Any], *, where: str = "scenario") -> GraspScenario:
-    """Build a scenario from parsed TOML; every error names the field."""
+    """Build a scenario from parsed TOML; every error names the field.
+
+    Args:
+        data: the parsed file, with an ``[object]`` table and ``[[contact]]`` tables.
+        where: the source named in error messages (the file name).
+
+    Returns:
+        The contacts, the external wrench f [N, N·m] and the name.
+
+    Raises:
+        ConfigError: a missing or unknown key, too few or too many contacts, a
+            bad name, or any field out of range.
+    """
     reject_unknown(data, ("object", "contact"), where)
     wrench = _wrench(require(data, "object", where), f"{where}: [object]")
     tables = require(data, "contact", where)
@@ -179,6 +182,12 @@ def shipped_scenarios() -> dict[str, Path]:
 
 def load_scenario(path_or_name: str | Path) -> GraspScenario:
     """Load a scenario TOML file, or a shipped one by its bare name (``sphere-four-fingers``).
+
+    Args:
+        path_or_name: a TOML file, or a shipped scenario's name.
+
+    Returns:
+        The scenario.
 
     Raises:
         ConfigError: no such file nor shipped scenario (the message lists the

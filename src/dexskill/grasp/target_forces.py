@@ -1,19 +1,9 @@
 """How close statics lets every normal force come to its target.
 
-A grip-force controller regulates each finger's normal force towards a target
-F_d,i. Whether all of them can be met at once is not the controller's choice:
-the contact forces must balance the load, and each must lie in its friction
-cone. With two fingers pushing side by side against a thumb (seed 001's
-tripod), the thumb carries both pushes, and no controller can hold all three
-at the same F_d.
-
-:func:`nearest_to_targets` answers the question exactly, as a linear program
-(HiGHS): over every set of contact intensities with ``W c = -f`` inside the
-friction limits, the smallest possible ``t = max_i |c_n,i - F_d,i|``. The
-cones are relaxed to the box ``|c_t1|, |c_t2| <= mu c_n`` (and
-``|tau| <= torsion_mu c_n`` for a soft finger), which contains the Coulomb and
-elliptic cones, so the spread it returns is a lower bound for any friction
-model inside that box, MuJoCo's elliptic cones included.
+`nearest_to_targets` finds, as a linear program (HiGHS), the balanced contact
+forces inside the friction box whose normals come nearest to the targets
+F_d,i; `TargetForces` holds them and the spread. Why a controller cannot beat
+this bound is in docs/grasp.md.
 """
 
 from __future__ import annotations
@@ -57,7 +47,12 @@ def nearest_to_targets(
     *,
     groups: Sequence[Sequence[int]] | None = None,
 ) -> TargetForces:
-    """Balanced contact forces whose normals come closest to ``targets_n`` (the L-infinity distance).
+    r"""Balanced contact forces whose normals come closest to ``targets_n`` (the L-infinity distance).
+
+    .. math::
+
+        \min_c \; \max_i |c_{n,i} - F_{d,i}| \quad \text{s.t.} \quad W c = -f, \;
+        |c_{t1}|, |c_{t2}| \le \mu c_n
 
     Args:
         contacts: the contacts, positions about the point the wrench is taken about.
@@ -66,6 +61,15 @@ def nearest_to_targets(
         groups: which contacts' normal forces add up to each target (a pad that
             touches in several points feels their sum); default one group per
             contact. Contacts in no group balance the load with any normal force.
+
+    Returns:
+        The spread and the forces reaching it; spread inf and None fields when
+        nothing balances the load.
+
+    Raises:
+        ConfigError: no contacts, a wrench that is not 6 finite numbers, groups
+            that are empty or name a missing contact, or a negative or non-finite
+            target.
     """
     if not contacts:
         raise ConfigError("nearest_to_targets needs at least one contact")

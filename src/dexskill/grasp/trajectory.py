@@ -30,6 +30,9 @@ def grip_transforms(W: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float
     Returns:
         ``(G, N)`` of shapes (T, n, n) and (T, n, n - 6); NaN at samples where
         W is rank deficient (G is then undefined).
+
+    Raises:
+        ConfigError: W is not of shape (T, 6, n) with n >= 6.
     """
     W = np.asarray(W, dtype=float)
     if W.ndim != 3 or W.shape[1] != 6 or W.shape[2] < 6:
@@ -94,10 +97,19 @@ def solve_trajectory(
     Args:
         t_s: sample times [s], shape (T,).
         W: wrench matrices, shape (T, 6, n).
-        wrench: external wrench f, shape (6,) or (T, 6).
+        wrench: external wrench f [N, N·m], shape (6,) or (T, 6).
         limits: one `ContactLimits` for all samples, one per sample, or a
             function of time (which contact slides changes them).
+        method: LP (HiGHS) or SOCP (Clarabel).
+        objective: minimum total normal force, or maximum margin.
+        facets: None for the paper's friction box, or K for an inscribed polytope (LP).
         progress: called as ``progress(done, total)`` after each sample.
+
+    Returns:
+        G(t), N(t), c(t) (NaN rows where not optimal), the statuses and margins.
+
+    Raises:
+        ConfigError: W and the times disagree in length, or W has the wrong shape.
     """
     t = np.asarray(t_s, dtype=float)
     W = np.asarray(W, dtype=float)

@@ -22,7 +22,14 @@ _PREV = [2, 0, 1]
 
 
 def column_slices(models: Sequence[ContactModel]) -> list[slice]:
-    """The columns of W (and entries of c) that belong to each contact."""
+    """The columns of W (and entries of c) that belong to each contact.
+
+    Args:
+        models: the contact model of each contact, in order.
+
+    Returns:
+        One slice per contact.
+    """
     slices, start = [], 0
     for model in models:
         slices.append(slice(start, start + model.n_wrenches))
@@ -71,7 +78,17 @@ def wrench_matrix(contacts: Sequence[Contact]) -> NDArray[np.float64]:
     Each contact contributes, in order, its normal force ``[n; p x n]``, its
     tangential forces ``[t1; p x t1]`` and ``[t2; p x t2]`` and, for a soft
     finger, the torsion ``[0; n]``. Friction-less contacts contribute only the
-    first column. ``W @ c == -f`` at equilibrium.
+    first column.
+
+    .. math::
+
+        W c = -f
+
+    Args:
+        contacts: the contacts, object frame.
+
+    Returns:
+        W, shape (6, n); (6, 0) for no contacts.
     """
     if not contacts:
         return np.zeros((6, 0))
