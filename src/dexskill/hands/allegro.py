@@ -142,14 +142,21 @@ R_DISTAL_PAD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
 def pad_surface(points_pad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where sensor coordinates lie on the spherical fingertip.
+    r"""Where sensor coordinates lie on the spherical fingertip.
 
-    ``points_pad`` (..., 2 or 3) are matrix coordinates in the pad frame (x
-    across, y along, in metres of arc from the crest; a z column is ignored).
-    Returns the surface points and outward unit normals in the pad frame,
-    each (..., 3). The arc x / r turns the normal across the finger and y / r
-    along it: n = (sin a cos b, sin b, cos a cos b); the sphere's centre lies
-    at depth r below the crest.
+    The arc x / r turns the normal across the finger (angle a) and y / r along
+    it (angle b); the sphere's centre lies at depth r below the crest:
+
+    .. math::
+
+        n = (\sin a \cos b, \; \sin b, \; \cos a \cos b)
+
+    Args:
+        points_pad: matrix coordinates in the pad frame (x across, y along, in
+            metres of arc from the crest; a z column is ignored), shape (..., 2) or (..., 3).
+
+    Returns:
+        The surface points [m] and outward unit normals in the pad frame, each (..., 3).
     """
     pts = np.asarray(points_pad, dtype=float)
     a = pts[..., 0] / PAD_RADIUS_M
@@ -162,7 +169,14 @@ def pad_surface(points_pad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def pad_coordinates(p_pad: np.ndarray) -> np.ndarray:
-    """Matrix coordinates (..., 2) [m of arc] of pad-frame points (..., 3); the inverse of pad_surface."""
+    """Matrix coordinates of pad-frame points; the inverse of `pad_surface`.
+
+    Args:
+        p_pad: points in the pad frame [m], shape (..., 3).
+
+    Returns:
+        Their coordinates (across, along) [m of arc], shape (..., 2).
+    """
     p = np.asarray(p_pad, dtype=float)
     v = p.copy()
     v[..., 2] += PAD_RADIUS_M
@@ -226,7 +240,18 @@ def _axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 
 def check_joint_vector(q: np.ndarray, *, name: str = "q") -> np.ndarray:
-    """A (16,) float array of joint positions, or ConfigError naming what is wrong."""
+    """A (16,) float array of joint positions.
+
+    Args:
+        q: joint positions [rad].
+        name: what the vector is, for the message.
+
+    Returns:
+        ``q`` as a float array, shape (16,).
+
+    Raises:
+        ConfigError: the shape is not (16,), or an entry is not finite.
+    """
     arr = np.asarray(q, dtype=float)
     if arr.shape != (N_JOINTS,):
         raise ConfigError(f"{name} must have shape (16,), got {arr.shape}")
@@ -249,17 +274,40 @@ class HandKinematics:
     axis_palm: np.ndarray
 
     def tip_centre(self, finger: Finger) -> np.ndarray:
-        """Centre of the stock tip sphere [m], shape (3,)."""
+        """Centre of the stock tip sphere.
+
+        Args:
+            finger: the finger.
+
+        Returns:
+            The centre in the palm frame [m], shape (3,).
+        """
         i = finger.value
         return np.asarray(self.p_palm_link[i, 3] + self.R_palm_link[i, 3] @ TIP_CENTRE_DISTAL[i])
 
     def point(self, finger: Finger, p_distal: np.ndarray, *, link: int = 3) -> np.ndarray:
-        """A point fixed to a link, given in that link's frame [m] → palm frame (3,)."""
+        """A point fixed to a link, in the palm frame.
+
+        Args:
+            finger: the finger.
+            p_distal: the point in the link's frame [m], shape (3,).
+            link: the link, 0 (base) to 3 (distal).
+
+        Returns:
+            The point in the palm frame [m], shape (3,).
+        """
         i = finger.value
         return np.asarray(self.p_palm_link[i, link] + self.R_palm_link[i, link] @ np.asarray(p_distal))
 
     def T_palm_pad(self, finger: Finger) -> np.ndarray:
-        """Pose of the WTS-FT pad frame in the palm frame, (4, 4)."""
+        """Pose of the WTS-FT pad frame in the palm frame.
+
+        Args:
+            finger: the finger.
+
+        Returns:
+            The homogeneous transform, shape (4, 4) [m].
+        """
         i = finger.value
         T = np.eye(4)
         T[:3, :3] = self.R_palm_link[i, 3] @ R_DISTAL_PAD
@@ -267,7 +315,14 @@ class HandKinematics:
         return T
 
     def T_palm_plane(self, finger: Finger) -> np.ndarray:
-        """Pose of the working-plane frame Σ_i in the palm frame, (4, 4)."""
+        """Pose of the working-plane frame Σ_i in the palm frame.
+
+        Args:
+            finger: the finger.
+
+        Returns:
+            The homogeneous transform, shape (4, 4) [m].
+        """
         i = finger.value
         link = 1 if finger is Finger.THUMB else 0
         T = np.eye(4)
@@ -276,7 +331,22 @@ class HandKinematics:
         return T
 
     def point_jacobian(self, finger: Finger, p_palm: np.ndarray, *, link: int = 3) -> np.ndarray:
-        """Jacobian of a point fixed to ``link`` w.r.t. that finger's 4 joints, (3, 4) [m/rad]."""
+        r"""Jacobian of a point fixed to ``link`` w.r.t. that finger's 4 joints.
+
+        Column j is the joint axis crossed with the lever from the joint to the point:
+
+        .. math::
+
+            J_{:,j} = a_j \times (p - p_j)
+
+        Args:
+            finger: the finger.
+            p_palm: the point in the palm frame [m], shape (3,).
+            link: the link it is fixed to; joints after it add zero columns.
+
+        Returns:
+            J, shape (3, 4) [m/rad].
+        """
         i = finger.value
         J = np.zeros((3, 4))
         p = np.asarray(p_palm, dtype=float)
@@ -319,7 +389,17 @@ def _chain(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def forward_kinematics(q: np.ndarray) -> HandKinematics:
-    """Link frames of all four fingers at the joint vector ``q`` (16,) [rad]."""
+    """Link frames of all four fingers.
+
+    Args:
+        q: joint positions [rad], shape (16,).
+
+    Returns:
+        The link frames and joint axes in the palm frame.
+
+    Raises:
+        ConfigError: ``q`` is not 16 finite numbers.
+    """
     q = check_joint_vector(q)
     R, p, axes = _chain(q)
     return HandKinematics(q=q, R_palm_link=R, p_palm_link=p, axis_palm=axes)
@@ -331,13 +411,25 @@ _MASS_BELOW = _DOWNSTREAM @ LINK_MASSES[..., None]  # (4, 4, 1): mass hanging fr
 
 
 def gravity_torques(q: np.ndarray, g_palm: np.ndarray) -> np.ndarray:
-    """Joint torques [N m] (16,) that hold the hand still against gravity ``g_palm`` [m/s²].
+    r"""Joint torques that hold the hand still against gravity.
 
-    τ_j = −a_j · Σ_{l ≥ j} (c_l − p_j) × m_l g, the torque a gravity
-    compensation adds; equals MuJoCo's ``qfrc_bias`` at zero velocity for the
-    generated model. As every link feels the same g, the sum is
-    (Σ m_l c_l − p_j Σ m_l) × g: one cross product per joint. Runs at the
-    control rate, so it skips the argument checks.
+    The torque a gravity compensation adds, equal to MuJoCo's ``qfrc_bias`` at
+    zero velocity for the generated model:
+
+    .. math::
+
+        \tau_j = -a_j \cdot \sum_{l \ge j} (c_l - p_j) \times m_l g
+               = -a_j \cdot \Big(\sum_{l \ge j} m_l c_l - p_j \sum_{l \ge j} m_l\Big) \times g
+
+    one cross product per joint. Runs at the control rate, so it skips the
+    argument checks.
+
+    Args:
+        q: joint positions [rad], shape (16,).
+        g_palm: gravity in the palm frame [m/s²], shape (3,).
+
+    Returns:
+        τ [N·m], shape (16,).
     """
     R, p, axes = _chain(np.asarray(q, dtype=float))
     com = p + (R @ LINK_COMS[..., None])[..., 0]  # (4, 4, 3)
@@ -362,6 +454,14 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def within_limits(q: np.ndarray, *, tol: float = 0.0) -> np.ndarray:
-    """Boolean mask (16,) of joints inside their limits (± tol [rad])."""
+    """Which joints lie inside their limits.
+
+    Args:
+        q: joint positions [rad], shape (16,).
+        tol: slack allowed on both sides [rad].
+
+    Returns:
+        A boolean mask, shape (16,).
+    """
     arr = np.asarray(q, dtype=float)
     return np.asarray((arr >= LOWER_LIMITS - tol) & (arr <= UPPER_LIMITS + tol))

@@ -94,10 +94,26 @@ class FingerChain:
 
     @property
     def reach_m(self) -> float:
+        """Length of the extended finger [m], the sum of the phalanges."""
         return float(self.lengths_m.sum())
 
     def fk(self, theta_rad: FloatArray) -> FloatArray:
-        """Fingertip (x, y) [m] in the finger plane for angles (..., 3) [rad] → (..., 2)."""
+        r"""Fingertip position in the finger plane.
+
+        .. math::
+
+            \varphi_k = \sum_{i \le k} \theta_i, \qquad
+            (x, y) = \sum_k L_k (\cos\varphi_k, \sin\varphi_k)
+
+        Args:
+            theta_rad: joint angles (θ1, θ2, θ3) [rad], shape (..., 3).
+
+        Returns:
+            The tip (x, y) [m], shape (..., 2).
+
+        Raises:
+            ConfigError: the last axis is not 3.
+        """
         th = np.asarray(theta_rad, dtype=float)
         if th.shape[-1:] != (3,):
             raise ConfigError(f"finger angles must have a last axis of 3 (θ1, θ2, θ3), got {th.shape}")
@@ -106,7 +122,14 @@ class FingerChain:
         return np.stack([(L * np.cos(phi)).sum(-1), (L * np.sin(phi)).sum(-1)], axis=-1)
 
     def joints(self, theta_rad: FloatArray) -> FloatArray:
-        """Positions of the joints and the tip (..., 4, 2) [m], for drawing the finger."""
+        """Positions of the joints and the tip, for drawing the finger.
+
+        Args:
+            theta_rad: joint angles (θ1, θ2, θ3) [rad], shape (..., 3).
+
+        Returns:
+            The first joint (the origin), the two others and the tip [m], shape (..., 4, 2).
+        """
         th = np.asarray(theta_rad, dtype=float)
         phi = np.cumsum(th, axis=-1)
         steps = self.lengths_m[..., :, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
@@ -114,10 +137,18 @@ class FingerChain:
         return np.concatenate([zero, np.cumsum(steps, axis=-2)], axis=-2)
 
     def ik(self, tip_m: FloatArray, theta1_rad: float) -> FingerIK:
-        """θ2, θ3 that put the tip (2,) [m] where asked, with θ1 given; the flexed (θ3 ≥ 0) branch.
+        """θ2, θ3 that put the tip where asked, with θ1 given; the flexed (θ3 ≥ 0) branch.
 
         This is seed 000 §2.4's step "an inverse kinematic model is used to
         solve for the two remaining angles".
+
+        Args:
+            tip_m: the fingertip (x, y) in the finger plane [m], shape (2,).
+            theta1_rad: the first joint's angle [rad].
+
+        Returns:
+            The angles, with a status: out of reach (NaN angles), outside the
+            joint limits, or reachable.
         """
         theta = _ik2(np.asarray(tip_m, dtype=float), float(theta1_rad), self.lengths_m)
         if theta is None:
@@ -135,14 +166,31 @@ class FingerChain:
         estimate_weight: float = 0.05,
         search_rad: float = np.deg2rad(45.0),
     ) -> FingerIK:
-        """The §2.4 "natural look": on the tip-fixed self-motion, the posture nearest θ3 = c·θ2.
+        r"""The §2.4 "natural look": on the tip-fixed self-motion, the posture nearest θ3 = c·θ2.
 
-        Minimises ``estimate_weight``·(θ1 − θ1_est)² + (θ3 − c θ2)² over θ1
-        within ±``search_rad`` of the rough estimate, with θ2, θ3 from
-        :meth:`ik`, inside the joint limits. The tip stays exactly on the
-        measured point; the estimate only breaks ties (weight ≪ 1, since §2.4
-        calls it "very approximate"). A tip beyond reach is pulled in to
-        99.99 % of the reach first (measurement noise at full extension).
+        Over θ1 within ±``search_rad`` of the rough estimate, with θ2, θ3 from
+        `ik`, inside the joint limits, it minimises
+
+        .. math::
+
+            w \, (\theta_1 - \hat\theta_1)^2 + (\theta_3 - c\,\theta_2)^2
+
+        The tip stays exactly on the measured point; the estimate only breaks ties
+        (w ≪ 1, since §2.4 calls it "very approximate"). A tip beyond reach is
+        pulled in to 99.99 % of the reach first (measurement noise at full extension).
+
+        Args:
+            tip_m: the fingertip (x, y) in the finger plane [m], shape (2,).
+            theta1_estimate_rad: the rough estimate of θ1 [rad].
+            coupling: c, the preferred ratio θ3 / θ2.
+            estimate_weight: w, the weight of the distance to the estimate.
+            search_rad: half-width of the θ1 search [rad].
+
+        Returns:
+            The angles, reachable, or out of reach with NaN angles.
+
+        Raises:
+            ConfigError: the tip is not a finite (x, y) pair.
         """
         tip = np.asarray(tip_m, dtype=float)
         if tip.shape != (2,) or not np.all(np.isfinite(tip)):
@@ -223,10 +271,30 @@ class UserProfile:
         object.__setattr__(self, "fingers", chains)
 
     def chain(self, finger: GloveFinger) -> FingerChain:
+        """The finger chain of one glove finger.
+
+        Args:
+            finger: index, others or thumb.
+
+        Returns:
+            Its phalanx lengths.
+        """
         return self.fingers[finger]
 
     @classmethod
     def from_dict(cls, table: dict[str, Any], where: str = "user") -> UserProfile:
+        """A profile from parsed TOML (see the class for the format).
+
+        Args:
+            table: the parsed file.
+            where: the source named in error messages (the file name).
+
+        Returns:
+            The profile, default chains filled in for fingers not given.
+
+        Raises:
+            ConfigError: a missing or unknown key, a bad name, or a length out of range.
+        """
         reject_unknown(table, ("name", "hand_length_m", "fingers"), where)
         if "name" not in table:
             raise ConfigError(f"{where}: missing key 'name'")
@@ -264,6 +332,11 @@ class UserProfile:
         return cls(name=name, hand_length_m=hand, fingers=fingers)
 
     def to_toml(self) -> str:
+        """The profile as TOML text, every finger's phalanges written out.
+
+        Returns:
+            Text that `from_dict` reads back to the same profile.
+        """
         lines = [f'name = "{self.name}"', f"hand_length_m = {self.hand_length_m:.6g}"]
         for finger in GLOVE_FINGERS:
             values = ", ".join(f"{v:.6g}" for v in self.fingers[finger].lengths_m)
@@ -273,6 +346,12 @@ class UserProfile:
 
 def load_user(path_or_name: str | Path) -> UserProfile:
     """Read a user profile TOML (see :class:`UserProfile`), or a shipped one by name (``default-user``).
+
+    Args:
+        path_or_name: a TOML file, or a shipped profile's name.
+
+    Returns:
+        The profile.
 
     Raises:
         ConfigError: no such file nor shipped profile, or the file is invalid.

@@ -41,10 +41,24 @@ class JointServo:
     integral_nm: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
 
     def reset(self) -> None:
+        """Zero the integral (at the start of an episode)."""
         self.integral_nm[:] = 0.0
 
     def feedforward(self, q_target: np.ndarray, q: np.ndarray, dt_s: float) -> np.ndarray:
-        """τ_I = ki ∫e dt (clamped) [N m], shape (16,), advancing the integral by dt_s."""
+        r"""The integral torque, advancing the integral by ``dt_s``.
+
+        .. math::
+
+            \tau_I = \mathrm{clip}\Big(k_i \int (q_{target} - q) \, dt, \; \pm \tau_{max}\Big)
+
+        Args:
+            q_target: commanded joint positions [rad], shape (16,).
+            q: measured joint positions [rad], shape (16,).
+            dt_s: control period [s].
+
+        Returns:
+            τ_I [N·m], shape (16,) (a copy).
+        """
         if self.config.ki > 0:
             self.integral_nm += self.config.ki * (q_target - q) * dt_s
             np.clip(

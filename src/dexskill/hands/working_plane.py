@@ -52,7 +52,14 @@ class IKResult:
 
 
 def default_tool_point(finger: Finger) -> np.ndarray:
-    """The pad centre in the distal-link frame [m], (3,)."""
+    """The pad centre in the distal-link frame.
+
+    Args:
+        finger: the finger.
+
+    Returns:
+        The tool point [m], shape (3,).
+    """
     return np.asarray(PAD_CENTRE_DISTAL[finger.value].copy())
 
 
@@ -75,19 +82,48 @@ def _full_q(finger: Finger, q_finger: np.ndarray) -> np.ndarray:
 
 
 def plane_pose(finger: Finger, q_finger: np.ndarray) -> np.ndarray:
-    """Pose of Σ_i in the palm frame (4, 4) for the finger's joints (4,)."""
+    """Pose of Σ_i in the palm frame.
+
+    Args:
+        finger: the finger.
+        q_finger: the finger's joints [rad], shape (4,).
+
+    Returns:
+        The homogeneous transform, shape (4, 4) [m].
+
+    Raises:
+        ConfigError: ``q_finger`` is not 4 finite values.
+    """
     return forward_kinematics(_full_q(finger, _finger_q(q_finger))).T_palm_plane(finger)
 
 
 def to_plane(T_palm_plane: np.ndarray, p_palm: np.ndarray) -> tuple[np.ndarray, float]:
-    """Project a palm-frame point onto Π: its (u, v) [m] and its signed distance from the plane [m]."""
+    """Project a palm-frame point onto Π.
+
+    Args:
+        T_palm_plane: pose of Σ_i in the palm frame, shape (4, 4).
+        p_palm: the point in the palm frame [m], shape (3,).
+
+    Returns:
+        Its plane coordinates (u, v) [m], shape (2,), and its signed distance
+        from the plane [m].
+    """
     R, t = T_palm_plane[:3, :3], T_palm_plane[:3, 3]
     local = R.T @ (np.asarray(p_palm, dtype=float) - t)
     return np.array([local[0], local[2]]), float(local[1])
 
 
 def from_plane(T_palm_plane: np.ndarray, p_plane: np.ndarray, *, normal_offset_m: float = 0.0) -> np.ndarray:
-    """A point of Π given by (u, v) [m] (and an offset along the normal) in the palm frame."""
+    """A point of Π in the palm frame.
+
+    Args:
+        T_palm_plane: pose of Σ_i in the palm frame, shape (4, 4).
+        p_plane: plane coordinates (u, v) [m], shape (2,).
+        normal_offset_m: offset along the plane's normal [m].
+
+    Returns:
+        The point in the palm frame [m], shape (3,).
+    """
     u, v = np.asarray(p_plane, dtype=float)
     return np.asarray(T_palm_plane[:3, :3] @ np.array([u, normal_offset_m, v]) + T_palm_plane[:3, 3])
 
@@ -100,7 +136,19 @@ def _rotate(offset: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
 
 
 def in_plane_point(finger: Finger, q_finger: np.ndarray, tool_distal: np.ndarray) -> np.ndarray:
-    """Plane coordinates (2,) of the tool point for the finger's joints, by the planar chain."""
+    """Plane coordinates of the tool point for the finger's joints, by the planar chain.
+
+    Args:
+        finger: the finger.
+        q_finger: the finger's joints [rad], shape (4,).
+        tool_distal: the tool point in the distal-link frame [m], shape (3,).
+
+    Returns:
+        (u, v) [m], shape (2,).
+
+    Raises:
+        ConfigError: ``q_finger`` is not 4 finite values.
+    """
     q = _finger_q(q_finger)
     tool = np.asarray(tool_distal, dtype=float)
     if finger is Finger.THUMB:
@@ -210,13 +258,26 @@ def solve_in_plane(
     pitch_rad: float | None = None,
     nearest_pitch: bool = False,
 ) -> IKResult:
-    """Joints that put the tool point at ``p_plane_target`` (u, v) [m] in the finger's current plane.
+    """Joints that put the tool point at ``p_plane_target`` in the finger's current plane.
 
-    ``q_finger`` (4,) is the current pose: it fixes the plane and picks among
-    solutions. ``pitch_rad`` (index, middle, ring only) asks for a given
-    distal pitch instead of holding the current one; with ``nearest_pitch``,
-    when no pose within the limits has that pitch, the feasible pitch nearest
-    to it is used, found as when holding the current one.
+    Args:
+        finger: the finger.
+        p_plane_target: the target (u, v) [m], shape (2,).
+        q_finger: the current pose [rad], shape (4,): it fixes the plane and
+            picks among solutions.
+        tool_distal: the tool point in the distal-link frame [m], shape (3,);
+            default `default_tool_point`.
+        pitch_rad: a distal pitch q1 + q2 + q3 to reach [rad] instead of holding
+            the current one (index, middle, ring only).
+        nearest_pitch: when no pose within the limits has ``pitch_rad``, use the
+            feasible pitch nearest to it, found as when holding the current one.
+
+    Returns:
+        The joints when reachable, else out of reach or outside the limits.
+
+    Raises:
+        ConfigError: a pose, target or tool point that is not finite or of the
+            wrong shape.
     """
     q_now = _finger_q(q_finger)
     target = np.asarray(p_plane_target, dtype=float)
@@ -351,7 +412,23 @@ def solve_point(
     tool_distal: np.ndarray | None = None,
     pitch_rad: float | None = None,
 ) -> IKResult:
-    """IK for a palm-frame point: projected onto the current plane Π_i, then :func:`solve_in_plane`."""
+    """IK for a palm-frame point: projected onto the current plane Π_i, then :func:`solve_in_plane`.
+
+    Args:
+        finger: the finger.
+        p_palm_target: the target in the palm frame [m], shape (3,).
+        q_finger: the current pose [rad], shape (4,).
+        tool_distal: the tool point in the distal-link frame [m], shape (3,);
+            default `default_tool_point`.
+        pitch_rad: a distal pitch to reach [rad] instead of holding the current one.
+
+    Returns:
+        As `solve_in_plane`, with ``off_plane_m`` the target's distance from the plane.
+
+    Raises:
+        ConfigError: a pose, target or tool point that is not finite or of the
+            wrong shape.
+    """
     p = np.asarray(p_palm_target, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ConfigError(f"p_palm_target must be a finite 3-vector [m], got {p}")
@@ -364,5 +441,16 @@ def solve_point(
 def in_workspace(
     finger: Finger, p_plane_target: np.ndarray, q_finger: np.ndarray, *, tool_distal: np.ndarray | None = None
 ) -> bool:
-    """Whether the finger can put its tool point at (u, v) in its plane within its joint limits."""
+    """Whether the finger can put its tool point at (u, v) in its plane within its joint limits.
+
+    Args:
+        finger: the finger.
+        p_plane_target: the target (u, v) [m], shape (2,).
+        q_finger: the current pose [rad], shape (4,).
+        tool_distal: the tool point in the distal-link frame [m]; default
+            `default_tool_point`.
+
+    Returns:
+        True when `solve_in_plane` finds a reachable pose.
+    """
     return bool(solve_in_plane(finger, p_plane_target, q_finger, tool_distal=tool_distal))
