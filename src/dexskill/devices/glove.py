@@ -101,7 +101,14 @@ class GloveSample:
         object.__setattr__(self, "psi_rad", psi)
 
     def flex(self, finger: GloveFinger) -> FloatArray:
-        """(ψ1, ψ2) [rad] of one glove finger."""
+        """The two flexion angles of one glove finger.
+
+        Args:
+            finger: index, others or thumb.
+
+        Returns:
+            (ψ1, ψ2) [rad], shape (2,).
+        """
         i, j = FLEX_CHANNELS[finger]
         return self.psi_rad[[i, j]]
 
@@ -132,13 +139,18 @@ class GloveSource(ABC):
         """The next sample; None at the end of a finite stream; GloveStalled when the device went quiet."""
 
     def send_feedback(self, feedback: GloveFeedback) -> None:  # noqa: B027 - a source may have no actuators
-        """Hand the force display's torques to the glove; sources without actuators ignore them."""
+        """Hand the force display's torques to the glove; sources without actuators ignore them.
+
+        Args:
+            feedback: the torques for the feedback joints.
+        """
 
     def close(self) -> None:  # noqa: B027 - nothing to release by default
         """Release the device."""
 
     @property
     def description(self) -> str:
+        """Where the samples come from, for logs and recordings."""
         return type(self).__name__
 
     def __iter__(self) -> Iterator[GloveSample]:
@@ -163,7 +175,12 @@ def csv_header() -> list[str]:
 
 
 def write_samples_csv(path: str | Path, samples: list[GloveSample]) -> None:
-    """Write samples as a glove CSV (angles in degrees)."""
+    """Write samples as a glove CSV (angles in degrees).
+
+    Args:
+        path: the CSV file.
+        samples: the samples, in time order.
+    """
     with Path(path).open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(csv_header())
@@ -207,9 +224,15 @@ class CsvGloveSource(GloveSource):
 
     @property
     def description(self) -> str:
+        """Where the samples come from (``csv:<path>``)."""
         return f"csv:{self._path}"
 
     def read(self) -> GloveSample | None:
+        """The next row of the file as a sample.
+
+        Returns:
+            The sample, or None after the last row.
+        """
         if self._i >= self._data.shape[0]:
             return None
         row = self._data[self._i]
@@ -221,7 +244,14 @@ class CsvGloveSource(GloveSource):
 
 
 def checksum(body: str) -> str:
-    """NMEA checksum of ``body`` (the text between the message type's first character and ``*``)."""
+    """NMEA checksum of ``body`` (the text between the message type's first character and ``*``).
+
+    Args:
+        body: the line's text before ``*``.
+
+    Returns:
+        The XOR of its bytes as two upper-case hex digits.
+    """
     value = 0
     for byte in body.encode("ascii"):
         value ^= byte
@@ -229,20 +259,48 @@ def checksum(body: str) -> str:
 
 
 def format_sample_line(seq: int, sample: GloveSample) -> str:
-    """The line a glove sends for ``sample`` (with checksum, ending in ``\\r\\n``)."""
+    r"""The line a glove sends for ``sample`` (with checksum, ending in ``\r\n``).
+
+    Args:
+        seq: the sample's sequence number.
+        sample: the sample.
+
+    Returns:
+        ``G,seq,t_s,ψ1…ψ10*CS`` with the angles in degrees.
+    """
     values = ",".join(f"{v:.3f}" for v in np.rad2deg(sample.psi_rad))
     body = f"G,{seq},{sample.t_s:.4f},{values}"
     return f"{body}*{checksum(body)}\r\n"
 
 
 def format_feedback_line(seq: int, feedback: GloveFeedback) -> str:
+    r"""The line that sends force-display torques to the glove (with checksum, ending in ``\r\n``).
+
+    Args:
+        seq: the message's sequence number.
+        feedback: the torques.
+
+    Returns:
+        ``F,seq,τ1…τ9*CS`` with the torques in N·m.
+    """
     values = ",".join(f"{v:.5f}" for v in feedback.torque_nm)
     body = f"F,{seq},{values}"
     return f"{body}*{checksum(body)}\r\n"
 
 
 def parse_sample_line(line: str) -> GloveSample:
-    """A ``G,…`` line as a sample; DeviceError says what is wrong with it."""
+    """A ``G,…`` line as a sample.
+
+    Args:
+        line: one line from the glove (the checksum is optional).
+
+    Returns:
+        The sample, angles in radians.
+
+    Raises:
+        DeviceError: non-ASCII text, a wrong checksum, not a sample line, the
+            wrong number of angles, or a value that is not a number.
+    """
     text = line.strip()
     if not text.isascii():
         raise DeviceError(f"glove line {text!r} holds non-ASCII characters; the protocol is ASCII")
@@ -264,6 +322,18 @@ def parse_sample_line(line: str) -> GloveSample:
 
 
 def parse_feedback_line(line: str) -> GloveFeedback:
+    """An ``F,…`` line as force-display torques (as a glove would read it).
+
+    Args:
+        line: one feedback line, with its checksum.
+
+    Returns:
+        The torques, at time 0.
+
+    Raises:
+        DeviceError: non-ASCII text, a bad or missing checksum, not a feedback
+            line, or a value that is not a number.
+    """
     if not line.strip().isascii():
         raise DeviceError(f"feedback line {line.strip()!r} holds non-ASCII characters; the protocol is ASCII")
     text, _, given = line.strip().partition("*")
@@ -317,6 +387,7 @@ class SerialGloveSource(GloveSource):
 
     @property
     def description(self) -> str:
+        """Where the samples come from (``serial:<port>``)."""
         return f"serial:{self._name}"
 
     def _readline(self, deadline: float) -> bytes:
@@ -338,6 +409,15 @@ class SerialGloveSource(GloveSource):
         return line
 
     def read(self) -> GloveSample | None:
+        """The next well-formed sample line; a few malformed lines are skipped.
+
+        Returns:
+            The sample.
+
+        Raises:
+            GloveStalled: no complete line within ``timeout_s``, the port failed, or
+                ``max_bad_lines`` malformed lines in a row.
+        """
         deadline = time.monotonic() + self._timeout_s
         bad = 0
         while True:
@@ -353,6 +433,14 @@ class SerialGloveSource(GloveSource):
                     ) from None
 
     def send_feedback(self, feedback: GloveFeedback) -> None:
+        """Write the torques to the glove as one feedback line.
+
+        Args:
+            feedback: the torques for the feedback joints.
+
+        Raises:
+            DeviceError: the port refuses the write.
+        """
         self._seq += 1
         try:
             self._port.write(format_feedback_line(self._seq, feedback).encode("ascii"))
@@ -360,4 +448,5 @@ class SerialGloveSource(GloveSource):
             raise DeviceError(f"cannot send feedback to the glove on {self._name}: {exc}") from None
 
     def close(self) -> None:
+        """Close the serial port."""
         self._port.close()

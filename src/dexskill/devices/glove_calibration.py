@@ -132,7 +132,17 @@ class FingerCalibration:
     # ------------------------------------------------------------------ applying
 
     def apply(self, psi_rad: FloatArray) -> FloatArray:
-        """Joint angles θ (..., 3) [rad] for readings ψ (..., 2) [rad]."""
+        """Joint angles for glove readings, through the donning correction and the fitted model.
+
+        Args:
+            psi_rad: readings (ψ1, ψ2) [rad], shape (..., 2).
+
+        Returns:
+            θ (θ1, θ2, θ3) [rad], shape (..., 3).
+
+        Raises:
+            ConfigError: the last axis is not 2.
+        """
         psi = np.asarray(psi_rad, dtype=float)
         if psi.shape[-1:] != (2,):
             raise ConfigError(
@@ -146,21 +156,51 @@ class FingerCalibration:
         return np.asarray(x @ p["G"] + p["b"])
 
     def tip_m(self, chain: FingerChain, psi_rad: FloatArray) -> FloatArray:
-        """Fingertip (..., 2) [m] in the finger plane that the calibrated angles put the finger at."""
+        """Fingertip in the finger plane that the calibrated angles put the finger at.
+
+        Args:
+            chain: the user's finger chain.
+            psi_rad: readings (ψ1, ψ2) [rad], shape (..., 2).
+
+        Returns:
+            The tip (x, y) [m], shape (..., 2).
+        """
         return chain.fk(self.apply(psi_rad))
 
     # ------------------------------------------------------------------ re-donning
 
     def with_reference(self, reference: ReferencePoses) -> FingerCalibration:
-        """This calibration remembering the flat-hand and fist readings of its training session."""
+        """This calibration remembering the flat-hand and fist readings of its training session.
+
+        Args:
+            reference: the readings of the two poses.
+
+        Returns:
+            A copy holding them.
+        """
         return replace(self, reference=reference)
 
     def refit_donning(self, flat_psi_rad: FloatArray, fist_psi_rad: FloatArray) -> FingerCalibration:
-        """Correct each sensor's offset and gain from a new donning's flat-hand and fist readings.
+        r"""Correct each sensor's offset and gain from a new donning's flat-hand and fist readings.
 
-        The corrected reading a ψ + b maps the new flat and fist readings onto
-        the stored ones; the network is not retrained. Needs the reference
-        poses (:meth:`with_reference`).
+        The corrected reading maps the new flat and fist readings onto the stored
+        ones; the network is not retrained. Needs the reference poses (:meth:`with_reference`).
+
+        .. math::
+
+            \psi' = a \psi + b, \qquad
+            a = \frac{\psi_{fist}^{ref} - \psi_{flat}^{ref}}{\psi_{fist} - \psi_{flat}}, \qquad
+            b = \psi_{flat}^{ref} - a \psi_{flat}
+
+        Args:
+            flat_psi_rad: the new flat-hand readings [rad], shape (2,).
+            fist_psi_rad: the new fist readings [rad], shape (2,).
+
+        Returns:
+            A copy with the new gain and offset.
+
+        Raises:
+            CalibrationError: no reference poses are stored, or a gain lies outside 0.5…2.
         """
         if self.reference is None:
             raise CalibrationError(
@@ -181,6 +221,11 @@ class FingerCalibration:
     # ------------------------------------------------------------------ file form
 
     def to_dict(self) -> dict[str, Any]:
+        """The calibration as a JSON-ready table (angles in the units the keys name).
+
+        Returns:
+            The table that `from_dict` reads back.
+        """
         return {
             "finger": self.finger.value,
             "model": self.model.value,
@@ -203,6 +248,18 @@ class FingerCalibration:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], where: str = "calibration") -> FingerCalibration:
+        """A calibration from its table in a calibration file.
+
+        Args:
+            d: the table.
+            where: the source named in error messages.
+
+        Returns:
+            The calibration.
+
+        Raises:
+            CalibrationError: not a table, or a key missing or malformed.
+        """
         if not isinstance(d, Mapping):
             raise CalibrationError(f"{where}: a finger calibration must be a table, got {type(d).__name__}")
         try:
@@ -257,15 +314,33 @@ class GloveCalibration:
                 )
 
     def finger(self, finger: GloveFinger) -> FingerCalibration:
+        """One finger's calibration.
+
+        Args:
+            finger: index, others or thumb.
+
+        Returns:
+            Its calibration.
+
+        Raises:
+            CalibrationError: the set holds none for that finger; the message lists those it holds.
+        """
         if finger not in self.fingers:
             held = ", ".join(f.value for f in self.fingers) or "none"
             raise CalibrationError(f"user {self.user!r} has no {finger.value} calibration; it holds: {held}")
         return self.fingers[finger]
 
     def apply(self, sample: GloveSample) -> FloatArray:
-        """Joint angles (3 fingers, 3) [rad] in :data:`GLOVE_FINGERS` order for one sample.
+        """Joint angles of every glove finger for one sample.
 
-        A finger without a calibration raises; use :meth:`complete` first.
+        Args:
+            sample: the glove sample.
+
+        Returns:
+            θ [rad] in :data:`GLOVE_FINGERS` order, shape (3 fingers, 3).
+
+        Raises:
+            CalibrationError: a finger has no calibration.
         """
         out = np.empty((3, 3))
         psi = sample.psi_rad
@@ -275,6 +350,11 @@ class GloveCalibration:
         return out
 
     def to_json(self) -> str:
+        """The calibration file's text.
+
+        Returns:
+            JSON with the format, version, creator, user and every finger's table.
+        """
         return json.dumps(
             {
                 "format": FILE_FORMAT,
@@ -287,11 +367,32 @@ class GloveCalibration:
         )
 
     def save(self, path: str | Path) -> None:
-        """Write the file atomically: a crash leaves the previous file, never half of one."""
+        """Write the file atomically: a crash leaves the previous file, never half of one.
+
+        Args:
+            path: the calibration file.
+
+        Raises:
+            ConfigError: the file cannot be written.
+        """
         atomic_write_text(path, self.to_json() + "\n", what="calibration file")
 
     @classmethod
     def from_json(cls, text: str, where: str = "calibration") -> GloveCalibration:
+        """A calibration set from a calibration file's text.
+
+        Args:
+            text: the JSON text.
+            where: the source named in error messages.
+
+        Returns:
+            The user's calibrations.
+
+        Raises:
+            CalibrationError: not JSON, not a dexskill glove calibration, another
+                version, or a malformed or misfiled finger entry.
+            ConfigError: the user name is not allowed.
+        """
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -327,10 +428,32 @@ class GloveCalibration:
 
     @classmethod
     def load(cls, path: str | Path) -> GloveCalibration:
-        """Read a calibration file; a missing, unreadable or non-UTF-8 file raises `ConfigError`."""
+        """Read a calibration file.
+
+        Args:
+            path: the calibration file.
+
+        Returns:
+            The user's calibrations.
+
+        Raises:
+            ConfigError: the file is missing, unreadable or not UTF-8.
+            CalibrationError: its content is not a valid calibration.
+        """
         return cls.from_json(read_text(path, what="calibration file"), where=str(path))
 
 
 def load_finger_calibration(path: str | Path, finger: GloveFinger) -> FingerCalibration:
-    """One finger's calibration from a user's file; CalibrationError if the file holds another finger only."""
+    """One finger's calibration from a user's file.
+
+    Args:
+        path: the calibration file.
+        finger: index, others or thumb.
+
+    Returns:
+        Its calibration.
+
+    Raises:
+        CalibrationError: the file holds no calibration of that finger, or is invalid.
+    """
     return GloveCalibration.load(path).finger(finger)

@@ -62,7 +62,20 @@ class SensorResponse:
     noise_rad: float = 0.005 * FULL_SCALE_RAD
 
     def read(self, theta_rad: FloatArray, rng: np.random.Generator | None = None) -> FloatArray:
-        """Readings ψ (n, 2) for true angles θ (n, 3); noise only when ``rng`` is given."""
+        r"""Readings for true angles, by the sensor model of docs/glove.md.
+
+        .. math::
+
+            u = (\theta_1 + 0.15\,\theta_2, \; \theta_2 + 0.6\,\theta_3 - 0.1\,\theta_1), \qquad
+            \psi = o + g \odot (u + b \odot u^2) + e\,\theta_1 \theta_2 \, (1, -1)
+
+        Args:
+            theta_rad: true angles (θ1, θ2, θ3) [rad], shape (n, 3) or (3,).
+            rng: noise source; None for noise-free readings.
+
+        Returns:
+            ψ [rad], shape (n, 2).
+        """
         th = np.atleast_2d(np.asarray(theta_rad, dtype=float))
         u = np.stack([th[:, 0] + 0.15 * th[:, 1], th[:, 1] + 0.6 * th[:, 2] - 0.1 * th[:, 0]], axis=1)
         product = self.cross * th[:, 0] * th[:, 1]
@@ -75,6 +88,14 @@ class SensorResponse:
 
     @classmethod
     def random(cls, rng: np.random.Generator) -> SensorResponse:
+        """A sensor pair drawn from ``rng`` (offsets, gains, curvature, cross-talk).
+
+        Args:
+            rng: the random source.
+
+        Returns:
+            The response.
+        """
         return cls(
             offset_rad=np.deg2rad(rng.uniform(-20.0, 5.0, 2)),
             gain=rng.uniform(0.9, 1.1, 2),
@@ -96,14 +117,32 @@ class EmulatedUser:
     def random(
         cls, rng: np.random.Generator, *, hand_length_m: float | None = None, name: str = "emulated"
     ) -> EmulatedUser:
-        """A user drawn from ``rng``; hand length uniform in 0.16…0.22 m unless given."""
+        """A user drawn from ``rng``.
+
+        Args:
+            rng: the random source.
+            hand_length_m: hand length [m]; default uniform in 0.16…0.22 m.
+            name: the user's name.
+
+        Returns:
+            The user, with default finger chains for the hand length.
+        """
         length = float(rng.uniform(0.16, 0.22)) if hand_length_m is None else hand_length_m
         profile = UserProfile(name=name, hand_length_m=length)
         sensors = {f: SensorResponse.random(rng) for f in GLOVE_FINGERS}
         return cls(profile, sensors, dip_ratio=float(rng.uniform(0.6, 0.8)))
 
     def postures(self, finger: GloveFinger, n: int, rng: np.random.Generator) -> FloatArray:
-        """``n`` true postures (n, 3) [rad] spread over the finger's working range."""
+        """True postures spread over the finger's working range (stratified in θ1 and θ2).
+
+        Args:
+            finger: index, others or thumb.
+            n: number of postures.
+            rng: the random source.
+
+        Returns:
+            θ [rad], shape (n, 3).
+        """
         (a0, a1), (b0, b1) = POSTURE_RANGES_DEG[finger]
         # Stratified in θ1 and θ2 so that even 20 postures cover the range.
         u = (rng.permutation(n) + rng.uniform(0, 1, n)) / n
@@ -113,16 +152,43 @@ class EmulatedUser:
         return np.stack([theta1, theta2, self.dip(theta2, rng)], axis=1)
 
     def dip(self, theta2_rad: FloatArray, rng: np.random.Generator | None) -> FloatArray:
+        """The user's DIP angle θ3 for a PIP angle θ2, clipped to 0…95°.
+
+        Args:
+            theta2_rad: θ2 [rad], any shape.
+            rng: the random source of the habit's spread; None for none.
+
+        Returns:
+            θ3 [rad], the shape of ``theta2_rad``.
+        """
         spread = 0.0 if rng is None else rng.normal(0.0, self.dip_spread_rad, np.shape(theta2_rad))
         return np.asarray(np.clip(self.dip_ratio * np.asarray(theta2_rad) + spread, 0.0, np.deg2rad(95.0)))
 
     def readings(
         self, finger: GloveFinger, theta_rad: FloatArray, rng: np.random.Generator | None
     ) -> FloatArray:
+        """One finger's sensor readings for true angles.
+
+        Args:
+            finger: index, others or thumb.
+            theta_rad: true angles [rad], shape (n, 3).
+            rng: noise source; None for noise-free readings.
+
+        Returns:
+            ψ [rad], shape (n, 2).
+        """
         return self.sensors[finger].read(theta_rad, rng)
 
     def redonned(self, rng: np.random.Generator, *, offset_fraction: float = 0.03) -> EmulatedUser:
-        """The same user after putting the glove on again: each offset moves by ± ``offset_fraction`` FS."""
+        """The same user after putting the glove on again.
+
+        Args:
+            rng: the random source.
+            offset_fraction: how far each sensor offset moves, ± this fraction of full scale.
+
+        Returns:
+            The user with shifted offsets.
+        """
         sensors = {}
         for finger, s in self.sensors.items():
             shift = rng.choice([-1.0, 1.0], 2) * offset_fraction * FULL_SCALE_RAD
@@ -138,7 +204,21 @@ class EmulatedUser:
         tip_noise_m: float = 0.5e-3,
         theta1_error_rad: float = np.deg2rad(5.0),
     ) -> TrainingPatterns:
-        """§2.4's session: ``n`` postures, their readings, measured tips and rough θ1 → patterns."""
+        """§2.4's session: postures, their readings, measured tips and rough θ1, as training patterns.
+
+        Args:
+            finger: index, others or thumb.
+            n: number of postures.
+            rng: the random source.
+            tip_noise_m: standard deviation of the tip measurement [m].
+            theta1_error_rad: standard deviation of the rough θ1 estimate [rad].
+
+        Returns:
+            The patterns.
+
+        Raises:
+            CalibrationError: a measured tip lies out of the finger's reach.
+        """
         theta = self.postures(finger, n, rng)
         psi = self.readings(finger, theta, rng)
         chain = self.profile.chain(finger)
@@ -154,7 +234,17 @@ class EmulatedUser:
         repeats: int = 5,
         pose_spread_rad: float = np.deg2rad(2.0),
     ) -> ReferencePoses:
-        """Mean readings of a flat hand and a fist, each made ``repeats`` times with ± ``pose_spread_rad``."""
+        """Mean readings of a flat hand and a fist, the re-donning reference poses.
+
+        Args:
+            finger: index, others or thumb.
+            rng: the random source.
+            repeats: how many times each pose is made.
+            pose_spread_rad: standard deviation of each repeat's posture [rad].
+
+        Returns:
+            The mean flat and fist readings.
+        """
         out = []
         for pose in (FLAT_DEG, FIST_DEG[finger]):
             theta = np.deg2rad(pose) + rng.normal(0.0, pose_spread_rad, (repeats, 3))
@@ -170,10 +260,20 @@ class EmulatedUser:
         wrist_rad: FloatArray | None = None,
         abduction_rad: float = 0.0,
     ) -> GloveSample:
-        """The glove's 10 readings for a hand posture ``theta_rad`` (3 fingers, 3) [rad].
+        """The glove's 10 readings for a hand posture.
 
         The same model as :meth:`SensorResponse.read`, for the three fingers at
         once: this runs once per glove sample inside the acquisition loop.
+
+        Args:
+            t_s: the sample's time [s].
+            theta_rad: the posture [rad], shape (3 fingers, 3).
+            rng: noise source; None for noise-free readings.
+            wrist_rad: the three wrist channels [rad], shape (3,); default zero.
+            abduction_rad: the abduction channel [rad].
+
+        Returns:
+            The sample.
         """
         o, g, b, e, sigma = self._stacked
         th = np.asarray(theta_rad, dtype=float)
@@ -224,7 +324,17 @@ def calibrate(
     n_patterns: int = 30,
     seed: int = 0,
 ) -> GloveCalibration:
-    """A full calibration session of an emulated user: patterns and reference poses for every finger."""
+    """A full calibration session of an emulated user: patterns and reference poses for every finger.
+
+    Args:
+        user: the emulated user.
+        rng: the random source of the session.
+        n_patterns: postures per finger.
+        seed: seed of the network fit's restarts.
+
+    Returns:
+        The user's calibrations, each with its reference poses.
+    """
     fingers = {}
     for finger in GLOVE_FINGERS:
         patterns = user.measure_patterns(finger, n_patterns, rng)
@@ -260,10 +370,18 @@ class Motion:
 
     @property
     def duration_s(self) -> float:
+        """Time of the last keyframe [s]."""
         return float(self.times_s[-1])
 
     def at(self, t_s: float) -> FloatArray:
-        """The posture (3, 3) [rad] at time ``t_s`` (held after the last keyframe)."""
+        """The posture at a time (held after the last keyframe).
+
+        Args:
+            t_s: the time [s], from 0.
+
+        Returns:
+            θ [rad], shape (3 fingers, 3).
+        """
         t = self.times_s
         if t_s >= t[-1]:
             return np.array(self.postures_rad[-1])
@@ -300,9 +418,18 @@ class GloveEmulator(GloveSource):
 
     @property
     def description(self) -> str:
+        """Which user and rate the samples come from."""
         return f"emulator:{self.user.profile.name}@{self.rate_hz:g}Hz"
 
     def read(self) -> GloveSample | None:
+        """The next sample of the motion, paced on the wall clock when ``realtime``.
+
+        Returns:
+            The sample, or None after the end of the motion.
+
+        Raises:
+            GloveStalled: the time has reached ``stall_after_s``.
+        """
         t = self._k / self.rate_hz
         if t > self.motion.duration_s + 1e-9:
             return None
@@ -322,4 +449,9 @@ class GloveEmulator(GloveSource):
         return self.user.sample(t, posture, self.rng)
 
     def send_feedback(self, feedback: GloveFeedback) -> None:
+        """Keep the torques in ``feedback``.
+
+        Args:
+            feedback: the torques for the feedback joints.
+        """
         self.feedback.append(feedback)

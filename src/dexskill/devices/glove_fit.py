@@ -46,7 +46,14 @@ FitProgress = Callable[[int, int], None]
 
 
 def default_restarts(alpha: float) -> int:
-    """How many seeded restarts a fit at weight decay ``alpha`` keeps the best of (docs/glove.md)."""
+    """How many seeded restarts a fit at weight decay ``alpha`` keeps the best of (docs/glove.md).
+
+    Args:
+        alpha: the weight decay.
+
+    Returns:
+        `RESTARTS_WEAK_DECAY` below `WEAK_DECAY`, else `RESTARTS`.
+    """
     return RESTARTS_WEAK_DECAY if alpha < WEAK_DECAY else RESTARTS
 
 
@@ -165,13 +172,22 @@ def fit_network(
 ) -> FingerCalibration:
     """Train fig. 7's 2-10-3 network on one finger's patterns; the same ``seed`` gives the same weights.
 
-    ``alpha`` None chooses the weight decay from ``alphas`` by ``folds``-fold
-    cross-validation (joint RMSE over all three outputs, one fit per fold; a
-    tie goes to the larger α); the chosen network is then trained on all
-    patterns, keeping the lowest-loss of ``restarts`` seeded restarts
-    (default :func:`default_restarts`). ``max_iter`` defaults to 3000 L-BFGS
-    iterations, 20000 for a weight decay below 1e-3 (which fits slowly).
-    ``progress`` is called after every fit.
+    Args:
+        patterns: the finger's training patterns.
+        alpha: the weight decay; None chooses it from ``alphas`` by
+            ``folds``-fold cross-validation (joint RMSE over all three outputs,
+            one fit per fold; a tie goes to the larger α).
+        alphas: the candidates for the cross-validation.
+        folds: number of folds, at least 2.
+        restarts: seeded restarts of the final fit, the lowest loss kept;
+            default `default_restarts`.
+        seed: seed of the folds and the initial weights, at least 0.
+        max_iter: L-BFGS iterations; default 3000, 20000 for a weight decay
+            below 1e-3 (which fits slowly).
+        progress: called after every fit as ``progress(done, total)``.
+
+    Returns:
+        The calibration, trained on all patterns, with the cross-validation's RMSE per α.
 
     Raises:
         ConfigError: ``alpha`` negative or not finite, ``restarts`` < 1,
@@ -222,7 +238,19 @@ def fit_network(
 
 
 def fit_linear(patterns: TrainingPatterns, *, offset: bool = False) -> FingerCalibration:
-    """Least-squares θ = G ψ (fig. 11(a)); with ``offset`` θ = G ψ + b (the best linear calibration)."""
+    r"""Least-squares linear calibration (fig. 11(a)), or the best affine one with ``offset``.
+
+    .. math::
+
+        \theta = G \psi \quad \text{or} \quad \theta = G \psi + b
+
+    Args:
+        patterns: the finger's training patterns.
+        offset: fit the offset b too.
+
+    Returns:
+        The calibration, with its training RMSE.
+    """
     A = np.hstack([patterns.psi_rad, np.ones((len(patterns), 1))]) if offset else patterns.psi_rad
     coef, *_ = np.linalg.lstsq(A, patterns.theta_rad, rcond=None)
     G, b = coef[:2], (coef[2] if offset else np.zeros(3))
@@ -251,10 +279,18 @@ class CrossValidation:
 
     @property
     def rmse_rad(self) -> float:
+        """RMSE over all three joints [rad]."""
         return float(np.sqrt(np.mean(np.square(self.predicted_rad - self.target_rad))))
 
     def tip_error_m(self, chain: FingerChain) -> FloatArray:
-        """Distance (n,) [m] between the fingertips of the predicted and of the target angles."""
+        """Distance between the fingertips of the predicted and of the target angles.
+
+        Args:
+            chain: the user's finger chain.
+
+        Returns:
+            The distance per pattern [m], shape (n,).
+        """
         return np.asarray(np.linalg.norm(chain.fk(self.predicted_rad) - chain.fk(self.target_rad), axis=-1))
 
 
@@ -266,11 +302,21 @@ def cross_validate(
     seed: int = 0,
     **options: Any,
 ) -> CrossValidation:
-    """Held-out predictions: ``folds`` None is leave-one-out. The network's α is chosen once on all patterns.
+    """Held-out predictions of a calibration model, one per pattern.
 
-    Choosing α on all patterns first (5-fold) and then leaving each pattern
-    out makes the network's figure slightly optimistic; nesting the choice
+    The network's α is chosen once on all patterns (5-fold) before each pattern
+    is left out, which makes its figure slightly optimistic; nesting the choice
     inside every fold would cost 20 × more fits.
+
+    Args:
+        patterns: the finger's training patterns.
+        model: network, linear or affine.
+        folds: number of folds; None is leave-one-out.
+        seed: seed of the folds and the network fits.
+        **options: passed to `fit_network` (``alpha`` among them).
+
+    Returns:
+        The predictions and targets, with the α used.
     """
     n = len(patterns)
     parts = [np.array([i]) for i in range(n)] if folds is None else _folds(n, folds, seed)

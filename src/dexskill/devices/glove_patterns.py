@@ -108,7 +108,14 @@ class TrainingPatterns:
         return int(self.psi_rad.shape[0])
 
     def subset(self, rows: NDArray[np.intp]) -> TrainingPatterns:
-        """These rows, for cross-validation: already checked, so a fold may hold fewer than MIN_PATTERNS."""
+        """These rows, for cross-validation: already checked, so a fold may hold fewer than MIN_PATTERNS.
+
+        Args:
+            rows: indices of the patterns kept.
+
+        Returns:
+            The patterns of those rows.
+        """
         part = object.__new__(TrainingPatterns)
         for name, value in (
             ("finger", self.finger),
@@ -120,6 +127,11 @@ class TrainingPatterns:
         return part
 
     def to_csv(self) -> str:
+        """The patterns as CSV text, angles in degrees.
+
+        Returns:
+            The header `PATTERN_COLUMNS` and one row per pattern.
+        """
         out = StringIO()
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow(PATTERN_COLUMNS)
@@ -164,7 +176,21 @@ def _check_spread(psi_deg: FloatArray, theta_deg: FloatArray, where: str) -> Non
 def parse_patterns_csv(
     text: str, *, finger: GloveFinger = GloveFinger.INDEX, where: str = "patterns"
 ) -> TrainingPatterns:
-    """Patterns from CSV text; the error names a missing column, a bad row or a value out of range."""
+    """Patterns from CSV text.
+
+    Args:
+        text: the CSV, angles in degrees (``#`` lines are comments).
+        finger: the finger the patterns belong to.
+        where: the source named in error messages.
+
+    Returns:
+        The patterns, angles in radians.
+
+    Raises:
+        CalibrationError: no header, a missing column, a row that is not 5
+            numbers, or patterns that fail the checks of `TrainingPatterns`.
+        ConfigError: a value out of range, or columns without spread.
+    """
     text = text.removeprefix("\ufeff")
     rows = [
         r for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#")) if r
@@ -198,6 +224,13 @@ def read_patterns_csv(
 ) -> TrainingPatterns:
     """Patterns from a CSV file, or from a shipped one by its bare name (``"table1_index.csv"``).
 
+    Args:
+        path_or_name: a CSV file, or a shipped file's name.
+        finger: the finger the patterns belong to.
+
+    Returns:
+        The patterns.
+
     Raises:
         ConfigError: no such file nor shipped name (the message lists the
             shipped ones), unreadable, not UTF-8, or holding bad patterns.
@@ -225,10 +258,21 @@ def patterns_from_measurements(
     *,
     coupling: float = DIP_PIP_COUPLING,
 ) -> TrainingPatterns:
-    """§2.4's procedure: readings (n, 2), measured fingertips (n, 2) [m], rough θ1 (n,) → patterns.
+    """§2.4's procedure: each target is ``chain.natural_ik(tip, θ1_est)``.
 
-    Each target is ``chain.natural_ik(tip, θ1_est)``; a tip the finger cannot
-    reach raises CalibrationError naming the row.
+    Args:
+        finger: the finger measured.
+        chain: the user's finger chain.
+        psi_rad: sensor readings [rad], shape (n, 2).
+        tip_m: measured fingertips in the finger plane [m], shape (n, 2).
+        theta1_estimate_rad: rough θ1 per posture [rad], shape (n,).
+        coupling: the natural-look ratio θ3 / θ2.
+
+    Returns:
+        The patterns.
+
+    Raises:
+        CalibrationError: the shapes disagree, or a tip the finger cannot reach (the row is named).
     """
     psi = np.asarray(psi_rad, dtype=float)
     tips = np.asarray(tip_m, dtype=float)

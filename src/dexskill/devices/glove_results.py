@@ -23,7 +23,14 @@ JOINTS = ("theta1", "theta2", "theta3")
 
 
 def per_joint_deg(values_rad: NDArray[np.float64]) -> dict[str, float]:
-    """Three per-joint values (3,) [rad] as a ``{"theta1": …}`` table [deg]."""
+    """Three per-joint values as a ``{"theta1": …}`` table in degrees.
+
+    Args:
+        values_rad: the values θ1, θ2, θ3 [rad], shape (3,).
+
+    Returns:
+        The values [deg] keyed by `JOINTS`.
+    """
     return {j: float(v) for j, v in zip(JOINTS, np.rad2deg(values_rad), strict=True)}
 
 

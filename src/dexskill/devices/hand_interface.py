@@ -39,13 +39,20 @@ class HandInterface(Protocol):
         ...
 
     def command_joints(self, q_target: np.ndarray) -> None:
-        """Set joint position targets [rad], shape (16,).
+        """Set joint position targets; nothing is sent to the hand when a target is refused.
 
-        Raises ``SafetyStop`` for a target that is not finite or beyond a
-        joint limit; nothing is sent to the hand then.
+        Args:
+            q_target: joint position targets [rad], shape (16,).
+
+        Raises:
+            SafetyStop: a target that is not finite or beyond a joint limit.
         """
         ...
 
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` control periods."""
+        """Advance ``n_steps`` control periods.
+
+        Args:
+            n_steps: number of control periods, at least 1.
+        """
         ...

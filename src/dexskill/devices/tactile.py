@@ -41,7 +41,14 @@ def texel_centres_pad() -> np.ndarray:
 
 
 def quantise(forces_n: np.ndarray) -> np.ndarray:
-    """Texel forces [N] (any shape) → 12-bit counts (uint16), rounded and saturated at full scale."""
+    """Texel forces as 12-bit counts, rounded and saturated at full scale.
+
+    Args:
+        forces_n: texel forces [N], any shape.
+
+    Returns:
+        Counts 0 … 4095 (uint16), the shape of ``forces_n``.
+    """
     # Clip before dividing so a huge force saturates instead of overflowing.
     counts = np.rint(np.clip(forces_n, 0.0, 2 * FULL_SCALE_FORCE_N) / NEWTONS_PER_COUNT)
     return np.minimum(counts, FULL_SCALE_COUNTS).astype(np.uint16)
@@ -75,7 +82,17 @@ class TactileContact:
         object.__setattr__(self, "point_pad", point)
 
     def point_in(self, T_frame_pad: np.ndarray) -> np.ndarray:
-        """The contact point in another frame, given that frame's pose of the pad (4, 4)."""
+        """The contact point in another frame.
+
+        Args:
+            T_frame_pad: that frame's pose of the pad, shape (4, 4) [m].
+
+        Returns:
+            The point in that frame [m], shape (3,).
+
+        Raises:
+            ConfigError: ``T_frame_pad`` is not (4, 4).
+        """
         T = np.asarray(T_frame_pad, dtype=float)
         if T.shape != (4, 4):
             raise ConfigError(f"T_frame_pad must be a 4x4 homogeneous transform, got shape {T.shape}")
@@ -132,11 +149,23 @@ class TactileFrame:
         noise_std_n: float = 0.0,
         rng: np.random.Generator | None = None,
     ) -> TactileFrame:
-        """Quantise texel forces [N] (ROWS, COLUMNS) as the sensor would.
+        """Quantise texel forces as the sensor would.
 
-        Gaussian noise of ``noise_std_n`` is added before quantisation (it
-        needs ``rng``); the result is rounded to counts and clipped to
-        0 … 4095, so a texel above 1.23 N reads full scale.
+        Gaussian noise is added before quantisation; the result is rounded to
+        counts and clipped to 0 … 4095, so a texel above 1.23 N reads full scale.
+
+        Args:
+            forces_n: texel forces [N], shape (ROWS, COLUMNS), each ≥ 0.
+            timestamp_s: the frame's time [s].
+            noise_std_n: standard deviation of the noise [N].
+            rng: the noise source, needed when ``noise_std_n`` > 0.
+
+        Returns:
+            The frame.
+
+        Raises:
+            SafetyStop: forces of the wrong shape, not finite, or negative.
+            ConfigError: a bad ``noise_std_n``, or noise without ``rng``.
         """
         forces = np.asarray(forces_n, dtype=float)
         if forces.shape != (ROWS, COLUMNS):
@@ -155,11 +184,18 @@ class TactileFrame:
 
     @classmethod
     def stack_unchecked(cls, counts: np.ndarray, timestamp_s: float) -> tuple[TactileFrame, ...]:
-        """One frame per pad from counts (P, ROWS, COLUMNS) already known to be valid (a simulator's own).
+        """One frame per pad from counts already known to be valid (a simulator's own).
 
-        The same frames as the constructor would build pad by pad (without its checks), with one
-        copy and one conversion to forces for all pads: the frames are
-        read-only views into them.
+        The same frames as the constructor would build pad by pad (without its
+        checks), with one copy and one conversion to forces for all pads: the
+        frames are read-only views into them.
+
+        Args:
+            counts: counts of P pads, shape (P, ROWS, COLUMNS), in 0 … 4095.
+            timestamp_s: the frames' time [s].
+
+        Returns:
+            P frames.
         """
         c = counts.astype(np.uint16, copy=True)
         c.setflags(write=False)
@@ -176,7 +212,14 @@ class TactileFrame:
 
     @classmethod
     def zeros(cls, timestamp_s: float = 0.0) -> TactileFrame:
-        """A frame with no contact."""
+        """A frame with no contact.
+
+        Args:
+            timestamp_s: the frame's time [s].
+
+        Returns:
+            A frame of zero counts.
+        """
         return cls(np.zeros((ROWS, COLUMNS), dtype=np.uint16), timestamp_s)
 
     @property
@@ -200,9 +243,20 @@ class TactileFrame:
         return bool(self.saturated_mask.any())
 
     def contact(self, *, threshold_n: float = DEFAULT_THRESHOLD_N) -> TactileContact | None:
-        """The point contact (barycentre and summed force), or None when no texel exceeds the threshold.
+        r"""The point contact: the barycentre and the summed force of the texels above the threshold.
 
-        Texels at or below ``threshold_n`` are noise and take no part.
+        .. math::
+
+            F = \sum_{f_k > f_{th}} f_k, \qquad p = \frac{1}{F} \sum_{f_k > f_{th}} f_k \, p_k
+
+        Args:
+            threshold_n: texels at or below it [N] are noise and take no part.
+
+        Returns:
+            The contact, or None when no texel exceeds the threshold.
+
+        Raises:
+            ConfigError: ``threshold_n`` negative or not a finite number.
         """
         if not (type(threshold_n) is float and 0.0 <= threshold_n <= MAX_MAGNITUDE):  # the common case, fast
             threshold_n = as_float(threshold_n, "threshold_n", minimum=0.0, unit="N")

@@ -78,6 +78,7 @@ class GraspTrajectory:
 
     @property
     def all_optimal(self) -> bool:
+        """Whether every sample was solved to optimality."""
         return all(s is SolveStatus.OPTIMAL for s in self.status)
 
 

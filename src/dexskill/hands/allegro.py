@@ -34,6 +34,7 @@ class Finger(Enum):
 
     @property
     def label(self) -> str:
+        """The finger's name in lower case (``index``), as in the MJCF names."""
         return self.name.lower()
 
 

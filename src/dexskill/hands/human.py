@@ -38,6 +38,7 @@ class GloveFinger(Enum):
 
     @property
     def label(self) -> str:
+        """The finger's name in lower case (``index``, ``others``, ``thumb``)."""
         return self.value
 
 
