@@ -34,7 +34,7 @@ import numpy as np
 
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
-from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -317,19 +317,17 @@ class ForceGrasp:
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
 
     def _share_load(self, forces: dict[Finger, float]) -> None:
-        """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c."""
+        """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c.
+
+        While a finger is without touch the targets stay as they are.
+        """
         cfg = self.config
-        leading = [f for f in forces if f is not Finger.THUMB]
-        if min(forces.values()) < cfg.contact_threshold_n:
-            return  # a finger without touch: keep the targets as they are
-        thumb_n = cfg.regulation.target_for(Finger.THUMB)
-        for finger in leading:
-            # With F_d the mean of this finger's and the thumb's targets, 2 F_d / (1 + c) puts the
-            # finger as far below its own target as the thumb sits above its own.
-            mean_n = 0.5 * (cfg.regulation.target_for(finger) + thumb_n)
-            self._targets[finger] = shared_leading_target(
-                forces[Finger.THUMB], [forces[f] for f in leading], mean_n
+        leading = {f: self._targets[f] for f in forces if f is not Finger.THUMB}
+        self._targets.update(
+            load_shared_targets(
+                forces, cfg.regulation, contact_floor_n=cfg.contact_threshold_n, otherwise_n=leading
             )
+        )
 
     def _support_target_n(self) -> float | None:
         cfg = self.config

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from enum import Enum
 
+from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.touch import SensedContact, sense_contacts
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import Finger
@@ -46,19 +47,73 @@ SHARE_BOUNDS = (0.5, 2.0)
 
 
 def shared_leading_target(thumb_n: float, leading_n: Sequence[float], target_n: float) -> float:
-    """The leading fingers' target 2 F_d / (1 + c), F_d = ``target_n``, sharing the error with the thumb [N].
+    r"""The leading fingers' target, sharing the force error with the thumb.
 
-    c = F_T / mean(F_leading) is the thumb's share of the leading fingers' push,
-    read by touch. The supporting thumb carries what they push, so all three at
-    F_d is no static grasp; at this target the leading fingers sit as far below
-    F_d as the thumb sits above it — with parallel normals and no help from friction,
-    the smallest largest error the geometry allows (the statics floor of
-    docs/rotation.md can be lower where friction helps). c is clipped to
-    :data:`SHARE_BOUNDS`.
+    .. math::
+
+        F^* = \frac{2 F_d}{1 + c}, \qquad c = \frac{F_T}{\operatorname{mean}(F_\text{leading})}
+
+    c is the thumb's share of the leading fingers' push, read by touch and
+    clipped to :data:`SHARE_BOUNDS`. The supporting thumb carries what they
+    push, so all three at F_d is no static grasp; at this target the leading
+    fingers sit as far below F_d as the thumb sits above it: with parallel
+    normals and no help from friction, the smallest largest error the geometry
+    allows (the statics floor of docs/rotation.md can be lower where friction
+    helps).
+
+    Args:
+        thumb_n: the thumb's tactile force F_T [N].
+        leading_n: the leading fingers' tactile forces [N], at least one.
+        target_n: F_d [N].
+
+    Returns:
+        The leading fingers' force target F* [N].
     """
     share = thumb_n / (sum(leading_n) / len(leading_n))
     share = min(max(share, SHARE_BOUNDS[0]), SHARE_BOUNDS[1])
     return 2.0 * target_n / (1.0 + share)
+
+
+def load_shared_targets(
+    forces_n: Mapping[Finger, float],
+    regulation: ForceRegulation,
+    *,
+    contact_floor_n: float,
+    otherwise_n: Mapping[Finger, float],
+    support: Finger = Finger.THUMB,
+) -> dict[Finger, float]:
+    """Each leading finger's force target when the load is shared, guarded against lost touch.
+
+    Every finger of ``forces_n`` but ``support`` leads. Each aims at
+    :func:`shared_leading_target` with F_d the mean of its own and the
+    support's targets, which puts it as far below its own target as the
+    support sits above its own. While any finger reads less than
+    ``contact_floor_n`` the share cannot be read, and every leading finger gets
+    its ``otherwise_n`` instead: the closing routine passes the targets it
+    already has (they stay), the rotation controller each finger's F_d.
+
+    Args:
+        forces_n: the tactile force of each regulated finger [N], ``support`` among them.
+        regulation: the fingers' F_d.
+        contact_floor_n: below this force [N] on any finger the share is not read.
+        otherwise_n: each leading finger's target [N] while the share is not read.
+        support: the supporting finger.
+
+    Returns:
+        The target [N] of each leading finger, in the order of ``forces_n``.
+
+    Raises:
+        ConfigError: a finger without a target in ``regulation``.
+    """
+    leading = [f for f in forces_n if f is not support]
+    if min(forces_n.values()) < contact_floor_n:
+        return {f: otherwise_n[f] for f in leading}
+    support_n = regulation.target_for(support)
+    leading_n = [forces_n[f] for f in leading]
+    return {
+        f: shared_leading_target(forces_n[support], leading_n, 0.5 * (regulation.target_for(f) + support_n))
+        for f in leading
+    }
 
 
 def support_target(

@@ -51,7 +51,7 @@ import numpy as np
 
 from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
-from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
@@ -297,12 +297,13 @@ class VirtualContactController:
         Its F_d, or its share of the load when ``share_load``.
         """
         cfg = self.config
-        if not cfg.share_load or min(forces.values()) < cfg.contact_floor_n:
+        if not cfg.share_load:
             return cfg.target(finger)
-        # With F_d the mean of this finger's and the thumb's targets, 2 F_d / (1 + c) puts the
-        # finger as far below its own target as the thumb sits above its own.
-        mean_n = 0.5 * (cfg.target(finger) + cfg.target(SUPPORT))
-        return shared_leading_target(forces[SUPPORT], [forces[f] for f in LEADING], mean_n)
+        own = {f: cfg.target(f) for f in LEADING}
+        shared = load_shared_targets(
+            forces, cfg.regulation, contact_floor_n=cfg.contact_floor_n, otherwise_n=own
+        )
+        return shared[finger]
 
     @property
     def virtual_points(self) -> dict[Finger, np.ndarray]:
