@@ -322,7 +322,7 @@ class ForceGrasp:
         While a finger is without touch the targets stay as they are.
         """
         cfg = self.config
-        leading = {f: self._targets[f] for f in forces if f is not Finger.THUMB}
+        leading: dict[Finger, float] = {f: self._targets[f] for f in forces if f is not Finger.THUMB}
         self._targets.update(
             load_shared_targets(
                 forces, cfg.regulation, contact_floor_n=cfg.contact_threshold_n, otherwise_n=leading

@@ -1,0 +1,133 @@
+"""The parameters of Algorithm 1, :class:`VirtualContactConfig`, with their checks.
+
+Defaults from seed 001 §IV; the safety limits and the thumb's support modes go
+beyond it. docs/rotation.md tabulates every parameter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dexskill.control.delta_law import DeltaLaw
+from dexskill.control.force_regulation import ForceRegulation
+from dexskill.control.support import SupportMode
+from dexskill.core.errors import ConfigError
+from dexskill.hands.allegro import Finger
+
+WEAK_GRIP_MARGIN_N = 1.5
+"""How far below F_d a finger's force may sink before the turn stops (the default ``weak_grip_n``)."""
+
+
+@dataclass(frozen=True)
+class VirtualContactConfig:
+    """Parameters of Algorithm 1 (SI units); defaults from seed 001 §IV.
+
+    Attributes:
+        lambda_m_per_n: λ of the Δd law [m/N].
+        zeta_m: ζ, the rotation step of a leading finger's point [m].
+        law: which form of the Δd law runs.
+        max_step_m: the bound on one Δd [m].
+        force_ceiling_n: above this force [N] a finger backs off and nothing turns.
+        backoff_m: how far [m] an overloaded finger backs off.
+        contact_floor_n: below this force [N] a finger has no contact.
+        lost_iterations: that many iterations in a row without contact stop the controller.
+        steps_per_iteration: control periods per iteration.
+
+    Raises:
+        ConfigError: a value out of range, or bounds that do not enclose every finger's F_d.
+    """
+
+    regulation: ForceRegulation = field(default_factory=ForceRegulation)
+    """F_d of each finger and the deadband around it, in which a finger's point stays."""
+    lambda_m_per_n: float = 0.001
+    zeta_m: float = 0.001
+    law: DeltaLaw = DeltaLaw.INTENDED
+    max_step_m: float = 0.002
+    force_ceiling_n: float = 12.0
+    backoff_m: float = 0.001
+    contact_floor_n: float = 0.3
+    lost_iterations: int = 5
+    steps_per_iteration: int = 20
+    weak_grip_n: float | None = None
+    """Below this force [N] on any finger the turn stops (a limit); None: 1.5 N below that finger's target.
+
+    Measured from each finger's own target, so a shared load or a lower thumb
+    target does not stop every turn (docs/rotation.md says why 1.5 N).
+    """
+    edge_margin_m: float = 0.001
+    """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
+    support: SupportMode = SupportMode.FORCE
+    """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
+    support_gain: float = 1.0
+    """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
+    support_deadband_n: float | None = 1.0
+    """The thumb's own deadband [N] (None: the regulation's); a wide one lets it keep its point."""
+    share_load: bool = False
+    """Aim index and middle at 2 F_d / (1 + c), c = F_T / mean(F_I, F_M) read by touch each iteration.
+
+    The thumb carries what the leading fingers push; with this target all three
+    miss F_d by about the same amount instead of the thumb alone missing it by
+    twice that (:func:`dexskill.control.support.shared_leading_target`).
+    """
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.regulation, ForceRegulation):
+            raise ConfigError(f"regulation: expected a ForceRegulation, got {type(self.regulation).__name__}")
+        lowest_n, highest_n = self.regulation.smallest_n, self.regulation.largest_n
+        positive = {
+            "lambda_m_per_n": self.lambda_m_per_n,
+            "zeta_m": self.zeta_m,
+            "max_step_m": self.max_step_m,
+            "backoff_m": self.backoff_m,
+        }
+        for name, value in positive.items():
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a finite number > 0, got {value}")
+        if not (np.isfinite(self.force_ceiling_n) and self.force_ceiling_n > highest_n):
+            raise ConfigError(
+                f"force_ceiling_n ({self.force_ceiling_n}) must exceed every finger's F_d "
+                f"(up to {highest_n:g} N)"
+            )
+        if not (0 <= self.contact_floor_n < lowest_n):
+            raise ConfigError(
+                f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
+                f"got {self.contact_floor_n}"
+            )
+        if self.lost_iterations < 1 or self.steps_per_iteration < 1:
+            raise ConfigError("lost_iterations and steps_per_iteration must be at least 1")
+        if self.weak_grip_n is not None and not (
+            np.isfinite(self.weak_grip_n) and 0 <= self.weak_grip_n < lowest_n
+        ):
+            raise ConfigError(
+                f"weak_grip_n must lie in [0, {lowest_n:g}) N, below every F_d, got {self.weak_grip_n}"
+            )
+
+    def weak_grip_threshold_n(self, target_n: float) -> float:
+        """The force [N] below which a finger aiming at ``target_n`` stops the turn.
+
+        Args:
+            target_n: the finger's force target this iteration [N].
+
+        Returns:
+            ``weak_grip_n`` when given, else 1.5 N below ``target_n`` and at least
+            ``contact_floor_n`` [N].
+        """
+        if self.weak_grip_n is not None:
+            return self.weak_grip_n
+        return max(target_n - WEAK_GRIP_MARGIN_N, self.contact_floor_n)
+
+    def target(self, finger: Finger) -> float:
+        """F_d of ``finger`` [N], from :attr:`regulation`.
+
+        Args:
+            finger: index, middle or thumb.
+
+        Returns:
+            The finger's F_d [N].
+
+        Raises:
+            ConfigError: ``finger`` has no target.
+        """
+        return self.regulation.target_for(finger)
