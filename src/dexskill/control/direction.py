@@ -16,7 +16,14 @@ class Direction(Enum):
 
     @classmethod
     def parse(cls, text: str) -> Direction:
-        """The direction named by ``text``: cw / clockwise, ccw / counter-clockwise, stop / s.
+        """The direction named by ``text``.
+
+        Args:
+            text: cw / clockwise, ccw / counter-clockwise (or counterclockwise), stop / s;
+                case and surrounding blanks do not matter.
+
+        Returns:
+            The direction.
 
         Raises:
             ConfigError: any other name; the message lists the valid ones.

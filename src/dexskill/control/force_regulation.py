@@ -74,7 +74,13 @@ class ForceRegulation:
             )
 
     def target_for(self, finger: Finger) -> float:
-        """F_d of ``finger`` [N].
+        """F_d of ``finger``.
+
+        Args:
+            finger: index, middle or thumb.
+
+        Returns:
+            Its target force [N].
 
         Raises:
             ConfigError: ``finger`` is not one of :data:`REGULATED_FINGERS`.

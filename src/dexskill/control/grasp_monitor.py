@@ -1,20 +1,9 @@
 """How strong the grasp is right now, from the sensed contacts (beyond seed 001).
 
-The contacts the fingertips feel — tactile barycentres on the fingertip and
-the fingertip's normal there, through the measured joints — become
-:class:`dexskill.grasp.Contact` s about their centroid, with an assumed
-friction coefficient (the object is unknown: take a cautious μ). Two figures
-follow:
-
-- **ε**, the Ferrari–Canny L1 quality of the contact set
-  (:func:`dexskill.grasp.ferrari_canny_l1`): 0 when the contacts no longer
-  form a force-closure grasp.
-- **friction margin** [N]: the smallest μ·c_n − |c_t| over the contacts, for
-  the contact intensities that balance each other (no load is known) with
-  every normal force within ±``band`` of what its pad measures, chosen by
-  Kerr & Roth's max–min margin: how far the measured grip stays inside the
-  friction cones. NaN means the measured forces cannot be balanced inside
-  the cones at all.
+:class:`GraspMonitor` turns the contacts the fingertips feel into
+:class:`dexskill.grasp.Contact` s with an assumed friction coefficient and
+reports a :class:`GraspHealth`: the Ferrari–Canny ε and the friction margin.
+docs/rotation.md says how the margin is chosen.
 """
 
 from __future__ import annotations
@@ -31,7 +20,14 @@ from dexskill.grasp import Contact, Objective, ferrari_canny_l1, friction_margin
 
 @dataclass(frozen=True)
 class GraspHealth:
-    """ε [N per N] and friction margin [N] (NaN when fewer than 2 contacts or infeasible)."""
+    """ε [N per N] and friction margin [N] (NaN when fewer than 2 contacts or infeasible).
+
+    Attributes:
+        n_contacts: the contacts that pressed.
+        epsilon: the Ferrari–Canny L1 quality; 0 when the contacts no longer form a force-closure grasp.
+        friction_margin_n: the smallest μ·c_n − |c_t| [N] over the contacts; NaN when the
+            measured forces cannot be balanced inside the cones.
+    """
 
     n_contacts: int
     epsilon: float
@@ -52,6 +48,19 @@ class GraspMonitor:
             raise ConfigError(f"band must lie in (0, 1), got {self.band}")
 
     def assess(self, contacts: Sequence[SensedContact]) -> GraspHealth:
+        """The grasp's health now.
+
+        The contacts that press become contacts about their centroid with
+        friction ``mu`` and each normal force within ±``band`` of what its pad
+        measures; the friction margin is that of the self-balancing contact
+        forces with the largest smallest margin (no load is known).
+
+        Args:
+            contacts: the sensed contacts, palm frame.
+
+        Returns:
+            ε and the friction margin; ε 0 and the margin NaN below two pressing contacts.
+        """
         present = [c for c in contacts if c.force_n > 0]
         if len(present) < 2:
             return GraspHealth(len(present), 0.0, float("nan"))

@@ -1,27 +1,11 @@
 """The initial grasp of seed 001 §IV: close thumb, index and middle until each feels F_d.
 
-Model-free, like the rotation controller that follows it: the routine reads
-only joint positions and tactile frames through :class:`HandInterface`.
-Each finger's commanded fingertip point — its *virtual contact point* — moves
-inside the finger's working plane: index and middle along the line to the
-thumb (``Closing.TOWARDS_THUMB``, the direction of Algorithm 1's Δd; or along
-their pad normals), the thumb towards the two of them:
-
-- before contact (force below ``contact_threshold_n``) at ``approach_speed_m_s``;
-- in contact by Δd = gain·(F_d − F), bounded by ``max_step_m``, so a force
-  that is too low pushes the virtual point deeper into the object and one
-  that is too high pulls it back. Within the deadband of F_d it stays.
-
-F_d and the deadband come from the config's :class:`ForceRegulation`, the one
-the rotation controller uses too.
-
-The grasp is settled once every finger has been within ``tolerance_n`` of
-F_d for ``settle_iterations`` iterations in a row. :meth:`ForceGrasp.hold`
-keeps regulating afterwards, for as long as the caller wants; there the thumb
-becomes the supporting finger of seed 001 and by default keeps its point
-(``support_when_held``), so that the object cannot be chased across the hand:
-with index and middle side by side, all three regulating the same F_d have no
-common equilibrium unless friction makes one (docs/world.md).
+:class:`ForceGrasp` closes the fingers of a :class:`GraspConfig` on whatever
+lies between them, moving each finger's virtual contact point inside its
+working plane until its tactile force reads F_d, then holds the grip. Like the
+rotation controller it reads only joint positions and tactile frames through
+:class:`HandInterface`. docs/rotation.md describes the closing law, when the
+grasp counts as settled and what the thumb does once held.
 """
 
 from __future__ import annotations
@@ -292,6 +276,13 @@ class ForceGrasp:
     ) -> GraspOutcome:
         """Iterate until every force has settled within tolerance of F_d, or the timeout.
 
+        Args:
+            on_iteration: called with the forces [N] read at each iteration.
+            wall_limit_s: the wall-clock limit [s]; None: ``GraspConfig.wall_limit_s``.
+
+        Returns:
+            How the closing ended: grasped, out of time, or a target out of reach.
+
         Raises:
             SimulationError: the hand's time did not advance over an iteration, or the
                 routine ran past ``wall_limit_s`` [s] of wall-clock time (default
@@ -341,12 +332,21 @@ class ForceGrasp:
         on_iteration: Callable[[dict[Finger, float]], None] | None = None,
         wall_limit_s: float | None = None,
     ) -> list[dict[Finger, float]]:
-        """Keep regulating the grip for ``duration_s`` [s]; returns the forces read at each iteration.
+        """Keep regulating the grip for a while.
 
         The thumb does what ``support_when_held`` says: by default it keeps its point,
         the supporting finger of seed 001, while index and middle regulate F_d.
 
+        Args:
+            duration_s: how long to hold [s] of the hand's time, ≥ 0.
+            on_iteration: called with the forces [N] read at each iteration.
+            wall_limit_s: the wall-clock limit [s]; None: scaled from ``GraspConfig.wall_limit_s``.
+
+        Returns:
+            The forces [N] read at each iteration.
+
         Raises:
+            ConfigError: ``duration_s`` is not a number ≥ 0.
             SimulationError: the hand's time did not advance over an iteration, or the
                 hold ran past ``wall_limit_s`` [s] of wall-clock time (default
                 ``GraspConfig.wall_limit_s`` per ``timeout_s`` of ``duration_s``, at least

@@ -45,7 +45,11 @@ class LoopGuard:
     def check(self, time_s: float) -> None:
         """Raise `SimulationError` if the loop has run past its wall-clock limit.
 
-        ``time_s`` is the hand's time [s] now, for the message.
+        Args:
+            time_s: the hand's time now [s], for the message.
+
+        Raises:
+            SimulationError: more than ``limit_s`` of wall-clock time has passed.
         """
         elapsed = self.elapsed_s
         if elapsed > self.limit_s:
@@ -55,7 +59,16 @@ class LoopGuard:
             )
 
     def check_advanced(self, before_s: float, after_s: float) -> None:
-        """`check`, and raise if the hand's time did not advance over an iteration that stepped it."""
+        """`check`, and raise if the hand's time did not advance over an iteration that stepped it.
+
+        Args:
+            before_s: the hand's time before the iteration [s].
+            after_s: its time after [s].
+
+        Raises:
+            SimulationError: ``after_s`` is not above ``before_s`` (or is NaN), or the
+                wall-clock limit has passed.
+        """
         if not after_s > before_s:  # also a NaN
             raise SimulationError(
                 f"{self.what}: the hand's time went from {before_s:.6g} s to {after_s:.6g} s over one "

@@ -1,16 +1,10 @@
 """Scripted direction commands: a protocol of rotation phases, from code or a TOML file.
 
-A rotation *phase* turns one way for a number of iterations or until the
-workspace limit (the next targets leave some finger's workspace). A protocol is
-a list of phases; seed 001 §IV's is clockwise until the limit, then
-counter-clockwise until the limit (:data:`PAPER_PROTOCOL`). Live commands come
-from any iterable of :class:`~dexskill.control.Direction` instead (the
-keyboard reader is :mod:`dexskill.cli.keyboard`). Protocol TOML::
-
-    [[phase]]
-    direction = "cw"         # cw | ccw | stop
-    until = "limit"          # limit | iterations
-    iterations = 200         # the count, or a cap when until = "limit"
+A :class:`Phase` turns one way for a number of iterations or until the
+workspace limit; a protocol is a tuple of phases, seed 001 §IV's is
+:data:`PAPER_PROTOCOL`; :func:`load_protocol` reads one from TOML (the format
+is in docs/rotation.md). Live commands come from any iterable of
+:class:`~dexskill.control.Direction` instead.
 """
 
 from __future__ import annotations
@@ -26,6 +20,17 @@ from dexskill.core.errors import ConfigError
 
 @dataclass(frozen=True)
 class Phase:
+    """One rotation phase: a direction, until the workspace limit or for a number of iterations.
+
+    Attributes:
+        direction: which way it turns.
+        until_limit: end at the workspace limit (with ``iterations`` as a cap), or after ``iterations``.
+        iterations: the count, or the cap.
+
+    Raises:
+        ConfigError: fewer than one iteration, or a stop phase until the limit.
+    """
+
     direction: Direction
     until_limit: bool = True
     iterations: int = 200
@@ -42,6 +47,18 @@ PAPER_PROTOCOL = (Phase(Direction.CW), Phase(Direction.CCW, iterations=400))
 
 
 def protocol_from_dict(data: dict[str, Any], *, source: str = "protocol") -> tuple[Phase, ...]:
+    """The phases of a protocol read from TOML.
+
+    Args:
+        data: the parsed TOML, with a ``phase`` list of tables (direction, until, iterations).
+        source: what heads every message (the file's path).
+
+    Returns:
+        The phases, in order.
+
+    Raises:
+        ConfigError: no phase, an unknown key, or an invalid value; the message names the phase.
+    """
     phases = data.get("phase")
     if not isinstance(phases, list) or not phases:
         raise ConfigError(f"{source}: needs at least one [[phase]] table")
@@ -71,6 +88,12 @@ def protocol_from_dict(data: dict[str, Any], *, source: str = "protocol") -> tup
 
 def load_protocol(path: Path) -> tuple[Phase, ...]:
     """The phases of a direction-protocol TOML file (``[[phase]]`` tables: direction, until, iterations).
+
+    Args:
+        path: the TOML file.
+
+    Returns:
+        The phases, in order.
 
     Raises:
         ConfigError: the file is unreadable or malformed, or a phase is invalid; the message names it.

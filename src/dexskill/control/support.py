@@ -1,14 +1,9 @@
 """How hard the supporting finger, the thumb, should press (seed 001: "the Thumb works as supporting finger").
 
-Index and middle lie side by side against the thumb. If all three pressed with
-the same F_d, their normals would have to spread widely or friction would have
-to carry the difference (docs/world.md, the tripod finding). The thumb can
-instead take what the leading fingers push, measured by touch alone:
-
-    F_T* = −(F_I n_I + F_M n_M) · n_T
-
-with F the tactile forces and n the fingertips' outward normals at the tactile
-barycentres (:mod:`dexskill.control.touch`) — no object model involved.
+:class:`SupportMode` says what the thumb regulates; :func:`balance_force` is
+what the leading fingers push along its normal, read by touch alone;
+:func:`load_shared_targets` aims the leading fingers so that they and the
+thumb share the force error. docs/world.md (the tripod finding) says why.
 """
 
 from __future__ import annotations
@@ -33,7 +28,19 @@ class SupportMode(Enum):
 def balance_force(
     contacts: Mapping[Finger, SensedContact | None], support: Finger = Finger.THUMB
 ) -> float | None:
-    """F_T* [N] from the sensed contacts, or None unless the support and a leading finger all touch."""
+    r"""What the leading fingers push along the support's normal, from the sensed contacts.
+
+    .. math::
+
+        F_T^* = -\Big(\sum_{i\,\text{leading}} F_i n_i\Big) \cdot n_T
+
+    Args:
+        contacts: each finger's sensed contact, None where it feels nothing.
+        support: the supporting finger; every other finger of ``contacts`` leads.
+
+    Returns:
+        F_T* [N]; None unless the support and every leading finger touch.
+    """
     thumb = contacts.get(support)
     leading = [c for f, c in contacts.items() if f is not support]
     if thumb is None or not leading or any(c is None for c in leading):
@@ -124,10 +131,19 @@ def support_target(
     *,
     bounds_n: tuple[float, float] | None = None,
 ) -> float | None:
-    """The thumb's force target [N] under ``mode``; None when it is to keep its point.
+    """The thumb's force target under ``mode``.
 
-    BALANCE falls back to ``own_target_n`` while a finger has lost touch, and is
-    clipped to ``bounds_n`` when given.
+    Args:
+        mode: what the thumb regulates.
+        hand: the hand, read for the balance.
+        fingers: the fingers whose contacts make the balance, the thumb among them.
+        own_target_n: the thumb's own F_d [N].
+        bounds_n: (lowest, highest) [N] the balance is clipped to; None: not clipped.
+
+    Returns:
+        The target [N]: ``own_target_n`` under FORCE and under BALANCE while a
+        finger has lost touch, the balance otherwise; None under HOLD, when the
+        thumb keeps its point.
     """
     if mode is SupportMode.HOLD:
         return None

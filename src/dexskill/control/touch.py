@@ -37,7 +37,16 @@ class SensedContact:
 
 
 def sense_contact(finger: Finger, contact: TactileContact, kin: HandKinematics) -> SensedContact:
-    """Place one tactile contact with the kinematics of the measured joints."""
+    """Place one tactile contact with the kinematics of the measured joints.
+
+    Args:
+        finger: the finger whose pad felt it.
+        contact: its pad's contact (barycentre in pad coordinates, force).
+        kin: the forward kinematics of the measured joints.
+
+    Returns:
+        The contact in the palm frame, with its point in the distal frame.
+    """
     point_pad, normal_pad = pad_surface(contact.point_pad[:2])
     T = kin.T_palm_pad(finger)
     p_palm = T[:3, :3] @ point_pad + T[:3, 3]
@@ -50,7 +59,16 @@ def sense_contact(finger: Finger, contact: TactileContact, kin: HandKinematics) 
 def sense_contacts(
     q: np.ndarray, frames: Sequence[TactileFrame], fingers: Iterable[Finger]
 ) -> dict[Finger, SensedContact | None]:
-    """Each listed finger's sensed contact, or None where its pad feels nothing."""
+    """Each listed finger's sensed contact, or None where its pad feels nothing.
+
+    Args:
+        q: the measured joint positions [rad] (16,).
+        frames: the tactile frames, indexed by ``Finger.value``.
+        fingers: the fingers to read.
+
+    Returns:
+        The contact of each finger, in the order given.
+    """
     kin = forward_kinematics(q)
     out: dict[Finger, SensedContact | None] = {}
     for finger in fingers:
@@ -60,7 +78,15 @@ def sense_contacts(
 
 
 def contact_forces_n(frames: Sequence[TactileFrame], fingers: Iterable[Finger]) -> dict[Finger, float]:
-    """Each listed finger's tactile contact force [N], 0 where its pad feels nothing."""
+    """Each listed finger's tactile contact force, 0 where its pad feels nothing.
+
+    Args:
+        frames: the tactile frames, indexed by ``Finger.value``.
+        fingers: the fingers to read.
+
+    Returns:
+        The force of each finger [N], in the order given.
+    """
     out: dict[Finger, float] = {}
     for finger in fingers:
         contact = frames[finger.value].contact()
