@@ -35,7 +35,10 @@ def _pressed_hand() -> WallHand:
 def test_the_controller_module_never_loads_the_simulator() -> None:
     code = (
         "import sys, dexskill.control.virtual_contact, dexskill.control.rotation_estimate, "
-        "dexskill.control.grasp_monitor, dexskill.control.protocol\n"
+        "dexskill.control.grasp_monitor, dexskill.control.protocol, dexskill.control.delta_law, "
+        "dexskill.control.virtual_contact_config, dexskill.control.pad_edge, "
+        "dexskill.control.iteration_report, dexskill.control.rigid_motion, "
+        "dexskill.control.contact_line_turn, dexskill.control.gibbs\n"
         "bad = sorted(m for m in sys.modules if m.startswith(('dexskill.sim', 'mujoco')))\n"
         "print(','.join(bad))"
     )
@@ -288,6 +291,24 @@ def test_shared_load_leaves_every_finger_equally_far_from_f_d(base: float, share
         VirtualContactConfig(support=SupportMode.HOLD, regulation=FINE),
     )
     assert all(unshared.leading_target_n(unshared.forces(), f) == F_D for f in (Finger.INDEX, Finger.MIDDLE))
+
+
+def test_the_one_load_sharing_guard_serves_both_controllers() -> None:
+    """load_shared_targets: 2 F_d / (1 + c) on the mean target, or each caller's fallback without touch."""
+    from dexskill.control.support import load_shared_targets, shared_leading_target
+
+    regulation = ForceRegulation((4.0, 6.0, 5.0))
+    forces = {Finger.INDEX: 4.0, Finger.MIDDLE: 5.0, Finger.THUMB: 9.0}
+    shared = load_shared_targets(forces, regulation, contact_floor_n=0.3, otherwise_n={})
+    assert list(shared) == [Finger.INDEX, Finger.MIDDLE]
+    assert shared[Finger.INDEX] == shared_leading_target(9.0, [4.0, 5.0], 4.5)
+    assert shared[Finger.MIDDLE] == shared_leading_target(9.0, [4.0, 5.0], 5.5)
+    # Without touch on one finger each caller's fallback stands: the closing routine's last targets,
+    # the rotation controller's F_d.
+    kept = {Finger.INDEX: 3.3, Finger.MIDDLE: 4.4}
+    lifted = forces | {Finger.MIDDLE: 0.25}
+    assert load_shared_targets(lifted, regulation, contact_floor_n=0.3, otherwise_n=kept) == kept
+    assert load_shared_targets(lifted, regulation, contact_floor_n=0.2, otherwise_n=kept) != kept
 
 
 def test_the_weak_grip_limit_follows_each_finger_s_target_unless_given() -> None:
