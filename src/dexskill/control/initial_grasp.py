@@ -1,27 +1,11 @@
 """The initial grasp of seed 001 §IV: close thumb, index and middle until each feels F_d.
 
-Model-free, like the rotation controller that follows it: the routine reads
-only joint positions and tactile frames through :class:`HandInterface`.
-Each finger's commanded fingertip point — its *virtual contact point* — moves
-inside the finger's working plane: index and middle along the line to the
-thumb (``Closing.TOWARDS_THUMB``, the direction of Algorithm 1's Δd; or along
-their pad normals), the thumb towards the two of them:
-
-- before contact (force below ``contact_threshold_n``) at ``approach_speed_m_s``;
-- in contact by Δd = gain·(F_d − F), bounded by ``max_step_m``, so a force
-  that is too low pushes the virtual point deeper into the object and one
-  that is too high pulls it back. Within the deadband of F_d it stays.
-
-F_d and the deadband come from the config's :class:`ForceRegulation`, the one
-the rotation controller uses too.
-
-The grasp is settled once every finger has been within ``tolerance_n`` of
-F_d for ``settle_iterations`` iterations in a row. :meth:`ForceGrasp.hold`
-keeps regulating afterwards, for as long as the caller wants; there the thumb
-becomes the supporting finger of seed 001 and by default keeps its point
-(``support_when_held``), so that the object cannot be chased across the hand:
-with index and middle side by side, all three regulating the same F_d have no
-common equilibrium unless friction makes one (docs/world.md).
+:class:`ForceGrasp` closes the fingers of a :class:`GraspConfig` on whatever
+lies between them, moving each finger's virtual contact point inside its
+working plane until its tactile force reads F_d, then holds the grip. Like the
+rotation controller it reads only joint positions and tactile frames through
+:class:`HandInterface`. docs/rotation.md describes the closing law, when the
+grasp counts as settled and what the thumb does once held.
 """
 
 from __future__ import annotations
@@ -34,7 +18,7 @@ import numpy as np
 
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
-from dexskill.control.support import SupportMode, shared_leading_target, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -292,6 +276,13 @@ class ForceGrasp:
     ) -> GraspOutcome:
         """Iterate until every force has settled within tolerance of F_d, or the timeout.
 
+        Args:
+            on_iteration: called with the forces [N] read at each iteration.
+            wall_limit_s: the wall-clock limit [s]; None: ``GraspConfig.wall_limit_s``.
+
+        Returns:
+            How the closing ended: grasped, out of time, or a target out of reach.
+
         Raises:
             SimulationError: the hand's time did not advance over an iteration, or the
                 routine ran past ``wall_limit_s`` [s] of wall-clock time (default
@@ -317,19 +308,17 @@ class ForceGrasp:
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
 
     def _share_load(self, forces: dict[Finger, float]) -> None:
-        """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c."""
+        """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c.
+
+        While a finger is without touch the targets stay as they are.
+        """
         cfg = self.config
-        leading = [f for f in forces if f is not Finger.THUMB]
-        if min(forces.values()) < cfg.contact_threshold_n:
-            return  # a finger without touch: keep the targets as they are
-        thumb_n = cfg.regulation.target_for(Finger.THUMB)
-        for finger in leading:
-            # With F_d the mean of this finger's and the thumb's targets, 2 F_d / (1 + c) puts the
-            # finger as far below its own target as the thumb sits above its own.
-            mean_n = 0.5 * (cfg.regulation.target_for(finger) + thumb_n)
-            self._targets[finger] = shared_leading_target(
-                forces[Finger.THUMB], [forces[f] for f in leading], mean_n
+        leading: dict[Finger, float] = {f: self._targets[f] for f in forces if f is not Finger.THUMB}
+        self._targets.update(
+            load_shared_targets(
+                forces, cfg.regulation, contact_floor_n=cfg.contact_threshold_n, otherwise_n=leading
             )
+        )
 
     def _support_target_n(self) -> float | None:
         cfg = self.config
@@ -343,12 +332,21 @@ class ForceGrasp:
         on_iteration: Callable[[dict[Finger, float]], None] | None = None,
         wall_limit_s: float | None = None,
     ) -> list[dict[Finger, float]]:
-        """Keep regulating the grip for ``duration_s`` [s]; returns the forces read at each iteration.
+        """Keep regulating the grip for a while.
 
         The thumb does what ``support_when_held`` says: by default it keeps its point,
         the supporting finger of seed 001, while index and middle regulate F_d.
 
+        Args:
+            duration_s: how long to hold [s] of the hand's time, ≥ 0.
+            on_iteration: called with the forces [N] read at each iteration.
+            wall_limit_s: the wall-clock limit [s]; None: scaled from ``GraspConfig.wall_limit_s``.
+
+        Returns:
+            The forces [N] read at each iteration.
+
         Raises:
+            ConfigError: ``duration_s`` is not a number ≥ 0.
             SimulationError: the hand's time did not advance over an iteration, or the
                 hold ran past ``wall_limit_s`` [s] of wall-clock time (default
                 ``GraspConfig.wall_limit_s`` per ``timeout_s`` of ``duration_s``, at least

@@ -1,14 +1,9 @@
 """How hard the supporting finger, the thumb, should press (seed 001: "the Thumb works as supporting finger").
 
-Index and middle lie side by side against the thumb. If all three pressed with
-the same F_d, their normals would have to spread widely or friction would have
-to carry the difference (docs/world.md, the tripod finding). The thumb can
-instead take what the leading fingers push, measured by touch alone:
-
-    F_T* = −(F_I n_I + F_M n_M) · n_T
-
-with F the tactile forces and n the fingertips' outward normals at the tactile
-barycentres (:mod:`dexskill.control.touch`) — no object model involved.
+:class:`SupportMode` says what the thumb regulates; :func:`balance_force` is
+what the leading fingers push along its normal, read by touch alone;
+:func:`load_shared_targets` aims the leading fingers so that they and the
+thumb share the force error. docs/world.md (the tripod finding) says why.
 """
 
 from __future__ import annotations
@@ -16,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from enum import Enum
 
+from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.touch import SensedContact, sense_contacts
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import Finger
@@ -32,7 +28,19 @@ class SupportMode(Enum):
 def balance_force(
     contacts: Mapping[Finger, SensedContact | None], support: Finger = Finger.THUMB
 ) -> float | None:
-    """F_T* [N] from the sensed contacts, or None unless the support and a leading finger all touch."""
+    r"""What the leading fingers push along the support's normal, from the sensed contacts.
+
+    .. math::
+
+        F_T^* = -\Big(\sum_{i\,\text{leading}} F_i n_i\Big) \cdot n_T
+
+    Args:
+        contacts: each finger's sensed contact, None where it feels nothing.
+        support: the supporting finger; every other finger of ``contacts`` leads.
+
+    Returns:
+        F_T* [N]; None unless the support and every leading finger touch.
+    """
     thumb = contacts.get(support)
     leading = [c for f, c in contacts.items() if f is not support]
     if thumb is None or not leading or any(c is None for c in leading):
@@ -46,19 +54,73 @@ SHARE_BOUNDS = (0.5, 2.0)
 
 
 def shared_leading_target(thumb_n: float, leading_n: Sequence[float], target_n: float) -> float:
-    """The leading fingers' target 2 F_d / (1 + c), F_d = ``target_n``, sharing the error with the thumb [N].
+    r"""The leading fingers' target, sharing the force error with the thumb.
 
-    c = F_T / mean(F_leading) is the thumb's share of the leading fingers' push,
-    read by touch. The supporting thumb carries what they push, so all three at
-    F_d is no static grasp; at this target the leading fingers sit as far below
-    F_d as the thumb sits above it — with parallel normals and no help from friction,
-    the smallest largest error the geometry allows (the statics floor of
-    docs/rotation.md can be lower where friction helps). c is clipped to
-    :data:`SHARE_BOUNDS`.
+    .. math::
+
+        F^* = \frac{2 F_d}{1 + c}, \qquad c = \frac{F_T}{\operatorname{mean}(F_\text{leading})}
+
+    c is the thumb's share of the leading fingers' push, read by touch and
+    clipped to :data:`SHARE_BOUNDS`. The supporting thumb carries what they
+    push, so all three at F_d is no static grasp; at this target the leading
+    fingers sit as far below F_d as the thumb sits above it: with parallel
+    normals and no help from friction, the smallest largest error the geometry
+    allows (the statics floor of docs/rotation.md can be lower where friction
+    helps).
+
+    Args:
+        thumb_n: the thumb's tactile force F_T [N].
+        leading_n: the leading fingers' tactile forces [N], at least one.
+        target_n: F_d [N].
+
+    Returns:
+        The leading fingers' force target F* [N].
     """
     share = thumb_n / (sum(leading_n) / len(leading_n))
     share = min(max(share, SHARE_BOUNDS[0]), SHARE_BOUNDS[1])
     return 2.0 * target_n / (1.0 + share)
+
+
+def load_shared_targets(
+    forces_n: Mapping[Finger, float],
+    regulation: ForceRegulation,
+    *,
+    contact_floor_n: float,
+    otherwise_n: Mapping[Finger, float],
+    support: Finger = Finger.THUMB,
+) -> dict[Finger, float]:
+    """Each leading finger's force target when the load is shared, guarded against lost touch.
+
+    Every finger of ``forces_n`` but ``support`` leads. Each aims at
+    :func:`shared_leading_target` with F_d the mean of its own and the
+    support's targets, which puts it as far below its own target as the
+    support sits above its own. While any finger reads less than
+    ``contact_floor_n`` the share cannot be read, and every leading finger gets
+    its ``otherwise_n`` instead: the closing routine passes the targets it
+    already has (they stay), the rotation controller each finger's F_d.
+
+    Args:
+        forces_n: the tactile force of each regulated finger [N], ``support`` among them.
+        regulation: the fingers' F_d.
+        contact_floor_n: below this force [N] on any finger the share is not read.
+        otherwise_n: each leading finger's target [N] while the share is not read.
+        support: the supporting finger.
+
+    Returns:
+        The target [N] of each leading finger, in the order of ``forces_n``.
+
+    Raises:
+        ConfigError: a finger without a target in ``regulation``.
+    """
+    leading = [f for f in forces_n if f is not support]
+    if min(forces_n.values()) < contact_floor_n:
+        return {f: otherwise_n[f] for f in leading}
+    support_n = regulation.target_for(support)
+    leading_n = [forces_n[f] for f in leading]
+    return {
+        f: shared_leading_target(forces_n[support], leading_n, 0.5 * (regulation.target_for(f) + support_n))
+        for f in leading
+    }
 
 
 def support_target(
@@ -69,10 +131,19 @@ def support_target(
     *,
     bounds_n: tuple[float, float] | None = None,
 ) -> float | None:
-    """The thumb's force target [N] under ``mode``; None when it is to keep its point.
+    """The thumb's force target under ``mode``.
 
-    BALANCE falls back to ``own_target_n`` while a finger has lost touch, and is
-    clipped to ``bounds_n`` when given.
+    Args:
+        mode: what the thumb regulates.
+        hand: the hand, read for the balance.
+        fingers: the fingers whose contacts make the balance, the thumb among them.
+        own_target_n: the thumb's own F_d [N].
+        bounds_n: (lowest, highest) [N] the balance is clipped to; None: not clipped.
+
+    Returns:
+        The target [N]: ``own_target_n`` under FORCE and under BALANCE while a
+        finger has lost touch, the balance otherwise; None under HOLD, when the
+        thumb keeps its point.
     """
     if mode is SupportMode.HOLD:
         return None
