@@ -52,6 +52,7 @@ from dexskill.experiments.acquisition import (
     get_task,
     record_acquisition,
 )
+from dexskill.experiments.glove_accuracy import user_accuracy
 from dexskill.hands.human import GloveFinger
 from dexskill.sim import Recorder, World, load_object
 
@@ -181,30 +182,13 @@ def bench_loop(cal: GloveCalibration, user: EmulatedUser, period_s: float, repea
 def bench_accuracy(n_users: int) -> dict[str, Any]:
     rows = []
     for k in track(range(n_users), "emulated users"):
-        rng = np.random.default_rng(1000 + k)
-        user = EmulatedUser.random(rng, hand_length_m=0.16 + 0.06 * k / max(1, n_users - 1))
-        finger = GloveFinger.INDEX
-        chain = user.profile.chain(finger)
-        patterns = user.measure_patterns(finger, 30, rng)
-        net = fit_network(patterns).with_reference(user.reference_readings(finger, rng))
-        aff = fit_linear(patterns, offset=True)
-        theta = user.postures(finger, 500, rng)
-        truth = chain.fk(theta)
-        psi = user.readings(finger, theta, rng)
-        redonned = user.redonned(rng)
-        psi2 = redonned.readings(finger, theta, rng)
-        ref = redonned.reference_readings(finger, rng)
-        refit = net.refit_donning(ref.flat_psi_rad, ref.fist_psi_rad)
-
-        def err(cal: Any, readings: np.ndarray) -> float:
-            return float(np.linalg.norm(cal.tip_m(chain, readings) - truth, axis=1).mean() * 1000)  # noqa: B023
-
-        e_net, e_aff, e_off, e_refit = err(net, psi), err(aff, psi), err(net, psi2), err(refit, psi2)
+        user = user_accuracy(k, n_users)
+        e_net, e_off, e_refit = user.network_mm, user.offset_mm, user.refit_mm
         rows.append(
             {
-                "hand_length_m": user.profile.hand_length_m,
+                "hand_length_m": user.hand_length_m,
                 "network_mm": e_net,
-                "affine_mm": e_aff,
+                "affine_mm": user.affine_mm,
                 "offset_mm": e_off,
                 "refit_mm": e_refit,
                 "recovered": (e_off - e_refit) / (e_off - e_net),

@@ -21,7 +21,7 @@ import platform
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -33,13 +33,13 @@ import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration
-from dexskill.devices.glove_emulator import EmulatedUser
 from dexskill.devices.glove_fit import cross_validate, fit_linear, fit_network
 from dexskill.devices.glove_patterns import TrainingPatterns, table1_patterns
+from dexskill.experiments.glove_accuracy import user_accuracy
 from dexskill.experiments.inhand_rotation import run_rotation
 from dexskill.experiments.pen import PenScenario, solve_pen
 from dexskill.grasp import Method, Objective, load_scenario, optimize_forces, shipped_scenarios
-from dexskill.hands.human import GloveFinger, default_user
+from dexskill.hands.human import default_user
 from dexskill.sim import load_object
 
 GOLDEN = Path(__file__).with_name("golden.json")
@@ -189,37 +189,7 @@ def table1_results() -> dict[str, Any]:
 
 def glove_user_results() -> dict[str, Any]:
     """bench/bench_glove.py's accuracy recipe on `GLOVE_USERS` users: mean held-out tip errors [mm]."""
-    users: list[dict[str, Any]] = []
-    for k in range(GLOVE_USERS):
-        rng = np.random.default_rng(1000 + k)
-        user = EmulatedUser.random(rng, hand_length_m=0.16 + 0.06 * k / max(1, GLOVE_USERS - 1))
-        finger = GloveFinger.INDEX
-        chain = user.profile.chain(finger)
-        patterns = user.measure_patterns(finger, 30, rng)
-        network = fit_network(patterns).with_reference(user.reference_readings(finger, rng))
-        affine = fit_linear(patterns, offset=True)
-        theta = user.postures(finger, 500, rng)
-        truth = chain.fk(theta)
-        psi = user.readings(finger, theta, rng)
-        redonned = user.redonned(rng)
-        psi_redonned = redonned.readings(finger, theta, rng)
-        reference = redonned.reference_readings(finger, rng)
-        refit = network.refit_donning(reference.flat_psi_rad, reference.fist_psi_rad)
-
-        def tip_error_mm(calibration: Any, readings: np.ndarray) -> float:
-            error = calibration.tip_m(chain, readings) - truth  # noqa: B023 (used at once)
-            return float(np.linalg.norm(error, axis=1).mean() * 1000.0)
-
-        users.append(
-            {
-                "hand_length_m": user.profile.hand_length_m,
-                "alpha": network.alpha,
-                "network_mm": tip_error_mm(network, psi),
-                "affine_mm": tip_error_mm(affine, psi),
-                "offset_mm": tip_error_mm(network, psi_redonned),
-                "refit_mm": tip_error_mm(refit, psi_redonned),
-            }
-        )
+    users = [asdict(user_accuracy(k, GLOVE_USERS)) for k in range(GLOVE_USERS)]
     return {
         "users": users,
         "network_mean_mm": float(np.mean([u["network_mm"] for u in users])),
