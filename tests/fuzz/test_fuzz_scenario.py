@@ -16,6 +16,7 @@ from dexskill.grasp import (
     optimize_forces,
     shipped_scenarios,
 )
+from dexskill.grasp.scenario import _CONTACT_KEYS, _OBJECT_KEYS
 from tests.fuzz.harness import fuzz
 from tests.fuzz.mutations import encoded, mutated_tree, toml_document
 
@@ -24,24 +25,8 @@ pytestmark = pytest.mark.fuzz
 SHIPPED = {
     name: tomllib.loads(path.read_text(encoding="utf-8")) for name, path in shipped_scenarios().items()
 }
-VOCABULARY = (
-    "object",
-    "contact",
-    "wrench",
-    "mass",
-    "gravity",
-    "name",
-    "position",
-    "normal",
-    "model",
-    "mu",
-    "torsion_mu",
-    "tangent",
-    "tangents",
-    "min_normal",
-    "max_normal",
-    "slip",
-)
+VOCABULARY = ("object", "contact", *_OBJECT_KEYS, *_CONTACT_KEYS)
+"""The keys a mutation may add: the two tables and the keys the loader accepts in each."""
 
 
 def scenario_files() -> st.SearchStrategy[bytes]:
