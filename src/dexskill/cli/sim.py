@@ -12,8 +12,7 @@ from rich.table import Table
 
 from dexskill.cli.filming import Film
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
-from dexskill.control import FORCE_RANGE_N, ForceRegulation
-from dexskill.core.config import as_float
+from dexskill.control import ForceRegulation
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
 from dexskill.experiments.hold import HoldResult, hold_grasp
@@ -169,13 +168,24 @@ def _print_hold(result: HoldResult) -> None:
 
 
 def force_regulation(force_n: float) -> ForceRegulation:
-    """The regulation ``--force`` asks for: F_d [N] on every finger, within ``FORCE_RANGE_N``.
+    """The regulation ``--force`` asks for: F_d [N] on every finger.
+
+    :class:`ForceRegulation` checks the range (`dexskill.control.FORCE_RANGE_N`); its message is
+    given here under the option's name.
+
+    Args:
+        force_n: the option's value, F_d [N].
+
+    Returns:
+        The regulation with ``force_n`` on index, middle and thumb.
 
     Raises:
-        ConfigError: ``force_n`` out of range, in one line naming ``--force``.
+        ConfigError: ``force_n`` not a finite number in range, in one line naming ``--force``.
     """
-    low, high = FORCE_RANGE_N
-    return ForceRegulation(target_n=as_float(force_n, "--force", minimum=low, maximum=high, unit="N"))
+    try:
+        return ForceRegulation(target_n=force_n)
+    except ConfigError as error:
+        raise ConfigError(f"--force{str(error).removeprefix('target_n')}") from None
 
 
 def _targets(regulation: ForceRegulation) -> str:
