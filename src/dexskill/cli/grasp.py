@@ -23,6 +23,13 @@ grasp_app = typer.Typer(
     help="Internal forces and quality of a grasp.", no_args_is_help=True, rich_markup_mode=None
 )
 
+MethodOpt = Annotated[Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")]
+"""The ``--method`` option of every command that solves for contact forces."""
+FacetsOpt = Annotated[
+    int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
+]
+"""The ``--facets`` option that goes with ``--method``."""
+
 ScenarioArg = Annotated[
     str, typer.Argument(help="Scenario TOML file, or the name of a shipped one.", metavar="SCENARIO.toml")
 ]
@@ -31,15 +38,11 @@ ScenarioArg = Annotated[
 @grasp_app.command("solve")
 def solve(
     scenario: ScenarioArg,
-    method: Annotated[
-        Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")
-    ] = Method.LP,
+    method: MethodOpt = Method.LP,
     objective: Annotated[
         Objective, typer.Option(help="min-normal: least total grip force; max-margin: Kerr & Roth.")
     ] = Objective.MIN_NORMAL,
-    facets: Annotated[
-        int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
-    ] = None,
+    facets: FacetsOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Optimal contact intensities c = c_p + N f_int for the scenario's load."""

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from dexskill.cli.grasp import FacetsOpt, MethodOpt
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
 from dexskill.experiments.pen import PenScenario, infeasible_samples, solve_pen
 from dexskill.grasp import Method
@@ -33,12 +34,8 @@ def pen(
     t3: Annotated[float, typer.Option(help="Finger 3 stops, finger 4 starts [s].")] = 3.0,
     t4: Annotated[float, typer.Option(help="Finger 4 stops [s].")] = 4.0,
     duration: Annotated[float, typer.Option(help="End of the time grid [s].")] = 4.5,
-    method: Annotated[
-        Method, typer.Option(help="lp: HiGHS, linearised cones; socp: Clarabel, exact cones.")
-    ] = Method.LP,
-    facets: Annotated[
-        int | None, typer.Option(help="LP only: inscribed K-facet pyramid instead of the paper's bounds.")
-    ] = None,
+    method: MethodOpt = Method.LP,
+    facets: FacetsOpt = None,
     dt: Annotated[float, typer.Option(help="Time step [s].")] = 0.01,
     json_out: JsonOpt = False,
     plot: Annotated[Path | None, typer.Option(help="Write the fig. 12 plot to this PNG file.")] = None,
