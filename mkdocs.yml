@@ -44,6 +44,7 @@ nav:
       - Rendering: rendering.md
       - In-hand rotation: rotation.md
       - The glove: glove.md
+      - Experiments: experiments.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md
       - Regression: regression.md

@@ -1,19 +1,11 @@
 """Skill acquisition, IAS flow 1 (seed 000 §2.2): the glove drives a hand in the virtual world.
 
-Per glove sample: the user's calibration turns the readings ψ into the
-operator's joint angles θ; :class:`AllegroMapping` turns θ into Allegro joint
-targets; the world runs until the next sample is due; the contact forces'
-joint torques τ = Jᵀ f (:meth:`dexskill.sim.World.feedback_torques`) go back
-through the mapping's transpose onto the glove's feedback channel (the force
-display); and everything is recorded — the world's own recorder plus the raw
-glove samples, the calibrated angles, the commands, the finger forces, both
-sets of feedback torques and the calibration used (docs/glove.md, "HDF5").
-
-The glove-to-Allegro joint mapping lives in :mod:`dexskill.experiments.allegro_mapping`.
-
-"Lift": the world's palm cannot move, so the task lifts the object by taking
-away what supports it — the weld that holds the object where it was put is
-released, and the grasp alone must carry the object against gravity.
+Per glove sample, :func:`acquire` calibrates the readings, maps them onto the
+Allegro (:class:`AllegroMapping`), runs the world until the next sample, sends
+the contact torques back to the glove's force display and logs it all
+(:class:`GloveLog`); :func:`record_acquisition` also records it to HDF5. A
+:class:`Task` names the object and when its support is released ("lift").
+The loop and the lift are described in docs/experiments.md ("Glove acquisition").
 """
 
 from __future__ import annotations
@@ -98,6 +90,17 @@ TASKS: dict[str, Callable[[], Task]] = {"grasp-and-lift": _grasp_and_lift, "free
 
 
 def get_task(name: str) -> Task:
+    """A shipped task by name.
+
+    Args:
+        name: a key of :data:`TASKS`.
+
+    Returns:
+        A fresh task.
+
+    Raises:
+        ConfigError: an unknown name; the message lists the known ones.
+    """
     if name not in TASKS:
         raise ConfigError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
     return TASKS[name]()
@@ -107,6 +110,8 @@ def get_task(name: str) -> Task:
 
 
 class EndedBy(Enum):
+    """How an acquisition ended: the source ran out, or the glove stalled."""
+
     SOURCE_END = "source-end"
     STALLED = "glove-stalled"
 
@@ -130,6 +135,7 @@ class GloveLog:
         return len(self.t_s)
 
     def arrays(self) -> dict[str, NDArray[Any]]:
+        """Each column as one array, shape (samples, *the column's shape*), as the HDF5 group holds it."""
         shapes = {
             "t_s": (),
             "world_t_s": (),
@@ -231,6 +237,22 @@ def acquire(
     past this one). A stall (:class:`GloveStalled`) stops the loop at once —
     the hand keeps its last targets and the world is not stepped further —
     and ends the result with :attr:`EndedBy.STALLED`; what was logged stays.
+
+    Args:
+        source: the glove (or its emulator or a replayed file).
+        calibration: the user's calibration; it must hold every glove finger.
+        world: the world to drive (:func:`acquisition_world`).
+        task: when the object's support is released.
+        mapping: the glove-to-Allegro mapping; :meth:`AllegroMapping.tripod` by default.
+        log: where the per-sample values go; a new one by default.
+        on_sample: called with the world after each sample (a viewer, a film).
+        sample_period_s: the glove's sample period [s].
+
+    Returns:
+        How the run ended and what it measured.
+
+    Raises:
+        CalibrationError: the calibration lacks a glove finger (checked before the world moves).
     """
     _require_every_finger(calibration)
     mapping = AllegroMapping.tripod() if mapping is None else mapping
@@ -316,7 +338,19 @@ def write_glove_group(
     source: str,
     attrs: dict[str, str | int | float | bool] | None = None,
 ) -> None:
-    """Add the ``<episode>/glove`` group (docs/glove.md) to a closed recording."""
+    """Add the ``<episode>/glove`` group (docs/glove.md) to a closed recording.
+
+    Args:
+        path: the HDF5 recording.
+        episode: the episode to add the group to; it must exist.
+        log: the per-sample values.
+        calibration: the calibration used, stored as JSON.
+        source: the glove source's description.
+        attrs: further attributes of the group.
+
+    Raises:
+        StoreError: the file cannot be written or has no such episode.
+    """
     try:
         with h5py.File(path, "a") as f:
             if episode not in f:
@@ -354,10 +388,27 @@ def record_acquisition(
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
 
-    ``overwrite`` replaces a recording its writer did not close instead of refusing it.
-
     The episode gets ``ended_by`` and, on a stall, the error; its world steps
     are written by the recorder as they come, so nothing before a stall is lost.
+
+    Args:
+        source: the glove (or its emulator or a replayed file).
+        calibration: the user's calibration; it must hold every glove finger.
+        world: the world to drive; the recorder is attached for the run only.
+        task: the task, named in the episode's attributes.
+        path: the HDF5 recording, opened for appending.
+        episode: the new episode's name.
+        mapping: the glove-to-Allegro mapping; :meth:`AllegroMapping.tripod` by default.
+        on_sample: called with the world after each sample.
+        log: where the per-sample values go; a new one by default.
+        overwrite: replace a recording its writer did not close instead of refusing it.
+
+    Returns:
+        How the run ended and what it measured.
+
+    Raises:
+        CalibrationError: the calibration lacks a glove finger (checked before the world moves).
+        StoreError: the recording cannot be written.
     """
     _require_every_finger(calibration)
     log = GloveLog() if log is None else log
@@ -390,5 +441,14 @@ def record_acquisition(
 
 
 def stalled_error(result: AcquisitionResult, path: str | Path | None) -> DeviceError:
+    """The error to raise for a run that ended in a stall, saying where its samples are kept.
+
+    Args:
+        result: a run whose ``ended_by`` is :attr:`EndedBy.STALLED`.
+        path: the recording, or None when nothing was recorded.
+
+    Returns:
+        A :class:`GloveStalled` with the stall's message.
+    """
     where = f"; the {result.n_samples} samples before it are saved in {path}" if path is not None else ""
     return GloveStalled(f"{result.error}{where}")

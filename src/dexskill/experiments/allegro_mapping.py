@@ -1,22 +1,11 @@
 """The glove-to-Allegro joint mapping of skill acquisition (:mod:`dexskill.experiments.acquisition`).
 
-The Allegro is larger than a human hand (reference §1.2: about 131 mm from
-MCP to tip against 88 mm) and its thumb is built differently, so no
-joint-by-joint identity makes it grasp. The mapping is affine per Allegro
-joint, each driven by one human angle:
-q_j = q_open,j + s_j (θ_k − θ_open,k), clipped to the joint's limits. It is
-pinned by two postures: the operator's open hand gives the Allegro's open
-tripod (:data:`dexskill.control.TRIPOD_PRESHAPE`), and the operator's grasp
-posture gives the tripod closed on the shipped bottle at 3 N per finger
-(found by :class:`dexskill.control.ForceGrasp`, constants below). Index and
-middle (the glove's "others" chain) drive Allegro joints 1 and 3 from the
-operator's MCP θ1 and PIP θ2 (the Allegro's PIP, joint 2, already sits at its
-limit in the tripod); the thumb's θ1 and θ2 drive Allegro joints 14 and 15;
-the index abduction sensor drives joint 0; the ring finger (the glove shares
-one chain for middle, ring and little) stays folded out of the way, and the
-thumb's rotation joints 12–13 stay at the tripod's. The wrist is recorded but
-not applied: the world's palm is fixed. Since q = a + S θ, the torques that
-the operator should feel are τ_θ = Sᵀ τ_q.
+:class:`AllegroMapping` is affine per Allegro joint, each driven by one human
+angle and clipped to the joint's limits; :meth:`AllegroMapping.tripod` pins it
+by two postures (the operator's open hand → :data:`TRIPOD_OPEN`, the grasp
+posture → :data:`TRIPOD_CLOSED_BOTTLE`). Its transpose takes the Allegro's
+joint torques back to the operator's. Which joint follows which, and why, is in
+docs/experiments.md ("The glove-to-Allegro mapping").
 """
 
 from __future__ import annotations
@@ -68,12 +57,22 @@ ABDUCTION = 3
 
 @dataclass(frozen=True, eq=False)
 class AllegroMapping:
-    """Human angles → Allegro joints: q_j = q_open,j + s_j (θ[f_j, k_j] − θ_open[f_j, k_j]).
+    r"""Human angles → Allegro joints, one human angle per driven joint.
 
-    ``source_finger`` (16,) is the glove finger index (0 index, 1 others, 2
-    thumb), :data:`ABDUCTION` for the abduction sensor, or −1 for a joint
-    held at ``q_open``; ``source_joint`` (16,) the human joint (0–2);
-    ``scale`` (16,) s_j [rad/rad].
+    .. math::
+
+        q_j = q_{\mathrm{open},j} + s_j \, (\theta_{f_j k_j} - \theta_{\mathrm{open}, f_j k_j})
+
+    Args:
+        q_open: the Allegro's open posture q_open, shape (16,) [rad].
+        theta_open: the operator's open hand θ_open, shape (3, 3) [rad].
+        source_finger: f_j, shape (16,): the glove finger (0 index, 1 others, 2 thumb),
+            :data:`ABDUCTION` for the abduction sensor, or −1 for a joint held at ``q_open``.
+        source_joint: k_j, shape (16,): the human joint (0–2).
+        scale: s_j, shape (16,) [rad/rad].
+
+    Raises:
+        ConfigError: ``q_open``, ``scale`` or ``theta_open`` of the wrong shape.
     """
 
     q_open: FloatArray
@@ -93,7 +92,7 @@ class AllegroMapping:
 
     @classmethod
     def tripod(cls) -> AllegroMapping:
-        """The default (module doc): open hand → open tripod, grasp posture → tripod closed on the bottle."""
+        """The default: open hand → open tripod, grasp posture → tripod closed on the bottle."""
         src_f = np.full(N_JOINTS, -1, dtype=np.intp)
         src_k = np.zeros(N_JOINTS, dtype=np.intp)
         for allegro_joint, finger, joint in (
@@ -116,7 +115,16 @@ class AllegroMapping:
         return cls(TRIPOD_OPEN.copy(), theta_open, src_f, src_k, scale)
 
     def to_allegro(self, theta_rad: FloatArray, abduction_rad: float = 0.0) -> FloatArray:
-        """Allegro joint targets (16,) [rad] for human angles (3, 3) [rad], clipped to the joint limits."""
+        """Allegro joint targets for the operator's angles, clipped to the joint limits.
+
+        Args:
+            theta_rad: the operator's joint angles θ, shape (3, 3) [rad]: rows index, others,
+                thumb; columns θ1, θ2, θ3.
+            abduction_rad: the index abduction sensor's angle [rad].
+
+        Returns:
+            Joint targets q, shape (16,) [rad].
+        """
         q = self.q_open.copy()
         d = self._driven
         q[d] += self.scale[d] * (
@@ -127,13 +135,25 @@ class AllegroMapping:
         return np.clip(q, LOWER_LIMITS, UPPER_LIMITS)
 
     def to_human_torques(self, tau_allegro_nm: FloatArray) -> FloatArray:
-        """Force-display torques (3, 3) [N m] on the operator's joints: τ_θ = Sᵀ τ_q."""
+        r"""Force-display torques on the operator's joints, through the mapping's transpose.
+
+        .. math::
+
+            \tau_\theta = S^\top \tau_q
+
+        Args:
+            tau_allegro_nm: the Allegro's joint torques τ_q, shape (16,) [N m].
+
+        Returns:
+            τ_θ, shape (3, 3) [N m], rows index, others, thumb.
+        """
         out = np.zeros((3, 3))
         d = self._driven
         np.add.at(out, (self.source_finger[d], self.source_joint[d]), self.scale[d] * tau_allegro_nm[d])
         return out
 
     def describe(self) -> list[dict[str, Any]]:
+        """One row per Allegro joint: its source angle (or ``fixed``), ``q_open_rad`` and scale."""
         names = ("index", "others", "thumb")
         rows = []
         for j in range(N_JOINTS):

@@ -25,6 +25,14 @@ from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
 
 @dataclass(frozen=True, eq=False)
 class GraspSetup:
+    """The open posture and the object's pose while the user holds it.
+
+    Attributes:
+        q_preshape: the hand's open posture, shape (16,) [rad].
+        object_pos: the object's position in the palm frame, shape (3,) [m].
+        object_quat: its orientation in the palm frame, (w, x, y, z).
+    """
+
     q_preshape: np.ndarray
     object_pos: np.ndarray
     object_quat: np.ndarray
@@ -80,7 +88,14 @@ DEFAULT_SETUP = SHIPPED_SETUPS["bottle"]
 
 
 def grasp_setup(spec: ObjectSpec) -> GraspSetup:
-    """The shipped setup for a shipped object's name, else the bottle's."""
+    """The setup the user puts an object in.
+
+    Args:
+        spec: the object.
+
+    Returns:
+        The shipped setup for a shipped object's name, else the bottle's.
+    """
     return SHIPPED_SETUPS.get(spec.name, DEFAULT_SETUP)
 
 
@@ -102,10 +117,20 @@ def staggered(
     angles round it, which spreads their normals apart: a tripod whose
     statics admits every finger near F_d (docs/rotation.md, "A staggered tripod").
 
-    Raises ConfigError for the thumb (its plane has two in-plane joints, so
-    its pad cannot turn independently of its position), for an axis lying in
-    the plane, and :class:`UnreachableTarget` when the turned point is out of
-    the finger's reach or its pad would face further away than allowed.
+    Args:
+        setup: the setup to start from.
+        turns_rad: the turn of each finger named [rad], positive about the palm's +y.
+        max_facing_error_rad: how far short of the turn a pad may face [rad].
+
+    Returns:
+        A new setup; the object's pose and the fingers not named are unchanged.
+
+    Raises:
+        ConfigError: the thumb (its plane has two in-plane joints, so its pad cannot
+            turn independently of its position), a turn that is not finite, or an
+            object axis lying in the finger's plane.
+        UnreachableTarget: the turned point is out of the finger's reach, or its pad
+            would face further away than allowed.
     """
     q = np.array(setup.q_preshape, dtype=float)
     axis = Rotation.from_quat(np.roll(setup.object_quat, -1)).as_matrix()[:, 2]

@@ -1,15 +1,11 @@
 """The in-hand rotation experiment of seed 001 §IV, in the virtual world, with the metrics it lacked.
 
-One run: the object is put in the open tripod (held by the user: a weld), the
-fingers close until each feels F_d (:class:`dexskill.control.ForceGrasp`), the
-object is let go, then the protocol's phases turn it — by default clockwise
-until the workspace limit, counter-clockwise until the limit — and the hand
-finally opens. The five regions of the paper's figs. 7–8 are the stages
-``initial``, ``grasp``, ``cw``, ``ccw``, ``release``.
-
-The controller sees only joints and tactile frames. The metrics also read the
-simulator's truth: the object's turn about the palm's y axis (its swing–twist
-angle), drops, and how far each contact slid over the object's surface.
+:func:`run_rotation` puts the object in the open tripod, closes the fingers
+until each feels F_d, lets the object go, turns it by the protocol's phases and
+opens the hand, returning a :class:`RotationRun`; :class:`RotationOptions`
+holds everything about a run but the object. The controller sees only joints
+and tactile frames; the metrics also read the simulator's truth. The stages
+and the metrics are described in docs/experiments.md ("In-hand rotation").
 """
 
 from __future__ import annotations
@@ -86,7 +82,14 @@ class RotationOptions:
         return self.controller.regulation
 
     def with_regulation(self, regulation: ForceRegulation) -> RotationOptions:
-        """These options with ``regulation`` in both the closing routine and the controller."""
+        """These options with another force regulation.
+
+        Args:
+            regulation: the F_d and deadband for both the closing routine and the controller.
+
+        Returns:
+            A copy with ``regulation`` in ``grasp`` and ``controller``.
+        """
         return dataclasses.replace(
             self,
             grasp=dataclasses.replace(self.grasp, regulation=regulation),
@@ -95,7 +98,15 @@ class RotationOptions:
 
 
 def twist_about_y(quat_now: np.ndarray, quat_start: np.ndarray) -> float:
-    """The object's turn about the palm's y axis since ``quat_start`` (w, x, y, z) [rad], swing–twist."""
+    """The object's turn about the palm's y axis since a start pose: the twist of its swing–twist split.
+
+    Args:
+        quat_now: the object's orientation now, (w, x, y, z).
+        quat_start: its orientation at the start, (w, x, y, z).
+
+    Returns:
+        The turn [rad], positive about the palm's +y.
+    """
     r_now = Rotation.from_quat(np.roll(quat_now, -1))
     r_start = Rotation.from_quat(np.roll(quat_start, -1))
     return matrix_twist_about_y((r_now * r_start.inv()).as_matrix())
@@ -383,9 +394,21 @@ def run_rotation(
 ) -> RotationRun:
     """Run the experiment on one object.
 
-    ``prepare`` sees the world before anything moves (recorders, cameras).
-    ``directions``, when given, replaces the protocol by live commands (the
-    keyboard, the web viewer): one iteration per command, until it ends.
+    Args:
+        spec: the object.
+        options: everything else about the run; the defaults by default.
+        setup: where the object is put and how the hand opens; :func:`grasp_setup` by default.
+        on_sample: called with the world and each sample as it is taken.
+        prepare: sees the world before anything moves (recorders, cameras).
+        directions: live commands (the keyboard, the web viewer) instead of the
+            protocol: one iteration per command, until they end.
+
+    Returns:
+        The run: its samples, phases and end, with ``metrics()``.
+
+    Raises:
+        SimulationError: the world diverges, or a run that follows the protocol outlasts
+            ``options.wall_limit_s``.
     """
     runner = _Runner(spec, options or RotationOptions(), setup or grasp_setup(spec), on_sample, directions)
     if prepare is not None:

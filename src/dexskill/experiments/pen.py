@@ -1,19 +1,10 @@
-"""The sliding-contact skill of seed 000 §3.2 and §4.2: a pen held by four fingers
-that slide one after another.
+"""The sliding pen of seed 000 §3.2 and §4.2: four fingers hold a pen and slide one after another.
 
-Geometry (fig. 10 and eq. 14; the pen's axis is x, gravity is −y): the pen is
-a cylinder of radius r about the x axis. Finger 1 touches the top at
-x = −φ1, finger 2 the bottom at x = −φ2, finger 3 the bottom at x = +φ3 and
-finger 4 the top at x = +φ4. Each contact is a point contact with friction
-whose tangents are t1 = +x and t2 = +z; W is built from this geometry by
-`dexskill.grasp.wrench_matrix_batch`, not typed in from eq. 14.
-
-Sliding (eq. 15, with the correction docs/grasp.md explains): finger i slides during
-t_{i−1} <= t < t_i at speed α_i towards −x, so φ1 and φ2 grow while φ3 and
-φ4 shrink. Repeating the four steps moves the pen to the right (+x) in the
-hand. A finger moving towards −x over the pen makes the pen slip +x relative
-to it, so kinetic friction on the pen is −μ c_n along x (c2 = −0.025 N while
-finger 1 slides with c1 = 0.1 N).
+:class:`PenScenario` holds the pen, its contacts and the sliding schedule
+(φ_i(t), eq. 15); :func:`solve_pen` solves the optimal intensities over a time
+grid into a :class:`PenResult`. The pen's axis is x and gravity −y; fingers 1
+and 4 touch the top, 2 and 3 the bottom. The geometry and the sliding are
+derived in docs/experiments.md ("The pen").
 """
 
 from __future__ import annotations
@@ -128,7 +119,20 @@ class PenScenario:
         return np.array([0.0, -self.weight_n, 0.0, 0.0, 0.0, 0.0])
 
     def phi(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Distances φ_i(t) of the fingers from the centre of mass [m], shape (T, 4) (eq. 15)."""
+        r"""Distances φ_i(t) of the fingers from the centre of mass (eq. 15).
+
+        .. math::
+
+            \varphi_i(t) = l_i + d_i \, \alpha_i \, (\operatorname{clip}(t, t_{i-1}, t_i) - t_{i-1})
+
+        with d_i = +1 for fingers 1 and 2 and −1 for 3 and 4.
+
+        Args:
+            t_s: times, shape (T,) [s].
+
+        Returns:
+            φ, shape (T, 4) [m].
+        """
         t = np.asarray(t_s, dtype=float)[:, None]
         start = np.array(self.t_switch_s[:-1])
         stop = np.array(self.t_switch_s[1:])
@@ -136,14 +140,28 @@ class PenScenario:
         return np.array(self.l_m) + self._direction * np.array(self.alpha_m_s) * elapsed
 
     def sliding_finger(self, t_s: float) -> int | None:
-        """The finger (1–4) sliding at time t, or None."""
+        """The finger sliding at a time.
+
+        Args:
+            t_s: the time [s].
+
+        Returns:
+            The finger (1–4) that slides at ``t_s``, or None when none does.
+        """
         for i in range(N_FINGERS):
             if self.t_switch_s[i] <= t_s < self.t_switch_s[i + 1]:
                 return i + 1
         return None
 
     def positions(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Contact points [m], pen frame, shape (T, 4, 3)."""
+        """The contact points over time.
+
+        Args:
+            t_s: times, shape (T,) [s].
+
+        Returns:
+            Contact points in the pen frame, shape (T, 4, 3) [m].
+        """
         phi = self.phi(t_s)
         p = np.zeros((*phi.shape, 3))
         p[..., 0] = _SIDE_X * phi
@@ -161,7 +179,14 @@ class PenScenario:
         return np.array([1.0, 0.0, 0.0])
 
     def contacts_at(self, t_s: float) -> tuple[Contact, ...]:
-        """The four contacts at time t as `Contact` values."""
+        """The four contacts at a time, the sliding one with its slip.
+
+        Args:
+            t_s: the time [s].
+
+        Returns:
+            Fingers 1–4's contacts as `Contact` values.
+        """
         p = self.positions(np.array([t_s]))[0]
         sliding = self.sliding_finger(t_s)
         return tuple(
@@ -178,7 +203,14 @@ class PenScenario:
         )
 
     def wrench_matrices(self, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """W(t), shape (T, 6, 12), from the contact geometry."""
+        """The grasp matrices W(t), from the contact geometry.
+
+        Args:
+            t_s: times, shape (T,) [s].
+
+        Returns:
+            W, shape (T, 6, 12).
+        """
         models = [ContactModel.POINT_FRICTION] * N_FINGERS
         return wrench_matrix_batch(self.positions(t_s), self.normals(), _T1, _T2, models)
 
@@ -195,7 +227,17 @@ class PenScenario:
         return limits
 
     def time_grid(self, dt_s: float) -> NDArray[np.float64]:
-        """Samples 0, dt, … up to ``duration_s`` inclusive [s], at most `MAX_SAMPLES`."""
+        """Samples 0, dt, … up to ``duration_s`` inclusive.
+
+        Args:
+            dt_s: the time step [s], in [`MIN_DT_S`, `MAX_TIME_S`].
+
+        Returns:
+            The sample times, shape (T,) [s].
+
+        Raises:
+            ConfigError: ``dt_s`` out of range, or a grid of more than `MAX_SAMPLES` samples.
+        """
         dt_s = _within(dt_s, "dt", MIN_DT_S, MAX_TIME_S, "s")
         count = int(np.floor(self.duration_s / dt_s + 1e-9)) + 1
         if count > MAX_SAMPLES:
@@ -241,7 +283,21 @@ def solve_pen(
     facets: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> PenResult:
-    """The optimal intensities c1…c12 over the time grid (fig. 12)."""
+    """The optimal intensities c1…c12 over the time grid (fig. 12).
+
+    Args:
+        scenario: the pen and its sliding schedule.
+        method: the solver (LP or SOCP).
+        dt_s: the time step of the grid [s].
+        facets: LP only: an inscribed pyramid of this many facets instead of the paper's bounds.
+        progress: called with (samples done, samples in all) as the solve goes.
+
+    Returns:
+        The trajectory with φ(t) and the sliding finger at every sample.
+
+    Raises:
+        ConfigError: ``dt_s`` out of range or a grid too long (:meth:`PenScenario.time_grid`).
+    """
     t = scenario.time_grid(dt_s)
     trajectory = solve_trajectory(
         t,
@@ -261,6 +317,13 @@ def solve_pen(
 
 
 def infeasible_samples(result: PenResult) -> list[float]:
-    """Times [s] at which no intensities satisfy the limits."""
+    """The samples at which no intensities satisfy the limits.
+
+    Args:
+        result: a solved pen run.
+
+    Returns:
+        Their times [s].
+    """
     tr = result.trajectory
     return [float(t) for t, s in zip(tr.t_s, tr.status, strict=True) if s is not SolveStatus.OPTIMAL]

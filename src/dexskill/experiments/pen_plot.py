@@ -19,6 +19,12 @@ _POSITION = ("top, x = −φ1", "bottom, x = −φ2", "bottom, x = +φ3", "top, 
 def check_plot_path(path: str | Path) -> Path:
     """A path the figure can be written to, in a format matplotlib knows from its suffix.
 
+    Args:
+        path: the figure's path; no suffix means PNG.
+
+    Returns:
+        The path, checked.
+
     Raises:
         ConfigError: an unknown suffix, or a path that cannot be written.
     """
@@ -40,6 +46,13 @@ def plot_pen(result: PenResult, path: str | Path) -> Path:
     One panel per finger: the normal intensity and the two tangential ones
     (along the pen axis x and across it, z), the interval in which that
     finger slides shaded, and the friction bounds ±μ·c_normal dotted.
+
+    Args:
+        result: the solved pen run.
+        path: where the figure goes (:func:`check_plot_path`).
+
+    Returns:
+        The path written.
     """
     path = check_plot_path(path)
     tr = result.trajectory

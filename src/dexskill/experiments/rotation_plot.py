@@ -71,7 +71,15 @@ def _legend_text(regions: list[tuple[str, float, float]]) -> str:
 
 
 def plot_joints(run: RotationRun, path: str | Path) -> Path:
-    """Fig. 7: commanded (dashed) and reached (solid) joints of index, middle and thumb."""
+    """Fig. 7: commanded (dashed) and reached (solid) joints of index, middle and thumb.
+
+    Args:
+        run: the finished run.
+        path: the image file; its suffix picks the format (PNG when there is none).
+
+    Returns:
+        The path written.
+    """
     path = Path(path)
     t = np.array([s.time_s for s in run.samples])
     q_cmd = np.degrees(np.array([s.q_command for s in run.samples]))
@@ -101,6 +109,13 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
     Beyond the paper: the simulator's true normal force on each pad (thin), and
     the statics floor while rotating (dashed black, F_d ± floor): no balanced
     set of contact forces brings every finger nearer F_d than that.
+
+    Args:
+        run: the finished run.
+        path: the image file; its suffix picks the format (PNG when there is none).
+
+    Returns:
+        The path written.
     """
     path = Path(path)
     t = np.array([s.time_s for s in run.samples])
@@ -143,7 +158,15 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
 
 
 def plot_rotation(run: RotationRun, path: str | Path) -> Path:
-    """The object's turn (truth) against the tactile estimate, and the grasp's ε and friction margin."""
+    """The object's turn (truth) against the tactile estimate, and the grasp's ε and friction margin.
+
+    Args:
+        run: the finished run.
+        path: the image file; its suffix picks the format (PNG when there is none).
+
+    Returns:
+        The path written.
+    """
     path = Path(path)
     t = np.array([s.time_s for s in run.samples])
     truth = np.degrees([s.true_angle_rad for s in run.samples])

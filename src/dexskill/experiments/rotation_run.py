@@ -39,6 +39,9 @@ class Sample:
 
 @dataclass
 class PhaseResult:
+    """One protocol phase: its direction, iterations, what ended it, and the object's true and
+    estimated angles [rad] at its start and end."""
+
     direction: Direction
     iterations: int = 0
     ended_by: str = ""
@@ -49,10 +52,12 @@ class PhaseResult:
 
     @property
     def rotation_deg(self) -> float:
+        """The object's true turn over the phase [deg]."""
         return float(np.degrees(self.end_angle_rad - self.start_angle_rad))
 
     @property
     def estimated_rotation_deg(self) -> float:
+        """The tactile estimate's turn over the phase [deg]."""
         return float(np.degrees(self.end_estimate_rad - self.start_estimate_rad))
 
 
@@ -75,9 +80,11 @@ class RotationRun:
 
     @property
     def grasped(self) -> bool:
+        """Whether the closing routine grasped the object."""
         return self.grasp_status == GraspStatus.GRASPED.value
 
     def rotating(self) -> list[Sample]:
+        """The samples of the iterations that turned the object (stages ``cw`` and ``ccw``)."""
         return [s for s in self.samples if s.stage in ("cw", "ccw") and s.status == StepStatus.MOVED.value]
 
     def to_json(self) -> dict[str, Any]:

@@ -21,8 +21,15 @@ def force_floor(world: World, targets_n: np.ndarray) -> float:
     (:func:`dexskill.grasp.nearest_to_targets`). The load is what the contacts
     carry now — the object's weight and its inertia, read as the net contact
     wrench — so the simulator's own contact forces are one of the sets the LP
-    ranges over, and never beat it. NaN when a fingertip does not touch; inf if
-    the LP finds nothing (it should not: the true forces are feasible).
+    ranges over, and never beat it.
+
+    Args:
+        world: the world, read for its true contacts and the object's weight.
+        targets_n: F_d of index, middle and thumb, shape (3,) [N].
+
+    Returns:
+        The floor [N]; NaN when a fingertip does not touch; inf if the LP finds
+        nothing (it should not: the true forces are feasible).
     """
     com, _gravity = world.object_weight()
     contacts: list[Contact] = []
