@@ -11,7 +11,13 @@ VIDEO_FPS = 30.0
 
 
 class Film:
-    """Renders the world into an MP4 at ``VIDEO_FPS`` of simulated time; the camera looks at the object."""
+    """Renders the world into an MP4 at ``VIDEO_FPS`` of simulated time; the camera looks at the object.
+
+    Args:
+        world: the world to film; the camera aims at its object, or the grasp site without one.
+        path: the MP4 file.
+        stack: holds the renderer and the writer open; closing it closes the video.
+    """
 
     def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
         self.world = world
@@ -22,7 +28,11 @@ class Film:
         self.next_t = 0.0
 
     def capture(self, caption: str | None = None) -> None:
-        """Add a frame if one is due; ``caption`` defaults to the time."""
+        """Add a frame if one is due.
+
+        Args:
+            caption: the frame's caption; the simulated time by default.
+        """
         world = self.world
         if world.time_s + 1e-9 < self.next_t:
             return

@@ -39,28 +39,57 @@ def _clean(value: Any) -> Any:
 
 
 def clean_json(value: Any) -> Any:
-    """``value`` with NaN and inf replaced by ``None`` (JSON has neither)."""
+    """``value`` with NaN and inf replaced by ``None`` (JSON has neither).
+
+    Args:
+        value: a float, or dicts, lists and tuples of them (tuples become lists); anything else is kept.
+
+    Returns:
+        The cleaned value.
+    """
     return _clean(value)
 
 
 def json_text(document: dict[str, Any]) -> str:
-    """A JSON document as indented text, NaN and inf as null, ending in a newline."""
+    """A JSON document as indented text, NaN and inf as null, ending in a newline.
+
+    Args:
+        document: the document.
+
+    Returns:
+        Its text.
+    """
     return json.dumps(_clean(document), indent=2, allow_nan=False) + "\n"
 
 
 def print_json(document: dict[str, Any]) -> None:
-    """Print one JSON document on stdout; NaN and inf become null."""
+    """Print one JSON document on stdout; NaN and inf become null.
+
+    Args:
+        document: the document, on one line.
+    """
     sys.stdout.write(json.dumps(_clean(document), allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
 def one_line(text: str) -> str:
-    """A message folded onto one line (an error must be one line on stderr)."""
+    """A message folded onto one line (an error must be one line on stderr).
+
+    Args:
+        text: the message.
+
+    Returns:
+        Its words joined by single spaces.
+    """
     return " ".join(text.split())
 
 
 def note_saved(path: Path) -> None:
-    """Remember an output the command has written (or is writing), to name it if interrupted."""
+    """Remember an output the command has written (or is writing), to name it if interrupted.
+
+    Args:
+        path: the output file or folder.
+    """
     if path not in _saved:
         _saved.append(path)
 
@@ -71,13 +100,29 @@ def saved_outputs() -> list[Path]:
 
 
 def track(items: Sequence[T], description: str, *, quiet: bool = False) -> Iterator[T]:
-    """Iterate ``items`` under a `progress` bar (for a loop whose length is known)."""
+    """Iterate ``items`` under a `progress` bar (for a loop whose length is known).
+
+    Args:
+        items: what to iterate.
+        description: the bar's label.
+        quiet: no bar (under ``--json``).
+
+    Yields:
+        Each item in turn.
+    """
     with progress(quiet=quiet) as bar:
         yield from bar.track(items, description=description)
 
 
 def progress(*, quiet: bool = False) -> Progress:
-    """A Rich progress bar on stderr, disabled under ``--json`` (``quiet``) or off a terminal."""
+    """A Rich progress bar on stderr, disabled under ``--json`` (``quiet``) or off a terminal.
+
+    Args:
+        quiet: disable the bar (under ``--json``).
+
+    Returns:
+        The bar, to use as a context manager.
+    """
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),

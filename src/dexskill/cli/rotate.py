@@ -45,7 +45,19 @@ def run_one(
     progress: Progress | None = None,
     directions: Iterator[Direction] | None = None,
 ) -> RotationRun:
-    """One object's experiment, writing recording, plots, video and metrics under ``out``."""
+    """One object's experiment, writing recording, plots, video and metrics under ``out``.
+
+    Args:
+        name: the object's name or file.
+        options: the run's options.
+        out: the folder for the run's files; None writes nothing.
+        video: also film the run into ``out``.
+        progress: a bar to show the run on.
+        directions: live commands (the keyboard) instead of the protocol.
+
+    Returns:
+        The finished run.
+    """
     spec = load_object(name)
     task = progress.add_task(f"{spec.name}", total=None) if progress is not None else None
     with contextlib.ExitStack() as stack:
