@@ -13,7 +13,6 @@ SimulationError (:mod:`dexskill.sim.divergence`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
@@ -33,7 +32,7 @@ from dexskill.hands.allegro import (
     N_JOINTS,
     UPPER_LIMITS,
 )
-from dexskill.hands.servo import JointServo, ServoConfig
+from dexskill.hands.servo import JointServo
 from dexskill.sim import ground_truth, kernels, reference_path
 from dexskill.sim.divergence import (
     FATAL_WARNINGS,
@@ -48,64 +47,37 @@ from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
-from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, SceneOptions, scene_mjcf
+from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, scene_mjcf
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import FIELD_NAMES
-from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer
-
-GRASP_SITE_PALM = np.array([0.0859, 0.025, 0.0233])
-"""Where the object's centre is put in the palm frame [m]: between thumb, index and middle.
-
-It is where a 32-mm-radius object rests on the thumb's tip in
-:data:`dexskill.control.initial_grasp.TRIPOD_PRESHAPE`, centred between the
-index and middle working planes.
-"""
-
-AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
-"""Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
-so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
-
-MAX_OBJECT_WIDTH_M = 0.09
-"""Widest object the tripod opens around [m]."""
-
-
-@dataclass(frozen=True)
-class WorldConfig:
-    """Everything about the world that is not the object."""
-
-    control_period_s: float = 0.003
-    scene: SceneOptions = field(default_factory=SceneOptions)
-    servo: ServoConfig = field(default_factory=ServoConfig)
-    pad: PadModel = field(default_factory=PadModel)
-    compiled: bool = True
-    """Run the per-period work through :mod:`dexskill.sim.kernels`; False: the numpy reference."""
-
-    def __post_init__(self) -> None:
-        ratio = self.control_period_s / self.scene.timestep_s
-        if not (self.control_period_s > 0 and ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
-            raise ConfigError(
-                f"control_period_s ({self.control_period_s}) must be a whole multiple of the physics "
-                f"timestep ({self.scene.timestep_s})"
-            )
-
-    @property
-    def substeps(self) -> int:
-        return round(self.control_period_s / self.scene.timestep_s)
+from dexskill.sim.tactile_synthesis import TactileSynthesizer
+from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM, MAX_OBJECT_WIDTH_M, WorldConfig
 
 
 class World:
     """The hand and one object in MuJoCo, stepped at the control rate.
 
-    ``obj`` None gives the hand alone. ``object_pos`` / ``object_quat`` (palm
-    frame, w x y z) default to :data:`GRASP_SITE_PALM` with the object's axis
-    across the fingers. ``rng`` seeds the tactile noise.
+    Args:
+        obj: the object; None gives the hand alone.
+        config: everything about the world that is not the object.
+        q_initial: the starting joint positions [rad] (16,); the home pose when None.
+        object_pos: the object's starting position, palm frame [m] (3,);
+            :data:`GRASP_SITE_PALM` when None.
+        object_quat: its starting orientation (w, x, y, z) (4,); its axis across the
+            fingers (:data:`AXIS_ACROSS_FINGERS`) when None.
+        rng: the tactile noise's generator; ``default_rng(0)`` when None.
+
+    Raises:
+        ConfigError: for an object wider than :data:`MAX_OBJECT_WIDTH_M`, or one MuJoCo
+            cannot build.
+        SafetyStop: for a ``q_initial`` of the wrong shape, not finite or beyond a limit.
     """
 
     def __init__(
         self,
         obj: ObjectSpec | None = None,
         *,
-        config: WorldConfig = WorldConfig(),
+        config: WorldConfig = WorldConfig(),  # noqa: B008 (frozen: one shared default is safe)
         q_initial: np.ndarray | None = None,
         object_pos: np.ndarray | None = None,
         object_quat: np.ndarray | None = None,
@@ -199,10 +171,12 @@ class World:
 
     @property
     def control_period_s(self) -> float:
+        """The control period [s]."""
         return self.config.control_period_s
 
     @property
     def time_s(self) -> float:
+        """The simulation time [s]."""
         return float(self.data.time)
 
     def joint_positions(self) -> np.ndarray:
@@ -220,13 +194,28 @@ class World:
         return self._frames
 
     def command_joints(self, q_target: np.ndarray) -> None:
-        """Set the servo targets [rad] (16,); a NaN or a target beyond a limit raises SafetyStop."""
+        """Set the servo targets.
+
+        Args:
+            q_target: the joint targets [rad] (16,).
+
+        Raises:
+            SafetyStop: for the wrong shape, a NaN or infinity, or a target beyond a limit.
+        """
         q = np.asarray(q_target, dtype=float)
         self._check_target(q)
         self._q_target[:] = q  # in place: the compiled path holds this array
 
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` control periods."""
+        """Advance ``n_steps`` control periods, recording each into an attached recorder.
+
+        Args:
+            n_steps: how many control periods, ≥ 0.
+
+        Raises:
+            ConfigError: for a negative ``n_steps``.
+            SimulationError: when the physics diverges or MuJoCo fails.
+        """
         if n_steps < 0:
             raise ConfigError(f"n_steps must be ≥ 0, got {n_steps}")
         d = self.data
@@ -391,16 +380,28 @@ class World:
         return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - self._object_start) > 0.15)
 
     def hold_object(self, held: bool = True) -> None:
-        """Engage (or release at once) the weld that holds the object where the user put it."""
+        """Engage (or release at once) the weld that holds the object where the user put it.
+
+        Args:
+            held: True engages the weld, False releases it at once.
+
+        Raises:
+            ConfigError: when the world has no object.
+        """
         self._require_object()
         assert self._hold is not None
         self._hold.hold(held)
 
     def release_object(self, ramp_s: float = RELEASE_RAMP_S) -> None:
-        """Let go of the object like a hand does: the weld softens over ``ramp_s`` seconds, then it is gone.
+        """Let go of the object like a hand does: the weld softens over ``ramp_s``, then it is gone.
 
-        A weld switched off at once makes the object jump (:mod:`dexskill.sim.object_hold`);
-        ``ramp_s`` 0 releases at once all the same.
+        A weld switched off at once makes the object jump (:mod:`dexskill.sim.object_hold`).
+
+        Args:
+            ramp_s: how long the weld softens [s]; 0 releases at once.
+
+        Raises:
+            ConfigError: when the world has no object.
         """
         self._require_object()
         assert self._hold is not None
@@ -438,9 +439,13 @@ class World:
         return np.concatenate([forces.sum(axis=0), moments.sum(axis=0)])
 
     def feedback_torques(self) -> np.ndarray:
-        """Joint torques [N m] (16,) the contacts load each finger with: τ = Jᵀ f (seed 000 §2.2).
+        r"""Joint torques [N m] (16,) the contacts load each finger with (seed 000 §2.2).
 
-        These are what a force display feeds back to the operator's glove.
+        These are what a force display feeds back to the operator's glove:
+
+        .. math::
+
+            \tau = J^\top f
         """
         return ground_truth.feedback_torques(self.model, self.data, self._object_geom_set)
 
@@ -464,7 +469,11 @@ class World:
     # ------------------------------------------------------------------ recording
 
     def attach_recorder(self, recorder: Recorder | None) -> None:
-        """Record every control step into ``recorder`` (None detaches)."""
+        """Record every control step from now on.
+
+        Args:
+            recorder: where the steps go; None detaches the one attached.
+        """
         self._recorder = recorder
 
     def step_record(self) -> StepRecord:
