@@ -1,24 +1,11 @@
 """The solid an object spec describes, as MuJoCo collides with it.
 
-`ObjectGeometry.from_spec` chooses the MuJoCo geoms, computes the mass
-properties and casts rays against exactly that solid:
-
-- cylinder, box, sphere, ellipsoid: one native MuJoCo geom; rays are analytic.
-- prism: one convex mesh, a regular polygon of ``sides`` vertices at the
-  circumradius (one vertex on +x), extruded along z.
-- revolution: one convex mesh per profile segment, a frustum whose rings are
-  regular `RING_SIDES`-gons with a vertex on +x. MuJoCo takes the convex hull of
-  every mesh, so each slice must be convex; a frustum is, and the stack keeps
-  a profile that is not convex along z (a waist).
-- mesh: the convex hull of the file's mesh. MuJoCo collides with hulls anyway;
-  concavities are bridged.
-
-Each convex piece is stored as MuJoCo stores it (`ConvexPiece`). For the faces
-of a slice to stay exactly planar in float32, revolution radii and ring
-directions are rounded to 12 significant bits (at most 2^-13 relative, about
-4 µm on a 35 mm radius); their products are then exact in float32. The mass
-properties, the MJCF and the ray casts live in `mass_properties`,
-`object_mjcf` and `ray_casting`.
+:meth:`ObjectGeometry.from_spec` chooses the MuJoCo geoms for each shape (one native
+geom, or convex pieces stored as MuJoCo stores them, :class:`ConvexPiece`) and
+:class:`ObjectGeometry` gives their mass properties, their MJCF and ray casts against
+exactly that solid, from :mod:`~dexskill.sim.mass_properties`,
+:mod:`~dexskill.sim.object_mjcf` and :mod:`~dexskill.sim.ray_casting`. The objects
+guide says what each shape becomes and why.
 """
 
 from __future__ import annotations

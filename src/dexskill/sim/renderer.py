@@ -1,20 +1,11 @@
 """Offscreen rendering of the world beside its tactile maps.
 
-`SceneRenderer.render` returns one composite RGB image (H, W, 3) uint8:
-
-- left: the 3-D view of the MuJoCo scene from a free camera;
-- right: one tactile map per pad, side by side, with a colour bar and a
-  legend (:mod:`dexskill.sim.tactile_maps` draws them);
-- bottom, across the whole width: a caption strip (e.g. "t = 1.23 s").
-
-Width and height of the composite are multiples of 16 so that H.264 encodes
-it without rescaling. `CompositeLayout` holds the pixel geometry, so callers
-and tests can find a cell without hard-coding pixels.
-
-The renderer reads the model and data and changes neither: it does not call
-``mj_forward`` (the caller's data must already hold the kinematics) and it
-does not lower quality settings. Speed comes from the model's ``<visual>``
-settings (see docs/rendering.md).
+:meth:`SceneRenderer.render` returns one composite RGB image (H, W, 3) uint8: the
+3-D view from a free camera (:class:`CameraView`) on the left, one tactile map per pad
+on the right (:mod:`dexskill.sim.tactile_maps`), a caption strip across the bottom.
+:class:`~dexskill.sim.tactile_maps.CompositeLayout` holds the pixel geometry. The
+renderer reads the model and data and changes neither; the rendering guide gives the
+layout and the speed.
 """
 
 from __future__ import annotations

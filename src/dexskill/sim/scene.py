@@ -1,16 +1,10 @@
 """The MJCF of the virtual world: the Allegro hand, one object, gravity, a floor.
 
-The palm frame is the world frame. The hand lies palm up, as MuJoCo
-Menagerie mounts it: the palm normal (+x) points up, so gravity pulls along
-−x, towards the palm. The object is a free body that starts held in place by a
-weld (the user's hand of seed 001 fig. 6, which puts the object in the hand's
-workspace) until :meth:`World.release_object`.
-
-Contact settings (the ones that MuJoCo users report stop grasped objects creeping): elliptic cones with
-impratio 10 and two no-slip iterations remove the ≈ 1 mm/s creep a held
-object otherwise shows; condim 4 (torsional friction) on every hand–object
-pair; stiff contacts (solref 4 ms ≥ 2·dt, solimp 0.95–0.99); dt = 1 ms with
-the implicit-fast integrator.
+:func:`scene_mjcf` writes the scene, :class:`SceneOptions` holds its settings (timestep,
+contact parameters, gains) and :class:`SceneIds` the MuJoCo ids the world reads. The
+palm frame is the world frame, the palm facing up; the object is a free body held by a
+weld until :meth:`World.release_object`. The world guide gives the contact settings
+and why.
 """
 
 from __future__ import annotations

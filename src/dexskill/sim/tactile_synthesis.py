@@ -1,29 +1,11 @@
 """WTS-FT frames from simulated contacts: an elastic pad layer over the rigid fingertip.
 
-MuJoCo resolves a fingertip–object pair with one or a few contact points
-, so summing contact forces into texels would light one
-texel. A real pad is a soft layer: it is pressed over a patch whose size
-depends on the load and on the object's curvature. This module models the
-layer as a Winkler foundation — pressure k·(δ − g) wherever the object comes
-within the indentation δ of the undeformed pad surface — where
-
-- g, the gap from each sample point of the pad to the object's surface along
-  the pad's local normal (the fingertip is rounded across, see
-  :func:`dexskill.hands.allegro.pad_surface`), comes from ray casting against the object's exact collision
-  geometry (:meth:`ObjectGeometry.cast_bundle`, all loaded pads in one pass);
-- δ is chosen so that the patch carries exactly the normal force MuJoCo's
-  contacts apply to the pad's sensing area.
-
-So the sum of the texels equals the simulated normal force (before
-quantisation and saturation), the patch follows the object's shape (a sphere
-lights a disc, a cylinder a strip, a flat face the whole pad), and the
-barycentre sits where the object touches. Each texel is sampled on an
-``n × n`` grid (1 by default: the synthesis runs at the control rate; 2 gives smoother
-patches at four times the cost).
-
-Stiffness: k = 2·10⁸ N/m³ is an elastomer of about 0.4 MPa over 2 mm. At 5 N
-it gives a patch of about 11 mm on a 30-mm sphere and a 7-mm strip on a
-30-mm-radius cylinder.
+:class:`TactileSynthesizer` spreads each pad's normal force over its texels as a
+Winkler layer does: the gaps from the pad to the object come from ray casts against
+the object's collision solid (:meth:`ObjectGeometry.cast_bundle`), and the layer's
+indentation is chosen so that the texels carry the force MuJoCo applies to the
+sensing area (:func:`winkler_loads`). :class:`PadModel` holds the layer's stiffness,
+sampling and noise. The world guide gives the model and its measurements.
 """
 
 from __future__ import annotations
