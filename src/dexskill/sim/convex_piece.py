@@ -24,14 +24,28 @@ Array = NDArray[np.float64]
 
 
 def frozen(values: ArrayLike) -> Array:
-    """A read-only float copy of ``values``."""
+    """A read-only float copy of ``values``.
+
+    Args:
+        values: any array-like of numbers.
+
+    Returns:
+        The copy, float64, not writeable.
+    """
     array = np.array(values, dtype=float)
     array.flags.writeable = False
     return array
 
 
 def float32(values: Array) -> Array:
-    """``values`` rounded to float32, as doubles."""
+    """``values`` rounded to float32, as doubles.
+
+    Args:
+        values: float64 array of any shape.
+
+    Returns:
+        The rounded values, float64, same shape.
+    """
     return values.astype(np.float32).astype(np.float64)
 
 
@@ -58,7 +72,14 @@ class ConvexPiece:
 
     @classmethod
     def from_points(cls, points_m: ArrayLike) -> ConvexPiece:
-        """The convex hull of ``points_m`` [m] (object frame, (k, 3)), stored as MuJoCo stores it."""
+        """The convex hull of ``points_m``, stored as MuJoCo stores it.
+
+        Args:
+            points_m: the points [m], object frame (k, 3); the hull's vertices are kept.
+
+        Returns:
+            The piece, with its face planes built from the float32 vertices MuJoCo compiles.
+        """
         points = np.asarray(points_m, dtype=float)
         points = points[ConvexHull(points).vertices]
         _, centre, _ = hull_mass_properties(points)

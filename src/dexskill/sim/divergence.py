@@ -46,6 +46,10 @@ class MujocoWarningLog:
     A diverging simulation warns at every step (MuJoCo resets its data, which clears the
     counter that would keep the warning to once); the rest of a window is counted and
     reported in one line when the next window opens.
+
+    Args:
+        burst: the most messages logged per window.
+        window_s: the window's length [s], on the monotonic clock.
     """
 
     def __init__(self, *, burst: int = 10, window_s: float = 10.0) -> None:
@@ -88,7 +92,16 @@ def route_mujoco_warnings() -> bool:
 
 
 def unsound_state_numpy(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray) -> int:
-    """`kernels.unsound_state` in numpy, for the reference path."""
+    """:func:`dexskill.sim.kernels.unsound_state` in numpy, for the reference path.
+
+    Args:
+        qpos: MuJoCo's ``data.qpos`` (nq,).
+        qvel: MuJoCo's ``data.qvel`` (nv,).
+        warnings: MuJoCo's warning counters, ``data.warning.number`` (mjNWARNING,).
+
+    Returns:
+        The same code as the compiled kernel: ``STATE_SOUND`` (0) when nothing diverged.
+    """
     with np.errstate(invalid="ignore"):
         if not np.all(np.abs(qpos) <= kernels.MAX_STATE_VALUE):
             return kernels.STATE_BAD_QPOS
@@ -99,20 +112,32 @@ def unsound_state_numpy(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray
 
 
 def fatal_error(exc: Exception, t_s: float, where: str | None) -> SimulationError:
-    """MuJoCo's fatal error ``exc`` at ``t_s`` [s] as a SimulationError of ``where`` (None: no object)."""
+    """MuJoCo's fatal error as a SimulationError that names the object and the time.
+
+    Args:
+        exc: the error MuJoCo raised (``mujoco.FatalError``).
+        t_s: the simulation time before the failed step [s].
+        where: the object spec's ``where``; None for the hand alone.
+
+    Returns:
+        The error to raise.
+    """
     where = where if where is not None else "the world"
     return SimulationError(f"{where}: MuJoCo stopped at t = {t_s:.3f} s: {' '.join(str(exc).split())}")
 
 
 def diverged_error(code: int, t_before_s: float, data: mujoco.MjData, where: str | None) -> SimulationError:
-    """The SimulationError that says what diverged in the control period from ``t_before_s`` [s].
+    """The SimulationError that says what diverged in the control period from ``t_before_s``.
 
     Args:
-        code: from `kernels.unsound_state` (or `unsound_state_numpy`); STATE_SOUND when
-            only time failed to advance.
+        code: from :func:`dexskill.sim.kernels.unsound_state` (or :func:`unsound_state_numpy`);
+            ``STATE_SOUND`` when only time failed to advance.
         t_before_s: the simulation time at the start of the period [s].
         data: the world's data after the period.
         where: the object spec's ``where``; None for the hand alone.
+
+    Returns:
+        The error to raise.
     """
     if code == kernels.STATE_BAD_QPOS:
         what = "positions became non-finite or huge"

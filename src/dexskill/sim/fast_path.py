@@ -169,7 +169,11 @@ class FastPath:
         return row
 
     def record(self, recorder: Recorder) -> None:
-        """This period's row, written straight into the recorder's buffers."""
+        """This period's row, written straight into the recorder's buffers.
+
+        Args:
+            recorder: the world's recorder, with an episode open.
+        """
         buffers, i = recorder.packed_row()
         kernels.record_row(
             buffers[_FLOAT_PACK], buffers[_COUNTS_PACK], i, self._data.time,

@@ -55,10 +55,17 @@ class ObjectContact:
 def pad_force_sums(
     data: mujoco.MjData, pad_of_geom: np.ndarray, pad_sites: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per pad: total normal force [N] (4,), normal force on the sensing area [N] (4,), and the
-    force-weighted contact point, world frame [m] (4, 3), NaN where the pad carries nothing.
+    """Per pad: total normal force, normal force on the sensing area, force-weighted point.
 
-    ``pad_of_geom`` (ngeom,) is each geom's pad (0–3) or -1; ``pad_sites`` (4,) the pads' sites.
+    Args:
+        data: the world's MuJoCo data, after the physics.
+        pad_of_geom: each geom's pad (0–3), or -1, (ngeom,).
+        pad_sites: the pads' site ids, (4,).
+
+    Returns:
+        The total normal force [N] (4,), the normal force on the sensing area [N] (4,) and
+        the force-weighted contact point, world frame [m] (4, 3), NaN where a pad carries
+        nothing.
     """
     d = data
     points = np.full((4, 3), np.nan)
@@ -94,7 +101,16 @@ def pad_force_sums(
 
 
 def pad_contacts(total: np.ndarray, sensed: np.ndarray, points: np.ndarray) -> tuple[PadContact, ...]:
-    """The four pads' `PadContact` from the sums of `pad_force_sums`."""
+    """The four pads' :class:`PadContact` from the sums of :func:`pad_force_sums`.
+
+    Args:
+        total: each pad's total normal force [N] (4,).
+        sensed: each pad's normal force on its sensing area [N] (4,).
+        points: each pad's force-weighted point, world frame [m] (4, 3); NaN for none.
+
+    Returns:
+        One contact per pad, in finger order.
+    """
     totals, senseds = total.tolist(), sensed.tolist()
     return tuple(
         PadContact(None if np.isnan(points[i, 0]) else points[i].copy(), totals[i], senseds[i])
@@ -103,7 +119,15 @@ def pad_contacts(total: np.ndarray, sensed: np.ndarray, points: np.ndarray) -> t
 
 
 def pad_poses(data: mujoco.MjData, pad_sites: np.ndarray) -> np.ndarray:
-    """Pad frames in the palm (= world) frame, (4, 4, 4), from the simulated links."""
+    """Pad frames in the palm (= world) frame, from the simulated links.
+
+    Args:
+        data: the world's MuJoCo data.
+        pad_sites: the pads' site ids, (4,).
+
+    Returns:
+        The poses T_palm_pad, (4, 4, 4).
+    """
     T = np.empty((4, 4, 4))
     T[:, 3] = (0.0, 0.0, 0.0, 1.0)
     T[:, :3, :3] = data.site_xmat[pad_sites].reshape(4, 3, 3)
@@ -112,7 +136,15 @@ def pad_poses(data: mujoco.MjData, pad_sites: np.ndarray) -> np.ndarray:
 
 
 def surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.ndarray:
-    """A tactile barycentre (matrix coordinates) as a point on the rounded fingertip, palm frame [m]."""
+    """A tactile barycentre as a point on the rounded fingertip, palm frame.
+
+    Args:
+        T_palm_pad: the pad's pose in the palm frame, (4, 4).
+        contact: the pad's tactile contact (its barycentre in matrix coordinates).
+
+    Returns:
+        The point [m] (3,).
+    """
     point, _normal = pad_surface(contact.point_pad)
     return np.asarray(T_palm_pad[:3, :3] @ point + T_palm_pad[:3, 3])
 
@@ -120,9 +152,18 @@ def surface_point_palm(T_palm_pad: np.ndarray, contact: TactileContact) -> np.nd
 def contact_forces(
     model: mujoco.MjModel, data: mujoco.MjData, object_geoms: frozenset[int]
 ) -> Iterator[tuple[Any, int, float, float, np.ndarray]]:
-    """Each hand–object contact: MuJoCo's record, the hand's geom, +1 when the contact frame's
-    normal points from the hand into the object (−1 the other way), the normal force [N], and the
-    force the hand exerts on the object, world frame [N] (3,)."""
+    """Each hand–object contact with its forces, world frame.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data, after the physics.
+        object_geoms: the object's geom ids.
+
+    Yields:
+        Per contact: MuJoCo's record, the hand's geom, +1 when the contact frame's normal
+        points from the hand into the object (−1 the other way), the normal force [N], and
+        the force the hand exerts on the object, world frame [N] (3,).
+    """
     f6 = np.zeros(6)
     for k in range(data.ncon):
         c = data.contact[k]
@@ -139,7 +180,17 @@ def contact_forces(
 def hand_contacts(
     model: mujoco.MjModel, data: mujoco.MjData, object_geoms: frozenset[int]
 ) -> list[tuple[int, np.ndarray, np.ndarray]]:
-    """(hand body, contact point, force on the hand) for every hand–object contact, world frame."""
+    """Every hand–object contact as the hand feels it, world frame.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data, after the physics.
+        object_geoms: the object's geom ids.
+
+    Returns:
+        Per contact: the hand's body id, the contact point [m] (3,) and the force on the
+        hand [N] (3,).
+    """
     out = []
     for c, hand_geom, _towards_object, _normal_n, on_object in contact_forces(model, data, object_geoms):
         # The hand feels the opposite of what it exerts on the object.
@@ -150,7 +201,17 @@ def hand_contacts(
 def object_contacts(
     model: mujoco.MjModel, data: mujoco.MjData, object_geoms: frozenset[int], pad_of_geom: np.ndarray
 ) -> list[ObjectContact]:
-    """Every hand–object contact the physics holds now: where, which way, how hard, what friction."""
+    """Every hand–object contact the physics holds now: where, which way, how hard, what friction.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data, after the physics.
+        object_geoms: the object's geom ids.
+        pad_of_geom: each geom's pad (0–3), or -1, (ngeom,).
+
+    Returns:
+        One :class:`ObjectContact` per contact.
+    """
     out = []
     for c, hand_geom, towards_object, normal_n, on_object in contact_forces(model, data, object_geoms):
         pad = int(pad_of_geom[hand_geom])
@@ -169,7 +230,22 @@ def object_contacts(
 
 
 def feedback_torques(model: mujoco.MjModel, data: mujoco.MjData, object_geoms: frozenset[int]) -> np.ndarray:
-    """Joint torques [N m] (16,) the contacts load each finger with: τ = Jᵀ f."""
+    r"""Joint torques the contacts load each finger with, summed over the hand's contacts.
+
+    .. math::
+
+        \tau = \sum_k J_k^\top f_k
+
+    with :math:`J_k` the positional Jacobian at contact k and :math:`f_k` the force on the hand.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data, after the physics.
+        object_geoms: the object's geom ids.
+
+    Returns:
+        The torques [N m] (16,).
+    """
     tau = np.zeros(N_JOINTS)
     jacp = np.zeros((3, model.nv))
     for body, point, f_on_hand in hand_contacts(model, data, object_geoms):
@@ -186,8 +262,20 @@ def finger_wrenches(
     finger_of_body: Mapping[int, int],
     object_body: int,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Each finger's net force [N] (4, 3) on the object and its moment about the object's centre
-    of mass [N m] (4, 3), world frame; contacts on the palm are left out."""
+    """Each finger's net force on the object and its moment about the object's centre of mass.
+
+    Contacts on the palm are left out.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data, after the physics.
+        object_geoms: the object's geom ids.
+        finger_of_body: each finger link's body id → the finger's index (0–3).
+        object_body: the object's body id.
+
+    Returns:
+        The forces [N] (4, 3) and the moments [N m] (4, 3), world frame.
+    """
     forces = np.zeros((4, 3))
     moments = np.zeros((4, 3))
     com = data.xipos[object_body]

@@ -20,7 +20,14 @@ Array = NDArray[np.float64]
 
 
 def hull_mass_properties(points: Array) -> tuple[float, Array, Array]:
-    """Volume [m^3], centroid [m] (3,) and inertia about it per unit density [m^5] (3, 3)."""
+    """Mass properties of the convex hull of ``points``, at unit density.
+
+    Args:
+        points: the points [m] (k, 3).
+
+    Returns:
+        Volume [m^3], centroid [m] (3,) and inertia about it per unit density [m^5] (3, 3).
+    """
     hull = ConvexHull(points)
     return solid_mass_properties(
         points, outward_faces(points, hull.simplices.astype(np.intp), hull.equations[:, :3])
@@ -28,7 +35,16 @@ def hull_mass_properties(points: Array) -> tuple[float, Array, Array]:
 
 
 def outward_faces(points: Array, faces: NDArray[np.intp], normals: Array) -> NDArray[np.intp]:
-    """Reorder each triangle so that its winding gives the outward normal."""
+    """Reorder each triangle so that its winding gives the outward normal.
+
+    Args:
+        points: the vertices (k, 3).
+        faces: triangles as vertex indices (f, 3).
+        normals: each triangle's outward normal (f, 3).
+
+    Returns:
+        The triangles (f, 3), each wound counter-clockwise seen from outside.
+    """
     a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
     flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), normals) < 0
     faces = faces.copy()
@@ -37,10 +53,21 @@ def outward_faces(points: Array, faces: NDArray[np.intp], normals: Array) -> NDA
 
 
 def solid_mass_properties(points: Array, faces: NDArray[np.intp]) -> tuple[float, Array, Array]:
-    """Mass properties of a closed, outward-wound triangle mesh of uniform unit density.
+    r"""Mass properties of a closed, outward-wound triangle mesh of uniform unit density.
 
     Sums signed tetrahedra from a reference point; the second moment of a
-    tetrahedron (0, a, b, c) is V/20 (a aᵀ + b bᵀ + c cᵀ + s sᵀ), s = a + b + c.
+    tetrahedron (0, a, b, c), with :math:`s = a + b + c`, is
+
+    .. math::
+
+        \frac{V}{20} \left(a a^\top + b b^\top + c c^\top + s s^\top\right)
+
+    Args:
+        points: the vertices [m] (k, 3).
+        faces: outward-wound triangles as vertex indices (f, 3).
+
+    Returns:
+        Volume [m^3], centroid [m] (3,) and inertia about it per unit density [m^5] (3, 3).
     """
     ref = points.mean(axis=0)
     a, b, c = (points[faces[:, k]] - ref for k in range(3))
@@ -58,7 +85,10 @@ def solid_mass_properties(points: Array, faces: NDArray[np.intp]) -> tuple[float
 
 
 def union_mass_properties(hulls_m: Sequence[Array]) -> tuple[float, Array, Array]:
-    """Mass properties of non-overlapping convex hulls (each (k, 3) vertices [m]).
+    """Mass properties of non-overlapping convex hulls, at unit density.
+
+    Args:
+        hulls_m: each hull's vertices [m] (k, 3).
 
     Returns:
         Volume [m^3], centroid [m] (3,) and inertia about it per unit density [m^5] (3, 3).
@@ -74,8 +104,15 @@ def union_mass_properties(hulls_m: Sequence[Array]) -> tuple[float, Array, Array
 
 
 def primitive_mass_properties(spec: ObjectSpec) -> tuple[str, Array, Array, float, Array]:
-    """A native primitive's MuJoCo type, MJCF size, full extents [m], volume [m^3] and
-    principal inertia per unit mass [m^2] (3,), about its centre."""
+    """A native primitive's MuJoCo geom and mass properties, about its centre.
+
+    Args:
+        spec: an object of a primitive shape (sphere, cylinder, box or ellipsoid).
+
+    Returns:
+        Its MuJoCo type, MJCF size, full extents [m] (3,), volume [m^3] and principal
+        inertia per unit mass [m^2] (3,).
+    """
     if spec.shape is Shape.SPHERE:
         assert spec.radius is not None
         r = spec.radius

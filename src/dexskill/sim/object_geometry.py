@@ -117,7 +117,17 @@ class ObjectGeometry:
 
     @classmethod
     def from_spec(cls, spec: ObjectSpec) -> ObjectGeometry:
-        """Build the geometry; a mesh file is read again (and re-checked)."""
+        """Build the geometry of an object spec; a mesh file is read again (and re-checked).
+
+        Args:
+            spec: the object, as loaded.
+
+        Returns:
+            The geometry, with its mass properties, MJCF and ray casts.
+
+        Raises:
+            ConfigError: a convex piece that is flat (no volume at float32 precision).
+        """
         if spec.shape in (Shape.SPHERE, Shape.CYLINDER, Shape.BOX, Shape.ELLIPSOID):
             kind, size, extents, volume, unit_inertia = primitive_mass_properties(spec)
             return cls._make(spec, kind, size, (), extents, volume, np.zeros(3), np.diag(unit_inertia))
@@ -190,16 +200,28 @@ class ObjectGeometry:
     def mjcf_assets(self, prefix: str) -> str:
         """``<mesh>`` elements for the ``<asset>`` section, named ``{prefix}_mesh_{i}``.
 
-        Vertices are inline; no files. ``""`` for a native geom.
+        Vertices are inline; no files.
+
+        Args:
+            prefix: the names' prefix.
+
+        Returns:
+            The elements; ``""`` for a native geom.
         """
         return object_mjcf.mesh_assets(self.pieces, prefix)
 
     def mjcf_geoms(self, prefix: str, **attrs: str) -> str:
         """``<geom>`` elements for the object's body, named ``{prefix}_{i}``, object frame.
 
-        ``attrs`` are extra XML attributes added to every geom, e.g.
-        ``contype="2" condim="4" friction="1 0.005 0.0001"``. The geometry
-        itself sets name, type, size, mesh, pos and quat.
+        The geometry itself sets name, type, size, mesh, pos and quat.
+
+        Args:
+            prefix: the names' prefix.
+            **attrs: extra XML attributes added to every geom, e.g.
+                ``contype="2" condim="4" friction="1 0.005 0.0001"``.
+
+        Returns:
+            The elements, one a line.
 
         Raises:
             ConfigError: an attribute that the geometry sets itself.
@@ -211,7 +233,13 @@ class ObjectGeometry:
 
         Args:
             mass_kg: mass [kg]; default ``spec.mass_kg``. The tensor is scaled with it.
-            com_offset: centre of mass [m], object frame; default ``spec.com_offset``.
+            com_offset: centre of mass [m], object frame (3,); default ``spec.com_offset``.
+
+        Returns:
+            The element.
+
+        Raises:
+            ConfigError: a mass that is not a finite number > 0.
         """
         mass = self.spec.mass_kg if mass_kg is None else float(mass_kg)
         if not (np.isfinite(mass) and mass > 0):

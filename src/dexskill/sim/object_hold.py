@@ -20,7 +20,13 @@ RELEASE_RAMP_S = 0.3
 
 
 class ObjectHold:
-    """The object's hold weld (equality ``eq`` of ``model``); changes the model's and data's weld entries."""
+    """The object's hold weld; changes the model's and data's weld entries.
+
+    Args:
+        model: the world's MuJoCo model.
+        data: its data.
+        eq: the weld's equality id in ``model``.
+    """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
         self._model, self._data, self._eq = model, data, eq
@@ -36,7 +42,11 @@ class ObjectHold:
         return bool(self._data.eq_active[self._eq])
 
     def hold(self, held: bool = True) -> None:
-        """Engage (or release at once) the weld at its full stiffness."""
+        """Engage (or release at once) the weld at its full stiffness.
+
+        Args:
+            held: True engages the weld, False releases it.
+        """
         eq = self._eq
         self.release_from_s = None
         self._model.eq_solref[eq] = self._solref
@@ -44,7 +54,10 @@ class ObjectHold:
         self._data.eq_active[eq] = 1 if held else 0
 
     def release(self, ramp_s: float) -> None:
-        """Soften the weld over ``ramp_s`` [s] from now (`soften` each period), then let go; 0: at once.
+        """Soften the weld over ``ramp_s`` from now (:meth:`soften` each period), then let go.
+
+        Args:
+            ramp_s: how long the weld softens [s]; 0 lets go at once.
 
         Raises:
             ConfigError: ``ramp_s`` is not a finite number ≥ 0.

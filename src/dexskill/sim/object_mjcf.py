@@ -25,7 +25,15 @@ def _fmt(values: ArrayLike) -> str:
 
 
 def mesh_assets(pieces: Sequence[ConvexPiece], prefix: str) -> str:
-    """``<mesh>`` elements named ``{prefix}_mesh_{i}``, one per piece; ``""`` for none."""
+    """``<mesh>`` elements named ``{prefix}_mesh_{i}``, one per piece.
+
+    Args:
+        pieces: the object's convex pieces.
+        prefix: the names' prefix.
+
+    Returns:
+        The elements, one a line; ``""`` for no pieces.
+    """
     return "\n".join(
         f'<mesh name="{prefix}_mesh_{i}" vertex="{_fmt(p.local_m)}"/>' for i, p in enumerate(pieces)
     )
@@ -39,6 +47,16 @@ def geom_elements(
     attrs: Mapping[str, str],
 ) -> str:
     """``<geom>`` elements named ``{prefix}_{i}``: one native geom, or one mesh geom per piece.
+
+    Args:
+        pieces: the object's convex pieces; none for a native geom.
+        mujoco_type: the native geom's type (``"box"``, …), used without pieces.
+        size: the native geom's MJCF size [m].
+        prefix: the names' prefix.
+        attrs: further attributes for every geom (``contype``, ``condim``, …).
+
+    Returns:
+        The elements, one a line.
 
     Raises:
         ConfigError: an attribute in ``attrs`` that the geometry sets itself.
@@ -56,6 +74,15 @@ def geom_elements(
 
 
 def inertial_element(com_m: ArrayLike, mass_kg: float, inertia: NDArray[np.float64]) -> str:
-    """The ``<inertial>`` element of a centre of mass [m] (3,), a mass [kg] and its tensor [kg m^2] (3, 3)."""
+    """The ``<inertial>`` element of a body.
+
+    Args:
+        com_m: the centre of mass [m] (3,).
+        mass_kg: the mass [kg].
+        inertia: the inertia tensor about the centre of mass [kg m^2] (3, 3).
+
+    Returns:
+        The element, with every number written so that it reads back to the same double.
+    """
     full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
     return f'<inertial pos="{_fmt(com_m)}" mass="{mass_kg!r}" fullinertia="{_fmt(full)}"/>'

@@ -49,7 +49,16 @@ class SolidRays:
 
     @classmethod
     def build(cls, shape: Shape, size: Array, pieces: Sequence[ConvexPiece]) -> SolidRays:
-        """The casting data of a native primitive (no ``pieces``) or of convex pieces."""
+        """The casting data of a native primitive (no ``pieces``) or of convex pieces.
+
+        Args:
+            shape: the object's shape.
+            size: a primitive's MJCF size [m].
+            pieces: the convex pieces; none for a primitive.
+
+        Returns:
+            The face planes, padded to one face count, and the pieces' bounding boxes.
+        """
         n_faces = max((len(p.offsets_m) for p in pieces), default=0)
         # Pad every piece to the same face count with planes 0 . x <= 1 (no constraint).
         normals = np.zeros((n_faces, len(pieces), 3))
@@ -71,7 +80,16 @@ class SolidRays:
     def ray_distance(
         self, origins: ArrayLike, directions: ArrayLike, *, pieces: tuple[int, ...] | None = None
     ) -> Array:
-        """`ObjectGeometry.ray_distance`: the entry parameter of each ray, (n,) [m]."""
+        """:meth:`ObjectGeometry.ray_distance`: the entry parameter of each ray.
+
+        Args:
+            origins: ray origins [m], object frame (n, 3).
+            directions: ray directions, object frame (n, 3).
+            pieces: the pieces to cast against; None for all.
+
+        Returns:
+            (n,) [m]: where each ray enters the solid; inf on a miss.
+        """
         o = np.asarray(origins, dtype=float)
         u = np.asarray(directions, dtype=float)
         if o.ndim != 2 or o.shape[1] != 3 or u.shape != o.shape:
@@ -89,7 +107,17 @@ class SolidRays:
         pieces: tuple[int, ...] | None = None,
         max_distance: ArrayLike | None = None,
     ) -> Array:
-        """`ObjectGeometry.cast_bundle`: `ray_distance` of ``bundle`` from P frames, (P, S) [m]."""
+        """:meth:`ObjectGeometry.cast_bundle`: ``ray_distance`` of ``bundle`` cast from P frames.
+
+        Args:
+            bundle: S rays fixed in a frame.
+            T_object_frames: the P frames' poses in the object frame (P, 4, 4).
+            pieces: the pieces to cast against; None for all.
+            max_distance: (P,) [m] or None; answers above it may read inf.
+
+        Returns:
+            (P, S) [m]: the entry parameter of each ray from each frame.
+        """
         T = np.asarray(T_object_frames, dtype=float)
         if T.ndim != 3 or T.shape[1:] != (4, 4):
             raise ValueError(f"cast_bundle: expected (P, 4, 4) frames, got {T.shape}")
@@ -237,7 +265,15 @@ class RayBundle:
 
     @classmethod
     def from_rays(cls, origins: ArrayLike, directions: ArrayLike) -> RayBundle:
-        """From ray origins [m] (S, 3) and directions (S, 3) in the bundle's frame."""
+        """A bundle of S rays given in the bundle's frame.
+
+        Args:
+            origins: ray origins [m] (S, 3).
+            directions: ray directions (S, 3).
+
+        Returns:
+            The bundle, its rays as homogeneous columns.
+        """
         o = np.asarray(origins, dtype=float)
         u = np.asarray(directions, dtype=float)
         if o.ndim != 2 or o.shape[1] != 3 or u.shape != o.shape:

@@ -150,6 +150,13 @@ def _open_existing(path: Path) -> h5py.File:
 class Recorder:
     """Streams the steps of simulation episodes to an HDF5 file, one group per episode.
 
+    The file is created in SWMR mode and its header is on disk before the
+    constructor returns; each episode's datasets are on disk before its first
+    step. Each episode group gets ``complete = False`` when it begins; ending
+    it (``end_episode``, ``close`` or leaving the ``with`` block normally)
+    writes ``n_steps`` and ``complete = True``. Leaving the block on an
+    exception stores the steps so far with ``complete = False``.
+
     >>> with Recorder("run.h5") as rec:                        # doctest: +SKIP
     ...     rec.begin_episode("rotate-0", attrs={"seed": 0})
     ...     for step in steps:
@@ -170,12 +177,11 @@ class Recorder:
             are written even if the buffer is not full (0 … 60). The default,
             0.5 s, keeps what a crash loses under 1 s of steps.
 
-    The file is created in SWMR mode and its header is on disk before the
-    constructor returns; each episode's datasets are on disk before its first
-    step. Each episode group gets ``complete = False`` when it begins; ending
-    it (``end_episode``, ``close`` or leaving the ``with`` block normally)
-    writes ``n_steps`` and ``complete = True``. Leaving the block on an
-    exception stores the steps so far with ``complete = False``.
+    Raises:
+        ConfigError: an argument out of range, or a file at ``path`` the mode and
+            ``overwrite`` do not let it replace.
+        StoreError: the file cannot be created, or (mode ``"a"``) an existing file is not
+            a readable recording.
     """
 
     def __init__(
@@ -280,9 +286,14 @@ class Recorder:
     def begin_episode(self, name: str, *, attrs: Mapping[str, AttrValue] | None = None) -> None:
         """Start a new episode group ``name``; stored episodes are never overwritten.
 
-        Raises ConfigError if an episode is open, the name is not a valid group
-        name, it already exists in the file, or an attribute is not a str,
-        int, float or bool.
+        Args:
+            name: the episode's group name.
+            attrs: attributes stored on the group (str, int, float or bool values).
+
+        Raises:
+            ConfigError: an episode is open, the recorder is closed, the name is not a valid
+                group name or already exists in the file, or an attribute has another type.
+            StoreError: the group cannot be created in the file.
         """
         file = self._require_file()
         if self._group is not None:
@@ -329,7 +340,14 @@ class Recorder:
         self._flush_due = _now() + self._flush_interval_s
 
     def append(self, step: StepRecord) -> None:
-        """Buffer one step; a full buffer of ``chunk_steps`` rows is written to the file."""
+        """Buffer one step; a full buffer of ``chunk_steps`` rows is written to the file.
+
+        Args:
+            step: the step, validated when it was built.
+
+        Raises:
+            ConfigError: no episode is open, or ``step`` is not a :class:`StepRecord`.
+        """
         if self._group is None:
             raise ConfigError("append() needs an open episode: call begin_episode(name) first")
         if not isinstance(step, StepRecord):
@@ -347,8 +365,13 @@ class Recorder:
         The trusted fast path for a simulator's own, already valid state (the
         world records every control step): it writes the same rows as
         ``append(StepRecord(...))`` without building and validating a record.
-        Values must already have each field's shape and dtype; anything else
-        from outside the simulator goes through :meth:`append`.
+        Anything from outside the simulator goes through :meth:`append`.
+
+        Args:
+            values: each field's value, already of its shape and dtype.
+
+        Raises:
+            ConfigError: no episode is open.
         """
         if self._group is None:
             raise ConfigError("append_values() needs an open episode: call begin_episode(name) first")
@@ -414,7 +437,13 @@ class Recorder:
     def end_episode(self, *, attrs: Mapping[str, AttrValue] | None = None) -> None:
         """Write the buffered steps and the final attributes, then close the episode group.
 
-        Writes ``n_steps``, ``complete = True`` and ``attrs`` (e.g. ``ended_by``).
+        Writes ``n_steps``, ``complete = True`` and ``attrs``.
+
+        Args:
+            attrs: final attributes (e.g. ``ended_by``), str, int, float or bool values.
+
+        Raises:
+            ConfigError: no episode is open, or an attribute has another type.
         """
         user_attrs = _check_attrs(attrs)
         if self._group is None:

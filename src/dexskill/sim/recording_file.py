@@ -30,6 +30,14 @@ FLAG_SWMR_WRITE = 0x04
 
 
 def python_attrs(attrs: h5py.AttributeManager) -> dict[str, Any]:
+    """HDF5 attributes as plain Python values.
+
+    Args:
+        attrs: a group's or file's attributes.
+
+    Returns:
+        Each attribute by name, numpy scalars as Python numbers and bytes as str.
+    """
     out: dict[str, Any] = {}
     for key, value in attrs.items():
         if isinstance(value, np.generic):
@@ -41,6 +49,16 @@ def python_attrs(attrs: h5py.AttributeManager) -> dict[str, Any]:
 
 
 def check_schema(file: h5py.File, path: Path) -> None:
+    """Accept a file whose root says it is a dexskill recording of this schema.
+
+    Args:
+        file: the open file.
+        path: its path, for the messages.
+
+    Raises:
+        StoreError: the metadata is corrupt, the root has no schema attribute, or its
+            schema is another version.
+    """
     try:
         version = file.attrs.get(SCHEMA_ATTR)
     except (OSError, KeyError, RuntimeError, ValueError) as exc:  # h5py's verdicts on damaged metadata
@@ -56,7 +74,15 @@ def check_schema(file: h5py.File, path: Path) -> None:
 
 
 def open_checked(path: Path, open_file: Callable[[], h5py.File], *, failure: str) -> h5py.File:
-    """The file ``open_file()`` opens, once `check_schema` accepts it; closed again if not.
+    """The file ``open_file()`` opens, once :func:`check_schema` accepts it; closed again if not.
+
+    Args:
+        path: the file's path, for the messages.
+        open_file: opens the file with h5py.
+        failure: the message's start when ``open_file`` fails.
+
+    Returns:
+        The open file.
 
     Raises:
         StoreError: ``open_file`` fails (``failure``, then h5py's reason), or the file is
@@ -75,11 +101,20 @@ def open_checked(path: Path, open_file: Callable[[], h5py.File], *, failure: str
 
 
 def read_superblock(path: Path) -> tuple[int, int] | None:
-    """(superblock version, file consistency flags) of an HDF5 file, or None if it does not start as one.
+    """The superblock version and file consistency flags of an HDF5 file.
 
     The flags (HDF5 file format, superblock version 2 and later) are set while
     a writer holds the file and cleared when it closes it, so a set flag in a
     file nobody writes marks a writer that was killed.
+
+    Args:
+        path: the file.
+
+    Returns:
+        (version, flags), or None if the file does not start as HDF5.
+
+    Raises:
+        StoreError: the file cannot be read.
     """
     try:
         with path.open("rb") as f:
@@ -115,10 +150,16 @@ def probe_metadata(path: Path, *, swmr: bool, timeout_s: float = PROBE_TIMEOUT_S
 
     libhdf5 loops without end on some corrupt files (a damaged attribute
     message, found by the fuzz tests), inside C where no signal reaches it. The
-    child takes that risk: if it has not finished in ``timeout_s``, or HDF5
-    crashed it, the file is refused with `StoreError` and this process never
-    opens it. A sound file costs a few milliseconds. Where ``os.fork`` is
-    missing, the probe is skipped.
+    child takes that risk, so this process never opens such a file. Where
+    ``os.fork`` is missing, the probe is skipped.
+
+    Args:
+        path: the file.
+        swmr: open it as an SWMR reader.
+        timeout_s: how long the child may take [s].
+
+    Raises:
+        StoreError: the child did not finish in ``timeout_s``, or HDF5 crashed it.
     """
     if not hasattr(os, "fork"):
         return
@@ -158,7 +199,18 @@ def probe_metadata(path: Path, *, swmr: bool, timeout_s: float = PROBE_TIMEOUT_S
 
 
 def open_for_reading(path: str | Path) -> tuple[h5py.File, Path, bool]:
-    """The recording open read-only, its path, and whether its writer closed it."""
+    """The recording open read-only, after the checks that keep a bad file from hanging HDF5.
+
+    Args:
+        path: the recording.
+
+    Returns:
+        The open file, its path, and whether its writer closed it.
+
+    Raises:
+        StoreError: the path is not a file, a writer outside SWMR mode holds it, or it is
+            not a readable recording of this schema.
+    """
     p = Path(path)
     if not p.is_file():
         raise StoreError(f"recording {p} does not exist or is not a file")
@@ -180,4 +232,12 @@ def open_for_reading(path: str | Path) -> tuple[h5py.File, Path, bool]:
 
 
 def episode_names(file: h5py.File) -> list[str]:
+    """The episodes of a recording.
+
+    Args:
+        file: the open recording.
+
+    Returns:
+        The names of its root's groups, in the file's order.
+    """
     return [name for name, item in file.items() if isinstance(item, h5py.Group)]

@@ -401,7 +401,7 @@ class World:
             ramp_s: how long the weld softens [s]; 0 releases at once.
 
         Raises:
-            ConfigError: when the world has no object.
+            ConfigError: when the world has no object, or ``ramp_s`` is not a finite number ≥ 0.
         """
         self._require_object()
         assert self._hold is not None
