@@ -5,9 +5,9 @@ work (contact sums, texel forces, counts and contacts) and :func:`unsound_state`
 whether the physics diverged. The tactile work's parts live in
 :mod:`~dexskill.sim.contact_kernels`, :mod:`~dexskill.sim.ray_kernels`,
 :mod:`~dexskill.sim.tactile_kernels` and :mod:`~dexskill.sim.record_kernel`, their
-inputs in :mod:`~dexskill.sim.kernel_inputs`; this module names them all again. They
-are the fast path of :class:`dexskill.sim.World`, with the numpy reference beside them
-(``WorldConfig(compiled=False)``); the world guide says why and how they are tested.
+inputs in :mod:`~dexskill.sim.kernel_inputs`; this module names them all again. They are
+the fast path of :class:`dexskill.sim.World`, beside the numpy reference
+(``WorldConfig(compiled=False)``).
 """
 
 from __future__ import annotations

@@ -240,6 +240,7 @@ class Recorder:
 
     @property
     def path(self) -> Path:
+        """The recording file."""
         return self._path
 
     @property

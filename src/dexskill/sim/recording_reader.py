@@ -83,8 +83,15 @@ def _episode_length(group: h5py.Group) -> int:
 def inspect_recording(path: str | Path) -> RecordingInfo:
     """Whether a recording is complete, and how many steps each episode holds, without loading them.
 
-    Raises StoreError when the file is missing, not HDF5, truncated or of
-    another schema (as :func:`load_episode`).
+    Args:
+        path: the recording.
+
+    Returns:
+        The file's state and each episode's length and completeness.
+
+    Raises:
+        StoreError: the file is missing, not HDF5, truncated or of another schema (as
+            :func:`load_episode`).
     """
     file, p, closed = open_for_reading(path)
     with file:
@@ -140,6 +147,7 @@ class Episode:
 
     @property
     def n_steps(self) -> int:
+        """The steps the episode holds."""
         return int(self.t_s.shape[0])
 
     @property
@@ -162,7 +170,17 @@ class Episode:
         return self.n_steps
 
     def step(self, i: int) -> StepRecord:
-        """Step ``i`` as a StepRecord (for replay)."""
+        """Step ``i`` as a StepRecord (for replay).
+
+        Args:
+            i: the step's index; negative counts from the end.
+
+        Returns:
+            The step, validated.
+
+        Raises:
+            ConfigError: ``i`` outside the episode.
+        """
         if not -self.n_steps <= i < self.n_steps:
             raise ConfigError(f"step index must lie in 0…{self.n_steps - 1}, got {i}")
         return StepRecord(**{name: getattr(self, name)[i] for name in FIELD_NAMES})
@@ -172,7 +190,18 @@ check_step_fields(Episode, before=("name", "attrs"))
 
 
 def list_episodes(path: str | Path) -> list[str]:
-    """Episode names in the recording, in the order they were recorded."""
+    """Episode names in the recording, in the order they were recorded.
+
+    Args:
+        path: the recording.
+
+    Returns:
+        The names.
+
+    Raises:
+        StoreError: the file is missing, not a readable recording, or its episodes cannot
+            be read.
+    """
     file, p, _ = open_for_reading(path)
     with file:
         try:
@@ -182,16 +211,24 @@ def list_episodes(path: str | Path) -> list[str]:
 
 
 def load_episode(path: str | Path, name: str | None = None) -> Episode:
-    """Read one episode; ``name=None`` reads the first (usually the only) one.
+    """Read one episode.
 
     An incomplete episode (``complete = False``: a writer killed, crashed or
     raised before ending it) loads as the steps the file holds, the shortest of
     its datasets, and :attr:`Episode.note` says so; :func:`inspect_recording`
     tells the same without loading.
 
-    Raises StoreError when the file is missing, not HDF5, truncated, of
-    another schema, lacks the episode (the message lists those it holds) or a
-    dataset has the wrong shape or dtype (or, in a complete episode, length).
+    Args:
+        path: the recording.
+        name: the episode; None reads the first (usually the only) one.
+
+    Returns:
+        The episode's steps, field by field, and its attributes.
+
+    Raises:
+        StoreError: the file is missing, not HDF5, truncated, of another schema, lacks the
+            episode (the message lists those it holds), or a dataset has the wrong shape or
+            dtype (or, in a complete episode, length).
     """
     file, p, _ = open_for_reading(path)
     with file:

@@ -33,6 +33,9 @@ def tactile_counts(
         sensed_n: normal force [N] on each pad's sensing area. (4,)
         noise_std_n: standard deviation [N] of the noise added to each texel; 0: none.
         rng: draws the noise.
+
+    Returns:
+        The counts (4, ROWS, COLUMNS) uint16.
     """
     # The synthesis finds the object's pieces the pads reach by itself.
     forces = synth.texel_forces(T_pads, T_world_object, sensed_n)
@@ -60,7 +63,9 @@ def step_fields(
         object_state: the object's position [m] (3,), orientation (w, x, y, z) (4,) and
             velocity (6,); None for the hand alone.
 
-    Arrays may be views of the simulator's buffers: the recorder copies them.
+    Returns:
+        Each field's value by name; arrays may be views of the simulator's buffers (the
+        recorder copies them).
     """
     points = np.full((4, 3), np.nan)
     forces = np.zeros(4)

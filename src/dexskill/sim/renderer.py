@@ -73,10 +73,20 @@ class CameraView:
 class SceneRenderer:
     """Renders composite frames (3-D view + tactile maps) of a MuJoCo model.
 
-    ``width`` × ``height`` [px] is the size of the 3-D view; it must lie in
-    MIN_VIEW_PX … the model's ``<visual><global offwidth offheight>``. The
-    composite is larger: see `layout`. ``view`` None uses MuJoCo's default
-    free camera for the model. Use as a context manager, or call `close`.
+    The composite is larger than the 3-D view: see `layout`. Use as a context manager,
+    or call `close`.
+
+    Args:
+        model: the model to render; only read.
+        width: the 3-D view's width [px], MIN_VIEW_PX … the model's
+            ``<visual><global offwidth>``.
+        height: its height [px], MIN_VIEW_PX … ``offheight``.
+        view: the camera; None uses MuJoCo's default free camera for the model.
+        pad_names: one distinct name per tactile map, in the order of the frames.
+
+    Raises:
+        ConfigError: a size outside those bounds, or pad names that are not distinct
+            non-empty strings.
     """
 
     def __init__(
@@ -124,10 +134,12 @@ class SceneRenderer:
 
     @property
     def pad_names(self) -> tuple[str, ...]:
+        """The maps' names, in the order of the frames."""
         return self._pad_names
 
     @property
     def view(self) -> CameraView | None:
+        """The camera; None for MuJoCo's default free camera."""
         return self._view
 
     def __enter__(self) -> SceneRenderer:
@@ -150,11 +162,19 @@ class SceneRenderer:
     def render(
         self, data: mujoco.MjData, frames: Sequence[TactileFrame | None], *, caption: str = ""
     ) -> np.ndarray:
-        """One composite image (layout.height, layout.width, 3) uint8.
+        """One composite image of the scene and the pads' frames.
 
-        ``frames`` holds one frame (or None: no reading) per pad, in the order
-        of ``pad_names``. ``data`` must hold current kinematics (after
-        ``mj_forward`` or ``mj_step``); it is only read.
+        Args:
+            data: the model's data, holding current kinematics (after ``mj_forward`` or
+                ``mj_step``); it is only read.
+            frames: one frame per pad, in the order of ``pad_names``; None for no reading.
+            caption: the text of the caption strip.
+
+        Returns:
+            The image (layout.height, layout.width, 3) uint8.
+
+        Raises:
+            ConfigError: after `close`, or frames that are not one TactileFrame or None per pad.
         """
         if self._renderer is None:
             raise ConfigError("render() called after close(); make a new SceneRenderer")

@@ -64,9 +64,18 @@ def scene_mjcf(
     options: SceneOptions = SceneOptions(),
     gravity_compensation: bool = True,
 ) -> str:
-    """The whole world as an MJCF string; without an object when ``spec`` is None.
+    """The whole world as an MJCF string.
 
-    ``gravity_compensation``: MuJoCo cancels the hand links' weight through their actuators.
+    Args:
+        spec: the object; None for the hand alone.
+        geometry: the object's geometry; None for the hand alone.
+        object_pos: the object's starting position, palm frame [m] (3,).
+        object_quat: its starting orientation (w, x, y, z) (4,).
+        options: the physics options.
+        gravity_compensation: MuJoCo cancels the hand links' weight through their actuators.
+
+    Returns:
+        The MJCF document.
     """
     assets = ""
     object_xml = ""
@@ -163,7 +172,15 @@ class SceneIds:
 
     @classmethod
     def lookup(cls, m: mujoco.MjModel, *, has_object: bool) -> SceneIds:
-        """The ids in ``m``; ``has_object`` False for the hand alone."""
+        """The ids in a model built from :func:`scene_mjcf`.
+
+        Args:
+            m: the model.
+            has_object: False for the hand alone (the object's ids are then -1).
+
+        Returns:
+            The ids.
+        """
         pad_geoms = np.array([m.geom(f"{f.label}_pad").id for f in FINGERS])
         pad_sites = np.array([m.site(f"{f.label}_pad").id for f in FINGERS])
         if not has_object:

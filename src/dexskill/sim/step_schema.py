@@ -135,10 +135,17 @@ PACKED_FIELDS: dict[str, PackedField] = {
 
 
 def check_step_fields(cls: type, *, before: Sequence[str] = ()) -> type:
-    """``cls`` unchanged, once its init fields are ``before`` then :data:`FIELD_NAMES`; else TypeError.
+    """Check that a dataclass writes out the schema's fields, in its order.
 
     The dataclasses that hold a step (StepRecord) or an episode (Episode) write their
     fields out for the type checker and the reader; this keeps them the schema's.
+
+    Args:
+        cls: the dataclass.
+        before: the init fields that come before the schema's.
+
+    Returns:
+        ``cls`` unchanged (a TypeError, at import, when its fields differ).
     """
     names = tuple(f.name for f in dataclasses.fields(cls) if f.init)
     if names != (*before, *FIELD_NAMES):

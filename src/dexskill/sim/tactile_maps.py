@@ -73,7 +73,16 @@ class CompositeLayout:
 
     @classmethod
     def for_view(cls, view_width: int, view_height: int, n_pads: int) -> CompositeLayout:
-        """The layout beside a 3-D view of the given size [px] for ``n_pads`` maps."""
+        """The layout of a composite: a 3-D view of the given size and ``n_pads`` maps beside it.
+
+        Args:
+            view_width: the 3-D view's width [px].
+            view_height: its height [px]; the cells scale with it.
+            n_pads: how many tactile maps.
+
+        Returns:
+            The layout, its width and height rounded up to multiples of 16.
+        """
         cell = int(np.clip(view_height // 16, 8, 48))
         font = int(np.clip(round(cell * 0.5), 10, 20))
         line = font + 5
@@ -124,13 +133,32 @@ class CompositeLayout:
         return (COLUMNS * self.cell_px, ROWS * self.cell_px)
 
     def map_box(self, pad: int) -> tuple[int, int, int, int]:
-        """Box of pad ``pad``'s cell grid."""
+        """Box of pad ``pad``'s cell grid.
+
+        Args:
+            pad: the map's index.
+
+        Returns:
+            (x0, y0, x1, y1) [px], x1 and y1 exclusive.
+        """
         x0, y0 = self.map_origins_px[pad]
         w, h = self.map_size_px
         return (x0, y0, x0 + w, y0 + h)
 
     def cell_box(self, pad: int, row: int, column: int) -> tuple[int, int, int, int]:
-        """Box of texel ``[row, column]`` of pad ``pad`` (row 0 is drawn at the bottom)."""
+        """Box of texel ``[row, column]`` of pad ``pad`` (row 0 is drawn at the bottom).
+
+        Args:
+            pad: the map's index.
+            row: the texel's row, 0 proximal.
+            column: its column.
+
+        Returns:
+            (x0, y0, x1, y1) [px], x1 and y1 exclusive.
+
+        Raises:
+            ConfigError: a pad, row or column outside the layout.
+        """
         if not (0 <= pad < self.n_pads and 0 <= row < ROWS and 0 <= column < COLUMNS):
             raise ConfigError(
                 f"cell (pad {pad}, row {row}, column {column}) is outside "
@@ -142,13 +170,33 @@ class CompositeLayout:
         return (cx, cy, cx + self.cell_px, cy + self.cell_px)
 
     def cell_centre(self, pad: int, row: int, column: int) -> tuple[int, int]:
-        """Pixel (x, y) at the centre of a cell's fill."""
+        """Pixel (x, y) at the centre of a cell's fill.
+
+        Args:
+            pad: the map's index.
+            row: the texel's row.
+            column: its column.
+
+        Returns:
+            (x, y) [px].
+
+        Raises:
+            ConfigError: a pad, row or column outside the layout.
+        """
         x0, y0, _, _ = self.cell_box(pad, row, column)
         half = (self.cell_px - 1) // 2
         return (x0 + half, y0 + half)
 
     def pad_point_px(self, pad: int, point_pad: np.ndarray) -> tuple[float, float]:
-        """Pixel (x, y) of a point in the pad frame [m] (only x and y are used)."""
+        """Pixel (x, y) of a point in the pad frame.
+
+        Args:
+            pad: the map's index.
+            point_pad: the point, pad frame [m]; only x and y are used.
+
+        Returns:
+            (x, y) [px], not rounded.
+        """
         column_f = float(point_pad[0]) / TEXEL_PITCH_M + (COLUMNS - 1) / 2
         row_f = float(point_pad[1]) / TEXEL_PITCH_M + (ROWS - 1) / 2
         x0, y0 = self.map_origins_px[pad]
@@ -179,16 +227,27 @@ def force_lut() -> np.ndarray:
 
 
 def force_colours(forces_n: np.ndarray) -> np.ndarray:
-    """Colours (..., 3) uint8 of forces [N] on the fixed scale 0 … FULL_SCALE_FORCE_N (clipped)."""
+    """Colours of forces on the fixed scale 0 … FULL_SCALE_FORCE_N (clipped).
+
+    Args:
+        forces_n: forces [N], any shape.
+
+    Returns:
+        Colours (..., 3) uint8.
+    """
     idx = np.clip(np.rint(np.asarray(forces_n) / FULL_SCALE_FORCE_N * (LUT_SIZE - 1)), 0, LUT_SIZE - 1)
     return np.asarray(force_lut()[idx.astype(np.intp)])
 
 
 class TactileMapPainter:
-    """Draws the tactile maps of one `CompositeLayout` with the given pad names over them.
+    """Draws the tactile maps of one :class:`CompositeLayout` with the given pad names over them.
 
     `base` holds the parts that never change (background, names, frames,
     colour bar, legend); `map_pixels` and `draw_overlay` the per-frame parts.
+
+    Args:
+        layout: the composite's pixel geometry.
+        pad_names: one name per map, drawn above it.
     """
 
     def __init__(self, layout: CompositeLayout, pad_names: Sequence[str]) -> None:
@@ -210,7 +269,14 @@ class TactileMapPainter:
         return mask
 
     def map_pixels(self, frame: TactileFrame | None) -> np.ndarray:
-        """The cell grid of one map (map height, map width, 3) uint8; ``frame`` None: no reading."""
+        """The cell grid of one map.
+
+        Args:
+            frame: the pad's reading; None draws "no data".
+
+        Returns:
+            The pixels (map height, map width, 3) uint8.
+        """
         cell = self._layout.cell_px
         if frame is None:
             colours = np.broadcast_to(np.array(NO_DATA_COLOUR, dtype=np.uint8), (ROWS, COLUMNS, 3))
@@ -222,7 +288,13 @@ class TactileMapPainter:
         return block
 
     def draw_overlay(self, draw: ImageDraw.ImageDraw, pad: int, frame: TactileFrame | None) -> None:
-        """Pad ``pad``'s summed force, saturated texels and contact barycentre, drawn onto ``draw``."""
+        """Draw pad ``pad``'s summed force, saturated texels and contact barycentre.
+
+        Args:
+            draw: the composite's drawing context.
+            pad: the map's index.
+            frame: the pad's reading; None labels it "no data".
+        """
         lay = self._layout
         x0, _, x1, _ = lay.map_box(pad)
         centre_x = (x0 + x1) / 2

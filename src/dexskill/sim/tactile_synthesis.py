@@ -59,12 +59,23 @@ def _sample_grid(n: int) -> np.ndarray:
 
 
 def winkler_loads(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> np.ndarray:
-    """Sample loads [N] of a Winkler layer carrying ``force_n`` over gaps ``gaps_m``.
+    r"""Sample loads of a Winkler layer carrying ``force_n`` over gaps ``gaps_m``.
 
-    ``gaps_m`` (P, S) is the gap of each of S samples on P pads (inf where
-    the object is not below the sample); ``force_n`` (P,) the force each pad
-    carries. Load_s = kA·max(0, δ − g_s), with δ per pad such that the loads
-    sum to the force. Pads with no force, or with no finite gap, get zeros.
+    Each sample carries the layer's pressure over its area, with δ per pad such that the
+    loads sum to the force:
+
+    .. math::
+
+        \ell_s = kA \max(0, \delta - g_s), \qquad \sum_s \ell_s = F
+
+    Args:
+        gaps_m: the gap of each of S samples on P pads [m] (P, S); inf where the object is
+            not below the sample.
+        force_n: the force each pad carries [N] (P,).
+        k_area_n_per_m: the Winkler modulus times a sample's area, kA [N/m].
+
+    Returns:
+        The loads [N] (P, S); zeros for a pad with no force or no finite gap.
     """
     gaps = np.asarray(gaps_m, dtype=float)
     force = np.asarray(force_n, dtype=float)
@@ -107,6 +118,10 @@ class TactileSynthesizer:
     """Texel forces of several pads pressed against one object.
 
     Built once per object; :meth:`texel_forces` runs every control step.
+
+    Args:
+        geometry: the object's geometry.
+        model: the pad layer and the sensor's noise.
     """
 
     def __init__(self, geometry: ObjectGeometry, model: PadModel = PadModel()) -> None:
@@ -130,18 +145,22 @@ class TactileSynthesizer:
         *,
         pieces: tuple[int, ...] | None = None,
     ) -> np.ndarray:
-        """Texel forces [N], shape (P, ROWS, COLUMNS), before quantisation and noise.
+        """Texel forces before quantisation and noise.
 
-        ``T_world_pads`` (P, 4, 4) are the pad frames, ``T_world_object``
-        (4, 4) the object frame, ``normal_force_n`` (P,) the normal force on
-        each pad's sensing area. Only pads with a positive force cost a ray
-        cast; ``pieces`` limits the cast to the object's convex pieces that
-        can be under the pads (see :meth:`ObjectGeometry.ray_distance`).
+        Only pads with a positive force cost a ray cast. All loaded pads go through one
+        pass: one product moves every pad's sample rays into the object frame and meets them
+        with the object's face planes (:meth:`ObjectGeometry.cast_bundle`), and one sort
+        solves the Winkler layer of every pad.
 
-        All loaded pads go through one pass: one product moves every pad's
-        sample rays into the object frame and meets them with the object's
-        face planes (:meth:`ObjectGeometry.cast_bundle`), and one sort solves
-        the Winkler layer of every pad (`_winkler`).
+        Args:
+            T_world_pads: the pad frames (P, 4, 4).
+            T_world_object: the object frame (4, 4).
+            normal_force_n: the normal force on each pad's sensing area [N] (P,).
+            pieces: the object's convex pieces that can be under the pads (see
+                :meth:`ObjectGeometry.ray_distance`); None for all.
+
+        Returns:
+            The texel forces [N] (P, ROWS, COLUMNS).
         """
         pads = np.asarray(T_world_pads, dtype=float)
         force = np.asarray(normal_force_n, dtype=float)
@@ -181,9 +200,15 @@ class TactileSynthesizer:
     ) -> None:
         """:meth:`texel_forces` compiled (:func:`dexskill.sim.kernels.texel_forces`), on MuJoCo's arrays.
 
-        The pads are the ``site_xpos`` (·, 3) / ``site_xmat`` (·, 9) rows ``pad_sites`` (P,),
-        the object the ``xpos`` / ``xmat`` row ``body``; ``normal_force_n`` (P,) as in
-        :meth:`texel_forces`. Writes ``out`` (P, ROWS · COLUMNS) [N].
+        Args:
+            site_xpos: MuJoCo's ``data.site_xpos`` (nsite, 3) [m].
+            site_xmat: MuJoCo's ``data.site_xmat`` (nsite, 9).
+            pad_sites: the pads' site ids (P,).
+            xpos: MuJoCo's ``data.xpos`` (nbody, 3) [m].
+            xmat: MuJoCo's ``data.xmat`` (nbody, 9).
+            body: the object's body id.
+            normal_force_n: as in :meth:`texel_forces` (P,) [N].
+            out: out, the texel forces [N] (P, ROWS · COLUMNS).
         """
         c = self._compiled
         kernels.texel_forces(

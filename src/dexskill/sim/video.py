@@ -21,6 +21,13 @@ class VideoWriter:
     have the size of the first, and H and W must be multiples of 16 (the
     composite from `SceneRenderer.render` always is). Use as a context manager,
     or call `close` to finish the file.
+
+    Args:
+        path: the video file, ending in ``.mp4``, in a directory that exists.
+        fps: frames per second, a finite number > 0.
+
+    Raises:
+        ConfigError: a path or fps outside those bounds.
     """
 
     def __init__(self, path: str | Path, *, fps: float = 30.0) -> None:
@@ -51,10 +58,12 @@ class VideoWriter:
 
     @property
     def path(self) -> Path:
+        """The video file."""
         return self._path
 
     @property
     def fps(self) -> float:
+        """Frames per second."""
         return self._fps
 
     @property
@@ -74,7 +83,15 @@ class VideoWriter:
         self.close()
 
     def append(self, image: np.ndarray) -> None:
-        """Encode one frame (H, W, 3) uint8."""
+        """Encode one frame.
+
+        Args:
+            image: the frame (H, W, 3) uint8 RGB, H and W multiples of 16, the first
+                frame's size.
+
+        Raises:
+            ConfigError: after `close`, or a frame of another shape or dtype.
+        """
         if self._closed:
             raise ConfigError(f"append() called after close() on the video {str(self._path)!r}")
         arr = np.asarray(image)
