@@ -1,24 +1,11 @@
 """The solid an object spec describes, as MuJoCo collides with it.
 
-`ObjectGeometry.from_spec` chooses the MuJoCo geoms, computes the mass
-properties and casts rays against exactly that solid:
-
-- cylinder, box, sphere, ellipsoid: one native MuJoCo geom; rays are analytic.
-- prism: one convex mesh, a regular polygon of ``sides`` vertices at the
-  circumradius (one vertex on +x), extruded along z.
-- revolution: one convex mesh per profile segment, a frustum whose rings are
-  regular `RING_SIDES`-gons with a vertex on +x. MuJoCo takes the convex hull of
-  every mesh, so each slice must be convex; a frustum is, and the stack keeps
-  a profile that is not convex along z (a waist).
-- mesh: the convex hull of the file's mesh. MuJoCo collides with hulls anyway;
-  concavities are bridged.
-
-Each convex piece is stored as MuJoCo stores it (`ConvexPiece`). For the faces
-of a slice to stay exactly planar in float32, revolution radii and ring
-directions are rounded to 12 significant bits (at most 2^-13 relative, about
-4 µm on a 35 mm radius); their products are then exact in float32. The mass
-properties, the MJCF and the ray casts live in `mass_properties`,
-`object_mjcf` and `ray_casting`.
+:meth:`ObjectGeometry.from_spec` chooses the MuJoCo geoms for each shape (one native
+geom, or convex pieces stored as MuJoCo stores them, :class:`ConvexPiece`) and
+:class:`ObjectGeometry` gives their mass properties, their MJCF and ray casts against
+exactly that solid, from :mod:`~dexskill.sim.mass_properties`,
+:mod:`~dexskill.sim.object_mjcf` and :mod:`~dexskill.sim.ray_casting`. The objects
+guide says what each shape becomes and why.
 """
 
 from __future__ import annotations
@@ -130,7 +117,17 @@ class ObjectGeometry:
 
     @classmethod
     def from_spec(cls, spec: ObjectSpec) -> ObjectGeometry:
-        """Build the geometry; a mesh file is read again (and re-checked)."""
+        """Build the geometry of an object spec; a mesh file is read again (and re-checked).
+
+        Args:
+            spec: the object, as loaded.
+
+        Returns:
+            The geometry, with its mass properties, MJCF and ray casts.
+
+        Raises:
+            ConfigError: a convex piece that is flat (no volume at float32 precision).
+        """
         if spec.shape in (Shape.SPHERE, Shape.CYLINDER, Shape.BOX, Shape.ELLIPSOID):
             kind, size, extents, volume, unit_inertia = primitive_mass_properties(spec)
             return cls._make(spec, kind, size, (), extents, volume, np.zeros(3), np.diag(unit_inertia))
@@ -203,16 +200,28 @@ class ObjectGeometry:
     def mjcf_assets(self, prefix: str) -> str:
         """``<mesh>`` elements for the ``<asset>`` section, named ``{prefix}_mesh_{i}``.
 
-        Vertices are inline; no files. ``""`` for a native geom.
+        Vertices are inline; no files.
+
+        Args:
+            prefix: the names' prefix.
+
+        Returns:
+            The elements; ``""`` for a native geom.
         """
         return object_mjcf.mesh_assets(self.pieces, prefix)
 
     def mjcf_geoms(self, prefix: str, **attrs: str) -> str:
         """``<geom>`` elements for the object's body, named ``{prefix}_{i}``, object frame.
 
-        ``attrs`` are extra XML attributes added to every geom, e.g.
-        ``contype="2" condim="4" friction="1 0.005 0.0001"``. The geometry
-        itself sets name, type, size, mesh, pos and quat.
+        The geometry itself sets name, type, size, mesh, pos and quat.
+
+        Args:
+            prefix: the names' prefix.
+            **attrs: extra XML attributes added to every geom, e.g.
+                ``contype="2" condim="4" friction="1 0.005 0.0001"``.
+
+        Returns:
+            The elements, one a line.
 
         Raises:
             ConfigError: an attribute that the geometry sets itself.
@@ -224,7 +233,13 @@ class ObjectGeometry:
 
         Args:
             mass_kg: mass [kg]; default ``spec.mass_kg``. The tensor is scaled with it.
-            com_offset: centre of mass [m], object frame; default ``spec.com_offset``.
+            com_offset: centre of mass [m], object frame (3,); default ``spec.com_offset``.
+
+        Returns:
+            The element.
+
+        Raises:
+            ConfigError: a mass that is not a finite number > 0.
         """
         mass = self.spec.mass_kg if mass_kg is None else float(mass_kg)
         if not (np.isfinite(mass) and mass > 0):

@@ -1,29 +1,11 @@
 """WTS-FT frames from simulated contacts: an elastic pad layer over the rigid fingertip.
 
-MuJoCo resolves a fingertip–object pair with one or a few contact points
-, so summing contact forces into texels would light one
-texel. A real pad is a soft layer: it is pressed over a patch whose size
-depends on the load and on the object's curvature. This module models the
-layer as a Winkler foundation — pressure k·(δ − g) wherever the object comes
-within the indentation δ of the undeformed pad surface — where
-
-- g, the gap from each sample point of the pad to the object's surface along
-  the pad's local normal (the fingertip is rounded across, see
-  :func:`dexskill.hands.allegro.pad_surface`), comes from ray casting against the object's exact collision
-  geometry (:meth:`ObjectGeometry.cast_bundle`, all loaded pads in one pass);
-- δ is chosen so that the patch carries exactly the normal force MuJoCo's
-  contacts apply to the pad's sensing area.
-
-So the sum of the texels equals the simulated normal force (before
-quantisation and saturation), the patch follows the object's shape (a sphere
-lights a disc, a cylinder a strip, a flat face the whole pad), and the
-barycentre sits where the object touches. Each texel is sampled on an
-``n × n`` grid (1 by default: the synthesis runs at the control rate; 2 gives smoother
-patches at four times the cost).
-
-Stiffness: k = 2·10⁸ N/m³ is an elastomer of about 0.4 MPa over 2 mm. At 5 N
-it gives a patch of about 11 mm on a 30-mm sphere and a 7-mm strip on a
-30-mm-radius cylinder.
+:class:`TactileSynthesizer` spreads each pad's normal force over its texels as a
+Winkler layer does: the gaps from the pad to the object come from ray casts against
+the object's collision solid (:meth:`ObjectGeometry.cast_bundle`), and the layer's
+indentation is chosen so that the texels carry the force MuJoCo applies to the
+sensing area (:func:`winkler_loads`). :class:`PadModel` holds the layer's stiffness,
+sampling and noise. The world guide gives the model and its measurements.
 """
 
 from __future__ import annotations
@@ -77,12 +59,23 @@ def _sample_grid(n: int) -> np.ndarray:
 
 
 def winkler_loads(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> np.ndarray:
-    """Sample loads [N] of a Winkler layer carrying ``force_n`` over gaps ``gaps_m``.
+    r"""Sample loads of a Winkler layer carrying ``force_n`` over gaps ``gaps_m``.
 
-    ``gaps_m`` (P, S) is the gap of each of S samples on P pads (inf where
-    the object is not below the sample); ``force_n`` (P,) the force each pad
-    carries. Load_s = kA·max(0, δ − g_s), with δ per pad such that the loads
-    sum to the force. Pads with no force, or with no finite gap, get zeros.
+    Each sample carries the layer's pressure over its area, with δ per pad such that the
+    loads sum to the force:
+
+    .. math::
+
+        \ell_s = kA \max(0, \delta - g_s), \qquad \sum_s \ell_s = F
+
+    Args:
+        gaps_m: the gap of each of S samples on P pads [m] (P, S); inf where the object is
+            not below the sample.
+        force_n: the force each pad carries [N] (P,).
+        k_area_n_per_m: the Winkler modulus times a sample's area, kA [N/m].
+
+    Returns:
+        The loads [N] (P, S); zeros for a pad with no force or no finite gap.
     """
     gaps = np.asarray(gaps_m, dtype=float)
     force = np.asarray(force_n, dtype=float)
@@ -125,6 +118,10 @@ class TactileSynthesizer:
     """Texel forces of several pads pressed against one object.
 
     Built once per object; :meth:`texel_forces` runs every control step.
+
+    Args:
+        geometry: the object's geometry.
+        model: the pad layer and the sensor's noise.
     """
 
     def __init__(self, geometry: ObjectGeometry, model: PadModel = PadModel()) -> None:
@@ -148,18 +145,22 @@ class TactileSynthesizer:
         *,
         pieces: tuple[int, ...] | None = None,
     ) -> np.ndarray:
-        """Texel forces [N], shape (P, ROWS, COLUMNS), before quantisation and noise.
+        """Texel forces before quantisation and noise.
 
-        ``T_world_pads`` (P, 4, 4) are the pad frames, ``T_world_object``
-        (4, 4) the object frame, ``normal_force_n`` (P,) the normal force on
-        each pad's sensing area. Only pads with a positive force cost a ray
-        cast; ``pieces`` limits the cast to the object's convex pieces that
-        can be under the pads (see :meth:`ObjectGeometry.ray_distance`).
+        Only pads with a positive force cost a ray cast. All loaded pads go through one
+        pass: one product moves every pad's sample rays into the object frame and meets them
+        with the object's face planes (:meth:`ObjectGeometry.cast_bundle`), and one sort
+        solves the Winkler layer of every pad.
 
-        All loaded pads go through one pass: one product moves every pad's
-        sample rays into the object frame and meets them with the object's
-        face planes (:meth:`ObjectGeometry.cast_bundle`), and one sort solves
-        the Winkler layer of every pad (`_winkler`).
+        Args:
+            T_world_pads: the pad frames (P, 4, 4).
+            T_world_object: the object frame (4, 4).
+            normal_force_n: the normal force on each pad's sensing area [N] (P,).
+            pieces: the object's convex pieces that can be under the pads (see
+                :meth:`ObjectGeometry.ray_distance`); None for all.
+
+        Returns:
+            The texel forces [N] (P, ROWS, COLUMNS).
         """
         pads = np.asarray(T_world_pads, dtype=float)
         force = np.asarray(normal_force_n, dtype=float)
@@ -199,9 +200,15 @@ class TactileSynthesizer:
     ) -> None:
         """:meth:`texel_forces` compiled (:func:`dexskill.sim.kernels.texel_forces`), on MuJoCo's arrays.
 
-        The pads are the ``site_xpos`` (·, 3) / ``site_xmat`` (·, 9) rows ``pad_sites`` (P,),
-        the object the ``xpos`` / ``xmat`` row ``body``; ``normal_force_n`` (P,) as in
-        :meth:`texel_forces`. Writes ``out`` (P, ROWS · COLUMNS) [N].
+        Args:
+            site_xpos: MuJoCo's ``data.site_xpos`` (nsite, 3) [m].
+            site_xmat: MuJoCo's ``data.site_xmat`` (nsite, 9).
+            pad_sites: the pads' site ids (P,).
+            xpos: MuJoCo's ``data.xpos`` (nbody, 3) [m].
+            xmat: MuJoCo's ``data.xmat`` (nbody, 9).
+            body: the object's body id.
+            normal_force_n: as in :meth:`texel_forces` (P,) [N].
+            out: out, the texel forces [N] (P, ROWS · COLUMNS).
         """
         c = self._compiled
         kernels.texel_forces(
