@@ -23,6 +23,7 @@ from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err, one_line, saved_outputs
 from dexskill.cli.pen import pen
+from dexskill.cli.plan import plan_grasp_command
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.core.errors import DexskillError
@@ -37,6 +38,7 @@ app = typer.Typer(
 )
 app.command(name="pen")(pen)
 app.command(name="rotate")(rotate)
+app.command(name="plan-grasp")(plan_grasp_command)
 app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")

@@ -192,3 +192,21 @@ def _targets(regulation: ForceRegulation) -> str:
     """F_d as printed: one number when every finger has it, else index/middle/thumb."""
     targets = regulation.targets_n
     return f"{targets[0]:g}" if len(set(targets)) == 1 else "/".join(f"{v:g}" for v in targets)
+
+
+@sim_app.command("random-objects")
+def random_objects_command(
+    out: Annotated[Path, typer.Option(help="Folder the TOML files (and meshes) go to.")],
+    n: Annotated[int, typer.Option("--n", help="How many objects, 1…10000.")] = 10,
+    seed: Annotated[int, typer.Option(help="The family's seed: object i is the same for any --n.")] = 0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Write objects of the random family (cylinders, prisms, boxes, ellipsoids, bodies of revolution,
+    convex meshes; 45–75 mm across, 0.05–0.3 kg, friction 0.5–1.2) as TOML files to try."""
+    from dexskill.sim.random_objects import write_random_objects
+
+    paths = write_random_objects(n, seed, out)
+    if json_out:
+        print_json({"objects": [str(p) for p in paths]})
+        return
+    err.print(f"wrote {len(paths)} objects to {out}")

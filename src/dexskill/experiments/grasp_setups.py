@@ -10,32 +10,17 @@ then finds the contacts itself, from touch alone.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import TRIPOD_PRESHAPE
-from dexskill.core.errors import ConfigError, UnreachableTarget
+from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.working_plane import solve_in_plane, to_plane
-from dexskill.sim.objects import ObjectSpec
+from dexskill.planning import GraspSetup, plan_grasp, plan_key
+from dexskill.sim.objects import ObjectSpec, load_object, shipped_objects
 from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
-
-
-@dataclass(frozen=True, eq=False)
-class GraspSetup:
-    """The open posture and the object's pose while the user holds it.
-
-    Attributes:
-        q_preshape: the hand's open posture, shape (16,) [rad].
-        object_pos: the object's position in the palm frame, shape (3,) [m].
-        object_quat: its orientation in the palm frame, (w, x, y, z).
-    """
-
-    q_preshape: np.ndarray
-    object_pos: np.ndarray
-    object_quat: np.ndarray
 
 
 def _joints(*, index: list[float], middle: list[float], ring: list[float], thumb: list[float]) -> np.ndarray:
@@ -83,20 +68,31 @@ SHIPPED_SETUPS: dict[str, GraspSetup] = {
     ),
 }
 
-DEFAULT_SETUP = SHIPPED_SETUPS["bottle"]
-"""For an object of the user's own: where the regular bottle goes (60 mm across, lying across the fingers)."""
 
+def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
+    """Where ``spec`` goes in the hand: a shipped object's hand-searched setup, else the planner's.
 
-def grasp_setup(spec: ObjectSpec) -> GraspSetup:
-    """The setup the user puts an object in.
+    A shipped object's setup is used only when ``spec`` is made exactly as the
+    shipped file says (same content hash); any other object is planned
+    (:func:`dexskill.planning.plan_grasp`, cached by content).
 
     Args:
         spec: the object.
+        force_n: F_d of index and middle the plan is made for [N].
 
     Returns:
-        The shipped setup for a shipped object's name, else the bottle's.
+        The setup.
+
+    Raises:
+        GraspError: no tripod the hand can form holds the object; the message says why.
     """
-    return SHIPPED_SETUPS.get(spec.name, DEFAULT_SETUP)
+    shipped = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
+    if shipped and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
+        return SHIPPED_SETUPS[spec.name]
+    plan = plan_grasp(spec, force_n=force_n)
+    if plan.setup is None:
+        raise GraspError(f"{spec.where}: the hand cannot hold it: {plan.reason}")
+    return plan.setup
 
 
 def staggered(

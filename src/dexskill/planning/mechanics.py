@@ -1,0 +1,237 @@
+"""What the project's mechanics says of a designed tripod: clearance, pad placement, closure, statics.
+
+`TripodJudge` builds the object's MuJoCo model once and scores tripods on it:
+`TripodJudge.assess` returns an `Assessment` whose ``cost`` the planner
+minimises and whose ``violation`` is zero for a tripod it may keep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from dexskill.grasp import Contact, ContactModel, column_slices, ferrari_canny_l1, nearest_to_targets
+from dexskill.hands.allegro import LOWER_LIMITS, PAD_LENGTH_M, PAD_WIDTH_M, UPPER_LIMITS
+from dexskill.planning.tripod import GAP_M, Tripod, pad_travel_m
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.scene import SceneIds
+from dexskill.sim.world import World
+
+MIN_LINK_CLEARANCE_M = 0.004
+"""Closest any link but a pad may come to the object in the preshape [m]."""
+MIN_PAD_CLEARANCE_M = 0.002
+"""Closest a pad may come to the object in the preshape [m]: the hand closes onto it."""
+PATCH_MARGIN_M = np.array([0.0025, 0.005])
+"""Room the contact patch needs inside the sensing area, across and along [m]."""
+MAX_GAP_ERROR_M = 0.002
+"""Largest difference of a pad's start gap from `GAP_M` where the surface curves under it [m]."""
+MIN_JOINT_MARGIN_RAD = 0.05
+"""Joints of the tripod that move while it rotates keep this much from their limits [rad]."""
+TORSION_MU_M = 0.005
+"""Torsional friction of a pad's contact [m], as the world's pads have."""
+WORST_FRICTION_SCALE = 0.7
+"""The statics is judged at this share of the object's friction: the user's guess may be high."""
+MASS_SCALES = (0.5, 2.0)
+"""…and at these multiples of its mass: the floor is worst at one end of the range."""
+MAX_THUMB_FORCE_N = 12.0
+"""Largest force the thumb may need to balance index and middle at F_d [N]."""
+MOVING_JOINTS = np.array([1, 2, 3, 5, 6, 7, 14, 15])
+"""Index, middle and thumb joints that turn the object in its working planes."""
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """A tripod's figures and the planner's cost.
+
+    Attributes:
+        cost: what the planner minimises (lower is better); includes ``violation``.
+        violation: how far the tripod is from allowed, summed over the limits
+            (0: every limit holds).
+        reason: the limit violated most, in words; None when none is.
+        clearance_m: the smallest link (not pad) distance to the object [m].
+        pad_clearance_m: the smallest pad distance to the object [m].
+        epsilon: the Ferrari–Canny ε of the three soft-finger contacts (0 without force closure).
+        statics_floor_n: the smallest max |F − F_d| over index and middle that
+            balanced forces allow, the thumb free, at the worst friction and mass [N].
+        thumb_force_n: the thumb's normal force in that balance [N].
+        joint_margin_rad: the moving joints' smallest distance to a limit [rad].
+        pad_travel_m: the smallest room left on a pad before its edge [m].
+    """
+
+    cost: float
+    violation: float
+    reason: str | None
+    clearance_m: float = float("nan")
+    pad_clearance_m: float = float("nan")
+    epsilon: float = 0.0
+    statics_floor_n: float = float("inf")
+    thumb_force_n: float = float("nan")
+    joint_margin_rad: float = float("nan")
+    pad_travel_m: float = float("nan")
+    violations: dict[str, float] = field(default_factory=dict)
+
+
+class TripodJudge:
+    """Scores tripods on one object, its MuJoCo model built once.
+
+    Args:
+        spec: the object.
+        force_n: F_d of index and middle [N].
+    """
+
+    def __init__(self, spec: ObjectSpec, force_n: float = 5.0) -> None:
+        self.spec = spec
+        self.force_n = float(force_n)
+        self.world = World(spec)
+        self.geometry = ObjectGeometry.from_spec(spec)
+        m = self.world.model
+        ids = SceneIds.lookup(m, has_object=True)
+        self._object_geoms = ids.object_geoms.tolist()
+        self._pad_geoms = set(ids.pad_geoms.tolist())
+        hand = [g for g in range(m.ngeom) if m.geom_bodyid[g] not in (0, ids.object_body)]
+        self._link_geoms = [g for g in hand if g not in self._pad_geoms]
+        self._qpos = ids.object_qpos
+        self._fromto = np.zeros(6)
+
+    def clearances(self, tripod: Tripod) -> tuple[float, float]:
+        """The smallest distance [m] from the object to a link, and to a pad, in the preshape.
+
+        Args:
+            tripod: the tripod.
+
+        Returns:
+            (links, pads) [m]; 0.05 where nothing lies within 5 cm.
+        """
+        m, d = self.world.model, self.world.data
+        d.qpos[:16] = tripod.q
+        d.qpos[self._qpos : self._qpos + 3] = tripod.object_pos
+        d.qpos[self._qpos + 3 : self._qpos + 7] = tripod.object_quat
+        mujoco.mj_kinematics(m, d)
+        links = min(self._distance(g, o) for g in self._link_geoms for o in self._object_geoms)
+        pads = min(self._distance(g, o) for g in self._pad_geoms for o in self._object_geoms)
+        return links, pads
+
+    def _distance(self, a: int, b: int) -> float:
+        return float(mujoco.mj_geomDistance(self.world.model, self.world.data, a, b, 0.05, self._fromto))
+
+    def contacts(self, tripod: Tripod, friction_scale: float = 1.0) -> list[Contact]:
+        """The three pads' contacts as soft fingers, about the centre of mass, palm axes.
+
+        Args:
+            tripod: the tripod.
+            friction_scale: the share of the object's friction to use.
+
+        Returns:
+            Index, middle and thumb contacts, normals into the object.
+        """
+        com = tripod.object_pos + tripod.R_palm_object @ self.spec.com_offset
+        return [
+            Contact(
+                c.point_palm - com,
+                -c.normal_palm,
+                model=ContactModel.SOFT_FINGER,
+                mu=self.spec.friction * friction_scale,
+                torsion_mu=TORSION_MU_M,
+            )
+            for c in tripod.contacts
+        ]
+
+    def statics(self, tripod: Tripod) -> tuple[float, float]:
+        """The statics floor of index and middle at F_d with the thumb free, and the thumb's force [N].
+
+        Judged at `WORST_FRICTION_SCALE` and each of `MASS_SCALES`; the worst is kept.
+
+        Args:
+            tripod: the tripod.
+
+        Returns:
+            (floor, thumb force) [N]: inf and NaN when nothing balances.
+        """
+        contacts = self.contacts(tripod, WORST_FRICTION_SCALE)
+        thumb_col = column_slices([c.model for c in contacts])[2].start
+        gravity = np.asarray(self.world.model.opt.gravity, dtype=float)
+        floor, thumb = 0.0, 0.0
+        for scale in MASS_SCALES:
+            load = np.concatenate([gravity * self.spec.mass_kg * scale, np.zeros(3)])
+            result = nearest_to_targets(contacts, load, self.force_n, groups=[[0], [1]])
+            if result.c is None:
+                return float("inf"), float("nan")
+            floor = max(floor, result.spread_n)
+            thumb = max(thumb, float(result.c[thumb_col]))
+        return floor, thumb
+
+    def assess(self, tripod: Tripod | str) -> Assessment:
+        """Every figure of ``tripod`` and its cost; a reason string scores as unreachable.
+
+        Args:
+            tripod: a designed tripod, or the reason `design_tripod` gave for none.
+
+        Returns:
+            The assessment.
+        """
+        if isinstance(tripod, str):
+            return Assessment(cost=1e3, violation=1e3, reason=tripod)
+        violations: dict[str, float] = {}
+        travel = np.array([pad_travel_m(c.pad_offset_m) - PATCH_MARGIN_M for c in tripod.contacts])
+        half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+        violations["a contact lies off its pad's sensing area"] = float(
+            np.sum(np.maximum(0.0, -travel) / half)
+        )
+        gap_error = max(abs(c.gap_m - GAP_M) for c in tripod.contacts)
+        violations["the surface curves away under a pad"] = (
+            max(0.0, gap_error - MAX_GAP_ERROR_M) / MAX_GAP_ERROR_M
+        )
+        q = tripod.q_reach[:, MOVING_JOINTS]
+        margin = float(np.min(np.minimum(q - LOWER_LIMITS[MOVING_JOINTS], UPPER_LIMITS[MOVING_JOINTS] - q)))
+        links, pads = self.clearances(tripod)
+        violations["a link would touch the object"] = (
+            max(0.0, MIN_LINK_CLEARANCE_M - links) / MIN_LINK_CLEARANCE_M
+        )
+        violations["a pad would touch the object before closing"] = (
+            max(0.0, MIN_PAD_CLEARANCE_M - pads) / MIN_PAD_CLEARANCE_M
+        )
+        geometric = sum(violations.values())
+        if geometric > 0.5:  # far from allowed: skip the solvers
+            reason = max(violations, key=lambda k: violations[k])
+            return Assessment(
+                10.0 + 10.0 * geometric,
+                geometric,
+                reason,
+                links,
+                pads,
+                joint_margin_rad=margin,
+                violations=violations,
+            )
+        quality = ferrari_canny_l1(self.contacts(tripod, WORST_FRICTION_SCALE))
+        violations["no force closure"] = 0.0 if quality.force_closure else 1.0
+        floor, thumb = self.statics(tripod)
+        violations["statics allows no balance near F_d"] = min(5.0, max(0.0, floor - 1.0))
+        violations["the thumb would carry too much"] = (
+            max(0.0, thumb - MAX_THUMB_FORCE_N) / MAX_THUMB_FORCE_N if np.isfinite(thumb) else 1.0
+        )
+        violation = sum(violations.values())
+        worst = max(violations, key=lambda k: violations[k])
+        smallest_travel = float(travel.min())
+        cost = (
+            10.0 * violation
+            + min(floor, 5.0)
+            + 0.02 / max(quality.epsilon, 1e-3)
+            + 0.3 * max(0.0, 0.004 - smallest_travel) / 0.004
+            + 2.0 * max(0.0, 0.3 - margin)
+        )
+        return Assessment(
+            cost=float(cost),
+            violation=float(violation),
+            reason=worst if violation > 0 else None,
+            clearance_m=links,
+            pad_clearance_m=pads,
+            epsilon=quality.epsilon,
+            statics_floor_n=floor,
+            thumb_force_n=thumb,
+            joint_margin_rad=margin,
+            pad_travel_m=smallest_travel,
+            violations=violations,
+        )

@@ -1,0 +1,385 @@
+"""The initial-grasp planner: a tripod for any object the hand can hold, from its description alone.
+
+`plan_grasp` samples tripod placements (a scrambled Sobol sequence), refines the
+best with Nelder–Mead on the cost of `dexskill.planning.mechanics`, and tries the
+best few in the simulated world before it keeps one. Plans are cached by the
+object's content (docs/planning.md).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
+
+from dexskill.control import FORCE_RANGE_N
+from dexskill.core.config import as_float, as_int
+from dexskill.core.errors import ConfigError
+from dexskill.core.io import atomic_write_text
+from dexskill.hands import Finger
+from dexskill.planning.mechanics import MASS_SCALES, WORST_FRICTION_SCALE, Assessment, TripodJudge
+from dexskill.planning.setup import GraspSetup
+from dexskill.planning.trial import hold_trial
+from dexskill.planning.tripod import PadPlacement, Tripod, TripodParams, design_tripod
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec, Shape
+
+PLANNER_VERSION = 1
+"""Part of every cache key: a change to the planner that changes its plans bumps it."""
+
+MIN_WIDTH_M = 0.03
+"""Narrowest object the tripod can hold across [m]: index, middle and thumb meet below it."""
+MAX_WIDTH_M = 0.085
+"""Widest [m]: the thumb cannot reach round a wider one."""
+MIN_LENGTH_M = 0.06
+"""Shortest along its axis [m]: index's and middle's planes lie about 45 mm apart."""
+
+SAMPLES = 128
+"""Sobol samples of the placement before refining."""
+STARTS = 3
+"""How many of the best samples Nelder–Mead refines."""
+REFINE_EVALUATIONS = 90
+"""Cost evaluations per refinement."""
+TRIALS = 4
+"""How many of the best tripods are tried in the simulated world, at most."""
+HOLD_TRIAL_S = 3.0
+"""How long a tried tripod must hold the object, once settled, with at most 1 mm of slip [s]."""
+
+_LOW = np.array([0.06, -0.015, 0.1, -0.3, np.radians(25.0), np.radians(-30.0), np.radians(-30.0), 0.0, 0.0])
+_HIGH = np.array([0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.radians(30.0), 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """A planned initial grasp, or why the hand cannot hold the object.
+
+    Attributes:
+        object_name: the object's name.
+        feasible: a tripod was found that holds.
+        reason: why none was; None when feasible.
+        setup: the preshape and the object's pose (None when infeasible).
+        contacts: where each pad meets the object, index, middle, thumb.
+        epsilon: the Ferrari–Canny ε of the planned contacts, at the worst friction.
+        statics_floor_n: the smallest max |F − F_d| of index and middle that
+            statics allows on them, thumb free, at the worst friction and mass [N].
+        thumb_force_n: the thumb's force in that balance [N].
+        seconds: how long planning took [s].
+        cached: the plan came from the cache.
+    """
+
+    object_name: str
+    feasible: bool
+    reason: str | None
+    setup: GraspSetup | None
+    contacts: tuple[PadPlacement, ...] = ()
+    epsilon: float = 0.0
+    statics_floor_n: float = float("inf")
+    thumb_force_n: float = float("nan")
+    seconds: float = 0.0
+    cached: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        """The document ``dexskill plan-grasp --json`` prints (metres, radians, newtons)."""
+        setup = self.setup
+        return {
+            "object": self.object_name,
+            "feasible": self.feasible,
+            "reason": self.reason,
+            "object_pos_m": setup.object_pos.tolist() if setup is not None else None,
+            "object_quat_wxyz": setup.object_quat.tolist() if setup is not None else None,
+            "q_preshape_rad": setup.q_preshape.tolist() if setup is not None else None,
+            "epsilon": self.epsilon,
+            "statics_floor_n": self.statics_floor_n if np.isfinite(self.statics_floor_n) else None,
+            "thumb_force_n": self.thumb_force_n if np.isfinite(self.thumb_force_n) else None,
+            "contacts": [
+                {
+                    "finger": c.finger.label,
+                    "position_m": c.point_palm.tolist(),
+                    "normal": c.normal_palm.tolist(),
+                    "pad_offset_mm": (c.pad_offset_m * 1000.0).tolist(),
+                    "gap_mm": c.gap_m * 1000.0,
+                }
+                for c in self.contacts
+            ],
+            "seconds": self.seconds,
+            "cached": self.cached,
+        }
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> GraspPlan:
+        """The plan `to_json` wrote.
+
+        Args:
+            doc: the parsed document.
+
+        Returns:
+            The plan, marked cached.
+
+        Raises:
+            ConfigError: a key is missing or malformed.
+        """
+        try:
+            setup = None
+            if doc["feasible"]:
+                setup = GraspSetup(
+                    np.array(doc["q_preshape_rad"], dtype=float),
+                    np.array(doc["object_pos_m"], dtype=float),
+                    np.array(doc["object_quat_wxyz"], dtype=float),
+                )
+            contacts = tuple(
+                PadPlacement(
+                    Finger[c["finger"].upper()],
+                    np.array(c["position_m"], dtype=float),
+                    np.array(c["normal"], dtype=float),
+                    np.array(c["pad_offset_mm"], dtype=float) / 1000.0,
+                    float(c["gap_mm"]) / 1000.0,
+                )
+                for c in doc["contacts"]
+            )
+            floor = doc["statics_floor_n"]
+            thumb = doc["thumb_force_n"]
+            return cls(
+                object_name=str(doc["object"]),
+                feasible=bool(doc["feasible"]),
+                reason=doc["reason"],
+                setup=setup,
+                contacts=contacts,
+                epsilon=float(doc["epsilon"]),
+                statics_floor_n=float("inf") if floor is None else float(floor),
+                thumb_force_n=float("nan") if thumb is None else float(thumb),
+                seconds=float(doc["seconds"]),
+                cached=True,
+            )
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ConfigError(f"a cached grasp plan is malformed: {exc!r}") from None
+
+
+def cache_dir() -> Path:
+    """Where plans are cached: ``$DEXSKILL_CACHE/plans``, else ``~/.cache/dexskill/plans``."""
+    root = os.environ.get("DEXSKILL_CACHE")
+    return (Path(root) if root else Path.home() / ".cache" / "dexskill") / "plans"
+
+
+def plan_key(spec: ObjectSpec, force_n: float, seed: int) -> str:
+    """The cache key of a plan: a hash of what the object is made of, F_d, the seed and the planner.
+
+    Args:
+        spec: the object; its name and source do not enter the key, a mesh file's bytes do.
+        force_n: F_d [N].
+        seed: the planner's seed.
+
+    Returns:
+        24 hex digits.
+    """
+    h = hashlib.sha256()
+    fields: list[Any] = [PLANNER_VERSION, spec.shape.value, spec.mass_kg, spec.friction, force_n, seed]
+    fields += [np.asarray(spec.com_offset).tolist(), spec.radius, spec.height, spec.sides]
+    for array in (spec.size, spec.profile):
+        fields.append(None if array is None else np.asarray(array).tolist())
+    h.update(json.dumps(fields).encode())
+    if spec.mesh_path is not None:
+        h.update(Path(spec.mesh_path).read_bytes())
+    return h.hexdigest()[:24]
+
+
+def _bounds(spec: ObjectSpec, geometry: ObjectGeometry) -> tuple[np.ndarray, np.ndarray]:
+    low, high = _LOW.copy(), _HIGH.copy()
+    length = _length(geometry)
+    room = float(np.clip(0.5 * length - 0.03, 0.0, 0.015))
+    low[7], high[7] = -room, room
+    period = {Shape.PRISM: 2.0 * np.pi / (spec.sides or 1), Shape.BOX: np.pi, Shape.ELLIPSOID: np.pi}
+    high[8] = period.get(spec.shape, 2.0 * np.pi if spec.shape is Shape.MESH else 0.0)
+    return low, high
+
+
+def _length(geometry: ObjectGeometry) -> float:
+    return float(geometry.extents_m[2])
+
+
+def _too_big_or_small(spec: ObjectSpec, geometry: ObjectGeometry) -> str | None:
+    width = geometry.max_width_m
+    if width > MAX_WIDTH_M:
+        limit = f"the tripod holds up to {MAX_WIDTH_M * 1000:.0f} mm"
+        return f"too large: {width * 1000:.0f} mm across its axis; {limit}"
+    if width < MIN_WIDTH_M:
+        limit = f"the tripod holds from {MIN_WIDTH_M * 1000:.0f} mm"
+        return f"too small: {width * 1000:.0f} mm across its axis; {limit}"
+    length = _length(geometry)
+    if length < MIN_LENGTH_M:
+        limit = f"index and middle need {MIN_LENGTH_M * 1000:.0f} mm"
+        return f"too short: {length * 1000:.0f} mm along its axis; {limit}"
+    return None
+
+
+def _infeasible_reason(best: Assessment, spec: ObjectSpec, force_n: float) -> str:
+    if best.violations.get("statics allows no balance near F_d", 0.0) > 0.0 and not np.isfinite(
+        best.statics_floor_n
+    ):
+        weight = spec.mass_kg * 9.81 * max(MASS_SCALES)
+        return (
+            f"too heavy: at friction ×{WORST_FRICTION_SCALE:g} no tripod at F_d {force_n:g} N carries "
+            f"{weight:.1f} N"
+        )
+    if best.violations.get("no force closure", 0.0) > 0.0:
+        return "no force-closure tripod: the reachable contacts cannot resist every wrench"
+    return f"no tripod the hand can form holds it ({best.reason})"
+
+
+@dataclass
+class _Search:
+    judge: TripodJudge
+    low: np.ndarray
+    high: np.ndarray
+    seen: list[tuple[float, Tripod, Assessment]]
+
+    def cost(self, x: np.ndarray) -> float:
+        x = np.clip(x, self.low, self.high)
+        tripod = design_tripod(self.judge.geometry, TripodParams.from_vector(x))
+        assessment = self.judge.assess(tripod)
+        if not isinstance(tripod, str):
+            self.seen.append((assessment.cost, tripod, assessment))
+        return assessment.cost
+
+
+def _search(judge: TripodJudge, low: np.ndarray, high: np.ndarray, seed: int) -> _Search:
+    search = _Search(judge, low, high, [])
+    free = high > low
+    sobol = qmc.Sobol(int(free.sum()), scramble=True, seed=seed).random(SAMPLES)
+    samples = np.tile(low, (SAMPLES, 1))
+    samples[:, free] = qmc.scale(sobol, low[free], high[free])
+    costs = np.array([search.cost(x) for x in samples])
+    span = np.where(free, high - low, 0.0)
+    for start in samples[np.argsort(costs)[:STARTS]]:
+        simplex = [start] + [np.clip(start + 0.15 * span * e, low, high) for e in np.eye(9)[free]]
+        reduced = np.array(simplex)[:, free]
+
+        def on_free(y: np.ndarray, x0: np.ndarray = start) -> float:
+            x = x0.copy()
+            x[free] = y
+            return search.cost(x)
+
+        minimize(
+            on_free,
+            reduced[0],
+            method="Nelder-Mead",
+            options={"maxfev": REFINE_EVALUATIONS, "initial_simplex": reduced, "xatol": 1e-4, "fatol": 1e-3},
+        )
+    return search
+
+
+def plan_grasp(
+    spec: ObjectSpec,
+    *,
+    force_n: float = 5.0,
+    seed: int = 0,
+    use_cache: bool = True,
+    trials: int = TRIALS,
+    progress: Callable[[str], None] | None = None,
+) -> GraspPlan:
+    """Plan the initial tripod for ``spec``: the object's pose in the palm and the open preshape.
+
+    Args:
+        spec: the object (its shape, size, mass and friction may be used: the user
+            hands it over; the controller after it still sees only touch and joints).
+        force_n: F_d of index and middle [N], within `FORCE_RANGE_N`.
+        seed: the sampling's seed; the same seed gives the same plan.
+        use_cache: read and write the plan cache (`cache_dir`).
+        trials: how many of the best tripods to try in the simulated world (0: none;
+            the best by mechanics alone is kept).
+        progress: called with a line on each stage.
+
+    Returns:
+        The plan; ``feasible`` False with a ``reason`` when no tripod holds.
+
+    Raises:
+        ConfigError: ``force_n``, ``seed`` or ``trials`` out of range.
+    """
+    low_f, high_f = FORCE_RANGE_N
+    force_n = as_float(force_n, "force_n", minimum=low_f, maximum=high_f, unit="N")
+    seed = as_int(seed, "seed", minimum=0, maximum=2**32 - 1)
+    trials = as_int(trials, "trials", minimum=0, maximum=20)
+    started = time.perf_counter()
+    key = plan_key(spec, force_n, seed)
+    path = cache_dir() / f"{key}.json"
+    if use_cache and path.is_file():
+        try:
+            plan = GraspPlan.from_json(json.loads(path.read_text(encoding="utf-8")))
+            return replace(plan, object_name=spec.name, seconds=time.perf_counter() - started)
+        except (ConfigError, OSError, ValueError):
+            pass  # a damaged cache entry is planned again and overwritten
+    plan = _plan(spec, force_n, seed, trials, progress)
+    plan = replace(plan, seconds=time.perf_counter() - started)
+    if use_cache:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, json.dumps(plan.to_json()), what="grasp-plan cache")
+        except (ConfigError, OSError):
+            pass  # a cache that cannot be written only costs time
+    return plan
+
+
+def _plan(
+    spec: ObjectSpec, force_n: float, seed: int, trials: int, progress: Callable[[str], None] | None
+) -> GraspPlan:
+    say = progress or (lambda _line: None)
+    geometry = ObjectGeometry.from_spec(spec)
+    why = _too_big_or_small(spec, geometry)
+    if why is not None:
+        return GraspPlan(spec.name, False, why, None)
+    judge = TripodJudge(spec, force_n)
+    low, high = _bounds(spec, geometry)
+    say(f"sampling {SAMPLES} placements and refining the best {STARTS}")
+    search = _search(judge, low, high, seed)
+    if not search.seen:
+        return GraspPlan(spec.name, False, "no tripod the hand can form reaches it", None)
+    ranked = sorted(search.seen, key=lambda item: item[0])
+    feasible = _distinct([item for item in ranked if item[2].violation == 0.0])
+    if not feasible:
+        return GraspPlan(spec.name, False, _infeasible_reason(ranked[0][2], spec, force_n), None)
+    chosen = feasible[0]
+    for k, (_cost, tripod, _assessment) in enumerate(feasible[: max(trials, 0)]):
+        setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
+        say(f"trying tripod {k + 1} in the simulated world")
+        if _holds(spec, setup, force_n):
+            chosen = feasible[k]
+            break
+    else:
+        if trials > 0:
+            return GraspPlan(spec.name, False, "no planned tripod held it in the simulated world", None)
+    _cost, tripod, assessment = chosen
+    return GraspPlan(
+        object_name=spec.name,
+        feasible=True,
+        reason=None,
+        setup=GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat),
+        contacts=tripod.contacts,
+        epsilon=assessment.epsilon,
+        statics_floor_n=assessment.statics_floor_n,
+        thumb_force_n=assessment.thumb_force_n,
+    )
+
+
+def _holds(spec: ObjectSpec, setup: GraspSetup, force_n: float) -> bool:
+    """Held in the simulated world as described; the statics already allowed for less friction."""
+    return bool(hold_trial(spec, setup, force_n=force_n, hold_s=HOLD_TRIAL_S))
+
+
+def _distinct(
+    ranked: list[tuple[float, Tripod, Assessment]], min_distance: float = 0.02
+) -> list[tuple[float, Tripod, Assessment]]:
+    """The ranked tripods with near-duplicates of a better one removed (parameter distance)."""
+    kept: list[tuple[float, Tripod, Assessment]] = []
+    for item in ranked:
+        x = item[1].params.vector()
+        if all(np.linalg.norm(x - other[1].params.vector()) > min_distance for other in kept):
+            kept.append(item)
+    return kept

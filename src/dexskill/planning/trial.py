@@ -1,0 +1,102 @@
+"""A grasp setup tried in the simulated world: close, let go, hold.
+
+The planner's last check (`hold_trial`): the same closing routine and weld release
+as the hold experiment, on the object with its friction and mass scaled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+from dexskill.core.errors import ConfigError
+from dexskill.planning.setup import GraspSetup
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.world import RELEASE_RAMP_S, World
+
+SETTLE_S = 0.5
+"""How long the grasp settles after the weld has let go, before the hold is measured [s]."""
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """How a trial hold went; tests as true when the object was held with little slip.
+
+    Attributes:
+        held: the closing settled and no finger lost the object.
+        slip_m: the object's largest displacement while held [m].
+        reason: why it was not held; None when it was.
+    """
+
+    held: bool
+    slip_m: float
+    reason: str | None
+
+    def __bool__(self) -> bool:
+        return self.held
+
+
+def hold_trial(
+    spec: ObjectSpec,
+    setup: GraspSetup,
+    *,
+    force_n: float = 5.0,
+    hold_s: float = 1.0,
+    friction_scale: float = 1.0,
+    mass_scale: float = 1.0,
+    max_slip_m: float = 0.001,
+    seed: int = 0,
+) -> TrialResult:
+    """Close on ``spec`` from ``setup`` at F_d, let go, and hold it for ``hold_s``.
+
+    Args:
+        spec: the object.
+        setup: the preshape and the object's pose in the palm frame.
+        force_n: F_d of every finger [N].
+        hold_s: how long the grasp must carry the object once settled [s].
+        friction_scale: multiplies the object's friction.
+        mass_scale: multiplies its mass.
+        max_slip_m: the largest slip a hold may have [m].
+        seed: the tactile noise's seed.
+
+    Returns:
+        Whether it held, its slip and otherwise why not.
+
+    Raises:
+        ConfigError: the scaled friction or mass leaves the object's bounds.
+    """
+    try:
+        scaled = dataclasses.replace(
+            spec, friction=spec.friction * friction_scale, mass_kg=spec.mass_kg * mass_scale
+        )
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} (after friction ×{friction_scale:g}, mass ×{mass_scale:g})") from None
+    world = World(
+        scaled,
+        q_initial=setup.q_preshape,
+        object_pos=setup.object_pos,
+        object_quat=setup.object_quat,
+        rng=np.random.default_rng(seed),
+    )
+    world.command_joints(setup.q_preshape)
+    routine = ForceGrasp(world, GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True))
+    outcome = routine.close()
+    if outcome.status is not GraspStatus.GRASPED:
+        return TrialResult(False, 0.0, f"the closing ended {outcome.status.value}")
+    world.release_object()
+    routine.hold(RELEASE_RAMP_S + SETTLE_S)
+    start, _ = world.object_pose()
+    slip = 0.0
+    threshold = routine.config.contact_threshold_n
+    period = routine.config.steps_per_iteration * world.control_period_s
+    for _ in range(max(1, round(hold_s / period))):
+        forces = routine.iterate()
+        slip = max(slip, float(np.linalg.norm(world.object_pose()[0] - start)))
+        if world.object_dropped() or min(forces.values()) < threshold:
+            return TrialResult(False, slip, "the object slipped out while held")
+    if slip > max_slip_m:
+        return TrialResult(False, slip, f"the object slipped {slip * 1000:.1f} mm while held")
+    return TrialResult(True, slip, None)

@@ -1,0 +1,327 @@
+"""A candidate tripod round an object: where its axis runs, where each pad meets it, and the preshape.
+
+`TripodParams` are the planner's free variables; `design_tripod` turns them into
+a `Tripod` from the object's own surface (ray casts on its geometry) and the
+hand's in-plane inverse kinematics, or into the reason it cannot be built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.hands import Finger, forward_kinematics
+from dexskill.hands.allegro import PAD_LENGTH_M, PAD_RADIUS_M, PAD_WIDTH_M, TIP_CENTRE_DISTAL
+from dexskill.hands.working_plane import solve_in_plane, to_plane
+from dexskill.sim.object_geometry import ObjectGeometry
+
+PADS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
+"""The tripod's fingers, in the order of every per-finger array here."""
+
+THUMB_ROTATION_RAD = 1.396
+"""Thumb joint 12 at its upper limit: the thumb's plane faces index and middle."""
+
+MIDDLE_ABDUCTION_OFFSET_RAD = -0.1
+"""Middle joint 4 relative to index joint 0 [rad]: their planes splay a little apart."""
+
+GAP_M = 0.004
+"""How far each pad starts off the object's surface [m]: the hand closes onto it."""
+
+RING_FOLDED = np.array([0.0, -0.19, -0.17, -0.22])
+"""The ring finger's joints [rad] while the tripod holds: straight and out of the way."""
+
+CLOSE_M = 0.006
+"""How far past its start each fingertip must be able to close [m]: the gap and a press."""
+
+TURN_RAD = np.radians(15.0)
+"""How far the closed tripod must be able to turn the object either way [rad]."""
+
+MIN_RAY_FACING = 0.6
+"""Smallest cosine between a pad's approach in its plane and the surface normal it meets."""
+
+_RAY_START_M = 0.3
+_DPSI_RAD = 0.02
+_DZ_M = 0.001
+
+
+@dataclass(frozen=True)
+class TripodParams:
+    """The planner's variables: a placement of the object's axis and the pads round it.
+
+    Attributes:
+        axis_x_m: palm x of the point the axis passes through [m] (out of the palm).
+        axis_z_m: palm z of that point [m] (along the fingers).
+        thumb_plane_rad: thumb joint 13, which tilts the thumb's working plane [rad].
+        abduction_rad: index joint 0 (middle's is `MIDDLE_ABDUCTION_OFFSET_RAD` lower) [rad].
+        thumb_angle_rad: where the thumb's pad meets the cross-section, about the axis [rad].
+        offset_rad: index's and middle's mean angle from opposite the thumb [rad].
+        half_stagger_rad: half the angle between index and middle about the axis [rad].
+        axial_m: where along the object's axis (its local z) the tripod's middle lies [m].
+        roll_rad: the object's turn about its own axis [rad].
+    """
+
+    axis_x_m: float
+    axis_z_m: float
+    thumb_plane_rad: float
+    abduction_rad: float
+    thumb_angle_rad: float
+    offset_rad: float
+    half_stagger_rad: float
+    axial_m: float
+    roll_rad: float
+
+    @classmethod
+    def from_vector(cls, x: np.ndarray) -> TripodParams:
+        """The parameters from a vector in field order.
+
+        Args:
+            x: the 9 values, in the order of the fields.
+
+        Returns:
+            The parameters.
+        """
+        return cls(*(float(v) for v in x))
+
+    def vector(self) -> np.ndarray:
+        """The fields in order, (9,)."""
+        return np.array(
+            [
+                self.axis_x_m,
+                self.axis_z_m,
+                self.thumb_plane_rad,
+                self.abduction_rad,
+                self.thumb_angle_rad,
+                self.offset_rad,
+                self.half_stagger_rad,
+                self.axial_m,
+                self.roll_rad,
+            ]
+        )
+
+
+@dataclass(frozen=True)
+class PadPlacement:
+    """Where one pad meets the object in a tripod.
+
+    Attributes:
+        finger: which finger.
+        point_palm: the contact point on the object's surface, palm frame [m]. (3,)
+        normal_palm: the surface's outward unit normal there, palm frame. (3,)
+        pad_offset_m: the contact on the sensing area from its centre, across and
+            along the finger, in metres of arc [m]. (2,)
+        gap_m: how far the pad starts off the surface, along its normal [m].
+    """
+
+    finger: Finger
+    point_palm: np.ndarray
+    normal_palm: np.ndarray
+    pad_offset_m: np.ndarray
+    gap_m: float
+
+
+@dataclass(frozen=True)
+class Tripod:
+    """A designed tripod: the preshape, the object's pose in the palm frame and the three contacts.
+
+    Attributes:
+        params: the variables it was designed from.
+        q: the open preshape [rad], every pad `GAP_M` off the object. (16,)
+        object_pos: the object frame's origin, palm frame [m]. (3,)
+        object_quat: the object's orientation (w, x, y, z).
+        contacts: the pads' contacts, in `PADS` order.
+        q_reach: the joints with every tip `CLOSE_M` further in, and those closed tips
+            turned `TURN_RAD` about the axis either way [rad]. (3, 16)
+    """
+
+    params: TripodParams
+    q: np.ndarray
+    object_pos: np.ndarray
+    object_quat: np.ndarray
+    contacts: tuple[PadPlacement, ...]
+    q_reach: np.ndarray
+
+    @property
+    def R_palm_object(self) -> np.ndarray:
+        """The object's rotation in the palm frame, (3, 3)."""
+        return Rotation.from_quat(np.roll(self.object_quat, -1)).as_matrix()
+
+
+def pad_travel_m(pad_offset_m: np.ndarray) -> np.ndarray:
+    """What is left of the sensing area on each side of a contact, across and along [m].
+
+    Args:
+        pad_offset_m: the contact's offset from the centre, (2,) [m].
+
+    Returns:
+        (2,): half the area's width minus the offset across, half its length minus it along.
+    """
+    half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+    return half - np.abs(pad_offset_m)
+
+
+def _plane_frames(params: TripodParams) -> tuple[np.ndarray, dict[Finger, np.ndarray]]:
+    q = np.array(TRIPOD_PRESHAPE, dtype=float)
+    q[Finger.RING.joints] = RING_FOLDED
+    q[12], q[13] = THUMB_ROTATION_RAD, params.thumb_plane_rad
+    q[0], q[4] = params.abduction_rad, params.abduction_rad + MIDDLE_ABDUCTION_OFFSET_RAD
+    kin = forward_kinematics(q)
+    return q, {f: kin.T_palm_plane(f) for f in PADS}
+
+
+def _surface(
+    geometry: ObjectGeometry, centres: np.ndarray, basis: np.ndarray, angle: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Surface points and outward normals [object frame] on rays from outside towards ``centres``.
+
+    Ray k runs in the plane spanned by ``basis[k]`` (2, 3) towards ``centres[k]`` at
+    ``angle[k]`` from the first basis vector; the normal comes from two neighbouring rays,
+    one turned by a small angle, one moved along the object's z. Everything is (n, 3).
+    """
+    n = len(angle)
+    dirs = []
+    for a in (angle, angle + _DPSI_RAD):
+        dirs.append(np.cos(a)[:, None] * basis[:, 0] + np.sin(a)[:, None] * basis[:, 1])
+    radial = np.vstack([dirs[0], dirs[1], dirs[0]])
+    shift = np.zeros((3 * n, 3))
+    shift[2 * n :, 2] = _DZ_M
+    origins = np.vstack([centres, centres, centres]) + shift + radial * _RAY_START_M
+    t = geometry.ray_distance(origins, -radial)
+    if not np.all(np.isfinite(t)) or np.any(t <= 0.0):
+        return None
+    points = origins - t[:, None] * radial
+    p0, p1, p2 = points[:n], points[n : 2 * n], points[2 * n :]
+    normal = np.cross(p1 - p0, p2 - p0)
+    length = np.linalg.norm(normal, axis=1)
+    if np.any(length < 1e-12):
+        return None
+    normal /= length[:, None]
+    normal *= np.sign(np.einsum("ij,ij->i", normal, radial[:n]))[:, None]
+    return p0, normal, radial[:n]
+
+
+def _in_plane(vector: np.ndarray, normal: np.ndarray, *others: np.ndarray) -> np.ndarray:
+    """``vector`` with its components along ``normal`` and ``others`` removed, unit length."""
+    out = vector - (vector @ normal) * normal
+    for other in others:
+        out = out - (out @ other) * other
+    return out / np.linalg.norm(out)
+
+
+def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | str:
+    """The tripod that ``params`` describe on this object, or why there is none.
+
+    The object's axis (its local z) runs along the mean of the three working
+    planes' normals through (``axis_x_m``, 0, ``axis_z_m``); each pad's contact
+    is where a ray towards the axis at its angle enters the object, in its
+    finger's plane; each fingertip's centre lies `GAP_M` plus the pad's radius
+    off the surface along its normal, and index and middle turn their pads to
+    face the surface as nearly as their joint limits allow.
+
+    Args:
+        geometry: the object's geometry (its ray casts).
+        params: the placement.
+
+    Returns:
+        The tripod, or a short reason: which finger cannot reach, or that a ray
+        misses the object.
+    """
+    q, planes = _plane_frames(params)
+    axis = np.mean([T[:3, 1] * np.sign(T[1, 1]) for T in planes.values()], axis=0)
+    axis /= np.linalg.norm(axis)
+    e1 = np.array([1.0, 0.0, 0.0]) - axis[0] * axis
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    through = np.array([params.axis_x_m, 0.0, params.axis_z_m])
+    along = np.array([(T[:3, 3] - through) @ T[:3, 1] / (axis @ T[:3, 1]) for T in planes.values()])
+    mid = 0.5 * (along.min() + along.max())
+    object_pos = through + (mid - params.axial_m) * axis
+    c, s = np.cos(params.roll_rad), np.sin(params.roll_rad)
+    x_obj = c * e1 + s * e2
+    R = np.column_stack([x_obj, np.cross(axis, x_obj), axis])
+    psi_thumb = params.thumb_angle_rad
+    psi = np.array(
+        [
+            psi_thumb + np.pi + params.offset_rad - params.half_stagger_rad,
+            psi_thumb + np.pi + params.offset_rad + params.half_stagger_rad,
+            psi_thumb,
+        ]
+    )
+    crossings = through + along[:, None] * axis[None, :]  # where the axis crosses each plane, palm frame
+    centres = (crossings - object_pos) @ R
+    basis = np.empty((3, 2, 3))
+    for k, finger in enumerate(PADS):
+        plane_normal = planes[finger][:3, 1]
+        first = _in_plane(e1, plane_normal)
+        basis[k] = np.array([first, _in_plane(e2, plane_normal, first)]) @ R
+    surface = _surface(geometry, centres, basis, psi)
+    if surface is None:
+        return "a pad's ray misses the object"
+    hits_obj, normals_obj, rays_obj = surface
+    # Each fingertip's centre lies on its ray, GAP_M plus the pad's radius off the surface's tangent
+    # plane there; the contact is the surface point under it, found by one more ray.
+    facing = np.einsum("ij,ij->i", normals_obj, rays_obj)
+    if np.any(facing < MIN_RAY_FACING):
+        return "a pad would meet the surface too obliquely"
+    centres_obj = hits_obj + ((PAD_RADIUS_M + GAP_M) / facing)[:, None] * rays_obj
+    depth = geometry.ray_distance(centres_obj, -normals_obj)
+    if not np.all(np.isfinite(depth)):
+        return "a pad's ray misses the object"
+    points = object_pos + (centres_obj - depth[:, None] * normals_obj) @ R.T
+    normals = normals_obj @ R.T
+    tip_centres = object_pos + centres_obj @ R.T
+    solved = _solve_tips(planes, q, tip_centres, normals)
+    if isinstance(solved, str):
+        return solved
+    q = solved
+    # Room to close: each tip CLOSE_M further in along its normal.
+    closed = _solve_tips(planes, q, tip_centres - CLOSE_M * normals, normals)
+    if isinstance(closed, str):
+        return f"cannot close: {closed}"
+    # Room to turn: the closed tips turned about the axis either way.
+    turned = []
+    for sign in (1.0, -1.0):
+        spin = Rotation.from_rotvec(sign * TURN_RAD * axis)
+        moved = crossings + spin.apply(tip_centres - CLOSE_M * normals - crossings)
+        result = _solve_tips(planes, closed, moved, spin.apply(normals))
+        if isinstance(result, str):
+            return f"no room to turn {'counter-' if sign > 0 else ''}clockwise: {result}"
+        turned.append(result)
+    kin = forward_kinematics(q)
+    contacts = []
+    for k, finger in enumerate(PADS):
+        towards = kin.T_palm_pad(finger)[:3, :3].T @ -normals[k]  # the contact's direction, pad frame
+        across = PAD_RADIUS_M * float(np.arctan2(towards[0], towards[2]))
+        lengthwise = PAD_RADIUS_M * float(np.arcsin(np.clip(towards[1], -1.0, 1.0)))
+        contacts.append(
+            PadPlacement(
+                finger, points[k], normals[k], np.array([across, lengthwise]), float(depth[k] - PAD_RADIUS_M)
+            )
+        )
+    quat = np.roll(Rotation.from_matrix(R).as_quat(), 1)
+    return Tripod(params, q, object_pos, quat, tuple(contacts), np.array([closed, *turned]))
+
+
+def _solve_tips(
+    planes: dict[Finger, np.ndarray], q: np.ndarray, tips: np.ndarray, normals: np.ndarray
+) -> np.ndarray | str:
+    """Joints that put each fingertip's centre at ``tips[k]`` (palm), pads facing ``-normals[k]``."""
+    q = q.copy()
+    for k, finger in enumerate(PADS):
+        T = planes[finger]
+        uv, _ = to_plane(T, tips[k])
+        tool = TIP_CENTRE_DISTAL[finger.value]
+        if finger is Finger.THUMB:
+            result = solve_in_plane(finger, uv, q[finger.joints], tool_distal=tool)
+        else:
+            crest = T[:3, :3].T @ -normals[k]
+            pitch = float(np.arctan2(-crest[2], crest[0]))
+            result = solve_in_plane(
+                finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch, nearest_pitch=True
+            )
+        if result.q is None:
+            return f"the {finger.label} finger cannot reach its contact ({result.status.value})"
+        q[finger.joints] = result.q
+    return q

@@ -1,0 +1,117 @@
+"""The initial-grasp planner: designed contacts on the real surface, statics that balances, plans that hold."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dexskill.grasp import column_slices, nearest_to_targets, wrench_matrix
+from dexskill.planning import GraspPlan, TripodParams, design_tripod, hold_trial, plan_grasp
+from dexskill.planning.mechanics import WORST_FRICTION_SCALE, TripodJudge
+from dexskill.planning.tripod import GAP_M, PADS
+from dexskill.sim import load_object
+from dexskill.sim.objects import ObjectSpec, Shape
+
+# A placement of the bottle the planner's samples reach (within its bounds).
+BOTTLE_PARAMS = TripodParams(0.1, 0.0, 0.2, 0.15, 1.15, 0.23, 0.14, -0.008, 0.0)
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("DEXSKILL_CACHE", str(tmp_path / "cache"))
+
+
+@pytest.fixture(scope="module")
+def bottle_judge() -> TripodJudge:
+    return TripodJudge(load_object("bottle"))
+
+
+def test_each_pad_starts_its_gap_off_the_surface_as_mujoco_measures_it(bottle_judge: TripodJudge) -> None:
+    tripod = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS)
+    assert not isinstance(tripod, str), tripod
+    for contact in tripod.contacts:  # the ray casts' own figure
+        assert contact.gap_m == pytest.approx(GAP_M, abs=2e-4)
+    # MuJoCo's collision distance, on the world's own geoms, is the independent path.
+    _links, pads = bottle_judge.clearances(tripod)
+    assert pads == pytest.approx(GAP_M, abs=3e-4)
+
+
+def test_contacts_lie_on_the_object_and_face_out_of_it(bottle_judge: TripodJudge) -> None:
+    tripod = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS)
+    assert not isinstance(tripod, str)
+    R = tripod.R_palm_object
+    for contact in tripod.contacts:
+        local = R.T @ (contact.point_palm - tripod.object_pos)
+        normal = R.T @ contact.normal_palm
+        inside = bottle_judge.geometry.ray_distance(local[None] + 1e-3 * normal, -normal[None])
+        assert inside[0] == pytest.approx(1e-3, abs=1e-5)  # the surface lies 1 mm back along the normal
+        radial = np.array([local[0], local[1], 0.0])
+        assert normal @ radial / np.linalg.norm(radial) > 0.99  # a body of revolution: normals radial
+
+
+def test_the_statics_floor_is_a_balance_of_the_load_within_friction(bottle_judge: TripodJudge) -> None:
+    tripod = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS)
+    assert not isinstance(tripod, str)
+    contacts = bottle_judge.contacts(tripod, WORST_FRICTION_SCALE)
+    spec = bottle_judge.spec
+    load = np.concatenate([np.array([-9.81, 0.0, 0.0]) * spec.mass_kg * 2.0, np.zeros(3)])
+    result = nearest_to_targets(contacts, load, 5.0, groups=[[0], [1]])
+    assert result.c is not None
+    np.testing.assert_allclose(wrench_matrix(contacts) @ result.c, -load, atol=1e-8)
+    floor, thumb = bottle_judge.statics(tripod)
+    assert floor >= result.spread_n - 1e-9  # the judge keeps the worst of the mass range
+    normals = [result.c[s.start] for s in column_slices([c.model for c in contacts])]
+    assert max(abs(normals[0] - 5.0), abs(normals[1] - 5.0)) <= result.spread_n + 1e-7
+    assert thumb >= normals[2] - 1e-9
+
+
+def test_the_bottle_plan_holds_and_is_served_from_the_cache() -> None:
+    spec = load_object("bottle")
+    plan = plan_grasp(spec)
+    assert plan.feasible and plan.setup is not None, plan.reason
+    assert plan.epsilon > 0.0 and plan.statics_floor_n <= 1.0
+    assert [c.finger for c in plan.contacts] == list(PADS)
+    # Judged again by the simulated world, longer than the planner's own trial.
+    assert hold_trial(spec, plan.setup, hold_s=3.0)
+    again = plan_grasp(spec)
+    assert again.cached and not plan.cached
+    np.testing.assert_array_equal(again.setup.q_preshape, plan.setup.q_preshape)  # type: ignore[union-attr]
+    assert GraspPlan.from_json(json.loads(json.dumps(plan.to_json()))).to_json() | {"cached": False} == (
+        plan.to_json()
+    )
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ({"radius": 0.046}, "too large"),
+        ({"radius": 0.012}, "too small"),
+        ({"height": 0.05}, "too short"),
+    ],
+)
+def test_objects_out_of_the_tripods_range_are_refused_by_name(change: dict[str, float], reason: str) -> None:
+    spec = ObjectSpec(name="can", shape=Shape.CYLINDER, mass_kg=0.1, radius=0.03, height=0.12)
+    plan = plan_grasp(dataclasses.replace(spec, **change), use_cache=False)
+    assert not plan.feasible and plan.setup is None
+    assert plan.reason is not None and plan.reason.startswith(reason)
+
+
+def test_plan_grasp_cli_exits_2_in_one_line_for_an_object_it_cannot_hold(tmp_path: Path) -> None:
+    path = tmp_path / "drum.toml"
+    path.write_text('name = "drum"\nshape = "cylinder"\nradius = 0.044\nheight = 0.1\nmass = 0.2\n')
+    proc = subprocess.run(
+        [sys.executable, "-m", "dexskill", "plan-grasp", "--object", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "too large" in lines[0] and "drum.toml" in lines[0]
