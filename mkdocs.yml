@@ -40,6 +40,7 @@ nav:
       - Scenarios: scenario.md
       - The world: world.md
       - Objects: objects.md
+      - Grasp planning: planning.md
       - Recording: recording.md
       - Rendering: rendering.md
       - In-hand rotation: rotation.md
@@ -55,6 +56,7 @@ nav:
       - dexskill.devices: reference/devices.md
       - dexskill.sim: reference/sim.md
       - dexskill.control: reference/control.md
+      - dexskill.planning: reference/planning.md
       - dexskill.experiments: reference/experiments.md
       - dexskill.skills: reference/skills.md
       - dexskill.cli: reference/cli.md
