@@ -1,6 +1,7 @@
 """Test-wide setup: headless rendering must be chosen before MuJoCo is imported."""
 
 import os
+import tempfile
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
@@ -13,3 +14,7 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
 settings.register_profile("explore", deadline=None, print_blob=True)
 settings.load_profile(os.environ.get("DEXSKILL_HYPOTHESIS", "ci"))
+
+# Grasp plans are cached by the object's content: the suite plans into a cache of its own (the
+# command-line tests' subprocesses inherit it), so a user's cache neither serves nor receives them.
+os.environ["DEXSKILL_CACHE"] = tempfile.mkdtemp(prefix="dexskill-test-cache-")

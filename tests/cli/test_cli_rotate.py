@@ -32,29 +32,28 @@ def test_an_object_too_large_for_the_hand_is_refused(tmp_path: pathlib.Path) -> 
     path.write_text('name = "drum"\nshape = "cylinder"\nradius = 0.06\nheight = 0.1\nmass = 0.2\n')
     result = run("rotate", "--object", str(path), "--json")
     assert result.returncode == 2
-    assert "takes objects up to" in result.stderr and "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "too large: 120 mm across" in lines[0] and "drum.toml" in lines[0]
 
 
-def test_an_object_too_small_to_touch_ends_with_a_message(tmp_path: pathlib.Path) -> None:
+def test_an_object_too_small_to_touch_exits_2_naming_why(tmp_path: pathlib.Path) -> None:
     path = tmp_path / "pea.toml"
     path.write_text('name = "pea"\nshape = "sphere"\nradius = 0.006\nmass = 0.01\n')
     result = run("rotate", "--object", str(path), "--json", "--no-video")
-    assert result.returncode == 1, result.stderr
-    report = json.loads(result.stdout)
-    assert report["phases"] == [] and "cannot be grasped" in report["message"]
-    assert "Traceback" not in result.stderr
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "too small: 12 mm across" in lines[0]
 
 
-def test_an_object_too_heavy_to_hold_ends_with_a_message(tmp_path: pathlib.Path) -> None:
+def test_an_object_too_heavy_to_hold_exits_2_naming_why(tmp_path: pathlib.Path) -> None:
     path = tmp_path / "anvil.toml"
     path.write_text(
         'name = "anvil"\nshape = "cylinder"\nradius = 0.03\nheight = 0.13\nmass = 5.0\nfriction = 1.0\n'
     )
     result = run("rotate", "--object", str(path), "--json", "--no-video")
-    assert result.returncode == 1, result.stderr
-    report = json.loads(result.stdout)
-    assert report["dropped"] and "slipped out" in report["message"]
-    assert "Traceback" not in result.stderr
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "too heavy: 49.1 N of weight" in lines[0]
 
 
 @pytest.mark.slow

@@ -23,7 +23,7 @@ def test_sim_objects_lists_the_shipped_library() -> None:
         ('name = "x"\nshape = "sphere"\nradius = 0.03\nmass = -0.1\n', "mass"),
         ('name = "x"\nshape = "torus"\nradius = 0.03\nmass = 0.1\n', "cylinder"),
         ('name = "x"\nshape = "mesh"\nfile = "missing.stl"\nmass = 0.1\n', "missing.stl"),
-        ('name = "x"\nshape = "sphere"\nradius = 0.08\nmass = 0.1\n', "takes objects up to"),
+        ('name = "x"\nshape = "sphere"\nradius = 0.08\nmass = 0.1\n', "too large: 160 mm across"),
         ('name = "x"\nshape = "sphere"\nradius = = 0.03\n', "TOML"),
     ],
 )

@@ -1,4 +1,4 @@
-"""The initial-grasp planner: designed contacts on the real surface, statics that balances, plans that hold."""
+"""The initial-grasp planner: contacts on the real surface, a statics that balances, plans that hold."""
 
 from __future__ import annotations
 

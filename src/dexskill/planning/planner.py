@@ -26,14 +26,20 @@ from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write_text
 from dexskill.hands import Finger
-from dexskill.planning.mechanics import MASS_SCALES, WORST_FRICTION_SCALE, Assessment, TripodJudge
+from dexskill.planning.mechanics import (
+    MASS_SCALES,
+    MAX_THUMB_FORCE_N,
+    WORST_FRICTION_SCALE,
+    Assessment,
+    TripodJudge,
+)
 from dexskill.planning.setup import GraspSetup
 from dexskill.planning.trial import hold_trial
 from dexskill.planning.tripod import PadPlacement, Tripod, TripodParams, design_tripod
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape
 
-PLANNER_VERSION = 1
+PLANNER_VERSION = 2
 """Part of every cache key: a change to the planner that changes its plans bumps it."""
 
 MIN_WIDTH_M = 0.03
@@ -205,7 +211,7 @@ def _length(geometry: ObjectGeometry) -> float:
     return float(geometry.extents_m[2])
 
 
-def _too_big_or_small(spec: ObjectSpec, geometry: ObjectGeometry) -> str | None:
+def _out_of_range(spec: ObjectSpec, geometry: ObjectGeometry, force_n: float) -> str | None:
     width = geometry.max_width_m
     if width > MAX_WIDTH_M:
         limit = f"the tripod holds up to {MAX_WIDTH_M * 1000:.0f} mm"
@@ -217,6 +223,15 @@ def _too_big_or_small(spec: ObjectSpec, geometry: ObjectGeometry) -> str | None:
     if length < MIN_LENGTH_M:
         limit = f"index and middle need {MIN_LENGTH_M * 1000:.0f} mm"
         return f"too short: {length * 1000:.0f} mm along its axis; {limit}"
+    # Three contacts pressing at most 2 F_d plus the thumb's largest force carry at most
+    # sqrt(1 + mu^2) times their sum, whatever their directions.
+    carried = float(np.hypot(1.0, spec.friction)) * (2.0 * force_n + MAX_THUMB_FORCE_N)
+    weight = spec.mass_kg * 9.81
+    if weight > carried:
+        return (
+            f"too heavy: {weight:.1f} N of weight; at F_d {force_n:g} N and friction {spec.friction:g} "
+            f"the tripod carries at most {carried:.1f} N"
+        )
     return None
 
 
@@ -332,7 +347,7 @@ def _plan(
 ) -> GraspPlan:
     say = progress or (lambda _line: None)
     geometry = ObjectGeometry.from_spec(spec)
-    why = _too_big_or_small(spec, geometry)
+    why = _out_of_range(spec, geometry, force_n)
     if why is not None:
         return GraspPlan(spec.name, False, why, None)
     judge = TripodJudge(spec, force_n)
