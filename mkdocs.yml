@@ -15,6 +15,10 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.arithmatex:
       generic: true
+# arithmatex leaves \( \) and \[ \] in the HTML; MathJax typesets them when the page is viewed.
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 plugins:
   - search
   - mkdocstrings:
@@ -23,6 +27,7 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions: [tools/griffe_math.py:MathBlocks]  # the docstrings' reST math as arithmatex
             docstring_style: google
             show_source: false
             show_root_heading: false

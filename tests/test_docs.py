@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import ast
 import importlib
 import inspect
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -32,11 +34,13 @@ def test_every_public_function_and_class_has_its_own_docstring(package: str) -> 
     assert not missing, f"dexskill.{package}: no docstring on {missing}"
 
 
-@pytest.mark.slow
-def test_the_site_builds_in_strict_mode(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The site, built once for this module's slow tests; the build's log must hold no warning."""
+    site_dir = tmp_path_factory.mktemp("site")
     mkdocs = Path(sys.executable).with_name("mkdocs")
     proc = subprocess.run(
-        [str(mkdocs), "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        [str(mkdocs), "build", "--strict", "--site-dir", str(site_dir)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -47,5 +51,83 @@ def test_the_site_builds_in_strict_mode(tmp_path: Path) -> None:
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log
     assert "WARNING" not in log, log
-    page = (tmp_path / "site" / "reference" / "grasp" / "index.html").read_text(encoding="utf-8")
+    return site_dir
+
+
+@pytest.mark.slow
+def test_the_site_builds_in_strict_mode(site: Path) -> None:
+    page = (site / "reference" / "grasp" / "index.html").read_text(encoding="utf-8")
     assert "optimize_forces" in page and "ForceOptimizer" in page  # the reference holds the API
+
+
+@pytest.mark.slow
+def test_the_reference_renders_docstring_math_for_mathjax(site: Path) -> None:
+    grasp = (site / "reference" / "grasp" / "index.html").read_text(encoding="utf-8")
+    # GripTransform.particular's formula, from its docstring's ``.. math::`` block.
+    assert re.search(r'<div class="arithmatex">\\\[\s*c_p = -W\^\+ f\s*\\\]</div>', grasp), (
+        "c_p = -W^+ f is not an arithmatex display block on the grasp reference page"
+    )
+    pages = sorted((site / "reference").glob("*/index.html"))
+    literal = [
+        p.parent.name for p in pages if re.search(r"\.\. math::|:math:`", p.read_text(encoding="utf-8"))
+    ]
+    assert not literal, f"reST math left as text on the reference pages of {literal}"
+    n_blocks = sum(p.read_text(encoding="utf-8").count('<div class="arithmatex">') for p in pages)
+    assert n_blocks >= 20  # the public docstrings hold more than 20 display formulas
+
+
+def _docstring_math(text: str) -> tuple[list[str], list[str]]:
+    """The formula lines and the other non-blank lines of a docstring, read independently of tools/."""
+    formulas: list[str] = []
+    prose: list[str] = []
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        stripped = lines[i].strip()
+        if stripped == ".. math::":
+            indent = len(lines[i]) - len(lines[i].lstrip())
+            i += 1
+            while i < len(lines) and (
+                not lines[i].strip() or len(lines[i]) - len(lines[i].lstrip()) > indent
+            ):
+                if lines[i].strip():
+                    formulas.append(lines[i].strip())
+                i += 1
+            continue
+        if stripped:
+            prose.append(stripped)
+        i += 1
+    return formulas, prose
+
+
+def _math_docstrings() -> list[str]:
+    texts = []
+    for path in sorted((ROOT / "src" / "dexskill").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+                doc = ast.get_docstring(node)
+                if doc and ".. math::" in doc:
+                    texts.append(doc)
+    return texts
+
+
+def test_the_math_rewrite_keeps_every_formula_and_every_other_line() -> None:
+    from tools.griffe_math import rewrite_math
+
+    texts = _math_docstrings()
+    assert len(texts) >= 30  # the docstrings this guards
+    for text in texts:
+        formulas, prose = _docstring_math(text)
+        out = rewrite_math(text).splitlines()
+        assert ".. math::" not in "\n".join(out)
+        fences = [k for k, line in enumerate(out) if line.strip() == "$$"]
+        assert len(fences) == 2 * text.count(".. math::"), text
+        inside = {k for a, b in zip(fences[::2], fences[1::2], strict=True) for k in range(a + 1, b)}
+        for a in fences:  # Markdown reads a block only after a blank line
+            assert a == 0 or not out[a - 1].strip() or a - 1 in inside or out[a - 1].strip() == "$$", text
+        got_formulas = [out[k].strip() for k in sorted(inside) if out[k].strip()]
+        got_prose = [
+            line.strip() for k, line in enumerate(out) if k not in inside and line.strip() not in ("", "$$")
+        ]
+        assert got_formulas == formulas, text
+        assert got_prose == [re.sub(r":math:`([^`]+)`", r"$\1$", line) for line in prose], text
