@@ -12,7 +12,6 @@ to the last flush. ``docs/recording.md`` gives the format and the measurements.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,25 +21,13 @@ from typing import Any
 import h5py
 import numpy as np
 
-from dexskill import __version__
 from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.sim.recording_file import (
-    SCHEMA_ATTR,
-    SCHEMA_VERSION,
-    open_checked,
-    probe_metadata,
-    read_superblock,
-)
-from dexskill.sim.recording_reader import inspect_recording
+from dexskill.sim.episode_attrs import RESERVED_EPISODE_ATTRS as RESERVED_EPISODE_ATTRS
+from dexskill.sim.episode_attrs import AttrValue, check_attrs, check_episode_name
+from dexskill.sim.recording_create import open_for_writing
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import PACKED_FIELDS, PACKS, STEP_FIELDS, FieldSpec, StepValues
-
-#: Episode attributes the recorder writes itself; user attrs may not use these names.
-RESERVED_EPISODE_ATTRS = ("n_steps", "complete")
-
-AttrValue = str | int | float | bool
-"""What an episode attribute may hold."""
 
 _WRITE_MODES = ("a", "w", "x")
 _MAX_CHUNK_STEPS = 100_000
@@ -51,100 +38,6 @@ _now = time.monotonic
 _COMPRESSION: dict[str, Any] = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 # A timed write into a compressed chunk recompresses all of it: keep that to about a millisecond.
 _MAX_COMPRESSED_CHUNK_STEPS = 1000
-
-
-def _check_episode_name(name: object) -> str:
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"episode name must be a non-empty string, got {name!r}")
-    if "/" in name or "\x00" in name or name in (".", ".."):
-        raise ConfigError(
-            f"episode name {name!r} is not a valid HDF5 group name: it may not contain '/' or NUL "
-            "nor be '.' or '..'"
-        )
-    return name
-
-
-def _check_attrs(attrs: Mapping[str, Any] | None) -> dict[str, AttrValue]:
-    """User attributes as plain Python scalars; ConfigError names the bad key."""
-    if attrs is None:
-        return {}
-    if not isinstance(attrs, Mapping):
-        raise ConfigError(f"attrs must be a mapping of str to str, int, float or bool, got {type(attrs)}")
-    checked: dict[str, AttrValue] = {}
-    for key, value in attrs.items():
-        if not isinstance(key, str) or not key:
-            raise ConfigError(f"attribute names must be non-empty strings, got {key!r}")
-        if key in RESERVED_EPISODE_ATTRS:
-            raise ConfigError(
-                f"attribute {key!r} is written by the recorder; reserved names: {RESERVED_EPISODE_ATTRS}"
-            )
-        if isinstance(value, np.generic):
-            value = value.item()
-        if not isinstance(value, str | int | float | bool):
-            raise ConfigError(
-                f"attribute {key!r} must be a str, int, float or bool, got {type(value).__name__}"
-            )
-        checked[key] = value
-    return checked
-
-
-def _create_file(path: Path, *, exclusive: bool) -> h5py.File:
-    """A new recording in SWMR-write mode at ``path``, its header written and flushed.
-
-    The file is built under a temporary name and renamed into place once its
-    header is on disk, so ``path`` never holds a file that does not open, and
-    a file it replaces stays whole until then.
-    """
-    if exclusive and path.exists():
-        raise ConfigError(
-            f"{path} already exists; mode 'x' only creates new files (use 'a' to add episodes, "
-            "or --overwrite / overwrite=True to replace it)"
-        )
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    fcpl = h5py.h5p.create(h5py.h5p.FILE_CREATE)
-    order = h5py.h5p.CRT_ORDER_TRACKED | h5py.h5p.CRT_ORDER_INDEXED
-    fcpl.set_link_creation_order(order)
-    fcpl.set_attr_creation_order(order)
-    try:
-        fid = h5py.h5f.create(
-            os.fsencode(partial), h5py.h5f.ACC_TRUNC | h5py.h5f.ACC_SWMR_WRITE, fapl=_write_fapl(), fcpl=fcpl
-        )
-    except OSError as exc:
-        raise StoreError(f"cannot create the HDF5 recording {path}: {exc}") from exc
-    file = h5py.File(fid)
-    try:
-        file.attrs[SCHEMA_ATTR] = SCHEMA_VERSION
-        file.attrs["created_by"] = f"dexskill {__version__}"
-        file.flush()
-        os.replace(partial, path)
-    except OSError as exc:
-        file.close()
-        partial.unlink(missing_ok=True)
-        raise StoreError(f"cannot create the HDF5 recording {path}: {exc}") from exc
-    return file
-
-
-def _write_fapl() -> h5py.h5p.PropFAID:
-    """File access for writing: format 1.10 (the oldest with SWMR, read by HDF5 >= 1.10), no chunk cache."""
-    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
-    fapl.set_libver_bounds(h5py.h5f.LIBVER_V110, h5py.h5f.LIBVER_V110)
-    # No chunk cache: the recorder writes whole chunks, so caching them only costs a copy.
-    fapl.set_cache(0, 521, 0, 0.75)
-    return fapl
-
-
-def _open_existing(path: Path) -> h5py.File:
-    """An existing, closed recording opened to add episodes; in SWMR-write mode unless it predates it."""
-    superblock = read_superblock(path)
-    # Files written before SWMR (superblock < 3) cannot enter it; they are still flushed as often.
-    swmr = superblock is not None and superblock[0] >= 3
-    flags = h5py.h5f.ACC_RDWR | (h5py.h5f.ACC_SWMR_WRITE if swmr else 0)
-    probe_metadata(path, swmr=False)
-    return open_checked(
-        path,
-        lambda: h5py.File(h5py.h5f.open(os.fsencode(path), flags, fapl=_write_fapl())),
-        failure=f"cannot open {path} as an HDF5 recording",
-    )
 
 
 class Recorder:
@@ -202,7 +95,7 @@ class Recorder:
         if not isinstance(overwrite, bool):
             raise ConfigError(f"overwrite must be True or False, got {overwrite!r}")
         self._path = Path(path)
-        self._file: h5py.File | None = self._open(mode, overwrite=overwrite)
+        self._file: h5py.File | None = open_for_writing(self._path, mode=mode, overwrite=overwrite)
         # One (chunk_steps, width) buffer per dtype, allocated once and reused by every episode.
         self._buffers = tuple(np.empty((self._chunk_steps, p.width), dtype=p.dtype) for p in PACKS)
         # Per field, a (chunk_steps, *shape) view of its columns, for append_values.
@@ -220,21 +113,6 @@ class Recorder:
         self._flush_due = 0.0
         self._group: h5py.Group | None = None
         self._datasets: tuple[h5py.Dataset, ...] = ()
-
-    def _open(self, mode: str, *, overwrite: bool) -> h5py.File:
-        path = self._path
-        if overwrite or mode != "a" or not path.exists():
-            return _create_file(path, exclusive=mode == "x" and not overwrite)
-        hint = "pass --overwrite (overwrite=True) to replace it, or choose another file"
-        try:
-            info = inspect_recording(path)
-        except StoreError as exc:
-            raise StoreError(f"{exc}; {hint}") from exc
-        if not info.closed:
-            raise ConfigError(
-                f"{info.describe()}; it may still be being written, or its writer was killed: {hint}"
-            )
-        return _open_existing(path)
 
     # ------------------------------------------------------------------ state
 
@@ -301,8 +179,8 @@ class Recorder:
             raise ConfigError(
                 f"episode {self.episode!r} is still open; call end_episode() before beginning {name!r}"
             )
-        name = _check_episode_name(name)
-        user_attrs = _check_attrs(attrs)
+        name = check_episode_name(name)
+        user_attrs = check_attrs(attrs)
         if name in file:
             stored = ", ".join(file.keys())
             raise ConfigError(
@@ -446,7 +324,7 @@ class Recorder:
         Raises:
             ConfigError: no episode is open, or an attribute has another type.
         """
-        user_attrs = _check_attrs(attrs)
+        user_attrs = check_attrs(attrs)
         if self._group is None:
             raise ConfigError("end_episode() needs an open episode: call begin_episode(name) first")
         self._finish(complete=True, user_attrs=user_attrs)
