@@ -41,8 +41,8 @@ sysdeps:
 		apt-get update -qq && apt-get install -y -qq --no-install-recommends $(EGL_PACKAGES); fi
 
 lint: $(DEV_STAMP)
-	$(BIN)/ruff check src tests bench examples
-	$(BIN)/ruff format --check src tests bench examples
+	$(BIN)/ruff check src tests bench examples tools
+	$(BIN)/ruff format --check src tests bench examples tools
 
 typecheck: $(DEV_STAMP)
 	$(BIN)/mypy
