@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dexskill.grasp import column_slices, nearest_to_targets, wrench_matrix
-from dexskill.planning import GraspPlan, TripodParams, design_tripod, hold_trial, plan_grasp
+from dexskill.planning import GraspPlan, TripodParams, design_tripod, hold_trial, plan_grasp, plan_key
 from dexskill.planning.mechanics import WORST_FRICTION_SCALE, TripodJudge
 from dexskill.planning.tripod import GAP_M, PADS
 from dexskill.sim import load_object
@@ -115,3 +115,30 @@ def test_plan_grasp_cli_exits_2_in_one_line_for_an_object_it_cannot_hold(tmp_pat
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "too large" in lines[0] and "drum.toml" in lines[0]
+
+
+def test_a_further_test_picks_among_the_tripods_that_hold() -> None:
+    from dexskill.experiments.grasp_setups import TurnsBothWays
+
+    spec = load_object("bottle")
+    accept = TurnsBothWays(spec)
+    plan = plan_grasp(spec, accept=accept)
+    assert plan.feasible and plan.setup is not None, plan.reason
+    assert accept(plan.setup)  # the rotation experiment turns it ≥ 10° each way from the plan
+    # The test's name enters the cache key: a plan without it is a different entry.
+    assert plan_key(spec, 5.0, 0, accept.name) != plan_key(spec, 5.0, 0)
+
+
+def test_a_tripod_is_built_only_where_the_hand_can_close_and_turn(bottle_judge: TripodJudge) -> None:
+    tripod = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS)
+    assert not isinstance(tripod, str)
+    assert tripod.turn_room_rad.min() >= np.radians(15.0) - 1e-9
+    from dexskill.hands import forward_kinematics
+    from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
+
+    for q in tripod.q_reach:  # closed, and turned either way: within the limits, fingertips moved in
+        assert np.all(q >= LOWER_LIMITS - 1e-9) and np.all(q <= UPPER_LIMITS + 1e-9)
+    closed = forward_kinematics(tripod.q_reach[0])
+    for contact in tripod.contacts:
+        inwards = closed.tip_centre(contact.finger) - forward_kinematics(tripod.q).tip_centre(contact.finger)
+        assert inwards @ -contact.normal_palm == pytest.approx(0.006, abs=1e-4)

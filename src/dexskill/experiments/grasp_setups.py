@@ -10,11 +10,12 @@ then finds the contacts itself, from touch alone.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import TRIPOD_PRESHAPE
+from dexskill.control import TRIPOD_PRESHAPE, Direction
 from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.working_plane import solve_in_plane, to_plane
@@ -69,6 +70,40 @@ SHIPPED_SETUPS: dict[str, GraspSetup] = {
 }
 
 
+@dataclass(frozen=True)
+class TurnsBothWays:
+    """The planner's further test: the rotation experiment turns the object both ways from the setup.
+
+    Attributes:
+        spec: the object.
+        min_turn_deg: how far each phase (clockwise, then counter-clockwise) must turn [deg].
+    """
+
+    spec: ObjectSpec
+    min_turn_deg: float = 10.0
+
+    @property
+    def name(self) -> str:
+        """The test's name in the plan cache's key."""
+        return f"turns-both-ways-{self.min_turn_deg:g}"
+
+    def __call__(self, setup: GraspSetup) -> bool:
+        """Whether the paper's protocol, run from ``setup``, turns the object both ways without a drop.
+
+        Args:
+            setup: the planned setup.
+
+        Returns:
+            True when no object was lost and each phase turned at least ``min_turn_deg``.
+        """
+        from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation  # a cycle otherwise
+
+        run = run_rotation(self.spec, RotationOptions(statics_floor=False), setup=setup)
+        turns = {p.direction: p.rotation_deg for p in run.phases}
+        cw, ccw = turns.get(Direction.CW, 0.0), turns.get(Direction.CCW, 0.0)
+        return not run.dropped and cw <= -self.min_turn_deg and ccw >= self.min_turn_deg
+
+
 def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
     """Where ``spec`` goes in the hand: a shipped object's hand-searched setup, else the planner's.
 
@@ -89,7 +124,7 @@ def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
     shipped = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
     if shipped and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
         return SHIPPED_SETUPS[spec.name]
-    plan = plan_grasp(spec, force_n=force_n)
+    plan = plan_grasp(spec, force_n=force_n, accept=TurnsBothWays(spec))
     if plan.setup is None:
         raise GraspError(f"{spec.where}: the hand cannot hold it: {plan.reason}")
     return plan.setup

@@ -14,7 +14,7 @@ import numpy as np
 
 from dexskill.grasp import Contact, ContactModel, column_slices, ferrari_canny_l1, nearest_to_targets
 from dexskill.hands.allegro import LOWER_LIMITS, PAD_LENGTH_M, PAD_WIDTH_M, UPPER_LIMITS
-from dexskill.planning.tripod import GAP_M, Tripod, pad_travel_m
+from dexskill.planning.tripod import GAP_M, MAX_TURN_RAD, Tripod, pad_travel_m
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.scene import SceneIds
@@ -219,8 +219,9 @@ class TripodJudge:
             10.0 * violation
             + min(floor, 5.0)
             + 0.02 / max(quality.epsilon, 1e-3)
-            + 0.3 * max(0.0, 0.004 - smallest_travel) / 0.004
+            + 1.0 * max(0.0, 0.006 - smallest_travel) / 0.006
             + 2.0 * max(0.0, 0.3 - margin)
+            + 2.0 * float(np.sum(MAX_TURN_RAD - tripod.turn_room_rad)) / MAX_TURN_RAD
         )
         return Assessment(
             cost=float(cost),

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.optimize import minimize
@@ -39,7 +39,7 @@ from dexskill.planning.tripod import PadPlacement, Tripod, TripodParams, design_
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape
 
-PLANNER_VERSION = 2
+PLANNER_VERSION = 3
 """Part of every cache key: a change to the planner that changes its plans bumps it."""
 
 MIN_WIDTH_M = 0.03
@@ -53,15 +53,30 @@ SAMPLES = 128
 """Sobol samples of the placement before refining."""
 STARTS = 3
 """How many of the best samples Nelder–Mead refines."""
-REFINE_EVALUATIONS = 90
+REFINE_EVALUATIONS = 60
 """Cost evaluations per refinement."""
-TRIALS = 4
-"""How many of the best tripods are tried in the simulated world, at most."""
+TRIALS = 8
+"""How many distinct tripods are tried in the simulated world, at most."""
+ROUNDS = 3
+"""Search rounds, each with fresh samples, while no tried tripod has held."""
 HOLD_TRIAL_S = 3.0
 """How long a tried tripod must hold the object, once settled, with at most 1 mm of slip [s]."""
 
 _LOW = np.array([0.06, -0.015, 0.1, -0.3, np.radians(25.0), np.radians(-30.0), np.radians(-30.0), 0.0, 0.0])
 _HIGH = np.array([0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.radians(30.0), 0.0, 0.0])
+
+
+class Acceptance(Protocol):
+    """A further test of a setup that holds, named for the plan cache."""
+
+    @property
+    def name(self) -> str:
+        """The test's name, part of the plan cache's key."""
+        ...
+
+    def __call__(self, setup: GraspSetup) -> bool:
+        """Whether ``setup`` passes."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -175,19 +190,28 @@ def cache_dir() -> Path:
     return (Path(root) if root else Path.home() / ".cache" / "dexskill") / "plans"
 
 
-def plan_key(spec: ObjectSpec, force_n: float, seed: int) -> str:
+def plan_key(spec: ObjectSpec, force_n: float, seed: int, accept: str = "") -> str:
     """The cache key of a plan: a hash of what the object is made of, F_d, the seed and the planner.
 
     Args:
         spec: the object; its name and source do not enter the key, a mesh file's bytes do.
         force_n: F_d [N].
         seed: the planner's seed.
+        accept: the name of the further acceptance test, if any.
 
     Returns:
         24 hex digits.
     """
     h = hashlib.sha256()
-    fields: list[Any] = [PLANNER_VERSION, spec.shape.value, spec.mass_kg, spec.friction, force_n, seed]
+    fields: list[Any] = [
+        PLANNER_VERSION,
+        spec.shape.value,
+        spec.mass_kg,
+        spec.friction,
+        force_n,
+        seed,
+        accept,
+    ]
     fields += [np.asarray(spec.com_offset).tolist(), spec.radius, spec.height, spec.sides]
     for array in (spec.size, spec.profile):
         fields.append(None if array is None else np.asarray(array).tolist())
@@ -298,6 +322,7 @@ def plan_grasp(
     seed: int = 0,
     use_cache: bool = True,
     trials: int = TRIALS,
+    accept: Acceptance | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> GraspPlan:
     """Plan the initial tripod for ``spec``: the object's pose in the palm and the open preshape.
@@ -310,6 +335,9 @@ def plan_grasp(
         use_cache: read and write the plan cache (`cache_dir`).
         trials: how many of the best tripods to try in the simulated world (0: none;
             the best by mechanics alone is kept).
+        accept: a further test a tripod that holds must pass (the rotation experiment
+            passes one that turns the object both ways); its ``name`` enters the cache key.
+            When no tried tripod passes it, the first that held is kept.
         progress: called with a line on each stage.
 
     Returns:
@@ -323,7 +351,7 @@ def plan_grasp(
     seed = as_int(seed, "seed", minimum=0, maximum=2**32 - 1)
     trials = as_int(trials, "trials", minimum=0, maximum=20)
     started = time.perf_counter()
-    key = plan_key(spec, force_n, seed)
+    key = plan_key(spec, force_n, seed, accept.name if accept is not None else "")
     path = cache_dir() / f"{key}.json"
     if use_cache and path.is_file():
         try:
@@ -331,7 +359,7 @@ def plan_grasp(
             return replace(plan, object_name=spec.name, seconds=time.perf_counter() - started)
         except (ConfigError, OSError, ValueError):
             pass  # a damaged cache entry is planned again and overwritten
-    plan = _plan(spec, force_n, seed, trials, progress)
+    plan = _plan(spec, force_n, seed, trials, accept, progress)
     plan = replace(plan, seconds=time.perf_counter() - started)
     if use_cache:
         try:
@@ -343,7 +371,12 @@ def plan_grasp(
 
 
 def _plan(
-    spec: ObjectSpec, force_n: float, seed: int, trials: int, progress: Callable[[str], None] | None
+    spec: ObjectSpec,
+    force_n: float,
+    seed: int,
+    trials: int,
+    accept: Acceptance | None,
+    progress: Callable[[str], None] | None,
 ) -> GraspPlan:
     say = progress or (lambda _line: None)
     geometry = ObjectGeometry.from_spec(spec)
@@ -352,24 +385,41 @@ def _plan(
         return GraspPlan(spec.name, False, why, None)
     judge = TripodJudge(spec, force_n)
     low, high = _bounds(spec, geometry)
-    say(f"sampling {SAMPLES} placements and refining the best {STARTS}")
-    search = _search(judge, low, high, seed)
-    if not search.seen:
-        return GraspPlan(spec.name, False, "no tripod the hand can form reaches it", None)
-    ranked = sorted(search.seen, key=lambda item: item[0])
-    feasible = _distinct([item for item in ranked if item[2].violation == 0.0])
-    if not feasible:
-        return GraspPlan(spec.name, False, _infeasible_reason(ranked[0][2], spec, force_n), None)
-    chosen = feasible[0]
-    for k, (_cost, tripod, _assessment) in enumerate(feasible[: max(trials, 0)]):
-        setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
-        say(f"trying tripod {k + 1} in the simulated world")
-        if _holds(spec, setup, force_n):
-            chosen = feasible[k]
+    span = np.maximum(high - low, 1e-9)
+    tried: list[tuple[float, Tripod, Assessment]] = []
+    best: Assessment | None = None
+    chosen = None
+    held: tuple[float, Tripod, Assessment] | None = None
+    for round_ in range(ROUNDS):
+        say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
+        search = _search(judge, low, high, seed + round_)
+        ranked = sorted(search.seen, key=lambda item: item[0])
+        if ranked and (best is None or ranked[0][2].cost < best.cost):
+            best = ranked[0][2]
+        fresh = _distinct([item for item in ranked if item[2].violation == 0.0], span, tried)
+        if trials == 0 and fresh:
+            chosen = fresh[0]
             break
-    else:
-        if trials > 0:
+        for k, item in enumerate(fresh[: max(trials - len(tried), 0)]):
+            tripod = item[1]
+            say(f"trying tripod {len(tried) + 1} in the simulated world")
+            tried.append(item)
+            setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
+            if not _holds(spec, setup, force_n):
+                continue
+            held = held or fresh[k]
+            if accept is None or accept(setup):
+                chosen = fresh[k]
+                break
+        if chosen is not None or len(tried) >= trials:
+            break
+    chosen = chosen or held
+    if chosen is None:
+        if tried:
             return GraspPlan(spec.name, False, "no planned tripod held it in the simulated world", None)
+        if best is None:
+            return GraspPlan(spec.name, False, "no tripod the hand can form reaches it", None)
+        return GraspPlan(spec.name, False, _infeasible_reason(best, spec, force_n), None)
     _cost, tripod, assessment = chosen
     return GraspPlan(
         object_name=spec.name,
@@ -389,12 +439,20 @@ def _holds(spec: ObjectSpec, setup: GraspSetup, force_n: float) -> bool:
 
 
 def _distinct(
-    ranked: list[tuple[float, Tripod, Assessment]], min_distance: float = 0.02
+    ranked: list[tuple[float, Tripod, Assessment]],
+    span: np.ndarray,
+    tried: list[tuple[float, Tripod, Assessment]],
+    min_distance: float = 0.15,
 ) -> list[tuple[float, Tripod, Assessment]]:
-    """The ranked tripods with near-duplicates of a better one removed (parameter distance)."""
+    """The ranked tripods without near-duplicates of a better one or of one already tried.
+
+    Two tripods are near-duplicates when their variables, each scaled by its range
+    ``span``, lie within ``min_distance`` of each other: the world's trials then
+    try placements that differ, not the same one refined.
+    """
     kept: list[tuple[float, Tripod, Assessment]] = []
     for item in ranked:
-        x = item[1].params.vector()
-        if all(np.linalg.norm(x - other[1].params.vector()) > min_distance for other in kept):
+        x = item[1].params.vector() / span
+        if all(np.linalg.norm(x - other[1].params.vector() / span) > min_distance for other in kept + tried):
             kept.append(item)
     return kept

@@ -39,8 +39,17 @@ CLOSE_M = 0.006
 TURN_RAD = np.radians(15.0)
 """How far the closed tripod must be able to turn the object either way [rad]."""
 
+TURN_STEP_RAD = np.radians(5.0)
+MAX_TURN_RAD = np.radians(25.0)
+"""The turning room is searched in steps of `TURN_STEP_RAD` up to this much either way [rad]."""
+
 MIN_RAY_FACING = 0.6
 """Smallest cosine between a pad's approach in its plane and the surface normal it meets."""
+
+_PITCH_STEPS = tuple(
+    float(x) for x in np.concatenate([[0.0], np.outer(np.arange(1, 25) * 0.04, [1.0, -1.0]).ravel()])
+)
+"""Pitch offsets [rad] tried, nearest first, when a pad cannot face the surface square on."""
 
 _RAY_START_M = 0.3
 _DPSI_RAD = 0.02
@@ -134,6 +143,8 @@ class Tripod:
         contacts: the pads' contacts, in `PADS` order.
         q_reach: the joints with every tip `CLOSE_M` further in, and those closed tips
             turned `TURN_RAD` about the axis either way [rad]. (3, 16)
+        turn_room_rad: how far the closed tips can turn about the axis, counter-clockwise
+            and clockwise, in steps of `TURN_STEP_RAD` up to `MAX_TURN_RAD` [rad]. (2,)
     """
 
     params: TripodParams
@@ -142,6 +153,7 @@ class Tripod:
     object_quat: np.ndarray
     contacts: tuple[PadPlacement, ...]
     q_reach: np.ndarray
+    turn_room_rad: np.ndarray
 
     @property
     def R_palm_object(self) -> np.ndarray:
@@ -272,7 +284,7 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
     points = object_pos + (centres_obj - depth[:, None] * normals_obj) @ R.T
     normals = normals_obj @ R.T
     tip_centres = object_pos + centres_obj @ R.T
-    solved = _solve_tips(planes, q, tip_centres, normals)
+    solved = _solve_tips(planes, q, tip_centres, normals, exact_facing=True)
     if isinstance(solved, str):
         return solved
     q = solved
@@ -282,13 +294,24 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
         return f"cannot close: {closed}"
     # Room to turn: the closed tips turned about the axis either way.
     turned = []
-    for sign in (1.0, -1.0):
-        spin = Rotation.from_rotvec(sign * TURN_RAD * axis)
-        moved = crossings + spin.apply(tip_centres - CLOSE_M * normals - crossings)
-        result = _solve_tips(planes, closed, moved, spin.apply(normals))
-        if isinstance(result, str):
-            return f"no room to turn {'counter-' if sign > 0 else ''}clockwise: {result}"
-        turned.append(result)
+    room = np.zeros(2)
+    pressed = tip_centres - CLOSE_M * normals
+    for side, sign in enumerate((1.0, -1.0)):
+        angle, q_from = 0.0, closed
+        while angle < MAX_TURN_RAD - 1e-9:
+            spin = Rotation.from_rotvec(sign * (angle + TURN_STEP_RAD) * axis)
+            result = _solve_tips(
+                planes, q_from, crossings + spin.apply(pressed - crossings), spin.apply(normals)
+            )
+            if isinstance(result, str):
+                break
+            angle += TURN_STEP_RAD
+            q_from = result
+            if abs(angle - TURN_RAD) < 1e-9:
+                turned.append(result)
+        if angle < TURN_RAD - 1e-9:
+            return f"no room to turn {'counter-' if sign > 0 else ''}clockwise"
+        room[side] = angle
     kin = forward_kinematics(q)
     contacts = []
     for k, finger in enumerate(PADS):
@@ -301,13 +324,23 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
             )
         )
     quat = np.roll(Rotation.from_matrix(R).as_quat(), 1)
-    return Tripod(params, q, object_pos, quat, tuple(contacts), np.array([closed, *turned]))
+    return Tripod(params, q, object_pos, quat, tuple(contacts), np.array([closed, *turned]), room)
 
 
 def _solve_tips(
-    planes: dict[Finger, np.ndarray], q: np.ndarray, tips: np.ndarray, normals: np.ndarray
+    planes: dict[Finger, np.ndarray],
+    q: np.ndarray,
+    tips: np.ndarray,
+    normals: np.ndarray,
+    *,
+    exact_facing: bool = True,
 ) -> np.ndarray | str:
-    """Joints that put each fingertip's centre at ``tips[k]`` (palm), pads facing ``-normals[k]``."""
+    """Joints that put each fingertip's centre at ``tips[k]`` (palm), pads facing ``-normals[k]``.
+
+    Where a pad cannot face square on, ``exact_facing`` finds the nearest facing the
+    limits allow (the IK's own search, about 5 ms a finger); otherwise the nearest on
+    a ladder of `_PITCH_STEPS` (well under 1 ms), enough to tell whether a pose is reachable.
+    """
     q = q.copy()
     for k, finger in enumerate(PADS):
         T = planes[finger]
@@ -318,9 +351,16 @@ def _solve_tips(
         else:
             crest = T[:3, :3].T @ -normals[k]
             pitch = float(np.arctan2(-crest[2], crest[0]))
-            result = solve_in_plane(
-                finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch, nearest_pitch=True
-            )
+            if exact_facing:
+                result = solve_in_plane(
+                    finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch, nearest_pitch=True
+                )
+            for step in () if exact_facing else _PITCH_STEPS:
+                result = solve_in_plane(
+                    finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch + step
+                )
+                if result.q is not None:
+                    break
         if result.q is None:
             return f"the {finger.label} finger cannot reach its contact ({result.status.value})"
         q[finger.joints] = result.q
