@@ -10,6 +10,8 @@ grasp counts as settled and what the thumb does once held.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -243,6 +245,9 @@ class ForceGrasp:
                 if support is None:
                     continue  # the supporting thumb keeps its point
                 self._targets[Finger.THUMB] = support
+            elif state.finger is Finger.THUMB and cfg.regulation.thumb_from_statics:
+                # Closing, the thumb aims at what statics asks of it once every finger touches.
+                self._targets[Finger.THUMB] = self._statics_target_n(SupportMode.FORCE)
             if force < cfg.contact_threshold_n:
                 step = cfg.approach_speed_m_s * dt
             else:
@@ -321,9 +326,25 @@ class ForceGrasp:
         )
 
     def _support_target_n(self) -> float | None:
+        """The held thumb's target under ``support_when_held``; None when it keeps its point."""
+        if self.config.support_when_held is SupportMode.HOLD:
+            return None
+        return self._statics_target_n(self.config.support_when_held)
+
+    def _statics_target_n(self, mode: SupportMode) -> float:
+        """The thumb's target under ``mode`` (not HOLD) and the regulation: with a ``statics``
+        regulation what the sensed contacts need of it, its own number while they cannot be read."""
         cfg = self.config
         own_n = cfg.regulation.target_for(Finger.THUMB)
-        return support_target(cfg.support_when_held, self.hand, cfg.fingers, own_n)
+        target = support_target(
+            mode,
+            self.hand,
+            cfg.fingers,
+            own_n,
+            bounds_n=(cfg.contact_threshold_n, math.inf),
+            regulation=cfg.regulation,
+        )
+        return own_n if target is None else target
 
     def hold(
         self,

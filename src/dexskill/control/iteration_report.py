@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -39,6 +39,9 @@ class IterationReport:
         virtual_points_palm: each finger's virtual contact point in the palm frame [m] (3,).
         blocked: the fingers that caused the status (out of workspace, at the edge, weak, overloaded, lost).
         reason: one line saying why, empty for a plain move.
+        targets_n: each regulated finger's force target this iteration [N] (the thumb's
+            online statics estimate where the regulation asks for one); empty when the
+            iteration ended before targets were set (a lost contact, a stopped controller).
     """
 
     iteration: int
@@ -50,6 +53,7 @@ class IterationReport:
     virtual_points_palm: dict[Finger, np.ndarray]
     blocked: tuple[Finger, ...] = ()
     reason: str = ""
+    targets_n: dict[Finger, float] = field(default_factory=dict)
 
     @property
     def moved(self) -> bool:

@@ -1,6 +1,8 @@
 """How hard the supporting finger, the thumb, should press (seed 001: "the Thumb works as supporting finger").
 
-:class:`SupportMode` says what the thumb regulates; :func:`balance_force` is
+:class:`SupportMode` says what the thumb regulates; :func:`statics_support_n`
+is what the sensed contacts need of it to balance the leading fingers at F_d
+(the ``statics`` target of :class:`ForceRegulation`); :func:`balance_force` is
 what the leading fingers push along its normal, read by touch alone;
 :func:`load_shared_targets` aims the leading fingers so that they and the
 thumb share the force error. docs/world.md (the tripod finding) says why.
@@ -9,10 +11,12 @@ thumb share the force error. docs/world.md (the tripod finding) says why.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+
+import numpy as np
 from enum import Enum
 
 from dexskill.control.force_regulation import ForceRegulation
-from dexskill.control.touch import SensedContact, sense_contacts
+from dexskill.control.touch import SensedContact, contact_normals_palm, sense_contacts
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import Finger
 
@@ -20,7 +24,7 @@ from dexskill.hands.allegro import Finger
 class SupportMode(Enum):
     """What the thumb regulates."""
 
-    FORCE = "force"  # its own target, like the other fingers
+    FORCE = "force"  # its target from the ForceRegulation: its own number, or statics
     BALANCE = "balance"  # what the leading fingers push along its normal
     HOLD = "hold"  # nothing: it keeps its point (safety reactions apart)
 
@@ -47,6 +51,47 @@ def balance_force(
         return None
     push = sum((c.force_n * c.normal_palm for c in leading if c is not None), start=0.0 * thumb.normal_palm)
     return float(-(push @ thumb.normal_palm))
+
+
+def statics_support_n(
+    regulation: ForceRegulation,
+    normals_palm: Mapping[Finger, np.ndarray | None],
+    support: Finger = Finger.THUMB,
+) -> float | None:
+    r"""The support's normal force that balances the leading fingers at their F_d on the sensed contacts.
+
+    .. math::
+
+        F_{T,d} = -\Big(\sum_{i\,\text{leading}} F_{i,d}\, n_i\Big) \cdot n_T
+
+    The internal-force balance of the pinch, in closed form: the support carries
+    the leading fingers' push, its normal component here and friction the rest.
+    The object's weight is unknown to the controller and takes no part; nor do
+    moments (the contacts' lever arms are not known well enough). The linear
+    programme :func:`dexskill.grasp.nearest_to_targets` gives the same normal
+    force on the same contacts (tests/control/test_support.py).
+
+    Args:
+        regulation: F_d of the leading fingers.
+        normals_palm: each finger's outward pad normal (3,) in the palm frame, None
+            where it feels nothing (:func:`dexskill.control.touch.contact_normals_palm`);
+            every finger but ``support`` leads.
+        support: the supporting finger.
+
+    Returns:
+        F_T,d [N]; None unless the support and every leading finger touch.
+    """
+    n_t = normals_palm.get(support)
+    if n_t is None:
+        return None
+    total = 0.0
+    for finger, n in normals_palm.items():
+        if finger is support:
+            continue
+        if n is None:
+            return None
+        total -= regulation.target_for(finger) * float(n[0] * n_t[0] + n[1] * n_t[1] + n[2] * n_t[2])
+    return total
 
 
 SHARE_BOUNDS = (0.5, 2.0)
@@ -130,6 +175,7 @@ def support_target(
     own_target_n: float,
     *,
     bounds_n: tuple[float, float] | None = None,
+    regulation: ForceRegulation | None = None,
 ) -> float | None:
     """The thumb's force target under ``mode``.
 
@@ -139,16 +185,26 @@ def support_target(
         fingers: the fingers whose contacts make the balance, the thumb among them.
         own_target_n: the thumb's own F_d [N].
         bounds_n: (lowest, highest) [N] the balance is clipped to; None: not clipped.
+        regulation: the fingers' targets; under FORCE with a ``statics`` thumb the
+            target is estimated from the sensed normals. None: ``own_target_n``.
 
     Returns:
-        The target [N]: ``own_target_n`` under FORCE and under BALANCE while a
-        finger has lost touch, the balance otherwise; None under HOLD, when the
-        thumb keeps its point.
+        The target [N]: under FORCE the thumb's own number, or with a ``statics``
+        regulation :func:`statics_support_n` (its own number while a finger has lost
+        touch); under BALANCE :func:`balance_force` (its own number while a finger
+        has lost touch); clipped to ``bounds_n`` when given; None under HOLD, when
+        the thumb keeps its point.
     """
     if mode is SupportMode.HOLD:
         return None
     if mode is SupportMode.FORCE:
-        return own_target_n
+        if regulation is None or not regulation.thumb_from_statics:
+            return own_target_n
+        normals = contact_normals_palm(hand.joint_positions(), hand.tactile_frames(), fingers)
+        statics = statics_support_n(regulation, normals)
+        if statics is None:
+            return own_target_n
+        return statics if bounds_n is None else min(max(statics, bounds_n[0]), bounds_n[1])
     balance = balance_force(sense_contacts(hand.joint_positions(), hand.tactile_frames(), fingers))
     if balance is None:
         return own_target_n

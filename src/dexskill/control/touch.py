@@ -12,10 +12,18 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from dexskill.devices.tactile import TactileContact, TactileFrame
-from dexskill.hands.allegro import Finger, HandKinematics, forward_kinematics, pad_surface
+from dexskill.hands.allegro import (
+    PAD_RADIUS_M,
+    Finger,
+    HandKinematics,
+    forward_kinematics,
+    pad_surface,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,4 +99,40 @@ def contact_forces_n(frames: Sequence[TactileFrame], fingers: Iterable[Finger]) 
     for finger in fingers:
         contact = frames[finger.value].contact()
         out[finger] = 0.0 if contact is None else contact.force_n
+    return out
+
+
+def contact_normals_palm(
+    q: np.ndarray, frames: Sequence[TactileFrame], fingers: Iterable[Finger]
+) -> dict[Finger, np.ndarray | None]:
+    """Each listed finger's outward pad normal at its tactile barycentre, in the palm frame.
+
+    The normals of :func:`sense_contacts` without the points: what the thumb's statics
+    target reads every iteration, in plain floats where numpy's per-call cost would
+    dominate (the pad's arc as in :func:`dexskill.hands.pad_surface`, then the
+    distal link's rotation of the measured joints).
+
+    Args:
+        q: the measured joint positions [rad] (16,).
+        frames: the tactile frames, indexed by ``Finger.value``.
+        fingers: the fingers to read.
+
+    Returns:
+        Each finger's unit normal (3,), None where its pad feels nothing; in the order given.
+    """
+    kin: HandKinematics | None = None
+    out: dict[Finger, np.ndarray | None] = {}
+    for finger in fingers:
+        contact = frames[finger.value].contact()
+        if contact is None:
+            out[finger] = None
+            continue
+        if kin is None:
+            kin = forward_kinematics(q)
+        x, y = float(contact.point_pad[0]), float(contact.point_pad[1])
+        a, b = x / PAD_RADIUS_M, y / PAD_RADIUS_M
+        cb = math.cos(b)
+        # The pad's normal (sin a cos b, sin b, cos a cos b) in the distal frame (R_DISTAL_PAD).
+        n_distal = np.array([math.cos(a) * cb, math.sin(a) * cb, math.sin(b)])
+        out[finger] = kin.R_palm_link[finger.value, 3] @ n_distal
     return out

@@ -21,7 +21,7 @@ from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
-from dexskill.control.support import load_shared_targets, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact_config import WEAK_GRIP_MARGIN_N, VirtualContactConfig
 from dexskill.core.errors import ConfigError
@@ -93,6 +93,8 @@ class VirtualContactController:
     iteration: int = field(init=False, default=0)
     stopped: bool = field(init=False, default=False)
     thumb_target_n: float | None = field(init=False, default=None)
+    """The thumb's force target of the last iteration [N]; None before the first or while it holds its point."""
+    _aims: dict[Finger, float] = field(init=False, default_factory=dict)
     _points: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)
     _planes: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
@@ -118,18 +120,37 @@ class VirtualContactController:
         return contact_forces_n(self.hand.tactile_frames(), REGULATED_FINGERS)
 
     def support_target_n(self, forces: dict[Finger, float]) -> float | None:
-        """The thumb's force target this iteration, under ``config.support``.
+        """The thumb's force target this iteration, under ``config.support`` and the regulation.
+
+        With a ``statics`` regulation the target is re-estimated every
+        ``statics_period_iterations`` iterations from the sensed normals
+        (:func:`dexskill.control.support.statics_support_n`) and kept in between.
 
         Args:
-            forces: the forces read this iteration [N] (the balance reads the hand itself).
+            forces: the forces read this iteration [N] (the estimate reads the hand itself).
 
         Returns:
             The target [N], clipped to the contact floor and the force ceiling;
             None when the thumb is to hold its point.
         """
         cfg = self.config
+        reuse = (
+            cfg.regulation.thumb_from_statics
+            and cfg.support is SupportMode.FORCE
+            and self.thumb_target_n is not None
+            and self.iteration % cfg.statics_period_iterations != 0
+        )
+        if reuse:
+            return self.thumb_target_n
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
-        return support_target(cfg.support, self.hand, REGULATED_FINGERS, cfg.target(SUPPORT), bounds_n=bounds)
+        return support_target(
+            cfg.support,
+            self.hand,
+            REGULATED_FINGERS,
+            cfg.target(SUPPORT),
+            bounds_n=bounds,
+            regulation=cfg.regulation,
+        )
 
     def leading_target_n(self, forces: dict[Finger, float], finger: Finger) -> float:
         """A leading finger's force target this iteration.
@@ -169,11 +190,15 @@ class VirtualContactController:
         """
         cfg = self.config
         forces = self.forces()
+        self._aims = {}
         self._update_planes()
         if self.stopped:
             return self._report(direction, StepStatus.CONTACT_LOST, forces, reason="controller stopped")
         lost = self._lost_fingers(forces)
-        if lost:
+        holding = direction is Direction.STOP
+        if lost and (not holding or len(lost) > len(REGULATED_FINGERS) - 2):
+            # Under a stop a finger that feels nothing keeps its point and the others go on regulating:
+            # the grip holds while two fingers still feel the object. A turn needs all three.
             self.stopped = True
             names = ", ".join(f.label for f in lost)
             return self._report(direction, StepStatus.CONTACT_LOST, forces, lost, f"no contact on {names}")
@@ -182,12 +207,16 @@ class VirtualContactController:
         edge = self._pad_edge.fingers_at_edge(
             self.hand.tactile_frames(), REGULATED_FINGERS, direction, cfg.edge_margin_m
         )
-        aims = {f: self.leading_target_n(forces, f) for f in LEADING} | {SUPPORT: cfg.target(SUPPORT)}
+        self.thumb_target_n = self.support_target_n(forces)
+        aims = {f: self.leading_target_n(forces, f) for f in LEADING}
+        aims[SUPPORT] = cfg.target(SUPPORT) if self.thumb_target_n is None else self.thumb_target_n
+        self._aims = aims
         weak = self._weak_fingers(forces, aims, direction)
         if over:
             targets, status = self._backoff_points(over), StepStatus.FORCE_CEILING
         else:
-            targets, status = self._turn_points(direction, forces, aims, edge, weak)
+            untouched = tuple(f for f, v in forces.items() if holding and v < cfg.contact_floor_n)
+            targets, status = self._turn_points(direction, forces, aims, edge, weak, untouched)
 
         q_next, blocked = self._solve_joints(targets)
         if blocked == [SUPPORT] and SUPPORT not in over:
@@ -247,12 +276,19 @@ class VirtualContactController:
         aims: dict[Finger, float],
         edge: tuple[Finger, ...],
         weak: tuple[Finger, ...],
+        untouched: tuple[Finger, ...] = (),
     ) -> tuple[dict[Finger, _PlanePoint], StepStatus]:
-        """Every finger's next point, turning unless a limit holds the turn, and the status that results."""
+        """Every finger's next point, turning unless a limit holds the turn, and the status that results.
+
+        The fingers in ``untouched`` (under a stop, those that feel nothing) keep their points.
+        """
         turn = Direction.STOP if edge or weak else direction
-        targets = {f: self._leading_point(f, turn, forces[f], aims[f]) for f in LEADING}
-        self.thumb_target_n = self.support_target_n(forces)
-        targets[SUPPORT] = self._support_point(forces[SUPPORT], self.thumb_target_n)
+        targets = {
+            f: self._leading_point(f, turn, forces[f], aims[f] if f not in untouched else forces[f])
+            for f in LEADING
+        }
+        support_aim = None if SUPPORT in untouched else self.thumb_target_n
+        targets[SUPPORT] = self._support_point(forces[SUPPORT], support_aim)
         status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
         if edge:
             status = StepStatus.SENSOR_EDGE
@@ -366,4 +402,5 @@ class VirtualContactController:
             virtual_points_palm=self.virtual_points,
             blocked=fingers,
             reason=reason,
+            targets_n=dict(self._aims),
         )

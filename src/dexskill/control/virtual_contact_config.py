@@ -60,6 +60,9 @@ class VirtualContactConfig:
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
     """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
+    statics_period_iterations: int = 1
+    """Iterations between two estimates of the thumb's statics target (a ``statics`` regulation);
+    in between it keeps the last. 1: every iteration."""
     support_gain: float = 1.0
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
     support_deadband_n: float | None = 1.0
@@ -95,8 +98,10 @@ class VirtualContactConfig:
                 f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
                 f"got {self.contact_floor_n}"
             )
-        if self.lost_iterations < 1 or self.steps_per_iteration < 1:
-            raise ConfigError("lost_iterations and steps_per_iteration must be at least 1")
+        if self.lost_iterations < 1 or self.steps_per_iteration < 1 or self.statics_period_iterations < 1:
+            raise ConfigError(
+                "lost_iterations, steps_per_iteration and statics_period_iterations must be at least 1"
+            )
         if self.weak_grip_n is not None and not (
             np.isfinite(self.weak_grip_n) and 0 <= self.weak_grip_n < lowest_n
         ):

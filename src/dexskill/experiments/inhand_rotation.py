@@ -33,11 +33,19 @@ from dexskill.control.virtual_contact import (
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
-from dexskill.experiments.rotation_run import PhaseResult, RotationRun, Sample
+from dexskill.experiments.rotation_run import PhaseLimit, PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
 from dexskill.hands.allegro import forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
+
+_LIMITS = {
+    StepStatus.WORKSPACE_LIMIT: PhaseLimit.WORKSPACE,
+    StepStatus.SENSOR_EDGE: PhaseLimit.PAD_EDGE,
+    StepStatus.WEAK_GRIP: PhaseLimit.WEAK_GRIP,
+    StepStatus.CONTACT_LOST: PhaseLimit.CONTACT_LOST,
+}
+"""The phase limit behind each status that can end a phase."""
 
 SETTLE_S = 0.3
 RELEASE_S = 0.3
@@ -156,6 +164,8 @@ class _Runner:
     _quat0: np.ndarray = field(init=False)
     _estimating: bool = field(init=False, default=False)
     _guard: LoopGuard | None = field(init=False, default=None)
+    _limit: tuple[PhaseLimit | None, tuple[str, ...]] = field(init=False, default=(None, ()))
+    """The limit behind the last iteration's reason to end, and the fingers that hit it."""
     _estimator: RotationEstimator = field(
         init=False, default_factory=lambda: RotationEstimator(two_contact_turns=True)
     )
@@ -194,6 +204,7 @@ class _Runner:
         status: str = "",
         health: tuple[float, float] | None = None,
         floor_n: float = float("nan"),
+        targets_n: np.ndarray | None = None,
     ) -> None:
         w = self.world
         forces = np.array(list(contact_forces_n(w.tactile_frames(), REGULATED_FINGERS).values()))
@@ -213,6 +224,8 @@ class _Runner:
             object_quat=w.object_pose()[1],
             true_forces_n=np.array([truth[f.value].normal_force_n for f in REGULATED_FINGERS]),
             force_floor_n=floor_n,
+            force_targets_n=np.full(3, np.nan) if targets_n is None else targets_n,
+            saturated=np.array([w.tactile_frames()[f.value].saturated for f in REGULATED_FINGERS]),
         )
         self.run.samples.append(s)
         if self.on_sample is not None:
@@ -300,12 +313,20 @@ class _Runner:
         floor = (
             force_floor(w, self.run.force_targets_n) if moved and self.options.statics_floor else float("nan")
         )
+        targets = (
+            np.array([report.targets_n[f] for f in REGULATED_FINGERS])
+            if len(report.targets_n) == len(REGULATED_FINGERS)
+            else None
+        )
         self.sample(
             stage,
             status=report.status.value,
             health=(health.epsilon, health.friction_margin_n),
             floor_n=floor,
+            targets_n=targets,
         )
+        fingers = tuple(f.label for f in report.blocked)
+        self._limit = (_LIMITS.get(report.status), fingers)
         if moved:
             result.iterations += 1
         if run.lost_at_s is None and self._lost():
@@ -316,6 +337,7 @@ class _Runner:
             run.message = f"{self.spec.name}: {report.reason} at t = {w.time_s:.2f} s"
             return report.status, f"contact lost ({report.reason})"
         if run.lost_at_s is not None and w.time_s - run.lost_at_s > LOST_REPORT_S:
+            self._limit = (PhaseLimit.OBJECT_LOST, ())
             run.dropped = True
             run.lost_detected_at_s = w.time_s
             return report.status, "object lost"
@@ -337,9 +359,11 @@ class _Runner:
                 status, ended = self._wait_for_touch(controller, slip, result)
             if ended is not None and (status is not StepStatus.WORKSPACE_LIMIT or phase.until_limit):
                 result.ended_by = ended
+                result.limit, result.limit_fingers = self._limit
                 break
         else:
             result.ended_by = "iterations" if not phase.until_limit else "iteration cap"
+            result.limit = PhaseLimit.ITERATIONS if not phase.until_limit else PhaseLimit.ITERATION_CAP
         self._close_phase(result)
 
     def _touch_missing(self, controller: VirtualContactController) -> bool:
@@ -363,15 +387,17 @@ class _Runner:
         for direction in directions:
             if result is None or direction is not result.direction:
                 if result is not None:
-                    result.ended_by = "command"
+                    result.ended_by, result.limit = "command", PhaseLimit.COMMAND
                     self._close_phase(result)
                 result = self._open_phase(direction)
             status, ended = self._iterate(direction, controller, slip, result)
             if ended is not None and status is not StepStatus.WORKSPACE_LIMIT:
                 result.ended_by = ended
+                result.limit, result.limit_fingers = self._limit
                 break
         if result is not None:
-            result.ended_by = result.ended_by or "user quit"
+            if not result.ended_by:
+                result.ended_by, result.limit = "user quit", PhaseLimit.QUIT
             self._close_phase(result)
 
     def _release(self) -> None:

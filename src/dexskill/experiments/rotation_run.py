@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -35,16 +36,40 @@ class Sample:
     object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     true_forces_n: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))  # simulator, per pad
     force_floor_n: float = float("nan")
+    force_targets_n: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    """Each finger's force target this iteration [N] (the thumb's online statics estimate where the
+    regulation asks for one); NaN outside the controller's iterations."""
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
+    """Whether a pressed texel of each pad is at full scale (:data:`dexskill.devices.tactile.FULL_SCALE_COUNTS`)."""
+
+
+class PhaseLimit(Enum):
+    """What ended a phase: the limit the controller hit, or the run's own end."""
+
+    ITERATIONS = "iterations"  # the phase's iteration count ran out
+    ITERATION_CAP = "iteration-cap"  # an until-limit phase ran out of iterations first
+    PAD_EDGE = "pad-edge"  # a contact reached the edge of its pad's sensing area
+    WORKSPACE = "workspace"  # a finger's point left its in-plane workspace (joint or reach limit)
+    WEAK_GRIP = "weak-grip"  # a finger's force sank too far below its target to turn on
+    CONTACT_LOST = "contact-lost"  # a finger's touch stayed below the contact floor
+    OBJECT_LOST = "object-lost"  # the simulator's truth: the object left the hand
+    COMMAND = "command"  # a live command changed the direction
+    QUIT = "quit"  # the live commands ended
 
 
 @dataclass
 class PhaseResult:
     """One protocol phase: its direction, iterations, what ended it, and the object's true and
-    estimated angles [rad] at its start and end."""
+    estimated angles [rad] at its start and end.
+
+    ``ended_by`` says it in words; ``limit`` and ``limit_fingers`` name the limit and the fingers
+    that hit it (none for a count, a command, a quit or a lost object)."""
 
     direction: Direction
     iterations: int = 0
     ended_by: str = ""
+    limit: PhaseLimit | None = None
+    limit_fingers: tuple[str, ...] = ()
     start_angle_rad: float = 0.0
     end_angle_rad: float = 0.0
     start_estimate_rad: float = 0.0
@@ -98,8 +123,18 @@ class RotationRun:
         m = self.metrics()
         keys = ("object", "dropped", "phases", "force_error_rms_n", "force_error_max_n")
         doc = {k: m[k] for k in (*keys, "max_estimate_error_deg")}
-        phase_keys = ("direction", "iterations", "rotation_deg", "estimated_rotation_deg", "ended_by")
+        phase_keys = (
+            "direction",
+            "iterations",
+            "rotation_deg",
+            "estimated_rotation_deg",
+            "ended_by",
+            "limit",
+            "limit_fingers",
+        )
         doc["phases"] = [{k: p[k] for k in phase_keys} for p in m["phases"]]
+        for key in PER_FINGER_FORCE_KEYS:
+            doc[key] = m[key]
         if not self.grasped or self.message:
             doc["message"] = self.message
         return doc
@@ -120,6 +155,7 @@ class RotationRun:
             np.array([s.true_forces_n for s in rot]) - self.force_targets_n if rot else np.zeros((0, 3))
         )
         floors = np.array([s.force_floor_n for s in rot])
+        own = self._against_own_targets(rot)
         names = [f.label for f in REGULATED_FINGERS]
 
         def per_finger(values: np.ndarray) -> dict[str, float]:
@@ -146,6 +182,8 @@ class RotationRun:
                     "estimated_rotation_deg": p.estimated_rotation_deg,
                     "rotation_per_iteration_deg": p.rotation_deg / p.iterations if p.iterations else 0.0,
                     "ended_by": p.ended_by,
+                    "limit": p.limit.value if p.limit is not None else None,
+                    "limit_fingers": list(p.limit_fingers),
                 }
                 for p in self.phases
             ],
@@ -164,7 +202,36 @@ class RotationRun:
             "lost_detected_at_s": self.lost_detected_at_s,
             "min_epsilon": _nanmin([s.epsilon for s in rot]),
             "min_friction_margin_n": _nanmin([s.friction_margin_n for s in rot]),
+            **{key: per_finger(values) for key, values in own.items()},
         }
+
+    def _against_own_targets(self, rot: list[Sample]) -> dict[str, np.ndarray]:
+        """Per finger, while rotating: the mean target, the true normal force against its own target,
+        the tactile sum against the true force, and the share of iterations with a saturated texel."""
+        if not rot:
+            return dict.fromkeys(PER_FINGER_FORCE_KEYS, np.full(3, np.nan))
+        targets = np.array([s.force_targets_n for s in rot])
+        true = np.array([s.true_forces_n for s in rot])
+        tactile = np.array([s.forces_n for s in rot])
+        error = true - targets
+        return {
+            "force_target_n": targets.mean(axis=0),
+            "force_error_vs_target_rms_n": np.sqrt((error**2).mean(axis=0)),
+            "force_error_vs_target_max_n": np.abs(error).max(axis=0),
+            "tactile_vs_true_rms_n": np.sqrt(((tactile - true) ** 2).mean(axis=0)),
+            "saturated_fraction": np.array([s.saturated for s in rot], dtype=float).mean(axis=0),
+        }
+
+
+PER_FINGER_FORCE_KEYS = (
+    "force_target_n",
+    "force_error_vs_target_rms_n",
+    "force_error_vs_target_max_n",
+    "tactile_vs_true_rms_n",
+    "saturated_fraction",
+)
+"""The per-finger force figures of :meth:`RotationRun.metrics` judged against each finger's own
+target (index, middle, thumb), all while rotating; also in :meth:`RotationRun.to_json`."""
 
 
 def _floor_summary(floors: np.ndarray) -> dict[str, float]:
