@@ -175,3 +175,20 @@ def test_sim_grasp_bounds_force_like_rotate() -> None:
     assert result.returncode == 2, result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert lines == ["error: --force: must be >= 0.5 N, got 0.2"], result.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (("--force", "20"), "--force"),
+        (("--thumb-force", "0.1"), "--thumb-force"),
+        (("--thumb-force", "x"), "--thumb-force"),
+    ],
+)
+def test_an_out_of_range_force_exits_2_in_one_line_naming_the_option(
+    args: tuple[str, ...], option: str
+) -> None:
+    result = run("rotate", "--object", "bottle", "--json", *args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {option}:")

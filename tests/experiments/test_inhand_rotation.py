@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from dexskill.control import Direction
 from dexskill.experiments import RotationOptions, RotationRun, run_rotation
 from dexskill.experiments.inhand_rotation import twist_about_y
-from dexskill.experiments.rotation_run import Sample
+from dexskill.experiments.rotation_run import PhaseLimit, Sample
 from dexskill.sim import World, load_object
 
 
@@ -143,3 +143,23 @@ def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
     assert len(floors) >= 0.9 * len(run.rotating())
     for true_forces, floor in floors:
         assert np.abs(true_forces - run.force_targets_n).max() >= floor - 1e-6
+
+
+def test_a_stop_holds_the_bottle_30_s_of_simulated_time_without_a_drop() -> None:
+    # 500 iterations of 60 ms: the thumb's patch slides off its sensing area after about 4 s, and
+    # the grip must hold on the two fingers that still feel it, the thumb keeping its point.
+    run = run_rotation(load_object("bottle"), RotationOptions(), directions=iter([Direction.STOP] * 500))
+    held = [s for s in run.samples if s.stage == "hold"]
+    assert held[-1].time_s - held[0].time_s >= 29.9
+    assert not run.dropped and run.lost_at_s is None, run.message
+    assert run.phases[-1].limit is PhaseLimit.QUIT
+    assert min(s.true_forces_n.min() for s in held[-10:]) > 1.0  # every pad still presses at the end
+
+
+@pytest.mark.parametrize("turned", [7, 23])
+def test_a_stop_at_any_iteration_of_a_turn_holds(turned: int) -> None:
+    commands = [Direction.CW] * turned + [Direction.STOP] * 150
+    run = run_rotation(load_object("bottle"), RotationOptions(), directions=iter(commands))
+    assert not run.dropped and run.lost_at_s is None, run.message
+    assert [p.direction for p in run.phases] == [Direction.CW, Direction.STOP]
+    assert run.phases[0].limit is PhaseLimit.COMMAND

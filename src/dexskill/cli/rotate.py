@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
@@ -17,7 +18,8 @@ from dexskill.cli.filming import Film
 from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import JsonOpt, err, json_text, note_saved, print_json, progress
 from dexskill.cli.sim import force_regulation
-from dexskill.control import PAPER_PROTOCOL, Direction, Phase, load_protocol
+from dexskill.control import PAPER_PROTOCOL, Direction, ForceRegulation, Phase, load_protocol
+from dexskill.control.force_regulation import ThumbTarget
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
@@ -176,8 +178,17 @@ def rotate(
     protocol: Annotated[str, typer.Option(help="'paper' or a protocol TOML file.")] = "paper",
     force: Annotated[
         float,
-        typer.Option(help="Desired contact force of each finger, F_d [N], in 0.5…10: closing and turning."),
+        typer.Option(
+            help="Desired contact force of index and middle, F_d [N], in 0.5…10: closing and turning."
+        ),
     ] = 5.0,
+    thumb_force: Annotated[
+        str,
+        typer.Option(
+            help="The thumb's target: a force [N] in 0.5…10, or 'statics': what the sensed contacts "
+            "need to balance index and middle at --force, estimated online from touch and joints."
+        ),
+    ] = "fixed",
     seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
     overwrite: Annotated[
@@ -196,10 +207,14 @@ def rotate(
     ] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Grasp an unknown object, turn it clockwise and counter-clockwise to the workspace limits, let go.
+    """Grasp an unknown object, turn it clockwise and counter-clockwise until a limit, let go.
 
     The controller (seed 001 Algorithm 1) reads only tactile frames and joint
-    angles; the metrics compare its work with the simulator's truth.
+    angles; the metrics compare its work with the simulator's truth. A phase
+    ends at the first limit: a contact at its pad's edge (where every clockwise
+    phase of the shipped objects ends, index first), a finger's workspace, a
+    grip too weak to turn on, a lost contact, or its iteration count; the
+    phase's "limit" in --json names it and the fingers.
     Exit code 1 when the object was dropped or could not be grasped.
     """
     if (object_name is None) == (not all_objects):
@@ -207,7 +222,7 @@ def rotate(
     for flag, value in (("--friction-scale", friction_scale), ("--mass-scale", mass_scale)):
         if not (np.isfinite(value) and 0.1 <= value <= 10.0):
             raise ConfigError(f"{flag} must lie in 0.1…10, got {value}")
-    regulation = force_regulation(force)
+    regulation = _regulation(force, thumb_force)
     options = RotationOptions(
         protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
     ).with_regulation(regulation)
@@ -247,6 +262,36 @@ def rotate(
             _print(run)
     if any(r.dropped or not r.grasped for r in runs):
         raise typer.Exit(1)
+
+
+def _regulation(force_n: float, thumb: str) -> ForceRegulation:
+    """The regulation ``--force`` and ``--thumb-force`` ask for.
+
+    Args:
+        force_n: ``--force``, F_d of index and middle [N].
+        thumb: ``--thumb-force``: 'fixed' (the thumb at ``force_n``), 'statics', or a force [N].
+
+    Returns:
+        The regulation.
+
+    Raises:
+        ConfigError: a value out of range or not understood, in one line naming the option.
+    """
+    regulation = force_regulation(force_n)
+    if thumb == "fixed":
+        return regulation
+    if thumb == ThumbTarget.STATICS.value:
+        return dataclasses.replace(regulation, target_n=force_n, thumb=ThumbTarget.STATICS)
+    try:
+        thumb_n = float(thumb)
+    except ValueError:
+        raise ConfigError(
+            f"--thumb-force: expected a force [N], 'fixed' or 'statics', got {thumb!r}"
+        ) from None
+    try:
+        return ForceRegulation(target_n=(force_n, force_n, thumb_n))
+    except ConfigError as error:
+        raise ConfigError(f"--thumb-force{str(error).removeprefix('target_n[thumb]')}") from None
 
 
 def _announced(keys: KeyboardDirections) -> Iterator[Direction]:

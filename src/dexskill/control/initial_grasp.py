@@ -11,7 +11,6 @@ grasp counts as settled and what the thumb does once held.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum

@@ -11,9 +11,9 @@ thumb share the force error. docs/world.md (the tripod finding) says why.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from enum import Enum
 
 import numpy as np
-from enum import Enum
 
 from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.touch import SensedContact, contact_normals_palm, sense_contacts

@@ -9,10 +9,9 @@ kinematics of the *measured* joints put both in the palm frame.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-
-import math
 
 import numpy as np
 

@@ -93,7 +93,7 @@ class VirtualContactController:
     iteration: int = field(init=False, default=0)
     stopped: bool = field(init=False, default=False)
     thumb_target_n: float | None = field(init=False, default=None)
-    """The thumb's force target of the last iteration [N]; None before the first or while it holds its point."""
+    """The thumb's force target of the last iteration [N]; None before the first or while it holds."""
     _aims: dict[Finger, float] = field(init=False, default_factory=dict)
     _points: dict[Finger, np.ndarray] = field(init=False, default_factory=dict)
     _low_count: dict[Finger, int] = field(init=False, default_factory=dict)

@@ -60,9 +60,9 @@ class VirtualContactConfig:
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
     """What the thumb regulates: its own target, the balance of the leading fingers, or nothing."""
-    statics_period_iterations: int = 1
+    statics_period_iterations: int = 4
     """Iterations between two estimates of the thumb's statics target (a ``statics`` regulation);
-    in between it keeps the last. 1: every iteration."""
+    in between it keeps the last (every iteration cost 1.5× the fixed target's iteration; 4: 1.07×)."""
     support_gain: float = 1.0
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
     support_deadband_n: float | None = 1.0

@@ -40,7 +40,7 @@ class Sample:
     """Each finger's force target this iteration [N] (the thumb's online statics estimate where the
     regulation asks for one); NaN outside the controller's iterations."""
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
-    """Whether a pressed texel of each pad is at full scale (:data:`dexskill.devices.tactile.FULL_SCALE_COUNTS`)."""
+    """Whether a pressed texel of each pad is at full scale (`dexskill.devices.tactile.FULL_SCALE_COUNTS`)."""
 
 
 class PhaseLimit(Enum):
