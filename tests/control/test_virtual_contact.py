@@ -172,18 +172,32 @@ def test_a_force_above_the_ceiling_backs_that_finger_off_without_turning() -> No
     assert hand.force(Finger.INDEX) < 15.0
 
 
-def test_a_lost_contact_stops_the_controller_within_its_iteration_budget() -> None:
+def test_one_lost_touch_holds_the_grip_without_turning_and_two_stop_the_controller() -> None:
     hand = _pressed_hand()
     controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
     assert controller.iterate(Direction.CCW).status is StepStatus.MOVED
     del hand.walls[Finger.MIDDLE]  # the object left the middle finger
     reports = [controller.iterate(Direction.CCW) for _ in range(controller.config.lost_iterations + 2)]
-    lost_at = next(i for i, r in enumerate(reports) if r.status is StepStatus.CONTACT_LOST)
+    lost_at = next(i for i, r in enumerate(reports) if r.status is StepStatus.TOUCH_LOST)
     assert lost_at == controller.config.lost_iterations - 1
     assert reports[lost_at].blocked == (Finger.MIDDLE,)
+    assert not controller.stopped
+    # From then on nothing turns: the middle keeps its point, index and thumb only regulate.
+    before = controller.virtual_points
+    report = controller.iterate(Direction.CCW)
+    assert report.status is StepStatus.TOUCH_LOST
+    after = controller.virtual_points
+    np.testing.assert_allclose(after[Finger.MIDDLE], before[Finger.MIDDLE], atol=1e-12)
+    d_before = np.linalg.norm(before[Finger.INDEX] - before[Finger.THUMB])
+    d_after = np.linalg.norm(after[Finger.INDEX] - after[Finger.THUMB])
+    shift = np.linalg.norm(after[Finger.INDEX] - before[Finger.INDEX])
+    assert shift == pytest.approx(abs(d_before - d_after), abs=1e-9)  # along the line to the thumb: no ζ
+    del hand.walls[Finger.INDEX]  # then the index too: no grip is left to hold
+    reports = [controller.iterate(Direction.STOP) for _ in range(controller.config.lost_iterations + 1)]
+    assert reports[-1].status is StepStatus.CONTACT_LOST and controller.stopped
     commands = hand.commands
     assert controller.iterate(Direction.CCW).status is StepStatus.CONTACT_LOST
-    assert hand.commands == commands and controller.stopped
+    assert hand.commands == commands
 
 
 def test_bad_configuration_and_commands_are_refused() -> None:

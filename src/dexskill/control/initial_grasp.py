@@ -19,7 +19,7 @@ import numpy as np
 
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
-from dexskill.control.support import SupportMode, load_shared_targets, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -244,9 +244,6 @@ class ForceGrasp:
                 if support is None:
                     continue  # the supporting thumb keeps its point
                 self._targets[Finger.THUMB] = support
-            elif state.finger is Finger.THUMB and cfg.regulation.thumb_from_statics:
-                # Closing, the thumb aims at what statics asks of it once every finger touches.
-                self._targets[Finger.THUMB] = self._statics_target_n(SupportMode.FORCE)
             if force < cfg.contact_threshold_n:
                 step = cfg.approach_speed_m_s * dt
             else:
@@ -303,7 +300,15 @@ class ForceGrasp:
             guard.check_advanced(before, self.hand.time_s)
             if on_iteration is not None:
                 on_iteration(forces)
-            ok = all(abs(f - self._targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
+            frames = self.hand.tactile_frames()
+            ok = all(
+                abs(f - self._targets[finger]) <= cfg.tolerance_n
+                or (
+                    finger is Finger.THUMB
+                    and saturated_below(cfg.regulation, frames, f, self._targets[finger])
+                )
+                for finger, f in forces.items()
+            )
             settled = settled + 1 if ok else 0
             if settled >= cfg.settle_iterations:
                 return GraspOutcome(GraspStatus.GRASPED, self.hand.time_s - start, self.iterations, forces)

@@ -22,7 +22,8 @@ class StepStatus(Enum):
         "weak-grip"  # a finger's force fell below weak_grip_n: the turn waits, force regulation goes on
     )
     FORCE_CEILING = "force-ceiling"
-    CONTACT_LOST = "contact-lost"
+    TOUCH_LOST = "touch-lost"  # one finger feels nothing: the turn waits, the other two hold the grip
+    CONTACT_LOST = "contact-lost"  # the controller stopped: too few fingers feel the object
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,4 +59,9 @@ class IterationReport:
     @property
     def moved(self) -> bool:
         """Whether joint targets were sent: a move, a hold or a back-off."""
-        return self.status in (StepStatus.MOVED, StepStatus.HELD, StepStatus.FORCE_CEILING)
+        return self.status in (
+            StepStatus.MOVED,
+            StepStatus.HELD,
+            StepStatus.FORCE_CEILING,
+            StepStatus.TOUCH_LOST,
+        )

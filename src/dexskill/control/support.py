@@ -18,6 +18,7 @@ import numpy as np
 from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.touch import SensedContact, contact_normals_palm, sense_contacts
 from dexskill.devices.hand_interface import HandInterface
+from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.allegro import Finger
 
 
@@ -92,6 +93,31 @@ def statics_support_n(
             return None
         total -= regulation.target_for(finger) * float(n[0] * n_t[0] + n[1] * n_t[1] + n[2] * n_t[2])
     return total
+
+
+def saturated_below(
+    regulation: ForceRegulation, frames: Sequence[TactileFrame], force_n: float, target_n: float
+) -> bool:
+    """Whether a ``statics`` thumb reads below its target on a saturated pad, and so must not press harder.
+
+    A pad with a texel at full scale reads a lower bound of what it carries; the
+    statics target is what the balance needs, which the grip provides without the
+    thumb pressing on. Pressing until the clipped sum reads it would crush the object
+    or run the thumb into its workspace limit.
+
+    Args:
+        regulation: the targets; only a ``statics`` thumb is capped.
+        frames: the tactile frames, indexed by ``Finger.value``.
+        force_n: the thumb's tactile force [N].
+        target_n: its target [N].
+
+    Returns:
+        True when the thumb is to keep its point (and counts as at its target).
+    """
+    if not regulation.thumb_from_statics or force_n >= target_n:
+        return False
+    contact = frames[Finger.THUMB.value].contact()
+    return contact is not None and contact.saturated
 
 
 SHARE_BOUNDS = (0.5, 2.0)

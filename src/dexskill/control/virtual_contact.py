@@ -21,7 +21,7 @@ from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
-from dexskill.control.support import SupportMode, load_shared_targets, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact_config import WEAK_GRIP_MARGIN_N, VirtualContactConfig
 from dexskill.core.errors import ConfigError
@@ -195,10 +195,9 @@ class VirtualContactController:
         if self.stopped:
             return self._report(direction, StepStatus.CONTACT_LOST, forces, reason="controller stopped")
         lost = self._lost_fingers(forces)
-        holding = direction is Direction.STOP
-        if lost and (not holding or len(lost) > len(REGULATED_FINGERS) - 2):
-            # Under a stop a finger that feels nothing keeps its point and the others go on regulating:
-            # the grip holds while two fingers still feel the object. A turn needs all three.
+        if len(lost) > len(REGULATED_FINGERS) - 2:
+            # A finger that feels nothing keeps its point and the others go on regulating: the grip
+            # holds while two fingers still feel the object. With fewer there is no grip to keep.
             self.stopped = True
             names = ", ".join(f.label for f in lost)
             return self._report(direction, StepStatus.CONTACT_LOST, forces, lost, f"no contact on {names}")
@@ -215,8 +214,12 @@ class VirtualContactController:
         if over:
             targets, status = self._backoff_points(over), StepStatus.FORCE_CEILING
         else:
-            untouched = tuple(f for f, v in forces.items() if holding and v < cfg.contact_floor_n)
-            targets, status = self._turn_points(direction, forces, aims, edge, weak, untouched)
+            # A finger without touch first closes in to find the object again; once it has lost its
+            # touch it keeps its point, pressing where it is, and nothing turns.
+            turn = Direction.STOP if lost else direction
+            targets, status = self._turn_points(turn, forces, aims, edge, weak, lost)
+            if lost:
+                status = StepStatus.TOUCH_LOST
 
         q_next, blocked = self._solve_joints(targets)
         if blocked == [SUPPORT] and SUPPORT not in over:
@@ -230,6 +233,11 @@ class VirtualContactController:
             self.hand.step(cfg.steps_per_iteration)
             return self._report(direction, StepStatus.WORKSPACE_LIMIT, forces, tuple(blocked), reason)
         self._command(q_next, targets)
+        if lost:
+            names = ", ".join(f.label for f in lost)
+            return self._report(
+                direction, status, forces, lost, f"no touch on {names}: the turn waits, the grip holds"
+            )
         if edge:
             names = ", ".join(f.label for f in edge)
             return self._report(direction, status, forces, edge, f"{names} contact at the edge of its pad")
@@ -267,7 +275,13 @@ class VirtualContactController:
         if direction is Direction.STOP:
             return ()
         cfg = self.config
-        return tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
+        frames = self.hand.tactile_frames()
+        return tuple(
+            f
+            for f in REGULATED_FINGERS
+            if forces[f] < cfg.weak_grip_threshold_n(aims[f])
+            and not (f is SUPPORT and saturated_below(cfg.regulation, frames, forces[f], aims[f]))
+        )
 
     def _turn_points(
         self,
@@ -280,7 +294,7 @@ class VirtualContactController:
     ) -> tuple[dict[Finger, _PlanePoint], StepStatus]:
         """Every finger's next point, turning unless a limit holds the turn, and the status that results.
 
-        The fingers in ``untouched`` (under a stop, those that feel nothing) keep their points.
+        The fingers in ``untouched`` (those that lost their touch) keep their points.
         """
         turn = Direction.STOP if edge or weak else direction
         targets = {
@@ -288,6 +302,10 @@ class VirtualContactController:
             for f in LEADING
         }
         support_aim = None if SUPPORT in untouched else self.thumb_target_n
+        if support_aim is not None and saturated_below(
+            self.config.regulation, self.hand.tactile_frames(), forces[SUPPORT], support_aim
+        ):
+            support_aim = None
         targets[SUPPORT] = self._support_point(forces[SUPPORT], support_aim)
         status = StepStatus.MOVED if direction is not Direction.STOP else StepStatus.HELD
         if edge:

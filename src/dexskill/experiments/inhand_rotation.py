@@ -35,7 +35,7 @@ from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
 from dexskill.experiments.rotation_run import PhaseLimit, PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
-from dexskill.hands.allegro import forward_kinematics
+from dexskill.hands.allegro import Finger, forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
 
@@ -44,6 +44,7 @@ _LIMITS = {
     StepStatus.SENSOR_EDGE: PhaseLimit.PAD_EDGE,
     StepStatus.WEAK_GRIP: PhaseLimit.WEAK_GRIP,
     StepStatus.CONTACT_LOST: PhaseLimit.CONTACT_LOST,
+    StepStatus.TOUCH_LOST: PhaseLimit.CONTACT_LOST,
 }
 """The phase limit behind each status that can end a phase."""
 
@@ -347,6 +348,8 @@ class _Runner:
             return StepStatus.WORKSPACE_LIMIT, f"sensor edge ({report.reason})"
         if report.status is StepStatus.WEAK_GRIP:
             return StepStatus.WORKSPACE_LIMIT, f"weak grip ({report.reason})"
+        if report.status is StepStatus.TOUCH_LOST:
+            return StepStatus.WORKSPACE_LIMIT, f"touch lost ({report.reason})"
         return report.status, None
 
     def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
@@ -376,8 +379,12 @@ class _Runner:
         for _ in range(controller.config.lost_iterations + 1):
             status, ended = self._iterate(Direction.STOP, controller, slip, result)
             if status is StepStatus.CONTACT_LOST or not self._touch_missing(controller):
-                break
-        return status, ended
+                return status, ended
+        # Still without touch: the grip holds on the other two, but the turn cannot go on.
+        untouched = tuple(f.label for f in _untouched(controller))
+        self._limit = (PhaseLimit.CONTACT_LOST, untouched)
+        names = ", ".join(untouched)
+        return StepStatus.WORKSPACE_LIMIT, f"touch lost (no touch on {names}: the grip holds)"
 
     def _interactive(
         self, directions: Iterable[Direction], controller: VirtualContactController, slip: _Slip
@@ -407,6 +414,11 @@ class _Runner:
         for _ in range(round(RELEASE_S / (10 * period))):
             w.step(10)
             self.sample("release")
+
+
+def _untouched(controller: VirtualContactController) -> list[Finger]:
+    """The fingers whose tactile force is below the controller's contact floor."""
+    return [f for f, v in controller.forces().items() if v < controller.config.contact_floor_n]
 
 
 def run_rotation(
