@@ -2,7 +2,8 @@
 
 1. One controller iteration — read the forces, planes, projections, Δd, the
    ζ step, in-plane IK of index, middle and thumb, the workspace test —
-   against the Allegro's 3-ms control cycle, the baseline the issue names.
+   against the Allegro's 3-ms control cycle, the baseline the issue names;
+   with the thumb's fixed target and with its online statics estimate, side by side.
    The hand is a null hand that answers instantly (fixed tactile frames, joints
    taken as commanded), so only the controller is timed. The sweep turns
    clockwise and counter-clockwise in blocks of 10 iterations, so that fingers
@@ -30,7 +31,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from dexskill.cli.output import progress
-from dexskill.control import TRIPOD_PRESHAPE, Direction, VirtualContactController
+from dexskill.control import (
+    TRIPOD_PRESHAPE,
+    Direction,
+    ForceRegulation,
+    VirtualContactConfig,
+    VirtualContactController,
+)
+from dexskill.control.force_regulation import ThumbTarget
 from dexskill.devices import TactileFrame
 from dexskill.devices.tactile import COLUMNS, ROWS
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
@@ -70,8 +78,22 @@ class NullHand:
         self._t += n_steps * CYCLE_S
 
 
-def time_iterations(count: int) -> np.ndarray:
-    controller = VirtualContactController(NullHand(TRIPOD_PRESHAPE), TRIPOD_PRESHAPE)
+CONTROLLERS = {
+    "fixed thumb target (baseline)": VirtualContactConfig(),
+    "statics thumb target, every 4th iteration (default)": VirtualContactConfig(
+        regulation=ForceRegulation(5.0, thumb=ThumbTarget.STATICS)
+    ),
+    "statics thumb target, every iteration": VirtualContactConfig(
+        regulation=ForceRegulation(5.0, thumb=ThumbTarget.STATICS), statics_period_iterations=1
+    ),
+}
+"""The controller iterations timed side by side: the thumb's fixed target, and its online statics estimate."""
+
+
+def time_iterations(count: int, config: VirtualContactConfig | None = None) -> np.ndarray:
+    controller = VirtualContactController(
+        NullHand(TRIPOD_PRESHAPE), TRIPOD_PRESHAPE, config or VirtualContactConfig()
+    )
     out = np.empty(count)
     for k in range(count):
         direction = Direction.CW if (k // 10) % 2 == 0 else Direction.CCW
@@ -91,16 +113,25 @@ def main() -> None:
     args = parser.parse_args()
     cpu = platform.processor() or platform.machine()
     print(f"machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    sweeps = [time_iterations(args.iterations) for _ in range(max(1, args.repeats))]
-    medians = [float(np.median(t)) for t in sweeps]
-    best = int(np.argmin(medians))
-    median = medians[best]
-    print(
-        f"controller iteration: median {median * 1e6:.0f} µs (best of {len(sweeps)} sweeps; their medians "
-        f"{min(medians) * 1e6:.0f}–{max(medians) * 1e6:.0f} µs), "
-        f"p95 {np.percentile(sweeps[best], 95) * 1e6:.0f} µs "
-        f"= {median / CYCLE_S * 100:.1f} % of the 3-ms cycle (target ≤ 150 µs, ≤ 5 %)"
-    )
+    # The variants alternate sweep by sweep, so the VM's noise falls on all of them alike.
+    sweeps: dict[str, list[np.ndarray]] = {name: [] for name in CONTROLLERS}
+    for _ in range(max(1, args.repeats)):
+        for name, config in CONTROLLERS.items():
+            sweeps[name].append(time_iterations(args.iterations, config))
+    baseline = None
+    for name, runs in sweeps.items():
+        medians = [float(np.median(t)) for t in runs]
+        best = int(np.argmin(medians))
+        median = medians[best]
+        baseline = median if baseline is None else baseline
+        print(
+            f"controller iteration, {name}: median {median * 1e6:.0f} µs (best of {len(runs)} sweeps; "
+            f"their medians {min(medians) * 1e6:.0f}–{max(medians) * 1e6:.0f} µs), "
+            f"mean {float(np.mean(runs[best])) * 1e6:.0f} µs, "
+            f"p95 {np.percentile(runs[best], 95) * 1e6:.0f} µs "
+            f"= {median / CYCLE_S * 100:.1f} % of the 3-ms cycle, {median / baseline:.2f}× the baseline "
+            "(target ≤ 150 µs, ≤ 5 %)"
+        )
     if args.skip_experiment:
         return
     wall, sim = 0.0, 0.0

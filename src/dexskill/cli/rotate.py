@@ -185,10 +185,10 @@ def rotate(
     thumb_force: Annotated[
         str,
         typer.Option(
-            help="The thumb's target: a force [N] in 0.5…10, or 'statics': what the sensed contacts "
-            "need to balance index and middle at --force, estimated online from touch and joints."
+            help="The thumb's target: 'statics', what the sensed contacts need to balance index and "
+            "middle at --force, estimated online from touch and joints; or a force [N] in 0.5…10."
         ),
-    ] = "fixed",
+    ] = "statics",
     seed: Annotated[int, typer.Option(min=0, help="Seed of the tactile noise (>= 0).")] = 0,
     out: Annotated[Path | None, typer.Option(help="Write recording, plots, video and metrics here.")] = None,
     overwrite: Annotated[
@@ -269,7 +269,7 @@ def _regulation(force_n: float, thumb: str) -> ForceRegulation:
 
     Args:
         force_n: ``--force``, F_d of index and middle [N].
-        thumb: ``--thumb-force``: 'fixed' (the thumb at ``force_n``), 'statics', or a force [N].
+        thumb: ``--thumb-force``: 'statics', or a force [N].
 
     Returns:
         The regulation.
@@ -278,16 +278,12 @@ def _regulation(force_n: float, thumb: str) -> ForceRegulation:
         ConfigError: a value out of range or not understood, in one line naming the option.
     """
     regulation = force_regulation(force_n)
-    if thumb == "fixed":
-        return regulation
     if thumb == ThumbTarget.STATICS.value:
         return dataclasses.replace(regulation, target_n=force_n, thumb=ThumbTarget.STATICS)
     try:
         thumb_n = float(thumb)
     except ValueError:
-        raise ConfigError(
-            f"--thumb-force: expected a force [N], 'fixed' or 'statics', got {thumb!r}"
-        ) from None
+        raise ConfigError(f"--thumb-force: expected 'statics' or a force [N], got {thumb!r}") from None
     try:
         return ForceRegulation(target_n=(force_n, force_n, thumb_n))
     except ConfigError as error:

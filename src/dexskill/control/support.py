@@ -103,7 +103,8 @@ def saturated_below(
     A pad with a texel at full scale reads a lower bound of what it carries; the
     statics target is what the balance needs, which the grip provides without the
     thumb pressing on. Pressing until the clipped sum reads it would crush the object
-    or run the thumb into its workspace limit.
+    or run the thumb into its workspace limit. Below the thumb's own number (its
+    entry of :attr:`ForceRegulation.targets_n`) it presses on all the same.
 
     Args:
         regulation: the targets; only a ``statics`` thumb is capped.
@@ -112,10 +113,13 @@ def saturated_below(
         target_n: its target [N].
 
     Returns:
-        True when the thumb is to keep its point (and counts as at its target).
+        True when the thumb is to keep its point (and counts as at its target): a
+        ``statics`` thumb, its pad saturated, reading between its own number and ``target_n``.
     """
     if not regulation.thumb_from_statics or force_n >= target_n:
         return False
+    if force_n < regulation.target_for(Finger.THUMB):
+        return False  # below its own number it presses on, saturated or not: the grip is slipping away
     contact = frames[Finger.THUMB.value].contact()
     return contact is not None and contact.saturated
 

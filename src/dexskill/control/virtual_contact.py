@@ -275,13 +275,12 @@ class VirtualContactController:
         if direction is Direction.STOP:
             return ()
         cfg = self.config
-        frames = self.hand.tactile_frames()
-        return tuple(
-            f
-            for f in REGULATED_FINGERS
-            if forces[f] < cfg.weak_grip_threshold_n(aims[f])
-            and not (f is SUPPORT and saturated_below(cfg.regulation, frames, forces[f], aims[f]))
-        )
+        # A statics thumb is weak only below its own number's threshold: its saturated pad may read
+        # less than the balance asks of it.
+        aims = dict(aims)
+        if cfg.regulation.thumb_from_statics:
+            aims[SUPPORT] = min(aims[SUPPORT], cfg.target(SUPPORT))
+        return tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
 
     def _turn_points(
         self,

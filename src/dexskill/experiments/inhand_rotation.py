@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control import REGULATED_FINGERS, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.direction import Direction
+from dexskill.control.force_regulation import ThumbTarget
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.protocol import PAPER_PROTOCOL, Phase
@@ -48,6 +49,9 @@ _LIMITS = {
 }
 """The phase limit behind each status that can end a phase."""
 
+DEFAULT_REGULATION = ForceRegulation(5.0, thumb=ThumbTarget.STATICS)
+"""The run's default targets: F_d = 5 N on index and middle, the thumb at what statics asks of it."""
+
 SETTLE_S = 0.3
 RELEASE_S = 0.3
 LOST_REPORT_S = 0.5
@@ -57,14 +61,16 @@ LOST_REPORT_S = 0.5
 class RotationOptions:
     """Everything about a run that is not the object.
 
-    The closing routine and the controller regulate the same F_d: ``grasp`` and
+    The closing routine and the controller regulate the same targets: ``grasp`` and
     ``controller`` must carry the same :class:`ForceRegulation`
-    (:meth:`with_regulation` sets both).
+    (:meth:`with_regulation` sets both); by default :data:`DEFAULT_REGULATION`.
     """
 
     protocol: tuple[Phase, ...] = PAPER_PROTOCOL
-    controller: VirtualContactConfig = field(default_factory=VirtualContactConfig)
-    grasp: GraspConfig = field(default_factory=GraspConfig)
+    controller: VirtualContactConfig = field(
+        default_factory=lambda: VirtualContactConfig(regulation=DEFAULT_REGULATION)
+    )
+    grasp: GraspConfig = field(default_factory=lambda: GraspConfig(regulation=DEFAULT_REGULATION))
     seed: int = 0
     friction_scale: float = 1.0
     mass_scale: float = 1.0

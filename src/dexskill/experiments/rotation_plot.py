@@ -106,7 +106,8 @@ def plot_joints(run: RotationRun, path: str | Path) -> Path:
 def plot_forces(run: RotationRun, path: str | Path) -> Path:
     """Fig. 8: each fingertip's measured force, with its target and the ±0.5 N band.
 
-    Beyond the paper: the simulator's true normal force on each pad (thin), and
+    Beyond the paper: the simulator's true normal force on each pad (thin), a
+    target that moves (the thumb's statics estimate) drawn over time, and
     the statics floor while rotating (dashed black, F_d ± floor): no balanced
     set of contact forces brings every finger nearer F_d than that.
 
@@ -128,7 +129,12 @@ def plot_forces(run: RotationRun, path: str | Path) -> Path:
         ax.plot(t, forces[:, k], color=f"C{k}", lw=1.5, label=f"{finger.label} (tactile sum)")
         ax.plot(t, true[:, k], color=f"C{k}", lw=0.7, alpha=0.7, label=f"{finger.label} (simulator truth)")
         target = float(run.force_targets_n[k])
-        ax.axhline(target, color=f"C{k}", lw=0.8, ls=":")
+        online = np.array([s.force_targets_n[k] for s in run.samples])
+        if np.any(np.isfinite(online)) and np.nanmax(np.abs(online - target)) > 1e-9:
+            # A target that moves (the thumb's statics estimate): drawn where the controller ran.
+            ax.plot(t, online, color=f"C{k}", lw=1.0, ls=":", label=f"{finger.label} target (online)")
+        else:
+            ax.axhline(target, color=f"C{k}", lw=0.8, ls=":")
     targets = sorted(set(np.round(run.force_targets_n, 3)))
     for target in targets:
         ax.axhspan(target - 0.5, target + 0.5, color="0.9", zorder=0)
