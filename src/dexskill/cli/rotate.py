@@ -212,7 +212,7 @@ def rotate(
     The controller (seed 001 Algorithm 1) reads only tactile frames and joint
     angles; the metrics compare its work with the simulator's truth. A phase
     ends at the first limit: a contact at its pad's edge (where every clockwise
-    phase of the shipped objects ends, index first), a finger's workspace, a
+    phase of the shipped objects ends at nominal), a finger's workspace, a
     grip too weak to turn on, a lost contact, or its iteration count; the
     phase's "limit" in --json names it and the fingers.
     Exit code 1 when the object was dropped or could not be grasped.
