@@ -10,6 +10,7 @@ grasp counts as settled and what the thumb does once held.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -18,7 +19,7 @@ import numpy as np
 
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
-from dexskill.control.support import SupportMode, load_shared_targets, support_target
+from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
 from dexskill.control.touch import contact_forces_n
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
@@ -299,7 +300,15 @@ class ForceGrasp:
             guard.check_advanced(before, self.hand.time_s)
             if on_iteration is not None:
                 on_iteration(forces)
-            ok = all(abs(f - self._targets[finger]) <= cfg.tolerance_n for finger, f in forces.items())
+            frames = self.hand.tactile_frames()
+            ok = all(
+                abs(f - self._targets[finger]) <= cfg.tolerance_n
+                or (
+                    finger is Finger.THUMB
+                    and saturated_below(cfg.regulation, frames, f, self._targets[finger])
+                )
+                for finger, f in forces.items()
+            )
             settled = settled + 1 if ok else 0
             if settled >= cfg.settle_iterations:
                 return GraspOutcome(GraspStatus.GRASPED, self.hand.time_s - start, self.iterations, forces)
@@ -321,9 +330,25 @@ class ForceGrasp:
         )
 
     def _support_target_n(self) -> float | None:
+        """The held thumb's target under ``support_when_held``; None when it keeps its point."""
+        if self.config.support_when_held is SupportMode.HOLD:
+            return None
+        return self._statics_target_n(self.config.support_when_held)
+
+    def _statics_target_n(self, mode: SupportMode) -> float:
+        """The thumb's target under ``mode`` (not HOLD) and the regulation: with a ``statics``
+        regulation what the sensed contacts need of it, its own number while they cannot be read."""
         cfg = self.config
         own_n = cfg.regulation.target_for(Finger.THUMB)
-        return support_target(cfg.support_when_held, self.hand, cfg.fingers, own_n)
+        target = support_target(
+            mode,
+            self.hand,
+            cfg.fingers,
+            own_n,
+            bounds_n=(cfg.contact_threshold_n, math.inf),
+            regulation=cfg.regulation,
+        )
+        return own_n if target is None else target
 
     def hold(
         self,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -22,7 +22,8 @@ class StepStatus(Enum):
         "weak-grip"  # a finger's force fell below weak_grip_n: the turn waits, force regulation goes on
     )
     FORCE_CEILING = "force-ceiling"
-    CONTACT_LOST = "contact-lost"
+    TOUCH_LOST = "touch-lost"  # one finger feels nothing: the turn waits, the other two hold the grip
+    CONTACT_LOST = "contact-lost"  # the controller stopped: too few fingers feel the object
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +40,9 @@ class IterationReport:
         virtual_points_palm: each finger's virtual contact point in the palm frame [m] (3,).
         blocked: the fingers that caused the status (out of workspace, at the edge, weak, overloaded, lost).
         reason: one line saying why, empty for a plain move.
+        targets_n: each regulated finger's force target this iteration [N] (the thumb's
+            online statics estimate where the regulation asks for one); empty when the
+            iteration ended before targets were set (a lost contact, a stopped controller).
     """
 
     iteration: int
@@ -50,8 +54,14 @@ class IterationReport:
     virtual_points_palm: dict[Finger, np.ndarray]
     blocked: tuple[Finger, ...] = ()
     reason: str = ""
+    targets_n: dict[Finger, float] = field(default_factory=dict)
 
     @property
     def moved(self) -> bool:
         """Whether joint targets were sent: a move, a hold or a back-off."""
-        return self.status in (StepStatus.MOVED, StepStatus.HELD, StepStatus.FORCE_CEILING)
+        return self.status in (
+            StepStatus.MOVED,
+            StepStatus.HELD,
+            StepStatus.FORCE_CEILING,
+            StepStatus.TOUCH_LOST,
+        )

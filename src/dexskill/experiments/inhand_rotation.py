@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control import REGULATED_FINGERS, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.direction import Direction
+from dexskill.control.force_regulation import ThumbTarget
 from dexskill.control.grasp_monitor import GraspMonitor
 from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.protocol import PAPER_PROTOCOL, Phase
@@ -33,11 +34,23 @@ from dexskill.control.virtual_contact import (
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
-from dexskill.experiments.rotation_run import PhaseResult, RotationRun, Sample
+from dexskill.experiments.rotation_run import PhaseLimit, PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
-from dexskill.hands.allegro import forward_kinematics
+from dexskill.hands.allegro import Finger, forward_kinematics
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
+
+_LIMITS = {
+    StepStatus.WORKSPACE_LIMIT: PhaseLimit.WORKSPACE,
+    StepStatus.SENSOR_EDGE: PhaseLimit.PAD_EDGE,
+    StepStatus.WEAK_GRIP: PhaseLimit.WEAK_GRIP,
+    StepStatus.CONTACT_LOST: PhaseLimit.CONTACT_LOST,
+    StepStatus.TOUCH_LOST: PhaseLimit.CONTACT_LOST,
+}
+"""The phase limit behind each status that can end a phase."""
+
+DEFAULT_REGULATION = ForceRegulation(5.0, thumb=ThumbTarget.STATICS)
+"""The run's default targets: F_d = 5 N on index and middle, the thumb at what statics asks of it."""
 
 SETTLE_S = 0.3
 RELEASE_S = 0.3
@@ -48,14 +61,16 @@ LOST_REPORT_S = 0.5
 class RotationOptions:
     """Everything about a run that is not the object.
 
-    The closing routine and the controller regulate the same F_d: ``grasp`` and
+    The closing routine and the controller regulate the same targets: ``grasp`` and
     ``controller`` must carry the same :class:`ForceRegulation`
-    (:meth:`with_regulation` sets both).
+    (:meth:`with_regulation` sets both); by default :data:`DEFAULT_REGULATION`.
     """
 
     protocol: tuple[Phase, ...] = PAPER_PROTOCOL
-    controller: VirtualContactConfig = field(default_factory=VirtualContactConfig)
-    grasp: GraspConfig = field(default_factory=GraspConfig)
+    controller: VirtualContactConfig = field(
+        default_factory=lambda: VirtualContactConfig(regulation=DEFAULT_REGULATION)
+    )
+    grasp: GraspConfig = field(default_factory=lambda: GraspConfig(regulation=DEFAULT_REGULATION))
     seed: int = 0
     friction_scale: float = 1.0
     mass_scale: float = 1.0
@@ -156,6 +171,8 @@ class _Runner:
     _quat0: np.ndarray = field(init=False)
     _estimating: bool = field(init=False, default=False)
     _guard: LoopGuard | None = field(init=False, default=None)
+    _limit: tuple[PhaseLimit | None, tuple[str, ...]] = field(init=False, default=(None, ()))
+    """The limit behind the last iteration's reason to end, and the fingers that hit it."""
     _estimator: RotationEstimator = field(
         init=False, default_factory=lambda: RotationEstimator(two_contact_turns=True)
     )
@@ -194,6 +211,7 @@ class _Runner:
         status: str = "",
         health: tuple[float, float] | None = None,
         floor_n: float = float("nan"),
+        targets_n: np.ndarray | None = None,
     ) -> None:
         w = self.world
         forces = np.array(list(contact_forces_n(w.tactile_frames(), REGULATED_FINGERS).values()))
@@ -213,6 +231,8 @@ class _Runner:
             object_quat=w.object_pose()[1],
             true_forces_n=np.array([truth[f.value].normal_force_n for f in REGULATED_FINGERS]),
             force_floor_n=floor_n,
+            force_targets_n=np.full(3, np.nan) if targets_n is None else targets_n,
+            saturated=np.array([w.tactile_frames()[f.value].saturated for f in REGULATED_FINGERS]),
         )
         self.run.samples.append(s)
         if self.on_sample is not None:
@@ -300,12 +320,20 @@ class _Runner:
         floor = (
             force_floor(w, self.run.force_targets_n) if moved and self.options.statics_floor else float("nan")
         )
+        targets = (
+            np.array([report.targets_n[f] for f in REGULATED_FINGERS])
+            if len(report.targets_n) == len(REGULATED_FINGERS)
+            else None
+        )
         self.sample(
             stage,
             status=report.status.value,
             health=(health.epsilon, health.friction_margin_n),
             floor_n=floor,
+            targets_n=targets,
         )
+        fingers = tuple(f.label for f in report.blocked)
+        self._limit = (_LIMITS.get(report.status), fingers)
         if moved:
             result.iterations += 1
         if run.lost_at_s is None and self._lost():
@@ -316,6 +344,7 @@ class _Runner:
             run.message = f"{self.spec.name}: {report.reason} at t = {w.time_s:.2f} s"
             return report.status, f"contact lost ({report.reason})"
         if run.lost_at_s is not None and w.time_s - run.lost_at_s > LOST_REPORT_S:
+            self._limit = (PhaseLimit.OBJECT_LOST, ())
             run.dropped = True
             run.lost_detected_at_s = w.time_s
             return report.status, "object lost"
@@ -325,6 +354,8 @@ class _Runner:
             return StepStatus.WORKSPACE_LIMIT, f"sensor edge ({report.reason})"
         if report.status is StepStatus.WEAK_GRIP:
             return StepStatus.WORKSPACE_LIMIT, f"weak grip ({report.reason})"
+        if report.status is StepStatus.TOUCH_LOST:
+            return StepStatus.WORKSPACE_LIMIT, f"touch lost ({report.reason})"
         return report.status, None
 
     def _phase(self, phase: Phase, controller: VirtualContactController, slip: _Slip) -> None:
@@ -337,9 +368,11 @@ class _Runner:
                 status, ended = self._wait_for_touch(controller, slip, result)
             if ended is not None and (status is not StepStatus.WORKSPACE_LIMIT or phase.until_limit):
                 result.ended_by = ended
+                result.limit, result.limit_fingers = self._limit
                 break
         else:
             result.ended_by = "iterations" if not phase.until_limit else "iteration cap"
+            result.limit = PhaseLimit.ITERATIONS if not phase.until_limit else PhaseLimit.ITERATION_CAP
         self._close_phase(result)
 
     def _touch_missing(self, controller: VirtualContactController) -> bool:
@@ -352,8 +385,12 @@ class _Runner:
         for _ in range(controller.config.lost_iterations + 1):
             status, ended = self._iterate(Direction.STOP, controller, slip, result)
             if status is StepStatus.CONTACT_LOST or not self._touch_missing(controller):
-                break
-        return status, ended
+                return status, ended
+        # Still without touch: the grip holds on the other two, but the turn cannot go on.
+        untouched = tuple(f.label for f in _untouched(controller))
+        self._limit = (PhaseLimit.CONTACT_LOST, untouched)
+        names = ", ".join(untouched)
+        return StepStatus.WORKSPACE_LIMIT, f"touch lost (no touch on {names}: the grip holds)"
 
     def _interactive(
         self, directions: Iterable[Direction], controller: VirtualContactController, slip: _Slip
@@ -363,15 +400,17 @@ class _Runner:
         for direction in directions:
             if result is None or direction is not result.direction:
                 if result is not None:
-                    result.ended_by = "command"
+                    result.ended_by, result.limit = "command", PhaseLimit.COMMAND
                     self._close_phase(result)
                 result = self._open_phase(direction)
             status, ended = self._iterate(direction, controller, slip, result)
             if ended is not None and status is not StepStatus.WORKSPACE_LIMIT:
                 result.ended_by = ended
+                result.limit, result.limit_fingers = self._limit
                 break
         if result is not None:
-            result.ended_by = result.ended_by or "user quit"
+            if not result.ended_by:
+                result.ended_by, result.limit = "user quit", PhaseLimit.QUIT
             self._close_phase(result)
 
     def _release(self) -> None:
@@ -381,6 +420,11 @@ class _Runner:
         for _ in range(round(RELEASE_S / (10 * period))):
             w.step(10)
             self.sample("release")
+
+
+def _untouched(controller: VirtualContactController) -> list[Finger]:
+    """The fingers whose tactile force is below the controller's contact floor."""
+    return [f for f, v in controller.forces().items() if v < controller.config.contact_floor_n]
 
 
 def run_rotation(
