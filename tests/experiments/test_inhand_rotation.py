@@ -124,7 +124,7 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
         # cannot start; with the fixed 5 N target it turned both ways. The planned grasp of issue 15
         # is to put the thumb's patch on its sensing area; until then this variation fails.
         request.applymarker(
-            pytest.mark.xfail(strict=True, reason="statics thumb: its touch slides off its pad (issue 15)")
+            pytest.mark.xfail(strict=True, reason="statics thumb: its touch slides off its pad")
         )
     run = run_rotation(load_object(name), RotationOptions(friction_scale=friction, mass_scale=mass))
     assert run.grasped and not run.dropped, run.message

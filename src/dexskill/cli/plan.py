@@ -10,6 +10,7 @@ import typer
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
 from dexskill.core.errors import GraspError
 from dexskill.core.io import output_file
+from dexskill.experiments.grasp_setups import TurnsBothWays
 from dexskill.planning import plan_grasp
 from dexskill.sim import load_object
 
@@ -32,13 +33,20 @@ def plan_grasp_command(
 
     The planner samples placements of the object across the fingers, refines the
     best by the hand's reach, the pads' sensing areas, clearance, force closure and
-    the statics floor at F_d, and tries the best few in the simulated world. An
-    object no tripod can hold exits 2 with the reason.
+    the statics floor at F_d, and tries the best few in the simulated world: a
+    tripod must hold the object 3 s, and one that also turns it 10° each way is
+    preferred (the plan `sim grasp` and `rotate` use). An object no tripod can hold
+    exits 2 with the reason.
     """
     spec = load_object(object_name)
     plot_path = output_file(plot, what="plot") if plot is not None else None
     plan = plan_grasp(
-        spec, force_n=force, seed=seed, use_cache=not no_cache, progress=None if json_out else err.print
+        spec,
+        force_n=force,
+        seed=seed,
+        use_cache=not no_cache,
+        accept=TurnsBothWays(spec),
+        progress=None if json_out else err.print,
     )
     if plot_path is not None and plan.setup is not None:
         from dexskill.planning.plot import plot_plan  # deferred: matplotlib

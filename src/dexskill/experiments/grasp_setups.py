@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import TRIPOD_PRESHAPE, Direction
+from dexskill.control import TRIPOD_PRESHAPE, Direction, Phase
 from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.working_plane import solve_in_plane, to_plane
@@ -85,10 +85,10 @@ class TurnsBothWays:
     @property
     def name(self) -> str:
         """The test's name in the plan cache's key."""
-        return f"turns-both-ways-{self.min_turn_deg:g}"
+        return f"turns-both-ways-{self.min_turn_deg:g}-v2"
 
     def __call__(self, setup: GraspSetup) -> bool:
-        """Whether the paper's protocol, run from ``setup``, turns the object both ways without a drop.
+        """Whether the rotation, run from ``setup``, turns the object both ways without a drop.
 
         Args:
             setup: the planned setup.
@@ -98,7 +98,10 @@ class TurnsBothWays:
         """
         from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation  # a cycle otherwise
 
-        run = run_rotation(self.spec, RotationOptions(statics_floor=False), setup=setup)
+        # Each phase until its limit, but no longer than the test needs (about 1° an iteration).
+        protocol = (Phase(Direction.CW, iterations=30), Phase(Direction.CCW, iterations=30))
+        options = RotationOptions(protocol=protocol, statics_floor=False)
+        run = run_rotation(self.spec, options, setup=setup)
         turns = {p.direction: p.rotation_deg for p in run.phases}
         cw, ccw = turns.get(Direction.CW, 0.0), turns.get(Direction.CCW, 0.0)
         return not run.dropped and cw <= -self.min_turn_deg and ccw >= self.min_turn_deg
