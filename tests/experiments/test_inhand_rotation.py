@@ -121,7 +121,7 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
     if name == "curvy-bottle" and friction == 0.7:
         # With the thumb at its statics target (the default) the thumb's patch slides off its
         # sensing area at the end of the clockwise phase (-18.5 deg) and the counter-clockwise one
-        # cannot start; with the fixed 5 N target it turned both ways. The planned grasp of issue 15
+        # cannot start; with the fixed 5 N target it turned both ways. A planned grasp
         # is to put the thumb's patch on its sensing area; until then this variation fails.
         request.applymarker(
             pytest.mark.xfail(strict=True, reason="statics thumb: its touch slides off its pad")

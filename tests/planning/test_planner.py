@@ -142,3 +142,17 @@ def test_a_tripod_is_built_only_where_the_hand_can_close_and_turn(bottle_judge: 
     for contact in tripod.contacts:
         inwards = closed.tip_centre(contact.finger) - forward_kinematics(tripod.q).tip_centre(contact.finger)
         assert inwards @ -contact.normal_palm == pytest.approx(0.006, abs=1e-4)
+
+
+def test_a_users_own_object_is_rotated_from_its_plan_and_the_json_says_so() -> None:
+    from dexskill.control import Direction
+    from dexskill.experiments.inhand_rotation import run_rotation
+
+    own = dataclasses.replace(load_object("bottle"), name="my-bottle")  # not the shipped file's name
+    run = run_rotation(own)
+    doc = run.to_json()
+    assert set(doc["plan"]) == {"epsilon", "statics_floor_n", "cached"}
+    assert doc["plan"]["epsilon"] > 0.0 and doc["plan"]["statics_floor_n"] <= 1.0
+    turns = {p.direction: p.rotation_deg for p in run.phases}
+    assert not run.dropped and turns[Direction.CW] <= -10.0 and turns[Direction.CCW] >= 10.0, turns
+    assert run_rotation(load_object("bottle")).to_json()["plan"] is None  # the hand-searched setup

@@ -19,7 +19,7 @@ from dexskill.control import TRIPOD_PRESHAPE, Direction, Phase
 from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.working_plane import solve_in_plane, to_plane
-from dexskill.planning import GraspSetup, plan_grasp, plan_key
+from dexskill.planning import GraspPlan, GraspSetup, plan_grasp, plan_key
 from dexskill.sim.objects import ObjectSpec, load_object, shipped_objects
 from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
 
@@ -107,12 +107,34 @@ class TurnsBothWays:
         return not run.dropped and cw <= -self.min_turn_deg and ccw >= self.min_turn_deg
 
 
-def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
-    """Where ``spec`` goes in the hand: a shipped object's hand-searched setup, else the planner's.
+def planned_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> tuple[GraspSetup, GraspPlan | None]:
+    """Where ``spec`` goes in the hand, and the plan it came from.
 
-    A shipped object's setup is used only when ``spec`` is made exactly as the
-    shipped file says (same content hash); any other object is planned
-    (:func:`dexskill.planning.plan_grasp`, cached by content).
+    A shipped object's hand-searched setup is used only when ``spec`` is made exactly
+    as the shipped file says (same content hash); any other object is planned
+    (:func:`dexskill.planning.plan_grasp` with `TurnsBothWays`, cached by content).
+
+    Args:
+        spec: the object.
+        force_n: F_d of index and middle the plan is made for [N].
+
+    Returns:
+        The setup, and the plan (None for a hand-searched setup).
+
+    Raises:
+        GraspError: no tripod the hand can form holds the object; the message says why.
+    """
+    shipped = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
+    if shipped and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
+        return SHIPPED_SETUPS[spec.name], None
+    plan = plan_grasp(spec, force_n=force_n, accept=TurnsBothWays(spec))
+    if plan.setup is None:
+        raise GraspError(f"{spec.where}: the hand cannot hold it: {plan.reason}")
+    return plan.setup, plan
+
+
+def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
+    """Where ``spec`` goes in the hand (`planned_setup` without the plan).
 
     Args:
         spec: the object.
@@ -124,13 +146,7 @@ def grasp_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> GraspSetup:
     Raises:
         GraspError: no tripod the hand can form holds the object; the message says why.
     """
-    shipped = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
-    if shipped and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
-        return SHIPPED_SETUPS[spec.name]
-    plan = plan_grasp(spec, force_n=force_n, accept=TurnsBothWays(spec))
-    if plan.setup is None:
-        raise GraspError(f"{spec.where}: the hand cannot hold it: {plan.reason}")
-    return plan.setup
+    return planned_setup(spec, force_n=force_n)[0]
 
 
 def staggered(

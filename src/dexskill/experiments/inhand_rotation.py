@@ -33,7 +33,7 @@ from dexskill.control.virtual_contact import (
 )
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
-from dexskill.experiments.grasp_setups import GraspSetup, grasp_setup
+from dexskill.experiments.grasp_setups import GraspSetup, planned_setup
 from dexskill.experiments.rotation_run import PhaseLimit, PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
 from dexskill.hands.allegro import Finger, forward_kinematics
@@ -441,7 +441,9 @@ def run_rotation(
     Args:
         spec: the object.
         options: everything else about the run; the defaults by default.
-        setup: where the object is put and how the hand opens; :func:`grasp_setup` by default.
+        setup: where the object is put and how the hand opens; by default
+            :func:`~dexskill.experiments.grasp_setups.planned_setup` (its plan's
+            figures then go to the run's ``plan``).
         on_sample: called with the world and each sample as it is taken.
         prepare: sees the world before anything moves (recorders, cameras).
         directions: live commands (the keyboard, the web viewer) instead of the
@@ -454,7 +456,17 @@ def run_rotation(
         SimulationError: the world diverges, or a run that follows the protocol outlasts
             ``options.wall_limit_s``.
     """
-    runner = _Runner(spec, options or RotationOptions(), setup or grasp_setup(spec), on_sample, directions)
+    opts = options or RotationOptions()
+    plan = None
+    if setup is None:
+        setup, plan = planned_setup(spec, force_n=opts.regulation.targets_n[0])
+    runner = _Runner(spec, opts, setup, on_sample, directions)
+    if plan is not None:
+        runner.run.plan = {
+            "epsilon": plan.epsilon,
+            "statics_floor_n": plan.statics_floor_n,
+            "cached": plan.cached,
+        }
     if prepare is not None:
         prepare(runner.world)
     return runner.execute()

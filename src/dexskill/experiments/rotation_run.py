@@ -101,6 +101,9 @@ class RotationRun:
     message: str = ""
     force_targets_n: np.ndarray = field(default_factory=lambda: np.array(ForceRegulation().targets_n))
     """F_d of index, middle and thumb [N], from the run's :class:`ForceRegulation`."""
+    plan: dict[str, Any] | None = None
+    """The planned grasp's figures (``epsilon``, ``statics_floor_n``, ``cached``) when the setup was
+    planned; None for a shipped object's hand-searched setup or a setup given by the caller."""
     _metrics: dict[str, Any] | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -135,6 +138,7 @@ class RotationRun:
         doc["phases"] = [{k: p[k] for k in phase_keys} for p in m["phases"]]
         for key in PER_FINGER_FORCE_KEYS:
             doc[key] = m[key]
+        doc["plan"] = self.plan
         if not self.grasped or self.message:
             doc["message"] = self.message
         return doc
