@@ -38,6 +38,9 @@ MASS_SCALES = (0.5, 2.0)
 """…and at these multiples of its mass: the floor is worst at one end of the range."""
 MAX_THUMB_FORCE_N = 12.0
 """Largest force the thumb may need to balance index and middle at F_d [N]."""
+CENTRING_WEIGHT = 1.0
+"""Cost of each contact's offset from its pad's centre, squared in half-sizes: a contact at
+the centre has the most room to roll either way before the sensing area's edge."""
 MOVING_JOINTS = np.array([1, 2, 3, 5, 6, 7, 14, 15])
 """Index, middle and thumb joints that turn the object in its working planes."""
 
@@ -215,11 +218,13 @@ class TripodJudge:
         violation = sum(violations.values())
         worst = max(violations, key=lambda k: violations[k])
         smallest_travel = float(travel.min())
+        offsets = np.array([c.pad_offset_m for c in tripod.contacts])
         cost = (
             10.0 * violation
             + min(floor, 5.0)
             + 0.02 / max(quality.epsilon, 1e-3)
             + 1.0 * max(0.0, 0.006 - smallest_travel) / 0.006
+            + CENTRING_WEIGHT * float(np.sum((offsets / half) ** 2))
             + 2.0 * max(0.0, 0.3 - margin)
             + 2.0 * float(np.sum(MAX_TURN_RAD - tripod.turn_room_rad)) / MAX_TURN_RAD
         )

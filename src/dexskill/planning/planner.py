@@ -39,7 +39,7 @@ from dexskill.planning.tripod import PadPlacement, Tripod, TripodParams, design_
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape
 
-PLANNER_VERSION = 3
+PLANNER_VERSION = 4
 """Part of every cache key: a change to the planner that changes its plans bumps it."""
 
 MIN_WIDTH_M = 0.03
