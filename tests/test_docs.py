@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "experiments", "cli"]
+PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "planning", "experiments", "cli"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)
@@ -32,6 +32,34 @@ def test_every_public_function_and_class_has_its_own_docstring(package: str) -> 
         if not (own and own.strip()):
             missing.append(name)
     assert not missing, f"dexskill.{package}: no docstring on {missing}"
+
+
+def _undocumented_arguments(path: Path) -> list[str]:
+    """Public functions and methods of ``path`` that take arguments but have no ``Args:`` section."""
+    found: list[str] = []
+
+    def walk(body: list[ast.stmt], prefix: str) -> None:
+        for node in body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                walk(node.body, f"{prefix}{node.name}.")
+            elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and not node.name.startswith("_"):
+                args = [a.arg for a in node.args.args + node.args.kwonlyargs if a.arg not in ("self", "cls")]
+                decorators = [ast.unparse(d) for d in node.decorator_list]
+                if any("property" in d or "setter" in d for d in decorators):
+                    continue  # a property's setter documents itself in the property
+                doc = ast.get_docstring(node) or ""
+                if args and "Args:" not in doc:
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno} {prefix}{node.name}")
+
+    walk(ast.parse(path.read_text(encoding="utf-8")).body, "")
+    return found
+
+
+def test_every_public_function_with_arguments_says_what_they_are() -> None:
+    # The command functions in cli/ are documented by their options' help instead.
+    paths = [p for p in sorted((ROOT / "src" / "dexskill").rglob("*.py")) if "cli" not in p.parts]
+    missing = [line for p in paths for line in _undocumented_arguments(p)]
+    assert not missing, "no Args: section in " + "; ".join(missing)
 
 
 @pytest.fixture(scope="module")

@@ -324,7 +324,12 @@ def _checked_profile(profile: Any, where: str) -> NDArray[np.float64]:
 def read_mesh(path: Path, *, where: str = "") -> trimesh.Trimesh:
     """Read a watertight STL or OBJ file (metres) with trimesh, as it is in the file.
 
-    ``where`` (e.g. ``"part.toml: file"``) heads the messages.
+    Args:
+        path: the mesh file.
+        where: what heads the messages (e.g. ``"part.toml: file"``).
+
+    Returns:
+        The mesh, unmoved and unscaled.
 
     Raises:
         ConfigError: the file is missing, unreadable, of another format, larger than
@@ -458,6 +463,12 @@ def shipped_objects() -> list[str]:
 
 def load_object(name_or_path: str | Path) -> ObjectSpec:
     """Load an object TOML file, or a shipped object by name (``"bottle"``).
+
+    Args:
+        name_or_path: a shipped object's name or a TOML file.
+
+    Returns:
+        The validated spec.
 
     Raises:
         ConfigError: no such file nor shipped object (the message lists the
