@@ -122,14 +122,7 @@ def hold_grasp(
     if hold_s <= 0.0:
         raise ConfigError(f"hold_s: must be > 0 s, got {hold_s:g}")
     setup = grasp_setup(spec)
-    world = World(
-        spec,
-        q_initial=setup.q_preshape,
-        object_pos=setup.object_pos,
-        object_quat=setup.object_quat,
-        rng=np.random.default_rng(seed),
-    )
-    world.command_joints(setup.q_preshape)
+    world = setup.world(spec, seed=seed)
     regulation = ForceRegulation() if regulation is None else regulation
     routine = ForceGrasp(world, GraspConfig(regulation=regulation, share_load=share_load))
     if prepare is not None:

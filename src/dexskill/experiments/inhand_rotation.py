@@ -189,14 +189,7 @@ class _Runner:
             raise ConfigError(
                 f"{exc} (after friction_scale {opts.friction_scale:g}, mass_scale {opts.mass_scale:g})"
             ) from None
-        self.world = World(
-            spec,
-            q_initial=self.setup.q_preshape,
-            object_pos=self.setup.object_pos,
-            object_quat=self.setup.object_quat,
-            rng=np.random.default_rng(opts.seed),
-        )
-        self.world.command_joints(self.setup.q_preshape)
+        self.world = self.setup.world(spec, seed=opts.seed)
         self.run = RotationRun(
             self.spec.name,
             grasp_status="not-started",

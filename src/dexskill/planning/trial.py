@@ -15,7 +15,7 @@ from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStat
 from dexskill.core.errors import ConfigError
 from dexskill.planning.setup import GraspSetup
 from dexskill.sim.objects import ObjectSpec
-from dexskill.sim.world import RELEASE_RAMP_S, World
+from dexskill.sim.world import RELEASE_RAMP_S
 
 SETTLE_S = 0.5
 """How long the grasp settles after the weld has let go, before the hold is measured [s]."""
@@ -74,14 +74,7 @@ def hold_trial(
         )
     except ConfigError as exc:
         raise ConfigError(f"{exc} (after friction ×{friction_scale:g}, mass ×{mass_scale:g})") from None
-    world = World(
-        scaled,
-        q_initial=setup.q_preshape,
-        object_pos=setup.object_pos,
-        object_quat=setup.object_quat,
-        rng=np.random.default_rng(seed),
-    )
-    world.command_joints(setup.q_preshape)
+    world = setup.world(scaled, seed=seed)
     routine = ForceGrasp(world, GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True))
     outcome = routine.close()
     if outcome.status is not GraspStatus.GRASPED:
