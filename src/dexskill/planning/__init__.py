@@ -4,13 +4,15 @@
 figures) for any object description; docs/planning.md explains how it chooses.
 """
 
-from dexskill.planning.planner import GraspPlan, cache_dir, plan_grasp, plan_key
+from dexskill.planning.plan import Acceptance, GraspPlan, cache_dir, plan_key
+from dexskill.planning.planner import plan_grasp
 from dexskill.planning.setup import GraspSetup
 from dexskill.planning.trial import TrialResult, hold_trial
 from dexskill.planning.tripod import PADS, PadPlacement, Tripod, TripodParams, design_tripod
 
 __all__ = [
     "PADS",
+    "Acceptance",
     "GraspPlan",
     "GraspSetup",
     "PadPlacement",

@@ -13,7 +13,7 @@ import numpy as np
 from dexskill.core.io import atomic_write
 from dexskill.hands import FINGERS, forward_kinematics
 from dexskill.hands.allegro import PAD_RADIUS_M
-from dexskill.planning.planner import GraspPlan
+from dexskill.planning.plan import GraspPlan
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
 
