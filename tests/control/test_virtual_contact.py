@@ -359,3 +359,17 @@ def test_a_shared_load_or_a_low_thumb_target_does_not_stop_every_turn() -> None:
     assert VirtualContactController(hand, TRIPOD_PRESHAPE, low_thumb).iterate(Direction.CW).status is (
         StepStatus.MOVED
     )
+
+
+def test_a_finger_whose_point_reached_the_thumbs_holds_it_instead_of_failing() -> None:
+    # A finger that closed all the way onto the thumb's point without feeling the object has no
+    # direction to move along; the controller keeps its point rather than raising.
+    hand = _pressed_hand()
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE)
+    controller._points[Finger.INDEX] = controller._points[Finger.THUMB].copy()
+    middle_before, _ = _plane_points(controller, Finger.MIDDLE)
+    report = controller.iterate(Direction.CW)  # raised ConfigError ("coincides") before
+    assert report.status is StepStatus.MOVED
+    assert all(np.all(np.isfinite(p)) for p in controller.virtual_points.values())
+    middle_after, _ = _plane_points(controller, Finger.MIDDLE)  # the other finger turns as ever
+    assert np.linalg.norm(middle_after - middle_before) == pytest.approx(controller.config.zeta_m, rel=1e-6)

@@ -329,7 +329,9 @@ class VirtualContactController:
         turn_u, turn_v = rz * a[0] - rx * a[2], rz * c[0] - rx * c[2]
         length = math.hypot(tu - pu, tv - pv)
         if length < 1e-6:
-            raise ConfigError(f"{finger.label}'s virtual point coincides with the thumb's")
+            # The finger has closed onto the thumb's point without feeling the object (it slid
+            # away): there is no direction to the thumb to move along, so the point stays.
+            return np.array([pu, pv]), T
         du, dv = (tu - pu) / length, (tv - pv) / length
         # The in-plane perpendicular whose 3-D image turns the finger about the thumb positively
         # about the palm's y axis.

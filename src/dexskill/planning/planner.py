@@ -19,7 +19,7 @@ from scipy.stats import qmc
 
 from dexskill.control import FORCE_RANGE_N
 from dexskill.core.config import as_float, as_int
-from dexskill.core.errors import ConfigError
+from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.core.io import atomic_write_text
 from dexskill.planning.mechanics import (
     MASS_SCALES,
@@ -246,7 +246,7 @@ def _plan(
             if not _holds(spec, setup, force_n):
                 continue
             held = held or fresh[k]
-            if accept is None or accept(setup):
+            if accept is None or _accepted(accept, setup, say):
                 chosen = fresh[k]
                 break
         if chosen is not None or len(tried) >= trials:
@@ -269,6 +269,15 @@ def _plan(
         statics_floor_n=assessment.statics_floor_n,
         thumb_force_n=assessment.thumb_force_n,
     )
+
+
+def _accepted(accept: Acceptance, setup: GraspSetup, say: Callable[[str], None]) -> bool:
+    """``accept(setup)``; a project error inside it (the run it makes failed) counts as not passed."""
+    try:
+        return accept(setup)
+    except DexskillError as exc:
+        say(f"the further test failed on this tripod: {exc}")
+        return False
 
 
 def _holds(spec: ObjectSpec, setup: GraspSetup, force_n: float) -> bool:
