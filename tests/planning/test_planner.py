@@ -156,3 +156,36 @@ def test_a_users_own_object_is_rotated_from_its_plan_and_the_json_says_so() -> N
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert not run.dropped and turns[Direction.CW] <= -10.0 and turns[Direction.CCW] >= 10.0, turns
     assert run_rotation(load_object("bottle")).to_json()["plan"] is None  # the hand-searched setup
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["plan-grasp", "--object", "bottle", "--force", "50"], "--force: must be <= 10 N"),
+        (["plan-grasp", "--object", "bottle", "--force", "nan"], "--force: expected a finite number"),
+        (["plan-grasp", "--object", "bottle", "--seed", "-1"], "--seed: must be >= 0"),
+        (["sim", "random-objects", "--n", "0", "--out", "unused"], "--n: must be >= 1"),
+        (["sim", "random-objects", "--n", "2", "--seed", "-5", "--out", "unused"], "--seed: must be >= 0"),
+    ],
+)
+def test_bad_options_exit_2_in_one_line_naming_the_option(args: list[str], message: str) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "dexskill", *args], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+
+
+def test_a_damaged_cache_entry_is_planned_again_and_overwritten(tmp_path: Path) -> None:
+    from dexskill.planning import cache_dir
+
+    spec = load_object("bottle")
+    first = plan_grasp(spec, trials=0)  # the mechanics' best, no world trial: quick
+    assert first.feasible and not first.cached
+    (entry,) = cache_dir().glob("*.json")
+    entry.write_bytes(b"\x00{not json")
+    again = plan_grasp(spec, trials=0)
+    assert again.feasible and not again.cached  # planned anew, not served the garbage
+    np.testing.assert_allclose(again.setup.q_preshape, first.setup.q_preshape)  # type: ignore[union-attr]
+    assert GraspPlan.from_json(json.loads(entry.read_text())).feasible  # rewritten whole

@@ -8,6 +8,8 @@ from typing import Annotated
 import typer
 
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
+from dexskill.control import FORCE_RANGE_N
+from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import GraspError
 from dexskill.core.io import output_file
 from dexskill.experiments.grasp_setups import TurnsBothWays
@@ -38,6 +40,9 @@ def plan_grasp_command(
     preferred (the plan `sim grasp` and `rotate` use). An object no tripod can hold
     exits 2 with the reason.
     """
+    low, high = FORCE_RANGE_N
+    force = as_float(force, "--force", minimum=low, maximum=high, unit="N")
+    seed = as_int(seed, "--seed", minimum=0, maximum=2**32 - 1)
     spec = load_object(object_name)
     plot_path = output_file(plot, what="plot") if plot is not None else None
     plan = plan_grasp(

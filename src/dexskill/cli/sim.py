@@ -13,6 +13,7 @@ from rich.table import Table
 from dexskill.cli.filming import Film
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
 from dexskill.control import ForceRegulation
+from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
 from dexskill.experiments.hold import HoldResult, hold_grasp
@@ -205,6 +206,8 @@ def random_objects_command(
     convex meshes; 45–75 mm across, 0.05–0.3 kg, friction 0.5–1.2) as TOML files to try."""
     from dexskill.sim.random_objects import write_random_objects
 
+    n = as_int(n, "--n", minimum=1, maximum=10_000)
+    seed = as_int(seed, "--seed", minimum=0, maximum=2**32 - 1)
     paths = write_random_objects(n, seed, out)
     if json_out:
         print_json({"objects": [str(p) for p in paths]})
