@@ -83,13 +83,16 @@ class TripodJudge:
     Args:
         spec: the object.
         force_n: F_d of index and middle [N].
+        geometry: the object's geometry, if the caller has built it already.
     """
 
-    def __init__(self, spec: ObjectSpec, force_n: float = 5.0) -> None:
+    def __init__(
+        self, spec: ObjectSpec, force_n: float = 5.0, geometry: ObjectGeometry | None = None
+    ) -> None:
         self.spec = spec
         self.force_n = float(force_n)
         self.world = World(spec)
-        self.geometry = ObjectGeometry.from_spec(spec)
+        self.geometry = geometry if geometry is not None else ObjectGeometry.from_spec(spec)
         m = self.world.model
         ids = SceneIds.lookup(m, has_object=True)
         self._object_geoms = ids.object_geoms.tolist()

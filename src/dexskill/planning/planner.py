@@ -221,7 +221,7 @@ def _plan(
     why = _out_of_range(spec, geometry, force_n)
     if why is not None:
         return GraspPlan(spec.name, False, why, None)
-    judge = TripodJudge(spec, force_n)
+    judge = TripodJudge(spec, force_n, geometry)
     low, high = _bounds(spec, geometry)
     span = np.maximum(high - low, 1e-9)
     tried: list[tuple[float, Tripod, Assessment]] = []

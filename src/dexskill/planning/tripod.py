@@ -30,9 +30,6 @@ MIDDLE_ABDUCTION_OFFSET_RAD = -0.1
 GAP_M = 0.004
 """How far each pad starts off the object's surface [m]: the hand closes onto it."""
 
-RING_FOLDED = np.array([0.0, -0.19, -0.17, -0.22])
-"""The ring finger's joints [rad] while the tripod holds: straight and out of the way."""
-
 CLOSE_M = 0.006
 """How far past its start each fingertip must be able to close [m]: the gap and a press."""
 
@@ -175,8 +172,7 @@ def pad_travel_m(pad_offset_m: np.ndarray) -> np.ndarray:
 
 
 def _plane_frames(params: TripodParams) -> tuple[np.ndarray, dict[Finger, np.ndarray]]:
-    q = np.array(TRIPOD_PRESHAPE, dtype=float)
-    q[Finger.RING.joints] = RING_FOLDED
+    q = np.array(TRIPOD_PRESHAPE, dtype=float)  # the ring finger stays as the preshape folds it
     q[12], q[13] = THUMB_ROTATION_RAD, params.thumb_plane_rad
     q[0], q[4] = params.abduction_rad, params.abduction_rad + MIDDLE_ABDUCTION_OFFSET_RAD
     kin = forward_kinematics(q)
