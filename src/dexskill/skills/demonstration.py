@@ -1,0 +1,168 @@
+"""What skill extraction reads from a demonstration, whichever hand or source made it.
+
+A :class:`Demonstration` holds, per sample, the object's pose, each fingertip's true contact
+(point, inward normal, normal force) and the pose of the fingertip itself, all in the world
+frame. :func:`demonstration_from_episode` builds one from a recorded world episode, replaying
+the recorded joints through the episode's own MuJoCo scene for the fingertip poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from dexskill.core.errors import ConfigError, StoreError
+from dexskill.hands.allegro import FINGERS, N_JOINTS
+from dexskill.sim import World
+from dexskill.sim.recording_reader import Episode, load_episode
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_MU = 0.5
+"""The friction estimate of a demonstration that does not say its object's [-]."""
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstration:
+    """One demonstration's samples, world frame; p fingertips, n samples.
+
+    Attributes:
+        t_s: sample times [s] (n,).
+        object_pos_world: the object frame's origin [m] (n, 3).
+        object_quat_world: its orientation, w x y z (n, 4).
+        fingers: the fingertips' names (p,).
+        points_world: each fingertip's force-weighted contact point [m] (n, p, 3); NaN when free.
+        normals_world: the inward unit normal there (n, p, 3); NaN when free.
+        normal_force_n: each fingertip's normal force [N] (n, p).
+        T_world_tip: each fingertip's pose, a frame fixed in the fingertip (n, p, 4, 4).
+        mass_kg: the object's mass, None where unknown.
+        com_obj: its centre of mass, object frame [m] (3,).
+        inertia_obj: its inertia about the centre of mass, object axes [kg m²] (3, 3).
+        mu: the object's friction coefficient, None where unknown.
+        gravity_world: gravity [m/s²] (3,).
+        provenance: where the demonstration came from.
+    """
+
+    t_s: FloatArray
+    object_pos_world: FloatArray
+    object_quat_world: FloatArray
+    fingers: tuple[str, ...]
+    points_world: FloatArray
+    normals_world: FloatArray
+    normal_force_n: FloatArray
+    T_world_tip: FloatArray
+    mass_kg: float | None = None
+    com_obj: FloatArray = field(default_factory=lambda: np.zeros(3))
+    inertia_obj: FloatArray = field(default_factory=lambda: np.zeros((3, 3)))
+    mu: float | None = None
+    gravity_world: FloatArray = field(default_factory=lambda: np.array([-9.81, 0.0, 0.0]))
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n, p = self.t_s.shape[0], len(self.fingers)
+        expected = {
+            "object_pos_world": (n, 3),
+            "object_quat_world": (n, 4),
+            "points_world": (n, p, 3),
+            "normals_world": (n, p, 3),
+            "normal_force_n": (n, p),
+            "T_world_tip": (n, p, 4, 4),
+        }
+        for name, shape in expected.items():
+            if np.shape(getattr(self, name)) != shape:
+                raise ConfigError(
+                    f"demonstration {name}: expected shape {shape}, got {np.shape(getattr(self, name))}"
+                )
+
+
+def demonstration_from_episode(path: str | Path, episode: str | None = None) -> Demonstration:
+    """A recorded world episode as a demonstration.
+
+    Args:
+        path: the recording (HDF5).
+        episode: the episode's name; the file's only or last episode when None.
+
+    Returns:
+        The demonstration, with the object's mass properties from the episode's own scene.
+
+    Raises:
+        StoreError: the file or episode cannot be read, or lacks what extraction needs
+            (the object's pose and description, the true contacts); the message names it.
+    """
+    ep = load_episode(path, episode)
+    where = f"{path}: episode {ep.name!r}"
+    missing = _missing(ep)
+    if missing:
+        raise StoreError(f"{where}: cannot extract a skill: {missing}")
+    spec = ep.object_spec()
+    if spec is None:
+        raise StoreError(f"{where}: cannot extract a skill: the episode names no object")
+    world = World(spec)
+    model, data = world.model, world.data
+    body = model.body("object").id
+    joint = model.body_jntadr[body]
+    qadr = model.jnt_qposadr[joint]
+    sites = [model.site(f"{f.label}_pad").id for f in FINGERS]
+    n = ep.n_steps
+    T = np.zeros((n, len(sites), 4, 4))
+    T[..., 3, 3] = 1.0
+    for i in range(n):
+        data.qpos[:N_JOINTS] = ep.q[i]
+        data.qpos[qadr : qadr + 3] = ep.object_pos[i]
+        data.qpos[qadr + 3 : qadr + 7] = ep.object_quat[i]
+        mujoco.mj_kinematics(model, data)
+        T[i, :, :3, :3] = data.site_xmat[sites].reshape(-1, 3, 3)
+        T[i, :, :3, 3] = data.site_xpos[sites]
+    R_body_inertial = np.zeros(9)
+    mujoco.mju_quat2Mat(R_body_inertial, model.body_iquat[body])
+    R = R_body_inertial.reshape(3, 3)
+    attrs = ep.attrs
+    mu = attrs.get("mu")
+    return Demonstration(
+        t_s=np.asarray(ep.t_s, dtype=np.float64),
+        object_pos_world=np.asarray(ep.object_pos, dtype=np.float64),
+        object_quat_world=np.asarray(ep.object_quat, dtype=np.float64),
+        fingers=tuple(f.label for f in FINGERS),
+        points_world=np.asarray(ep.truth_point_world, dtype=np.float64),
+        normals_world=np.asarray(ep.truth_normal_world, dtype=np.float64),
+        normal_force_n=np.asarray(ep.truth_force_n, dtype=np.float64),
+        T_world_tip=T,
+        mass_kg=float(model.body_mass[body]),
+        com_obj=np.array(model.body_ipos[body], dtype=np.float64),
+        inertia_obj=R @ np.diag(model.body_inertia[body]) @ R.T,
+        mu=float(mu) if mu is not None else spec.friction,
+        gravity_world=np.array(model.opt.gravity, dtype=np.float64),
+        provenance={
+            "recording": str(Path(path).name),
+            "episode": ep.name,
+            "object": spec.name,
+            "hand": str(attrs.get("hand", "allegro")),
+            "user": str(attrs.get("user", "")),
+            "calibration": str(attrs.get("calibration_version", "")),
+        },
+    )
+
+
+def _missing(ep: Episode) -> str:
+    """What the episode lacks for extraction, as a phrase; empty when nothing."""
+    lacks = []
+    pos = np.asarray(ep.object_pos)
+    if ep.n_steps < 2:
+        lacks.append(f"it holds {ep.n_steps} step(s), at least 2 are needed")
+    if pos.size == 0 or not np.all(np.isfinite(pos)):
+        lacks.append("no object pose (a free-motion episode?)")
+    if not getattr(ep, "has_truth_contacts", False):
+        lacks.append("no recorded contacts (true contact fields absent: recorded before schema 3?)")
+    if "object_toml" not in ep.attrs:
+        lacks.append("no object description (attribute 'object_toml')")
+    try:
+        if not lacks and ep.object_spec() is None:
+            lacks.append("no object description")
+    except (ConfigError, StoreError) as exc:
+        lacks.append(f"its object description is damaged ({exc})")
+    return "; ".join(lacks)

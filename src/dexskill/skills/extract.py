@@ -1,0 +1,495 @@
+"""Skill extraction (seed 000 §2.1, flow 1): a demonstration's essential parameters as a :class:`Skill`.
+
+Contacts come from the fingertips' normal forces (on/off with hysteresis); each contact's
+state from the relative velocity of the two bodies' material points at it: sliding when
+they move apart, rolling when they agree but the contact moves over the object, fixed
+otherwise. Transitions of all contacts that fall close together are merged into one phase
+boundary. docs/skills.md gives the thresholds and why.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import savgol_filter
+from scipy.spatial.transform import Rotation, Slerp
+
+from dexskill.core.config import as_float
+from dexskill.core.errors import ConfigError
+from dexskill.grasp import Method
+from dexskill.skills.demonstration import DEFAULT_MU, Demonstration, demonstration_from_episode
+from dexskill.skills.forces import solve_skill_forces, tangent_frames
+from dexskill.skills.model import ContactState, Phase, PhaseContact, Role, Skill, SkillContact
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class ExtractionSettings:
+    """The thresholds of extraction.
+
+    Attributes:
+        dt_s: the skill's sample period [s].
+        touch_on_n: a fingertip's normal force that starts a contact [N].
+        touch_off_n: the force below which it ends [N].
+        slide_on_m_s: relative speed of the material points that starts sliding [m/s].
+        slide_off_m_s: the speed below which sliding ends [m/s].
+        move_on_m_s: speed of the contact over the object that starts rolling [m/s].
+        move_off_m_s: the speed below which rolling ends [m/s].
+        smooth_s: the Savitzky–Golay window for the velocities [s].
+        min_run_s: the shortest contact or state run kept; shorter ones join their neighbour [s].
+        f0_n: the smallest normal force of a touching contact in c(t) [N] (eq. 17).
+        method: LP (the paper's friction box) or SOCP (the exact cone) for c(t).
+    """
+
+    dt_s: float = 0.01
+    touch_on_n: float = 0.05
+    touch_off_n: float = 0.02
+    slide_on_m_s: float = 0.003
+    slide_off_m_s: float = 0.0015
+    move_on_m_s: float = 0.003
+    move_off_m_s: float = 0.0015
+    smooth_s: float = 0.09
+    min_run_s: float = 0.06
+    f0_n: float = 0.1
+    method: Method = Method.LP
+
+    def __post_init__(self) -> None:
+        for name in ("dt_s", "smooth_s", "min_run_s"):
+            object.__setattr__(
+                self,
+                name,
+                as_float(getattr(self, name), f"extraction {name}", minimum=1e-4, maximum=10.0, unit="s"),
+            )
+        for name in ("touch_on_n", "touch_off_n", "f0_n"):
+            object.__setattr__(
+                self,
+                name,
+                as_float(getattr(self, name), f"extraction {name}", minimum=0.0, maximum=1e3, unit="N"),
+            )
+        for on, off in (("slide_on_m_s", "slide_off_m_s"), ("move_on_m_s", "move_off_m_s")):
+            high = as_float(getattr(self, on), f"extraction {on}", minimum=1e-6, maximum=10.0, unit="m/s")
+            low = as_float(getattr(self, off), f"extraction {off}", minimum=0.0, maximum=high, unit="m/s")
+            object.__setattr__(self, on, high)
+            object.__setattr__(self, off, low)
+        if self.touch_off_n > self.touch_on_n:
+            raise ConfigError("extraction touch_off_n: must not exceed touch_on_n")
+
+
+def extract(
+    recording: str | Path,
+    episode: str | None = None,
+    *,
+    name: str = "",
+    settings: ExtractionSettings | None = None,
+) -> Skill:
+    """The skill a recorded world episode shows (``acquire``, ``rotate``, ``sim grasp``).
+
+    Args:
+        recording: the HDF5 recording.
+        episode: the episode; the file's last when None.
+        name: the skill's name.
+        settings: the thresholds; the defaults when None.
+
+    Returns:
+        The skill.
+
+    Raises:
+        StoreError: the recording cannot be read or lacks what extraction needs.
+    """
+    return extract_demonstration(demonstration_from_episode(recording, episode), name=name, settings=settings)
+
+
+def extract_demonstration(
+    demo: Demonstration, *, name: str = "", settings: ExtractionSettings | None = None
+) -> Skill:
+    """The skill of a demonstration: contacts, states, phases, wrench and c(t).
+
+    Args:
+        demo: the demonstration.
+        name: the skill's name.
+        settings: the thresholds; the defaults when None.
+
+    Returns:
+        The skill, sampled every ``settings.dt_s`` from the demonstration's start.
+
+    Raises:
+        ConfigError: a demonstration shorter than two skill samples.
+    """
+    s = settings or ExtractionSettings()
+    t_raw = demo.t_s - demo.t_s[0]
+    if t_raw[-1] < s.dt_s:
+        raise ConfigError(f"demonstration: {t_raw[-1]:.3f} s is shorter than one skill sample ({s.dt_s:g} s)")
+    t = np.round(np.arange(0.0, t_raw[-1] + 1e-9, s.dt_s), 12)
+    # States are found at the demonstration's own rate, then sampled on the skill's grid.
+    dt_raw = float(np.median(np.diff(t_raw)))
+    raw_run = max(1, round(s.min_run_s / dt_raw))
+    min_run = max(1, round(s.min_run_s / s.dt_s))
+    nearest = _nearest(t_raw, t)
+    raw_active = _hysteresis(np.nan_to_num(demo.normal_force_n), s.touch_on_n, s.touch_off_n)
+    R_raw = Rotation.from_quat(demo.object_quat_world, scalar_first=True)
+    x_raw = demo.object_pos_world
+    # Gaps the debouncing closes get their points by interpolation over the touching samples.
+    points_w = _interp_valid(t_raw, demo.points_world, t_raw)
+    normals_w = _interp_valid(t_raw, demo.normals_world, t_raw)
+    k = len(demo.fingers)
+    codes_raw = np.zeros((len(t_raw), k), dtype=np.int8)
+    slip_raw = np.full((len(t_raw), k, 3), np.nan)
+    points_raw = np.full((len(t_raw), k, 3), np.nan)
+    normals_raw = np.full((len(t_raw), k, 3), np.nan)
+    for j in range(k):
+        on = _debounce(raw_active[:, j] & np.all(np.isfinite(points_w[:, j]), axis=1), raw_run)
+        R_tip = Rotation.from_matrix(demo.T_world_tip[:, j, :3, :3])
+        p_obj = R_raw.inv().apply(points_w[:, j] - x_raw)
+        p_tip = R_tip.inv().apply(points_w[:, j] - demo.T_world_tip[:, j, :3, 3])
+        n_obj = R_raw.inv().apply(normals_w[:, j])
+        for start, stop in _runs(on):
+            span = slice(start, stop)
+            v_obj = _derivative(p_obj[span], dt_raw, s.smooth_s)
+            v_tip = _derivative(p_tip[span], dt_raw, s.smooth_s)
+            # Material points' relative velocity, object minus fingertip, object frame.
+            rel = R_raw[span].inv().apply(R_tip[span].apply(v_tip)) - v_obj
+            slide_speed = np.linalg.norm(rel, axis=1)
+            move_speed = np.linalg.norm(v_obj, axis=1)
+            sliding = _refine(
+                _debounce(_hysteresis(slide_speed, s.slide_on_m_s, s.slide_off_m_s), raw_run), slide_speed
+            )
+            moving = _refine(
+                _debounce(_hysteresis(move_speed, s.move_on_m_s, s.move_off_m_s), raw_run), move_speed
+            )
+            code = np.where(
+                sliding,
+                ContactState.SLIDING.code,
+                np.where(moving, ContactState.ROLLING.code, ContactState.FIXED.code),
+            ).astype(np.int8)
+            codes_raw[span, j] = _debounce_codes(code, raw_run)
+            slip_raw[span, j] = rel
+            points_raw[span, j] = _smooth(p_obj[span], dt_raw, s.smooth_s)
+            n_s = _smooth(n_obj[span], dt_raw, s.smooth_s)
+            normals_raw[span, j] = n_s / np.linalg.norm(n_s, axis=1, keepdims=True)
+    states = codes_raw[nearest]
+    slip = _sample(t_raw, slip_raw, t, nearest)
+    points_obj = _sample(t_raw, points_raw, t, nearest)
+    normals_obj = _sample(t_raw, normals_raw, t, nearest)
+    normals_obj /= np.linalg.norm(normals_obj, axis=-1, keepdims=True)
+    # The object relative to its start.
+    R_obj = Slerp(t_raw, R_raw)(t)
+    x_obj = _interp(t_raw, x_raw, t)
+    R0, x0 = R_obj[0], x_obj[0]
+    rel_rot = R0.inv() * R_obj
+    rel_pos = R0.inv().apply(x_obj - x0)
+    states = _merge_close_transitions(states, min_run)
+    active = states > 0
+    points_obj[~active] = np.nan
+    normals_obj[~active] = np.nan
+    phases = _phases(t, states, slip)
+    slip_dirs = np.full_like(slip, np.nan)
+    for phase in phases:
+        rows = (t >= phase.t0_s) & (t < phase.t1_s) if phase is not phases[-1] else t >= phase.t0_s
+        for pc in phase.contacts:
+            if pc.slip_obj is not None:
+                slip_dirs[rows, pc.index] = pc.slip_obj
+    mu = demo.mu if demo.mu is not None else DEFAULT_MU
+    contacts = _contacts(demo.fingers, normals_obj, active, mu)
+    wrench = _external_wrench(demo, t, rel_rot, rel_pos, R0, s)
+    tangents = tangent_frames(normals_obj)
+    forces = solve_skill_forces(
+        t,
+        phases,
+        points_obj,
+        normals_obj,
+        tangents,
+        [c.mu for c in contacts],
+        wrench,
+        f0_n=s.f0_n,
+        method=s.method,
+    )
+    provenance = dict(demo.provenance)
+    provenance["mu_source"] = "object" if demo.mu is not None else "default"
+    provenance["mass_source"] = "object" if demo.mass_kg is not None else "none"
+    return Skill(
+        t_s=t,
+        object_pos_m=rel_pos,
+        object_quat=_positive_w(rel_rot.as_quat(scalar_first=True)),
+        contacts=contacts,
+        active=active,
+        points_obj=points_obj,
+        normals_obj=normals_obj,
+        state_codes=states,
+        slip_obj=slip_dirs,
+        wrench_obj=wrench,
+        c=forces.c,
+        tangents_obj=tangents,
+        phases=tuple(phases),
+        f0_n=s.f0_n,
+        mass_kg=demo.mass_kg,
+        provenance=provenance,
+        name=name,
+    )
+
+
+# ---------------------------------------------------------------------- signals
+
+
+def _interp(t_raw: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
+    """Linear interpolation of (n, d) rows onto ``t``."""
+    return np.stack([np.interp(t, t_raw, values[:, d]) for d in range(values.shape[1])], axis=1)
+
+
+def _nearest(t_raw: FloatArray, t: FloatArray) -> NDArray[np.intp]:
+    """For each time of ``t``, the index of the nearest sample of ``t_raw`` (the later on a tie)."""
+    after = np.clip(np.searchsorted(t_raw, t), 1, len(t_raw) - 1)
+    before = after - 1
+    return np.where(t - t_raw[before] < t_raw[after] - t, before, after)
+
+
+def _sample(t_raw: FloatArray, values: FloatArray, t: FloatArray, nearest: NDArray[np.intp]) -> FloatArray:
+    """(n_raw, ...) values at ``t``: linear between two finite neighbours, else the nearest sample's."""
+    after = np.clip(np.searchsorted(t_raw, t), 1, len(t_raw) - 1)
+    before = after - 1
+    w = ((t - t_raw[before]) / (t_raw[after] - t_raw[before])).reshape(-1, *([1] * (values.ndim - 1)))
+    blended = (1 - w) * values[before] + w * values[after]
+    return np.where(np.isfinite(blended), blended, values[nearest])
+
+
+def _interp_valid(t_raw: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
+    """Interpolation of (n, k, 3) rows that may be NaN: each track from its finite samples only."""
+    out = np.full((len(t), values.shape[1], values.shape[2]), np.nan)
+    for j in range(values.shape[1]):
+        ok = np.all(np.isfinite(values[:, j]), axis=1)
+        if ok.sum() >= 1:
+            out[:, j] = _interp(t_raw[ok], values[ok, j], t)
+    return out
+
+
+def _hysteresis(signal: FloatArray, on: float, off: float) -> BoolArray:
+    """Per column: True from where the signal passes ``on`` until it drops below ``off``.
+
+    A 1-D signal gives a 1-D mask.
+    """
+    if signal.ndim == 1:
+        return _hysteresis(signal[:, None], on, off)[:, 0]
+    state = np.zeros(signal.shape, dtype=bool)
+    current = np.zeros(signal.shape[1], dtype=bool)
+    for i, row in enumerate(signal):
+        current = np.where(current, row >= off, row > on)
+        state[i] = current
+    return state
+
+
+def _refine(mask: BoolArray, speed: FloatArray) -> BoolArray:
+    """Each run of ``mask`` re-bounded where ``speed`` crosses half the run's median speed.
+
+    The smoothed speed of a motion that starts or stops at once rises or falls symmetrically
+    about that instant, so the half-plateau crossing finds it, where the hysteresis
+    thresholds (set for noise) find it early or late.
+    """
+    out = np.zeros_like(mask)
+    for start, stop in _runs(mask):
+        half = 0.5 * float(np.median(speed[start:stop]))
+        # A sample on the very instant (exactly half speed) opens the run, never extends it.
+        rises, stays = half * (1 - 1e-6), half * (1 + 1e-6)
+        low, high = start, stop
+        while low > 0 and speed[low - 1] >= rises:
+            low -= 1
+        while low < high - 1 and speed[low] < rises:
+            low += 1
+        while high < len(speed) and speed[high] > stays:
+            high += 1
+        while high > low + 1 and speed[high - 1] <= stays:
+            high -= 1
+        out[low:high] = True
+    return out
+
+
+def _runs(mask: BoolArray) -> list[tuple[int, int]]:
+    """The [start, stop) index ranges where ``mask`` is True."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def _debounce(mask: BoolArray, min_run: int) -> BoolArray:
+    """``mask`` without runs (of either value) shorter than ``min_run`` samples inside it."""
+    return _debounce_codes(mask.astype(np.int8), min_run).astype(bool)
+
+
+def _debounce_codes(codes: NDArray[np.int8], min_run: int) -> NDArray[np.int8]:
+    """Runs shorter than ``min_run`` take the value of the run before them (the first: after)."""
+    out = codes.copy()
+    changed = True
+    while changed:
+        changed = False
+        bounds = np.flatnonzero(np.diff(out)) + 1
+        starts = np.concatenate([[0], bounds])
+        stops = np.concatenate([bounds, [len(out)]])
+        if len(starts) == 1:
+            break
+        for start, stop in zip(starts, stops, strict=True):
+            if stop - start < min_run:
+                out[start:stop] = out[start - 1] if start > 0 else out[stop]
+                changed = True
+                break
+    return out
+
+
+def _merge_close_transitions(states: NDArray[np.int8], min_run: int) -> NDArray[np.int8]:
+    """Move each track's transitions that lie within ``min_run`` samples of another's onto one time.
+
+    Two fingers that hand over (one stops sliding as the next starts) change state a few
+    samples apart; one phase boundary at their median replaces the sliver between them.
+    """
+    out = states.copy()
+    times = sorted(
+        {int(i) for j in range(states.shape[1]) for i in np.flatnonzero(np.diff(states[:, j])) + 1}
+    )
+    clusters: list[list[int]] = []
+    for i in times:
+        if clusters and i - clusters[-1][-1] < min_run:
+            clusters[-1].append(i)
+        else:
+            clusters.append([i])
+    for cluster in clusters:
+        if len(cluster) < 2:
+            continue
+        target = int(np.median(cluster))
+        for j in range(states.shape[1]):
+            for i in cluster:
+                before, after = states[i - 1, j], states[i, j]
+                if before == after:
+                    continue
+                if i > target:
+                    out[target:i, j] = after
+                else:
+                    out[i:target, j] = before
+    return out
+
+
+def _derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
+    """d/dt of (m, d) samples by a Savitzky–Golay fit (central differences on short runs)."""
+    window = _window(len(values), dt_s, smooth_s)
+    if window < 5:
+        return np.gradient(values, dt_s, axis=0) if len(values) > 1 else np.zeros_like(values)
+    return np.asarray(savgol_filter(values, window, 2, deriv=1, delta=dt_s, axis=0, mode="interp"))
+
+
+def _smooth(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
+    """(m, d) samples smoothed by the same Savitzky–Golay fit."""
+    window = _window(len(values), dt_s, smooth_s)
+    if window < 5:
+        return values.copy()
+    return np.asarray(savgol_filter(values, window, 2, axis=0, mode="interp"))
+
+
+def _window(n: int, dt_s: float, smooth_s: float) -> int:
+    """An odd Savitzky–Golay window of about ``smooth_s`` that fits in ``n`` samples."""
+    window = min(round(smooth_s / dt_s) | 1, n if n % 2 else n - 1)
+    return max(window, 1)
+
+
+def _positive_w(quat: FloatArray) -> FloatArray:
+    """Quaternions with w ≥ 0 (one of the two signs of each rotation)."""
+    return np.where(quat[:, :1] < 0, -quat, quat)
+
+
+# ---------------------------------------------------------------------- phases and roles
+
+
+def _phases(t: FloatArray, states: NDArray[np.int8], slip: FloatArray) -> list[Phase]:
+    """Phases from the per-sample states: a new one wherever any track's state changes."""
+    bounds = [0, *(int(i) + 1 for i in np.flatnonzero(np.any(np.diff(states, axis=0) != 0, axis=1))), len(t)]
+    phases = []
+    for start, stop in itertools.pairwise(bounds):
+        members = []
+        for j in np.flatnonzero(states[start] > 0):
+            state = ContactState.from_code(int(states[start, j]))
+            assert state is not None
+            direction = None
+            if state is ContactState.SLIDING:
+                mean = np.nanmean(slip[start:stop, j], axis=0)
+                norm = float(np.linalg.norm(mean))
+                direction = mean / norm if norm > 1e-12 else None
+                if direction is None:
+                    state = ContactState.FIXED
+            members.append(PhaseContact(int(j), state, direction))
+        t1 = float(t[stop]) if stop < len(t) else float(t[-1])
+        phases.append(Phase(float(t[start]), t1, tuple(members)))
+    return phases
+
+
+def _contacts(
+    fingers: tuple[str, ...], normals: FloatArray, active: BoolArray, mu: float
+) -> tuple[SkillContact, ...]:
+    """Each track's role: the thumb; fingers whose normal opposes the thumb's; the rest support.
+
+    Without a touching thumb the finger that touches longest stands in for it as the
+    reference, and is itself opposing.
+    """
+    touched = active.sum(axis=0)
+    mean_normals = np.array(
+        [
+            np.nanmean(normals[active[:, j], j], axis=0) if touched[j] else np.zeros(3)
+            for j in range(len(fingers))
+        ]
+    )
+    reference = (
+        fingers.index("thumb")
+        if "thumb" in fingers and touched[fingers.index("thumb")]
+        else int(np.argmax(touched))
+    )
+    contacts = []
+    for j, finger in enumerate(fingers):
+        if finger == "thumb" and j == reference:
+            role = Role.THUMB
+        elif j == reference or float(mean_normals[j] @ mean_normals[reference]) < -0.3:
+            role = Role.OPPOSING
+        else:
+            role = Role.SUPPORTING
+        contacts.append(SkillContact(finger=finger, role=role, mu=mu))
+    return tuple(contacts)
+
+
+# ---------------------------------------------------------------------- wrench
+
+
+def _external_wrench(
+    demo: Demonstration,
+    t: FloatArray,
+    rel_rot: Rotation,
+    rel_pos: FloatArray,
+    R0: Rotation,
+    s: ExtractionSettings,
+) -> FloatArray:
+    """The wrench on the object besides the contacts, object frame, about its origin (n, 6).
+
+    Weight minus the inertial force of the centre of mass, and minus the Euler torque
+    I α + ω × I ω; zero where the mass is unknown.
+    """
+    if demo.mass_kg is None:
+        return np.zeros((len(t), 6))
+    m = demo.mass_kg
+    R_world = R0 * rel_rot
+    com_world = R0.apply(rel_pos) + R_world.apply(demo.com_obj)
+    acc_world = _second_derivative(com_world, s.dt_s, s.smooth_s)
+    # Body angular velocity from the rotation between neighbouring samples, then smoothed.
+    step = (R_world[:-1].inv() * R_world[1:]).as_rotvec() / s.dt_s
+    omega_body = _smooth(
+        np.concatenate([step[:1], 0.5 * (step[:-1] + step[1:]), step[-1:]]), s.dt_s, s.smooth_s
+    )
+    alpha_body = _derivative(omega_body, s.dt_s, s.smooth_s)
+    force_obj = R_world.inv().apply(m * (demo.gravity_world - acc_world))
+    inertia = demo.inertia_obj
+    euler = alpha_body @ inertia.T + np.cross(omega_body, omega_body @ inertia.T)
+    moment = np.cross(demo.com_obj, force_obj) - euler
+    return np.concatenate([force_obj, moment], axis=1)
+
+
+def _second_derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
+    window = _window(len(values), dt_s, smooth_s)
+    if window < 5:
+        return np.gradient(np.gradient(values, dt_s, axis=0), dt_s, axis=0)
+    return np.asarray(savgol_filter(values, window, 3, deriv=2, delta=dt_s, axis=0, mode="interp"))

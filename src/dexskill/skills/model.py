@@ -1,0 +1,551 @@
+"""The skill value of seed 000 §3: what a demonstration leaves once the hand is taken away.
+
+A :class:`Skill` is object-centric: the object's path relative to its start, the contacts
+on it (their finger's role, point and inward normal in the object frame, state per phase,
+friction), the external wrench, and W(t), G(t), c(t) from :mod:`dexskill.grasp`. Arrays
+are sampled on ``t_s``; :meth:`Skill.at` evaluates any instant between samples.
+docs/skills.md describes the model and its arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import make_interp_spline
+from scipy.spatial.transform import Rotation, RotationSpline
+
+from dexskill.core.config import as_float
+from dexskill.core.errors import ConfigError, StoreError
+from dexskill.grasp import ContactModel, grip_transforms
+
+FloatArray = NDArray[np.float64]
+
+SKILL_FORMAT = 1
+"""The version of the parts a skill writes (:meth:`Skill.to_parts`)."""
+
+
+class ContactState(Enum):
+    """What a contact does during a phase (seed 000 §3.2)."""
+
+    FIXED = "fixed"
+    ROLLING = "rolling"
+    SLIDING = "sliding"
+
+    @property
+    def code(self) -> int:
+        """The state's code in the ``contact_state`` array (0 means no contact)."""
+        return _STATE_CODES[self]
+
+    @classmethod
+    def from_code(cls, code: int) -> ContactState | None:
+        """The state of a code of the ``contact_state`` array.
+
+        Args:
+            code: 0 (no contact), 1 fixed, 2 rolling, 3 sliding.
+
+        Returns:
+            The state, or None for 0.
+
+        Raises:
+            ConfigError: an unknown code.
+        """
+        if code == 0:
+            return None
+        for state, value in _STATE_CODES.items():
+            if value == code:
+                return state
+        raise ConfigError(f"contact state code must be 0…3, got {code}")
+
+
+_STATE_CODES = {ContactState.FIXED: 1, ContactState.ROLLING: 2, ContactState.SLIDING: 3}
+
+
+class Role(Enum):
+    """A contact's part in the grasp, which any hand can fill: what transfer maps onto fingers."""
+
+    THUMB = "thumb"
+    OPPOSING = "opposing"
+    """A finger pressing against the thumb (or, without a thumb, against the grasp's main finger)."""
+    SUPPORTING = "supporting"
+    """A finger that neither is the thumb nor opposes it: it carries load from the side or below."""
+
+
+@dataclass(frozen=True)
+class SkillContact:
+    """One contact track of a skill: which finger made it, its role and friction.
+
+    Attributes:
+        finger: the demonstrating hand's finger (``index``, ``middle``, ``ring``, ``thumb``).
+        role: its part in the grasp.
+        mu: the friction estimate [-].
+    """
+
+    finger: str
+    role: Role
+    mu: float
+
+
+@dataclass(frozen=True)
+class PhaseContact:
+    """One contact within a phase: its track index, state and, when sliding, the slip.
+
+    ``slip_obj`` is the object's velocity relative to the finger at the contact, object
+    frame, a unit vector (:class:`dexskill.grasp.Contact`'s ``slip``); None unless sliding.
+    """
+
+    index: int
+    state: ContactState
+    slip_obj: FloatArray | None = None
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A time span over which the contact set and each contact's state are constant [s]."""
+
+    t0_s: float
+    t1_s: float
+    contacts: tuple[PhaseContact, ...]
+
+    def state_of(self, index: int) -> ContactState | None:
+        """The state of contact track ``index`` in this phase.
+
+        Args:
+            index: the track.
+
+        Returns:
+            Its state, or None when it is not in contact during the phase.
+        """
+        for contact in self.contacts:
+            if contact.index == index:
+                return contact.state
+        return None
+
+
+@dataclass(frozen=True)
+class SkillInstant:
+    """A skill evaluated at one time (:meth:`Skill.at`); contacts are the phase's, in its order.
+
+    Attributes:
+        t_s: the time [s].
+        object_pos_m: the object's position relative to its start, start frame [m] (3,).
+        object_quat: its orientation relative to the start (w, x, y, z) (4,).
+        phase: the phase at ``t_s``.
+        points_obj: the phase's contact points, object frame [m] (k, 3).
+        normals_obj: their inward unit normals (k, 3).
+        c: their intensities, normal then two tangents per contact [N] (k, 3); NaN where
+            the sample was infeasible.
+        wrench_obj: the external wrench on the object, object frame [N, N·m] (6,).
+    """
+
+    t_s: float
+    object_pos_m: FloatArray
+    object_quat: FloatArray
+    phase: Phase
+    points_obj: FloatArray
+    normals_obj: FloatArray
+    c: FloatArray
+    wrench_obj: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class Skill:
+    """A manipulation skill, independent of the hand that showed it.
+
+    Per-sample arrays have ``n`` rows on ``t_s`` and ``k`` contact tracks:
+
+    Attributes:
+        t_s: sample times from 0 [s] (n,).
+        object_pos_m: object position relative to its start, in the start frame [m] (n, 3).
+        object_quat: object orientation relative to its start, w x y z (n, 4).
+        contacts: the k contact tracks.
+        active: whether each track touches (n, k).
+        points_obj: contact points, object frame [m] (n, k, 3); NaN where not touching.
+        normals_obj: inward unit normals, object frame (n, k, 3); NaN where not touching.
+        state_codes: :attr:`ContactState.code` per sample and track (n, k), 0 without contact.
+        slip_obj: unit slip directions where sliding, NaN elsewhere (n, k, 3).
+        wrench_obj: external wrench on the object, object frame, about its origin (n, 6);
+            ``W c = −f``.
+        c: intensities per track, normal then tangents t1, t2 [N] (n, k, 3); NaN where not
+            touching or infeasible.
+        tangents_obj: the tangents t1, t2 of each contact (n, k, 2, 3).
+        phases: the phases in time order, covering [0, duration].
+        f0_n: the smallest normal force of a touching contact [N].
+        mass_kg: the object's mass, None where unknown.
+        provenance: where the skill came from (recording, episode, user, hand, calibration).
+        name: the skill's name.
+    """
+
+    t_s: FloatArray
+    object_pos_m: FloatArray
+    object_quat: FloatArray
+    contacts: tuple[SkillContact, ...]
+    active: NDArray[np.bool_]
+    points_obj: FloatArray
+    normals_obj: FloatArray
+    state_codes: NDArray[np.int8]
+    slip_obj: FloatArray
+    wrench_obj: FloatArray
+    c: FloatArray
+    tangents_obj: FloatArray
+    phases: tuple[Phase, ...]
+    f0_n: float
+    mass_kg: float | None
+    provenance: dict[str, Any] = field(default_factory=dict)
+    name: str = ""
+    _position_spline: Any = field(init=False, repr=False)
+    _rotation_spline: Any = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = self.t_s.shape[0]
+        k = len(self.contacts)
+        expected = {
+            "object_pos_m": (n, 3),
+            "object_quat": (n, 4),
+            "active": (n, k),
+            "points_obj": (n, k, 3),
+            "normals_obj": (n, k, 3),
+            "state_codes": (n, k),
+            "slip_obj": (n, k, 3),
+            "wrench_obj": (n, 6),
+            "c": (n, k, 3),
+            "tangents_obj": (n, k, 2, 3),
+        }
+        for name, shape in expected.items():
+            got = np.shape(getattr(self, name))
+            if got != shape:
+                raise ConfigError(f"skill {name}: expected shape {shape}, got {got}")
+        if n < 2 or np.any(np.diff(self.t_s) <= 0):
+            raise ConfigError("skill t_s: needs at least two strictly increasing samples")
+        if not self.phases:
+            raise ConfigError("skill phases: at least one phase")
+        degree = min(3, n - 1)
+        object.__setattr__(
+            self, "_position_spline", make_interp_spline(self.t_s, self.object_pos_m, k=degree)
+        )
+        object.__setattr__(
+            self,
+            "_rotation_spline",
+            RotationSpline(self.t_s, Rotation.from_quat(self.object_quat, scalar_first=True)),
+        )
+
+    # ------------------------------------------------------------------ reading
+
+    @property
+    def duration_s(self) -> float:
+        """The skill's length [s]."""
+        return float(self.t_s[-1] - self.t_s[0])
+
+    @property
+    def contact_model(self) -> ContactModel:
+        """The contact model of every contact: point contact with friction (seed 000 §3)."""
+        return ContactModel.POINT_FRICTION
+
+    @property
+    def total_normal_n(self) -> FloatArray:
+        """The sum of the touching contacts' normal intensities per sample [N] (n,); NaN if infeasible."""
+        normal = np.where(self.active, self.c[:, :, 0], 0.0)
+        bad = np.any(self.active & ~np.isfinite(self.c[:, :, 0]), axis=1)
+        total = normal.sum(axis=1)
+        total[bad] = np.nan
+        return total
+
+    def wrench_matrix(self, i: int) -> FloatArray:
+        """W at sample ``i`` over the touching contacts, in track order (6, 3·m).
+
+        Args:
+            i: the sample.
+
+        Returns:
+            The columns normal, t1, t2 of each touching contact (seed 000 eq. 2).
+        """
+        idx = np.flatnonzero(self.active[i])
+        columns = []
+        for j in idx:
+            p, n = self.points_obj[i, j], self.normals_obj[i, j]
+            for d in (n, self.tangents_obj[i, j, 0], self.tangents_obj[i, j, 1]):
+                columns.append(np.concatenate([d, np.cross(p, d)]))
+        return np.array(columns).T if columns else np.zeros((6, 0))
+
+    def grip_transform(self, i: int) -> FloatArray:
+        """G at sample ``i`` (3m, 3m), NaN where W has rank below 6 (seed 000 eq. 6).
+
+        Args:
+            i: the sample.
+
+        Returns:
+            G = [W⁺; Nᵀ] over the touching contacts.
+        """
+        W = self.wrench_matrix(i)
+        if W.shape[1] < 6:
+            return np.full((W.shape[1], W.shape[1]), np.nan)
+        G, _ = grip_transforms(W[None])
+        return G[0]
+
+    def phase_at(self, t_s: float) -> Phase:
+        """The phase holding ``t_s`` (the last one at the very end).
+
+        Args:
+            t_s: the time [s], within the skill.
+
+        Returns:
+            The phase.
+        """
+        for phase in self.phases:
+            if phase.t0_s <= t_s < phase.t1_s:
+                return phase
+        return self.phases[-1] if t_s >= self.phases[-1].t0_s else self.phases[0]
+
+    def at(self, t_s: float) -> SkillInstant:
+        """The skill at any instant: the object's pose from its splines, the rest interpolated.
+
+        Args:
+            t_s: the time [s], in [0, duration].
+
+        Returns:
+            The instant, with the contacts of its phase.
+
+        Raises:
+            ConfigError: ``t_s`` outside the skill.
+        """
+        t = float(t_s)
+        if not (self.t_s[0] - 1e-9 <= t <= self.t_s[-1] + 1e-9):
+            raise ConfigError(f"skill time: must lie in [0, {self.duration_s:g}] s, got {t_s!r}")
+        t = min(max(t, float(self.t_s[0])), float(self.t_s[-1]))
+        phase = self.phase_at(t)
+        i = int(np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2))
+        w = (t - self.t_s[i]) / (self.t_s[i + 1] - self.t_s[i])
+        idx = [contact.index for contact in phase.contacts]
+
+        def blend(values: FloatArray) -> FloatArray:
+            a, b = values[i][idx], values[i + 1][idx]
+            # A contact that starts or ends between the samples keeps its touching sample's value.
+            a = np.where(np.isfinite(a), a, b)
+            b = np.where(np.isfinite(b), b, a)
+            return np.asarray((1 - w) * a + w * b, dtype=float)
+
+        normals = blend(self.normals_obj)
+        normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-12)
+        quat = self._rotation_spline(t).as_quat(scalar_first=True)
+        return SkillInstant(
+            t_s=t,
+            object_pos_m=np.asarray(self._position_spline(t), dtype=float),
+            object_quat=quat * np.sign(quat[0] or 1.0),
+            phase=phase,
+            points_obj=blend(self.points_obj),
+            normals_obj=normals,
+            c=blend(self.c),
+            wrench_obj=(1 - w) * self.wrench_obj[i] + w * self.wrench_obj[i + 1],
+        )
+
+    def object_velocity(self, t_s: FloatArray) -> FloatArray:
+        """The object's linear then angular velocity from its splines, start frame (T, 6).
+
+        Args:
+            t_s: times [s] (T,).
+
+        Returns:
+            [m/s, rad/s] per time.
+        """
+        t = np.asarray(t_s, dtype=float)
+        v = self._position_spline(t, 1)
+        w = self._rotation_spline(t, 1)
+        return np.concatenate([np.atleast_2d(v), np.atleast_2d(w)], axis=1)
+
+    def resample(self, dt_s: float) -> Skill:
+        """The whole skill on a new grid 0, dt, …: geometry interpolated, c(t) solved again.
+
+        Interpolated intensities would not balance the interpolated wrench; solving each
+        new sample keeps W c = −f exact.
+
+        Args:
+            dt_s: the new sample period [s], between 1e-4 s and the skill's duration.
+
+        Returns:
+            The resampled skill, with the same phases and contacts.
+
+        Raises:
+            ConfigError: ``dt_s`` out of range.
+        """
+        from dexskill.skills.forces import solve_skill_forces, tangent_frames
+
+        dt = as_float(dt_s, "resample dt_s", minimum=1e-4, maximum=max(self.duration_s, 1e-4), unit="s")
+        t = np.round(np.arange(0.0, self.duration_s + 1e-9, dt), 12)
+        if t[-1] < self.duration_s - 1e-9:
+            t = np.append(t, self.duration_s)
+        n, k = len(t), len(self.contacts)
+        active = np.zeros((n, k), dtype=bool)
+        codes = np.zeros((n, k), dtype=np.int8)
+        points = np.full((n, k, 3), np.nan)
+        normals = np.full((n, k, 3), np.nan)
+        slip = np.full((n, k, 3), np.nan)
+        wrench = np.zeros((n, 6))
+        for i, time_s in enumerate(t):
+            instant = self.at(float(time_s))
+            wrench[i] = instant.wrench_obj
+            for row, pc in enumerate(instant.phase.contacts):
+                active[i, pc.index] = True
+                codes[i, pc.index] = pc.state.code
+                points[i, pc.index] = instant.points_obj[row]
+                normals[i, pc.index] = instant.normals_obj[row]
+                if pc.slip_obj is not None:
+                    slip[i, pc.index] = pc.slip_obj
+        tangents = tangent_frames(normals)
+        forces = solve_skill_forces(
+            t, self.phases, points, normals, tangents, [c.mu for c in self.contacts], wrench, f0_n=self.f0_n
+        )
+        quat = self._rotation_spline(t).as_quat(scalar_first=True)
+        return Skill(
+            t_s=t,
+            object_pos_m=np.asarray(self._position_spline(t), dtype=float),
+            object_quat=np.where(quat[:, :1] < 0, -quat, quat),
+            contacts=self.contacts,
+            active=active,
+            points_obj=points,
+            normals_obj=normals,
+            state_codes=codes,
+            slip_obj=slip,
+            wrench_obj=wrench,
+            c=forces.c,
+            tangents_obj=tangents,
+            phases=self.phases,
+            f0_n=self.f0_n,
+            mass_kg=self.mass_kg,
+            provenance=dict(self.provenance),
+            name=self.name,
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """The skill's summary: the body of ``skill show --json`` without the store's fields."""
+        steps = np.linalg.norm(np.diff(self.object_pos_m, axis=0), axis=1)
+        angles = Rotation.from_quat(self.object_quat, scalar_first=True).magnitude()
+        total = self.total_normal_n
+        finite = total[np.isfinite(total) & np.any(self.active, axis=1)]
+        return {
+            "duration_s": self.duration_s,
+            "phases": [
+                {
+                    "t0": phase.t0_s,
+                    "t1": phase.t1_s,
+                    "contacts": [
+                        {
+                            "role": self.contacts[pc.index].role.value,
+                            "finger": self.contacts[pc.index].finger,
+                            "state": pc.state.value,
+                        }
+                        for pc in phase.contacts
+                    ],
+                }
+                for phase in self.phases
+            ],
+            "object_path_length_m": float(steps.sum()),
+            "object_rotation_deg": float(np.degrees(angles.max())),
+            "total_normal_n": {
+                "min": float(finite.min()) if finite.size else None,
+                "max": float(finite.max()) if finite.size else None,
+            },
+        }
+
+    # ------------------------------------------------------------------ parts
+
+    def to_parts(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+        """The skill as the skill store keeps it: JSON-able metadata and named arrays.
+
+        Returns:
+            ``(meta, arrays)``; :meth:`from_parts` rebuilds an equal skill from them.
+        """
+        phase_rows = [(p.t0_s, p.t1_s) for p in self.phases]
+        k = len(self.contacts)
+        phase_state = np.zeros((len(self.phases), k), dtype=np.int8)
+        phase_slip = np.full((len(self.phases), k, 3), np.nan)
+        for row, phase in enumerate(self.phases):
+            for pc in phase.contacts:
+                phase_state[row, pc.index] = pc.state.code
+                if pc.slip_obj is not None:
+                    phase_slip[row, pc.index] = pc.slip_obj
+        meta = {
+            "format": SKILL_FORMAT,
+            "contact_model": self.contact_model.value,
+            "contacts": [{"finger": c.finger, "role": c.role.value, "mu": c.mu} for c in self.contacts],
+            "f0_n": self.f0_n,
+            "mass_kg": self.mass_kg,
+            "provenance": dict(self.provenance),
+            "summary": self.summary(),
+        }
+        arrays: dict[str, NDArray[Any]] = {
+            "t_s": self.t_s,
+            "object_pos_m": self.object_pos_m,
+            "object_quat": self.object_quat,
+            "active": self.active,
+            "points_obj": self.points_obj,
+            "normals_obj": self.normals_obj,
+            "state_codes": self.state_codes,
+            "slip_obj": self.slip_obj,
+            "wrench_obj": self.wrench_obj,
+            "c": self.c,
+            "tangents_obj": self.tangents_obj,
+            "phase_t_s": np.array(phase_rows, dtype=float).reshape(-1, 2),
+            "phase_state": phase_state,
+            "phase_slip_obj": phase_slip,
+        }
+        return meta, {key: np.ascontiguousarray(value) for key, value in arrays.items()}
+
+    @classmethod
+    def from_parts(cls, meta: dict[str, Any], arrays: dict[str, NDArray[Any]], *, name: str = "") -> Skill:
+        """A skill from the parts :meth:`to_parts` wrote.
+
+        Args:
+            meta: the metadata.
+            arrays: the named arrays.
+            name: the skill's name in its store.
+
+        Returns:
+            The skill.
+
+        Raises:
+            StoreError: parts of another format, or with a missing or malformed entry.
+        """
+        where = f"skill {name!r}" if name else "skill"
+        if meta.get("format") != SKILL_FORMAT:
+            raise StoreError(
+                f"{where}: skill format {meta.get('format')!r}; this dexskill reads {SKILL_FORMAT}"
+            )
+        try:
+            contacts = tuple(
+                SkillContact(finger=str(c["finger"]), role=Role(c["role"]), mu=float(c["mu"]))
+                for c in meta["contacts"]
+            )
+            phases = []
+            for row, (t0, t1) in enumerate(np.asarray(arrays["phase_t_s"], dtype=float)):
+                members = []
+                for j, code in enumerate(np.asarray(arrays["phase_state"])[row]):
+                    state = ContactState.from_code(int(code))
+                    if state is None:
+                        continue
+                    slip = np.asarray(arrays["phase_slip_obj"], dtype=float)[row, j]
+                    members.append(PhaseContact(j, state, slip.copy() if np.all(np.isfinite(slip)) else None))
+                phases.append(Phase(float(t0), float(t1), tuple(members)))
+            return cls(
+                t_s=np.asarray(arrays["t_s"], dtype=float),
+                object_pos_m=np.asarray(arrays["object_pos_m"], dtype=float),
+                object_quat=np.asarray(arrays["object_quat"], dtype=float),
+                contacts=contacts,
+                active=np.asarray(arrays["active"], dtype=bool),
+                points_obj=np.asarray(arrays["points_obj"], dtype=float),
+                normals_obj=np.asarray(arrays["normals_obj"], dtype=float),
+                state_codes=np.asarray(arrays["state_codes"], dtype=np.int8),
+                slip_obj=np.asarray(arrays["slip_obj"], dtype=float),
+                wrench_obj=np.asarray(arrays["wrench_obj"], dtype=float),
+                c=np.asarray(arrays["c"], dtype=float),
+                tangents_obj=np.asarray(arrays["tangents_obj"], dtype=float),
+                phases=tuple(phases),
+                f0_n=float(meta["f0_n"]),
+                mass_kg=None if meta.get("mass_kg") is None else float(meta["mass_kg"]),
+                provenance=dict(meta.get("provenance", {})),
+                name=name,
+            )
+        except (KeyError, TypeError, ValueError, ConfigError) as exc:
+            raise StoreError(f"{where}: malformed parts ({type(exc).__name__}: {exc})") from None
