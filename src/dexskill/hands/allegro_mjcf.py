@@ -64,8 +64,15 @@ def mjcf_numbers(values: np.ndarray | list[float] | tuple[float, ...]) -> str:
     return " ".join(f"{float(v):.12g}" for v in values)
 
 
-def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method), w ≥ 0.
+
+    Args:
+        R: the rotation, (3, 3).
+
+    Returns:
+        The quaternion (4,).
+    """
     tr = np.trace(R)
     if tr > 0:
         s = 2.0 * np.sqrt(tr + 1.0)
@@ -99,7 +106,7 @@ def _link_xml(finger: Finger, link: int, indent: str, gains: ServoGains, gravcom
     name = f"{finger.label}_link{link}"
     joint = 4 * i + link
     pos = BASE_POS_PALM[i] if link == 0 else JOINT_OFFSETS[i, link]
-    quat = _matrix_to_quat(BASE_ROT_PALM[i]) if link == 0 else np.array([1.0, 0, 0, 0])
+    quat = matrix_to_quat(BASE_ROT_PALM[i]) if link == 0 else np.array([1.0, 0, 0, 0])
     seg = _segment(finger, link)
     length = float(np.linalg.norm(seg))
     full = np.array([2 * LINK_RADIUS_M, 2 * LINK_RADIUS_M, max(length, 2 * LINK_RADIUS_M)])
@@ -131,7 +138,7 @@ def _fingertip_xml(finger: Finger, indent: str) -> list[str]:
     """The WTS-FT fingertip: a sphere of the stock tip's size whose palmar side carries the pad."""
     i = finger.value
     label = finger.label
-    pad_quat = _matrix_to_quat(R_DISTAL_PAD)
+    pad_quat = matrix_to_quat(R_DISTAL_PAD)
     return [
         f'{indent}<geom name="{label}_pad" type="sphere" size="{PAD_RADIUS_M:.12g}" '
         f'pos="{mjcf_numbers(TIP_CENTRE_DISTAL[i])}" class="allegro_pad"/>',

@@ -1,4 +1,4 @@
-"""The MJCF of the virtual world: the Allegro hand, one object, gravity, a floor.
+"""The MJCF of the virtual world: a hand (the Allegro or a user's own), one object, gravity, a floor.
 
 :func:`scene_mjcf` writes the scene, :class:`SceneOptions` holds its settings (timestep,
 contact parameters, gains) and :class:`SceneIds` the MuJoCo ids the world reads. The
@@ -16,15 +16,8 @@ import numpy as np
 
 from dexskill.core.errors import ConfigError
 from dexskill.hands.allegro import FINGERS
-from dexskill.hands.allegro_mjcf import (
-    HAND_CONAFFINITY,
-    HAND_CONTYPE,
-    ServoGains,
-    hand_actuators_xml,
-    hand_body_xml,
-    hand_defaults_xml,
-    mjcf_numbers,
-)
+from dexskill.hands.allegro_mjcf import HAND_CONAFFINITY, HAND_CONTYPE, ServoGains, mjcf_numbers
+from dexskill.hands.hand_model import ALLEGRO, HandModel
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec
 
@@ -63,6 +56,7 @@ def scene_mjcf(
     object_quat: np.ndarray,
     options: SceneOptions = SceneOptions(),
     gravity_compensation: bool = True,
+    hand: HandModel = ALLEGRO,
 ) -> str:
     """The whole world as an MJCF string.
 
@@ -73,6 +67,7 @@ def scene_mjcf(
         object_quat: its starting orientation (w, x, y, z) (4,).
         options: the physics options.
         gravity_compensation: MuJoCo cancels the hand links' weight through their actuators.
+        hand: the hand (the Allegro, or a user's own hand); both use the same names.
 
     Returns:
         The MJCF document.
@@ -135,15 +130,15 @@ def scene_mjcf(
     <material name="floor" texture="grid" texrepeat="8 8"/>
     {assets}
   </asset>
-{hand_defaults_xml(options.gains)}
+{hand.defaults_xml(options.gains)}
   <worldbody>
     <light name="key" pos="0.4 -0.3 0.6" dir="-0.5 0.4 -0.8" diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" pos="{FLOOR_X_M} 0 0" zaxis="1 0 0" size="0.5 0.5 0.01" material="floor"
           contype="{OBJECT_CONAFFINITY}" conaffinity="{OBJECT_CONTYPE}"/>
-{hand_body_xml(options.gains, gravity_compensation=gravity_compensation)}{object_xml}
+{hand.body_xml(options.gains, gravity_compensation=gravity_compensation)}{object_xml}
   </worldbody>{equality}{sensors}
   <actuator>
-{hand_actuators_xml()}
+{hand.actuators_xml()}
   </actuator>
 </mujoco>
 """

@@ -1,4 +1,4 @@
-"""The virtual world: the Allegro hand, one object, gravity, tactile fingertips.
+"""The virtual world: a hand (the Allegro or the operator's own), one object, gravity, tactile fingertips.
 
 :class:`World` implements :class:`dexskill.devices.HandInterface`: joint
 positions, WTS-FT frames, joint targets, time. The object's pose and the true
@@ -25,13 +25,7 @@ from dexskill.devices.tactile import (
     TactileContact,
     TactileFrame,
 )
-from dexskill.hands.allegro import (
-    FINGERS,
-    HOME_POSE,
-    LOWER_LIMITS,
-    N_JOINTS,
-    UPPER_LIMITS,
-)
+from dexskill.hands.allegro import FINGERS, N_JOINTS
 from dexskill.hands.servo import JointServo
 from dexskill.sim import ground_truth, kernels, reference_path
 from dexskill.sim.divergence import (
@@ -51,7 +45,8 @@ from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, scene_mjc
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
-from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM, MAX_OBJECT_WIDTH_M, WorldConfig
+from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, MAX_OBJECT_WIDTH_M, WorldConfig
+from dexskill.sim.world_config import GRASP_SITE_PALM as GRASP_SITE_PALM  # re-exported by dexskill.sim
 
 
 class World:
@@ -60,9 +55,9 @@ class World:
     Args:
         obj: the object; None gives the hand alone.
         config: everything about the world that is not the object.
-        q_initial: the starting joint positions [rad] (16,); the home pose when None.
-        object_pos: the object's starting position, palm frame [m] (3,);
-            :data:`GRASP_SITE_PALM` when None.
+        q_initial: the starting joint positions [rad] (16,); the hand's home pose when None.
+        object_pos: the object's starting position, palm frame [m] (3,); the hand's
+            ``grasp_site_palm`` (for the Allegro :data:`GRASP_SITE_PALM`) when None.
         object_quat: its starting orientation (w, x, y, z) (4,); its axis across the
             fingers (:data:`AXIS_ACROSS_FINGERS`) when None.
         rng: the tactile noise's generator; ``default_rng(0)`` when None.
@@ -93,7 +88,8 @@ class World:
                 f"across its axis; allowed: up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm (the hand's tripod "
                 f"grasp takes objects up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm)"
             )
-        pos = GRASP_SITE_PALM if object_pos is None else np.asarray(object_pos, dtype=float)
+        self.hand = config.hand
+        pos = self.hand.grasp_site_palm if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
         self._object_start = pos.copy()
         self.xml = scene_mjcf(
@@ -103,6 +99,7 @@ class World:
             object_quat=quat,
             options=config.scene,
             gravity_compensation=config.servo.gravity_compensation,
+            hand=self.hand,
         )
         try:
             self.model = mujoco.MjModel.from_xml_string(self.xml)
@@ -122,7 +119,7 @@ class World:
         }
         self._servo = JointServo(config.servo)
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
-        q0 = HOME_POSE if q_initial is None else np.asarray(q_initial, dtype=float)
+        q0 = self.hand.home_pose if q_initial is None else np.asarray(q_initial, dtype=float)
         self._check_target(q0)
         self.data.qpos[:N_JOINTS] = q0
         self._q_target = q0.copy()
@@ -297,18 +294,18 @@ class World:
 
     # ------------------------------------------------------------------ internals
 
-    @staticmethod
-    def _check_target(q: np.ndarray) -> None:
+    def _check_target(self, q: np.ndarray) -> None:
         if q.shape != (N_JOINTS,):
             raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
-        bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
+        lower, upper = self.hand.lower_limits, self.hand.upper_limits
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
         if bad.size:
             j = int(bad[0])
             raise SafetyStop(
                 f"joint {j} command {q[j]:.4f} rad is outside its limits "
-                f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad"
+                f"[{lower[j]:.3f}, {upper[j]:.3f}] rad ({self.hand.name} hand)"
             )
 
     def _apply_ctrl(self) -> None:

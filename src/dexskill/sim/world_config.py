@@ -13,17 +13,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dexskill.core.errors import ConfigError
+from dexskill.hands.hand_model import ALLEGRO, ALLEGRO_GRASP_SITE_PALM, HandModel
 from dexskill.hands.servo import ServoConfig
 from dexskill.sim.scene import SceneOptions
 from dexskill.sim.tactile_synthesis import PadModel
 
-GRASP_SITE_PALM = np.array([0.0859, 0.025, 0.0233])
-"""Where the object's centre is put in the palm frame [m]: between thumb, index and middle.
-
-It is where a 32-mm-radius object rests on the thumb's tip in
-:data:`dexskill.control.initial_grasp.TRIPOD_PRESHAPE`, centred between the
-index and middle working planes.
-"""
+GRASP_SITE_PALM = ALLEGRO_GRASP_SITE_PALM
+"""Where the object's centre is put in the Allegro's palm frame [m] (:data:`ALLEGRO_GRASP_SITE_PALM`);
+a human hand has its own (:attr:`HandModel.grasp_site_palm`)."""
 
 AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
 """Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
@@ -42,6 +39,8 @@ class WorldConfig:
         scene: the MJCF scene's options (timestep, contact settings, gains).
         servo: the joint servo's integral and gravity compensation.
         pad: the tactile pad layer and its noise.
+        hand: the hand in the world: the Allegro (the default) or a user's own
+            (:func:`dexskill.hands.human_hand`).
 
     Raises:
         ConfigError: when ``control_period_s`` is not a whole multiple of the timestep.
@@ -51,6 +50,7 @@ class WorldConfig:
     scene: SceneOptions = field(default_factory=SceneOptions)
     servo: ServoConfig = field(default_factory=ServoConfig)
     pad: PadModel = field(default_factory=PadModel)
+    hand: HandModel = ALLEGRO
     compiled: bool = True
     """Run the per-period work through :mod:`dexskill.sim.kernels`; False: the numpy reference."""
 
