@@ -31,7 +31,8 @@ from dexskill.experiments.acquisition import (
     record_acquisition,
     stalled_error,
 )
-from dexskill.hands.human import load_user
+from dexskill.hands.hand_model import ALLEGRO, HandKind, human_hand
+from dexskill.hands.human import UserProfile, load_user
 from dexskill.sim import (
     World,
     load_object,
@@ -39,11 +40,10 @@ from dexskill.sim import (
 
 
 def _source(
-    spec: str, user_file: Path, seed: int, task_motion: Any, realtime: bool
+    spec: str, profile: UserProfile, seed: int, task_motion: Any, realtime: bool
 ) -> tuple[GloveSource, Any]:
     kind, _, arg = spec.partition(":")
     if kind == "emulator" and not arg:
-        profile = load_user(user_file)
         rng = np.random.default_rng(seed)
         emulated = replace(EmulatedUser.random(rng, hand_length_m=profile.hand_length_m), profile=profile)
         return GloveEmulator(
@@ -83,6 +83,13 @@ def acquire(
         bool, typer.Option(help="Pace the emulator on the wall clock like hardware.")
     ] = False,
     seed: Annotated[int, typer.Option(help="Seed (>= 0) of the emulated user and of the tactile noise.")] = 0,
+    hand: Annotated[
+        str,
+        typer.Option(
+            help="The hand in the world: human (the operator's own, from the user profile) or allegro "
+            "(through the tripod mapping)."
+        ),
+    ] = "human",
     json_out: JsonOpt = False,
 ) -> None:
     """Stream the glove through the user's calibration into the world, feed forces back, record everything.
@@ -93,10 +100,16 @@ def acquire(
     """
     chosen = get_task(task)
     seed = as_int(seed, "--seed", minimum=0)
+    kinds = [k.value for k in HandKind]
+    if hand not in kinds:
+        raise ConfigError(f"--hand {hand!r}: use one of {', '.join(kinds)}")
+    kind = HandKind(hand)
     record = output_file(record, what="--record")
     if video is not None:
         video = output_file(video, what="--video")
-    glove, emulated = _source(source, user, seed, chosen.motion, realtime)
+    profile = load_user(user)
+    hand_model = human_hand(profile) if kind is HandKind.HUMAN else ALLEGRO
+    glove, emulated = _source(source, profile, seed, chosen.motion_for(hand_model), realtime)
     with glove:
         if calibration is not None:
             cal = GloveCalibration.load(calibration)
@@ -108,7 +121,7 @@ def acquire(
             raise ConfigError("--calibration is required for a csv or serial source")
         name = object_name if object_name is not None else chosen.object_name
         spec = load_object(name) if name is not None else None
-        world = acquisition_world(spec, np.random.default_rng(seed))
+        world = acquisition_world(spec, np.random.default_rng(seed), hand=hand_model)
         episode = f"{chosen.name}-{cal.user}-seed{seed}"
         note_saved(record)
         with contextlib.ExitStack() as stack:

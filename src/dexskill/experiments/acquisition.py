@@ -1,7 +1,8 @@
 """Skill acquisition, IAS flow 1 (seed 000 §2.2): the glove drives a hand in the virtual world.
 
 Per glove sample, :func:`acquire` calibrates the readings, maps them onto the
-Allegro (:class:`AllegroMapping`), runs the world until the next sample, sends
+world's hand (the operator's own, :class:`HumanMapping`, or the Allegro,
+:class:`AllegroMapping`), runs the world until the next sample, sends
 the contact torques back to the glove's force display and logs it all
 (:class:`GloveLog`); :func:`record_acquisition` also records it to HDF5. A
 :class:`Task` names the object and when its support is released ("lift").
@@ -33,7 +34,9 @@ from dexskill.devices.glove import (
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.allegro_mapping import HUMAN_GRASP_DEG, HUMAN_OPEN_DEG, TRIPOD_OPEN, AllegroMapping
+from dexskill.experiments.human_mapping import HumanMapping
 from dexskill.hands.allegro import N_JOINTS
+from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel
 from dexskill.hands.human import GLOVE_FINGERS
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
@@ -56,19 +59,44 @@ less real-time headroom (docs/benchmarks.md).
 
 @dataclass(frozen=True)
 class Task:
-    """An acquisition task: the object, when its support is released, and the emulator's script."""
+    """An acquisition task: the object, when its support is released, and the emulator's script.
+
+    ``motion`` is the script of an operator driving the Allegro; :meth:`motion_for` that of
+    an operator whose own hand is in the world.
+    """
 
     name: str
     object_name: str | None
     release_at_s: float | None
     motion: Motion
     description: str
+    grasps: tuple[int, ...] = ()
+    """The script's key postures that are the grasp (the user's own on a human hand)."""
+
+    def motion_for(self, hand: HandModel) -> Motion:
+        """The emulator's script for an operator driving this hand.
+
+        On a human hand the grasp posture of the script is the user's own tripod
+        (``hand.grasp_theta_rad``), so that their hand closes on the object.
+
+        Args:
+            hand: the hand in the world.
+
+        Returns:
+            The script.
+        """
+        if hand.grasp_theta_rad is None or not self.grasps:
+            return self.motion
+        postures = self.motion.postures_rad.copy()
+        postures[list(self.grasps)] = hand.grasp_theta_rad
+        return Motion(self.motion.times_s, postures)
 
 
 def _grasp_and_lift() -> Task:
     open_ = np.deg2rad(HUMAN_OPEN_DEG)
     grasp = np.deg2rad(HUMAN_GRASP_DEG)
-    motion = Motion(np.array([0.0, 0.3, 1.3, 3.3]), np.stack([open_, open_, grasp, grasp]))
+    times = np.array([0.0, 0.3, 1.3, 3.3])
+    motion = Motion(times, np.stack([open_, open_, grasp, grasp]))
     return Task(
         "grasp-and-lift",
         "bottle",
@@ -76,6 +104,7 @@ def _grasp_and_lift() -> Task:
         motion,
         "open hand 0.3 s, close on the object in 1 s, hold; at 1.8 s its support goes and the grasp "
         "carries it to 3.3 s",
+        grasps=(2, 3),
     )
 
 
@@ -203,18 +232,29 @@ def acquisition_world(
     rng: np.random.Generator,
     *,
     control_period_s: float = ACQUISITION_CONTROL_PERIOD_S,
+    hand: HandModel = ALLEGRO,
 ) -> World:
-    """The world an acquisition drives: the hand open in the tripod, the object held where the user put it.
+    """The world an acquisition drives: the hand open, the object held where the user put it.
+
+    The Allegro starts in the open tripod (:data:`TRIPOD_OPEN`), a human hand in the
+    operator's open hand (:data:`HUMAN_OPEN_DEG`).
 
     Args:
         spec: the task's object, or None for free motion.
         rng: the tactile noise's generator.
         control_period_s: the world's control period [s]; the glove's 10 ms by default.
+        hand: the hand in the world: the Allegro, or the operator's own (``human_hand(user)``).
 
     Returns:
         A world whose object (if any) is welded in place until the task releases it.
     """
-    world = World(spec, config=WorldConfig(control_period_s=control_period_s), q_initial=TRIPOD_OPEN, rng=rng)
+    q0 = (
+        TRIPOD_OPEN
+        if hand.kind is HandKind.ALLEGRO
+        else HumanMapping(hand).to_joints(np.deg2rad(HUMAN_OPEN_DEG))
+    )
+    config = WorldConfig(control_period_s=control_period_s, hand=hand)
+    world = World(spec, config=config, q_initial=q0, rng=rng)
     if spec is not None:
         world.hold_object(True)
     return world
@@ -226,7 +266,7 @@ def acquire(
     world: World,
     *,
     task: Task,
-    mapping: AllegroMapping | None = None,
+    mapping: AllegroMapping | HumanMapping | None = None,
     log: GloveLog | None = None,
     on_sample: Callable[[World], None] | None = None,
     sample_period_s: float = 0.01,
@@ -243,7 +283,8 @@ def acquire(
         calibration: the user's calibration; it must hold every glove finger.
         world: the world to drive (:func:`acquisition_world`).
         task: when the object's support is released.
-        mapping: the glove-to-Allegro mapping; :meth:`AllegroMapping.tripod` by default.
+        mapping: the glove-to-hand mapping; by default :class:`HumanMapping` for a human
+            hand, :meth:`AllegroMapping.tripod` for the Allegro.
         log: where the per-sample values go; a new one by default.
         on_sample: called with the world after each sample (a viewer, a film).
         sample_period_s: the glove's sample period [s].
@@ -255,7 +296,7 @@ def acquire(
         CalibrationError: the calibration lacks a glove finger (checked before the world moves).
     """
     _require_every_finger(calibration)
-    mapping = AllegroMapping.tripod() if mapping is None else mapping
+    mapping = default_mapping(world.hand) if mapping is None else mapping
     log = GloveLog() if log is None else log
     dt = world.control_period_s
     t0: float | None = None
@@ -278,7 +319,12 @@ def acquire(
             t0 = sample.t_s
         t_rel = sample.t_s - t0
         theta = calibration.apply(sample)
-        q = mapping.to_allegro(theta, float(sample.psi_rad[5]))
+        abduction = float(sample.psi_rad[5])
+        q = (
+            mapping.to_joints(theta, abduction)
+            if isinstance(mapping, HumanMapping)
+            else mapping.to_allegro(theta, abduction)
+        )
         world.command_joints(q)
         t_command, first_step = world.time_s, steps
         if release_at is not None and t_rel >= release_at - 1e-9:
@@ -317,6 +363,18 @@ def acquire(
         error=error,
         object_moved_m=moved_m,
     )
+
+
+def default_mapping(hand: HandModel) -> AllegroMapping | HumanMapping:
+    """The glove-to-hand mapping acquisition uses for a hand.
+
+    Args:
+        hand: the hand in the world.
+
+    Returns:
+        θ straight into a human hand's joints, or the tripod mapping onto the Allegro.
+    """
+    return HumanMapping(hand) if hand.kind is HandKind.HUMAN else AllegroMapping.tripod()
 
 
 def _require_every_finger(calibration: GloveCalibration) -> None:
@@ -381,14 +439,15 @@ def record_acquisition(
     task: Task,
     path: str | Path,
     episode: str,
-    mapping: AllegroMapping | None = None,
+    mapping: AllegroMapping | HumanMapping | None = None,
     on_sample: Callable[[World], None] | None = None,
     log: GloveLog | None = None,
     overwrite: bool = False,
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
 
-    The episode gets ``ended_by`` and, on a stall, the error; its world steps
+    The episode gets the task, user, source and hand (``hand``, and for a human hand
+    ``hand_json``: the user's name and link lengths), ``ended_by`` and, on a stall, the error; its world steps
     are written by the recorder as they come, so nothing before a stall is lost.
 
     Args:
@@ -398,7 +457,7 @@ def record_acquisition(
         task: the task, named in the episode's attributes.
         path: the HDF5 recording, opened for appending.
         episode: the new episode's name.
-        mapping: the glove-to-Allegro mapping; :meth:`AllegroMapping.tripod` by default.
+        mapping: the glove-to-hand mapping; :func:`default_mapping` of the world's hand by default.
         on_sample: called with the world after each sample.
         log: where the per-sample values go; a new one by default.
         overwrite: replace a recording its writer did not close instead of refusing it.
@@ -417,7 +476,13 @@ def record_acquisition(
     try:
         with Recorder(path, mode="a", overwrite=overwrite) as recorder:
             recorder.begin_episode(
-                episode, attrs={"task": task.name, "user": calibration.user, "source": source.description}
+                episode,
+                attrs={
+                    "task": task.name,
+                    "user": calibration.user,
+                    "source": source.description,
+                    **world.hand.episode_attrs(),
+                },
             )
             begun = True
             world.attach_recorder(recorder)
