@@ -1,4 +1,4 @@
-"""Kinematics of the right Allegro hand with WTS-FT fingertips, its MJCF and servo; the human hand."""
+"""The Allegro hand with WTS-FT tips (kinematics, MJCF, servo); the glove's human hand and its MJCF."""
 
 from dexskill.hands.allegro import (
     FINGERS,
@@ -15,7 +15,9 @@ from dexskill.hands.allegro import (
     within_limits,
 )
 from dexskill.hands.allegro_mjcf import ServoGains, hand_mjcf
+from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel, human_hand
 from dexskill.hands.human import FingerChain, GloveFinger, UserProfile, default_user, load_user
+from dexskill.hands.human_mjcf import Tripod, human_mjcf, tripod
 from dexskill.hands.ik_status import IKStatus
 from dexskill.hands.servo import JointServo, ServoConfig
 from dexskill.hands.working_plane import (
@@ -31,6 +33,7 @@ from dexskill.hands.working_plane import (
 )
 
 __all__ = [
+    "ALLEGRO",
     "FINGERS",
     "HOME_POSE",
     "LOWER_LIMITS",
@@ -41,12 +44,15 @@ __all__ = [
     "Finger",
     "FingerChain",
     "GloveFinger",
+    "HandKind",
     "HandKinematics",
+    "HandModel",
     "IKResult",
     "IKStatus",
     "JointServo",
     "ServoConfig",
     "ServoGains",
+    "Tripod",
     "UserProfile",
     "default_tool_point",
     "default_user",
@@ -54,6 +60,8 @@ __all__ = [
     "from_plane",
     "gravity_torques",
     "hand_mjcf",
+    "human_hand",
+    "human_mjcf",
     "in_plane_point",
     "in_workspace",
     "load_user",
@@ -61,5 +69,6 @@ __all__ = [
     "solve_in_plane",
     "solve_point",
     "to_plane",
+    "tripod",
     "within_limits",
 ]
