@@ -119,7 +119,9 @@ def turning_cylinder_demo(
     )
 
 
-def shaken_box_demo(*, amplitude_m: float = 0.02, freq_hz: float = 1.0, duration_s: float = 2.0) -> Demonstration:
+def shaken_box_demo(
+    *, amplitude_m: float = 0.02, freq_hz: float = 1.0, duration_s: float = 2.0
+) -> Demonstration:
     """A box held by three glued fingertips, shaken along world x: its inertial wrench is known."""
     dt = 0.003
     t = np.arange(0.0, duration_s + 1e-9, dt)

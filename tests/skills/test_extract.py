@@ -78,7 +78,10 @@ def test_pen_intensities_balance_the_weight_inside_the_friction_cones(pen_skill)
             # LP: the paper's friction box |c_t,k| <= mu c_n; sliding on its edge against the slip.
             assert np.all(np.abs(ct) <= PEN.mu * cn + 1e-9)
             if pc.state is ContactState.SLIDING:
-                tangential = ct[0] * pen_skill.tangents_obj[i, pc.index, 0] + ct[1] * pen_skill.tangents_obj[i, pc.index, 1]
+                tangential = (
+                    ct[0] * pen_skill.tangents_obj[i, pc.index, 0]
+                    + ct[1] * pen_skill.tangents_obj[i, pc.index, 1]
+                )
                 assert tangential @ pc.slip_obj < 0
 
 
@@ -112,7 +115,9 @@ def test_contact_states_come_from_the_material_points(mode, first, second) -> No
     assert skill.phases[0].state_of(1) is second
     assert skill.contacts[1].role is Role.THUMB
     assert skill.contacts[0].role is Role.OPPOSING
-    assert skill.summary()["object_rotation_deg"] == pytest.approx(np.degrees(0.5 * skill.duration_s), rel=0.02)
+    assert skill.summary()["object_rotation_deg"] == pytest.approx(
+        np.degrees(0.5 * skill.duration_s), rel=0.02
+    )
 
 
 def test_sliding_slip_is_the_surface_velocity_under_the_finger() -> None:
