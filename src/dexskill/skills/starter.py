@@ -1,0 +1,303 @@
+"""The starter library: scripted demonstrations by emulated users on their own hands, extracted and stored.
+
+A :class:`StarterScript` is an acquisition task (object, support release, the glove's
+motion for the user's own hand) plus the phases it means to show. :func:`demonstrate`
+runs one for one emulated user, through the glove, its calibration and the human hand
+in the world, into a recording; :func:`seed_library` extracts and stores every script
+for N users; :func:`score_phases` compares an extracted skill with the script's intent.
+Scripts register with :func:`starter_script`; docs/skills.md lists them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dexskill.core.config import as_int
+from dexskill.core.errors import ConfigError, DexskillError
+from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
+from dexskill.experiments.acquisition import (
+    AcquisitionResult,
+    Task,
+    acquisition_world,
+    get_task,
+    record_acquisition,
+)
+from dexskill.hands import HandModel, human_hand
+from dexskill.sim import load_object
+from dexskill.skills.extract import extract
+from dexskill.skills.model import ContactState, Skill
+
+USER_HAND_LENGTHS_M = (0.16, 0.22)
+"""The emulated users' hand lengths [m]: the glove emulator's range."""
+
+
+@dataclass(frozen=True)
+class ExpectedPhase:
+    """A phase a script means to show: from ``t0_s`` [s], which fingers touch and how."""
+
+    t0_s: float
+    states: dict[str, ContactState]
+
+
+@dataclass(frozen=True)
+class StarterScript:
+    """A scripted demonstration.
+
+    Attributes:
+        name: the skill's name in the library.
+        task: builds the acquisition task for a user's hand (object, release, motion).
+        expected: the phases the script means to show on that hand.
+        tags: the skill's tags besides user, hand and object.
+    """
+
+    name: str
+    task: Callable[[HandModel], Task]
+    expected: Callable[[HandModel], tuple[ExpectedPhase, ...]]
+    tags: dict[str, str] = field(default_factory=dict)
+
+
+STARTER_SCRIPTS: dict[str, StarterScript] = {}
+"""The registered scripts, by name."""
+
+
+def starter_script(script: Callable[[], StarterScript]) -> Callable[[], StarterScript]:
+    """Register a script: decorates a function that returns it.
+
+    Args:
+        script: a function of no arguments returning the script.
+
+    Returns:
+        The function, unchanged.
+
+    Raises:
+        ConfigError: a second script of the same name.
+    """
+    value = script()
+    if value.name in STARTER_SCRIPTS:
+        raise ConfigError(f"starter script {value.name!r} is registered twice")
+    STARTER_SCRIPTS[value.name] = value
+    return script
+
+
+def emulated_user(index: int, *, seed: int = 0, users: int = 1) -> EmulatedUser:
+    """User ``index`` of ``users``: hand lengths spread evenly over :data:`USER_HAND_LENGTHS_M`.
+
+    Args:
+        index: the user, 0 … users − 1.
+        seed: the family's seed; user i's sensors come from ``default_rng([seed, i])``.
+        users: how many users share the range.
+
+    Returns:
+        The user, named ``user-<seed>-<index>``.
+    """
+    low, high = USER_HAND_LENGTHS_M
+    length = low + (high - low) * (index / (users - 1) if users > 1 else 0.5)
+    rng = np.random.default_rng([seed, index])
+    return EmulatedUser.random(rng, hand_length_m=length, name=f"user-{seed}-{index}")
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """Where one script's demonstration was recorded, by whom, and how the run ended."""
+
+    script: str
+    user: str
+    hand_length_m: float
+    path: Path
+    episode: str
+    result: AcquisitionResult
+    hand: HandModel
+
+
+def demonstrate(script: StarterScript, user: EmulatedUser, path: str | Path, *, seed: int = 0) -> Demonstration:
+    """Run a script for one emulated user on their own hand and record it.
+
+    The user is calibrated first (the glove's patterns and reference poses, as a real
+    operator would be), then drives the human hand through the calibrated glove.
+
+    Args:
+        script: the script.
+        user: the emulated user.
+        path: the recording (HDF5), appended to.
+        seed: seeds the calibration session, the glove's noise and the tactile noise.
+
+    Returns:
+        Where the episode went and how the run ended.
+    """
+    rng = np.random.default_rng([seed, 1])
+    calibration = calibrate(user, rng)
+    hand = human_hand(user.profile)
+    task = script.task(hand)
+    spec = load_object(task.object_name) if task.object_name else None
+    world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
+    source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
+    episode = f"{script.name}-{user.profile.name}"
+    result = record_acquisition(source, calibration, world, task=task, path=path, episode=episode)
+    return Demonstration(script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand)
+
+
+@dataclass(frozen=True)
+class PhaseScore:
+    """How an extracted skill's phases agree with its script's.
+
+    Attributes:
+        count_matches: the skill has as many phases as the script.
+        boundary_errors_s: per script boundary, the distance to the nearest skill boundary [s].
+        contact_phases: contact-phases compared (a finger in a phase of the script).
+        state_matches: of those, how many the skill gives the same state (sampled at
+            each script phase's middle).
+    """
+
+    count_matches: bool
+    boundary_errors_s: tuple[float, ...]
+    contact_phases: int
+    state_matches: int
+
+    def to_json(self) -> dict[str, Any]:
+        """The score as plain values."""
+        return {
+            "count_matches": self.count_matches,
+            "boundary_errors_s": list(self.boundary_errors_s),
+            "contact_phases": self.contact_phases,
+            "state_matches": self.state_matches,
+        }
+
+
+def score_phases(skill: Skill, expected: tuple[ExpectedPhase, ...]) -> PhaseScore:
+    """Compare an extracted skill's phases with those its script means.
+
+    Args:
+        skill: the extracted skill.
+        expected: the script's phases, in time order.
+
+    Returns:
+        The score.
+    """
+    ends = [*(p.t0_s for p in expected[1:]), skill.duration_s]
+    starts = np.array([p.t0_s for p in skill.phases[1:]])
+    errors = tuple(
+        float(np.min(np.abs(starts - p.t0_s))) if starts.size else float("inf") for p in expected[1:]
+    )
+    fingers = [c.finger for c in skill.contacts]
+    compared = matches = 0
+    for phase, end in zip(expected, ends, strict=True):
+        middle = skill.phase_at(0.5 * (phase.t0_s + end))
+        for finger, state in phase.states.items():
+            compared += 1
+            if finger in fingers and middle.state_of(fingers.index(finger)) is state:
+                matches += 1
+    return PhaseScore(len(skill.phases) == len(expected), errors, compared, matches)
+
+
+@dataclass(frozen=True)
+class SeedReport:
+    """What :func:`seed_library` did: skills added, already there, and demonstrations that failed."""
+
+    added: tuple[str, ...]
+    existing: tuple[str, ...]
+    failed: tuple[tuple[str, str], ...]
+    scores: dict[str, PhaseScore]
+
+    def to_json(self) -> dict[str, Any]:
+        """The report as plain values."""
+        return {
+            "added": list(self.added),
+            "existing": list(self.existing),
+            "failed": [{"demo": d, "reason": r} for d, r in self.failed],
+            "scores": {k: v.to_json() for k, v in self.scores.items()},
+        }
+
+
+def seed_library(
+    store: Any,
+    recording: str | Path,
+    *,
+    users: int = 4,
+    seed: int = 0,
+    scripts: tuple[str, ...] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> SeedReport:
+    """Demonstrate every script for ``users`` emulated users, extract each and store it.
+
+    Everything is seeded, so a second run makes the same skills, whose content hashes
+    the store already holds: it adds nothing.
+
+    Args:
+        store: the skill store (:class:`dexskill.skills.SkillStore`).
+        recording: the HDF5 file the demonstrations are recorded to (replaced).
+        users: how many users, their hands spread over :data:`USER_HAND_LENGTHS_M`.
+        seed: the family's seed.
+        scripts: the scripts' names; all registered ones when None.
+        progress: called as ``progress(done, total, what)`` after each demonstration.
+
+    Returns:
+        What was added, what was there already, and what failed, with each skill's score.
+
+    Raises:
+        ConfigError: ``users`` out of range or an unknown script.
+    """
+    n_users = as_int(users, "--users", minimum=1, maximum=1000)
+    names = tuple(STARTER_SCRIPTS) if scripts is None else scripts
+    for name in names:
+        if name not in STARTER_SCRIPTS:
+            raise ConfigError(f"unknown starter script {name!r}; known: {', '.join(STARTER_SCRIPTS)}")
+    path = Path(recording)
+    path.unlink(missing_ok=True)
+    added: list[str] = []
+    existing: list[str] = []
+    failed: list[tuple[str, str]] = []
+    scores: dict[str, PhaseScore] = {}
+    total = n_users * len(names)
+    done = 0
+    for i in range(n_users):
+        user = emulated_user(i, seed=seed, users=n_users)
+        for name in names:
+            script = STARTER_SCRIPTS[name]
+            label = f"{name} by {user.profile.name}"
+            try:
+                demo = demonstrate(script, user, path, seed=seed)
+                if not demo.result:
+                    raise ConfigError(f"the demonstration ended badly ({demo.result.to_json()['ended_by']}, "
+                                      f"dropped: {demo.result.object_dropped})")
+                skill = extract(path, demo.episode, name=name)
+                scores[f"{name}@{user.profile.name}"] = score_phases(skill, script.expected(demo.hand))
+                meta, arrays = skill.to_parts()
+                tags = {
+                    **script.tags,
+                    "user": user.profile.name,
+                    "hand": "human",
+                    "object": str(skill.provenance.get("object", "")),
+                    "source": "starter",
+                }
+                before = len(store)
+                stored = store.put(name, meta, arrays, tags)
+                (added if len(store) > before else existing).append(f"{stored.name}@{stored.version}")
+            except DexskillError as exc:
+                failed.append((label, str(exc)))
+            done += 1
+            if progress is not None:
+                progress(done, total, label)
+    return SeedReport(tuple(added), tuple(existing), tuple(failed), scores)
+
+
+# ---------------------------------------------------------------------- the scripts
+
+
+@starter_script
+def _grasp_and_lift() -> StarterScript:
+    def expected(hand: HandModel) -> tuple[ExpectedPhase, ...]:
+        del hand
+        grip = {f: ContactState.FIXED for f in ("index", "middle", "thumb")}
+        return (ExpectedPhase(0.0, {}), ExpectedPhase(1.0, grip))
+
+    return StarterScript(
+        "grasp-and-lift",
+        lambda hand: get_task("grasp-and-lift"),
+        expected,
+        {"task": "grasp-and-lift"},
+    )
