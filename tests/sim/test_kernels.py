@@ -211,6 +211,12 @@ def test_compiled_world_steps_and_records_as_the_numpy_world(
     ep_c, ep_r = load_episode(tmp_path / "compiled.h5"), load_episode(tmp_path / "numpy.h5")
     assert ep_c.t_s.shape[0] == ep_r.t_s.shape[0] > 300
     assert ep_r.tactile_counts.sum() > 0 and np.isfinite(ep_r.contact_point_palm).any()
+    # The truth fields hold contacts on both paths, not NaN against NaN.
+    loaded = ep_r.truth_force_n > 0
+    assert ep_c.has_truth_contacts and ep_r.has_truth_contacts and loaded.sum() > 300
+    np.testing.assert_array_equal(ep_c.truth_force_n > 0, loaded)
+    assert np.isfinite(ep_c.truth_normal_world[loaded]).all()
+    assert np.isnan(ep_c.truth_point_world[~loaded]).all()
     for spec in STEP_FIELDS:
         a, b = getattr(ep_c, spec.name), getattr(ep_r, spec.name)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=spec.name)

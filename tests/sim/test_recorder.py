@@ -36,6 +36,10 @@ def random_step(rng: np.random.Generator, t_s: float) -> StepRecord:
     point[no_contact] = np.nan
     force = rng.uniform(0.0, 5.0, size=4)
     force[no_contact] = 0.0
+    truth_point = point + rng.normal(0.0, 0.001, size=(4, 3))
+    truth_normal = rng.normal(size=(4, 3))
+    truth_normal /= np.linalg.norm(truth_normal, axis=1, keepdims=True)
+    truth_normal[no_contact] = np.nan
     quat = rng.normal(size=4)
     return StepRecord(
         t_s=t_s,
@@ -46,6 +50,9 @@ def random_step(rng: np.random.Generator, t_s: float) -> StepRecord:
         tactile_counts=rng.integers(0, 4096, size=(4, 8, 4)).astype(np.uint16),
         contact_point_palm=point,
         contact_force_n=force,
+        truth_point_world=truth_point,
+        truth_normal_world=truth_normal,
+        truth_force_n=force * 1.1,
         object_pos=rng.normal(0.0, 0.05, 3),
         object_quat=quat / np.linalg.norm(quat),
         object_vel=rng.normal(0.0, 0.1, 6),
@@ -399,8 +406,8 @@ def test_memory_stays_flat_over_a_long_recording(tmp_path: Path) -> None:
     # No timed writes: this counts what the chunk writes alone keep in memory.
     with Recorder(path, chunk_steps=chunk_steps, flush_interval_s=60.0) as recorder:
         nbytes = recorder.buffer_nbytes
-        # One buffer of chunk_steps rows: 94 float64 and 128 uint16 numbers per step.
-        assert nbytes == chunk_steps * (94 * 8 + 128 * 2)
+        # One buffer of chunk_steps rows: 94 + 28 truth float64 and 128 uint16 numbers per step.
+        assert nbytes == chunk_steps * ((94 + 28) * 8 + 128 * 2)
         recorder.begin_episode("long")
         high_water = 0
         for i in range(n_steps):
@@ -492,7 +499,7 @@ def test_a_corrupt_compressed_chunk_is_a_store_error(tmp_path: Path) -> None:
         load_episode(path)
 
 
-@pytest.mark.parametrize("version", ["recording/0", "recording/2", None])
+@pytest.mark.parametrize("version", ["recording/0", "recording/3", None])
 def test_another_schema_version_is_a_store_error(tmp_path: Path, version: str | None) -> None:
     path = tmp_path / "run.h5"
     record(path, "ep", [random_step(np.random.default_rng(15), 0.0)], chunk_steps=4)

@@ -100,7 +100,9 @@ class FastPath:
         self.mujoco = kernels.MujocoViews(
             data.sensordata, data.site_xpos, data.site_xmat, data.xpos, data.xmat
         )
-        self.state = kernels.StateViews(data.qpos, data.qvel, data.qfrc_actuator, data.xmat)
+        self.state = kernels.StateViews(
+            data.qpos, data.qvel, data.qfrc_actuator, data.xmat, data.site_xpos, data.site_xmat
+        )
         self.layer = kernels.PadLayerInputs(
             inv_counts=synth.inv_counts,
             k_area_n_per_m=synth.k_area_n_per_m,
@@ -121,7 +123,13 @@ class FastPath:
         self.noise_std_n = noise_std_n
         self.noise = np.zeros((NOISE_BLOCK, len(FINGERS), ROWS * COLUMNS))  # standard normal draws
         self.noise_next = NOISE_BLOCK
-        sources = kernels.RecordSources(q_target=q_target, contacts=contacts, counts=self.outputs.counts)
+        sources = kernels.RecordSources(
+            q_target=q_target,
+            contacts=contacts,
+            counts=self.outputs.counts,
+            sums=sums,
+            pad_sites=self.pads.sites,
+        )
         # The kernels take plain tuples (see kernels.MujocoViews): built once here.
         self._period_args = (
             tuple(self.mujoco),

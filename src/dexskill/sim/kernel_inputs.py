@@ -32,6 +32,8 @@ class StateViews(NamedTuple):
     qvel: np.ndarray
     qfrc_actuator: np.ndarray
     xmat: np.ndarray
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
 
 
 class PadAddresses(NamedTuple):
@@ -95,8 +97,11 @@ class PeriodOutputs(NamedTuple):
 
 class RecordSources(NamedTuple):
     """Where a record row's values come from besides MuJoCo: ``q_target`` (16,) the servo
-    targets, ``contacts`` and ``counts`` the period's outputs (:class:`PeriodOutputs`)."""
+    targets; ``contacts``, ``counts`` and ``sums`` (the true contacts) the period's outputs
+    (:class:`PeriodOutputs`); ``pad_sites`` (P,) the pads' sites, for the true normals."""
 
     q_target: np.ndarray
     contacts: np.ndarray
     counts: np.ndarray
+    sums: np.ndarray
+    pad_sites: np.ndarray

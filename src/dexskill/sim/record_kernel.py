@@ -2,15 +2,19 @@
 
 :func:`record_row` fills row ``i`` of the recorder's packed float and uint16 buffers from
 MuJoCo's state and the period's outputs, field by field in the order of
-:data:`RECORD_FLOAT_FIELDS`. Its numpy twin is :func:`dexskill.sim.reference_path.step_fields`.
+:data:`RECORD_FLOAT_FIELDS`. The true contacts are the period's pad sums; each normal is
+the direction from the fingertip sphere's centre to the point. Its numpy twin is
+:func:`dexskill.sim.reference_path.step_fields`.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from dexskill.hands.allegro import PAD_RADIUS_M
 from dexskill.sim.jit import compiled
 from dexskill.sim.kernel_inputs import ObjectAddresses, RecordSources, StateViews
 
@@ -22,12 +26,18 @@ RECORD_FLOAT_FIELDS = (
     "tau",
     "contact_point_palm",
     "contact_force_n",
+    "truth_point_world",
+    "truth_normal_world",
+    "truth_force_n",
     "object_pos",
     "object_quat",
     "object_vel",
 )
 """The float fields :func:`record_row` writes, in the order of its ``offsets``."""
-_T_S, _Q_CMD, _Q, _QD, _TAU, _POINTS, _FORCES, _OBJECT_POS, _OBJECT_QUAT, _OBJECT_VEL = range(10)
+(
+    _T_S, _Q_CMD, _Q, _QD, _TAU, _POINTS, _FORCES, _TRUTH_POINTS, _TRUTH_NORMALS, _TRUTH_FORCES,
+    _OBJECT_POS, _OBJECT_QUAT, _OBJECT_VEL,
+) = range(13)  # fmt: skip
 
 
 @compiled
@@ -46,14 +56,16 @@ def record_row(
 
     The joint fields are the first ``q_target.shape[0]`` entries of ``qpos``, ``qvel`` and
     ``qfrc_actuator``; the object's are its free joint's, its angular velocity turned from
-    the body frame into the world.
+    the body frame into the world. The true contacts are ``sums`` (total force, point); a
+    pad's normal is its point seen from the fingertip sphere's centre (the pad site less
+    ``PAD_RADIUS_M`` along the pad's z), normalised.
 
     Args:
         floats: the float64 buffer (rows, float columns).
         integers: the uint16 buffer (rows, integer columns).
         i: the row to write.
         time_s: the simulation time [s].
-        offsets: where each of :data:`RECORD_FLOAT_FIELDS` starts in a float row, (10,).
+        offsets: where each of :data:`RECORD_FLOAT_FIELDS` starts in a float row, (13,).
         counts_offset: where the tactile counts start in an integer row.
         state: a :class:`~dexskill.sim.kernel_inputs.StateViews`, as a plain tuple.
         obj: an :class:`~dexskill.sim.kernel_inputs.ObjectAddresses`, as a plain tuple.
@@ -75,6 +87,24 @@ def record_row(
         for k in range(3):
             row[offsets[_POINTS] + 3 * p + k] = contacts[p, k]
         row[offsets[_FORCES] + p] = contacts[p, 3]
+    sums, sites = src.sums, src.pad_sites
+    for p in range(sums.shape[0]):
+        total = sums[p, 0]
+        row[offsets[_TRUTH_FORCES] + p] = total
+        if total > 0.0:
+            site = sites[p]
+            # The pad's z axis, column 2 of its row-major rotation, points out of the fingertip.
+            R_pad = mj.site_xmat[site]
+            nx = sums[p, 2] - (mj.site_xpos[site, 0] - PAD_RADIUS_M * R_pad[2])
+            ny = sums[p, 3] - (mj.site_xpos[site, 1] - PAD_RADIUS_M * R_pad[5])
+            nz = sums[p, 4] - (mj.site_xpos[site, 2] - PAD_RADIUS_M * R_pad[8])
+            scale = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
+            normal = (nx * scale, ny * scale, nz * scale)
+        else:
+            normal = (np.nan, np.nan, np.nan)
+        for k in range(3):
+            row[offsets[_TRUTH_POINTS] + 3 * p + k] = sums[p, 2 + k]
+            row[offsets[_TRUTH_NORMALS] + 3 * p + k] = normal[k]
     for k in range(3):
         row[offsets[_OBJECT_POS] + k] = qpos[at.qpos + k]
         row[offsets[_OBJECT_VEL] + k] = qvel[at.qvel + k]

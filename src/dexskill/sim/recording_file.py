@@ -21,7 +21,10 @@ import numpy as np
 from dexskill.core.errors import StoreError
 
 SCHEMA_ATTR = "dexskill_schema"
-SCHEMA_VERSION = "recording/1"
+SCHEMA_VERSION = "recording/2"
+"""The schema this dexskill writes: recording/1 plus the pads' true contacts (``TRUTH_FIELDS``)."""
+READABLE_SCHEMAS = ("recording/1", SCHEMA_VERSION)
+"""The schemas this dexskill reads; a recording/1 episode lacks the truth fields (read as NaN)."""
 
 # HDF5 file format, superblock version 2 and later: byte 11 holds the file consistency flags.
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -48,12 +51,15 @@ def python_attrs(attrs: h5py.AttributeManager) -> dict[str, Any]:
     return out
 
 
-def check_schema(file: h5py.File, path: Path) -> None:
-    """Accept a file whose root says it is a dexskill recording of this schema.
+def check_schema(file: h5py.File, path: Path) -> str:
+    """Accept a file whose root says it is a dexskill recording of a schema this one reads.
 
     Args:
         file: the open file.
         path: its path, for the messages.
+
+    Returns:
+        The file's schema, one of :data:`READABLE_SCHEMAS`.
 
     Raises:
         StoreError: the metadata is corrupt, the root has no schema attribute, or its
@@ -67,10 +73,10 @@ def check_schema(file: h5py.File, path: Path) -> None:
         version = version.decode()
     if version is None:
         raise StoreError(f"{path} is not a dexskill recording: its root has no {SCHEMA_ATTR!r} attribute")
-    if version != SCHEMA_VERSION:
-        raise StoreError(
-            f"{path} has recording schema {version!r}; this dexskill reads {SCHEMA_VERSION!r} only"
-        )
+    if version not in READABLE_SCHEMAS:
+        readable = ", ".join(repr(v) for v in READABLE_SCHEMAS)
+        raise StoreError(f"{path} has recording schema {version!r}; this dexskill reads {readable}")
+    return str(version)
 
 
 def open_checked(path: Path, open_file: Callable[[], h5py.File], *, failure: str) -> h5py.File:

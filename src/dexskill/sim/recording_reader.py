@@ -1,7 +1,9 @@
 """Reading recordings: :func:`load_episode`, :func:`list_episodes` and :func:`inspect_recording`.
 
 An incomplete episode (its writer was killed, crashed or raised before ending
-it) loads as the steps the file holds, and :attr:`Episode.note` says so.
+it) loads as the steps the file holds, and :attr:`Episode.note` says so. A
+recording/1 file has no true contacts: they load as NaN, and
+:attr:`Episode.has_truth_contacts` is False.
 """
 
 from __future__ import annotations
@@ -14,9 +16,12 @@ import h5py
 import numpy as np
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.sim.recording_file import episode_names, open_for_reading, python_attrs
+from dexskill.sim.recording_file import SCHEMA_ATTR, episode_names, open_for_reading, python_attrs
 from dexskill.sim.step_record import StepRecord
-from dexskill.sim.step_schema import FIELD_NAMES, STEP_FIELDS, check_step_fields
+from dexskill.sim.step_schema import FIELD_NAMES, STEP_FIELDS, TRUTH_FIELDS, check_step_fields
+
+_SCHEMAS_WITHOUT_TRUTH = ("recording/1",)
+"""Schemas whose episodes lack :data:`TRUTH_FIELDS`; the reader gives them NaN."""
 
 
 @dataclass(frozen=True)
@@ -116,7 +121,8 @@ class Episode:
     ``attrs`` holds the episode group's attributes as Python scalars,
     including ``n_steps`` and ``complete``. For an incomplete episode (its
     writer was killed or raised before ending it) ``attrs["n_steps"]`` is the
-    number of steps the file holds, and :attr:`note` says so.
+    number of steps the file holds, and :attr:`note` says so. An episode of a
+    recording/1 file holds NaN in the truth fields.
     """
 
     name: str
@@ -129,6 +135,9 @@ class Episode:
     tactile_counts: np.ndarray
     contact_point_palm: np.ndarray
     contact_force_n: np.ndarray
+    truth_point_world: np.ndarray
+    truth_normal_world: np.ndarray
+    truth_force_n: np.ndarray
     object_pos: np.ndarray
     object_quat: np.ndarray
     object_vel: np.ndarray
@@ -165,6 +174,15 @@ class Episode:
             f"episode {self.name!r} is incomplete: its recorder never ended it (killed, crashed or "
             f"raised); it holds {self.n_steps} steps{until}"
         )
+
+    @property
+    def has_truth_contacts(self) -> bool:
+        """The episode holds the pads' true contacts: ``truth_force_n`` is finite at every step.
+
+        False for an episode of a recording/1 file (written before the truth fields,
+        which then read as NaN) and for an episode without steps.
+        """
+        return self.n_steps > 0 and bool(np.isfinite(self.truth_force_n).all())
 
     def __len__(self) -> int:
         return self.n_steps
@@ -241,9 +259,12 @@ def load_episode(path: str | Path, name: str | None = None) -> Episode:
             elif name not in names:
                 raise StoreError(f"no episode {name!r} in {p}; it holds: {', '.join(names)}")
             group = file[name]
+            without_truth = _schema(file) in _SCHEMAS_WITHOUT_TRUTH
             arrays: dict[str, np.ndarray] = {}
             for spec in STEP_FIELDS:
                 dataset = group.get(spec.name)
+                if dataset is None and without_truth and spec.name in TRUTH_FIELDS:
+                    continue  # filled with NaN below, once the episode's length is known
                 if not isinstance(dataset, h5py.Dataset):
                     raise StoreError(f"episode {name!r} in {p} has no dataset {spec.name!r}")
                 if dataset.ndim != 1 + len(spec.shape) or dataset.shape[1:] != spec.shape:
@@ -266,6 +287,16 @@ def load_episode(path: str | Path, name: str | None = None) -> Episode:
                 attrs["n_steps"] = n
             elif len(set(lengths.values())) != 1:
                 raise StoreError(f"episode {name!r} in {p}: datasets differ in length: {lengths}")
+            n_steps = min(lengths.values())
+            for spec in STEP_FIELDS:
+                if spec.name not in arrays:
+                    arrays[spec.name] = np.full((n_steps, *spec.shape), np.nan)
         except (OSError, KeyError, RuntimeError) as exc:
             raise StoreError(f"cannot read episode {name!r} from {p} (corrupt?): {exc}") from exc
     return Episode(name=name, attrs=attrs, **arrays)
+
+
+def _schema(file: h5py.File) -> str:
+    """The schema the file's root names (`open_for_reading` has accepted it)."""
+    version = file.attrs[SCHEMA_ATTR]
+    return version.decode() if isinstance(version, bytes) else str(version)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from dexskill.devices.tactile import TactileFrame, quantise
-from dexskill.hands.allegro import N_JOINTS, pad_surface
+from dexskill.hands.allegro import N_JOINTS, PAD_RADIUS_M, pad_surface
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
 
 
@@ -51,6 +51,7 @@ def step_fields(
     frames: Sequence[TactileFrame],
     T_pads: np.ndarray,
     object_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    truth: tuple[np.ndarray, np.ndarray],
 ) -> dict[str, Any]:
     """One control step's recorded fields by name (`dexskill.sim.step_schema.STEP_FIELDS`).
 
@@ -62,6 +63,9 @@ def step_fields(
         T_pads: pad frames in the palm frame. (4, 4, 4)
         object_state: the object's position [m] (3,), orientation (w, x, y, z) (4,) and
             velocity (6,); None for the hand alone.
+        truth: the pads' true contacts, as `dexskill.sim.ground_truth.pad_force_sums` gives
+            them: total normal force [N] (4,) and force-weighted point, world frame [m] (4, 3),
+            NaN where a pad carries nothing.
 
     Returns:
         Each field's value by name; arrays may be views of the simulator's buffers (the
@@ -76,6 +80,13 @@ def step_fields(
         for (i, contact), point in zip(contacts, surface, strict=True):
             points[i] = T_pads[i, :3, :3] @ point + T_pads[i, :3, 3]
             forces[i] = contact.force_n
+    truth_n, truth_points = truth
+    # The normal is the point seen from the fingertip sphere's centre, below the pad site.
+    centres = T_pads[:, :3, 3] - PAD_RADIUS_M * T_pads[:, :3, 2]
+    normals = np.full((4, 3), np.nan)
+    loaded = truth_n > 0
+    offsets = truth_points[loaded] - centres[loaded]
+    normals[loaded] = offsets / np.linalg.norm(offsets, axis=1, keepdims=True)
     if object_state is not None:
         pos, quat, vel = object_state
     else:
@@ -90,6 +101,9 @@ def step_fields(
         "tactile_counts": counts,
         "contact_point_palm": points,
         "contact_force_n": forces,
+        "truth_point_world": truth_points,
+        "truth_normal_world": normals,
+        "truth_force_n": truth_n,
         "object_pos": pos,
         "object_quat": quat,
         "object_vel": vel,

@@ -58,7 +58,7 @@ class StepRecord:
     buffers that change on the next step) and made read-only. Values other
     than the shape, dtype and count range are stored as given: NaN in a joint
     state is worth recording when a simulation diverges; ``contact_point_palm``
-    uses NaN for "no contact" by convention.
+    and the truth fields use NaN for "no contact" by convention.
 
     Attributes:
         t_s: simulation time [s], finite.
@@ -69,6 +69,11 @@ class StepRecord:
             ring, thumb, indexed [pad, row, column].
         contact_point_palm: (4, 3) contact point per pad, palm frame [m].
         contact_force_n: (4,) contact force per pad [N].
+        truth_point_world: (4, 3) each pad's true, force-weighted contact point, world
+            frame [m]; NaN where the pad touches nothing.
+        truth_normal_world: (4, 3) the unit normal there, from the fingertip into the object,
+            world frame; NaN where none.
+        truth_force_n: (4,) each pad's true total normal force [N].
         object_pos: (3,) object position, world frame [m].
         object_quat: (4,) object orientation w x y z, world frame.
         object_vel: (6,) object linear [m/s] then angular [rad/s] velocity, world frame.
@@ -82,6 +87,9 @@ class StepRecord:
     tactile_counts: np.ndarray
     contact_point_palm: np.ndarray
     contact_force_n: np.ndarray
+    truth_point_world: np.ndarray
+    truth_normal_world: np.ndarray
+    truth_force_n: np.ndarray
     object_pos: np.ndarray
     object_quat: np.ndarray
     object_vel: np.ndarray

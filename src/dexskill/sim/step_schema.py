@@ -65,6 +65,24 @@ STEP_FIELDS: tuple[FieldSpec, ...] = (
         "tactile contact point (barycentre) per pad, NaN where the pad has no contact",
     ),
     FieldSpec("contact_force_n", (N_PADS,), _F64, "N", "pad normal", "tactile contact force per pad"),
+    FieldSpec(
+        "truth_point_world",
+        (N_PADS, 3),
+        _F64,
+        "m",
+        "world",
+        "true contact point per pad (the simulator's contacts, force-weighted), NaN where the pad "
+        "touches nothing",
+    ),
+    FieldSpec(
+        "truth_normal_world",
+        (N_PADS, 3),
+        _F64,
+        "-",
+        "world",
+        "unit contact normal at the true point, from the fingertip into the object, NaN where none",
+    ),
+    FieldSpec("truth_force_n", (N_PADS,), _F64, "N", "-", "true total normal force per pad, 0 where none"),
     FieldSpec("object_pos", (3,), _F64, "m", "world", "object position"),
     FieldSpec("object_quat", (4,), _F64, "-", "world", "object orientation, unit quaternion w x y z"),
     FieldSpec(
@@ -80,6 +98,9 @@ STEP_FIELDS: tuple[FieldSpec, ...] = (
 
 FIELD_NAMES: tuple[str, ...] = tuple(spec.name for spec in STEP_FIELDS)
 """The field names in :data:`STEP_FIELDS` order."""
+
+TRUTH_FIELDS: tuple[str, ...] = ("truth_point_world", "truth_normal_world", "truth_force_n")
+"""The pads' true contacts, added in schema recording/2; a recording/1 episode reads them as NaN."""
 
 StepValues = Sequence[float | np.ndarray]
 """One step as its field values in :data:`STEP_FIELDS` order (``Recorder.append_values``)."""

@@ -484,7 +484,10 @@ class World:
         """This control step's recorded fields by name, given the pad poses (4, 4, 4)."""
         state = (*self.object_pose(), self.object_velocity()) if self.spec is not None else None
         frames = self.tactile_frames()
-        return reference_path.step_fields(self.data, self._q_target, self._counts, frames, T_pads, state)
+        total, _sensed, points = self._pad_arrays
+        return reference_path.step_fields(
+            self.data, self._q_target, self._counts, frames, T_pads, state, (total, points)
+        )
 
     @property
     def q_target(self) -> np.ndarray:
