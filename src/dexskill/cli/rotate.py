@@ -71,7 +71,7 @@ def run_one(
 
         def prepare(world: World) -> None:
             if recorder is not None:
-                recorder.begin_episode(f"rotate-{spec.name}-seed{options.seed}", attrs={"object": spec.name})
+                recorder.begin_episode(f"rotate-{spec.name}-seed{options.seed}", attrs=world.episode_attrs())
                 world.attach_recorder(recorder)
             if out is not None and video:
                 film.append(Film(world, out / "video.mp4", stack))

@@ -119,7 +119,7 @@ def grasp(
             if record is not None:
                 recorder = stack.enter_context(Recorder(record, mode="a", overwrite=overwrite))
                 recorder.begin_episode(
-                    f"grasp-{spec.name}-seed{seed}", attrs={"object": spec.name, "force_n": force}
+                    f"grasp-{spec.name}-seed{seed}", attrs={**world.episode_attrs(), "force_n": force}
                 )
                 world.attach_recorder(recorder)
                 recorders.append((recorder, world))

@@ -417,7 +417,13 @@ def record_acquisition(
     try:
         with Recorder(path, mode="a", overwrite=overwrite) as recorder:
             recorder.begin_episode(
-                episode, attrs={"task": task.name, "user": calibration.user, "source": source.description}
+                episode,
+                attrs={
+                    **world.episode_attrs(),
+                    "task": task.name,
+                    "user": calibration.user,
+                    "source": source.description,
+                },
             )
             begun = True
             world.attach_recorder(recorder)

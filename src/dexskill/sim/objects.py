@@ -22,6 +22,7 @@ value outside them is a `ConfigError` of one line,
 memory error or a simulation that diverges later.
 
 `load_object` reads a file or a shipped object by name (`shipped_objects`);
+`object_toml` writes a spec back as the TOML text it reads;
 `dexskill.sim.object_geometry.ObjectGeometry` turns a spec into MJCF, mass
 properties and ray casts.
 """
@@ -454,6 +455,47 @@ def object_from_dict(
         else:
             kwargs[key] = value
     return ObjectSpec(**kwargs)
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool | int):
+        return str(value).lower() if isinstance(value, bool) else str(value)
+    return repr(float(value))  # type: ignore[arg-type]
+
+
+def object_toml(spec: ObjectSpec, *, base_dir: Path | None = None) -> str:
+    """The TOML text `load_object` reads back as ``spec``.
+
+    Args:
+        spec: the object.
+        base_dir: the folder the TOML file goes to; a mesh's ``file`` is written
+            relative to it where it lies inside, else as an absolute path.
+
+    Returns:
+        The file's text.
+    """
+    lines = [f"name = {_toml_value(spec.name)}", f"shape = {_toml_value(spec.shape.value)}"]
+    for key in spec.shape.keys:
+        if key == "file":
+            assert spec.mesh_path is not None
+            path = spec.mesh_path.resolve()
+            if base_dir is not None and path.is_relative_to(base_dir.resolve()):
+                path = path.relative_to(base_dir.resolve())
+            lines.append(f"file = {_toml_value(str(path))}")
+        else:
+            lines.append(f"{key} = {_toml_value(getattr(spec, key))}")
+    lines += [
+        f"mass = {_toml_value(spec.mass_kg)}",
+        f"friction = {_toml_value(spec.friction)}",
+        f"com_offset = {_toml_value(spec.com_offset)}",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def shipped_objects() -> list[str]:

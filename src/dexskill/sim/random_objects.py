@@ -3,7 +3,7 @@
 `random_object` draws one object from a numpy generator: a cylinder, a prism of
 3–8 sides, a box, an ellipsoid, a body of revolution with bulges and tapers, or
 a convex mesh, in the shipped objects' range (docs/objects.md, "Random
-objects"). `object_toml` writes a spec as the TOML file `load_object` reads.
+objects"). `write_random_objects` writes them as TOML files (`dexskill.sim.objects.object_toml`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text
-from dexskill.sim.objects import ObjectSpec, Shape
+from dexskill.sim.objects import ObjectSpec, Shape, object_toml
 
 
 @dataclass(frozen=True)
@@ -189,47 +189,6 @@ def random_objects(count: int, seed: int, **kwargs: object) -> list[ObjectSpec]:
         random_object(np.random.default_rng([seed, i]), name=f"random-{seed}-{i}", **kwargs)  # type: ignore[arg-type]
         for i in range(count)
     ]
-
-
-def _toml_value(value: object) -> str:
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, bool | int):
-        return str(value).lower() if isinstance(value, bool) else str(value)
-    return repr(float(value))  # type: ignore[arg-type]
-
-
-def object_toml(spec: ObjectSpec, *, base_dir: Path | None = None) -> str:
-    """The TOML text `load_object` reads back as ``spec``.
-
-    Args:
-        spec: the object.
-        base_dir: the folder the TOML file goes to; a mesh's ``file`` is written
-            relative to it where it lies inside, else as an absolute path.
-
-    Returns:
-        The file's text.
-    """
-    lines = [f"name = {_toml_value(spec.name)}", f"shape = {_toml_value(spec.shape.value)}"]
-    for key in spec.shape.keys:
-        if key == "file":
-            assert spec.mesh_path is not None
-            path = spec.mesh_path.resolve()
-            if base_dir is not None and path.is_relative_to(base_dir.resolve()):
-                path = path.relative_to(base_dir.resolve())
-            lines.append(f"file = {_toml_value(str(path))}")
-        else:
-            lines.append(f"{key} = {_toml_value(getattr(spec, key))}")
-    lines += [
-        f"mass = {_toml_value(spec.mass_kg)}",
-        f"friction = {_toml_value(spec.friction)}",
-        f"com_offset = {_toml_value(spec.com_offset)}",
-    ]
-    return "\n".join(lines) + "\n"
 
 
 def write_random_objects(count: int, seed: int, out_dir: Path) -> list[Path]:

@@ -3,7 +3,8 @@
 An incomplete episode (its writer was killed, crashed or raised before ending
 it) loads as the steps the file holds, and :attr:`Episode.note` says so. A
 recording/1 file has no true contacts: they load as NaN, and
-:attr:`Episode.has_truth_contacts` is False.
+:attr:`Episode.has_truth_contacts` is False. :meth:`Episode.object_spec` rebuilds
+the object from the episode's attributes.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from typing import Any
 import h5py
 import numpy as np
 
+from dexskill.core.config import parse_toml
 from dexskill.core.errors import ConfigError, StoreError
+from dexskill.sim.objects import ObjectSpec, object_from_dict
 from dexskill.sim.recording_file import SCHEMA_ATTR, episode_names, open_for_reading, python_attrs
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import FIELD_NAMES, STEP_FIELDS, TRUTH_FIELDS, check_step_fields
@@ -119,10 +122,11 @@ class Episode:
     """A loaded episode: one read-only array per field of :data:`STEP_FIELDS`, first axis = step.
 
     ``attrs`` holds the episode group's attributes as Python scalars,
-    including ``n_steps`` and ``complete``. For an incomplete episode (its
-    writer was killed or raised before ending it) ``attrs["n_steps"]`` is the
-    number of steps the file holds, and :attr:`note` says so. An episode of a
-    recording/1 file holds NaN in the truth fields.
+    including ``n_steps`` and ``complete``, and, for a world's recording, what
+    ``World.episode_attrs`` wrote (``object``, ``object_toml``, ``hand``, ``mu``).
+    For an incomplete episode (its writer was killed or raised before ending it)
+    ``attrs["n_steps"]`` is the number of steps the file holds, and :attr:`note`
+    says so. An episode of a recording/1 file holds NaN in the truth fields.
     """
 
     name: str
@@ -183,6 +187,28 @@ class Episode:
         which then read as NaN) and for an episode without steps.
         """
         return self.n_steps > 0 and bool(np.isfinite(self.truth_force_n).all())
+
+    def object_spec(self) -> ObjectSpec | None:
+        """The object the episode was recorded with, rebuilt from its ``object_toml`` attribute.
+
+        A mesh object's TOML names its mesh file by absolute path: the file must still be
+        there.
+
+        Returns:
+            The spec, its ``source`` naming the episode; None when the episode has no
+            ``object_toml`` (the hand alone, or a recording not made by a World).
+
+        Raises:
+            ConfigError: the attribute is not TOML text or not a valid object; the message
+                names the episode.
+        """
+        text = self.attrs.get("object_toml")
+        if text is None:
+            return None
+        source = f"episode {self.name!r}: attribute object_toml"
+        if not isinstance(text, str):
+            raise ConfigError(f"{source}: expected TOML text, got {type(text).__name__}")
+        return object_from_dict(parse_toml(text, source=source), source=source)
 
     def __len__(self) -> int:
         return self.n_steps

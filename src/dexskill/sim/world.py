@@ -45,7 +45,7 @@ from dexskill.sim.fast_path import FastPath
 from dexskill.sim.ground_truth import ObjectContact, PadContact
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
-from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.objects import ObjectSpec, object_toml
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, scene_mjcf
 from dexskill.sim.step_record import StepRecord
@@ -475,6 +475,23 @@ class World:
             recorder: where the steps go; None detaches the one attached.
         """
         self._recorder = recorder
+
+    def episode_attrs(self) -> dict[str, str | float | int | bool]:
+        """What a recording of this world needs besides its steps, as episode attributes.
+
+        Skill extraction rebuilds the object from them (``Episode.object_spec``). A mesh
+        object's ``object_toml`` names its mesh file by absolute path.
+
+        Returns:
+            ``hand`` (``"allegro"``), and with an object: ``object`` its name,
+            ``object_toml`` its TOML text (`dexskill.sim.objects.object_toml`) and ``mu``
+            its sliding friction coefficient [-].
+        """
+        attrs: dict[str, str | float | int | bool] = {"hand": "allegro"}
+        if self.spec is not None:
+            spec = self.spec
+            attrs |= {"object": spec.name, "object_toml": object_toml(spec), "mu": spec.friction}
+        return attrs
 
     def step_record(self) -> StepRecord:
         """This control step as a recorder row."""
