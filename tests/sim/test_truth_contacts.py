@@ -18,6 +18,9 @@ import pytest
 
 from dexskill.control import TRIPOD_PRESHAPE, ForceGrasp, GraspConfig
 from dexskill.core.errors import ConfigError, StoreError
+from dexskill.hands import Finger, human_hand
+from dexskill.hands.human import UserProfile
+from dexskill.hands.human_mjcf import GLOVE_CHAIN
 from dexskill.sim import Episode, Recorder, World, WorldConfig, load_episode, load_object, object_from_dict
 from dexskill.sim.ground_truth import ObjectContact, PadContact
 from dexskill.sim.object_geometry import ObjectGeometry
@@ -153,9 +156,43 @@ def test_true_forces_are_the_worlds_pad_contacts_and_mujocos_contact_list(grasp:
                 assert _angle_deg(ep.truth_normal_world[i, p], weighted) < 0.01
 
 
+def test_a_human_hands_true_contacts_are_mujocos(tmp_path: Path) -> None:
+    """The operator's own hand (12 mm WTS-FT tips too): the rows sum and point as MuJoCo's contacts."""
+    hand = human_hand(UserProfile("u", hand_length_m=0.17))
+    world = World(load_object("bottle"), config=WorldConfig(control_period_s=0.01, hand=hand))
+    assert world.episode_attrs()["hand"] == "human" and "hand_json" in world.episode_attrs()
+    world.hold_object(True)
+    q = np.zeros(16)
+    for f in Finger:  # each finger closed on the bottle as the glove's tripod aims it
+        q[4 * f.value + 1 : 4 * f.value + 4] = hand.grasp_theta_rad[
+            ["index", "others", "thumb"].index(GLOVE_CHAIN[f].value)
+        ]
+    world.command_joints(q)
+    checked = 0
+    with Recorder(tmp_path / "human.h5") as recorder:
+        recorder.begin_episode("human", attrs=world.episode_attrs())
+        world.attach_recorder(recorder)
+        for _ in range(60):
+            world.step()
+            contacts = world.object_contacts()
+            row = world.step_record()
+            for p in range(4):
+                on_pad = [c for c in contacts if c.pad == p and c.normal_force_n > 0]
+                total = sum(c.normal_force_n for c in on_pad)
+                assert row.truth_force_n[p] == pytest.approx(total, rel=1e-9, abs=1e-12)
+                if total > LOADED_N:
+                    weighted = sum((c.normal_force_n * c.normal for c in on_pad), np.zeros(3))
+                    assert _angle_deg(row.truth_normal_world[p], weighted) < 0.01
+                    checked += 1
+    assert checked > 60
+    ep = load_episode(tmp_path / "human.h5")
+    assert ep.has_truth_contacts and ep.attrs["hand"] == "human"
+    np.testing.assert_array_equal(ep.truth_force_n[-1], row.truth_force_n)
+
+
 def test_a_hand_alone_records_no_contacts_and_names_only_the_hand(tmp_path: Path) -> None:
     world = World(config=WorldConfig(compiled=False))
-    assert world.episode_attrs() == {"hand": "allegro"}
+    assert world.episode_attrs() == {"hand": "allegro"}  # the Allegro, WorldConfig's default hand
     with Recorder(tmp_path / "hand.h5") as recorder:
         recorder.begin_episode("hand", attrs=world.episode_attrs())
         world.attach_recorder(recorder)
