@@ -481,7 +481,7 @@ def record_acquisition(
                     "task": task.name,
                     "user": calibration.user,
                     "source": source.description,
-                    **world.hand.episode_attrs(),
+                    **world.episode_attrs(),  # the hand's (World.hand) and the object's
                 },
             )
             begun = True

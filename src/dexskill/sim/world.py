@@ -39,7 +39,7 @@ from dexskill.sim.fast_path import FastPath
 from dexskill.sim.ground_truth import ObjectContact, PadContact
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
-from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.objects import ObjectSpec, object_toml
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, scene_mjcf
 from dexskill.sim.step_record import StepRecord
@@ -473,6 +473,24 @@ class World:
         """
         self._recorder = recorder
 
+    def episode_attrs(self) -> dict[str, str | float | int | bool]:
+        """What a recording of this world needs besides its steps, as episode attributes.
+
+        Skill extraction rebuilds the object from them (``Episode.object_spec``). A mesh
+        object's ``object_toml`` names its mesh file by absolute path.
+
+        Returns:
+            The hand's (``HandModel.episode_attrs``: ``hand``, its name, and for a user's
+            own hand ``hand_json``), and with an object: ``object`` its name,
+            ``object_toml`` its TOML text (`dexskill.sim.objects.object_toml`) and ``mu``
+            its sliding friction coefficient [-].
+        """
+        attrs: dict[str, str | float | int | bool] = dict(self.hand.episode_attrs())
+        if self.spec is not None:
+            spec = self.spec
+            attrs |= {"object": spec.name, "object_toml": object_toml(spec), "mu": spec.friction}
+        return attrs
+
     def step_record(self) -> StepRecord:
         """This control step as a recorder row."""
         return StepRecord(**self._record_fields(self._pad_poses()))
@@ -481,7 +499,10 @@ class World:
         """This control step's recorded fields by name, given the pad poses (4, 4, 4)."""
         state = (*self.object_pose(), self.object_velocity()) if self.spec is not None else None
         frames = self.tactile_frames()
-        return reference_path.step_fields(self.data, self._q_target, self._counts, frames, T_pads, state)
+        total, _sensed, points = self._pad_arrays
+        return reference_path.step_fields(
+            self.data, self._q_target, self._counts, frames, T_pads, state, (total, points)
+        )
 
     @property
     def q_target(self) -> np.ndarray:
