@@ -8,6 +8,7 @@ the recorded joints through the episode's own MuJoCo scene for the fingertip pos
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,8 +18,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError, StoreError
+from dexskill.hands import ALLEGRO, HandModel, human_hand
 from dexskill.hands.allegro import FINGERS, N_JOINTS
-from dexskill.sim import World
+from dexskill.hands.human import UserProfile
+from dexskill.sim import World, WorldConfig
 from dexskill.sim.recording_reader import Episode, load_episode
 
 FloatArray = NDArray[np.float64]
@@ -102,7 +105,7 @@ def demonstration_from_episode(path: str | Path, episode: str | None = None) -> 
     spec = ep.object_spec()
     if spec is None:
         raise StoreError(f"{where}: cannot extract a skill: the episode names no object")
-    world = World(spec)
+    world = World(spec, config=WorldConfig(hand=episode_hand(ep.attrs, where)))
     model, data = world.model, world.data
     body = model.body("object").id
     joint = model.body_jntadr[body]
@@ -146,6 +149,37 @@ def demonstration_from_episode(path: str | Path, episode: str | None = None) -> 
             "calibration": str(attrs.get("calibration_version", "")),
         },
     )
+
+
+def episode_hand(attrs: dict[str, Any], where: str) -> HandModel:
+    """The hand an episode was recorded with, from its ``hand`` and ``hand_json`` attributes.
+
+    Args:
+        attrs: the episode's attributes.
+        where: the episode, for messages.
+
+    Returns:
+        The Allegro (also for episodes that do not say), or the user's own hand.
+
+    Raises:
+        StoreError: an unknown hand, or a human hand whose ``hand_json`` is damaged.
+    """
+    kind = str(attrs.get("hand", "allegro"))
+    if kind == "allegro":
+        return ALLEGRO
+    if kind != "human":
+        raise StoreError(f"{where}: unknown hand {kind!r} (known: allegro, human)")
+    try:
+        table = json.loads(str(attrs["hand_json"]))
+        fingers = {
+            "fingers": {finger: {"phalanges_m": lengths} for finger, lengths in table["phalanges_m"].items()}
+        }
+        user = UserProfile.from_dict(
+            {"name": table["user"], "hand_length_m": table["hand_length_m"], **fingers}, where=where
+        )
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise StoreError(f"{where}: the human hand's attribute hand_json is damaged ({exc})") from None
+    return human_hand(user)
 
 
 def _missing(ep: Episode) -> str:

@@ -125,7 +125,7 @@ def extract_demonstration(
     t_raw = demo.t_s - demo.t_s[0]
     if t_raw[-1] < s.dt_s:
         raise ConfigError(f"demonstration: {t_raw[-1]:.3f} s is shorter than one skill sample ({s.dt_s:g} s)")
-    t = np.round(np.arange(0.0, t_raw[-1] + 1e-9, s.dt_s), 12)
+    t = np.minimum(np.round(np.arange(0.0, t_raw[-1] + 1e-9, s.dt_s), 12), t_raw[-1])
     # States are found at the demonstration's own rate, then sampled on the skill's grid.
     dt_raw = float(np.median(np.diff(t_raw)))
     raw_run = max(1, round(s.min_run_s / dt_raw))

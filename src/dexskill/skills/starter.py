@@ -24,11 +24,11 @@ from dexskill.experiments.acquisition import (
     AcquisitionResult,
     Task,
     acquisition_world,
-    get_task,
     record_acquisition,
 )
 from dexskill.hands import HandModel, human_hand
 from dexskill.sim import load_object
+from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
 
@@ -53,16 +53,30 @@ class StarterScript:
         task: builds the acquisition task for a user's hand (object, release, motion).
         expected: the phases the script means to show on that hand.
         tags: the skill's tags besides user, hand and object.
+        object_spec: the object, for a script whose object is not a shipped one (the task's
+            ``object_name`` then only names it).
     """
 
     name: str
     task: Callable[[HandModel], Task]
     expected: Callable[[HandModel], tuple[ExpectedPhase, ...]]
     tags: dict[str, str] = field(default_factory=dict)
+    object_spec: Callable[[], ObjectSpec] | None = None
 
 
 STARTER_SCRIPTS: dict[str, StarterScript] = {}
-"""The registered scripts, by name."""
+"""The registered scripts, by name (:func:`starter_scripts` loads them)."""
+
+
+def starter_scripts() -> dict[str, StarterScript]:
+    """Every shipped script, by name: those of :mod:`dexskill.skills.scripts`.
+
+    Returns:
+        The registry, loaded.
+    """
+    import dexskill.skills.scripts  # noqa: F401  (its modules register themselves)
+
+    return STARTER_SCRIPTS
 
 
 def starter_script(script: Callable[[], StarterScript]) -> Callable[[], StarterScript]:
@@ -114,7 +128,9 @@ class Demonstration:
     hand: HandModel
 
 
-def demonstrate(script: StarterScript, user: EmulatedUser, path: str | Path, *, seed: int = 0) -> Demonstration:
+def demonstrate(
+    script: StarterScript, user: EmulatedUser, path: str | Path, *, seed: int = 0
+) -> Demonstration:
     """Run a script for one emulated user on their own hand and record it.
 
     The user is calibrated first (the glove's patterns and reference poses, as a real
@@ -133,12 +149,17 @@ def demonstrate(script: StarterScript, user: EmulatedUser, path: str | Path, *, 
     calibration = calibrate(user, rng)
     hand = human_hand(user.profile)
     task = script.task(hand)
-    spec = load_object(task.object_name) if task.object_name else None
+    if script.object_spec is not None:
+        spec: ObjectSpec | None = script.object_spec()
+    else:
+        spec = load_object(task.object_name) if task.object_name else None
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
     result = record_acquisition(source, calibration, world, task=task, path=path, episode=episode)
-    return Demonstration(script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand)
+    return Demonstration(
+        script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand
+    )
 
 
 @dataclass(frozen=True)
@@ -242,10 +263,11 @@ def seed_library(
         ConfigError: ``users`` out of range or an unknown script.
     """
     n_users = as_int(users, "--users", minimum=1, maximum=1000)
-    names = tuple(STARTER_SCRIPTS) if scripts is None else scripts
+    registry = starter_scripts()
+    names = tuple(registry) if scripts is None else scripts
     for name in names:
-        if name not in STARTER_SCRIPTS:
-            raise ConfigError(f"unknown starter script {name!r}; known: {', '.join(STARTER_SCRIPTS)}")
+        if name not in registry:
+            raise ConfigError(f"unknown starter script {name!r}; known: {', '.join(registry)}")
     path = Path(recording)
     path.unlink(missing_ok=True)
     added: list[str] = []
@@ -257,13 +279,15 @@ def seed_library(
     for i in range(n_users):
         user = emulated_user(i, seed=seed, users=n_users)
         for name in names:
-            script = STARTER_SCRIPTS[name]
+            script = registry[name]
             label = f"{name} by {user.profile.name}"
             try:
                 demo = demonstrate(script, user, path, seed=seed)
                 if not demo.result:
-                    raise ConfigError(f"the demonstration ended badly ({demo.result.to_json()['ended_by']}, "
-                                      f"dropped: {demo.result.object_dropped})")
+                    raise ConfigError(
+                        f"the demonstration ended badly ({demo.result.to_json()['ended_by']}, "
+                        f"dropped: {demo.result.object_dropped})"
+                    )
                 skill = extract(path, demo.episode, name=name)
                 scores[f"{name}@{user.profile.name}"] = score_phases(skill, script.expected(demo.hand))
                 meta, arrays = skill.to_parts()
@@ -283,21 +307,3 @@ def seed_library(
             if progress is not None:
                 progress(done, total, label)
     return SeedReport(tuple(added), tuple(existing), tuple(failed), scores)
-
-
-# ---------------------------------------------------------------------- the scripts
-
-
-@starter_script
-def _grasp_and_lift() -> StarterScript:
-    def expected(hand: HandModel) -> tuple[ExpectedPhase, ...]:
-        del hand
-        grip = {f: ContactState.FIXED for f in ("index", "middle", "thumb")}
-        return (ExpectedPhase(0.0, {}), ExpectedPhase(1.0, grip))
-
-    return StarterScript(
-        "grasp-and-lift",
-        lambda hand: get_task("grasp-and-lift"),
-        expected,
-        {"task": "grasp-and-lift"},
-    )

@@ -1,0 +1,5 @@
+"""The starter library's scripts: each module registers its own (`starter_script`)."""
+
+from dexskill.skills.scripts import grasp
+
+__all__ = ["grasp"]
