@@ -191,7 +191,7 @@ def _missing(ep: Episode) -> str:
     if pos.size == 0 or not np.all(np.isfinite(pos)):
         lacks.append("no object pose (a free-motion episode?)")
     if not getattr(ep, "has_truth_contacts", False):
-        lacks.append("no recorded contacts (true contact fields absent: recorded before schema 3?)")
+        lacks.append("no recorded contacts (its true contact fields are absent: recorded before recording/2)")
     if "object_toml" not in ep.attrs:
         lacks.append("no object description (attribute 'object_toml')")
     try:
