@@ -147,3 +147,17 @@ def test_too_short_and_bad_settings_are_refused() -> None:
         ExtractionSettings(slide_on_m_s=0.001, slide_off_m_s=0.002)
     with pytest.raises(ConfigError, match="touch_off_n"):
         ExtractionSettings(touch_on_n=0.01, touch_off_n=0.05)
+
+
+def test_hysteresis_agrees_with_a_sample_by_sample_switch() -> None:
+    from dexskill.skills.extract import _hysteresis
+
+    rng = np.random.default_rng(7)
+    signal = rng.uniform(0.0, 1.0, (400, 3))
+    for on, off in ((0.7, 0.3), (0.5, 0.5), (0.9, 0.1)):
+        state = np.zeros(signal.shape, dtype=bool)
+        current = np.zeros(3, dtype=bool)
+        for i, row in enumerate(signal):
+            current = np.where(current, row >= off, row > on)
+            state[i] = current
+        assert np.array_equal(_hysteresis(signal, on, off), state)

@@ -274,12 +274,11 @@ def _hysteresis(signal: FloatArray, on: float, off: float) -> BoolArray:
     """
     if signal.ndim == 1:
         return _hysteresis(signal[:, None], on, off)[:, 0]
-    state = np.zeros(signal.shape, dtype=bool)
-    current = np.zeros(signal.shape[1], dtype=bool)
-    for i, row in enumerate(signal):
-        current = np.where(current, row >= off, row > on)
-        state[i] = current
-    return state
+    # The state is that of the last sample above ``on`` (True) or below ``off`` (False).
+    events = np.where(signal > on, 1, np.where(signal < off, -1, 0))
+    rows = np.arange(signal.shape[0])[:, None]
+    last = np.maximum.accumulate(np.where(events != 0, rows, 0), axis=0)
+    return np.take_along_axis(events, last, axis=0) == 1
 
 
 def _refine(mask: BoolArray, speed: FloatArray) -> BoolArray:
