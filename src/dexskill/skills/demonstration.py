@@ -185,12 +185,14 @@ def episode_hand(attrs: dict[str, Any], where: str) -> HandModel:
 def _missing(ep: Episode) -> str:
     """What the episode lacks for extraction, as a phrase; empty when nothing."""
     lacks = []
-    pos = np.asarray(ep.object_pos)
     if ep.n_steps < 2:
         lacks.append(f"it holds {ep.n_steps} step(s), at least 2 are needed")
+    if "object" not in ep.attrs and "object_toml" not in ep.attrs:
+        return "; ".join([*lacks, "no object pose: the world held no object (a free-motion episode)"])
+    pos = np.asarray(ep.object_pos)
     if pos.size == 0 or not np.all(np.isfinite(pos)):
-        lacks.append("no object pose (a free-motion episode?)")
-    if not getattr(ep, "has_truth_contacts", False):
+        lacks.append("no object pose")
+    if not ep.has_truth_contacts:
         lacks.append("no recorded contacts (its true contact fields are absent: recorded before recording/2)")
     if "object_toml" not in ep.attrs:
         lacks.append("no object description (attribute 'object_toml')")

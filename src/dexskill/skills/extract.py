@@ -185,8 +185,10 @@ def extract_demonstration(
     rel_pos = R0.inv().apply(x_obj - x0)
     states = _merge_close_transitions(states, min_run)
     active = states > 0
-    points_obj[~active] = np.nan
-    normals_obj[~active] = np.nan
+    # A transition moved onto its neighbours' time can make a sample touch that had no point.
+    points_obj = _fill_nearest(points_obj, active)
+    normals_obj = _fill_nearest(normals_obj, active)
+    slip = _fill_nearest(slip, active)
     phases = _phases(t, states, slip)
     slip_dirs = np.full_like(slip, np.nan)
     for phase in phases:
@@ -255,6 +257,22 @@ def _sample(t_raw: FloatArray, values: FloatArray, t: FloatArray, nearest: NDArr
     w = ((t - t_raw[before]) / (t_raw[after] - t_raw[before])).reshape(-1, *([1] * (values.ndim - 1)))
     blended = (1 - w) * values[before] + w * values[after]
     return np.where(np.isfinite(blended), blended, values[nearest])
+
+
+def _fill_nearest(values: FloatArray, active: BoolArray) -> FloatArray:
+    """(n, k, 3) values: NaN where not ``active``; where active but NaN, the track's nearest finite row."""
+    out = np.where(active[..., None], values, np.nan)
+    for j in range(values.shape[1]):
+        finite = np.flatnonzero(np.all(np.isfinite(values[:, j]), axis=1))
+        holes = np.flatnonzero(active[:, j] & ~np.all(np.isfinite(out[:, j]), axis=1))
+        if holes.size and finite.size:
+            after = np.clip(np.searchsorted(finite, holes), 0, finite.size - 1)
+            before = np.clip(after - 1, 0, finite.size - 1)
+            pick = np.where(
+                np.abs(finite[before] - holes) <= np.abs(finite[after] - holes), finite[before], finite[after]
+            )
+            out[holes, j] = values[pick, j]
+    return out
 
 
 def _interp_valid(t_raw: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
