@@ -1,7 +1,20 @@
-"""The skill layer of seed 000's IAS, still empty.
+"""The skill layer of seed 000's IAS: the skill database so far.
 
-The skill model, its database, transfer and the assistant come here in later
-changes. The runs that produce results live in `dexskill.experiments`.
+`SkillStore` keeps versioned skills (meta, arrays, tags) in one SQLite file and
+exchanges them as ``.skill.h5`` files. The skill model, transfer and the
+assistant come here in later changes. The runs that produce results live in
+`dexskill.experiments`.
 """
 
-__all__: list[str] = []
+from dexskill.skills.skill_file import read_skill_file
+from dexskill.skills.store import SkillData, SkillStore, StoredSkill, db_path, default_db_path, parse_ref
+
+__all__ = [
+    "SkillData",
+    "SkillStore",
+    "StoredSkill",
+    "db_path",
+    "default_db_path",
+    "parse_ref",
+    "read_skill_file",
+]

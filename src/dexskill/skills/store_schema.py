@@ -1,0 +1,172 @@
+"""The skill store's SQLite file: opening it safely, its schema and the migrations.
+
+A store is marked by ``PRAGMA application_id`` and versioned by ``PRAGMA
+user_version``. `MIGRATIONS[i]` takes a file from version i to i + 1, inside
+one write transaction, so a store is never left half migrated.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import struct
+from pathlib import Path
+
+from dexskill.core.errors import StoreError
+
+APPLICATION_ID = 0x44585331
+"""``PRAGMA application_id`` of a dexskill skill store ("DXS1")."""
+
+BUSY_TIMEOUT_S = 60.0
+"""How long a writer waits for another process's write transaction before giving up [s]."""
+
+MIGRATIONS: list[tuple[str, ...]] = [
+    (  # 0 -> 1: the first schema
+        """CREATE TABLE names (
+            name TEXT PRIMARY KEY,
+            last_version INTEGER NOT NULL)""",
+        """CREATE TABLE skills (
+            id INTEGER PRIMARY KEY,
+            name TEXT NOT NULL REFERENCES names(name),
+            version INTEGER NOT NULL,
+            created TEXT NOT NULL,
+            hash TEXT NOT NULL,
+            meta TEXT NOT NULL,
+            UNIQUE (name, version))""",
+        """CREATE TABLE tags (
+            skill_id INTEGER NOT NULL REFERENCES skills(id) ON DELETE CASCADE,
+            key TEXT NOT NULL,
+            value TEXT NOT NULL,
+            PRIMARY KEY (skill_id, key)) WITHOUT ROWID""",
+        "CREATE INDEX tags_by_value ON tags (key, value, skill_id)",
+        """CREATE TABLE blobs (
+            skill_id INTEGER PRIMARY KEY REFERENCES skills(id) ON DELETE CASCADE,
+            arrays BLOB NOT NULL)""",
+        f"PRAGMA application_id = {APPLICATION_ID}",
+    ),
+]
+"""Migration steps, from version 0 (an empty file) upwards; the schema version is ``len(MIGRATIONS)``."""
+
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def schema_version() -> int:
+    """The schema version this code writes (the number of migration steps)."""
+    return len(MIGRATIONS)
+
+
+def check_file(path: Path) -> None:
+    """Refuse a file that is not SQLite, or one cut short, before SQLite sees it.
+
+    SQLite opens a truncated file and fails only when a query reaches a missing
+    page; the header's page count (when valid) tells it at once. A file with a
+    write-ahead log beside it is left to SQLite's recovery, since a checkpoint
+    killed half way may leave the main file short of what its log restores.
+
+    Args:
+        path: the store; a missing or empty file is fine (it is created).
+
+    Raises:
+        StoreError: a folder, not a SQLite file, or shorter than its header says.
+    """
+    if path.is_dir():
+        raise StoreError(f"{path}: is a folder; the skill store must be a file (--db PATH or DEXSKILL_DB)")
+    if not path.exists():
+        return
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as f:
+            header = f.read(100)
+    except OSError as exc:
+        raise StoreError(f"{path}: cannot read the skill store: {exc.strerror or exc}") from None
+    if size == 0:
+        return
+    if len(header) < 100 or not header.startswith(_SQLITE_MAGIC):
+        raise StoreError(f"{path}: not a SQLite file, so not a dexskill skill store")
+    (page_size,) = struct.unpack_from(">H", header, 16)
+    page_size = 65536 if page_size == 1 else page_size
+    change_counter, n_pages = struct.unpack_from(">II", header, 24)
+    (valid_for,) = struct.unpack_from(">I", header, 92)
+    wal = path.with_name(path.name + "-wal")
+    has_log = wal.exists() and wal.stat().st_size > 0
+    if valid_for == change_counter and not has_log and size < n_pages * page_size:
+        raise StoreError(
+            f"{path}: the skill store is truncated ({size} bytes, its header says {n_pages * page_size})"
+        )
+
+
+def connect(path: Path) -> sqlite3.Connection:
+    """Open (creating or migrating) a skill store.
+
+    The connection is in autocommit mode (the store opens its own transactions),
+    with WAL journaling, ``synchronous = NORMAL`` (a commit survives a killed
+    process; a power cut may lose the last commits but never corrupts), foreign
+    keys on and a busy timeout of `BUSY_TIMEOUT_S`.
+
+    Args:
+        path: the store's file; its folder is created.
+
+    Returns:
+        The connection.
+
+    Raises:
+        StoreError: the file is not SQLite, truncated, a SQLite file of something else,
+            of a newer schema than this code's, or cannot be opened.
+    """
+    check_file(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        reason = exc.strerror or exc
+        raise StoreError(f"{path.parent}: cannot create the skill store's folder: {reason}") from None
+    conn: sqlite3.Connection | None = None
+    try:
+        conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+        conn.execute(f"PRAGMA busy_timeout = {int(BUSY_TIMEOUT_S * 1000)}")
+        conn.execute("PRAGMA foreign_keys = ON")
+        _check_kind(conn, path)
+        conn.execute("PRAGMA journal_mode = WAL")
+        conn.execute("PRAGMA synchronous = NORMAL")
+        _migrate(conn, path)
+    except sqlite3.DatabaseError as exc:
+        if conn is not None:
+            conn.close()
+        raise StoreError(f"{path}: cannot open the skill store: {exc}") from None
+    except StoreError:
+        if conn is not None:
+            conn.close()
+        raise
+    return conn
+
+
+def _check_kind(conn: sqlite3.Connection, path: Path) -> int:
+    """The file's schema version; refuse a foreign or newer file."""
+    app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+    version = conn.execute("PRAGMA user_version").fetchone()[0]
+    if app_id == APPLICATION_ID:
+        if version > schema_version():
+            raise StoreError(
+                f"{path}: skill store schema version {version} is newer than this dexskill's "
+                f"({schema_version()}); upgrade dexskill to open it"
+            )
+        return int(version)
+    tables = [row[0] for row in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+    if app_id == 0 and version == 0 and not tables:
+        return 0
+    what = f"tables {', '.join(sorted(tables))}" if tables else f"application_id {app_id}"
+    raise StoreError(f"{path}: a SQLite file but not a dexskill skill store ({what})")
+
+
+def _migrate(conn: sqlite3.Connection, path: Path) -> None:
+    if _check_kind(conn, path) == schema_version():
+        return
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        version = _check_kind(conn, path)  # another process may have migrated it meanwhile
+        for step in MIGRATIONS[version:]:
+            for statement in step:
+                conn.execute(statement)
+        conn.execute(f"PRAGMA user_version = {schema_version()}")
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
