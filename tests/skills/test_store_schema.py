@@ -1,0 +1,109 @@
+"""Opening a store: created on first use, migrated forward, and every wrong file refused in one line."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dexskill.core.errors import StoreError
+from dexskill.skills import SkillStore, store_schema
+from tests.skills.sample import sample_arrays, sample_meta
+
+
+def pragma(path: Path, name: str) -> object:
+    with sqlite3.connect(path) as raw:
+        return raw.execute(f"PRAGMA {name}").fetchone()[0]
+
+
+def test_a_new_store_is_created_in_wal_mode_with_the_current_schema(tmp_path: Path) -> None:
+    path = tmp_path / "deep" / "folder" / "skills.sqlite"
+    with SkillStore(path) as store:
+        assert len(store) == 0
+        assert store._conn.execute("PRAGMA foreign_keys").fetchone()[0] == 1
+    assert pragma(path, "journal_mode") == "wal"
+    assert pragma(path, "user_version") == store_schema.schema_version()
+    assert pragma(path, "application_id") == store_schema.APPLICATION_ID
+
+
+def test_an_empty_file_becomes_a_store(tmp_path: Path) -> None:
+    path = tmp_path / "empty.sqlite"
+    path.touch()
+    with SkillStore(path) as store:
+        store.put("pen", sample_meta(), sample_arrays())
+    with SkillStore(path) as store:
+        assert [s.ref for s in store.find()] == ["pen@1"]
+
+
+def test_an_older_store_is_migrated_keeping_its_skills(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "skills.sqlite"
+    with SkillStore(path) as store:
+        stored = store.put("pen", sample_meta(), sample_arrays())
+    step = (
+        "ALTER TABLE skills ADD COLUMN note TEXT NOT NULL DEFAULT ''",
+        "CREATE INDEX skills_by_hash ON skills (hash)",
+    )
+    monkeypatch.setattr(store_schema, "MIGRATIONS", [*store_schema.MIGRATIONS, step])
+    with SkillStore(path) as store:
+        data = store.get("pen")
+        columns = [row[1] for row in store._conn.execute("PRAGMA table_info(skills)")]
+    assert pragma(path, "user_version") == 2 and "note" in columns
+    assert data.stored == stored
+    np.testing.assert_array_equal(data.arrays["p_object"], sample_arrays()["p_object"])
+
+
+def one_line_error(path: Path) -> str:
+    with pytest.raises(StoreError) as info:
+        SkillStore(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(str(path))
+    return message
+
+
+def test_a_newer_schema_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "skills.sqlite"
+    SkillStore(path).close()
+    with sqlite3.connect(path) as raw:
+        raw.execute("PRAGMA user_version = 99")
+    assert "schema version 99 is newer than this dexskill's (1)" in one_line_error(path)
+
+
+def test_a_foreign_sqlite_file_is_refused_and_left_alone(tmp_path: Path) -> None:
+    path = tmp_path / "other.sqlite"
+    with sqlite3.connect(path) as raw:
+        raw.execute("CREATE TABLE invoices (n INTEGER)")
+    before = path.read_bytes()
+    assert "not a dexskill skill store (tables invoices)" in one_line_error(path)
+    assert path.read_bytes() == before
+    marked = tmp_path / "marked.sqlite"
+    with sqlite3.connect(marked) as raw:
+        raw.execute("PRAGMA application_id = 7")
+        raw.execute("CREATE TABLE t (n INTEGER)")
+    assert "not a dexskill skill store" in one_line_error(marked)
+
+
+@pytest.mark.parametrize("content", [b"hello, not a database\n" * 10, b"\x00" * 4096, b"SQLite"])
+def test_a_file_that_is_not_sqlite_is_refused(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / "skills.sqlite"
+    path.write_bytes(content)
+    assert "not a SQLite file" in one_line_error(path)
+
+
+def test_a_folder_is_refused(tmp_path: Path) -> None:
+    assert "is a folder" in one_line_error(tmp_path)
+
+
+def test_a_truncated_store_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "skills.sqlite"
+    with SkillStore(path) as store:
+        for seed in range(20):
+            store.put(f"s{seed}", sample_meta(seed), sample_arrays(seed, n_samples=400))
+    # Closing the last connection checkpoints the log into the file and removes it.
+    assert not path.with_name(path.name + "-wal").exists()
+    whole = path.read_bytes()
+    path.write_bytes(whole[: len(whole) // 2])
+    assert "truncated" in one_line_error(path)
