@@ -26,6 +26,7 @@ from dexskill.cli.pen import pen
 from dexskill.cli.plan import plan_grasp_command
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
+from dexskill.cli.skill import skill_app
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
@@ -42,6 +43,7 @@ app.command(name="plan-grasp")(plan_grasp_command)
 app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
+app.add_typer(skill_app, name="skill")
 app.command(name="acquire")(acquire)
 
 EXIT_NO_SOLUTION = 1

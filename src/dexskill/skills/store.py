@@ -25,7 +25,14 @@ import platformdirs
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.core.io import check_name
 from dexskill.skills.skill_file import SkillFile, read_skill_file, write_skill_file
-from dexskill.skills.store_parts import SkillParts, canonical_json, check_parts, pack_arrays, unpack_arrays
+from dexskill.skills.store_parts import (
+    SkillParts,
+    canonical_json,
+    check_parts,
+    check_tags,
+    pack_arrays,
+    unpack_arrays,
+)
 from dexskill.skills.store_schema import connect
 
 DB_ENV = "DEXSKILL_DB"
@@ -407,6 +414,7 @@ class SkillStore:
         for key, value in (("object", object), ("task", task)):
             if value is not None:
                 wanted[key] = value
+        wanted = check_tags(wanted)
         clauses: list[str] = []
         params: list[Any] = []
         if name is not None:

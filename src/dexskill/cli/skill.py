@@ -1,0 +1,191 @@
+"""``dexskill skill``: the skill database (list, show, export, import, delete).
+
+Every command opens the store named by ``--db``, else ``$DEXSKILL_DB``, else
+the per-user data folder's ``skills.sqlite`` (created on first use). A skill is
+``NAME@VERSION``, or ``NAME`` for its latest version. Tables go to stderr;
+``--json`` prints one document on stdout.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from dexskill.cli.output import JsonOpt, err, print_json
+from dexskill.core.errors import ConfigError
+from dexskill.skills import SkillStore, StoredSkill, db_path
+
+skill_app = typer.Typer(
+    help="The skill database: list, show, export, import and delete stored skills.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+)
+
+DbOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--db",
+        help="The skill database file (default: $DEXSKILL_DB, else skills.sqlite in the user data folder).",
+    ),
+]
+RefArg = Annotated[
+    str, typer.Argument(help="The skill: NAME@VERSION, or NAME for the latest.", metavar="N[@v]")
+]
+
+
+def parse_tags(pairs: list[str], *, option: str = "--tag") -> dict[str, str]:
+    """``key=value`` pairs as a dict.
+
+    Args:
+        pairs: the option's values.
+        option: the option's name, for messages.
+
+    Returns:
+        key → value.
+
+    Raises:
+        ConfigError: a pair has no ``=``, an empty key, or a key given twice.
+    """
+    tags: dict[str, str] = {}
+    for pair in pairs:
+        key, eq, value = pair.partition("=")
+        if not eq or not key:
+            raise ConfigError(f"{option} {pair!r}: write key=value (e.g. {option} object=pen)")
+        if key in tags:
+            raise ConfigError(f"{option} {key}= is given twice; give each key once")
+        tags[key] = value
+    return tags
+
+
+def _tag_text(tags: dict[str, str]) -> str:
+    return " ".join(f"{k}={v}" for k, v in tags.items())
+
+
+@skill_app.command("list")
+def list_skills(
+    tag: Annotated[
+        list[str] | None, typer.Option("--tag", help="Only skills with this tag, key=value; repeatable.")
+    ] = None,
+    name: Annotated[str | None, typer.Option("--name", help="Only versions of this name.")] = None,
+    object_name: Annotated[str | None, typer.Option("--object", help="Only skills tagged object=O.")] = None,
+    task: Annotated[str | None, typer.Option("--task", help="Only skills tagged task=T.")] = None,
+    latest: Annotated[bool, typer.Option("--latest", help="Only each name's latest version.")] = False,
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """List the stored skills (every version), by name then version."""
+    path = db_path(db)
+    with SkillStore(path) as store:
+        found = store.find(
+            name=name, tags=parse_tags(tag or []), object=object_name, task=task, latest=latest
+        )
+    if json_out:
+        print_json({"db": str(path), "skills": [{**s.to_json(), "created": s.created} for s in found]})
+        return
+    table = Table(title=f"{len(found)} skill versions in {path}")
+    for col in ("skill", "created (UTC)", "duration [s]", "phases", "tags", "hash"):
+        table.add_column(col)
+    for s in found:
+        table.add_row(
+            s.ref,
+            s.created,
+            f"{s.summary['duration_s']:.2f}",
+            str(len(s.summary["phases"])),
+            _tag_text(s.tags),
+            s.hash[:12],
+        )
+    err.print(table)
+
+
+def _show_table(stored: StoredSkill) -> Table:
+    s = stored.summary
+    table = Table(title=f"{stored.ref}  ({stored.hash[:12]})")
+    for col in ("phase", "t0 [s]", "t1 [s]", "contacts (role finger state)"):
+        table.add_column(col)
+    for i, phase in enumerate(s["phases"]):
+        contacts = ", ".join(
+            " ".join(str(c.get(k, "?")) for k in ("role", "finger", "state"))
+            for c in phase.get("contacts", [])
+        )
+        table.add_row(
+            str(i), f"{phase.get('t0', float('nan')):.3f}", f"{phase.get('t1', float('nan')):.3f}", contacts
+        )
+    normal = s["total_normal_n"]
+    table.caption = (
+        f"duration {s['duration_s']:.3f} s, object path {s['object_path_length_m'] * 1e3:.1f} mm, "
+        f"rotation {s['object_rotation_deg']:.1f} deg, total normal force {normal['min']:.3f}-"
+        f"{normal['max']:.3f} N; tags: {_tag_text(stored.tags) or '-'}"
+    )
+    return table
+
+
+@skill_app.command("show")
+def show(ref: RefArg, db: DbOpt = None, json_out: JsonOpt = False) -> None:
+    """Show one skill: its phases and contacts, duration, object motion and total normal force."""
+    # `--plot DIR` (c(t), the contact schedule, the object trajectory) joins here with the skill model.
+    with SkillStore(db_path(db)) as store:
+        stored = store.info(ref)
+    if json_out:
+        print_json(stored.to_json())
+        return
+    err.print(_show_table(stored))
+
+
+@skill_app.command("export")
+def export(
+    ref: RefArg,
+    out: Annotated[Path, typer.Option("--out", help="The file to write, conventionally NAME.skill.h5.")],
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Write one skill as a self-describing .skill.h5 file (docs/skills.md)."""
+    with SkillStore(db_path(db)) as store:
+        stored = store.info(ref)
+        path = store.export(stored.ref, out)
+    if json_out:
+        print_json({"name": stored.name, "version": stored.version, "hash": stored.hash, "file": str(path)})
+        return
+    err.print(f"wrote {stored.ref} to {path}")
+
+
+@skill_app.command("import")
+def import_command(
+    file: Annotated[Path, typer.Argument(help="A .skill.h5 file.", metavar="FILE")],
+    as_name: Annotated[
+        str | None, typer.Option("--as", help="Store it under this name (default: its own).")
+    ] = None,
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Store a .skill.h5 file's skill as a new version (nothing new if the latest version holds it)."""
+    with SkillStore(db_path(db)) as store:
+        stored = store.import_file(file, as_name=as_name)
+    if json_out:
+        print_json({**stored.to_json(), "added": stored.added})
+        return
+    err.print(
+        f"stored {stored.ref}" if stored.added else f"already stored as {stored.ref} (same content and tags)"
+    )
+
+
+@skill_app.command("delete")
+def delete(
+    ref: Annotated[
+        str,
+        typer.Argument(
+            help="NAME@VERSION deletes that version; NAME deletes all its versions.", metavar="N[@v]"
+        ),
+    ],
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Delete one version, or every version of a bare name. Version numbers are never reused."""
+    with SkillStore(db_path(db)) as store:
+        gone = store.delete(ref)
+    if json_out:
+        print_json({"deleted": [s.ref for s in gone]})
+        return
+    err.print("deleted " + ", ".join(s.ref for s in gone))
