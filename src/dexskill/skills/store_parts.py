@@ -220,13 +220,25 @@ def check_parts(
     return SkillParts(canonical_meta, stored, check_tags(tags), content_hash(canonical_meta, stored))
 
 
+def _raw_planes(dtype: np.dtype[Any]) -> int:
+    """How many low byte planes of ``dtype`` are stored uncompressed: half of a float64's, none of the rest.
+
+    The low 32 mantissa bits of a measured or computed float are noise: zlib
+    saves about 2 % on them and spends most of its time there.
+    """
+    return dtype.itemsize // 2 if dtype.kind == "f" else 0
+
+
 def pack_arrays(arrays: Mapping[str, np.ndarray]) -> bytes:
     """Arrays as one compressed, deterministic blob.
 
-    Framing: one format byte, then zlib of a 4-byte little-endian header length,
-    the header (canonical JSON ``[[name, dtype, shape], ...]``) and each array's
-    bytes byte-shuffled (all first bytes of its elements, then all second bytes, ...),
-    which lets zlib's run-length pass find the repeated exponent bytes of floats.
+    Each array is split into byte planes (all first bytes of its little-endian
+    elements, then all second bytes, ...). The high planes, where a float's sign,
+    exponent and leading mantissa repeat, go through zlib (level 1, run-length
+    strategy); a float64's four low planes are kept as they are (`_raw_planes`).
+    Framing: the format byte; a 4-byte little-endian length and the header
+    (canonical JSON ``[[name, dtype, shape], ...]``); a 4-byte length and the
+    zlib stream of every array's high planes; every array's low planes.
 
     Args:
         arrays: arrays in the stored form, in name order.
@@ -235,11 +247,24 @@ def pack_arrays(arrays: Mapping[str, np.ndarray]) -> bytes:
         The blob.
     """
     header = canonical_json([[n, a.dtype.str, list(a.shape)] for n, a in arrays.items()]).encode()
-    chunks = [struct.pack("<I", len(header)), header]
+    high, low = [], []
     for a in arrays.values():
-        chunks.append(a.reshape(-1).view(np.uint8).reshape(-1, a.itemsize).T.tobytes())
+        planes = a.reshape(-1).view(np.uint8).reshape(-1, a.itemsize).T
+        k = _raw_planes(a.dtype)
+        low.append(planes[:k].tobytes())
+        high.append(planes[k:].tobytes())
     packer = zlib.compressobj(1, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
-    return bytes([BLOB_FORMAT]) + packer.compress(b"".join(chunks)) + packer.flush()
+    packed = packer.compress(b"".join(high)) + packer.flush()
+    return b"".join(
+        [
+            bytes([BLOB_FORMAT]),
+            struct.pack("<I", len(header)),
+            header,
+            struct.pack("<I", len(packed)),
+            packed,
+            *low,
+        ]
+    )
 
 
 def unpack_arrays(blob: bytes, *, source: str) -> dict[str, np.ndarray]:
@@ -258,22 +283,30 @@ def unpack_arrays(blob: bytes, *, source: str) -> dict[str, np.ndarray]:
     try:
         if not blob or blob[0] != BLOB_FORMAT:
             raise ValueError(f"unknown blob format {blob[:1]!r}, expected {BLOB_FORMAT}")
-        raw = zlib.decompress(blob[1:])
-        (n_header,) = struct.unpack_from("<I", raw)
-        header = json.loads(raw[4 : 4 + n_header])
-        offset = 4 + n_header
+        (n_header,) = struct.unpack_from("<I", blob, 1)
+        header = json.loads(blob[5 : 5 + n_header])
+        (n_packed,) = struct.unpack_from("<I", blob, 5 + n_header)
+        start = 9 + n_header
+        high = zlib.decompress(blob[start : start + n_packed])
+        low = memoryview(blob)[start + n_packed :]
         arrays = {}
+        at_high = at_low = 0
         for name, dtype_str, shape in header:
             dtype = np.dtype(dtype_str)
             if dtype not in ARRAY_DTYPES:
                 raise ValueError(f"array {name!r} has dtype {dtype}")
-            count = math.prod(shape)
-            size = count * dtype.itemsize
-            shuffled = np.frombuffer(raw, np.uint8, count=size, offset=offset).reshape(dtype.itemsize, count)
-            arrays[name] = shuffled.T.copy().view(dtype).reshape(shape)
-            offset += size
-        if offset != len(raw):
-            raise ValueError(f"{len(raw) - offset} bytes after the last array")
+            count, k = math.prod(shape), _raw_planes(dtype)
+            planes = np.empty((dtype.itemsize, count), np.uint8)
+            planes[:k] = np.frombuffer(low, np.uint8, count=k * count, offset=at_low).reshape(k, count)
+            n_high = (dtype.itemsize - k) * count
+            planes[k:] = np.frombuffer(high, np.uint8, count=n_high, offset=at_high).reshape(
+                dtype.itemsize - k, count
+            )
+            arrays[name] = planes.T.copy().view(dtype).reshape(shape)
+            at_low += k * count
+            at_high += n_high
+        if at_high != len(high) or at_low != len(low):
+            raise ValueError(f"{len(high) - at_high + len(low) - at_low} bytes after the last array")
     except (ValueError, TypeError, KeyError, struct.error, zlib.error) as exc:
         raise StoreError(f"{source}: the arrays' blob is damaged ({exc})") from None
     return arrays

@@ -16,6 +16,10 @@ from dexskill.core.errors import StoreError
 APPLICATION_ID = 0x44585331
 """``PRAGMA application_id`` of a dexskill skill store ("DXS1")."""
 
+WAL_CHECKPOINT_PAGES = 4096
+"""Checkpoint the write-ahead log into the file once it holds this many pages (16 MB), not SQLite's 1000:
+a skill is about 50 pages, and each checkpoint ends in an fsync."""
+
 BUSY_TIMEOUT_S = 60.0
 """How long a writer waits for another process's write transaction before giving up [s]."""
 
@@ -126,6 +130,7 @@ def connect(path: Path) -> sqlite3.Connection:
         _check_kind(conn, path)
         conn.execute("PRAGMA journal_mode = WAL")
         conn.execute("PRAGMA synchronous = NORMAL")
+        conn.execute(f"PRAGMA wal_autocheckpoint = {WAL_CHECKPOINT_PAGES}")
         _migrate(conn, path)
     except sqlite3.DatabaseError as exc:
         if conn is not None:
