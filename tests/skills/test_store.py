@@ -58,8 +58,8 @@ def test_the_blob_is_deterministic_and_compresses_what_repeats() -> None:
     smooth = {"t_s": np.linspace(0.0, 10.0, 5000), "zeros": np.zeros((5000, 4))}
     blob = pack_arrays(smooth)
     assert blob == pack_arrays({k: v.copy() for k, v in smooth.items()})
-    # A float64 keeps its four low byte planes as they are; its high planes compress.
-    assert 0.5 < len(blob) / sum(a.nbytes for a in smooth.values()) < 0.6
+    # A float64 keeps its six low byte planes as they are; its two high planes compress.
+    assert 0.75 < len(blob) / sum(a.nbytes for a in smooth.values()) < 0.8
     whole = {
         "index": np.zeros(5000, np.int64),
         "flags": np.ones(5000, bool),

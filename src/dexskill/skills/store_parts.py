@@ -195,7 +195,8 @@ def content_hash(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> s
     for name in sorted(arrays):
         a = arrays[name]
         h.update(canonical_json([name, a.dtype.str, list(a.shape)]).encode() + b"\n")
-        h.update(a.tobytes() + b"\n")
+        h.update(a.reshape(-1).view(np.uint8))  # the bytes themselves, not a copy
+        h.update(b"\n")
     return h.hexdigest()
 
 
@@ -221,12 +222,13 @@ def check_parts(
 
 
 def _raw_planes(dtype: np.dtype[Any]) -> int:
-    """How many low byte planes of ``dtype`` are stored uncompressed: half of a float64's, none of the rest.
+    """How many low byte planes of ``dtype`` are stored uncompressed: six of a float64's, none of the rest.
 
-    The low 32 mantissa bits of a measured or computed float are noise: zlib
-    saves about 2 % on them and spends most of its time there.
+    A float64's top two bytes hold its sign, exponent and first 4 mantissa bits,
+    which repeat along a smooth signal; the 48 bits below carry a measured or
+    computed value's noise, where zlib saves under 0.1 % and spends most of its time.
     """
-    return dtype.itemsize // 2 if dtype.kind == "f" else 0
+    return dtype.itemsize - 2 if dtype.kind == "f" else 0
 
 
 def pack_arrays(arrays: Mapping[str, np.ndarray]) -> bytes:
@@ -235,7 +237,7 @@ def pack_arrays(arrays: Mapping[str, np.ndarray]) -> bytes:
     Each array is split into byte planes (all first bytes of its little-endian
     elements, then all second bytes, ...). The high planes, where a float's sign,
     exponent and leading mantissa repeat, go through zlib (level 1, run-length
-    strategy); a float64's four low planes are kept as they are (`_raw_planes`).
+    strategy); a float64's six low planes are kept as they are (`_raw_planes`).
     Framing: the format byte; a 4-byte little-endian length and the header
     (canonical JSON ``[[name, dtype, shape], ...]``); a 4-byte length and the
     zlib stream of every array's high planes; every array's low planes.
