@@ -195,7 +195,7 @@ def content_hash(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> s
     for name in sorted(arrays):
         a = arrays[name]
         h.update(canonical_json([name, a.dtype.str, list(a.shape)]).encode() + b"\n")
-        h.update(a.reshape(-1).view(np.uint8))  # the bytes themselves, not a copy
+        h.update(a.reshape(-1).view(np.uint8).data)  # the bytes themselves, not a copy
         h.update(b"\n")
     return h.hexdigest()
 
