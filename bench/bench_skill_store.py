@@ -8,7 +8,8 @@
   the phase index and per-contact μ). Target ≤ 5 ms per insert.
   Also the first 1,000 in a bulk import, 100 per transaction.
 - **Tag query**: ``find(object=O, task=T)`` (20 objects × 5 tasks, so about
-  1 % of the skills match), median of 50. Target ≤ 10 ms.
+  1 % of the skills match), median of 50; and the same followed by reading
+  every hit's summary (what ``skill list`` prints). Target ≤ 10 ms.
 - **Baseline**: the same skills written as one ``.skill.h5`` file each into a
   folder; the same query by opening every file and reading its tags. Both
   paths must return the same skills (exit 1 if not).
@@ -140,11 +141,16 @@ def main() -> int:
             insert_total_s = time.perf_counter() - start
             assert len(store) == args.n
             queries = [{"object": OBJECTS[k % 20], "task": TASKS[k % 5]} for k in range(50)]
-            query_s = []
+            query_s, summary_s = [], []
             for q in queries:
                 t0 = time.perf_counter()
                 hits = store.find(object=q["object"], task=q["task"])
                 query_s.append(time.perf_counter() - t0)
+            for q in queries:  # what `skill list` does: the rows, then every hit's summary
+                t0 = time.perf_counter()
+                durations = [s.summary["duration_s"] for s in store.find(object=q["object"], task=q["task"])]
+                summary_s.append(time.perf_counter() - t0)
+            assert len(durations) == len(hits)
             store_hits = sorted(s.name for s in store.find(tags=queries[0]))
         with SkillStore(scratch / "batched.sqlite") as batched:
             n_batched = min(args.n, 1000)
@@ -188,6 +194,7 @@ def main() -> int:
             "insert_ms_p99": 1e3 * float(np.percentile(put_s, 99)),
             "batched_insert_ms_mean": batched_ms,
             "query_ms_median": query_ms,
+            "query_and_summaries_ms_median": 1e3 * statistics.median(summary_s),
             "query_hits": len(hits),
             "size_mb": db_mb,
         },
@@ -222,6 +229,10 @@ def main() -> int:
     print(
         f"| tag query object+task, median ({len(hits)} hits) | {query_ms:.2f} ms | {scan_ms:.0f} ms | "
         f"{scan_ms / query_ms:.0f}× | ≤ 10 ms |"
+    )
+    print(
+        f"| the same, then every hit's summary (`meta` parsed) | "
+        f"{store_row['query_and_summaries_ms_median']:.2f} ms | | | |"
     )
     print(f"| size on disk | {db_mb:.0f} MB | {files_mb:.0f} MB | | |")
     print(f"\nboth paths return the same skills: {agree}; machine: {report['machine']}")

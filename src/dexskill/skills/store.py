@@ -9,6 +9,7 @@ nothing. docs/skills.md describes the file, its guarantees and the CLI.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import sqlite3
@@ -92,7 +93,8 @@ class StoredSkill:
         version: its version (1, 2, ... per name).
         hash: sha256 (hex) of its meta and arrays.
         created: when this version was stored, ISO 8601 in UTC.
-        meta: the JSON document (with ``summary`` and ``provenance``).
+        meta_json: the JSON document as canonical text; `meta` parses it when first read,
+            so that a query returns its rows without parsing every document.
         tags: key → value.
         added: whether the `SkillStore.put` that returned it stored it (False: the
             latest version already had this content and these tags).
@@ -102,9 +104,15 @@ class StoredSkill:
     version: int
     hash: str
     created: str
-    meta: dict[str, Any]
+    meta_json: str = field(repr=False)
     tags: dict[str, str]
     added: bool = field(default=False, compare=False)
+
+    @functools.cached_property
+    def meta(self) -> dict[str, Any]:
+        """The JSON document (with ``summary`` and ``provenance``)."""
+        meta: dict[str, Any] = json.loads(self.meta_json)
+        return meta
 
     @property
     def ref(self) -> str:
@@ -286,7 +294,7 @@ class SkillStore:
                 [(skill_id, k, v) for k, v in parts.tags.items()],
             )
             self._conn.execute("INSERT INTO blobs (skill_id, arrays) VALUES (?, ?)", (skill_id, blob))
-        return StoredSkill(name, version, parts.hash, created, parts.meta, parts.tags, added=True)
+        return StoredSkill(name, version, parts.hash, created, meta_text, parts.tags, added=True)
 
     def _rows(self, where: str, params: tuple[Any, ...]) -> list[StoredSkill]:
         """The rows matching ``where`` (SQL over ``skills s``), with their tags."""
@@ -300,7 +308,7 @@ class SkillStore:
         ):
             tags[skill_id][key] = value
         return [
-            StoredSkill(name, version, digest, created, json.loads(meta), tags[skill_id])
+            StoredSkill(name, version, digest, created, meta, tags[skill_id])
             for skill_id, name, version, digest, created, meta in rows
         ]
 
