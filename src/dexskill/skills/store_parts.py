@@ -226,7 +226,7 @@ def _raw_planes(dtype: np.dtype[Any]) -> int:
 
     A float64's top two bytes hold its sign, exponent and first 4 mantissa bits,
     which repeat along a smooth signal; the 48 bits below carry a measured or
-    computed value's noise, where zlib saves under 0.1 % and spends most of its time.
+    computed value's noise, which zlib does not shrink and where it spent most of its time.
     """
     return dtype.itemsize - 2 if dtype.kind == "f" else 0
 
