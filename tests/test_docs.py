@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "planning", "experiments", "cli"]
+PACKAGES = ["core", "grasp", "hands", "devices", "sim", "control", "planning", "experiments", "skills", "cli"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)

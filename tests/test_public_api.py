@@ -12,6 +12,7 @@ PACKAGES = [
     "dexskill.sim",
     "dexskill.control",
     "dexskill.experiments",
+    "dexskill.skills",
     "dexskill.cli",
 ]
 
@@ -24,10 +25,3 @@ def test_every_exported_name_resolves(name: str) -> None:
     missing = [n for n in exported if not hasattr(module, n)]
     assert missing == []
     assert len(set(exported)) == len(exported)
-
-
-def test_skills_is_left_empty_for_the_skill_layer() -> None:
-    """``dexskill.skills`` is the room for seed 000's skill layer; the experiments live elsewhere."""
-    module = importlib.import_module("dexskill.skills")
-    assert module.__all__ == []
-    assert module.__doc__ and "dexskill.experiments" in module.__doc__

@@ -16,9 +16,10 @@ import typer
 
 from dexskill.cli.filming import Film
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
+from dexskill.cli.skill import DbOpt, store_extracted
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
-from dexskill.core.io import output_file
+from dexskill.core.io import check_name, output_file
 from dexskill.devices.glove import CsvGloveSource, GloveSource, SerialGloveSource
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
@@ -37,6 +38,7 @@ from dexskill.sim import (
     World,
     load_object,
 )
+from dexskill.skills import StoredSkill
 
 
 def _source(
@@ -90,16 +92,28 @@ def acquire(
             "(through the tripod mapping)."
         ),
     ] = "human",
+    extract_name: Annotated[
+        str | None,
+        typer.Option(
+            "--extract",
+            help="Extract the episode's skill straight into the skill database under this name.",
+            metavar="NAME",
+        ),
+    ] = None,
+    db: DbOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Stream the glove through the user's calibration into the world, feed forces back, record everything.
 
     Exit 0 when the task ran to the end with the object held, 1 when it was
     dropped, 2 on bad input or when the glove stalled (what was recorded up
-    to then stays in the file).
+    to then stays in the file). With ``--extract`` a run that ended well is
+    extracted into the skill database (``--db``).
     """
     chosen = get_task(task)
     seed = as_int(seed, "--seed", minimum=0)
+    if extract_name is not None:
+        check_name(extract_name, what="--extract")
     kinds = [k.value for k in HandKind]
     if hand not in kinds:
         raise ConfigError(f"--hand {hand!r}: use one of {', '.join(kinds)}")
@@ -150,17 +164,25 @@ def acquire(
                 on_sample=on_sample,
                 overwrite=overwrite,
             )
-    _report(result, episode, record, json_out)
+    stored = None
+    if extract_name is not None and result:
+        stored = store_extracted(record, episode, extract_name, {"task": chosen.name}, db)
+    _report(result, episode, record, json_out, stored)
     if result.ended_by is EndedBy.STALLED:
         raise stalled_error(result, record)
     if result.object_dropped:
         raise typer.Exit(1)
 
 
-def _report(result: AcquisitionResult, episode: str, record: Path, json_out: bool) -> None:
+def _report(
+    result: AcquisitionResult, episode: str, record: Path, json_out: bool, stored: StoredSkill | None
+) -> None:
     if json_out:
-        print_json({"episode": episode, "record": str(record), **result.to_json()})
+        skill = None if stored is None else {**stored.to_json(), "added": stored.added}
+        print_json({"episode": episode, "record": str(record), **result.to_json(), "skill": skill})
         return
+    if stored is not None:
+        err.print(f"skill {stored.ref} {'stored' if stored.added else 'already stored'}")
     err.print(
         f"{episode}: {result.n_samples} samples, {result.n_world_steps} world steps, ended by "
         f"{result.ended_by.value}, dropped: {result.object_dropped}, "

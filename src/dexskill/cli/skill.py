@@ -1,4 +1,4 @@
-"""``dexskill skill``: the skill database (list, show, export, import, delete).
+"""``dexskill skill``: extract skills from recordings, and the skill database (list, show, export, ...).
 
 Every command opens the store named by ``--db``, else ``$DEXSKILL_DB``, else
 the per-user data folder's ``skills.sqlite`` (created on first use). A skill is
@@ -8,18 +8,20 @@ the per-user data folder's ``skills.sqlite`` (created on first use). A skill is
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from dexskill.cli.output import JsonOpt, err, print_json
+from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
 from dexskill.core.errors import ConfigError
-from dexskill.skills import SkillStore, StoredSkill, db_path
+from dexskill.core.io import check_name
+from dexskill.skills import Skill, SkillStore, StoredSkill, db_path, extract, plot_skill, seed_library
 
 skill_app = typer.Typer(
-    help="The skill database: list, show, export, import and delete stored skills.",
+    help="Skills: extract from recordings, seed the starter library, list, show, export, import, delete.",
     no_args_is_help=True,
     rich_markup_mode=None,
 )
@@ -114,24 +116,145 @@ def _show_table(stored: StoredSkill) -> Table:
             str(i), f"{phase.get('t0', float('nan')):.3f}", f"{phase.get('t1', float('nan')):.3f}", contacts
         )
     normal = s["total_normal_n"]
+    forces = (
+        f"{normal['min']:.3f}-{normal['max']:.3f} N"
+        if normal["min"] is not None
+        else "not feasible at any sample"
+    )
     table.caption = (
         f"duration {s['duration_s']:.3f} s, object path {s['object_path_length_m'] * 1e3:.1f} mm, "
-        f"rotation {s['object_rotation_deg']:.1f} deg, total normal force {normal['min']:.3f}-"
-        f"{normal['max']:.3f} N; tags: {_tag_text(stored.tags) or '-'}"
+        f"rotation {s['object_rotation_deg']:.1f} deg, total normal force {forces}; "
+        f"tags: {_tag_text(stored.tags) or '-'}"
     )
     return table
 
 
 @skill_app.command("show")
-def show(ref: RefArg, db: DbOpt = None, json_out: JsonOpt = False) -> None:
+def show(
+    ref: RefArg,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            help="Write intensities.png (c(t), as seed 000 fig. 12), schedule.png (the phases and "
+            "contact states) and trajectory.png (the object's path) into this folder.",
+        ),
+    ] = None,
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
     """Show one skill: its phases and contacts, duration, object motion and total normal force."""
-    # `--plot DIR` (c(t), the contact schedule, the object trajectory) joins here with the skill model.
     with SkillStore(db_path(db)) as store:
-        stored = store.info(ref)
+        if plot is None:
+            stored = store.info(ref)
+        else:
+            data = store.get(ref)
+            stored = data.stored
+            paths = plot_skill(Skill.from_parts(data.meta, data.arrays, name=stored.ref), plot)
+            for path in paths:
+                note_saved(path)
     if json_out:
         print_json(stored.to_json())
         return
     err.print(_show_table(stored))
+
+
+def store_extracted(
+    recording: Path, episode: str | None, name: str, tags: dict[str, str], db: Path | None
+) -> StoredSkill:
+    """Extract the skill of a recorded episode and store it under ``name``.
+
+    The skill's tags are its provenance's object, user and hand, then ``tags`` (which win).
+
+    Args:
+        recording: the HDF5 recording.
+        episode: the episode; the file's last when None.
+        name: the skill's name.
+        tags: extra tags.
+        db: the store (``--db``), resolved by :func:`dexskill.skills.db_path`.
+
+    Returns:
+        The stored version (``added`` False when the latest version already held it).
+
+    Raises:
+        ConfigError: a bad name.
+        StoreError: the recording lacks what extraction needs, or the store cannot be written.
+    """
+    check_name(name, what="--name")
+    skill = extract(recording, episode, name=name)
+    meta, arrays = skill.to_parts()
+    provenance = skill.provenance
+    derived = {key: str(provenance[key]) for key in ("object", "user", "hand") if provenance.get(key)}
+    with SkillStore(db_path(db)) as store:
+        return store.put(name, meta, arrays, {**derived, **tags})
+
+
+@skill_app.command("extract")
+def extract_command(
+    recording: Annotated[
+        Path, typer.Argument(help="A world recording (acquire, rotate, sim grasp).", metavar="REC.h5")
+    ],
+    name: Annotated[str, typer.Option("--name", help="The skill's name in the database.")],
+    episode: Annotated[
+        str | None, typer.Option("--episode", help="The episode (default: the file's last).")
+    ] = None,
+    tag: Annotated[list[str] | None, typer.Option("--tag", help="A tag key=value; repeatable.")] = None,
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Extract the skill a recorded episode shows (contacts, states, phases, c(t)) and store it."""
+    stored = store_extracted(recording, episode, name, parse_tags(tag or []), db)
+    if json_out:
+        print_json({**stored.to_json(), "added": stored.added})
+        return
+    err.print(_show_table(stored))
+    err.print(
+        f"stored {stored.ref}" if stored.added else f"already stored as {stored.ref} (same content and tags)"
+    )
+
+
+@skill_app.command("seed")
+def seed_command(
+    users: Annotated[int, typer.Option("--users", help="Emulated users per script, hands 0.16–0.22 m.")] = 4,
+    seed: Annotated[int, typer.Option("--seed", help="The users' and the runs' seed (>= 0).")] = 0,
+    script: Annotated[
+        list[str] | None, typer.Option("--script", help="Only this starter script; repeatable.")
+    ] = None,
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Fill the database with the starter library: scripted demonstrations by emulated users, extracted.
+
+    A second run with the same options adds nothing: the demonstrations are seeded, so
+    their skills' content is the one already stored.
+    """
+    path = db_path(db)
+    with SkillStore(path) as store, progress(quiet=json_out) as bar:
+        task = bar.add_task("demonstrating", total=None)
+
+        def step(done: int, total: int, what: str) -> None:
+            bar.update(task, completed=done, total=total, description=what)
+
+        with tempfile.TemporaryDirectory() as tmp:
+            report = seed_library(
+                store,
+                Path(tmp) / "starter.h5",
+                users=users,
+                seed=seed,
+                scripts=tuple(script) if script else None,
+                progress=step,
+            )
+    if json_out:
+        print_json({"db": str(path), **report.to_json()})
+    else:
+        err.print(
+            f"{len(report.added)} skills added, {len(report.existing)} already stored, "
+            f"{len(report.failed)} demonstrations failed, in {path}"
+        )
+        for demo, reason in report.failed:
+            err.print(f"  failed: {demo}: {reason}")
+    if report.failed:
+        raise typer.Exit(1)
 
 
 @skill_app.command("export")

@@ -1,20 +1,42 @@
-"""The skill layer of seed 000's IAS: the skill database so far.
+"""The skill layer of seed 000's IAS: the skill model, its extraction from demonstrations, the database.
 
-`SkillStore` keeps versioned skills (meta, arrays, tags) in one SQLite file and
-exchanges them as ``.skill.h5`` files. The skill model, transfer and the
-assistant come here in later changes. The runs that produce results live in
-`dexskill.experiments`.
+A `Skill` is what a demonstration leaves once the hand is taken away: the object's
+path, the contacts on it with their roles, states and phases, the external wrench and
+W(t), G(t), c(t). `extract` makes one from a world recording; `SkillStore` keeps
+versioned skills in one SQLite file and exchanges them as ``.skill.h5`` files; the
+starter library (`seed_library`) fills a store from scripted demonstrations. The runs
+that reproduce the papers' results live in `dexskill.experiments`.
 """
 
+from dexskill.skills.demonstration import Demonstration, demonstration_from_episode
+from dexskill.skills.extract import ExtractionSettings, extract, extract_demonstration
+from dexskill.skills.model import ContactState, Phase, PhaseContact, Role, Skill, SkillContact, SkillInstant
+from dexskill.skills.plot import plot_skill
 from dexskill.skills.skill_file import read_skill_file
+from dexskill.skills.starter import seed_library, starter_scripts
 from dexskill.skills.store import SkillData, SkillStore, StoredSkill, db_path, default_db_path, parse_ref
 
 __all__ = [
+    "ContactState",
+    "Demonstration",
+    "ExtractionSettings",
+    "Phase",
+    "PhaseContact",
+    "Role",
+    "Skill",
+    "SkillContact",
     "SkillData",
+    "SkillInstant",
     "SkillStore",
     "StoredSkill",
     "db_path",
     "default_db_path",
+    "demonstration_from_episode",
+    "extract",
+    "extract_demonstration",
     "parse_ref",
+    "plot_skill",
     "read_skill_file",
+    "seed_library",
+    "starter_scripts",
 ]

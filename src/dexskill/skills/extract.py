@@ -138,7 +138,7 @@ def extract_demonstration(
     points_w = _interp_valid(t_raw, demo.points_world, t_raw)
     normals_w = _interp_valid(t_raw, demo.normals_world, t_raw)
     k = len(demo.fingers)
-    codes_raw = np.zeros((len(t_raw), k), dtype=np.int8)
+    codes_raw = np.zeros((len(t_raw), k), dtype=np.uint8)
     slip_raw = np.full((len(t_raw), k, 3), np.nan)
     points_raw = np.full((len(t_raw), k, 3), np.nan)
     normals_raw = np.full((len(t_raw), k, 3), np.nan)
@@ -166,7 +166,7 @@ def extract_demonstration(
                 sliding,
                 ContactState.SLIDING.code,
                 np.where(moving, ContactState.ROLLING.code, ContactState.FIXED.code),
-            ).astype(np.int8)
+            ).astype(np.uint8)
             codes_raw[span, j] = _debounce_codes(code, raw_run)
             slip_raw[span, j] = rel
             points_raw[span, j] = _smooth(p_obj[span], dt_raw, s.smooth_s)
@@ -332,10 +332,10 @@ def _runs(mask: BoolArray) -> list[tuple[int, int]]:
 
 def _debounce(mask: BoolArray, min_run: int) -> BoolArray:
     """``mask`` without runs (of either value) shorter than ``min_run`` samples inside it."""
-    return _debounce_codes(mask.astype(np.int8), min_run).astype(bool)
+    return _debounce_codes(mask.astype(np.uint8), min_run).astype(bool)
 
 
-def _debounce_codes(codes: NDArray[np.int8], min_run: int) -> NDArray[np.int8]:
+def _debounce_codes(codes: NDArray[np.uint8], min_run: int) -> NDArray[np.uint8]:
     """Runs shorter than ``min_run`` take the value of the run before them (the first: after)."""
     out = codes.copy()
     changed = True
@@ -354,7 +354,7 @@ def _debounce_codes(codes: NDArray[np.int8], min_run: int) -> NDArray[np.int8]:
     return out
 
 
-def _merge_close_transitions(states: NDArray[np.int8], min_run: int) -> NDArray[np.int8]:
+def _merge_close_transitions(states: NDArray[np.uint8], min_run: int) -> NDArray[np.uint8]:
     """Move each track's transitions that lie within ``min_run`` samples of another's onto one time.
 
     Two fingers that hand over (one stops sliding as the next starts) change state a few
@@ -416,7 +416,7 @@ def _positive_w(quat: FloatArray) -> FloatArray:
 # ---------------------------------------------------------------------- phases and roles
 
 
-def _phases(t: FloatArray, states: NDArray[np.int8], slip: FloatArray) -> list[Phase]:
+def _phases(t: FloatArray, states: NDArray[np.uint8], slip: FloatArray) -> list[Phase]:
     """Phases from the per-sample states: a new one wherever any track's state changes."""
     bounds = [0, *(int(i) + 1 for i in np.flatnonzero(np.any(np.diff(states, axis=0) != 0, axis=1))), len(t)]
     phases = []

@@ -186,7 +186,7 @@ class Skill:
     active: NDArray[np.bool_]
     points_obj: FloatArray
     normals_obj: FloatArray
-    state_codes: NDArray[np.int8]
+    state_codes: NDArray[np.uint8]
     slip_obj: FloatArray
     wrench_obj: FloatArray
     c: FloatArray
@@ -378,7 +378,7 @@ class Skill:
             t = np.append(t, self.duration_s)
         n, k = len(t), len(self.contacts)
         active = np.zeros((n, k), dtype=bool)
-        codes = np.zeros((n, k), dtype=np.int8)
+        codes = np.zeros((n, k), dtype=np.uint8)
         points = np.full((n, k, 3), np.nan)
         normals = np.full((n, k, 3), np.nan)
         slip = np.full((n, k, 3), np.nan)
@@ -459,7 +459,7 @@ class Skill:
         """
         phase_rows = [(p.t0_s, p.t1_s) for p in self.phases]
         k = len(self.contacts)
-        phase_state = np.zeros((len(self.phases), k), dtype=np.int8)
+        phase_state = np.zeros((len(self.phases), k), dtype=np.uint8)
         phase_slip = np.full((len(self.phases), k, 3), np.nan)
         for row, phase in enumerate(self.phases):
             for pc in phase.contacts:
@@ -536,7 +536,7 @@ class Skill:
                 active=np.asarray(arrays["active"], dtype=bool),
                 points_obj=np.asarray(arrays["points_obj"], dtype=float),
                 normals_obj=np.asarray(arrays["normals_obj"], dtype=float),
-                state_codes=np.asarray(arrays["state_codes"], dtype=np.int8),
+                state_codes=np.asarray(arrays["state_codes"], dtype=np.uint8),
                 slip_obj=np.asarray(arrays["slip_obj"], dtype=float),
                 wrench_obj=np.asarray(arrays["wrench_obj"], dtype=float),
                 c=np.asarray(arrays["c"], dtype=float),

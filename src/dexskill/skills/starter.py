@@ -31,6 +31,7 @@ from dexskill.sim import load_object
 from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
+from dexskill.skills.store import SkillStore
 
 USER_HAND_LENGTHS_M = (0.16, 0.22)
 """The emulated users' hand lengths [m]: the glove emulator's range."""
@@ -116,7 +117,7 @@ def emulated_user(index: int, *, seed: int = 0, users: int = 1) -> EmulatedUser:
 
 
 @dataclass(frozen=True)
-class Demonstration:
+class RecordedDemo:
     """Where one script's demonstration was recorded, by whom, and how the run ended."""
 
     script: str
@@ -130,7 +131,7 @@ class Demonstration:
 
 def demonstrate(
     script: StarterScript, user: EmulatedUser, path: str | Path, *, seed: int = 0
-) -> Demonstration:
+) -> RecordedDemo:
     """Run a script for one emulated user on their own hand and record it.
 
     The user is calibrated first (the glove's patterns and reference poses, as a real
@@ -157,7 +158,7 @@ def demonstrate(
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
     result = record_acquisition(source, calibration, world, task=task, path=path, episode=episode)
-    return Demonstration(
+    return RecordedDemo(
         script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand
     )
 
@@ -235,7 +236,7 @@ class SeedReport:
 
 
 def seed_library(
-    store: Any,
+    store: SkillStore,
     recording: str | Path,
     *,
     users: int = 4,
@@ -249,7 +250,7 @@ def seed_library(
     the store already holds: it adds nothing.
 
     Args:
-        store: the skill store (:class:`dexskill.skills.SkillStore`).
+        store: the skill store.
         recording: the HDF5 file the demonstrations are recorded to (replaced).
         users: how many users, their hands spread over :data:`USER_HAND_LENGTHS_M`.
         seed: the family's seed.
@@ -298,9 +299,8 @@ def seed_library(
                     "object": str(skill.provenance.get("object", "")),
                     "source": "starter",
                 }
-                before = len(store)
                 stored = store.put(name, meta, arrays, tags)
-                (added if len(store) > before else existing).append(f"{stored.name}@{stored.version}")
+                (added if stored.added else existing).append(stored.ref)
             except DexskillError as exc:
                 failed.append((label, str(exc)))
             done += 1

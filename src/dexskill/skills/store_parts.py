@@ -122,8 +122,13 @@ def check_meta(meta: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(summary.get("phases"), list | tuple):
         raise ConfigError("meta['summary']['phases'] must be a list of phases")
     normal = summary.get("total_normal_n")
-    if not (isinstance(normal, Mapping) and _is_number(normal.get("min")) and _is_number(normal.get("max"))):
-        raise ConfigError("meta['summary']['total_normal_n'] must be {'min': number, 'max': number} [N]")
+    # null where no sample had feasible forces (a grasp that leans on the palm, say).
+    bounds = (normal.get("min"), normal.get("max")) if isinstance(normal, Mapping) else (0, "")
+    if not all(b is None or _is_number(b) for b in bounds) or (bounds[0] is None) != (bounds[1] is None):
+        raise ConfigError(
+            "meta['summary']['total_normal_n'] must be {'min': number, 'max': number} [N] (both null "
+            "when no sample has feasible forces)"
+        )
     if not isinstance(meta.get("provenance"), Mapping):
         raise ConfigError("meta['provenance'] is missing; it must be a dict (source, user, hand, ...)")
     canonical: dict[str, Any] = json.loads(canonical_json(meta))
