@@ -217,9 +217,13 @@ class HighsBackend:
         """
         h = self._h
         rows, cols = np.nonzero(form.A != self._A)
-        for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
-            highs_check(h.changeCoeff(r, c, float(form.A[r, c])), "changeCoeff")
-        self._A[rows, cols] = form.A[rows, cols]
+        if rows.size:
+            values = form.A[rows, cols]
+            # One call per coefficient (highspy has no batch call); checked together afterwards.
+            statuses = list(map(h.changeCoeff, rows.tolist(), cols.tolist(), values.tolist()))
+            if highspy.HighsStatus.kError in statuses:
+                highs_check(highspy.HighsStatus.kError, "changeCoeff")
+            self._A[rows, cols] = values
         changed = np.nonzero((form.row_lo != self._row_lo) | (form.row_hi != self._row_hi))[0]
         if changed.size:
             lo, hi = form.row_lo[changed], form.row_hi[changed]
