@@ -40,7 +40,8 @@ def test_postures_put_each_pad_at_the_pens_surface_and_strokes_move_one_unit(ind
     p = pen_postures(user, site)
     contact_m = PEN_RADIUS_M + PAD_RADIUS_M
     for finger in (Finger.INDEX, Finger.MIDDLE, Finger.THUMB):
-        assert _distance_m(finger, user, site, p.grip) == pytest.approx(contact_m - SQUEEZE_M, abs=2e-4)
+        squeeze_m = SQUEEZE_M[_CHAIN[finger]]
+        assert _distance_m(finger, user, site, p.grip) == pytest.approx(contact_m - squeeze_m, abs=2e-4)
         assert _distance_m(finger, user, site, p.approach) == pytest.approx(
             contact_m + APPROACH_GAP_M, abs=2e-4
         )

@@ -40,8 +40,9 @@ PEN_MU = 0.25
 """The pen's friction coefficient [-] (§4.2)."""
 PEN_MASS_KG = 0.01
 """The pen's mass [kg]: a light pen (the paper's 1 N would need a firmer squeeze than a tripod of pads)."""
-SQUEEZE_M = 0.004
-"""How far inside the pen's surface the pads aim [m]."""
+SQUEEZE_M = np.array([0.004, 0.003, 0.006])
+"""How far inside the pen's surface each unit's pads aim [m] (index, others, thumb): the thumb, which
+presses weakest, deepest; the ring, 4 mm behind the middle on the same chain, presses hardest."""
 APPROACH_GAP_M = 0.003
 """How far outside the surface the pads wait before the squeeze [m]: all close from the same gap."""
 GRIP_ANGLES_RAD = np.deg2rad(np.array([35.0, 5.0, -15.0]))
@@ -92,7 +93,7 @@ class PenPostures:
     Attributes:
         approach: every pad :data:`APPROACH_GAP_M` outside the pen's surface.
         touch: every pad :data:`TOUCH_M` inside it.
-        grip: every pad :data:`SQUEEZE_M` inside it.
+        grip: each unit's pads :data:`SQUEEZE_M` inside it.
         strokes: after unit k's stroke (k = 0, 1, 2), the earlier units' strokes kept.
     """
 
@@ -161,11 +162,11 @@ def pen_postures(user: UserProfile, site_palm: FloatArray) -> PenPostures:
     grip12, approach12, touch12, slid12 = [], [], [], []
     for k, unit in enumerate(UNITS):
         angle = float(GRIP_ANGLES_RAD[k])
-        grip12.append(_fit_unit(unit, user, site, contact_m - SQUEEZE_M, seeds[k], angle))
+        grip12.append(_fit_unit(unit, user, site, contact_m - SQUEEZE_M[k], seeds[k], angle))
         approach12.append(_fit_unit(unit, user, site, contact_m + APPROACH_GAP_M, grip12[k], angle))
         touch12.append(_fit_unit(unit, user, site, contact_m - TOUCH_M, grip12[k], angle))
         slid = angle + _STROKE_SIGN[k] * STROKE_RAD
-        slid12.append(_fit_unit(unit, user, site, contact_m - SQUEEZE_M, grip12[k], slid))
+        slid12.append(_fit_unit(unit, user, site, contact_m - SQUEEZE_M[k], grip12[k], slid))
     strokes = tuple(posture([slid12[j] if j <= k else grip12[j] for j in range(3)]) for k in range(3))
     return PenPostures(posture(approach12), posture(touch12), posture(grip12), strokes)  # type: ignore[arg-type]
 
