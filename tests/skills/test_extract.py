@@ -161,3 +161,15 @@ def test_hysteresis_agrees_with_a_sample_by_sample_switch() -> None:
             current = np.where(current, row >= off, row > on)
             state[i] = current
         assert np.array_equal(_hysteresis(signal, on, off), state)
+
+
+def test_speed_thresholds_rise_above_a_contacts_own_jitter() -> None:
+    # 0.2 mm of jitter per 3-ms sample puts about 2 mm/s of noise on the smoothed speeds, near
+    # the default thresholds; the noise floor measured from the positions keeps it out.
+    noisy = extract_demonstration(pen_demo(PEN, noise_m=2e-4, rng=np.random.default_rng(3)))
+    assert len(noisy.phases) == 5
+    plain = extract_demonstration(
+        pen_demo(PEN, noise_m=2e-4, rng=np.random.default_rng(3)),
+        settings=ExtractionSettings(noise_factor=0.0),
+    )
+    assert len(plain.phases) > 5

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import savgol_filter
+from scipy.signal import savgol_coeffs, savgol_filter
 from scipy.spatial.transform import Rotation, Slerp
 
 from dexskill.core.config import as_float
@@ -43,6 +43,8 @@ class ExtractionSettings:
         move_off_m_s: the speed below which rolling ends [m/s].
         smooth_s: the Savitzky–Golay window for the velocities [s].
         min_run_s: the shortest contact or state run kept; shorter ones join their neighbour [s].
+        noise_factor: a speed threshold is at least this many times the contact's own speed
+            noise (measured from its positions' jitter), the off threshold 60 % of that.
         f0_n: the smallest normal force of a touching contact in c(t) [N] (eq. 17).
         method: LP (the paper's friction box) or SOCP (the exact cone) for c(t).
     """
@@ -56,6 +58,7 @@ class ExtractionSettings:
     move_off_m_s: float = 0.0015
     smooth_s: float = 0.09
     min_run_s: float = 0.06
+    noise_factor: float = 4.0
     f0_n: float = 0.1
     method: Method = Method.LP
 
@@ -66,6 +69,11 @@ class ExtractionSettings:
                 name,
                 as_float(getattr(self, name), f"extraction {name}", minimum=1e-4, maximum=10.0, unit="s"),
             )
+        object.__setattr__(
+            self,
+            "noise_factor",
+            as_float(self.noise_factor, "extraction noise_factor", minimum=0.0, maximum=100.0),
+        )
         for name in ("touch_on_n", "touch_off_n", "f0_n"):
             object.__setattr__(
                 self,
@@ -156,12 +164,13 @@ def extract_demonstration(
             rel = R_raw[span].inv().apply(R_tip[span].apply(v_tip)) - v_obj
             slide_speed = np.linalg.norm(rel, axis=1)
             move_speed = np.linalg.norm(v_obj, axis=1)
-            sliding = _refine(
-                _debounce(_hysteresis(slide_speed, s.slide_on_m_s, s.slide_off_m_s), raw_run), slide_speed
-            )
-            moving = _refine(
-                _debounce(_hysteresis(move_speed, s.move_on_m_s, s.move_off_m_s), raw_run), move_speed
-            )
+            # Thresholds stay above this contact's own noise floor (a glove's jitter, say).
+            noise_obj = _speed_noise(p_obj[span], dt_raw, s.smooth_s)
+            noise_rel = float(np.hypot(noise_obj, _speed_noise(p_tip[span], dt_raw, s.smooth_s)))
+            slide_on, slide_off = _thresholds(s.slide_on_m_s, s.slide_off_m_s, noise_rel, s.noise_factor)
+            move_on, move_off = _thresholds(s.move_on_m_s, s.move_off_m_s, noise_obj, s.noise_factor)
+            sliding = _refine(_debounce(_hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed)
+            moving = _refine(_debounce(_hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
             code = np.where(
                 sliding,
                 ContactState.SLIDING.code,
@@ -392,6 +401,31 @@ def _derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
     if window < 5:
         return np.gradient(values, dt_s, axis=0) if len(values) > 1 else np.zeros_like(values)
     return np.asarray(savgol_filter(values, window, 2, deriv=1, delta=dt_s, axis=0, mode="interp"))
+
+
+def _speed_noise(values: FloatArray, dt_s: float, smooth_s: float) -> float:
+    """The noise [m/s] that jitter of (m, 3) positions puts on their :func:`_derivative`'s speed.
+
+    The jitter's σ per axis comes from the second differences (white noise gives them a
+    variance of 6σ², smooth motion next to none), robustly through their median absolute
+    deviation; the derivative filter's gain is the norm of its coefficients.
+    """
+    if len(values) < 8:
+        return 0.0
+    second = np.diff(values, n=2, axis=0)
+    mad = np.median(np.abs(second - np.median(second, axis=0)), axis=0)
+    sigma = 1.4826 * mad / np.sqrt(6.0)
+    window = _window(len(values), dt_s, smooth_s)
+    if window < 5:
+        gain = 1.0 / (np.sqrt(2.0) * dt_s)
+    else:
+        gain = float(np.linalg.norm(savgol_coeffs(window, 2, deriv=1, delta=dt_s)))
+    return float(np.linalg.norm(sigma) * gain)
+
+
+def _thresholds(on: float, off: float, noise: float, factor: float) -> tuple[float, float]:
+    """The on/off thresholds of a speed: the settings', raised to ``factor`` times its noise (off at 60 %)."""
+    return max(on, factor * noise), max(off, 0.6 * factor * noise)
 
 
 def _smooth(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
