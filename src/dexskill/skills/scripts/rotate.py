@@ -1,8 +1,8 @@
 """Starter scripts: in-hand rotation of a cylinder, clockwise and counter-clockwise, on the user's hand.
 
-The tripod closes on a cylinder lying across the fingers, its support goes and the palm
-takes it; then the pads roll it along the palm (the fingers extend while the thumb flexes,
-or the other way), so that it turns about its axis, and the hand holds. Every posture is
+The tripod closes on a cylinder lying across the fingers; the pads roll it along the palm
+(the fingers extend while the thumb flexes, or the other way), its support going as the
+roll begins, so that it turns about its axis on the palm; then the hand holds it. Every posture is
 fitted to the user's own hand (:func:`rolled_posture`). Clockwise and counter-clockwise are
 seen from the cylinder's +z end (its axis runs along the palm's +y, towards the index).
 """
@@ -38,30 +38,32 @@ CHAINS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 ROLLER_HEIGHT_M = 0.09
 ROLLER_MASS_KG = 0.1
 
-APPROACH_GAP_M = 0.004
+APPROACH_GAP_M = 0.003
 """How far off the cylinder's surface the pads stop before the grip closes [m]: all touch at once."""
 
 THUMB_EXTRA_SQUEEZE_M = 0.004
 """How much deeper than the fingers the thumb's pad aims [m]: its lever is long and its press weak."""
 
-TURN_RAD = np.deg2rad(12.0)
+TURN_RAD = np.deg2rad(16.0)
 """How far the script rolls the cylinder [rad] (its centre goes r times that along the palm)."""
 
-# The script's keyframes [s]: open, pads just off the cylinder, grip, turn, hold.
+# The script's keyframes [s]: open, pads just off the cylinder, grip, turn, hold. The support goes
+# once the turn is under way: released while the grip stands still, the cylinder settles onto
+# the palm under the thumb's pad, a slip of its own (~0.1 s) between the grip and the turn.
 T_OPEN_S = 0.3
-T_APPROACHED_S = 0.9
+T_APPROACHED_S = 1.1
 T_GRIPPED_S = 1.3
-RELEASE_AT_S = 1.4
-T_TURN_START_S = 2.2
-T_TURN_END_S = 2.9
-T_END_S = 3.4
+T_TURN_START_S = 1.9
+RELEASE_AT_S = 2.0
+T_TURN_END_S = 2.35
+T_END_S = 2.85
 
 # Where the extractor sees each event (measured on 0.16-0.22 m hands): the pads touch before the
 # grip keyframe; the turn is seen once the blend's speed has built up past the pads' compliance,
 # and until it has died down.
-T_TOUCH_S = 1.12
-TURN_SEEN_FROM_S = 2.35
-TURN_SEEN_TO_S = 2.8
+T_TOUCH_S = 1.2
+TURN_SEEN_FROM_S = 2.0
+TURN_SEEN_TO_S = 2.32
 
 
 def roller() -> ObjectSpec:
@@ -144,7 +146,8 @@ def rolled_posture(hand: HandModel, *, turn_rad: float, gap_m: float = -TRIPOD_S
     reach0 = r + PAD_RADIUS_M - TRIPOD_SQUEEZE_M
     out = np.empty((3, 3))
     for k, finger in enumerate(CHAINS):
-        reach = r + PAD_RADIUS_M + gap_m - (THUMB_EXTRA_SQUEEZE_M if finger is Finger.THUMB else 0.0)
+        extra = THUMB_EXTRA_SQUEEZE_M if finger is Finger.THUMB and gap_m < 0 else 0.0
+        reach = r + PAD_RADIUS_M + gap_m - extra
         d0 = pad_centre_palm(finger, user, grip[k, :2]) - centre0
         alpha0 = float(np.arctan2(d0[2], d0[0]))
         psi0 = distal_angle_rad(finger, user, grip[k, :2])
@@ -168,7 +171,7 @@ def rolled_posture(hand: HandModel, *, turn_rad: float, gap_m: float = -TRIPOD_S
 
 
 def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
-    """Grip the roller, let its support go, roll it by ``turn_rad`` under the pads, hold.
+    """Grip the roller, roll it by ``turn_rad`` under the pads as its support goes, hold.
 
     Args:
         hand: the user's hand.
@@ -184,15 +187,17 @@ def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
     grip = rolled_posture(hand, turn_rad=0.0)
     turned = rolled_posture(hand, turn_rad=turn_rad)
     times = np.array([0.0, T_OPEN_S, T_APPROACHED_S, T_GRIPPED_S, T_TURN_START_S, T_TURN_END_S, T_END_S])
-    motion = Motion(times, np.stack([open_, open_, approached, grip, grip, turned, turned]))
+    # The DIP follows the script, not the user's habit: the fit puts the pads with θ3 = ⅔ θ2.
+    postures = np.stack([open_, open_, approached, grip, grip, turned, turned])
+    motion = Motion(times, postures, natural_dip=False)
     return Task(
         name,
         "roller",
         RELEASE_AT_S,
         motion,
-        f"open {T_OPEN_S} s, pads to the cylinder, grip by {T_GRIPPED_S} s; its support goes at "
-        f"{RELEASE_AT_S} s; the pads roll it {np.degrees(turn_rad):+.0f}° along the palm from "
-        f"{T_TURN_START_S} s to {T_TURN_END_S} s; hold to {T_END_S} s",
+        f"open {T_OPEN_S} s, pads to the cylinder, grip by {T_GRIPPED_S} s; the pads roll it "
+        f"{np.degrees(turn_rad):+.0f}° along the palm from {T_TURN_START_S} s to {T_TURN_END_S} s, "
+        f"its support going at {RELEASE_AT_S} s; hold to {T_END_S} s",
         grasps=(3, 4),
     )
 

@@ -1,0 +1,112 @@
+"""The rotation scripts: their rolling fit, and what two users' demonstrations show."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dexskill.core.errors import ConfigError
+from dexskill.hands import ALLEGRO, HandModel, human_hand
+from dexskill.hands.allegro import PAD_RADIUS_M, Finger
+from dexskill.hands.human_mjcf import TRIPOD_OBJECT_RADIUS_M, TRIPOD_SQUEEZE_M
+from dexskill.skills.extract import extract
+from dexskill.skills.model import ContactState, Skill
+from dexskill.skills.scripts import rotate
+from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
+
+USERS = 2
+
+
+def _angles(
+    hand: HandModel, posture: np.ndarray, centre: np.ndarray
+) -> list[tuple[float, float, float, float]]:
+    """Per chain: the pad's angle about the axis, its distance from it, the distal angle, and z."""
+    out = []
+    for k, finger in enumerate(rotate.CHAINS):
+        assert hand.user is not None
+        d = rotate.pad_centre_palm(finger, hand.user, posture[k, :2]) - centre
+        psi = rotate.distal_angle_rad(finger, hand.user, posture[k, :2])
+        out.append((float(np.arctan2(d[2], d[0])), float(np.hypot(d[0], d[2])), psi, float(d[2] + centre[2])))
+    return out
+
+
+@pytest.mark.parametrize("index", [0, 4])
+def test_rolled_posture_at_no_turn_is_the_users_tripod(index: int) -> None:
+    hand = human_hand(emulated_user(index, users=5).profile)
+    posture = rotate.rolled_posture(hand, turn_rad=0.0)
+    assert hand.grasp_theta_rad is not None
+    # The tripod's own fit misses its aim by up to 0.3 mm (Tripod.residual_m), some 0.3°; this one is exact.
+    np.testing.assert_allclose(posture[:2], hand.grasp_theta_rad[:2], atol=np.deg2rad(0.5))
+    assert not np.allclose(rotate.rolled_posture(hand, turn_rad=0.2)[:2], posture[:2], atol=np.deg2rad(3.0))
+
+
+@pytest.mark.parametrize("turn_deg", [-12.0, 12.0])
+def test_rolled_posture_rolls_the_pads_without_slipping(turn_deg: float) -> None:
+    hand = human_hand(emulated_user(1, users=3).profile)
+    beta = np.deg2rad(turn_deg)
+    r = TRIPOD_OBJECT_RADIUS_M
+    before = _angles(hand, rotate.rolled_posture(hand, turn_rad=0.0), hand.grasp_site_palm)
+    moved = hand.grasp_site_palm + np.array([0.0, 0.0, r * beta])
+    after = _angles(hand, rotate.rolled_posture(hand, turn_rad=beta), moved)
+    reach0 = r + PAD_RADIUS_M - TRIPOD_SQUEEZE_M
+    for finger, (a0, _, psi0, z0), (a1, reach1, psi1, z1) in zip(rotate.CHAINS, before, after, strict=True):
+        extra = rotate.THUMB_EXTRA_SQUEEZE_M if finger is Finger.THUMB else 0.0
+        assert reach1 == pytest.approx(reach0 - extra, abs=1e-6)
+        # The arcs on the cylinder and the pad agree: the contact rolls.
+        assert reach0 * (a1 - a0) - PAD_RADIUS_M * (psi1 - psi0) == pytest.approx(r * beta, abs=1e-6)
+        # A clockwise turn takes every pad towards the fingertips, a counter-clockwise one towards the wrist.
+        assert np.sign(z1 - z0) == np.sign(beta)
+
+
+def test_rolled_posture_refuses_the_allegro() -> None:
+    with pytest.raises(ConfigError, match="human hand"):
+        rotate.rolled_posture(ALLEGRO, turn_rad=0.1)
+
+
+def test_both_directions_are_registered_on_their_own_object() -> None:
+    scripts = starter_scripts()
+    for name in ("rotate-cw", "rotate-ccw"):
+        assert scripts[name].object_spec is rotate.roller
+        assert scripts[name].tags["direction"] == name.removeprefix("rotate-")
+
+
+def _turn_deg(skill: Skill) -> float:
+    """The object's turn at the end about its own axis (its local z) [deg]."""
+    return float(np.degrees(Rotation.from_quat(skill.object_quat[-1], scalar_first=True).as_rotvec()[2]))
+
+
+def _state(skill: Skill, finger: str, t_s: float) -> ContactState | None:
+    index = [c.finger for c in skill.contacts].index(finger)
+    return skill.phase_at(t_s).state_of(index)
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, int], tuple[bool, Skill]]:
+    path = Path(tmp_path_factory.mktemp("rotate")) / "demos.h5"
+    out = {}
+    for name in ("rotate-cw", "rotate-ccw"):
+        for i in range(USERS):
+            demo = demonstrate(starter_scripts()[name], emulated_user(i, users=USERS), path)
+            out[name, i] = (demo.result.object_dropped, extract(path, demo.episode, name=name))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, sign", [("rotate-cw", -1.0), ("rotate-ccw", 1.0)])
+@pytest.mark.parametrize("user", range(USERS))
+def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
+    demos: dict[tuple[str, int], tuple[bool, Skill]], name: str, sign: float, user: int
+) -> None:
+    dropped, skill = demos[name, user]
+    assert not dropped
+    assert sign * _turn_deg(skill) > 3.0
+    assert skill.phases[0].contacts == ()
+    before_turn = rotate.T_TURN_START_S - 0.1
+    for finger in ("index", "middle", "ring"):
+        assert _state(skill, finger, before_turn) is ContactState.FIXED
+    # The thumb's pad, off the planar rolling fit, slides while the cylinder turns.
+    turning = 0.5 * (rotate.TURN_SEEN_FROM_S + rotate.TURN_SEEN_TO_S)
+    assert _state(skill, "thumb", turning) is ContactState.SLIDING
