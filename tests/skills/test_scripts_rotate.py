@@ -108,5 +108,7 @@ def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
     for finger in ("index", "middle", "ring"):
         assert _state(skill, finger, before_turn) is ContactState.FIXED
     # The thumb's pad, off the planar rolling fit, slides while the cylinder turns.
-    turning = 0.5 * (rotate.TURN_SEEN_FROM_S + rotate.TURN_SEEN_TO_S)
-    assert _state(skill, "thumb", turning) is ContactState.SLIDING
+    thumb = [c.finger for c in skill.contacts].index("thumb")
+    turning = [p for p in skill.phases if p.t1_s > rotate.TURN_SEEN_FROM_S and p.t0_s < rotate.TURN_SEEN_TO_S]
+    assert any(p.state_of(thumb) is ContactState.SLIDING for p in turning)
+    assert all(p.state_of(thumb) is not ContactState.ROLLING for p in turning)
