@@ -173,3 +173,14 @@ def test_speed_thresholds_rise_above_a_contacts_own_jitter() -> None:
         settings=ExtractionSettings(noise_factor=0.0),
     )
     assert len(plain.phases) > 5
+
+
+def test_a_creep_shorter_than_the_least_travel_is_no_slide() -> None:
+    # Finger 1 slips 0.56 mm in 70 ms (8 mm/s, above the speed thresholds), then finger 2 slides.
+    creep = PenScenario(alpha_m_s=(0.008, 0.01, 0.01, 0.01), t_switch_s=(0.5, 0.57, 2.0, 3.0, 4.0))
+    skill = extract_demonstration(pen_demo(creep))
+    assert all(phase.state_of(0) is ContactState.FIXED for phase in skill.phases)
+    loose = extract_demonstration(
+        pen_demo(creep), settings=ExtractionSettings(min_travel_m=0.0, min_run_s=0.03)
+    )
+    assert any(phase.state_of(0) is ContactState.SLIDING for phase in loose.phases)

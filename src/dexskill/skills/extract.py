@@ -43,6 +43,8 @@ class ExtractionSettings:
         move_off_m_s: the speed below which rolling ends [m/s].
         smooth_s: the Savitzky–Golay window for the velocities [s].
         min_run_s: the shortest contact or state run kept; shorter ones join their neighbour [s].
+        min_travel_m: the least distance a sliding or rolling run must cover [m]; shorter
+            runs are the lower state (sliding then rolling or fixed, rolling then fixed).
         noise_factor: a speed threshold is at least this many times the contact's own speed
             noise (measured from its positions' jitter), the off threshold 60 % of that.
         f0_n: the smallest normal force of a touching contact in c(t) [N] (eq. 17).
@@ -58,6 +60,7 @@ class ExtractionSettings:
     move_off_m_s: float = 0.0015
     smooth_s: float = 0.09
     min_run_s: float = 0.06
+    min_travel_m: float = 0.001
     noise_factor: float = 4.0
     f0_n: float = 0.1
     method: Method = Method.LP
@@ -170,7 +173,9 @@ def extract_demonstration(
             slide_on, slide_off = _thresholds(s.slide_on_m_s, s.slide_off_m_s, noise_rel, s.noise_factor)
             move_on, move_off = _thresholds(s.move_on_m_s, s.move_off_m_s, noise_obj, s.noise_factor)
             sliding = _refine(_debounce(_hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed)
+            sliding = _travelled(sliding, slide_speed, dt_raw, s.min_travel_m)
             moving = _refine(_debounce(_hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
+            moving = _travelled(moving, move_speed, dt_raw, s.min_travel_m)
             code = np.where(
                 sliding,
                 ContactState.SLIDING.code,
@@ -330,6 +335,20 @@ def _refine(mask: BoolArray, speed: FloatArray) -> BoolArray:
         while high > low + 1 and speed[high - 1] <= stays:
             high -= 1
         out[low:high] = True
+    return out
+
+
+def _travelled(mask: BoolArray, speed: FloatArray, dt_s: float, min_travel_m: float) -> BoolArray:
+    """``mask`` without the runs over which ``speed`` integrates to less than ``min_travel_m``.
+
+    A fingertip that creeps a fraction of a millimetre while the hand holds still (its
+    servo following a jittering glove) moves, but does not slide in the sense of the
+    skill: the contact stays where it was.
+    """
+    out = mask.copy()
+    for start, stop in _runs(mask):
+        if float(np.sum(speed[start:stop])) * dt_s < min_travel_m:
+            out[start:stop] = False
     return out
 
 
