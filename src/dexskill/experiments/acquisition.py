@@ -72,6 +72,16 @@ class Task:
     description: str
     grasps: tuple[int, ...] = ()
     """The script's key postures that are the grasp (the user's own on a human hand)."""
+    hold_again_at_s: float | None = None
+    """When the support takes the object again (placing it) [s], after ``release_at_s``; None: never."""
+
+    def __post_init__(self) -> None:
+        again = self.hold_again_at_s
+        if again is not None and (self.release_at_s is None or again <= self.release_at_s):
+            raise ConfigError(
+                f"task {self.name!r}: hold_again_at_s ({again} s) must come after "
+                f"release_at_s ({self.release_at_s})"
+            )
 
     def motion_for(self, hand: HandModel) -> Motion:
         """The emulator's script for an operator driving this hand.
@@ -282,7 +292,7 @@ def acquire(
         source: the glove (or its emulator or a replayed file).
         calibration: the user's calibration; it must hold every glove finger.
         world: the world to drive (:func:`acquisition_world`).
-        task: when the object's support is released.
+        task: when the object's support is released (and when it takes the object again).
         mapping: the glove-to-hand mapping; by default :class:`HumanMapping` for a human
             hand, :meth:`AllegroMapping.tripod` for the Allegro.
         log: where the per-sample values go; a new one by default.
@@ -301,6 +311,7 @@ def acquire(
     dt = world.control_period_s
     t0: float | None = None
     release_at = None if world.spec is None else task.release_at_s
+    hold_again_at = None if world.spec is None else task.hold_again_at_s
     ended_by, error = EndedBy.SOURCE_END, ""
     start_m = world.object_pose()[0] if world.spec is not None else None
     steps = 0
@@ -330,6 +341,9 @@ def acquire(
         if release_at is not None and t_rel >= release_at - 1e-9:
             world.release_object()
             release_at = None
+        if hold_again_at is not None and release_at is None and t_rel >= hold_again_at - 1e-9:
+            world.hold_object(True)
+            hold_again_at = None
         n = max(0, int(np.ceil((t_rel + sample_period_s - world.time_s) / dt - 1e-6)))
         world.step(n)
         steps += n
