@@ -1,11 +1,14 @@
-"""Starter script: grasp-and-lift of the bottle on the operator's own hand.
+"""Starter script: grasp-and-lift of a bottle resting in the operator's own palm.
 
 The hand closes into the user's fitted tripod (``hand.grasp_theta_rad``) and holds the
 bottle when its support goes. The thumb, whose pad has further to go on a larger hand,
-closes a little ahead of the fingers, so that all four pads touch together.
+closes ahead of the fingers so that all four pads touch together; the fingers stop a
+little short of the tripod, so that they do not shove the bottle onto the thumb.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,6 +18,9 @@ from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.acquisition import Task
 from dexskill.experiments.allegro_mapping import HUMAN_OPEN_DEG
 from dexskill.hands import HandModel
+from dexskill.hands.human_mjcf import PALM_GAP_M
+from dexskill.sim import load_object
+from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.model import ContactState
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
@@ -24,14 +30,14 @@ CLOSE_FROM_S = 0.3
 """When the hand starts to close [s]."""
 
 CLOSED_AT_S = 1.3
-"""When the fingers reach the tripod [s]."""
+"""When the fingers reach their grip [s]."""
 
-THUMB_LEAD_S_PER_M2 = 83.0
-"""How much earlier the thumb reaches the tripod, per square metre of hand length over 0.16 m [s/m²].
+FINGER_GRIP = 0.96
+"""How far from the open hand to the tripod the index, middle and ring close [-] (1: the tripod).
 
-Measured: with all chains closing together the thumb touched 0.07 s (0.19 m) and 0.12 s
-(0.22 m) after the fingers; a lead of 0.075 s brings the 0.19-m thumb in with the fingers,
-and the 0.22-m one needs about 0.3 s.
+The tripod aims every pad 8 mm inside the bottle; the three fingers then push it with
+about three times the thumb's force and, once the support goes, shove it onto the thumb,
+which slides. At 0.96 they aim about half as deep.
 """
 
 RELEASE_AT_S = 1.8
@@ -46,25 +52,17 @@ TOUCH_AT_S = 1.14
 _GRID_S = 0.02
 
 
-def closing(
-    hand: HandModel, target_rad: FloatArray, ends_s: tuple[float, float, float], end_s: float
-) -> Motion:
+def closing(target_rad: FloatArray, ends_s: tuple[float, float, float], end_s: float) -> Motion:
     """The open hand closing each chain into ``target_rad`` from :data:`CLOSE_FROM_S` by its own time.
 
     Args:
-        hand: the hand (unused but for its kind: the scripts are for a human hand).
         target_rad: the closed posture [rad] (3, 3), rows index, others, thumb.
         ends_s: when each chain arrives [s]: index, others, thumb.
-        end_s: the motion's last keyframe [s].
+        end_s: the motion's last keyframe [s], after every chain has arrived.
 
     Returns:
         The motion: keyframes every 20 ms while the chains move, each on its own cosine.
-
-    Raises:
-        ConfigError: a hand without a fitted tripod.
     """
-    if hand.grasp_theta_rad is None:
-        raise ConfigError("the starter scripts are for a human hand (human_hand(user))")
     open_ = np.deg2rad(HUMAN_OPEN_DEG)
     last = max(ends_s)
     times = np.concatenate([[0.0], np.arange(CLOSE_FROM_S, last, _GRID_S), [last, end_s]])
@@ -76,17 +74,34 @@ def closing(
     return Motion(times, np.stack(postures))
 
 
-def thumb_closed_at_s(hand: HandModel) -> float:
-    """When the thumb reaches the tripod on this hand [s]: ahead of the fingers on a larger hand.
+def hand_over_smallest_m(hand: HandModel) -> float:
+    """How much longer than the emulator's smallest (0.16 m) the hand is [m].
 
     Args:
         hand: a human hand.
 
     Returns:
-        The time [s].
+        The difference [m], 0 or more.
+
+    Raises:
+        ConfigError: a hand without a user (the Allegro): the scripts are for a human hand.
     """
-    length = hand.user.hand_length_m if hand.user is not None else 0.16
-    return CLOSED_AT_S - THUMB_LEAD_S_PER_M2 * max(0.0, length - 0.16) ** 2
+    if hand.user is None or hand.grasp_theta_rad is None:
+        raise ConfigError("the starter scripts are for a human hand (human_hand(user))")
+    return max(0.0, hand.user.hand_length_m - 0.16)
+
+
+def _bottle() -> ObjectSpec:
+    """The shipped bottle, its body wider by the tripod's palm gap: it rests in the palm.
+
+    In the tripod the bottle hangs :data:`PALM_GAP_M` above the palm, so that when its
+    support goes it drops onto it, and the drop makes the pads slide for ~0.1 s.
+    """
+    bottle = load_object("bottle")
+    assert bottle.profile is not None
+    profile = bottle.profile.copy()
+    profile[:, 1] += PALM_GAP_M
+    return dataclasses.replace(bottle, profile=profile)
 
 
 @starter_script
@@ -94,15 +109,20 @@ def grasp_and_lift() -> StarterScript:
     """Close the tripod on the bottle, then hold it when its support goes."""
 
     def task(hand: HandModel) -> Task:
+        dl = hand_over_smallest_m(hand)
         assert hand.grasp_theta_rad is not None
-        ends = (CLOSED_AT_S, CLOSED_AT_S, thumb_closed_at_s(hand))
+        open_ = np.deg2rad(HUMAN_OPEN_DEG)
+        w = np.array([FINGER_GRIP, FINGER_GRIP, 1.0])[:, None]
+        target = open_ + w * (hand.grasp_theta_rad - open_)
+        # Measured: closing together, the thumb touched 0.07 s (0.19 m) and 0.12 s (0.22 m) late.
+        thumb_at = CLOSED_AT_S - (1.67 * dl + 27.8 * dl**2)
         return Task(
             "grasp-and-lift",
             "bottle",
             RELEASE_AT_S,
-            closing(hand, hand.grasp_theta_rad, ends, END_S),
-            "open hand 0.3 s, close on the bottle by 1.3 s (the thumb a little ahead), hold; at "
-            "1.8 s its support goes and the grasp carries it to 3.3 s",
+            closing(target, (CLOSED_AT_S, CLOSED_AT_S, thumb_at), END_S),
+            "open hand 0.3 s, close on the bottle by 1.3 s (the thumb ahead), hold; at 1.8 s its "
+            "support goes and the grasp carries it to 3.3 s",
         )
 
     def expected(hand: HandModel) -> tuple[ExpectedPhase, ...]:
@@ -110,4 +130,4 @@ def grasp_and_lift() -> StarterScript:
         grip = {f: ContactState.FIXED for f in ("index", "middle", "ring", "thumb")}
         return (ExpectedPhase(0.0, {}), ExpectedPhase(TOUCH_AT_S, grip))
 
-    return StarterScript("grasp-and-lift", task, expected, {"task": "grasp-and-lift"})
+    return StarterScript("grasp-and-lift", task, expected, {"task": "grasp-and-lift"}, _bottle)

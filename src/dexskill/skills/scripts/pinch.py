@@ -1,8 +1,9 @@
 """Starter script: pinch-and-place of a light puck between the thumb and the index.
 
-The index and the thumb close into the user's tripod (the middle and ring stay open),
-the puck's support goes and the pinch carries it; then the support takes it again and
-the two fingers open, so that the contacts end.
+The index and the thumb close on the puck (the middle and ring stay open), its support
+goes and the pinch holds it; then the support takes it again and the two fingers open,
+so that the contacts end. The puck rests in the palm, as the bottle of grasp-and-lift; the
+support takes it back just after the pads have left (:data:`PLACE_AT_S` says why).
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.acquisition import Task
 from dexskill.experiments.allegro_mapping import HUMAN_OPEN_DEG
 from dexskill.hands import HandModel
+from dexskill.hands.human_mjcf import PALM_GAP_M, TRIPOD_OBJECT_RADIUS_M
 from dexskill.sim.objects import ObjectSpec, Shape
 from dexskill.skills.model import ContactState
-from dexskill.skills.scripts.grasp import CLOSED_AT_S, closing, thumb_closed_at_s
+from dexskill.skills.scripts.grasp import CLOSED_AT_S, closing, hand_over_smallest_m
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
-PUCK_RADIUS_M = 0.030
-"""The puck's radius [m]: the tripod's object, so that the user's fitted posture reaches it."""
+PUCK_RADIUS_M = TRIPOD_OBJECT_RADIUS_M + PALM_GAP_M
+"""The puck's radius [m]: the tripod's object, so that the fitted posture reaches it, resting in the palm."""
 
 PUCK_HEIGHT_M = 0.025
 """The puck's length across the fingers [m]."""
@@ -27,11 +29,18 @@ PUCK_HEIGHT_M = 0.025
 PUCK_MASS_KG = 0.03
 """The puck's mass [kg]."""
 
+INDEX_GRIP = 0.97
+"""How far from the open hand to the tripod the index closes [-]: a lighter push than the tripod's."""
+
 RELEASE_AT_S = 1.6
 """When the support goes [s] (its weld softens for 0.3 s)."""
 
-PLACE_AT_S = 2.5
-"""When the support takes the puck again [s]."""
+PLACE_AT_S = 2.75
+"""When the support takes the puck again [s]: once the pads have left it (about 2.69 s).
+
+The support's weld takes the puck back at once to where it started; while the pads still
+touch, that 0.1–0.5-mm jerk makes them slide for ~0.08 s. The puck rests in the palm meanwhile.
+"""
 
 OPEN_FROM_S, OPEN_BY_S = 2.6, 3.0
 """When the fingers open [s], from and by."""
@@ -42,7 +51,7 @@ END_S = 3.3
 TOUCH_AT_S = 1.14
 """When the pads touch the puck [s] (measured)."""
 
-LEAVE_AT_S = 2.72
+LEAVE_AT_S = 2.69
 """When the pads leave it [s] (measured)."""
 
 
@@ -59,24 +68,26 @@ def puck() -> ObjectSpec:
 
 @starter_script
 def pinch_and_place() -> StarterScript:
-    """Pinch the puck with thumb and index, carry it when its support goes, place it, let go."""
+    """Pinch the puck with thumb and index, hold it when its support goes, place it, let go."""
 
     def task(hand: HandModel) -> Task:
+        dl = hand_over_smallest_m(hand)
         assert hand.grasp_theta_rad is not None
         open_ = np.deg2rad(HUMAN_OPEN_DEG)
-        pinch = hand.grasp_theta_rad.copy()
-        pinch[1] = open_[1]  # middle and ring stay out of it
-        ends = (CLOSED_AT_S, CLOSED_AT_S, thumb_closed_at_s(hand))
-        closed = closing(hand, pinch, ends, OPEN_FROM_S)
-        times = np.append(closed.times_s, [OPEN_BY_S, END_S])
-        postures = np.concatenate([closed.postures_rad, [open_, open_]])
+        w = np.array([INDEX_GRIP, 0.0, 1.0])[:, None]  # middle and ring stay out of it
+        pinch = open_ + w * (hand.grasp_theta_rad - open_)
+        # The thumb has further to go on a larger hand: it closes ahead (measured, 0.1 s at 0.22 m).
+        closed = closing(pinch, (CLOSED_AT_S, CLOSED_AT_S, CLOSED_AT_S - 1.67 * dl), OPEN_FROM_S)
         return Task(
             "pinch-and-place",
             "puck",
             RELEASE_AT_S,
-            Motion(times, postures),
-            "thumb and index pinch the puck by 1.3 s; its support goes at 1.6 s and the pinch carries "
-            "it; the support takes it again at 2.5 s and the fingers open by 3.0 s",
+            Motion(
+                np.append(closed.times_s, [OPEN_BY_S, END_S]),
+                np.concatenate([closed.postures_rad, [open_, open_]]),
+            ),
+            "thumb and index pinch the puck by 1.3 s; its support goes at 1.6 s; the fingers open "
+            "from 2.6 s by 3.0 s and the support takes it again at 2.75 s",
             hold_again_at_s=PLACE_AT_S,
         )
 
