@@ -40,6 +40,9 @@ about three times the thumb's force and, once the support goes, shove it onto th
 which slides. At 0.96 they aim about half as deep.
 """
 
+THUMB_LEAD_S_PER_M = 2.5
+"""How much earlier the thumb reaches the tripod, per metre of hand length over 0.16 m [s/m]."""
+
 RELEASE_AT_S = 1.8
 """When the bottle's support goes [s]."""
 
@@ -115,7 +118,7 @@ def grasp_and_lift() -> StarterScript:
         w = np.array([FINGER_GRIP, FINGER_GRIP, 1.0])[:, None]
         target = open_ + w * (hand.grasp_theta_rad - open_)
         # Measured: closing together, the thumb touched 0.07 s (0.19 m) and 0.12 s (0.22 m) late.
-        thumb_at = CLOSED_AT_S - (1.67 * dl + 27.8 * dl**2)
+        thumb_at = CLOSED_AT_S - THUMB_LEAD_S_PER_M * dl
         return Task(
             "grasp-and-lift",
             "bottle",
