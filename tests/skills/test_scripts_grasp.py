@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
-from dexskill.skills.starter import Demonstration, demonstrate, emulated_user, starter_scripts
+from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
 
 USERS = 2  # hand lengths 0.16 and 0.22 m, the ends of the emulator's range
-Demos = dict[tuple[str, int], tuple[Demonstration, Skill]]
+# The recorded demonstration (starter.demonstrate's result; its class is being renamed on main) and its skill.
+Demos = dict[tuple[str, int], tuple[Any, Skill]]
 
 
 @pytest.fixture(scope="module")
