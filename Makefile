@@ -57,6 +57,7 @@ bench: $(DEV_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_glove.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_planner.py
 	$(BIN)/python bench/bench_skill_store.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_skill_extract.py
 
 # The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
 docs: $(DEV_STAMP)
