@@ -68,9 +68,7 @@ def test_extract_stores_once_and_plots(
 ) -> None:
     record, _, document = acquired
     db = tmp_path / "mine.sqlite"
-    code, out, err = invoke(
-        capsys,
-        monkeypatch,
+    args = (
         "skill",
         "extract",
         str(record),
@@ -82,25 +80,13 @@ def test_extract_stores_once_and_plots(
         str(db),
         "--json",
     )
+    code, out, err = invoke(capsys, monkeypatch, *args)
     assert code == 0, err
     stored = json.loads(out)
     assert stored["added"] is True and stored["tags"]["note"] == "first"
     # The same recording extracts to the same content as acquire stored.
     assert stored["hash"] == document["skill"]["hash"]
-    code, out, _ = invoke(
-        capsys,
-        monkeypatch,
-        "skill",
-        "extract",
-        str(record),
-        "--name",
-        "grip",
-        "--tag",
-        "note=first",
-        "--db",
-        str(db),
-        "--json",
-    )
+    code, out, _ = invoke(capsys, monkeypatch, *args)
     assert code == 0 and json.loads(out)["added"] is False and json.loads(out)["version"] == 1
     plots = tmp_path / "plots"
     code, out, err = invoke(

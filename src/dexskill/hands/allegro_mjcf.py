@@ -201,17 +201,20 @@ def hand_body_xml(
     return "\n".join(lines)
 
 
-def hand_actuators_xml(*, indent: str = "    ") -> str:
-    """One position actuator per joint, in joint order, for an ``<actuator>`` section.
+def hand_actuators_xml(*, indent: str = "    ", default_class: str = "allegro") -> str:
+    """One position actuator per joint slot, in joint order, for an ``<actuator>`` section.
+
+    Both hands name their joints and actuators alike; only the default class differs.
 
     Args:
         indent: the indentation of each line.
+        default_class: the MJCF default class holding the servo's gains (``allegro``, ``human``).
 
     Returns:
         The 16 MJCF ``<position>`` elements.
     """
     return "\n".join(
-        f'{indent}<position name="{f.label}_a{j}" joint="{f.label}_j{j}" class="allegro"/>'
+        f'{indent}<position name="{f.label}_a{j}" joint="{f.label}_j{j}" class="{default_class}"/>'
         for f in Finger
         for j in range(4)
     )

@@ -105,7 +105,7 @@ class HandModel:
         """The 16 position actuators, for an ``<actuator>`` section."""
         if self.user is None:
             return allegro_mjcf.hand_actuators_xml()
-        return human_mjcf.human_actuators_xml()
+        return allegro_mjcf.hand_actuators_xml(default_class="human")
 
     def episode_attrs(self) -> dict[str, str]:
         """What a recording's episode says of the hand: ``hand``, and ``hand_json`` for a user's hand.

@@ -23,6 +23,7 @@ from dexskill.hands.allegro_mjcf import (
     HAND_CONAFFINITY,
     HAND_CONTYPE,
     ServoGains,
+    hand_actuators_xml,
     matrix_to_quat,
     mjcf_numbers,
 )
@@ -333,22 +334,6 @@ def human_body_xml(user: UserProfile, *, indent: str = "    ", gravity_compensat
     return "\n".join(lines)
 
 
-def human_actuators_xml(*, indent: str = "    ") -> str:
-    """One position actuator per joint slot, in joint order, for an ``<actuator>`` section.
-
-    Args:
-        indent: the indentation of each line.
-
-    Returns:
-        The 16 MJCF ``<position>`` elements.
-    """
-    return "\n".join(
-        f'{indent}<position name="{f.label}_a{j}" joint="{f.label}_j{j}" class="human"/>'
-        for f in Finger
-        for j in range(4)
-    )
-
-
 def human_mjcf(user: UserProfile, gains: ServoGains = _GAINS) -> str:
     """A standalone model of one user's hand alone, fixed at the world origin (palm frame = world frame).
 
@@ -368,7 +353,7 @@ def human_mjcf(user: UserProfile, gains: ServoGains = _GAINS) -> str:
 {human_body_xml(user)}
   </worldbody>
   <actuator>
-{human_actuators_xml()}
+{hand_actuators_xml(default_class="human")}
   </actuator>
 </mujoco>
 """

@@ -22,7 +22,7 @@ from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.grasp import Method
 from dexskill.skills.demonstration import DEFAULT_MU, Demonstration, demonstration_from_episode
-from dexskill.skills.forces import solve_skill_forces, tangent_frames
+from dexskill.skills.forces import skill_from_geometry
 from dexskill.skills.model import ContactState, Phase, PhaseContact, Role, Skill, SkillContact
 
 FloatArray = NDArray[np.float64]
@@ -213,39 +213,25 @@ def extract_demonstration(
     mu = demo.mu if demo.mu is not None else DEFAULT_MU
     contacts = _contacts(demo.fingers, normals_obj, active, mu)
     wrench = _external_wrench(demo, t, rel_rot, rel_pos, R0, s)
-    tangents = tangent_frames(normals_obj)
-    forces = solve_skill_forces(
-        t,
-        phases,
-        points_obj,
-        normals_obj,
-        tangents,
-        [c.mu for c in contacts],
-        wrench,
-        f0_n=s.f0_n,
-        method=s.method,
-    )
     provenance = dict(demo.provenance)
     provenance["mu_source"] = "object" if demo.mu is not None else "default"
     provenance["mass_source"] = "object" if demo.mass_kg is not None else "none"
-    return Skill(
+    return skill_from_geometry(
         t_s=t,
         object_pos_m=rel_pos,
-        object_quat=_positive_w(rel_rot.as_quat(scalar_first=True)),
+        object_quat=rel_rot.as_quat(scalar_first=True),
         contacts=contacts,
-        active=active,
         points_obj=points_obj,
         normals_obj=normals_obj,
         state_codes=states,
         slip_obj=slip_dirs,
         wrench_obj=wrench,
-        c=forces.c,
-        tangents_obj=tangents,
         phases=tuple(phases),
         f0_n=s.f0_n,
         mass_kg=demo.mass_kg,
         provenance=provenance,
         name=name,
+        method=s.method,
     )
 
 
@@ -459,11 +445,6 @@ def _window(n: int, dt_s: float, smooth_s: float) -> int:
     """An odd Savitzky–Golay window of about ``smooth_s`` that fits in ``n`` samples."""
     window = min(round(smooth_s / dt_s) | 1, n if n % 2 else n - 1)
     return max(window, 1)
-
-
-def _positive_w(quat: FloatArray) -> FloatArray:
-    """Quaternions with w ≥ 0 (one of the two signs of each rotation)."""
-    return np.where(quat[:, :1] < 0, -quat, quat)
 
 
 # ---------------------------------------------------------------------- phases and roles

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.grasp import ContactLimits, ContactModel, Method, SolveStatus, solve_trajectory
 from dexskill.grasp.wrench import wrench_matrix_batch
-from dexskill.skills.model import ContactState, Phase
+from dexskill.skills.model import ContactState, Phase, Skill, SkillContact
 
 FloatArray = NDArray[np.float64]
 
@@ -160,3 +161,76 @@ def _phase_limits(
             )
         out.append(cache[key])
     return out
+
+
+def skill_from_geometry(
+    *,
+    t_s: FloatArray,
+    object_pos_m: FloatArray,
+    object_quat: FloatArray,
+    contacts: tuple[SkillContact, ...],
+    points_obj: FloatArray,
+    normals_obj: FloatArray,
+    state_codes: NDArray[np.uint8],
+    slip_obj: FloatArray,
+    wrench_obj: FloatArray,
+    phases: tuple[Phase, ...],
+    f0_n: float,
+    mass_kg: float | None,
+    provenance: dict[str, Any],
+    name: str,
+    method: Method = Method.LP,
+) -> Skill:
+    """A skill from its geometry and phases: the tangents chosen and c(t) solved here.
+
+    Args:
+        t_s: sample times [s] (n,).
+        object_pos_m: the object's path, start frame [m] (n, 3).
+        object_quat: its orientation relative to the start (n, 4); either sign.
+        contacts: the contact tracks (k).
+        points_obj: contact points, object frame [m] (n, k, 3), NaN where not touching.
+        normals_obj: inward unit normals (n, k, 3).
+        state_codes: :attr:`ContactState.code` per sample and track (n, k).
+        slip_obj: unit slip directions where sliding (n, k, 3).
+        wrench_obj: the external wrench, object frame (n, 6).
+        phases: the phases.
+        f0_n: the least normal force [N].
+        mass_kg: the object's mass, None where unknown.
+        provenance: where the skill came from.
+        name: the skill's name.
+        method: LP or SOCP for c(t).
+
+    Returns:
+        The skill, its quaternions with w >= 0.
+    """
+    tangents = tangent_frames(normals_obj)
+    forces = solve_skill_forces(
+        t_s,
+        phases,
+        points_obj,
+        normals_obj,
+        tangents,
+        [c.mu for c in contacts],
+        wrench_obj,
+        f0_n=f0_n,
+        method=method,
+    )
+    return Skill(
+        t_s=t_s,
+        object_pos_m=object_pos_m,
+        object_quat=np.where(object_quat[:, :1] < 0, -object_quat, object_quat),
+        contacts=contacts,
+        active=state_codes > 0,
+        points_obj=points_obj,
+        normals_obj=normals_obj,
+        state_codes=state_codes,
+        slip_obj=slip_obj,
+        wrench_obj=wrench_obj,
+        c=forces.c,
+        tangents_obj=tangents,
+        phases=phases,
+        f0_n=f0_n,
+        mass_kg=mass_kg,
+        provenance=provenance,
+        name=name,
+    )

@@ -370,14 +370,13 @@ class Skill:
         Raises:
             ConfigError: ``dt_s`` out of range.
         """
-        from dexskill.skills.forces import solve_skill_forces, tangent_frames
+        from dexskill.skills.forces import skill_from_geometry
 
         dt = as_float(dt_s, "resample dt_s", minimum=1e-4, maximum=max(self.duration_s, 1e-4), unit="s")
         t = np.round(np.arange(0.0, self.duration_s + 1e-9, dt), 12)
         if t[-1] < self.duration_s - 1e-9:
             t = np.append(t, self.duration_s)
         n, k = len(t), len(self.contacts)
-        active = np.zeros((n, k), dtype=bool)
         codes = np.zeros((n, k), dtype=np.uint8)
         points = np.full((n, k, 3), np.nan)
         normals = np.full((n, k, 3), np.nan)
@@ -387,30 +386,21 @@ class Skill:
             instant = self.at(float(time_s))
             wrench[i] = instant.wrench_obj
             for row, pc in enumerate(instant.phase.contacts):
-                active[i, pc.index] = True
                 codes[i, pc.index] = pc.state.code
                 points[i, pc.index] = instant.points_obj[row]
                 normals[i, pc.index] = instant.normals_obj[row]
                 if pc.slip_obj is not None:
                     slip[i, pc.index] = pc.slip_obj
-        tangents = tangent_frames(normals)
-        forces = solve_skill_forces(
-            t, self.phases, points, normals, tangents, [c.mu for c in self.contacts], wrench, f0_n=self.f0_n
-        )
-        quat = self._rotation_spline(t).as_quat(scalar_first=True)
-        return Skill(
+        return skill_from_geometry(
             t_s=t,
             object_pos_m=np.asarray(self._position_spline(t), dtype=float),
-            object_quat=np.where(quat[:, :1] < 0, -quat, quat),
+            object_quat=self._rotation_spline(t).as_quat(scalar_first=True),
             contacts=self.contacts,
-            active=active,
             points_obj=points,
             normals_obj=normals,
             state_codes=codes,
             slip_obj=slip,
             wrench_obj=wrench,
-            c=forces.c,
-            tangents_obj=tangents,
             phases=self.phases,
             f0_n=self.f0_n,
             mass_kg=self.mass_kg,
