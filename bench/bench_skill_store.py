@@ -1,11 +1,10 @@
 """The skill database's targets, next to a baseline of one ``.skill.h5`` file per skill, in one run.
 
 - **Insert**: ``SkillStore.put`` of ``--n`` skills (default 10,000), one
-  transaction each, into a fresh store. A skill is a 10-s demonstration
-  resampled at 50 Hz: 30 arrays, 235 KB before compression (the object's
-  position, quaternion, twist and external wrench; per contact of four, its
-  position and normal in the object frame, its force, state and contact flag;
-  the phase index and per-contact μ). Target ≤ 5 ms per insert.
+  transaction each, into a fresh store. A skill is a real one: the pen of seed
+  000 §4.2 demonstrated for 10 s on the four-fingertip rig and extracted at
+  100 Hz (`Skill.to_parts`: 11 arrays, 405 KB before compression), its floats
+  moved by 1e-9 of noise to make 20 distinct ones. Target ≤ 5 ms per insert.
   Also the first 1,000 in a bulk import, 100 per transaction.
 - **Tag query**: ``find(object=O, task=T)`` (20 objects × 5 tasks, so about
   1 % of the skills match), median of 50; and the same followed by reading
@@ -33,73 +32,47 @@ from typing import Any
 import h5py
 import numpy as np
 
-from dexskill.skills import SkillStore
+from dexskill.experiments.pen import PenScenario
+from dexskill.skills import SkillStore, extract_demonstration
+from dexskill.skills.pen_rig import demonstrate_pen
 from dexskill.skills.skill_file import write_skill_file
 from dexskill.skills.store_parts import check_parts
 
 DURATION_S = 10.0
-RATE_HZ = 50.0
-FINGERS = ("thumb", "index", "middle", "ring")
+RATE_HZ = 100.0
 OBJECTS = tuple(f"object{i:02d}" for i in range(20))
 BATCH = 100
 TASKS = ("grasp-lift", "rotate-cw", "rotate-ccw", "pen-slide", "pinch-place")
 
 
-def skill_arrays(rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """A 10-s skill's arrays: smooth motions with measurement noise (every mantissa bit in use)."""
-    t = np.arange(0.0, DURATION_S + 0.5 / RATE_HZ, 1.0 / RATE_HZ)
-    n = len(t)
-
-    def smooth(width: int) -> np.ndarray:
-        freq = rng.uniform(0.05, 0.5, width)
-        phase = rng.uniform(0, 2 * np.pi, width)
-        return np.sin(2 * np.pi * freq * t[:, None] + phase) + 1e-6 * rng.standard_normal((n, width))
-
-    arrays = {
-        "t_s": t,
-        "p_object_m": 0.01 * smooth(3),
-        "q_object": smooth(4),
-        "v_object": smooth(6),
-        "wrench_ext": smooth(6),
-        "total_normal_n": 1.0 + smooth(1)[:, 0],
-        "phase_index": np.repeat(np.arange(5), -(-n // 5))[:n].astype(np.int64),
-        "mu": rng.uniform(0.2, 0.6, 4),
-        "c_internal": smooth(6),
-        "phase_t_s": np.array([[2.0 * k, 2.0 * (k + 1)] for k in range(5)]),
-    }
-    for finger in FINGERS:
-        arrays[f"p_object_contact_{finger}"] = 0.02 * smooth(3)
-        arrays[f"n_object_contact_{finger}"] = smooth(3)
-        arrays[f"c_{finger}_n"] = smooth(3)
-        arrays[f"state_{finger}"] = rng.integers(0, 3, n).astype(np.uint8)
-        arrays[f"in_contact_{finger}"] = rng.random(n) > 0.1
-    return arrays
+def real_skill() -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """A real 10-s skill's parts: seed 000's pen on the four-fingertip rig, extracted at 100 Hz."""
+    scenario = PenScenario(t_switch_s=(0.0, 2.0, 4.0, 6.0, 8.0), duration_s=DURATION_S, length_m=0.2)
+    return extract_demonstration(demonstrate_pen(scenario)).to_parts()
 
 
-def skill_meta(i: int, n_phases: int = 5) -> dict[str, Any]:
-    phases = [
+def skill_pool(
+    arrays: dict[str, np.ndarray], rng: np.random.Generator, n: int
+) -> list[dict[str, np.ndarray]]:
+    """``n`` distinct skills like ``arrays``: its floats moved by 1e-9 of noise (NaN stays NaN)."""
+    return [
         {
-            "t0": 2.0 * k,
-            "t1": 2.0 * (k + 1),
-            "contacts": [{"role": "opposing", "finger": f, "state": "fixed"} for f in FINGERS],
+            k: v + 1e-9 * rng.standard_normal(v.shape) if v.dtype == np.float64 else v
+            for k, v in arrays.items()
         }
-        for k in range(n_phases)
+        for _ in range(n)
     ]
-    return {
-        "summary": {
-            "duration_s": DURATION_S,
-            "phases": phases,
-            "object_path_length_m": 0.05,
-            "object_rotation_deg": 12.0,
-            "total_normal_n": {"min": 0.4, "max": 2.1},
-        },
-        "provenance": {
-            "recording": f"demo{i:05d}.h5",
-            "episode": "ep0",
-            "user": f"user{i % 20}",
-            "hand": "human",
-        },
+
+
+def skill_meta(meta: dict[str, Any], i: int) -> dict[str, Any]:
+    """The real skill's meta, as demonstration ``i`` by one of 20 users."""
+    provenance = {
+        **meta["provenance"],
+        "recording": f"demo{i:05d}.h5",
+        "episode": "ep0",
+        "user": f"user{i % 20}",
     }
+    return {**meta, "provenance": provenance}
 
 
 def skill_tags(i: int) -> dict[str, str]:
@@ -124,7 +97,8 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=None, help="also write the numbers as JSON here")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
-    pool = [skill_arrays(rng) for _ in range(20)]  # the content differs by meta; arrays reused for speed
+    meta0, arrays0 = real_skill()
+    pool = skill_pool(arrays0, rng, 20)  # the content differs by meta too; arrays reused for speed
     raw_kb = sum(a.nbytes for a in pool[0].values()) / 1e3
     scratch = Path(tempfile.mkdtemp(prefix="bench-skill-store-", dir=args.folder))
     try:
@@ -136,7 +110,7 @@ def main() -> int:
             start = time.perf_counter()
             for i in range(args.n):
                 t0 = time.perf_counter()
-                store.put(f"skill{i:05d}", skill_meta(i), pool[i % len(pool)], skill_tags(i))
+                store.put(f"skill{i:05d}", skill_meta(meta0, i), pool[i % len(pool)], skill_tags(i))
                 put_s.append(time.perf_counter() - t0)
             insert_total_s = time.perf_counter() - start
             assert len(store) == args.n
@@ -158,7 +132,7 @@ def main() -> int:
             for first in range(0, n_batched, BATCH):
                 with batched.batch():
                     for i in range(first, min(first + BATCH, n_batched)):
-                        batched.put(f"skill{i:05d}", skill_meta(i), pool[i % len(pool)], skill_tags(i))
+                        batched.put(f"skill{i:05d}", skill_meta(meta0, i), pool[i % len(pool)], skill_tags(i))
             batched_ms = 1e3 * (time.perf_counter() - start) / n_batched
         db_mb = sum(p.stat().st_size for p in scratch.glob("skills.sqlite*")) / 1e6
 
@@ -166,7 +140,7 @@ def main() -> int:
         start = time.perf_counter()
         for i in range(args.n):
             t0 = time.perf_counter()
-            parts = check_parts(skill_meta(i), pool[i % len(pool)], skill_tags(i))
+            parts = check_parts(skill_meta(meta0, i), pool[i % len(pool)], skill_tags(i))
             write_skill_file(files / f"skill{i:05d}.skill.h5", name=f"skill{i:05d}", version=1, parts=parts)
             write_s.append(time.perf_counter() - t0)
         files_total_s = time.perf_counter() - start

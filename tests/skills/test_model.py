@@ -31,6 +31,11 @@ def test_parts_round_trip(pen_skill: Skill) -> None:
         assert arrays2[key].dtype == value.dtype
         assert np.array_equal(arrays2[key], value, equal_nan=True), key
     assert [(p.t0_s, p.t1_s) for p in back.phases] == [(p.t0_s, p.t1_s) for p in pen_skill.phases]
+    # What the parts leave out is rebuilt as it was.
+    assert "tangents_obj" not in arrays and "slip_obj" not in arrays and "active" not in arrays
+    assert np.array_equal(back.active, pen_skill.active)
+    assert np.allclose(back.tangents_obj, pen_skill.tangents_obj, equal_nan=True)
+    assert np.array_equal(back.slip_obj, pen_skill.slip_obj, equal_nan=True)
 
 
 def test_parts_of_another_format_or_damaged_are_refused(pen_skill: Skill) -> None:

@@ -16,31 +16,9 @@ from numpy.typing import NDArray
 
 from dexskill.grasp import ContactLimits, ContactModel, Method, SolveStatus, solve_trajectory
 from dexskill.grasp.wrench import wrench_matrix_batch
-from dexskill.skills.model import ContactState, Phase, Skill, SkillContact
+from dexskill.skills.model import ContactState, Phase, Skill, SkillContact, tangent_frames
 
 FloatArray = NDArray[np.float64]
-
-_AXES = np.eye(3)
-
-
-def tangent_frames(normals_obj: FloatArray) -> FloatArray:
-    """The tangents t1, t2 of each contact: t1 the object's x axis (else y) in the tangent plane.
-
-    A tangent frame tied to the object's axes keeps c's tangential components comparable
-    between samples and between skills of one object; t2 = n × t1.
-
-    Args:
-        normals_obj: inward unit normals (..., 3); NaN rows give NaN tangents.
-
-    Returns:
-        (..., 2, 3).
-    """
-    n = np.asarray(normals_obj, dtype=float)
-    reference = np.where(np.abs(n[..., :1]) > 0.9, _AXES[1], _AXES[0])
-    t1 = reference - n * np.sum(reference * n, axis=-1, keepdims=True)
-    t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
-    t2 = np.cross(n, t1)
-    return np.stack([t1, t2], axis=-2)
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,6 +27,28 @@ FloatArray = NDArray[np.float64]
 SKILL_FORMAT = 1
 """The version of the parts a skill writes (:meth:`Skill.to_parts`)."""
 
+_AXES = np.eye(3)
+
+
+def tangent_frames(normals_obj: FloatArray) -> FloatArray:
+    """The tangents t1, t2 of each contact: t1 the object's x axis (else y) in the tangent plane.
+
+    A tangent frame tied to the object's axes keeps c's tangential components comparable
+    between samples and between skills of one object; t2 = n × t1.
+
+    Args:
+        normals_obj: inward unit normals (..., 3); NaN rows give NaN tangents.
+
+    Returns:
+        (..., 2, 3).
+    """
+    n = np.asarray(normals_obj, dtype=float)
+    reference = np.where(np.abs(n[..., :1]) > 0.9, _AXES[1], _AXES[0])
+    t1 = reference - n * np.sum(reference * n, axis=-1, keepdims=True)
+    t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
+    t2 = np.cross(n, t1)
+    return np.stack([t1, t2], axis=-2)
+
 
 class ContactState(Enum):
     """What a contact does during a phase (seed 000 §3.2)."""
@@ -123,6 +145,27 @@ class Phase:
             if contact.index == index:
                 return contact.state
         return None
+
+
+def slip_per_sample(t_s: FloatArray, phases: tuple[Phase, ...], k: int) -> FloatArray:
+    """Each sample's slip directions, from the phases (n, k, 3): NaN but for sliding contacts.
+
+    Args:
+        t_s: sample times [s] (n,).
+        phases: the phases, in time order.
+        k: the number of contact tracks.
+
+    Returns:
+        The phase's slip of each sliding contact at each sample.
+    """
+    out = np.full((len(t_s), k, 3), np.nan)
+    starts = np.array([p.t0_s for p in phases])
+    rows = np.clip(np.searchsorted(starts, t_s, side="right") - 1, 0, len(phases) - 1)
+    for row, phase in enumerate(phases):
+        for pc in phase.contacts:
+            if pc.slip_obj is not None:
+                out[rows == row, pc.index] = pc.slip_obj
+    return out
 
 
 @dataclass(frozen=True)
@@ -444,6 +487,9 @@ class Skill:
     def to_parts(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
         """The skill as the skill store keeps it: JSON-able metadata and named arrays.
 
+        What follows from the rest is not kept: ``active`` (the state codes), the
+        per-sample slips (the phases') and the tangents (:func:`tangent_frames`).
+
         Returns:
             ``(meta, arrays)``; :meth:`from_parts` rebuilds an equal skill from them.
         """
@@ -469,14 +515,11 @@ class Skill:
             "t_s": self.t_s,
             "object_pos_m": self.object_pos_m,
             "object_quat": self.object_quat,
-            "active": self.active,
             "points_obj": self.points_obj,
             "normals_obj": self.normals_obj,
             "state_codes": self.state_codes,
-            "slip_obj": self.slip_obj,
             "wrench_obj": self.wrench_obj,
             "c": self.c,
-            "tangents_obj": self.tangents_obj,
             "phase_t_s": np.array(phase_rows, dtype=float).reshape(-1, 2),
             "phase_state": phase_state,
             "phase_slip_obj": phase_slip,
@@ -518,19 +561,22 @@ class Skill:
                     slip = np.asarray(arrays["phase_slip_obj"], dtype=float)[row, j]
                     members.append(PhaseContact(j, state, slip.copy() if np.all(np.isfinite(slip)) else None))
                 phases.append(Phase(float(t0), float(t1), tuple(members)))
+            t = np.asarray(arrays["t_s"], dtype=float)
+            codes = np.asarray(arrays["state_codes"], dtype=np.uint8)
+            normals = np.asarray(arrays["normals_obj"], dtype=float)
             return cls(
-                t_s=np.asarray(arrays["t_s"], dtype=float),
+                t_s=t,
                 object_pos_m=np.asarray(arrays["object_pos_m"], dtype=float),
                 object_quat=np.asarray(arrays["object_quat"], dtype=float),
                 contacts=contacts,
-                active=np.asarray(arrays["active"], dtype=bool),
+                active=codes > 0,
                 points_obj=np.asarray(arrays["points_obj"], dtype=float),
-                normals_obj=np.asarray(arrays["normals_obj"], dtype=float),
-                state_codes=np.asarray(arrays["state_codes"], dtype=np.uint8),
-                slip_obj=np.asarray(arrays["slip_obj"], dtype=float),
+                normals_obj=normals,
+                state_codes=codes,
+                slip_obj=slip_per_sample(t, tuple(phases), len(contacts)),
                 wrench_obj=np.asarray(arrays["wrench_obj"], dtype=float),
                 c=np.asarray(arrays["c"], dtype=float),
-                tangents_obj=np.asarray(arrays["tangents_obj"], dtype=float),
+                tangents_obj=tangent_frames(normals),
                 phases=tuple(phases),
                 f0_n=float(meta["f0_n"]),
                 mass_kg=None if meta.get("mass_kg") is None else float(meta["mass_kg"]),
