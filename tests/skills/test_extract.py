@@ -150,7 +150,7 @@ def test_too_short_and_bad_settings_are_refused() -> None:
 
 
 def test_hysteresis_agrees_with_a_sample_by_sample_switch() -> None:
-    from dexskill.skills.extract import _hysteresis
+    from dexskill.skills.signals import hysteresis
 
     rng = np.random.default_rng(7)
     signal = rng.uniform(0.0, 1.0, (400, 3))
@@ -160,7 +160,7 @@ def test_hysteresis_agrees_with_a_sample_by_sample_switch() -> None:
         for i, row in enumerate(signal):
             current = np.where(current, row >= off, row > on)
             state[i] = current
-        assert np.array_equal(_hysteresis(signal, on, off), state)
+        assert np.array_equal(hysteresis(signal, on, off), state)
 
 
 def test_speed_thresholds_rise_above_a_contacts_own_jitter() -> None:

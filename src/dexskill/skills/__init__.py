@@ -10,7 +10,8 @@ that reproduce the papers' results live in `dexskill.experiments`.
 
 from dexskill.skills.demonstration import Demonstration, demonstration_from_episode
 from dexskill.skills.extract import ExtractionSettings, extract, extract_demonstration
-from dexskill.skills.model import ContactState, Phase, PhaseContact, Role, Skill, SkillContact, SkillInstant
+from dexskill.skills.model import Skill, SkillInstant
+from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact
 from dexskill.skills.plot import plot_skill
 from dexskill.skills.skill_file import read_skill_file
 from dexskill.skills.starter import seed_library, starter_scripts

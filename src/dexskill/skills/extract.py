@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import savgol_coeffs, savgol_filter
 from scipy.spatial.transform import Rotation, Slerp
 
 from dexskill.core.config import as_float
@@ -23,7 +22,25 @@ from dexskill.core.errors import ConfigError
 from dexskill.grasp import Method
 from dexskill.skills.demonstration import DEFAULT_MU, Demonstration, demonstration_from_episode
 from dexskill.skills.forces import skill_from_geometry
-from dexskill.skills.model import ContactState, Phase, PhaseContact, Role, Skill, SkillContact
+from dexskill.skills.model import Skill
+from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact
+from dexskill.skills.signals import (
+    debounce,
+    debounce_codes,
+    derivative,
+    drop_short_travel,
+    fill_nearest,
+    hysteresis,
+    interp_rows,
+    interp_valid,
+    nearest_index,
+    refine_runs,
+    sample_rows,
+    second_derivative,
+    smooth,
+    speed_noise,
+    true_runs,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -141,68 +158,70 @@ def extract_demonstration(
     dt_raw = float(np.median(np.diff(t_raw)))
     raw_run = max(1, round(s.min_run_s / dt_raw))
     min_run = max(1, round(s.min_run_s / s.dt_s))
-    nearest = _nearest(t_raw, t)
-    raw_active = _hysteresis(np.nan_to_num(demo.normal_force_n), s.touch_on_n, s.touch_off_n)
+    nearest = nearest_index(t_raw, t)
+    raw_active = hysteresis(np.nan_to_num(demo.normal_force_n), s.touch_on_n, s.touch_off_n)
     R_raw = Rotation.from_quat(demo.object_quat_world, scalar_first=True)
     x_raw = demo.object_pos_world
     # Gaps the debouncing closes get their points by interpolation over the touching samples.
-    points_w = _interp_valid(t_raw, demo.points_world, t_raw)
-    normals_w = _interp_valid(t_raw, demo.normals_world, t_raw)
+    points_w = interp_valid(t_raw, demo.points_world, t_raw)
+    normals_w = interp_valid(t_raw, demo.normals_world, t_raw)
     k = len(demo.fingers)
     codes_raw = np.zeros((len(t_raw), k), dtype=np.uint8)
     slip_raw = np.full((len(t_raw), k, 3), np.nan)
     points_raw = np.full((len(t_raw), k, 3), np.nan)
     normals_raw = np.full((len(t_raw), k, 3), np.nan)
     for j in range(k):
-        on = _debounce(raw_active[:, j] & np.all(np.isfinite(points_w[:, j]), axis=1), raw_run)
+        on = debounce(raw_active[:, j] & np.all(np.isfinite(points_w[:, j]), axis=1), raw_run)
         R_tip = Rotation.from_matrix(demo.T_world_tip[:, j, :3, :3])
         p_obj = R_raw.inv().apply(points_w[:, j] - x_raw)
         p_tip = R_tip.inv().apply(points_w[:, j] - demo.T_world_tip[:, j, :3, 3])
         n_obj = R_raw.inv().apply(normals_w[:, j])
-        for start, stop in _runs(on):
+        for start, stop in true_runs(on):
             span = slice(start, stop)
-            v_obj = _derivative(p_obj[span], dt_raw, s.smooth_s)
-            v_tip = _derivative(p_tip[span], dt_raw, s.smooth_s)
+            v_obj = derivative(p_obj[span], dt_raw, s.smooth_s)
+            v_tip = derivative(p_tip[span], dt_raw, s.smooth_s)
             # Material points' relative velocity, object minus fingertip, object frame.
             rel = R_raw[span].inv().apply(R_tip[span].apply(v_tip)) - v_obj
             slide_speed = np.linalg.norm(rel, axis=1)
             move_speed = np.linalg.norm(v_obj, axis=1)
             # Thresholds stay above this contact's own noise floor (a glove's jitter, say).
-            noise_obj = _speed_noise(p_obj[span], dt_raw, s.smooth_s)
-            noise_rel = float(np.hypot(noise_obj, _speed_noise(p_tip[span], dt_raw, s.smooth_s)))
+            noise_obj = speed_noise(p_obj[span], dt_raw, s.smooth_s)
+            noise_rel = float(np.hypot(noise_obj, speed_noise(p_tip[span], dt_raw, s.smooth_s)))
             slide_on, slide_off = _thresholds(s.slide_on_m_s, s.slide_off_m_s, noise_rel, s.noise_factor)
             move_on, move_off = _thresholds(s.move_on_m_s, s.move_off_m_s, noise_obj, s.noise_factor)
-            sliding = _refine(_debounce(_hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed)
-            sliding = _travelled(sliding, slide_speed, dt_raw, s.min_travel_m)
-            moving = _refine(_debounce(_hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
-            moving = _travelled(moving, move_speed, dt_raw, s.min_travel_m)
+            sliding = refine_runs(
+                debounce(hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed
+            )
+            sliding = drop_short_travel(sliding, slide_speed, dt_raw, s.min_travel_m)
+            moving = refine_runs(debounce(hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
+            moving = drop_short_travel(moving, move_speed, dt_raw, s.min_travel_m)
             code = np.where(
                 sliding,
                 ContactState.SLIDING.code,
                 np.where(moving, ContactState.ROLLING.code, ContactState.FIXED.code),
             ).astype(np.uint8)
-            codes_raw[span, j] = _debounce_codes(code, raw_run)
+            codes_raw[span, j] = debounce_codes(code, raw_run)
             slip_raw[span, j] = rel
-            points_raw[span, j] = _smooth(p_obj[span], dt_raw, s.smooth_s)
-            n_s = _smooth(n_obj[span], dt_raw, s.smooth_s)
+            points_raw[span, j] = smooth(p_obj[span], dt_raw, s.smooth_s)
+            n_s = smooth(n_obj[span], dt_raw, s.smooth_s)
             normals_raw[span, j] = n_s / np.linalg.norm(n_s, axis=1, keepdims=True)
     states = codes_raw[nearest]
-    slip = _sample(t_raw, slip_raw, t, nearest)
-    points_obj = _sample(t_raw, points_raw, t, nearest)
-    normals_obj = _sample(t_raw, normals_raw, t, nearest)
+    slip = sample_rows(t_raw, slip_raw, t, nearest)
+    points_obj = sample_rows(t_raw, points_raw, t, nearest)
+    normals_obj = sample_rows(t_raw, normals_raw, t, nearest)
     normals_obj /= np.linalg.norm(normals_obj, axis=-1, keepdims=True)
     # The object relative to its start.
     R_obj = Slerp(t_raw, R_raw)(t)
-    x_obj = _interp(t_raw, x_raw, t)
+    x_obj = interp_rows(t_raw, x_raw, t)
     R0, x0 = R_obj[0], x_obj[0]
     rel_rot = R0.inv() * R_obj
     rel_pos = R0.inv().apply(x_obj - x0)
     states = _merge_close_transitions(states, min_run)
     active = states > 0
     # A transition moved onto its neighbours' time can make a sample touch that had no point.
-    points_obj = _fill_nearest(points_obj, active)
-    normals_obj = _fill_nearest(normals_obj, active)
-    slip = _fill_nearest(slip, active)
+    points_obj = fill_nearest(points_obj, active)
+    normals_obj = fill_nearest(normals_obj, active)
+    slip = fill_nearest(slip, active)
     phases = _phases(t, states, slip)
     slip_dirs = np.full_like(slip, np.nan)
     for phase in phases:
@@ -235,137 +254,7 @@ def extract_demonstration(
     )
 
 
-# ---------------------------------------------------------------------- signals
-
-
-def _interp(t_raw: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
-    """Linear interpolation of (n, d) rows onto ``t``."""
-    return np.stack([np.interp(t, t_raw, values[:, d]) for d in range(values.shape[1])], axis=1)
-
-
-def _nearest(t_raw: FloatArray, t: FloatArray) -> NDArray[np.intp]:
-    """For each time of ``t``, the index of the nearest sample of ``t_raw`` (the later on a tie)."""
-    after = np.clip(np.searchsorted(t_raw, t), 1, len(t_raw) - 1)
-    before = after - 1
-    return np.where(t - t_raw[before] < t_raw[after] - t, before, after)
-
-
-def _sample(t_raw: FloatArray, values: FloatArray, t: FloatArray, nearest: NDArray[np.intp]) -> FloatArray:
-    """(n_raw, ...) values at ``t``: linear between two finite neighbours, else the nearest sample's."""
-    after = np.clip(np.searchsorted(t_raw, t), 1, len(t_raw) - 1)
-    before = after - 1
-    w = ((t - t_raw[before]) / (t_raw[after] - t_raw[before])).reshape(-1, *([1] * (values.ndim - 1)))
-    blended = (1 - w) * values[before] + w * values[after]
-    return np.where(np.isfinite(blended), blended, values[nearest])
-
-
-def _fill_nearest(values: FloatArray, active: BoolArray) -> FloatArray:
-    """(n, k, 3) values: NaN where not ``active``; where active but NaN, the track's nearest finite row."""
-    out = np.where(active[..., None], values, np.nan)
-    for j in range(values.shape[1]):
-        finite = np.flatnonzero(np.all(np.isfinite(values[:, j]), axis=1))
-        holes = np.flatnonzero(active[:, j] & ~np.all(np.isfinite(out[:, j]), axis=1))
-        if holes.size and finite.size:
-            after = np.clip(np.searchsorted(finite, holes), 0, finite.size - 1)
-            before = np.clip(after - 1, 0, finite.size - 1)
-            pick = np.where(
-                np.abs(finite[before] - holes) <= np.abs(finite[after] - holes), finite[before], finite[after]
-            )
-            out[holes, j] = values[pick, j]
-    return out
-
-
-def _interp_valid(t_raw: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
-    """Interpolation of (n, k, 3) rows that may be NaN: each track from its finite samples only."""
-    out = np.full((len(t), values.shape[1], values.shape[2]), np.nan)
-    for j in range(values.shape[1]):
-        ok = np.all(np.isfinite(values[:, j]), axis=1)
-        if ok.sum() >= 1:
-            out[:, j] = _interp(t_raw[ok], values[ok, j], t)
-    return out
-
-
-def _hysteresis(signal: FloatArray, on: float, off: float) -> BoolArray:
-    """Per column: True from where the signal passes ``on`` until it drops below ``off``.
-
-    A 1-D signal gives a 1-D mask.
-    """
-    if signal.ndim == 1:
-        return _hysteresis(signal[:, None], on, off)[:, 0]
-    # The state is that of the last sample above ``on`` (True) or below ``off`` (False).
-    events = np.where(signal > on, 1, np.where(signal < off, -1, 0))
-    rows = np.arange(signal.shape[0])[:, None]
-    last = np.maximum.accumulate(np.where(events != 0, rows, 0), axis=0)
-    return np.take_along_axis(events, last, axis=0) == 1
-
-
-def _refine(mask: BoolArray, speed: FloatArray) -> BoolArray:
-    """Each run of ``mask`` re-bounded where ``speed`` crosses half the run's median speed.
-
-    The smoothed speed of a motion that starts or stops at once rises or falls symmetrically
-    about that instant, so the half-plateau crossing finds it, where the hysteresis
-    thresholds (set for noise) find it early or late.
-    """
-    out = np.zeros_like(mask)
-    for start, stop in _runs(mask):
-        half = 0.5 * float(np.median(speed[start:stop]))
-        # A sample on the very instant (exactly half speed) opens the run, never extends it.
-        rises, stays = half * (1 - 1e-6), half * (1 + 1e-6)
-        low, high = start, stop
-        while low > 0 and speed[low - 1] >= rises:
-            low -= 1
-        while low < high - 1 and speed[low] < rises:
-            low += 1
-        while high < len(speed) and speed[high] > stays:
-            high += 1
-        while high > low + 1 and speed[high - 1] <= stays:
-            high -= 1
-        out[low:high] = True
-    return out
-
-
-def _travelled(mask: BoolArray, speed: FloatArray, dt_s: float, min_travel_m: float) -> BoolArray:
-    """``mask`` without the runs over which ``speed`` integrates to less than ``min_travel_m``.
-
-    A fingertip that creeps a fraction of a millimetre while the hand holds still (its
-    servo following a jittering glove) moves, but does not slide in the sense of the
-    skill: the contact stays where it was.
-    """
-    out = mask.copy()
-    for start, stop in _runs(mask):
-        if float(np.sum(speed[start:stop])) * dt_s < min_travel_m:
-            out[start:stop] = False
-    return out
-
-
-def _runs(mask: BoolArray) -> list[tuple[int, int]]:
-    """The [start, stop) index ranges where ``mask`` is True."""
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
-
-
-def _debounce(mask: BoolArray, min_run: int) -> BoolArray:
-    """``mask`` without runs (of either value) shorter than ``min_run`` samples inside it."""
-    return _debounce_codes(mask.astype(np.uint8), min_run).astype(bool)
-
-
-def _debounce_codes(codes: NDArray[np.uint8], min_run: int) -> NDArray[np.uint8]:
-    """Runs shorter than ``min_run`` take the value of the run before them (the first: after)."""
-    out = codes.copy()
-    changed = True
-    while changed:
-        changed = False
-        bounds = np.flatnonzero(np.diff(out)) + 1
-        starts = np.concatenate([[0], bounds])
-        stops = np.concatenate([bounds, [len(out)]])
-        if len(starts) == 1:
-            break
-        for start, stop in zip(starts, stops, strict=True):
-            if stop - start < min_run:
-                out[start:stop] = out[start - 1] if start > 0 else out[stop]
-                changed = True
-                break
-    return out
+# ---------------------------------------------------------------------- transitions
 
 
 def _merge_close_transitions(states: NDArray[np.uint8], min_run: int) -> NDArray[np.uint8]:
@@ -400,51 +289,9 @@ def _merge_close_transitions(states: NDArray[np.uint8], min_run: int) -> NDArray
     return out
 
 
-def _derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
-    """d/dt of (m, d) samples by a Savitzky–Golay fit (central differences on short runs)."""
-    window = _window(len(values), dt_s, smooth_s)
-    if window < 5:
-        return np.gradient(values, dt_s, axis=0) if len(values) > 1 else np.zeros_like(values)
-    return np.asarray(savgol_filter(values, window, 2, deriv=1, delta=dt_s, axis=0, mode="interp"))
-
-
-def _speed_noise(values: FloatArray, dt_s: float, smooth_s: float) -> float:
-    """The noise [m/s] that jitter of (m, 3) positions puts on their :func:`_derivative`'s speed.
-
-    The jitter's σ per axis comes from the second differences (white noise gives them a
-    variance of 6σ², smooth motion next to none), robustly through their median absolute
-    deviation; the derivative filter's gain is the norm of its coefficients.
-    """
-    if len(values) < 8:
-        return 0.0
-    second = np.diff(values, n=2, axis=0)
-    mad = np.median(np.abs(second - np.median(second, axis=0)), axis=0)
-    sigma = 1.4826 * mad / np.sqrt(6.0)
-    window = _window(len(values), dt_s, smooth_s)
-    if window < 5:
-        gain = 1.0 / (np.sqrt(2.0) * dt_s)
-    else:
-        gain = float(np.linalg.norm(savgol_coeffs(window, 2, deriv=1, delta=dt_s)))
-    return float(np.linalg.norm(sigma) * gain)
-
-
 def _thresholds(on: float, off: float, noise: float, factor: float) -> tuple[float, float]:
     """The on/off thresholds of a speed: the settings', raised to ``factor`` times its noise (off at 60 %)."""
     return max(on, factor * noise), max(off, 0.6 * factor * noise)
-
-
-def _smooth(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
-    """(m, d) samples smoothed by the same Savitzky–Golay fit."""
-    window = _window(len(values), dt_s, smooth_s)
-    if window < 5:
-        return values.copy()
-    return np.asarray(savgol_filter(values, window, 2, axis=0, mode="interp"))
-
-
-def _window(n: int, dt_s: float, smooth_s: float) -> int:
-    """An odd Savitzky–Golay window of about ``smooth_s`` that fits in ``n`` samples."""
-    window = min(round(smooth_s / dt_s) | 1, n if n % 2 else n - 1)
-    return max(window, 1)
 
 
 # ---------------------------------------------------------------------- phases and roles
@@ -525,22 +372,15 @@ def _external_wrench(
     m = demo.mass_kg
     R_world = R0 * rel_rot
     com_world = R0.apply(rel_pos) + R_world.apply(demo.com_obj)
-    acc_world = _second_derivative(com_world, s.dt_s, s.smooth_s)
+    acc_world = second_derivative(com_world, s.dt_s, s.smooth_s)
     # Body angular velocity from the rotation between neighbouring samples, then smoothed.
     step = (R_world[:-1].inv() * R_world[1:]).as_rotvec() / s.dt_s
-    omega_body = _smooth(
+    omega_body = smooth(
         np.concatenate([step[:1], 0.5 * (step[:-1] + step[1:]), step[-1:]]), s.dt_s, s.smooth_s
     )
-    alpha_body = _derivative(omega_body, s.dt_s, s.smooth_s)
+    alpha_body = derivative(omega_body, s.dt_s, s.smooth_s)
     force_obj = R_world.inv().apply(m * (demo.gravity_world - acc_world))
     inertia = demo.inertia_obj
     euler = alpha_body @ inertia.T + np.cross(omega_body, omega_body @ inertia.T)
     moment = np.cross(demo.com_obj, force_obj) - euler
     return np.concatenate([force_obj, moment], axis=1)
-
-
-def _second_derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
-    window = _window(len(values), dt_s, smooth_s)
-    if window < 5:
-        return np.gradient(np.gradient(values, dt_s, axis=0), dt_s, axis=0)
-    return np.asarray(savgol_filter(values, window, 3, deriv=2, delta=dt_s, axis=0, mode="interp"))

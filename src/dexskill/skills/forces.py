@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 
 from dexskill.grasp import ContactLimits, ContactModel, Method, SolveStatus, solve_trajectory
 from dexskill.grasp.wrench import wrench_matrix_batch
-from dexskill.skills.model import ContactState, Phase, Skill, SkillContact, tangent_frames
+from dexskill.skills.model import Skill
+from dexskill.skills.phases import ContactState, Phase, SkillContact, tangent_frames
 
 FloatArray = NDArray[np.float64]
 

@@ -20,7 +20,8 @@ from matplotlib.patches import Patch
 from scipy.spatial.transform import Rotation
 
 from dexskill.core.io import atomic_write, output_dir
-from dexskill.skills.model import ContactState, Skill
+from dexskill.skills.model import Skill
+from dexskill.skills.phases import ContactState
 
 STATE_COLOURS = {ContactState.FIXED: "C0", ContactState.ROLLING: "C2", ContactState.SLIDING: "C3"}
 PLOT_FILES = ("intensities.png", "schedule.png", "trajectory.png")

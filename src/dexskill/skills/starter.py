@@ -30,7 +30,8 @@ from dexskill.hands import HandModel, human_hand
 from dexskill.sim import load_object
 from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.extract import extract
-from dexskill.skills.model import ContactState, Skill
+from dexskill.skills.model import Skill
+from dexskill.skills.phases import ContactState
 from dexskill.skills.store import SkillStore
 
 USER_HAND_LENGTHS_M = (0.16, 0.22)

@@ -21,7 +21,7 @@ from dexskill.hands import HandModel
 from dexskill.hands.human_mjcf import PALM_GAP_M
 from dexskill.sim import load_object
 from dexskill.sim.objects import ObjectSpec
-from dexskill.skills.model import ContactState
+from dexskill.skills.phases import ContactState
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
 FloatArray = NDArray[np.float64]

@@ -27,7 +27,7 @@ from dexskill.hands.allegro import PAD_RADIUS_M, Finger
 from dexskill.hands.human import DIP_PIP_COUPLING, UserProfile
 from dexskill.hands.human_mjcf import GLOVE_CHAIN, TRIPOD_SEED_DEG, finger_base
 from dexskill.sim.objects import ObjectSpec, Shape
-from dexskill.skills.model import ContactState
+from dexskill.skills.phases import ContactState
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
 FloatArray = NDArray[np.float64]

@@ -16,7 +16,7 @@ from dexskill.experiments.allegro_mapping import HUMAN_OPEN_DEG
 from dexskill.hands import HandModel
 from dexskill.hands.human_mjcf import PALM_GAP_M, TRIPOD_OBJECT_RADIUS_M
 from dexskill.sim.objects import ObjectSpec, Shape
-from dexskill.skills.model import ContactState
+from dexskill.skills.phases import ContactState
 from dexskill.skills.scripts.grasp import CLOSED_AT_S, closing, hand_over_smallest_m
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
