@@ -107,6 +107,7 @@ def test_extract_stores_once_and_plots(
         (("skill", "extract", "{record}", "--name", "x", "--tag", "novalue"), "--tag"),
         (("skill", "seed", "--users", "0"), "--users"),
         (("skill", "seed", "--script", "juggling"), "juggling"),
+        (("skill", "seed", "--seed", "-1"), "--seed"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(

@@ -262,9 +262,10 @@ def seed_library(
         What was added, what was there already, and what failed, with each skill's score.
 
     Raises:
-        ConfigError: ``users`` out of range or an unknown script.
+        ConfigError: ``users`` or ``seed`` out of range, or an unknown script.
     """
     n_users = as_int(users, "--users", minimum=1, maximum=1000)
+    seed = as_int(seed, "--seed", minimum=0)
     registry = starter_scripts()
     names = tuple(registry) if scripts is None else scripts
     for name in names:
