@@ -69,18 +69,10 @@ def test_pinch_and_place_pinches_carries_and_lets_go(demos: Demos, user: int) ->
         assert _fingers_at(skill, t_s) == pinch
 
 
+@pytest.mark.parametrize("user", range(USERS))
 @pytest.mark.parametrize("name", ["grasp-and-lift", "pinch-and-place"])
-def test_the_smallest_hand_shows_exactly_the_scripts_phases(demos: Demos, name: str) -> None:
-    demo, skill = demos[name, 0]
-    assert len(skill.phases) == len(starter_scripts()[name].expected(demo.hand))
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="on a 0.22-m hand the object's axis lies past the palm's edge: it shifts 2-3 mm when "
-    "its support goes and the thumb slides for ~0.1 s",
-)
-@pytest.mark.parametrize("name", ["grasp-and-lift", "pinch-and-place"])
-def test_the_largest_hand_shows_exactly_the_scripts_phases(demos: Demos, name: str) -> None:
-    demo, skill = demos[name, 1]
+def test_both_ends_of_the_hand_range_show_exactly_the_scripts_phases(
+    demos: Demos, name: str, user: int
+) -> None:
+    demo, skill = demos[name, user]
     assert len(skill.phases) == len(starter_scripts()[name].expected(demo.hand))

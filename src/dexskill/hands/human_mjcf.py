@@ -99,6 +99,8 @@ TRIPOD_OBJECT_RADIUS_M = 0.030
 
 PALM_GAP_M = 0.001
 """Gap between the object and the palm in the tripod [m]: the palm takes the weight once it is let go."""
+TRIPOD_EDGE_MARGIN_M = 0.004
+"""How far inside the palm's distal edge the tripod's object axis stays [m]."""
 
 TRIPOD_SQUEEZE_M = 0.008
 """How far inside the object's surface the tripod's pads aim [m]: the servo presses by this much."""
@@ -195,6 +197,7 @@ def tripod(
     y_m = 0.008 * scale
     reach = object_radius_m + PAD_RADIUS_M - squeeze_m
     palm_top_m = (_PALM_CENTRE[0] + _PALM_HALF[0]) * scale
+    palm_edge_m = (_PALM_CENTRE[2] + _PALM_HALF[2]) * scale - TRIPOD_EDGE_MARGIN_M
     fingers = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
 
     def residuals(v: FloatArray) -> FloatArray:
@@ -206,7 +209,9 @@ def tripod(
             d[1] = 0.0  # the cylinder's axis runs along y
             dist = float(np.linalg.norm(d))
             out += [dist - reach, 0.02 * (1.0 - float(normal @ d) / dist)]
-        out.append(v[6] - object_radius_m - palm_top_m - PALM_GAP_M)
+        # The palm takes the weight once it is let go: a small gap, and the axis over the palm.
+        out.append(3.0 * (v[6] - object_radius_m - palm_top_m - PALM_GAP_M))
+        out.append(3.0 * max(0.0, v[7] - palm_edge_m))
         out += list(0.01 * (v[:6] - np.deg2rad(TRIPOD_SEED_DEG).ravel()))
         return np.array(out)
 

@@ -76,7 +76,7 @@ class ExtractionSettings:
     move_on_m_s: float = 0.003
     move_off_m_s: float = 0.0015
     smooth_s: float = 0.09
-    min_run_s: float = 0.06
+    min_run_s: float = 0.08
     min_travel_m: float = 0.001
     noise_factor: float = 4.0
     f0_n: float = 0.1

@@ -1,9 +1,10 @@
 """Starter script: grasp-and-lift of a bottle resting in the operator's own palm.
 
 The hand closes into the user's fitted tripod (``hand.grasp_theta_rad``) and holds the
-bottle when its support goes. The thumb, whose pad has further to go on a larger hand,
-closes ahead of the fingers so that all four pads touch together; the fingers stop a
-little short of the tripod, so that they do not shove the bottle onto the thumb.
+bottle when its support goes. The tripod keeps the bottle over the palm at every hand
+size (:func:`dexskill.hands.human_mjcf.tripod`), so all four pads, closing together,
+touch together; the fingers stop a little short of the tripod, so that they do not
+shove the bottle onto the thumb.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
-from dexskill.core.errors import ConfigError
 from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.acquisition import Task
 from dexskill.experiments.allegro_mapping import HUMAN_OPEN_DEG
@@ -39,9 +39,6 @@ The tripod aims every pad 8 mm inside the bottle; the three fingers then push it
 about three times the thumb's force and, once the support goes, shove it onto the thumb,
 which slides. At 0.96 they aim about half as deep.
 """
-
-THUMB_LEAD_S_PER_M = 2.5
-"""How much earlier the thumb reaches the tripod, per metre of hand length over 0.16 m [s/m]."""
 
 RELEASE_AT_S = 1.8
 """When the bottle's support goes [s]."""
@@ -77,23 +74,6 @@ def closing(target_rad: FloatArray, ends_s: tuple[float, float, float], end_s: f
     return Motion(times, np.stack(postures))
 
 
-def hand_over_smallest_m(hand: HandModel) -> float:
-    """How much longer than the emulator's smallest (0.16 m) the hand is [m].
-
-    Args:
-        hand: a human hand.
-
-    Returns:
-        The difference [m], 0 or more.
-
-    Raises:
-        ConfigError: a hand without a user (the Allegro): the scripts are for a human hand.
-    """
-    if hand.user is None or hand.grasp_theta_rad is None:
-        raise ConfigError("the starter scripts are for a human hand (human_hand(user))")
-    return max(0.0, hand.user.hand_length_m - 0.16)
-
-
 def _bottle() -> ObjectSpec:
     """The shipped bottle, its body wider by the tripod's palm gap: it rests in the palm.
 
@@ -112,19 +92,16 @@ def grasp_and_lift() -> StarterScript:
     """Close the tripod on the bottle, then hold it when its support goes."""
 
     def task(hand: HandModel) -> Task:
-        dl = hand_over_smallest_m(hand)
         assert hand.grasp_theta_rad is not None
         open_ = np.deg2rad(HUMAN_OPEN_DEG)
         w = np.array([FINGER_GRIP, FINGER_GRIP, 1.0])[:, None]
         target = open_ + w * (hand.grasp_theta_rad - open_)
-        # Measured: closing together, the thumb touched 0.07 s (0.19 m) and 0.12 s (0.22 m) late.
-        thumb_at = CLOSED_AT_S - THUMB_LEAD_S_PER_M * dl
         return Task(
             "grasp-and-lift",
             "bottle",
             RELEASE_AT_S,
-            closing(target, (CLOSED_AT_S, CLOSED_AT_S, thumb_at), END_S),
-            "open hand 0.3 s, close on the bottle by 1.3 s (the thumb ahead), hold; at 1.8 s its "
+            closing(target, (CLOSED_AT_S, CLOSED_AT_S, CLOSED_AT_S), END_S),
+            "open hand 0.3 s, close on the bottle by 1.3 s, hold; at 1.8 s its "
             "support goes and the grasp carries it to 3.3 s",
         )
 

@@ -17,7 +17,7 @@ from dexskill.hands import HandModel
 from dexskill.hands.human_mjcf import PALM_GAP_M, TRIPOD_OBJECT_RADIUS_M
 from dexskill.sim.objects import ObjectSpec, Shape
 from dexskill.skills.phases import ContactState
-from dexskill.skills.scripts.grasp import CLOSED_AT_S, closing, hand_over_smallest_m
+from dexskill.skills.scripts.grasp import CLOSED_AT_S, closing
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
 PUCK_RADIUS_M = TRIPOD_OBJECT_RADIUS_M + PALM_GAP_M
@@ -71,13 +71,12 @@ def pinch_and_place() -> StarterScript:
     """Pinch the puck with thumb and index, hold it when its support goes, place it, let go."""
 
     def task(hand: HandModel) -> Task:
-        dl = hand_over_smallest_m(hand)
         assert hand.grasp_theta_rad is not None
         open_ = np.deg2rad(HUMAN_OPEN_DEG)
         w = np.array([INDEX_GRIP, 0.0, 1.0])[:, None]  # middle and ring stay out of it
         pinch = open_ + w * (hand.grasp_theta_rad - open_)
-        # The thumb has further to go on a larger hand: it closes ahead (measured, 0.1 s at 0.22 m).
-        closed = closing(pinch, (CLOSED_AT_S, CLOSED_AT_S, CLOSED_AT_S - 1.67 * dl), OPEN_FROM_S)
+        # With the object kept over the palm (hands.human_mjcf.tripod) thumb and index arrive together.
+        closed = closing(pinch, (CLOSED_AT_S, CLOSED_AT_S, CLOSED_AT_S), OPEN_FROM_S)
         return Task(
             "pinch-and-place",
             "puck",
