@@ -250,10 +250,7 @@ def derivative(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
     Returns:
         The time derivative (m, d), per second.
     """
-    window = savgol_window(len(values), dt_s, smooth_s)
-    if window < 5:
-        return np.gradient(values, dt_s, axis=0) if len(values) > 1 else np.zeros_like(values)
-    return np.asarray(savgol_filter(values, window, 2, deriv=1, delta=dt_s, axis=0, mode="interp"))
+    return _savgol(values, dt_s, smooth_s, deriv=1, polyorder=2)
 
 
 def speed_noise(values: FloatArray, dt_s: float, smooth_s: float) -> float:
@@ -295,10 +292,7 @@ def smooth(values: FloatArray, dt_s: float, smooth_s: float) -> FloatArray:
     Returns:
         The smoothed samples (m, d).
     """
-    window = savgol_window(len(values), dt_s, smooth_s)
-    if window < 5:
-        return values.copy()
-    return np.asarray(savgol_filter(values, window, 2, axis=0, mode="interp"))
+    return _savgol(values, dt_s, smooth_s, deriv=0, polyorder=2)
 
 
 def savgol_window(n: int, dt_s: float, smooth_s: float) -> int:
@@ -327,7 +321,17 @@ def second_derivative(values: FloatArray, dt_s: float, smooth_s: float) -> Float
     Returns:
         The second time derivative (m, d), per second squared.
     """
+    return _savgol(values, dt_s, smooth_s, deriv=2, polyorder=3)
+
+
+def _savgol(values: FloatArray, dt_s: float, smooth_s: float, *, deriv: int, polyorder: int) -> FloatArray:
+    """The Savitzky–Golay fit's ``deriv``-th derivative; central differences where the run is short."""
     window = savgol_window(len(values), dt_s, smooth_s)
     if window < 5:
-        return np.gradient(np.gradient(values, dt_s, axis=0), dt_s, axis=0)
-    return np.asarray(savgol_filter(values, window, 3, deriv=2, delta=dt_s, axis=0, mode="interp"))
+        out = values.copy()
+        for _ in range(deriv):
+            out = np.gradient(out, dt_s, axis=0) if len(out) > 1 else np.zeros_like(out)
+        return out
+    return np.asarray(
+        savgol_filter(values, window, polyorder, deriv=deriv, delta=dt_s, axis=0, mode="interp")
+    )
