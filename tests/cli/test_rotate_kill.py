@@ -78,8 +78,14 @@ class Child:
     def read_markers(self) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
-            steps, at = line.split()
-            self.markers.append((int(steps), float(at)))
+            # The marker thread shares stdout with the command itself, and a kill can cut a line:
+            # only whole "<steps> <time>" lines, ended by their newline, are markers.
+            fields = line.split()
+            if line.endswith("\n") and len(fields) == 2 and fields[0].isdigit():
+                try:
+                    self.markers.append((int(fields[0]), float(fields[1])))
+                except ValueError:
+                    continue
 
     def due(self, now: float) -> bool:
         if self.from_first_step:
