@@ -16,12 +16,14 @@ import typer
 from rich.table import Table
 
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
+from dexskill.cli.skill_run import run_command
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import check_name
 from dexskill.skills import Skill, SkillStore, StoredSkill, db_path, extract, plot_skill, seed_library
 
 skill_app = typer.Typer(
-    help="Skills: extract from recordings, seed the starter library, list, show, export, import, delete.",
+    help="Skills: extract from recordings, seed the starter library, list, show, run on a hand, export, "
+    "import, delete.",
     no_args_is_help=True,
     rich_markup_mode=None,
 )
@@ -255,6 +257,9 @@ def seed_command(
             err.print(f"  failed: {demo}: {reason}")
     if report.failed:
         raise typer.Exit(1)
+
+
+skill_app.command("run")(run_command)
 
 
 @skill_app.command("export")

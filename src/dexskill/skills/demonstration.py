@@ -147,6 +147,9 @@ def demonstration_from_episode(path: str | Path, episode: str | None = None) -> 
             "hand": str(attrs.get("hand", "allegro")),
             "user": str(attrs.get("user", "")),
             "calibration": str(attrs.get("calibration_version", "")),
+            "object_start_palm": [*map(float, ep.object_pos[0]), *map(float, ep.object_quat[0])],
+            **({"hand_json": str(attrs["hand_json"])} if "hand_json" in attrs else {}),
+            **({"object_toml": str(attrs["object_toml"])} if "object_toml" in attrs else {}),
         },
     )
 

@@ -1,0 +1,371 @@
+"""Run a transfer plan in the world: position-controlled fingers apply force targets through virtual points.
+
+Seed 001's law, generalised from one Δd per finger to a force target per contact: each
+touching finger is commanded to a virtual contact point inside the object, its nominal
+tip path pushed along the planned contact normal by a depth d that the tactile force
+error adjusts every control period. The control reads joints and touch only
+(:class:`dexskill.devices.HandInterface`); the object's pose is read for the metrics.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from dexskill.devices.tactile import DEFAULT_THRESHOLD_N as TOUCH_THRESHOLD_N
+from dexskill.hands.allegro import FINGERS
+from dexskill.sim import World, WorldConfig
+from dexskill.sim.recorder import Recorder
+from dexskill.sim.world import RELEASE_RAMP_S
+from dexskill.skills.hand_ik import HandIK
+from dexskill.skills.transfer import TransferPlan
+
+FloatArray = NDArray[np.float64]
+
+PRESS_GAIN = 0.05
+"""How much a finger's commanded press grows per newton of tactile force error per period [-]."""
+
+PRESS_RANGE_N = (0.0, 20.0)
+"""The commanded press [N]."""
+
+TOUCH_FORCE_N = 0.5
+"""The press a finger starts with when its contact begins [N]."""
+
+RELEASE_DELAY_S = 0.3
+"""How long every planned contact has touched before the support lets go of the object [s]."""
+
+LOST_CONTACT_N = 0.05
+"""Below this tactile force a touching finger has lost its contact [N] ..."""
+
+LOST_CONTACT_S = 0.25
+"""... when it stays below it this long [s]."""
+
+SUPPORT_MODE = "thumb"
+
+SETTLE_S = 0.2
+"""Force errors are judged once a contact has touched this long [s]."""
+
+TAKE_S = 0.3
+"""How long after the support has gone the grasp has taken the object, and its motion is judged [s]."""
+"""Force errors are judged once a contact has touched this long [s]."""
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionResult:
+    """How a run of a plan went, with its time series for plots.
+
+    Attributes:
+        skill, hand, object: what ran.
+        completed: the run reached the plan's end without a drop or a lost contact.
+        reason: why it ended early; None when completed.
+        dropped: the object fell.
+        position_rms_mm, rotation_rms_deg: the object's pose against the plan while the
+            hand carries it (RMS).
+        final_position_error_mm, final_rotation_error_deg: the same at the last carried sample.
+        force_error_rms_n, force_error_max_n: tactile force against target over settled contacts.
+        wall_s: how long the run took, building the world included [s].
+        real_time_factor: simulated time over the control loop's wall time.
+        take_position_mm, take_rotation_deg: how far the object settled from its planned
+            pose when the grasp took it, :data:`TAKE_S` after the support had gone; the
+            errors above are of the motion from there.
+        t_s: control periods' times [s] (n,).
+        object_pos_palm, planned_pos_palm: achieved and planned positions [m] (n, 3).
+        rotation_deg, planned_rotation_deg: achieved and planned rotation from the start [deg] (n,).
+        force_n, target_n: tactile force and target per plan column [N] (n, c).
+        active: whether each column touches (n, c).
+        carried: whether the hand carries the object at each period (n,).
+        press_n: each finger's commanded press along its contact normal [N] (n, c).
+        fingers: the finger of each column, by name.
+    """
+
+    skill: str
+    hand: str
+    object: str
+    completed: bool
+    reason: str | None
+    dropped: bool
+    position_rms_mm: float
+    rotation_rms_deg: float
+    final_position_error_mm: float
+    final_rotation_error_deg: float
+    force_error_rms_n: float
+    force_error_max_n: float
+    wall_s: float
+    real_time_factor: float
+    take_position_mm: float
+    take_rotation_deg: float
+    t_s: FloatArray = field(repr=False)
+    object_pos_palm: FloatArray = field(repr=False)
+    planned_pos_palm: FloatArray = field(repr=False)
+    rotation_deg: FloatArray = field(repr=False)
+    planned_rotation_deg: FloatArray = field(repr=False)
+    force_n: FloatArray = field(repr=False)
+    target_n: FloatArray = field(repr=False)
+    active: NDArray[np.bool_] = field(repr=False)
+    carried: NDArray[np.bool_] = field(repr=False)
+    press_n: FloatArray = field(repr=False)
+    fingers: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The run's figures: the keys of ``dexskill skill run --json``."""
+        return {
+            "skill": self.skill,
+            "hand": self.hand,
+            "object": self.object,
+            "completed": self.completed,
+            "reason": self.reason,
+            "position_rms_mm": round(self.position_rms_mm, 4),
+            "rotation_rms_deg": round(self.rotation_rms_deg, 4),
+            "final_position_error_mm": round(self.final_position_error_mm, 4),
+            "final_rotation_error_deg": round(self.final_rotation_error_deg, 4),
+            "force_error_rms_n": round(self.force_error_rms_n, 4),
+            "force_error_max_n": round(self.force_error_max_n, 4),
+            "dropped": self.dropped,
+            "take_position_mm": round(self.take_position_mm, 4),
+            "take_rotation_deg": round(self.take_rotation_deg, 4),
+            "real_time_factor": round(self.real_time_factor, 2),
+        }
+
+
+def _angle_deg(q_a: FloatArray, q_b: FloatArray) -> FloatArray:
+    """The rotation angle between unit quaternions, row by row [deg]."""
+    dot = np.abs(np.einsum("ij,ij->i", np.broadcast_to(q_a, q_b.shape), q_b))
+    return np.asarray(np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0))))
+
+
+def _relative(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
+    """Each rotation of ``q_to`` (n, 4) expressed relative to ``q_from`` (4,), as quaternions w x y z."""
+    base = Rotation.from_quat(q_from, scalar_first=True)
+    return np.asarray((base.inv() * Rotation.from_quat(q_to, scalar_first=True)).as_quat(scalar_first=True))
+
+
+def _interp(plan: TransferPlan, t_s: float) -> tuple[int, float]:
+    """The plan row at or before ``t_s`` and the fraction towards the next."""
+    row = int(np.clip(np.searchsorted(plan.t_s, t_s, side="right") - 1, 0, len(plan.t_s) - 1))
+    if row + 1 >= len(plan.t_s):
+        return row, 0.0
+    span = plan.t_s[row + 1] - plan.t_s[row]
+    return row, float(np.clip((t_s - plan.t_s[row]) / span, 0.0, 1.0))
+
+
+def _release_time(plan: TransferPlan) -> float:
+    """When the support lets go: every column that ever touches has touched for :data:`RELEASE_DELAY_S`."""
+    touching = plan.active.sum(axis=1)
+    full = np.flatnonzero(touching == touching.max())
+    return float(plan.t_s[full[0]]) + RELEASE_DELAY_S
+
+
+def _rehold_time(plan: TransferPlan, release_s: float) -> float:
+    """When the support takes the object back: fewer than two contacts remain after the release."""
+    after = (plan.t_s > release_s) & (plan.active.sum(axis=1) < 2)
+    rows = np.flatnonzero(after)
+    return float(plan.t_s[rows[0]]) if rows.size else np.inf
+
+
+def execute(
+    plan: TransferPlan,
+    world: World | None = None,
+    *,
+    seed: int = 0,
+    recorder: Recorder | None = None,
+    progress: Callable[[float], None] | None = None,
+    observer: Callable[[World], None] | None = None,
+) -> ExecutionResult:
+    """Run ``plan`` in a new world of its hand and object.
+
+    Args:
+        plan: a feasible plan (:func:`dexskill.skills.transfer`).
+        world: the world to run in, at time 0 with the plan's hand and object held at the
+            plan's start; None builds it.
+        seed: the tactile noise's seed of a world built here.
+        recorder: records every control period when given.
+        progress: called with the fraction done, now and then.
+        observer: called with the world after every control period (a film's capture).
+
+    Returns:
+        The run's figures and time series.
+
+    Raises:
+        ConfigError: the plan is not feasible, or ``world`` is not at its start.
+    """
+    from dexskill.core.errors import ConfigError
+
+    if not plan.feasible:
+        raise ConfigError(f"skill {plan.skill!r} cannot run on {plan.hand.name}: {plan.reason}")
+    started = time.perf_counter()
+    if world is None:
+        world = World(
+            plan.spec,
+            config=WorldConfig(hand=plan.hand),
+            q_initial=np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits),
+            object_pos=plan.object_pos_palm[0],
+            object_quat=plan.object_quat_palm[0],
+            rng=np.random.default_rng(seed),
+        )
+    elif world.hand.name != plan.hand.name or world.spec is None or world.time_s != 0.0:
+        raise ConfigError(f"execute: the world must hold {plan.hand.name}'s hand and an object, at time 0")
+    world.command_joints(np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits))
+    if recorder is not None:
+        world.attach_recorder(recorder)
+    dt = world.control_period_s
+    n = int(np.floor(plan.duration_s / dt)) + 1
+    cols = len(plan.fingers)
+    fingers = [FINGERS[f] for f in plan.fingers]
+    pad_rows = np.array([f.value for f in fingers])
+    joint_cols = [slice(4 * f, 4 * f + 4) for f in plan.fingers]
+    normals_palm = np.einsum(
+        "mij,mcj->mci",
+        Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix(),
+        plan.normals_obj,
+    )
+    press = np.zeros(cols)
+    was_active = np.zeros(cols, dtype=bool)
+    touch_since = np.full(cols, np.nan)
+    low_since = np.full(cols, np.nan)
+    release_s = _release_time(plan)
+    rehold_s = _rehold_time(plan, release_s)
+    released = False
+    # The thumb holds its point once the support has gone (seed 001's supporting thumb): the
+    # fingers regulate their forces against it, so the grip's error is not split across all.
+    support = np.array([FINGERS[f].label == "thumb" for f in plan.fingers])
+    if SUPPORT_MODE == "none":
+        support[:] = False
+    rec_t = np.zeros(n)
+    rec_pos = np.zeros((n, 3))
+    rec_quat = np.zeros((n, 4))
+    rec_row = np.zeros(n, dtype=np.intp)
+    rec_a = np.zeros(n)
+    rec_force = np.zeros((n, cols))
+    rec_press = np.zeros((n, cols))
+    rec_goal = np.zeros((n, cols))
+    ik = HandIK(plan.hand)
+    rec_target = np.zeros((n, cols))
+    rec_active = np.zeros((n, cols), dtype=bool)
+    carried = np.zeros(n, dtype=bool)
+    settled = np.zeros((n, cols), dtype=bool)
+    reason: str | None = None
+    lower, upper = plan.hand.lower_limits, plan.hand.upper_limits
+    last_row = len(plan.t_s) - 1
+    last = 0
+    loop_started = time.perf_counter()
+    for i in range(n):
+        last = i
+        t = world.time_s
+        row, a = _interp(plan, t)
+        nxt = min(row + 1, last_row)
+        active = plan.active[row] if a < 0.5 else plan.active[nxt]
+        q_cmd = (1 - a) * plan.q[row] + a * plan.q[nxt]
+        target = (1 - a) * plan.force_n[row] + a * plan.force_n[nxt]
+        texels = np.array([world.tactile_frames()[k].forces_n for k in pad_rows]).reshape(cols, -1)
+        measured = np.where(texels > TOUCH_THRESHOLD_N, texels, 0.0).sum(axis=1)
+        starting = active & ~was_active
+        press[starting] = TOUCH_FORCE_N
+        touch_since[starting] = t
+        press[~active] = 0.0
+        touch_since[~active] = np.nan
+        goal = target.copy()
+        leading = active & ~support
+        if support.any() and leading.any() and active[support].all():
+            # The support follows what the leading fingers push along its normal (seed 001's
+            # balancing thumb), on the pads' normals from the joints: the grip stays internal.
+            pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
+            push = (measured[leading, None] * -pads[leading]).sum(axis=0)
+            goal[support] = max(float(push @ pads[support][0]), float(target[support][0]) * 0.5)
+        press += np.where(active, PRESS_GAIN * (goal - measured), 0.0)
+        np.clip(press, *PRESS_RANGE_N, out=press)
+        was_active = active
+        for col in np.flatnonzero(active):
+            q_cmd[joint_cols[col]] += plan.tip_compliance[row, col] @ (normals_palm[row, col] * press[col])
+        world.command_joints(np.clip(q_cmd, lower, upper))
+        if not released and t >= release_s:
+            world.release_object()
+            released = True
+        if released and t >= rehold_s and not world.object_held:
+            world.hold_object(True)
+        world.step()
+        if observer is not None:
+            observer(world)
+        pos, quat = world.object_pose()
+        rec_t[i], rec_pos[i], rec_quat[i], rec_row[i], rec_a[i] = world.time_s, pos, quat, row, a
+        rec_press[i] = press
+        rec_force[i], rec_target[i], rec_active[i] = measured, np.where(active, target, 0.0), active
+        rec_goal[i] = np.where(active, goal, 0.0)
+        carried[i] = released and not world.object_held and world.time_s < rehold_s
+        settled[i] = active & (world.time_s - np.nan_to_num(touch_since, nan=np.inf) >= SETTLE_S)
+        if world.object_dropped():
+            reason = f"dropped the object at t = {world.time_s:.2f} s"
+            break
+        if carried[i]:
+            low = active & (measured < LOST_CONTACT_N)
+            low_since = np.where(low, np.where(np.isnan(low_since), t, low_since), np.nan)
+            gone = np.flatnonzero(low & (t - low_since >= LOST_CONTACT_S))
+            if gone.size:
+                reason = f"lost the {fingers[gone[0]].label} contact at t = {world.time_s:.2f} s"
+                break
+        if progress is not None and i % 200 == 0:
+            progress(i / n)
+    if recorder is not None:
+        world.attach_recorder(None)
+    keep = slice(0, last + 1)
+    loop_s = time.perf_counter() - loop_started
+    wall = time.perf_counter() - started
+    rows, frac = rec_row[keep], rec_a[keep]
+    nxt_rows = np.minimum(rows + 1, last_row)
+    planned_pos = (1 - frac)[:, None] * plan.object_pos_palm[rows] + frac[:, None] * plan.object_pos_palm[
+        nxt_rows
+    ]
+    planned_quat = np.where(
+        (frac >= 0.5)[:, None], plan.object_quat_palm[nxt_rows], plan.object_quat_palm[rows]
+    )
+    quat0 = plan.object_quat_palm[0]
+    judged = carried[keep] & (rec_t[keep] >= release_s + RELEASE_RAMP_S + TAKE_S)
+    if not judged.any():
+        judged = carried[keep] if carried[keep].any() else np.ones(last + 1, dtype=bool)
+    # The skill's motion is judged from where the grasp took the object: the pose it settled
+    # into once the support had gone (reported as the take), against the plan's from there.
+    anchor = int(np.flatnonzero(judged)[0])
+    take_pos_mm = float(np.linalg.norm(rec_pos[anchor] - planned_pos[anchor]) * 1000)
+    take_rot_deg = float(_angle_deg(planned_quat[anchor : anchor + 1], rec_quat[anchor : anchor + 1])[0])
+    moved = rec_pos[keep] - rec_pos[anchor]
+    planned_moved = planned_pos - planned_pos[anchor]
+    err_pos = np.linalg.norm(moved - planned_moved, axis=1) * 1000
+    turned = _relative(rec_quat[anchor], rec_quat[keep])
+    planned_turned = _relative(planned_quat[anchor], planned_quat)
+    err_rot = _angle_deg(planned_turned, turned)
+    force_err = (rec_force[keep] - rec_target[keep])[settled[keep]]
+    final = int(np.flatnonzero(judged)[-1])
+    return ExecutionResult(
+        plan.skill,
+        plan.hand.name,
+        plan.spec.name,
+        reason is None,
+        reason,
+        world.object_dropped(),
+        float(np.sqrt(np.mean(err_pos[judged] ** 2))),
+        float(np.sqrt(np.mean(err_rot[judged] ** 2))),
+        float(err_pos[final]),
+        float(err_rot[final]),
+        float(np.sqrt(np.mean(force_err**2))) if force_err.size else 0.0,
+        float(np.max(np.abs(force_err))) if force_err.size else 0.0,
+        wall,
+        float(rec_t[last] / loop_s) if loop_s > 0 else float("inf"),
+        take_pos_mm,
+        take_rot_deg,
+        rec_t[keep],
+        rec_pos[keep],
+        planned_pos,
+        _angle_deg(quat0[None], rec_quat[keep]),
+        _angle_deg(quat0[None], planned_quat),
+        rec_force[keep],
+        rec_target[keep],
+        rec_active[keep],
+        carried[keep],
+        rec_press[keep],
+        tuple(f.label for f in fingers),
+    )

@@ -1,0 +1,696 @@
+"""Skill transfer, IAS flow 2: plan a stored skill for a hand of another structure.
+
+:func:`transfer` maps the skill's contact roles onto the hand's fingers, places each
+contact on the object where that finger reaches it (the skill's own contact as the
+preference), keeps the skill's object trajectory, moves each contact point with the
+object phase by phase (fixed contacts ride on it, rolling and sliding ones follow the
+skill's drift over the surface), solves the tip paths by IK and re-solves the internal
+forces on the new contacts. :func:`dexskill.skills.execute.execute` runs the plan.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from dexskill.core.config import as_float, parse_toml
+from dexskill.core.errors import ConfigError
+from dexskill.hands import HandModel
+from dexskill.hands.allegro import FINGERS
+from dexskill.hands.hand_model import HandKind
+from dexskill.planning import GraspPlan, plan_grasp
+from dexskill.sim import load_object
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import ObjectSpec, object_from_dict
+from dexskill.sim.world_config import AXIS_ACROSS_FINGERS
+from dexskill.skills.forces import SkillForces, solve_skill_forces
+from dexskill.skills.hand_ik import HandIK, IKSolution
+from dexskill.skills.model import Skill
+from dexskill.skills.phases import PhaseContact, Role, tangent_frames
+
+FloatArray = NDArray[np.float64]
+
+PLACEMENTS = ("auto", "skill", "planner")
+"""How the contacts are placed on the object (:func:`transfer`)."""
+
+PLAN_PERIOD_S = 0.02
+"""The plan's sample period [s]; execution interpolates between samples."""
+
+APPROACH_CLEARANCE_M = 0.012
+"""How far off its contact a finger waits, along the normal, while its track does not touch [m]."""
+
+APPROACH_S = 0.3
+"""How long a finger takes from its waiting place to its contact, and back [s]."""
+
+REACH_TOLERANCE_M = 0.003
+"""A contact whose tip stays farther than this from its target is out of reach [m]."""
+
+PLAN_F0_N = 0.8
+"""The smallest normal force the plan asks of a touching contact [N].
+
+The skill's own f0 (0.1 N) is below what a tactile pad resolves against its noise; the
+executing hand needs a grip it can sense.
+"""
+
+LEANING_FORCE_N = 50.0
+"""A demonstration whose fingertips would need more than this to carry the load leaned on
+something else: its palm or links [N]."""
+
+FRICTION_MARGIN = 2.0
+"""The plan solves the forces with μ divided by this: a margin against slip [-]."""
+
+_RAY_BACK_M = 0.03
+_PLACEMENT_STEPS = 8
+_REACH_SAMPLES = 1500
+_TOUCH_BAND_M = 0.004
+_PAD_FACING_COS = 0.5
+_NORMAL_PROBE_M = 0.001
+
+
+@dataclass(frozen=True, eq=False)
+class TransferPlan:
+    """A skill planned for one hand: object path, contacts, tip paths, joints and forces.
+
+    Per-sample arrays have ``m`` rows on ``t_s`` and one column per assigned track.
+
+    Attributes:
+        skill: the skill's name.
+        hand: the hand.
+        spec: the object.
+        feasible: the hand can do the skill; False with ``reason`` when it cannot.
+        reason: why not; None when feasible.
+        tracks: the skill's contact track of each column.
+        fingers: the hand's finger (0 index … 3 thumb) of each column.
+        t_s: sample times [s] (m,).
+        object_pos_palm: the planned object position, palm frame [m] (m, 3).
+        object_quat_palm: its orientation, w x y z (m, 4).
+        active: whether each column touches (m, c).
+        points_obj, normals_obj: each contact and its inward normal, object frame (m, c, 3).
+        tip_palm: the nominal tip centres, palm frame [m] (m, c, 3), off the surface by the
+            pad radius where touching, by :data:`APPROACH_CLEARANCE_M` more where not.
+        q: the joint trajectory [rad] (m, 16).
+        ik_error_m: each tip's distance to its target [m] (m, c).
+        force_n: the normal-force target of each contact [N] (m, c); 0 where not touching.
+        c: the re-solved intensities, normal, t1, t2 [N] (m, c, 3).
+        residual: max |W c + f| per sample (m,).
+        seconds: planning time [s].
+        dropped: the skill's tracks no finger of this hand reaches, each with the reason;
+            the other contacts carry their load.
+        tip_compliance: K⁻¹ Jᵀ of each tip over its finger's joints at ``q`` [rad/N]
+            (m, c, 4, 3): the joint offset under which the position servo (stiffness K)
+            presses the tip with a force, palm frame, on a contact that does not give.
+        no_margin_s: how long the forces hold only with the full friction estimate, no
+            margin (:data:`FRICTION_MARGIN`) [s].
+    """
+
+    skill: str
+    hand: HandModel
+    spec: ObjectSpec
+    feasible: bool
+    reason: str | None
+    tracks: tuple[int, ...] = ()
+    fingers: tuple[int, ...] = ()
+    t_s: FloatArray = field(default_factory=lambda: np.zeros(0))
+    object_pos_palm: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    object_quat_palm: FloatArray = field(default_factory=lambda: np.zeros((0, 4)))
+    active: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    points_obj: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    normals_obj: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    tip_palm: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    q: FloatArray = field(default_factory=lambda: np.zeros((0, 16)))
+    ik_error_m: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    force_n: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    c: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    residual: FloatArray = field(default_factory=lambda: np.zeros(0))
+    seconds: float = 0.0
+    dropped: tuple[tuple[int, str], ...] = ()
+    tip_compliance: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 4, 3)))
+    no_margin_s: float = 0.0
+
+    @property
+    def duration_s(self) -> float:
+        """The plan's length [s]."""
+        return float(self.t_s[-1]) if self.t_s.size else 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The plan's summary: feasibility, the finger of each track, reach and force figures."""
+        doc: dict[str, Any] = {
+            "skill": self.skill,
+            "hand": self.hand.name,
+            "object": self.spec.name,
+            "feasible": self.feasible,
+            "reason": self.reason,
+            "seconds": round(self.seconds, 4),
+        }
+        if self.feasible:
+            doc["fingers"] = {
+                str(t): FINGERS[f].label for t, f in zip(self.tracks, self.fingers, strict=True)
+            }
+            doc["duration_s"] = self.duration_s
+            touching = self.active
+            doc["ik_error_max_mm"] = float(np.max(self.ik_error_m[touching], initial=0.0) * 1000)
+            doc["force_max_n"] = float(np.max(self.force_n, initial=0.0))
+            doc["residual_max"] = float(np.nanmax(self.residual, initial=0.0))
+            doc["no_margin_s"] = round(self.no_margin_s, 3)
+            doc["dropped"] = [{"track": track, "reason": why} for track, why in self.dropped]
+        return doc
+
+
+def assign_fingers(
+    skill: Skill, fingers: tuple[int, ...] = (0, 1, 2, 3)
+) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """Map the skill's touching tracks onto a hand's fingers by role.
+
+    The thumb's track goes to the thumb; every other track to the finger of its name
+    when the hand has it, else to the free fingers in order.
+
+    Args:
+        skill: the skill.
+        fingers: the hand's fingers (0 index, 1 middle, 2 ring, 3 thumb).
+
+    Returns:
+        The tracks and, in the same order, their fingers.
+
+    Raises:
+        ConfigError: the skill needs more contacts than the hand has fingers, or a thumb
+            the hand lacks (its message is the reason the hand cannot).
+    """
+    used = [i for i in range(len(skill.contacts)) if skill.active[:, i].any()]
+    labels = {FINGERS[f].label: f for f in fingers}
+    if len(used) > len(fingers):
+        raise ConfigError(
+            f"the skill touches with {len(used)} contacts and the hand has {len(fingers)} fingers"
+        )
+    thumbs = [i for i in used if skill.contacts[i].role is Role.THUMB]
+    if len(thumbs) > 1:
+        raise ConfigError(f"the skill has {len(thumbs)} thumb contacts; a hand has one thumb")
+    out: dict[int, int] = {}
+    if thumbs:
+        if "thumb" not in labels:
+            raise ConfigError("the skill opposes a thumb and the hand has none")
+        out[thumbs[0]] = labels["thumb"]
+    for i in used:
+        if i in out:
+            continue
+        name = skill.contacts[i].finger
+        if name in labels and labels[name] not in out.values() and name != "thumb":
+            out[i] = labels[name]
+    free = [f for f in fingers if f not in out.values() and FINGERS[f].label != "thumb"]
+    for i in used:
+        if i not in out:
+            if not free:
+                raise ConfigError(f"no finger left for the skill's {skill.contacts[i].finger} contact")
+            out[i] = free.pop(0)
+    tracks = tuple(sorted(out))
+    return tracks, tuple(out[t] for t in tracks)
+
+
+def _surface(
+    geometry: ObjectGeometry, points: FloatArray, normals: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Each point moved onto the surface along its inward normal, with the surface's normal there.
+
+    Args:
+        geometry: the object.
+        points: points near the surface, object frame [m] (n, 3).
+        normals: their inward unit normals (n, 3).
+
+    Returns:
+        Surface points [m] (n, 3) and inward unit normals (n, 3); NaN rows where a ray misses.
+    """
+    n_pts = points.shape[0]
+    tangents = tangent_frames(normals)  # (n, 2, 3)
+    offsets = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) * _NORMAL_PROBE_M
+    origins = (
+        points[:, None, :] - normals[:, None, :] * _RAY_BACK_M + np.einsum("pj,njk->npk", offsets, tangents)
+    ).reshape(-1, 3)
+    dirs = np.repeat(normals, 3, axis=0)
+    t = geometry.ray_distance(origins, dirs).reshape(n_pts, 3)
+    t = np.where(np.isfinite(t), t, np.nan)
+    hits = origins.reshape(n_pts, 3, 3) + t[..., None] * normals[:, None, :]
+    surface = hits[:, 0]
+    cross = np.cross(hits[:, 1] - hits[:, 0], hits[:, 2] - hits[:, 0])
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inward = cross / length
+    flip = np.einsum("ij,ij->i", inward, normals) < 0
+    inward[flip] *= -1
+    bad = ~np.isfinite(t).all(axis=1) | (length[:, 0] < 1e-12)
+    surface[bad] = np.nan
+    inward[bad] = np.nan
+    return surface, inward
+
+
+def _reachable_shift(
+    ik: HandIK,
+    geometry: ObjectGeometry,
+    fingers: tuple[int, ...],
+    firsts: list[int],
+    points: FloatArray,
+    normals: FloatArray,
+    object_pos: FloatArray,
+    R_t: Rotation,
+    preset: dict[int, tuple[FloatArray, FloatArray]],
+    q_start: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """How far to move each contact, object frame [m] (c, 3), for its finger to reach it.
+
+    Each contact is judged where it first touches. Also returns the surface's inward
+    normal at each moved contact (c, 3), how far each tip stays from it [m] (c,), and the
+    posture [rad] (16,) that reaches them, a warm start for the path. A column in
+    ``preset`` starts from its given point and normal (a planned contact) instead; every
+    search starts from ``q_start``.
+
+    A finger that falls short stops at its nearest posture; the surface point under that
+    tip becomes the contact, and the search repeats from there.
+    """
+    rng = np.random.default_rng(0)
+    cols = len(fingers)
+    shift = np.zeros((cols, 3))
+    short = np.zeros(cols)
+    moved_normals = np.zeros((cols, 3))
+    seed = np.asarray(q_start, dtype=float).copy()
+    for col in range(cols):
+        q = np.asarray(q_start, dtype=float).copy()
+        row = firsts[col]
+        R = R_t[row].as_matrix()
+        p, n = preset.get(col, (points[row, col].copy(), normals[row, col].copy()))
+        p, n, q, error = _refine(ik, geometry, fingers[col], p, n, q, object_pos[row], R)
+        if error > REACH_TOLERANCE_M and col not in preset:
+            found = _nearest_reachable(ik, geometry, fingers[col], p, object_pos[row], R, rng)
+            if found is not None:
+                p, n, q, error = _refine(ik, geometry, fingers[col], *found, object_pos[row], R)
+        shift[col] = p - points[row, col]
+        moved_normals[col] = n
+        short[col] = error
+        seed[4 * fingers[col] : 4 * fingers[col] + 4] = q[4 * fingers[col] : 4 * fingers[col] + 4]
+    return shift, moved_normals, short, seed
+
+
+def _refine(
+    ik: HandIK,
+    geometry: ObjectGeometry,
+    finger: int,
+    p: FloatArray,
+    n: FloatArray,
+    q: FloatArray,
+    pos: FloatArray,
+    R: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """Walk a contact to where the finger's tip reaches: solve, put the contact under the tip, repeat."""
+    radius = ik.pad_radius_m[finger]
+    mask = np.zeros(4, dtype=bool)
+    mask[finger] = True
+    target = np.zeros((4, 3))
+    facing = np.zeros((4, 3))
+    error = np.inf
+    for _ in range(_PLACEMENT_STEPS):
+        target[finger] = pos + R @ (p - n * radius)
+        facing[finger] = R @ n
+        solution = ik.solve(target, q, mask, normals_palm=facing, iterations=60)
+        q, error = solution.q, float(solution.error_m[finger])
+        if error < REACH_TOLERANCE_M / 3:
+            break
+        reached = R.T @ (ik.tips(q)[finger] - pos)
+        sp, sn = _surface(geometry, (reached + n * radius)[None], n[None])
+        if not np.all(np.isfinite(sp)):
+            break
+        p, n = sp[0], sn[0]
+    return p, n, q, error
+
+
+def _nearest_reachable(
+    ik: HandIK,
+    geometry: ObjectGeometry,
+    finger: int,
+    preferred: FloatArray,
+    pos: FloatArray,
+    R: FloatArray,
+    rng: np.random.Generator,
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The surface point nearest ``preferred`` that the finger touches with its pad, from sampled postures.
+
+    Returns the point and inward normal (object frame) and the posture, or None when no
+    sampled posture brings the pad to the surface.
+    """
+    cols = slice(4 * finger, 4 * finger + 4)
+    lower, upper = ik.lower[cols], ik.upper[cols]
+    q = np.tile(np.asarray(ik.hand.home_pose, dtype=float), (_REACH_SAMPLES, 1))
+    q[:, cols] = lower + rng.random((_REACH_SAMPLES, 4)) * (upper - lower)
+    tips = np.empty((_REACH_SAMPLES, 3))
+    pads = np.empty((_REACH_SAMPLES, 3))
+    for i in range(_REACH_SAMPLES):
+        tips[i] = ik.tips(q[i])[finger]
+        pads[i] = ik.pad_directions(q[i])[finger]
+    tips_obj = (tips - pos) @ R
+    pads_obj = pads @ R
+    axis_point = np.column_stack(
+        [
+            np.full(_REACH_SAMPLES, geometry.centroid_m[0]),
+            np.full(_REACH_SAMPLES, geometry.centroid_m[1]),
+            tips_obj[:, 2],
+        ]
+    )
+    towards = axis_point - tips_obj
+    length = np.linalg.norm(towards, axis=1)
+    ok = length > 1e-6
+    towards[ok] /= length[ok, None]
+    t = geometry.ray_distance(tips_obj, towards)
+    radius = ik.pad_radius_m[finger]
+    touching = ok & np.isfinite(t) & (np.abs(t - radius) < _TOUCH_BAND_M)
+    touching &= np.einsum("ij,ij->i", pads_obj, towards) > _PAD_FACING_COS
+    if not touching.any():
+        return None
+    contacts = tips_obj + towards * np.where(np.isfinite(t), t, 0.0)[:, None]
+    score = np.where(touching, np.linalg.norm(contacts - preferred, axis=1), np.inf)
+    best = int(np.argmin(score))
+    sp, sn = _surface(geometry, contacts[best][None], towards[best][None])
+    if not np.all(np.isfinite(sp)):
+        return None
+    return sp[0], sn[0], q[best]
+
+
+def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
+    """1 where a column touches, ramping over :data:`APPROACH_S` before it touches and after (m, c)."""
+    weight = active.astype(float)
+    for col in range(active.shape[1]):
+        on = np.flatnonzero(active[:, col])
+        if on.size == 0:
+            continue
+        before = t < t[on[0]]
+        weight[before, col] = np.clip(1.0 - (t[on[0]] - t[before]) / APPROACH_S, 0.0, 1.0)
+        after = t > t[on[-1]]
+        weight[after, col] = np.clip(1.0 - (t[after] - t[on[-1]]) / APPROACH_S, 0.0, 1.0)
+    return weight
+
+
+def skill_object(skill: Skill) -> ObjectSpec:
+    """The object a skill was demonstrated on: its recorded description, else the shipped object it names.
+
+    Args:
+        skill: the skill.
+
+    Returns:
+        The object.
+
+    Raises:
+        ConfigError: the skill carries no description and names no shipped object.
+    """
+    text = skill.provenance.get("object_toml")
+    source = f"skill {skill.name!r}: provenance object_toml"
+    if isinstance(text, str):
+        return object_from_dict(parse_toml(text, source=source), source=source)
+    name = skill.provenance.get("object")
+    if not name:
+        raise ConfigError(f"skill {skill.name!r} names no object; give one (--object)")
+    return load_object(str(name))
+
+
+def _object_start(skill: Skill, hand: HandModel) -> tuple[FloatArray, FloatArray]:
+    """Where the object starts in this hand's palm: the demonstration's own start on its own hand."""
+    start = skill.provenance.get("object_start_palm")
+    demonstrator = hand.user is not None and skill.provenance.get("user") == hand.user.name
+    if demonstrator and start is not None and skill.provenance.get("hand_json") is not None:
+        return np.asarray(start[:3], dtype=float), np.asarray(start[3:], dtype=float)
+    return np.asarray(hand.grasp_site_palm, dtype=float), AXIS_ACROSS_FINGERS.copy()
+
+
+def transfer(
+    skill: Skill,
+    hand: HandModel,
+    *,
+    spec: ObjectSpec | None = None,
+    period_s: float = PLAN_PERIOD_S,
+    f0_n: float = PLAN_F0_N,
+    placement: str = "auto",
+    grasp: GraspPlan | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> TransferPlan:
+    """Plan ``skill`` for ``hand`` on ``spec`` (the skill's own object when None).
+
+    Args:
+        skill: the skill.
+        hand: the hand that will do it.
+        spec: the object; None loads the one the skill names (``provenance["object"]``).
+        period_s: the plan's sample period [s].
+        f0_n: the smallest normal force of a touching contact [N].
+        placement: ``skill`` (the skill's own contacts, moved into the hand's reach),
+            ``planner`` (the initial-grasp planner's tripod, :func:`dexskill.planning.plan_grasp`;
+            the Allegro's only) or ``auto`` (the planner on the Allegro, else the skill's).
+        grasp: the planner's grasp to use for ``planner`` placement; None plans it
+            (:func:`dexskill.planning.plan_grasp`, cached per object).
+        progress: called with a line on each stage of a grasp plan not in the cache.
+
+    Returns:
+        The plan; ``feasible`` False with the reason when the hand cannot do the skill
+        (too few fingers, a contact out of reach, forces that no grip balances).
+
+    Raises:
+        ConfigError: an unknown object, or options out of range.
+    """
+    started = time.perf_counter()
+    period = as_float(period_s, "period_s", minimum=1e-3, maximum=0.2, unit="s")
+    f0 = as_float(f0_n, "f0_n", minimum=0.0, maximum=20.0, unit="N")
+    if placement not in PLACEMENTS:
+        raise ConfigError(f"placement must be one of {', '.join(PLACEMENTS)}, got {placement!r}")
+    if placement == "planner" and hand.kind is not HandKind.ALLEGRO:
+        raise ConfigError(
+            f"placement 'planner': the grasp planner plans the Allegro's tripod, not {hand.name}'s"
+        )
+    if spec is None:
+        spec = skill_object(skill)
+    geometry = ObjectGeometry.from_spec(spec)
+
+    def cannot(reason: str) -> TransferPlan:
+        return TransferPlan(skill.name, hand, spec, False, reason, seconds=time.perf_counter() - started)
+
+    try:
+        tracks, fingers = assign_fingers(skill)
+    except ConfigError as exc:
+        return cannot(str(exc))
+    if len(tracks) < 2:
+        return cannot(f"the skill touches with {len(tracks)} contact(s); a grasp needs two")
+    plan_skill = skill.resample(period) if period < skill.duration_s else skill
+    t = plan_skill.t_s
+    m, cols = len(t), len(tracks)
+    active = plan_skill.active[:, np.array(tracks)]
+
+    # Where the object starts: the grasp planner's tripod on the Allegro, else the hand's own site.
+    preset: dict[int, tuple[FloatArray, FloatArray]] = {}
+    dropped: list[tuple[int, str]] = []
+    use_planner = placement == "planner" or (placement == "auto" and hand.kind is HandKind.ALLEGRO)
+    if use_planner:
+        if grasp is None:
+            grasp = plan_grasp(spec, progress=progress)
+        if not grasp.feasible or grasp.setup is None:
+            return cannot(f"the grasp planner finds no tripod of {hand.name} for {spec.name}: {grasp.reason}")
+        pos0, quat0 = grasp.setup.object_pos, grasp.setup.object_quat
+        q_start = np.asarray(grasp.setup.q_preshape, dtype=float)
+        R_start = Rotation.from_quat(quat0, scalar_first=True).as_matrix()
+        planned = {pad.finger.value: pad for pad in grasp.contacts}
+        keep = [col for col, f in enumerate(fingers) if f in planned]
+        for col, f in enumerate(fingers):
+            if f not in planned:
+                dropped.append(
+                    (tracks[col], f"the planned tripod of {hand.name} has no {FINGERS[f].label} finger")
+                )
+        if len(keep) < 2:
+            return cannot(
+                f"the skill's contacts meet only {len(keep)} finger(s) of {hand.name}'s planned tripod"
+            )
+        tracks = tuple(tracks[c] for c in keep)
+        fingers = tuple(fingers[c] for c in keep)
+        active = active[:, keep]
+        cols = len(keep)
+        for col, f in enumerate(fingers):
+            pad = planned[f]
+            preset[col] = (R_start.T @ (pad.point_palm - pos0), -(R_start.T @ pad.normal_palm))
+    else:
+        pos0, quat0 = _object_start(skill, hand)
+        q_start = np.asarray(hand.home_pose, dtype=float)
+
+    # The object's path in the palm: the skill's motion relative to its start, from this start.
+    R0 = Rotation.from_quat(quat0, scalar_first=True)
+    R_rel = Rotation.from_quat(plan_skill.object_quat, scalar_first=True)
+    R_t = R0 * R_rel
+    object_pos = pos0 + R0.apply(plan_skill.object_pos_m)
+    object_quat = R_t.as_quat(scalar_first=True)
+
+    # Contacts: the skill's point of each track moved onto this object, then its drift over the surface.
+    points = np.full((m, cols, 3), np.nan)
+    normals = np.full((m, cols, 3), np.nan)
+    for col, track in enumerate(tracks):
+        rows = np.flatnonzero(active[:, col])
+        if rows.size == 0:
+            continue
+        p_skill = plan_skill.points_obj[:, track]
+        n_skill = plan_skill.normals_obj[:, track]
+        first = rows[0]
+        p_all = np.where(active[:, col, None], p_skill, p_skill[first])
+        n_all = np.where(active[:, col, None], n_skill, n_skill[first])
+        p_all = np.where(np.isfinite(p_all), p_all, p_skill[first])
+        n_all = np.where(np.isfinite(n_all), n_all, n_skill[first])
+        sp, sn = _surface(geometry, p_all, n_all)
+        if not np.all(np.isfinite(sp)):
+            return cannot(
+                f"the skill's {skill.contacts[track].finger} contact finds no surface on {spec.name}"
+            )
+        points[:, col], normals[:, col] = sp, sn
+
+    # Where a finger cannot reach the skill's contact, the nearest surface point it reaches instead.
+    ik = HandIK(hand)
+    firsts = [int(np.flatnonzero(active[:, col])[0]) if active[:, col].any() else 0 for col in range(cols)]
+    shift, normals_new, short, q_seed = _reachable_shift(
+        ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start
+    )
+    for col in range(cols):
+        first = firsts[col]
+        p_new, n_new = points[first, col] + shift[col], normals_new[col]
+        if np.any(shift[col] != 0.0):
+            drift = points[:, col] - points[first, col]
+            turn = n_new + normals[:, col] - normals[first, col]
+            turn /= np.linalg.norm(turn, axis=1, keepdims=True)
+            points[:, col], normals[:, col] = _surface(geometry, p_new + drift, turn)
+    # A finger that reaches no point of the surface leaves its load to the others, if a grasp remains.
+    out_of_reach = (short > REACH_TOLERANCE_M) | ~np.isfinite(points).all(axis=(0, 2))
+    thumb_col = [col for col, f in enumerate(fingers) if FINGERS[f].label == "thumb"]
+    if out_of_reach.any():
+        col = int(np.flatnonzero(out_of_reach)[0])
+        why = (
+            f"the {FINGERS[fingers[col]].label} finger of {hand.name} reaches no point of {spec.name} "
+            f"near the skill's {skill.contacts[tracks[col]].finger} contact "
+            f"({short[col] * 1000:.1f} mm short)"
+        )
+        if any(out_of_reach[c] for c in thumb_col) or cols - int(out_of_reach.sum()) < 2:
+            return cannot(why)
+        dropped += [(tracks[c], why) for c in np.flatnonzero(out_of_reach)]
+        kept = np.flatnonzero(~out_of_reach)
+        tracks = tuple(tracks[c] for c in kept)
+        fingers = tuple(fingers[c] for c in kept)
+        active, points, normals = active[:, kept], points[:, kept], normals[:, kept]
+        cols = len(keep)
+
+    # Tip paths in the palm and the joints that reach them.
+    pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
+    nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
+    back = (
+        ik.pad_radius_m[np.array(fingers)][None, :]
+        + (1.0 - _contact_weight(t, active)) * APPROACH_CLEARANCE_M
+    )
+    tips = pts_palm - nrm_palm * back[..., None]
+    q = np.zeros((m, 16))
+    error = np.zeros((m, cols))
+    q_prev = q_seed
+    mask = np.zeros(4, dtype=bool)
+    mask[list(fingers)] = True
+    target = np.zeros((4, 3))
+    facing = np.zeros((4, 3))
+    for row in range(m):
+        target[list(fingers)] = tips[row]
+        facing[list(fingers)] = nrm_palm[row]
+        solution = ik.solve(target, q_prev, mask, normals_palm=facing, iterations=60)
+        if np.max(solution.error_m) > REACH_TOLERANCE_M / 3:
+            retry = ik.solve(target, q_seed, mask, normals_palm=facing, iterations=60)
+            better = retry.error_m < solution.error_m
+            if better.any():
+                merged = solution.q.copy()
+                for finger in np.flatnonzero(better):
+                    merged[4 * finger : 4 * finger + 4] = retry.q[4 * finger : 4 * finger + 4]
+                solution = IKSolution(
+                    merged, np.minimum(solution.error_m, retry.error_m), solution.iterations
+                )
+        q[row], q_prev = solution.q, solution.q
+        error[row] = solution.error_m[list(fingers)]
+    compliance = np.zeros((m, cols, 4, 3))
+    for row in range(m):
+        for col, f in enumerate(fingers):
+            compliance[row, col] = ik.jacobian(q[row], f).T / ik.kp[4 * f : 4 * f + 4, None]
+    far = active & (error > REACH_TOLERANCE_M)
+    if far.any():
+        row, col = np.argwhere(far)[0]
+        return cannot(
+            f"the {FINGERS[fingers[col]].label} finger of {hand.name} cannot reach the skill's "
+            f"{skill.contacts[tracks[col]].finger} contact at t = {t[row]:.2f} s "
+            f"({error[row, col] * 1000:.1f} mm short)"
+        )
+
+    # The internal forces on the new contacts: the skill's wrench, scaled to this object's mass.
+    mass_ratio = spec.mass_kg / skill.mass_kg if skill.mass_kg else 1.0
+    wrench = plan_skill.wrench_obj * mass_ratio
+    phases = tuple(
+        type(phase)(
+            phase.t0_s,
+            phase.t1_s,
+            tuple(
+                PhaseContact(tracks.index(pc.index), pc.state, pc.slip_obj)
+                for pc in phase.contacts
+                if pc.index in tracks
+            ),
+        )
+        for phase in plan_skill.phases
+    )
+    mu = [plan_skill.contacts[i].mu / FRICTION_MARGIN for i in tracks]
+    tangents = tangent_frames(normals)
+    forces = solve_skill_forces(t, phases, points, normals, tangents, mu, wrench, f0_n=f0)
+    short_rows = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
+    if short_rows.any():  # without the margin where the margin leaves no grip
+        full = solve_skill_forces(
+            t, phases, points, normals, tangents, [m_ * FRICTION_MARGIN for m_ in mu], wrench, f0_n=f0
+        )
+        c_all = np.where(short_rows[:, None, None], full.c, forces.c)
+        residual = np.where(short_rows, full.residual, forces.residual)
+        forces = SkillForces(c_all, forces.status, residual)
+    no_margin_s = float(short_rows.sum() * period)
+    two_or_more = active.sum(axis=1) >= 2
+    unsolved = two_or_more & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
+    # Where the demonstration's own fingertips did not balance the load either, the hand
+    # leaned on its palm or links, which a skill does not record: its own hand leans again.
+    shown = plan_skill.active
+    shown_c = np.where(shown, plan_skill.c[:, :, 0], 0.0)
+    leaning = (shown.sum(axis=1) >= 2) & ~(np.isfinite(shown_c) & (shown_c < LEANING_FORCE_N)).all(axis=1)
+    own_hand = hand.user is not None and skill.provenance.get("user") == hand.user.name
+    if own_hand:
+        unsolved &= ~leaning
+    if unsolved.any():
+        row = int(np.flatnonzero(unsolved)[0])
+        if leaning[row]:
+            return cannot(
+                f"the demonstration leaned on the palm or links at t = {t[row]:.2f} s, and no grip on "
+                f"{hand.name}'s fingertips alone carries the load there"
+            )
+        return cannot(
+            f"no grip on {hand.name}'s contacts balances the skill's load at t = {t[row]:.2f} s "
+            f"(μ {min(mu) * FRICTION_MARGIN:.2f} with a margin of {FRICTION_MARGIN:g})"
+        )
+    force = np.where(active, np.nan_to_num(forces.c[:, :, 0], nan=f0), 0.0)
+    return TransferPlan(
+        skill.name,
+        hand,
+        spec,
+        True,
+        None,
+        tracks,
+        fingers,
+        t,
+        object_pos,
+        object_quat,
+        active,
+        points,
+        normals,
+        tips,
+        q,
+        error,
+        force,
+        forces.c,
+        forces.residual,
+        time.perf_counter() - started,
+        tuple(dropped),
+        compliance,
+        no_margin_s,
+    )
