@@ -1,4 +1,4 @@
-"""The Allegro hand with WTS-FT tips (kinematics, MJCF, servo); the glove's human hand and its MJCF."""
+"""The robot hands with WTS-FT tips, the Allegro and the LEAP (kinematics, MJCF, servo); the human hand."""
 
 from dexskill.hands.allegro import (
     FINGERS,
@@ -15,10 +15,12 @@ from dexskill.hands.allegro import (
     within_limits,
 )
 from dexskill.hands.allegro_mjcf import ServoGains, hand_mjcf
-from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel, human_hand
+from dexskill.hands.hand_model import ALLEGRO, LEAP, HandKind, HandModel, human_hand
 from dexskill.hands.human import FingerChain, GloveFinger, UserProfile, default_user, load_user
 from dexskill.hands.human_mjcf import Tripod, human_mjcf, tripod
 from dexskill.hands.ik_status import IKStatus
+from dexskill.hands.leap import LeapKinematics, LeapTripod
+from dexskill.hands.leap_mjcf import LEAP_GAINS, leap_mjcf
 from dexskill.hands.servo import JointServo, ServoConfig
 from dexskill.hands.working_plane import (
     IKResult,
@@ -36,6 +38,8 @@ __all__ = [
     "ALLEGRO",
     "FINGERS",
     "HOME_POSE",
+    "LEAP",
+    "LEAP_GAINS",
     "LOWER_LIMITS",
     "N_JOINTS",
     "PAD_LENGTH_M",
@@ -50,6 +54,8 @@ __all__ = [
     "IKResult",
     "IKStatus",
     "JointServo",
+    "LeapKinematics",
+    "LeapTripod",
     "ServoConfig",
     "ServoGains",
     "Tripod",
@@ -64,6 +70,7 @@ __all__ = [
     "human_mjcf",
     "in_plane_point",
     "in_workspace",
+    "leap_mjcf",
     "load_user",
     "plane_pose",
     "solve_in_plane",

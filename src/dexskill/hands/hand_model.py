@@ -1,4 +1,5 @@
-"""Which hand the world holds: :class:`HandModel`, the Allegro (:data:`ALLEGRO`) or a user's own hand.
+"""Which hand the world holds: :class:`HandModel`, the Allegro (:data:`ALLEGRO`), the LEAP (:data:`LEAP`)
+or a user's own hand.
 
 A hand model is what the world needs of a hand besides the shared names and 16
 joint slots: its MJCF (defaults, palm body, actuators), joint limits, home pose
@@ -16,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError
-from dexskill.hands import allegro_mjcf, human_mjcf
+from dexskill.hands import allegro_mjcf, human_mjcf, leap, leap_mjcf
 from dexskill.hands.allegro import HOME_POSE, LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
 from dexskill.hands.allegro_mjcf import ServoGains
 from dexskill.hands.human import GLOVE_FINGERS, UserProfile
@@ -37,6 +38,7 @@ class HandKind(Enum):
 
     ALLEGRO = "allegro"
     HUMAN = "human"
+    LEAP = "leap"
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +47,8 @@ class HandModel:
 
     ``user`` is the operator whose hand it is and ``grasp_theta_rad`` (3, 3) the posture
     of their glove chains that closes the hand on an object at the site (both None for
-    the Allegro).
+    the robot hands). ``servo_gains`` is a hand's own servo, used instead of the scene's
+    gains (None: the scene's, :attr:`dexskill.sim.SceneOptions.gains`).
 
     Raises:
         ConfigError: limits or pose of the wrong shape, a home pose outside the limits,
@@ -59,6 +62,7 @@ class HandModel:
     grasp_site_palm: FloatArray
     user: UserProfile | None = None
     grasp_theta_rad: FloatArray | None = None
+    servo_gains: ServoGains | None = None
 
     def __post_init__(self) -> None:
         for name in ("lower_limits", "upper_limits", "home_pose"):
@@ -67,22 +71,26 @@ class HandModel:
         if np.any(self.home_pose < self.lower_limits) or np.any(self.home_pose > self.upper_limits):
             raise ConfigError(f"hand {self.kind.value}: home_pose lies outside the joint limits")
         if (self.kind is HandKind.HUMAN) != (self.user is not None):
-            raise ConfigError("a human hand needs its user; the Allegro takes none")
+            raise ConfigError("a human hand needs its user; the robot hands take none")
 
     @property
     def name(self) -> str:
-        """``allegro`` or ``human``."""
+        """``allegro``, ``leap`` or ``human``."""
         return self.kind.value
 
     def defaults_xml(self, gains: ServoGains) -> str:
         """The MJCF ``<default>`` classes of the hand.
 
         Args:
-            gains: the joint servo and damping parameters.
+            gains: the scene's joint servo and damping parameters (a hand with its own
+                ``servo_gains`` uses those instead).
 
         Returns:
             The ``<default>`` element.
         """
+        gains = self.servo_gains if self.servo_gains is not None else gains
+        if self.kind is HandKind.LEAP:
+            return leap_mjcf.leap_defaults_xml(gains)
         if self.user is None:
             return allegro_mjcf.hand_defaults_xml(gains)
         return human_mjcf.human_defaults_xml(gains)
@@ -91,18 +99,24 @@ class HandModel:
         """The palm body with the four fingers, for a ``<worldbody>``.
 
         Args:
-            gains: the joint servo and damping parameters.
+            gains: the scene's joint servo and damping parameters (a hand with its own
+                ``servo_gains`` uses those instead).
             gravity_compensation: MuJoCo cancels the links' weight through their actuators.
 
         Returns:
             The ``<body>`` element.
         """
+        gains = self.servo_gains if self.servo_gains is not None else gains
+        if self.kind is HandKind.LEAP:
+            return leap_mjcf.leap_body_xml(gravity_compensation=gravity_compensation)
         if self.user is None:
             return allegro_mjcf.hand_body_xml(gains, gravity_compensation=gravity_compensation)
         return human_mjcf.human_body_xml(self.user, gravity_compensation=gravity_compensation)
 
     def actuators_xml(self) -> str:
         """The 16 position actuators, for an ``<actuator>`` section."""
+        if self.kind is HandKind.LEAP:
+            return allegro_mjcf.hand_actuators_xml(default_class="leap")
         if self.user is None:
             return allegro_mjcf.hand_actuators_xml()
         return allegro_mjcf.hand_actuators_xml(default_class="human")
@@ -126,6 +140,17 @@ class HandModel:
 
 ALLEGRO = HandModel(HandKind.ALLEGRO, LOWER_LIMITS, UPPER_LIMITS, HOME_POSE, ALLEGRO_GRASP_SITE_PALM)
 """The right Allegro hand with WTS-FT tips, the world's default."""
+
+LEAP = HandModel(
+    HandKind.LEAP,
+    leap.LOWER_LIMITS,
+    leap.UPPER_LIMITS,
+    leap.HOME_POSE,
+    leap.GRASP_SITE_PALM,
+    servo_gains=leap_mjcf.LEAP_GAINS,
+)
+"""The right LEAP Hand (:mod:`dexskill.hands.leap`) with the Allegro's WTS-FT pads on its tips; its
+object site is that of its tripod on a 60-mm cylinder (:func:`dexskill.hands.leap.tripod`)."""
 
 
 def human_hand(user: UserProfile) -> HandModel:
