@@ -7,7 +7,7 @@ round). Slots follow the chain: slot 0 MCP-forward, 1 MCP-side, 2 PIP, 3 DIP (th
 thumb: URDF joints 12–15); :data:`URDF_JOINT_OF_SLOT` maps them to the LEAP API's
 order [L4]. Frames: ``palm`` as the Allegro's (+z along the fingers, +x palmar, +y
 ring → index), ``link j`` the URDF link frames, ``distal`` and ``pad`` as the
-Allegro's (:data:`dexskill.hands.allegro.R_DISTAL_PAD`). docs/hands.md gives the sources.
+Allegro's (:data:`dexskill.hands.allegro.R_DISTAL_PAD`). docs/world.md ("The LEAP hand") gives the sources.
 """
 
 from __future__ import annotations
@@ -242,7 +242,7 @@ TRIPOD_OBJECT_RADIUS_M = 0.030
 """Radius of the object the tripod is made for [m] (the shipped bottle's body, 60 mm across)."""
 GRASP_SITE_PALM = np.array([0.070, -0.015, 0.020])
 """Where the tripod's object axis passes, palm frame [m]: 5.5 mm over the palm, between the index's
-and the middle's tips (found by scanning sites for exact pad aims, docs/hands.md)."""
+and the middle's tips (found by scanning sites for exact pad aims, docs/world.md)."""
 CONTACT_ANGLE_RAD = np.deg2rad(40.0)
 """How far above the horizontal the pads touch the object [rad]: index and middle on its distal
 side, the thumb on its proximal side, all pressing it down into the palm."""

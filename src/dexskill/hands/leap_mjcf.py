@@ -6,7 +6,7 @@ Laid out as the Allegro's model (:mod:`dexskill.hands.allegro_mjcf`): bodies
 = world frame, no hand self-collision, so the world, its kernels and the tactile layer
 run on it unchanged. Link frames, ranges and masses from the URDF [L1]; inertials and
 collision boxes from MuJoCo Menagerie [L3]; the fingertip is the Allegro's 12-mm
-WTS-FT sphere (docs/hands.md).
+WTS-FT sphere (docs/world.md, "The LEAP hand").
 """
 
 from __future__ import annotations
