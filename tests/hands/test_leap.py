@@ -1,11 +1,14 @@
 """The LEAP Hand: its MJCF against its numpy kinematics and the published table, in the world, on a bottle."""
 
 import dataclasses
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
+from dexskill.cli.app import main
 from dexskill.core.errors import ConfigError
 from dexskill.hands import (
     LEAP,
@@ -188,3 +191,17 @@ def test_the_pads_close_on_the_bottle_feel_it_and_hold_it() -> None:
     assert not world.object_dropped()
     assert np.linalg.norm(end - start) < 0.01
     assert all(world.pad_contacts()[f.value].normal_force_n > 0.5 for f in leap.TRIPOD_FINGERS)
+
+
+def test_acquire_refuses_the_leap_which_has_no_glove_mapping(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    user = tmp_path / "dan.toml"
+    user.write_text('name = "dan"\n')
+    args = ["acquire", "--user", str(user), "--source", "emulator", "--record", str(tmp_path / "run.h5")]
+    monkeypatch.setattr(sys, "argv", ["dexskill", *args, "--task", "free-motion", "--hand", "leap"])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "--hand 'leap': use one of allegro, human" in err
+    assert not (tmp_path / "run.h5").exists()

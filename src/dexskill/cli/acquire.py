@@ -114,7 +114,7 @@ def acquire(
     seed = as_int(seed, "--seed", minimum=0)
     if extract_name is not None:
         check_name(extract_name, what="--extract")
-    kinds = [k.value for k in HandKind]
+    kinds = [k.value for k in (HandKind.ALLEGRO, HandKind.HUMAN)]  # the glove maps onto these two only
     if hand not in kinds:
         raise ConfigError(f"--hand {hand!r}: use one of {', '.join(kinds)}")
     kind = HandKind(hand)
