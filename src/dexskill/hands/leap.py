@@ -250,7 +250,7 @@ TRIPOD_SQUEEZE_M = 0.008
 """How far inside the object's surface the grasping pads aim [m]: the servos press by this much."""
 PRESHAPE_GAP_M = 0.008
 """How far off the object's surface the pads sit in the open tripod [m]."""
-RING_TUCKED = np.array([-0.3, 0.0, 0.0, 0.0])
+RING_BENT_BACK = np.array([-0.3, 0.0, 0.0, 0.0])
 """The ring finger bent back at its MCP [rad]: the object lies across it, and a ring folded into the
 palm would touch it with its links."""
 
@@ -267,7 +267,7 @@ class LeapTripod:
     """The LEAP's thumb, index and middle around a cylinder lying across the fingers (axis along y).
 
     Attributes:
-        q_rad: the hand's joints [rad] (16,), the ring bent back (:data:`RING_TUCKED`).
+        q_rad: the hand's joints [rad] (16,), the ring bent back (:data:`RING_BENT_BACK`).
         site_palm: where the cylinder's axis passes, palm frame [m] (3,).
         residual_m: the largest miss of a pad's sphere centre from its aim [m].
     """
@@ -338,7 +338,7 @@ def tripod(
     site = np.asarray(site_palm, dtype=float)
     reach = object_radius_m + gap_m + PAD_RADIUS_M
     q = np.zeros(16)
-    q[Finger.RING.joints] = RING_TUCKED
+    q[Finger.RING.joints] = RING_BENT_BACK
     worst = 0.0
     for finger in TRIPOD_FINGERS:
         u = contact_direction(finger) if at_contact_angle else None
@@ -354,14 +354,14 @@ def tripod(
 
 
 TRIPOD_PRESHAPE = np.array(
-    [0.2578, 0.0, 0.1461, 1.4119] * 2 + [*RING_TUCKED] + [1.6405, 0.0988, 0.8478, 0.1034]
+    [0.2578, 0.0, 0.1461, 1.4119] * 2 + [*RING_BENT_BACK] + [1.6405, 0.0988, 0.8478, 0.1034]
 )
 """The open tripod [rad]: every pad :data:`PRESHAPE_GAP_M` off a 60-mm object at the grasp site,
 facing it (``tripod(gap_m=PRESHAPE_GAP_M, at_contact_angle=False).q_rad``, rounded; a test holds
 them together)."""
 
 TRIPOD_GRASP = np.array(
-    [0.4433, 0.0, 0.2131, 1.6112] * 2 + [*RING_TUCKED] + [1.6717, 0.0851, 1.5097, -0.8246]
+    [0.4433, 0.0, 0.2131, 1.6112] * 2 + [*RING_BENT_BACK] + [1.6717, 0.0851, 1.5097, -0.8246]
 )
 """The closed tripod [rad]: the pads aim :data:`TRIPOD_SQUEEZE_M` inside that object
 (``tripod().q_rad``, rounded), so that the position servos press on it."""
