@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.hands import ALLEGRO, HandModel, human_hand
+from dexskill.hands import ALLEGRO, LEAP, HandModel, human_hand
 from dexskill.hands.allegro import FINGERS, N_JOINTS
 from dexskill.hands.human import UserProfile
 from dexskill.sim import World, WorldConfig
@@ -170,8 +170,10 @@ def episode_hand(attrs: dict[str, Any], where: str) -> HandModel:
     kind = str(attrs.get("hand", "allegro"))
     if kind == "allegro":
         return ALLEGRO
+    if kind == "leap":
+        return LEAP
     if kind != "human":
-        raise StoreError(f"{where}: unknown hand {kind!r} (known: allegro, human)")
+        raise StoreError(f"{where}: unknown hand {kind!r} (known: allegro, leap, human)")
     try:
         table = json.loads(str(attrs["hand_json"]))
         fingers = {

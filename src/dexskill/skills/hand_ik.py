@@ -28,6 +28,9 @@ DAMPING_M = 0.004
 TOLERANCE_M = 2e-4
 """A tip within this of its target is solved [m]."""
 
+POLISH_ITERATIONS = 20
+"""Position-only steps after a facing solve: the tip lands on its target, the pad keeps most of its turn."""
+
 STEP_TO_M = 0.05
 """A facing solve is done when no joint moves more than TOLERANCE_M / STEP_TO_M [rad] in a step."""
 
@@ -195,6 +198,9 @@ class HandIK:
                     worst = max(worst, float(np.abs(q[cols] - before).max()) * STEP_TO_M)
             if worst < TOLERANCE_M:
                 break
+        if align:  # facing found the posture; the tip's position comes first, so polish it
+            polished = self.solve(targets, q, asked, iterations=POLISH_ITERATIONS)
+            return IKSolution(polished.q, polished.error_m, run + polished.iterations)
         self._set(q)
         for i in np.flatnonzero(asked):
             error[i] = float(np.linalg.norm(targets[i] - self.data.site_xpos[self._tip_sites[i]]))

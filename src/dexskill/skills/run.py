@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.hands import ALLEGRO, HandModel, UserProfile, human_hand
+from dexskill.hands import ALLEGRO, LEAP, HandModel, UserProfile, human_hand
 from dexskill.sim import World
 from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.demonstration import episode_hand
@@ -19,7 +19,7 @@ from dexskill.skills.execute import ExecutionResult, execute
 from dexskill.skills.model import Skill
 from dexskill.skills.transfer import TransferPlan, transfer
 
-HAND_NAMES = ("allegro", "human")
+HAND_NAMES = ("allegro", "leap", "human")
 """The hands ``skill run --hand`` takes."""
 
 RESULT_KEYS = (
@@ -49,6 +49,8 @@ def hand_for(skill: Skill, name: str, *, user: UserProfile | None = None) -> Han
     """
     if name == "allegro":
         return ALLEGRO
+    if name == "leap":
+        return LEAP
     if name != "human":
         raise ConfigError(f"--hand: unknown hand {name!r} (known: {', '.join(HAND_NAMES)})")
     if user is not None:
@@ -101,6 +103,7 @@ def run_skill(
     *,
     spec: ObjectSpec | None = None,
     seed: int = 0,
+    placement: str = "auto",
     progress: Callable[[float], None] | None = None,
     observer: Callable[[World], None] | None = None,
 ) -> SkillRun:
@@ -111,6 +114,7 @@ def run_skill(
         hand: the hand.
         spec: the object; the skill's own when None.
         seed: the tactile noise's seed.
+        placement: how the contacts are placed (:func:`dexskill.skills.transfer.transfer`).
         progress: called with the fraction of the run done.
         observer: called with the world after every control period.
 
@@ -120,7 +124,7 @@ def run_skill(
     Raises:
         ConfigError: an object that cannot be loaded or built.
     """
-    plan = transfer(skill, hand, spec=spec)
+    plan = transfer(skill, hand, spec=spec, placement=placement)
     if not plan.feasible:
         return SkillRun(plan, None)
     return SkillRun(plan, execute(plan, seed=seed, progress=progress, observer=observer))

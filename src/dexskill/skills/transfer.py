@@ -32,7 +32,7 @@ from dexskill.sim.world_config import AXIS_ACROSS_FINGERS
 from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import PhaseContact, Role, tangent_frames
+from dexskill.skills.phases import ContactState, PhaseContact, Role, tangent_frames
 
 FloatArray = NDArray[np.float64]
 
@@ -107,6 +107,7 @@ class TransferPlan:
             presses the tip with a force, palm frame, on a contact that does not give.
         no_margin_s: how long the forces hold only with the full friction estimate, no
             margin (:data:`FRICTION_MARGIN`) [s].
+        notes: how the placement was chosen where it was not the default.
     """
 
     skill: str
@@ -132,6 +133,7 @@ class TransferPlan:
     dropped: tuple[tuple[int, str], ...] = ()
     tip_compliance: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 4, 3)))
     no_margin_s: float = 0.0
+    notes: tuple[str, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -156,8 +158,15 @@ class TransferPlan:
             touching = self.active
             doc["ik_error_max_mm"] = float(np.max(self.ik_error_m[touching], initial=0.0) * 1000)
             doc["force_max_n"] = float(np.max(self.force_n, initial=0.0))
-            doc["residual_max"] = float(np.nanmax(self.residual, initial=0.0))
+            solved = self.residual[np.isfinite(self.residual)]
+            doc["residual_max"] = float(np.max(solved, initial=0.0))
+            doc["unbalanced_s"] = round(
+                float(np.sum(~np.isfinite(self.residual) & (self.active.sum(axis=1) >= 2)))
+                * (self.t_s[1] - self.t_s[0] if self.t_s.size > 1 else 0.0),
+                3,
+            )
             doc["no_margin_s"] = round(self.no_margin_s, 3)
+            doc["notes"] = list(self.notes)
             doc["dropped"] = [{"track": track, "reason": why} for track, why in self.dropped]
         return doc
 
@@ -484,12 +493,22 @@ def transfer(
     # Where the object starts: the grasp planner's tripod on the Allegro, else the hand's own site.
     preset: dict[int, tuple[FloatArray, FloatArray]] = {}
     dropped: list[tuple[int, str]] = []
-    use_planner = placement == "planner" or (placement == "auto" and hand.kind is HandKind.ALLEGRO)
-    if use_planner:
-        if grasp is None:
-            grasp = plan_grasp(spec, progress=progress)
-        if not grasp.feasible or grasp.setup is None:
+    notes: list[str] = []
+    # The planner plans a tripod: it serves a skill whose contacts take index, middle and thumb.
+    tripod_skill = {0, 1, 3} <= set(fingers)
+    use_planner = placement == "planner" or (
+        placement == "auto" and hand.kind is HandKind.ALLEGRO and tripod_skill
+    )
+    if use_planner and grasp is None:
+        grasp = plan_grasp(spec, progress=progress)
+    if use_planner and grasp is not None and (not grasp.feasible or grasp.setup is None):
+        if placement == "planner":
             return cannot(f"the grasp planner finds no tripod of {hand.name} for {spec.name}: {grasp.reason}")
+        notes.append(
+            f"the grasp planner finds no tripod for {spec.name} ({grasp.reason}): the skill's contacts"
+        )
+        use_planner = False
+    if use_planner and grasp is not None and grasp.setup is not None:
         pos0, quat0 = grasp.setup.object_pos, grasp.setup.object_quat
         q_start = np.asarray(grasp.setup.q_preshape, dtype=float)
         R_start = Rotation.from_quat(quat0, scalar_first=True).as_matrix()
@@ -591,6 +610,9 @@ def transfer(
     mask[list(fingers)] = True
     target = np.zeros((4, 3))
     facing = np.zeros((4, 3))
+    codes = plan_skill.state_codes[:, np.array(tracks)]
+    moving = active & np.isin(codes, (ContactState.ROLLING.code, ContactState.SLIDING.code))
+    offset = np.zeros((cols, 3))
     for row in range(m):
         target[list(fingers)] = tips[row]
         facing[list(fingers)] = nrm_palm[row]
@@ -605,8 +627,35 @@ def transfer(
                 solution = IKSolution(
                     merged, np.minimum(solution.error_m, retry.error_m), solution.iterations
                 )
+        # A rolling or sliding contact need not land where the skill's did: the surface point
+        # under the nearest tip is as good, and the contact goes on from there.
+        for col in np.flatnonzero(moving[row] & (solution.error_m[list(fingers)] > REACH_TOLERANCE_M / 3)):
+            f = fingers[col]
+            R = R_t[row].as_matrix()
+            reached = R.T @ (ik.tips(solution.q)[f] - object_pos[row])
+            n_obj = normals[row, col]
+            radius = ik.pad_radius_m[f]
+            sp, sn = _surface(geometry, (reached + n_obj * radius)[None], n_obj[None])
+            if not np.all(np.isfinite(sp)):
+                continue
+            offset[col] += sp[0] - points[row, col]
+            points[row, col], normals[row, col] = sp[0], sn[0]
+            tips[row, col] = object_pos[row] + R @ (sp[0] - sn[0] * radius)
+            nrm_palm[row, col] = R @ sn[0]
+            solution.error_m[f] = float(np.linalg.norm(ik.tips(solution.q)[f] - tips[row, col]))
         q[row], q_prev = solution.q, solution.q
         error[row] = solution.error_m[list(fingers)]
+        if row + 1 < m and np.any(offset != 0.0):
+            for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]):
+                R = R_t[row + 1].as_matrix()
+                sp, sn = _surface(
+                    geometry, (points[row + 1, col] + offset[col])[None], normals[row + 1, col][None]
+                )
+                if np.all(np.isfinite(sp)):
+                    points[row + 1, col], normals[row + 1, col] = sp[0], sn[0]
+                    radius = ik.pad_radius_m[fingers[col]]
+                    tips[row + 1, col] = object_pos[row + 1] + R @ (sp[0] - sn[0] * radius)
+                    nrm_palm[row + 1, col] = R @ sn[0]
     compliance = np.zeros((m, cols, 4, 3))
     for row in range(m):
         for col, f in enumerate(fingers):
@@ -647,7 +696,40 @@ def transfer(
         residual = np.where(short_rows, full.residual, forces.residual)
         forces = SkillForces(c_all, forces.status, residual)
     no_margin_s = float(short_rows.sum() * period)
+    still_short = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
+    if still_short.any():
+        # A demonstrated slide whose friction cannot carry the load on this hand's contacts:
+        # the finger sticks instead (its contact still moves as the skill's does).
+        sticking = tuple(
+            type(phase)(
+                phase.t0_s,
+                phase.t1_s,
+                tuple(PhaseContact(pc.index, ContactState.FIXED) for pc in phase.contacts),
+            )
+            for phase in phases
+        )
+        stuck = solve_skill_forces(
+            t, sticking, points, normals, tangents, [m_ * FRICTION_MARGIN for m_ in mu], wrench, f0_n=f0
+        )
+        forces = SkillForces(
+            np.where(still_short[:, None, None], stuck.c, forces.c),
+            forces.status,
+            np.where(still_short, stuck.residual, forces.residual),
+        )
+        fixed_rows = still_short & np.isfinite(stuck.c[:, :, 0]).all(axis=1, where=active)
+        if fixed_rows.any():
+            notes.append(f"sliding contacts solved as sticking for {fixed_rows.sum() * period:.2f} s")
     two_or_more = active.sum(axis=1) >= 2
+    # A grip that needs more than LEANING_FORCE_N is no grip: an ill-posed balance, not a target.
+    absurd = two_or_more & (np.where(active, np.nan_to_num(forces.c[:, :, 0]), 0.0) > LEANING_FORCE_N).any(
+        axis=1
+    )
+    if absurd.any():
+        forces = SkillForces(
+            np.where(absurd[:, None, None], np.nan, forces.c),
+            forces.status,
+            np.where(absurd, np.nan, forces.residual),
+        )
     unsolved = two_or_more & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
     # Where the demonstration's own fingertips did not balance the load either, the hand
     # leaned on its palm or links, which a skill does not record: its own hand leans again.
@@ -693,4 +775,5 @@ def transfer(
         tuple(dropped),
         compliance,
         no_margin_s,
+        tuple(notes),
     )

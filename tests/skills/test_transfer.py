@@ -1,0 +1,169 @@
+"""Skill transfer and execution: a demonstrated grasp-and-lift planned for and run on other hands.
+
+The plan is checked on its physics (equilibrium, friction cones, contacts on the surface,
+tips a pad radius off it, IK); the runs on the motion they reproduce. The hands that
+cannot do a skill say why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dexskill.core.errors import ConfigError
+from dexskill.hands import ALLEGRO, LEAP
+from dexskill.planning import plan_grasp
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.skills import (
+    Skill,
+    TransferPlan,
+    assign_fingers,
+    execute,
+    extract,
+    hand_for,
+    skill_object,
+    transfer,
+)
+from dexskill.skills.phases import Role
+from dexskill.skills.run import run_skill
+from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
+from dexskill.skills.transfer import PLAN_F0_N
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def skill(tmp_path_factory: pytest.TempPathFactory) -> Skill:
+    path: Path = tmp_path_factory.mktemp("transfer") / "demo.h5"
+    demo = demonstrate(starter_scripts()["grasp-and-lift"], emulated_user(0, users=1), path)
+    return extract(path, demo.episode, name="grasp-and-lift")
+
+
+@pytest.fixture(scope="module")
+def allegro_plan(skill: Skill) -> TransferPlan:
+    spec = skill_object(skill)
+    grasp = plan_grasp(spec, trials=0, use_cache=False)  # the mechanics' best tripod, quickly
+    return transfer(skill, ALLEGRO, grasp=grasp)
+
+
+def _check_physics(plan: TransferPlan) -> None:
+    """W c = −f, the friction cones, contacts on the surface and tips a pad radius off it."""
+    assert plan.feasible, plan.reason
+    touching = plan.active
+    solved = np.isfinite(plan.residual)
+    assert np.all(plan.residual[solved] < 1e-8)
+    c = plan.c
+    mu = plan.spec.friction  # the cones of the object itself; the plan keeps a margin where it can
+    tangential = np.linalg.norm(c[..., 1:], axis=-1)
+    rows = touching & solved[:, None]
+    assert np.all(tangential[rows] <= mu * c[..., 0][rows] + 1e-8)
+    assert np.all(c[..., 0][rows] >= PLAN_F0_N - 1e-8)
+    assert np.all(plan.force_n[touching] >= PLAN_F0_N - 1e-8) and np.all(plan.force_n[~touching] == 0.0)
+    geometry = ObjectGeometry.from_spec(plan.spec)
+    p = plan.points_obj[touching]
+    n = plan.normals_obj[touching]
+    back = 0.01
+    hit = geometry.ray_distance(p - back * n, n)
+    np.testing.assert_allclose(hit, back, atol=2e-4)
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix()
+    contact_palm = plan.object_pos_palm[:, None, :] + np.einsum("mij,mcj->mci", R, plan.points_obj)
+    normal_palm = np.einsum("mij,mcj->mci", R, plan.normals_obj)
+    off = np.einsum("mci,mci->mc", contact_palm - plan.tip_palm, normal_palm)
+    np.testing.assert_allclose(off[touching], 0.012, atol=1e-6)  # the WTS-FT / human pad radius
+    assert plan.ik_error_m[touching].max() < 1e-3
+
+
+def test_roles_go_to_fingers_by_role_then_by_name(skill: Skill) -> None:
+    tracks, fingers = assign_fingers(skill)
+    by_track = dict(zip(tracks, fingers, strict=True))
+    thumb = next(i for i, c in enumerate(skill.contacts) if c.role is Role.THUMB)
+    assert by_track[thumb] == 3
+    assert {skill.contacts[t].finger for t in tracks} == {"index", "middle", "ring", "thumb"}
+    with pytest.raises(ConfigError, match="4 contacts and the hand has 3 fingers"):
+        assign_fingers(skill, fingers=(0, 1, 3))
+    active = skill.active.copy()
+    active[:, [i for i, c in enumerate(skill.contacts) if c.finger == "ring"]] = False
+    without_ring = dataclasses.replace(skill, active=active)
+    with pytest.raises(ConfigError, match="opposes a thumb and the hand has none"):
+        assign_fingers(without_ring, fingers=(0, 1, 2))
+
+
+def test_the_allegro_plan_holds_on_the_planned_tripod(allegro_plan: TransferPlan) -> None:
+    _check_physics(allegro_plan)
+    # The tripod's fingertips carry the bottle by themselves once the support has gone.
+    carried = allegro_plan.active.sum(axis=1) == 3
+    assert np.isfinite(allegro_plan.residual[carried]).all()
+    # The planned tripod has index, middle and thumb; the skill's ring is left to them, with the reason.
+    assert allegro_plan.fingers == (0, 1, 3)
+    assert [why for _, why in allegro_plan.dropped] == ["the planned tripod of allegro has no ring finger"]
+    # The object's path is the skill's, from the planned start.
+    assert np.abs(np.diff(allegro_plan.object_pos_palm, axis=0)).max() < 1e-3
+
+
+def test_the_identity_plan_keeps_the_demonstrated_contacts(skill: Skill) -> None:
+    hand = hand_for(skill, "human")
+    plan = transfer(skill, hand)
+    _check_physics(plan)
+    # The demonstration rests the bottle on the palm, which a skill does not record: its own
+    # hand may lean on it again, at the smallest force; another hand may not (the Allegro test).
+    assert plan.to_json()["unbalanced_s"] > 0.0
+    assert plan.fingers == (0, 1, 2, 3) and not plan.dropped
+    shown = skill.resample(0.02)
+    rows = plan.active.all(axis=1)
+    gap = np.linalg.norm(plan.points_obj[rows] - shown.points_obj[rows][:, list(plan.tracks)], axis=-1)
+    assert gap.max() < 1e-3
+
+
+def test_the_identity_run_reproduces_the_demonstrated_motion(skill: Skill) -> None:
+    run = run_skill(skill, hand_for(skill, "human"))
+    assert run.result is not None and run.completed, run.to_json()
+    result = run.result
+    assert not result.dropped
+    assert result.position_rms_mm <= 2.0 and result.rotation_rms_deg <= 2.0
+    doc = run.to_json()
+    for key in (
+        "skill",
+        "hand",
+        "object",
+        "completed",
+        "reason",
+        "position_rms_mm",
+        "rotation_rms_deg",
+        "final_position_error_mm",
+        "final_rotation_error_deg",
+        "force_error_rms_n",
+        "force_error_max_n",
+        "dropped",
+    ):
+        assert key in doc
+
+
+def test_the_allegro_carries_the_object_along_the_skill(allegro_plan: TransferPlan) -> None:
+    result = execute(allegro_plan)
+    assert result.completed and not result.dropped, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.carried.any()
+    # Only joints and touch drive it: the commanded press moved with the tactile error.
+    assert np.ptp(result.press_n[result.carried], axis=0).max() > 0.0
+
+
+def test_a_skill_the_hand_cannot_reach_is_refused_with_the_finger(skill: Skill) -> None:
+    # The object put 15 cm beyond the fingertips: no finger reaches any point of it.
+    far = dataclasses.replace(ALLEGRO, grasp_site_palm=ALLEGRO.grasp_site_palm + np.array([0.15, 0.0, 0.0]))
+    plan = transfer(skill, far, placement="skill")
+    assert not plan.feasible
+    assert plan.reason is not None and "finger of allegro" in plan.reason and "reach" in plan.reason
+    assert "cannot" in run_skill(skill, far, placement="skill").to_json()["reason"]
+
+
+def test_bad_options_are_named(skill: Skill) -> None:
+    with pytest.raises(ConfigError, match="placement must be one of"):
+        transfer(skill, ALLEGRO, placement="anywhere")
+    with pytest.raises(ConfigError, match="plans the Allegro's tripod"):
+        transfer(skill, LEAP, placement="planner")
+    with pytest.raises(ConfigError, match="unknown hand"):
+        hand_for(skill, "barrett")
