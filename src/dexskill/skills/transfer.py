@@ -629,7 +629,9 @@ def transfer(
                 )
         # A rolling or sliding contact need not land where the skill's did: the surface point
         # under the nearest tip is as good, and the contact goes on from there.
-        for col in np.flatnonzero(moving[row] & (solution.error_m[list(fingers)] > REACH_TOLERANCE_M / 3)):
+        for col in np.flatnonzero(
+            moving[row] & (solution.error_m[list(fingers)] > REACH_TOLERANCE_M / 3)
+        ).tolist():
             f = fingers[col]
             R = R_t[row].as_matrix()
             reached = R.T @ (ik.tips(solution.q)[f] - object_pos[row])
@@ -646,7 +648,7 @@ def transfer(
         q[row], q_prev = solution.q, solution.q
         error[row] = solution.error_m[list(fingers)]
         if row + 1 < m and np.any(offset != 0.0):
-            for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]):
+            for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]).tolist():
                 R = R_t[row + 1].as_matrix()
                 sp, sn = _surface(
                     geometry, (points[row + 1, col] + offset[col])[None], normals[row + 1, col][None]
