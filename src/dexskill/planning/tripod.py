@@ -13,9 +13,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dexskill.control import TRIPOD_PRESHAPE
-from dexskill.hands import Finger, forward_kinematics
+from dexskill.hands import Finger, IKStatus, forward_kinematics
 from dexskill.hands.allegro import PAD_LENGTH_M, PAD_RADIUS_M, PAD_WIDTH_M, TIP_CENTRE_DISTAL
 from dexskill.hands.working_plane import solve_in_plane, to_plane
+from dexskill.planning.pitch_reach import reach_status, solve_nearest_pitch
 from dexskill.sim.object_geometry import ObjectGeometry
 
 PADS = (Finger.INDEX, Finger.MIDDLE, Finger.THUMB)
@@ -47,6 +48,9 @@ _PITCH_STEPS = tuple(
     float(x) for x in np.concatenate([[0.0], np.outer(np.arange(1, 25) * 0.04, [1.0, -1.0]).ravel()])
 )
 """Pitch offsets [rad] tried, nearest first, when a pad cannot face the surface square on."""
+
+_THUMB_FIRST = (2, 0, 1)
+"""`PADS` indices in the order `_solve_tips` solves them."""
 
 _RAY_START_M = 0.3
 _DPSI_RAD = 0.02
@@ -285,26 +289,28 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
         return solved
     q = solved
     # Room to close: each tip CLOSE_M further in along its normal.
-    closed = _solve_tips(planes, q, tip_centres - CLOSE_M * normals, normals)
+    closed = _solve_tips(planes, q, tip_centres - CLOSE_M * normals, normals, exact_facing=True)
     if isinstance(closed, str):
         return f"cannot close: {closed}"
-    # Room to turn: the closed tips turned about the axis either way.
+    # Room to turn: the closed tips turned about the axis either way. Whether a pose is reachable
+    # does not depend on the pose it is reached from (every joint's range is under pi), so only the
+    # turn of TURN_RAD, which the judge's joint margins read, is solved; the other steps are tested.
     turned = []
     room = np.zeros(2)
     pressed = tip_centres - CLOSE_M * normals
     for side, sign in enumerate((1.0, -1.0)):
-        angle, q_from = 0.0, closed
+        angle = 0.0
         while angle < MAX_TURN_RAD - 1e-9:
             spin = Rotation.from_rotvec(sign * (angle + TURN_STEP_RAD) * axis)
-            result = _solve_tips(
-                planes, q_from, crossings + spin.apply(pressed - crossings), spin.apply(normals)
-            )
-            if isinstance(result, str):
+            moved, facing_normals = crossings + spin.apply(pressed - crossings), spin.apply(normals)
+            if abs(angle + TURN_STEP_RAD - TURN_RAD) < 1e-9:
+                result = _solve_tips(planes, closed, moved, facing_normals, exact_facing=True)
+                if isinstance(result, str):
+                    break
+                turned.append(result)
+            elif not _reaches(planes, closed, moved, facing_normals):
                 break
             angle += TURN_STEP_RAD
-            q_from = result
-            if abs(angle - TURN_RAD) < 1e-9:
-                turned.append(result)
         if angle < TURN_RAD - 1e-9:
             return f"no room to turn {'counter-' if sign > 0 else ''}clockwise"
         room[side] = angle
@@ -323,22 +329,46 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
     return Tripod(params, q, object_pos, quat, tuple(contacts), np.array([closed, *turned]), room)
 
 
+def _reaches(planes: dict[Finger, np.ndarray], q: np.ndarray, tips: np.ndarray, normals: np.ndarray) -> bool:
+    """Whether `_solve_tips` (exact facing) finds joints for these tips; index and middle are not solved."""
+    for k in _THUMB_FIRST:
+        finger = PADS[k]
+        T = planes[finger]
+        uv, _ = to_plane(T, tips[k])
+        tool = TIP_CENTRE_DISTAL[finger.value]
+        if finger is Finger.THUMB:
+            if solve_in_plane(finger, uv, q[finger.joints], tool_distal=tool).q is None:
+                return False
+            continue
+        crest = T[:3, :3].T @ -normals[k]
+        pitch = float(np.arctan2(-crest[2], crest[0]))
+        if solve_in_plane(finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch).q is not None:
+            continue  # square on: no need to look at other pitches
+        if reach_status(finger, uv, q[finger.joints], tool, pitch) is not IKStatus.REACHABLE:
+            return False
+    return True
+
+
 def _solve_tips(
     planes: dict[Finger, np.ndarray],
     q: np.ndarray,
     tips: np.ndarray,
     normals: np.ndarray,
     *,
-    exact_facing: bool = True,
+    exact_facing: bool,
 ) -> np.ndarray | str:
     """Joints that put each fingertip's centre at ``tips[k]`` (palm), pads facing ``-normals[k]``.
 
     Where a pad cannot face square on, ``exact_facing`` finds the nearest facing the
-    limits allow (the IK's own search, about 5 ms a finger); otherwise the nearest on
+    limits allow (about 1 ms a finger); otherwise the nearest on
     a ladder of `_PITCH_STEPS` (well under 1 ms), enough to tell whether a pose is reachable.
+    The thumb, whose IK is closed-form, goes first: where it cannot reach, the other two
+    need no search. The nearest facing comes from `solve_nearest_pitch`, the IK's own
+    answer without its step-by-step scan (which took up to 2,500 solutions).
     """
     q = q.copy()
-    for k, finger in enumerate(PADS):
+    for k in _THUMB_FIRST:
+        finger = PADS[k]
         T = planes[finger]
         uv, _ = to_plane(T, tips[k])
         tool = TIP_CENTRE_DISTAL[finger.value]
@@ -348,9 +378,7 @@ def _solve_tips(
             crest = T[:3, :3].T @ -normals[k]
             pitch = float(np.arctan2(-crest[2], crest[0]))
             if exact_facing:
-                result = solve_in_plane(
-                    finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch, nearest_pitch=True
-                )
+                result = solve_nearest_pitch(finger, uv, q[finger.joints], tool, pitch)
             for step in () if exact_facing else _PITCH_STEPS:
                 result = solve_in_plane(
                     finger, uv, q[finger.joints], tool_distal=tool, pitch_rad=pitch + step
