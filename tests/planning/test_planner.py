@@ -11,12 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dexskill.core.errors import ConfigError
 from dexskill.grasp import column_slices, nearest_to_targets, wrench_matrix
 from dexskill.planning import GraspPlan, TripodParams, design_tripod, hold_trial, plan_grasp, plan_key
 from dexskill.planning.mechanics import WORST_FRICTION_SCALE, TripodJudge
 from dexskill.planning.tripod import GAP_M, PADS
-from dexskill.sim import load_object
+from dexskill.sim import World, load_object
 from dexskill.sim.objects import ObjectSpec, Shape
+from dexskill.sim.world_config import MAX_OBJECT_WIDTH_M
 
 # A placement of the bottle the planner's samples reach (within its bounds).
 BOTTLE_PARAMS = TripodParams(0.1, 0.0, 0.2, 0.15, 1.15, 0.23, 0.14, -0.008, 0.0)
@@ -100,6 +102,23 @@ def test_objects_out_of_the_tripods_range_are_refused_by_name(change: dict[str, 
     plan = plan_grasp(dataclasses.replace(spec, **change), use_cache=False)
     assert not plan.feasible and plan.setup is None
     assert plan.reason is not None and plan.reason.startswith(reason)
+
+
+@pytest.mark.parametrize("radius_m", [0.0426, 0.046])
+def test_a_too_wide_object_gets_the_same_refusal_from_the_world_and_the_planner(radius_m: float) -> None:
+    spec = ObjectSpec(name="drum", shape=Shape.CYLINDER, mass_kg=0.1, radius=radius_m, height=0.12)
+    with pytest.raises(ConfigError) as refused:
+        World(spec)
+    plan = plan_grasp(spec, use_cache=False)
+    assert plan.reason is not None and plan.reason.startswith("too large")
+    # One limit, one sentence: the world's message is the planner's reason after the field it names.
+    assert str(refused.value) == f"{spec.where}: radius: {plan.reason}"
+    assert f"{MAX_OBJECT_WIDTH_M * 1000:.0f} mm" in plan.reason
+
+
+def test_an_object_just_inside_the_width_limit_is_built_by_the_world() -> None:
+    spec = ObjectSpec(name="drum", shape=Shape.CYLINDER, mass_kg=0.1, radius=0.0424, height=0.12)
+    assert World(spec).geometry.max_width_m == pytest.approx(0.0848)  # type: ignore[union-attr]
 
 
 def test_plan_grasp_cli_exits_2_in_one_line_for_an_object_it_cannot_hold(tmp_path: Path) -> None:

@@ -34,11 +34,10 @@ from dexskill.planning.trial import hold_trial
 from dexskill.planning.tripod import Tripod, TripodParams, design_tripod
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape
+from dexskill.sim.world_config import too_wide
 
 MIN_WIDTH_M = 0.03
 """Narrowest object the tripod can hold across [m]: index, middle and thumb meet below it."""
-MAX_WIDTH_M = 0.085
-"""Widest [m]: the thumb cannot reach round a wider one."""
 MIN_LENGTH_M = 0.06
 """Shortest along its axis [m]: index's and middle's planes lie about 45 mm apart."""
 
@@ -75,9 +74,9 @@ def _length(geometry: ObjectGeometry) -> float:
 
 def _out_of_range(spec: ObjectSpec, geometry: ObjectGeometry, force_n: float) -> str | None:
     width = geometry.max_width_m
-    if width > MAX_WIDTH_M:
-        limit = f"the tripod holds up to {MAX_WIDTH_M * 1000:.0f} mm"
-        return f"too large: {width * 1000:.0f} mm across its axis; {limit}"
+    wide = too_wide(width)  # the world's own limit and words
+    if wide is not None:
+        return wide
     if width < MIN_WIDTH_M:
         limit = f"the tripod holds from {MIN_WIDTH_M * 1000:.0f} mm"
         return f"too small: {width * 1000:.0f} mm across its axis; {limit}"

@@ -45,8 +45,9 @@ from dexskill.sim.scene import FLOOR_X_M, PAD_CONTACT_SLOTS, SceneIds, scene_mjc
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
-from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, MAX_OBJECT_WIDTH_M, WorldConfig
+from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, WorldConfig, too_wide
 from dexskill.sim.world_config import GRASP_SITE_PALM as GRASP_SITE_PALM  # re-exported by dexskill.sim
+from dexskill.sim.world_config import MAX_OBJECT_WIDTH_M as MAX_OBJECT_WIDTH_M  # the limit it refuses by
 
 
 class World:
@@ -82,12 +83,9 @@ class World:
         self.config = config
         self.spec = obj
         self.geometry = ObjectGeometry.from_spec(obj) if obj is not None else None
-        if obj is not None and self.geometry is not None and self.geometry.max_width_m > MAX_OBJECT_WIDTH_M:
-            raise ConfigError(
-                f"{obj.where}: {obj.size_key}: the object is {self.geometry.max_width_m * 1000:.0f} mm "
-                f"across its axis; allowed: up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm (the hand's tripod "
-                f"grasp takes objects up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm)"
-            )
+        wide = too_wide(self.geometry.max_width_m) if self.geometry is not None else None
+        if obj is not None and wide is not None:
+            raise ConfigError(f"{obj.where}: {obj.size_key}: {wide}")
         self.hand = config.hand
         pos = self.hand.grasp_site_palm if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)

@@ -3,7 +3,7 @@
 :class:`WorldConfig` holds everything about the world that is not the object: the
 control period, the scene, the servo, the pad layer and whether the per-period work
 runs compiled. :data:`GRASP_SITE_PALM` and :data:`AXIS_ACROSS_FINGERS` are the
-object's default pose, :data:`MAX_OBJECT_WIDTH_M` the widest object the hand takes.
+object's default pose, :data:`MAX_OBJECT_WIDTH_M` the widest object the hand takes (:func:`too_wide`).
 """
 
 from __future__ import annotations
@@ -26,8 +26,28 @@ AXIS_ACROSS_FINGERS = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
 """Object orientation (w, x, y, z) that lays its axis (local z) along the palm's y, across the fingers,
 so that it turns about an axis parallel to the palm (seed 001 §III-A)."""
 
-MAX_OBJECT_WIDTH_M = 0.09
-"""Widest object the tripod opens around [m]."""
+MAX_OBJECT_WIDTH_M = 0.085
+"""Widest object across its axis the tripod holds [m]: the thumb cannot reach round a wider one.
+
+The one limit both `World` and the planner (`dexskill.planning.plan_grasp`) refuse by,
+with the same words (:func:`too_wide`)."""
+
+
+def too_wide(width_m: float) -> str | None:
+    """Why an object this wide across its axis is refused, or None when the hand takes it.
+
+    Args:
+        width_m: the object's largest extent across its axis [m].
+
+    Returns:
+        "too large: … mm across its axis; the tripod holds up to 85 mm", or None.
+    """
+    if width_m <= MAX_OBJECT_WIDTH_M:
+        return None
+    return (
+        f"too large: {width_m * 1000:.0f} mm across its axis; "
+        f"the tripod holds up to {MAX_OBJECT_WIDTH_M * 1000:.0f} mm"
+    )
 
 
 @dataclass(frozen=True)
