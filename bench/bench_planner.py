@@ -7,8 +7,11 @@
 - **Cached**: the same plans read back from the cache. Target ≤ 50 ms.
 - **Baseline**: the grid study the planner replaced, ``examples/tripod_reach.py``
   (its coarse grid, on the bottle only: no world trial), timed as a subprocess.
+- **Nearest facing**: the tripod's IK (`planning.pitch_reach.solve_nearest_pitch`)
+  against the hand's own pitch scan (`solve_in_plane(..., nearest_pitch=True)`) on
+  the same random targets, alternating, with the ratio; the answers must agree.
 
-    python bench/bench_planner.py [--objects 10] [--seed 0] [--skip-baseline] [--out FILE]
+    python bench/bench_planner.py [--objects 10] [--seed 0] [--skip-baseline] [--ik-only] [--out FILE]
 """
 
 from __future__ import annotations
@@ -29,7 +32,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from dexskill.experiments.grasp_setups import TurnsBothWays
+from dexskill.hands import Finger
+from dexskill.hands.allegro import LOWER_LIMITS, TIP_CENTRE_DISTAL, UPPER_LIMITS
+from dexskill.hands.working_plane import solve_in_plane
 from dexskill.planning import plan_grasp
+from dexskill.planning.pitch_reach import solve_nearest_pitch
 from dexskill.sim import load_object, shipped_objects
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.random_objects import random_objects
@@ -70,6 +77,33 @@ def plan_all(specs: list[ObjectSpec]) -> list[dict[str, Any]]:
     return rows
 
 
+def nearest_facing(n: int = 300, seed: int = 0) -> dict[str, float]:
+    """Median time of the tripod's nearest-facing IK and of the hand's pitch scan [s], on the same targets."""
+    rng = np.random.default_rng(seed)
+    finger = Finger.INDEX
+    tool = TIP_CENTRE_DISTAL[finger.value]
+    fast, scan = [], []
+    for _ in range(n):
+        q = rng.uniform(LOWER_LIMITS[finger.joints], UPPER_LIMITS[finger.joints])
+        uv = rng.uniform([-0.02, 0.0], [0.12, 0.13])
+        pitch = float(rng.uniform(-1.0, 3.0))
+        t0 = time.perf_counter()
+        exact = solve_in_plane(finger, uv, q, tool_distal=tool, pitch_rad=pitch, nearest_pitch=True)
+        t1 = time.perf_counter()
+        found = solve_nearest_pitch(finger, uv, q, tool, pitch)
+        t2 = time.perf_counter()
+        if (exact.q is None) != (found.q is None):
+            raise SystemExit(f"the two IK paths disagree at {uv}, {q}, {pitch}")
+        scan.append(t1 - t0)
+        fast.append(t2 - t1)
+    return {
+        "scan_median_s": float(np.median(scan)),
+        "fast_median_s": float(np.median(fast)),
+        "scan_mean_s": float(np.mean(scan)),
+        "fast_mean_s": float(np.mean(fast)),
+    }
+
+
 def baseline_grid_s() -> float:
     """Wall time of the coarse grid study the planner replaced [s]."""
     t0 = time.perf_counter()
@@ -90,11 +124,20 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--skip-baseline", action="store_true")
+    parser.add_argument("--ik-only", action="store_true", help="only the nearest-facing IK comparison")
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench_planner.json")
     args = parser.parse_args()
     os.environ["DEXSKILL_CACHE"] = tempfile.mkdtemp(prefix="dexskill-bench-plans-")
     cpu = platform.processor() or platform.machine()
     print(f"machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    ik = nearest_facing()
+    print(
+        f"nearest facing, index: the hand's scan {ik['scan_mean_s'] * 1e3:.2f} ms mean "
+        f"({ik['scan_median_s'] * 1e3:.2f} median), the tripod's {ik['fast_mean_s'] * 1e3:.2f} ms mean "
+        f"({ik['fast_median_s'] * 1e3:.2f} median): {ik['scan_mean_s'] / ik['fast_mean_s']:.1f}x by the mean"
+    )
+    if args.ik_only:
+        return
     specs = [load_object(n) for n in shipped_objects()] + random_objects(args.objects, args.seed)
     rows = plan_all(specs)
     cold = np.array([r["seconds"] for r in rows])
@@ -102,6 +145,7 @@ def main() -> None:
     random_rows = rows[len(shipped_objects()) :]
     summary: dict[str, Any] = {
         "machine": f"{cpu}, {os.cpu_count()} cores",
+        "nearest_facing": ik,
         "plan_median_s": float(np.median(cold)),
         "plan_range_s": [float(cold.min()), float(cold.max())],
         "cached_median_ms": float(np.median(cached) * 1000),
