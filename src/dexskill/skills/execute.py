@@ -46,7 +46,8 @@ LOST_CONTACT_N = 0.05
 LOST_CONTACT_S = 0.25
 """... when it stays below it this long [s]."""
 
-SUPPORT_MODE = "thumb"
+PAD_NORMAL_EVERY = 10
+"""The support's pad normals are read from the joints every this many periods (they turn slowly)."""
 
 SETTLE_S = 0.2
 """Force errors are judged once a contact has touched this long [s]."""
@@ -145,15 +146,6 @@ def _relative(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
     return np.asarray((base.inv() * Rotation.from_quat(q_to, scalar_first=True)).as_quat(scalar_first=True))
 
 
-def _interp(plan: TransferPlan, t_s: float) -> tuple[int, float]:
-    """The plan row at or before ``t_s`` and the fraction towards the next."""
-    row = int(np.clip(np.searchsorted(plan.t_s, t_s, side="right") - 1, 0, len(plan.t_s) - 1))
-    if row + 1 >= len(plan.t_s):
-        return row, 0.0
-    span = plan.t_s[row + 1] - plan.t_s[row]
-    return row, float(np.clip((t_s - plan.t_s[row]) / span, 0.0, 1.0))
-
-
 def _release_time(plan: TransferPlan) -> float:
     """When the support lets go: every column that ever touches has touched for :data:`RELEASE_DELAY_S`."""
     touching = plan.active.sum(axis=1)
@@ -226,7 +218,6 @@ def execute(
     )
     press = np.zeros(cols)
     was_active = np.zeros(cols, dtype=bool)
-    touch_since = np.full(cols, np.nan)
     low_since = np.full(cols, np.nan)
     release_s = _release_time(plan)
     rehold_s = _rehold_time(plan, release_s)
@@ -234,8 +225,6 @@ def execute(
     # The thumb holds its point once the support has gone (seed 001's supporting thumb): the
     # fingers regulate their forces against it, so the grip's error is not split across all.
     support = np.array([FINGERS[f].label == "thumb" for f in plan.fingers])
-    if SUPPORT_MODE == "none":
-        support[:] = False
     rec_t = np.zeros(n)
     rec_pos = np.zeros((n, 3))
     rec_quat = np.zeros((n, 4))
@@ -253,35 +242,51 @@ def execute(
     lower, upper = plan.hand.lower_limits, plan.hand.upper_limits
     last_row = len(plan.t_s) - 1
     last = 0
+    # Every period's plan values, interpolated up front: the loop only reads rows.
+    times = np.arange(n) * dt
+    rows = np.clip(np.searchsorted(plan.t_s, times, side="right") - 1, 0, last_row)
+    nexts = np.minimum(rows + 1, last_row)
+    span = np.where(nexts > rows, plan.t_s[nexts] - plan.t_s[rows], 1.0)
+    fracs = np.clip((times - plan.t_s[rows]) / span, 0.0, 1.0)
+    fracs[nexts == rows] = 0.0
+    q_noms = (1 - fracs)[:, None] * plan.q[rows] + fracs[:, None] * plan.q[nexts]
+    targets = (1 - fracs)[:, None] * plan.force_n[rows] + fracs[:, None] * plan.force_n[nexts]
+    actives = np.where((fracs < 0.5)[:, None], plan.active[rows], plan.active[nexts])
+    pushes = np.einsum("ncij,ncj->nci", plan.tip_compliance[rows], normals_palm[rows])  # rad per N
+    support_cols = np.flatnonzero(support)
+    touch_since = np.full(cols, np.inf)
+    pads = np.zeros((cols, 3))
     loop_started = time.perf_counter()
     for i in range(n):
         last = i
         t = world.time_s
-        row, a = _interp(plan, t)
-        nxt = min(row + 1, last_row)
-        active = plan.active[row] if a < 0.5 else plan.active[nxt]
-        q_cmd = (1 - a) * plan.q[row] + a * plan.q[nxt]
-        target = (1 - a) * plan.force_n[row] + a * plan.force_n[nxt]
-        texels = np.array([world.tactile_frames()[k].forces_n for k in pad_rows]).reshape(cols, -1)
+        active = actives[i]
+        target = targets[i]
+        frames = world.tactile_frames()
+        texels = np.stack([frames[k].forces_n for k in pad_rows]).reshape(cols, -1)
         measured = np.where(texels > TOUCH_THRESHOLD_N, texels, 0.0).sum(axis=1)
         starting = active & ~was_active
         press[starting] = TOUCH_FORCE_N
         touch_since[starting] = t
         press[~active] = 0.0
-        touch_since[~active] = np.nan
+        touch_since[~active] = np.inf
         goal = target.copy()
         leading = active & ~support
-        if support.any() and leading.any() and active[support].all():
+        if support_cols.size and leading.any() and active[support_cols].all():
             # The support follows what the leading fingers push along its normal (seed 001's
             # balancing thumb), on the pads' normals from the joints: the grip stays internal.
-            pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
+            if i % PAD_NORMAL_EVERY == 0:
+                pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
             push = (measured[leading, None] * -pads[leading]).sum(axis=0)
-            goal[support] = max(float(push @ pads[support][0]), float(target[support][0]) * 0.5)
+            goal[support_cols] = max(
+                float(push @ pads[support_cols[0]]), 0.5 * float(target[support_cols[0]])
+            )
         press += np.where(active, PRESS_GAIN * (goal - measured), 0.0)
-        np.clip(press, *PRESS_RANGE_N, out=press)
+        np.clip(press, PRESS_RANGE_N[0], PRESS_RANGE_N[1], out=press)
         was_active = active
+        q_cmd = q_noms[i].copy()
         for col in np.flatnonzero(active):
-            q_cmd[joint_cols[col]] += plan.tip_compliance[row, col] @ (normals_palm[row, col] * press[col])
+            q_cmd[joint_cols[col]] += pushes[i, col] * press[col]
         world.command_joints(np.clip(q_cmd, lower, upper))
         if not released and t >= release_s:
             world.release_object()
@@ -292,21 +297,23 @@ def execute(
         if observer is not None:
             observer(world)
         pos, quat = world.object_pose()
-        rec_t[i], rec_pos[i], rec_quat[i], rec_row[i], rec_a[i] = world.time_s, pos, quat, row, a
+        now = world.time_s
+        rec_t[i], rec_pos[i], rec_quat[i], rec_row[i], rec_a[i] = now, pos, quat, rows[i], fracs[i]
         rec_press[i] = press
-        rec_force[i], rec_target[i], rec_active[i] = measured, np.where(active, target, 0.0), active
+        rec_force[i], rec_active[i] = measured, active
+        rec_target[i] = np.where(active, target, 0.0)
         rec_goal[i] = np.where(active, goal, 0.0)
-        carried[i] = released and not world.object_held and world.time_s < rehold_s
-        settled[i] = active & (world.time_s - np.nan_to_num(touch_since, nan=np.inf) >= SETTLE_S)
+        carried[i] = released and now < rehold_s and not world.object_held
+        settled[i] = active & (now - touch_since >= SETTLE_S)
         if world.object_dropped():
-            reason = f"dropped the object at t = {world.time_s:.2f} s"
+            reason = f"dropped the object at t = {now:.2f} s"
             break
         if carried[i]:
             low = active & (measured < LOST_CONTACT_N)
             low_since = np.where(low, np.where(np.isnan(low_since), t, low_since), np.nan)
             gone = np.flatnonzero(low & (t - low_since >= LOST_CONTACT_S))
             if gone.size:
-                reason = f"lost the {fingers[gone[0]].label} contact at t = {world.time_s:.2f} s"
+                reason = f"lost the {fingers[gone[0]].label} contact at t = {now:.2f} s"
                 break
         if progress is not None and i % 200 == 0:
             progress(i / n)

@@ -91,6 +91,19 @@ class HandIK:
         }
         self.kp = np.array([by_joint.get(j, 1.0) for j in range(N_JOINTS)])
         """Each joint's position-servo stiffness [N m/rad] (16,)."""
+        mujoco.mj_forward(self.model, self.data)
+        palm = self.model.body("palm").id
+        geoms = np.flatnonzero(self.model.geom_bodyid == palm)
+        signs = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], dtype=float)
+        tops = [0.0]
+        for g in geoms:
+            centre, half = self.model.geom_aabb[g, :3], self.model.geom_aabb[g, 3:]
+            corners = (
+                self.data.geom_xpos[g] + (centre + signs * half) @ self.data.geom_xmat[g].reshape(3, 3).T
+            )
+            tops.append(float(corners[:, 0].max()))
+        self.palm_top_m = max(tops)
+        """The highest point of the palm's geoms along x, the palm's normal [m] (their bounding boxes)."""
 
     def _set(self, q: FloatArray) -> None:
         self.data.qpos[:N_JOINTS] = q

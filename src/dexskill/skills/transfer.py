@@ -62,6 +62,13 @@ LEANING_FORCE_N = 50.0
 """A demonstration whose fingertips would need more than this to carry the load leaned on
 something else: its palm or links [N]."""
 
+UNSOLVED_BRIDGE_S = 0.1
+"""A balance lost for no longer than this is bridged from the samples around it [s]."""
+
+PALM_SUPPORT_M = 0.012
+"""A hand whose palm lies within this below the object can lean it on the palm, as a
+demonstrator's hand did [m] (the object's bounding box, so a round object counts as nearer)."""
+
 FRICTION_MARGIN = 2.0
 """The plan solves the forces with μ divided by this: a margin against slip [-]."""
 
@@ -383,6 +390,31 @@ def _nearest_reachable(
     if not np.all(np.isfinite(sp)):
         return None
     return sp[0], sn[0], q[best]
+
+
+def _long_runs(mask: NDArray[np.bool_], length: int) -> NDArray[np.bool_]:
+    """The samples of ``mask`` that lie in a run of more than ``length`` true samples."""
+    out = np.zeros_like(mask)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        if stop - start > length:
+            out[start:stop] = True
+    return out
+
+
+def _palm_gap_m(ik: HandIK, geometry: ObjectGeometry, pos: FloatArray, quat: FloatArray) -> float:
+    """How far the object's lowest point (along −x, the palm's normal) starts above the palm's top [m]."""
+    R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
+    boxes = geometry.piece_boxes if geometry.pieces else None
+    if boxes is not None and boxes.size:
+        low, high = boxes[0].min(axis=0), boxes[1].max(axis=0)
+    else:
+        low, high = geometry.centroid_m - geometry.extents_m / 2, geometry.centroid_m + geometry.extents_m / 2
+    corners = np.array(
+        [[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])]
+    )
+    lowest = float(np.min(pos[0] + corners @ R[0]))
+    return lowest - ik.palm_top_m
 
 
 def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
@@ -738,21 +770,33 @@ def transfer(
     shown = plan_skill.active
     shown_c = np.where(shown, plan_skill.c[:, :, 0], 0.0)
     leaning = (shown.sum(axis=1) >= 2) & ~(np.isfinite(shown_c) & (shown_c < LEANING_FORCE_N)).all(axis=1)
-    own_hand = hand.user is not None and skill.provenance.get("user") == hand.user.name
-    if own_hand:
-        unsolved &= ~leaning
+    palm_gap = _palm_gap_m(ik, geometry, pos0, quat0)
+    if palm_gap <= PALM_SUPPORT_M:  # this hand's palm is there to lean on, as the demonstrator's was
+        unsolved &= ~(leaning | absurd)
+    # A balance lost for a sample or two (a phase's edge) is bridged from its neighbours.
+    bridged = unsolved & ~_long_runs(unsolved, max(1, round(UNSOLVED_BRIDGE_S / period)))
+    if bridged.any():
+        notes.append(f"the balance bridged over {bridged.sum()} sample(s) from their neighbours")
+        unsolved &= ~bridged
     if unsolved.any():
         row = int(np.flatnonzero(unsolved)[0])
         if leaning[row]:
             return cannot(
                 f"the demonstration leaned on the palm or links at t = {t[row]:.2f} s, and no grip on "
-                f"{hand.name}'s fingertips alone carries the load there"
+                f"{hand.name}'s fingertips alone carries the load there (its palm is "
+                f"{palm_gap * 1000:.0f} mm below the object)"
             )
         return cannot(
             f"no grip on {hand.name}'s contacts balances the skill's load at t = {t[row]:.2f} s "
             f"(μ {min(mu) * FRICTION_MARGIN:.2f} with a margin of {FRICTION_MARGIN:g})"
         )
-    force = np.where(active, np.nan_to_num(forces.c[:, :, 0], nan=f0), 0.0)
+    normal = forces.c[:, :, 0].copy()
+    for col in range(cols):
+        solved = active[:, col] & np.isfinite(normal[:, col])
+        gaps = active[:, col] & ~solved
+        if gaps.any() and solved.any():
+            normal[gaps, col] = np.interp(t[gaps], t[solved], normal[solved, col])
+    force = np.where(active, np.nan_to_num(normal, nan=f0), 0.0)
     return TransferPlan(
         skill.name,
         hand,
