@@ -51,6 +51,7 @@ nav:
       - In-hand rotation: rotation.md
       - The glove: glove.md
       - Skills: skills.md
+      - Skill transfer: transfer.md
       - Experiments: experiments.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md

@@ -33,6 +33,7 @@ from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
 from dexskill.skills.phases import ContactState, PhaseContact, Role, tangent_frames
+from dexskill.skills.placement import REACH_TOLERANCE_M, palm_gap_m, reachable_shift, surface_along
 
 FloatArray = NDArray[np.float64]
 
@@ -47,9 +48,6 @@ APPROACH_CLEARANCE_M = 0.012
 
 APPROACH_S = 0.3
 """How long a finger takes from its waiting place to its contact, and back [s]."""
-
-REACH_TOLERANCE_M = 0.003
-"""A contact whose tip stays farther than this from its target is out of reach [m]."""
 
 PLAN_F0_N = 0.8
 """The smallest normal force the plan asks of a touching contact [N].
@@ -71,13 +69,6 @@ demonstrator's hand did [m] (the object's bounding box, so a round object counts
 
 FRICTION_MARGIN = 2.0
 """The plan solves the forces with μ divided by this: a margin against slip [-]."""
-
-_RAY_BACK_M = 0.03
-_PLACEMENT_STEPS = 8
-_REACH_SAMPLES = 1500
-_TOUCH_BAND_M = 0.004
-_PAD_FACING_COS = 0.5
-_NORMAL_PROBE_M = 0.001
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,171 +218,6 @@ def assign_fingers(
     return tracks, tuple(out[t] for t in tracks)
 
 
-def _surface(
-    geometry: ObjectGeometry, points: FloatArray, normals: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Each point moved onto the surface along its inward normal, with the surface's normal there.
-
-    Args:
-        geometry: the object.
-        points: points near the surface, object frame [m] (n, 3).
-        normals: their inward unit normals (n, 3).
-
-    Returns:
-        Surface points [m] (n, 3) and inward unit normals (n, 3); NaN rows where a ray misses.
-    """
-    n_pts = points.shape[0]
-    tangents = tangent_frames(normals)  # (n, 2, 3)
-    offsets = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) * _NORMAL_PROBE_M
-    origins = (
-        points[:, None, :] - normals[:, None, :] * _RAY_BACK_M + np.einsum("pj,njk->npk", offsets, tangents)
-    ).reshape(-1, 3)
-    dirs = np.repeat(normals, 3, axis=0)
-    t = geometry.ray_distance(origins, dirs).reshape(n_pts, 3)
-    t = np.where(np.isfinite(t), t, np.nan)
-    hits = origins.reshape(n_pts, 3, 3) + t[..., None] * normals[:, None, :]
-    surface = hits[:, 0]
-    cross = np.cross(hits[:, 1] - hits[:, 0], hits[:, 2] - hits[:, 0])
-    length = np.linalg.norm(cross, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inward = cross / length
-    flip = np.einsum("ij,ij->i", inward, normals) < 0
-    inward[flip] *= -1
-    bad = ~np.isfinite(t).all(axis=1) | (length[:, 0] < 1e-12)
-    surface[bad] = np.nan
-    inward[bad] = np.nan
-    return surface, inward
-
-
-def _reachable_shift(
-    ik: HandIK,
-    geometry: ObjectGeometry,
-    fingers: tuple[int, ...],
-    firsts: list[int],
-    points: FloatArray,
-    normals: FloatArray,
-    object_pos: FloatArray,
-    R_t: Rotation,
-    preset: dict[int, tuple[FloatArray, FloatArray]],
-    q_start: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """How far to move each contact, object frame [m] (c, 3), for its finger to reach it.
-
-    Each contact is judged where it first touches. Also returns the surface's inward
-    normal at each moved contact (c, 3), how far each tip stays from it [m] (c,), and the
-    posture [rad] (16,) that reaches them, a warm start for the path. A column in
-    ``preset`` starts from its given point and normal (a planned contact) instead; every
-    search starts from ``q_start``.
-
-    A finger that falls short stops at its nearest posture; the surface point under that
-    tip becomes the contact, and the search repeats from there.
-    """
-    rng = np.random.default_rng(0)
-    cols = len(fingers)
-    shift = np.zeros((cols, 3))
-    short = np.zeros(cols)
-    moved_normals = np.zeros((cols, 3))
-    seed = np.asarray(q_start, dtype=float).copy()
-    for col in range(cols):
-        q = np.asarray(q_start, dtype=float).copy()
-        row = firsts[col]
-        R = R_t[row].as_matrix()
-        p, n = preset.get(col, (points[row, col].copy(), normals[row, col].copy()))
-        p, n, q, error = _refine(ik, geometry, fingers[col], p, n, q, object_pos[row], R)
-        if error > REACH_TOLERANCE_M and col not in preset:
-            found = _nearest_reachable(ik, geometry, fingers[col], p, object_pos[row], R, rng)
-            if found is not None:
-                p, n, q, error = _refine(ik, geometry, fingers[col], *found, object_pos[row], R)
-        shift[col] = p - points[row, col]
-        moved_normals[col] = n
-        short[col] = error
-        seed[4 * fingers[col] : 4 * fingers[col] + 4] = q[4 * fingers[col] : 4 * fingers[col] + 4]
-    return shift, moved_normals, short, seed
-
-
-def _refine(
-    ik: HandIK,
-    geometry: ObjectGeometry,
-    finger: int,
-    p: FloatArray,
-    n: FloatArray,
-    q: FloatArray,
-    pos: FloatArray,
-    R: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Walk a contact to where the finger's tip reaches: solve, put the contact under the tip, repeat."""
-    radius = ik.pad_radius_m[finger]
-    mask = np.zeros(4, dtype=bool)
-    mask[finger] = True
-    target = np.zeros((4, 3))
-    facing = np.zeros((4, 3))
-    error = np.inf
-    for _ in range(_PLACEMENT_STEPS):
-        target[finger] = pos + R @ (p - n * radius)
-        facing[finger] = R @ n
-        solution = ik.solve(target, q, mask, normals_palm=facing, iterations=60)
-        q, error = solution.q, float(solution.error_m[finger])
-        if error < REACH_TOLERANCE_M / 3:
-            break
-        reached = R.T @ (ik.tips(q)[finger] - pos)
-        sp, sn = _surface(geometry, (reached + n * radius)[None], n[None])
-        if not np.all(np.isfinite(sp)):
-            break
-        p, n = sp[0], sn[0]
-    return p, n, q, error
-
-
-def _nearest_reachable(
-    ik: HandIK,
-    geometry: ObjectGeometry,
-    finger: int,
-    preferred: FloatArray,
-    pos: FloatArray,
-    R: FloatArray,
-    rng: np.random.Generator,
-) -> tuple[FloatArray, FloatArray, FloatArray] | None:
-    """The surface point nearest ``preferred`` that the finger touches with its pad, from sampled postures.
-
-    Returns the point and inward normal (object frame) and the posture, or None when no
-    sampled posture brings the pad to the surface.
-    """
-    cols = slice(4 * finger, 4 * finger + 4)
-    lower, upper = ik.lower[cols], ik.upper[cols]
-    q = np.tile(np.asarray(ik.hand.home_pose, dtype=float), (_REACH_SAMPLES, 1))
-    q[:, cols] = lower + rng.random((_REACH_SAMPLES, 4)) * (upper - lower)
-    tips = np.empty((_REACH_SAMPLES, 3))
-    pads = np.empty((_REACH_SAMPLES, 3))
-    for i in range(_REACH_SAMPLES):
-        tips[i] = ik.tips(q[i])[finger]
-        pads[i] = ik.pad_directions(q[i])[finger]
-    tips_obj = (tips - pos) @ R
-    pads_obj = pads @ R
-    axis_point = np.column_stack(
-        [
-            np.full(_REACH_SAMPLES, geometry.centroid_m[0]),
-            np.full(_REACH_SAMPLES, geometry.centroid_m[1]),
-            tips_obj[:, 2],
-        ]
-    )
-    towards = axis_point - tips_obj
-    length = np.linalg.norm(towards, axis=1)
-    ok = length > 1e-6
-    towards[ok] /= length[ok, None]
-    t = geometry.ray_distance(tips_obj, towards)
-    radius = ik.pad_radius_m[finger]
-    touching = ok & np.isfinite(t) & (np.abs(t - radius) < _TOUCH_BAND_M)
-    touching &= np.einsum("ij,ij->i", pads_obj, towards) > _PAD_FACING_COS
-    if not touching.any():
-        return None
-    contacts = tips_obj + towards * np.where(np.isfinite(t), t, 0.0)[:, None]
-    score = np.where(touching, np.linalg.norm(contacts - preferred, axis=1), np.inf)
-    best = int(np.argmin(score))
-    sp, sn = _surface(geometry, contacts[best][None], towards[best][None])
-    if not np.all(np.isfinite(sp)):
-        return None
-    return sp[0], sn[0], q[best]
-
-
 def _long_runs(mask: NDArray[np.bool_], length: int) -> NDArray[np.bool_]:
     """The samples of ``mask`` that lie in a run of more than ``length`` true samples."""
     out = np.zeros_like(mask)
@@ -400,21 +226,6 @@ def _long_runs(mask: NDArray[np.bool_], length: int) -> NDArray[np.bool_]:
         if stop - start > length:
             out[start:stop] = True
     return out
-
-
-def _palm_gap_m(ik: HandIK, geometry: ObjectGeometry, pos: FloatArray, quat: FloatArray) -> float:
-    """How far the object's lowest point (along −x, the palm's normal) starts above the palm's top [m]."""
-    R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
-    boxes = geometry.piece_boxes if geometry.pieces else None
-    if boxes is not None and boxes.size:
-        low, high = boxes[0].min(axis=0), boxes[1].max(axis=0)
-    else:
-        low, high = geometry.centroid_m - geometry.extents_m / 2, geometry.centroid_m + geometry.extents_m / 2
-    corners = np.array(
-        [[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])]
-    )
-    lowest = float(np.min(pos[0] + corners @ R[0]))
-    return lowest - ik.palm_top_m
 
 
 def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
@@ -587,7 +398,7 @@ def transfer(
         n_all = np.where(active[:, col, None], n_skill, n_skill[first])
         p_all = np.where(np.isfinite(p_all), p_all, p_skill[first])
         n_all = np.where(np.isfinite(n_all), n_all, n_skill[first])
-        sp, sn = _surface(geometry, p_all, n_all)
+        sp, sn = surface_along(geometry, p_all, n_all)
         if not np.all(np.isfinite(sp)):
             return cannot(
                 f"the skill's {skill.contacts[track].finger} contact finds no surface on {spec.name}"
@@ -597,7 +408,7 @@ def transfer(
     # Where a finger cannot reach the skill's contact, the nearest surface point it reaches instead.
     ik = HandIK(hand)
     firsts = [int(np.flatnonzero(active[:, col])[0]) if active[:, col].any() else 0 for col in range(cols)]
-    shift, normals_new, short, q_seed = _reachable_shift(
+    shift, normals_new, short, q_seed = reachable_shift(
         ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start
     )
     for col in range(cols):
@@ -607,7 +418,7 @@ def transfer(
             drift = points[:, col] - points[first, col]
             turn = n_new + normals[:, col] - normals[first, col]
             turn /= np.linalg.norm(turn, axis=1, keepdims=True)
-            points[:, col], normals[:, col] = _surface(geometry, p_new + drift, turn)
+            points[:, col], normals[:, col] = surface_along(geometry, p_new + drift, turn)
     # A finger that reaches no point of the surface leaves its load to the others, if a grasp remains.
     out_of_reach = (short > REACH_TOLERANCE_M) | ~np.isfinite(points).all(axis=(0, 2))
     thumb_col = [col for col, f in enumerate(fingers) if FINGERS[f].label == "thumb"]
@@ -669,7 +480,7 @@ def transfer(
             reached = R.T @ (ik.tips(solution.q)[f] - object_pos[row])
             n_obj = normals[row, col]
             radius = ik.pad_radius_m[f]
-            sp, sn = _surface(geometry, (reached + n_obj * radius)[None], n_obj[None])
+            sp, sn = surface_along(geometry, (reached + n_obj * radius)[None], n_obj[None])
             if not np.all(np.isfinite(sp)):
                 continue
             offset[col] += sp[0] - points[row, col]
@@ -682,7 +493,7 @@ def transfer(
         if row + 1 < m and np.any(offset != 0.0):
             for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]).tolist():
                 R = R_t[row + 1].as_matrix()
-                sp, sn = _surface(
+                sp, sn = surface_along(
                     geometry, (points[row + 1, col] + offset[col])[None], normals[row + 1, col][None]
                 )
                 if np.all(np.isfinite(sp)):
@@ -770,7 +581,7 @@ def transfer(
     shown = plan_skill.active
     shown_c = np.where(shown, plan_skill.c[:, :, 0], 0.0)
     leaning = (shown.sum(axis=1) >= 2) & ~(np.isfinite(shown_c) & (shown_c < LEANING_FORCE_N)).all(axis=1)
-    palm_gap = _palm_gap_m(ik, geometry, pos0, quat0)
+    palm_gap = palm_gap_m(ik, geometry, pos0, quat0)
     if palm_gap <= PALM_SUPPORT_M:  # this hand's palm is there to lean on, as the demonstrator's was
         unsolved &= ~(leaning | absurd)
     # A balance lost for a sample or two (a phase's edge) is bridged from its neighbours.
