@@ -1,11 +1,11 @@
-"""The dexskill command as a user runs it: a real subprocess, stdout and exit codes."""
+"""The dexskill command as a user runs it: stdout and exit codes (``pen`` and ``grasp`` in a real subprocess)."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests.cli.runner import run, run_process
 
 GOOD = """
 [object]
@@ -21,14 +21,8 @@ mu = 0.5
 """
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dexskill", *args], capture_output=True, text=True, timeout=120, check=False
-    )
-
-
 def test_pen_json_is_one_document_with_the_promised_keys() -> None:
-    proc = run("pen", "--json")
+    proc = run_process("pen", "--json")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)  # nothing else on stdout (no solver banner)
     assert set(doc) == {"t", "c", "phi", "sliding", "total_normal", "residual", "status"}
@@ -51,7 +45,7 @@ def test_pen_plot_is_written(tmp_path: Path) -> None:
 
 
 def test_grasp_solve_and_quality_json(tmp_path: Path) -> None:
-    proc = run("grasp", "solve", "sphere-four-fingers", "--method", "socp", "--json")
+    proc = run_process("grasp", "solve", "sphere-four-fingers", "--method", "socp", "--json")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["status"] == "optimal"
