@@ -1,4 +1,4 @@
-"""The dexskill command as a user runs it: stdout and exit codes (``pen`` and ``grasp`` in a real subprocess)."""
+"""The dexskill command as a user runs it: stdout and exit codes (pen, grasp solve: a real subprocess)."""
 
 import json
 from pathlib import Path

@@ -1,4 +1,8 @@
-"""The command's error boundary, as a user meets it: one line on stderr and the documented exit code."""
+"""The command's error boundary, as a user meets it: one line on stderr and the documented exit code.
+
+A usage error, Ctrl-C and a killed writer cross the process boundary; the other
+refusals run the same entry point in-process (`tests.cli.runner`).
+"""
 
 from __future__ import annotations
 
@@ -15,25 +19,12 @@ import pytest
 from dexskill.cli.output import one_line
 from dexskill.core.errors import ConfigError
 from dexskill.sim import inspect_recording
+from tests.cli.runner import Result, run, run_process
 
 cli_app = import_module("dexskill.cli.app")  # the module; the package's ``app`` is the Typer object
 
 
-def run(
-    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None
-) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dexskill", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        cwd=cwd,
-        env=env,
-    )
-
-
-def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
+def one_error_line(proc: subprocess.CompletedProcess[str] | Result) -> str:
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert "Traceback" not in proc.stderr
     assert len(lines) == 1, proc.stderr
@@ -45,7 +36,7 @@ def test_one_line_folds_every_kind_of_whitespace() -> None:
 
 
 def test_a_usage_error_is_one_line_naming_the_option() -> None:
-    proc = run("rotate", "--object", "bottle", "--mass-scale", "heavy")
+    proc = run_process("rotate", "--object", "bottle", "--mass-scale", "heavy")
     assert proc.returncode == 2
     line = one_error_line(proc)
     assert "--mass-scale" in line and "--help" in line
