@@ -1,4 +1,8 @@
-"""``dexskill rotate`` as a user runs it: bad input ends with a message, never a traceback."""
+"""``dexskill rotate`` as a user runs it: bad input ends with a message, never a traceback.
+
+The keyboard test drives a real terminal; the rest run the entry point in-process
+(`tests.cli.runner`; test_cli_errors and test_rotate_kill cross the process boundary).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import pathlib
 
 import pytest
 
-from tests.cli.test_cli import run
+from tests.cli.runner import run
 
 
 @pytest.mark.parametrize(

@@ -1,15 +1,28 @@
-"""``dexskill sim`` as a user runs it."""
+"""``dexskill sim`` as a user runs it (``sim objects`` in a real subprocess, the rest in-process)."""
 
+import functools
 import json
 import pathlib
+from collections.abc import Callable
 
 import pytest
 
-from tests.cli.test_cli import run
+from tests.cli.runner import Result, run, run_process
+
+
+@pytest.fixture(scope="module")
+def sim_grasp() -> Callable[..., Result]:
+    """``sim grasp --object NAME --json [OPTIONS]``, each run once for the module (it is deterministic)."""
+
+    @functools.cache
+    def grasp(name: str, *options: str) -> Result:
+        return run("sim", "grasp", "--object", name, "--json", *options)
+
+    return grasp
 
 
 def test_sim_objects_lists_the_shipped_library() -> None:
-    result = run("sim", "objects", "--json")
+    result = run_process("sim", "objects", "--json")
     assert result.returncode == 0, result.stderr
     names = {o["name"] for o in json.loads(result.stdout)["objects"]}
     assert names == {"bottle", "curvy-bottle", "flat-jar"}
@@ -61,14 +74,14 @@ def test_sim_grasp_reports_in_the_documented_schema(tmp_path: pathlib.Path) -> N
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
-def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
+def test_sim_grasp_holds_each_shipped_object(name: str, sim_grasp: Callable[..., Result]) -> None:
     """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, every finger at 5 ± 1 N.
 
     The thumb, the supporting finger that keeps its point, carries what the fingers
     push; sharing the error (the default) puts index and middle as far below F_d as
     the thumb sits above it: the mean leading force plus the thumb's is 2 F_d.
     """
-    result = run("sim", "grasp", "--object", name, "--json")
+    result = sim_grasp(name)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["grasp"] == "grasped" and not report["dropped"]
@@ -87,10 +100,12 @@ def test_sim_grasp_holds_each_shipped_object(name: str) -> None:
 
 
 @pytest.mark.slow
-def test_without_sharing_the_leading_fingers_hold_f_d_and_the_thumb_carries_more() -> None:
+def test_without_sharing_the_leading_fingers_hold_f_d_and_the_thumb_carries_more(
+    sim_grasp: Callable[..., Result],
+) -> None:
     """--no-share: index and middle regulate F_d; the curvy bottle's thumb then sits above 6 N."""
-    shared = json.loads(run("sim", "grasp", "--object", "curvy-bottle", "--json").stdout)["fingers"]
-    result = run("sim", "grasp", "--object", "curvy-bottle", "--no-share", "--json")
+    shared = json.loads(sim_grasp("curvy-bottle").stdout)["fingers"]
+    result = sim_grasp("curvy-bottle", "--no-share")
     assert result.returncode == 0, result.stderr
     plain = json.loads(result.stdout)["fingers"]
     for finger in ("index", "middle"):
