@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -13,6 +15,15 @@ from dexskill.experiments import RotationOptions, RotationRun, run_rotation
 from dexskill.experiments.inhand_rotation import twist_about_y
 from dexskill.experiments.rotation_run import PhaseLimit, Sample
 from dexskill.sim import World, load_object
+
+
+@pytest.fixture(scope="module")
+def default_run() -> Callable[[str], RotationRun]:
+    """Each shipped object's run with the default options, once for the sweep and the 15° test.
+
+    A run is deterministic and its readers only read it (``metrics()`` hands out copies).
+    """
+    return functools.cache(lambda name: run_rotation(load_object(name)))
 
 
 def _quat(rotvec: list[float]) -> np.ndarray:
@@ -109,7 +120,12 @@ SWEEP = [
 @pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
 @pytest.mark.parametrize(("what", "friction", "mass"), SWEEP)
 def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
-    name: str, what: str, friction: float, mass: float, request: pytest.FixtureRequest
+    name: str,
+    what: str,
+    friction: float,
+    mass: float,
+    request: pytest.FixtureRequest,
+    default_run: Callable[[str], RotationRun],
 ) -> None:
     """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2), the controller not told.
 
@@ -126,7 +142,8 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
         request.applymarker(
             pytest.mark.xfail(strict=True, reason="statics thumb: its touch slides off its pad")
         )
-    run = run_rotation(load_object(name), RotationOptions(friction_scale=friction, mass_scale=mass))
+    options = RotationOptions(friction_scale=friction, mass_scale=mass)
+    run = default_run(name) if options == RotationOptions() else run_rotation(load_object(name), options)
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
     need = 15.0 if name == "bottle" else 12.0
@@ -139,8 +156,10 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
-def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(name: str) -> None:
-    run = run_rotation(load_object(name))
+def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
+    name: str, default_run: Callable[[str], RotationRun]
+) -> None:
+    run = default_run(name)
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
