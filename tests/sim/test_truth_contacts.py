@@ -28,7 +28,7 @@ from dexskill.sim.objects import ObjectSpec, Shape, object_toml
 from dexskill.sim.random_objects import random_objects
 from dexskill.sim.recording_file import SCHEMA_ATTR
 from dexskill.sim.step_schema import FIELD_NAMES, TRUTH_FIELDS
-from tests.cli.test_cli import run
+from tests.cli.runner import run
 from tests.sim.test_recorder import random_step
 
 SHAPES = {

@@ -12,7 +12,7 @@ from dexskill.core.errors import StoreError
 from dexskill.sim import load_object
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState
-from tests.cli.test_cli import run
+from tests.cli.runner import run
 
 
 @pytest.fixture(scope="module")
