@@ -254,6 +254,18 @@ KILLS = [
 ]
 
 
+def _read_markers(proc: subprocess.Popen[str], markers: list[tuple[int, float]]) -> None:
+    """Collect the writer's "<steps> <time>" lines; the SIGKILL can cut the last one, which is no marker."""
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        fields = line.split()
+        if line.endswith("\n") and len(fields) == 2 and fields[0].isdigit():
+            try:
+                markers.append((int(fields[0]), float(fields[1])))
+            except ValueError:
+                continue
+
+
 def _run_and_kill(
     tmp_path: Path, repo: Path, wave: list[tuple[int, float, float]], first: int
 ) -> list[tuple[Path, list[tuple[int, float]], float]]:
@@ -268,12 +280,7 @@ def _run_and_kill(
             cwd=repo,
         )
         markers: list[tuple[int, float]] = []
-        reader = threading.Thread(
-            target=lambda p=proc, m=markers: m.extend(
-                (int(a), float(b)) for a, b in map(str.split, p.stdout)
-            ),
-            daemon=True,
-        )
+        reader = threading.Thread(target=_read_markers, args=(proc, markers), daemon=True)
         reader.start()
         children.append((path, proc, markers, reader, after_s))
     killed_at: dict[Path, float] = {}
