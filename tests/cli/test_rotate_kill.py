@@ -23,6 +23,7 @@ import pytest
 
 from dexskill.core.errors import ConfigError
 from dexskill.sim import Recorder, inspect_recording, load_episode
+from tests.cli.runner import run
 
 pytestmark = pytest.mark.slow
 
@@ -176,13 +177,7 @@ def test_a_rerun_into_a_killed_runs_folder_refuses_and_names_it(tmp_path: Path) 
         recorder.begin_episode("rotate-flat-jar-seed0")
         (out / "recording.h5").write_bytes(snapshot.read_bytes())
     assert not inspect_recording(out / "recording.h5").closed
-    proc = subprocess.run(
-        [sys.executable, "-m", "dexskill", "rotate", "--object", "flat-jar", "--out", str(out), "--no-video"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, "MUJOCO_GL": "egl"},
-    )
+    proc = run("rotate", "--object", "flat-jar", "--out", str(out), "--no-video")  # in-process: a refusal
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "recording.h5" in lines[0] and "--overwrite" in lines[0], proc.stderr
