@@ -2,10 +2,12 @@
 
 import os
 import tempfile
+from collections.abc import Iterator
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
+import pytest
 from hypothesis import settings
 
 # The suite draws the same examples on every run and machine, so that CI's verdict does not
@@ -18,3 +20,12 @@ settings.load_profile(os.environ.get("DEXSKILL_HYPOTHESIS", "ci"))
 # Grasp plans are cached by the object's content: the suite plans into a cache of its own (the
 # command-line tests' subprocesses inherit it), so a user's cache neither serves nor receives them.
 os.environ["DEXSKILL_CACHE"] = tempfile.mkdtemp(prefix="dexskill-test-cache-")
+
+
+@pytest.fixture(scope="module")
+def shared_calibrations() -> Iterator[None]:
+    """For a module: emulated users' calibration sessions fitted once per run (tests/calibrations.py)."""
+    from tests.calibrations import calibrations_shared
+
+    with calibrations_shared():
+        yield

@@ -120,7 +120,7 @@ def test_bad_input_is_one_line_exit_2(
     assert message in one_line(err)
 
 
-def test_seed_is_idempotent(tmp_path: Path, capsys, monkeypatch) -> None:
+def test_seed_is_idempotent(tmp_path: Path, capsys, monkeypatch, shared_calibrations: None) -> None:
     db = tmp_path / "starter.sqlite"
     args = ("skill", "seed", "--users", "1", "--script", "grasp-and-lift", "--db", str(db), "--json")
     code, out, err = invoke(capsys, monkeypatch, *args)

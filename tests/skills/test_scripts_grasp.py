@@ -17,7 +17,7 @@ Demos = dict[tuple[str, int], tuple[Any, Skill]]
 
 
 @pytest.fixture(scope="module")
-def demos(tmp_path_factory: pytest.TempPathFactory) -> Demos:
+def demos(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Demos:
     path: Path = tmp_path_factory.mktemp("scripts") / "demos.h5"
     out = {}
     for name in ("grasp-and-lift", "pinch-and-place"):

@@ -68,7 +68,9 @@ def test_the_script_means_grip_then_index_others_thumb_sliding_then_hold() -> No
     assert script.task(hand).release_at_s is None  # the pen stays on its support
 
 
-def test_a_small_hands_demonstration_slides_each_unit_in_its_stroke(tmp_path: Path) -> None:
+def test_a_small_hands_demonstration_slides_each_unit_in_its_stroke(
+    tmp_path: Path, shared_calibrations: None
+) -> None:
     from dexskill.skills.extract import extract
     from dexskill.skills.scripts.pen import STROKE_S, _stroke_start_s
     from dexskill.skills.starter import demonstrate

@@ -84,7 +84,9 @@ def _state(skill: Skill, finger: str, t_s: float) -> ContactState | None:
 
 
 @pytest.fixture(scope="module")
-def demos(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, int], tuple[bool, Skill]]:
+def demos(
+    tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None
+) -> dict[tuple[str, int], tuple[bool, Skill]]:
     path = Path(tmp_path_factory.mktemp("rotate")) / "demos.h5"
     out = {}
     for name in ("rotate-cw", "rotate-ccw"):
