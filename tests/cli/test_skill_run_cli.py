@@ -1,4 +1,4 @@
-"""``dexskill skill run``: a demonstrated skill run on the demonstrator's hand, and refused where it cannot."""
+"""``dexskill skill run``: a demonstrated skill run on its demonstrator's hand, and refused where it cannot."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ KEYS = (
 
 
 @pytest.fixture(scope="module")
-def stored(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def stored(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Path:
     folder = tmp_path_factory.mktemp("skill-run")
     demo = demonstrate(starter_scripts()["grasp-and-lift"], emulated_user(1, users=2), folder / "demo.h5")
     skill = extract(folder / "demo.h5", demo.episode, name="grasp-and-lift")

@@ -37,7 +37,7 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def skill(tmp_path_factory: pytest.TempPathFactory) -> Skill:
+def skill(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Skill:
     path: Path = tmp_path_factory.mktemp("transfer") / "demo.h5"
     demo = demonstrate(starter_scripts()["grasp-and-lift"], emulated_user(0, users=1), path)
     return extract(path, demo.episode, name="grasp-and-lift")
