@@ -24,6 +24,7 @@ from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err, one_line, saved_outputs
 from dexskill.cli.pen import pen
 from dexskill.cli.plan import plan_grasp_command
+from dexskill.cli.retarget import retarget
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.cli.skill import skill_app
@@ -45,6 +46,7 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
 app.command(name="acquire")(acquire)
+app.command(name="retarget")(retarget)
 
 EXIT_NO_SOLUTION = 1
 EXIT_BAD_INPUT = 2

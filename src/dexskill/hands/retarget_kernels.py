@@ -1,0 +1,323 @@
+"""The compiled retargeting solver: :class:`dexskill.hands.retarget.Retargeter`'s inner loop in numba.
+
+Per pose, the same mathematics as the numpy reference (``Retargeter.model``): the
+human tips from the glove's chains, the Allegro's tips with their Jacobian and
+second derivatives, a damped Newton step (Gauss-Newton where the Hessian is indefinite), joints
+held on the bounds they are pushed against. Arrays are in the Allegro's joint order.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@numba.njit(cache=True, nogil=True)
+def _cholesky_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
+    """x with A x = b, and True, for a symmetric positive-definite A (n, n); False when A is not.
+
+    Written out: LAPACK's call costs more than a 16 × 16 factorisation.
+    """
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for i in range(n):
+        for k in range(i + 1):
+            acc = A[i, k]
+            for m in range(k):
+                acc -= L[i, m] * L[k, m]
+            if i == k:
+                if acc <= 1e-14:
+                    return b, False
+                L[i, i] = np.sqrt(acc)
+            else:
+                L[i, k] = acc / L[k, k]
+    y = np.empty(n)
+    for i in range(n):
+        acc = b[i]
+        for m in range(i):
+            acc -= L[i, m] * y[m]
+        y[i] = acc / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        acc = y[i]
+        for m in range(i + 1, n):
+            acc -= L[m, i] * x[m]
+        x[i] = acc / L[i, i]
+    return x, True
+
+
+@numba.njit(cache=True, nogil=True)
+def human_targets(
+    pose: FloatArray,
+    lengths: FloatArray,
+    chain_of: NDArray[np.int64],
+    base_pos: FloatArray,
+    base_rot: FloatArray,
+    scale: float,
+) -> FloatArray:
+    """s·v_human (7, 3) [m] of one pose (10,): the 4 tips, then index, middle, ring minus thumb.
+
+    ``lengths`` (3 chains, 3) [m]; ``chain_of`` (4,) the chain each finger follows;
+    ``base_pos`` (4, 3) [m] and ``base_rot`` (4, 3, 3) the fingers' base frames in the palm.
+    """
+    tips = np.empty((4, 3))
+    for f in range(4):
+        k = chain_of[f]
+        phi = 0.0
+        palmar = 0.0
+        along = 0.0
+        for j in range(3):
+            phi += pose[3 * k + j]
+            palmar += lengths[k, j] * np.sin(phi)
+            along += lengths[k, j] * np.cos(phi)
+        spread = pose[9] if f == 0 else 0.0
+        local = (palmar, -np.sin(spread) * along, np.cos(spread) * along)
+        for c in range(3):
+            tips[f, c] = base_pos[f, c] + (
+                base_rot[f, c, 0] * local[0] + base_rot[f, c, 1] * local[1] + base_rot[f, c, 2] * local[2]
+            )
+    out = np.empty((7, 3))
+    for f in range(4):
+        out[f] = scale * tips[f]
+    for f in range(3):
+        out[4 + f] = scale * (tips[f] - tips[3])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _model(
+    q: FloatArray,
+    targets: FloatArray,
+    q_pref: FloatArray,
+    weights: FloatArray,
+    geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    g: FloatArray,
+    H: FloatArray,
+    S: FloatArray,
+) -> float:
+    """Cost at one q; writes the gradient into ``g`` (16,), the Gauss-Newton Hessian into ``H`` (16, 16)
+    and each finger's second-order block into ``S`` (4 fingers, 4, 4): the exact Hessian is H + S.
+
+    Written with scalars into preallocated arrays: it runs ~10 times per pose, and small
+    allocations would cost more than its arithmetic.
+    """
+    base_pos, base_rot, offsets, axes_local, tip_local = geometry
+    wt2, wp2, wq2 = weights[0] ** 2, weights[1] ** 2, weights[2] ** 2
+    tips = np.empty((4, 3))
+    anchors = np.empty((4, 4, 3))
+    axes = np.empty((4, 4, 3))
+    R = np.empty((3, 3))
+    Rn = np.empty((3, 3))
+    for f in range(4):
+        R[:, :] = base_rot[f]
+        for c in range(3):
+            anchors[f, 0, c] = base_pos[f, c]
+        for j in range(4):
+            if j > 0:
+                for c in range(3):
+                    anchors[f, j, c] = anchors[f, j - 1, c] + (
+                        R[c, 0] * offsets[f, j, 0] + R[c, 1] * offsets[f, j, 1] + R[c, 2] * offsets[f, j, 2]
+                    )
+            x, y, z = axes_local[f, j, 0], axes_local[f, j, 1], axes_local[f, j, 2]
+            for c in range(3):
+                axes[f, j, c] = R[c, 0] * x + R[c, 1] * y + R[c, 2] * z
+            # R ← R · Rot(axis, q): Rodrigues' matrix, multiplied in place.
+            cq, sq = np.cos(q[4 * f + j]), np.sin(q[4 * f + j])
+            C = 1.0 - cq
+            m00, m01, m02 = cq + x * x * C, x * y * C - z * sq, x * z * C + y * sq
+            m10, m11, m12 = y * x * C + z * sq, cq + y * y * C, y * z * C - x * sq
+            m20, m21, m22 = z * x * C - y * sq, z * y * C + x * sq, cq + z * z * C
+            for c in range(3):
+                r0, r1, r2 = R[c, 0], R[c, 1], R[c, 2]
+                Rn[c, 0] = r0 * m00 + r1 * m10 + r2 * m20
+                Rn[c, 1] = r0 * m01 + r1 * m11 + r2 * m21
+                Rn[c, 2] = r0 * m02 + r1 * m12 + r2 * m22
+            R[:, :] = Rn
+        for c in range(3):
+            tips[f, c] = anchors[f, 3, c] + (
+                R[c, 0] * tip_local[f, 0] + R[c, 1] * tip_local[f, 1] + R[c, 2] * tip_local[f, 2]
+            )
+    B = np.empty((4, 4, 3))  # J's columns: a_j × (p_tip − p_j)
+    for f in range(4):
+        for j in range(4):
+            dx = tips[f, 0] - anchors[f, j, 0]
+            dy = tips[f, 1] - anchors[f, j, 1]
+            dz = tips[f, 2] - anchors[f, j, 2]
+            ax, ay, az = axes[f, j, 0], axes[f, j, 1], axes[f, j, 2]
+            B[f, j, 0] = ay * dz - az * dy
+            B[f, j, 1] = az * dx - ax * dz
+            B[f, j, 2] = ax * dy - ay * dx
+    e = np.empty((4, 3))  # what each tip carries into the gradient; the thumb's opposes the pinches
+    cost = 0.0
+    for f in range(4):
+        for c in range(3):
+            r = tips[f, c] - targets[f, c]
+            e[f, c] = wt2 * r
+            cost += 0.5 * wt2 * r * r
+    for f in range(3):
+        for c in range(3):
+            r = tips[f, c] - tips[3, c] - targets[4 + f, c]
+            e[f, c] += wp2 * r
+            e[3, c] -= wp2 * r
+            cost += 0.5 * wp2 * r * r
+    for i in range(16):
+        d = q[i] - q_pref[i]
+        cost += 0.5 * wq2 * d * d
+        f, j = i // 4, i % 4
+        g[i] = B[f, j, 0] * e[f, 0] + B[f, j, 1] * e[f, 1] + B[f, j, 2] * e[f, 2] + wq2 * d
+    H[:, :] = 0.0
+    for f in range(4):
+        for h in range(f, 4):
+            if f == h:
+                coef = wt2 + (3.0 if f == 3 else 1.0) * wp2
+            elif h == 3:
+                coef = -wp2
+            else:
+                continue
+            for j in range(4):
+                for k in range(4):
+                    v = coef * (B[f, j, 0] * B[h, k, 0] + B[f, j, 1] * B[h, k, 1] + B[f, j, 2] * B[h, k, 2])
+                    H[4 * f + j, 4 * h + k] = v
+                    H[4 * h + k, 4 * f + j] = v
+    # e · ∂²p/∂q_j∂q_k = e · a_j × (a_k × (p − p_k)) for j ≤ k, finger by finger.
+    for f in range(4):
+        ex, ey, ez = e[f, 0], e[f, 1], e[f, 2]
+        for j in range(4):
+            ax, ay, az = axes[f, j, 0], axes[f, j, 1], axes[f, j, 2]
+            for k in range(j, 4):
+                bx, by, bz = B[f, k, 0], B[f, k, 1], B[f, k, 2]
+                v = ex * (ay * bz - az * by) + ey * (az * bx - ax * bz) + ez * (ax * by - ay * bx)
+                S[f, j, k] = v
+                S[f, k, j] = v
+    for i in range(16):
+        H[i, i] += wq2
+    return cost
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_one(
+    q: FloatArray,
+    targets: FloatArray,
+    q_pref: FloatArray,
+    weights: FloatArray,
+    geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    lower: FloatArray,
+    upper: FloatArray,
+    max_iterations: int,
+    tolerance_rad: float,
+) -> tuple[int, bool]:
+    """Damped Newton from ``q`` (16,), which it overwrites with the answer; returns iterations, converged."""
+    for i in range(16):
+        q[i] = min(max(q[i], lower[i]), upper[i])
+    mu = 1e-6
+    g, H, S = np.empty(16), np.empty((16, 16)), np.empty((4, 4, 4))
+    g_new, H_new, S_new = np.empty(16), np.empty((16, 16)), np.empty((4, 4, 4))
+    cost = _model(q, targets, q_pref, weights, geometry, g, H, S)
+    held = np.zeros(16, dtype=np.bool_)
+    fixed = np.zeros(16)
+    step = np.zeros(16)
+    Hk = np.empty((16, 16))
+    q_new = np.empty(16)
+    for it in range(1, max_iterations + 1):
+        for i in range(16):
+            # A joint on a bound whose descent direction points out of the box is held there.
+            held[i] = (q[i] <= lower[i] and g[i] > 0.0) or (q[i] >= upper[i] and g[i] < 0.0)
+            fixed[i] = 0.0
+        for _ in range(3):
+            rhs = g.copy()
+            for i in range(16):
+                for k in range(16):
+                    rhs[i] += H[i, k] * fixed[k]
+            for i in range(16):
+                if held[i]:
+                    rhs[i] = 0.0
+                else:
+                    rhs[i] += mu * fixed[i]
+            # Newton where the exact Hessian is positive definite, Gauss-Newton where it is not.
+            for exact in (True, False):
+                for i in range(16):
+                    for k in range(16):
+                        Hk[i, k] = 0.0 if (held[i] or held[k]) else H[i, k]
+                        if exact and i // 4 == k // 4 and not (held[i] or held[k]):
+                            Hk[i, k] += S[i // 4, i % 4, k % 4]
+                    Hk[i, i] = 1.0 if held[i] else Hk[i, i] + mu
+                x, ok = _cholesky_solve(Hk, rhs)
+                if ok:
+                    break
+            step = fixed - x
+            crossing = False
+            # A joint the step would carry past a bound is put on it, and the others re-solved.
+            for i in range(16):
+                if not held[i] and (q[i] + step[i] < lower[i] or q[i] + step[i] > upper[i]):
+                    held[i] = True
+                    fixed[i] = min(max(q[i] + step[i], lower[i]), upper[i]) - q[i]
+                    crossing = True
+            if not crossing:
+                break
+        moved = 0.0
+        for i in range(16):
+            q_new[i] = min(max(q[i] + step[i], lower[i]), upper[i])
+            moved = max(moved, abs(q_new[i] - q[i]))
+        cost_new = _model(q_new, targets, q_pref, weights, geometry, g_new, H_new, S_new)
+        if cost_new <= cost:
+            # Converged: no joint moves by more than the tolerance, or the cost no longer falls.
+            flat = cost - cost_new <= 1e-10 * cost + 1e-20
+            q[:] = q_new
+            cost = cost_new
+            g, g_new = g_new, g
+            H, H_new = H_new, H
+            S, S_new = S_new, S
+            mu = max(mu / 4.0, 1e-9)
+            if moved <= tolerance_rad or flat:
+                return it, True
+        elif cost_new - cost <= 1e-12 * cost + 1e-20:
+            return it, True  # the step's change is rounding: q is as good as it gets
+        else:
+            mu = max(mu * 8.0, 1e-4)
+            if mu > 1e3:
+                return it, False
+    return max_iterations, False
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def solve_batch(
+    q: FloatArray,
+    targets: FloatArray,
+    q_pref: FloatArray,
+    weights: FloatArray,
+    geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    lower: FloatArray,
+    upper: FloatArray,
+    max_iterations: int,
+    tolerance_rad: float,
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """:func:`solve_one` on each row of ``q`` (N, 16), in place, the poses spread over the cores."""
+    n = q.shape[0]
+    iterations = np.zeros(n, dtype=np.int64)
+    converged = np.zeros(n, dtype=np.bool_)
+    for i in numba.prange(n):
+        it, ok = solve_one(
+            q[i], targets[i], q_pref[i], weights, geometry, lower, upper, max_iterations, tolerance_rad
+        )
+        iterations[i] = it
+        converged[i] = ok
+    return iterations, converged
+
+
+@numba.njit(cache=True, nogil=True)
+def model_one(
+    q: FloatArray,
+    targets: FloatArray,
+    q_pref: FloatArray,
+    weights: FloatArray,
+    geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+) -> tuple[float, FloatArray, FloatArray]:
+    """The compiled cost, gradient and exact Hessian of one pose, for checking against the numpy reference."""
+    g, H, S = np.empty(16), np.empty((16, 16)), np.empty((4, 4, 4))
+    cost = _model(q, targets, q_pref, weights, geometry, g, H, S)
+    for f in range(4):
+        H[4 * f : 4 * f + 4, 4 * f : 4 * f + 4] += S[f]
+    return cost, g, H
