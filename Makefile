@@ -4,6 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
+BENCH_STAMP := $(VENV)/.installed-bench
+# make bench's exact versions: the dev lock plus the bench extra (torch and the rest); make test never reads it.
+BENCH_LOCK := requirements/bench-lock.txt
 # Every dependency's exact version; pyproject keeps the lower bounds for library users.
 LOCK := requirements/lock.txt
 PIP_VERSION := 26.3.1
@@ -30,6 +33,10 @@ $(DEV_STAMP): pyproject.toml $(LOCK) | $(BIN)/python
 	$(PIP_INSTALL) -e '.[dev]'
 	touch $@ $(STAMP)
 
+$(BENCH_STAMP): pyproject.toml $(BENCH_LOCK) | $(BIN)/python
+	$(BIN)/pip install --quiet $(if $(CI),--no-cache-dir,) -c $(BENCH_LOCK) -e '.[dev,bench]'
+	touch $@ $(DEV_STAMP) $(STAMP)
+
 # The main job: seed 001's in-hand rotation of the regular bottle, with plots, video and metrics.
 demo: sysdeps $(STAMP)
 	mkdir -p out
@@ -50,7 +57,7 @@ typecheck: $(DEV_STAMP)
 test: sysdeps lint typecheck
 	MUJOCO_GL=egl $(BIN)/pytest
 
-bench: $(DEV_STAMP)
+bench: $(BENCH_STAMP)
 	$(BIN)/python bench/bench_force_solvers.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_world.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_rotation.py
@@ -58,6 +65,7 @@ bench: $(DEV_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_planner.py
 	$(BIN)/python bench/bench_skill_store.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_skill_extract.py
+	$(BIN)/python bench/bench_retarget.py
 
 # The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
 docs: $(DEV_STAMP)

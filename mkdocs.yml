@@ -50,6 +50,7 @@ nav:
       - Rendering: rendering.md
       - In-hand rotation: rotation.md
       - The glove: glove.md
+      - Pose retargeting: retargeting.md
       - Skills: skills.md
       - Experiments: experiments.md
       - Benchmarks: benchmarks.md

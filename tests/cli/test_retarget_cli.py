@@ -10,9 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dexskill.core.errors import ConfigError
 from dexskill.hands import LOWER_LIMITS, UPPER_LIMITS
 from dexskill.hands.human import default_user
 from dexskill.hands.retarget import ALLEGRO_JOINT_COLUMNS, HUMAN_POSE_COLUMNS, Retargeter
+from dexskill.hands.retarget_csv import read_poses_csv
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -79,15 +81,22 @@ def test_round_trip_matches_the_library(tmp_path: Path) -> None:
         (",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 5) + "\n", "line 2: 5 cells"),
     ],
 )
-def test_bad_input_exits_2_with_one_line_naming_it(tmp_path: Path, content: str, expected: str) -> None:
+def test_bad_input_names_the_file_line_and_column(tmp_path: Path, content: str, expected: str) -> None:
     src = tmp_path / "poses.csv"
     src.write_text(content)
+    with pytest.raises(ConfigError) as info:
+        read_poses_csv(src)
+    assert str(src) in str(info.value) and expected in str(info.value)
+
+
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path: Path) -> None:
+    src = _write(tmp_path / "poses.csv", list(HUMAN_POSE_COLUMNS), [["0"] * 9 + ["inf"]])
     out = tmp_path / "q.csv"
     proc = run("--input", str(src), "--output", str(out))
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(lines) == 1, proc.stderr
-    assert str(src) in lines[0] and expected in lines[0]
+    assert f"{src} line 2, column index_abduction_rad: 'inf' is not finite" in lines[0]
     assert not out.exists()
 
 

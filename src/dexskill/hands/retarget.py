@@ -202,13 +202,13 @@ class RetargetWeights:
 
     Attributes:
         tip: on each tip centre's miss [1/m-ish: residual = weight × metres].
-        pinch: on each finger-to-thumb vector's miss; above ``tip`` so that pinches close.
+        pinch: on each finger-to-thumb vector's miss; raise it above ``tip`` to favour pinches.
         posture: on q − q_pref [per rad]: the joint-by-joint image of the human angles,
             which picks one posture on each finger's self-motion.
     """
 
     tip: float = 1.0
-    pinch: float = 2.0
+    pinch: float = 1.0
     posture: float = 0.01
 
     def __post_init__(self) -> None:
@@ -598,9 +598,9 @@ class Retargeter:
         second = upper + np.swapaxes(np.triu(second, 1), -1, -2)
         for f in range(4):
             H[:, f, f] += second[:, f]
-        H = H.transpose(0, 1, 3, 2, 4).reshape(n, N_JOINTS, N_JOINTS)
-        H[:, np.arange(N_JOINTS), np.arange(N_JOINTS)] += wq2
-        return cost, g, H
+        hessian = H.transpose(0, 1, 3, 2, 4).reshape(n, N_JOINTS, N_JOINTS)
+        hessian[:, np.arange(N_JOINTS), np.arange(N_JOINTS)] += wq2
+        return cost, g, hessian
 
     def _result(
         self, q: FloatArray, targets: FloatArray, iterations: NDArray[np.int64], converged: NDArray[np.bool_]

@@ -58,10 +58,18 @@ def human_targets(
     base_rot: FloatArray,
     scale: float,
 ) -> FloatArray:
-    """s·v_human (7, 3) [m] of one pose (10,): the 4 tips, then index, middle, ring minus thumb.
+    """The scaled human vectors of one pose.
 
-    ``lengths`` (3 chains, 3) [m]; ``chain_of`` (4,) the chain each finger follows;
-    ``base_pos`` (4, 3) [m] and ``base_rot`` (4, 3, 3) the fingers' base frames in the palm.
+    Args:
+        pose: the 10 human angles [rad], shape (10,).
+        lengths: the chains' phalanx lengths [m], shape (3 chains, 3).
+        chain_of: the chain each finger follows, shape (4,).
+        base_pos: the fingers' base positions in the palm frame [m], shape (4, 3).
+        base_rot: the fingers' base rotations, shape (4, 3, 3).
+        scale: s [-].
+
+    Returns:
+        s·v_human [m], shape (7, 3): the 4 tips, then index, middle, ring minus thumb.
     """
     tips = np.empty((4, 3))
     for f in range(4):
@@ -209,7 +217,22 @@ def solve_one(
     max_iterations: int,
     tolerance_rad: float,
 ) -> tuple[int, bool]:
-    """Damped Newton from ``q`` (16,), which it overwrites with the answer; returns iterations, converged."""
+    """Damped Newton for one pose from ``q``, which it overwrites with the answer.
+
+    Args:
+        q: the start [rad], shape (16,); the answer on return.
+        targets: s·v_human [m], shape (7, 3).
+        q_pref: the posture term's target [rad], shape (16,).
+        weights: w_t, w_p, w_q, shape (3,).
+        geometry: the Allegro's base positions, base rotations, joint offsets, axes, tip centres.
+        lower: lower joint limits [rad], shape (16,).
+        upper: upper joint limits [rad], shape (16,).
+        max_iterations: iterations at most.
+        tolerance_rad: converged when an accepted step moves no joint further [rad].
+
+    Returns:
+        The iterations taken and whether it converged.
+    """
     for i in range(16):
         q[i] = min(max(q[i], lower[i]), upper[i])
     mu = 1e-6
@@ -294,7 +317,22 @@ def solve_batch(
     max_iterations: int,
     tolerance_rad: float,
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """:func:`solve_one` on each row of ``q`` (N, 16), in place, the poses spread over the cores."""
+    """:func:`solve_one` on each row of ``q``, in place, the poses spread over the cores.
+
+    Args:
+        q: the starts [rad], shape (N, 16); the answers on return.
+        targets: s·v_human [m], shape (N, 7, 3).
+        q_pref: the posture terms' targets [rad], shape (N, 16).
+        weights: w_t, w_p, w_q, shape (3,).
+        geometry: as for :func:`solve_one`.
+        lower: lower joint limits [rad], shape (16,).
+        upper: upper joint limits [rad], shape (16,).
+        max_iterations: iterations per pose at most.
+        tolerance_rad: the step tolerance [rad].
+
+    Returns:
+        Iterations (N,) and converged (N,) per pose.
+    """
     n = q.shape[0]
     iterations = np.zeros(n, dtype=np.int64)
     converged = np.zeros(n, dtype=np.bool_)
@@ -315,7 +353,18 @@ def model_one(
     weights: FloatArray,
     geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
 ) -> tuple[float, FloatArray, FloatArray]:
-    """The compiled cost, gradient and exact Hessian of one pose, for checking against the numpy reference."""
+    """The compiled cost, gradient and exact Hessian of one pose, for checking against the numpy reference.
+
+    Args:
+        q: joints [rad], shape (16,).
+        targets: s·v_human [m], shape (7, 3).
+        q_pref: the posture term's target [rad], shape (16,).
+        weights: w_t, w_p, w_q, shape (3,).
+        geometry: as for :func:`solve_one`.
+
+    Returns:
+        C [m²], ∇C (16,), ∇²C (16, 16).
+    """
     g, H, S = np.empty(16), np.empty((16, 16)), np.empty((4, 4, 4))
     cost = _model(q, targets, q_pref, weights, geometry, g, H, S)
     for f in range(4):
