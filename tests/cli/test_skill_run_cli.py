@@ -1,4 +1,4 @@
-"""``dexskill skill run``: a demonstrated skill run on its demonstrator's hand, and refused where it cannot."""
+"""``dexskill skill run``: a demonstrated skill run on its demonstrator's hand, refused where it cannot."""
 
 from __future__ import annotations
 
