@@ -28,6 +28,7 @@ from dexskill.skills import (
     skill_object,
     transfer,
 )
+from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.phases import Role
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
@@ -48,6 +49,13 @@ def allegro_plan(skill: Skill) -> TransferPlan:
     spec = skill_object(skill)
     grasp = plan_grasp(spec, trials=0, use_cache=False)  # the mechanics' best tripod, quickly
     return transfer(skill, ALLEGRO, grasp=grasp)
+
+
+@pytest.fixture(scope="module")
+def pinch(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Skill:
+    path: Path = tmp_path_factory.mktemp("transfer") / "pinch.h5"
+    demo = demonstrate(starter_scripts()["pinch-and-place"], emulated_user(0, users=1), path)
+    return extract(path, demo.episode, name="pinch-and-place")
 
 
 def _check_physics(plan: TransferPlan) -> None:
@@ -167,3 +175,27 @@ def test_bad_options_are_named(skill: Skill) -> None:
         transfer(skill, LEAP, placement="planner")
     with pytest.raises(ConfigError, match="unknown hand"):
         hand_for(skill, "barrett")
+
+
+def test_the_leap_pinches_and_places_with_links_clear_of_the_puck(pinch: Skill) -> None:
+    plan = transfer(pinch, LEAP)
+    _check_physics(plan)
+    assert plan.fingers == (0, 3)  # index and thumb, as demonstrated
+    clearance = LinkClearance(LEAP, plan.spec)
+    rows = np.flatnonzero(plan.active.any(axis=1))
+    assert (
+        max(clearance.deepest_m(plan.q[r], plan.object_pos_palm[r], plan.object_quat_palm[r]) for r in rows)
+        < 0.004
+    )
+    result = execute(plan)
+    assert result.completed and not result.dropped, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.force_error_rms_n <= 0.5
+
+
+def test_the_allegro_cannot_pinch_the_puck_and_says_why(pinch: Skill) -> None:
+    plan = transfer(pinch, ALLEGRO)
+    assert not plan.feasible
+    assert plan.reason is not None and (
+        "leaned on the palm" in plan.reason or "reaches no point" in plan.reason
+    )

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.phases import tangent_frames
 
@@ -21,6 +22,9 @@ FloatArray = NDArray[np.float64]
 
 REACH_TOLERANCE_M = 0.003
 """A contact whose tip stays farther than this from its target is out of reach [m]."""
+
+LINK_OVERLAP_M = 0.002
+"""A finger whose links sink deeper than this into the object does not reach it there [m]."""
 
 _RAY_BACK_M = 0.03
 _PLACEMENT_STEPS = 8
@@ -77,6 +81,7 @@ def reachable_shift(
     R_t: Rotation,
     preset: dict[int, tuple[FloatArray, FloatArray]],
     q_start: FloatArray,
+    clearance: LinkClearance | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """How far to move each contact for its finger to reach it where it first touches.
 
@@ -96,6 +101,8 @@ def reachable_shift(
         preset: columns that start from a given point and normal (a planned contact) and
             are only refined, not searched.
         q_start: the posture every search starts from [rad] (16,).
+        clearance: when given, a posture whose finger's links sink into the object counts
+            as out of reach, and the search keeps to postures clear of it.
 
     Returns:
         The shift of each contact, object frame [m] (c, 3); the surface's inward normal at
@@ -114,8 +121,14 @@ def reachable_shift(
         R = R_t[row].as_matrix()
         p, n = preset.get(col, (points[row, col].copy(), normals[row, col].copy()))
         p, n, q, error = _refine(ik, geometry, fingers[col], p, n, q, object_pos[row], R)
-        if error > REACH_TOLERANCE_M and col not in preset:
-            found = _nearest_reachable(ik, geometry, fingers[col], p, object_pos[row], R, rng)
+        quat = R_t[row].as_quat(scalar_first=True)
+        blocked = clearance is not None and (
+            clearance.deepest_m(q, object_pos[row], quat, fingers[col]) > LINK_OVERLAP_M
+        )
+        if (error > REACH_TOLERANCE_M or blocked) and col not in preset:
+            found = _nearest_reachable(
+                ik, geometry, fingers[col], p, object_pos[row], R, rng, clearance=clearance
+            )
             if found is not None:
                 p, n, q, error = _refine(ik, geometry, fingers[col], *found, object_pos[row], R)
         shift[col] = p - points[row, col]
@@ -165,6 +178,8 @@ def _nearest_reachable(
     pos: FloatArray,
     R: FloatArray,
     rng: np.random.Generator,
+    *,
+    clearance: LinkClearance | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
     """The surface point nearest ``preferred`` that the finger touches with its pad, from sampled postures.
 
@@ -201,7 +216,15 @@ def _nearest_reachable(
         return None
     contacts = tips_obj + towards * np.where(np.isfinite(t), t, 0.0)[:, None]
     score = np.where(touching, np.linalg.norm(contacts - preferred, axis=1), np.inf)
+    quat = Rotation.from_matrix(R).as_quat(scalar_first=True)
     best = int(np.argmin(score))
+    while clearance is not None and np.isfinite(score[best]):
+        if clearance.deepest_m(q[best], pos, quat, finger) <= LINK_OVERLAP_M:
+            break
+        score[best] = np.inf
+        best = int(np.argmin(score))
+    if not np.isfinite(score[best]):
+        return None
     sp, sn = surface_along(geometry, contacts[best][None], towards[best][None])
     if not np.all(np.isfinite(sp)):
         return None

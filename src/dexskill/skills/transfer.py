@@ -29,11 +29,18 @@ from dexskill.sim import load_object
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, object_from_dict
 from dexskill.sim.world_config import AXIS_ACROSS_FINGERS
+from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
 from dexskill.skills.phases import ContactState, PhaseContact, Role, tangent_frames
-from dexskill.skills.placement import REACH_TOLERANCE_M, palm_gap_m, reachable_shift, surface_along
+from dexskill.skills.placement import (
+    LINK_OVERLAP_M,
+    REACH_TOLERANCE_M,
+    palm_gap_m,
+    reachable_shift,
+    surface_along,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -59,6 +66,14 @@ executing hand needs a grip it can sense.
 LEANING_FORCE_N = 50.0
 """A demonstration whose fingertips would need more than this to carry the load leaned on
 something else: its palm or links [N]."""
+
+MAX_START_SHIFT_M = 0.03
+"""Where a link sinks into the object along the path (deeper than the placement's
+LINK_OVERLAP_M), the object's start moves out of the deepest link, step by step, up to
+this far from the hand's site [m]."""
+
+CLEARANCE_EVERY = 10
+"""Every this many touching samples of the path are checked for links in the object."""
 
 UNSOLVED_BRIDGE_S = 0.1
 """A balance lost for no longer than this is bridged from the samples around it [s]."""
@@ -264,6 +279,12 @@ def skill_object(skill: Skill) -> ObjectSpec:
     return load_object(str(name))
 
 
+def _demonstrated_start(skill: Skill, hand: HandModel) -> bool:
+    """Whether ``hand`` is the demonstrator's and the skill records where its object started."""
+    demonstrator = hand.user is not None and skill.provenance.get("user") == hand.user.name
+    return bool(demonstrator and skill.provenance.get("object_start_palm") is not None)
+
+
 def _object_start(skill: Skill, hand: HandModel) -> tuple[FloatArray, FloatArray]:
     """Where the object starts in this hand's palm: the demonstration's own start on its own hand."""
     start = skill.provenance.get("object_start_palm")
@@ -283,6 +304,7 @@ def transfer(
     placement: str = "auto",
     grasp: GraspPlan | None = None,
     progress: Callable[[str], None] | None = None,
+    start_shift_m: FloatArray | None = None,
 ) -> TransferPlan:
     """Plan ``skill`` for ``hand`` on ``spec`` (the skill's own object when None).
 
@@ -298,6 +320,8 @@ def transfer(
         grasp: the planner's grasp to use for ``planner`` placement; None plans it
             (:func:`dexskill.planning.plan_grasp`, cached per object).
         progress: called with a line on each stage of a grasp plan not in the cache.
+        start_shift_m: start the object this far from the hand's site, palm frame [m] (3,);
+            the plan moves it itself while a link runs into the object.
 
     Returns:
         The plan; ``feasible`` False with the reason when the hand cannot do the skill
@@ -307,6 +331,7 @@ def transfer(
         ConfigError: an unknown object, or options out of range.
     """
     started = time.perf_counter()
+    start_shift_m = np.zeros(3) if start_shift_m is None else np.asarray(start_shift_m, dtype=float)
     period = as_float(period_s, "period_s", minimum=1e-3, maximum=0.2, unit="s")
     f0 = as_float(f0_n, "f0_n", minimum=0.0, maximum=20.0, unit="N")
     if placement not in PLACEMENTS:
@@ -339,6 +364,7 @@ def transfer(
     notes: list[str] = []
     # The planner plans a tripod: it serves a skill whose contacts take index, middle and thumb.
     tripod_skill = {0, 1, 3} <= set(fingers)
+    own_start = False
     use_planner = placement == "planner" or (
         placement == "auto" and hand.kind is HandKind.ALLEGRO and tripod_skill
     )
@@ -375,6 +401,8 @@ def transfer(
             preset[col] = (R_start.T @ (pad.point_palm - pos0), -(R_start.T @ pad.normal_palm))
     else:
         pos0, quat0 = _object_start(skill, hand)
+        own_start = _demonstrated_start(skill, hand)
+        pos0 = pos0 + np.asarray(start_shift_m, dtype=float)
         q_start = np.asarray(hand.home_pose, dtype=float)
 
     # The object's path in the palm: the skill's motion relative to its start, from this start.
@@ -408,8 +436,10 @@ def transfer(
     # Where a finger cannot reach the skill's contact, the nearest surface point it reaches instead.
     ik = HandIK(hand)
     firsts = [int(np.flatnonzero(active[:, col])[0]) if active[:, col].any() else 0 for col in range(cols)]
+    # The demonstrator's own hand at the demonstration's start needs no check: it was there.
+    clearance = None if use_planner or own_start else LinkClearance(hand, spec)
     shift, normals_new, short, q_seed = reachable_shift(
-        ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start
+        ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start, clearance
     )
     for col in range(cols):
         first = firsts[col]
@@ -505,6 +535,38 @@ def transfer(
     for row in range(m):
         for col, f in enumerate(fingers):
             compliance[row, col] = ik.jacobian(q[row], f).T / ik.kp[4 * f : 4 * f + 4, None]
+    # The links, not only the pads: where one runs into the object, start the object farther
+    # from the palm (the hand's own site is for an object of its own size) and plan again.
+    if clearance is not None:
+        check = np.unique(np.concatenate([[0], np.flatnonzero(active.any(axis=1))[::CLEARANCE_EVERY]]))
+        depths = [clearance.deepest_m(q[r], object_pos[r], object_quat[r]) for r in check]
+        worst = int(np.argmax(depths))
+        if depths[worst] > LINK_OVERLAP_M:
+            r = int(check[worst])
+            push = clearance.push_m(q[r], object_pos[r], object_quat[r])
+            step = push / max(float(np.linalg.norm(push)), 1e-9) * (depths[worst] + LINK_OVERLAP_M)
+            moved = start_shift_m + step
+            if float(np.linalg.norm(moved)) <= MAX_START_SHIFT_M:
+                return transfer(
+                    skill,
+                    hand,
+                    spec=spec,
+                    period_s=period_s,
+                    f0_n=f0_n,
+                    placement=placement,
+                    grasp=grasp,
+                    progress=progress,
+                    start_shift_m=moved,
+                )
+            return cannot(
+                f"{hand.name}'s links run {depths[worst] * 1000:.0f} mm into {spec.name} at "
+                f"t = {t[r]:.2f} s, with the object's start moved up to {MAX_START_SHIFT_M * 1000:.0f} mm"
+            )
+        if np.any(start_shift_m != 0.0):
+            notes.append(
+                f"the object starts {float(np.linalg.norm(start_shift_m)) * 1000:.0f} mm from the hand's "
+                "site, clear of the links"
+            )
     far = active & (error > REACH_TOLERANCE_M)
     if far.any():
         row, col = np.argwhere(far)[0]
