@@ -67,6 +67,26 @@ def internal_error_log() -> Path:
     return Path(os.environ.get("DEXSKILL_LOG", Path(tempfile.gettempdir()) / "dexskill-internal-error.log"))
 
 
+def _exit_interrupted() -> None:
+    kept = saved_outputs()
+    what = "; kept: " + ", ".join(str(p) for p in kept) if kept else "; nothing was written"
+    err.print(f"interrupted{what}", soft_wrap=True)
+    sys.exit(EXIT_INTERRUPTED)
+
+
+def _interrupted_within(exc: BaseException) -> bool:
+    """Whether a Ctrl-C caused ``exc``: a library that catches it and raises its own error
+    (numba, interrupted while it compiles a kernel) still ends as an interruption."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, Interrupted | KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
+
+
 def main() -> None:
     """Entry point: run the command and map every outcome onto the documented exit codes."""
     previous = signal.signal(signal.SIGINT, _on_sigint)
@@ -78,16 +98,15 @@ def main() -> None:
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except (Interrupted, KeyboardInterrupt, typer.Abort):
-        kept = saved_outputs()
-        what = "; kept: " + ", ".join(str(p) for p in kept) if kept else "; nothing was written"
-        err.print(f"interrupted{what}", soft_wrap=True)
-        sys.exit(EXIT_INTERRUPTED)
+        _exit_interrupted()
     except typer.TyperException as exc:  # a usage error: a bad option or a missing argument
         ctx = getattr(exc, "ctx", None)
         where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         err.print(f"error: {one_line(exc.format_message())}{where}", soft_wrap=True)
         sys.exit(exc.exit_code)
     except Exception as exc:  # a bug: say so in one line and keep the traceback for the report
+        if _interrupted_within(exc):
+            _exit_interrupted()
         log = internal_error_log()
         try:
             log.write_text("".join(traceback.format_exception(exc)))

@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from dexskill.core.errors import ConfigError, SafetyStop, SimulationError
+from dexskill.core.interrupts import deferred_interrupts
 from dexskill.devices.tactile import (
     COLUMNS,
     ROWS,
@@ -131,10 +132,12 @@ class World:
         self._recorder: Recorder | None = None
         self._hold = ObjectHold(self.model, self.data, self._ids.hold_eq) if self.spec is not None else None
         self._fast: FastPath | None = None
+        self._kernels_warm = False
         if config.compiled and self._synth is not None:
-            fast = self._fast_path()
-            self._use_fast_path(fast)
-            self._update_tactile_compiled(fast)
+            with deferred_interrupts():  # compiling a kernel must not be cut by a Ctrl-C
+                fast = self._fast_path()
+                self._use_fast_path(fast)
+                self._update_tactile_compiled(fast)
         else:
             self._update_tactile()
 
@@ -216,6 +219,11 @@ class World:
         d = self.data
         dt = self.config.control_period_s
         if self._fast is not None:
+            if not self._kernels_warm and n_steps > 0:
+                with deferred_interrupts():  # the first call compiles (or loads) the kernels
+                    self._step_compiled(1)
+                self._kernels_warm = True
+                n_steps -= 1
             self._step_compiled(n_steps)
             return
         for _ in range(n_steps):
