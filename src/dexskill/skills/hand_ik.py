@@ -28,7 +28,7 @@ DAMPING_M = 0.004
 TOLERANCE_M = 2e-4
 """A tip within this of its target is solved [m]."""
 
-POLISH_ITERATIONS = 20
+POLISH_ITERATIONS = 10
 """Position-only steps after a facing solve: the tip lands on its target, the pad keeps most of its turn."""
 
 STEP_TO_M = 0.05

@@ -72,6 +72,9 @@ MAX_START_SHIFT_M = 0.03
 LINK_OVERLAP_M), the object's start moves out of the deepest link, step by step, up to
 this far from the hand's site [m]."""
 
+WARM_ITERATIONS = 12
+"""IK steps for a plan sample warm-started from the one before (the first gets 60)."""
+
 CLEARANCE_EVERY = 10
 """Every this many touching samples of the path are checked for links in the object."""
 
@@ -489,7 +492,9 @@ def transfer(
     for row in range(m):
         target[list(fingers)] = tips[row]
         facing[list(fingers)] = nrm_palm[row]
-        solution = ik.solve(target, q_prev, mask, normals_palm=facing, iterations=60)
+        solution = ik.solve(
+            target, q_prev, mask, normals_palm=facing, iterations=60 if row == 0 else WARM_ITERATIONS
+        )
         if np.max(solution.error_m) > REACH_TOLERANCE_M / 3:
             retry = ik.solve(target, q_seed, mask, normals_palm=facing, iterations=60)
             better = retry.error_m < solution.error_m
