@@ -28,8 +28,8 @@ import numpy as np
 
 from dexskill.hands import ALLEGRO
 from dexskill.planning import plan_grasp
-from dexskill.sim import World, WorldConfig
 from dexskill.skills import Skill, execute, extract, hand_for, skill_object, transfer
+from dexskill.skills.execute import plan_world
 from dexskill.skills.phases import Phase
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
 
@@ -43,14 +43,7 @@ def stretched(skill: Skill, duration_s: float) -> Skill:
 
 def world_only_rtf(plan: Any, periods: int) -> float:
     """Simulated over wall time of the plan's world stepped with the hand at its first posture."""
-    world = World(
-        plan.spec,
-        config=WorldConfig(hand=plan.hand),
-        q_initial=np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits),
-        object_pos=plan.object_pos_palm[0],
-        object_quat=plan.object_quat_palm[0],
-    )
-    world.command_joints(np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits))
+    world = plan_world(plan)
     world.step()
     started = time.perf_counter()
     for _ in range(periods):

@@ -160,6 +160,29 @@ def _rehold_time(plan: TransferPlan, release_s: float) -> float:
     return float(plan.t_s[rows[0]]) if rows.size else np.inf
 
 
+def plan_world(plan: TransferPlan, *, seed: int = 0) -> World:
+    """A world of the plan's hand and object at its start: the object held, the hand at the first posture.
+
+    Args:
+        plan: the plan.
+        seed: the tactile noise's seed.
+
+    Returns:
+        The world at time 0, its fingers commanded to stay.
+    """
+    q0 = np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits)
+    world = World(
+        plan.spec,
+        config=WorldConfig(hand=plan.hand),
+        q_initial=q0,
+        object_pos=plan.object_pos_palm[0],
+        object_quat=plan.object_quat_palm[0],
+        rng=np.random.default_rng(seed),
+    )
+    world.command_joints(q0)
+    return world
+
+
 def execute(
     plan: TransferPlan,
     world: World | None = None,
@@ -192,17 +215,9 @@ def execute(
         raise ConfigError(f"skill {plan.skill!r} cannot run on {plan.hand.name}: {plan.reason}")
     started = time.perf_counter()
     if world is None:
-        world = World(
-            plan.spec,
-            config=WorldConfig(hand=plan.hand),
-            q_initial=np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits),
-            object_pos=plan.object_pos_palm[0],
-            object_quat=plan.object_quat_palm[0],
-            rng=np.random.default_rng(seed),
-        )
+        world = plan_world(plan, seed=seed)
     elif world.hand.name != plan.hand.name or world.spec is None or world.time_s != 0.0:
         raise ConfigError(f"execute: the world must hold {plan.hand.name}'s hand and an object, at time 0")
-    world.command_joints(np.clip(plan.q[0], plan.hand.lower_limits, plan.hand.upper_limits))
     if recorder is not None:
         world.attach_recorder(recorder)
     dt = world.control_period_s

@@ -40,13 +40,33 @@ def plot_skill(skill: Skill, folder: str | Path) -> list[Path]:
     Raises:
         ConfigError: the folder cannot be created or written.
     """
-    out = output_dir(folder, overwrite=True, what="--plot")
     figures = (_intensities(skill), _schedule(skill), _trajectory(skill))
+    return save_figures(figures, PLOT_FILES, folder, option="--plot")
+
+
+def save_figures(
+    figures: tuple[Figure, ...], names: tuple[str, ...], folder: str | Path, *, option: str
+) -> list[Path]:
+    """Write each figure as a PNG into ``folder`` (created if needed), atomically, and close it.
+
+    Args:
+        figures: the figures.
+        names: their file names, in the same order.
+        folder: where they go; files of an earlier call are replaced.
+        option: the command-line option that named the folder, for messages.
+
+    Returns:
+        The paths written, in order.
+
+    Raises:
+        ConfigError: the folder cannot be created or written.
+    """
+    out = output_dir(folder, overwrite=True, what=option)
     paths = []
-    for name, fig in zip(PLOT_FILES, figures, strict=True):
+    for name, fig in zip(names, figures, strict=True):
         path = out / name
         try:
-            with atomic_write(path, what="skill plot") as tmp:
+            with atomic_write(path, what="plot") as tmp:
                 fig.savefig(tmp, dpi=110, format="png")
         finally:
             plt.close(fig)

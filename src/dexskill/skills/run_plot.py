@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from dexskill.core.io import atomic_write, output_dir
 from dexskill.skills.execute import ExecutionResult
+from dexskill.skills.plot import save_figures
 
 RUN_PLOT_FILES = ("run_trajectory.png", "run_forces.png", "run_schedule.png")
 
@@ -35,18 +35,8 @@ def plot_run(result: ExecutionResult, folder: str | Path) -> list[Path]:
     Raises:
         ConfigError: the folder cannot be created or written.
     """
-    out = output_dir(folder, overwrite=True, what="--out")
     figures = (_trajectory(result), _forces(result), _schedule(result))
-    paths = []
-    for name, fig in zip(RUN_PLOT_FILES, figures, strict=True):
-        path = out / name
-        try:
-            with atomic_write(path, what="run plot") as tmp:
-                fig.savefig(tmp, dpi=110, format="png")
-        finally:
-            plt.close(fig)
-        paths.append(path)
-    return paths
+    return save_figures(figures, RUN_PLOT_FILES, folder, option="--out")
 
 
 def _title(result: ExecutionResult) -> str:
