@@ -199,3 +199,18 @@ def test_the_allegro_cannot_pinch_the_puck_and_says_why(pinch: Skill) -> None:
     assert plan.reason is not None and (
         "leaned on the palm" in plan.reason or "reaches no point" in plan.reason
     )
+
+
+def test_a_finger_that_reaches_nothing_leaves_its_load_to_the_others(skill: Skill) -> None:
+    # The demonstrator's own hand with its ring finger held straight: it cannot touch the bottle.
+    own = hand_for(skill, "human")
+    lower, upper, home = own.lower_limits.copy(), own.upper_limits.copy(), own.home_pose.copy()
+    lower[8:12] = upper[8:12] = home[8:12] = 0.0
+    hand = dataclasses.replace(own, lower_limits=lower, upper_limits=upper, home_pose=home)
+    plan = transfer(skill, hand)
+    assert plan.feasible, plan.reason
+    assert 2 not in plan.fingers and len(plan.fingers) == 3
+    assert plan.points_obj.shape[1] == plan.active.shape[1] == plan.force_n.shape[1] == 3
+    ring = next(i for i, c in enumerate(skill.contacts) if c.finger == "ring")
+    assert [track for track, _ in plan.dropped] == [ring]
+    assert "ring finger of human reaches no point" in plan.dropped[0][1]

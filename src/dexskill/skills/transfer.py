@@ -469,7 +469,7 @@ def transfer(
         tracks = tuple(tracks[c] for c in kept)
         fingers = tuple(fingers[c] for c in kept)
         active, points, normals = active[:, kept], points[:, kept], normals[:, kept]
-        cols = len(keep)
+        cols = len(kept)
 
     # Tip paths in the palm and the joints that reach them.
     pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
