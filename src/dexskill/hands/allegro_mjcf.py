@@ -149,27 +149,36 @@ def _fingertip_xml(finger: Finger, indent: str) -> list[str]:
     ]
 
 
-def hand_defaults_xml(gains: ServoGains = ServoGains()) -> str:
-    """The ``<default>`` classes the hand bodies use.
+def hand_defaults_xml(
+    gains: ServoGains = ServoGains(), *, name: str = "allegro", link_rgba: str = "0.15 0.15 0.17 1"
+) -> str:
+    """The ``<default>`` classes the hand bodies use: ``NAME``, ``NAME_link`` and ``NAME_pad``.
+
+    Every hand the world holds (the Allegro, a user's own, the LEAP) shares the contact
+    settings and the pads' colour; the class name and the links' colour are its own.
 
     Args:
         gains: the joint servo and damping parameters.
+        name: the top class's name.
+        link_rgba: the links' colour.
 
     Returns:
         The MJCF ``<default>`` element.
     """
+    contact = (
+        f'contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001" '
+        'solref="0.004 1" solimp="0.95 0.99 0.001"'
+    )
     return f"""  <default>
-    <default class="allegro">
+    <default class="{name}">
       <joint damping="{gains.damping:.9g}" armature="{gains.armature:.9g}" limited="true"/>
       <position kp="{gains.kp:.9g}" kv="{gains.kv:.9g}" forcelimited="true"
                 forcerange="{-gains.max_torque_nm:.9g} {gains.max_torque_nm:.9g}" ctrllimited="false"/>
-      <default class="allegro_link">
-        <geom contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001"
-              rgba="0.15 0.15 0.17 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+      <default class="{name}_link">
+        <geom {contact} rgba="{link_rgba}"/>
       </default>
-      <default class="allegro_pad">
-        <geom contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001"
-              rgba="0.85 0.85 0.8 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+      <default class="{name}_pad">
+        <geom {contact} rgba="0.85 0.85 0.8 1"/>
       </default>
     </default>
   </default>"""

@@ -20,10 +20,9 @@ from scipy.optimize import least_squares
 
 from dexskill.hands.allegro import PAD_RADIUS_M, R_DISTAL_PAD, Finger
 from dexskill.hands.allegro_mjcf import (
-    HAND_CONAFFINITY,
-    HAND_CONTYPE,
     ServoGains,
     hand_actuators_xml,
+    hand_defaults_xml,
     matrix_to_quat,
     mjcf_numbers,
 )
@@ -296,23 +295,7 @@ def human_defaults_xml(gains: ServoGains = _GAINS) -> str:
     Returns:
         The MJCF ``<default>`` element.
     """
-    contact = (
-        f'contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001" '
-        'solref="0.004 1" solimp="0.95 0.99 0.001"'
-    )
-    return f"""  <default>
-    <default class="human">
-      <joint damping="{gains.damping:.9g}" armature="{gains.armature:.9g}" limited="true"/>
-      <position kp="{gains.kp:.9g}" kv="{gains.kv:.9g}" forcelimited="true"
-                forcerange="{-gains.max_torque_nm:.9g} {gains.max_torque_nm:.9g}" ctrllimited="false"/>
-      <default class="human_link">
-        <geom {contact} rgba="0.87 0.72 0.62 1"/>
-      </default>
-      <default class="human_pad">
-        <geom {contact} rgba="0.85 0.85 0.8 1"/>
-      </default>
-    </default>
-  </default>"""
+    return hand_defaults_xml(gains, name="human", link_rgba="0.87 0.72 0.62 1")
 
 
 def human_body_xml(user: UserProfile, *, indent: str = "    ", gravity_compensation: bool = False) -> str:

@@ -15,10 +15,9 @@ import numpy as np
 
 from dexskill.hands.allegro import PAD_RADIUS_M, Finger
 from dexskill.hands.allegro_mjcf import (
-    HAND_CONAFFINITY,
-    HAND_CONTYPE,
     ServoGains,
     hand_actuators_xml,
+    hand_defaults_xml,
     matrix_to_quat,
     mjcf_numbers,
 )
@@ -171,23 +170,7 @@ def leap_defaults_xml(gains: ServoGains = LEAP_GAINS) -> str:
     Returns:
         The MJCF ``<default>`` element.
     """
-    contact = (
-        f'contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}" condim="4" friction="1 0.005 0.0001" '
-        'solref="0.004 1" solimp="0.95 0.99 0.001"'
-    )
-    return f"""  <default>
-    <default class="leap">
-      <joint damping="{gains.damping:.9g}" armature="{gains.armature:.9g}" limited="true"/>
-      <position kp="{gains.kp:.9g}" kv="{gains.kv:.9g}" forcelimited="true"
-                forcerange="{-gains.max_torque_nm:.9g} {gains.max_torque_nm:.9g}" ctrllimited="false"/>
-      <default class="leap_link">
-        <geom {contact} rgba="0.15 0.15 0.17 1"/>
-      </default>
-      <default class="leap_pad">
-        <geom {contact} rgba="0.85 0.85 0.8 1"/>
-      </default>
-    </default>
-  </default>"""
+    return hand_defaults_xml(gains, name="leap", link_rgba="0.15 0.15 0.17 1")
 
 
 def leap_body_xml(*, indent: str = "    ", gravity_compensation: bool = False) -> str:

@@ -8,12 +8,10 @@
       <position kp="3" kv="0.1" forcelimited="true"
                 forcerange="-0.7 0.7" ctrllimited="false"/>
       <default class="allegro_link">
-        <geom contype="1" conaffinity="2" condim="4" friction="1 0.005 0.0001"
-              rgba="0.15 0.15 0.17 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+        <geom contype="1" conaffinity="2" condim="4" friction="1 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.15 0.15 0.17 1"/>
       </default>
       <default class="allegro_pad">
-        <geom contype="1" conaffinity="2" condim="4" friction="1 0.005 0.0001"
-              rgba="0.85 0.85 0.8 1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+        <geom contype="1" conaffinity="2" condim="4" friction="1 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.85 0.85 0.8 1"/>
       </default>
     </default>
   </default>
