@@ -285,14 +285,14 @@ def skill_object(skill: Skill) -> ObjectSpec:
 def _demonstrated_start(skill: Skill, hand: HandModel) -> bool:
     """Whether ``hand`` is the demonstrator's and the skill records where its object started."""
     demonstrator = hand.user is not None and skill.provenance.get("user") == hand.user.name
-    return bool(demonstrator and skill.provenance.get("object_start_palm") is not None)
+    recorded = skill.provenance.get("object_start_palm") is not None and skill.provenance.get("hand_json")
+    return bool(demonstrator and recorded)
 
 
 def _object_start(skill: Skill, hand: HandModel) -> tuple[FloatArray, FloatArray]:
     """Where the object starts in this hand's palm: the demonstration's own start on its own hand."""
-    start = skill.provenance.get("object_start_palm")
-    demonstrator = hand.user is not None and skill.provenance.get("user") == hand.user.name
-    if demonstrator and start is not None and skill.provenance.get("hand_json") is not None:
+    if _demonstrated_start(skill, hand):
+        start = skill.provenance["object_start_palm"]
         return np.asarray(start[:3], dtype=float), np.asarray(start[3:], dtype=float)
     return np.asarray(hand.grasp_site_palm, dtype=float), AXIS_ACROSS_FINGERS.copy()
 
