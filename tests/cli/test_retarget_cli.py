@@ -79,6 +79,10 @@ def test_round_trip_matches_the_library(tmp_path: Path) -> None:
             "line 2, column index_theta1_rad: 'nan' is not finite",
         ),
         (",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 5) + "\n", "line 2: 5 cells"),
+        (
+            ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 6 + ["57.3"] + ["0"] * 3) + "\n",
+            "line 2, column thumb_theta1_rad: '57.3' rad is no joint angle",
+        ),
     ],
 )
 def test_bad_input_names_the_file_line_and_column(tmp_path: Path, content: str, expected: str) -> None:

@@ -23,6 +23,10 @@ from dexskill.hands.retarget import ALLEGRO_JOINT_COLUMNS, HUMAN_POSE_COLUMNS, N
 FloatArray = NDArray[np.float64]
 
 
+MAX_ANGLE_RAD = float(np.pi)
+"""A human joint angle beyond ±π [rad] is no angle the glove measures: a unit mistake, not a pose."""
+
+
 def read_poses_csv(path: str | Path) -> FloatArray:
     """Human poses from a CSV file (see the module for the format).
 
@@ -68,6 +72,11 @@ def read_poses_csv(path: str | Path) -> FloatArray:
             if not math.isfinite(value):
                 raise ConfigError(
                     f"{path} line {line}, column {HUMAN_POSE_COLUMNS[k]}: {cell!r} is not finite [rad]"
+                )
+            if abs(value) > MAX_ANGLE_RAD:
+                raise ConfigError(
+                    f"{path} line {line}, column {HUMAN_POSE_COLUMNS[k]}: {cell!r} rad is no joint angle; "
+                    f"allowed: -{MAX_ANGLE_RAD:.4g} to {MAX_ANGLE_RAD:.4g} rad"
                 )
             pose[k] = value
         poses.append(pose)
