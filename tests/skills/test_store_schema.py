@@ -51,7 +51,7 @@ def test_an_older_store_is_migrated_keeping_its_skills(
     with SkillStore(path) as store:
         data = store.get("pen")
         columns = [row[1] for row in store._conn.execute("PRAGMA table_info(skills)")]
-    assert pragma(path, "user_version") == 2 and "note" in columns
+    assert pragma(path, "user_version") == len(store_schema.MIGRATIONS) and "note" in columns
     assert data.stored == stored
     np.testing.assert_array_equal(data.arrays["p_object"], sample_arrays()["p_object"])
 
@@ -69,7 +69,8 @@ def test_a_newer_schema_is_refused(tmp_path: Path) -> None:
     SkillStore(path).close()
     with sqlite3.connect(path) as raw:
         raw.execute("PRAGMA user_version = 99")
-    assert "schema version 99 is newer than this dexskill's (1)" in one_line_error(path)
+    current = store_schema.schema_version()
+    assert f"schema version 99 is newer than this dexskill's ({current})" in one_line_error(path)
 
 
 def test_a_foreign_sqlite_file_is_refused_and_left_alone(tmp_path: Path) -> None:

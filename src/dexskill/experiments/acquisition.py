@@ -44,6 +44,9 @@ from dexskill.sim.world import World, WorldConfig
 
 FloatArray = NDArray[np.float64]
 
+Steer = Callable[[float, FloatArray, float], tuple[FloatArray, float]]
+"""``steer(t_s, theta_rad, abduction_rad) -> (theta_rad, abduction_rad)``: what drives the hand instead."""
+
 ACQUISITION_CONTROL_PERIOD_S = 0.01
 """Control period of the acquisition world [s]: the glove's own 10 ms.
 
@@ -280,6 +283,7 @@ def acquire(
     log: GloveLog | None = None,
     on_sample: Callable[[World], None] | None = None,
     sample_period_s: float = 0.01,
+    steer: Steer | None = None,
 ) -> AcquisitionResult:
     """Run flow 1 until the source ends or stalls; fills ``log`` per sample.
 
@@ -298,6 +302,9 @@ def acquire(
         log: where the per-sample values go; a new one by default.
         on_sample: called with the world after each sample (a viewer, a film).
         sample_period_s: the glove's sample period [s].
+        steer: called per sample as ``steer(t_s, theta_rad, abduction_rad)`` with the operator's
+            calibrated angles (time from the first sample); what it returns drives the hand
+            instead (the assistant's completion). The log keeps the operator's own θ.
 
     Returns:
         How the run ended and what it measured.
@@ -331,10 +338,11 @@ def acquire(
         t_rel = sample.t_s - t0
         theta = calibration.apply(sample)
         abduction = float(sample.psi_rad[5])
+        drive_theta, drive_abduction = (theta, abduction) if steer is None else steer(t_rel, theta, abduction)
         q = (
-            mapping.to_joints(theta, abduction)
+            mapping.to_joints(drive_theta, drive_abduction)
             if isinstance(mapping, HumanMapping)
-            else mapping.to_allegro(theta, abduction)
+            else mapping.to_allegro(drive_theta, drive_abduction)
         )
         world.command_joints(q)
         t_command, first_step = world.time_s, steps
@@ -457,6 +465,7 @@ def record_acquisition(
     on_sample: Callable[[World], None] | None = None,
     log: GloveLog | None = None,
     overwrite: bool = False,
+    steer: Steer | None = None,
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
 
@@ -475,6 +484,7 @@ def record_acquisition(
         on_sample: called with the world after each sample.
         log: where the per-sample values go; a new one by default.
         overwrite: replace a recording its writer did not close instead of refusing it.
+        steer: what drives the hand instead of the operator (:func:`acquire`).
 
     Returns:
         How the run ended and what it measured.
@@ -502,7 +512,14 @@ def record_acquisition(
             world.attach_recorder(recorder)
             try:
                 result = acquire(
-                    source, calibration, world, task=task, mapping=mapping, log=log, on_sample=on_sample
+                    source,
+                    calibration,
+                    world,
+                    task=task,
+                    mapping=mapping,
+                    log=log,
+                    on_sample=on_sample,
+                    steer=steer,
                 )
             finally:
                 world.attach_recorder(None)

@@ -19,6 +19,7 @@ import numpy as np
 
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError, DexskillError
+from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.experiments.acquisition import (
     AcquisitionResult,
@@ -31,7 +32,9 @@ from dexskill.sim import load_object
 from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
+from dexskill.skills.motion_model import motion_from_recording
 from dexskill.skills.phases import ContactState
+from dexskill.skills.skill_motions import put_demonstration
 from dexskill.skills.store import SkillStore
 
 USER_HAND_LENGTHS_M = (0.16, 0.22)
@@ -131,7 +134,13 @@ class RecordedDemo:
 
 
 def demonstrate(
-    script: StarterScript, user: EmulatedUser, path: str | Path, *, seed: int = 0
+    script: StarterScript,
+    user: EmulatedUser,
+    path: str | Path,
+    *,
+    seed: int = 0,
+    calibration: GloveCalibration | None = None,
+    task: Task | None = None,
 ) -> RecordedDemo:
     """Run a script for one emulated user on their own hand and record it.
 
@@ -143,14 +152,16 @@ def demonstrate(
         user: the emulated user.
         path: the recording (HDF5), appended to.
         seed: seeds the calibration session, the glove's noise and the tactile noise.
+        calibration: the user's calibration, when they have had one (a new session otherwise).
+        task: the task as the user performs it (the script's own for their hand by default).
 
     Returns:
         Where the episode went and how the run ended.
     """
-    rng = np.random.default_rng([seed, 1])
-    calibration = calibrate(user, rng)
+    if calibration is None:
+        calibration = calibrate(user, np.random.default_rng([seed, 1]))
     hand = human_hand(user.profile)
-    task = script.task(hand)
+    task = script.task(hand) if task is None else task
     if script.object_spec is not None:
         spec: ObjectSpec | None = script.object_spec()
     else:
@@ -293,7 +304,6 @@ def seed_library(
                     )
                 skill = extract(path, demo.episode, name=name)
                 scores[f"{name}@{user.profile.name}"] = score_phases(skill, script.expected(demo.hand))
-                meta, arrays = skill.to_parts()
                 tags = {
                     **script.tags,
                     "user": user.profile.name,
@@ -301,7 +311,8 @@ def seed_library(
                     "object": str(skill.provenance.get("object", "")),
                     "source": "starter",
                 }
-                stored = store.put(name, meta, arrays, tags)
+                motion = motion_from_recording(path, demo.episode)
+                stored = put_demonstration(store, name, skill, motion, tags)
                 (added if stored.added else existing).append(stored.ref)
             except DexskillError as exc:
                 failed.append((label, str(exc)))

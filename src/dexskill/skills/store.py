@@ -29,6 +29,7 @@ from dexskill.skills.skill_file import SkillFile, read_skill_file, write_skill_f
 from dexskill.skills.store_parts import (
     SkillParts,
     canonical_json,
+    check_array,
     check_parts,
     check_tags,
     pack_arrays,
@@ -249,6 +250,8 @@ class SkillStore:
         meta: Mapping[str, Any],
         arrays: Mapping[str, np.ndarray],
         tags: Mapping[str, str] | None = None,
+        *,
+        motion: Mapping[str, np.ndarray] | None = None,
     ) -> StoredSkill:
         """Store a new version of ``name``, unless its latest version already holds exactly this.
 
@@ -257,6 +260,9 @@ class SkillStore:
             meta: the JSON document with ``summary`` and ``provenance`` (docs/skills.md).
             arrays: name → numpy array (float64, int64, uint8 or bool; any shape).
             tags: key → value (task, object, user, hand, and free pairs).
+            motion: the arrays of the skill's hand motion (``MotionModel.to_arrays``), stored
+                with the version in the same transaction (and replacing the latest version's when
+                that already holds this skill).
 
         Returns:
             The stored version (``added`` False when it was already there).
@@ -267,7 +273,84 @@ class SkillStore:
         """
         check_name(name, what="skill name")
         parts = check_parts(meta, arrays, tags or {})
-        return self._put_parts(name, parts)
+        motion_blob = (
+            None if motion is None else pack_arrays({k: check_array(k, v) for k, v in motion.items()})
+        )
+        with self.batch():
+            stored = self._put_parts(name, parts)
+            if motion_blob is not None:
+                self._set_motion(name, stored.version, motion_blob)
+        return stored
+
+    def _set_motion(self, name: str, version: int, blob: bytes) -> None:
+        row = self._conn.execute(
+            "SELECT id FROM skills WHERE name = ? AND version = ?", (name, version)
+        ).fetchone()
+        updated = datetime.now(UTC).isoformat(timespec="seconds")
+        self._conn.execute(
+            "INSERT INTO motions (skill_id, updated, arrays) VALUES (?, ?, ?) "
+            "ON CONFLICT (skill_id) DO UPDATE SET updated = excluded.updated, arrays = excluded.arrays",
+            (row[0], updated, blob),
+        )
+
+    def set_motion(self, ref: str, motion: Mapping[str, np.ndarray]) -> StoredSkill:
+        """Store (or replace) the hand motion of ``name@version``, or of the latest version of ``name``.
+
+        Args:
+            ref: the skill.
+            motion: the motion's arrays.
+
+        Returns:
+            The version it went to.
+
+        Raises:
+            ConfigError: ``ref`` or an array is not allowed.
+            StoreError: no such skill, or SQLite failed.
+        """
+        blob = _pack_motion(motion)
+        with self.batch():
+            _, stored = self._resolve(ref)
+            self._set_motion(stored.name, stored.version, blob)
+        return stored
+
+    def motion(self, ref: str) -> dict[str, np.ndarray] | None:
+        """The hand motion stored with a version (None if it has none).
+
+        Args:
+            ref: ``name@version``, or ``name`` for the latest version.
+
+        Returns:
+            The motion's arrays, or None.
+
+        Raises:
+            ConfigError: ``ref`` is not a valid reference.
+            StoreError: no such skill, or its motion is damaged.
+        """
+        with self._guard():
+            skill_id, stored = self._resolve(ref)
+            row = self._conn.execute("SELECT arrays FROM motions WHERE skill_id = ?", (skill_id,)).fetchone()
+        return None if row is None else unpack_arrays(row[0], source=f"{self.path} motion of {stored.ref}")
+
+    def motions(self) -> dict[str, tuple[StoredSkill, dict[str, np.ndarray]]]:
+        """The hand motion of each name's latest version that has one, for the recogniser.
+
+        Returns:
+            Name → (the version, its motion's arrays), in name order.
+
+        Raises:
+            StoreError: a motion is damaged, or SQLite failed.
+        """
+        with self._guard():
+            rows = self._conn.execute(
+                "SELECT s.name, s.version, m.arrays FROM motions m JOIN skills s ON s.id = m.skill_id "
+                "WHERE s.version = (SELECT max(t.version) FROM skills t JOIN motions n ON n.skill_id = t.id "
+                "WHERE t.name = s.name) ORDER BY s.name"
+            ).fetchall()
+            out = {}
+            for name, version, blob in rows:
+                stored = self._rows("WHERE s.name = ? AND s.version = ?", (name, version))[0]
+                out[name] = (stored, unpack_arrays(blob, source=f"{self.path} motion of {stored.ref}"))
+        return out
 
     def _put_parts(self, name: str, parts: SkillParts) -> StoredSkill:
         blob = pack_arrays(parts.arrays)  # before the transaction: hold the write lock briefly
@@ -473,3 +556,8 @@ class SkillStore:
         skill_file: SkillFile = read_skill_file(path)
         name = check_name(as_name if as_name is not None else skill_file.name, what="skill name")
         return self._put_parts(name, skill_file.parts)
+
+
+def _pack_motion(motion: Mapping[str, np.ndarray]) -> bytes:
+    """A motion's arrays, checked and packed like a skill's."""
+    return pack_arrays({k: check_array(k, v) for k, v in motion.items()})

@@ -48,6 +48,12 @@ MIGRATIONS: list[tuple[str, ...]] = [
             arrays BLOB NOT NULL)""",
         f"PRAGMA application_id = {APPLICATION_ID}",
     ),
+    (  # 1 -> 2: the hand motion the assistant recognises a skill by (skills/motion_model.py)
+        """CREATE TABLE motions (
+            skill_id INTEGER PRIMARY KEY REFERENCES skills(id) ON DELETE CASCADE,
+            updated TEXT NOT NULL,
+            arrays BLOB NOT NULL)""",
+    ),
 ]
 """Migration steps, from version 0 (an empty file) upwards; the schema version is ``len(MIGRATIONS)``."""
 
