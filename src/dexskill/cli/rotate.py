@@ -18,6 +18,7 @@ from dexskill.cli.filming import Film
 from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import JsonOpt, err, json_text, note_saved, print_json, progress
 from dexskill.cli.sim import force_regulation
+from dexskill.cli.view import DEFAULT_HOST, DEFAULT_PORT, HostOpt, LiveHook, PortOpt, ViewOpt, live_view
 from dexskill.control import PAPER_PROTOCOL, Direction, ForceRegulation, Phase, load_protocol
 from dexskill.control.force_regulation import ThumbTarget
 from dexskill.core.errors import ConfigError
@@ -46,6 +47,7 @@ def run_one(
     video: bool,
     progress: Progress | None = None,
     directions: Iterator[Direction] | None = None,
+    live: LiveHook | None = None,
 ) -> RotationRun:
     """One object's experiment, writing recording, plots, video and metrics under ``out``.
 
@@ -56,6 +58,7 @@ def run_one(
         video: also film the run into ``out``.
         progress: a bar to show the run on.
         directions: live commands (the keyboard) instead of the protocol.
+        live: the ``--view`` page, shown the world and fed each sample.
 
     Returns:
         The finished run.
@@ -75,6 +78,8 @@ def run_one(
                 world.attach_recorder(recorder)
             if out is not None and video:
                 film.append(Film(world, out / "video.mp4", stack))
+            if live is not None:
+                live.attach(world)
 
         def on_sample(world: World, sample: Sample) -> None:
             if film:
@@ -82,6 +87,9 @@ def run_one(
                 film[0].capture(f"{sample.stage}  t = {world.time_s:.2f} s  turn {turn:+.1f} deg")
             if progress is not None and task is not None:
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
+            if live is not None:
+                target = float(np.nanmax(sample.force_targets_n, initial=np.nan))
+                live.offer(world, target_n=target, values=(sample.epsilon, sample.friction_margin_n))
 
         run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare, directions=directions)
         if recorder is not None:
@@ -205,6 +213,9 @@ def rotate(
     keyboard: Annotated[
         bool, typer.Option(help="Turn by hand: ← / w ccw, → / c cw, s stop, q quit (instead of --protocol).")
     ] = False,
+    view: ViewOpt = False,
+    host: HostOpt = DEFAULT_HOST,
+    port: PortOpt = DEFAULT_PORT,
     json_out: JsonOpt = False,
 ) -> None:
     """Grasp an unknown object, turn it clockwise and counter-clockwise until a limit, let go.
@@ -236,6 +247,15 @@ def rotate(
         output_dir(out, overwrite=overwrite, holds=(*RUN_FILES, "summary.md"))
         for name in names if all_objects else ():
             output_dir(out / Path(name).stem, overwrite=overwrite, holds=RUN_FILES)
+    if view:
+        if all_objects or keyboard:
+            raise ConfigError(
+                "--view turns one object by the page's console: give --object, not --all or --keyboard"
+            )
+        with live_view(True, host, port, extra_plot=("ε", "friction margin [N]")) as live:
+            run = run_one(names[0], options, out, video=film, directions=live.directions(), live=live)
+        _print(run)
+        raise typer.Exit(1 if run.dropped or not run.grasped else 0)
     if keyboard:
         if all_objects:
             raise ConfigError("--keyboard turns one object: give --object")

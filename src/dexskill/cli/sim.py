@@ -12,6 +12,7 @@ from rich.table import Table
 
 from dexskill.cli.filming import Film
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
+from dexskill.cli.view import DEFAULT_HOST, DEFAULT_PORT, HostOpt, PortOpt, ViewOpt, live_view
 from dexskill.control import ForceRegulation
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
@@ -90,6 +91,9 @@ def grasp(
             "(--no-share: they aim at F_d and the thumb carries the rest).",
         ),
     ] = True,
+    view: ViewOpt = False,
+    host: HostOpt = DEFAULT_HOST,
+    port: PortOpt = DEFAULT_PORT,
     json_out: JsonOpt = False,
 ) -> None:
     """Close thumb, index and middle on the object until each feels F_d, let go of it, hold it.
@@ -111,6 +115,7 @@ def grasp(
         if path is not None:
             note_saved(output_file(path, what=what))
     with contextlib.ExitStack() as stack:
+        live = stack.enter_context(live_view(view, host, port))
         recorders: list[tuple[Recorder, World]] = []
         film: list[Film] = []
 
@@ -125,6 +130,12 @@ def grasp(
                 recorders.append((recorder, world))
             if video is not None:
                 film.append(Film(world, video, stack))
+            live.attach(world)
+
+        def on_iteration(world: World) -> None:
+            if film:
+                film[0].capture()
+            live.offer(world, target_n=force)
 
         result = hold_grasp(
             spec,
@@ -133,7 +144,7 @@ def grasp(
             seed=seed,
             share_load=share,
             prepare=prepare,
-            on_iteration=(lambda _world: film[0].capture()) if video is not None else None,
+            on_iteration=on_iteration if video is not None or view else None,
         )
         for recorder, world in recorders:
             world.attach_recorder(None)

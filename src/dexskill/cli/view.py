@@ -1,0 +1,145 @@
+"""``dexskill view``: a recording replayed in the browser, and the options ``--view`` adds to live runs."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from dexskill.cli.output import err
+from dexskill.control import Direction
+from dexskill.sim import World
+from dexskill.skills import SkillStore, db_path
+from dexskill.viewer import BindAddress, LiveView, SkillBrowser, open_replay
+from dexskill.viewer.address import DEFAULT_HOST, DEFAULT_PORT
+
+HostOpt = Annotated[
+    str, typer.Option(help="Interface to serve on; loopback by default (another host prints a warning).")
+]
+PortOpt = Annotated[int, typer.Option(help="First port to try; the next free one is taken when it is busy.")]
+ViewOpt = Annotated[
+    bool, typer.Option("--view", help="Show the run live in the browser, with the operator console.")
+]
+
+
+def bind_address(host: str, port: int) -> BindAddress:
+    """The checked ``--host`` and ``--port``, warning on stderr when the page is reachable from elsewhere.
+
+    Args:
+        host: ``--host``.
+        port: ``--port``.
+
+    Returns:
+        The address.
+
+    Raises:
+        ConfigError: a host or port that is not allowed, naming the option.
+    """
+    address = BindAddress(host, port)
+    warning = address.warning()
+    if warning is not None:
+        err.print(warning, soft_wrap=True)
+    return address
+
+
+def view(
+    recording: Annotated[Path, typer.Argument(help="The HDF5 recording to replay (out/recording.h5).")],
+    episode: Annotated[str | None, typer.Option(help="The episode; the first by default.")] = None,
+    skills: Annotated[
+        bool, typer.Option("--skills/--no-skills", help="Also browse the skill database (--db).")
+    ] = False,
+    db: Annotated[Path | None, typer.Option(help="The skill database; $DEXSKILL_DB or the default.")] = None,
+    host: HostOpt = DEFAULT_HOST,
+    port: PortOpt = DEFAULT_PORT,
+) -> None:
+    """Replay a recording in the browser: the hand and object, contact forces, tactile maps, plots.
+
+    Prints the page's URL and serves until Ctrl-C. Only the recording (and, with
+    --skills, the database) is read.
+    """
+    address = bind_address(host, port)
+    with contextlib.ExitStack() as stack:
+        replay = stack.enter_context(open_replay(recording, episode=episode, address=address))
+        if skills:
+            store = stack.enter_context(SkillStore(db_path(db)))
+            SkillBrowser(replay.server.viser, store)
+        err.print(f"replaying {replay.stream.path} ({replay.stream.n_steps} steps): open {replay.url}")
+        err.print("Ctrl-C stops the viewer")
+        while True:
+            time.sleep(0.5)
+
+
+@contextlib.contextmanager
+def live_view(enabled: bool, host: str, port: int, *, extra_plot: tuple[str, ...] = ()) -> Iterator[LiveHook]:
+    """The ``--view`` of a run: a page shown once the world exists, closed with the run.
+
+    Args:
+        enabled: ``--view``; False gives a hook that does nothing.
+        host: ``--host``.
+        port: ``--port``.
+        extra_plot: the labels of the run's own plot (ε, friction margin).
+
+    Yields:
+        The hook the run calls: ``attach`` with the world, ``offer`` each iteration.
+    """
+    hook = LiveHook(bind_address(host, port) if enabled else None, extra_plot)
+    try:
+        yield hook
+    finally:
+        hook.close()
+
+
+class LiveHook:
+    """Starts a :class:`LiveView` on the first world it sees and feeds it; inert without an address.
+
+    Args:
+        address: where to serve; None for no page.
+        extra_plot: the labels of the run's own plot.
+    """
+
+    def __init__(self, address: BindAddress | None, extra_plot: tuple[str, ...] = ()) -> None:
+        self.address = address
+        self.extra_plot = extra_plot
+        self.view: LiveView | None = None
+
+    def attach(self, world: World) -> None:
+        """Serve the page for ``world`` and print its URL.
+
+        Args:
+            world: the run's world, before it moves.
+        """
+        if self.address is not None and self.view is None:
+            self.view = LiveView(world, address=self.address, extra_plot=self.extra_plot)
+            err.print(f"live view: open {self.view.url}")
+
+    def offer(self, world: World, *, target_n: float = float("nan"), values: tuple[float, ...] = ()) -> None:
+        """Give the page a frame if one is due (`LiveView.offer`).
+
+        Args:
+            world: the running world.
+            target_n: the force target to plot [N].
+            values: the run's own plot's values.
+        """
+        if self.view is not None:
+            self.view.offer(world, target_n=target_n, values=values)
+
+    def directions(self) -> Iterator[Direction]:
+        """The console's commands (`OperatorConsole.directions`), once the page is up.
+
+        Yields:
+            The direction in force, until release is pressed.
+        """
+        if self.view is None:
+            return
+        err.print("grasp closed: the console's buttons are live")
+        yield from self.view.console.directions()
+
+    def close(self) -> None:
+        """Stop the page."""
+        if self.view is not None:
+            self.view.close()
+            self.view = None

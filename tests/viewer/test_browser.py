@@ -1,0 +1,117 @@
+"""The viewer in a real browser (headless Chromium): replay scrubbed to a pose, the console driving a run.
+
+Few and fast: one replay page and one live page. Screenshots go to out/viewer-tests/.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from dexskill.control import Direction
+from dexskill.hands.allegro import FINGERS, forward_kinematics
+from dexskill.sim import World, WorldConfig
+from dexskill.viewer import BindAddress, LiveView, open_replay
+from tests.viewer.browser import ARTIFACTS, browser, canvas_contrast, open_page, set_number, wait_for
+
+__all__ = ["browser"]  # the fixture, imported for pytest
+
+PORT = 8931
+
+
+def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(browser: Any, recording: Path) -> None:
+    with open_replay(recording, address=BindAddress(port=PORT)) as replay:
+        page = open_page(browser, replay.url)
+        page.get_by_role("button", name="play").wait_for()
+        page.wait_for_timeout(1500)  # three.js draws the first frames
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        # A clip of the page: an element's own screenshot waits seconds for three.js to stop animating.
+        box = page.locator("canvas").first.bounding_box()
+        shot = page.screenshot(path=str(ARTIFACTS / "replay-canvas.png"), clip=box)
+        spread, colours = canvas_contrast(shot)
+        assert spread > 10.0 and colours > 50, f"the 3-D canvas looks blank: std {spread:.1f}, {colours} colours"
+
+        step = 25
+        set_number(page, "t [s]", float(replay.stream.t_s[step]))
+        wait_for(lambda: replay.shown_index == step, 10.0, f"the page's scrub to step {step}")
+        recorded = replay.stream.step(step)
+        fk = forward_kinematics(recorded.q)
+        for finger in FINGERS:
+            position, _ = replay.scene.body_pose(f"/world/{finger.label}_link3")
+            np.testing.assert_allclose(position, fk.p_palm_link[finger.value, 3], atol=1e-6)
+        position, wxyz = replay.scene.body_pose("/world/object")
+        np.testing.assert_allclose(position, recorded.object_pos, atol=1e-6)
+        np.testing.assert_allclose(np.abs(wxyz @ recorded.object_quat), 1.0, atol=1e-6)
+        page.screenshot(path=str(ARTIFACTS / "replay-page.png"))
+        page.close()
+
+
+class _Run:
+    """A stand-in for a run's loop: steps the world and takes the console's commands, as run_rotation does."""
+
+    def __init__(self, view: LiveView, world: World) -> None:
+        self.view, self.world = view, world
+        self.seen: list[tuple[float, Direction]] = []
+        self.thread = threading.Thread(target=self._loop, daemon=True)
+        self.thread.start()
+
+    def _loop(self) -> None:
+        for direction in self.view.console.directions():
+            self.seen.append((time.time(), direction))  # the wall clock the page's Date.now() reads
+            self.world.step(1)
+            self.view.offer(self.world)
+            time.sleep(0.002)  # a run's iteration; the pause leaves the page's threads the interpreter
+
+    def first_after(self, t0: float, direction: Direction) -> float | None:
+        return next((t for t, d in list(self.seen) if t >= t0 and d is direction), None)
+
+
+@pytest.fixture(scope="module")
+def live(browser: Any) -> Iterator[tuple[LiveView, World, _Run, Any]]:
+    world = World(None, config=WorldConfig(compiled=False))
+    view = LiveView(world, address=BindAddress(port=PORT + 1))
+    run = _Run(view, world)
+    page = open_page(browser, view.url)
+    page.get_by_role("button", name="cw", exact=True).wait_for()
+    yield view, world, run, page
+    page.screenshot(path=str(ARTIFACTS / "live-page.png"))
+    page.get_by_role("button", name="release").click()
+    run.thread.join(timeout=10)
+    page.close()
+    view.close()
+
+
+def test_pressing_cw_reverses_the_running_direction_within_0_2_s(live: tuple[LiveView, World, _Run, Any]) -> None:
+    view, _world, run, page = live
+    page.get_by_role("button", name="ccw", exact=True).click()
+    wait_for(lambda: view.console.direction is Direction.CCW, 5.0, "ccw")
+    cw = page.get_by_role("button", name="cw", exact=True)
+    # The click's time is taken in the page, so that Playwright's own dispatch is not counted.
+    cw.evaluate("b => b.addEventListener('click', () => { window.cwClickedMs = Date.now(); }, {capture: true})")
+    cw.click()
+    clicked = page.evaluate("window.cwClickedMs") / 1000.0
+    wait_for(lambda: run.first_after(clicked, Direction.CW) is not None, 2.0, "the run turning cw")
+    latency_s = run.first_after(clicked, Direction.CW) - clicked  # type: ignore[operator]
+    assert latency_s < 0.2, f"cw reached the run {latency_s:.3f} s after the click"
+
+
+def test_a_slider_moves_its_joint(live: tuple[LiveView, World, _Run, Any]) -> None:
+    view, world, _run, page = live
+    joint, target_rad = 1, 1.0
+    start_rad = float(world.joint_positions()[joint])
+    page.get_by_text("Joints [rad]", exact=True).click()
+    set_number(page, "index 1", target_rad)
+    wait_for(lambda: world.q_target[joint] == pytest.approx(target_rad), 5.0, "the slider's command")
+    wait_for(
+        lambda: abs(world.joint_positions()[joint] - target_rad) < 0.5 * abs(start_rad - target_rad),
+        10.0,
+        "the joint moving halfway to the slider's value",
+    )
+    others = np.delete(world.q_target, joint)
+    np.testing.assert_array_equal(others, np.delete(world.hand.home_pose, joint))
