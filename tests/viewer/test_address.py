@@ -35,7 +35,15 @@ def test_the_default_is_loopback_and_another_host_is_warned_about() -> None:
     assert warning is not None and "0.0.0.0" in warning and "8123" in warning
 
 
-@pytest.mark.parametrize(("host", "port", "option"), [("a b", 8080, "--host"), ("", 8080, "--host"), ("127.0.0.1", 80, "--port"), ("127.0.0.1", 70000, "--port")])
+@pytest.mark.parametrize(
+    ("host", "port", "option"),
+    [
+        ("a b", 8080, "--host"),
+        ("", 8080, "--host"),
+        ("127.0.0.1", 80, "--port"),
+        ("127.0.0.1", 70000, "--port"),
+    ],
+)
 def test_a_bad_host_or_port_names_its_option(host: str, port: int, option: str) -> None:
     with pytest.raises(ConfigError, match=option):
         BindAddress(host, port)

@@ -25,7 +25,9 @@ __all__ = ["browser"]  # the fixture, imported for pytest
 PORT = 8931
 
 
-def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(browser: Any, recording: Path) -> None:
+def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(
+    browser: Any, recording: Path
+) -> None:
     with open_replay(recording, address=BindAddress(port=PORT)) as replay:
         page = open_page(browser, replay.url)
         page.get_by_role("button", name="play").wait_for()
@@ -35,7 +37,9 @@ def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(browser:
         box = page.locator("canvas").first.bounding_box()
         shot = page.screenshot(path=str(ARTIFACTS / "replay-canvas.png"), clip=box)
         spread, colours = canvas_contrast(shot)
-        assert spread > 10.0 and colours > 50, f"the 3-D canvas looks blank: std {spread:.1f}, {colours} colours"
+        assert spread > 10.0 and colours > 50, (
+            f"the 3-D canvas looks blank: std {spread:.1f}, {colours} colours"
+        )
 
         step = 25
         set_number(page, "t [s]", float(replay.stream.t_s[step]))
@@ -87,13 +91,17 @@ def live(browser: Any) -> Iterator[tuple[LiveView, World, _Run, Any]]:
     view.close()
 
 
-def test_pressing_cw_reverses_the_running_direction_within_0_2_s(live: tuple[LiveView, World, _Run, Any]) -> None:
+def test_pressing_cw_reverses_the_running_direction_within_0_2_s(
+    live: tuple[LiveView, World, _Run, Any],
+) -> None:
     view, _world, run, page = live
     page.get_by_role("button", name="ccw", exact=True).click()
     wait_for(lambda: view.console.direction is Direction.CCW, 5.0, "ccw")
     cw = page.get_by_role("button", name="cw", exact=True)
     # The click's time is taken in the page, so that Playwright's own dispatch is not counted.
-    cw.evaluate("b => b.addEventListener('click', () => { window.cwClickedMs = Date.now(); }, {capture: true})")
+    cw.evaluate(
+        "b => b.addEventListener('click', () => { window.cwClickedMs = Date.now(); }, {capture: true})"
+    )
     cw.click()
     clicked = page.evaluate("window.cwClickedMs") / 1000.0
     wait_for(lambda: run.first_after(clicked, Direction.CW) is not None, 2.0, "the run turning cw")
@@ -102,7 +110,7 @@ def test_pressing_cw_reverses_the_running_direction_within_0_2_s(live: tuple[Liv
 
 
 def test_a_slider_moves_its_joint(live: tuple[LiveView, World, _Run, Any]) -> None:
-    view, world, _run, page = live
+    _view, world, _run, page = live
     joint, target_rad = 1, 1.0
     start_rad = float(world.joint_positions()[joint])
     page.get_by_text("Joints [rad]", exact=True).click()

@@ -39,13 +39,13 @@ def test_a_time_finds_the_nearest_step(recording: Path) -> None:
 
 def test_a_plot_series_is_every_step_when_short(recording: Path) -> None:
     with RecordingStream(recording) as stream:
-        t, q = stream.series("q")
+        _t, q = stream.series("q")
         assert N_STEPS < PLOT_POINTS and q.shape == (N_STEPS, 16)
         np.testing.assert_array_equal(q, load_episode(recording).q)
 
 
 def test_a_missing_episode_names_those_the_file_holds(recording: Path) -> None:
-    with pytest.raises(StoreError, match="no episode 'other'.*close"):
+    with pytest.raises(StoreError, match=r"no episode 'other'.*close"):
         RecordingStream(recording, "other")
 
 

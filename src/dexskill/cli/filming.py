@@ -22,7 +22,9 @@ class Film:
     def __init__(self, world: World, path: Path, stack: contextlib.ExitStack) -> None:
         self.world = world
         x, y, z = (float(v) for v in world.object_pose()[0]) if world.spec is not None else (0.09, 0.02, 0.02)
-        view = CameraView(lookat=(x, y, z), distance_m=0.32, azimuth_deg=120.0, elevation_deg=-25.0)
+        # A 3/4 view from above the palm with the world's up (+x, against gravity) up in the image:
+        # the floor is horizontal, and fills the frame behind the hand.
+        view = CameraView(lookat=(x, y, z), distance_m=0.26, azimuth_deg=-145.0, elevation_deg=-33.0, up="+x")
         self.renderer = stack.enter_context(SceneRenderer(world.model, width=640, height=480, view=view))
         self.writer = stack.enter_context(VideoWriter(path, fps=VIDEO_FPS))
         self.next_t = 0.0

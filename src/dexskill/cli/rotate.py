@@ -88,8 +88,8 @@ def run_one(
             if progress is not None and task is not None:
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
             if live is not None:
-                target = float(np.nanmax(sample.force_targets_n, initial=np.nan))
-                live.offer(world, target_n=target, values=(sample.epsilon, sample.friction_margin_n))
+                target_n = float(sample.force_targets_n[0])  # the index finger's; NaN off the turn
+                live.offer(world, target_n=target_n, values=(sample.epsilon, sample.friction_margin_n))
 
         run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare, directions=directions)
         if recorder is not None:

@@ -37,27 +37,51 @@ def _as_float_tuple3(name: str, value: Sequence[float]) -> tuple[float, float, f
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
+UP_AXES: dict[str, tuple[int, int, int]] = {"+z": (0, 1, 2), "+x": (1, 2, 0), "+y": (2, 0, 1)}
+"""For each up axis, the world axes that play x, y and z of MuJoCo's z-up free camera."""
+
+
 @dataclass(frozen=True)
 class CameraView:
     """A free camera: it looks at ``lookat`` [m, world frame] from ``distance_m``.
 
-    ``azimuth_deg`` turns the camera about world z (0 looks along +x,
-    90 along +y); ``elevation_deg`` in [−90, 90] tilts it (negative looks down).
+    ``azimuth_deg`` turns the camera about the ``up`` axis and ``elevation_deg`` in
+    [−90, 90] tilts it (negative looks down). With ``up = "+z"``, MuJoCo's own
+    free camera: azimuth 0 looks along +x, 90 along +y. With ``"+x"`` (the
+    world's, whose gravity is along −x) the axes turn round: azimuth 0 looks
+    along +y, 90 along +z, and the floor is horizontal in the image.
     """
 
     lookat: tuple[float, float, float] = (0.0, 0.0, 0.1)
     distance_m: float = 0.6
     azimuth_deg: float = 135.0
     elevation_deg: float = -30.0
+    up: str = "+z"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lookat", _as_float_tuple3("lookat", self.lookat))
+        if self.up not in UP_AXES:
+            raise ConfigError(f"up must be one of {', '.join(UP_AXES)}, got {self.up!r}")
         if not (math.isfinite(self.distance_m) and self.distance_m > 0):
             raise ConfigError(f"distance_m must be a finite number > 0 [m], got {self.distance_m}")
         if not math.isfinite(self.azimuth_deg):
             raise ConfigError(f"azimuth_deg must be finite, got {self.azimuth_deg}")
         if not (math.isfinite(self.elevation_deg) and -90.0 <= self.elevation_deg <= 90.0):
             raise ConfigError(f"elevation_deg must lie in −90…90, got {self.elevation_deg}")
+
+    def eye_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's eye [m], its unit forward and up axes, world frame.
+
+        Returns:
+            (eye, forward, up), each (3,): MuJoCo's free-camera formulas with the axes of ``up``.
+        """
+        az, el = math.radians(self.azimuth_deg), math.radians(self.elevation_deg)
+        forward_cam = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        up_cam = np.array([-math.sin(el) * math.cos(az), -math.sin(el) * math.sin(az), math.cos(el)])
+        forward, up = np.zeros(3), np.zeros(3)
+        forward[list(UP_AXES[self.up])] = forward_cam
+        up[list(UP_AXES[self.up])] = up_cam
+        return np.asarray(self.lookat) - self.distance_m * forward, forward, up
 
     def to_mjv_camera(self) -> mujoco.MjvCamera:
         """A new free `mujoco.MjvCamera` with this view."""
@@ -192,6 +216,9 @@ class SceneRenderer:
 
         lay = self._layout
         self._renderer.update_scene(data, camera=self._camera)
+        if self._view is not None and self._view.up != "+z":
+            _aim(self._renderer.scene, self._view, self._model)
+        _extend_planes(self._renderer.scene, self._model, data)
         self._renderer.render(out=self._view_buffer)
         image = self._maps.base.copy()
         image[: lay.view_height, : lay.view_width] = self._view_buffer
@@ -212,3 +239,38 @@ class SceneRenderer:
             anchor="lm",
         )
         return np.asarray(canvas, dtype=np.uint8).copy()
+
+
+GROUND_HALF_M = 20.0
+"""Half the width of the ground drawn under each plane [m]: far enough that no view shows its edge."""
+
+
+def _aim(scene: mujoco.MjvScene, view: CameraView, model: mujoco.MjModel) -> None:
+    """Point the scene's cameras (and the headlight) as ``view`` says; MuJoCo's own free camera is z-up."""
+    eye, forward, up = view.eye_frame()
+    for camera in scene.camera:
+        camera.pos[:], camera.forward[:], camera.up[:] = eye, forward, up
+    if model.vis.headlight.active and scene.nlight:
+        scene.lights[0].pos[:], scene.lights[0].dir[:] = eye, forward
+
+
+def _extend_planes(scene: mujoco.MjvScene, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Draw a wide ground just under each plane, so that no view looks past a floor into the void.
+
+    MuJoCo collides with a plane as infinite but draws only its ``size``; the extra geom is
+    added to the drawn scene alone, never to the model.
+    """
+    planes = np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+    for geom in planes:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        R = data.geom_xmat[geom].reshape(3, 3)
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_BOX,
+            np.array([GROUND_HALF_M, GROUND_HALF_M, 1e-4]),
+            data.geom_xpos[geom] - 1e-3 * R[:, 2],
+            data.geom_xmat[geom],
+            (model.geom_rgba[geom] * [0.9, 0.9, 0.9, 1.0]).astype(np.float32),
+        )
+        scene.ngeom += 1
