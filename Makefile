@@ -43,9 +43,12 @@ demo: sysdeps $(STAMP)
 	MUJOCO_GL=egl $(BIN)/dexskill rotate --object bottle --out out --overwrite --json > out/summary.json
 	@echo "wrote out/joints.png, out/forces.png, out/rotation.png, out/video.mp4, out/metrics.json, out/recording.h5"
 
+# The viewer's browser tests drive Debian's chromium (Playwright's own browser download is not used).
 sysdeps:
 	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && ! ldconfig -p | grep -q libEGL_mesa; then \
 		apt-get update -qq && apt-get install -y -qq --no-install-recommends $(EGL_PACKAGES); fi
+	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && ! command -v chromium >/dev/null; then \
+		apt-get update -qq && apt-get install -y -qq --no-install-recommends chromium; fi
 
 lint: $(DEV_STAMP)
 	$(BIN)/ruff check src tests bench examples tools
@@ -67,6 +70,7 @@ bench: $(BENCH_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_skill_extract.py
 	$(BIN)/python bench/bench_retarget.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_transfer.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_viewer.py
 
 # The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
 docs: $(DEV_STAMP)

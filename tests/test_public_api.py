@@ -13,6 +13,7 @@ PACKAGES = [
     "dexskill.control",
     "dexskill.experiments",
     "dexskill.skills",
+    "dexskill.viewer",
     "dexskill.cli",
 ]
 

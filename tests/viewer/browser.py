@@ -39,7 +39,7 @@ def open_page(browser: Any, url: str) -> Any:
     page = browser.new_page(viewport={"width": 960, "height": 640})
     page.goto(url)
     page.wait_for_selector("canvas", timeout=60_000)
-    notice = page.get_by_role("button", name="Close notification")
+    notice = page.locator(".mantine-Notification-closeButton")
     if notice.count():
         notice.first.click()
     return page

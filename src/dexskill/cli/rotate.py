@@ -89,6 +89,7 @@ def run_one(
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
             if live is not None:
                 target_n = float(sample.force_targets_n[0])  # the index finger's; NaN off the turn
+                target_n = target_n if np.isfinite(target_n) else options.regulation.targets_n[0]
                 live.offer(world, target_n=target_n, values=(sample.epsilon, sample.friction_margin_n))
 
         run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare, directions=directions)

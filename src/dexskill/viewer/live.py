@@ -136,7 +136,7 @@ class LiveView:
             t = step.t_s
             self.force_plot.append(t, [*step.contact_force_n, target_n])
             self.joint_plot.append(t, [*step.q_cmd[:4], *step.q[:4]])
-            if self.extra_plot is not None and values:
+            if self.extra_plot is not None and values and np.all(np.isfinite(values)):
                 self.extra_plot.append(t, values)
             if self.drawn % PLOT_EVERY == 0:
                 for plot in (self.force_plot, self.joint_plot, self.extra_plot):

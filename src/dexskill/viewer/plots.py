@@ -1,7 +1,8 @@
 """Time plots on the page: :class:`TimePlot`, a uPlot chart whose series grow or follow a cursor.
 
 A plot keeps its whole series; :meth:`TimePlot.show_until` draws them up to a
-time, which is how a live run grows and a replay follows its timeline.
+time, which is how a live run grows and a replay follows its timeline. uPlot
+cannot draw NaN: an unknown value is drawn as the last known one (0 before any).
 """
 
 from __future__ import annotations
@@ -74,5 +75,14 @@ class TimePlot:
         n = int(np.searchsorted(self._t, t_s, side="right"))
         if n == 0:
             return
-        self._handle.data = (self._t[:n], *self._values[:n].T)
+        self._handle.data = (self._t[:n], *(_filled(c) for c in self._values[:n].T))
         self.shown_until_s = float(self._t[n - 1])
+
+
+def _filled(column: np.ndarray) -> np.ndarray:
+    """``column`` with each NaN replaced by the last finite value before it, 0 before the first."""
+    finite = np.isfinite(column)
+    if finite.all():
+        return column
+    last = np.maximum.accumulate(np.where(finite, np.arange(len(column)), -1))
+    return np.where(last >= 0, column[np.maximum(last, 0)], 0.0)

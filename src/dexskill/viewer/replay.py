@@ -34,8 +34,8 @@ SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5")
 """The timeline's speeds, × real time."""
 FRAME_PERIOD_S = 1.0 / 30.0
 """Wall time between drawn frames while playing [s]."""
-PLOT_PERIOD_S = 0.25
-"""Wall time between plot updates while playing [s]."""
+SLIDER_STEP_S = 0.003
+"""The timeline's step [s]: one control period of the Allegro."""
 
 
 def recorded_world(stream: RecordingStream) -> World:
@@ -94,19 +94,22 @@ class ReplayViewer:
         t0, t1 = float(self.stream.t_s[0]), float(self.stream.t_s[-1])
         with gui.add_folder("Timeline"):
             self.time_slider = gui.add_slider(
-                "t [s]", min=t0, max=max(t1, t0 + 1e-3), step=0.003, initial_value=t0
+                "t [s]", min=t0, max=max(t1, t0 + 1e-3), step=SLIDER_STEP_S, initial_value=t0
             )
             self.play_button = gui.add_button("play")
             self.speed = gui.add_dropdown("speed ×", options=SPEEDS, initial_value="1")
             self.status = gui.add_markdown(self._status_text(0))
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._playing = False
         self._shown = -1
         self.time_slider.on_update(lambda _e: self._seek(float(self.time_slider.value)))
         self.play_button.on_click(lambda _e: self.toggle())
         with gui.add_folder("Plots"):
+            # F_d where the episode names it (dexskill sim grasp's force_n).
+            self._target_n = self.stream.attrs.get("force_n")
+            target = ["F_d"] if isinstance(self._target_n, int | float) else []
             self.force_plot = TimePlot(
-                gui, "tactile force [N]", [f"{f.label}" for f in FINGERS] + ["F_d"], dashed=["F_d"]
+                gui, "tactile force [N]", [f.label for f in FINGERS] + target, dashed=target
             )
             self.joint_plot = TimePlot(
                 gui,
@@ -128,8 +131,9 @@ class ReplayViewer:
 
     def _fill_plots(self) -> None:
         t, forces = self.stream.series("contact_force_n")
-        target = float(self.stream.attrs.get("force_n", np.nan))
-        self.force_plot.set_series(t, np.column_stack([forces, np.full(len(t), target)]))
+        if isinstance(self._target_n, int | float):
+            forces = np.column_stack([forces, np.full(len(t), float(self._target_n))])
+        self.force_plot.set_series(t, forces)
         _, q_cmd = self.stream.series("q_cmd")
         _, q = self.stream.series("q")
         self.joint_plot.set_series(t, np.column_stack([q_cmd[:, :4], q[:, :4]]))
@@ -168,6 +172,8 @@ class ReplayViewer:
             self._shown = i
             self.status.content = self._status_text(i)
             t = float(self.stream.t_s[i])
+            if abs(float(self.time_slider.value) - t) > 0.5 * SLIDER_STEP_S:
+                self.time_slider.value = t  # type: ignore[misc]  # mypy cannot see viser's setter
             self.force_plot.show_until(t)
             self.joint_plot.show_until(t)
 
