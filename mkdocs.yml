@@ -48,6 +48,7 @@ nav:
       - Grasp planning: planning.md
       - Recording: recording.md
       - Rendering: rendering.md
+      - The web viewer: viewer.md
       - In-hand rotation: rotation.md
       - The glove: glove.md
       - Pose retargeting: retargeting.md
