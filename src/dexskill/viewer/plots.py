@@ -46,6 +46,11 @@ class TimePlot:
         self._values = np.zeros((0, len(self.labels)))
         self.shown_until_s = float("nan")
 
+    @property
+    def values(self) -> np.ndarray:
+        """Every series' values, one column per label, (k, len(labels)); NaN where unknown."""
+        return self._values.copy()
+
     def set_series(self, t_s: np.ndarray, values: np.ndarray) -> None:
         """Replace every series.
 
