@@ -68,4 +68,5 @@ nav:
       - dexskill.planning: reference/planning.md
       - dexskill.experiments: reference/experiments.md
       - dexskill.skills: reference/skills.md
+      - dexskill.viewer: reference/viewer.md
       - dexskill.cli: reference/cli.md
