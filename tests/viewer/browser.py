@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,19 +19,6 @@ ARTIFACTS = Path(__file__).resolve().parents[2] / "out" / "viewer-tests"
 def chromium_path() -> str | None:
     """Debian's chromium (``make sysdeps`` installs it), or ``$DEXSKILL_CHROMIUM``."""
     return os.environ.get("DEXSKILL_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.fixture(scope="package")
-def browser() -> Iterator[Any]:
-    """One headless Chromium for the package's browser tests; skipped where none is installed."""
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    path = chromium_path()
-    if path is None:
-        pytest.skip("no chromium on PATH: `make sysdeps` installs it with apt where it runs as root")
-    with sync_api.sync_playwright() as pw:
-        instance = pw.chromium.launch(executable_path=path, headless=True, args=["--no-sandbox"])
-        yield instance
-        instance.close()
 
 
 def open_page(browser: Any, url: str) -> Any:

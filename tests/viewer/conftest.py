@@ -1,13 +1,16 @@
-"""A short recording of the hand moving beside the bottle, shared by the viewer's tests."""
+"""The viewer's tests share a short recording of the hand beside the bottle, and one headless Chromium."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from dexskill.sim import Recorder, World, WorldConfig, load_object
+from tests.viewer.browser import chromium_path
 
 N_STEPS = 40
 
@@ -25,3 +28,16 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
         world.command_joints(q_goal)
         world.step(N_STEPS)
     return path
+
+
+@pytest.fixture(scope="package")
+def browser() -> Iterator[Any]:
+    """One headless Chromium for the package's browser tests; skipped where none is installed."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    path = chromium_path()
+    if path is None:
+        pytest.skip("no chromium on PATH: `make sysdeps` installs it with apt where it runs as root")
+    with sync_api.sync_playwright() as pw:
+        instance = pw.chromium.launch(executable_path=path, headless=True, args=["--no-sandbox"])
+        yield instance
+        instance.close()

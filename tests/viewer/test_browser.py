@@ -18,9 +18,7 @@ from dexskill.control import Direction
 from dexskill.hands.allegro import FINGERS, forward_kinematics
 from dexskill.sim import World, WorldConfig
 from dexskill.viewer import BindAddress, LiveView, open_replay
-from tests.viewer.browser import ARTIFACTS, browser, canvas_contrast, open_page, set_number, wait_for
-
-__all__ = ["browser"]  # the fixture, imported for pytest
+from tests.viewer.browser import ARTIFACTS, canvas_contrast, open_page, set_number, wait_for
 
 PORT = 8931
 
