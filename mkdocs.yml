@@ -48,6 +48,7 @@ nav:
       - Grasp planning: planning.md
       - Recording: recording.md
       - Rendering: rendering.md
+      - The web viewer: viewer.md
       - In-hand rotation: rotation.md
       - The glove: glove.md
       - Pose retargeting: retargeting.md
@@ -67,4 +68,5 @@ nav:
       - dexskill.planning: reference/planning.md
       - dexskill.experiments: reference/experiments.md
       - dexskill.skills: reference/skills.md
+      - dexskill.viewer: reference/viewer.md
       - dexskill.cli: reference/cli.md
