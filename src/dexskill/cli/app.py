@@ -19,6 +19,7 @@ from types import FrameType
 import typer
 
 from dexskill.cli.acquire import acquire
+from dexskill.cli.assist import assist_app
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.output import err, one_line, saved_outputs
@@ -46,6 +47,7 @@ app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
+app.add_typer(assist_app, name="assist")
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
 app.command(name="view")(view)

@@ -317,3 +317,19 @@ def delete(
         print_json({"deleted": [s.ref for s in gone]})
         return
     err.print("deleted " + ", ".join(s.ref for s in gone))
+
+
+@skill_app.command("rename")
+def rename(
+    old: Annotated[str, typer.Argument(help="The skill's name (all its versions are renamed).")],
+    new: Annotated[str, typer.Argument(help="Its new name.")],
+    db: DbOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Rename a skill, every version of it: the assistant's automatic names (learned-1, …) are for this."""
+    with SkillStore(db_path(db)) as store:
+        renamed = store.rename(old, new)
+    if json_out:
+        print_json({"renamed": [s.ref for s in renamed]})
+        return
+    err.print(f"{old} is now {new} ({len(renamed)} version{'s' if len(renamed) != 1 else ''})")

@@ -77,6 +77,7 @@ class AssistantConfig:
     Attributes:
         announce_p: a skill's posterior at which it is announced [-].
         announce_hold_s: how long it must stay there [s].
+        announce_min_phase: how far into the skill the operator must be before it is announced [-].
         unknown_p: P(unknown) at which learning starts [-].
         unknown_hold_s: how long it must stay there [s].
         complete: complete an announced skill (else only announce it).
@@ -91,6 +92,7 @@ class AssistantConfig:
 
     announce_p: float = 0.95
     announce_hold_s: float = 0.05
+    announce_min_phase: float = 0.15
     unknown_p: float = 0.8
     unknown_hold_s: float = 0.3
     complete: bool = True
@@ -204,6 +206,8 @@ class Assistant:
         self._last_command = np.zeros(N_FEATURES)
         self._mode = Mode.LEARNING if not self.recogniser.names else Mode.WATCHING
         self._resume_mode = self._mode
+        if self._mode is Mode.LEARNING:
+            self.events.append(Event(0.0, EventKind.LEARNING, detail="no skill is known yet"))
 
     def cancel(self) -> None:
         """The operator's veto: hand control back at the next sample."""
@@ -283,7 +287,13 @@ class Assistant:
     def _watch(self, t_s: float, x: FloatArray, estimate: Estimate, events: list[Event]) -> None:
         cfg = self.config
         top, p = estimate.top, estimate.top_probability
-        if top is not None and p >= cfg.announce_p and self._announced is None and top not in self._vetoed:
+        if (
+            top is not None
+            and estimate.phase_of(top) >= cfg.announce_min_phase
+            and p >= cfg.announce_p
+            and self._announced is None
+            and top not in self._vetoed
+        ):
             if self._above_since is None or self._above_since[0] != top:
                 self._above_since = (top, t_s)
             if t_s - self._above_since[1] >= cfg.announce_hold_s - 1e-9:

@@ -188,6 +188,9 @@ class Recogniser:
         self.hand_length_m = hand_length_m
         self._bank = _Bank()
         self._models: dict[str, MotionModel] = {}
+        self._alpha: FloatArray = np.zeros((0, 0, 0))
+        self._log_evidence: FloatArray = np.zeros((0, 0))
+        self._log_unknown = 0.0
         for name, model in models.items():
             self._models[name] = model
         self._rebuild()

@@ -9,6 +9,8 @@ stored version without a new skill, and :func:`load_motions` gives the recognise
 
 from __future__ import annotations
 
+import numpy as np
+
 from dexskill.skills.model import Skill
 from dexskill.skills.motion_model import MotionModel
 from dexskill.skills.store import SkillStore, StoredSkill
@@ -84,5 +86,5 @@ def load_motions(store: SkillStore) -> dict[str, MotionModel]:
     return {name: _model(arrays, stored.ref) for name, (stored, arrays) in store.motions().items()}
 
 
-def _model(arrays: dict, ref: str) -> MotionModel:  # type: ignore[type-arg]
+def _model(arrays: dict[str, np.ndarray], ref: str) -> MotionModel:
     return MotionModel.from_arrays(arrays, where=f"the motion of {ref}")

@@ -477,6 +477,33 @@ class SkillStore:
                 self._conn.execute("DELETE FROM skills WHERE id = ?", (skill_id,))
         return gone
 
+    def rename(self, old: str, new: str) -> list[StoredSkill]:
+        """Give every version of ``old`` the name ``new`` (an automatic name made editable).
+
+        Args:
+            old: the skill's name.
+            new: its new name; no skill may have had it.
+
+        Returns:
+            The renamed versions, oldest first.
+
+        Raises:
+            ConfigError: ``new`` is not a valid name.
+            StoreError: no skill ``old``, or ``new`` is taken.
+        """
+        check_name(new, what="skill name")
+        with self.batch():
+            versions = self._rows("WHERE s.name = ? ORDER BY s.version", (old,))
+            if not versions:
+                self._resolve(old)  # raises, naming what the store holds
+            if self._conn.execute("SELECT 1 FROM names WHERE name = ?", (new,)).fetchone() is not None:
+                raise StoreError(f"{self.path}: the name {new!r} is taken (dexskill skill list)")
+            last = self._conn.execute("SELECT last_version FROM names WHERE name = ?", (old,)).fetchone()[0]
+            self._conn.execute("INSERT INTO names (name, last_version) VALUES (?, ?)", (new, last))
+            self._conn.execute("UPDATE skills SET name = ? WHERE name = ?", (new, old))
+            self._conn.execute("DELETE FROM names WHERE name = ?", (old,))
+            return self._rows("WHERE s.name = ? ORDER BY s.version", (new,))
+
     def find(
         self,
         *,

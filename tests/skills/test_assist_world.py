@@ -1,0 +1,106 @@
+"""The assistant in the world: an unknown skill learned, stored, then recognised and completed; pauses."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from dexskill.core.errors import DeviceError
+from dexskill.devices.glove import GloveSample, GloveSource
+from dexskill.skills.assist_session import PausingSource, SessionLog, learn_demonstration, run_assisted
+from dexskill.skills.assistant import Assistant, EventKind, Mode
+from dexskill.skills.model import Skill
+from dexskill.skills.motion_model import features
+from dexskill.skills.operators import EmulatedOperator, Variability
+from dexskill.skills.recognise import Recogniser
+from dexskill.skills.repertoire import repertoire
+from dexskill.skills.skill_motions import load_motions
+from dexskill.skills.starter import emulated_user
+from dexskill.skills.store import SkillStore
+
+
+@pytest.fixture(scope="module")
+def operator() -> EmulatedOperator:
+    return EmulatedOperator.make(emulated_user(1, seed=41, users=3), np.random.default_rng(1))
+
+
+def test_an_unknown_grasp_is_learned_into_the_store_then_recognised_and_completed(
+    tmp_path: Path, operator: EmulatedOperator
+) -> None:
+    script = repertoire()["grasp-and-lift"]
+    spec = script.object_spec()
+    rec = tmp_path / "world.h5"
+    with SkillStore(tmp_path / "skills.sqlite") as store:
+        assistant = Assistant(
+            Recogniser({}, hand_length_m=operator.hand_length_m), hand_length_m=operator.hand_length_m
+        )
+        first = run_assisted(assistant, operator, operator.task(script), spec, path=rec, episode="first")
+        assert assistant.mode is Mode.LEARNING and first.first(EventKind.ANNOUNCED) is None
+        motion = assistant.end_demonstration()
+        assert motion is not None
+        learned = learn_demonstration(assistant, store, first, motion)
+        assert learned.name == "learned-1"
+        assert list(load_motions(store)) == ["learned-1"]  # stored with its motion
+        assert assistant.recogniser.names == ("learned-1",)
+        stored = store.get("learned-1")
+        skill = Skill.from_parts(stored.meta, stored.arrays, name="learned-1")
+        v = Variability(speed=1.2, amplitude=1.02)
+        second = run_assisted(assistant, operator, operator.task(script, v), spec, path=rec, episode="second")
+    announced = second.first(EventKind.ANNOUNCED)
+    assert announced is not None and announced.skill == "learned-1"
+    assert announced.t_s < 0.6 * operator.task(script, v).motion.duration_s
+    assert second.first(EventKind.COMPLETED) is not None and not second.result.object_dropped
+    mm, deg = second.error_to(skill)
+    assert mm < 5.0 and deg < 5.0
+    # The completion drove the hand: the commands differ from the operator's own samples.
+    log = second.log
+    completing = np.array(log.mode) == list(Mode).index(Mode.COMPLETING)
+    assert completing.sum() > 50
+    drive = np.array(log.command)[completing] - np.array(log.operator)[completing]
+    assert np.abs(drive).max() > np.deg2rad(0.5)
+    # The session log holds every sample, posteriors that sum to one.
+    out = SessionLog()
+    out.add(second.episode, second.log, second.events, {"script": "grasp-and-lift"})
+    path = out.write(tmp_path / "session.h5")
+    with h5py.File(path, "r") as f:
+        group = f["second"]
+        assert len(group["t_s"]) == len(log.t_s) == group["posterior"].shape[0]
+        np.testing.assert_allclose(np.asarray(group["posterior"]).sum(axis=1), 1.0, atol=1e-9)
+        assert "announced" in group.attrs["events"]
+
+
+class _Flaky(GloveSource):
+    """A glove that sends a bad sample now and then: a NaN frame the parser refuses."""
+
+    def __init__(self, inner: GloveSource, bad_every: int) -> None:
+        self.inner, self.bad_every, self.k = inner, bad_every, 0
+
+    def read(self) -> GloveSample | None:
+        self.k += 1
+        if self.k % self.bad_every == 0:
+            raise DeviceError("glove sample at t = ? s: non-finite sensor angles index_psi1")
+        return self.inner.read()
+
+
+def test_bad_samples_pause_the_assistant_and_the_run_goes_on(operator: EmulatedOperator) -> None:
+    script = repertoire()["press"]
+    glove = operator.glove(operator.task(script).motion, np.random.default_rng(2))
+    assistant = Assistant(Recogniser({}, hand_length_m=0.19), hand_length_m=0.19)
+    flaky = _Flaky(glove, 40)
+    source = PausingSource(flaky, assistant.pause)
+    samples = 0
+    while (sample := source.read()) is not None:
+        samples += 1
+        theta = operator.calibration.apply(sample)
+        step = assistant.step(sample.t_s, features(theta, float(sample.psi_rad[5])))
+        assert step.mode is Mode.LEARNING  # every good sample resumes at once
+    kinds = [e.kind for e in assistant.events]
+    bad = flaky.k // 40
+    assert bad >= 5 and kinds.count(EventKind.PAUSED) == kinds.count(EventKind.RESUMED) == bad
+    assert samples == round(operator.task(script).motion.duration_s * 100) + 1  # no good sample lost
+    always_bad = PausingSource(_Flaky(glove, 1), assistant.pause, give_up_after=5)
+    with pytest.raises(DeviceError, match="5 bad glove samples in a row"):
+        always_bad.read()
