@@ -54,6 +54,7 @@ nav:
       - Pose retargeting: retargeting.md
       - Skills: skills.md
       - Skill transfer: transfer.md
+      - The assistant: assistant.md
       - Experiments: experiments.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md
