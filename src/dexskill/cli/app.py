@@ -28,6 +28,7 @@ from dexskill.cli.retarget import retarget
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.cli.skill import skill_app
+from dexskill.cli.sweep import sweep_app
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
@@ -47,6 +48,7 @@ app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
+app.add_typer(sweep_app, name="sweep")
 
 EXIT_NO_SOLUTION = 1
 EXIT_BAD_INPUT = 2
