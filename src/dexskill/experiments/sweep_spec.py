@@ -233,8 +233,8 @@ class SweepSpec:
         Returns:
             The count.
         """
-        fixed = [len(self.objects) if a == "object" else len(v) for a, v in self.axes.items()]
-        return int(np.prod(fixed)) * max(1, len(self.variations))
+        crossed = int(np.prod([len(values) for values in self.axes.values()]))
+        return len(self.objects) * crossed * max(1, len(self.variations))
 
     def episodes(self) -> list[EpisodeParams]:
         """The episodes in the spec's fixed order, sampled if the spec asks.
@@ -340,8 +340,10 @@ def _objects(entries: Sequence[Any], base_dir: Path, where: str) -> tuple[Object
             ]
             continue
         beside = base_dir / entry
-        path = locate(beside if beside.exists() else entry, folder="objects", suffix=".toml", what="object")
         try:
+            path = locate(
+                beside if beside.exists() else entry, folder="objects", suffix=".toml", what="object"
+            )
             spec = load_object(path)
         except ConfigError as exc:
             raise ConfigError(f"{at}: {exc}") from None
@@ -401,11 +403,12 @@ def sweep_spec_from_dict(data: Mapping[str, Any], *, base_dir: Path, source: str
         raise ConfigError(f"{source}: [sweep] must be a table")
     reject_unknown(head, _SWEEP_KEYS, f"{source}: [sweep]")
     given = data.get("axes")
+    if isinstance(given, dict):
+        reject_unknown(given, AXES, f"{source}: [axes]")
     if not isinstance(given, dict) or "object" not in given:
         raise ConfigError(
             f"{source}: [axes] needs 'object', a list of shipped names, files or 'random:N:seed'"
         )
-    reject_unknown(given, AXES, f"{source}: [axes]")
     variations_in = data.get("variation", [])
     if not isinstance(variations_in, list) or not all(isinstance(v, dict) for v in variations_in):
         raise ConfigError(f"{source}: variation must be an array of tables ([[variation]])")

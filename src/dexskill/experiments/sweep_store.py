@@ -146,7 +146,12 @@ class SweepStore:
         Returns:
             Their keys (each episode file is named by its key).
         """
-        return {p.stem for p in (self.root / EPISODES).glob("*.parquet")}
+        return set(self._episode_files())
+
+    def _episode_files(self) -> dict[str, Path]:
+        """key → file of each whole episode file (a dot file is a write that a kill cut short)."""
+        found = (self.root / EPISODES).glob("*.parquet")
+        return {p.stem: p for p in found if not p.name.startswith(".")}
 
     def write(self, params: EpisodeParams, result: EpisodeResult, *, success_deg: float) -> Path:
         """Write one episode's row (and its traceback file), each by atomic rename.
@@ -178,7 +183,7 @@ class SweepStore:
         Returns:
             The merged table (one row per episode present, none twice).
         """
-        files = {p.stem: p for p in (self.root / EPISODES).glob("*.parquet")}
+        files = self._episode_files()
         tables = [pq.read_table(files[e.key]) for e in order if e.key in files]
         table = pa.concat_tables(tables, promote_options="permissive") if tables else pa.table({})
         with atomic_write(self.root / RESULTS, what="results table") as tmp:
