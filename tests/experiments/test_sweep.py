@@ -11,7 +11,8 @@ import pytest
 
 from dexskill.core.errors import ConfigError
 from dexskill.experiments import run_rotation
-from dexskill.experiments.sweep import EpisodeResult, EpisodeStatus, run_episode, run_sweep
+from dexskill.experiments.sweep import run_sweep
+from dexskill.experiments.sweep_episode import EpisodeResult, EpisodeStatus, run_episode
 from dexskill.experiments.sweep_report import report_sweep
 from dexskill.experiments.sweep_spec import load_sweep_spec
 from dexskill.experiments.sweep_store import SweepStore, episode_row

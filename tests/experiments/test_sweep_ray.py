@@ -12,7 +12,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from dexskill.core.errors import ConfigError
-from dexskill.experiments.sweep import RayCluster, run_sweep
+from dexskill.experiments.sweep import run_sweep
+from dexskill.experiments.sweep_backends import RayCluster
 from dexskill.experiments.sweep_spec import load_sweep_spec
 
 pytestmark = pytest.mark.slow

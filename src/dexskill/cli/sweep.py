@@ -25,7 +25,8 @@ from rich.text import Text
 from typer.core import TyperGroup
 
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
-from dexskill.experiments.sweep import EpisodeResult, run_sweep
+from dexskill.experiments.sweep import run_sweep
+from dexskill.experiments.sweep_episode import EpisodeResult
 from dexskill.experiments.sweep_report import report_sweep
 from dexskill.experiments.sweep_spec import EpisodeParams, load_sweep_spec
 

@@ -21,7 +21,7 @@ from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
 
 if TYPE_CHECKING:
-    from dexskill.experiments.sweep import EpisodeResult
+    from dexskill.experiments.sweep_episode import EpisodeResult
     from dexskill.experiments.sweep_spec import EpisodeParams, SweepSpec
 
 RESULTS = "results.parquet"

@@ -1,0 +1,154 @@
+"""Where a sweep's episodes run: a local pool of spawned processes, or Ray tasks on a cluster.
+
+Both run the one function :func:`~dexskill.experiments.sweep_episode.run_episode`
+and hand back a `concurrent.futures.Future` of its result, so that
+:func:`~dexskill.experiments.sweep.run_sweep` has one loop for both.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import socket
+from concurrent.futures import Future
+from typing import Any, Protocol, cast
+
+from dexskill.core.errors import ConfigError
+from dexskill.experiments.sweep_episode import EpisodeResult, one_blas_thread, run_episode
+from dexskill.experiments.sweep_spec import EpisodeParams
+
+
+class Backend(Protocol):
+    """Runs :func:`run_episode` somewhere and hands back a future of its result."""
+
+    workers: int
+    """How many episodes run at once."""
+
+    def submit(self, params: EpisodeParams, timeout_s: float) -> Future[EpisodeResult]:
+        """Start one episode.
+
+        Args:
+            params: the episode.
+            timeout_s: its wall-clock limit [s].
+
+        Returns:
+            Its result, when it comes.
+        """
+        ...
+
+    def close(self) -> None:
+        """Stop the workers (pending episodes are cancelled)."""
+        ...
+
+
+class LocalPool:
+    """Episodes in ``workers`` processes of this machine, each with one BLAS thread.
+
+    Workers are spawned, not forked: the driver may hold MuJoCo, numba and Ray threads.
+
+    Args:
+        workers: the pool's size, at least 1.
+
+    Raises:
+        ConfigError: fewer than one worker.
+    """
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise ConfigError(f"--workers must be at least 1, got {workers}")
+        self.workers = workers
+        self._pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=one_blas_thread
+        )
+
+    def submit(self, params: EpisodeParams, timeout_s: float) -> Future[EpisodeResult]:
+        """Start one episode in the pool.
+
+        Args:
+            params: the episode.
+            timeout_s: its wall-clock limit [s].
+
+        Returns:
+            Its result, when it comes.
+        """
+        return self._pool.submit(run_episode, params, timeout_s=timeout_s)
+
+    def close(self) -> None:
+        """Stop the pool; episodes not started are cancelled."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def ray_reachable(address: str, timeout_s: float = 3.0) -> bool:
+    """Whether something listens at a Ray address's ``host:port`` (``ray.init`` hangs when nothing does).
+
+    Args:
+        address: ``host:port`` or ``ray://host:port``.
+        timeout_s: how long to try [s].
+
+    Returns:
+        True when a TCP connection opens.
+    """
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+class RayCluster:
+    """Episodes as Ray tasks on a cluster: the one this process is connected to, or one it joins.
+
+    Args:
+        address: ``local`` (start a Ray instance here with ``workers`` CPUs), ``auto``
+            (the cluster ``ray start`` runs on this machine), or ``host:port`` /
+            ``ray://host:port``; ignored when Ray is already initialised (a caller's own
+            ``ray.init``).
+        workers: CPUs for ``local``; elsewhere the cluster's CPUs decide.
+        runtime_env: Ray's runtime environment for the workers (``py_modules``, ``env_vars``, ...).
+
+    Raises:
+        ConfigError: Ray is not installed, or nothing listens at ``address``.
+    """
+
+    def __init__(self, address: str, *, workers: int = 1, runtime_env: dict[str, Any] | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise ConfigError("--ray needs Ray: pip install 'dexskill[cluster]' (or 'ray>=2.40')") from None
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            env = dict(runtime_env or {})
+            if address == "local":
+                ray.init(num_cpus=workers, include_dashboard=False, runtime_env=env or None)
+            else:
+                if address != "auto" and not ray_reachable(address):
+                    raise ConfigError(
+                        f"--ray {address}: nothing listens there (start the head: ray start --head)"
+                    )
+                try:
+                    ray.init(address=address, runtime_env=env or None)
+                except ConnectionError as exc:
+                    raise ConfigError(f"--ray {address}: {' '.join(str(exc).split())}") from None
+            self._started = True
+        self.workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
+        self._task: Any = ray.remote(num_cpus=1, max_retries=0)(cast(Any, run_episode))
+
+    def submit(self, params: EpisodeParams, timeout_s: float) -> Future[EpisodeResult]:
+        """Start one episode as a Ray task.
+
+        Args:
+            params: the episode.
+            timeout_s: its wall-clock limit [s].
+
+        Returns:
+            Its result, when it comes.
+        """
+        future: Future[EpisodeResult] = self._task.remote(params, timeout_s=timeout_s).future()
+        return future
+
+    def close(self) -> None:
+        """Leave the cluster if this object joined it (a caller's own ``ray.init`` stays)."""
+        if self._started:
+            self._ray.shutdown()
