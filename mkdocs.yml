@@ -54,6 +54,7 @@ nav:
       - Skills: skills.md
       - Skill transfer: transfer.md
       - Experiments: experiments.md
+      - Sweeps: sweeps.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md
       - Regression: regression.md
