@@ -82,6 +82,21 @@ def test_report_remakes_the_summary_from_the_table(tmp_path: Path) -> None:
     assert before.startswith("# Sweep two")
 
 
+def _children(pid: int) -> list[int]:
+    """The processes ``pid`` started that are still running (the spawned pool, its resource tracker)."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(p) for p in path.read_text().split()] if path.exists() else []
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie that nobody reaps has ended)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
 def _episode_files(out: Path) -> list[Path]:
     folder = out / "episodes"
     return [p for p in folder.glob("*.parquet") if not p.name.startswith(".")] if folder.is_dir() else []
@@ -102,12 +117,17 @@ def test_a_sweep_killed_halfway_resumes_to_exactly_one_row_per_episode(tmp_path:
         deadline = time.monotonic() + 90.0
         while len(_episode_files(out)) < 4 and time.monotonic() < deadline and child.poll() is None:
             time.sleep(0.05)
+        workers = _children(child.pid)
         child.send_signal(signal.SIGKILL)  # the driver only, as `kill -9 PID` does
         child.wait(timeout=10)
+        # Its pool worker notices and exits by itself, without a result to hand anyone.
+        deadline = time.monotonic() + 15.0
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert workers and not any(_alive(pid) for pid in workers)
     finally:
-        time.sleep(0.5)
         with contextlib.suppress(ProcessLookupError):
-            os.killpg(child.pid, signal.SIGKILL)  # a worker still busy with its episode
+            os.killpg(child.pid, signal.SIGKILL)
     written = _episode_files(out)
     assert 4 <= len(written) < len(keys), "the sweep was not killed halfway"
     for path in written:  # every file there is whole: each appeared by rename

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import os
 import socket
+import threading
+import time
 from concurrent.futures import Future
 from typing import Any, Protocol, cast
 
@@ -41,10 +44,28 @@ class Backend(Protocol):
         ...
 
 
+PARENT_POLL_S = 1.0
+"""How often a pool worker checks that the sweep that started it is still alive [s]."""
+
+
+def _end_with_parent(parent_pid: int) -> None:
+    """Exit this worker once its parent is gone (a driver killed with SIGKILL leaves its pool behind)."""
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def _start_worker() -> None:
+    """A pool worker's start: one BLAS thread, and an end when the driver ends."""
+    one_blas_thread()
+    threading.Thread(target=_end_with_parent, args=(os.getppid(),), daemon=True).start()
+
+
 class LocalPool:
     """Episodes in ``workers`` processes of this machine, each with one BLAS thread.
 
-    Workers are spawned, not forked: the driver may hold MuJoCo, numba and Ray threads.
+    Workers are spawned, not forked: the driver may hold MuJoCo, numba and Ray threads. A
+    worker whose driver is gone (killed with SIGKILL) exits within :data:`PARENT_POLL_S`.
 
     Args:
         workers: the pool's size, at least 1.
@@ -58,7 +79,7 @@ class LocalPool:
             raise ConfigError(f"--workers must be at least 1, got {workers}")
         self.workers = workers
         self._pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=one_blas_thread
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker
         )
 
     def submit(self, params: EpisodeParams, timeout_s: float) -> Future[EpisodeResult]:
