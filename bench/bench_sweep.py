@@ -124,7 +124,7 @@ def main() -> None:
 
             print(f"load average before Ray: {_load()}")
             start = time.perf_counter()
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+            ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
             init_s = time.perf_counter() - start
             try:
                 on_ray, ray_rows = _sweep(spec, folder / "ray", ray_address="auto")

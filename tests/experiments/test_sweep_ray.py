@@ -30,7 +30,7 @@ def test_ray_and_the_local_pool_give_identical_rows(tmp_path: Path, monkeypatch:
     spec = load_sweep_spec(EXAMPLES / "smoke.toml")
     assert len(spec.episodes()) == 40
     pool = run_sweep(spec, tmp_path / "pool", workers=2, report=False)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         on_ray = run_sweep(spec, tmp_path / "ray", ray_address="auto", report=False)
         assert ray.is_initialized()  # a caller's own instance is left to the caller

@@ -142,7 +142,8 @@ class RayCluster:
         if not ray.is_initialized():
             env = dict(runtime_env or {})
             if address == "local":
-                ray.init(num_cpus=workers, include_dashboard=False, runtime_env=env or None)
+                # address="local": a new instance even where 'ray start' left a cluster to join.
+                ray.init(address="local", num_cpus=workers, include_dashboard=False, runtime_env=env or None)
             else:
                 if address != "auto" and not ray_reachable(address):
                     raise ConfigError(
