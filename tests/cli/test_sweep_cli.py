@@ -19,6 +19,13 @@ from tests.cli.runner import run, run_process
 from tests.experiments.sweep_helpers import write_spec
 
 
+def test_a_spec_as_first_word_runs_it_and_help_lists_run_and_report(tmp_path: Path) -> None:
+    shown = run("sweep", "--help")
+    assert shown.returncode == 0 and "run" in shown.stdout and "report" in shown.stdout
+    missing = run("sweep", str(tmp_path / "nothing.toml"), "--out", str(tmp_path / "out"))
+    assert missing.returncode == 2 and "nothing.toml" in missing.stderr  # read as run's SPEC.toml
+
+
 def test_limit_runs_the_first_episodes_of_the_spec_and_json_counts_them(tmp_path: Path) -> None:
     spec = write_spec(tmp_path, 'object = ["flat-jar", "bottle"]\nseed = [0, 1]\nprotocol = "short"')
     result = run(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from concurrent.futures import Future
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -12,11 +13,12 @@ import pytest
 from dexskill.core.errors import ConfigError
 from dexskill.experiments import run_rotation
 from dexskill.experiments.sweep import run_sweep
+from dexskill.experiments.sweep_backends import LocalPool
 from dexskill.experiments.sweep_episode import EpisodeResult, EpisodeStatus, run_episode
 from dexskill.experiments.sweep_report import report_sweep
-from dexskill.experiments.sweep_spec import load_sweep_spec
+from dexskill.experiments.sweep_spec import EpisodeParams, load_sweep_spec
 from dexskill.experiments.sweep_store import SweepStore, episode_row
-from tests.experiments.sweep_helpers import write_spec
+from tests.experiments.sweep_helpers import dying_episode, write_spec
 
 
 def test_an_episode_gives_the_rotation_runs_own_metrics(tmp_path: Path) -> None:
@@ -103,6 +105,25 @@ def test_a_folder_that_holds_a_sweep_is_refused_without_resume_and_resume_runs_o
     assert table.column("key").to_pylist() == [e.key for e in spec.episodes()]
     with pytest.raises(ConfigError, match="--limit must be at least 1"):
         run_sweep(spec, tmp_path / "out", resume=True, limit=0)
+
+
+def test_a_worker_that_dies_takes_only_its_own_episode_with_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    spec = load_sweep_spec(
+        write_spec(tmp_path, 'object = "flat-jar"\nseed = [0, 1, 2, 3, 4]\nprotocol = "short"')
+    )
+    marker = tmp_path / "deaths"
+
+    def submit(self: LocalPool, params: EpisodeParams, timeout_s: float) -> Future[EpisodeResult]:
+        return self._pool.submit(dying_episode, params, timeout_s=timeout_s, culprit=1, marker=marker)
+
+    monkeypatch.setattr(LocalPool, "submit", submit)
+    result = run_sweep(spec, tmp_path / "out", workers=2, report=False)
+    table = pq.read_table(tmp_path / "out" / "results.parquet")
+    assert table.column("status").to_pylist() == ["ok", "error", "ok", "ok", "ok"]
+    assert "the worker failed: BrokenProcessPool" in table.column("reason").to_pylist()[1]
+    assert result.ran == 5 and marker.read_text() == "xx"  # once among the others, once alone
 
 
 def test_the_merge_keeps_the_specs_order_and_leaves_out_other_keys_and_cut_writes(tmp_path: Path) -> None:

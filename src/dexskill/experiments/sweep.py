@@ -13,7 +13,9 @@ from __future__ import annotations
 import concurrent.futures
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable
+from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,9 +29,6 @@ from dexskill.experiments.sweep_store import SweepStore
 
 MERGE_PERIOD_S = 10.0
 """How often the running sweep re-makes ``results.parquet`` from the episodes written so far [s]."""
-
-POOL_RESTARTS = 2
-"""How many times a pool whose worker died is started again for the episodes it had not finished."""
 
 
 @dataclass(frozen=True)
@@ -138,20 +137,7 @@ def run_sweep(
             return RayCluster(ray_address, workers=workers, runtime_env=dict(spec.runtime_env))
         return LocalPool(workers)
 
-    ran, used = 0, workers
-    if todo:
-        for attempt in range(POOL_RESTARTS + 1):
-            runner = backend()
-            used = runner.workers
-            try:
-                todo = _drain(
-                    runner, todo, spec, store, episodes, on_result, last_try=attempt == POOL_RESTARTS
-                )
-            finally:
-                runner.close()
-            ran = len(episodes) - len(done) - len(todo)
-            if not todo:
-                break
+    ran, used = _run_all(backend, todo, spec, store, episodes, on_result) if todo else (0, workers)
     table = store.merge(episodes)
     if report:
         from dexskill.experiments.sweep_report import write_report
@@ -172,35 +158,62 @@ def run_sweep(
     )
 
 
-def _drain(
-    runner: Backend,
+def _run_all(
+    make_backend: Callable[[], Backend],
     todo: Iterable[EpisodeParams],
     spec: SweepSpec,
     store: SweepStore,
     order: list[EpisodeParams],
     on_result: Callable[[EpisodeParams, EpisodeResult], None] | None,
-    *,
-    last_try: bool,
-) -> list[EpisodeParams]:
-    """Submit ``todo``, write each result as it comes; the episodes a dead pool left, to run again."""
-    pending = {runner.submit(e, spec.timeout_s): e for e in todo}
-    again: list[EpisodeParams] = []
+) -> tuple[int, int]:
+    """Run ``todo``, writing each result as it comes; the episodes run and the workers used.
+
+    At most two episodes per worker are in flight, so that a worker process that dies
+    (which breaks a local pool) takes only those with it. They run again one at a time
+    in a new pool; one that breaks that pool alone is the culprit, and its row says so.
+    """
+    queue: deque[EpisodeParams] = deque(todo)
+    suspects: deque[EpisodeParams] = deque()
+    runner = make_backend()
+    used, ran = runner.workers, 0
     merged_at = time.monotonic()
-    for future in concurrent.futures.as_completed(pending):
-        params = pending[future]
-        try:
-            result = future.result()
-        except BrokenProcessPool as exc:
-            if not last_try:
-                again.append(params)
-                continue
-            result = _died(params, exc)
-        except Exception as exc:  # Ray's task and worker errors: the episode's row, not the sweep's end
-            result = _died(params, exc)
-        store.write(params, result, success_deg=spec.success_deg)
-        if on_result is not None:
-            on_result(params, result)
-        if time.monotonic() - merged_at > MERGE_PERIOD_S:
-            store.merge(order)
-            merged_at = time.monotonic()
-    return sorted(again, key=lambda e: e.index)
+    try:
+        while queue or suspects:
+            alone = bool(suspects)
+            source = suspects if alone else queue
+            window = 1 if alone else 2 * runner.workers
+            in_flight: dict[Future[EpisodeResult], EpisodeParams] = {}
+            broken = False
+            while (source or in_flight) and not broken:
+                while source and len(in_flight) < window:
+                    params = source.popleft()
+                    in_flight[runner.submit(params, spec.timeout_s)] = params
+                finished, _ = concurrent.futures.wait(
+                    in_flight, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in finished:
+                    params = in_flight.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool as exc:
+                        broken = True
+                        if not alone:
+                            suspects.append(params)
+                            continue
+                        result = _died(params, exc)
+                    except Exception as exc:  # Ray's task and worker errors: the episode's row
+                        result = _died(params, exc)
+                    store.write(params, result, success_deg=spec.success_deg)
+                    ran += 1
+                    if on_result is not None:
+                        on_result(params, result)
+                if time.monotonic() - merged_at > MERGE_PERIOD_S:
+                    store.merge(order)
+                    merged_at = time.monotonic()
+            if broken:
+                suspects.extend(sorted(in_flight.values(), key=lambda e: e.index))
+                runner.close()
+                runner = make_backend()
+    finally:
+        runner.close()
+    return ran, used
