@@ -26,7 +26,7 @@ def test_a_spec_as_first_word_runs_it_and_help_lists_run_and_report(tmp_path: Pa
     assert missing.returncode == 2 and "nothing.toml" in missing.stderr  # read as run's SPEC.toml
 
 
-def test_limit_runs_the_first_episodes_of_the_spec_and_json_counts_them(tmp_path: Path) -> None:
+def test_limit_runs_the_first_episodes_and_report_remakes_the_summary(tmp_path: Path) -> None:
     spec = write_spec(tmp_path, 'object = ["flat-jar", "bottle"]\nseed = [0, 1]\nprotocol = "short"')
     result = run(
         "sweep", str(spec), "--out", str(tmp_path / "out"), "--limit", "2", "--workers", "2", "--json"
@@ -38,9 +38,14 @@ def test_limit_runs_the_first_episodes_of_the_spec_and_json_counts_them(tmp_path
     expected = [e.key for e in load_sweep_spec(spec).episodes()[:2]]
     assert table.column("key").to_pylist() == expected
     assert table.column("object").to_pylist() == ["flat-jar", "flat-jar"]
-    assert (tmp_path / "out" / "summary.md").is_file() and (
-        tmp_path / "out" / "plots" / "distributions.png"
-    ).is_file()
+    assert (tmp_path / "out" / "plots" / "distributions.png").is_file()
+    # sweep report makes the summary again from the table alone.
+    before = (tmp_path / "out" / "summary.md").read_text()
+    (tmp_path / "out" / "summary.md").unlink()
+    report = run("sweep", "report", str(tmp_path / "out"), "--json")
+    assert report.returncode == 0, report.stderr
+    assert json.loads(report.stdout)["rows"] == 2 and json.loads(report.stdout)["counts"] == {"ok": 2}
+    assert (tmp_path / "out" / "summary.md").read_text() == before and before.startswith("# Sweep spec")
 
 
 def test_a_failed_episode_exits_0_and_1_under_strict(tmp_path: Path) -> None:
@@ -74,19 +79,6 @@ def test_a_bad_spec_and_a_folder_without_results_exit_2_naming_them(tmp_path: Pa
     assert bad.stderr.count("\n") == 1 and f"{spec}: axes.friction_scale[0]: must be <= 10" in bad.stderr
     empty = run("sweep", "report", str(tmp_path))
     assert empty.returncode == 2 and "holds no results.parquet" in empty.stderr
-
-
-def test_report_remakes_the_summary_from_the_table(tmp_path: Path) -> None:
-    spec = write_spec(tmp_path, 'object = ["bottle", "flat-jar"]\nprotocol = "short"', head='name = "two"')
-    assert run("sweep", str(spec), "--out", str(tmp_path / "out")).returncode == 0
-    before = (tmp_path / "out" / "summary.md").read_text()
-    (tmp_path / "out" / "summary.md").unlink()
-    result = run("sweep", "report", str(tmp_path / "out"), "--json")
-    assert result.returncode == 0, result.stderr
-    doc = json.loads(result.stdout)
-    assert doc["rows"] == 2 and doc["counts"] == {"ok": 2}
-    assert (tmp_path / "out" / "summary.md").read_text() == before
-    assert before.startswith("# Sweep two")
 
 
 def _children(pid: int) -> list[int]:
