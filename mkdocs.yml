@@ -56,6 +56,7 @@ nav:
       - Skill transfer: transfer.md
       - The assistant: assistant.md
       - Experiments: experiments.md
+      - Sweeps: sweeps.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md
       - Regression: regression.md

@@ -30,6 +30,7 @@ from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.cli.skill import skill_app
 from dexskill.cli.view import view
+from dexskill.cli.sweep import sweep_app
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
@@ -51,6 +52,7 @@ app.add_typer(assist_app, name="assist")
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
 app.command(name="view")(view)
+app.add_typer(sweep_app, name="sweep")
 
 EXIT_NO_SOLUTION = 1
 EXIT_BAD_INPUT = 2
