@@ -29,8 +29,8 @@ from dexskill.cli.retarget import retarget
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.cli.skill import skill_app
-from dexskill.cli.view import view
 from dexskill.cli.sweep import sweep_app
+from dexskill.cli.view import view
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
