@@ -35,7 +35,9 @@ def keyframes(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return times, postures
 
 
-def perform(frames: tuple[np.ndarray, np.ndarray], rng: np.random.Generator, speed: float, length_m: float):
+def perform(
+    frames: tuple[np.ndarray, np.ndarray], rng: np.random.Generator, speed: float, length_m: float
+) -> tuple[np.ndarray, np.ndarray]:
     """One performance at 100 Hz: times (m,), features (m, 10)."""
     times, postures = frames
     shaped = postures[0] + (1.0 - 4.0 * (length_m - 0.19)) * (postures - postures[0])

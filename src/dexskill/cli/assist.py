@@ -32,8 +32,8 @@ from dexskill.skills.assist_session import (
     AssistedRun,
     SessionLog,
     learn_demonstration,
-    run_assisted,
     run_assisted_source,
+    run_performance,
 )
 from dexskill.skills.assistant import Assistant, AssistantConfig, EventKind, Step
 from dexskill.skills.operators import EmulatedOperator, Variability
@@ -170,24 +170,19 @@ def assist(
                 hand_length_m=op.hand_length_m,
                 config=config,
             )
-            runs = []
             for k, name in enumerate(names):
-                script = every[name]
                 v = Variability.random(np.random.default_rng([seed, 50, k]))
-                spec = script.object_spec() if script.object_spec is not None else None
                 display.title = f"{op.name} performing {name}"
-                run = run_assisted(
+                run = run_performance(
                     assistant,
                     op,
-                    op.task(script, v),
-                    spec,
+                    every[name],
+                    v,
                     path=world_rec,
                     episode=f"demo-{k:03d}-{name}",
                     seed=seed,
-                    noise_scale=v.noise_scale,
                     on_step=display.show,
                 )
-                runs.append((name, run))
                 doc["demonstrations"].append(
                     _finish(assistant, store, run, name, hand, session, json_out, seed)
                 )

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError, DexskillError
-from dexskill.skills.assist_session import run_assisted
+from dexskill.skills.assist_session import run_performance
 from dexskill.skills.assistant import Assistant, AssistantConfig, EventKind, Mode
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
@@ -450,20 +450,12 @@ def _completions(
             done += 1
             script = scripts[name]
             v = _variability(seed + 1, 41, i, j)
-            spec = script.object_spec() if script.object_spec is not None else None
-            run = run_assisted(
-                assistant,
-                op,
-                op.task(script, v),
-                spec,
-                path=recording,
-                episode=f"complete-{name}-{op.name}",
-                seed=seed,
-                noise_scale=v.noise_scale,
+            run = run_performance(
+                assistant, op, script, v, path=recording, episode=f"complete-{name}-{op.name}", seed=seed
             )
             announced = run.first(EventKind.ANNOUNCED)
             finished = run.first(EventKind.COMPLETED)
-            if announced is None or announced.skill != name or finished is None or spec is None:
+            if announced is None or announced.skill != name or finished is None or script.object_spec is None:
                 errors_mm.append(np.inf)
                 errors_deg.append(np.inf)
                 continue
@@ -472,14 +464,11 @@ def _completions(
             errors_mm.append(mm)
             errors_deg.append(deg)
         # A cancel 0.1 s into a completion: the hand must be the operator's again within 50 ms.
-        name = next(iter(models))
-        script = scripts[name]
-        spec = script.object_spec() if script.object_spec is not None else None
-        probe = run_assisted(
+        probe = run_performance(
             assistant,
             op,
-            op.task(script),
-            spec,
+            scripts[next(iter(models))],
+            None,
             path=recording,
             episode=f"veto-{op.name}",
             seed=seed,

@@ -34,8 +34,9 @@ from dexskill.skills.assistant import Assistant, Event, EventKind, Mode, Step, l
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
 from dexskill.skills.motion_model import MotionModel, features
-from dexskill.skills.operators import EmulatedOperator
+from dexskill.skills.operators import EmulatedOperator, Variability
 from dexskill.skills.skill_motions import put_demonstration
+from dexskill.skills.starter import StarterScript
 from dexskill.skills.store import SkillStore
 
 FloatArray = NDArray[np.float64]
@@ -188,6 +189,49 @@ def run_assisted(
         cancel_after_s=cancel_after_s,
         on_step=on_step,
         operator=operator.name,
+    )
+
+
+def run_performance(
+    assistant: Assistant,
+    operator: EmulatedOperator,
+    script: StarterScript,
+    variability: Variability | None,
+    *,
+    path: str | Path,
+    episode: str,
+    seed: int = 0,
+    cancel_after_s: float | None = None,
+    on_step: Callable[[Step], None] | None = None,
+) -> AssistedRun:
+    """:func:`run_assisted` of an operator performing a script their way, with the script's object.
+
+    Args:
+        assistant: the assistant.
+        operator: the operator.
+        script: the script.
+        variability: the performance (None: as scripted).
+        path: the HDF5 recording (appended to).
+        episode: the episode's name.
+        seed: seeds the glove's noise and the tactile noise.
+        cancel_after_s: as :func:`run_assisted`.
+        on_step: called with every decision.
+
+    Returns:
+        The run.
+    """
+    spec = script.object_spec() if script.object_spec is not None else None
+    return run_assisted(
+        assistant,
+        operator,
+        operator.task(script, variability),
+        spec,
+        path=path,
+        episode=episode,
+        seed=seed,
+        noise_scale=1.0 if variability is None else variability.noise_scale,
+        cancel_after_s=cancel_after_s,
+        on_step=on_step,
     )
 
 
