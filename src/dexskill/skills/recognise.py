@@ -54,7 +54,7 @@ class RecogniserConfig:
 
     correlation_s: float = 0.1
     z_clip: float = 4.0
-    floor_z: float = 1.0
+    floor_z: float = 1.1
     prior_unknown: float = 0.1
     skip_fraction: float = 0.15
     spread_scale: float = 1.0
