@@ -34,6 +34,7 @@ from dexskill.control.virtual_contact import (
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import GraspSetup, planned_setup
+from dexskill.experiments.hand_backend import CommandedHand, HandBackend
 from dexskill.experiments.rotation_run import PhaseLimit, PhaseResult, RotationRun, Sample
 from dexskill.experiments.statics import force_floor
 from dexskill.hands.allegro import Finger, forward_kinematics
@@ -166,7 +167,10 @@ class _Runner:
     setup: GraspSetup
     on_sample: Callable[[World, Sample], None] | None = None
     directions: Iterable[Direction] | None = None
+    backend: HandBackend | None = None
     world: World = field(init=False)
+    hand: CommandedHand = field(init=False)
+    """What the controller drives: the world itself, or a backend's driver of the world."""
     run: RotationRun = field(init=False)
     _quat0: np.ndarray = field(init=False)
     _estimating: bool = field(init=False, default=False)
@@ -189,7 +193,11 @@ class _Runner:
             raise ConfigError(
                 f"{exc} (after friction_scale {opts.friction_scale:g}, mass_scale {opts.mass_scale:g})"
             ) from None
-        self.world = self.setup.world(spec, seed=opts.seed)
+        if self.backend is None:
+            self.world = self.setup.world(spec, seed=opts.seed)
+        else:
+            self.world = self.backend.world(self.setup, spec, seed=opts.seed)
+        self.hand = self.world
         self.run = RotationRun(
             self.spec.name,
             grasp_status="not-started",
@@ -206,15 +214,15 @@ class _Runner:
         floor_n: float = float("nan"),
         targets_n: np.ndarray | None = None,
     ) -> None:
-        w = self.world
-        forces = np.array(list(contact_forces_n(w.tactile_frames(), REGULATED_FINGERS).values()))
+        w, h = self.world, self.hand
+        forces = np.array(list(contact_forces_n(h.tactile_frames(), REGULATED_FINGERS).values()))
         truth = w.pad_contacts()
         eps, margin = health if health is not None else (float("nan"), float("nan"))
         s = Sample(
             time_s=w.time_s,
             stage=stage,
-            q_command=w.q_target,
-            q_measured=w.joint_positions(),
+            q_command=h.q_target,
+            q_measured=h.joint_positions(),
             forces_n=forces,
             true_angle_rad=twist_about_y(w.object_pose()[1], self._quat0),
             estimated_angle_rad=self._estimator.angle_rad if self._estimating else float("nan"),
@@ -225,7 +233,7 @@ class _Runner:
             true_forces_n=np.array([truth[f.value].normal_force_n for f in REGULATED_FINGERS]),
             force_floor_n=floor_n,
             force_targets_n=np.full(3, np.nan) if targets_n is None else targets_n,
-            saturated=np.array([w.tactile_frames()[f.value].saturated for f in REGULATED_FINGERS]),
+            saturated=np.array([h.tactile_frames()[f.value].saturated for f in REGULATED_FINGERS]),
         )
         self.run.samples.append(s)
         if self.on_sample is not None:
@@ -235,13 +243,13 @@ class _Runner:
 
     def execute(self) -> RotationRun:
         """The whole run; `SimulationError` if the world diverges or the run overruns its wall limit."""
-        opts, w, run = self.options, self.world, self.run
+        opts, w, h, run = self.options, self.world, self.hand, self.run
         if self.directions is None:
             self._guard = LoopGuard(f"{self.spec.where}: the rotation run", opts.wall_limit_s)
         self.sample("initial")
-        w.step(round(0.05 / w.control_period_s))
+        h.step(round(0.05 / h.control_period_s))
         self.sample("initial")
-        routine = ForceGrasp(w, opts.grasp)
+        routine = ForceGrasp(h, opts.grasp)
         outcome = routine.close(on_iteration=lambda _f: self.sample("grasp"))
         run.grasp_status = outcome.status.value
         if outcome.status is not GraspStatus.GRASPED:
@@ -263,9 +271,9 @@ class _Runner:
             felt = f" ({', '.join(untouched)} no longer touch it)" if untouched else ""
             run.message = f"{self.spec.name} slipped out of the grasp when it was let go{felt}"
             return run
-        controller = VirtualContactController(w, routine.commanded, opts.controller)
+        controller = VirtualContactController(h, routine.commanded, opts.controller)
         # Angles count from here: the grasp has settled, the rotation starts (truth and estimate alike).
-        self._estimator.reset(w.joint_positions(), w.tactile_frames())
+        self._estimator.reset(h.joint_positions(), h.tactile_frames())
         self._quat0 = w.object_pose()[1]
         self._estimating = True
         for earlier in run.samples:  # the grasp's own motion, counted from the same start
@@ -305,7 +313,7 @@ class _Runner:
         """One iteration with its metrics: its status, and why the run must end (None: it goes on)."""
         w, run = self.world, self.run
         report = controller.iterate(direction)
-        self._estimator.update(w.joint_positions(), w.tactile_frames())
+        self._estimator.update(self.hand.joint_positions(), self.hand.tactile_frames())
         slip.update()
         health = self.options.monitor.assess(self._estimator.contacts)  # sensed once, by the estimator
         stage = direction.name.lower() if direction is not Direction.STOP else "hold"
@@ -407,11 +415,11 @@ class _Runner:
             self._close_phase(result)
 
     def _release(self) -> None:
-        w = self.world
-        w.command_joints(self.setup.q_preshape)
-        period = w.control_period_s
+        h = self.hand
+        h.command_joints(self.setup.q_preshape)
+        period = h.control_period_s
         for _ in range(round(RELEASE_S / (10 * period))):
-            w.step(10)
+            h.step(10)
             self.sample("release")
 
 
@@ -428,6 +436,7 @@ def run_rotation(
     on_sample: Callable[[World, Sample], None] | None = None,
     prepare: Callable[[World], None] | None = None,
     directions: Iterable[Direction] | None = None,
+    backend: HandBackend | None = None,
 ) -> RotationRun:
     """Run the experiment on one object.
 
@@ -441,6 +450,9 @@ def run_rotation(
         prepare: sees the world before anything moves (recorders, cameras).
         directions: live commands (the keyboard, the web viewer) instead of the
             protocol: one iteration per command, until they end.
+        backend: the hand the controller drives, built on the world (the emulated
+            CAN bus and serial ports of :mod:`dexskill.sim.emulators`); the world
+            itself when None. The metrics read the world's truth either way.
 
     Returns:
         The run: its samples, phases and end, with ``metrics()``.
@@ -453,7 +465,7 @@ def run_rotation(
     plan = None
     if setup is None:
         setup, plan = planned_setup(spec, force_n=opts.regulation.targets_n[0])
-    runner = _Runner(spec, opts, setup, on_sample, directions)
+    runner = _Runner(spec, opts, setup, on_sample, directions, backend)
     if plan is not None:
         runner.run.plan = {
             "epsilon": plan.epsilon,
@@ -462,4 +474,8 @@ def run_rotation(
         }
     if prepare is not None:
         prepare(runner.world)
-    return runner.execute()
+    if backend is None:
+        return runner.execute()
+    with backend.connect(runner.world) as hand:
+        runner.hand = hand
+        return runner.execute()
