@@ -35,6 +35,10 @@ INTERFACES = ("socketcan", "pcan", "virtual")
 """The python-can interfaces the driver opens."""
 BURST_S = 0.002
 """How long the rest of a period's position frames may trail the first [s] (LOCKSTEP)."""
+WAKE_MARGIN_S = 0.0005
+"""The watchdog's allowance for a late wake-up of the loop [s]."""
+REJECTIONS_TO_RESYNC = 3
+"""After this many implausible frames in a row, the driver's last angle is the suspect: it takes the new one."""
 TACTILE_WAIT_S = 0.005
 """How long LOCKSTEP waits for a pad's frame of the period [s]; a lost one leaves the last."""
 
@@ -111,7 +115,7 @@ class AllegroCanConfig:
     max_speed_rad_s: float = 30.0
     device_id: int = 0
     clock: ClockMode = ClockMode.REALTIME
-    reply_timeout_s: float = 0.2
+    reply_timeout_s: float = 1.0
     protocol: str = "v4"
 
     def __post_init__(self) -> None:
@@ -188,11 +192,15 @@ class AllegroCan:
         self._g = np.array(config.g_palm, dtype=float)
         self._limits = np.full(N_JOINTS, config.torque_limit_nm * proto.PWM_PER_NM)
         self._lock = threading.Lock()
-        self._send_lock = threading.Lock()
+        self._send_lock = threading.RLock()
+        """Held from the fault check to the last torque frame of a cycle: an emergency stop's zeros come last."""
         self._cycle_done = threading.Condition(self._lock)
         self._q = np.zeros(N_JOINTS)
         self._qd = np.zeros(N_JOINTS)
         self._seen_at = np.full(4, -1)
+        self._confirmed = np.zeros(4, dtype=bool)
+        """Whether two successive frames of the finger agreed: only then does the jump check trust it."""
+        self._rejections = np.zeros(4, dtype=int)
         """The cycle at which each finger's last position frame arrived."""
         self._q_target = np.zeros(N_JOINTS)
         self._tau_nm = np.zeros(N_JOINTS)
@@ -204,6 +212,7 @@ class AllegroCan:
         self.hand_info: proto.HandInfo | None = None
         self._thread: threading.Thread | None = None
         self._running = False
+        self._closed = False
         self._previous_sigint: Any = None
 
     # ------------------------------------------------------------------ life cycle
@@ -242,12 +251,12 @@ class AllegroCan:
         self._send(proto.MSG_SET_PERIOD, proto.period_payload(round(self.config.control_period_s * 1000)))
         self._send(proto.MSG_SERVO_ON, b"")
         deadline = time.monotonic() + self.config.reply_timeout_s
-        while not np.all(self._seen_at >= 0) and time.monotonic() < deadline:
+        while not self._confirmed.all() and time.monotonic() < deadline:
             self._receive(time.monotonic() + 0.01, wait_for_all=True)
-            for finger in np.flatnonzero(self._seen_at < 0):  # lost on the way: ask again
+            for finger in np.flatnonzero(~self._confirmed):  # lost, or not yet read twice: ask again
                 self._send(proto.MSG_POSITION + int(finger), b"", remote=True)
-        if not np.all(self._seen_at >= 0):
-            missing = [str(f) for f in np.flatnonzero(self._seen_at < 0)]
+        if not self._confirmed.all():
+            missing = [str(f) for f in np.flatnonzero(~self._confirmed)]
             raise DeviceError(f"CAN {self._bus.channel_info}: no position frames from fingers {missing}")
         self._seen_at[:] = 0
         self._q_target = self._q.copy()
@@ -269,7 +278,9 @@ class AllegroCan:
             self._send(proto.MSG_SET_PERIOD, proto.period_payload(0))
             self._send(proto.MSG_SERVO_OFF, b"")
         self._restore_sigint()
-        self._bus.shutdown()
+        with self._send_lock:  # an emergency stop from another thread sends nothing after this
+            self._closed = True
+            self._bus.shutdown()
 
     def _install_sigint(self) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -391,8 +402,9 @@ class AllegroCan:
         Args:
             reason: what asked for the stop (logged in the fault).
         """
-        self._fault(FaultKind.EMERGENCY_STOP, f"emergency stop: {reason}")
-        self._send_torques(np.zeros(N_JOINTS))
+        self._fault(FaultKind.EMERGENCY_STOP, f"emergency stop: {reason}")  # the loop sends only zeros now
+        with self._send_lock:  # after a cycle already under way
+            self._send_torques(np.zeros(N_JOINTS))
 
     @property
     def faults(self) -> tuple[Fault, ...]:
@@ -465,22 +477,25 @@ class AllegroCan:
             if not got.all():
                 self.stats.incomplete_cycles += 1
             self.stats.cycles += 1
-            if got.any():
-                self._last_feedback_s = self._now()
 
     def _control(self) -> None:
         """The watchdog, then the PID's torques (zero after a latched fault), sent."""
-        with self._lock:
-            q, q_target, qd = self._q.copy(), self._q_target.copy(), self._qd.copy()
-        silent_s = self._now() - self._last_feedback_s
-        if self._latched is None and silent_s + self.config.control_period_s > self.config.watchdog_s:
-            self._fault(
-                FaultKind.WATCHDOG,
-                f"no position frame for {silent_s * 1000:.1f} ms "
-                f"(watchdog {self.config.watchdog_s * 1000:g} ms)",
-            )
-        tau = np.zeros(N_JOINTS) if self._latched is not None else self._pid(q, qd, q_target)
-        self._send_torques(tau)
+        with self._send_lock:
+            with self._lock:
+                q, q_target, qd = self._q.copy(), self._q_target.copy(), self._qd.copy()
+            silent_s = self._now() - self._last_feedback_s
+            # Zero now if the next cycle would come too late: torque is off at most watchdog_s after the frame.
+            if (
+                self._latched is None
+                and silent_s + self.config.control_period_s + WAKE_MARGIN_S > self.config.watchdog_s
+            ):
+                self._fault(
+                    FaultKind.WATCHDOG,
+                    f"no position frame for {silent_s * 1000:.1f} ms "
+                    f"(watchdog {self.config.watchdog_s * 1000:g} ms)",
+                )
+            tau = np.zeros(N_JOINTS) if self._latched is not None else self._pid(q, qd, q_target)
+            self._send_torques(tau)
 
     def _pid(self, q: np.ndarray, qd: np.ndarray, q_target: np.ndarray) -> np.ndarray:
         c = self.config
@@ -536,22 +551,31 @@ class AllegroCan:
         with self._lock:
             seen = self._seen_at[finger]
             dt = max(1, self._cycles + 1 - seen) * self.config.control_period_s
-            if seen >= 0:
-                jump = np.abs(q4 - self._q[joints])
-                if np.any(jump > self.config.max_speed_rad_s * dt + 0.01):
-                    reject = f"finger {finger} jumped {jump.max():.3f} rad in {dt * 1000:.0f} ms"
-                else:
-                    reject = ""
-                    self._qd[joints] = (q4 - self._q[joints]) / dt
+            jump = np.abs(q4 - self._q[joints])
+            plausible = seen >= 0 and not np.any(jump > self.config.max_speed_rad_s * dt + 0.01)
+            trusted = self._confirmed[finger] and self._rejections[finger] < REJECTIONS_TO_RESYNC
+            if trusted and not plausible:
+                self._rejections[finger] += 1
+                reject = f"finger {finger} jumped {jump.max():.3f} rad in {dt * 1000:.0f} ms"
             else:
+                # Untrusted (the first frames, or a run of rejections): the new frame is the candidate,
+                # confirmed when the next one agrees with it.
                 reject = ""
-            if not reject:
+                if plausible:
+                    self._qd[joints] = (q4 - self._q[joints]) / dt
+                self._confirmed[finger] = plausible
+                self._rejections[finger] = 0
                 self._q[joints] = q4
                 self._seen_at[finger] = self._cycles + 1
         if reject:
             self._reject(finger, reject)
             return
         got[finger] = True
+        arrived = self._now()
+        if self.config.clock is ClockMode.REALTIME and msg.timestamp:
+            # The interface stamps the frame's arrival (wall clock): the watchdog counts from there.
+            arrived -= min(max(0.0, time.time() - msg.timestamp), self.config.watchdog_s)
+        self._last_feedback_s = arrived
 
     def _reject(self, finger: int, detail: str) -> None:
         self.stats.rejected_frames += 1
@@ -573,7 +597,8 @@ class AllegroCan:
             dlc=8 if remote else len(data),
         )
         with self._send_lock:
-            self._bus.send(msg)
+            if not self._closed:
+                self._bus.send(msg)
 
     def _wait_for(self, message: int) -> can.Message | None:
         deadline = time.monotonic() + self.config.reply_timeout_s

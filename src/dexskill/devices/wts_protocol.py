@@ -169,11 +169,33 @@ class PacketParser:
                 continue
             end = 6 + size + 2
             if len(buf) < end:
-                return out
-            (crc,) = struct.unpack_from("<H", buf, 6 + size)
-            if crc != crc16(buf[: 6 + size]):
+                later = _complete_packet_after(buf)
+                if later < 0:
+                    return out
+                # A header that claims more than has come, before a whole packet: it was garbage.
+                self.corrupt += 1
+                self.garbage_bytes += later
+                del buf[:later]
+                continue
+            if not _crc_holds(buf, size):
                 self.corrupt += 1
                 del buf[:1]
                 continue
             out.append(Packet(command, bytes(buf[6 : 6 + size])))
             del buf[:end]
+
+
+def _crc_holds(buf: bytearray, size: int, start: int = 0) -> bool:
+    (crc,) = struct.unpack_from("<H", buf, start + 6 + size)
+    return bool(crc == crc16(buf[start : start + 6 + size]))
+
+
+def _complete_packet_after(buf: bytearray) -> int:
+    """Where the first whole, CRC-checked packet after the buffer's start begins; −1 if none has come."""
+    start = buf.find(PREAMBLE, 1)
+    while start >= 0 and len(buf) - start >= 8:
+        (size,) = struct.unpack_from("<H", buf, start + 4)
+        if size <= MAX_PAYLOAD and len(buf) - start >= 8 + size and _crc_holds(buf, size, start):
+            return start
+        start = buf.find(PREAMBLE, start + 1)
+    return -1

@@ -6,7 +6,7 @@ injection, and :class:`EmulatedRig`, which connects the real drivers to them.
 
 from dexskill.sim.emulators.can_emulator import TORQUE_WORLD, AllegroEmulator, EmulatorStats
 from dexskill.sim.emulators.faults import NO_FAULTS, BusFaults
-from dexskill.sim.emulators.rig import EmulatedRig
+from dexskill.sim.emulators.rig import EmulatedRig, RigParts
 from dexskill.sim.emulators.wts_emulator import WtsEmulator
 
 __all__ = [
@@ -16,5 +16,6 @@ __all__ = [
     "BusFaults",
     "EmulatedRig",
     "EmulatorStats",
+    "RigParts",
     "WtsEmulator",
 ]

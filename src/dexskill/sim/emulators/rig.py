@@ -53,6 +53,17 @@ class Placement(Protocol):
 
 
 @dataclass(frozen=True)
+class RigParts:
+    """A running rig: the driver, the hand's emulator, the pads' emulators and drivers, the channel."""
+
+    driver: AllegroCan
+    emulator: AllegroEmulator
+    pads: tuple[WtsEmulator, ...]
+    tactile: WtsFtSet
+    channel: str
+
+
+@dataclass(frozen=True)
 class EmulatedRig:
     """The emulators and the drivers for one run.
 
@@ -105,6 +116,19 @@ class EmulatedRig:
             DexskillError: what the drivers detect; the emulator's own failure (a diverged world) instead
                 when that is what silenced the hand.
         """
+        with self.emulate(world) as parts:
+            yield parts.driver
+
+    @contextmanager
+    def emulate(self, world: World) -> Iterator[RigParts]:
+        """:meth:`connect`, yielding the emulators beside the driver (for tests and the bench).
+
+        Args:
+            world: a world :meth:`world` built.
+
+        Yields:
+            The driver, the CAN emulator, the pads and the bus's channel.
+        """
         rng = np.random.default_rng(self.seed)
         f = self.faults
         pads = [
@@ -138,7 +162,7 @@ class EmulatedRig:
             tactile = WtsFtSet.open([p.port for p in pads])
             tactile.start()
             with AllegroCan(open_bus("virtual", channel), config, tactile=tactile) as driver:
-                yield driver
+                yield RigParts(driver, emulator, tuple(pads), tactile, channel)
         except DexskillError:
             if emulator.error is not None:
                 raise emulator.error from None
