@@ -1,7 +1,8 @@
-"""The WTS-FT driver on a pty the test writes by hand: frames, garbage, silence, a port that answers nothing."""
+"""The WTS-FT driver on a pty the test writes by hand: frames, garbage, silence, a mute port."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tty
 
@@ -21,10 +22,8 @@ def pty():
     name = os.ttyname(slave)
     yield master, name
     for fd in (master, slave):
-        try:
+        with contextlib.suppress(OSError):
             os.close(fd)
-        except OSError:
-            pass
 
 
 def _sensor(name: str, timeout_s: float = 0.1) -> WtsFt:

@@ -30,9 +30,9 @@ TARGET = HOME_POSE + np.array([0.1, 0.2, -0.2, 0.1] * 3 + [0.1, 0.1, 0.1, -0.1])
 
 
 @contextlib.contextmanager
-def rig(faults: BusFaults = BusFaults(), *, paced: bool = False, **driver):
+def rig(faults: BusFaults | None = None, *, paced: bool = False, **driver):
     config = AllegroCanConfig(clock=ClockMode.LOCKSTEP, **driver)
-    r = EmulatedRig(faults=faults, driver=config, paced=paced)
+    r = EmulatedRig(faults=faults or BusFaults(), driver=config, paced=paced)
     world = r.world(OPEN, None, seed=0)
     with r.emulate(world) as parts:
         yield world, parts
@@ -177,7 +177,7 @@ def test_a_silent_bus_is_no_hand():
     from dexskill.devices.allegro_can import AllegroCan
 
     with (
-        pytest.raises(DeviceError, match="no Allegro v4 hand answered the hand-info request within 0.05 s"),
+        pytest.raises(DeviceError, match=r"no Allegro v4 hand answered the hand-info request within 0\.05 s"),
         AllegroCan(open_bus("virtual", channel), AllegroCanConfig(reply_timeout_s=0.05)),
     ):
         pass
@@ -210,14 +210,12 @@ def test_pads_are_identified_by_their_tags_and_must_come_in_order():
 
 
 def test_a_port_with_another_matrix_is_not_a_wts_ft():
-    with pads("index", matrix=(16, 16, 100, 100)) as (e,):
-        with pytest.raises(
-            ConfigError, match=rf"'{e.port}' is not a WTS-FT of the Allegro's tips: matrix 16 × 16"
-        ):
-            WtsFt.open(e.port)
-    with pads("pinky") as (e,):
-        with pytest.raises(ConfigError, match="device tag 'pinky' names no finger; allowed: index, middle"):
-            WtsFt.open(e.port)
+    not_ours = r"is not a WTS-FT of the Allegro's tips: matrix 16 × 16"
+    with pads("index", matrix=(16, 16, 100, 100)) as (e,), pytest.raises(ConfigError, match=not_ours):
+        WtsFt.open(e.port)
+    no_finger = "device tag 'pinky' names no finger; allowed: index, middle"
+    with pads("pinky") as (e,), pytest.raises(ConfigError, match=no_finger):
+        WtsFt.open(e.port)
 
 
 def test_corrupt_tactile_frames_are_rejected_and_counted():

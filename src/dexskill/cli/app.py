@@ -21,6 +21,7 @@ import typer
 from dexskill.cli.acquire import acquire
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
+from dexskill.cli.hand import hand_app
 from dexskill.cli.output import err, one_line, saved_outputs
 from dexskill.cli.pen import pen
 from dexskill.cli.plan import plan_grasp_command
@@ -45,6 +46,7 @@ app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
+app.add_typer(hand_app, name="hand")
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
 

@@ -15,6 +15,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from dexskill.cli.filming import Film
+from dexskill.cli.hand import hand_backend
 from dexskill.cli.keyboard import KeyboardDirections
 from dexskill.cli.output import JsonOpt, err, json_text, note_saved, print_json, progress
 from dexskill.cli.sim import force_regulation
@@ -22,6 +23,7 @@ from dexskill.control import PAPER_PROTOCOL, Direction, ForceRegulation, Phase, 
 from dexskill.control.force_regulation import ThumbTarget
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
+from dexskill.experiments.hand_backend import HandBackend
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
 from dexskill.experiments.rotation_run import RotationRun, Sample
@@ -46,6 +48,7 @@ def run_one(
     video: bool,
     progress: Progress | None = None,
     directions: Iterator[Direction] | None = None,
+    backend: HandBackend | None = None,
 ) -> RotationRun:
     """One object's experiment, writing recording, plots, video and metrics under ``out``.
 
@@ -56,6 +59,7 @@ def run_one(
         video: also film the run into ``out``.
         progress: a bar to show the run on.
         directions: live commands (the keyboard) instead of the protocol.
+        backend: the hand the controller drives (``--hand``); the world itself when None.
 
     Returns:
         The finished run.
@@ -83,7 +87,9 @@ def run_one(
             if progress is not None and task is not None:
                 progress.update(task, description=f"{spec.name}: {sample.stage} t = {world.time_s:.2f} s")
 
-        run = run_rotation(spec, options, on_sample=on_sample, prepare=prepare, directions=directions)
+        run = run_rotation(
+            spec, options, on_sample=on_sample, prepare=prepare, directions=directions, backend=backend
+        )
         if recorder is not None:
             recorder.end_episode(attrs={"dropped": run.dropped, "grasp": run.grasp_status})
     if progress is not None and task is not None:
@@ -205,6 +211,16 @@ def rotate(
     keyboard: Annotated[
         bool, typer.Option(help="Turn by hand: ← / w ccw, → / c cw, s stop, q quit (instead of --protocol).")
     ] = False,
+    hand: Annotated[
+        str,
+        typer.Option(
+            help="The hand the controller drives: sim, emulated-can (the CAN emulator), can:CHANNEL."
+        ),
+    ] = "sim",
+    tactile: Annotated[
+        str,
+        typer.Option(help="The fingertips: sim, emulated (WTS-FT emulators on ptys), PORT,PORT,PORT,PORT."),
+    ] = "sim",
     json_out: JsonOpt = False,
 ) -> None:
     """Grasp an unknown object, turn it clockwise and counter-clockwise until a limit, let go.
@@ -222,6 +238,7 @@ def rotate(
     for flag, value in (("--friction-scale", friction_scale), ("--mass-scale", mass_scale)):
         if not (np.isfinite(value) and 0.1 <= value <= 10.0):
             raise ConfigError(f"{flag} must lie in 0.1…10, got {value}")
+    backend = hand_backend(hand, tactile)
     regulation = _regulation(force, thumb_force)
     options = RotationOptions(
         protocol=_protocol(protocol), seed=seed, friction_scale=friction_scale, mass_scale=mass_scale
@@ -241,14 +258,14 @@ def rotate(
             raise ConfigError("--keyboard turns one object: give --object")
         err.print("keys: ← or w counter-clockwise, → or c clockwise, s or space stop, q quit")
         with KeyboardDirections() as keys:
-            run = run_one(names[0], options, out, video=film, directions=_announced(keys))
+            run = run_one(names[0], options, out, video=film, directions=_announced(keys), backend=backend)
         _print(run)
         raise typer.Exit(1 if run.dropped or not run.grasped else 0)
     runs = []
     with progress(quiet=json_out) as bar:
         for name in names:
             target = None if out is None else (out / Path(name).stem if all_objects else out)
-            runs.append(run_one(name, options, target, video=film, progress=bar))
+            runs.append(run_one(name, options, target, video=film, progress=bar, backend=backend))
     if all_objects:
         if out is not None:
             atomic_write_text(out / "summary.md", _markdown(runs))

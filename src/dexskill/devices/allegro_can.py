@@ -38,7 +38,7 @@ BURST_S = 0.002
 WAKE_MARGIN_S = 0.0005
 """The watchdog's allowance for a late wake-up of the loop [s]."""
 REJECTIONS_TO_RESYNC = 3
-"""After this many implausible frames in a row, the driver's last angle is the suspect: it takes the new one."""
+"""After this many implausible frames in a row its last angle is the suspect: it takes the new one."""
 TACTILE_WAIT_S = 0.005
 """How long LOCKSTEP waits for a pad's frame of the period [s]; a lost one leaves the last."""
 
@@ -193,7 +193,7 @@ class AllegroCan:
         self._limits = np.full(N_JOINTS, config.torque_limit_nm * proto.PWM_PER_NM)
         self._lock = threading.Lock()
         self._send_lock = threading.RLock()
-        """Held from the fault check to the last torque frame of a cycle: an emergency stop's zeros come last."""
+        """Held from the fault check to a cycle's last torque frame: an emergency stop's zeros come last."""
         self._cycle_done = threading.Condition(self._lock)
         self._q = np.zeros(N_JOINTS)
         self._qd = np.zeros(N_JOINTS)
@@ -484,7 +484,7 @@ class AllegroCan:
             with self._lock:
                 q, q_target, qd = self._q.copy(), self._q_target.copy(), self._qd.copy()
             silent_s = self._now() - self._last_feedback_s
-            # Zero now if the next cycle would come too late: torque is off at most watchdog_s after the frame.
+            # Zero now if the next cycle would be too late: torque is off at most watchdog_s after a frame.
             if (
                 self._latched is None
                 and silent_s + self.config.control_period_s + WAKE_MARGIN_S > self.config.watchdog_s

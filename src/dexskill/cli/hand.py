@@ -1,0 +1,87 @@
+"""``dexskill hand check``: bring-up of the real hand and its fingertips; the hardware behind ``rotate``."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from dexskill.cli.output import JsonOpt, err, print_json
+from dexskill.core.errors import ConfigError
+from dexskill.devices.bring_up import check_hardware, parse_can, parse_ports
+from dexskill.experiments.hand_backend import HandBackend
+from dexskill.sim.emulators import EmulatedRig
+
+hand_app = typer.Typer(help="The real hand: bring-up and checks (docs/hardware.md).", no_args_is_help=True)
+
+
+@hand_app.command("check")
+def check(
+    can: Annotated[
+        str | None,
+        typer.Option(help="The hand's CAN channel: can0 (socketcan), pcan:CHANNEL or virtual:NAME."),
+    ] = None,
+    tactile: Annotated[
+        str | None,
+        typer.Option(help="The fingertips' serial ports, comma-separated: index, middle, ring, thumb."),
+    ] = None,
+    move: Annotated[
+        bool,
+        typer.Option(
+            help="Bend each finger's proximal joint by 0.05 rad and back (otherwise nothing moves)."
+        ),
+    ] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Find the hand and the fingertips, read one frame from each, and report in one table.
+
+    Nothing moves unless --move. Exit code 2 for a channel or port that is not
+    there, a port that is not a WTS-FT, the fingertips out of order, or a
+    device that does not answer.
+    """
+    if can is None and tactile is None:
+        raise ConfigError("give --can CHANNEL, --tactile PORTS, or both")
+    channel = parse_can(can) if can is not None else None
+    ports = parse_ports(tactile) if tactile is not None else ()
+    result = check_hardware(channel, ports, move=move)
+    if json_out:
+        print_json(result.to_json())
+        return
+    table = Table(title="hardware")
+    for col in ("device", "port", "identity", "reading"):
+        table.add_column(col)
+    for d in result.devices:
+        table.add_row(d.device, d.port, d.identity, d.reading)
+    err.print(table)
+    if move:
+        err.print(f"--move: worst tracking error {result.moved_error_rad:.4f} rad")
+
+
+def hand_backend(hand: str, tactile: str) -> HandBackend | None:
+    """The backend ``--hand`` and ``--tactile`` ask for; None for the simulation itself.
+
+    Args:
+        hand: 'sim', 'emulated-can' or 'can:CHANNEL'.
+        tactile: 'sim', 'emulated' or four ports.
+
+    Returns:
+        None (the world drives itself), or the emulated rig.
+
+    Raises:
+        ConfigError: an unknown choice, a pair that does not go together, or the real hand (whose
+            devices are checked first, so a bad channel or port is named).
+    """
+    pairs = {("sim", "sim"): None, ("emulated-can", "emulated"): EmulatedRig()}
+    if (hand, tactile) in pairs:
+        return pairs[(hand, tactile)]
+    if hand.startswith("can:"):
+        check_hardware(parse_can(hand.removeprefix("can:"), option="--hand can:"), parse_ports(tactile))
+        raise ConfigError(
+            f"--hand {hand}: the devices answer, but the rotation run reads the simulator's truth for its "
+            "metrics and has no truth on the real hand yet; use 'dexskill hand check --move' for bring-up"
+        )
+    raise ConfigError(
+        f"--hand {hand!r} with --tactile {tactile!r}: allowed pairs are sim + sim, emulated-can + emulated, "
+        "can:CHANNEL + PORT,PORT,PORT,PORT"
+    )
