@@ -1,4 +1,4 @@
-"""``dexskill hand check`` and ``rotate --hand``: the emulated devices found, every bad configuration in one line."""
+"""``dexskill hand check`` and ``rotate --hand``: emulated devices found, bad configurations in one line."""
 
 from __future__ import annotations
 

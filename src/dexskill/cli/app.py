@@ -19,6 +19,7 @@ from types import FrameType
 import typer
 
 from dexskill.cli.acquire import acquire
+from dexskill.cli.export import export
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
 from dexskill.cli.hand import hand_app
@@ -47,6 +48,7 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
 app.add_typer(hand_app, name="hand")
+app.command(name="export")(export)
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
 
