@@ -47,6 +47,7 @@ nav:
       - Objects: objects.md
       - Grasp planning: planning.md
       - Recording: recording.md
+      - Hardware: hardware.md
       - Rendering: rendering.md
       - In-hand rotation: rotation.md
       - The glove: glove.md

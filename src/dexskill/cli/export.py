@@ -10,7 +10,6 @@ import typer
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import output_file
-from dexskill.sim.mcap_export import export_mcap
 
 
 def export(
@@ -28,6 +27,8 @@ def export(
     if mcap.exists() and not overwrite:
         raise ConfigError(f"--mcap {mcap} exists; pass --overwrite to replace it")
     output_file(mcap, what="MCAP file")
+    from dexskill.sim.mcap_export import export_mcap  # mcap_ros2 is slow to import: only for this command
+
     result = export_mcap(recording, mcap, episode=episode)
     note_saved(mcap)
     if json_out:

@@ -9,9 +9,10 @@ from rich.table import Table
 
 from dexskill.cli.output import JsonOpt, err, print_json
 from dexskill.core.errors import ConfigError
-from dexskill.devices.bring_up import check_hardware, parse_can, parse_ports
 from dexskill.experiments.hand_backend import HandBackend
-from dexskill.sim.emulators import EmulatedRig
+
+# python-can takes ~0.5 s to import: the drivers are imported when a command needs them, so that
+# every other command starts as fast as before.
 
 hand_app = typer.Typer(help="The real hand: bring-up and checks (docs/hardware.md).", no_args_is_help=True)
 
@@ -40,6 +41,8 @@ def check(
     there, a port that is not a WTS-FT, the fingertips out of order, or a
     device that does not answer.
     """
+    from dexskill.devices.bring_up import check_hardware, parse_can, parse_ports
+
     if can is None and tactile is None:
         raise ConfigError("give --can CHANNEL, --tactile PORTS, or both")
     channel = parse_can(can) if can is not None else None
@@ -72,9 +75,13 @@ def hand_backend(hand: str, tactile: str) -> HandBackend | None:
         ConfigError: an unknown choice, a pair that does not go together, or the real hand (whose
             devices are checked first, so a bad channel or port is named).
     """
-    pairs = {("sim", "sim"): None, ("emulated-can", "emulated"): EmulatedRig()}
-    if (hand, tactile) in pairs:
-        return pairs[(hand, tactile)]
+    if (hand, tactile) == ("sim", "sim"):
+        return None
+    from dexskill.devices.bring_up import check_hardware, parse_can, parse_ports
+    from dexskill.sim.emulators import EmulatedRig
+
+    if (hand, tactile) == ("emulated-can", "emulated"):
+        return EmulatedRig()
     if hand.startswith("can:"):
         check_hardware(parse_can(hand.removeprefix("can:"), option="--hand can:"), parse_ports(tactile))
         raise ConfigError(

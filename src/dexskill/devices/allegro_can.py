@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import enum
+import os
 import signal
 import threading
 import time
@@ -117,6 +118,9 @@ class AllegroCanConfig:
     clock: ClockMode = ClockMode.REALTIME
     reply_timeout_s: float = 1.0
     protocol: str = "v4"
+    realtime_priority: int | None = 50
+    """SCHED_FIFO priority of the REALTIME thread (1–99; None: the default scheduler). Where the
+    system refuses it (no CAP_SYS_NICE), the thread runs on the default one: ``stats.realtime`` says which."""
 
     def __post_init__(self) -> None:
         proto.check_protocol(self.protocol)
@@ -126,6 +130,8 @@ class AllegroCanConfig:
         as_float(self.kv, "kv", minimum=0.0, unit="N m s/rad")
         as_float(self.torque_limit_nm, "torque_limit_nm", minimum=0.0, maximum=27.0, unit="N m")
         as_float(self.reply_timeout_s, "reply_timeout_s", minimum=1e-3, unit="s")
+        if self.realtime_priority is not None and self.realtime_priority not in range(1, 100):
+            raise ConfigError(f"realtime_priority must be 1…99 or None, got {self.realtime_priority}")
         if self.device_id not in range(4):
             raise ConfigError(f"device_id must be 0…3, got {self.device_id}")
 
@@ -140,6 +146,8 @@ class LoopStats:
     deadline_misses: int = 0
     guarded_joints: int = 0
     lateness_s: list[float] = field(default_factory=list)
+    realtime: bool = False
+    """Whether the REALTIME thread got its SCHED_FIFO priority."""
 
 
 def open_bus(interface: str, channel: str) -> can.BusABC:
@@ -440,6 +448,13 @@ class AllegroCan:
         return time.monotonic()
 
     def _loop(self) -> None:
+        priority = self.config.realtime_priority
+        if priority is not None and hasattr(os, "sched_setscheduler"):
+            try:  # pid 0 is the calling thread on Linux: only this loop is raised
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+                self.stats.realtime = True
+            except (OSError, PermissionError):
+                self.stats.realtime = False
         period = self.config.control_period_s
         deadline = time.monotonic() + period
         while self._running:
@@ -604,6 +619,10 @@ class AllegroCan:
         deadline = time.monotonic() + self.config.reply_timeout_s
         while (left := deadline - time.monotonic()) > 0:
             msg = self._bus.recv(timeout=left)
-            if msg is not None and proto.message_of(msg.arbitration_id) == (message, self.config.device_id):
+            if (  # a bus that echoes (udp_multicast) hands back the request itself: a remote frame
+                msg is not None
+                and not msg.is_remote_frame
+                and proto.message_of(msg.arbitration_id) == (message, self.config.device_id)
+            ):
                 return msg
         return None
