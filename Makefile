@@ -67,6 +67,7 @@ bench: $(BENCH_STAMP)
 	MUJOCO_GL=egl $(BIN)/python bench/bench_skill_extract.py
 	$(BIN)/python bench/bench_retarget.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_transfer.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_can_loop.py
 
 # The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
 docs: $(DEV_STAMP)

@@ -29,7 +29,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -162,16 +162,21 @@ def _wait_for_hand(bus: can.BusABC, *, timeout_s: float) -> None:
     raise SystemExit(f"the emulator process did not answer within {timeout_s:g} s")
 
 
-def driver_apart(seconds: float) -> Timing:
-    """The driver and the controller in this process; the emulator in a subprocess over udp_multicast."""
+def driver_apart(seconds: float, *, watchdog_s: float = 0.010) -> Timing:
+    """The driver and the controller in this process; the emulator in a subprocess over udp_multicast.
+
+    With the 10 ms watchdog a pause of the emulator's process ends the run with a fault;
+    ``watchdog_s=1.0`` times the driver's loop for the whole run.
+    """
     group = f"239.74.{os.getpid() % 250}.{(os.getpid() // 250) % 250 + 1}"
     proc = subprocess.Popen([sys.executable, __file__, "--emulate", group])
     try:
         bus = can.Bus(interface="udp_multicast", channel=group)
         _wait_for_hand(bus, timeout_s=60.0)  # the subprocess imports and builds its world
-        with AllegroCan(bus, AllegroCanConfig(clock=ClockMode.REALTIME)) as hand:
+        with AllegroCan(bus, AllegroCanConfig(clock=ClockMode.REALTIME, watchdog_s=watchdog_s)) as hand:
             faults = _control(hand, seconds)
-            return _timing("driver + controller; emulator in another process", hand, faults)
+            suffix = "" if watchdog_s == 0.010 else f", watchdog {watchdog_s:g} s"
+            return _timing(f"driver + controller; emulator in another process{suffix}", hand, faults)
     finally:
         proc.kill()
         proc.wait()
@@ -208,6 +213,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--switch-interval-s", type=float, default=None)
     parser.add_argument("--emulate", metavar="GROUP", help=argparse.SUPPRESS)
+    parser.add_argument("--only-apart", action="store_true", help="time only the emulator-apart cases")
     args = parser.parse_args()
     if args.emulate:
         emulator_process(args.emulate)
@@ -220,12 +226,13 @@ def main() -> None:
     for loaded in (False, True):
         with other_cores_busy() if loaded else contextlib.nullcontext(0) as busy:
             suffix = f", {busy} other core(s) busy" if loaded else ""
-            cases = (
+            cases: tuple[Callable[[float], Timing], ...] = (
                 bare_scheduler,
                 driver_apart,
-                driver_with_emulator,
-                lambda s: driver_with_emulator(s, watchdog_s=1.0),
+                lambda s: driver_apart(s, watchdog_s=1.0),
             )
+            if not args.only_apart:
+                cases += (driver_with_emulator, lambda s: driver_with_emulator(s, watchdog_s=1.0))
             for case in cases:
                 t = case(args.seconds)
                 rows.append((t, suffix))
@@ -245,8 +252,8 @@ def main() -> None:
     base = {suffix: t for t, suffix in rows if t.case == "bare scheduler"}
     for t, suffix in rows:
         if t.case != "bare scheduler":
-            ratio = t.p99_ms / max(base[suffix].p99_ms, 1e-6)
-            print(f"p99 ratio driver ÷ bare scheduler{suffix}: {ratio:.1f}×")
+            bare = base[suffix].p99_ms
+            print(f"p99 {t.case}{suffix}: {t.p99_ms:.3f} ms against the bare scheduler's {bare:.3f} ms")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import dataclasses
 import os
 import signal
 import threading
+import time
 from types import SimpleNamespace
 
 import can
@@ -149,7 +150,11 @@ def test_an_emergency_stop_from_another_thread_zeroes_the_torque():
             for _ in range(100_000):
                 parts.driver.step(1)
         assert not np.any(parts.driver.torques_nm)
-        assert not np.any(parts.emulator.torques_nm)  # and the hand got the zeros
+        for _ in range(1000):  # the emulator's thread takes the zeros when it next reads the bus
+            if not np.any(parts.emulator.torques_nm):
+                break
+            time.sleep(0.001)
+        assert not np.any(parts.emulator.torques_nm)  # the hand got the zeros
 
 
 def test_sigint_stops_the_hand_and_the_driver_restores_the_handler():
