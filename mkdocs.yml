@@ -49,12 +49,15 @@ nav:
       - Recording: recording.md
       - Hardware: hardware.md
       - Rendering: rendering.md
+      - The web viewer: viewer.md
       - In-hand rotation: rotation.md
       - The glove: glove.md
       - Pose retargeting: retargeting.md
       - Skills: skills.md
       - Skill transfer: transfer.md
+      - The assistant: assistant.md
       - Experiments: experiments.md
+      - Sweeps: sweeps.md
       - Benchmarks: benchmarks.md
       - Fuzzing: fuzzing.md
       - Regression: regression.md
@@ -68,4 +71,5 @@ nav:
       - dexskill.planning: reference/planning.md
       - dexskill.experiments: reference/experiments.md
       - dexskill.skills: reference/skills.md
+      - dexskill.viewer: reference/viewer.md
       - dexskill.cli: reference/cli.md

@@ -19,6 +19,7 @@ from types import FrameType
 import typer
 
 from dexskill.cli.acquire import acquire
+from dexskill.cli.assist import assist_app
 from dexskill.cli.export import export
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
@@ -30,6 +31,8 @@ from dexskill.cli.retarget import retarget
 from dexskill.cli.rotate import rotate
 from dexskill.cli.sim import sim_app
 from dexskill.cli.skill import skill_app
+from dexskill.cli.sweep import sweep_app
+from dexskill.cli.view import view
 from dexskill.core.errors import DexskillError
 
 app = typer.Typer(
@@ -47,10 +50,13 @@ app.add_typer(grasp_app, name="grasp")
 app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
+app.add_typer(assist_app, name="assist")
 app.add_typer(hand_app, name="hand")
 app.command(name="export")(export)
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
+app.command(name="view")(view)
+app.add_typer(sweep_app, name="sweep")
 
 EXIT_NO_SOLUTION = 1
 EXIT_BAD_INPUT = 2
