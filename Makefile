@@ -73,6 +73,7 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python bench/bench_recognise.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_viewer.py
 	MUJOCO_GL=egl $(BIN)/python bench/bench_sweep.py
+	MUJOCO_GL=egl $(BIN)/python bench/bench_can_loop.py
 
 # The guides and the API reference (from the docstrings) as HTML in out/docs-site; any warning fails.
 docs: $(DEV_STAMP)

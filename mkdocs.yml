@@ -47,6 +47,7 @@ nav:
       - Objects: objects.md
       - Grasp planning: planning.md
       - Recording: recording.md
+      - Hardware: hardware.md
       - Rendering: rendering.md
       - The web viewer: viewer.md
       - In-hand rotation: rotation.md

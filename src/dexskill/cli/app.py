@@ -20,8 +20,10 @@ import typer
 
 from dexskill.cli.acquire import acquire
 from dexskill.cli.assist import assist_app
+from dexskill.cli.export import export
 from dexskill.cli.glove import glove_app
 from dexskill.cli.grasp import grasp_app
+from dexskill.cli.hand import hand_app
 from dexskill.cli.output import err, one_line, saved_outputs
 from dexskill.cli.pen import pen
 from dexskill.cli.plan import plan_grasp_command
@@ -49,6 +51,8 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(glove_app, name="glove")
 app.add_typer(skill_app, name="skill")
 app.add_typer(assist_app, name="assist")
+app.add_typer(hand_app, name="hand")
+app.command(name="export")(export)
 app.command(name="acquire")(acquire)
 app.command(name="retarget")(retarget)
 app.command(name="view")(view)
