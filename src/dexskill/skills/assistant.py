@@ -90,9 +90,9 @@ class AssistantConfig:
         stall_s: a gap between samples longer than this is a stall [s].
     """
 
-    announce_p: float = 0.95
+    announce_p: float = 0.99
     announce_hold_s: float = 0.05
-    announce_min_phase: float = 0.15
+    announce_min_phase: float = 0.3
     unknown_p: float = 0.8
     unknown_hold_s: float = 0.3
     complete: bool = True
