@@ -445,6 +445,7 @@ def _completions(
         assistant = Assistant(
             Recogniser(models, hand_length_m=op.hand_length_m), hand_length_m=op.hand_length_m, config=config
         )
+        completed: list[tuple[str, Variability]] = []
         for j, name in enumerate(models):
             report("completing", done, total)
             done += 1
@@ -463,12 +464,16 @@ def _completions(
             mm, deg = run.error_to(Skill.from_parts(stored.meta, stored.arrays, name=name))
             errors_mm.append(mm)
             errors_deg.append(deg)
-        # A cancel 0.1 s into a completion: the hand must be the operator's again within 50 ms.
+            completed.append((name, v))
+        if not completed:
+            continue
+        # The first skill completed, again, cancelled 0.1 s in: the operator must drive within 50 ms.
+        name, v = completed[0]
         probe = run_performance(
             assistant,
             op,
-            scripts[next(iter(models))],
-            None,
+            scripts[name],
+            v,
             path=recording,
             episode=f"veto-{op.name}",
             seed=seed,
