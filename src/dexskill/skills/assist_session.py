@@ -143,7 +143,7 @@ def run_assisted(
     seed: int = 0,
     noise_scale: float = 1.0,
     cancel_after_s: float | None = None,
-    hold_s: float = 1.0,
+    hold_s: float = 2.0,
     on_step: Callable[[Step], None] | None = None,
 ) -> AssistedRun:
     """One demonstration by an emulated operator, the assistant watching (and steering while it completes).

@@ -13,8 +13,10 @@
   at once.
 - **learning**: when "unknown" holds above ``unknown_p`` for ``unknown_hold_s`` (or from the
   start, with no skills at all, or when the operator asks, :meth:`Assistant.teach`) it keeps
-  the demonstration; :meth:`Assistant.end_demonstration`
-  returns its motion, to be extracted and stored, and the recogniser knows it from then on.
+  the demonstration; :meth:`Assistant.end_demonstration` returns its motion, to be extracted
+  and stored, and the recogniser knows it from then on. Learning that started by itself
+  keeps watching: a skill that passes ``announce_p`` later (its start hidden by an odd start
+  pose) is still announced and completed.
 - **paused**: a sample that is not finite, or a gap in the stream over ``stall_s``; the
   hand holds its last command and the assistant resumes with the next good sample.
 """
@@ -205,6 +207,7 @@ class Assistant:
         self._last_t_s: float | None = None
         self._last_command = np.zeros(N_FEATURES)
         self._mode = Mode.LEARNING if not self.recogniser.names else Mode.WATCHING
+        self._learning_by_itself = False
         self._resume_mode = self._mode
         if self._mode is Mode.LEARNING:
             self.events.append(Event(0.0, EventKind.LEARNING, detail="no skill is known yet"))
@@ -264,7 +267,9 @@ class Assistant:
         command = x
         if self._mode is Mode.COMPLETING:
             command = self._follow(t_s, x, events)
-        elif self._mode is Mode.WATCHING:
+        elif self._mode is Mode.WATCHING or (self._mode is Mode.LEARNING and self._learning_by_itself):
+            # Learning that started by itself still watches: a known skill that the start of the
+            # motion hid (a start pose, a calibration offset) is announced once it shows.
             self._watch(t_s, x, estimate, events)
             if self._mode is Mode.COMPLETING:
                 command = self._follow(t_s, x, events)
@@ -301,11 +306,14 @@ class Assistant:
                 return
         else:
             self._above_since = None
+        if self._mode is Mode.LEARNING:
+            return
         if estimate.unknown >= cfg.unknown_p:
             if self._unknown_since is None:
                 self._unknown_since = t_s
             if t_s - self._unknown_since >= cfg.unknown_hold_s - 1e-9:
                 self._mode = Mode.LEARNING
+                self._learning_by_itself = True
                 events.append(Event(t_s, EventKind.LEARNING, UNKNOWN, f"P(unknown) = {estimate.unknown:.2f}"))
         else:
             self._unknown_since = None
