@@ -108,3 +108,35 @@ def test_a_truncated_store_is_refused(tmp_path: Path) -> None:
     whole = path.read_bytes()
     path.write_bytes(whole[: len(whole) // 2])
     assert "truncated" in one_line_error(path)
+
+
+def test_a_schema_1_store_gains_the_motions_table_and_keeps_its_skills(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "skills.sqlite"
+    with monkeypatch.context() as patch:
+        patch.setattr(store_schema, "MIGRATIONS", store_schema.MIGRATIONS[:1])
+        with SkillStore(path) as store:
+            stored = store.put("pen", sample_meta(), sample_arrays())
+    assert pragma(path, "user_version") == 1
+    with SkillStore(path) as store:
+        assert store.motions() == {} and store.motion("pen") is None
+        store.set_motion("pen", {"demos": np.zeros((1, 50, 10))})
+        data = store.get("pen")
+        motion = store.motion("pen@1")
+    assert pragma(path, "user_version") == store_schema.schema_version() == 2
+    assert data.stored == stored
+    assert motion is not None and motion["demos"].shape == (1, 50, 10)
+
+
+def test_a_motion_goes_with_its_version_on_delete_and_follows_a_rename(tmp_path: Path) -> None:
+    with SkillStore(tmp_path / "skills.sqlite") as store:
+        store.put("pen", sample_meta(), sample_arrays(), motion={"demos": np.ones((1, 50, 10))})
+        store.put("pen", sample_meta(1), sample_arrays(1), motion={"demos": np.full((2, 50, 10), 2.0)})
+        assert store.motions()["pen"][0].version == 2
+        store.delete("pen@2")
+        assert store.motions()["pen"][0].version == 1  # the latest version that still has one
+        store.rename("pen", "stylus")
+        assert list(store.motions()) == ["stylus"] and store.motion("stylus")["demos"].max() == 1.0
+        left = store._conn.execute("SELECT count(*) FROM motions").fetchone()[0]
+    assert left == 1
