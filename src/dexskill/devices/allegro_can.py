@@ -410,9 +410,13 @@ class AllegroCan:
         Args:
             reason: what asked for the stop (logged in the fault).
         """
-        self._fault(FaultKind.EMERGENCY_STOP, f"emergency stop: {reason}")  # the loop sends only zeros now
-        with self._send_lock:  # after a cycle already under way
-            self._send_torques(np.zeros(N_JOINTS))
+        # Under the send lock, zeros first, then the latch: no cycle comes between the two, and
+        # whoever sees the fault latched also sees the torque at zero.
+        with self._send_lock:
+            try:
+                self._send_torques(np.zeros(N_JOINTS))
+            finally:  # latched even if the bus refused the zeros: the loop sends only zeros now
+                self._fault(FaultKind.EMERGENCY_STOP, f"emergency stop: {reason}")
 
     @property
     def faults(self) -> tuple[Fault, ...]:
