@@ -99,3 +99,12 @@ def test_a_damaged_database_is_named_and_left_alone(tmp_path: Path):
     result = run("assist", "--db", str(bad), "--skills", "press")
     assert result.returncode == 2 and "not a SQLite file" in one_line(result.stderr)
     assert bad.read_bytes() == b"not a database at all" * 10
+
+
+def test_a_garbage_glove_file_is_the_only_line_even_with_an_empty_database(db: Path, tmp_path: Path):
+    glove = tmp_path / "glove.csv"
+    glove.write_bytes(b"\xff\xfe\x00garbage\n1,2,3\n")
+    calibration = tmp_path / "calibration.json"
+    calibration.write_text('{"not": "a calibration"')
+    result = run("assist", "--source", f"file:{glove}", "--calibration", str(calibration), "--db", str(db))
+    assert result.returncode == 2 and "is not JSON" in one_line(result.stderr)

@@ -159,8 +159,10 @@ def assist(
             else stack.enter_context(Live(console=err, transient=True))
         )
         display = _Display(live)
-        if not models and not json_out:
-            err.print("the skill database is empty: learning from the start")
+        # Said once every input has loaded, so that a bad one is the only line on stderr.
+        empty_note = (
+            "the skill database is empty: learning from the start" if not models and not json_out else ""
+        )
         if kind == "emulator":
             with progress(quiet=json_out) as bar:
                 bar.add_task("calibrating the emulated operator", total=None)
@@ -172,6 +174,8 @@ def assist(
             )
             for k, name in enumerate(names):
                 v = Variability.random(np.random.default_rng([seed, 50, k]))
+                if empty_note and k == 0:
+                    err.print(empty_note)
                 display.title = f"{op.name} performing {name}"
                 run = run_performance(
                     assistant,
@@ -200,6 +204,8 @@ def assist(
                 hand_length_m=profile.hand_length_m,
                 config=config,
             )
+            if empty_note:
+                err.print(empty_note)
             display.title = f"{cal.user} on {glove.description}"
             run = run_assisted_source(
                 assistant,
