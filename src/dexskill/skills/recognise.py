@@ -362,12 +362,14 @@ class Recogniser:
             )
             self._log_evidence += weight * increment
             # The filler fits as the leading skill would at an RMS error of floor_z per feature.
-            leader = int(np.argmax(self._skill_evidence()))
+            skill_evidence = self._skill_evidence()
+            leader = int(np.argmax(skill_evidence))
             filler = float(bank.mean_log_norm[leader]) - 0.5 * N_FEATURES * cfg.floor_z**2
         else:
+            skill_evidence = None
             filler = 0.0  # nothing to compare with: "unknown" is all there is
         self._log_unknown += weight * filler
-        return self._estimate(t_s)
+        return self._estimate(t_s, skill_evidence)
 
     def _skill_evidence(self) -> FloatArray:
         """Each skill's log evidence: the mean of its hypotheses' likelihoods, (skills,)."""
@@ -375,11 +377,11 @@ class Recogniser:
         best = ev.max(axis=1)
         return best + np.log(np.exp(ev - best[:, None]).mean(axis=1))
 
-    def _estimate(self, t_s: float) -> Estimate:
+    def _estimate(self, t_s: float, skill_evidence: FloatArray | None) -> Estimate:
+        """The belief, from each skill's log evidence (None with no skills)."""
         k, _n_speeds, n = self._alpha_shape()
-        if k == 0:
+        if k == 0 or skill_evidence is None:
             return Estimate(t_s, (), np.array([1.0]), np.zeros(0))
-        skill_evidence = self._skill_evidence()
         ev = self._log_evidence
         prior = np.log(
             np.append(np.full(k, (1.0 - self.config.prior_unknown) / k), self.config.prior_unknown)
