@@ -201,6 +201,7 @@ class ObjectSpec:
     profile: NDArray[np.float64] | None = None
     mesh_path: Path | None = None
     source: str = ""
+    _half_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.source, str):
@@ -223,6 +224,7 @@ class ObjectSpec:
             if key not in self.shape.keys and value is not None:
                 raise ConfigError(f"{where}: '{key}' does not apply to a {self.shape.value}")
         half = self._check_sizes(where)
+        set_(self, "_half_m", _frozen(half))
         com = as_vector(self.com_offset, f"{where}: com_offset", 3)
         outside = np.flatnonzero(np.abs(com) > half * (1.0 + 1e-12))
         if outside.size:
@@ -232,6 +234,11 @@ class ObjectSpec:
                 f"{-half[i]:g} to {half[i]:g} m (inside its bounding box)"
             )
         set_(self, "com_offset", _frozen(com))
+
+    @property
+    def half_extents_m(self) -> NDArray[np.float64]:
+        """Half the object's bounding box [m] (3,), in its own frame (read-only)."""
+        return self._half_m
 
     @property
     def where(self) -> str:

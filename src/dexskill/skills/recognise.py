@@ -8,8 +8,9 @@ is filtered at three speeds and three amplitudes, and its evidence is their mixt
 log evidences, tempered for the samples' correlation, give the posterior. "Unknown" is a
 filler model that fits every sample as the leading skill would at an RMS error of
 ``floor_z`` spreads per feature: it gains while the best skill fits worse than that.
-Every skill is filtered on its own, so adding one retrains nothing. docs/assistant.md
-gives the method's figures.
+Every skill is filtered on its own, so adding one retrains nothing. With the scene's object
+set, only the skills that fit it (`fits_scene`) are candidates. docs/assistant.md gives
+the method's figures.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError
+from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.motion_model import N_FEATURES, SIGMA_FLOOR_RAD, MotionModel
 from dexskill.skills.recognise_kernel import forward_step
+from dexskill.skills.scene import fits_scene
 
 FloatArray = NDArray[np.float64]
 
@@ -103,7 +106,9 @@ class Estimate:
     @property
     def top(self) -> str | None:
         """The most probable known skill (None with no skills)."""
-        return self.names[int(np.argmax(self.posterior[:-1]))] if self.names else None
+        if not self.names or not self.posterior[:-1].max() > 0:
+            return None  # no skill fits the scene's object
+        return self.names[int(np.argmax(self.posterior[:-1]))]
 
     @property
     def top_probability(self) -> float:
@@ -172,6 +177,8 @@ class Recogniser:
         config: the settings.
         hand_length_m: the operator's hand length [m]: each skill's motion is then the one its
             demonstrators' hands predict for it (:meth:`MotionModel.for_hand`); None: their mean.
+        objects: name → the object the skill was demonstrated on (`skill_objects`); a skill
+            missing here, or None, fits every scene.
 
     Raises:
         ConfigError: models on different numbers of knots.
@@ -183,9 +190,13 @@ class Recogniser:
         config: RecogniserConfig | None = None,
         *,
         hand_length_m: float | None = None,
+        objects: Mapping[str, ObjectSpec | None] | None = None,
     ) -> None:
         self.config = config or RecogniserConfig()
         self.hand_length_m = hand_length_m
+        self._objects: dict[str, ObjectSpec | None] = dict(objects or {})
+        self._scene: ObjectSpec | None = None
+        self._candidate: NDArray[np.bool_] = np.zeros(0, dtype=bool)
         self._bank = _Bank()
         self._models: dict[str, MotionModel] = {}
         self._alpha: FloatArray = np.zeros((0, 0, 0))
@@ -200,6 +211,27 @@ class Recogniser:
     def names(self) -> tuple[str, ...]:
         """The known skills, in the posterior's order."""
         return tuple(self._bank.names)
+
+    @property
+    def scene(self) -> ObjectSpec | None:
+        """The object in the operator's hand (None: none known, and every skill is a candidate)."""
+        return self._scene
+
+    def set_scene(self, scene: ObjectSpec | None) -> None:
+        """Recognise among the skills that fit this object from now on (`fits_scene`).
+
+        Args:
+            scene: the object in the scene; None makes every skill a candidate.
+        """
+        self._scene = scene
+        self._candidate = np.array(
+            [fits_scene(self._objects.get(n), scene) for n in self._bank.names], dtype=bool
+        )
+
+    @property
+    def candidates(self) -> tuple[str, ...]:
+        """The skills that fit the scene's object, in the posterior's order."""
+        return tuple(n for n, c in zip(self._bank.names, self._candidate, strict=True) if c)
 
     def model(self, name: str) -> MotionModel:
         """A known skill's motion model.
@@ -219,7 +251,7 @@ class Recogniser:
             )
         return self._models[name]
 
-    def add(self, name: str, model: MotionModel) -> None:
+    def add(self, name: str, model: MotionModel, obj: ObjectSpec | None = None) -> None:
         """Know one more skill (or replace one), keeping what was seen of the current motion.
 
         The new skill's filter starts at its first knot with the evidence of the best-explained
@@ -228,10 +260,12 @@ class Recogniser:
         Args:
             name: the skill.
             model: its motion model.
+            obj: the object it was demonstrated on; None: the scene's (a skill learned now).
         """
         old_names = list(self._bank.names)
         old_alpha, old_evidence = self._alpha, self._log_evidence
         self._models[name] = model
+        self._objects[name] = obj if obj is not None else self._scene
         self._rebuild()
         k, n_speeds, n = self._alpha_shape()
         start = float(old_evidence.max()) if old_names else self._log_unknown
@@ -255,6 +289,7 @@ class Recogniser:
         self.model(name)
         keep = [i for i, n in enumerate(self._bank.names) if n != name]
         del self._models[name]
+        self._objects.pop(name, None)
         self._rebuild()
         self._alpha = self._alpha[keep]
         self._log_evidence = self._log_evidence[keep]
@@ -288,6 +323,7 @@ class Recogniser:
         )
         self._rate_cache: tuple[float, FloatArray, FloatArray] | None = None
         self._bank.mean_log_norm = self._bank.log_norm.mean(axis=1)
+        self.set_scene(self._scene)
 
     def _fit(self, model: MotionModel) -> tuple[FloatArray, FloatArray]:
         if self.hand_length_m is None:
@@ -342,6 +378,7 @@ class Recogniser:
         self._last_t_s = t_s
         bank, cfg = self._bank, self.config
         weight = min(1.0, dt / cfg.correlation_s)
+        skill_evidence: FloatArray | None = None
         if bank.names:
             one, two = self._rates(dt)
             increment = np.empty(self._log_evidence.shape)
@@ -361,21 +398,22 @@ class Recogniser:
                 increment,
             )
             self._log_evidence += weight * increment
-            # The filler fits as the leading skill would at an RMS error of floor_z per feature.
             skill_evidence = self._skill_evidence()
+        if skill_evidence is not None and self._candidate.any():
+            # The filler fits as the leading skill would at an RMS error of floor_z per feature.
             leader = int(np.argmax(skill_evidence))
             filler = float(bank.mean_log_norm[leader]) - 0.5 * N_FEATURES * cfg.floor_z**2
         else:
-            skill_evidence = None
             filler = 0.0  # nothing to compare with: "unknown" is all there is
         self._log_unknown += weight * filler
         return self._estimate(t_s, skill_evidence)
 
     def _skill_evidence(self) -> FloatArray:
-        """Each skill's log evidence: the mean of its hypotheses' likelihoods, (skills,)."""
+        """Each skill's log evidence: the mean of its hypotheses' likelihoods, (skills,); −∞ off the scene."""
         ev = self._log_evidence
         best = ev.max(axis=1)
-        return best + np.log(np.exp(ev - best[:, None]).mean(axis=1))
+        evidence = best + np.log(np.exp(ev - best[:, None]).mean(axis=1))
+        return np.where(self._candidate, evidence, -np.inf)
 
     def _estimate(self, t_s: float, skill_evidence: FloatArray | None) -> Estimate:
         """The belief, from each skill's log evidence (None with no skills)."""
@@ -383,9 +421,8 @@ class Recogniser:
         if k == 0 or skill_evidence is None:
             return Estimate(t_s, (), np.array([1.0]), np.zeros(0))
         ev = self._log_evidence
-        prior = np.log(
-            np.append(np.full(k, (1.0 - self.config.prior_unknown) / k), self.config.prior_unknown)
-        )
+        share = (1.0 - self.config.prior_unknown) / max(1, int(self._candidate.sum()))
+        prior = np.log(np.append(np.full(k, share), self.config.prior_unknown))
         logp = prior + np.append(skill_evidence, self._log_unknown)
         p = np.exp(logp - logp.max())
         which = ev.argmax(axis=1)
