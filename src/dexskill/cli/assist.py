@@ -40,6 +40,7 @@ from dexskill.skills.operators import EmulatedOperator, Variability
 from dexskill.skills.recognise import Recogniser
 from dexskill.skills.repertoire import repertoire
 from dexskill.skills.run import run_skill
+from dexskill.skills.scene import skill_objects
 from dexskill.skills.skill_motions import load_motions
 from dexskill.skills.starter import emulated_user
 
@@ -146,6 +147,7 @@ def assist(
     config = AssistantConfig(complete=complete and hand == "human")
     with SkillStore(db_path(db)) as store, contextlib.ExitStack() as stack:
         models = load_motions(store)
+        objects = skill_objects(store)
         if record_path is not None:
             world_rec = record_path.with_name(record_path.stem + ".world.h5")
         else:
@@ -168,7 +170,7 @@ def assist(
                 bar.add_task("calibrating the emulated operator", total=None)
                 op = EmulatedOperator.make(emulated_user(0, seed=seed), np.random.default_rng([seed, 7]))
             assistant = Assistant(
-                Recogniser(models, hand_length_m=op.hand_length_m),
+                Recogniser(models, hand_length_m=op.hand_length_m, objects=objects),
                 hand_length_m=op.hand_length_m,
                 config=config,
             )
@@ -200,7 +202,7 @@ def assist(
             still = Motion(np.array([0.0]), np.deg2rad(HUMAN_OPEN_DEG)[None])
             task = Task("assist", obj, None, still, "the operator's own motion")
             assistant = Assistant(
-                Recogniser(models, hand_length_m=profile.hand_length_m),
+                Recogniser(models, hand_length_m=profile.hand_length_m, objects=objects),
                 hand_length_m=profile.hand_length_m,
                 config=config,
             )

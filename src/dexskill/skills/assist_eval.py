@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError, DexskillError
+from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.assist_session import run_performance
 from dexskill.skills.assistant import Assistant, AssistantConfig, EventKind, Mode
 from dexskill.skills.extract import extract
@@ -37,6 +38,7 @@ from dexskill.skills.motion_model import MotionModel, motion_from_recording, mot
 from dexskill.skills.operators import EmulatedOperator, Variability, operators
 from dexskill.skills.recognise import Recogniser
 from dexskill.skills.repertoire import repertoire
+from dexskill.skills.scene import fits_scene, skill_objects
 from dexskill.skills.skill_motions import add_demonstration, load_motions, put_demonstration
 from dexskill.skills.starter import StarterScript, demonstrate
 from dexskill.skills.store import SkillStore
@@ -67,6 +69,7 @@ class Performance:
     script: str
     t_s: FloatArray
     x: FloatArray
+    obj: ObjectSpec | None = None
 
 
 @dataclass
@@ -79,6 +82,10 @@ class _Tally:
     learned_by_itself: dict[str, bool] = field(default_factory=dict)
     update_s: list[float] = field(default_factory=list)
     per_skill: dict[str, list[bool]] = field(default_factory=dict)
+    glove_top1: dict[float, list[bool]] = field(default_factory=lambda: {f: [] for f in FRACTIONS})
+    glove_dtw: dict[float, list[bool]] = field(default_factory=lambda: {f: [] for f in FRACTIONS})
+    glove_flagged_known: list[bool] = field(default_factory=list)
+    glove_unknown: list[bool] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -104,6 +111,7 @@ class Evaluation:
     update_us: dict[str, float]
     db_skills: int
     wall_s: float
+    glove_only: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The figures as plain values, in the shape the issue gives (with the baseline and breakdowns)."""
@@ -126,6 +134,7 @@ class Evaluation:
             "veto_stop_ms": self.veto_stop_ms,
             "update_us": self.update_us,
             "db_skills": self.db_skills,
+            "glove_only": self.glove_only,
             "wall_s": self.wall_s,
         }
 
@@ -201,18 +210,28 @@ def performances(
         The performances.
     """
     out = []
+    objects = {name: _script_object(script) for name, script in scripts.items()}
     for i, op in enumerate(testers):
         for j, (name, script) in enumerate(scripts.items()):
             v = _variability(seed, 21, i, j)
             t, x = op.stream(
                 op.task(script, v).motion, np.random.default_rng([seed, 22, i, j]), noise_scale=v.noise_scale
             )
-            out.append(Performance(i, name, t, x))
+            out.append(Performance(i, name, t, x, objects[name]))
     return out
 
 
+def _script_object(script: StarterScript) -> ObjectSpec | None:
+    return script.object_spec() if script.object_spec is not None else None
+
+
 def watch(
-    recogniser: Recogniser, perf: Performance, config: AssistantConfig, timings: list[float] | None = None
+    recogniser: Recogniser,
+    perf: Performance,
+    config: AssistantConfig,
+    timings: list[float] | None = None,
+    *,
+    scene: bool = True,
 ) -> tuple[list[str | None], float | None]:
     """Run the recogniser over a performance.
 
@@ -221,11 +240,13 @@ def watch(
         perf: the performance.
         config: where "unknown" is flagged (``unknown_p`` held ``unknown_hold_s``).
         timings: each update's wall time [s] is appended here.
+        scene: whether the recogniser knows the performance's object (else the glove alone).
 
     Returns:
         The top skill after each sample, and the fraction at which "unknown" was flagged (None: never).
     """
     recogniser.reset()
+    recogniser.set_scene(perf.obj if scene else None)
     tops: list[str | None] = []
     since: float | None = None
     flagged: float | None = None
@@ -325,44 +346,57 @@ def evaluate(
     )
     failed = train(store, chosen, trainers, seed=seed, recording=recording, progress=report)
     models = {n: m for n, m in load_motions(store).items() if n in chosen and n not in failed}
+    objects = {n: o for n, o in skill_objects(store).items() if n in models}
     if len(models) < 2:
         raise ConfigError(f"fewer than 2 scripts could be trained: {failed}")
     testers = operators(users, seed=seed + 1, progress=lambda d, t, _: report("calibrating users", d, t))
     perfs = [p for p in performances(testers, chosen, seed=seed + 1) if p.script in models]
     tally = _Tally()
     templates = [(n, demo) for n, m in models.items() for demo in m.demos]
-    banks = {i: Recogniser(models, hand_length_m=op.hand_length_m) for i, op in enumerate(testers)}
+    banks = {
+        i: Recogniser(models, hand_length_m=op.hand_length_m, objects=objects) for i, op in enumerate(testers)
+    }
     for k, perf in enumerate(perfs):
         report("recognising", k, len(perfs))
         tops, flagged = watch(banks[perf.operator], perf, config, tally.update_s)
+        glove_tops, glove_flagged = watch(banks[perf.operator], perf, config, scene=False)
+        fitting = [(n, demo) for n, demo in templates if fits_scene(objects.get(n), perf.obj)]
         for f in FRACTIONS:
             tally.top1[f].append(_at(tops, f) == perf.script)
+            tally.glove_top1[f].append(_at(glove_tops, f) == perf.script)
             prefix = perf.x[: max(2, round(f * len(perf.x)))][::DTW_STRIDE]
-            tally.dtw[f].append(dtw_top(templates, prefix) == perf.script)
+            tally.dtw[f].append(dtw_top(fitting, prefix) == perf.script)
+            tally.glove_dtw[f].append(dtw_top(templates, prefix) == perf.script)
         tally.flagged_known.append(flagged is not None)
+        tally.glove_flagged_known.append(glove_flagged is not None)
         tally.per_skill.setdefault(perf.script, []).append(_at(tops, LEARNED_AT) == perf.script)
     for j, name in enumerate(models):
         report("unknown and learning", j, len(models))
         others = {n: m for n, m in models.items() if n != name}
         mine = [p for p in perfs if p.script == name]
         for perf in mine:
-            _, flagged = watch(
-                Recogniser(others, hand_length_m=testers[perf.operator].hand_length_m), perf, config
-            )
+            bank = Recogniser(others, hand_length_m=testers[perf.operator].hand_length_m, objects=objects)
+            _, flagged = watch(bank, perf, config)
             tally.unknown.setdefault(name, []).append(flagged is not None and flagged < UNKNOWN_BEFORE)
-        learned, by_itself = _learn_online(others, trainers[0], chosen[name], config, seed=seed, index=j)
+            _, flagged = watch(bank, perf, config, scene=False)
+            tally.glove_unknown.append(flagged is not None and flagged < UNKNOWN_BEFORE)
+        learned, by_itself = _learn_online(
+            others, objects, trainers[0], chosen[name], config, seed=seed, index=j
+        )
         tally.learned_by_itself[name] = by_itself
         for perf in mine:
             if learned is None:
                 tally.learned.setdefault(name, []).append(False)
                 continue
             bank = Recogniser(
-                {**others, "learned": learned}, hand_length_m=testers[perf.operator].hand_length_m
+                {**others, "learned": learned},
+                hand_length_m=testers[perf.operator].hand_length_m,
+                objects={**objects, "learned": _script_object(chosen[name])},
             )
             tops, _ = watch(bank, perf, config)
             tally.learned.setdefault(name, []).append(_at(tops, LEARNED_AT) == "learned")
     completion = _completions(
-        store, models, testers[:completion_users], chosen, config, recording, seed, report
+        store, models, objects, testers[:completion_users], chosen, config, recording, seed, report
     )
     timing = np.array(tally.update_s) * 1e6
     return Evaluation(
@@ -385,11 +419,18 @@ def evaluate(
         update_us={"median": float(np.median(timing)), "p99": float(np.percentile(timing, 99))},
         db_skills=len(store.motions()),
         wall_s=time.perf_counter() - started,
+        glove_only={
+            "top1_at": {f"{f:g}": float(np.mean(v)) for f, v in tally.glove_top1.items()},
+            "dtw_top1_at": {f"{f:g}": float(np.mean(v)) for f, v in tally.glove_dtw.items()},
+            "unknown_detected": float(np.mean(tally.glove_unknown)),
+            "known_flagged_unknown": float(np.mean(tally.glove_flagged_known)),
+        },
     )
 
 
 def _learn_online(
     others: dict[str, MotionModel],
+    objects: dict[str, ObjectSpec | None],
     trainer: EmulatedOperator,
     script: StarterScript,
     config: AssistantConfig,
@@ -404,10 +445,11 @@ def _learn_online(
         the operator asked it to, :meth:`Assistant.teach`).
     """
     assistant = Assistant(
-        Recogniser(others, hand_length_m=trainer.hand_length_m),
+        Recogniser(others, hand_length_m=trainer.hand_length_m, objects=objects),
         hand_length_m=trainer.hand_length_m,
         config=config,
     )
+    assistant.recogniser.set_scene(_script_object(script))
     v = _variability(seed, 31, 0, index)
     t, x = trainer.stream(trainer.task(script, v).motion, np.random.default_rng([seed, 32, index]))
     for ti, xi in zip(t, x, strict=True):
@@ -430,6 +472,7 @@ class _Completions:
 def _completions(
     store: SkillStore,
     models: dict[str, MotionModel],
+    objects: dict[str, ObjectSpec | None],
     testers: list[EmulatedOperator],
     scripts: dict[str, StarterScript],
     config: AssistantConfig,
@@ -443,7 +486,9 @@ def _completions(
     done = 0
     for i, op in enumerate(testers):
         assistant = Assistant(
-            Recogniser(models, hand_length_m=op.hand_length_m), hand_length_m=op.hand_length_m, config=config
+            Recogniser(models, hand_length_m=op.hand_length_m, objects=objects),
+            hand_length_m=op.hand_length_m,
+            config=config,
         )
         completed: list[tuple[str, Variability]] = []
         for j, name in enumerate(models):

@@ -275,6 +275,7 @@ def run_assisted_source(
         StoreError: the recording cannot be written.
     """
     assistant.start_demonstration()
+    assistant.recogniser.set_scene(spec)  # the object in the operator's hand
     log = DemoLog(assistant.recogniser.names)
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
     start = world.object_pose() if spec is not None else None
