@@ -6,7 +6,8 @@ the driver reads the four position frames, computes τ = kp (q* − q) − kv q�
 per joint and sends four torque frames. :attr:`ClockMode.REALTIME` runs that
 cycle in its own thread on monotonic deadlines (the hardware);
 :attr:`ClockMode.LOCKSTEP` runs it inside :meth:`AllegroCan.step`, one cycle
-per period of an emulated hand. Faults and safe states: docs/hardware.md.
+per period of an emulated hand; :attr:`ClockMode.PROCESS` runs the REALTIME cycle in a
+process of its own (:mod:`dexskill.devices.allegro_can_process`). Faults: docs/hardware.md.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS, gravity_torques
 from dexskill.hands.servo import JointServo, ServoConfig
 
-INTERFACES = ("socketcan", "pcan", "virtual")
-"""The python-can interfaces the driver opens."""
+INTERFACES = ("socketcan", "pcan", "virtual", "udp_multicast")
+"""The python-can interfaces the driver opens (``udp_multicast``: an emulator in another process)."""
 BURST_S = 0.002
 """How long the rest of a period's position frames may trail the first [s] (LOCKSTEP)."""
 WAKE_MARGIN_S = 0.0005
@@ -68,6 +69,9 @@ class ClockMode(enum.Enum):
     """The driver's own thread, every period on a monotonic deadline (a real hand streams on its own)."""
     LOCKSTEP = "lockstep"
     """:meth:`AllegroCan.step` runs each cycle and waits for the hand's answer (an emulated hand)."""
+    PROCESS = "process"
+    """REALTIME's cycle in a process of its own, apart from the controller's interpreter (its GIL):
+    :func:`dexskill.devices.allegro_can_process.open_hand`."""
 
 
 class FaultKind(enum.Enum):
@@ -270,6 +274,8 @@ class AllegroCan:
         self._q_target = self._q.copy()
         self._last_feedback_s = self._now()
         self._install_sigint()
+        if self.config.clock is ClockMode.PROCESS:
+            return  # the cycle's process runs the loop in its own main thread
         if self.config.clock is ClockMode.REALTIME:
             self._running = True
             self._thread = threading.Thread(target=self._loop, name="allegro-can", daemon=True)
@@ -291,8 +297,11 @@ class AllegroCan:
             self._bus.shutdown()
 
     def _install_sigint(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
+        if (
+            threading.current_thread() is not threading.main_thread()
+            or self.config.clock is ClockMode.PROCESS
+        ):
+            return  # in the cycle's process Ctrl-C is the controller's process's to handle
         previous = signal.getsignal(signal.SIGINT)
 
         def on_sigint(signum: int, frame: FrameType | None) -> None:
@@ -464,23 +473,34 @@ class AllegroCan:
         while self._running:
             wait = deadline - time.monotonic()
             if wait > 2e-4:
-                time.sleep(wait - 2e-4)
+                self._sleep(wait - 2e-4)
             while time.monotonic() < deadline:  # the last 0.2 ms spun: sleep overshoots by ~0.1 ms
                 pass
             late = time.monotonic() - deadline
-            self.stats.lateness_s.append(late)
+            self._record_lateness(late)
             if late > period:
                 self.stats.deadline_misses += 1
                 deadline = time.monotonic()
             self._realtime_cycle(deadline)
             deadline += period
 
+    def _sleep(self, seconds: float) -> None:
+        """The loop's wait before a deadline (the cycle's process also listens for an emergency stop)."""
+        time.sleep(seconds)
+
+    def _record_lateness(self, late_s: float) -> None:
+        self.stats.lateness_s.append(late_s)
+
+    def _exchange(self) -> None:
+        """After each cycle: hand the state to whoever waits (the cycle's process publishes it)."""
+        with self._cycle_done:
+            self._cycle_done.notify_all()
+
     def _realtime_cycle(self, deadline: float) -> None:
         """Take the frames that arrived, then compute and send the torques."""
         self._count_cycle(self._receive(deadline, wait_for_all=False))
         self._control()
-        with self._cycle_done:
-            self._cycle_done.notify_all()
+        self._exchange()
 
     def _lockstep_cycle(self) -> None:
         """Send the torques, then wait for the hand's answer: the emulated world moved one period."""
@@ -591,7 +611,7 @@ class AllegroCan:
             return
         got[finger] = True
         arrived = self._now()
-        if self.config.clock is ClockMode.REALTIME and msg.timestamp:
+        if self.config.clock is not ClockMode.LOCKSTEP and msg.timestamp:
             # The interface stamps the frame's arrival (wall clock): the watchdog counts from there.
             arrived -= min(max(0.0, time.time() - msg.timestamp), self.config.watchdog_s)
         self._last_feedback_s = arrived

@@ -1,0 +1,75 @@
+"""The driver's cycle in a process of its own, against the CAN emulator on python-can's udp_multicast bus.
+
+The emulator answers in this process's thread; the driver's cycle runs in the
+spawned process and shares only memory and two pipes with the caller. The
+watchdog is generous: this machine's other load is no fault (timing is bench/).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+import time
+from types import SimpleNamespace
+
+import can
+import numpy as np
+import pytest
+
+from dexskill.core.errors import ConfigError, SafetyStop
+from dexskill.devices.allegro_can import AllegroCanConfig, ClockMode, FaultKind
+from dexskill.devices.allegro_can_process import AllegroCanProcess, open_hand
+from dexskill.hands.allegro import HOME_POSE
+from dexskill.sim.emulators import AllegroEmulator, EmulatedRig
+
+OPEN = SimpleNamespace(q_preshape=HOME_POSE, object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]))
+TARGET = HOME_POSE + np.array([0.1, 0.2, -0.2, 0.1] * 3 + [0.1, 0.1, 0.1, -0.1])
+
+
+@contextlib.contextmanager
+def emulated_hand():
+    """The emulator (stepping every 3 ms) on a udp_multicast group of this test's own."""
+    group = f"239.75.{os.getpid() % 250}.{(os.getpid() // 250) % 250 + 1}"
+    world = EmulatedRig().world(OPEN, None, seed=0)
+    emulator = AllegroEmulator(world, can.Bus(interface="udp_multicast", channel=group), paced=True)
+    emulator.start()
+    try:
+        yield group, world, emulator
+    finally:
+        emulator.stop()
+
+
+def test_the_cycle_s_process_runs_the_pid_and_an_emergency_stop_zeroes_then_latches():
+    config = AllegroCanConfig(clock=ClockMode.PROCESS, watchdog_s=0.2)
+    with emulated_hand() as (group, world, emulator), open_hand("udp_multicast", group, config) as hand:
+        assert isinstance(hand, AllegroCanProcess) and hand.hand_info is not None
+        hand.command_joints(TARGET)
+        hand.step(300)
+        # The targets crossed to the cycle's process, its torques moved the world, its reading came back.
+        assert np.max(np.abs(world.joint_positions() - TARGET)) < 0.05
+        assert np.max(np.abs(hand.joint_positions() - world.joint_positions())) < 0.02
+        assert hand.stats.cycles >= 300 and len(hand.stats.lateness_s) == hand.stats.cycles
+        threading.Timer(0.02, hand.emergency_stop, args=("test button",)).start()
+        with pytest.raises(SafetyStop, match="emergency stop: test button"):
+            hand.step(100_000)
+        # Whoever sees the latch sees the zeros: they went out first, under the cycle's send lock.
+        assert hand.latched is not None and hand.latched.kind is FaultKind.EMERGENCY_STOP
+        assert not np.any(hand.torques_nm)
+        for _ in range(1000):
+            if not np.any(emulator.torques_nm):
+                break
+            time.sleep(0.001)
+        assert not np.any(emulator.torques_nm)  # the hand got them
+
+
+def test_the_cycle_s_process_names_a_bad_channel_and_refuses_the_virtual_bus():
+    config = AllegroCanConfig(clock=ClockMode.PROCESS)
+    with pytest.raises(ConfigError, match="'virtual' lives in one process"):
+        open_hand("virtual", "x", config)
+    # The channel is opened in the cycle's process: its error comes back as the same one-line ConfigError.
+    with (
+        pytest.raises(ConfigError, match=r"no such CAN channel 'nosuchcan7' \(interface socketcan\)"),
+        open_hand("socketcan", "nosuchcan7", config),
+    ):
+        pass
