@@ -10,8 +10,12 @@ import can
 import numpy as np
 import pytest
 
+from dexskill.devices import bring_up
+from dexskill.devices.allegro_can import AllegroCanConfig, ClockMode
+from dexskill.experiments.grasp_setups import planned_setup
 from dexskill.hands.allegro import HOME_POSE
-from dexskill.sim.emulators import AllegroEmulator, EmulatedRig, WtsEmulator
+from dexskill.sim import load_object
+from dexskill.sim.emulators import AllegroEmulator, EmulatedRig, WtsEmulator, hardware_rig
 from tests.cli.runner import run, run_process
 
 FINGERS = ("index", "middle", "ring", "thumb")
@@ -50,6 +54,76 @@ def test_check_finds_the_hand_and_the_pads_and_moves_nothing():
         # Without --move the hand is sent zero torque only: it hangs as gravity lets it, no target is chased.
         assert json.loads(result.stdout)["moved_error_rad"] is None
         assert world.joint_positions().shape == q_before.shape
+
+
+def test_check_move_bends_each_finger_s_proximal_joint_and_back(monkeypatch):
+    # In lock step with the emulator, which steps once per torque set: this machine's load is no fault.
+    monkeypatch.setattr(bring_up, "CHECK_DRIVER", AllegroCanConfig(clock=ClockMode.LOCKSTEP))
+    world = EmulatedRig().world(
+        SimpleNamespace(q_preshape=HOME_POSE, object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0])),
+        None,
+        seed=0,
+    )
+    proximal: list[np.ndarray] = []
+    hand = AllegroEmulator(
+        world,
+        can.Bus(interface="virtual", channel="dexskill-cli-move"),
+        after_step=lambda w: proximal.append(w.joint_positions()[1::4]),
+    )
+    hand.start()
+    try:
+        result = run("hand", "check", "--can", "virtual:dexskill-cli-move", "--move", "--json")
+    finally:
+        hand.stop()
+    assert result.returncode == 0, result.stderr
+    q = np.array(proximal)
+    # The world's own joints: each proximal joint went MOVE_RAD out and came back, no other finger's lagging.
+    bend = q.max(axis=0) - q[0]
+    assert np.all(bend > 0.8 * bring_up.MOVE_RAD) and np.all(bend < 1.3 * bring_up.MOVE_RAD)
+    assert np.max(np.abs(q[-1] - q[0])) < 0.2 * bring_up.MOVE_RAD
+    # What the command reports is what the world did at the turning point, to the encoder's resolution.
+    moved = json.loads(result.stdout)["moved_error_rad"]
+    assert 0 <= moved < 0.2 * bring_up.MOVE_RAD
+
+
+SHORT_PROTOCOL = """
+[[phase]]
+direction = "cw"
+until = "iterations"
+iterations = 12
+[[phase]]
+direction = "ccw"
+until = "iterations"
+iterations = 12
+"""
+
+
+@pytest.mark.slow
+def test_rotate_on_the_real_drivers_path_runs_the_experiment_against_the_emulator(monkeypatch, tmp_path):
+    # can:virtual:NAME is the path of a real hand: the devices are checked, the real drivers connect and a
+    # twin world follows the measured joints for the metrics. The emulator's world stands for the hand.
+    monkeypatch.setattr(hardware_rig, "HARDWARE_DRIVER", AllegroCanConfig(clock=ClockMode.LOCKSTEP))
+    protocol = tmp_path / "short.toml"
+    protocol.write_text(SHORT_PROTOCOL)
+    spec = load_object("bottle")
+    setup, _ = planned_setup(spec, force_n=5.0)  # where the run puts it: the "person" holds it there
+    rig = EmulatedRig()
+    world = rig.world(setup, spec, seed=0)
+    with rig.serve(world, channel="dexskill-cli-rotate", hand_over_n=4.5) as served:
+        hardware = run(
+            "rotate", "--object", "bottle", "--protocol", str(protocol), "--json",
+            "--hand", "can:virtual:dexskill-cli-rotate", "--tactile", ",".join(p.port for p in served.pads),
+        )  # fmt: skip
+    direct = run("rotate", "--object", "bottle", "--protocol", str(protocol), "--json")
+    assert hardware.returncode == direct.returncode == 0, hardware.stderr
+    ours, theirs = json.loads(hardware.stdout), json.loads(direct.stdout)
+    assert set(ours) == set(theirs) and not ours["dropped"]
+    assert [p["direction"] for p in ours["phases"]] == ["cw", "ccw"]
+    # The controller's estimate, from the real sensors, turns the commanded way. (The twin's "true" angle
+    # is a model of a hand that has no truth: docs/hardware.md says how far it strays.)
+    for phase, sign in zip(ours["phases"], (-1, 1), strict=True):
+        assert sign * phase["estimated_rotation_deg"] > 2
+    assert np.isfinite([p["rotation_deg"] for p in ours["phases"]]).all()
 
 
 @pytest.mark.parametrize(

@@ -69,25 +69,27 @@ def hand_backend(hand: str, tactile: str) -> HandBackend | None:
         tactile: 'sim', 'emulated' or four ports.
 
     Returns:
-        None (the world drives itself), or the emulated rig.
+        None (the world drives itself), the emulated rig, or the real hand with a twin world for the
+        metrics (its devices checked first, so that a bad channel or port is named before a run starts).
 
     Raises:
-        ConfigError: an unknown choice, a pair that does not go together, or the real hand (whose
-            devices are checked first, so a bad channel or port is named).
+        ConfigError: an unknown choice, a pair that does not go together, no such channel, a port that is
+            not a WTS-FT, the pads out of order.
+        DeviceError: a device that does not answer.
     """
     if (hand, tactile) == ("sim", "sim"):
         return None
     from dexskill.devices.bring_up import check_hardware, parse_can, parse_ports
     from dexskill.sim.emulators import EmulatedRig
+    from dexskill.sim.emulators.hardware_rig import HardwareRig
 
     if (hand, tactile) == ("emulated-can", "emulated"):
         return EmulatedRig()
     if hand.startswith("can:"):
-        check_hardware(parse_can(hand.removeprefix("can:"), option="--hand can:"), parse_ports(tactile))
-        raise ConfigError(
-            f"--hand {hand}: the devices answer, but the rotation run reads the simulator's truth for its "
-            "metrics and has no truth on the real hand yet; use 'dexskill hand check --move' for bring-up"
-        )
+        channel = parse_can(hand.removeprefix("can:"), option="--hand can:")
+        ports = parse_ports(tactile)
+        check_hardware(channel, ports)
+        return HardwareRig(channel, ports)
     raise ConfigError(
         f"--hand {hand!r} with --tactile {tactile!r}: allowed pairs are sim + sim, emulated-can + emulated, "
         "can:CHANNEL + PORT,PORT,PORT,PORT"

@@ -223,7 +223,8 @@ def rotate(
     hand: Annotated[
         str,
         typer.Option(
-            help="The hand the controller drives: sim, emulated-can (the CAN emulator), can:CHANNEL."
+            help="The hand the controller drives: sim, emulated-can (the CAN emulator), can:CHANNEL (the "
+            "real hand: CHANNEL, pcan:CHANNEL or virtual:NAME; the metrics' truth is a twin world)."
         ),
     ] = "sim",
     tactile: Annotated[

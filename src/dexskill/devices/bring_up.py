@@ -109,6 +109,8 @@ class HardwareCheck:
         }
 
 
+CHECK_DRIVER = AllegroCanConfig(clock=ClockMode.REALTIME)
+"""The driver's config for the check: its cycle in a thread (a few hundred periods need no process)."""
 MOVE_RAD = 0.05
 """How far ``--move`` bends each finger's proximal joint and back [rad]."""
 
@@ -126,7 +128,7 @@ def check_hardware(
         can: the hand's channel, or None to check only the pads.
         ports: the pads' ports, index, middle, ring, thumb (empty: no pads).
         move: bend each finger's proximal joint by :data:`MOVE_RAD` and back (0.6 s).
-        config: the driver's config; the default's, in its real-time clock.
+        config: the driver's config; :data:`CHECK_DRIVER` by default.
 
     Returns:
         One row per device.
@@ -152,7 +154,7 @@ def check_hardware(
                     )
                 )
         if can is not None:
-            cfg = config or AllegroCanConfig(clock=ClockMode.REALTIME)
+            cfg = config or CHECK_DRIVER
             with AllegroCan(open_bus(can.interface, can.channel), cfg) as hand:
                 q = hand.joint_positions()
                 if move:

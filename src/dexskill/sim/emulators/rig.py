@@ -31,6 +31,10 @@ from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
 
 _CHANNELS = itertools.count()
+HAND_OVER_S = 0.4
+"""How long the pads must feel the grip before :meth:`EmulatedRig.serve`'s hand lets go [s]."""
+HAND_OVER_PADS = (0, 1, 3)
+"""The pads that must feel it: index, middle, thumb (the fingers that turn the object)."""
 
 
 class Placement(Protocol):
@@ -50,6 +54,15 @@ class Placement(Protocol):
     def object_quat(self) -> np.ndarray:
         """Its start orientation (w, x, y, z)."""
         ...
+
+
+@dataclass(frozen=True)
+class ServedHand:
+    """The hand's side of a rig: the CAN emulator, the pads' emulators and the virtual bus's channel."""
+
+    emulator: AllegroEmulator
+    pads: tuple[WtsEmulator, ...]
+    channel: str
 
 
 @dataclass(frozen=True)
@@ -120,14 +133,22 @@ class EmulatedRig:
             yield parts.driver
 
     @contextmanager
-    def emulate(self, world: World) -> Iterator[RigParts]:
-        """:meth:`connect`, yielding the emulators beside the driver (for tests and the bench).
+    def serve(
+        self, world: World, *, channel: str | None = None, hand_over_n: float | None = None
+    ) -> Iterator[ServedHand]:
+        """The hand's side alone: the CAN emulator on a virtual ``channel`` and the four pads' ptys.
+
+        A driver connects to them as to the hardware (``rotate --hand can:virtual:CHANNEL``).
 
         Args:
             world: a world :meth:`world` built.
+            channel: the virtual bus's name; a fresh one by default.
+            hand_over_n: let go of the object once the index, middle and thumb pads each feel this
+                force [N] for :data:`HAND_OVER_S` (a person handing it over; on the emulated rig the
+                run itself releases it).
 
         Yields:
-            The driver, the CAN emulator, the pads and the bus's channel.
+            The emulator, the pads and the channel; stopped on leaving.
         """
         rng = np.random.default_rng(self.seed)
         f = self.faults
@@ -135,9 +156,22 @@ class EmulatedRig:
             WtsEmulator(tag, corrupt_probability=f.tactile_corrupt_probability, rng=rng)
             for tag in FINGER_ORDER
         ]
-        channel = f"dexskill-rig-{os.getpid()}-{next(_CHANNELS)}"
+        channel = channel or f"dexskill-rig-{os.getpid()}-{next(_CHANNELS)}"
+
+        gripped_since_s: float | None = None
+        handed_over = hand_over_n is None
 
         def publish(w: World) -> None:
+            nonlocal gripped_since_s, handed_over
+            if not handed_over:
+                felt_n = min(float(w.tactile_frames()[i].forces_n.sum()) for i in HAND_OVER_PADS)
+                if hand_over_n is None or felt_n < hand_over_n:
+                    gripped_since_s = None
+                elif gripped_since_s is None:
+                    gripped_since_s = w.time_s
+                elif w.time_s - gripped_since_s >= HAND_OVER_S:
+                    w.release_object()
+                    handed_over = True
             if w.time_s >= f.unplug_after_s:
                 pads[f.unplug_finger].unplug()
             stamp_ms = round(w.time_s * 1000)
@@ -154,22 +188,37 @@ class EmulatedRig:
         )
         publish(world)
         emulator.start()
-        tactile: WtsFtSet | None = None
-        config = self.driver
-        if self.paced:
-            config = dataclasses.replace(config, clock=ClockMode.REALTIME)
         try:
-            tactile = WtsFtSet.open([p.port for p in pads])
-            tactile.start()
-            with AllegroCan(open_bus("virtual", channel), config, tactile=tactile) as driver:
-                yield RigParts(driver, emulator, tuple(pads), tactile, channel)
-        except DexskillError:
-            if emulator.error is not None:
-                raise emulator.error from None
-            raise
+            yield ServedHand(emulator, tuple(pads), channel)
         finally:
-            if tactile is not None:
-                tactile.close()
             emulator.stop()
             for pad in pads:
                 pad.close()
+
+    @contextmanager
+    def emulate(self, world: World) -> Iterator[RigParts]:
+        """:meth:`connect`, yielding the emulators beside the driver (for tests and the bench).
+
+        Args:
+            world: a world :meth:`world` built.
+
+        Yields:
+            The driver, the CAN emulator, the pads and the bus's channel.
+        """
+        config = self.driver
+        if self.paced:
+            config = dataclasses.replace(config, clock=ClockMode.REALTIME)
+        with self.serve(world) as served:
+            tactile: WtsFtSet | None = None
+            try:
+                tactile = WtsFtSet.open([p.port for p in served.pads])
+                tactile.start()
+                with AllegroCan(open_bus("virtual", served.channel), config, tactile=tactile) as driver:
+                    yield RigParts(driver, served.emulator, served.pads, tactile, served.channel)
+            except DexskillError:
+                if served.emulator.error is not None:
+                    raise served.emulator.error from None
+                raise
+            finally:
+                if tactile is not None:
+                    tactile.close()
