@@ -1,23 +1,26 @@
-"""Timing of the Allegro driver's 333 Hz loop: jitter and deadline misses, against the bare scheduler.
+"""Timing of the Allegro driver's 333 Hz loop: jitter and deadline misses, its own process against its thread.
 
-Runs, one after the other in one process, for ``--seconds`` each:
+Runs, one after the other, for ``--seconds`` each, the CAN emulator (the hand
+alone in the world, stepped every 3 ms) in a subprocess over python-can's
+``udp_multicast`` bus, as a real hand streams from its own MCU:
 
-- baseline: the driver's scheduler alone (the same sleep-then-spin wait on
-  monotonic deadlines), with an empty cycle;
-- driver: :class:`~dexskill.devices.allegro_can.AllegroCan` in its real-time
-  thread (SCHED_FIFO where allowed), a controller in the main thread commanding
-  a new joint target every period, and the CAN emulator (the hand alone in the
-  world, stepped every 3 ms) in another process over python-can's
-  ``udp_multicast`` bus: the driver's process holds the driver and the
-  controller only, as with a real hand;
-- the same with the emulator in the driver's process (the tests' virtual bus),
-  sharing its GIL; with the 10 ms watchdog, and with 1 s to time the whole run;
+- the bare scheduler: the driver's wait alone (sleep, then spin, on monotonic
+  deadlines), an empty cycle;
+- baseline: :class:`~dexskill.devices.allegro_can.AllegroCan` in its real-time
+  thread (``ClockMode.REALTIME``, SCHED_FIFO where allowed), sharing the
+  interpreter with a controller that commands a new target every period and
+  computes ``--controller-ms`` of Python besides (the rotation controller's
+  iteration and its twin world);
+- the driver's cycle in a process of its own (``ClockMode.PROCESS``,
+  :mod:`dexskill.devices.allegro_can_process`), the same controller;
 
-each once on an idle machine and once with a busy-looping subprocess per
-other core. Jitter is how late a cycle wakes after its deadline; a miss is a
-cycle more than a period late.
+each with a 1 s watchdog (the loop is timed for the whole run) and the process
+also with the 10 ms one; all once idle and once with a busy-looping subprocess
+per other core. Jitter is how late a cycle wakes after its deadline; a miss is
+a cycle more than a period late. ``--in-process`` adds the old cases with the
+emulator in the driver's process (the tests' virtual bus).
 
-    python bench/bench_can_loop.py [--seconds 60]
+    python bench/bench_can_loop.py [--seconds 60] [--controller-ms 1.0]
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ import can
 import numpy as np
 
 from dexskill.devices.allegro_can import AllegroCan, AllegroCanConfig, ClockMode
+from dexskill.devices.allegro_can_process import AllegroCanProcess, open_hand
 from dexskill.hands.allegro import HOME_POSE
 from dexskill.sim.emulators import EmulatedRig
 
@@ -58,17 +62,24 @@ class Timing:
     faults: str
 
 
-def _figures(case: str, lateness_s: list[float], misses: int, faults: str = "") -> Timing:
+def _figures(
+    case: str, lateness_s: list[float], misses: int, faults: str = "", *, cycles: int | None = None
+) -> Timing:
     late = np.array(lateness_s) * 1000
     return Timing(
         case,
-        late.size,
+        late.size if cycles is None else cycles,
         float(np.percentile(late, 50)),
         float(np.percentile(late, 99)),
         float(late.max()),
         misses,
         faults,
     )
+
+
+def _per_minute(t: Timing) -> float:
+    """Misses per minute of the cycles timed."""
+    return t.misses / max(t.cycles * PERIOD_S / 60, 1e-9)
 
 
 def bare_scheduler(seconds: float) -> Timing:
@@ -111,8 +122,13 @@ OPEN_HAND = SimpleNamespace(
 )
 
 
-def _control(hand: AllegroCan, seconds: float) -> str:
-    """A controller's load: a new target every period, the medial joints swinging ±0.2 rad at 0.5 Hz.
+CONTROLLER_S = 0.001
+"""The controller's own Python work per period [s] (``--controller-ms``)."""
+
+
+def _control(hand: AllegroCan | AllegroCanProcess, seconds: float) -> str:
+    """A controller's load: a new target every period (the medial joints swinging ±0.2 rad at 0.5 Hz)
+    and :data:`CONTROLLER_S` of pure Python (it holds the GIL, as the controller's iteration does).
 
     Returns the fault that ended it early, or "".
     """
@@ -123,17 +139,21 @@ def _control(hand: AllegroCan, seconds: float) -> str:
             target[2::4] += 0.2 * np.sin(2 * np.pi * 0.5 * k * PERIOD_S)
             hand.command_joints(target)
             hand.tactile_frames()
+            busy_until = time.perf_counter() + CONTROLLER_S
+            while time.perf_counter() < busy_until:
+                pass
             hand.step(1)
     except Exception as exc:  # a watchdog fault is a result here, not a crash
         return f"{type(exc).__name__} at {hand.time_s - start:.2f} s: {exc}"
     return ""
 
 
-def _timing(name: str, hand: AllegroCan, faults: str) -> Timing:
+def _timing(name: str, hand: AllegroCan | AllegroCanProcess, faults: str) -> Timing:
     stats = hand.stats
     if not stats.realtime:
         faults = f"SCHED_FIFO refused; {faults}"
-    return _figures(name, list(stats.lateness_s), stats.deadline_misses, faults)
+    # The process keeps the last 65,536 cycles' lateness: the percentiles are theirs, the misses all cycles'.
+    return _figures(name, list(stats.lateness_s), stats.deadline_misses, faults, cycles=stats.cycles)
 
 
 def emulator_process(group: str) -> None:
@@ -162,21 +182,30 @@ def _wait_for_hand(bus: can.BusABC, *, timeout_s: float) -> None:
     raise SystemExit(f"the emulator process did not answer within {timeout_s:g} s")
 
 
-def driver_apart(seconds: float, *, watchdog_s: float = 0.010) -> Timing:
+def driver_apart(
+    seconds: float, *, watchdog_s: float = 0.010, clock: ClockMode = ClockMode.REALTIME
+) -> Timing:
     """The driver and the controller in this process; the emulator in a subprocess over udp_multicast.
 
     With the 10 ms watchdog a pause of the emulator's process ends the run with a fault;
-    ``watchdog_s=1.0`` times the driver's loop for the whole run.
+    ``watchdog_s=1.0`` times the driver's loop for the whole run. ``clock``: the driver's cycle in
+    this process's thread (REALTIME) or in a process of its own (PROCESS).
     """
     group = f"239.74.{os.getpid() % 250}.{(os.getpid() // 250) % 250 + 1}"
     proc = subprocess.Popen([sys.executable, __file__, "--emulate", group])
     try:
         bus = can.Bus(interface="udp_multicast", channel=group)
         _wait_for_hand(bus, timeout_s=60.0)  # the subprocess imports and builds its world
-        with AllegroCan(bus, AllegroCanConfig(clock=ClockMode.REALTIME, watchdog_s=watchdog_s)) as hand:
+        config = AllegroCanConfig(clock=clock, watchdog_s=watchdog_s)
+        if clock is ClockMode.PROCESS:
+            bus.shutdown()  # the cycle's process opens its own
+            hand: AllegroCan | AllegroCanProcess = open_hand("udp_multicast", group, config)
+        else:
+            hand = AllegroCan(bus, config)
+        with hand:
             faults = _control(hand, seconds)
-            suffix = "" if watchdog_s == 0.010 else f", watchdog {watchdog_s:g} s"
-            return _timing(f"driver + controller; emulator in another process{suffix}", hand, faults)
+            where = "its own process" if clock is ClockMode.PROCESS else "a thread (baseline)"
+            return _timing(f"driver in {where}, watchdog {watchdog_s * 1000:g} ms", hand, faults)
     finally:
         proc.kill()
         proc.wait()
@@ -209,51 +238,61 @@ def other_cores_busy() -> Iterator[int]:
 
 
 def main() -> None:
+    global CONTROLLER_S
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--controller-ms", type=float, default=CONTROLLER_S * 1000)
     parser.add_argument("--switch-interval-s", type=float, default=None)
     parser.add_argument("--emulate", metavar="GROUP", help=argparse.SUPPRESS)
-    parser.add_argument("--only-apart", action="store_true", help="time only the emulator-apart cases")
+    parser.add_argument("--in-process", action="store_true", help="add the emulator-in-one-process cases")
+    parser.add_argument("--idle-only", action="store_true", help="skip the other-core-busy repeat")
     args = parser.parse_args()
     if args.emulate:
         emulator_process(args.emulate)
         return
+    CONTROLLER_S = args.controller_ms / 1000
     if args.switch_interval_s is not None:
         sys.setswitchinterval(args.switch_interval_s)
     print(f"GIL switch interval {sys.getswitchinterval() * 1000:g} ms", flush=True)
+    print(f"controller work {args.controller_ms:g} ms per period", flush=True)
     rows = []
-    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
-    for loaded in (False, True):
+    print(f"load average before: {os.getloadavg()} on {os.cpu_count()} cores", flush=True)
+    for loaded in (False,) if args.idle_only else (False, True):
         with other_cores_busy() if loaded else contextlib.nullcontext(0) as busy:
             suffix = f", {busy} other core(s) busy" if loaded else ""
             cases: tuple[Callable[[float], Timing], ...] = (
                 bare_scheduler,
-                driver_apart,
                 lambda s: driver_apart(s, watchdog_s=1.0),
+                lambda s: driver_apart(s, watchdog_s=1.0, clock=ClockMode.PROCESS),
+                lambda s: driver_apart(s, clock=ClockMode.PROCESS),
             )
-            if not args.only_apart:
+            if args.in_process:
                 cases += (driver_with_emulator, lambda s: driver_with_emulator(s, watchdog_s=1.0))
             for case in cases:
                 t = case(args.seconds)
                 rows.append((t, suffix))
                 print(
                     f"{t.case}{suffix}: {t.cycles} cycles, p50 {t.p50_ms:.3f} ms, p99 {t.p99_ms:.3f} ms, "
-                    f"max {t.max_ms:.2f} ms, misses {t.misses} {t.faults}",
+                    f"max {t.max_ms:.2f} ms, misses {t.misses} ({_per_minute(t):.1f}/min) "
+                    f"{t.faults} [load {os.getloadavg()[0]:.2f}]",
                     flush=True,
                 )
-    print("\n| case | cycles | p50 [ms] | p99 [ms] | max [ms] | misses (> 3 ms late) | faults |")
-    print("|---|---:|---:|---:|---:|---:|---|")
+    print("\n| case | cycles | p50 [ms] | p99 [ms] | max [ms] | misses (> 3 ms late) | misses/min | faults |")
+    print("|---|---:|---:|---:|---:|---:|---:|---|")
     for t, suffix in rows:
+        per_min = _per_minute(t)
         print(
             f"| {t.case}{suffix} | {t.cycles} | {t.p50_ms:.3f} | {t.p99_ms:.3f} | {t.max_ms:.2f} "
-            f"| {t.misses} "
-            f"| {t.faults or 'none'} |"
+            f"| {t.misses} | {per_min:.1f} | {t.faults or 'none'} |"
         )
-    base = {suffix: t for t, suffix in rows if t.case == "bare scheduler"}
+    base = {suffix: t for t, suffix in rows if "baseline" in t.case}
     for t, suffix in rows:
-        if t.case != "bare scheduler":
-            bare = base[suffix].p99_ms
-            print(f"p99 {t.case}{suffix}: {t.p99_ms:.3f} ms against the bare scheduler's {bare:.3f} ms")
+        if "own process" in t.case and suffix in base:
+            b = base[suffix]
+            print(
+                f"{t.case}{suffix}: p99 {t.p99_ms:.3f} ms against the thread's {b.p99_ms:.3f} ms "
+                f"(ratio {t.p99_ms / max(b.p99_ms, 1e-9):.3f}); misses {t.misses} against {b.misses}"
+            )
 
 
 if __name__ == "__main__":
