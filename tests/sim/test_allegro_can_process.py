@@ -17,11 +17,11 @@ import can
 import numpy as np
 import pytest
 
-from dexskill.core.errors import ConfigError, SafetyStop
+from dexskill.core.errors import ConfigError, DeviceError, SafetyStop
 from dexskill.devices.allegro_can import AllegroCanConfig, ClockMode, FaultKind
 from dexskill.devices.allegro_can_process import AllegroCanProcess, open_hand
 from dexskill.hands.allegro import HOME_POSE
-from dexskill.sim.emulators import AllegroEmulator, EmulatedRig
+from dexskill.sim.emulators import AllegroEmulator, BusFaults, EmulatedRig
 
 OPEN = SimpleNamespace(q_preshape=HOME_POSE, object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]))
 TARGET = HOME_POSE + np.array([0.1, 0.2, -0.2, 0.1] * 3 + [0.1, 0.1, 0.1, -0.1])
@@ -61,6 +61,20 @@ def test_the_cycle_s_process_runs_the_pid_and_an_emergency_stop_zeroes_then_latc
                 break
             time.sleep(0.001)
         assert not np.any(emulator.torques_nm)  # the hand got them
+
+
+def test_a_stalled_bus_latches_the_watchdog_in_the_cycle_s_process_and_the_caller_sees_it():
+    config = AllegroCanConfig(clock=ClockMode.PROCESS, watchdog_s=0.1)
+    with emulated_hand() as (group, world, emulator), open_hand("udp_multicast", group, config) as hand:
+        hand.command_joints(TARGET)
+        hand.step(20)
+        emulator.faults = BusFaults(stall_after_s=world.time_s)
+        with pytest.raises(DeviceError, match=r"watchdog: no position frame for .* ms \(watchdog 100 ms\)"):
+            hand.step(100_000)
+        # The fault's text came over the pipe, the latch and the zeros through the shared state.
+        assert [f.kind for f in hand.faults].count(FaultKind.WATCHDOG) == 1
+        assert hand.latched is not None and hand.latched.kind is FaultKind.WATCHDOG
+        assert not np.any(hand.torques_nm)
 
 
 def test_the_cycle_s_process_names_a_bad_channel_and_refuses_the_virtual_bus():
