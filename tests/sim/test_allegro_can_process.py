@@ -23,6 +23,24 @@ from dexskill.devices.allegro_can_process import AllegroCanProcess, open_hand
 from dexskill.hands.allegro import HOME_POSE
 from dexskill.sim.emulators import AllegroEmulator, BusFaults, EmulatedRig
 
+
+def _multicast_works(group: str = "239.75.250.250") -> bool:
+    """Whether a udp_multicast frame comes back here (a host without a multicast route drops it)."""
+    try:
+        with (
+            can.Bus(interface="udp_multicast", channel=group) as rx,
+            can.Bus(interface="udp_multicast", channel=group) as tx,
+        ):
+            tx.send(can.Message(arbitration_id=1, data=b"\x01"))
+            return rx.recv(timeout=1.0) is not None
+    except OSError:
+        return False
+
+
+pytestmark = pytest.mark.skipif(
+    not _multicast_works(), reason="udp_multicast frames do not come back on this host (no multicast route)"
+)
+
 OPEN = SimpleNamespace(q_preshape=HOME_POSE, object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]))
 TARGET = HOME_POSE + np.array([0.1, 0.2, -0.2, 0.1] * 3 + [0.1, 0.1, 0.1, -0.1])
 
