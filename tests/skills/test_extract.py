@@ -181,6 +181,29 @@ def test_a_creep_shorter_than_the_least_travel_is_no_slide() -> None:
     skill = extract_demonstration(pen_demo(creep))
     assert all(phase.state_of(0) is ContactState.FIXED for phase in skill.phases)
     loose = extract_demonstration(
-        pen_demo(creep), settings=ExtractionSettings(min_travel_m=0.0, min_run_s=0.03)
+        pen_demo(creep), settings=ExtractionSettings(min_travel_m=0.0, min_run_s=0.03, merge_s=0.03)
     )
     assert any(phase.state_of(0) is ContactState.SLIDING for phase in loose.phases)
+
+
+def test_the_fingers_of_one_roll_coming_to_rest_apart_make_one_boundary() -> None:
+    # rotate-cw by user 7 of 20: the index stops rolling at 2.33 s, middle and ring (driven
+    # together by the glove's "others") at 2.44 s, 110 ms later, the thumb's slide with the index.
+    # At the default settings that is one boundary, between the two; a hold of 0.35 s is not merged.
+    from dexskill.skills.signals import merge_close_transitions
+
+    s = ExtractionSettings()
+    window = round(s.merge_s / s.dt_s)
+    fixed, rolling, sliding = (c.code for c in ContactState)
+    states = np.full((300, 4), fixed, dtype=np.uint8)
+    states[200:233, [0]] = rolling
+    states[200:244, [1, 2]] = rolling
+    states[200:233, 3] = sliding
+    merged = merge_close_transitions(states, window)
+    bounds = np.flatnonzero(np.any(np.diff(merged, axis=0) != 0, axis=1)) + 1
+    assert bounds.tolist() == [200, 238]
+    assert np.all(merged[238:] == fixed) and np.all(merged[200:238, :3] == rolling)
+    held = states.copy()
+    held[235:, :] = fixed
+    held[268:, 0] = sliding  # the next finger starts sliding after a 0.35-s hold
+    assert np.flatnonzero(np.any(np.diff(merge_close_transitions(held, window), axis=0), axis=1)).size == 3

@@ -33,6 +33,7 @@ from dexskill.skills.signals import (
     hysteresis,
     interp_rows,
     interp_valid,
+    merge_close_transitions,
     nearest_index,
     refine_runs,
     sample_rows,
@@ -60,6 +61,8 @@ class ExtractionSettings:
         move_off_m_s: the speed below which rolling ends [m/s].
         smooth_s: the Savitzky–Golay window for the velocities [s].
         min_run_s: the shortest contact or state run kept; shorter ones join their neighbour [s].
+        merge_s: transitions of different contacts closer than this make one phase boundary, at
+            their median [s]: a hand-over, or the fingers of one roll coming to rest one by one.
         min_travel_m: the least distance a sliding or rolling run must cover [m]; shorter
             runs are the lower state (sliding then rolling or fixed, rolling then fixed).
         noise_factor: a speed threshold is at least this many times the contact's own speed
@@ -77,13 +80,14 @@ class ExtractionSettings:
     move_off_m_s: float = 0.0015
     smooth_s: float = 0.09
     min_run_s: float = 0.08
+    merge_s: float = 0.12
     min_travel_m: float = 0.001
     noise_factor: float = 4.0
     f0_n: float = 0.1
     method: Method = Method.LP
 
     def __post_init__(self) -> None:
-        for name in ("dt_s", "smooth_s", "min_run_s"):
+        for name in ("dt_s", "smooth_s", "min_run_s", "merge_s"):
             object.__setattr__(
                 self,
                 name,
@@ -157,7 +161,7 @@ def extract_demonstration(
     # States are found at the demonstration's own rate, then sampled on the skill's grid.
     dt_raw = float(np.median(np.diff(t_raw)))
     raw_run = max(1, round(s.min_run_s / dt_raw))
-    min_run = max(1, round(s.min_run_s / s.dt_s))
+    merge_samples = max(1, round(s.merge_s / s.dt_s))
     nearest = nearest_index(t_raw, t)
     raw_active = hysteresis(np.nan_to_num(demo.normal_force_n), s.touch_on_n, s.touch_off_n)
     R_raw = Rotation.from_quat(demo.object_quat_world, scalar_first=True)
@@ -216,7 +220,7 @@ def extract_demonstration(
     R0, x0 = R_obj[0], x_obj[0]
     rel_rot = R0.inv() * R_obj
     rel_pos = R0.inv().apply(x_obj - x0)
-    states = _merge_close_transitions(states, min_run)
+    states = merge_close_transitions(states, merge_samples)
     active = states > 0
     # A transition moved onto its neighbours' time can make a sample touch that had no point.
     points_obj = fill_nearest(points_obj, active)
@@ -254,39 +258,7 @@ def extract_demonstration(
     )
 
 
-# ---------------------------------------------------------------------- transitions
-
-
-def _merge_close_transitions(states: NDArray[np.uint8], min_run: int) -> NDArray[np.uint8]:
-    """Move each track's transitions that lie within ``min_run`` samples of another's onto one time.
-
-    Two fingers that hand over (one stops sliding as the next starts) change state a few
-    samples apart; one phase boundary at their median replaces the sliver between them.
-    """
-    out = states.copy()
-    times = sorted(
-        {int(i) for j in range(states.shape[1]) for i in np.flatnonzero(np.diff(states[:, j])) + 1}
-    )
-    clusters: list[list[int]] = []
-    for i in times:
-        if clusters and i - clusters[-1][-1] < min_run:
-            clusters[-1].append(i)
-        else:
-            clusters.append([i])
-    for cluster in clusters:
-        if len(cluster) < 2:
-            continue
-        target = int(np.median(cluster))
-        for j in range(states.shape[1]):
-            for i in cluster:
-                before, after = states[i - 1, j], states[i, j]
-                if before == after:
-                    continue
-                if i > target:
-                    out[target:i, j] = after
-                else:
-                    out[i:target, j] = before
-    return out
+# ---------------------------------------------------------------------- thresholds
 
 
 def _thresholds(on: float, off: float, noise: float, factor: float) -> tuple[float, float]:

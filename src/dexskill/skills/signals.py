@@ -3,7 +3,8 @@
 Resampling between a recording's rate and a skill's grid (:func:`interp_rows`,
 :func:`sample_rows`, …); runs of a mask, with hysteresis, debouncing and their
 refinement (:func:`hysteresis`, :func:`refine_runs`, …); smoothed derivatives and the
-noise they carry (:func:`derivative`, :func:`speed_noise`).
+noise they carry (:func:`derivative`, :func:`speed_noise`); transitions of several tracks
+merged into one (:func:`merge_close_transitions`).
 """
 
 from __future__ import annotations
@@ -335,3 +336,45 @@ def _savgol(values: FloatArray, dt_s: float, smooth_s: float, *, deriv: int, pol
     return np.asarray(
         savgol_filter(values, window, polyorder, deriv=deriv, delta=dt_s, axis=0, mode="interp")
     )
+
+
+def merge_close_transitions(states: NDArray[np.uint8], window: int) -> NDArray[np.uint8]:
+    """Move transitions of different tracks that lie closer than ``window`` samples onto one sample.
+
+    Transitions are chained into clusters while each is within ``window`` samples of the
+    last; every track's transitions in a cluster move to the cluster's median sample. Two
+    fingers that hand over (one stops sliding as the next starts), or the fingers of one
+    roll whose speeds die down one after another, then make one phase boundary instead of
+    a sliver phase between them; a track's own blip inside a cluster vanishes.
+
+    Args:
+        states: per-sample state codes of each track (n, k).
+        window: the largest gap within a cluster [samples], exclusive.
+
+    Returns:
+        The codes with the clustered transitions moved (n, k).
+    """
+    out = states.copy()
+    times = sorted(
+        {int(i) for j in range(states.shape[1]) for i in np.flatnonzero(np.diff(states[:, j])) + 1}
+    )
+    clusters: list[list[int]] = []
+    for i in times:
+        if clusters and i - clusters[-1][-1] < window:
+            clusters[-1].append(i)
+        else:
+            clusters.append([i])
+    for cluster in clusters:
+        if len(cluster) < 2:
+            continue
+        target = int(np.median(cluster))
+        for j in range(states.shape[1]):
+            for i in cluster:
+                before, after = states[i - 1, j], states[i, j]
+                if before == after:
+                    continue
+                if i > target:
+                    out[target:i, j] = after
+                else:
+                    out[i:target, j] = before
+    return out
