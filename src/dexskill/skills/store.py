@@ -26,6 +26,7 @@ import platformdirs
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.core.io import check_name
 from dexskill.skills.skill_file import SkillFile, read_skill_file, write_skill_file
+from dexskill.skills.store_checkpoint import Checkpointer
 from dexskill.skills.store_parts import (
     SkillParts,
     canonical_json,
@@ -194,9 +195,13 @@ class SkillStore:
         self.path = Path(path)
         self._conn = connect(self.path)
         self._depth = 0
+        self._logged_bytes = 0  # the open transaction's blobs and metas: what it puts in the log
+        page_size = int(self._conn.execute("PRAGMA page_size").fetchone()[0])
+        self._checkpointer = Checkpointer(self.path, page_size=page_size)
 
     def close(self) -> None:
-        """Close the connection (the object is unusable afterwards)."""
+        """Close the connection (the object is unusable afterwards), after a checkpoint under way."""
+        self._checkpointer.close()
         self._conn.close()
 
     def __enter__(self) -> SkillStore:
@@ -233,11 +238,14 @@ class SkillStore:
             except BaseException:
                 self._depth -= 1
                 if self._depth == 0:
+                    self._logged_bytes = 0
                     self._conn.execute("ROLLBACK")
                 raise
             self._depth -= 1
             if self._depth == 0:
                 self._conn.execute("COMMIT")
+                self._checkpointer.wrote(self._logged_bytes)
+                self._logged_bytes = 0
 
     def __len__(self) -> int:
         """The number of stored versions, of all names."""
@@ -292,6 +300,7 @@ class SkillStore:
             "ON CONFLICT (skill_id) DO UPDATE SET updated = excluded.updated, arrays = excluded.arrays",
             (row[0], updated, blob),
         )
+        self._logged_bytes += len(blob)
 
     def set_motion(self, ref: str, motion: Mapping[str, np.ndarray]) -> StoredSkill:
         """Store (or replace) the hand motion of ``name@version``, or of the latest version of ``name``.
@@ -377,6 +386,7 @@ class SkillStore:
                 [(skill_id, k, v) for k, v in parts.tags.items()],
             )
             self._conn.execute("INSERT INTO blobs (skill_id, arrays) VALUES (?, ?)", (skill_id, blob))
+            self._logged_bytes += len(blob) + len(meta_text)
         return StoredSkill(name, version, parts.hash, created, meta_text, parts.tags, added=True)
 
     def _rows(self, where: str, params: tuple[Any, ...]) -> list[StoredSkill]:

@@ -19,7 +19,12 @@ APPLICATION_ID = 0x44585331
 
 WAL_CHECKPOINT_PAGES = 4096
 """Checkpoint the write-ahead log into the file once it holds this many pages (16 MB), not SQLite's 1000:
-a skill is about 50 pages, and each checkpoint ends in an fsync."""
+a skill is about 50 pages, and each checkpoint ends in an fsync. A store's own thread does it
+(`store_checkpoint.Checkpointer`); the writer itself only past `WAL_FALLBACK_PAGES`."""
+
+WAL_FALLBACK_PAGES = 4 * WAL_CHECKPOINT_PAGES
+"""SQLite's automatic checkpoint, by the committing writer, once the log holds this many pages (64 MB):
+for a connection without the thread, or a thread that falls behind."""
 
 BUSY_TIMEOUT_S = 60.0
 """How long a writer waits for another process's write transaction before giving up [s]."""
@@ -160,7 +165,7 @@ def _set_up(conn: sqlite3.Connection, path: Path) -> None:
             _check_kind(conn, path)
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = NORMAL")
-            conn.execute(f"PRAGMA wal_autocheckpoint = {WAL_CHECKPOINT_PAGES}")
+            conn.execute(f"PRAGMA wal_autocheckpoint = {WAL_FALLBACK_PAGES}")
             _migrate(conn, path)
             return
         except sqlite3.OperationalError as exc:
