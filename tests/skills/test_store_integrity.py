@@ -128,7 +128,8 @@ def test_two_concurrent_importers_of_500_skills_end_with_1000(tmp_path: Path) ->
 def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: Path) -> None:
     # 48 MB of incompressible skills, three times the log's checkpoint size, and below the
     # writer's own fallback (64 MB): only the store's thread copying the log into the file and
-    # starting it over keeps it near 16 MB.
+    # starting it over keeps it short (16 MB and what the writer adds while a copy runs: at a
+    # load average of 10 it reached 22 MB).
     from dexskill.skills.store_schema import WAL_CHECKPOINT_PAGES, WAL_FALLBACK_PAGES
 
     db = tmp_path / "skills.sqlite"
@@ -137,12 +138,12 @@ def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: 
     largest_log = 0
     with SkillStore(db) as store:
         page = int(store._conn.execute("PRAGMA page_size").fetchone()[0])
-        assert 48 * 2**20 < WAL_FALLBACK_PAGES * page
+        assert WAL_FALLBACK_PAGES * page > 48 * 2**20
         for i in range(48):
             store.put(f"s{i}", sample_meta(i), {"x": arrays[i % 4]["x"] + i}, sample_tags(i))
             largest_log = max(largest_log, db.with_name(db.name + "-wal").stat().st_size)
         assert len(store) == 48
         back = store.get("s47").arrays["x"]
     assert np.array_equal(back, arrays[3]["x"] + 47)
-    assert largest_log < 2 * WAL_CHECKPOINT_PAGES * page
+    assert largest_log < 2.5 * WAL_CHECKPOINT_PAGES * page < 48 * 2**20
     assert integrity(db) == "ok"
