@@ -208,3 +208,40 @@ def test_a_damaged_cache_entry_is_planned_again_and_overwritten(tmp_path: Path) 
     assert again.feasible and not again.cached  # planned anew, not served the garbage
     np.testing.assert_allclose(again.setup.q_preshape, first.setup.q_preshape)  # type: ignore[union-attr]
     assert GraspPlan.from_json(json.loads(entry.read_text())).feasible  # rewritten whole
+
+
+def test_a_placement_stopped_before_its_reach_is_the_finished_tripods_and_judged_the_same(
+    bottle_judge: TripodJudge,
+) -> None:
+    # The search scores a placement far from allowed without solving its room to close and turn.
+    finished = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS)
+    placed = design_tripod(bottle_judge.geometry, BOTTLE_PARAMS, keep_placement=lambda _t: False)
+    assert not isinstance(finished, str) and not isinstance(placed, str)
+    assert placed.q_reach.shape == (1, 16) and not placed.turn_room_rad.any()
+    np.testing.assert_array_equal(placed.q, finished.q)
+    np.testing.assert_array_equal(placed.object_pos, finished.object_pos)
+    for a, b in zip(placed.contacts, finished.contacts, strict=True):
+        np.testing.assert_array_equal(a.pad_offset_m, b.pad_offset_m)
+    # The placement's violations are the assessment's, recomputed by a fresh judge.
+    fresh = TripodJudge(bottle_judge.spec)
+    placement_names = (
+        "a contact lies off its pad's sensing area",
+        "the surface curves away under a pad",
+        "a link would touch the object",
+        "a pad would touch the object before closing",
+    )
+    assessed = fresh.assess(finished).violations
+    assert bottle_judge.placement_violation(placed) == pytest.approx(sum(assessed[k] for k in placement_names))
+
+
+def test_the_short_hold_is_the_first_part_of_the_full_one() -> None:
+    # The planner rejects on the short hold before its further test: it must never keep a tripod
+    # the full hold would reject, nor reject one the full hold keeps.
+    from dexskill.experiments.grasp_setups import SHIPPED_SETUPS
+    from dexskill.planning.planner import HOLD_TRIAL_S, SHORT_HOLD_TRIAL_S
+
+    spec = load_object("flat-jar")
+    short = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=SHORT_HOLD_TRIAL_S)
+    full = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=HOLD_TRIAL_S)
+    assert full.held and short.held
+    assert 0.0 < short.slip_m <= full.slip_m <= 1e-3

@@ -41,8 +41,15 @@ MAX_THUMB_FORCE_N = 12.0
 CENTRING_WEIGHT = 1.0
 """Cost of each contact's offset from its pad's centre, squared in half-sizes: a contact at
 the centre has the most room to roll either way before the sensing area's edge."""
+FAR_FROM_ALLOWED = 0.5
+"""A tripod whose placement violates its limits by more than this is scored by them alone,
+without the solvers (and the planner does not solve its room to close and turn)."""
 MOVING_JOINTS = np.array([1, 2, 3, 5, 6, 7, 14, 15])
 """Index, middle and thumb joints that turn the object in its working planes."""
+
+
+_Placement = tuple[dict[str, float], np.ndarray, float, float]
+"""A placement's violations by name, its pads' travel (3, 2) [m], and its link and pad clearances [m]."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +108,7 @@ class TripodJudge:
         self._link_geoms = [g for g in hand if g not in self._pad_geoms]
         self._qpos = ids.object_qpos
         self._fromto = np.zeros(6)
+        self._last_placement: tuple[tuple[bytes, ...], _Placement] | None = None
 
     def clearances(self, tripod: Tripod) -> tuple[float, float]:
         """The smallest distance [m] from the object to a link, and to a pad, in the preshape.
@@ -169,6 +177,55 @@ class TripodJudge:
             thumb = max(thumb, float(result.c[thumb_col]))
         return floor, thumb
 
+    def placement_violation(self, tripod: Tripod) -> float:
+        """How far the tripod as placed is from allowed: its contacts on the pads, gaps and clearances.
+
+        These limits need only the open preshape, not the room to close and turn; above
+        `FAR_FROM_ALLOWED` `assess` scores the tripod by them alone.
+
+        Args:
+            tripod: the tripod, finished or only placed (`design_tripod`'s ``keep_placement``).
+
+        Returns:
+            The sum of those limits' violations (0: all hold).
+        """
+        return float(sum(self._placement(tripod)[0].values()))
+
+    def _placement(self, tripod: Tripod) -> _Placement:
+        """The placement's violations by name, the pads' travel (3, 2) [m] and the clearances [m].
+
+        The last answer is kept: the planner asks of the placed tripod and then assesses it.
+        """
+        points = np.array([c.point_palm for c in tripod.contacts])
+        key = (
+            tripod.q.tobytes(),
+            tripod.object_pos.tobytes(),
+            tripod.object_quat.tobytes(),
+            points.tobytes(),
+        )
+        if self._last_placement is not None and self._last_placement[0] == key:
+            kept, travel, links, pads = self._last_placement[1]
+            return dict(kept), travel, links, pads
+        violations: dict[str, float] = {}
+        travel = np.array([pad_travel_m(c.pad_offset_m) - PATCH_MARGIN_M for c in tripod.contacts])
+        half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+        violations["a contact lies off its pad's sensing area"] = float(
+            np.sum(np.maximum(0.0, -travel) / half)
+        )
+        gap_error = max(abs(c.gap_m - GAP_M) for c in tripod.contacts)
+        violations["the surface curves away under a pad"] = (
+            max(0.0, gap_error - MAX_GAP_ERROR_M) / MAX_GAP_ERROR_M
+        )
+        links, pads = self.clearances(tripod)
+        violations["a link would touch the object"] = (
+            max(0.0, MIN_LINK_CLEARANCE_M - links) / MIN_LINK_CLEARANCE_M
+        )
+        violations["a pad would touch the object before closing"] = (
+            max(0.0, MIN_PAD_CLEARANCE_M - pads) / MIN_PAD_CLEARANCE_M
+        )
+        self._last_placement = (key, (dict(violations), travel, links, pads))
+        return violations, travel, links, pads
+
     def assess(self, tripod: Tripod | str) -> Assessment:
         """Every figure of ``tripod`` and its cost; a reason string scores as unreachable.
 
@@ -180,27 +237,12 @@ class TripodJudge:
         """
         if isinstance(tripod, str):
             return Assessment(cost=1e3, violation=1e3, reason=tripod)
-        violations: dict[str, float] = {}
-        travel = np.array([pad_travel_m(c.pad_offset_m) - PATCH_MARGIN_M for c in tripod.contacts])
-        half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
-        violations["a contact lies off its pad's sensing area"] = float(
-            np.sum(np.maximum(0.0, -travel) / half)
-        )
-        gap_error = max(abs(c.gap_m - GAP_M) for c in tripod.contacts)
-        violations["the surface curves away under a pad"] = (
-            max(0.0, gap_error - MAX_GAP_ERROR_M) / MAX_GAP_ERROR_M
-        )
+        violations, travel, links, pads = self._placement(tripod)
         q = tripod.q_reach[:, MOVING_JOINTS]
         margin = float(np.min(np.minimum(q - LOWER_LIMITS[MOVING_JOINTS], UPPER_LIMITS[MOVING_JOINTS] - q)))
-        links, pads = self.clearances(tripod)
-        violations["a link would touch the object"] = (
-            max(0.0, MIN_LINK_CLEARANCE_M - links) / MIN_LINK_CLEARANCE_M
-        )
-        violations["a pad would touch the object before closing"] = (
-            max(0.0, MIN_PAD_CLEARANCE_M - pads) / MIN_PAD_CLEARANCE_M
-        )
+        half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
         geometric = sum(violations.values())
-        if geometric > 0.5:  # far from allowed: skip the solvers
+        if geometric > FAR_FROM_ALLOWED:  # skip the solvers
             reason = max(violations, key=lambda k: violations[k])
             return Assessment(
                 10.0 + 10.0 * geometric,

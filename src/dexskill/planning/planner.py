@@ -22,6 +22,7 @@ from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.core.io import atomic_write_text
 from dexskill.planning.mechanics import (
+    FAR_FROM_ALLOWED,
     MASS_SCALES,
     MAX_THUMB_FORCE_N,
     WORST_FRICTION_SCALE,
@@ -50,9 +51,12 @@ REFINE_EVALUATIONS = 60
 TRIALS = 8
 """How many distinct tripods are tried in the simulated world, at most."""
 ROUNDS = 3
-"""Search rounds, each with fresh samples, while no tried tripod has held."""
+"""Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
 HOLD_TRIAL_S = 3.0
 """How long a tried tripod must hold the object, once settled, with at most 1 mm of slip [s]."""
+SHORT_HOLD_TRIAL_S = 1.0
+"""The first part of that trial [s], run before the further test: a tripod that fails it would
+fail the full trial, and only the tripod kept is held the full `HOLD_TRIAL_S`."""
 
 _LOW = np.array([0.06, -0.015, 0.1, -0.3, np.radians(25.0), np.radians(-30.0), np.radians(-30.0), 0.0, 0.0])
 _HIGH = np.array([0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.radians(30.0), 0.0, 0.0])
@@ -119,11 +123,16 @@ class _Search:
 
     def cost(self, x: np.ndarray) -> float:
         x = np.clip(x, self.low, self.high)
-        tripod = design_tripod(self.judge.geometry, TripodParams.from_vector(x))
+        # A placement far from allowed is scored by its placement alone: solving its room to close
+        # and turn took most of the search's time and cannot bring it within the limits.
+        tripod = design_tripod(self.judge.geometry, TripodParams.from_vector(x), keep_placement=self._near)
         assessment = self.judge.assess(tripod)
         if not isinstance(tripod, str):
             self.seen.append((assessment.cost, tripod, assessment))
         return assessment.cost
+
+    def _near(self, tripod: Tripod) -> bool:
+        return self.judge.placement_violation(tripod) <= FAR_FROM_ALLOWED
 
 
 def _search(judge: TripodJudge, low: np.ndarray, high: np.ndarray, seed: int) -> _Search:
@@ -224,9 +233,9 @@ def _plan(
     low, high = _bounds(spec, geometry)
     span = np.maximum(high - low, 1e-9)
     tried: list[tuple[float, Tripod, Assessment]] = []
+    held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
-    held: tuple[float, Tripod, Assessment] | None = None
     for round_ in range(ROUNDS):
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         search = _search(judge, low, high, seed + round_)
@@ -237,20 +246,29 @@ def _plan(
         if trials == 0 and fresh:
             chosen = fresh[0]
             break
-        for k, item in enumerate(fresh[: max(trials - len(tried), 0)]):
-            tripod = item[1]
+        for item in fresh[: max(trials - len(tried), 0)]:
             say(f"trying tripod {len(tried) + 1} in the simulated world")
             tried.append(item)
-            setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
-            if not _holds(spec, setup, force_n):
+            setup = _setup(item[1])
+            if accept is None:
+                if _holds(spec, setup, force_n):
+                    chosen = item
+                    break
                 continue
-            held = held or fresh[k]
-            if accept is None or _accepted(accept, setup, say):
-                chosen = fresh[k]
+            # The short hold is the full trial's first part: a tripod that fails it would fail the
+            # full one. The full hold is run only for a tripod that passes the further test.
+            if not _holds(spec, setup, force_n, SHORT_HOLD_TRIAL_S):
+                continue
+            if not _accepted(accept, setup, say):
+                say(f"tripod {len(tried)} holds but does not pass the further test")
+                held.append(item)
+            elif _holds(spec, setup, force_n):
+                chosen = item
                 break
         if chosen is not None or len(tried) >= trials:
             break
-    chosen = chosen or held
+    if chosen is None:  # none passed the further test: the first tried that holds the full trial
+        chosen = next((item for item in held if _holds(spec, _setup(item[1]), force_n)), None)
     if chosen is None:
         if tried:
             return GraspPlan(spec.name, False, "no planned tripod held it in the simulated world", None)
@@ -270,6 +288,10 @@ def _plan(
     )
 
 
+def _setup(tripod: Tripod) -> GraspSetup:
+    return GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
+
+
 def _accepted(accept: Acceptance, setup: GraspSetup, say: Callable[[str], None]) -> bool:
     """``accept(setup)``; a project error inside it (the run it makes failed) counts as not passed."""
     try:
@@ -279,9 +301,9 @@ def _accepted(accept: Acceptance, setup: GraspSetup, say: Callable[[str], None])
         return False
 
 
-def _holds(spec: ObjectSpec, setup: GraspSetup, force_n: float) -> bool:
-    """Held in the simulated world as described; the statics already allowed for less friction."""
-    return bool(hold_trial(spec, setup, force_n=force_n, hold_s=HOLD_TRIAL_S))
+def _holds(spec: ObjectSpec, setup: GraspSetup, force_n: float, hold_s: float = HOLD_TRIAL_S) -> bool:
+    """Held ``hold_s`` in the simulated world as described; the statics already allowed for less friction."""
+    return bool(hold_trial(spec, setup, force_n=force_n, hold_s=hold_s))
 
 
 def _distinct(

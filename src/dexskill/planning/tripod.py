@@ -7,6 +7,7 @@ hand's in-plane inverse kinematics, or into the reason it cannot be built.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,7 +144,8 @@ class Tripod:
         object_quat: the object's orientation (w, x, y, z).
         contacts: the pads' contacts, in `PADS` order.
         q_reach: the joints with every tip `CLOSE_M` further in, and those closed tips
-            turned `TURN_RAD` about the axis either way [rad]. (3, 16)
+            turned `TURN_RAD` about the axis either way [rad]. (3, 16); only the
+            preshape (1, 16) for a placement `design_tripod` did not finish.
         turn_room_rad: how far the closed tips can turn about the axis, counter-clockwise
             and clockwise, in steps of `TURN_STEP_RAD` up to `MAX_TURN_RAD` [rad]. (2,)
     """
@@ -222,7 +224,12 @@ def _in_plane(vector: np.ndarray, normal: np.ndarray, *others: np.ndarray) -> np
     return out / np.linalg.norm(out)
 
 
-def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | str:
+def design_tripod(
+    geometry: ObjectGeometry,
+    params: TripodParams,
+    *,
+    keep_placement: Callable[[Tripod], bool] | None = None,
+) -> Tripod | str:
     """The tripod that ``params`` describe on this object, or why there is none.
 
     The object's axis (its local z) runs along the mean of the three working
@@ -235,6 +242,10 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
     Args:
         geometry: the object's geometry (its ray casts).
         params: the placement.
+        keep_placement: asked of the tripod as placed (the open preshape, its pose and
+            contacts), before its room to close and turn is solved, which takes most of
+            the time; a placement it rejects is returned as it is, with ``q_reach``
+            holding only the preshape (1, 16) and ``turn_room_rad`` zeros.
 
     Returns:
         The tripod, or a short reason: which finger cannot reach, or that a ray
@@ -288,6 +299,23 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
     if isinstance(solved, str):
         return solved
     q = solved
+    kin = forward_kinematics(q)
+    placed = []
+    for k, finger in enumerate(PADS):
+        towards = kin.T_palm_pad(finger)[:3, :3].T @ -normals[k]  # the contact's direction, pad frame
+        across = PAD_RADIUS_M * float(np.arctan2(towards[0], towards[2]))
+        lengthwise = PAD_RADIUS_M * float(np.arcsin(np.clip(towards[1], -1.0, 1.0)))
+        placed.append(
+            PadPlacement(
+                finger, points[k], normals[k], np.array([across, lengthwise]), float(depth[k] - PAD_RADIUS_M)
+            )
+        )
+    contacts = tuple(placed)
+    quat = np.roll(Rotation.from_matrix(R).as_quat(), 1)
+    if keep_placement is not None:
+        as_placed = Tripod(params, q, object_pos, quat, contacts, q[None, :].copy(), np.zeros(2))
+        if not keep_placement(as_placed):
+            return as_placed
     # Room to close: each tip CLOSE_M further in along its normal.
     closed = _solve_tips(planes, q, tip_centres - CLOSE_M * normals, normals, exact_facing=True)
     if isinstance(closed, str):
@@ -314,19 +342,7 @@ def design_tripod(geometry: ObjectGeometry, params: TripodParams) -> Tripod | st
         if angle < TURN_RAD - 1e-9:
             return f"no room to turn {'counter-' if sign > 0 else ''}clockwise"
         room[side] = angle
-    kin = forward_kinematics(q)
-    contacts = []
-    for k, finger in enumerate(PADS):
-        towards = kin.T_palm_pad(finger)[:3, :3].T @ -normals[k]  # the contact's direction, pad frame
-        across = PAD_RADIUS_M * float(np.arctan2(towards[0], towards[2]))
-        lengthwise = PAD_RADIUS_M * float(np.arcsin(np.clip(towards[1], -1.0, 1.0)))
-        contacts.append(
-            PadPlacement(
-                finger, points[k], normals[k], np.array([across, lengthwise]), float(depth[k] - PAD_RADIUS_M)
-            )
-        )
-    quat = np.roll(Rotation.from_matrix(R).as_quat(), 1)
-    return Tripod(params, q, object_pos, quat, tuple(contacts), np.array([closed, *turned]), room)
+    return Tripod(params, q, object_pos, quat, contacts, np.array([closed, *turned]), room)
 
 
 def _reaches(planes: dict[Finger, np.ndarray], q: np.ndarray, tips: np.ndarray, normals: np.ndarray) -> bool:
