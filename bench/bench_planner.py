@@ -3,7 +3,8 @@
 - **Plan**: `plan_grasp` on the three shipped objects and on the random family
   (seeds ``--seed``, objects 0 … ``--objects`` − 1), with the rotation experiment as
   its further test (as `sim grasp` and `rotate` plan), cold (no cache); the median
-  and the spread, and how many plans hold and turn. Target: median ≤ 10 s.
+  and the spread (wall and CPU seconds: on a shared machine the CPU seconds are the
+  planner's own), and how many plans hold and turn. Target: median ≤ 10 s.
 - **Cached**: the same plans read back from the cache. Target ≤ 50 ms.
 - **Baseline**: the grid study the planner replaced, ``examples/tripod_reach.py``
   (its coarse grid, on the bottle only: no world trial), timed as a subprocess.
@@ -49,9 +50,9 @@ def plan_all(specs: list[ObjectSpec]) -> list[dict[str, Any]]:
     rows = []
     for spec in specs:
         accept = TurnsBothWays(spec)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         plan = plan_grasp(spec, accept=accept)
-        cold = time.perf_counter() - t0
+        cold, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
         t0 = time.perf_counter()
         again = plan_grasp(spec, accept=accept)
         cached = time.perf_counter() - t0
@@ -64,12 +65,14 @@ def plan_all(specs: list[ObjectSpec]) -> list[dict[str, Any]]:
                 "reason": plan.reason,
                 "turns_both_ways": turns,
                 "seconds": cold,
+                "cpu_seconds": cold_cpu,
                 "cached_seconds": cached,
                 "cache_hit": again.cached,
             }
         )
         print(
-            f"{spec.name:14s} {spec.shape.value:10s} {cold:6.1f} s  cached {cached * 1000:5.1f} ms  "
+            f"{spec.name:14s} {spec.shape.value:10s} {cold:6.1f} s ({cold_cpu:5.1f} CPU s)  "
+            f"cached {cached * 1000:5.1f} ms  "
             f"{'holds' if plan.feasible else 'no plan'}{', turns both ways' if turns else ''}"
             f"{'' if plan.feasible else ': ' + str(plan.reason)}",
             flush=True,
@@ -141,12 +144,15 @@ def main() -> None:
     specs = [load_object(n) for n in shipped_objects()] + random_objects(args.objects, args.seed)
     rows = plan_all(specs)
     cold = np.array([r["seconds"] for r in rows])
+    cold_cpu = np.array([r["cpu_seconds"] for r in rows])
     cached = np.array([r["cached_seconds"] for r in rows])
     random_rows = rows[len(shipped_objects()) :]
     summary: dict[str, Any] = {
         "machine": f"{cpu}, {os.cpu_count()} cores",
         "nearest_facing": ik,
         "plan_median_s": float(np.median(cold)),
+        "plan_median_cpu_s": float(np.median(cold_cpu)),
+        "load_average": os.getloadavg(),
         "plan_range_s": [float(cold.min()), float(cold.max())],
         "cached_median_ms": float(np.median(cached) * 1000),
         "random_feasible": sum(r["feasible"] for r in random_rows),
@@ -156,7 +162,7 @@ def main() -> None:
     }
     print(
         f"plan: median {summary['plan_median_s']:.1f} s ({cold.min():.1f}–{cold.max():.1f} s; "
-        "target ≤ 10 s); "
+        f"{summary['plan_median_cpu_s']:.1f} CPU s; target ≤ 10 s; load {os.getloadavg()[0]:.1f}); "
         f"cached: median {summary['cached_median_ms']:.1f} ms (target ≤ 50 ms)"
     )
     print(
