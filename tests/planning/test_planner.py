@@ -231,7 +231,8 @@ def test_a_placement_stopped_before_its_reach_is_the_finished_tripods_and_judged
         "a pad would touch the object before closing",
     )
     assessed = fresh.assess(finished).violations
-    assert bottle_judge.placement_violation(placed) == pytest.approx(sum(assessed[k] for k in placement_names))
+    expected = sum(assessed[k] for k in placement_names)
+    assert bottle_judge.placement_violation(placed) == pytest.approx(expected)
 
 
 def test_the_short_hold_is_the_first_part_of_the_full_one() -> None:

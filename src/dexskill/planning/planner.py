@@ -48,8 +48,10 @@ STARTS = 3
 """How many of the best samples Nelder–Mead refines."""
 REFINE_EVALUATIONS = 60
 """Cost evaluations per refinement."""
-TRIALS = 8
-"""How many distinct tripods are tried in the simulated world, at most."""
+TRIALS = 12
+"""How many distinct tripods are tried in the simulated world, at most. With the short hold a
+tripod that drops the object costs little; of random objects 0–19 two boxes turned only with
+the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
 HOLD_TRIAL_S = 3.0
