@@ -67,10 +67,16 @@ def test_adding_a_skill_at_the_start_equals_knowing_it_from_the_start():
     assert grown.names == tuple(names[1:])
 
 
-def _numpy_step(r: Recogniser, x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """The forward step written as plain array algebra, for the compiled one to agree with."""
+def _numpy_step(r: Recogniser, x: np.ndarray, dt: float, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The forward step written as plain array algebra, for the compiled one to agree with.
+
+    ``x0`` is the performance's first sample: each skill's start moves towards it by
+    τ² / (τ² + the start's spread²).
+    """
     bank, cfg = r._bank, r.config
-    mean = bank.start[:, None] + bank.amplitudes[None, :, None, None] * (bank.shape / bank.inv_sigma)[:, None]
+    tau2, spread2 = cfg.start_offset_rad**2, 1.0 / bank.inv_sigma[:, :1, :] ** 2
+    start = bank.start + tau2 / (tau2 + spread2) * (x0 - bank.start)
+    mean = start[:, None] + bank.amplitudes[None, :, None, None] * (bank.shape / bank.inv_sigma)[:, None]
     z = (x - mean) * bank.inv_sigma[:, None]
     quad = np.minimum((z**2).sum(axis=3), N_FEATURES * cfg.z_clip**2)
     log_b = np.repeat(bank.log_norm[:, None] - 0.5 * quad, len(cfg.speeds), axis=1)
@@ -91,7 +97,7 @@ def test_the_compiled_step_matches_the_array_algebra():
     t, x = perform(SKILLS["skill-1"], np.random.default_rng(5))
     for k in range(60):
         if k % 20 == 19:
-            alpha, increment = _numpy_step(r, x[k], 0.01)
+            alpha, increment = _numpy_step(r, x[k], 0.01, x[0])
             before = r._log_evidence.copy()
             r.update(float(t[k]), x[k])
             np.testing.assert_allclose(r._alpha, alpha, rtol=1e-10, atol=1e-14)
@@ -112,3 +118,16 @@ def test_bad_samples_and_settings_are_refused_with_what_is_wrong():
         RecogniserConfig(prior_unknown=1.5)
     with pytest.raises(ConfigError, match="speeds"):
         RecogniserConfig(speeds=())
+
+
+def test_an_operator_s_own_offset_from_the_skills_postures_is_carried_not_held_against_them():
+    """Every posture 0.12 rad off (a calibration's bias): unknown without the offset model, known with it."""
+    rng = np.random.default_rng(11)
+    t, x = perform(SKILLS["skill-3"], rng)
+    biased = x + 0.12 * np.where(np.arange(N_FEATURES) % 2 == 0, 1.0, -1.0)
+    plain = run(Recogniser(MODELS, RecogniserConfig(start_offset_rad=0.0)), t, biased)
+    carried = run(Recogniser(MODELS), t, biased)
+    assert max(e.unknown for e in plain) > 0.8
+    assert max(e.unknown for e in carried) < 0.5 and carried[-1].top == "skill-3"
+    # without a bias the offset model changes nothing that matters
+    assert run(Recogniser(MODELS), t, x)[-1].top == "skill-3"

@@ -53,16 +53,21 @@ class RecogniserConfig:
         speeds: the performance speeds each skill is filtered at, against its demonstrations' [-].
         amplitudes: the amplitudes it is filtered at [-]: how far the posture goes from the start
             against the demonstrations; a skill's evidence is the mixture over amplitude and speed.
+        start_offset_rad: the spread [rad] of an operator's own offset from a skill's postures
+            (a calibration's bias, a habit): the first sample's departure from each skill's start
+            is taken as that offset, shrunk by offset² / (offset² + the start's spread²), and
+            carried through the skill; 0 compares postures as they are.
     """
 
     correlation_s: float = 0.1
     z_clip: float = 4.0
-    floor_z: float = 1.1
+    floor_z: float = 1.2
     prior_unknown: float = 0.1
     skip_fraction: float = 0.15
     spread_scale: float = 1.0
     speeds: tuple[float, ...] = (0.75, 1.0, 1.35)
     amplitudes: tuple[float, ...] = (0.93, 1.0, 1.07)
+    start_offset_rad: float = 0.06
 
     def __post_init__(self) -> None:
         checks = {
@@ -72,6 +77,7 @@ class RecogniserConfig:
             "prior_unknown": 0 < self.prior_unknown < 1,
             "skip_fraction": 0 <= self.skip_fraction < 0.5,
             "spread_scale": self.spread_scale > 0,
+            "start_offset_rad": 0 <= self.start_offset_rad < 1,
         }
         bad = [name for name, ok in checks.items() if not ok or not np.isfinite(getattr(self, name))]
         for name in ("speeds", "amplitudes"):
@@ -324,6 +330,18 @@ class Recogniser:
         self._rate_cache: tuple[float, FloatArray, FloatArray] | None = None
         self._bank.mean_log_norm = self._bank.log_norm.mean(axis=1)
         self.set_scene(self._scene)
+        self._offset_start(getattr(self, "_x0", None))
+
+    def _offset_start(self, x0: FloatArray | None) -> None:
+        """Each skill's start as this operator's: moved towards the first sample ``x0`` (None: as stored)."""
+        self._x0 = x0
+        tau = self.config.start_offset_rad
+        if x0 is None or tau == 0.0 or not self._bank.names:
+            self._start = self._bank.start
+            return
+        spread = 1.0 / self._bank.inv_sigma[:, :1, :]
+        shrink = tau**2 / (tau**2 + spread**2)
+        self._start = self._bank.start + shrink * (x0[None, None, :] - self._bank.start)
 
     def _fit(self, model: MotionModel) -> tuple[FloatArray, FloatArray]:
         if self.hand_length_m is None:
@@ -355,6 +373,7 @@ class Recogniser:
         self._log_evidence = np.zeros((k, n_speeds))
         self._log_unknown = 0.0
         self._last_t_s: float | None = None
+        self._offset_start(None)
 
     def update(self, t_s: float, x: FloatArray) -> Estimate:
         """Take one sample.
@@ -372,6 +391,8 @@ class Recogniser:
         x = np.asarray(x, dtype=float)
         if x.shape != (N_FEATURES,) or not np.all(np.isfinite(x)):
             raise ConfigError(f"a recogniser sample needs {N_FEATURES} finite features, got {x}")
+        if self._last_t_s is None:
+            self._offset_start(x)
         dt = 0.01 if self._last_t_s is None else t_s - self._last_t_s
         if dt <= 0:
             raise ConfigError(f"recogniser samples must move forward in time ({t_s} after {self._last_t_s})")
@@ -384,7 +405,7 @@ class Recogniser:
             increment = np.empty(self._log_evidence.shape)
             forward_step(
                 x,
-                bank.start,
+                self._start,
                 bank.inv_sigma,
                 bank.shape,
                 bank.shape_norm,
