@@ -15,7 +15,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.stats import qmc
 
 from dexskill.control import FORCE_RANGE_N
 from dexskill.core.config import as_float, as_int
@@ -138,6 +137,8 @@ class _Search:
 
 
 def _search(judge: TripodJudge, low: np.ndarray, high: np.ndarray, seed: int) -> _Search:
+    from scipy.stats import qmc  # here: scipy.stats costs 0.5 s to import, and a cached plan never samples
+
     search = _Search(judge, low, high, [])
     free = high > low
     sobol = qmc.Sobol(int(free.sum()), scramble=True, seed=seed).random(SAMPLES)
