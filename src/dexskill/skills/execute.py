@@ -23,6 +23,7 @@ from dexskill.hands.allegro import FINGERS
 from dexskill.sim import World, WorldConfig
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.world import RELEASE_RAMP_S
+from dexskill.skills.execute_kernels import after_step, control_period
 from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.transfer import TransferPlan
 
@@ -225,7 +226,6 @@ def execute(
     cols = len(plan.fingers)
     fingers = [FINGERS[f] for f in plan.fingers]
     pad_rows = np.array([f.value for f in fingers])
-    joint_cols = [slice(4 * f, 4 * f + 4) for f in plan.fingers]
     normals_palm = np.einsum(
         "mij,mcj->mci",
         Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix(),
@@ -243,14 +243,8 @@ def execute(
     rec_t = np.zeros(n)
     rec_pos = np.zeros((n, 3))
     rec_quat = np.zeros((n, 4))
-    rec_row = np.zeros(n, dtype=np.intp)
-    rec_a = np.zeros(n)
-    rec_force = np.zeros((n, cols))
-    rec_press = np.zeros((n, cols))
-    rec_goal = np.zeros((n, cols))
+    record = np.zeros((n, 4, cols))  # measured, target, goal, press per period (control_period)
     ik = HandIK(plan.hand)
-    rec_target = np.zeros((n, cols))
-    rec_active = np.zeros((n, cols), dtype=bool)
     carried = np.zeros(n, dtype=bool)
     settled = np.zeros((n, cols), dtype=bool)
     reason: str | None = None
@@ -267,42 +261,101 @@ def execute(
     q_noms = (1 - fracs)[:, None] * plan.q[rows] + fracs[:, None] * plan.q[nexts]
     targets = (1 - fracs)[:, None] * plan.force_n[rows] + fracs[:, None] * plan.force_n[nexts]
     actives = np.where((fracs < 0.5)[:, None], plan.active[rows], plan.active[nexts])
-    pushes = np.einsum("ncij,ncj->nci", plan.tip_compliance[rows], normals_palm[rows])  # rad per N
-    support_cols = np.flatnonzero(support)
+    pushes = np.ascontiguousarray(
+        np.einsum("ncij,ncj->nci", plan.tip_compliance[rows], normals_palm[rows])
+    )  # rad per N
+    # The support follows the leading fingers only while it and one of them touch.
+    support_on = (actives & ~support).any(axis=1) & actives[:, support].all(axis=1) & support.any()
+    finger_of_column = np.array(plan.fingers, dtype=np.intp)
     touch_since = np.full(cols, np.inf)
     pads = np.zeros((cols, 3))
+    measured = np.zeros(cols)
+    goal = np.zeros(cols)
+    q_cmd = np.zeros(plan.q.shape[1])
+    frames = world.tactile_frames()
+    # Compiled (or loaded from numba's cache) here, on copies, so that the loop's time is the run's.
+    control_period(
+        world.time_s,
+        (frames[0].forces_n, frames[1].forces_n, frames[2].forces_n, frames[3].forces_n),
+        pad_rows,
+        TOUCH_THRESHOLD_N,
+        actives[0],
+        targets[0],
+        support,
+        bool(support_on[0]),
+        pads,
+        TOUCH_FORCE_N,
+        PRESS_GAIN,
+        PRESS_RANGE_N[0],
+        PRESS_RANGE_N[1],
+        q_noms[0],
+        pushes[0],
+        finger_of_column,
+        lower,
+        upper,
+        press.copy(),
+        was_active.copy(),
+        touch_since.copy(),
+        measured.copy(),
+        goal.copy(),
+        q_cmd.copy(),
+        0,
+        record.copy(),
+    )
+    after_step(
+        0.0,
+        0.0,
+        True,
+        actives[0],
+        measured,
+        touch_since,
+        SETTLE_S,
+        LOST_CONTACT_N,
+        LOST_CONTACT_S,
+        low_since.copy(),
+        0,
+        settled.copy(),
+    )
     loop_started = time.perf_counter()
     for i in range(n):
         last = i
         t = world.time_s
         active = actives[i]
         target = targets[i]
-        frames = world.tactile_frames()
-        texels = np.stack([frames[k].forces_n for k in pad_rows]).reshape(cols, -1)
-        measured = np.where(texels > TOUCH_THRESHOLD_N, texels, 0.0).sum(axis=1)
-        starting = active & ~was_active
-        press[starting] = TOUCH_FORCE_N
-        touch_since[starting] = t
-        press[~active] = 0.0
-        touch_since[~active] = np.inf
-        goal = target.copy()
-        leading = active & ~support
-        if support_cols.size and leading.any() and active[support_cols].all():
+        if support_on[i] and i % PAD_NORMAL_EVERY == 0:
             # The support follows what the leading fingers push along its normal (seed 001's
             # balancing thumb), on the pads' normals from the joints: the grip stays internal.
-            if i % PAD_NORMAL_EVERY == 0:
-                pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
-            push = (measured[leading, None] * -pads[leading]).sum(axis=0)
-            goal[support_cols] = max(
-                float(push @ pads[support_cols[0]]), 0.5 * float(target[support_cols[0]])
-            )
-        press += np.where(active, PRESS_GAIN * (goal - measured), 0.0)
-        np.clip(press, PRESS_RANGE_N[0], PRESS_RANGE_N[1], out=press)
-        was_active = active
-        q_cmd = q_noms[i].copy()
-        for col in np.flatnonzero(active):
-            q_cmd[joint_cols[col]] += pushes[i, col] * press[col]
-        world.command_joints(np.clip(q_cmd, lower, upper))
+            pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
+        frames = world.tactile_frames()
+        control_period(
+            t,
+            (frames[0].forces_n, frames[1].forces_n, frames[2].forces_n, frames[3].forces_n),
+            pad_rows,
+            TOUCH_THRESHOLD_N,
+            active,
+            target,
+            support,
+            bool(support_on[i]),
+            pads,
+            TOUCH_FORCE_N,
+            PRESS_GAIN,
+            PRESS_RANGE_N[0],
+            PRESS_RANGE_N[1],
+            q_noms[i],
+            pushes[i],
+            finger_of_column,
+            lower,
+            upper,
+            press,
+            was_active,
+            touch_since,
+            measured,
+            goal,
+            q_cmd,
+            i,
+            record,
+        )
+        world.command_joints(q_cmd)
         if not released and t >= release_s:
             world.release_object()
             released = True
@@ -311,25 +364,30 @@ def execute(
         world.step()
         if observer is not None:
             observer(world)
-        pos, quat = world.object_pose()
         now = world.time_s
-        rec_t[i], rec_pos[i], rec_quat[i], rec_row[i], rec_a[i] = now, pos, quat, rows[i], fracs[i]
-        rec_press[i] = press
-        rec_force[i], rec_active[i] = measured, active
-        rec_target[i] = np.where(active, target, 0.0)
-        rec_goal[i] = np.where(active, goal, 0.0)
+        rec_t[i] = now
+        rec_pos[i], rec_quat[i] = world.object_pose()
         carried[i] = released and now < rehold_s and not world.object_held
-        settled[i] = active & (now - touch_since >= SETTLE_S)
+        gone = after_step(
+            t,
+            now,
+            bool(carried[i]),
+            active,
+            measured,
+            touch_since,
+            SETTLE_S,
+            LOST_CONTACT_N,
+            LOST_CONTACT_S,
+            low_since,
+            i,
+            settled,
+        )
         if world.object_dropped():
             reason = f"dropped the object at t = {now:.2f} s"
             break
-        if carried[i]:
-            low = active & (measured < LOST_CONTACT_N)
-            low_since = np.where(low, np.where(np.isnan(low_since), t, low_since), np.nan)
-            gone = np.flatnonzero(low & (t - low_since >= LOST_CONTACT_S))
-            if gone.size:
-                reason = f"lost the {fingers[gone[0]].label} contact at t = {now:.2f} s"
-                break
+        if gone >= 0:
+            reason = f"lost the {fingers[gone].label} contact at t = {now:.2f} s"
+            break
         if progress is not None and i % 200 == 0:
             progress(i / n)
     if recorder is not None:
@@ -337,7 +395,8 @@ def execute(
     keep = slice(0, last + 1)
     loop_s = time.perf_counter() - loop_started
     wall = time.perf_counter() - started
-    rows, frac = rec_row[keep], rec_a[keep]
+    rec_force, rec_target, rec_press = record[:, 0], record[:, 1], record[:, 3]
+    rows, frac = rows[keep], fracs[keep]
     nxt_rows = np.minimum(rows + 1, last_row)
     planned_pos = (1 - frac)[:, None] * plan.object_pos_palm[rows] + frac[:, None] * plan.object_pos_palm[
         nxt_rows
@@ -386,7 +445,7 @@ def execute(
         _angle_deg(quat0[None], planned_quat),
         rec_force[keep],
         rec_target[keep],
-        rec_active[keep],
+        actives[keep],
         carried[keep],
         rec_press[keep],
         tuple(f.label for f in fingers),
