@@ -3,7 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize
 
 from dexskill.core.errors import ConfigError
 from dexskill.hands import FINGERS, HOME_POSE, LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -74,9 +74,13 @@ def test_human_tips_agree_with_the_human_hands_mujoco_model() -> None:
         np.testing.assert_allclose(got, expected, atol=1e-9)
 
 
+LEAST_SQUARES = RetargetWeights(huber_m=0.0, posture=0.01)
+"""The objective before the Huber loss: plain least squares, its posture weight."""
+
+
 def test_residual_jacobian_and_exact_hessian_match_finite_differences() -> None:
     rng = np.random.default_rng(2)
-    rt = Retargeter(USER)
+    rt = Retargeter(USER, weights=LEAST_SQUARES)
     poses = _poses(rng, 3)
     targets, q_pref = rt.targets(poses), rt.preferred(poses)
     q = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, (3, 16))
@@ -96,9 +100,38 @@ def test_residual_jacobian_and_exact_hessian_match_finite_differences() -> None:
         np.testing.assert_allclose(dg, H[:, :, j], atol=1e-8)
 
 
-def test_the_compiled_model_and_targets_equal_the_numpy_reference() -> None:
+def test_the_huber_cost_gradient_and_hessian_match_finite_differences() -> None:
+    """Each vector's Huber loss from the residuals, against the model's C, ∇C and ∇²C."""
+    rng = np.random.default_rng(12)
+    rt = Retargeter(USER, weights=RetargetWeights(huber_m=0.02, posture=0.01))
+    poses = _poses(rng, 3)
+    targets, q_pref = rt.targets(poses), rt.preferred(poses)
+    q = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, (3, 16))
+
+    def huber_cost(q_: np.ndarray) -> np.ndarray:
+        r = rt.residuals(q_, targets, q_pref)[0]
+        d = np.linalg.norm(r[:, :21].reshape(-1, 7, 3), axis=-1)
+        rho = np.where(d > 0.02, 0.02 * (d - 0.01), 0.5 * d**2)
+        return rho.sum(axis=1) + 0.5 * (r[:, 21:] ** 2).sum(axis=1)
+
+    cost, g, H = rt.model(q, targets, q_pref)
+    d = np.linalg.norm(rt.residuals(q, targets, q_pref)[0][:, :21].reshape(-1, 7, 3), axis=-1)
+    assert (d > 0.02).any() and (d < 0.02).any()  # both sides of the kink are exercised
+    np.testing.assert_allclose(cost, huber_cost(q), rtol=1e-12)
+    eps = 1e-6
+    for j in range(16):
+        step = np.zeros(16)
+        step[j] = eps
+        dc = (huber_cost(q + step) - huber_cost(q - step)) / (2 * eps)
+        np.testing.assert_allclose(dc, g[:, j], atol=1e-9)
+        dg = (rt.model(q + step, targets, q_pref)[1] - rt.model(q - step, targets, q_pref)[1]) / (2 * eps)
+        np.testing.assert_allclose(dg, H[:, :, j], atol=1e-7)
+
+
+@pytest.mark.parametrize("huber_m", [0.0, 0.01])
+def test_the_compiled_model_and_targets_equal_the_numpy_reference(huber_m: float) -> None:
     rng = np.random.default_rng(3)
-    rt = Retargeter(USER)
+    rt = Retargeter(USER, weights=RetargetWeights(huber_m=huber_m))
     poses = _poses(rng, 4)
     targets, q_pref = rt.targets(poses), rt.preferred(poses)
     q = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, (4, 16))
@@ -116,7 +149,9 @@ def test_an_allegro_pose_is_recovered_at_scale_one() -> None:
     rng = np.random.default_rng(4)
     q_true = rng.uniform(LOWER_LIMITS + 0.1, UPPER_LIMITS - 0.1, (50, 16))
     targets = fingertip_vectors(allegro_tips(q_true)[0])
-    rt = Retargeter(USER, scale=1.0, weights=RetargetWeights(posture=1e-3))
+    # Least squares: the Huber loss pulls a far miss with a constant force, and from the
+    # middle of the range a few of these poses then settle in another basin (24 mm off).
+    rt = Retargeter(USER, scale=1.0, weights=RetargetWeights(posture=1e-3, huber_m=0.0))
     # From the midpoint of the range, not from the answer.
     result = rt.match(targets, (LOWER_LIMITS + UPPER_LIMITS) / 2)
     assert result.converged.mean() >= 0.95  # the rest stop at the iteration cap, still on target
@@ -158,7 +193,7 @@ def test_batched_equals_single_frame() -> None:
 
 def test_scipy_least_squares_finds_the_same_optimum() -> None:
     """An independent bounded solver (trust region, finite-difference Jacobian) from the same start."""
-    rt = Retargeter(USER)
+    rt = Retargeter(USER, weights=LEAST_SQUARES)
     poses = _smooth(5)
     ours = rt.solve(poses)
     targets, q_pref = rt.targets(poses), rt.preferred(poses)
@@ -173,6 +208,31 @@ def test_scipy_least_squares_finds_the_same_optimum() -> None:
         cost = rt.model(ours.q_rad[i : i + 1], targets[i : i + 1], q_pref[i : i + 1])[0][0]
         assert cost <= fit.cost * (1 + 1e-6)
         np.testing.assert_allclose(ours.q_rad[i], fit.x, atol=1e-3)
+
+
+def test_scipy_finds_the_same_huber_optimum() -> None:
+    """An independent bounded minimiser (L-BFGS-B on the model's cost and gradient, which the
+    test above checks against the residuals) from a nudged start: ours is as low, at the same joints."""
+    rt = Retargeter(USER)
+    poses = _poses(np.random.default_rng(13), 4)
+    ours = rt.solve(poses)
+    targets, q_pref = rt.targets(poses), rt.preferred(poses)
+    for i in range(4):
+
+        def cost(q: np.ndarray, i: int = i) -> tuple[float, np.ndarray]:
+            c, g, _ = rt.model(q[None], targets[i : i + 1], q_pref[i : i + 1])
+            return float(c[0]), g[0]
+
+        fit = minimize(
+            cost,
+            np.clip(ours.q_rad[i] + 0.02, LOWER_LIMITS, UPPER_LIMITS),
+            jac=True,
+            method="L-BFGS-B",
+            bounds=list(zip(LOWER_LIMITS, UPPER_LIMITS, strict=True)),
+            options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 5000},
+        )
+        assert cost(ours.q_rad[i])[0] <= fit.fun * (1 + 1e-6)
+        np.testing.assert_allclose(ours.q_rad[i], fit.x, atol=1e-2)
 
 
 def test_scale_follows_the_hand_length() -> None:

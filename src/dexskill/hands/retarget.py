@@ -205,14 +205,18 @@ class RetargetWeights:
         pinch: on each finger-to-thumb vector's miss; raise it above ``tip`` to favour pinches.
         posture: on q − q_pref [per rad]: the joint-by-joint image of the human angles,
             which picks one posture on each finger's self-motion.
+        huber_m: the Huber width δ on each vector's miss [m]: a miss d costs d²/2 up to δ
+            and δ(d − δ/2) beyond (dex-retargeting's loss), so a vector the Allegro cannot
+            meet pulls no harder than one it misses by δ; 0 is plain least squares.
     """
 
     tip: float = 1.0
     pinch: float = 1.0
-    posture: float = 0.01
+    posture: float = 0.003
+    huber_m: float = 0.01
 
     def __post_init__(self) -> None:
-        for name in ("tip", "pinch", "posture"):
+        for name in ("tip", "pinch", "posture", "huber_m"):
             as_float(getattr(self, name), f"retarget weight {name}", minimum=0.0)
         if self.tip == 0.0 and self.pinch == 0.0:
             raise ConfigError("retarget weights tip and pinch cannot both be 0: nothing would be matched")
@@ -332,7 +336,7 @@ class Retargeter:
         )
         object.__setattr__(self, "_human_geometry", human)
         w = self.weights
-        object.__setattr__(self, "_weights", np.array([w.tip, w.pinch, w.posture], dtype=float))
+        object.__setattr__(self, "_weights", np.array([w.tip, w.pinch, w.posture, w.huber_m], dtype=float))
 
     def _solve_args(self) -> tuple[Any, ...]:
         return (
@@ -574,24 +578,34 @@ class Retargeter:
         q = np.asarray(q_rad, dtype=float)
         n = q.shape[0]
         wt2, wp2, wq2 = self.weights.tip**2, self.weights.pinch**2, self.weights.posture**2
+        delta = self.weights.huber_m
         tips, p, axes = _allegro_chain(q)
         B = np.cross(axes, tips[:, :, None, :] - p)  # (N, finger, joint, 3): J's columns
         r_tip = tips - targets_m[:, :4]
         r_pinch = tips[:, :3] - tips[:, 3:4] - targets_m[:, 4:]
+        miss = np.concatenate([r_tip, r_pinch], axis=1)  # (N, 7, 3)
+        d = np.linalg.norm(miss, axis=-1)
+        w2 = np.array([wt2] * 4 + [wp2] * 3)
+        # Huber: ρ(d) = d²/2 up to δ, δ(d − δ/2) beyond; ω = ρ'(d)/d.
+        linear = d > delta if delta > 0 else np.zeros(d.shape, dtype=bool)
+        rho = np.where(linear, delta * (d - 0.5 * delta), 0.5 * d**2)
+        omega = np.where(linear, delta / np.where(linear, d, 1.0), 1.0)
         dq = q - q_pref_rad
-        cost = 0.5 * (wt2 * (r_tip**2).sum((1, 2)) + wp2 * (r_pinch**2).sum((1, 2)) + wq2 * (dq**2).sum(1))
+        cost = (w2 * rho).sum(axis=1) + 0.5 * wq2 * (dq**2).sum(1)
         # e_f: what each finger's tip carries into the gradient (the thumb's opposes the pinches).
-        e = wt2 * r_tip
-        e[:, :3] += wp2 * r_pinch
-        e[:, 3] -= wp2 * r_pinch.sum(axis=1)
+        e = wt2 * omega[:, :4, None] * r_tip
+        pull = wp2 * omega[:, 4:, None] * r_pinch
+        e[:, :3] += pull
+        e[:, 3] -= pull.sum(axis=1)
         g = np.einsum("nfjc,nfc->nfj", B, e).reshape(n, N_JOINTS) + wq2 * dq
         BtB = np.einsum("nfjc,nhkc->nfhjk", B, B)
         H = np.zeros((n, 4, 4, 4, 4))  # (N, finger, finger, joint, joint)
+        wt_o, wp_o = wt2 * omega[:, :4, None, None], wp2 * omega[:, 4:, None, None]
         for f in range(3):
-            H[:, f, f] = (wt2 + wp2) * BtB[:, f, f]
-            H[:, f, 3] = -wp2 * BtB[:, f, 3]
-            H[:, 3, f] = -wp2 * BtB[:, 3, f]
-        H[:, 3, 3] = (wt2 + 3 * wp2) * BtB[:, 3, 3]
+            H[:, f, f] = (wt_o[:, f] + wp_o[:, f]) * BtB[:, f, f]
+            H[:, f, 3] = -wp_o[:, f] * BtB[:, f, 3]
+            H[:, 3, f] = -wp_o[:, f] * BtB[:, 3, f]
+        H[:, 3, 3] = (wt_o[:, 3] + wp_o.sum(axis=1)) * BtB[:, 3, 3]
         # e · (a_j × B_k) for j ≤ k, mirrored: the second-order part, finger by finger.
         second = np.einsum("nfjkc,nfc->nfjk", np.cross(axes[:, :, :, None, :], B[:, :, None, :, :]), e)
         upper = np.triu(second)
@@ -599,6 +613,16 @@ class Retargeter:
         for f in range(4):
             H[:, f, f] += second[:, f]
         hessian = H.transpose(0, 1, 3, 2, 4).reshape(n, N_JOINTS, N_JOINTS)
+        # Beyond δ, ∇²ρ(r) = ω (I − r̂ r̂ᵀ): no curvature along the miss itself.
+        unit = miss / np.where(d > 0, d, 1.0)[..., None]
+        u = np.zeros((n, 7, N_JOINTS))
+        for v in range(7):
+            f = v % 4 if v < 4 else v - 4
+            u[:, v, 4 * f : 4 * f + 4] = np.einsum("njc,nc->nj", B[:, f], unit[:, v])
+            if v >= 4:
+                u[:, v, 12:16] = -np.einsum("njc,nc->nj", B[:, 3], unit[:, v])
+        drop = np.where(linear, w2 * omega, 0.0)
+        hessian -= np.einsum("nv,nva,nvb->nab", drop, u, u)
         hessian[:, np.arange(N_JOINTS), np.arange(N_JOINTS)] += wq2
         return cost, g, hessian
 

@@ -158,19 +158,35 @@ def _model(
             B[f, j, 0] = ay * dz - az * dy
             B[f, j, 1] = az * dx - ax * dz
             B[f, j, 2] = ax * dy - ay * dx
+    # Each vector's miss r costs w²·ρ(‖r‖), the Huber loss of width δ: ρ(d) = d²/2 up to δ,
+    # δ(d − δ/2) beyond; δ = 0 is least squares. omega = ρ'(d)/d weighs the miss in the gradient.
+    delta = weights[3]
     e = np.empty((4, 3))  # what each tip carries into the gradient; the thumb's opposes the pinches
+    miss = np.empty((7, 3))
+    omega = np.ones(7)
     cost = 0.0
+    for v in range(7):
+        d2 = 0.0
+        for c in range(3):
+            r = tips[v, c] - targets[v, c] if v < 4 else tips[v - 4, c] - tips[3, c] - targets[v, c]
+            miss[v, c] = r
+            d2 += r * r
+        w2 = wt2 if v < 4 else wp2
+        d = np.sqrt(d2)
+        if delta > 0.0 and d > delta:
+            omega[v] = delta / d
+            cost += w2 * delta * (d - 0.5 * delta)
+        else:
+            for c in range(3):
+                cost += 0.5 * w2 * miss[v, c] * miss[v, c]
     for f in range(4):
         for c in range(3):
-            r = tips[f, c] - targets[f, c]
-            e[f, c] = wt2 * r
-            cost += 0.5 * wt2 * r * r
+            e[f, c] = wt2 * omega[f] * miss[f, c]
     for f in range(3):
         for c in range(3):
-            r = tips[f, c] - tips[3, c] - targets[4 + f, c]
-            e[f, c] += wp2 * r
-            e[3, c] -= wp2 * r
-            cost += 0.5 * wp2 * r * r
+            r = wp2 * omega[4 + f] * miss[4 + f, c]
+            e[f, c] += r
+            e[3, c] -= r
     for i in range(16):
         d = q[i] - q_pref[i]
         cost += 0.5 * wq2 * d * d
@@ -179,10 +195,12 @@ def _model(
     H[:, :] = 0.0
     for f in range(4):
         for h in range(f, 4):
-            if f == h:
-                coef = wt2 + (3.0 if f == 3 else 1.0) * wp2
+            if f == h and f == 3:
+                coef = wt2 * omega[3] + wp2 * (omega[4] + omega[5] + omega[6])
+            elif f == h:
+                coef = wt2 * omega[f] + wp2 * omega[4 + f]
             elif h == 3:
-                coef = -wp2
+                coef = -wp2 * omega[4 + f]
             else:
                 continue
             for j in range(4):
@@ -190,6 +208,23 @@ def _model(
                     v = coef * (B[f, j, 0] * B[h, k, 0] + B[f, j, 1] * B[h, k, 1] + B[f, j, 2] * B[h, k, 2])
                     H[4 * f + j, 4 * h + k] = v
                     H[4 * h + k, 4 * f + j] = v
+    # Beyond δ, ∇²ρ(r) = ω (I − r̂ r̂ᵀ): no curvature along the miss itself, w²ω (Jᵀr̂)(Jᵀr̂)ᵀ less.
+    u = np.empty(16)
+    for v in range(7):
+        if omega[v] >= 1.0:
+            continue
+        drop = (wt2 if v < 4 else wp2) * omega[v]
+        d = np.sqrt(miss[v, 0] ** 2 + miss[v, 1] ** 2 + miss[v, 2] ** 2)
+        f = v if v < 4 else v - 4
+        u[:] = 0.0
+        for j in range(4):
+            u[4 * f + j] = (B[f, j, 0] * miss[v, 0] + B[f, j, 1] * miss[v, 1] + B[f, j, 2] * miss[v, 2]) / d
+            if v >= 4:
+                u[12 + j] = -(B[3, j, 0] * miss[v, 0] + B[3, j, 1] * miss[v, 1] + B[3, j, 2] * miss[v, 2]) / d
+        for a in range(16):
+            if u[a] != 0.0:
+                for b in range(16):
+                    H[a, b] -= drop * u[a] * u[b]
     # e · ∂²p/∂q_j∂q_k = e · a_j × (a_k × (p − p_k)) for j ≤ k, finger by finger.
     for f in range(4):
         ex, ey, ez = e[f, 0], e[f, 1], e[f, 2]
@@ -223,7 +258,7 @@ def solve_one(
         q: the start [rad], shape (16,); the answer on return.
         targets: s·v_human [m], shape (7, 3).
         q_pref: the posture term's target [rad], shape (16,).
-        weights: w_t, w_p, w_q, shape (3,).
+        weights: w_t, w_p, w_q and the Huber width δ [m] (0: least squares), shape (4,).
         geometry: the Allegro's base positions, base rotations, joint offsets, axes, tip centres.
         lower: lower joint limits [rad], shape (16,).
         upper: upper joint limits [rad], shape (16,).
@@ -323,7 +358,7 @@ def solve_batch(
         q: the starts [rad], shape (N, 16); the answers on return.
         targets: s·v_human [m], shape (N, 7, 3).
         q_pref: the posture terms' targets [rad], shape (N, 16).
-        weights: w_t, w_p, w_q, shape (3,).
+        weights: w_t, w_p, w_q and the Huber width δ [m] (0: least squares), shape (4,).
         geometry: as for :func:`solve_one`.
         lower: lower joint limits [rad], shape (16,).
         upper: upper joint limits [rad], shape (16,).
@@ -359,7 +394,7 @@ def model_one(
         q: joints [rad], shape (16,).
         targets: s·v_human [m], shape (7, 3).
         q_pref: the posture term's target [rad], shape (16,).
-        weights: w_t, w_p, w_q, shape (3,).
+        weights: w_t, w_p, w_q and the Huber width δ [m] (0: least squares), shape (4,).
         geometry: as for :func:`solve_one`.
 
     Returns:
