@@ -138,7 +138,10 @@ def test_the_compiled_model_and_targets_equal_the_numpy_reference(huber_m: float
     cost, g, H = rt.model(q, targets, q_pref)
     human = rt._human_geometry  # type: ignore[attr-defined]
     for i in range(4):
-        np.testing.assert_allclose(kernels.human_targets(poses[i], *human, rt.s), targets[i], atol=1e-15)
+        offset = rt._tip_offset  # type: ignore[attr-defined]
+        np.testing.assert_allclose(
+            kernels.human_targets(poses[i], *human, rt.s, offset), targets[i], atol=1e-15
+        )
         c, gi, Hi = kernels.model_one(q[i], targets[i], q_pref[i], rt._weights, _GEOMETRY)  # type: ignore[attr-defined]
         np.testing.assert_allclose([c, *gi], [cost[i], *g[i]], rtol=1e-12, atol=1e-16)
         np.testing.assert_allclose(Hi, H[i], atol=1e-14)

@@ -35,6 +35,7 @@ from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.allegro_mapping import HUMAN_GRASP_DEG, HUMAN_OPEN_DEG, TRIPOD_OPEN, AllegroMapping
 from dexskill.experiments.human_mapping import HumanMapping
+from dexskill.experiments.retarget_mapping import RetargetMapping
 from dexskill.hands.allegro import N_JOINTS
 from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel
 from dexskill.hands.human import GLOVE_FINGERS
@@ -279,7 +280,7 @@ def acquire(
     world: World,
     *,
     task: Task,
-    mapping: AllegroMapping | HumanMapping | None = None,
+    mapping: AllegroMapping | HumanMapping | RetargetMapping | None = None,
     log: GloveLog | None = None,
     on_sample: Callable[[World], None] | None = None,
     sample_period_s: float = 0.01,
@@ -298,7 +299,8 @@ def acquire(
         world: the world to drive (:func:`acquisition_world`).
         task: when the object's support is released (and when it takes the object again).
         mapping: the glove-to-hand mapping; by default :class:`HumanMapping` for a human
-            hand, :meth:`AllegroMapping.tripod` for the Allegro.
+            hand, :meth:`AllegroMapping.tripod` for the Allegro (or the retargeter,
+            :meth:`RetargetMapping.tripod`).
         log: where the per-sample values go; a new one by default.
         on_sample: called with the world after each sample (a viewer, a film).
         sample_period_s: the glove's sample period [s].
@@ -461,7 +463,7 @@ def record_acquisition(
     task: Task,
     path: str | Path,
     episode: str,
-    mapping: AllegroMapping | HumanMapping | None = None,
+    mapping: AllegroMapping | HumanMapping | RetargetMapping | None = None,
     on_sample: Callable[[World], None] | None = None,
     log: GloveLog | None = None,
     overwrite: bool = False,

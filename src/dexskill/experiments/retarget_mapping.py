@@ -3,8 +3,9 @@
 :class:`RetargetMapping` has :class:`~dexskill.experiments.allegro_mapping.AllegroMapping`'s
 two methods, so :func:`~dexskill.experiments.acquisition.acquire` can take it: each sample
 is retargeted warm-started from the last, and the force display is the transpose of the
-retargeted map's Jacobian, τ_θ = Sᵀ τ_q (virtual work). It is not yet acquisition's
-default: on the shipped bottle its grasp posture does not close the tripod (docs/retargeting.md).
+retargeted map's Jacobian, τ_θ = Sᵀ τ_q (virtual work). :meth:`RetargetMapping.tripod`
+measures each tip from where the operator's grasp posture puts it on the Allegro's closed
+tripod, so that the grasp lands where it matters (docs/retargeting.md).
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from dexskill.experiments.allegro_mapping import HUMAN_GRASP_DEG, TRIPOD_CLOSED_BOTTLE
 from dexskill.hands.human import UserProfile
-from dexskill.hands.retarget import Retargeter, human_pose
+from dexskill.hands.retarget import Retargeter, RetargetWeights, human_pose, tip_offsets_onto
 
 FloatArray = NDArray[np.float64]
 
@@ -26,15 +28,51 @@ class RetargetMapping:
 
     Args:
         user: the operator (the scale follows their hand length).
+        tip_offset_m: where each scaled tip is measured from [m], shape (4, 3)
+            (:class:`~dexskill.hands.retarget.Retargeter`); the palm origin by default.
+        weights: the retargeting objective's weights.
     """
 
     user: UserProfile
+    tip_offset_m: FloatArray | None = None
+    weights: RetargetWeights = field(default_factory=RetargetWeights)
     retargeter: Retargeter = field(init=False)
     _q_last: FloatArray | None = field(default=None, init=False)
     _pose_last: FloatArray | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
-        self.retargeter = Retargeter(self.user)
+        self.retargeter = Retargeter(self.user, weights=self.weights, tip_offset_m=self.tip_offset_m)
+
+    @classmethod
+    def tripod(
+        cls,
+        user: UserProfile,
+        *,
+        grasp_theta_rad: FloatArray | None = None,
+        q_grasp_rad: FloatArray | None = None,
+        weights: RetargetWeights | None = None,
+    ) -> RetargetMapping:
+        """The mapping whose operator's grasp posture puts the Allegro's tips on its closed tripod.
+
+        The tips are measured from per-finger references (:func:`~dexskill.hands.retarget.tip_offsets_onto`):
+        the grasp lands on the tripod's contacts, and every other posture moves the tips as
+        the operator's move, scaled for hand size, relative to it.
+
+        Args:
+            user: the operator.
+            grasp_theta_rad: the operator's grasp posture θ [rad], shape (3, 3);
+                :data:`~dexskill.experiments.allegro_mapping.HUMAN_GRASP_DEG` by default.
+            q_grasp_rad: the Allegro's closed grasp [rad], shape (16,);
+                :data:`~dexskill.experiments.allegro_mapping.TRIPOD_CLOSED_BOTTLE` by default.
+            weights: the retargeting objective's weights; the defaults when None.
+
+        Returns:
+            The mapping.
+        """
+        theta = np.deg2rad(HUMAN_GRASP_DEG) if grasp_theta_rad is None else np.asarray(grasp_theta_rad)
+        q = TRIPOD_CLOSED_BOTTLE if q_grasp_rad is None else np.asarray(q_grasp_rad)
+        offset = tip_offsets_onto(user, human_pose(theta, 0.0), q)
+        return cls(user, tip_offset_m=offset, weights=RetargetWeights() if weights is None else weights)
 
     def to_allegro(self, theta_rad: FloatArray, abduction_rad: float = 0.0) -> FloatArray:
         """Allegro joint targets for the operator's angles, warm-started from the last call's.

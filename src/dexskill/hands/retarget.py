@@ -310,9 +310,13 @@ class Retargeter:
         scale: s [-]; :func:`scale_for` the user by default.
         max_iterations: iterations per pose at most.
         tolerance_rad: a pose has converged when an accepted step moves no joint further [rad].
+        tip_offset_m: o, where each finger's scaled tip is measured from [m], shape (4, 3),
+            palm frame: the tip targets are s·h_f + o_f and the pinches follow them,
+            s·(h_f − h_T) + o_f − o_T. Zero (the palm origin) by default;
+            :func:`tip_offsets_onto` pins a human posture onto an Allegro one.
 
     Raises:
-        ConfigError: a scale, iteration count or tolerance out of range.
+        ConfigError: a scale, iteration count, tolerance or offset out of range.
     """
 
     user: UserProfile
@@ -320,8 +324,15 @@ class Retargeter:
     scale: float | None = None
     max_iterations: int = 100
     tolerance_rad: float = 1e-6
+    tip_offset_m: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        offset = np.zeros((4, 3)) if self.tip_offset_m is None else np.asarray(self.tip_offset_m, dtype=float)
+        if offset.shape != (4, 3) or not np.isfinite(offset).all() or np.abs(offset).max() > 0.5:
+            raise ConfigError(
+                f"retarget tip_offset_m must be (4, 3) finite offsets within 0.5 m, got {offset!r}"
+            )
+        object.__setattr__(self, "_tip_offset", np.ascontiguousarray(offset))
         s = scale_for(self.user) if self.scale is None else self.scale
         object.__setattr__(self, "scale", as_float(s, "retarget scale", minimum=0.1, maximum=10.0))
         as_int(self.max_iterations, "retarget max_iterations", minimum=1)
@@ -364,7 +375,8 @@ class Retargeter:
             The targets [m], shape (N, 7, 3) (:func:`fingertip_vectors` order).
         """
         human: HumanHandKinematics = self._human  # type: ignore[attr-defined]
-        return self.s * fingertip_vectors(human.tips(poses_rad))
+        offset: FloatArray = self._tip_offset  # type: ignore[attr-defined]
+        return self.s * fingertip_vectors(human.tips(poses_rad)) + fingertip_vectors(offset)
 
     @staticmethod
     def preferred(poses_rad: FloatArray) -> FloatArray:
@@ -521,7 +533,8 @@ class Retargeter:
         if pose.shape != (N_HUMAN,) or not np.isfinite(pose).all():
             raise ConfigError(f"a human pose must be {N_HUMAN} finite angles [rad], got {pose_rad!r}")
         lengths, chain_of, base_pos, base_rot = self._human_geometry  # type: ignore[attr-defined]
-        targets = kernels.human_targets(pose, lengths, chain_of, base_pos, base_rot, self.s)
+        offset = self._tip_offset  # type: ignore[attr-defined]
+        targets = kernels.human_targets(pose, lengths, chain_of, base_pos, base_rot, self.s, offset)
         q_pref = self.preferred(pose[None])[0]
         q = q_pref.copy() if q_last_rad is None else np.array(q_last_rad, dtype=float)
         iterations, converged = kernels.solve_one(q, targets, q_pref, *self._solve_args())
@@ -639,6 +652,32 @@ class Retargeter:
             converged=converged,
             scale=self.s,
         )
+
+
+def tip_offsets_onto(user: UserProfile, pose_rad: FloatArray, q_rad: FloatArray) -> FloatArray:
+    """The tip offsets o under which a human pose's scaled tips land on an Allegro posture's tips.
+
+    With these, :class:`Retargeter` (``tip_offset_m=o``, the user's own scale) takes
+    ``pose_rad`` to ``q_rad``'s tips and pinches exactly, and every other pose to the tips
+    it reaches relative to them: the operator's grasp pinned onto a grasp the Allegro closes.
+
+    Args:
+        user: the operator (the scale follows their hand length).
+        pose_rad: the human pose [rad], shape (10,) (:data:`HUMAN_POSE_COLUMNS`).
+        q_rad: the Allegro posture [rad], shape (16,).
+
+    Returns:
+        o [m], shape (4, 3), palm frame.
+
+    Raises:
+        ConfigError: a pose that is not 10 finite angles, or joints not 16.
+    """
+    pose = _check_poses(np.asarray(pose_rad, dtype=float)[None])
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape != (N_JOINTS,) or not np.isfinite(q).all():
+        raise ConfigError(f"q_rad must be 16 finite joint angles [rad], got shape {q.shape}")
+    tips, _ = allegro_tips(q[None])
+    return np.asarray(tips[0] - scale_for(user) * HumanHandKinematics(user).tips(pose)[0])
 
 
 def vector_error_m(q_rad: FloatArray, targets_m: FloatArray) -> FloatArray:

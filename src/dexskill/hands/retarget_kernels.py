@@ -57,6 +57,7 @@ def human_targets(
     base_pos: FloatArray,
     base_rot: FloatArray,
     scale: float,
+    tip_offset: FloatArray,
 ) -> FloatArray:
     """The scaled human vectors of one pose.
 
@@ -67,9 +68,10 @@ def human_targets(
         base_pos: the fingers' base positions in the palm frame [m], shape (4, 3).
         base_rot: the fingers' base rotations, shape (4, 3, 3).
         scale: s [-].
+        tip_offset: o, added to each scaled tip [m], shape (4, 3) (the pinches follow the tips).
 
     Returns:
-        s·v_human [m], shape (7, 3): the 4 tips, then index, middle, ring minus thumb.
+        s·v_human [m], shape (7, 3): the 4 tips s·h + o, then index, middle, ring minus thumb.
     """
     tips = np.empty((4, 3))
     for f in range(4):
@@ -89,9 +91,9 @@ def human_targets(
             )
     out = np.empty((7, 3))
     for f in range(4):
-        out[f] = scale * tips[f]
+        out[f] = scale * tips[f] + tip_offset[f]
     for f in range(3):
-        out[4 + f] = scale * (tips[f] - tips[3])
+        out[4 + f] = scale * (tips[f] - tips[3]) + (tip_offset[f] - tip_offset[3])
     return out
 
 
