@@ -7,6 +7,8 @@ tip centres from the palm origin and the 3 finger-to-thumb vectors of the user's
 
 - **dexskill single-frame**: ``Retargeter.step`` in a Python loop, each frame warm-started.
 - **dexskill batched**: ``Retargeter.match`` on all 10,000 at once, cold (from q_pref).
+- **dexskill batched, least squares**: the same with the objective before its Huber loss
+  (``RetargetWeights(huber_m=0, posture=0.01)``), beside it in the same run.
 - **dex-retargeting**: ``VectorOptimizer.retarget`` (NLopt SLSQP, Pinocchio, torch loss) per
   frame, warm-started from its last answer, on the same 7 vectors, scaling 1 (the targets are
   already scaled), its defaults (Huber δ 0.02 m, norm_delta 4e-3), no low-pass filter. The
@@ -43,7 +45,7 @@ from dexskill.hands.allegro import (
     UPPER_LIMITS,
 )
 from dexskill.hands.human import UserProfile
-from dexskill.hands.retarget import Retargeter, allegro_tips, vector_error_m
+from dexskill.hands.retarget import Retargeter, RetargetWeights, allegro_tips, vector_error_m
 
 HAND_LENGTHS_M = np.linspace(0.16, 0.22, 10)
 RATE_HZ = 100.0
@@ -158,14 +160,16 @@ def main() -> None:
     rng = np.random.default_rng(0)
     users = streams(args.poses, rng)
     retargeters = [Retargeter(user) for user, _ in users]
+    least_squares = Retargeter(users[0][0], weights=RetargetWeights(huber_m=0.0, posture=0.01))
     targets = np.concatenate([rt.targets(p) for rt, (_, p) in zip(retargeters, users, strict=True)])
     q_pref = np.concatenate([rt.preferred(p) for rt, (_, p) in zip(retargeters, users, strict=True)])
     # Compile (numba caches on disk) and warm up outside the timings.
     retargeters[0].step(users[0][1][0])
     retargeters[0].match(targets[:4], q_pref[:4])
+    least_squares.match(targets[:4], q_pref[:4])
 
     # The machine is shared: the fastest of a few repeats is the least disturbed one.
-    single_s, batch_s = [], []
+    single_s, batch_s, ls_s = [], [], []
     for _ in range(REPEATS):
         start = time.perf_counter()
         q_single = []
@@ -178,9 +182,14 @@ def main() -> None:
         start = time.perf_counter()
         batch = retargeters[0].match(targets, q_pref)
         batch_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        batch_ls = least_squares.match(targets, q_pref)
+        ls_s.append(time.perf_counter() - start)
     single = summary("dexskill single-frame (warm)", single_s, np.array(q_single), targets)
     batched = summary("dexskill batched (cold)", batch_s, batch.q_rad, targets)
     batched["iterations_mean"] = float(batch.iterations.mean())
+    batched_ls = summary("dexskill batched least squares (cold)", ls_s, batch_ls.q_rad, targets)
+    batched_ls["iterations_mean"] = float(batch_ls.iterations.mean())
 
     with tempfile.TemporaryDirectory() as tmp:
         urdf = Path(tmp) / "allegro_hand_right.urdf"
@@ -201,7 +210,7 @@ def main() -> None:
             "dex-retargeting 0.5.0 vector (warm)", [time.perf_counter() - start], np.array(q_dex), targets
         )
 
-    results = [single, batched, dex]
+    results = [single, batched, batched_ls, dex]
     for r in results:
         r["speed_vs_dex_retargeting"] = r["poses_per_s"] / dex["poses_per_s"]
     report = {
