@@ -34,9 +34,29 @@ def test_force_display_is_the_transpose_of_the_retargeted_map() -> None:
     assert np.abs(tau_theta).max() > 1e-3  # the display is not trivially zero
 
 
+def test_following_the_last_frame_the_force_display_is_still_the_transpose() -> None:
+    """With the posture term on the last frame's joints, δq is re-solved from that same pull."""
+    mapping = RetargetMapping.tripod(UserProfile("u", hand_length_m=0.18))
+    theta = np.deg2rad(HUMAN_GRASP_DEG)
+    q_before = mapping.to_allegro(theta * 0.98, 0.0)
+    q = mapping.to_allegro(theta, 0.0)
+    tau_q = np.random.default_rng(1).normal(0.0, 0.1, 16)
+    tau_theta = mapping.to_human_torques(tau_q)
+    rt, eps = mapping.retargeter, 1e-4
+    for k in range(9):
+        d = np.zeros((3, 3))
+        d.flat[k] = eps
+        plus = rt.match(rt.targets(human_pose(theta + d, 0.0)[None]), q_before, q).q_rad[0]
+        minus = rt.match(rt.targets(human_pose(theta - d, 0.0)[None]), q_before, q).q_rad[0]
+        assert abs(tau_theta.flat[k] - tau_q @ (plus - minus) / (2 * eps)) <= 5e-5
+    assert np.abs(tau_theta).max() > 1e-3
+
+
 def test_the_tripod_pin_takes_the_grasp_posture_onto_the_closed_tripod() -> None:
     user = UserProfile("u", hand_length_m=0.18)
-    q = RetargetMapping.tripod(user).to_allegro(np.deg2rad(HUMAN_GRASP_DEG), 0.0)
+    mapping = RetargetMapping.tripod(user)
+    for _ in range(40):  # held: the pull to the last frame lets the tips settle onto their targets
+        q = mapping.to_allegro(np.deg2rad(HUMAN_GRASP_DEG), 0.0)
     miss = np.linalg.norm(
         allegro_tips(q[None])[0][0] - allegro_tips(TRIPOD_CLOSED_BOTTLE[None])[0][0], axis=1
     )

@@ -38,7 +38,7 @@ from dexskill.experiments.human_mapping import HumanMapping
 from dexskill.experiments.retarget_mapping import RetargetMapping
 from dexskill.hands.allegro import N_JOINTS
 from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel
-from dexskill.hands.human import GLOVE_FINGERS
+from dexskill.hands.human import GLOVE_FINGERS, UserProfile, default_user
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.world import World, WorldConfig
@@ -281,6 +281,7 @@ def acquire(
     *,
     task: Task,
     mapping: AllegroMapping | HumanMapping | RetargetMapping | None = None,
+    user: UserProfile | None = None,
     log: GloveLog | None = None,
     on_sample: Callable[[World], None] | None = None,
     sample_period_s: float = 0.01,
@@ -299,8 +300,10 @@ def acquire(
         world: the world to drive (:func:`acquisition_world`).
         task: when the object's support is released (and when it takes the object again).
         mapping: the glove-to-hand mapping; by default :class:`HumanMapping` for a human
-            hand, :meth:`AllegroMapping.tripod` for the Allegro (or the retargeter,
-            :meth:`RetargetMapping.tripod`).
+            hand, the retargeter pinned on the tripod (:meth:`RetargetMapping.tripod`) for
+            the Allegro (:class:`AllegroMapping`, the hand-tuned joint map, is the baseline).
+        user: the operator, whose hand length scales the retargeting; the shipped
+            ``default-user`` when None.
         log: where the per-sample values go; a new one by default.
         on_sample: called with the world after each sample (a viewer, a film).
         sample_period_s: the glove's sample period [s].
@@ -315,7 +318,7 @@ def acquire(
         CalibrationError: the calibration lacks a glove finger (checked before the world moves).
     """
     _require_every_finger(calibration)
-    mapping = default_mapping(world.hand) if mapping is None else mapping
+    mapping = default_mapping(world.hand, user) if mapping is None else mapping
     log = GloveLog() if log is None else log
     dt = world.control_period_s
     t0: float | None = None
@@ -389,16 +392,19 @@ def acquire(
     )
 
 
-def default_mapping(hand: HandModel) -> AllegroMapping | HumanMapping:
+def default_mapping(hand: HandModel, user: UserProfile | None = None) -> HumanMapping | RetargetMapping:
     """The glove-to-hand mapping acquisition uses for a hand.
 
     Args:
         hand: the hand in the world.
+        user: the operator (the retargeting's scale); the shipped ``default-user`` when None.
 
     Returns:
-        θ straight into a human hand's joints, or the tripod mapping onto the Allegro.
+        θ straight into a human hand's joints, or the retargeter pinned on the tripod for the Allegro.
     """
-    return HumanMapping(hand) if hand.kind is HandKind.HUMAN else AllegroMapping.tripod()
+    if hand.kind is HandKind.HUMAN:
+        return HumanMapping(hand)
+    return RetargetMapping.tripod(default_user() if user is None else user)
 
 
 def _require_every_finger(calibration: GloveCalibration) -> None:
@@ -464,6 +470,7 @@ def record_acquisition(
     path: str | Path,
     episode: str,
     mapping: AllegroMapping | HumanMapping | RetargetMapping | None = None,
+    user: UserProfile | None = None,
     on_sample: Callable[[World], None] | None = None,
     log: GloveLog | None = None,
     overwrite: bool = False,
@@ -483,6 +490,7 @@ def record_acquisition(
         path: the HDF5 recording, opened for appending.
         episode: the new episode's name.
         mapping: the glove-to-hand mapping; :func:`default_mapping` of the world's hand by default.
+        user: the operator, for the default mapping's scale (:func:`acquire`).
         on_sample: called with the world after each sample.
         log: where the per-sample values go; a new one by default.
         overwrite: replace a recording its writer did not close instead of refusing it.
@@ -519,6 +527,7 @@ def record_acquisition(
                     world,
                     task=task,
                     mapping=mapping,
+                    user=user,
                     log=log,
                     on_sample=on_sample,
                     steer=steer,

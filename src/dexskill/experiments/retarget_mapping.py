@@ -21,6 +21,13 @@ from dexskill.hands.retarget import Retargeter, RetargetWeights, human_pose, tip
 
 FloatArray = NDArray[np.float64]
 
+FOLLOW_LAST_POSTURE = 0.1
+"""The posture weight [per rad] of :meth:`RetargetMapping.tripod`, pulling to the last frame's joints.
+
+On the bottle's grasp-and-lift 0.03 still lets the index lose touch for a sample, 0.3
+lags the operator so far that the grasp misses (docs/retargeting.md).
+"""
+
 
 @dataclass(eq=False)
 class RetargetMapping:
@@ -31,12 +38,18 @@ class RetargetMapping:
         tip_offset_m: where each scaled tip is measured from [m], shape (4, 3)
             (:class:`~dexskill.hands.retarget.Retargeter`); the palm origin by default.
         weights: the retargeting objective's weights.
+        follow_last: the posture term pulls to the last frame's joints (dex-retargeting's
+            ``norm_delta``) instead of the human angles' image: the self-motion that the
+            tips and pinches leave free (one thumb joint) then stays where it was, where the
+            glove's noise otherwise tips it from side to side.
     """
 
     user: UserProfile
     tip_offset_m: FloatArray | None = None
     weights: RetargetWeights = field(default_factory=RetargetWeights)
+    follow_last: bool = False
     retargeter: Retargeter = field(init=False)
+    _q_pref_last: FloatArray | None = field(default=None, init=False)
     _q_last: FloatArray | None = field(default=None, init=False)
     _pose_last: FloatArray | None = field(default=None, init=False)
 
@@ -56,7 +69,8 @@ class RetargetMapping:
 
         The tips are measured from per-finger references (:func:`~dexskill.hands.retarget.tip_offsets_onto`):
         the grasp lands on the tripod's contacts, and every other posture moves the tips as
-        the operator's move, scaled for hand size, relative to it.
+        the operator's move, scaled for hand size, relative to it. The posture term pulls
+        to the last frame's joints, with :data:`FOLLOW_LAST_POSTURE` as its weight.
 
         Args:
             user: the operator.
@@ -64,7 +78,8 @@ class RetargetMapping:
                 :data:`~dexskill.experiments.allegro_mapping.HUMAN_GRASP_DEG` by default.
             q_grasp_rad: the Allegro's closed grasp [rad], shape (16,);
                 :data:`~dexskill.experiments.allegro_mapping.TRIPOD_CLOSED_BOTTLE` by default.
-            weights: the retargeting objective's weights; the defaults when None.
+            weights: the retargeting objective's weights; the defaults with the posture
+                weight :data:`FOLLOW_LAST_POSTURE` when None.
 
         Returns:
             The mapping.
@@ -72,7 +87,8 @@ class RetargetMapping:
         theta = np.deg2rad(HUMAN_GRASP_DEG) if grasp_theta_rad is None else np.asarray(grasp_theta_rad)
         q = TRIPOD_CLOSED_BOTTLE if q_grasp_rad is None else np.asarray(q_grasp_rad)
         offset = tip_offsets_onto(user, human_pose(theta, 0.0), q)
-        return cls(user, tip_offset_m=offset, weights=RetargetWeights() if weights is None else weights)
+        weights = RetargetWeights(posture=FOLLOW_LAST_POSTURE) if weights is None else weights
+        return cls(user, tip_offset_m=offset, weights=weights, follow_last=True)
 
     def to_allegro(self, theta_rad: FloatArray, abduction_rad: float = 0.0) -> FloatArray:
         """Allegro joint targets for the operator's angles, warm-started from the last call's.
@@ -86,7 +102,13 @@ class RetargetMapping:
             Joint targets q, shape (16,) [rad], inside the limits.
         """
         pose = human_pose(theta_rad, abduction_rad)
-        self._q_last = self.retargeter.step(pose, self._q_last).q_rad
+        rt = self.retargeter
+        if not self.follow_last or self._q_last is None:
+            self._q_pref_last = None
+            self._q_last = rt.step(pose, self._q_last).q_rad
+        else:
+            self._q_pref_last = self._q_last
+            self._q_last = rt.match(rt.targets(pose[None]), self._q_last, self._q_last).q_rad[0]
         self._pose_last = pose
         return self._q_last.copy()
 
@@ -105,5 +127,7 @@ class RetargetMapping:
         """
         if self._q_last is None or self._pose_last is None:
             return np.zeros((3, 3))
-        S = self.retargeter.joint_jacobian(self._q_last, self._pose_last)
+        q_pref = self._q_pref_last
+        preferred = None if q_pref is None else (lambda poses: np.repeat(q_pref[None], len(poses), axis=0))
+        S = self.retargeter.joint_jacobian(self._q_last, self._pose_last, preferred=preferred)
         return np.asarray((S.T @ np.asarray(tau_allegro_nm, dtype=float))[:9].reshape(3, 3))

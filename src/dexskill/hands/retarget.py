@@ -10,6 +10,7 @@ Gauss-Newton with analytic Jacobians, N poses at once. docs/retargeting.md has t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -540,7 +541,13 @@ class Retargeter:
         iterations, converged = kernels.solve_one(q, targets, q_pref, *self._solve_args())
         return RetargetStep(q, int(iterations), bool(converged))
 
-    def joint_jacobian(self, q_rad: FloatArray, pose_rad: FloatArray) -> FloatArray:
+    def joint_jacobian(
+        self,
+        q_rad: FloatArray,
+        pose_rad: FloatArray,
+        *,
+        preferred: Callable[[FloatArray], FloatArray] | None = None,
+    ) -> FloatArray:
         r"""S = ∂q*/∂pose of the retargeted joints at a solution, by the implicit function theorem.
 
         At the optimum ∇_q C(q, pose) = 0, so over the free joints F (those off their
@@ -551,6 +558,8 @@ class Retargeter:
         Args:
             q_rad: the solution for ``pose_rad`` [rad], shape (16,).
             pose_rad: the human pose [rad], shape (10,).
+            preferred: q_pref of poses (N, 10) → (N, 16) [rad], where the solve pulled to
+                another posture than :meth:`preferred` (the last frame's, say).
 
         Returns:
             S [rad/rad], shape (16, 10).
@@ -560,11 +569,12 @@ class Retargeter:
         """
         pose = _check_poses(np.asarray(pose_rad, dtype=float)[None])
         q = np.asarray(q_rad, dtype=float)[None]
-        _, _, H = self.model(q, self.targets(pose), self.preferred(pose))
+        q_pref_of = self.preferred if preferred is None else preferred
+        _, _, H = self.model(q, self.targets(pose), q_pref_of(pose))
         eps = 1e-6
         nudged = pose + np.concatenate([np.eye(N_HUMAN), -np.eye(N_HUMAN)]) * eps
         # ∂(∇_q C)/∂pose by central differences on the human side, which is cheap and smooth.
-        _, g, _ = self.model(np.repeat(q, 2 * N_HUMAN, axis=0), self.targets(nudged), self.preferred(nudged))
+        _, g, _ = self.model(np.repeat(q, 2 * N_HUMAN, axis=0), self.targets(nudged), q_pref_of(nudged))
         dg_dpose = ((g[:N_HUMAN] - g[N_HUMAN:]) / (2 * eps)).T
         free = ~((q[0] <= LOWER_LIMITS + 1e-9) | (q[0] >= UPPER_LIMITS - 1e-9))
         S = np.zeros((N_JOINTS, N_HUMAN))
