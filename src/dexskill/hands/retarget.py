@@ -10,6 +10,7 @@ Gauss-Newton with analytic Jacobians, N poses at once. docs/retargeting.md has t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -205,14 +206,18 @@ class RetargetWeights:
         pinch: on each finger-to-thumb vector's miss; raise it above ``tip`` to favour pinches.
         posture: on q − q_pref [per rad]: the joint-by-joint image of the human angles,
             which picks one posture on each finger's self-motion.
+        huber_m: the Huber width δ on each vector's miss [m]: a miss d costs d²/2 up to δ
+            and δ(d − δ/2) beyond (dex-retargeting's loss), so a vector the Allegro cannot
+            meet pulls no harder than one it misses by δ; 0 is plain least squares.
     """
 
     tip: float = 1.0
     pinch: float = 1.0
-    posture: float = 0.01
+    posture: float = 0.003
+    huber_m: float = 0.01
 
     def __post_init__(self) -> None:
-        for name in ("tip", "pinch", "posture"):
+        for name in ("tip", "pinch", "posture", "huber_m"):
             as_float(getattr(self, name), f"retarget weight {name}", minimum=0.0)
         if self.tip == 0.0 and self.pinch == 0.0:
             raise ConfigError("retarget weights tip and pinch cannot both be 0: nothing would be matched")
@@ -306,9 +311,13 @@ class Retargeter:
         scale: s [-]; :func:`scale_for` the user by default.
         max_iterations: iterations per pose at most.
         tolerance_rad: a pose has converged when an accepted step moves no joint further [rad].
+        tip_offset_m: o, where each finger's scaled tip is measured from [m], shape (4, 3),
+            palm frame: the tip targets are s·h_f + o_f and the pinches follow them,
+            s·(h_f − h_T) + o_f − o_T. Zero (the palm origin) by default;
+            :func:`tip_offsets_onto` pins a human posture onto an Allegro one.
 
     Raises:
-        ConfigError: a scale, iteration count or tolerance out of range.
+        ConfigError: a scale, iteration count, tolerance or offset out of range.
     """
 
     user: UserProfile
@@ -316,8 +325,15 @@ class Retargeter:
     scale: float | None = None
     max_iterations: int = 100
     tolerance_rad: float = 1e-6
+    tip_offset_m: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        offset = np.zeros((4, 3)) if self.tip_offset_m is None else np.asarray(self.tip_offset_m, dtype=float)
+        if offset.shape != (4, 3) or not np.isfinite(offset).all() or np.abs(offset).max() > 0.5:
+            raise ConfigError(
+                f"retarget tip_offset_m must be (4, 3) finite offsets within 0.5 m, got {offset!r}"
+            )
+        object.__setattr__(self, "_tip_offset", np.ascontiguousarray(offset))
         s = scale_for(self.user) if self.scale is None else self.scale
         object.__setattr__(self, "scale", as_float(s, "retarget scale", minimum=0.1, maximum=10.0))
         as_int(self.max_iterations, "retarget max_iterations", minimum=1)
@@ -332,7 +348,7 @@ class Retargeter:
         )
         object.__setattr__(self, "_human_geometry", human)
         w = self.weights
-        object.__setattr__(self, "_weights", np.array([w.tip, w.pinch, w.posture], dtype=float))
+        object.__setattr__(self, "_weights", np.array([w.tip, w.pinch, w.posture, w.huber_m], dtype=float))
 
     def _solve_args(self) -> tuple[Any, ...]:
         return (
@@ -360,7 +376,8 @@ class Retargeter:
             The targets [m], shape (N, 7, 3) (:func:`fingertip_vectors` order).
         """
         human: HumanHandKinematics = self._human  # type: ignore[attr-defined]
-        return self.s * fingertip_vectors(human.tips(poses_rad))
+        offset: FloatArray = self._tip_offset  # type: ignore[attr-defined]
+        return self.s * fingertip_vectors(human.tips(poses_rad)) + fingertip_vectors(offset)
 
     @staticmethod
     def preferred(poses_rad: FloatArray) -> FloatArray:
@@ -517,13 +534,20 @@ class Retargeter:
         if pose.shape != (N_HUMAN,) or not np.isfinite(pose).all():
             raise ConfigError(f"a human pose must be {N_HUMAN} finite angles [rad], got {pose_rad!r}")
         lengths, chain_of, base_pos, base_rot = self._human_geometry  # type: ignore[attr-defined]
-        targets = kernels.human_targets(pose, lengths, chain_of, base_pos, base_rot, self.s)
+        offset = self._tip_offset  # type: ignore[attr-defined]
+        targets = kernels.human_targets(pose, lengths, chain_of, base_pos, base_rot, self.s, offset)
         q_pref = self.preferred(pose[None])[0]
         q = q_pref.copy() if q_last_rad is None else np.array(q_last_rad, dtype=float)
         iterations, converged = kernels.solve_one(q, targets, q_pref, *self._solve_args())
         return RetargetStep(q, int(iterations), bool(converged))
 
-    def joint_jacobian(self, q_rad: FloatArray, pose_rad: FloatArray) -> FloatArray:
+    def joint_jacobian(
+        self,
+        q_rad: FloatArray,
+        pose_rad: FloatArray,
+        *,
+        preferred: Callable[[FloatArray], FloatArray] | None = None,
+    ) -> FloatArray:
         r"""S = ∂q*/∂pose of the retargeted joints at a solution, by the implicit function theorem.
 
         At the optimum ∇_q C(q, pose) = 0, so over the free joints F (those off their
@@ -534,6 +558,8 @@ class Retargeter:
         Args:
             q_rad: the solution for ``pose_rad`` [rad], shape (16,).
             pose_rad: the human pose [rad], shape (10,).
+            preferred: q_pref of poses (N, 10) → (N, 16) [rad], where the solve pulled to
+                another posture than :meth:`preferred` (the last frame's, say).
 
         Returns:
             S [rad/rad], shape (16, 10).
@@ -543,11 +569,12 @@ class Retargeter:
         """
         pose = _check_poses(np.asarray(pose_rad, dtype=float)[None])
         q = np.asarray(q_rad, dtype=float)[None]
-        _, _, H = self.model(q, self.targets(pose), self.preferred(pose))
+        q_pref_of = self.preferred if preferred is None else preferred
+        _, _, H = self.model(q, self.targets(pose), q_pref_of(pose))
         eps = 1e-6
         nudged = pose + np.concatenate([np.eye(N_HUMAN), -np.eye(N_HUMAN)]) * eps
         # ∂(∇_q C)/∂pose by central differences on the human side, which is cheap and smooth.
-        _, g, _ = self.model(np.repeat(q, 2 * N_HUMAN, axis=0), self.targets(nudged), self.preferred(nudged))
+        _, g, _ = self.model(np.repeat(q, 2 * N_HUMAN, axis=0), self.targets(nudged), q_pref_of(nudged))
         dg_dpose = ((g[:N_HUMAN] - g[N_HUMAN:]) / (2 * eps)).T
         free = ~((q[0] <= LOWER_LIMITS + 1e-9) | (q[0] >= UPPER_LIMITS - 1e-9))
         S = np.zeros((N_JOINTS, N_HUMAN))
@@ -574,24 +601,34 @@ class Retargeter:
         q = np.asarray(q_rad, dtype=float)
         n = q.shape[0]
         wt2, wp2, wq2 = self.weights.tip**2, self.weights.pinch**2, self.weights.posture**2
+        delta = self.weights.huber_m
         tips, p, axes = _allegro_chain(q)
         B = np.cross(axes, tips[:, :, None, :] - p)  # (N, finger, joint, 3): J's columns
         r_tip = tips - targets_m[:, :4]
         r_pinch = tips[:, :3] - tips[:, 3:4] - targets_m[:, 4:]
+        miss = np.concatenate([r_tip, r_pinch], axis=1)  # (N, 7, 3)
+        d = np.linalg.norm(miss, axis=-1)
+        w2 = np.array([wt2] * 4 + [wp2] * 3)
+        # Huber: ρ(d) = d²/2 up to δ, δ(d − δ/2) beyond; ω = ρ'(d)/d.
+        linear = d > delta if delta > 0 else np.zeros(d.shape, dtype=bool)
+        rho = np.where(linear, delta * (d - 0.5 * delta), 0.5 * d**2)
+        omega = np.where(linear, delta / np.where(linear, d, 1.0), 1.0)
         dq = q - q_pref_rad
-        cost = 0.5 * (wt2 * (r_tip**2).sum((1, 2)) + wp2 * (r_pinch**2).sum((1, 2)) + wq2 * (dq**2).sum(1))
+        cost = (w2 * rho).sum(axis=1) + 0.5 * wq2 * (dq**2).sum(1)
         # e_f: what each finger's tip carries into the gradient (the thumb's opposes the pinches).
-        e = wt2 * r_tip
-        e[:, :3] += wp2 * r_pinch
-        e[:, 3] -= wp2 * r_pinch.sum(axis=1)
+        e = wt2 * omega[:, :4, None] * r_tip
+        pull = wp2 * omega[:, 4:, None] * r_pinch
+        e[:, :3] += pull
+        e[:, 3] -= pull.sum(axis=1)
         g = np.einsum("nfjc,nfc->nfj", B, e).reshape(n, N_JOINTS) + wq2 * dq
         BtB = np.einsum("nfjc,nhkc->nfhjk", B, B)
         H = np.zeros((n, 4, 4, 4, 4))  # (N, finger, finger, joint, joint)
+        wt_o, wp_o = wt2 * omega[:, :4, None, None], wp2 * omega[:, 4:, None, None]
         for f in range(3):
-            H[:, f, f] = (wt2 + wp2) * BtB[:, f, f]
-            H[:, f, 3] = -wp2 * BtB[:, f, 3]
-            H[:, 3, f] = -wp2 * BtB[:, 3, f]
-        H[:, 3, 3] = (wt2 + 3 * wp2) * BtB[:, 3, 3]
+            H[:, f, f] = (wt_o[:, f] + wp_o[:, f]) * BtB[:, f, f]
+            H[:, f, 3] = -wp_o[:, f] * BtB[:, f, 3]
+            H[:, 3, f] = -wp_o[:, f] * BtB[:, 3, f]
+        H[:, 3, 3] = (wt_o[:, 3] + wp_o.sum(axis=1)) * BtB[:, 3, 3]
         # e · (a_j × B_k) for j ≤ k, mirrored: the second-order part, finger by finger.
         second = np.einsum("nfjkc,nfc->nfjk", np.cross(axes[:, :, :, None, :], B[:, :, None, :, :]), e)
         upper = np.triu(second)
@@ -599,6 +636,16 @@ class Retargeter:
         for f in range(4):
             H[:, f, f] += second[:, f]
         hessian = H.transpose(0, 1, 3, 2, 4).reshape(n, N_JOINTS, N_JOINTS)
+        # Beyond δ, ∇²ρ(r) = ω (I − r̂ r̂ᵀ): no curvature along the miss itself.
+        unit = miss / np.where(d > 0, d, 1.0)[..., None]
+        u = np.zeros((n, 7, N_JOINTS))
+        for v in range(7):
+            f = v % 4 if v < 4 else v - 4
+            u[:, v, 4 * f : 4 * f + 4] = np.einsum("njc,nc->nj", B[:, f], unit[:, v])
+            if v >= 4:
+                u[:, v, 12:16] = -np.einsum("njc,nc->nj", B[:, 3], unit[:, v])
+        drop = np.where(linear, w2 * omega, 0.0)
+        hessian -= np.einsum("nv,nva,nvb->nab", drop, u, u)
         hessian[:, np.arange(N_JOINTS), np.arange(N_JOINTS)] += wq2
         return cost, g, hessian
 
@@ -615,6 +662,32 @@ class Retargeter:
             converged=converged,
             scale=self.s,
         )
+
+
+def tip_offsets_onto(user: UserProfile, pose_rad: FloatArray, q_rad: FloatArray) -> FloatArray:
+    """The tip offsets o under which a human pose's scaled tips land on an Allegro posture's tips.
+
+    With these, :class:`Retargeter` (``tip_offset_m=o``, the user's own scale) takes
+    ``pose_rad`` to ``q_rad``'s tips and pinches exactly, and every other pose to the tips
+    it reaches relative to them: the operator's grasp pinned onto a grasp the Allegro closes.
+
+    Args:
+        user: the operator (the scale follows their hand length).
+        pose_rad: the human pose [rad], shape (10,) (:data:`HUMAN_POSE_COLUMNS`).
+        q_rad: the Allegro posture [rad], shape (16,).
+
+    Returns:
+        o [m], shape (4, 3), palm frame.
+
+    Raises:
+        ConfigError: a pose that is not 10 finite angles, or joints not 16.
+    """
+    pose = _check_poses(np.asarray(pose_rad, dtype=float)[None])
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape != (N_JOINTS,) or not np.isfinite(q).all():
+        raise ConfigError(f"q_rad must be 16 finite joint angles [rad], got shape {q.shape}")
+    tips, _ = allegro_tips(q[None])
+    return np.asarray(tips[0] - scale_for(user) * HumanHandKinematics(user).tips(pose)[0])
 
 
 def vector_error_m(q_rad: FloatArray, targets_m: FloatArray) -> FloatArray:
