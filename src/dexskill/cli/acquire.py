@@ -89,7 +89,7 @@ def acquire(
         str,
         typer.Option(
             help="The hand in the world: human (the operator's own, from the user profile) or allegro "
-            "(through the tripod mapping)."
+            "(through the retargeter pinned to the tripod, docs/retargeting.md)."
         ),
     ] = "human",
     extract_name: Annotated[
@@ -163,6 +163,7 @@ def acquire(
                 episode=episode,
                 on_sample=on_sample,
                 overwrite=overwrite,
+                user=profile,
             )
     stored = None
     if extract_name is not None and result:
