@@ -10,14 +10,28 @@ import numpy as np
 import pytest
 
 from dexskill.sim import Recorder, World, WorldConfig, load_object
+from dexskill.viewer.virtual_contacts import PLANE_SERIES, POINT_SERIES, VirtualContacts
 from tests.viewer.browser import chromium_path
 
 N_STEPS = 40
+SERIES_EVERY = 10
+"""The recording's virtual contacts are written every this many steps, from step 10 on."""
+SERIES_OFFSET_M = np.array([0.0, 0.004, 0.0])
+"""The recorded P_i lie this far from the commanded joints' pads [m], so that a replay tells them apart."""
+
+
+def recorded_virtual(step: int, q_cmd: np.ndarray) -> VirtualContacts:
+    """The virtual contacts the recording holds for ``step`` (a multiple of :data:`SERIES_EVERY`)."""
+    base = VirtualContacts.of_commanded(q_cmd)
+    return VirtualContacts(base.points_palm + SERIES_OFFSET_M * (step // SERIES_EVERY), base.planes_palm)
 
 
 @pytest.fixture(scope="package")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """40 steps of the Allegro closing its fingers (uncompiled world, about a second to make)."""
+    """40 steps of the Allegro closing its fingers (uncompiled world, about a second to make).
+
+    From step 10 on, every 10 steps, it holds the optional virtual contacts (:func:`recorded_virtual`).
+    """
     path = tmp_path_factory.mktemp("viewer") / "recording.h5"
     world = World(load_object("bottle"), config=WorldConfig(compiled=False))
     hand = world.hand
@@ -26,7 +40,24 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
         recorder.begin_episode("close", attrs={**world.episode_attrs(), "force_n": 5.0})
         world.attach_recorder(recorder)
         world.command_joints(q_goal)
-        world.step(N_STEPS)
+        for i in range(N_STEPS):
+            world.step(1)
+            if i >= SERIES_EVERY and i % SERIES_EVERY == 0:
+                virtual = recorded_virtual(i, world.q_target)
+                for name, value in ((POINT_SERIES, virtual.points_palm), (PLANE_SERIES, virtual.planes_palm)):
+                    recorder.append_series(name, world.time_s, value, unit="m", frame="palm", description="-")
+    return path
+
+
+@pytest.fixture(scope="package")
+def old_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """5 steps without the optional series, as every recording before them."""
+    path = tmp_path_factory.mktemp("viewer-old") / "old.h5"
+    world = World(load_object("bottle"), config=WorldConfig(compiled=False))
+    with Recorder(path, mode="w") as recorder:
+        recorder.begin_episode("old", attrs=world.episode_attrs())
+        world.attach_recorder(recorder)
+        world.step(5)
     return path
 
 

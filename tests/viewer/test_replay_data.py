@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from dexskill.core.errors import StoreError
-from dexskill.hands.allegro import FINGERS, forward_kinematics
-from dexskill.sim import load_episode
+from dexskill.core.errors import ConfigError, StoreError
+from dexskill.hands.allegro import FINGERS, Finger, forward_kinematics
+from dexskill.sim import Recorder, load_episode
+from dexskill.sim.recording_series import read_series
 from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.viewer import Kinematics, RecordingStream
 from dexskill.viewer.recording_stream import PLOT_POINTS
 from dexskill.viewer.replay import recorded_world
-from tests.viewer.conftest import N_STEPS
+from tests.viewer.conftest import N_STEPS, SERIES_EVERY, recorded_virtual
 
 
 def test_a_streamed_step_is_the_step_the_reader_loads(recording: Path) -> None:
@@ -63,3 +65,44 @@ def test_the_posed_links_are_the_hand_s_forward_kinematics(recording: Path) -> N
             np.testing.assert_allclose(snap.xpos_world[body], fk.p_palm_link[finger.value, j], atol=1e-12)
     body = world.model.body("object").id
     np.testing.assert_allclose(snap.xpos_world[body], step.object_pos, atol=1e-12)
+
+
+def test_the_recorded_virtual_contacts_are_read_back_for_the_steps_they_cover(recording: Path) -> None:
+    """The optional series: the row at or before each step, none before the first or long after."""
+    with RecordingStream(recording) as stream:
+        assert stream.has_virtual_contacts
+        assert stream.virtual_contacts(SERIES_EVERY - 1) is None  # before the first row
+        for i in (SERIES_EVERY, 25, N_STEPS - 1):
+            row = (i // SERIES_EVERY) * SERIES_EVERY
+            virtual = stream.virtual_contacts(i)
+            assert virtual is not None, i
+            expected = recorded_virtual(row, stream.step(row).q_cmd)
+            np.testing.assert_array_equal(virtual.points_palm, expected.points_palm)
+            np.testing.assert_array_equal(virtual.planes_palm, expected.planes_palm)
+
+
+def test_a_recording_without_the_series_still_opens_and_replays_the_commanded_points(
+    old_recording: Path,
+) -> None:
+    with RecordingStream(old_recording) as stream:
+        assert not stream.has_virtual_contacts and stream.n_steps == 5
+        assert stream.virtual_contacts(4) is None
+        world = recorded_world(stream)
+        snap = Kinematics(world.model, has_object=True).snapshot(stream.step(4), virtual=None)
+        # Two paths: the pads' centres of the commanded joints against MuJoCo's pad sites when the
+        # commanded joints are the measured ones.
+        commanded = snap.virtual_contacts
+        pose = Kinematics(world.model, has_object=True).snapshot(
+            dataclasses.replace(stream.step(4), q=stream.step(4).q_cmd)
+        )
+    for k, finger in enumerate((Finger.INDEX, Finger.MIDDLE, Finger.THUMB)):
+        np.testing.assert_allclose(commanded.points_palm[k], pose.pad_pos_world[finger.value], atol=1e-9)
+
+
+def test_a_series_sample_of_another_shape_is_refused_naming_the_series(tmp_path: Path) -> None:
+    with Recorder(tmp_path / "r.h5", mode="w") as recorder:
+        recorder.begin_episode("e")
+        recorder.append_series("p", 0.0, np.zeros(3), unit="m", frame="palm", description="-")
+        with pytest.raises(ConfigError, match=r"series 'p'.*\(4,\)"):
+            recorder.append_series("p", 0.1, np.zeros(4), unit="m", frame="palm", description="-")
+        assert read_series(recorder._require_file()["e"], "p") is not None

@@ -26,6 +26,7 @@ from dexskill.core.errors import ConfigError, StoreError
 from dexskill.sim.episode_attrs import RESERVED_EPISODE_ATTRS as RESERVED_EPISODE_ATTRS
 from dexskill.sim.episode_attrs import AttrValue, check_attrs, check_episode_name
 from dexskill.sim.recording_create import open_for_writing
+from dexskill.sim.recording_series import SERIES_GROUP
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import PACKED_FIELDS, PACKS, STEP_FIELDS, FieldSpec, StepValues
 
@@ -280,6 +281,57 @@ class Recorder:
         self._n_buffered += 1
         if self._n_buffered == self._chunk_steps or _now() >= self._flush_due:
             self._flush()
+
+    def append_series(
+        self, name: str, t_s: float, value: np.ndarray, *, unit: str, frame: str, description: str
+    ) -> None:
+        """Append one sample of an optional series that is not a per-step field (a controller's state).
+
+        A series lives in the episode's ``series/<name>`` group as ``t_s`` (k,) and ``value``
+        (k, *shape), sampled when its writer likes; recordings without it read as before
+        (:func:`dexskill.sim.recording_series.read_series`). Its rows reach the file with the steps'.
+
+        Args:
+            name: the series' name (a valid group name).
+            t_s: the sample's simulation time [s].
+            value: the sample; every sample of a series has the first one's shape.
+            unit: the values' unit, stored with them.
+            frame: their frame, stored with them.
+            description: what they are, stored with them.
+
+        Raises:
+            ConfigError: no episode is open, a bad name, or a shape unlike the series' first.
+            StoreError: the series cannot be written.
+        """
+        if self._group is None:
+            raise ConfigError("append_series() needs an open episode: call begin_episode(name) first")
+        name = check_episode_name(name)
+        row = np.asarray(value, dtype=np.float64)
+        try:
+            group = self._group.require_group(f"{SERIES_GROUP}/{name}")
+            if "value" not in group:
+                group.create_dataset("t_s", shape=(0,), maxshape=(None,), chunks=(256,), dtype=np.float64)
+                values = group.create_dataset(
+                    "value",
+                    shape=(0, *row.shape),
+                    maxshape=(None, *row.shape),
+                    chunks=(256, *row.shape),
+                    dtype=np.float64,
+                )
+                values.attrs["unit"], values.attrs["frame"] = unit, frame
+                values.attrs["description"] = description
+            times, values = group["t_s"], group["value"]
+            if values.shape[1:] != row.shape:
+                raise ConfigError(
+                    f"series {name!r}: a sample of shape {row.shape}, the series holds {values.shape[1:]}"
+                )
+            k = times.shape[0]
+            times.resize(k + 1, axis=0)
+            values.resize(k + 1, axis=0)
+            times[k] = float(t_s)
+            values[k] = row
+        except OSError as exc:
+            raise StoreError(f"cannot write series {name!r} to {self._path}: {exc}") from exc
 
     def _flush(self) -> None:
         """Write the rows not yet in the file and flush; a full buffer then starts the next chunk.

@@ -2,8 +2,9 @@
 
 Opening reads the episode's attributes and its time axis only, so a 10-minute
 recording opens as fast as a short one; a frame is one row of each dataset; a
-plot's series are read at most :data:`PLOT_POINTS` rows apart. The file opens
-through the recording reader's safety checks, and nothing else is opened.
+plot's series are read at most :data:`PLOT_POINTS` rows apart; the optional
+virtual contacts are read by the row too. The file opens through the recording
+reader's safety checks, and nothing else is opened.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import numpy as np
 from dexskill.core.errors import StoreError
 from dexskill.sim import StepRecord
 from dexskill.sim.recording_file import episode_names, open_for_reading, python_attrs
+from dexskill.sim.recording_series import SERIES_GROUP
 from dexskill.sim.step_schema import FIELD_NAMES, STEP_FIELDS
+from dexskill.viewer.virtual_contacts import MAX_SERIES_AGE_S, PLANE_SERIES, POINT_SERIES, VirtualContacts
 
 PLOT_POINTS = 2000
 """Most points a replay plot's series holds."""
@@ -58,6 +61,7 @@ class RecordingStream:
             self.attrs: dict[str, Any] = python_attrs(group.attrs)
             self.n_steps = min(d.shape[0] for d in self._datasets.values())
             self.t_s = np.asarray(self._datasets["t_s"][: self.n_steps], dtype=float)
+            self._virtual = _virtual_series(group)
         except (OSError, KeyError, RuntimeError) as exc:
             self._file.close()
             raise StoreError(f"cannot read {self.path} (corrupt?): {exc}") from exc
@@ -115,6 +119,30 @@ class RecordingStream:
         except (OSError, RuntimeError) as exc:
             raise StoreError(f"cannot read step {i} of {self.path} (corrupt?): {exc}") from exc
 
+    @property
+    def has_virtual_contacts(self) -> bool:
+        """The episode holds the controller's virtual contacts (an optional series)."""
+        return self._virtual is not None
+
+    def virtual_contacts(self, i: int) -> VirtualContacts | None:
+        """The controller's virtual contacts recorded last at or before step ``i``.
+
+        Args:
+            i: the step's index, 0 … n_steps − 1.
+
+        Returns:
+            Them; None where the episode holds none, or none within
+            :data:`MAX_SERIES_AGE_S` before the step (the closing routine, the release).
+        """
+        if self._virtual is None:
+            return None
+        t_s, points, planes = self._virtual
+        t = float(self.t_s[i])
+        k = int(np.searchsorted(t_s, t + 1e-12, side="right")) - 1
+        if k < 0 or t - t_s[k] > MAX_SERIES_AGE_S:
+            return None
+        return VirtualContacts(np.asarray(points[k], dtype=float), np.asarray(planes[k], dtype=float))
+
     def series(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """A field over the whole episode, at most :data:`PLOT_POINTS` steps, evenly spaced.
 
@@ -127,3 +155,21 @@ class RecordingStream:
         stride = max(1, -(-self.n_steps // PLOT_POINTS))
         rows = slice(0, self.n_steps, stride)
         return self.t_s[rows], np.asarray(self._datasets[name][rows])
+
+
+def _virtual_series(group: h5py.Group) -> tuple[np.ndarray, h5py.Dataset, h5py.Dataset] | None:
+    """The virtual contacts' times (read) and value datasets (read by the row); None when absent."""
+    found = []
+    for name in (POINT_SERIES, PLANE_SERIES):
+        series = group.get(f"{SERIES_GROUP}/{name}")
+        if not isinstance(series, h5py.Group):
+            return None
+        times, values = series.get("t_s"), series.get("value")
+        if not (isinstance(times, h5py.Dataset) and isinstance(values, h5py.Dataset)):
+            return None
+        found.append((times, values))
+    (times, points), (_, planes) = found
+    n = min(times.shape[0], points.shape[0], planes.shape[0])
+    if points.shape[1:] != (3, 3) or planes.shape[1:] != (3, 4, 4) or n == 0:
+        return None
+    return np.asarray(times[:n], dtype=float), points, planes

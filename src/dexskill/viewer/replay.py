@@ -19,6 +19,7 @@ import numpy as np
 from dexskill.core.config import parse_toml
 from dexskill.core.errors import StoreError
 from dexskill.hands.allegro import FINGERS
+from dexskill.hands.hand_model import HandKind
 from dexskill.sim import World, WorldConfig, object_from_dict
 from dexskill.sim.step_record import StepRecord
 from dexskill.skills.demonstration import episode_hand
@@ -90,7 +91,7 @@ class ReplayViewer:
             self.stream.close()
             raise
         gui = self.server.viser.gui
-        self.scene = SceneView(self.server.viser, world.model)
+        self.scene = SceneView(self.server.viser, world.model, allegro=world.hand.kind is HandKind.ALLEGRO)
         t0, t1 = float(self.stream.t_s[0]), float(self.stream.t_s[-1])
         with gui.add_folder("Timeline"):
             self.time_slider = gui.add_slider(
@@ -157,7 +158,7 @@ class ReplayViewer:
         Returns:
             The frame.
         """
-        return self._kinematics.snapshot(self.stream.step(i))
+        return self._kinematics.snapshot(self.stream.step(i), virtual=self.stream.virtual_contacts(i))
 
     def show_index(self, i: int) -> None:
         """Draw step ``i`` and move the plots' cursor to it.

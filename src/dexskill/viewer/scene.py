@@ -1,9 +1,10 @@
-"""The 3-D scene on the page: the world's geoms, contact force arrows and the pads' tactile maps.
+"""The 3-D scene on the page: the world's geoms, contact forces, tactile maps, virtual contacts.
 
 :class:`SceneView` adds one mesh per geom of the world's model under its body's
-frame once, then moves the bodies, redraws the arrows and recolours the pads for
-every :class:`~dexskill.viewer.snapshot.Snapshot`. The palm frame is the world
-frame with gravity along −x, so the page's up is +x.
+frame once, then moves the bodies, redraws the arrows, recolours the pads and
+moves P_I, P_M, P_T and their working planes (togglable) for every
+:class:`~dexskill.viewer.snapshot.Snapshot`. The palm frame is the world frame
+with gravity along −x, so the page's up is +x.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import viser
+import viser.transforms as vtf
 
+from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.devices.tactile import COLUMNS, NEWTONS_PER_COUNT, ROWS, TEXEL_PITCH_M, texel_centres_pad
 from dexskill.hands.allegro import FINGERS
 from dexskill.sim.scene import FLOOR_X_M
@@ -19,11 +22,16 @@ from dexskill.sim.tactile_maps import force_colours
 from dexskill.sim.world_config import GRASP_SITE_PALM
 from dexskill.viewer.model_geoms import geom_meshes
 from dexskill.viewer.snapshot import Snapshot
+from dexskill.viewer.virtual_contacts import VirtualContacts
 
 ARROW_M_PER_N = 0.005
 """Length of a contact force arrow per newton [m/N]: 5 mm per N."""
 CAMERA_OFFSET_M = np.array([0.16, 0.2, 0.14])
 """The page's first camera, from the grasp site [m], world frame: above the palm, to its side."""
+PLANE_HALF_M = 0.03
+"""Half the side of the square drawn of each working plane, centred under its finger's P_i [m]."""
+VIRTUAL_COLOURS = ((240, 180, 0), (200, 60, 220), (40, 200, 90))
+"""P_I, P_M, P_T and their planes: amber, violet, green."""
 _PAD_LIFT_M = 0.0008  # the map floats just outside the pad's surface, so it is not hidden in it
 
 
@@ -38,9 +46,11 @@ class SceneView:
     Args:
         server: the viser server (its scene is shared by every client).
         model: the world's model; its geoms are drawn.
+        allegro: its hand is the Allegro: without a controller's own, the P_i and planes
+            drawn are those of its commanded joints (none are drawn for another hand).
     """
 
-    def __init__(self, server: viser.ViserServer, model: mujoco.MjModel) -> None:
+    def __init__(self, server: viser.ViserServer, model: mujoco.MjModel, *, allegro: bool = True) -> None:
         self._server = server
         scene = server.scene
         scene.set_up_direction("+x")
@@ -59,19 +69,7 @@ class SceneView:
             position=(FLOOR_X_M, 0, 0),
         )
         self._bodies: dict[int, viser.FrameHandle] = {}
-        for geom in geom_meshes(model):
-            if geom.body not in self._bodies:
-                self._bodies[geom.body] = scene.add_frame(
-                    f"/world/{model.body(geom.body).name or geom.body}", show_axes=False
-                )
-            body = self._bodies[geom.body]
-            scene.add_mesh_simple(
-                f"{body.name}/{geom.name}",
-                vertices=geom.vertices_body,
-                faces=geom.faces,
-                color=_rgb(geom.rgba),
-                opacity=float(geom.rgba[3]) if geom.rgba[3] < 1.0 else None,
-            )
+        self.set_model(model, allegro=allegro)
         # The pads' texels as one cloud of squares, recoloured each frame: no image to encode.
         self._texels_pad = texel_centres_pad().reshape(-1, 3) + np.array([0.0, 0.0, _PAD_LIFT_M])
         self._texels = scene.add_point_cloud(
@@ -85,6 +83,84 @@ class SceneView:
         self.show_arrows = True
         self.show_sensed = True
         self._sensed: viser.PointCloudHandle | None = None
+        with server.gui.add_folder("Scene"):
+            self.points_toggle = server.gui.add_checkbox("virtual contacts P_i", initial_value=True)
+            self.planes_toggle = server.gui.add_checkbox("working planes", initial_value=True)
+        self._virtual_points = scene.add_point_cloud(
+            "/virtual/points",
+            points=np.zeros((len(REGULATED_FINGERS), 3), np.float32),
+            colors=np.array(VIRTUAL_COLOURS, np.uint8),
+            point_size=0.006,
+            point_shape="circle",
+        )
+        h = PLANE_HALF_M
+        square = np.array([[-h, 0, -h], [h, 0, -h], [h, 0, h], [-h, 0, h]], np.float32)
+        self._planes: list[viser.FrameHandle] = []
+        for finger, colour in zip(REGULATED_FINGERS, VIRTUAL_COLOURS, strict=True):
+            frame = scene.add_frame(f"/virtual/plane_{finger.label}", show_axes=False)
+            scene.add_mesh_simple(
+                f"{frame.name}/square",
+                vertices=square,
+                faces=np.array([[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]]),
+                color=colour,
+                opacity=0.25,
+            )
+            self._planes.append(frame)
+        self.points_toggle.on_update(lambda _e: self._set_visible())
+        self.planes_toggle.on_update(lambda _e: self._set_visible())
+        self.virtual_shown: VirtualContacts | None = None
+        """The virtual contacts drawn last."""
+
+    def set_model(self, model: mujoco.MjModel, *, allegro: bool = True) -> None:
+        """Draw another world's geoms instead of those drawn (a session's next demonstration).
+
+        Args:
+            model: the world's model; its geoms are drawn.
+            allegro: its hand is the Allegro (whose commanded joints give P_i).
+        """
+        scene = self._server.scene
+        for frame in self._bodies.values():
+            frame.remove()
+        self._bodies = {}
+        for geom in geom_meshes(model):
+            if geom.body not in self._bodies:
+                self._bodies[geom.body] = scene.add_frame(
+                    f"/world/{model.body(geom.body).name or geom.body}", show_axes=False
+                )
+            body = self._bodies[geom.body]
+            scene.add_mesh_simple(
+                f"{body.name}/{geom.name}",
+                vertices=geom.vertices_body,
+                faces=geom.faces,
+                color=_rgb(geom.rgba),
+                opacity=float(geom.rgba[3]) if geom.rgba[3] < 1.0 else None,
+            )
+        self.model = model
+        """The model whose geoms are drawn."""
+        self.allegro = allegro
+        """The model's hand is the Allegro: its commanded joints give P_i when no controller does."""
+
+    def _set_visible(self) -> None:
+        shown = self.virtual_shown is not None
+        self._virtual_points.visible = shown and bool(self.points_toggle.value)
+        for frame in self._planes:
+            frame.visible = shown and bool(self.planes_toggle.value)
+
+    def plane_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Where the square of finger ``k``'s working plane is drawn: (centre [m], w x y z), world frame.
+
+        Args:
+            k: index, middle or thumb: 0, 1 or 2.
+
+        Returns:
+            Its centre (3,) and orientation (4,).
+        """
+        return np.array(self._planes[k].position), np.array(self._planes[k].wxyz)
+
+    @property
+    def virtual_points_drawn(self) -> np.ndarray:
+        """The P_i drawn now [m], world frame, (3, 3)."""
+        return np.array(self._virtual_points.points, dtype=float)
 
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -124,6 +200,8 @@ class SceneView:
             snap: the frame.
         """
         step = snap.step
+        if len(snap.xpos_world) != self.model.nbody:
+            return  # a frame of the world before the one drawn now
         with self._server.atomic():
             for body, frame in self._bodies.items():
                 frame.position = snap.xpos_world[body]
@@ -134,6 +212,27 @@ class SceneView:
             ).reshape(-1, 3)
             self._draw_arrows(step.truth_point_world, step.truth_normal_world, step.truth_force_n)
             self._draw_sensed(step.contact_point_palm)
+            self._draw_virtual(snap)
+
+    def _draw_virtual(self, snap: Snapshot) -> None:
+        # Only the Allegro's commanded joints give P_i; another hand shows a controller's own or none.
+        virtual = snap.virtual_contacts if snap.virtual is not None or self.allegro else None
+        shown = virtual is not None and bool(np.isfinite(virtual.points_palm).all())
+        self._virtual_points.visible = shown and bool(self.points_toggle.value)
+        for frame in self._planes:
+            frame.visible = shown and bool(self.planes_toggle.value)
+        if virtual is None or not shown:
+            self.virtual_shown = None
+            return
+        points = virtual.points_palm
+        self._virtual_points.points = points.astype(np.float32)
+        for frame, point, T in zip(self._planes, points, virtual.planes_palm, strict=True):
+            R, origin = T[:3, :3], T[:3, 3]
+            # The square lies in the plane, under the point: P_i projected along the plane's normal y.
+            local = R.T @ (point - origin)
+            frame.position = origin + R @ np.array([local[0], 0.0, local[2]])
+            frame.wxyz = vtf.SO3.from_matrix(R).wxyz
+        self.virtual_shown = virtual
 
     def _draw_arrows(self, points: np.ndarray, normals: np.ndarray, forces_n: np.ndarray) -> None:
         ok = np.isfinite(points).all(axis=1) & np.isfinite(normals).all(axis=1) & (forces_n > 0)

@@ -15,6 +15,7 @@ import numpy as np
 from dexskill.hands.allegro import N_JOINTS
 from dexskill.sim import StepRecord, World
 from dexskill.sim.scene import SceneIds
+from dexskill.viewer.virtual_contacts import VirtualContacts
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +28,8 @@ class Snapshot:
         xquat_world: every body's orientation w x y z, world frame, (nbody, 4).
         pad_pos_world: each pad's centre [m], world frame, (4, 3).
         pad_rot_world: each pad's axes as columns, world frame, (4, 3, 3).
+        virtual: the virtual contact points and working planes; None: those of the step's
+            commanded joints (:meth:`VirtualContacts.of_commanded`).
     """
 
     step: StepRecord
@@ -34,13 +37,20 @@ class Snapshot:
     xquat_world: np.ndarray
     pad_pos_world: np.ndarray
     pad_rot_world: np.ndarray
+    virtual: VirtualContacts | None = None
+
+    @property
+    def virtual_contacts(self) -> VirtualContacts:
+        """P_i and Π_i of this frame: :attr:`virtual`, or those of the commanded joints."""
+        return self.virtual if self.virtual is not None else VirtualContacts.of_commanded(self.step.q_cmd)
 
     @classmethod
-    def of_world(cls, world: World) -> Snapshot:
+    def of_world(cls, world: World, *, virtual: VirtualContacts | None = None) -> Snapshot:
         """The world's current state, copied so that the next step cannot change it.
 
         Args:
             world: the running world.
+            virtual: the running controller's virtual contacts, if one runs.
 
         Returns:
             Its snapshot.
@@ -52,6 +62,7 @@ class Snapshot:
             xquat_world=data.xquat.copy(),
             pad_pos_world=data.site_xpos[sites].copy(),
             pad_rot_world=data.site_xmat[sites].reshape(-1, 3, 3).copy(),
+            virtual=virtual,
         )
 
 
@@ -74,11 +85,12 @@ class Kinematics:
         self._object_qpos = ids.object_qpos
         self._sites = ids.pad_sites
 
-    def snapshot(self, step: StepRecord) -> Snapshot:
+    def snapshot(self, step: StepRecord, *, virtual: VirtualContacts | None = None) -> Snapshot:
         """The frame of ``step``: its joints and object pose put into the model, forward kinematics run.
 
         Args:
             step: a recorded step.
+            virtual: the controller's virtual contacts recorded for it, if any.
 
         Returns:
             The step with every body's and pad's pose.
@@ -95,4 +107,5 @@ class Kinematics:
             xquat_world=data.xquat.copy(),
             pad_pos_world=data.site_xpos[self._sites].copy(),
             pad_rot_world=data.site_xmat[self._sites].reshape(-1, 3, 3).copy(),
+            virtual=virtual,
         )
