@@ -22,6 +22,7 @@ from dexskill.cli.sim import force_regulation
 from dexskill.cli.view import DEFAULT_HOST, DEFAULT_PORT, HostOpt, LiveHook, PortOpt, ViewOpt, live_view
 from dexskill.control import PAPER_PROTOCOL, Direction, ForceRegulation, Phase, load_protocol
 from dexskill.control.force_regulation import ThumbTarget
+from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write, atomic_write_text, output_dir
 from dexskill.experiments.hand_backend import HandBackend
@@ -29,6 +30,7 @@ from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
 from dexskill.experiments.rotation_run import RotationRun, Sample
 from dexskill.sim import Recorder, World, load_object, shipped_objects
+from dexskill.viewer.virtual_contacts import record_virtual_contacts
 
 
 def _protocol(text: str) -> tuple[Phase, ...]:
@@ -85,7 +87,16 @@ def run_one(
             if live is not None:
                 live.attach(world)
 
+        controllers: list[VirtualContactController] = []
+
+        def on_controller(controller: VirtualContactController) -> None:
+            controllers.append(controller)
+            if live is not None:
+                live.bind(controller)
+
         def on_sample(world: World, sample: Sample) -> None:
+            if recorder is not None and controllers and sample.stage != "release":
+                record_virtual_contacts(recorder, world.time_s, controllers[0])
             if film:
                 turn = np.degrees(sample.true_angle_rad)
                 film[0].capture(f"{sample.stage}  t = {world.time_s:.2f} s  turn {turn:+.1f} deg")
@@ -97,7 +108,13 @@ def run_one(
                 live.offer(world, target_n=target_n, values=(sample.epsilon, sample.friction_margin_n))
 
         run = run_rotation(
-            spec, options, on_sample=on_sample, prepare=prepare, directions=directions, backend=backend
+            spec,
+            options,
+            on_sample=on_sample,
+            prepare=prepare,
+            directions=directions,
+            backend=backend,
+            on_controller=on_controller,
         )
         if recorder is not None:
             recorder.end_episode(attrs={"dropped": run.dropped, "grasp": run.grasp_status})

@@ -12,6 +12,7 @@ import typer
 
 from dexskill.cli.output import err
 from dexskill.control import Direction
+from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.sim import World
 from dexskill.skills import SkillStore, db_path
 from dexskill.viewer import BindAddress, LiveView, SkillBrowser, open_replay
@@ -105,16 +106,36 @@ class LiveHook:
         self.address = address
         self.extra_plot = extra_plot
         self.view: LiveView | None = None
+        self.world: World | None = None
 
     def attach(self, world: World) -> None:
-        """Serve the page for ``world`` and print its URL.
+        """Serve the page for ``world`` and print its URL; a later world is drawn on the same page.
 
         Args:
             world: the run's world, before it moves.
         """
-        if self.address is not None and self.view is None:
+        if self.address is None:
+            return
+        self.world = world
+        if self.view is None:
             self.view = LiveView(world, address=self.address, extra_plot=self.extra_plot)
             err.print(f"live view: open {self.view.url}")
+        else:
+            self.view.show_world(world)
+
+    def offer_attached(self) -> None:
+        """Give the page a frame of the world attached last, if one is due (an assistant's step)."""
+        if self.view is not None and self.world is not None:
+            self.view.offer(self.world)
+
+    def bind(self, controller: VirtualContactController) -> None:
+        """Give the page the run's rotation controller (`LiveView.bind`).
+
+        Args:
+            controller: the controller, once the grasp has settled.
+        """
+        if self.view is not None:
+            self.view.bind(controller)
 
     def offer(self, world: World, *, target_n: float = float("nan"), values: tuple[float, ...] = ()) -> None:
         """Give the page a frame if one is due (`LiveView.offer`).

@@ -168,6 +168,7 @@ class _Runner:
     on_sample: Callable[[World, Sample], None] | None = None
     directions: Iterable[Direction] | None = None
     backend: HandBackend | None = None
+    on_controller: Callable[[VirtualContactController], None] | None = None
     world: World = field(init=False)
     hand: CommandedHand = field(init=False)
     """What the controller drives: the world itself, or a backend's driver of the world."""
@@ -272,6 +273,8 @@ class _Runner:
             run.message = f"{self.spec.name} slipped out of the grasp when it was let go{felt}"
             return run
         controller = VirtualContactController(h, routine.commanded, opts.controller)
+        if self.on_controller is not None:
+            self.on_controller(controller)
         # Angles count from here: the grasp has settled, the rotation starts (truth and estimate alike).
         self._estimator.reset(h.joint_positions(), h.tactile_frames())
         self._quat0 = w.object_pose()[1]
@@ -437,6 +440,7 @@ def run_rotation(
     prepare: Callable[[World], None] | None = None,
     directions: Iterable[Direction] | None = None,
     backend: HandBackend | None = None,
+    on_controller: Callable[[VirtualContactController], None] | None = None,
 ) -> RotationRun:
     """Run the experiment on one object.
 
@@ -453,6 +457,8 @@ def run_rotation(
         backend: the hand the controller drives, built on the world (the emulated
             CAN bus and serial ports of :mod:`dexskill.sim.emulators`); the world
             itself when None. The metrics read the world's truth either way.
+        on_controller: sees the rotation controller once the grasp has settled, before its
+            first iteration (the web viewer reads its virtual points and sets its F_d).
 
     Returns:
         The run: its samples, phases and end, with ``metrics()``.
@@ -465,7 +471,7 @@ def run_rotation(
     plan = None
     if setup is None:
         setup, plan = planned_setup(spec, force_n=opts.regulation.targets_n[0])
-    runner = _Runner(spec, opts, setup, on_sample, directions, backend)
+    runner = _Runner(spec, opts, setup, on_sample, directions, backend, on_controller)
     if plan is not None:
         runner.run.plan = {
             "epsilon": plan.epsilon,

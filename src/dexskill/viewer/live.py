@@ -4,7 +4,8 @@ The simulation calls :meth:`LiveView.offer` as often as it likes. At most
 ``rate_hz`` times a second the world is copied into a one-frame slot (a few
 arrays, no drawing) and the simulation goes on; a drawing thread sends the
 newest frame to the browsers and skips any it was too slow for. Physics never
-waits for the page.
+waits for the page. A rotation controller bound with :meth:`LiveView.bind`
+gets the console's grip-force target and shows its virtual contact points.
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from types import TracebackType
 
 import numpy as np
 
+from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.core.config import as_float
 from dexskill.hands.allegro import FINGERS
+from dexskill.hands.hand_model import HandKind
 from dexskill.sim import World
 from dexskill.viewer.address import LOOPBACK, BindAddress
 from dexskill.viewer.console import OperatorConsole
@@ -26,6 +29,7 @@ from dexskill.viewer.scene import SceneView
 from dexskill.viewer.server import ViewerServer
 from dexskill.viewer.snapshot import Snapshot
 from dexskill.viewer.tactile_panel import tactile_panel
+from dexskill.viewer.virtual_contacts import VirtualContacts
 
 DEFAULT_RATE_HZ = 25.0
 """Frames a second the live view takes from the simulation."""
@@ -58,7 +62,7 @@ class LiveView:
         self.period_s = 1.0 / as_float(rate_hz, "rate_hz", minimum=1.0, maximum=120.0, unit="Hz")
         self.server = ViewerServer(address, label="dexskill: live")
         gui = self.server.viser.gui
-        self.scene = SceneView(self.server.viser, world.model)
+        self.scene = SceneView(self.server.viser, world.model, allegro=world.hand.kind is HandKind.ALLEGRO)
         self.console = OperatorConsole(gui, world.hand)
         with gui.add_folder("Plots"):
             self.force_plot = TimePlot(
@@ -95,6 +99,23 @@ class LiveView:
         """The page's address."""
         return self.server.url
 
+    def show_world(self, world: World) -> None:
+        """Draw another world from now on (an assistant session's next demonstration).
+
+        Args:
+            world: the world; frames offered from now on come from it.
+        """
+        if world.model is not self.scene.model:
+            self.scene.set_model(world.model, allegro=world.hand.kind is HandKind.ALLEGRO)
+
+    def bind(self, controller: VirtualContactController) -> None:
+        """Show ``controller``'s virtual contacts and let the console's grip force set its F_d.
+
+        Args:
+            controller: the run's rotation controller, once it exists.
+        """
+        self.console.bind(controller)
+
     def offer(self, world: World, *, target_n: float = float("nan"), values: Sequence[float] = ()) -> bool:
         """A frame from the simulation thread, taken if one is due; never waits for the page.
 
@@ -114,7 +135,9 @@ class LiveView:
         if now < self._next_s:
             return False
         self._next_s = now + self.period_s
-        snap = Snapshot.of_world(world)
+        controller = self.console.controller
+        virtual = VirtualContacts.of_controller(controller) if controller is not None else None
+        snap = Snapshot.of_world(world, virtual=virtual)
         with self._cond:
             self._slot = (snap, (target_n, *values), now)  # a frame not drawn yet is replaced: dropped
             self.taken += 1
