@@ -25,11 +25,22 @@ def open_page(browser: Any, url: str) -> Any:
     """A 960×640 page at ``url`` once viser's canvas is up, the software-WebGL notice closed."""
     page = browser.new_page(viewport={"width": 960, "height": 640})
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=60_000)
+    # The plots' canvases come and go with their folders: wait for one that is shown.
+    page.wait_for_selector("canvas >> visible=true", timeout=60_000)
     notice = page.locator(".mantine-Notification-closeButton")
     if notice.count():
-        notice.first.click()
+        try:
+            notice.first.click(timeout=3000, force=True)
+        except Exception as exc:  # the notice slid away while it was clicked: closing it is a nicety
+            if type(exc).__name__ != "TimeoutError":
+                raise
     return page
+
+
+def scene_box(page: Any) -> dict[str, float]:
+    """The bounding box of the 3-D canvas: the largest canvas shown (the plots' are smaller)."""
+    boxes = [b for c in page.locator("canvas >> visible=true").all() if (b := c.bounding_box())]
+    return max(boxes, key=lambda b: b["width"] * b["height"])
 
 
 def row_input(page: Any, label: str) -> Any:

@@ -11,14 +11,23 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 import pytest
 
+from dexskill.cli.view import LiveHook
 from dexskill.control import Direction
-from dexskill.hands.allegro import FINGERS, forward_kinematics
-from dexskill.sim import World, WorldConfig
+from dexskill.control.force_regulation import REGULATED_FINGERS
+from dexskill.control.virtual_contact import VirtualContactConfig, VirtualContactController
+from dexskill.experiments.acquisition import acquisition_world
+from dexskill.hands import human_hand
+from dexskill.hands.allegro import FINGERS, Finger, forward_kinematics
+from dexskill.hands.human import UserProfile
+from dexskill.sim import World, WorldConfig, load_object
 from dexskill.viewer import BindAddress, LiveView, open_replay
-from tests.viewer.browser import ARTIFACTS, canvas_contrast, open_page, set_number, wait_for
+from dexskill.viewer.console import FORCE_LABEL
+from tests.viewer.browser import ARTIFACTS, canvas_contrast, open_page, scene_box, set_number, wait_for
+from tests.viewer.conftest import SERIES_EVERY, recorded_virtual
 
 PORT = 8931
 
@@ -32,7 +41,7 @@ def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(
         page.wait_for_timeout(1500)  # three.js draws the first frames
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         # A clip of the page: an element's own screenshot waits seconds for three.js to stop animating.
-        box = page.locator("canvas").first.bounding_box()
+        box = scene_box(page)
         shot = page.screenshot(path=str(ARTIFACTS / "replay-canvas.png"), clip=box)
         spread, colours = canvas_contrast(shot)
         assert spread > 10.0 and colours > 50, (
@@ -50,6 +59,14 @@ def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(
         position, wxyz = replay.scene.body_pose("/world/object")
         np.testing.assert_allclose(position, recorded.object_pos, atol=1e-6)
         np.testing.assert_allclose(np.abs(wxyz @ recorded.object_quat), 1.0, atol=1e-6)
+        # The recorded P_i of the series' last row before the step, not the commanded joints' pads.
+        row = (step // SERIES_EVERY) * SERIES_EVERY
+        expected = recorded_virtual(row, replay.stream.step(row).q_cmd)
+        shown = replay.scene.virtual_shown
+        assert shown is not None
+        np.testing.assert_array_equal(shown.points_palm, expected.points_palm)
+        # The page holds points as float16: within 0.1 mm, where the rows lie 4 mm apart.
+        np.testing.assert_allclose(replay.scene.virtual_points_drawn, expected.points_palm, atol=1e-4)
         page.screenshot(path=str(ARTIFACTS / "replay-page.png"))
         page.close()
 
@@ -78,6 +95,8 @@ class _Run:
 def live(browser: Any) -> Iterator[tuple[LiveView, World, _Run, Any]]:
     world = World(None, config=WorldConfig(compiled=False))
     view = LiveView(world, address=BindAddress(port=PORT + 1))
+    # A rotation controller on the open hand: bound, never iterated (there is nothing to turn).
+    view.bind(VirtualContactController(world, world.q_target, VirtualContactConfig()))
     run = _Run(view, world)
     page = open_page(browser, view.url)
     page.get_by_role("button", name="cw", exact=True).wait_for()
@@ -121,3 +140,66 @@ def test_a_slider_moves_its_joint(live: tuple[LiveView, World, _Run, Any]) -> No
     )
     others = np.delete(world.q_target, joint)
     np.testing.assert_array_equal(others, np.delete(world.hand.home_pose, joint))
+
+
+def test_the_grip_force_target_sets_the_controller_s_f_d_of_index_and_middle(
+    live: tuple[LiveView, World, _Run, Any],
+) -> None:
+    view, _world, _run, page = live
+    controller = view.console.controller
+    assert controller is not None
+    thumb_n = controller.config.regulation.targets_n[2]
+    set_number(page, FORCE_LABEL, 7.0)
+    wait_for(lambda: controller.config.regulation.targets_n[0] == pytest.approx(7.0), 5.0, "the new F_d")
+    assert controller.config.regulation.targets_n == pytest.approx((7.0, 7.0, thumb_n))
+    # What the controller's next iteration aims at, read through its own decision.
+    forces = dict.fromkeys(REGULATED_FINGERS, 0.0)
+    assert controller.leading_target_n(forces, Finger.MIDDLE) == pytest.approx(7.0)
+
+
+def test_the_virtual_contacts_drawn_are_the_controller_s(live: tuple[LiveView, World, _Run, Any]) -> None:
+    """Two paths: the controller's own P_i and the pads of its commanded joints; Π_i from the kinematics."""
+    view, _world, _run, _page = live
+    controller = view.console.controller
+    assert controller is not None
+    wait_for(lambda: view.scene.virtual_shown is not None, 5.0, "the virtual contacts drawn")
+    expected = np.array([controller.virtual_points[f] for f in REGULATED_FINGERS])
+    shown = view.scene.virtual_shown
+    assert shown is not None
+    np.testing.assert_allclose(shown.points_palm, expected, atol=1e-12)
+    np.testing.assert_allclose(view.scene.virtual_points_drawn, expected, atol=1e-4)  # float16 on the page
+    kin = forward_kinematics(controller.q_command)
+    for k, finger in enumerate(REGULATED_FINGERS):
+        centre, wxyz = view.scene.plane_pose(k)
+        T = kin.T_palm_plane(finger)
+        # The square lies in Π_i: its centre has no component along the plane's normal (y).
+        assert abs((T[:3, :3].T @ (centre - T[:3, 3]))[1]) < 1e-9
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, wxyz)
+        np.testing.assert_allclose(R.reshape(3, 3), T[:3, :3], atol=1e-6)
+
+
+def test_the_assistant_s_world_is_shown_live_and_its_next_world_replaces_it(browser: Any) -> None:
+    """``assist --view``: the hook sees each demonstration's world (a human hand) and is fed each step."""
+    hand = human_hand(UserProfile(name="viewer-test", hand_length_m=0.19))
+    first = acquisition_world(load_object("bottle"), np.random.default_rng(0), hand=hand)
+    hook = LiveHook(BindAddress(port=PORT + 2))
+    try:
+        hook.attach(first)
+        assert hook.view is not None
+        page = open_page(browser, hook.view.url)
+        second = acquisition_world(None, np.random.default_rng(1), hand=hand)
+        hook.attach(second)  # the next demonstration, on the same page
+        second.step(1)
+        wait_for(lambda: (hook.offer_attached(), hook.view.drawn)[1] > 0, 5.0, "a frame drawn")  # type: ignore[union-attr]
+        assert hook.view.scene.model is second.model
+        position, _ = hook.view.scene.body_pose("/world/index_link3")
+        np.testing.assert_allclose(position, second.data.xpos[second.model.body("index_link3").id], atol=1e-9)
+        assert hook.view.scene.virtual_shown is None  # no P_i for a human hand without a controller
+        page.wait_for_timeout(1000)
+        box = scene_box(page)
+        spread, colours = canvas_contrast(page.screenshot(path=str(ARTIFACTS / "assist-live.png"), clip=box))
+        assert spread > 10.0 and colours > 50, f"the canvas looks blank: std {spread:.1f}, {colours} colours"
+        page.close()
+    finally:
+        hook.close()
