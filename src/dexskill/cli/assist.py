@@ -15,6 +15,7 @@ from rich.table import Table
 
 from dexskill.cli.output import JsonOpt, err, note_saved, print_json, progress
 from dexskill.cli.skill import DbOpt
+from dexskill.cli.view import DEFAULT_HOST, DEFAULT_PORT, HostOpt, PortOpt, ViewOpt, live_view
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError
 from dexskill.core.io import atomic_write_text, output_file
@@ -119,6 +120,9 @@ def assist(
         bool, typer.Option(help="Complete a recognised skill (else only announce it).")
     ] = True,
     seed: Annotated[int, typer.Option(help="Seed (>= 0) of the emulated operator and the noise.")] = 0,
+    view: ViewOpt = False,
+    host: HostOpt = DEFAULT_HOST,
+    port: PortOpt = DEFAULT_PORT,
     json_out: JsonOpt = False,
 ) -> None:
     """Watch the glove stream: announce and complete a known skill, learn an unknown one into --db.
@@ -159,6 +163,12 @@ def assist(
             else stack.enter_context(Live(console=err, transient=True))
         )
         display = _Display(live)
+        page = stack.enter_context(live_view(view, host, port))
+
+        def on_step(step: Step) -> None:
+            display.show(step)
+            page.offer_attached()
+
         # Said once every input has loaded, so that a bad one is the only line on stderr.
         empty_note = (
             "the skill database is empty: learning from the start" if not models and not json_out else ""
@@ -185,7 +195,8 @@ def assist(
                     path=world_rec,
                     episode=f"demo-{k:03d}-{name}",
                     seed=seed,
-                    on_step=display.show,
+                    on_step=on_step,
+                    on_world=page.attach,
                 )
                 doc["demonstrations"].append(
                     _finish(assistant, store, run, name, hand, session, json_out, seed)
@@ -217,7 +228,8 @@ def assist(
                 path=world_rec,
                 episode="demo-000",
                 seed=seed,
-                on_step=display.show,
+                on_step=on_step,
+                on_world=page.attach,
             )
             doc["demonstrations"].append(_finish(assistant, store, run, None, hand, session, json_out, seed))
         if record_path is not None:

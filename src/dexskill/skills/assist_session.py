@@ -30,6 +30,7 @@ from dexskill.devices.glove_emulator import Motion
 from dexskill.experiments.acquisition import AcquisitionResult, Task, acquisition_world, record_acquisition
 from dexskill.hands import HandModel
 from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.world import World
 from dexskill.skills.assistant import Assistant, Event, EventKind, Mode, Step, learned_name
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
@@ -145,6 +146,7 @@ def run_assisted(
     cancel_after_s: float | None = None,
     hold_s: float = 2.0,
     on_step: Callable[[Step], None] | None = None,
+    on_world: Callable[[World], None] | None = None,
 ) -> AssistedRun:
     """One demonstration by an emulated operator, the assistant watching (and steering while it completes).
 
@@ -162,6 +164,7 @@ def run_assisted(
         hold_s: how long the operator holds their last posture after the task's motion [s], so
             that a completion slower than they were can end.
         on_step: called with every decision (a live display).
+        on_world: sees the world once it is built, before it moves (a live view).
 
     Returns:
         The run.
@@ -188,6 +191,7 @@ def run_assisted(
         seed=seed,
         cancel_after_s=cancel_after_s,
         on_step=on_step,
+        on_world=on_world,
         operator=operator.name,
     )
 
@@ -203,6 +207,7 @@ def run_performance(
     seed: int = 0,
     cancel_after_s: float | None = None,
     on_step: Callable[[Step], None] | None = None,
+    on_world: Callable[[World], None] | None = None,
 ) -> AssistedRun:
     """:func:`run_assisted` of an operator performing a script their way, with the script's object.
 
@@ -216,6 +221,7 @@ def run_performance(
         seed: seeds the glove's noise and the tactile noise.
         cancel_after_s: as :func:`run_assisted`.
         on_step: called with every decision.
+        on_world: sees the world once it is built, before it moves.
 
     Returns:
         The run.
@@ -232,6 +238,7 @@ def run_performance(
         noise_scale=1.0 if variability is None else variability.noise_scale,
         cancel_after_s=cancel_after_s,
         on_step=on_step,
+        on_world=on_world,
     )
 
 
@@ -248,6 +255,7 @@ def run_assisted_source(
     seed: int = 0,
     cancel_after_s: float | None = None,
     on_step: Callable[[Step], None] | None = None,
+    on_world: Callable[[World], None] | None = None,
     operator: str = "",
 ) -> AssistedRun:
     """:func:`run_assisted` for any glove source (a serial glove, a file): its samples drive ``hand``.
@@ -266,6 +274,7 @@ def run_assisted_source(
         seed: seeds the tactile noise.
         cancel_after_s: as :func:`run_assisted`.
         on_step: called with every decision.
+        on_world: sees the world once it is built, before it moves.
         operator: the operator's name, for the run.
 
     Returns:
@@ -277,6 +286,8 @@ def run_assisted_source(
     assistant.start_demonstration()
     log = DemoLog(assistant.recogniser.names)
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
+    if on_world is not None:
+        on_world(world)
     start = world.object_pose() if spec is not None else None
     cancel: dict[str, float] = {}
 
