@@ -29,6 +29,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from playwright.sync_api import Page, sync_playwright
 
+from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.rotation_run import Sample
 from dexskill.sim import Recorder, World, WorldConfig, load_episode, load_object
@@ -53,7 +54,7 @@ def rotation(name: str, page: Page | None, port: int) -> tuple[float, float, Liv
         view = LiveView(world, address=BindAddress(port=port))
         views.append(view)
         page.goto(view.url)
-        page.wait_for_selector("canvas", timeout=60_000)
+        page.wait_for_selector("canvas >> visible=true", timeout=60_000)
         deadline = time.monotonic() + 30
         while view.server.n_clients() == 0 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -64,7 +65,12 @@ def rotation(name: str, page: Page | None, port: int) -> tuple[float, float, Liv
             views[0].offer(world, values=(sample.epsilon, sample.friction_margin_n))
 
     start = time.perf_counter()
-    run = run_rotation(spec, options, prepare=prepare, on_sample=on_sample)
+
+    def on_controller(controller: VirtualContactController) -> None:
+        if views:  # the page shows its virtual contacts and takes its grip force, as rotate --view
+            views[0].bind(controller)
+
+    run = run_rotation(spec, options, prepare=prepare, on_sample=on_sample, on_controller=on_controller)
     wall_s = time.perf_counter() - start - load_s[0]
     view = views[0] if views else None
     if view is not None:

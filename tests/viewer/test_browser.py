@@ -191,11 +191,17 @@ def test_the_assistant_s_world_is_shown_live_and_its_next_world_replaces_it(brow
         second = acquisition_world(None, np.random.default_rng(1), hand=hand)
         hook.attach(second)  # the next demonstration, on the same page
         second.step(1)
-        wait_for(lambda: (hook.offer_attached(), hook.view.drawn)[1] > 0, 5.0, "a frame drawn")  # type: ignore[union-attr]
-        assert hook.view.scene.model is second.model
-        position, _ = hook.view.scene.body_pose("/world/index_link3")
+        view = hook.view
+
+        def drawn() -> bool:
+            hook.offer_attached()
+            return view.drawn > 0
+
+        wait_for(drawn, 5.0, "a frame drawn")
+        assert view.scene.model is second.model
+        position, _ = view.scene.body_pose("/world/index_link3")
         np.testing.assert_allclose(position, second.data.xpos[second.model.body("index_link3").id], atol=1e-9)
-        assert hook.view.scene.virtual_shown is None  # no P_i for a human hand without a controller
+        assert view.scene.virtual_shown is None  # no P_i for a human hand without a controller
         page.wait_for_timeout(1000)
         box = scene_box(page)
         spread, colours = canvas_contrast(page.screenshot(path=str(ARTIFACTS / "assist-live.png"), clip=box))

@@ -38,3 +38,10 @@ def test_a_host_off_loopback_is_warned_about_on_stderr(capsys: pytest.CaptureFix
     bind_address("127.0.0.1", 8080)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "0.0.0.0 is not loopback" in err[0]
+
+
+def test_assist_view_checks_its_port_before_anything_runs(tmp_path: Path) -> None:
+    result = run("assist", "--view", "--port", "80", "--db", str(tmp_path / "skills.sqlite"))
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--port" in lines[0], lines
