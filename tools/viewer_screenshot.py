@@ -33,13 +33,12 @@ def main() -> None:
         browser = pw.chromium.launch(executable_path=args.chromium, headless=True, args=["--no-sandbox"])
         page = browser.new_page(viewport={"width": 1280, "height": 800})
         page.goto(replay.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        notice = page.locator(".mantine-Notification-closeButton")
-        if notice.count():
-            notice.first.click()
+        page.wait_for_selector("canvas >> visible=true", timeout=60_000)
+        # The software-WebGL notice, hidden by style: clicking it away stalls on a loaded machine.
+        page.add_style_tag(content=".mantine-Notification-root { display: none !important; }")
         page.wait_for_timeout(3000)
         args.png.parent.mkdir(parents=True, exist_ok=True)
-        page.screenshot(path=str(args.png))
+        page.screenshot(path=str(args.png), timeout=180_000)  # software WebGL on a busy machine is slow
         browser.close()
     print(f"wrote {args.png} (step {step + 1} of {replay.stream.n_steps})")
 

@@ -16,6 +16,10 @@ ARTIFACTS = Path(__file__).resolve().parents[2] / "out" / "viewer-tests"
 """Where the browser tests leave their screenshots."""
 
 
+HIDE_NOTICES_CSS = ".mantine-Notification-root { display: none !important; }"
+"""Hides viser's notices (the software-WebGL one covers part of the canvas)."""
+
+
 def chromium_path() -> str | None:
     """Debian's chromium (``make sysdeps`` installs it), or ``$DEXSKILL_CHROMIUM``."""
     return os.environ.get("DEXSKILL_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
@@ -27,13 +31,8 @@ def open_page(browser: Any, url: str) -> Any:
     page.goto(url)
     # The plots' canvases come and go with their folders: wait for one that is shown.
     page.wait_for_selector("canvas >> visible=true", timeout=60_000)
-    notice = page.locator(".mantine-Notification-closeButton")
-    if notice.count():
-        try:
-            notice.first.click(timeout=3000, force=True)
-        except Exception as exc:  # the notice slid away while it was clicked: closing it is a nicety
-            if type(exc).__name__ != "TimeoutError":
-                raise
+    # The software-WebGL notice is hidden by style: clicking it away stalls on a loaded machine.
+    page.add_style_tag(content=HIDE_NOTICES_CSS)
     return page
 
 

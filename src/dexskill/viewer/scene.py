@@ -30,6 +30,8 @@ CAMERA_OFFSET_M = np.array([0.16, 0.2, 0.14])
 """The page's first camera, from the grasp site [m], world frame: above the palm, to its side."""
 PLANE_HALF_M = 0.03
 """Half the side of the square drawn of each working plane, centred under its finger's P_i [m]."""
+VIRTUAL_POINT_M = 0.012
+"""The size of a drawn P_i [m]: it lies at the pad's centre, so it must stand out of the fingertip."""
 VIRTUAL_COLOURS = ((240, 180, 0), (200, 60, 220), (40, 200, 90))
 """P_I, P_M, P_T and their planes: amber, violet, green."""
 _PAD_LIFT_M = 0.0008  # the map floats just outside the pad's surface, so it is not hidden in it
@@ -90,7 +92,7 @@ class SceneView:
             "/virtual/points",
             points=np.zeros((len(REGULATED_FINGERS), 3), np.float32),
             colors=np.array(VIRTUAL_COLOURS, np.uint8),
-            point_size=0.006,
+            point_size=VIRTUAL_POINT_M,
             point_shape="circle",
         )
         h = PLANE_HALF_M
@@ -103,7 +105,7 @@ class SceneView:
                 vertices=square,
                 faces=np.array([[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]]),
                 color=colour,
-                opacity=0.25,
+                opacity=0.35,
             )
             self._planes.append(frame)
         self.points_toggle.on_update(lambda _e: self._set_visible())
