@@ -23,6 +23,7 @@ from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import FORCE_RANGE_N
 from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.control.virtual_contact_config import VirtualContactConfig
+from dexskill.core.errors import ConfigError
 from dexskill.hands.allegro import FINGERS
 from dexskill.hands.hand_model import HandModel
 from dexskill.sim import World
@@ -180,7 +181,10 @@ class OperatorConsole:
             force_n, self._pending_force_n = self._pending_force_n, None
             controller = self._controller
         if force_n is not None and controller is not None:
-            controller.config = with_leading_target(controller.config, force_n)
+            try:
+                controller.config = with_leading_target(controller.config, force_n)
+            except ConfigError as error:  # a target this controller's bounds refuse: it keeps its own
+                self.readout.content = f"grip force refused: {error}"
         if not pending:
             return False
         q = world.q_target
