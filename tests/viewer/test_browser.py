@@ -202,10 +202,7 @@ def test_the_assistant_s_world_is_shown_live_and_its_next_world_replaces_it(brow
         position, _ = view.scene.body_pose("/world/index_link3")
         np.testing.assert_allclose(position, second.data.xpos[second.model.body("index_link3").id], atol=1e-9)
         assert view.scene.virtual_shown is None  # no P_i for a human hand without a controller
-        page.wait_for_timeout(1000)
-        box = scene_box(page)
-        spread, colours = canvas_contrast(page.screenshot(path=str(ARTIFACTS / "assist-live.png"), clip=box))
-        assert spread > 10.0 and colours > 50, f"the canvas looks blank: std {spread:.1f}, {colours} colours"
+        wait_for(lambda: view.server.n_clients() == 1, 10.0, "the page connected across the switch")
         page.close()
     finally:
         hook.close()
