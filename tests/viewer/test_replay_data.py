@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -102,7 +103,14 @@ def test_a_recording_without_the_series_still_opens_and_replays_the_commanded_po
 def test_a_series_sample_of_another_shape_is_refused_naming_the_series(tmp_path: Path) -> None:
     with Recorder(tmp_path / "r.h5", mode="w") as recorder:
         recorder.begin_episode("e")
-        recorder.append_series("p", 0.0, np.zeros(3), unit="m", frame="palm", description="-")
+        recorder.append_series("p", 0.0, np.arange(3.0), unit="m", frame="palm", description="-")
         with pytest.raises(ConfigError, match=r"series 'p'.*\(4,\)"):
             recorder.append_series("p", 0.1, np.zeros(4), unit="m", frame="palm", description="-")
-        assert read_series(recorder._require_file()["e"], "p") is not None
+        recorder.append_series("p", 0.2, np.ones(3), unit="m", frame="palm", description="-")
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        found = read_series(f["e"], "p")
+        assert read_series(f["e"], "q") is None
+        assert f["e/series/p/value"].attrs["unit"] == "m"
+    assert found is not None
+    np.testing.assert_array_equal(found[0], [0.0, 0.2])  # the refused sample left no row
+    np.testing.assert_array_equal(found[1], [np.arange(3.0), np.ones(3)])

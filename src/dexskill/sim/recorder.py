@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -39,6 +40,16 @@ _now = time.monotonic
 _COMPRESSION: dict[str, Any] = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 # A timed write into a compressed chunk recompresses all of it: keep that to about a millisecond.
 _MAX_COMPRESSED_CHUNK_STEPS = 1000
+
+
+@dataclass
+class _PendingSeries:
+    """An optional series' shape and attributes, and its samples not yet in the file."""
+
+    shape: tuple[int, ...]
+    attrs: dict[str, str]
+    times: list[float] = field(default_factory=list)
+    rows: list[np.ndarray] = field(default_factory=list)
 
 
 class Recorder:
@@ -114,6 +125,7 @@ class Recorder:
         self._flush_due = 0.0
         self._group: h5py.Group | None = None
         self._datasets: tuple[h5py.Dataset, ...] = ()
+        self._series: dict[str, _PendingSeries] = {}
 
     # ------------------------------------------------------------------ state
 
@@ -214,6 +226,7 @@ class Recorder:
             raise StoreError(f"cannot create episode {name!r} in {self._path}: {exc}") from exc
         self._group = group
         self._datasets = tuple(datasets)
+        self._series = {}
         self._chunk_start = 0
         self._n_buffered = 0
         self._n_written = 0
@@ -289,7 +302,8 @@ class Recorder:
 
         A series lives in the episode's ``series/<name>`` group as ``t_s`` (k,) and ``value``
         (k, *shape), sampled when its writer likes; recordings without it read as before
-        (:func:`dexskill.sim.recording_series.read_series`). Its rows reach the file with the steps'.
+        (:func:`dexskill.sim.recording_series.read_series`). Samples are buffered and reach the
+        file with the steps' flushes (every ``flush_interval_s``, a full chunk, the episode's end).
 
         Args:
             name: the series' name (a valid group name).
@@ -305,33 +319,47 @@ class Recorder:
         """
         if self._group is None:
             raise ConfigError("append_series() needs an open episode: call begin_episode(name) first")
-        name = check_episode_name(name)
-        row = np.asarray(value, dtype=np.float64)
-        try:
-            group = self._group.require_group(f"{SERIES_GROUP}/{name}")
-            if "value" not in group:
-                group.create_dataset("t_s", shape=(0,), maxshape=(None,), chunks=(256,), dtype=np.float64)
-                values = group.create_dataset(
+        row = np.array(value, dtype=np.float64)
+        pending = self._series.get(name)
+        if pending is None:
+            check_episode_name(name)
+            pending = _PendingSeries(row.shape, {"unit": unit, "frame": frame, "description": description})
+            self._series[name] = pending
+        if row.shape != pending.shape:
+            raise ConfigError(
+                f"series {name!r}: a sample of shape {row.shape}, the series holds {pending.shape}"
+            )
+        pending.times.append(float(t_s))
+        pending.rows.append(row)
+
+    def _flush_series(self) -> None:
+        """Write the series' buffered samples: one resize and one write per dataset (a row each costs ms)."""
+        group = self._group
+        if group is None:
+            return
+        for name, pending in self._series.items():
+            if not pending.times:
+                continue
+            series = group.require_group(f"{SERIES_GROUP}/{name}")
+            if "value" not in series:
+                series.create_dataset("t_s", shape=(0,), maxshape=(None,), chunks=(256,), dtype=np.float64)
+                values = series.create_dataset(
                     "value",
-                    shape=(0, *row.shape),
-                    maxshape=(None, *row.shape),
-                    chunks=(256, *row.shape),
+                    shape=(0, *pending.shape),
+                    maxshape=(None, *pending.shape),
+                    chunks=(256, *pending.shape),
                     dtype=np.float64,
                 )
-                values.attrs["unit"], values.attrs["frame"] = unit, frame
-                values.attrs["description"] = description
-            times, values = group["t_s"], group["value"]
-            if values.shape[1:] != row.shape:
-                raise ConfigError(
-                    f"series {name!r}: a sample of shape {row.shape}, the series holds {values.shape[1:]}"
-                )
-            k = times.shape[0]
-            times.resize(k + 1, axis=0)
-            values.resize(k + 1, axis=0)
-            times[k] = float(t_s)
-            values[k] = row
-        except OSError as exc:
-            raise StoreError(f"cannot write series {name!r} to {self._path}: {exc}") from exc
+                for key, text in pending.attrs.items():
+                    values.attrs[key] = text
+            times, values = series["t_s"], series["value"]
+            k, n = times.shape[0], len(pending.times)
+            times.resize(k + n, axis=0)
+            values.resize(k + n, axis=0)
+            times[k:] = np.array(pending.times)
+            values[k:] = np.stack(pending.rows)
+            pending.times.clear()
+            pending.rows.clear()
 
     def _flush(self) -> None:
         """Write the rows not yet in the file and flush; a full buffer then starts the next chunk.
@@ -344,6 +372,7 @@ class Recorder:
         """
         k, w, start = self._n_buffered, self._n_written, self._chunk_start
         try:
+            self._flush_series()
             if k > w:
                 whole = w == 0 and k == self._chunk_steps
                 for dataset, slot in zip(self._datasets, PACKED_FIELDS.values(), strict=True):
