@@ -16,6 +16,10 @@ ARTIFACTS = Path(__file__).resolve().parents[2] / "out" / "viewer-tests"
 """Where the browser tests leave their screenshots."""
 
 
+HIDE_NOTICES_CSS = ".mantine-Notification-root { display: none !important; }"
+"""Hides viser's notices (the software-WebGL one covers part of the canvas)."""
+
+
 def chromium_path() -> str | None:
     """Debian's chromium (``make sysdeps`` installs it), or ``$DEXSKILL_CHROMIUM``."""
     return os.environ.get("DEXSKILL_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
@@ -25,11 +29,17 @@ def open_page(browser: Any, url: str) -> Any:
     """A 960×640 page at ``url`` once viser's canvas is up, the software-WebGL notice closed."""
     page = browser.new_page(viewport={"width": 960, "height": 640})
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=60_000)
-    notice = page.locator(".mantine-Notification-closeButton")
-    if notice.count():
-        notice.first.click()
+    # The plots' canvases come and go with their folders: wait for one that is shown.
+    page.wait_for_selector("canvas >> visible=true", timeout=60_000)
+    # The software-WebGL notice is hidden by style: clicking it away stalls on a loaded machine.
+    page.add_style_tag(content=HIDE_NOTICES_CSS)
     return page
+
+
+def scene_box(page: Any) -> dict[str, float]:
+    """The bounding box of the 3-D canvas: the largest canvas shown (the plots' are smaller)."""
+    boxes = [b for c in page.locator("canvas >> visible=true").all() if (b := c.bounding_box())]
+    return max(boxes, key=lambda b: b["width"] * b["height"])
 
 
 def row_input(page: Any, label: str) -> Any:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -26,6 +27,7 @@ from dexskill.core.errors import ConfigError, StoreError
 from dexskill.sim.episode_attrs import RESERVED_EPISODE_ATTRS as RESERVED_EPISODE_ATTRS
 from dexskill.sim.episode_attrs import AttrValue, check_attrs, check_episode_name
 from dexskill.sim.recording_create import open_for_writing
+from dexskill.sim.recording_series import SERIES_GROUP
 from dexskill.sim.step_record import StepRecord
 from dexskill.sim.step_schema import PACKED_FIELDS, PACKS, STEP_FIELDS, FieldSpec, StepValues
 
@@ -38,6 +40,16 @@ _now = time.monotonic
 _COMPRESSION: dict[str, Any] = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 # A timed write into a compressed chunk recompresses all of it: keep that to about a millisecond.
 _MAX_COMPRESSED_CHUNK_STEPS = 1000
+
+
+@dataclass
+class _PendingSeries:
+    """An optional series' shape and attributes, and its samples not yet in the file."""
+
+    shape: tuple[int, ...]
+    attrs: dict[str, str]
+    times: list[float] = field(default_factory=list)
+    rows: list[np.ndarray] = field(default_factory=list)
 
 
 class Recorder:
@@ -113,6 +125,7 @@ class Recorder:
         self._flush_due = 0.0
         self._group: h5py.Group | None = None
         self._datasets: tuple[h5py.Dataset, ...] = ()
+        self._series: dict[str, _PendingSeries] = {}
 
     # ------------------------------------------------------------------ state
 
@@ -213,6 +226,7 @@ class Recorder:
             raise StoreError(f"cannot create episode {name!r} in {self._path}: {exc}") from exc
         self._group = group
         self._datasets = tuple(datasets)
+        self._series = {}
         self._chunk_start = 0
         self._n_buffered = 0
         self._n_written = 0
@@ -281,6 +295,72 @@ class Recorder:
         if self._n_buffered == self._chunk_steps or _now() >= self._flush_due:
             self._flush()
 
+    def append_series(
+        self, name: str, t_s: float, value: np.ndarray, *, unit: str, frame: str, description: str
+    ) -> None:
+        """Append one sample of an optional series that is not a per-step field (a controller's state).
+
+        A series lives in the episode's ``series/<name>`` group as ``t_s`` (k,) and ``value``
+        (k, *shape), sampled when its writer likes; recordings without it read as before
+        (:func:`dexskill.sim.recording_series.read_series`). Samples are buffered and reach the
+        file with the steps' flushes (every ``flush_interval_s``, a full chunk, the episode's end).
+
+        Args:
+            name: the series' name (a valid group name).
+            t_s: the sample's simulation time [s].
+            value: the sample; every sample of a series has the first one's shape.
+            unit: the values' unit, stored with them.
+            frame: their frame, stored with them.
+            description: what they are, stored with them.
+
+        Raises:
+            ConfigError: no episode is open, a bad name, or a shape unlike the series' first.
+            StoreError: the series cannot be written.
+        """
+        if self._group is None:
+            raise ConfigError("append_series() needs an open episode: call begin_episode(name) first")
+        row = np.array(value, dtype=np.float64)
+        pending = self._series.get(name)
+        if pending is None:
+            check_episode_name(name)
+            pending = _PendingSeries(row.shape, {"unit": unit, "frame": frame, "description": description})
+            self._series[name] = pending
+        if row.shape != pending.shape:
+            raise ConfigError(
+                f"series {name!r}: a sample of shape {row.shape}, the series holds {pending.shape}"
+            )
+        pending.times.append(float(t_s))
+        pending.rows.append(row)
+
+    def _flush_series(self) -> None:
+        """Write the series' buffered samples: one resize and one write per dataset (a row each costs ms)."""
+        group = self._group
+        if group is None:
+            return
+        for name, pending in self._series.items():
+            if not pending.times:
+                continue
+            series = group.require_group(f"{SERIES_GROUP}/{name}")
+            if "value" not in series:
+                series.create_dataset("t_s", shape=(0,), maxshape=(None,), chunks=(256,), dtype=np.float64)
+                values = series.create_dataset(
+                    "value",
+                    shape=(0, *pending.shape),
+                    maxshape=(None, *pending.shape),
+                    chunks=(256, *pending.shape),
+                    dtype=np.float64,
+                )
+                for key, text in pending.attrs.items():
+                    values.attrs[key] = text
+            times, values = series["t_s"], series["value"]
+            k, n = times.shape[0], len(pending.times)
+            times.resize(k + n, axis=0)
+            values.resize(k + n, axis=0)
+            times[k:] = np.array(pending.times)
+            values[k:] = np.stack(pending.rows)
+            pending.times.clear()
+            pending.rows.clear()
+
     def _flush(self) -> None:
         """Write the rows not yet in the file and flush; a full buffer then starts the next chunk.
 
@@ -292,6 +372,7 @@ class Recorder:
         """
         k, w, start = self._n_buffered, self._n_written, self._chunk_start
         try:
+            self._flush_series()
             if k > w:
                 whole = w == 0 and k == self._chunk_steps
                 for dataset, slot in zip(self._datasets, PACKED_FIELDS.values(), strict=True):
