@@ -13,6 +13,9 @@ script once, each performance drawn from :class:`~dexskill.skills.operators.Vari
   operator, must then be recognised at 40 % of the held-out performances;
 - **completion**: some held-out operators perform in the world with the assistant completing,
   and the object must end where the stored skill's demonstration left it; a cancel must stop it.
+
+Recognition and unknown goals are measured twice: with the performance's object known (the
+scene, as in the world) and on the glove alone.
 """
 
 from __future__ import annotations
