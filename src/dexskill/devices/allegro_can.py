@@ -18,7 +18,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import FrameType, TracebackType
 from typing import Any, Protocol
@@ -96,6 +96,41 @@ class Fault:
     kind: FaultKind
     time_s: float
     detail: str
+
+
+def stop_on_sigint(stop: Callable[[str], None]) -> Any:
+    """Make Ctrl-C stop the hand first (``stop("SIGINT")``), then do what it did before.
+
+    Args:
+        stop: the driver's emergency stop.
+
+    Returns:
+        The handler it replaced, for `restore_sigint`; None off the main thread, where
+        Python handles no signal.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGINT)
+
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        stop("SIGINT")
+        if callable(previous):
+            previous(signum, frame)
+        else:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    return previous
+
+
+def restore_sigint(previous: Any) -> None:
+    """Put back the Ctrl-C handler that `stop_on_sigint` replaced.
+
+    Args:
+        previous: what `stop_on_sigint` returned (None: nothing to put back).
+    """
+    if previous is not None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass(frozen=True)
@@ -297,27 +332,13 @@ class AllegroCan:
             self._bus.shutdown()
 
     def _install_sigint(self) -> None:
-        if (
-            threading.current_thread() is not threading.main_thread()
-            or self.config.clock is ClockMode.PROCESS
-        ):
+        if self.config.clock is ClockMode.PROCESS:
             return  # in the cycle's process Ctrl-C is the controller's process's to handle
-        previous = signal.getsignal(signal.SIGINT)
-
-        def on_sigint(signum: int, frame: FrameType | None) -> None:
-            self.emergency_stop("SIGINT")
-            if callable(previous):
-                previous(signum, frame)
-            else:
-                raise KeyboardInterrupt
-
-        self._previous_sigint = previous
-        signal.signal(signal.SIGINT, on_sigint)
+        self._previous_sigint = stop_on_sigint(self.emergency_stop)
 
     def _restore_sigint(self) -> None:
-        if self._previous_sigint is not None and threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGINT, self._previous_sigint)
-            self._previous_sigint = None
+        restore_sigint(self._previous_sigint)
+        self._previous_sigint = None
 
     # ------------------------------------------------------------------ HandInterface
 

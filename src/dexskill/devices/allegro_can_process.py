@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Sequence
 from multiprocessing.connection import Connection
-from types import FrameType, TracebackType
+from types import TracebackType
 from typing import Any
 
 import numpy as np
@@ -43,6 +43,8 @@ from dexskill.devices.allegro_can import (
     LoopStats,
     TactileSource,
     open_bus,
+    restore_sigint,
+    stop_on_sigint,
 )
 from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
@@ -209,24 +211,11 @@ class AllegroCanProcess:
             self._process.wait()
 
     def _install_sigint(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        previous = signal.getsignal(signal.SIGINT)
-
-        def on_sigint(signum: int, frame: FrameType | None) -> None:
-            self.emergency_stop("SIGINT")
-            if callable(previous):
-                previous(signum, frame)
-            else:
-                raise KeyboardInterrupt
-
-        self._previous_sigint = previous
-        signal.signal(signal.SIGINT, on_sigint)
+        self._previous_sigint = stop_on_sigint(self.emergency_stop)
 
     def _restore_sigint(self) -> None:
-        if self._previous_sigint is not None and threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGINT, self._previous_sigint)
-            self._previous_sigint = None
+        restore_sigint(self._previous_sigint)
+        self._previous_sigint = None
 
     # ------------------------------------------------------------------ HandInterface
 
