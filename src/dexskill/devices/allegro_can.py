@@ -98,6 +98,33 @@ class Fault:
     detail: str
 
 
+def checked_joint_command(q_target: np.ndarray) -> np.ndarray:
+    """A joint command the Allegro may be sent, as a new float array.
+
+    Args:
+        q_target: joint targets [rad] (16,).
+
+    Returns:
+        The targets, copied.
+
+    Raises:
+        SafetyStop: the wrong shape, not finite, or beyond a joint limit.
+    """
+    q = np.array(q_target, dtype=float)
+    if q.shape != (N_JOINTS,):
+        raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
+    bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
+    if bad.size:
+        j = int(bad[0])
+        raise SafetyStop(
+            f"joint {j} command {q[j]:.4f} rad is outside its limits "
+            f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad (allegro hand)"
+        )
+    return q
+
+
 def stop_on_sigint(stop: Callable[[str], None]) -> Any:
     """Make Ctrl-C stop the hand first (``stop("SIGINT")``), then do what it did before.
 
@@ -391,18 +418,7 @@ class AllegroCan:
         Raises:
             SafetyStop: the wrong shape, not finite, or beyond a joint limit; nothing changes.
         """
-        q = np.array(q_target, dtype=float)
-        if q.shape != (N_JOINTS,):
-            raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
-        bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
-        if bad.size:
-            j = int(bad[0])
-            raise SafetyStop(
-                f"joint {j} command {q[j]:.4f} rad is outside its limits "
-                f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad (allegro hand)"
-            )
+        q = checked_joint_command(q_target)
         with self._lock:
             self._q_target = q
 

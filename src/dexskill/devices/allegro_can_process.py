@@ -42,12 +42,13 @@ from dexskill.devices.allegro_can import (
     FaultKind,
     LoopStats,
     TactileSource,
+    checked_joint_command,
     open_bus,
     restore_sigint,
     stop_on_sigint,
 )
 from dexskill.devices.tactile import TactileFrame
-from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
+from dexskill.hands.allegro import N_JOINTS
 
 LATENESS_SLOTS = 1 << 16
 """Cycles whose lateness the shared ring keeps (197 s at 3 ms)."""
@@ -283,18 +284,7 @@ class AllegroCanProcess:
         Raises:
             SafetyStop: the wrong shape, not finite, or beyond a joint limit; nothing changes.
         """
-        q = np.array(q_target, dtype=float)
-        if q.shape != (N_JOINTS,):
-            raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
-        bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
-        if bad.size:
-            j = int(bad[0])
-            raise SafetyStop(
-                f"joint {j} command {q[j]:.4f} rad is outside its limits "
-                f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad (allegro hand)"
-            )
+        q = checked_joint_command(q_target)
         with self._target_lock:  # a seqlock: odd while writing, the cycle keeps its last targets then
             self._targets[0] += 1
             self._targets[1:] = q
