@@ -203,6 +203,7 @@ class Recogniser:
         self._objects: dict[str, ObjectSpec | None] = dict(objects or {})
         self._scene: ObjectSpec | None = None
         self._candidate: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+        self._x0: FloatArray | None = None  # the performance's first sample, once seen
         self._bank = _Bank()
         self._models: dict[str, MotionModel] = {}
         self._alpha: FloatArray = np.zeros((0, 0, 0))
@@ -330,7 +331,7 @@ class Recogniser:
         self._rate_cache: tuple[float, FloatArray, FloatArray] | None = None
         self._bank.mean_log_norm = self._bank.log_norm.mean(axis=1)
         self.set_scene(self._scene)
-        self._offset_start(getattr(self, "_x0", None))
+        self._offset_start(self._x0)
 
     def _offset_start(self, x0: FloatArray | None) -> None:
         """Each skill's start as this operator's: moved towards the first sample ``x0`` (None: as stored)."""
