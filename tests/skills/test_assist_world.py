@@ -10,8 +10,14 @@ import pytest
 
 from dexskill.core.errors import DeviceError
 from dexskill.devices.glove import GloveSample, GloveSource
-from dexskill.skills.assist_session import PausingSource, SessionLog, learn_demonstration, run_assisted
-from dexskill.skills.assistant import Assistant, EventKind, Mode
+from dexskill.skills.assist_session import (
+    PausingSource,
+    SessionLog,
+    _WaitForCompletion,
+    learn_demonstration,
+    run_assisted,
+)
+from dexskill.skills.assistant import Assistant, AssistantConfig, EventKind, Mode
 from dexskill.skills.model import Skill
 from dexskill.skills.motion_model import features
 from dexskill.skills.operators import EmulatedOperator, Variability
@@ -20,6 +26,7 @@ from dexskill.skills.repertoire import repertoire
 from dexskill.skills.skill_motions import load_motions
 from dexskill.skills.starter import emulated_user
 from dexskill.skills.store import SkillStore
+from tests.skills.motion_streams import keyframes, perform, trained
 
 
 @pytest.fixture(scope="module")
@@ -104,3 +111,40 @@ def test_bad_samples_pause_the_assistant_and_the_run_goes_on(operator: EmulatedO
     always_bad = PausingSource(_Flaky(glove, 1), assistant.pause, give_up_after=5)
     with pytest.raises(DeviceError, match="5 bad glove samples in a row"):
         always_bad.read()
+
+
+class _Clock(GloveSource):
+    """A glove at 100 Hz for ``duration_s`` (its angles do not matter here)."""
+
+    def __init__(self, duration_s: float) -> None:
+        self.t = np.arange(0.0, duration_s + 1e-9, 0.01)
+        self.k = 0
+
+    def read(self) -> GloveSample | None:
+        if self.k >= len(self.t):
+            return None
+        self.k += 1
+        return GloveSample(float(self.t[self.k - 1]), np.zeros(10))
+
+
+def test_the_operator_waits_for_a_completion_slower_than_they_were() -> None:
+    frames = keyframes(201)
+    models = {"skill": trained(frames, seed=1), "other": trained(keyframes(202), seed=2)}
+    t, x = perform(frames, np.random.default_rng(5), speed=1.4)  # faster than the skill was shown
+    for complete in (True, False):
+        assistant = Assistant(
+            Recogniser(models, hand_length_m=0.19),
+            hand_length_m=0.19,
+            config=AssistantConfig(complete=complete),
+        )
+        source = _WaitForCompletion(_Clock(8.0), assistant, end_s=float(t[-1]), settle_s=0.5)
+        last = 0.0
+        while (sample := source.read()) is not None:
+            last = sample.t_s
+            assistant.step(sample.t_s, x[min(round(100 * sample.t_s), len(x) - 1)])
+        done = next((e for e in assistant.events if e.kind is EventKind.COMPLETED), None)
+        if complete:
+            assert done is not None and done.t_s > t[-1] + 0.2  # it was still under way at the end
+            assert done.t_s + 0.5 - 0.011 <= last <= done.t_s + 0.5 + 0.011  # then 0.5 s to settle
+        else:
+            assert done is None and t[-1] <= last <= t[-1] + 0.011  # nothing to wait for

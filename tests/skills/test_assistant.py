@@ -31,15 +31,23 @@ def feed(a: Assistant, t: np.ndarray, x: np.ndarray, *, cancel_at_s: float | Non
     return steps
 
 
+def holding(t: np.ndarray, x: np.ndarray, hold_s: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    """The performance, then the operator holding their last posture (a completion may be slower)."""
+    n = round(100 * hold_s)
+    return np.append(t, t[-1] + 0.01 * np.arange(1, n + 1)), np.vstack([x, np.tile(x[-1], (n, 1))])
+
+
 def kinds(steps) -> list[EventKind]:
     return [e.kind for s in steps for e in s.events]
 
 
 def test_a_known_skill_is_announced_early_and_completed_along_its_motion():
     t, x = perform(SKILLS["skill-1"], np.random.default_rng(2), speed=1.1)
+    end_s = t[-1]
+    t, x = holding(t, x)
     steps = feed(assistant(), t, x)
     announced = next(e for s in steps for e in s.events if e.kind is EventKind.ANNOUNCED)
-    assert announced.skill == "skill-1" and announced.t_s < 0.6 * t[-1]
+    assert announced.skill == "skill-1" and announced.t_s < 0.6 * end_s
     assert EventKind.COMPLETED in kinds(steps) and EventKind.VETOED not in kinds(steps)
     # After the blend the command is the skill's own motion, not the operator's noisy samples.
     trajectory = MODELS["skill-1"].trajectory_for(0.19)
@@ -48,6 +56,26 @@ def test_a_known_skill_is_announced_early_and_completed_along_its_motion():
     # At the announcement the command starts from the operator's own posture (no jump).
     k = next(i for i, s in enumerate(steps) if s.mode is Mode.COMPLETING)
     assert np.sqrt(np.mean((steps[k].command - x[k]) ** 2)) < np.deg2rad(0.5)
+
+
+def test_a_completion_follows_a_slow_operator_but_never_outruns_the_demonstrations():
+    model = MODELS["skill-1"]
+
+    def completion_s(speed: float, **config) -> tuple[float, float]:
+        t, x = holding(*perform(SKILLS["skill-1"], np.random.default_rng(5), speed=speed))
+        steps = feed(assistant(**config), t, x)
+        events = [e for s in steps for e in s.events]
+        announced = next(e for e in events if e.kind is EventKind.ANNOUNCED)
+        done = next(e for e in events if e.kind is EventKind.COMPLETED)
+        phase = float(announced.detail.removeprefix("phase "))
+        return done.t_s - announced.t_s, (1.0 - phase) * model.duration_s
+
+    fast, at_skill_pace = completion_s(1.4)
+    assert fast >= at_skill_pace - 0.02  # the fast operator's completion keeps the skill's pace
+    unbounded, at_skill_pace = completion_s(1.4, max_pace=1.5)
+    assert unbounded < 0.9 * at_skill_pace  # without the bound it would have run at theirs
+    slow, at_skill_pace = completion_s(0.8)
+    assert slow > 1.1 * at_skill_pace  # a slow operator's completion is slower than the skill
 
 
 def test_a_cancel_hands_the_hand_back_at_the_next_sample():
@@ -120,6 +148,8 @@ def test_thresholds_out_of_range_are_refused():
         AssistantConfig(announce_p=1.2)
     with pytest.raises(ConfigError, match="blend_s"):
         AssistantConfig(blend_s=-1.0)
+    with pytest.raises(ConfigError, match="min_pace and max_pace"):
+        AssistantConfig(min_pace=1.2, max_pace=1.0)
 
 
 def test_learned_names_skip_those_taken():

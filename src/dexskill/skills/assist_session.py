@@ -145,6 +145,7 @@ def run_assisted(
     noise_scale: float = 1.0,
     cancel_after_s: float | None = None,
     hold_s: float = 2.0,
+    max_hold_s: float = 8.0,
     on_step: Callable[[Step], None] | None = None,
     on_world: Callable[[World], None] | None = None,
 ) -> AssistedRun:
@@ -161,8 +162,9 @@ def run_assisted(
         noise_scale: ×, the glove's noise.
         cancel_after_s: the operator cancels a completion this long after it was announced [s]
             (a veto test).
-        hold_s: how long the operator holds their last posture after the task's motion [s], so
-            that a completion slower than they were can end.
+        hold_s: how long the operator holds their last posture after the task's motion [s].
+        max_hold_s: how long they wait at most for a completion still under way then [s]
+            (the operator waits for the assistant to finish, as a person would).
         on_step: called with every decision (a live display).
         on_world: sees the world once it is built, before it moves (a live view).
 
@@ -174,14 +176,14 @@ def run_assisted(
     """
     motion = task.motion
     held = Motion(
-        np.append(motion.times_s, motion.duration_s + hold_s),
+        np.append(motion.times_s, motion.duration_s + max(hold_s, max_hold_s)),
         np.concatenate([motion.postures_rad, motion.postures_rad[-1:]]),
         motion.natural_dip,
     )
     glove = operator.glove(held, np.random.default_rng([seed, 3]), noise_scale=noise_scale)
     return run_assisted_source(
         assistant,
-        glove,
+        _WaitForCompletion(glove, assistant, motion.duration_s + hold_s),
         operator.calibration,
         operator.hand,
         task,
@@ -329,6 +331,44 @@ def run_assisted_source(
         episode,
         cancel.get("asked"),
     )
+
+
+class _WaitForCompletion(GloveSource):
+    """A glove source that ends at ``end_s``, or ``settle_s`` after a completion under way then has ended."""
+
+    def __init__(
+        self, source: GloveSource, assistant: Assistant, end_s: float, settle_s: float = 0.5
+    ) -> None:
+        self.source = source
+        self._assistant = assistant
+        self._end_s = end_s
+        self._settle_s = settle_s
+
+    @property
+    def description(self) -> str:
+        """The wrapped source's."""
+        return self.source.description
+
+    def read(self) -> GloveSample | None:
+        """The next sample, or None once past the end with no completion under way."""
+        sample = self.source.read()
+        if sample is None:
+            return None
+        if self._assistant.completion_under_way:
+            self._end_s = max(self._end_s, sample.t_s + self._settle_s)  # then the object settles
+        return sample if sample.t_s <= self._end_s else None
+
+    def send_feedback(self, feedback: GloveFeedback) -> None:
+        """Pass the force display's torques on.
+
+        Args:
+            feedback: the torques.
+        """
+        self.source.send_feedback(feedback)
+
+    def close(self) -> None:
+        """Close the wrapped source."""
+        self.source.close()
 
 
 class PausingSource(GloveSource):

@@ -84,6 +84,10 @@ class AssistantConfig:
         unknown_hold_s: how long it must stay there [s].
         complete: complete an announced skill (else only announce it).
         blend_s: the blend from the operator's posture into the completion [s].
+        min_pace: the slowest pace of a completion, × the skill's demonstrated pace [-]: the
+            completion follows the operator's pace so far within ``min_pace``–``max_pace``.
+        max_pace: the fastest [-]. At 1 a completion is never faster than the demonstrations
+            were: a roll run faster than it was shown slips (docs/assistant.md).
         veto_rad: the RMS distance per feature from the completion that counts as the
             operator taking over [rad].
         veto_hold_s: how long the operator must be that far away [s].
@@ -99,6 +103,8 @@ class AssistantConfig:
     unknown_hold_s: float = 0.3
     complete: bool = True
     blend_s: float = 0.2
+    min_pace: float = 0.7
+    max_pace: float = 1.0
     veto_rad: float = np.deg2rad(20.0)
     veto_hold_s: float = 0.02
     veto_window: float = 0.25
@@ -112,6 +118,11 @@ class AssistantConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"assistant setting {name} must be finite and ≥ 0, got {value}")
+        if not (np.isfinite(self.max_pace) and 0 < self.min_pace <= self.max_pace):
+            raise ConfigError(
+                f"assistant settings min_pace and max_pace must satisfy 0 < min_pace ≤ max_pace, finite; "
+                f"got {self.min_pace}, {self.max_pace}"
+            )
 
 
 @dataclass(frozen=True)
@@ -193,6 +204,11 @@ class Assistant:
     def completing(self) -> str | None:
         """The skill being completed, if any."""
         return None if self._completion is None else self._completion.skill
+
+    @property
+    def completion_under_way(self) -> bool:
+        """Whether a completion is still moving towards the skill's end."""
+        return self._completion is not None and not self._completion.done
 
     def start_demonstration(self) -> None:
         """Watch a new demonstration from its first sample (the recogniser starts afresh)."""
@@ -326,8 +342,9 @@ class Assistant:
         model = self.recogniser.model(skill)
         trajectory = model.trajectory_for(self.hand_length_m)
         elapsed = t_s - self._demo.t_s[0]
-        # The operator's own pace so far, within the performances the recogniser allows.
-        speed = float(np.clip(phase * model.duration_s / max(elapsed, 1e-3), 0.7, 1.5)) if phase > 0 else 1.0
+        # The operator's own pace so far, within the bounds of the settings.
+        pace = phase * model.duration_s / max(elapsed, 1e-3) if phase > 0 else 1.0
+        speed = float(np.clip(pace, self.config.min_pace, self.config.max_pace))
         grid = np.linspace(0.0, 1.0, len(trajectory))
         here = np.array([np.interp(phase, grid, trajectory[:, j]) for j in range(N_FEATURES)])
         self._completion = _Completion(skill, trajectory, t_s, phase, model.duration_s / speed, x - here)
