@@ -194,6 +194,56 @@ def test_batched_equals_single_frame() -> None:
         np.testing.assert_allclose(q_last, q, atol=1e-12)
 
 
+def test_streams_are_solved_in_order_each_frame_from_its_last() -> None:
+    """Two streams in one batch, against each solved alone by the single-frame loop."""
+    rt = Retargeter(USER)
+    a, b = _smooth(6), _poses(np.random.default_rng(8), 4)
+    both = rt.match(
+        np.concatenate([rt.targets(a), rt.targets(b)]),
+        np.concatenate([rt.preferred(a), rt.preferred(b)]),
+        stream_lengths=[6, 4],
+    )
+    q_last, alone = None, []
+    for poses in (a, b):
+        q_last = None
+        for pose in poses:
+            q_last = rt.step(pose, q_last).q_rad
+            alone.append(q_last)
+    np.testing.assert_allclose(both.q_rad, alone, atol=1e-12)
+    np.testing.assert_array_equal(both.q_rad[6:], rt.sequence(b).q_rad)
+    with pytest.raises(ConfigError, match="stream_lengths must sum to the 10 rows"):
+        rt.match(rt.targets(a[:5]).repeat(2, axis=0), HOME_POSE, stream_lengths=[6, 3])
+    with pytest.raises(ConfigError, match="stream_lengths: must be >= 1"):
+        rt.match(rt.targets(a), HOME_POSE, stream_lengths=[6, 0])
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_the_arrow_cholesky_equals_a_dense_solve(exact: bool) -> None:
+    """The step's solve reads the arrow of H (+ S, + mu, held joints as the identity's rows)."""
+    rt = Retargeter(USER)
+    rng = np.random.default_rng(9)
+    poses = _poses(rng, 3)
+    targets, q_pref = rt.targets(poses), rt.preferred(poses)
+    for i, q in enumerate(rng.uniform(LOWER_LIMITS, UPPER_LIMITS, (3, 16))):
+        g, H, S = np.empty(16), np.empty((16, 16)), np.empty((4, 4, 4))
+        kernels._model(q, targets[i], q_pref[i], rt._weights, _GEOMETRY, g, H, S)  # type: ignore[attr-defined]
+        held = rng.random(16) < 0.2
+        A = H.copy()
+        if exact:
+            for f in range(4):
+                A[4 * f : 4 * f + 4, 4 * f : 4 * f + 4] += S[f]
+        mu = 1e-3 - min(np.linalg.eigvalsh(A).min(), 0.0)
+        A += mu * np.eye(16)
+        A[held], A[:, held] = 0.0, 0.0
+        A[held, held] = 1.0
+        rhs = np.where(held, 0.0, g)
+        L, y, x = np.empty((16, 16)), np.empty(16), np.empty(16)
+        assert kernels._arrow_solve(H, S, held, mu, exact, rhs, L, y, x)
+        np.testing.assert_allclose(x, np.linalg.solve(A, rhs), rtol=1e-8, atol=1e-12)
+        # Not positive definite: refused, not solved.
+        assert not kernels._arrow_solve(H, S, held, -1.0, exact, rhs, L, y, x)
+
+
 def test_scipy_least_squares_finds_the_same_optimum() -> None:
     """An independent bounded solver (trust region, finite-difference Jacobian) from the same start."""
     rt = Retargeter(USER, weights=LEAST_SQUARES)

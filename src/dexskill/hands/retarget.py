@@ -10,7 +10,7 @@ Gauss-Newton with analytic Jacobians, N poses at once. docs/retargeting.md has t
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -453,27 +453,52 @@ class Retargeter:
         return self.match(self.targets(poses), self.preferred(poses), q_start_rad)
 
     def match(
-        self, targets_m: FloatArray, q_pref_rad: FloatArray, q_start_rad: FloatArray | None = None
+        self,
+        targets_m: FloatArray,
+        q_pref_rad: FloatArray,
+        q_start_rad: FloatArray | None = None,
+        *,
+        stream_lengths: Sequence[int] | None = None,
     ) -> RetargetResult:
         """Allegro joints whose matched vectors meet given targets (any source, not only a human pose).
+
+        Without ``stream_lengths`` every row is solved on its own, from its own start. With
+        them, the rows are the frames of streams in time order, one stream after another:
+        each frame starts from its stream's last answer (warm, as :meth:`step` in a loop),
+        the streams spread over the cores and each solved in order, so the answers do not
+        depend on the number of cores.
 
         Args:
             targets_m: the vectors to meet [m], shape (N, 7, 3) (:func:`fingertip_vectors` order,
                 already scaled).
             q_pref_rad: the posture term's target [rad], shape (N, 16) or (16,); also the start.
-            q_start_rad: starts [rad], shape (N, 16) or (16,); ``q_pref_rad`` by default.
+            q_start_rad: starts [rad], shape (N, 16) or (16,); ``q_pref_rad`` by default. With
+                ``stream_lengths``: each stream's first start, shape (S, 16) or (16,), by
+                default its first frame's q_pref.
+            stream_lengths: the S streams' frame counts, each ≥ 1, summing to N.
 
         Returns:
             The joints, errors and iteration counts.
 
         Raises:
-            ConfigError: arrays of the wrong shape or not finite.
+            ConfigError: arrays of the wrong shape or not finite, or stream lengths that are
+                not positive or do not sum to N.
         """
         targets = np.ascontiguousarray(targets_m, dtype=float)
         if targets.ndim != 3 or targets.shape[1:] != (N_VECTORS, 3) or not np.isfinite(targets).all():
             raise ConfigError(f"targets_m must be finite, shape (N, 7, 3), got {targets.shape}")
         n = targets.shape[0]
         q_pref = _joints(q_pref_rad, n, "q_pref_rad")
+        if stream_lengths is not None:
+            firsts = _stream_starts(stream_lengths, n)
+            n_streams = len(firsts) - 1
+            if q_start_rad is None:
+                q0 = q_pref[firsts[:-1]]
+            else:
+                q0 = _joints(q_start_rad, n_streams, "q_start_rad")
+            q0 = np.ascontiguousarray(np.clip(q0, LOWER_LIMITS, UPPER_LIMITS))
+            q, iterations, converged = kernels.solve_streams(q0, firsts, targets, q_pref, *self._solve_args())
+            return self._result(q, targets, iterations, converged)
         q = q_pref.copy() if q_start_rad is None else _joints(q_start_rad, n, "q_start_rad")
         q = np.ascontiguousarray(np.clip(q, LOWER_LIMITS, UPPER_LIMITS))
         iterations, converged = kernels.solve_batch(q, targets, q_pref, *self._solve_args())
@@ -495,25 +520,15 @@ class Retargeter:
             ConfigError: poses not (N, 10) finite angles, or a start of the wrong shape.
         """
         poses = _check_poses(poses_rad)
-        n = poses.shape[0]
-        q_out = np.empty((n, N_JOINTS))
-        iterations = np.zeros(n, dtype=np.int64)
-        converged = np.zeros(n, dtype=bool)
-        targets = self.targets(poses)
-        q_pref = self.preferred(poses)
-        if q_start_rad is None:
-            q = q_pref[:1].copy()
-        else:
+        if q_start_rad is not None:
             start = np.asarray(q_start_rad, dtype=float)
             if start.shape != (N_JOINTS,) or not np.all(np.isfinite(start)):
                 raise ConfigError(f"q_start_rad must be 16 finite numbers, got shape {start.shape}")
-            q = np.clip(start, LOWER_LIMITS, UPPER_LIMITS)[None]
-        q = q[0].copy()
-        args = self._solve_args()
-        for i in range(n):
-            iterations[i], converged[i] = kernels.solve_one(q, targets[i], q_pref[i], *args)
-            q_out[i] = q
-        return self._result(q_out, targets, iterations, converged)
+        if poses.shape[0] == 0:
+            return self.match(np.zeros((0, N_VECTORS, 3)), np.zeros((0, N_JOINTS)))
+        return self.match(
+            self.targets(poses), self.preferred(poses), q_start_rad, stream_lengths=[poses.shape[0]]
+        )
 
     def step(self, pose_rad: FloatArray, q_last_rad: FloatArray | None = None) -> RetargetStep:
         """One frame of a stream: the pose's joints, warm-started from the last frame's.
@@ -711,6 +726,15 @@ def _joints(q_rad: FloatArray, n: int, name: str) -> FloatArray:
     if q.shape not in ((N_JOINTS,), (n, N_JOINTS)) or not np.all(np.isfinite(q)):
         raise ConfigError(f"{name} must be finite, shape (16,) or ({n}, 16), got {q.shape}")
     return np.ascontiguousarray(np.broadcast_to(q, (n, N_JOINTS)), dtype=float)
+
+
+def _stream_starts(stream_lengths: Sequence[int], n: int) -> NDArray[np.int64]:
+    lengths = [as_int(length, "retarget stream_lengths", minimum=1) for length in stream_lengths]
+    if not lengths or sum(lengths) != n:
+        raise ConfigError(
+            f"retarget stream_lengths must sum to the {n} rows of targets_m, got {sum(lengths)}"
+        )
+    return np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
 
 
 def _check_poses(poses_rad: FloatArray) -> FloatArray:

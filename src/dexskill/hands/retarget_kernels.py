@@ -16,37 +16,67 @@ FloatArray = NDArray[np.float64]
 
 
 @numba.njit(cache=True, nogil=True)
-def _cholesky_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
-    """x with A x = b, and True, for a symmetric positive-definite A (n, n); False when A is not.
+def _first_column(i: int) -> int:
+    """The first column the Hessian's arrow fills in row i: a finger's own block; all for the thumb."""
+    return 4 * (i // 4) if i < 12 else 0
 
-    Written out: LAPACK's call costs more than a 16 × 16 factorisation.
+
+@numba.njit(cache=True, nogil=True)
+def _arrow_solve(
+    H: FloatArray,
+    S: FloatArray,
+    held: NDArray[np.bool_],
+    mu: float,
+    exact: bool,
+    rhs: FloatArray,
+    L: FloatArray,
+    y: FloatArray,
+    x: FloatArray,
+) -> bool:
+    """x with A x = rhs by Cholesky, and True, for A positive definite; False when it is not.
+
+    A is the step's matrix, read from H (16, 16) without being built: H plus each finger's
+    second-order block S (4, 4, 4) where ``exact``, plus ``mu`` on the diagonal; a held
+    joint's row and column are the identity's. Index, middle and ring couple only with the
+    thumb (the last block), so A is an arrow and L has no fill outside it: each sum runs from
+    the first column the arrow fills, which skips only zero products and keeps the dense
+    factorisation's order, so the answer is the dense one's to the bit. L, y, x are work
+    arrays, (16, 16), (16,), (16,); x holds the answer.
     """
-    n = A.shape[0]
-    L = np.zeros((n, n))
-    for i in range(n):
-        for k in range(i + 1):
-            acc = A[i, k]
-            for m in range(k):
+    for i in range(16):
+        fi = _first_column(i)
+        for k in range(fi, i + 1):
+            if held[i] or held[k]:
+                acc = 1.0 if i == k else 0.0
+            else:
+                acc = H[i, k]
+                if exact and i // 4 == k // 4:
+                    acc += S[i // 4, i % 4, k % 4]
+                if i == k:
+                    acc += mu
+            for m in range(max(fi, _first_column(k)), k):
                 acc -= L[i, m] * L[k, m]
             if i == k:
                 if acc <= 1e-14:
-                    return b, False
+                    return False
                 L[i, i] = np.sqrt(acc)
             else:
                 L[i, k] = acc / L[k, k]
-    y = np.empty(n)
-    for i in range(n):
-        acc = b[i]
-        for m in range(i):
+    for i in range(16):
+        acc = rhs[i]
+        for m in range(_first_column(i), i):
             acc -= L[i, m] * y[m]
         y[i] = acc / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
+    for i in range(15, -1, -1):
         acc = y[i]
-        for m in range(i + 1, n):
+        # Below a finger's diagonal: its own block, then the thumb's rows.
+        for m in range(i + 1, 4 * (i // 4) + 4 if i < 12 else 16):
             acc -= L[m, i] * x[m]
+        if i < 12:
+            for m in range(12, 16):
+                acc -= L[m, i] * x[m]
         x[i] = acc / L[i, i]
-    return x, True
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
@@ -279,7 +309,7 @@ def solve_one(
     held = np.zeros(16, dtype=np.bool_)
     fixed = np.zeros(16)
     step = np.zeros(16)
-    Hk = np.empty((16, 16))
+    rhs, x, y, L = np.empty(16), np.empty(16), np.empty(16), np.empty((16, 16))
     q_new = np.empty(16)
     for it in range(1, max_iterations + 1):
         for i in range(16):
@@ -287,27 +317,18 @@ def solve_one(
             held[i] = (q[i] <= lower[i] and g[i] > 0.0) or (q[i] >= upper[i] and g[i] < 0.0)
             fixed[i] = 0.0
         for _ in range(3):
-            rhs = g.copy()
             for i in range(16):
+                acc = g[i]
                 for k in range(16):
-                    rhs[i] += H[i, k] * fixed[k]
-            for i in range(16):
-                if held[i]:
-                    rhs[i] = 0.0
-                else:
-                    rhs[i] += mu * fixed[i]
+                    if fixed[k] != 0.0:
+                        acc += H[i, k] * fixed[k]
+                rhs[i] = 0.0 if held[i] else acc + mu * fixed[i]
             # Newton where the exact Hessian is positive definite, Gauss-Newton where it is not.
-            for exact in (True, False):
-                for i in range(16):
-                    for k in range(16):
-                        Hk[i, k] = 0.0 if (held[i] or held[k]) else H[i, k]
-                        if exact and i // 4 == k // 4 and not (held[i] or held[k]):
-                            Hk[i, k] += S[i // 4, i % 4, k % 4]
-                    Hk[i, i] = 1.0 if held[i] else Hk[i, i] + mu
-                x, ok = _cholesky_solve(Hk, rhs)
-                if ok:
-                    break
-            step = fixed - x
+            solved = _arrow_solve(H, S, held, mu, True, rhs, L, y, x)
+            if not solved and not _arrow_solve(H, S, held, mu, False, rhs, L, y, x):
+                x[:] = rhs  # neither factorises: a gradient step, which the damping then scales
+            for i in range(16):
+                step[i] = fixed[i] - x[i]
             crossing = False
             # A joint the step would carry past a bound is put on it, and the others re-solved.
             for i in range(16):
@@ -380,6 +401,55 @@ def solve_batch(
         iterations[i] = it
         converged[i] = ok
     return iterations, converged
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def solve_streams(
+    q_start: FloatArray,
+    stream_starts: NDArray[np.int64],
+    targets: FloatArray,
+    q_pref: FloatArray,
+    weights: FloatArray,
+    geometry: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    lower: FloatArray,
+    upper: FloatArray,
+    max_iterations: int,
+    tolerance_rad: float,
+) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.bool_]]:
+    """:func:`solve_one` frame by frame along each stream, each frame from the last one's answer.
+
+    The streams are spread over the cores and each is solved in order, so the answers do not
+    depend on the number of threads.
+
+    Args:
+        q_start: each stream's first start [rad], shape (S, 16).
+        stream_starts: the first row of each stream, then N, shape (S + 1,), increasing.
+        targets: s·v_human [m], shape (N, 7, 3), the streams' frames one after another.
+        q_pref: the posture terms' targets [rad], shape (N, 16).
+        weights: w_t, w_p, w_q and the Huber width δ [m] (0: least squares), shape (4,).
+        geometry: as for :func:`solve_one`.
+        lower: lower joint limits [rad], shape (16,).
+        upper: upper joint limits [rad], shape (16,).
+        max_iterations: iterations per frame at most.
+        tolerance_rad: the step tolerance [rad].
+
+    Returns:
+        The answers [rad] (N, 16), iterations (N,) and converged (N,) per frame.
+    """
+    n = targets.shape[0]
+    q_out = np.empty((n, 16))
+    iterations = np.zeros(n, dtype=np.int64)
+    converged = np.zeros(n, dtype=np.bool_)
+    for s in numba.prange(stream_starts.shape[0] - 1):
+        q = q_start[s].copy()
+        for i in range(stream_starts[s], stream_starts[s + 1]):
+            it, ok = solve_one(
+                q, targets[i], q_pref[i], weights, geometry, lower, upper, max_iterations, tolerance_rad
+            )
+            q_out[i] = q
+            iterations[i] = it
+            converged[i] = ok
+    return q_out, iterations, converged
 
 
 @numba.njit(cache=True, nogil=True)
