@@ -12,6 +12,7 @@ SimulationError (:mod:`dexskill.sim.divergence`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -117,6 +118,13 @@ class World:
             int(self.model.body(f"{f.label}_link{j}").id): f.value for f in FINGERS for j in range(4)
         }
         self._servo = JointServo(config.servo)
+        # Read once, not every period: the limits a command may reach, and MuJoCo's arrays as views.
+        self._command_bounds = (self.hand.lower_limits - 1e-9, self.hand.upper_limits + 1e-9)
+        self._qpos_joints = self.data.qpos[:N_JOINTS]
+        a = self._ids.object_qpos if obj is not None else 0
+        self._object_position = self.data.qpos[a : a + 3]
+        self._object_quaternion = self.data.qpos[a + 3 : a + 7]
+        self._object_start_m = tuple(pos.tolist())
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
         q0 = self.hand.home_pose if q_initial is None else np.asarray(q_initial, dtype=float)
         self._check_target(q0)
@@ -146,6 +154,22 @@ class World:
         self._fast = fast
         self._pad_arrays = fast.pad_sums
         self._counts = fast.counts
+        servo, d = self.config.servo, self.data
+        # The compiled step's arguments, built once: the config is frozen, the arrays are views.
+        self._compiled_step_args = (
+            (
+                self._q_target,
+                self._qpos_joints,
+                self._servo.integral_nm,
+                servo.ki,
+                self.config.control_period_s,
+                servo.integral_limit_nm,
+                self.config.scene.gains.kp,
+                d.ctrl[:N_JOINTS],
+            ),
+            self.config.substeps,
+            (d.qpos, d.qvel, self._warning_counts, FATAL_WARNINGS),
+        )
 
     def _fast_path(self, *, slots: int = PAD_CONTACT_SLOTS) -> FastPath:
         """The compiled per-period work of this world (it needs an object); ``slots`` as in FastPath."""
@@ -179,7 +203,7 @@ class World:
 
     def joint_positions(self) -> np.ndarray:
         """Measured joint positions [rad] (16,)."""
-        return np.array(self.data.qpos[:N_JOINTS])
+        return self._qpos_joints.copy()
 
     def joint_velocities(self) -> np.ndarray:
         """Measured joint velocities [rad/s] (16,)."""
@@ -201,7 +225,11 @@ class World:
             SafetyStop: for the wrong shape, a NaN or infinity, or a target beyond a limit.
         """
         q = np.asarray(q_target, dtype=float)
-        self._check_target(q)
+        lower, upper = self._command_bounds
+        # One test passes every valid command (a NaN fails both comparisons); only a command
+        # that fails it is examined, to say what is wrong.
+        if q.shape != (N_JOINTS,) or not ((q >= lower) & (q <= upper)).all():
+            self._check_target(q)
         self._q_target[:] = q  # in place: the compiled path holds this array
 
     def step(self, n_steps: int = 1) -> None:
@@ -252,18 +280,10 @@ class World:
     def _step_compiled(self, n_steps: int) -> None:
         m, d, fast = self.model, self.data, self._fast
         assert fast is not None
-        servo = self.config.servo
-        dt = self.config.control_period_s
-        kp = self.config.scene.gains.kp
-        integral = self._servo.integral_nm
-        substeps = self.config.substeps
-        qpos, qvel, counts = d.qpos, d.qvel, self._warning_counts
-        qpos16, ctrl16 = d.qpos[:N_JOINTS], d.ctrl[:N_JOINTS]
+        servo_args, substeps, state = self._compiled_step_args
         hold = self._hold
         for _ in range(n_steps):
-            kernels.servo_ctrl(
-                self._q_target, qpos16, integral, servo.ki, dt, servo.integral_limit_nm, kp, ctrl16
-            )
+            kernels.servo_ctrl(*servo_args)
             if hold is not None and hold.release_from_s is not None:
                 hold.soften()
             t_before = d.time
@@ -271,10 +291,12 @@ class World:
                 mujoco.mj_step(m, d, substeps)
             except mujoco.FatalError as exc:
                 raise self._fatal(exc, t_before) from None
-            code = kernels.unsound_state(qpos, qvel, counts, FATAL_WARNINGS)
+            code = kernels.unsound_state(*state)
             if code or not d.time > t_before:
                 self._diverged(code, t_before)
-            self._update_tactile_compiled(fast)
+            fast.tactile()  # _update_tactile_compiled, inline: this runs every period
+            self._frames = None
+            self._pad_truth = None
             if self._recorder is not None:
                 fast.record(self._recorder)
 
@@ -362,8 +384,7 @@ class World:
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object position [m] (3,) and orientation (w, x, y, z) (4,) in the palm frame."""
         self._require_object()
-        a = self._ids.object_qpos
-        return np.array(self.data.qpos[a : a + 3]), np.array(self.data.qpos[a + 3 : a + 7])
+        return self._object_position.copy(), self._object_quaternion.copy()
 
     def object_velocity(self) -> np.ndarray:
         """Object linear [m/s] and angular [rad/s] velocity in the world frame, (6,)."""
@@ -379,8 +400,10 @@ class World:
         """True once the object has fallen to the floor or far from the hand."""
         if self.spec is None:
             return False
-        pos, _ = self.object_pose()
-        return bool(pos[0] < FLOOR_X_M + 0.1 or np.linalg.norm(pos - self._object_start) > 0.15)
+        x, y, z = self._object_position.tolist()
+        x0, y0, z0 = self._object_start_m
+        # In floats, not arrays: this is asked every period (the norm's order, x then y then z).
+        return x < FLOOR_X_M + 0.1 or math.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2) > 0.15
 
     def hold_object(self, held: bool = True) -> None:
         """Engage (or release at once) the weld that holds the object where the user put it.
