@@ -39,6 +39,7 @@ from dexskill.sim.divergence import (
 )
 from dexskill.sim.fast_path import FastPath
 from dexskill.sim.ground_truth import ObjectContact, PadContact
+from dexskill.sim.jit import compiled
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.object_hold import RELEASE_RAMP_S, ObjectHold
 from dexskill.sim.objects import ObjectSpec, object_toml
@@ -50,6 +51,15 @@ from dexskill.sim.tactile_synthesis import TactileSynthesizer
 from dexskill.sim.world_config import AXIS_ACROSS_FINGERS, WorldConfig, too_wide
 from dexskill.sim.world_config import GRASP_SITE_PALM as GRASP_SITE_PALM  # re-exported by dexskill.sim
 from dexskill.sim.world_config import MAX_OBJECT_WIDTH_M as MAX_OBJECT_WIDTH_M  # the limit it refuses by
+
+
+@compiled
+def _within(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether each q_j lies in [lower_j, upper_j]; a NaN does not. Compiled: it runs every period."""
+    for j in range(q.shape[0]):  # noqa: SIM110 (numba compiles a loop, not a generator)
+        if not (lower[j] <= q[j] <= upper[j]):
+            return False
+    return True
 
 
 class World:
@@ -128,6 +138,8 @@ class World:
         self._synth = TactileSynthesizer(self.geometry, config.pad) if self.geometry is not None else None
         q0 = self.hand.home_pose if q_initial is None else np.asarray(q_initial, dtype=float)
         self._check_target(q0)
+        with deferred_interrupts():  # compiles (or loads) command_joints' test once, here
+            _within(q0, *self._command_bounds)
         self.data.qpos[:N_JOINTS] = q0
         self._q_target = q0.copy()
         self._tau_ff = np.zeros(N_JOINTS)
@@ -228,7 +240,7 @@ class World:
         lower, upper = self._command_bounds
         # One test passes every valid command (a NaN fails both comparisons); only a command
         # that fails it is examined, to say what is wrong.
-        if q.shape != (N_JOINTS,) or not ((q >= lower) & (q <= upper)).all():
+        if q.shape != (N_JOINTS,) or not _within(q, lower, upper):
             self._check_target(q)
         self._q_target[:] = q  # in place: the compiled path holds this array
 
