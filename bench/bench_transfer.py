@@ -5,7 +5,9 @@
   Target: ≤ 2 s.
 - **Execution**: the plan run in the world without video; its real-time factor beside the
   **baseline**, the same world stepped with the hand holding still (physics and tactile
-  synthesis only, no controller). Target: ≥ 10× real time.
+  synthesis only, no controller). Target: ≥ 10× real time. Each is given on wall time and
+  on CPU time (``time.process_time``: what the loop costs, less the waits for other jobs on
+  a shared machine), the best of the repeats.
 
     python bench/bench_transfer.py [--repeats 3] [--out FILE]
 """
@@ -41,14 +43,23 @@ def stretched(skill: Skill, duration_s: float) -> Skill:
     return dataclasses.replace(skill, t_s=skill.t_s * k, phases=phases)
 
 
-def world_only_rtf(plan: Any, periods: int) -> float:
-    """Simulated over wall time of the plan's world stepped with the hand at its first posture."""
+def world_only_rtf(plan: Any, periods: int) -> tuple[float, float]:
+    """Simulated over wall and over CPU time of the plan's world, the hand held at its first posture."""
     world = plan_world(plan)
     world.step()
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for _ in range(periods):
         world.step()
-    return periods * world.control_period_s / (time.perf_counter() - started)
+    simulated = periods * world.control_period_s
+    return simulated / (time.perf_counter() - started), simulated / (time.process_time() - cpu)
+
+
+def execute_rtf(plan: Any) -> tuple[Any, float]:
+    """A run of the plan in a world built beforehand, and its simulated over CPU time."""
+    world = plan_world(plan)
+    cpu = time.process_time()
+    run = execute(plan, world)
+    return run, float(run.t_s[-1]) / (time.process_time() - cpu)
 
 
 def main() -> None:
@@ -71,20 +82,32 @@ def main() -> None:
             plan = transfer(long, hand, grasp=grasp if name == "allegro" else None)
             times.append(time.perf_counter() - started)
         assert plan is not None and plan.feasible, plan.reason if plan else None
-        run = execute(plan)
-        baseline = world_only_rtf(plan, 1000)
+        execute(plan)  # numba's kernels loaded outside the timings
+        runs, bare = [], []
+        for _ in range(args.repeats):
+            runs.append(execute_rtf(plan))
+            bare.append(world_only_rtf(plan, 1000))
+        run = runs[0][0]
+        rtf = max(r.real_time_factor for r, _ in runs)
+        rtf_cpu = max(c for _, c in runs)
+        baseline = max(w for w, _ in bare)
+        baseline_cpu = max(c for _, c in bare)
         rows[name] = {
             "plan_s_best": min(times),
             "plan_s_median": float(np.median(times)),
-            "execute_rtf": run.real_time_factor,
+            "execute_rtf": rtf,
+            "execute_rtf_cpu": rtf_cpu,
             "world_only_rtf": baseline,
-            "execute_over_world": run.real_time_factor / baseline,
+            "world_only_rtf_cpu": baseline_cpu,
+            "execute_over_world": rtf / baseline,
             "completed": run.completed,
+            "load_average": os.getloadavg()[0],
         }
         print(
             f"{name:8s} plan {min(times):.2f} s (median {np.median(times):.2f}) for 10 s of skill; "
-            f"run {run.real_time_factor:.1f}x real time, the bare world {baseline:.1f}x "
-            f"(ratio {run.real_time_factor / baseline:.2f}); completed {run.completed}"
+            f"run {rtf:.1f}x real time ({rtf_cpu:.1f}x on CPU time), the bare world {baseline:.1f}x "
+            f"({baseline_cpu:.1f}x); ratio {rtf / baseline:.2f}; completed {run.completed}; "
+            f"load {os.getloadavg()[0]:.1f}"
         )
     if args.out is not None:
         args.out.write_text(json.dumps(rows, indent=2))
