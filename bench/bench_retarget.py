@@ -7,6 +7,9 @@ tip centres from the palm origin and the 3 finger-to-thumb vectors of the user's
 
 - **dexskill single-frame**: ``Retargeter.step`` in a Python loop, each frame warm-started.
 - **dexskill batched**: ``Retargeter.match`` on all 10,000 at once, cold (from q_pref).
+- **dexskill batched streams**: ``Retargeter.match(..., stream_lengths=...)`` on all 10,000
+  at once, each frame warm-started from its stream's last answer (as single-frame), the 10
+  streams over the cores.
 - **dexskill batched, least squares**: the same with the objective before its Huber loss
   (``RetargetWeights(huber_m=0, posture=0.01)``), beside it in the same run.
 - **dex-retargeting**: ``VectorOptimizer.retarget`` (NLopt SLSQP, Pinocchio, torch loss) per
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import tempfile
 import time
@@ -168,28 +172,48 @@ def main() -> None:
     retargeters[0].match(targets[:4], q_pref[:4])
     least_squares.match(targets[:4], q_pref[:4])
 
-    # The machine is shared: the fastest of a few repeats is the least disturbed one.
-    single_s, batch_s, ls_s = [], [], []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        q_single = []
+    # The machine is shared: the fastest of a few repeats is the least disturbed one. CPU
+    # time (all threads) is kept too: poses per CPU-second is what a core does undisturbed.
+    lengths = [len(poses) for _, poses in users]
+    retargeters[0].match(targets[:4], q_pref[:4], stream_lengths=[2, 2])
+    wall: dict[str, list[float]] = {"single": [], "batch": [], "ls": [], "streams": []}
+    cpu: dict[str, list[float]] = {key: [] for key in wall}
+
+    def timed(key: str, run: Any) -> Any:
+        started, cpu_started = time.perf_counter(), time.process_time()
+        out = run()
+        wall[key].append(time.perf_counter() - started)
+        cpu[key].append(time.process_time() - cpu_started)
+        return out
+
+    def single_frames() -> list[np.ndarray]:
+        out = []
         for rt, (_, poses) in zip(retargeters, users, strict=True):
             q_last = None
             for pose in poses:
                 q_last = rt.step(pose, q_last).q_rad
-                q_single.append(q_last)
-        single_s.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        batch = retargeters[0].match(targets, q_pref)
-        batch_s.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        batch_ls = least_squares.match(targets, q_pref)
-        ls_s.append(time.perf_counter() - start)
+                out.append(q_last)
+        return out
+
+    for _ in range(REPEATS):
+        q_single = timed("single", single_frames)
+        batch = timed("batch", lambda: retargeters[0].match(targets, q_pref))
+        batch_ls = timed("ls", lambda: least_squares.match(targets, q_pref))
+        batch_streams = timed(
+            "streams", lambda: retargeters[0].match(targets, q_pref, stream_lengths=lengths)
+        )
+    single_s, batch_s, ls_s, streams_s = wall["single"], wall["batch"], wall["ls"], wall["streams"]
     single = summary("dexskill single-frame (warm)", single_s, np.array(q_single), targets)
     batched = summary("dexskill batched (cold)", batch_s, batch.q_rad, targets)
     batched["iterations_mean"] = float(batch.iterations.mean())
     batched_ls = summary("dexskill batched least squares (cold)", ls_s, batch_ls.q_rad, targets)
     batched_ls["iterations_mean"] = float(batch_ls.iterations.mean())
+    batched_streams = summary("dexskill batched streams (warm)", streams_s, batch_streams.q_rad, targets)
+    batched_streams["iterations_mean"] = float(batch_streams.iterations.mean())
+    rows = {"single": single, "batch": batched, "ls": batched_ls, "streams": batched_streams}
+    for key, row in rows.items():
+        row["cpu_seconds"] = cpu[key]
+        row["poses_per_cpu_s"] = len(targets) / min(cpu[key])
 
     with tempfile.TemporaryDirectory() as tmp:
         urdf = Path(tmp) / "allegro_hand_right.urdf"
@@ -210,12 +234,13 @@ def main() -> None:
             "dex-retargeting 0.5.0 vector (warm)", [time.perf_counter() - start], np.array(q_dex), targets
         )
 
-    results = [single, batched, batched_ls, dex]
+    results = [single, batched, batched_streams, batched_ls, dex]
     for r in results:
         r["speed_vs_dex_retargeting"] = r["poses_per_s"] / dex["poses_per_s"]
     report = {
         "poses": len(targets),
         "machine": platform.processor() or platform.machine(),
+        "load_average": os.getloadavg(),
         "results": results,
     }
     for r in results:
@@ -224,6 +249,7 @@ def main() -> None:
             f"{r['speed_vs_dex_retargeting']:6.1f}×  "
             f"error mean {r['error_mean_mm']:.2f} mm  p95 {r['error_p95_mm']:.2f} mm  "
             f"limits {r['within_limits']}"
+            + (f"  {r['poses_per_cpu_s']:6.0f} poses per CPU-s" if "poses_per_cpu_s" in r else "")
         )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2) + "\n")
