@@ -101,7 +101,6 @@ class World:
         self.hand = config.hand
         pos = self.hand.grasp_site_palm if object_pos is None else np.asarray(object_pos, dtype=float)
         quat = AXIS_ACROSS_FINGERS if object_quat is None else np.asarray(object_quat, dtype=float)
-        self._object_start = pos.copy()
         self.xml = scene_mjcf(
             obj,
             self.geometry,
