@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import sqlite3
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import zstandard
 
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.skills import SkillStore, db_path, default_db_path, parse_ref
@@ -224,3 +228,29 @@ def test_a_batch_that_fails_stores_none_of_its_skills(store: SkillStore) -> None
         store.put("a", sample_meta(1), sample_arrays(1))
         store.put("b", sample_meta(2), {"x": np.zeros(2, np.int32)})
     assert [s.name for s in store.find()] == ["kept"]
+
+
+def test_the_high_planes_are_a_zstd_frame_and_a_zlib_blob_of_format_1_still_reads() -> None:
+    parts = check_parts(sample_meta(), sample_arrays(), {})
+    blob = pack_arrays(parts.arrays)
+    (n_header,) = struct.unpack_from("<I", blob, 1)
+    assert blob[0] == 2 and blob[9 + n_header : 13 + n_header] == b"\x28\xb5\x2f\xfd"  # zstd's magic
+    # Format 1 by hand: the same framing with the high planes through zlib.
+    header = json.loads(blob[5 : 5 + n_header])
+    (n_packed,) = struct.unpack_from("<I", blob, 5 + n_header)
+    start = 9 + n_header
+    high = zstandard.ZstdDecompressor().decompress(blob[start : start + n_packed])
+    old_stream = zlib.compress(high, 1)
+    old = b"".join(
+        [
+            b"\x01",
+            blob[1 : 5 + n_header],
+            struct.pack("<I", len(old_stream)),
+            old_stream,
+            blob[start + n_packed :],
+        ]
+    )
+    assert [h[0] for h in header] == sorted(parts.arrays)
+    assert_arrays_equal(unpack_arrays(old, source="test"), parts.arrays)
+    with pytest.raises(StoreError, match="unknown blob format"):
+        unpack_arrays(b"\x03" + blob[1:], source="test")

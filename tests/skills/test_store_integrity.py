@@ -130,20 +130,19 @@ def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: 
     # writer's own fallback (64 MB): only the store's thread copying the log into the file and
     # starting it over keeps it short (16 MB and what the writer adds while a copy runs: at a
     # load average of 10 it reached 22 MB).
-    from dexskill.skills.store_schema import WAL_CHECKPOINT_PAGES, WAL_FALLBACK_PAGES
+    from dexskill.skills.store_schema import WAL_CHECKPOINT_BYTES, WAL_FALLBACK_BYTES
 
     db = tmp_path / "skills.sqlite"
     rng = np.random.default_rng(0)
     arrays = [{"x": rng.standard_normal(125_000)} for _ in range(4)]  # 1 MB each
     largest_log = 0
     with SkillStore(db) as store:
-        page = int(store._conn.execute("PRAGMA page_size").fetchone()[0])
-        assert WAL_FALLBACK_PAGES * page > 48 * 2**20
+        assert WAL_FALLBACK_BYTES > 48 * 2**20
         for i in range(48):
             store.put(f"s{i}", sample_meta(i), {"x": arrays[i % 4]["x"] + i}, sample_tags(i))
             largest_log = max(largest_log, db.with_name(db.name + "-wal").stat().st_size)
         assert len(store) == 48
         back = store.get("s47").arrays["x"]
     assert np.array_equal(back, arrays[3]["x"] + 47)
-    assert largest_log < 2.5 * WAL_CHECKPOINT_PAGES * page < 48 * 2**20
+    assert largest_log < 2.5 * WAL_CHECKPOINT_BYTES < 48 * 2**20
     assert integrity(db) == "ok"

@@ -140,3 +140,23 @@ def test_a_motion_goes_with_its_version_on_delete_and_follows_a_rename(tmp_path:
         assert list(store.motions()) == ["stylus"] and store.motion("stylus")["demos"].max() == 1.0
         left = store._conn.execute("SELECT count(*) FROM motions").fetchone()[0]
     assert left == 1
+
+
+def test_a_new_store_has_16_kb_pages_and_a_4_kb_one_keeps_its_own(tmp_path: Path) -> None:
+    new = tmp_path / "new.sqlite"
+    with SkillStore(new) as store:
+        store.put("pen", sample_meta(), sample_arrays())
+    assert pragma(new, "page_size") == store_schema.PAGE_SIZE == 16384
+    old = tmp_path / "old.sqlite"
+    with sqlite3.connect(old) as raw:  # a store as the first code made it: SQLite's default pages
+        raw.execute("PRAGMA page_size = 4096")
+        raw.execute("CREATE TABLE t (x)")
+        raw.execute("DROP TABLE t")
+    with SkillStore(old) as store:
+        store.put("pen", sample_meta(), sample_arrays())
+        # The writer's own checkpoint is the same 64 MB of log whatever the page size.
+        pages = store._conn.execute("PRAGMA wal_autocheckpoint").fetchone()[0]
+        assert pages * 4096 == store_schema.WAL_FALLBACK_BYTES
+    assert pragma(old, "page_size") == 4096
+    with SkillStore(old) as store:
+        np.testing.assert_array_equal(store.get("pen").arrays["t_s"], sample_arrays()["t_s"])

@@ -196,8 +196,7 @@ class SkillStore:
         self._conn = connect(self.path)
         self._depth = 0
         self._logged_bytes = 0  # the open transaction's blobs and metas: what it puts in the log
-        page_size = int(self._conn.execute("PRAGMA page_size").fetchone()[0])
-        self._checkpointer = Checkpointer(self.path, page_size=page_size)
+        self._checkpointer = Checkpointer(self.path)
 
     def close(self) -> None:
         """Close the connection (the object is unusable afterwards), after a checkpoint under way."""

@@ -13,7 +13,7 @@ import sqlite3
 import threading
 from pathlib import Path
 
-from dexskill.skills.store_schema import WAL_CHECKPOINT_PAGES
+from dexskill.skills.store_schema import WAL_CHECKPOINT_BYTES
 
 RESTART_WAIT_S = 1.0
 """How long the restarting checkpoint waits for readers and writers [s]; it holds writers back
@@ -21,24 +21,23 @@ meanwhile, so a long reader elsewhere makes it give up (the log then grows until
 
 
 class Checkpointer:
-    """Checkpoints the store's log from a thread once about ``pages`` have been written to it.
+    """Checkpoints the store's log from a thread once about ``threshold_bytes`` have been written to it.
 
     The writer tells it what it committed (:meth:`wrote`); the thread starts on the first
     checkpoint. It copies the log passively (blocking no writer or reader, of this process
     or another), then copies what was written meanwhile with the writers held back (at
     most `RESTART_WAIT_S`), so that the next writer starts the log over. SQLite's own
-    automatic checkpoint stays on, at `store_schema.WAL_FALLBACK_PAGES`, for a thread that
+    automatic checkpoint stays on, at `store_schema.WAL_FALLBACK_BYTES`, for a thread that
     falls behind.
 
     Args:
         path: the store's file.
-        page_size: the file's page size [bytes].
-        pages: the log's size, in pages, that wakes the thread.
+        threshold_bytes: how much written to the log wakes the thread [bytes].
     """
 
-    def __init__(self, path: Path, *, page_size: int, pages: int = WAL_CHECKPOINT_PAGES) -> None:
+    def __init__(self, path: Path, *, threshold_bytes: int = WAL_CHECKPOINT_BYTES) -> None:
         self._path = path
-        self._threshold_bytes = pages * page_size
+        self._threshold_bytes = threshold_bytes
         self._written_bytes = 0
         self._wake = threading.Event()
         self._stop = False

@@ -17,13 +17,19 @@ from dexskill.core.errors import StoreError
 APPLICATION_ID = 0x44585331
 """``PRAGMA application_id`` of a dexskill skill store ("DXS1")."""
 
-WAL_CHECKPOINT_PAGES = 4096
-"""Checkpoint the write-ahead log into the file once it holds this many pages (16 MB), not SQLite's 1000:
-a skill is about 50 pages, and each checkpoint ends in an fsync. A store's own thread does it
-(`store_checkpoint.Checkpointer`); the writer itself only past `WAL_FALLBACK_PAGES`."""
+PAGE_SIZE = 16384
+"""The page size of a new store [bytes], not SQLite's 4096: a skill's blob (about 360 KB) spans a
+quarter as many overflow pages, each one frame in the log and one write when it is copied into the
+file, while the rows of a put (a name, a skill, its tags and their index) dirty only a few pages.
+A store keeps the page size it was created with."""
 
-WAL_FALLBACK_PAGES = 4 * WAL_CHECKPOINT_PAGES
-"""SQLite's automatic checkpoint, by the committing writer, once the log holds this many pages (64 MB):
+WAL_CHECKPOINT_BYTES = 16 * 2**20
+"""Checkpoint the write-ahead log into the file once this much has been written to it (16 MB), not
+SQLite's 1000 pages: each checkpoint ends in an fsync. A store's own thread does it
+(`store_checkpoint.Checkpointer`); the writer itself only past `WAL_FALLBACK_BYTES`."""
+
+WAL_FALLBACK_BYTES = 4 * WAL_CHECKPOINT_BYTES
+"""SQLite's automatic checkpoint, by the committing writer, once the log holds this much (64 MB):
 for a connection without the thread, or a thread that falls behind."""
 
 BUSY_TIMEOUT_S = 60.0
@@ -163,9 +169,11 @@ def _set_up(conn: sqlite3.Connection, path: Path) -> None:
     while True:
         try:
             _check_kind(conn, path)
+            conn.execute(f"PRAGMA page_size = {PAGE_SIZE}")  # takes effect on a new file only
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = NORMAL")
-            conn.execute(f"PRAGMA wal_autocheckpoint = {WAL_FALLBACK_PAGES}")
+            page_size = int(conn.execute("PRAGMA page_size").fetchone()[0])
+            conn.execute(f"PRAGMA wal_autocheckpoint = {WAL_FALLBACK_BYTES // page_size}")
             _migrate(conn, path)
             return
         except sqlite3.OperationalError as exc:
