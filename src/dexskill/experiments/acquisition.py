@@ -33,6 +33,7 @@ from dexskill.devices.glove import (
 )
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import Motion
+from dexskill.devices.glove_filter import GloveFilter
 from dexskill.experiments.allegro_mapping import HUMAN_GRASP_DEG, HUMAN_OPEN_DEG, TRIPOD_OPEN, AllegroMapping
 from dexskill.experiments.human_mapping import HumanMapping
 from dexskill.experiments.retarget_mapping import RetargetMapping
@@ -286,6 +287,7 @@ def acquire(
     on_sample: Callable[[World], None] | None = None,
     sample_period_s: float = 0.01,
     steer: Steer | None = None,
+    glove_filter: GloveFilter | None = None,
 ) -> AcquisitionResult:
     """Run flow 1 until the source ends or stalls; fills ``log`` per sample.
 
@@ -310,6 +312,8 @@ def acquire(
         steer: called per sample as ``steer(t_s, theta_rad, abduction_rad)`` with the operator's
             calibrated angles (time from the first sample); what it returns drives the hand
             instead (the assistant's completion). The log keeps the operator's own θ.
+        glove_filter: a low-pass of the calibrated angles before they drive the hand (and
+            ``steer``), reset at the first sample; None drives the hand with θ as calibrated.
 
     Returns:
         How the run ended and what it measured.
@@ -318,6 +322,8 @@ def acquire(
         CalibrationError: the calibration lacks a glove finger (checked before the world moves).
     """
     _require_every_finger(calibration)
+    if glove_filter is not None:
+        glove_filter.reset()
     mapping = default_mapping(world.hand, user) if mapping is None else mapping
     log = GloveLog() if log is None else log
     dt = world.control_period_s
@@ -343,7 +349,11 @@ def acquire(
         t_rel = sample.t_s - t0
         theta = calibration.apply(sample)
         abduction = float(sample.psi_rad[5])
-        drive_theta, drive_abduction = (theta, abduction) if steer is None else steer(t_rel, theta, abduction)
+        drive_theta, drive_abduction = (
+            (theta, abduction) if glove_filter is None else glove_filter(theta, abduction)
+        )
+        if steer is not None:
+            drive_theta, drive_abduction = steer(t_rel, drive_theta, drive_abduction)
         q = (
             mapping.to_joints(drive_theta, drive_abduction)
             if isinstance(mapping, HumanMapping)
@@ -475,6 +485,7 @@ def record_acquisition(
     log: GloveLog | None = None,
     overwrite: bool = False,
     steer: Steer | None = None,
+    glove_filter: GloveFilter | None = None,
 ) -> AcquisitionResult:
     """:func:`acquire` with everything recorded to ``path``; the glove group is written even after a stall.
 
@@ -495,6 +506,7 @@ def record_acquisition(
         log: where the per-sample values go; a new one by default.
         overwrite: replace a recording its writer did not close instead of refusing it.
         steer: what drives the hand instead of the operator (:func:`acquire`).
+        glove_filter: the low-pass of the calibrated angles (:func:`acquire`); None for none.
 
     Returns:
         How the run ended and what it measured.
@@ -516,6 +528,7 @@ def record_acquisition(
                     "user": calibration.user,
                     "source": source.description,
                     **world.episode_attrs(),  # the hand's (World.hand) and the object's
+                    **({} if glove_filter is None else {"glove_filter_hz": glove_filter.cutoff_hz}),
                 },
             )
             begun = True
@@ -531,6 +544,7 @@ def record_acquisition(
                     log=log,
                     on_sample=on_sample,
                     steer=steer,
+                    glove_filter=glove_filter,
                 )
             finally:
                 world.attach_recorder(None)

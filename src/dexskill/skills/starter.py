@@ -21,6 +21,7 @@ from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
+from dexskill.devices.glove_filter import GloveFilter
 from dexskill.experiments.acquisition import (
     AcquisitionResult,
     Task,
@@ -141,6 +142,7 @@ def demonstrate(
     seed: int = 0,
     calibration: GloveCalibration | None = None,
     task: Task | None = None,
+    filter_hz: float | None = None,
 ) -> RecordedDemo:
     """Run a script for one emulated user on their own hand and record it.
 
@@ -154,6 +156,9 @@ def demonstrate(
         seed: seeds the calibration session, the glove's noise and the tactile noise.
         calibration: the user's calibration, when they have had one (a new session otherwise).
         task: the task as the user performs it (the script's own for their hand by default).
+        filter_hz: low-pass the calibrated angles at this corner frequency [Hz]
+            (:class:`GloveFilter`) before the hand follows them; None (the library's
+            setting, docs/skills.md says why) drives the hand with θ as calibrated.
 
     Returns:
         Where the episode went and how the run ended.
@@ -169,7 +174,10 @@ def demonstrate(
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
-    result = record_acquisition(source, calibration, world, task=task, path=path, episode=episode)
+    glove_filter = None if filter_hz is None else GloveFilter(filter_hz)
+    result = record_acquisition(
+        source, calibration, world, task=task, path=path, episode=episode, glove_filter=glove_filter
+    )
     return RecordedDemo(
         script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand
     )
