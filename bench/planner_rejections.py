@@ -1,0 +1,100 @@
+"""Which of the planner's checks rejects the tripods of an object: counts per check, per object.
+
+For each random object named (seed ``--seed``) the planner's own search rounds are run
+(`dexskill.planning.planner._search`, the same samples and refinements `plan_grasp`
+makes) and every design is tallied: the reason `design_tripod` gave for none (a finger
+out of reach, no room to close or turn, a ray off the object) or, for a designed
+tripod, each limit of `TripodJudge.assess` it breaks (a tripod may break several).
+Then the first ``--trials`` distinct allowed tripods of each round are held 1 s in the
+simulated world (`hold_trial`), with their ε, statics floor and pad offsets.
+A diagnostic, not a benchmark: it reads the planner's private search.
+
+    python bench/planner_rejections.py --seed 0 --ids 8,10,12,14,16
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+from typing import ClassVar
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from dexskill.planning import planner
+from dexskill.planning.mechanics import TripodJudge
+from dexskill.planning.trial import hold_trial
+from dexskill.planning.tripod import TripodParams, design_tripod
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.random_objects import random_objects
+
+
+class _Tally(planner._Search):
+    """The planner's search, counting what rejects each design."""
+
+    counts: ClassVar[collections.Counter[str]] = collections.Counter()
+
+    def cost(self, x: np.ndarray) -> float:
+        x = np.clip(x, self.low, self.high)
+        tripod = design_tripod(self.judge.geometry, TripodParams.from_vector(x), keep_placement=self._near)
+        assessment = self.judge.assess(tripod)
+        if isinstance(tripod, str):
+            self.counts["no design: " + tripod.split(" (")[0]] += 1
+        else:
+            self.seen.append((assessment.cost, tripod, assessment))
+            self.counts["designed"] += 1
+            for name, amount in assessment.violations.items():
+                self.counts[name] += amount > 0.0
+            self.counts["allowed"] += assessment.violation == 0.0
+        return assessment.cost
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--ids", default="8,10,12,14,16")
+    parser.add_argument("--trials", type=int, default=4, help="distinct allowed tripods held per round")
+    args = parser.parse_args()
+    ids = [int(i) for i in args.ids.split(",")]
+    specs = random_objects(max(ids) + 1, args.seed)
+    planner._Search = _Tally  # type: ignore[misc]  # the rounds below build their search from it
+    for i in ids:
+        spec = specs[i]
+        geometry = ObjectGeometry.from_spec(spec)
+        print(
+            f"== {spec.name} {spec.shape.value}, {geometry.max_width_m * 1000:.0f} mm across, "
+            f"{spec.mass_kg:.3f} kg, friction {spec.friction:.2f}",
+            flush=True,
+        )
+        why = planner._out_of_range(spec, geometry, 5.0)
+        if why is not None:
+            print(f"  refused before the search: {why}")
+            continue
+        _Tally.counts = collections.Counter()
+        judge = TripodJudge(spec, 5.0, geometry)
+        low, high = planner._bounds(spec, geometry)
+        span = np.maximum(high - low, 1e-9)
+        tried: list[tuple[float, object, object]] = []
+        for round_ in range(planner.ROUNDS):
+            search = planner._search(judge, low, high, args.seed + round_)
+            ranked = sorted(search.seen, key=lambda item: item[0])
+            fresh = planner._distinct([it for it in ranked if it[2].violation == 0.0], span, tried)  # type: ignore[arg-type]
+            print(f"  round {round_ + 1}: {len(fresh)} distinct allowed tripods")
+            for _cost, tripod, a in fresh[: args.trials]:
+                tried.append((_cost, tripod, a))
+                result = hold_trial(spec, planner._setup(tripod), hold_s=1.0)
+                offsets = [np.round(c.pad_offset_m * 1000, 1).tolist() for c in tripod.contacts]
+                print(
+                    f"    held 1 s: {result.held} (slip {result.slip_m * 1000:.2f} mm; {result.reason}); "
+                    f"ε {a.epsilon:.3f}, floor {a.statics_floor_n:.2f} N, pad offsets I/M/T {offsets} mm"
+                )
+        for name, count in sorted(_Tally.counts.items(), key=lambda kv: -kv[1]):
+            print(f"  {count:5d}  {name}")
+
+
+if __name__ == "__main__":
+    main()
