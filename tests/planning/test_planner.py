@@ -246,3 +246,38 @@ def test_the_short_hold_is_the_first_part_of_the_full_one() -> None:
     full = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=HOLD_TRIAL_S)
     assert full.held and short.held
     assert 0.0 < short.slip_m <= full.slip_m <= 1e-3
+
+
+def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.MonkeyPatch) -> None:
+    from types import SimpleNamespace
+
+    from dexskill.planning import planner
+    from dexskill.planning.mechanics import Assessment
+
+    def search(judge: object, low: np.ndarray, high: np.ndarray, seed: int) -> SimpleNamespace:
+        # Twenty allowed tripods far apart (no near-duplicates), different in every round.
+        rng = np.random.default_rng(seed)
+        seen = [
+            (
+                float(k),
+                SimpleNamespace(params=TripodParams.from_vector(rng.uniform(low, high))),
+                Assessment(k, 0.0, None),
+            )
+            for k in range(20)
+        ]
+        return SimpleNamespace(seen=seen)
+
+    monkeypatch.setattr(planner, "_search", search)
+    monkeypatch.setattr(planner, "_setup", lambda tripod: tripod)
+    monkeypatch.setattr(planner, "_holds", lambda *args, **kwargs: False)  # every tripod drops it
+    lines: list[str] = []
+    plan = plan_grasp(load_object("bottle"), use_cache=False, progress=lines.append)
+    assert not plan.feasible and plan.reason == "no planned tripod held it in the simulated world"
+    per_round: list[int] = []
+    for line in lines:
+        if line.startswith("round"):
+            per_round.append(0)
+        elif line.startswith("trying tripod"):
+            per_round[-1] += 1
+    # The first round's best fill only their share; a fresh round's samples get the rest.
+    assert per_round == [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]

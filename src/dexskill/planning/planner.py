@@ -53,6 +53,10 @@ tripod that drops the object costs little; of random objects 0–19 two boxes tu
 the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
+TRIALS_PER_ROUND = 8
+"""How many of a round's tripods are tried before the next round samples afresh: the best of one
+round's samples often share one way of failing (random object 14, seed 0, dropped by all twelve
+of its first round, held by the first of the second; object 1 turned with the eighth of its first)."""
 HOLD_TRIAL_S = 3.0
 """How long a tried tripod must hold the object, once settled, with at most 1 mm of slip [s]."""
 SHORT_HOLD_TRIAL_S = 1.0
@@ -249,7 +253,7 @@ def _plan(
         if trials == 0 and fresh:
             chosen = fresh[0]
             break
-        for item in fresh[: max(trials - len(tried), 0)]:
+        for item in fresh[: max(min(trials - len(tried), TRIALS_PER_ROUND), 0)]:
             say(f"trying tripod {len(tried) + 1} in the simulated world")
             tried.append(item)
             setup = _setup(item[1])
