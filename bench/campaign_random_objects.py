@@ -70,6 +70,7 @@ def run_one(spec: ObjectSpec) -> dict[str, Any]:
         row["reason"] = f"the rotation run failed: {exc}"
         return row
     row["dropped"] = bool(run.dropped)
+    row["grasp"] = run.grasp_status  # the run's own closing: "grasped", or how it ended
     row["phases"] = [
         {
             "direction": p.direction.name.lower(),
@@ -110,6 +111,8 @@ def summary(paths: list[Path]) -> None:
             f"{p['direction']} {p['rotation_deg']:+.1f}° {p['limit']} {','.join(p['fingers'])}"
             for p in r.get("phases", [])
         )
+        if r.get("dropped") and not ends:
+            ends = f"dropped before turning (the run's closing: {r.get('grasp', 'not recorded')})"
         print(
             f"  {r['object']:13s} {r['shape']:10s} {'held' if r['held'] else 'no plan':7s} "
             f"{'turned' if r['turned'] else '      '} {r['cpu_s']:5.1f} CPU s  {r['reason'] or ends}"
