@@ -49,7 +49,7 @@ def test_a_known_skill_is_announced_early_and_completed_along_its_motion():
     announced = next(e for s in steps for e in s.events if e.kind is EventKind.ANNOUNCED)
     assert announced.skill == "skill-1" and announced.t_s < 0.6 * end_s
     assert EventKind.COMPLETED in kinds(steps) and EventKind.VETOED not in kinds(steps)
-    # After the blend the command is the skill's own motion, not the operator's noisy samples.
+    # At the end the command is the skill's own end posture (this operator's offset is their noise).
     trajectory = MODELS["skill-1"].trajectory_for(0.19)
     final = steps[-1].command
     assert np.sqrt(np.mean((final - trajectory[-1]) ** 2)) < np.deg2rad(1.0)
@@ -76,6 +76,18 @@ def test_a_completion_follows_a_slow_operator_but_never_outruns_the_demonstratio
     assert unbounded < 0.9 * at_skill_pace  # without the bound it would have run at theirs
     slow, at_skill_pace = completion_s(0.8)
     assert slow > 1.1 * at_skill_pace  # a slow operator's completion is slower than the skill
+
+
+def test_the_completion_blends_the_operators_offset_out_unless_told_to_carry_it():
+    t, x = holding(*perform(SKILLS["skill-1"], np.random.default_rng(6)))
+    x = x + np.deg2rad(4.0)  # this operator's hand sits 4° more flexed than the demonstrators'
+    end = MODELS["skill-1"].trajectory_for(0.19)[-1]
+    carried = feed(assistant(carry_offset=True), t, x)
+    blended = feed(assistant(), t, x)
+    for steps in (carried, blended):
+        assert EventKind.COMPLETED in kinds(steps)
+    assert abs(np.mean(carried[-1].command - end) - np.deg2rad(4.0)) < np.deg2rad(1.0)
+    assert np.sqrt(np.mean((blended[-1].command - end) ** 2)) < np.deg2rad(1.0)
 
 
 def test_a_cancel_hands_the_hand_back_at_the_next_sample():

@@ -7,10 +7,11 @@
   ``announce_p`` it announces it and, with completion on, **completes** it: from the
   recognised phase the hand follows the skill's motion for this operator's hand length
   (:meth:`~dexskill.skills.motion_model.MotionModel.trajectory_for`), blended from the
-  operator's own posture over ``blend_s``. A cancel (:meth:`Assistant.cancel`), or the
-  operator's posture leaving the skill (farther than ``veto_rad`` from each of its postures
-  within ``veto_window`` of the completion's phase) for ``veto_hold_s``, hands the hand back
-  at once.
+  operator's own posture over ``blend_s`` (or carrying their offset from it to the end,
+  ``carry_offset``), at their pace within ``min_pace``–``max_pace``. A cancel
+  (:meth:`Assistant.cancel`), or the operator's posture leaving the skill (farther than
+  ``veto_rad`` from each of its postures within ``veto_window`` of the completion's phase)
+  for ``veto_hold_s``, hands the hand back at once.
 - **learning**: when "unknown" holds above ``unknown_p`` for ``unknown_hold_s`` (or from the
   start, with no skills at all, or when the operator asks, :meth:`Assistant.teach`) it keeps
   the demonstration; :meth:`Assistant.end_demonstration` returns its motion, to be extracted
@@ -83,7 +84,12 @@ class AssistantConfig:
         unknown_p: P(unknown) at which learning starts [-].
         unknown_hold_s: how long it must stay there [s].
         complete: complete an announced skill (else only announce it).
-        blend_s: the blend from the operator's posture into the completion [s].
+        blend_s: the blend from the operator's posture into the completion [s], when the
+            offset is not carried.
+        carry_offset: the completion keeps the operator's offset from the skill at the
+            announcement to the end, adding the skill's motion to the grip their hand set up.
+            It helps hands at the edge of the demonstrators' sizes and loses some rolls
+            (docs/assistant.md has both), so it is off by default.
         min_pace: the slowest pace of a completion, × the skill's demonstrated pace [-]: the
             completion follows the operator's pace so far within ``min_pace``–``max_pace``.
         max_pace: the fastest [-]. At 1 a completion is never faster than the demonstrations
@@ -103,6 +109,7 @@ class AssistantConfig:
     unknown_hold_s: float = 0.3
     complete: bool = True
     blend_s: float = 0.2
+    carry_offset: bool = False
     min_pace: float = 0.7
     max_pace: float = 1.0
     veto_rad: float = np.deg2rad(20.0)
@@ -153,6 +160,7 @@ class _Completion:
     start_phase: float
     duration_s: float
     offset: FloatArray
+    carry: bool = False
     far_since_s: float | None = None
     done: bool = False
 
@@ -161,12 +169,15 @@ class _Completion:
         grid = np.linspace(0.0, 1.0, len(self.trajectory))
         near = np.abs(grid - phase) <= window
         near[np.argmin(np.abs(grid - phase))] = True
-        return float(np.sqrt(np.mean((self.trajectory[near] - x) ** 2, axis=1)).min())
+        skill = self.trajectory[near] + (self.offset if self.carry else 0.0)
+        return float(np.sqrt(np.mean((skill - x) ** 2, axis=1)).min())
 
     def command(self, t_s: float, blend_s: float) -> tuple[FloatArray, float]:
         phase = min(1.0, self.start_phase + (t_s - self.start_t_s) / self.duration_s)
         grid = np.linspace(0.0, 1.0, len(self.trajectory))
         target = np.array([np.interp(phase, grid, self.trajectory[:, j]) for j in range(N_FEATURES)])
+        if self.carry:
+            return target + self.offset, phase
         fade = max(0.0, 1.0 - (t_s - self.start_t_s) / blend_s) if blend_s > 0 else 0.0
         return target + fade * self.offset, phase
 
@@ -347,7 +358,9 @@ class Assistant:
         speed = float(np.clip(pace, self.config.min_pace, self.config.max_pace))
         grid = np.linspace(0.0, 1.0, len(trajectory))
         here = np.array([np.interp(phase, grid, trajectory[:, j]) for j in range(N_FEATURES)])
-        self._completion = _Completion(skill, trajectory, t_s, phase, model.duration_s / speed, x - here)
+        self._completion = _Completion(
+            skill, trajectory, t_s, phase, model.duration_s / speed, x - here, self.config.carry_offset
+        )
         self._mode = Mode.COMPLETING
 
     def _follow(self, t_s: float, x: FloatArray, events: list[Event]) -> FloatArray:
