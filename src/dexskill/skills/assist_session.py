@@ -333,30 +333,15 @@ def run_assisted_source(
     )
 
 
-class _WaitForCompletion(GloveSource):
-    """A glove source that ends at ``end_s``, or ``settle_s`` after a completion under way then has ended."""
+class _Wrapped(GloveSource):
+    """A glove source around another: its description, feedback and close are the wrapped one's."""
 
-    def __init__(
-        self, source: GloveSource, assistant: Assistant, end_s: float, settle_s: float = 0.5
-    ) -> None:
-        self.source = source
-        self._assistant = assistant
-        self._end_s = end_s
-        self._settle_s = settle_s
+    source: GloveSource
 
     @property
     def description(self) -> str:
         """The wrapped source's."""
         return self.source.description
-
-    def read(self) -> GloveSample | None:
-        """The next sample, or None once past the end with no completion under way."""
-        sample = self.source.read()
-        if sample is None:
-            return None
-        if self._assistant.completion_under_way:
-            self._end_s = max(self._end_s, sample.t_s + self._settle_s)  # then the object settles
-        return sample if sample.t_s <= self._end_s else None
 
     def send_feedback(self, feedback: GloveFeedback) -> None:
         """Pass the force display's torques on.
@@ -371,7 +356,28 @@ class _WaitForCompletion(GloveSource):
         self.source.close()
 
 
-class PausingSource(GloveSource):
+class _WaitForCompletion(_Wrapped):
+    """A glove source that ends at ``end_s``, or ``settle_s`` after a completion under way then has ended."""
+
+    def __init__(
+        self, source: GloveSource, assistant: Assistant, end_s: float, settle_s: float = 0.5
+    ) -> None:
+        self.source = source
+        self._assistant = assistant
+        self._end_s = end_s
+        self._settle_s = settle_s
+
+    def read(self) -> GloveSample | None:
+        """The next sample, or None once past the end with no completion under way."""
+        sample = self.source.read()
+        if sample is None:
+            return None
+        if self._assistant.completion_under_way:
+            self._end_s = max(self._end_s, sample.t_s + self._settle_s)  # then the object settles
+        return sample if sample.t_s <= self._end_s else None
+
+
+class PausingSource(_Wrapped):
     """A glove source whose stalls and bad samples pause the assistant instead of ending the run.
 
     Args:
@@ -384,11 +390,6 @@ class PausingSource(GloveSource):
         self.source = source
         self._pause = pause
         self._give_up_after = give_up_after
-
-    @property
-    def description(self) -> str:
-        """The wrapped source's."""
-        return self.source.description
 
     def read(self) -> GloveSample | None:
         """The next good sample, pausing the assistant over stalls and bad samples.
@@ -413,18 +414,6 @@ class PausingSource(GloveSource):
                 self._pause(str(exc))
                 if misses >= self._give_up_after:
                     raise GloveStalled(f"{misses} bad glove samples in a row, the last: {exc}") from None
-
-    def send_feedback(self, feedback: GloveFeedback) -> None:
-        """Pass the force display's torques on.
-
-        Args:
-            feedback: the torques.
-        """
-        self.source.send_feedback(feedback)
-
-    def close(self) -> None:
-        """Close the wrapped source."""
-        self.source.close()
 
 
 @dataclass(frozen=True)
