@@ -81,6 +81,8 @@ class LiveView:
                 TimePlot(gui, "ε [-] and friction margin [N]", extra_plot) if extra_plot else None
             )
         self._panel = gui.add_image(tactile_panel(np.zeros((4, 8, 4))), label="tactile maps")
+        self._panel_counts: np.ndarray | None = None
+        """The tactile counts the panel shows: an unchanged map is not encoded again."""
         self._slot: tuple[Snapshot, tuple[float, ...], float] | None = None
         self._cond = threading.Condition()
         self._next_s = 0.0
@@ -166,7 +168,10 @@ class LiveView:
                     if plot is not None:
                         plot.show_until(t)
                 self.console.show_joints(step.q_cmd, step.q)
-                self._panel.image = tactile_panel(step.tactile_counts)
+                counts = step.tactile_counts
+                if self._panel_counts is None or not np.array_equal(counts, self._panel_counts):
+                    self._panel.image = tactile_panel(counts)  # a PNG to encode, about 1 ms
+                    self._panel_counts = counts
             self.drawn += 1
 
     def __enter__(self) -> LiveView:
