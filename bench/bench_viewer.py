@@ -7,27 +7,36 @@
    and the best run reported: on a shared machine noise only adds time. Reports
    simulated over wall time (× real time), the ratio of the two, and the frames
    the viewer sent a second, against the issue's targets (≥ 5× real time with the
-   viewer, ≥ 20 Hz).
+   viewer, ≥ 20 Hz). The page's software WebGL shares the 2 cores with the physics,
+   so each live run also reports, measured with psutil over the run: Chromium's CPU
+   [cores], the viewer's threads' CPU [cores], and the frames the page rendered a
+   second; and it is run twice, with Chromium at the physics' priority and under
+   ``nice`` (``--browser-nice``), as a browser on its own machine or GPU would be.
 2. Opening the replay of a synthetic 10-minute recording (200,000 steps at
    333 Hz): ``open_replay`` until the page can be served, against reading the
    episode whole with ``load_episode`` (target ≤ 3 s).
 
-    python bench/bench_viewer.py [--object bottle] [--repeats 3] [--viewport 1280x800] [--skip-replay]
+    python bench/bench_viewer.py [--object bottle] [--repeats 3] [--viewport 1280x800] [--browser-nice 10]
+        [--skip-replay]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
 import shutil
 import tempfile
+import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from playwright.sync_api import Page, sync_playwright
+import psutil
+from playwright.sync_api import Browser, Page, Playwright, sync_playwright
 
 from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
@@ -41,41 +50,117 @@ RATE_TARGET_HZ = 20.0
 OPEN_TARGET_S = 3.0
 
 
-def rotation(name: str, page: Page | None, port: int) -> tuple[float, float, LiveView | None]:
-    """One run: (simulated [s], wall [s] without the page's loading, the view or None)."""
+FRAME_COUNTER_JS = """(() => { const raf = window.requestAnimationFrame.bind(window); window.__frames = 0;
+window.requestAnimationFrame = (cb) => raf((t) => { window.__frames++; cb(t); }); })();"""
+"""Counts the page's animation frames: three.js renders the scene once per frame."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run: simulated and wall time [s] (the page's loading not counted), and, live, CPU shares."""
+
+    sim_s: float
+    wall_s: float
+    view: LiveView | None = None
+    chromium_cores: float = float("nan")
+    viewer_cores: float = float("nan")
+    """The viewer's threads (drawing, viser's server), all but the simulation's."""
+    page_hz: float = float("nan")
+    """Frames the page rendered a second."""
+
+    @property
+    def real_time(self) -> float:
+        """× real time."""
+        return self.sim_s / self.wall_s
+
+
+def cpu_s(processes: list[psutil.Process]) -> float:
+    """User and system CPU of ``processes`` and their children, those ended and reaped included [s]."""
+    total = 0.0
+    for process in processes:
+        for p in [process, *process.children(recursive=True)]:
+            try:
+                times = p.cpu_times()
+            except psutil.Error:  # a renderer that has just ended
+                continue
+            total += times.user + times.system + times.children_user + times.children_system
+    return total
+
+
+def other_threads_s() -> float:
+    """CPU of every thread of this process but the calling one [s]."""
+    me = threading.get_native_id()
+    return sum(t.user_time + t.system_time for t in psutil.Process().threads() if t.id != me)
+
+
+def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Process]) -> Run:
+    """One run of the rotation, with the live view on ``page`` or without one."""
     spec, options = load_object(name), RotationOptions(seed=0)
     views: list[LiveView] = []
-    load_s = [0.0]
+    marks: dict[str, float] = {}
 
     def prepare(world: World) -> None:
-        if page is None:
-            return
-        opened = time.perf_counter()
-        view = LiveView(world, address=BindAddress(port=port))
-        views.append(view)
-        page.goto(view.url)
-        page.wait_for_selector("canvas >> visible=true", timeout=60_000)
-        deadline = time.monotonic() + 30
-        while view.server.n_clients() == 0 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        load_s[0] = time.perf_counter() - opened
+        if page is not None:
+            view = LiveView(world, address=BindAddress(port=port))
+            views.append(view)
+            page.goto(view.url)
+            page.wait_for_selector("canvas >> visible=true", timeout=60_000)
+            deadline = time.monotonic() + 30
+            while view.server.n_clients() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            marks["frames"] = float(page.evaluate("window.__frames"))
+        marks.update(chromium=cpu_s(chromium), viewer=other_threads_s(), wall=time.perf_counter())
 
     def on_sample(world: World, sample: Sample) -> None:
         if views:
             views[0].offer(world, values=(sample.epsilon, sample.friction_margin_n))
-
-    start = time.perf_counter()
 
     def on_controller(controller: VirtualContactController) -> None:
         if views:  # the page shows its virtual contacts and takes its grip force, as rotate --view
             views[0].bind(controller)
 
     run = run_rotation(spec, options, prepare=prepare, on_sample=on_sample, on_controller=on_controller)
-    wall_s = time.perf_counter() - start - load_s[0]
-    view = views[0] if views else None
-    if view is not None:
-        view.close()
-    return run.samples[-1].time_s, wall_s, view
+    wall_s = time.perf_counter() - marks["wall"]
+    sim_s = run.samples[-1].time_s
+    if page is None:
+        return Run(sim_s, wall_s)
+    view = views[0]
+    chromium_s, viewer_s = cpu_s(chromium) - marks["chromium"], other_threads_s() - marks["viewer"]
+    frames = float(page.evaluate("window.__frames")) - marks["frames"]
+    view.close()
+    page.goto("about:blank")
+    return Run(sim_s, wall_s, view, chromium_s / wall_s, viewer_s / wall_s, frames / wall_s)
+
+
+def launch(
+    pw: Playwright, executable: str, nice: int, *, as_user: bool
+) -> tuple[Browser, list[psutil.Process]]:
+    """Headless Chromium at ``nice`` and its processes; ``as_user``: unable to raise its own priority.
+
+    Run as root, Chromium gives its GPU process (which renders the page's WebGL in
+    software here) and its browser process nice -8, ahead of the physics; a user's
+    browser cannot. ``as_user`` runs it without CAP_SYS_NICE (``setpriv``), as a user's.
+    """
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    drop = "setpriv --bounding-set -sys_nice --inh-caps -sys_nice " if as_user and os.geteuid() == 0 else ""
+    wrapper = Path(tempfile.mkdtemp()) / "chromium"
+    wrapper.write_text(f'#!/bin/sh\nexec {drop}nice -n {nice} "{executable}" "$@"\n')
+    wrapper.chmod(0o755)
+    browser = pw.chromium.launch(executable_path=str(wrapper), headless=True, args=["--no-sandbox"])
+    # Playwright's driver starts it, a grandchild; its helpers (GPU, zygotes, renderers: "--type=...")
+    # are its children, some started later.
+    new = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
+    return browser, [p for p in new if not any(a.startswith("--type=") for a in p.cmdline())]
+
+
+def nices(processes: list[psutil.Process]) -> list[int]:
+    """The nice of ``processes`` and of their children, sorted."""
+    found = set()
+    for process in processes:
+        for p in [process, *process.children(recursive=True)]:
+            with contextlib.suppress(psutil.Error):
+                found.add(p.nice())
+    return sorted(found)
 
 
 def ten_minute_recording(path: Path) -> None:
@@ -98,43 +183,74 @@ def main() -> None:
     parser.add_argument("--viewport", default="1280x800", help="the browser's page size, WxH [px]")
     parser.add_argument("--chromium", default=shutil.which("chromium") or "/usr/bin/chromium")
     parser.add_argument("--port", type=int, default=8811)
+    parser.add_argument(
+        "--browser-nice", type=int, default=10, help="also run with Chromium under this nice (0: not)"
+    )
     parser.add_argument("--skip-replay", action="store_true")
     args = parser.parse_args()
     width, height = (int(v) for v in args.viewport.split("x"))
     run_rotation(load_object(args.object), RotationOptions(seed=0))  # warm-up: kernels, plan cache
-    base: list[tuple[float, float]] = []
-    live: list[tuple[float, float, LiveView]] = []
+    load_before = os.getloadavg()
+    # (what the row says, nice, as a user): root's unrestricted Chromium only where this runs as root.
+    levels = [("as root", 0, False)] if os.geteuid() == 0 else []
+    levels += [("nice 0", 0, True)] + (
+        [(f"nice {args.browser_nice}", args.browser_nice, True)] if args.browser_nice > 0 else []
+    )
+    base: list[Run] = []
+    live: dict[str, list[Run]] = {n: [] for n, _, _ in levels}
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=args.chromium, headless=True, args=["--no-sandbox"])
-        page = browser.new_page(viewport={"width": width, "height": height})
+        browsers = {n: launch(pw, args.chromium, nice, as_user=user) for n, nice, user in levels}
+        pages: dict[str, Page] = {}
+        for n, (browser, _) in browsers.items():
+            pages[n] = browser.new_page(viewport={"width": width, "height": height})
+            pages[n].add_init_script(FRAME_COUNTER_JS)
         for _ in range(args.repeats):
-            sim_s, wall_s, _ = rotation(args.object, None, args.port)
-            base.append((sim_s, wall_s))
-            sim_s, wall_s, view = rotation(args.object, page, args.port)
-            assert view is not None
-            live.append((sim_s, wall_s, view))
-            page.goto("about:blank")
-        browser.close()
-    b_sim, b_wall = min(base, key=lambda r: r[1])
-    l_sim, l_wall, view = min(live, key=lambda r: r[1])
-    b_rt, l_rt, rate_hz = b_sim / b_wall, l_sim / l_wall, view.drawn / l_wall
+            base.append(rotation(args.object, None, args.port, []))
+            for n, _, _ in levels:
+                live[n].append(rotation(args.object, pages[n], args.port, browsers[n][1]))
+        niced = {n: nices(browsers[n][1]) for n, _, _ in levels}
+        for browser, _ in browsers.values():
+            browser.close()
+    load_after = os.getloadavg()
+    b = min(base, key=lambda r: r.wall_s)
     print(f"# Live viewer against no viewer ({args.object}; {platform.machine()}, {os.cpu_count()} cores; ")
     print(f"headless Chromium {width}×{height}, software WebGL; best of {args.repeats})\n")
-    print("| run | simulated [s] | wall [s] | × real time | viewer frames | viewer [Hz] |")
-    print("|---|---|---|---|---|---|")
-    print(f"| no viewer (baseline) | {b_sim:.2f} | {b_wall:.2f} | {b_rt:.1f} | – | – |")
     print(
-        f"| live viewer, 1 client | {l_sim:.2f} | {l_wall:.2f} | {l_rt:.1f} | "
-        f"{view.drawn} sent of {view.offered} offered | {rate_hz:.1f} |"
+        f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f}; Chromium's nice values: ",
+        end="",
     )
+    print("; ".join(f"{n}: {niced[n]}" for n, _, _ in levels) + "\n")
     print(
-        f"\nratio (viewer / baseline, × real time): {l_rt / b_rt:.3f}; all walls [s]: baseline "
-        f"{[round(w, 2) for _, w in base]}, viewer {[round(w, 2) for _, w, _ in live]}"
+        "| run | simulated [s] | wall [s] | × real time | viewer frames | viewer [Hz] "
+        "| page frames [Hz] | Chromium [cores] | viewer threads [cores] |"
     )
+    print("|---|---|---|---|---|---|---|---|---|")
     print(
-        f"targets: ≥ {REAL_TIME_TARGET:g}× real time {'met' if l_rt >= REAL_TIME_TARGET else 'MISSED'}; "
-        f"≥ {RATE_TARGET_HZ:g} Hz {'met' if rate_hz >= RATE_TARGET_HZ else 'MISSED'}"
+        f"| no viewer (baseline) | {b.sim_s:.2f} | {b.wall_s:.2f} | {b.real_time:.1f} | – | – | – | – | – |"
     )
+    rows = []
+    for n, _, _ in levels:
+        r = min(live[n], key=lambda run: run.wall_s)
+        assert r.view is not None
+        rate_hz = r.view.drawn / r.wall_s
+        rows.append((n, r, rate_hz))
+        print(
+            f"| live viewer, 1 client, Chromium {n} | {r.sim_s:.2f} | {r.wall_s:.2f} "
+            f"| {r.real_time:.1f} | "
+            f"{r.view.drawn} sent of {r.view.offered} offered | {rate_hz:.1f} | {r.page_hz:.1f} | "
+            f"{r.chromium_cores:.2f} | {r.viewer_cores:.2f} |"
+        )
+    print(f"\nall walls [s]: baseline {[round(r.wall_s, 2) for r in base]}", end="")
+    for n, _, _ in levels:
+        print(f"; Chromium {n} {[round(r.wall_s, 2) for r in live[n]]}", end="")
+    print()
+    for n, r, rate_hz in rows:
+        print(
+            f"Chromium {n}: ratio (viewer / baseline, × real time) {r.real_time / b.real_time:.3f}; "
+            f"targets: ≥ {REAL_TIME_TARGET:g}× real time "
+            f"{'met' if r.real_time >= REAL_TIME_TARGET else 'MISSED'}; "
+            f"≥ {RATE_TARGET_HZ:g} Hz {'met' if rate_hz >= RATE_TARGET_HZ else 'MISSED'}"
+        )
     if args.skip_replay:
         return
     with tempfile.TemporaryDirectory() as tmp:
