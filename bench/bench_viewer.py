@@ -7,11 +7,11 @@
    and the best run reported: on a shared machine noise only adds time. Reports
    simulated over wall time (× real time), the ratio of the two, and the frames
    the viewer sent a second, against the issue's targets (≥ 5× real time with the
-   viewer, ≥ 20 Hz). The page's software WebGL shares the 2 cores with the physics,
-   so each live run also reports, measured with psutil over the run: Chromium's CPU
-   [cores], the viewer's threads' CPU [cores], and the frames the page rendered a
-   second; and it is run twice, with Chromium at the physics' priority and under
-   ``nice`` (``--browser-nice``), as a browser on its own machine or GPU would be.
+   viewer, ≥ 20 Hz). The page's software WebGL shares the cores with the physics,
+   so a live run also reports Chromium's and the viewer threads' CPU [cores]
+   (psutil), the frames the page rendered a second, and the simulation thread's
+   wall split (Linux's schedstat): on a core, waiting for one, blocked (the GIL).
+   Chromium runs as root, as a user (no CAP_SYS_NICE) and at ``--browser-nice``.
 2. Opening the replay of a synthetic 10-minute recording (200,000 steps at
    333 Hz): ``open_replay`` until the page can be served, against reading the
    episode whole with ``load_episode`` (target ≤ 3 s).
@@ -61,6 +61,8 @@ class Run:
 
     sim_s: float
     wall_s: float
+    physics_s: tuple[float, float] = (float("nan"), float("nan"))
+    """The simulation thread's time on a core and waiting for one [s] (Linux's schedstat)."""
     view: LiveView | None = None
     chromium_cores: float = float("nan")
     viewer_cores: float = float("nan")
@@ -72,6 +74,12 @@ class Run:
     def real_time(self) -> float:
         """× real time."""
         return self.sim_s / self.wall_s
+
+    @property
+    def split(self) -> str:
+        """The simulation thread's wall: on a core, waiting for a core, and blocked (the GIL) [s]."""
+        on_s, queued_s = self.physics_s
+        return f"{on_s:.2f} / {queued_s:.2f} / {self.wall_s - on_s - queued_s:.2f}"
 
 
 def cpu_s(processes: list[psutil.Process]) -> float:
@@ -85,6 +93,15 @@ def cpu_s(processes: list[psutil.Process]) -> float:
                 continue
             total += times.user + times.system + times.children_user + times.children_system
     return total
+
+
+def sched_s() -> tuple[float, float]:
+    """The calling thread's time on a core and runnable, waiting for one, so far [s]; NaN off Linux."""
+    path = Path(f"/proc/self/task/{threading.get_native_id()}/schedstat")
+    if not path.exists():
+        return float("nan"), float("nan")
+    on_ns, queued_ns, _ = path.read_text().split()
+    return int(on_ns) / 1e9, int(queued_ns) / 1e9
 
 
 def other_threads_s() -> float:
@@ -109,7 +126,9 @@ def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Proc
             while view.server.n_clients() == 0 and time.monotonic() < deadline:
                 time.sleep(0.05)
             marks["frames"] = float(page.evaluate("window.__frames"))
-        marks.update(chromium=cpu_s(chromium), viewer=other_threads_s(), wall=time.perf_counter())
+        on_s, queued_s = sched_s()
+        marks.update(chromium=cpu_s(chromium), viewer=other_threads_s(), on=on_s, queued=queued_s)
+        marks["wall"] = time.perf_counter()
 
     def on_sample(world: World, sample: Sample) -> None:
         if views:
@@ -121,15 +140,17 @@ def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Proc
 
     run = run_rotation(spec, options, prepare=prepare, on_sample=on_sample, on_controller=on_controller)
     wall_s = time.perf_counter() - marks["wall"]
+    on_s, queued_s = sched_s()
+    physics_s = (on_s - marks["on"], queued_s - marks["queued"])
     sim_s = run.samples[-1].time_s
     if page is None:
-        return Run(sim_s, wall_s)
+        return Run(sim_s, wall_s, physics_s)
     view = views[0]
     chromium_s, viewer_s = cpu_s(chromium) - marks["chromium"], other_threads_s() - marks["viewer"]
     frames = float(page.evaluate("window.__frames")) - marks["frames"]
     view.close()
     page.goto("about:blank")
-    return Run(sim_s, wall_s, view, chromium_s / wall_s, viewer_s / wall_s, frames / wall_s)
+    return Run(sim_s, wall_s, physics_s, view, chromium_s / wall_s, viewer_s / wall_s, frames / wall_s)
 
 
 def launch(
@@ -244,6 +265,10 @@ def main() -> None:
     for n, _, _ in levels:
         print(f"; Chromium {n} {[round(r.wall_s, 2) for r in live[n]]}", end="")
     print()
+    print(
+        "simulation thread's wall, on a core / waiting for a core / blocked (the GIL) [s]: "
+        f"baseline {b.split}; " + "; ".join(f"Chromium {n} {r.split}" for n, r, _ in rows)
+    )
     for n, r, rate_hz in rows:
         print(
             f"Chromium {n}: ratio (viewer / baseline, × real time) {r.real_time / b.real_time:.3f}; "
