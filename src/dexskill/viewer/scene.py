@@ -64,7 +64,9 @@ class SceneView:
         # the default lights without shadows, and a hemisphere light for the environment map.
         scene.configure_default_lights(enabled=True, cast_shadow=False)
         scene.configure_environment_map(None)
-        scene.add_light_hemisphere("/light", sky_color=(255, 255, 255), ground_color=(160, 160, 170), intensity=HEMISPHERE_INTENSITY)
+        scene.add_light_hemisphere(
+            "/light", sky_color=(255, 255, 255), ground_color=(160, 160, 170), intensity=HEMISPHERE_INTENSITY
+        )
         # A 3/4 view from above the palm, the hand filling the page.
         look_at = np.array(GRASP_SITE_PALM, dtype=float)
         server.initial_camera.look_at = tuple(look_at)
