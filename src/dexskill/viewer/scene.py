@@ -5,8 +5,8 @@ frame once, then moves the bodies, redraws the arrows, recolours the pads and
 moves P_I, P_M, P_T and their working planes (togglable) for every
 :class:`~dexskill.viewer.snapshot.Snapshot`. The palm frame is the world frame
 with gravity along −x, so the page's up is +x. The page is lit by viser's
-default lights without shadows and without an environment map: a browser
-without a GPU renders a frame in a third of the CPU (docs/viewer.md).
+default lights without shadows, and a hemisphere and an ambient light instead of
+an environment map: a browser without a GPU renders a frame in a third of the CPU.
 """
 
 from __future__ import annotations
@@ -37,7 +37,9 @@ VIRTUAL_POINT_M = 0.012
 VIRTUAL_COLOURS = ((240, 180, 0), (200, 60, 220), (40, 200, 90))
 """P_I, P_M, P_T and their planes: amber, violet, green."""
 HEMISPHERE_INTENSITY = 3.0
-"""The hemisphere light that stands in for viser's environment map [-]."""
+"""The hemisphere light, white from above, grey from below [-]."""
+AMBIENT_INTENSITY = 8.0
+"""With the hemisphere light, what stands in for viser's environment map [-]: the dark links stay grey."""
 _PAD_LIFT_M = 0.0008  # the map floats just outside the pad's surface, so it is not hidden in it
 
 
@@ -61,12 +63,13 @@ class SceneView:
         scene = server.scene
         scene.set_up_direction("+x")
         # Shadow maps and image-based lighting cost a software-WebGL page 3x the CPU a frame:
-        # the default lights without shadows, and a hemisphere light for the environment map.
+        # the default lights without shadows, and a hemisphere and an ambient light for the map.
         scene.configure_default_lights(enabled=True, cast_shadow=False)
         scene.configure_environment_map(None)
         scene.add_light_hemisphere(
             "/light", sky_color=(255, 255, 255), ground_color=(160, 160, 170), intensity=HEMISPHERE_INTENSITY
         )
+        scene.add_light_ambient("/light_ambient", intensity=AMBIENT_INTENSITY)
         # A 3/4 view from above the palm, the hand filling the page.
         look_at = np.array(GRASP_SITE_PALM, dtype=float)
         server.initial_camera.look_at = tuple(look_at)
