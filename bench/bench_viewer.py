@@ -50,9 +50,12 @@ RATE_TARGET_HZ = 20.0
 OPEN_TARGET_S = 3.0
 
 
-FRAME_COUNTER_JS = """(() => { const raf = window.requestAnimationFrame.bind(window); window.__frames = 0;
-window.requestAnimationFrame = (cb) => raf((t) => { window.__frames++; cb(t); }); })();"""
-"""Counts the page's animation frames: three.js renders the scene once per frame."""
+FRAME_COUNTER_JS = """(() => { const raf = window.requestAnimationFrame.bind(window); const period_ms = %f;
+let next = 0; window.__frames = 0;
+window.requestAnimationFrame = (cb) => raf(function tick(t) {
+  if (t < next) { raf(tick); return; }
+  next = Math.max(next + period_ms, t); window.__frames++; cb(t); }); })();"""
+"""Counts the page's animation frames (three.js renders the scene once a frame), at most one per period."""
 
 
 @dataclass(frozen=True)
@@ -207,6 +210,12 @@ def main() -> None:
     parser.add_argument(
         "--browser-nice", type=int, default=10, help="also run with Chromium under this nice (0: not)"
     )
+    parser.add_argument(
+        "--page-fps",
+        type=float,
+        default=0.0,
+        help="at most this many frames a second rendered (0: as many as it can)",
+    )
     parser.add_argument("--skip-replay", action="store_true")
     args = parser.parse_args()
     width, height = (int(v) for v in args.viewport.split("x"))
@@ -224,7 +233,9 @@ def main() -> None:
         pages: dict[str, Page] = {}
         for n, (browser, _) in browsers.items():
             pages[n] = browser.new_page(viewport={"width": width, "height": height})
-            pages[n].add_init_script(FRAME_COUNTER_JS)
+            pages[n].add_init_script(
+                FRAME_COUNTER_JS % (1000.0 / args.page_fps if args.page_fps > 0 else 0.0)
+            )
         for _ in range(args.repeats):
             base.append(rotation(args.object, None, args.port, []))
             for n, _, _ in levels:
@@ -235,7 +246,8 @@ def main() -> None:
     load_after = os.getloadavg()
     b = min(base, key=lambda r: r.wall_s)
     print(f"# Live viewer against no viewer ({args.object}; {platform.machine()}, {os.cpu_count()} cores; ")
-    print(f"headless Chromium {width}×{height}, software WebGL; best of {args.repeats})\n")
+    cap = f", the page's frames capped at {args.page_fps:g} a second" if args.page_fps > 0 else ""
+    print(f"headless Chromium {width}×{height}, software WebGL{cap}; best of {args.repeats})\n")
     print(
         f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f}; Chromium's nice values: ",
         end="",
