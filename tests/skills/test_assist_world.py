@@ -7,9 +7,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from dexskill.core.errors import DeviceError
 from dexskill.devices.glove import GloveSample, GloveSource
+from dexskill.skills.assist_eval import SHOWN_STATES, _shown_demonstration
 from dexskill.skills.assist_session import (
     PausingSource,
     SessionLog,
@@ -24,7 +26,7 @@ from dexskill.skills.operators import EmulatedOperator, Variability
 from dexskill.skills.recognise import Recogniser
 from dexskill.skills.repertoire import repertoire
 from dexskill.skills.skill_motions import load_motions
-from dexskill.skills.starter import emulated_user
+from dexskill.skills.starter import emulated_user, score_phases
 from dexskill.skills.store import SkillStore
 from tests.skills.motion_streams import keyframes, perform, trained
 
@@ -148,3 +150,29 @@ def test_the_operator_waits_for_a_completion_slower_than_they_were() -> None:
             assert done.t_s + 0.5 - 0.011 <= last <= done.t_s + 0.5 + 0.011  # then 0.5 s to settle
         else:
             assert done is None and t[-1] <= last <= t[-1] + 0.011  # nothing to wait for
+
+
+def test_training_stores_a_demonstration_that_shows_the_script_not_one_that_slipped(tmp_path: Path) -> None:
+    # Two of seed 12's six training operators: the first one's roller slips under the fingers.
+    trainers = [
+        EmulatedOperator.make(emulated_user(i, seed=12, users=6), np.random.default_rng([12, i, 7]))
+        for i in (0, 1)
+    ]
+    script = repertoire()["rotate-cw"]
+    j = list(repertoire()).index("rotate-cw")
+    rec = tmp_path / "train.h5"
+
+    def turned_deg(skill: Skill) -> float:
+        return float(np.degrees(Rotation.from_quat(skill.object_quat[-1], scalar_first=True).magnitude()))
+
+    only_first = _shown_demonstration("rotate-cw", script, trainers[:1], seed=12, index=j, recording=rec)
+    chosen = _shown_demonstration("rotate-cw", script, trainers, seed=12, index=j, recording=rec)
+    assert not isinstance(only_first, str) and not isinstance(chosen, str)
+    first_skill, (k, skill, _) = only_first[1], chosen
+    assert turned_deg(first_skill) < 3.0  # the slipped roll, kept only when it is all there is
+    assert k == 1 and turned_deg(skill) > 10.0
+    first, second = (
+        score_phases(s, script.expected(t.hand)) for s, t in zip((first_skill, skill), trainers, strict=True)
+    )
+    assert first.state_matches < SHOWN_STATES * first.contact_phases  # it did not show the script
+    assert second.state_matches > first.state_matches  # the closer of the two to the script is kept

@@ -1,9 +1,10 @@
 """The assistant's evaluation protocol (``dexskill assist evaluate``), with the DTW baseline in the same run.
 
-Training operators (one seed) demonstrate every script of the repertoire: the first in
-the world, so that the skill is extracted and stored with its motion; the others' motions
-are merged into it. Held-out operators (another seed, so other users) then perform every
-script once, each performance drawn from :class:`~dexskill.skills.operators.Variability`:
+Training operators (one seed) demonstrate every script of the repertoire: one in the world
+(the first whose demonstration shows the script), so that the skill is extracted and stored
+with its motion; the others' motions are merged into it. Held-out operators (another seed,
+so other users) then perform every script once, each performance drawn from
+:class:`~dexskill.skills.operators.Variability`:
 
 - **recognition**: top-1 at 20/40/60/100 % of each performance, against the database; the
   baseline is 1-nearest-neighbour open-end DTW (dtaidistance) against every stored demonstration;
@@ -43,7 +44,7 @@ from dexskill.skills.recognise import Recogniser
 from dexskill.skills.repertoire import repertoire
 from dexskill.skills.scene import fits_scene, skill_objects
 from dexskill.skills.skill_motions import add_demonstration, load_motions, put_demonstration
-from dexskill.skills.starter import StarterScript, demonstrate
+from dexskill.skills.starter import StarterScript, demonstrate, score_phases
 from dexskill.skills.store import SkillStore
 
 FloatArray = NDArray[np.float64]
@@ -56,6 +57,9 @@ UNKNOWN_BEFORE = 0.6
 
 LEARNED_AT = 0.4
 """Where a learned skill's top-1 is read [-]."""
+
+SHOWN_STATES = 0.9
+"""A world demonstration shows its script when this share of its contact-phases are in the script's states."""
 
 DTW_STRIDE = 5
 """The DTW baseline sees every 5th sample (20 Hz): its cost grows with the square of the length."""
@@ -175,28 +179,65 @@ def train(
             progress("training", j, len(scripts))
         if name in have:
             continue
-        first = trainers[0]
-        task = first.task(script, _variability(seed, 11, 0, j))
-        try:
-            demo = demonstrate(
-                script, first.user, recording, seed=seed, calibration=first.calibration, task=task
-            )
-            skill = extract(recording, demo.episode, name=name)
-            put_demonstration(
-                store,
-                name,
-                skill,
-                motion_from_recording(recording, demo.episode),
-                {**script.tags, "user": first.name, "hand": "human", "source": "assist-train"},
-            )
-        except DexskillError as exc:
-            failed[name] = str(exc)
+        chosen = _shown_demonstration(name, script, trainers, seed=seed, index=j, recording=recording)
+        if isinstance(chosen, str):
+            failed[name] = chosen
             continue
-        for i, other in enumerate(trainers[1:], start=1):
+        k, skill, episode = chosen
+        put_demonstration(
+            store,
+            name,
+            skill,
+            motion_from_recording(recording, episode),
+            {**script.tags, "user": trainers[k].name, "hand": "human", "source": "assist-train"},
+        )
+        for i, other in enumerate(trainers):
+            if i == k:
+                continue
             v = _variability(seed, 11, i, j)
             t, x = other.stream(other.task(script, v).motion, np.random.default_rng([seed, 12, i, j]))
             add_demonstration(store, name, motion_from_stream(t, x, hand_length_m=other.hand_length_m))
     return failed
+
+
+def _shown_demonstration(
+    name: str,
+    script: StarterScript,
+    trainers: list[EmulatedOperator],
+    *,
+    seed: int,
+    index: int,
+    recording: Path,
+) -> tuple[int, Skill, str] | str:
+    """The first trainer's world demonstration that shows the script, else the one closest to it.
+
+    A demonstration shows the script when its contacts are in the script's states (fixed,
+    rolling, sliding) in at least :data:`SHOWN_STATES` of the contact-phases: a roll whose
+    object slipped under the fingers is a failed demonstration, not the skill, and a person
+    would demonstrate it again.
+
+    Returns:
+        The trainer's index, the extracted skill and its episode; or why none could be stored.
+    """
+    best: tuple[float, int, Skill, str] | None = None
+    reason = "no trainer"
+    for k, trainer in enumerate(trainers):
+        task = trainer.task(script, _variability(seed, 11, k, index))
+        try:
+            demo = demonstrate(
+                script, trainer.user, recording, seed=seed, calibration=trainer.calibration, task=task
+            )
+            skill = extract(recording, demo.episode, name=name)
+        except DexskillError as exc:
+            reason = str(exc)
+            continue
+        score = score_phases(skill, script.expected(demo.hand))
+        shown = score.state_matches / max(score.contact_phases, 1)
+        if best is None or shown > best[0]:
+            best = (shown, k, skill, demo.episode)
+        if shown >= SHOWN_STATES:
+            break
+    return reason if best is None else best[1:]
 
 
 def performances(
