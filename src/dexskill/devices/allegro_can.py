@@ -31,6 +31,7 @@ from dexskill.core.errors import ConfigError, DeviceError, SafetyStop
 from dexskill.devices import allegro_protocol as proto
 from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.allegro import LOWER_LIMITS, N_JOINTS, UPPER_LIMITS, gravity_torques
+from dexskill.hands.hand_model import ALLEGRO
 from dexskill.hands.servo import JointServo, ServoConfig
 
 INTERFACES = ("socketcan", "pcan", "virtual", "udp_multicast")
@@ -110,19 +111,7 @@ def checked_joint_command(q_target: np.ndarray) -> np.ndarray:
     Raises:
         SafetyStop: the wrong shape, not finite, or beyond a joint limit.
     """
-    q = np.array(q_target, dtype=float)
-    if q.shape != (N_JOINTS,):
-        raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
-    bad = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
-    if bad.size:
-        j = int(bad[0])
-        raise SafetyStop(
-            f"joint {j} command {q[j]:.4f} rad is outside its limits "
-            f"[{LOWER_LIMITS[j]:.3f}, {UPPER_LIMITS[j]:.3f}] rad (allegro hand)"
-        )
-    return q
+    return ALLEGRO.checked_command(q_target)
 
 
 def stop_on_sigint(stop: Callable[[str], None]) -> Any:

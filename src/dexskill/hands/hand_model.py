@@ -16,7 +16,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-from dexskill.core.errors import ConfigError
+from dexskill.core.errors import ConfigError, SafetyStop
 from dexskill.hands import allegro_mjcf, human_mjcf, leap, leap_mjcf
 from dexskill.hands.allegro import HOME_POSE, LOWER_LIMITS, N_JOINTS, UPPER_LIMITS
 from dexskill.hands.allegro_mjcf import ServoGains
@@ -77,6 +77,33 @@ class HandModel:
     def name(self) -> str:
         """``allegro``, ``leap`` or ``human``."""
         return self.kind.value
+
+    def checked_command(self, q_target: FloatArray) -> FloatArray:
+        """A joint command as floats, checked: the shape, finite, within the joint limits.
+
+        Args:
+            q_target: the command [rad] (16,).
+
+        Returns:
+            The command as a float array (a copy).
+
+        Raises:
+            SafetyStop: the wrong shape, not finite, or beyond a joint limit.
+        """
+        q = np.array(q_target, dtype=float)
+        if q.shape != (N_JOINTS,):
+            raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
+        lower, upper = self.lower_limits, self.upper_limits
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+        if bad.size:
+            j = int(bad[0])
+            raise SafetyStop(
+                f"joint {j} command {q[j]:.4f} rad is outside its limits "
+                f"[{lower[j]:.3f}, {upper[j]:.3f}] rad ({self.name} hand)"
+            )
+        return q
 
     def defaults_xml(self, gains: ServoGains) -> str:
         """The MJCF ``<default>`` classes of the hand.

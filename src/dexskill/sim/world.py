@@ -19,7 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from dexskill.core.errors import ConfigError, SafetyStop, SimulationError
+from dexskill.core.errors import ConfigError, SimulationError
 from dexskill.core.interrupts import deferred_interrupts
 from dexskill.devices.tactile import (
     COLUMNS,
@@ -334,18 +334,7 @@ class World:
     # ------------------------------------------------------------------ internals
 
     def _check_target(self, q: np.ndarray) -> None:
-        if q.shape != (N_JOINTS,):
-            raise SafetyStop(f"joint command must have shape (16,), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise SafetyStop(f"joint command contains NaN or infinite values: {q}")
-        lower, upper = self.hand.lower_limits, self.hand.upper_limits
-        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
-        if bad.size:
-            j = int(bad[0])
-            raise SafetyStop(
-                f"joint {j} command {q[j]:.4f} rad is outside its limits "
-                f"[{lower[j]:.3f}, {upper[j]:.3f}] rad ({self.hand.name} hand)"
-            )
+        self.hand.checked_command(q)
 
     def _apply_ctrl(self) -> None:
         kp = self.config.scene.gains.kp
