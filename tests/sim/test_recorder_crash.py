@@ -28,6 +28,7 @@ import pytest
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.sim import Recorder, inspect_recording, list_episodes, load_episode
 from dexskill.sim import recorder as recorder_module
+from dexskill.sim import recording_file as recording_file_module
 from dexskill.sim.recording_file import SCHEMA_ATTR, SCHEMA_VERSION, probe_metadata
 from dexskill.sim.step_schema import STEP_FIELDS
 from tests.sim.test_recorder import assert_episode_equals, random_step
@@ -336,7 +337,7 @@ def test_a_file_whose_metadata_read_does_not_end_is_refused_and_never_opened_her
     """libhdf5 can loop forever on a corrupt file; the forked probe bounds that wait.
 
     The fuzz tests found such files, but their bytes depend on HDF5's timestamps, so here
-    the probe's limit is shrunk below what even a sound file needs.
+    the probe's read spins, as libhdf5's loop does, past the probe's CPU limit.
     """
     path = tmp_path / "run.h5"
     with Recorder(path) as recorder:
@@ -351,15 +352,41 @@ def test_a_file_whose_metadata_read_does_not_end_is_refused_and_never_opened_her
         opened.append(p)
         return real_file(p, *args, **kwargs)
 
+    def spin(_file: h5py.File) -> None:
+        end = time.process_time() + 30.0
+        while time.process_time() < end:
+            pass
+
+    monkeypatch.setattr(recording_file_module, "_touch", spin)
     monkeypatch.setattr(h5py, "File", recording_file)
-    monkeypatch.setattr(probe_metadata, "__kwdefaults__", {"timeout_s": 1e-6})
+    monkeypatch.setattr(probe_metadata, "__kwdefaults__", {"timeout_s": 0.2})
     start = time.monotonic()
     with pytest.raises(
-        StoreError, match="did not finish reading its metadata in 1e-06 s; the file is corrupt"
+        StoreError, match=r"did not finish reading its metadata in 0\.2 s; the file is corrupt"
     ):
         load_episode(path)
-    assert time.monotonic() - start < 2.0
+    assert time.monotonic() - start < 10.0
     assert opened == []  # this process never handed the file to HDF5
+
+
+def test_a_probe_that_waits_for_a_core_is_not_taken_for_a_corrupt_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The limit is the child's CPU time: on a loaded machine a sound file's probe waits, not loops."""
+    path = tmp_path / "run.h5"
+    with Recorder(path) as recorder:
+        recorder.begin_episode("ep")
+        recorder.append(random_step(np.random.default_rng(0), 0.0))
+        recorder.end_episode()
+    real_touch = recording_file_module._touch
+
+    def waiting(file: h5py.File) -> None:
+        time.sleep(0.6)  # off the CPU, as a process waiting for a core is
+        real_touch(file)
+
+    monkeypatch.setattr(recording_file_module, "_touch", waiting)
+    monkeypatch.setattr(probe_metadata, "__kwdefaults__", {"timeout_s": 0.2})
+    assert load_episode(path).n_steps == 1
 
 
 def test_a_superblock_h5py_cannot_decode_is_a_store_error(tmp_path: Path) -> None:

@@ -134,9 +134,24 @@ def read_superblock(path: Path) -> tuple[int, int] | None:
 
 
 PROBE_TIMEOUT_S = 5.0
-"""How long :func:`probe_metadata` may take over a recording's metadata before it is corrupt [s].
+"""How much CPU time :func:`probe_metadata` may spend on a recording's metadata before it is corrupt [s].
 
-A sound file takes milliseconds, even a long run's."""
+A sound file takes milliseconds, even a long run's. It is the child's CPU time, not the
+wall clock's: on a loaded machine a sound 50-MB recording's probe waited over 5 s for a
+core and was called corrupt."""
+
+PROBE_WALL_S = 120.0
+"""The wall-clock limit of a probe whose CPU time cannot be read, or that is stuck without using it [s]."""
+
+
+def _cpu_s(pid: int) -> float | None:
+    """A child's CPU time so far (user + system) [s], from /proc; None where /proc is missing."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _touch(file: h5py.File) -> None:
@@ -162,7 +177,7 @@ def probe_metadata(path: Path, *, swmr: bool, timeout_s: float = PROBE_TIMEOUT_S
     Args:
         path: the file.
         swmr: open it as an SWMR reader.
-        timeout_s: how long the child may take [s].
+        timeout_s: how much CPU time the child may take [s] (wall time where it cannot be read).
 
     Raises:
         StoreError: the child did not finish in ``timeout_s``, or HDF5 crashed it.
@@ -184,12 +199,15 @@ def probe_metadata(path: Path, *, swmr: bool, timeout_s: float = PROBE_TIMEOUT_S
             code = 0
         finally:
             os._exit(code)
-    deadline = time.monotonic() + timeout_s
+    started = time.monotonic()
     while True:
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
             break
-        if time.monotonic() > deadline:
+        wall_s = time.monotonic() - started
+        cpu_s = _cpu_s(pid)
+        spent = wall_s if cpu_s is None else cpu_s
+        if spent > timeout_s or wall_s > max(PROBE_WALL_S, timeout_s):
             os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
             raise StoreError(
