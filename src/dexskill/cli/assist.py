@@ -29,6 +29,7 @@ from dexskill.hands.human import UserProfile, load_user
 from dexskill.sim import load_object
 from dexskill.skills import Skill, SkillStore, db_path
 from dexskill.skills.assist_eval import evaluate
+from dexskill.skills.assist_grip import grip_schedules
 from dexskill.skills.assist_session import (
     AssistedRun,
     SessionLog,
@@ -152,6 +153,7 @@ def assist(
     with SkillStore(db_path(db)) as store, contextlib.ExitStack() as stack:
         models = load_motions(store)
         objects = skill_objects(store)
+        grips = grip_schedules(store, models, default_force_n=config.grip_force_n)
         if record_path is not None:
             world_rec = record_path.with_name(record_path.stem + ".world.h5")
         else:
@@ -183,6 +185,7 @@ def assist(
                 Recogniser(models, hand_length_m=op.hand_length_m, objects=objects),
                 hand_length_m=op.hand_length_m,
                 config=config,
+                grips=grips,
             )
             for k, name in enumerate(names):
                 v = Variability.random(np.random.default_rng([seed, 50, k]))
@@ -216,6 +219,7 @@ def assist(
                 Recogniser(models, hand_length_m=profile.hand_length_m, objects=objects),
                 hand_length_m=profile.hand_length_m,
                 config=config,
+                grips=grips,
             )
             if empty_note:
                 err.print(empty_note)

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from dexskill.core.config import as_int
 from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.sim.objects import ObjectSpec
+from dexskill.skills.assist_grip import grip_schedules
 from dexskill.skills.assist_session import run_performance
 from dexskill.skills.assistant import Assistant, AssistantConfig, EventKind, Mode
 from dexskill.skills.extract import extract
@@ -526,6 +527,7 @@ def _completions(
 ) -> _Completions:
     """Held-out operators in the world with the assistant completing; then one cancelled completion each."""
     errors_mm, errors_deg, vetoes = [], [], []
+    grips = grip_schedules(store, models, default_force_n=config.grip_force_n)
     total = len(testers) * len(models)
     done = 0
     for i, op in enumerate(testers):
@@ -533,6 +535,7 @@ def _completions(
             Recogniser(models, hand_length_m=op.hand_length_m, objects=objects),
             hand_length_m=op.hand_length_m,
             config=config,
+            grips=grips,
         )
         completed: list[tuple[str, Variability]] = []
         for j, name in enumerate(models):

@@ -31,6 +31,7 @@ from dexskill.experiments.acquisition import AcquisitionResult, Task, acquisitio
 from dexskill.hands import HandModel
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
+from dexskill.skills.assist_grip import GripSchedule
 from dexskill.skills.assistant import Assistant, Event, EventKind, Mode, Step, learned_name
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
@@ -302,7 +303,8 @@ def run_assisted_source(
                 cancel["asked"] = due
                 assistant.cancel()
         x = features(theta_rad, abduction_rad)
-        step = assistant.step(t_s, x)
+        forces = None if spec is None else np.linalg.norm(world.finger_contact_forces(), axis=1)
+        step = assistant.step(t_s, x, forces)
         log.add(x, step)
         if on_step is not None:
             on_step(step)
@@ -456,7 +458,9 @@ def learn_demonstration(
         )
     except DexskillError as exc:
         return Learned(None, str(exc))
-    assistant.learn(stored.name, motion)
+    force_n = assistant.config.grip_force_n
+    grip = GripSchedule.from_skill(skill, default_force_n=force_n) if skill.contacts else None
+    assistant.learn(stored.name, motion, grip=grip)
     return Learned(stored.name)
 
 

@@ -11,7 +11,9 @@
   ``carry_offset``), at their pace within ``min_pace``–``max_pace``. A cancel
   (:meth:`Assistant.cancel`), or the operator's posture leaving the skill (farther than
   ``veto_rad`` from each of its postures within ``veto_window`` of the completion's phase)
-  for ``veto_hold_s``, hands the hand back at once.
+  for ``veto_hold_s``, hands the hand back at once. Given the skill's contacts
+  (:class:`~dexskill.skills.assist_grip.GripSchedule`) and the forces the fingers apply in
+  the world, the completion also keeps the skill's grip (:class:`~dexskill.skills.assist_grip.GripKeeper`).
 - **learning**: when "unknown" holds above ``unknown_p`` for ``unknown_hold_s`` (or from the
   start, with no skills at all, or when the operator asks, :meth:`Assistant.teach`) it keeps
   the demonstration; :meth:`Assistant.end_demonstration` returns its motion, to be extracted
@@ -24,6 +26,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -32,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError
+from dexskill.skills.assist_grip import GripKeeper, GripSchedule
 from dexskill.skills.motion_model import N_FEATURES, MotionModel, motion_from_stream
 from dexskill.skills.recognise import UNKNOWN, Estimate, Recogniser
 
@@ -100,6 +104,12 @@ class AssistantConfig:
         veto_window: the distance is to the skill's nearest posture within this much phase of
             the completion's [-]: an operator slower or faster than the completion is still on it.
         stall_s: a gap between samples longer than this is a stall [s].
+        grip: keep the skill's grip while completing, where its contacts and the world's forces
+            are known (module docstring).
+        grip_force_n: the force a finger keeps where the skill touches without a known
+            intensity (a supported object) [N].
+        grip_gain: how fast a finger short of its force closes [rad/(N s)].
+        grip_max_rad: the most a finger closes past the skill's posture [rad].
     """
 
     announce_p: float = 0.99
@@ -116,12 +126,26 @@ class AssistantConfig:
     veto_hold_s: float = 0.02
     veto_window: float = 0.25
     stall_s: float = 0.1
+    grip: bool = True
+    grip_force_n: float = 20.0
+    grip_gain: float = np.deg2rad(8.0)
+    grip_max_rad: float = np.deg2rad(30.0)
 
     def __post_init__(self) -> None:
         for name in ("announce_p", "unknown_p"):
             if not 0.5 <= getattr(self, name) < 1.0:
                 raise ConfigError(f"assistant setting {name} must lie in [0.5, 1), got {getattr(self, name)}")
-        for name in ("announce_hold_s", "unknown_hold_s", "blend_s", "veto_rad", "veto_hold_s", "stall_s"):
+        for name in (
+            "announce_hold_s",
+            "unknown_hold_s",
+            "blend_s",
+            "veto_rad",
+            "veto_hold_s",
+            "stall_s",
+            "grip_force_n",
+            "grip_gain",
+            "grip_max_rad",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"assistant setting {name} must be finite and ≥ 0, got {value}")
@@ -161,6 +185,7 @@ class _Completion:
     duration_s: float
     offset: FloatArray
     carry: bool = False
+    grip: GripKeeper | None = None
     far_since_s: float | None = None
     done: bool = False
 
@@ -195,14 +220,21 @@ class Assistant:
         recogniser: the recogniser over the known skills (the assistant adds learned ones to it).
         hand_length_m: the operator's hand length [m], for the completion's trajectory.
         config: the thresholds.
+        grips: the skills' contacts by name, for the completion's grip (none: the postures alone).
     """
 
     def __init__(
-        self, recogniser: Recogniser, *, hand_length_m: float, config: AssistantConfig | None = None
+        self,
+        recogniser: Recogniser,
+        *,
+        hand_length_m: float,
+        config: AssistantConfig | None = None,
+        grips: Mapping[str, GripSchedule] | None = None,
     ) -> None:
         self.recogniser = recogniser
         self.hand_length_m = float(hand_length_m)
         self.config = config or AssistantConfig()
+        self.grips = dict(grips or {})
         self.events: list[Event] = []
         self.start_demonstration()
 
@@ -264,17 +296,23 @@ class Assistant:
             t = 0.0 if self._last_t_s is None else self._last_t_s
             self.events.append(Event(t, EventKind.LEARNING, detail="asked by the operator"))
 
-    def step(self, t_s: float, x: FloatArray) -> Step:
+    def step(self, t_s: float, x: FloatArray, finger_forces_n: FloatArray | None = None) -> Step:
         """Take one sample of the operator's features.
 
         Args:
             t_s: its time [s].
             x: its features [rad], (N_FEATURES,); a non-finite one pauses the assistant.
+            finger_forces_n: the force each finger (index, middle, ring, thumb) applies to the
+                object now [N] (4,), for the completion's grip (None: not known).
 
         Returns:
             The decision.
         """
         x = np.asarray(x, dtype=float)
+        forces = None if finger_forces_n is None else np.asarray(finger_forces_n, dtype=float)
+        if forces is not None and (forces.shape != (4,) or not np.all(np.isfinite(forces))):
+            forces = None  # a bad force reading: the posture alone for this sample
+        dt_s = 0.0 if self._last_t_s is None else max(0.0, t_s - self._last_t_s)
         events: list[Event] = []
         if x.shape != (N_FEATURES,) or not np.all(np.isfinite(x)):
             self._pause(t_s, "the glove sample is not finite", events)
@@ -293,13 +331,13 @@ class Assistant:
         estimate = self.recogniser.update(t_s, x)
         command = x
         if self._mode is Mode.COMPLETING:
-            command = self._follow(t_s, x, events)
+            command = self._follow(t_s, x, events, forces, dt_s)
         elif self._mode is Mode.WATCHING or (self._mode is Mode.LEARNING and self._learning_by_itself):
             # Learning that started by itself still watches: a known skill that the start of the
             # motion hid (a start pose, a calibration offset) is announced once it shows.
             self._watch(t_s, x, estimate, events)
             if self._mode is Mode.COMPLETING:
-                command = self._follow(t_s, x, events)
+                command = self._follow(t_s, x, events, forces, dt_s)
         self._last_command = command
         return self._step(t_s, estimate, events, command)
 
@@ -358,15 +396,26 @@ class Assistant:
         speed = float(np.clip(pace, self.config.min_pace, self.config.max_pace))
         grid = np.linspace(0.0, 1.0, len(trajectory))
         here = np.array([np.interp(phase, grid, trajectory[:, j]) for j in range(N_FEATURES)])
+        schedule = self.grips.get(skill) if self.config.grip else None
+        keeper = (
+            None
+            if schedule is None
+            else GripKeeper(schedule, trajectory, self.config.grip_gain, self.config.grip_max_rad)
+        )
+        duration_s = model.duration_s / speed
         self._completion = _Completion(
-            skill, trajectory, t_s, phase, model.duration_s / speed, x - here, self.config.carry_offset
+            skill, trajectory, t_s, phase, duration_s, x - here, self.config.carry_offset, keeper
         )
         self._mode = Mode.COMPLETING
 
-    def _follow(self, t_s: float, x: FloatArray, events: list[Event]) -> FloatArray:
+    def _follow(
+        self, t_s: float, x: FloatArray, events: list[Event], forces: FloatArray | None, dt_s: float
+    ) -> FloatArray:
         completion = self._completion
         assert completion is not None
         command, phase = completion.command(t_s, self.config.blend_s)
+        if completion.grip is not None and forces is not None:
+            command = completion.grip.command(command, phase, forces, dt_s)
         distance = completion.distance(x, phase, self.config.veto_window)
         if distance > self.config.veto_rad:
             completion.far_since_s = t_s if completion.far_since_s is None else completion.far_since_s
@@ -409,15 +458,20 @@ class Assistant:
         except ConfigError:
             return None
 
-    def learn(self, name: str, model: MotionModel, t_s: float | None = None) -> None:
+    def learn(
+        self, name: str, model: MotionModel, t_s: float | None = None, grip: GripSchedule | None = None
+    ) -> None:
         """Know a learned skill from now on.
 
         Args:
             name: its name in the database.
             model: its motion.
             t_s: when [s] (for the event); the last sample's time by default.
+            grip: its contacts, for its completions' grip (None: the postures alone).
         """
         self.recogniser.add(name, model)
+        if grip is not None:
+            self.grips[name] = grip
         when = self._last_t_s if t_s is None else t_s
         self.events.append(Event(0.0 if when is None else when, EventKind.LEARNED, name))
 
