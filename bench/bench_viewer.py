@@ -8,9 +8,10 @@
    simulated over wall time (× real time), the ratio of the two, and the frames
    the viewer sent a second, against the issue's targets (≥ 5× real time with the
    viewer, ≥ 20 Hz). The page's software WebGL shares the cores with the physics,
-   so a live run also reports Chromium's and the viewer threads' CPU [cores]
-   (psutil), the frames the page rendered a second, and the simulation thread's
-   wall split (Linux's schedstat): on a core, waiting for one, blocked (the GIL).
+   so a live run also reports Chromium's and the viewer's CPU [cores] (psutil; the
+   page's own process and this one's threads but the simulation's), the frames
+   the page rendered a second, and the simulation thread's wall split (Linux's
+   schedstat): on a core, waiting for one, blocked (the GIL).
    Chromium runs as root, as a user (no CAP_SYS_NICE) and at ``--browser-nice``.
 2. Opening the replay of a synthetic 10-minute recording (200,000 steps at
    333 Hz): ``open_replay`` until the page can be served, against reading the
@@ -69,7 +70,7 @@ class Run:
     view: LiveView | None = None
     chromium_cores: float = float("nan")
     viewer_cores: float = float("nan")
-    """The viewer's threads (drawing, viser's server), all but the simulation's."""
+    """The viewer: the page's process (drawing, viser's server), this process's other threads."""
     page_hz: float = float("nan")
     """Frames the page rendered a second."""
 
@@ -113,6 +114,12 @@ def other_threads_s() -> float:
     return sum(t.user_time + t.system_time for t in psutil.Process().threads() if t.id != me)
 
 
+def page_cpu_s(view: LiveView) -> float:
+    """User and system CPU of the live page's own process so far [s]."""
+    times = psutil.Process(view.process.pid).cpu_times()
+    return times.user + times.system
+
+
 def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Process]) -> Run:
     """One run of the rotation, with the live view on ``page`` or without one."""
     spec, options = load_object(name), RotationOptions(seed=0)
@@ -126,11 +133,12 @@ def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Proc
             page.goto(view.url)
             page.wait_for_selector("canvas >> visible=true", timeout=60_000)
             deadline = time.monotonic() + 30
-            while view.server.n_clients() == 0 and time.monotonic() < deadline:
+            while view.n_clients() == 0 and time.monotonic() < deadline:
                 time.sleep(0.05)
             marks["frames"] = float(page.evaluate("window.__frames"))
         on_s, queued_s = sched_s()
-        marks.update(chromium=cpu_s(chromium), viewer=other_threads_s(), on=on_s, queued=queued_s)
+        viewer_s = other_threads_s() + (page_cpu_s(views[0]) if views else 0.0)
+        marks.update(chromium=cpu_s(chromium), viewer=viewer_s, on=on_s, queued=queued_s)
         marks["wall"] = time.perf_counter()
 
     def on_sample(world: World, sample: Sample) -> None:
@@ -149,7 +157,8 @@ def rotation(name: str, page: Page | None, port: int, chromium: list[psutil.Proc
     if page is None:
         return Run(sim_s, wall_s, physics_s)
     view = views[0]
-    chromium_s, viewer_s = cpu_s(chromium) - marks["chromium"], other_threads_s() - marks["viewer"]
+    chromium_s = cpu_s(chromium) - marks["chromium"]
+    viewer_s = other_threads_s() + page_cpu_s(view) - marks["viewer"]
     frames = float(page.evaluate("window.__frames")) - marks["frames"]
     view.close()
     page.goto("about:blank")
@@ -255,7 +264,7 @@ def main() -> None:
     print("; ".join(f"{n}: {niced[n]}" for n, _, _ in levels) + "\n")
     print(
         "| run | simulated [s] | wall [s] | × real time | viewer frames | viewer [Hz] "
-        "| page frames [Hz] | Chromium [cores] | viewer threads [cores] |"
+        "| page frames [Hz] | Chromium [cores] | viewer [cores] |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
     print(

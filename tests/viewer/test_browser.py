@@ -198,11 +198,11 @@ def test_the_assistant_s_world_is_shown_live_and_its_next_world_replaces_it(brow
             return view.drawn > 0
 
         wait_for(drawn, 5.0, "a frame drawn")
-        assert view.scene.model is second.model
+        assert view.model is second.model and view.scene.nbody == second.model.nbody
         position, _ = view.scene.body_pose("/world/index_link3")
         np.testing.assert_allclose(position, second.data.xpos[second.model.body("index_link3").id], atol=1e-9)
         assert view.scene.virtual_shown is None  # no P_i for a human hand without a controller
-        wait_for(lambda: view.server.n_clients() == 1, 10.0, "the page connected across the switch")
+        wait_for(lambda: view.n_clients() == 1, 10.0, "the page connected across the switch")
         page.close()
     finally:
         hook.close()

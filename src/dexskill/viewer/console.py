@@ -7,24 +7,22 @@ lets go. A slider commands its joint, within the hand's limits, when the
 simulation thread calls :meth:`OperatorConsole.apply`; a controller's own next
 command takes over again. The grip-force target sets F_d of index and middle
 of the controller bound with :meth:`OperatorConsole.bind`, at the same call.
+The page's widgets (:class:`~dexskill.viewer.console_panel.ConsolePanel`, in the
+page's process) send :class:`ConsoleEvent` values; this side holds the state.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import threading
-import time
 from collections.abc import Callable, Iterator
-
-import numpy as np
-import viser
+from dataclasses import dataclass
 
 from dexskill.control.direction import Direction
-from dexskill.control.force_regulation import FORCE_RANGE_N
 from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.control.virtual_contact_config import VirtualContactConfig
 from dexskill.core.errors import ConfigError
-from dexskill.hands.allegro import FINGERS
 from dexskill.hands.hand_model import HandModel
 from dexskill.sim import World
 
@@ -34,6 +32,19 @@ FORCE_LABEL = "grip F_d [N]"
 """The grip-force target's label on the page."""
 DEFAULT_FORCE_N = 5.0
 """The grip-force target shown before a controller is bound [N]."""
+
+
+@dataclass(frozen=True)
+class ConsoleNotice:
+    """What the simulation's side tells the page's console.
+
+    Attributes:
+        force_n: the grip force to show (a bound controller's F_d) [N]; NaN: none.
+        text: a line for the console's readout; empty: none.
+    """
+
+    force_n: float = float("nan")
+    text: str = ""
 
 
 def with_leading_target(config: VirtualContactConfig, force_n: float) -> VirtualContactConfig:
@@ -56,71 +67,83 @@ def with_leading_target(config: VirtualContactConfig, force_n: float) -> Virtual
     return dataclasses.replace(config, regulation=new)
 
 
-class OperatorConsole:
-    """Buttons and sliders on the page, read by the simulation thread.
+class ConsoleEventKind(enum.Enum):
+    """What the operator did on the page."""
 
-    Args:
-        gui: the page's GUI.
-        hand: the hand, for the joints' limits and names.
+    PRESS = "press"
+    """A direction button: ``name`` one of :data:`BUTTONS`."""
+    RELEASE = "release"
+    """The release button."""
+    SLIDE = "slide"
+    """A joint's slider: ``joint`` and ``value`` [rad]."""
+    FORCE = "force"
+    """The grip-force target: ``value`` [N]."""
+
+
+@dataclass(frozen=True)
+class ConsoleEvent:
+    """One input of the page's console, sent from the page's process.
+
+    Attributes:
+        kind: what was done.
+        at_s: when (``time.monotonic``, the same clock in every process of the machine) [s].
+        name: the button pressed (:data:`BUTTONS`), for a press.
+        joint: the joint slid, for a slide.
+        value: the slider's [rad] or the grip force's [N] new value.
     """
 
-    def __init__(self, gui: viser.GuiApi, hand: HandModel) -> None:
+    kind: ConsoleEventKind
+    at_s: float
+    name: str = ""
+    joint: int = -1
+    value: float = float("nan")
+
+
+class OperatorConsole:
+    """The console's commands, set from the page and read by the simulation thread.
+
+    Args:
+        hand: the hand, for the number of its joints.
+        show: where messages for the page go (the grip force shown, a refusal); they are dropped
+            without one.
+    """
+
+    def __init__(self, hand: HandModel, *, show: Callable[[ConsoleNotice], None] | None = None) -> None:
         self._lock = threading.Lock()
         self._direction = Direction.STOP
         self._released = threading.Event()
+        self._n_joints = len(hand.lower_limits)
+        self._show = show
         self.pressed_at_s: dict[str, float] = {}
         """When each button was last pressed (``time.monotonic``), for latency checks."""
         self._pending: dict[int, float] = {}
-        with gui.add_folder("Console"):
-            group = gui.add_button_group("Direction", options=tuple(name for name, _ in BUTTONS))
-            group.on_click(lambda event: self._press(str(event.target.value)))
-            release = gui.add_button("release", color="red")
-            release.on_click(lambda _event: self._release())
-            self.readout = gui.add_markdown("direction: **stop**")
-            self.force_target = gui.add_slider(
-                FORCE_LABEL,
-                min=FORCE_RANGE_N[0],
-                max=FORCE_RANGE_N[1],
-                step=0.1,
-                initial_value=DEFAULT_FORCE_N,
-            )
-            self.force_target.on_update(lambda _event: self._on_force())
         self._controller: VirtualContactController | None = None
         self._pending_force_n: float | None = None
-        self._sliders: list[viser.GuiSliderHandle[float]] = []
-        with gui.add_folder("Joints [rad]", expand_by_default=False):
-            lower, upper = hand.lower_limits, hand.upper_limits
-            for j in range(len(lower)):
-                finger = FINGERS[j // 4].label if j < 4 * len(FINGERS) else "joint"
-                slider = gui.add_slider(
-                    f"{finger} {j % 4}",
-                    min=float(lower[j]),
-                    max=float(upper[j]),
-                    step=0.01,
-                    initial_value=float(np.clip(hand.home_pose[j], lower[j], upper[j])),
-                )
-                slider.on_update(self._on_slide(j, slider))
-                self._sliders.append(slider)
-            self.joint_readout = gui.add_markdown("")
 
-    def _press(self, name: str) -> None:
-        direction = dict(BUTTONS)[name]
+    def handle(self, event: ConsoleEvent) -> None:
+        """Take one input of the page.
+
+        Args:
+            event: what the operator did.
+        """
         with self._lock:
-            self._direction = direction
-            self.pressed_at_s[name] = time.monotonic()
-        self.readout.content = f"direction: **{name}**"
+            if event.kind is ConsoleEventKind.PRESS:
+                self._direction = dict(BUTTONS)[event.name]
+                self.pressed_at_s[event.name] = event.at_s
+            elif event.kind is ConsoleEventKind.SLIDE and 0 <= event.joint < self._n_joints:
+                self._pending[event.joint] = event.value
+            elif event.kind is ConsoleEventKind.FORCE:
+                self._pending_force_n = event.value
+        if event.kind is ConsoleEventKind.RELEASE:
+            self.pressed_at_s["release"] = event.at_s
+            self._released.set()
 
-    def _release(self) -> None:
-        self.pressed_at_s["release"] = time.monotonic()
-        self._released.set()
-        self.readout.content = "direction: **release**: the hand lets go"
-
-    def _on_force(self) -> None:
-        with self._lock:
-            self._pending_force_n = float(self.force_target.value)
+    def _notify(self, notice: ConsoleNotice) -> None:
+        if self._show is not None:
+            self._show(notice)
 
     def bind(self, controller: VirtualContactController) -> None:
-        """Let the grip-force target drive ``controller``; the slider shows its F_d of index.
+        """Let the grip-force target drive ``controller``; the page's slider shows its F_d of index.
 
         Args:
             controller: the running rotation controller.
@@ -128,21 +151,12 @@ class OperatorConsole:
         with self._lock:
             self._controller = controller
             self._pending_force_n = None
-        self.force_target.value = controller.config.regulation.targets_n[0]  # type: ignore[misc]
-        with self._lock:
-            self._pending_force_n = None  # showing the controller's own value is no command
+        self._notify(ConsoleNotice(force_n=controller.config.regulation.targets_n[0]))
 
     @property
     def controller(self) -> VirtualContactController | None:
         """The controller bound, if any."""
         return self._controller
-
-    def _on_slide(self, joint: int, slider: viser.GuiSliderHandle[float]) -> Callable[[object], None]:
-        def slid(_event: object) -> None:
-            with self._lock:
-                self._pending[joint] = float(slider.value)
-
-        return slid
 
     @property
     def direction(self) -> Direction:
@@ -184,7 +198,7 @@ class OperatorConsole:
             try:
                 controller.config = with_leading_target(controller.config, force_n)
             except ConfigError as error:  # a target this controller's bounds refuse: it keeps its own
-                self.readout.content = f"grip force refused: {error}"
+                self._notify(ConsoleNotice(text=f"grip force refused: {error}"))
         if not pending:
             return False
         q = world.q_target
@@ -192,15 +206,3 @@ class OperatorConsole:
             q[joint] = value
         world.command_joints(q)
         return True
-
-    def show_joints(self, q_cmd: np.ndarray, q: np.ndarray) -> None:
-        """The commanded-against-reached readout under the sliders.
-
-        Args:
-            q_cmd: commanded joints [rad] (16,).
-            q: measured joints [rad] (16,).
-        """
-        rows = [
-            f"| {s.label} | {c:+.2f} | {m:+.2f} |" for s, c, m in zip(self._sliders, q_cmd, q, strict=False)
-        ]
-        self.joint_readout.content = "| joint | cmd | reached |\n|---|---|---|\n" + "\n".join(rows)

@@ -1,44 +1,118 @@
 """A run shown live: :class:`LiveView` takes frames from the simulation thread and drops what it cannot draw.
 
-The simulation calls :meth:`LiveView.offer` as often as it likes. At most
-``rate_hz`` times a second the world is copied into a one-frame slot (a few
-arrays, no drawing) and the simulation goes on; a drawing thread sends the
-newest frame to the browsers and skips any it was too slow for. Physics never
-waits for the page. A rotation controller bound with :meth:`LiveView.bind`
-gets the console's grip-force target and shows its virtual contact points.
+The page runs in its own process (:mod:`dexskill.viewer.live_page`, spawned),
+so its drawing and viser's server never hold the simulation's interpreter lock.
+The simulation calls :meth:`LiveView.offer` as often as it likes; at most
+``rate_hz`` times a second the world is copied into shared memory (a few arrays,
+a seqlock, no waiting) and the page draws the newest frame, skipping any it was
+too slow for. A rotation controller bound with :meth:`LiveView.bind` gets the
+console's grip-force target and shows its virtual contact points. The page's
+process ends with :meth:`LiveView.close`, and by itself when the run's process goes.
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
+import queue
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import TracebackType
+from typing import Any
 
+import mujoco
 import numpy as np
 
 from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.core.config import as_float
-from dexskill.hands.allegro import FINGERS
+from dexskill.core.errors import SimulationError
 from dexskill.hands.hand_model import HandKind
 from dexskill.sim import World
-from dexskill.viewer.address import LOOPBACK, BindAddress
-from dexskill.viewer.console import OperatorConsole
-from dexskill.viewer.plots import TimePlot
-from dexskill.viewer.scene import SceneView
-from dexskill.viewer.server import ViewerServer
-from dexskill.viewer.snapshot import Snapshot
-from dexskill.viewer.tactile_panel import tactile_panel
+from dexskill.viewer.address import LOOPBACK, BindAddress, url
+from dexskill.viewer.console import ConsoleEvent, OperatorConsole
+from dexskill.viewer.frame_slot import CLIENTS, DRAWN, FrameSlot
+from dexskill.viewer.live_page import (
+    PageAnswer,
+    PageCommand,
+    PageFailed,
+    PageReady,
+    PageSetup,
+    SceneQuery,
+    serve_page,
+)
 from dexskill.viewer.virtual_contacts import VirtualContacts
 
 DEFAULT_RATE_HZ = 25.0
 """Frames a second the live view takes from the simulation."""
-PLOT_EVERY = 3
-"""The plots, the joints' readout and the tactile panel are redrawn every this many frames."""
+START_TIMEOUT_S = 60.0
+"""How long the page's process may take to serve (it imports viser and builds the scene) [s]."""
+STOP_TIMEOUT_S = 5.0
+"""How long the page's process is given to stop before it is terminated [s]."""
+ANSWER_TIMEOUT_S = 10.0
+"""How long a question about the scene drawn may take to be answered [s]."""
+
+
+class PageScene:
+    """The scene drawn in the page's process, read across the pipe (tests, tools).
+
+    Args:
+        ask: sends a question and returns the answer.
+    """
+
+    def __init__(self, ask: Callable[..., Any]) -> None:
+        self._ask = ask
+
+    def body_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Where a drawn body is now: (position [m], w x y z), world frame.
+
+        Args:
+            name: a scene name of :attr:`body_names`.
+
+        Returns:
+            Its position (3,) and orientation (4,).
+        """
+        pose: tuple[np.ndarray, np.ndarray] = self._ask(SceneQuery.BODY_POSE, name)
+        return pose
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        """The scene names of the body frames drawn, in body order."""
+        names: tuple[str, ...] = self._ask(SceneQuery.BODY_NAMES)
+        return names
+
+    def plane_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Where the square of finger ``k``'s working plane is drawn: (centre [m], w x y z), world frame.
+
+        Args:
+            k: index, middle or thumb: 0, 1 or 2.
+
+        Returns:
+            Its centre (3,) and orientation (4,).
+        """
+        pose: tuple[np.ndarray, np.ndarray] = self._ask(SceneQuery.PLANE_POSE, k)
+        return pose
+
+    @property
+    def virtual_points_drawn(self) -> np.ndarray:
+        """The P_i drawn now [m], world frame, (3, 3)."""
+        points: np.ndarray = self._ask(SceneQuery.VIRTUAL_POINTS_DRAWN)
+        return points
+
+    @property
+    def virtual_shown(self) -> VirtualContacts | None:
+        """The virtual contacts drawn last."""
+        shown: VirtualContacts | None = self._ask(SceneQuery.VIRTUAL_SHOWN)
+        return shown
+
+    @property
+    def nbody(self) -> int:
+        """The number of bodies of the model drawn."""
+        return int(self._ask(SceneQuery.NBODY))
 
 
 class LiveView:
-    """A page that follows a running world, with the operator console.
+    """A page that follows a running world, with the operator console; served by its own process.
 
     Args:
         world: the world to show; its model's geoms are drawn.
@@ -49,6 +123,7 @@ class LiveView:
 
     Raises:
         ConfigError: ``rate_hz`` out of range.
+        SimulationError: the page's process did not start serving within :data:`START_TIMEOUT_S`.
     """
 
     def __init__(
@@ -60,46 +135,112 @@ class LiveView:
         extra_plot: Sequence[str] = (),
     ) -> None:
         self.period_s = 1.0 / as_float(rate_hz, "rate_hz", minimum=1.0, maximum=120.0, unit="Hz")
-        self.server = ViewerServer(address, label="dexskill: live")
-        gui = self.server.viser.gui
-        self.scene = SceneView(self.server.viser, world.model, allegro=world.hand.kind is HandKind.ALLEGRO)
-        self.console = OperatorConsole(gui, world.hand)
-        with gui.add_folder("Plots"):
-            self.force_plot = TimePlot(
-                gui,
-                "tactile force [N] and targets (dashed)",
-                [f.label for f in FINGERS] + ["target"],
-                dashed=["target"],
-            )
-            self.joint_plot = TimePlot(
-                gui,
-                "index joints [rad]: commanded (dashed) and reached",
-                [f"cmd {j}" for j in range(4)] + [f"q {j}" for j in range(4)],
-                dashed=[f"cmd {j}" for j in range(4)],
-            )
-            self.extra_plot = (
-                TimePlot(gui, "ε [-] and friction margin [N]", extra_plot) if extra_plot else None
-            )
-        self._panel = gui.add_image(tactile_panel(np.zeros((4, 8, 4))), label="tactile maps")
-        self._panel_counts: np.ndarray | None = None
-        """The tactile counts the panel shows: an unchanged map is not encoded again."""
-        self._slot: tuple[Snapshot, tuple[float, ...], float] | None = None
-        self._cond = threading.Condition()
-        self._next_s = 0.0
-        self._stop = False
+        self.address = address
+        self.model: mujoco.MjModel = world.model
+        """The model of the world shown now."""
+        self._generation = 0
+        self._slot = FrameSlot()
+        self._send_lock = threading.Lock()
+        self._ask_lock = threading.Lock()
+        self._answers: queue.Queue[Any] = queue.Queue()
+        self._closed = False
+        self._final_counts = (0, 0)
+        context = multiprocessing.get_context("spawn")
+        self._conn, child_conn = context.Pipe()
+        setup = PageSetup(
+            slot_name=self._slot.name,
+            address=address,
+            model=world.model,
+            allegro=world.hand.kind is HandKind.ALLEGRO,
+            hand=world.hand,
+            extra_plot=tuple(extra_plot),
+            poll_s=0.25 * self.period_s,
+        )
+        self.process = context.Process(
+            target=serve_page, args=(child_conn, setup), name="dexskill-live-page", daemon=True
+        )
+        """The page's process."""
+        self.process.start()
+        child_conn.close()
+        try:
+            self.port = self._wait_ready()
+            """The port the page bound (the first free one from ``address.port``)."""
+        except BaseException:
+            self._end_process()
+            self._conn.close()
+            self._slot.close()
+            raise
+        self.console = OperatorConsole(
+            world.hand, show=lambda notice: self._command(PageCommand.NOTICE, notice)
+        )
+        self.scene = PageScene(self._ask)
+        """The scene drawn, as the page's process holds it."""
         self.offered = 0
         """Frames offered by the simulation."""
         self.taken = 0
         """Frames copied into the slot (at most ``rate_hz`` a second)."""
-        self.drawn = 0
-        """Frames sent to the browsers; ``taken − drawn`` were dropped."""
-        self._thread = threading.Thread(target=self._draw_loop, name="dexskill-live", daemon=True)
-        self._thread.start()
+        self._next_s = 0.0
+        self._receiver = threading.Thread(target=self._receive, name="dexskill-live-events", daemon=True)
+        self._receiver.start()
+
+    def _wait_ready(self) -> int:
+        if not self._conn.poll(START_TIMEOUT_S):
+            raise SimulationError(f"live view: the page's process did not serve within {START_TIMEOUT_S:g} s")
+        try:
+            message = self._conn.recv()
+        except EOFError:
+            raise SimulationError(
+                f"live view: the page's process ended before serving (exit code {self.process.exitcode})"
+            ) from None
+        if isinstance(message, PageFailed):
+            raise message.error
+        assert isinstance(message, PageReady)
+        return message.port
+
+    def _receive(self) -> None:
+        while True:
+            try:
+                message = self._conn.recv()
+            except (EOFError, OSError):  # the page's process has ended
+                return
+            if isinstance(message, ConsoleEvent):
+                self.console.handle(message)
+            elif isinstance(message, PageAnswer):
+                self._answers.put(message.value)
+
+    def _command(self, kind: PageCommand, payload: object = None) -> None:
+        # A page that has gone takes nothing: the run goes on without it.
+        with self._send_lock, contextlib.suppress(OSError, ValueError):
+            self._conn.send((kind, payload))
+
+    def _ask(self, query: SceneQuery, *args: object) -> Any:
+        with self._ask_lock:
+            self._command(PageCommand.ASK, (query, args))
+            try:
+                return self._answers.get(timeout=ANSWER_TIMEOUT_S)
+            except queue.Empty:
+                raise SimulationError(
+                    f"live view: the page's process did not answer {query.value} "
+                    f"within {ANSWER_TIMEOUT_S:g} s"
+                ) from None
 
     @property
     def url(self) -> str:
         """The page's address."""
-        return self.server.url
+        return url(self.address.host, self.port)
+
+    @property
+    def drawn(self) -> int:
+        """Frames the page's process sent to the browsers; ``taken − drawn`` were dropped."""
+        return self._final_counts[0] if self._closed else self._slot.count(DRAWN)
+
+    def n_clients(self) -> int:
+        """Browsers connected now.
+
+        Returns:
+            Their number, as the page's process last saw it.
+        """
+        return self._final_counts[1] if self._closed else self._slot.count(CLIENTS)
 
     def show_world(self, world: World) -> None:
         """Draw another world from now on (an assistant session's next demonstration).
@@ -107,8 +248,12 @@ class LiveView:
         Args:
             world: the world; frames offered from now on come from it.
         """
-        if world.model is not self.scene.model:
-            self.scene.set_model(world.model, allegro=world.hand.kind is HandKind.ALLEGRO)
+        if world.model is not self.model:
+            self._generation += 1
+            self.model = world.model
+            self._command(
+                PageCommand.WORLD, (self._generation, world.model, world.hand.kind is HandKind.ALLEGRO)
+            )
 
     def bind(self, controller: VirtualContactController) -> None:
         """Show ``controller``'s virtual contacts and let the console's grip force set its F_d.
@@ -134,45 +279,17 @@ class LiveView:
         self.offered += 1
         self.console.apply(world)
         now = time.monotonic()
-        if now < self._next_s:
+        if now < self._next_s or self._closed:
             return False
         self._next_s = now + self.period_s
         controller = self.console.controller
         virtual = VirtualContacts.of_controller(controller) if controller is not None else None
-        snap = Snapshot.of_world(world, virtual=virtual)
-        with self._cond:
-            self._slot = (snap, (target_n, *values), now)  # a frame not drawn yet is replaced: dropped
-            self.taken += 1
-            self._cond.notify()
+        # A frame the page has not read yet is written over: dropped.
+        self._slot.write(
+            world, generation=self._generation, virtual=virtual, target_n=target_n, values=values
+        )
+        self.taken += 1
         return True
-
-    def _draw_loop(self) -> None:
-        while True:
-            with self._cond:
-                while self._slot is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-                slot, self._slot = self._slot, None
-            assert slot is not None
-            snap, (target_n, *values), _ = slot
-            step = snap.step
-            self.scene.show(snap)
-            t = step.t_s
-            self.force_plot.append(t, [*step.contact_force_n, target_n])
-            self.joint_plot.append(t, [*step.q_cmd[:4], *step.q[:4]])
-            if self.extra_plot is not None and values and np.all(np.isfinite(values)):
-                self.extra_plot.append(t, values)
-            if self.drawn % PLOT_EVERY == 0:
-                for plot in (self.force_plot, self.joint_plot, self.extra_plot):
-                    if plot is not None:
-                        plot.show_until(t)
-                self.console.show_joints(step.q_cmd, step.q)
-                counts = step.tactile_counts
-                if self._panel_counts is None or not np.array_equal(counts, self._panel_counts):
-                    self._panel.image = tactile_panel(counts)  # a PNG to encode, about 1 ms
-                    self._panel_counts = counts
-            self.drawn += 1
 
     def __enter__(self) -> LiveView:
         return self
@@ -182,10 +299,23 @@ class LiveView:
     ) -> None:
         self.close()
 
+    def _end_process(self) -> None:
+        self._command(PageCommand.STOP)
+        self.process.join(timeout=STOP_TIMEOUT_S)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(timeout=STOP_TIMEOUT_S)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+
     def close(self) -> None:
-        """Stop drawing and serving. Safe to call more than once."""
-        with self._cond:
-            self._stop = True
-            self._cond.notify()
-        self._thread.join(timeout=2.0)
-        self.server.stop()
+        """Stop the page's process and let go of the frame slot. Safe to call more than once."""
+        if self._closed:
+            return
+        self._final_counts = (self._slot.count(DRAWN), self._slot.count(CLIENTS))
+        self._closed = True
+        self._end_process()
+        self._receiver.join(timeout=STOP_TIMEOUT_S)  # it reads the pipe's end once the process has gone
+        self._conn.close()
+        self._slot.close()

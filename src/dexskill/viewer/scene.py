@@ -56,10 +56,23 @@ class SceneView:
         model: the world's model; its geoms are drawn.
         allegro: its hand is the Allegro: without a controller's own, the P_i and planes
             drawn are those of its commanded joints (none are drawn for another hand).
+        min_move_m: a body, pad or arrow moved by no more than this since it was last sent is not
+            sent again [m]; 0 sends every change.
+        min_turn_rad: nor a body turned by no more than this [rad].
     """
 
-    def __init__(self, server: viser.ViserServer, model: mujoco.MjModel, *, allegro: bool = True) -> None:
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        model: mujoco.MjModel,
+        *,
+        allegro: bool = True,
+        min_move_m: float = 0.0,
+        min_turn_rad: float = 0.0,
+    ) -> None:
         self._server = server
+        self.min_move_m = min_move_m
+        self.min_turn_rad = min_turn_rad
         scene = server.scene
         scene.set_up_direction("+x")
         # Shadow maps and image-based lighting cost a software-WebGL page 3x the CPU a frame:
@@ -138,6 +151,10 @@ class SceneView:
         for frame in self._bodies.values():
             frame.remove()
         self._bodies = {}
+        self._sent_pos = np.full((model.nbody, 3), np.nan)
+        self._sent_quat = np.full((model.nbody, 4), np.nan)
+        self._sent_pads: np.ndarray | None = None
+        self._sent_counts: np.ndarray | None = None
         for geom in geom_meshes(model):
             if geom.body not in self._bodies:
                 self._bodies[geom.body] = scene.add_frame(
@@ -219,16 +236,38 @@ class SceneView:
         if len(snap.xpos_world) != self.model.nbody:
             return  # a frame of the world before the one drawn now
         with self._server.atomic():
-            for body, frame in self._bodies.items():
+            for body in self._moved_bodies(snap):
+                frame = self._bodies[body]
                 frame.position = snap.xpos_world[body]
                 frame.wxyz = snap.xquat_world[body]
-            self._texels.points = self.texel_points_world(snap)
-            self._texels.colors = force_colours(
-                step.tactile_counts.reshape(len(FINGERS), -1).astype(float) * NEWTONS_PER_COUNT
-            ).reshape(-1, 3)
+            pads = np.concatenate([snap.pad_pos_world.ravel(), snap.pad_rot_world.ravel()])
+            if self._sent_pads is None or np.abs(pads - self._sent_pads).max() > self.min_move_m:
+                self._texels.points = self.texel_points_world(snap)
+                self._sent_pads = pads
+            counts = step.tactile_counts
+            if self._sent_counts is None or not np.array_equal(counts, self._sent_counts):
+                self._texels.colors = force_colours(
+                    counts.reshape(len(FINGERS), -1).astype(float) * NEWTONS_PER_COUNT
+                ).reshape(-1, 3)
+                self._sent_counts = counts
             self._draw_arrows(step.truth_point_world, step.truth_normal_world, step.truth_force_n)
             self._draw_sensed(step.contact_point_palm)
             self._draw_virtual(snap)
+
+    def _moved_bodies(self, snap: Snapshot) -> list[int]:
+        """The drawn bodies moved or turned by more than the thresholds since last sent; marked sent."""
+        ids = np.fromiter(self._bodies, int, len(self._bodies))
+        moved = np.abs(snap.xpos_world[ids] - self._sent_pos[ids]).max(axis=1) > self.min_move_m
+        # |Δq| ≈ half the angle turned, for small turns; q and −q are the same turn.
+        dq = np.minimum(
+            np.abs(snap.xquat_world[ids] - self._sent_quat[ids]).max(axis=1),
+            np.abs(snap.xquat_world[ids] + self._sent_quat[ids]).max(axis=1),
+        )
+        moved |= ~(dq <= 0.5 * self.min_turn_rad) | ~np.isfinite(self._sent_pos[ids]).all(axis=1)
+        sent = ids[moved]
+        self._sent_pos[sent] = snap.xpos_world[sent]
+        self._sent_quat[sent] = snap.xquat_world[sent]
+        return [int(b) for b in sent]
 
     def _draw_virtual(self, snap: Snapshot) -> None:
         # Only the Allegro's commanded joints give P_i; another hand shows a controller's own or none.

@@ -55,7 +55,7 @@ class Snapshot:
         Returns:
             Its snapshot.
         """
-        data, sites = world.data, _pad_sites(world.model)
+        data, sites = world.data, pad_sites(world.model)
         return cls(
             step=world.step_record(),
             xpos_world=data.xpos.copy(),
@@ -66,7 +66,15 @@ class Snapshot:
         )
 
 
-def _pad_sites(model: mujoco.MjModel) -> np.ndarray:
+def pad_sites(model: mujoco.MjModel) -> np.ndarray:
+    """The pads' site ids, index, middle, ring, thumb.
+
+    Args:
+        model: the world's model.
+
+    Returns:
+        The ids (4,).
+    """
     return SceneIds.lookup(model, has_object=False).pad_sites
 
 
