@@ -281,7 +281,9 @@ class LiveView:
         now = time.monotonic()
         if now < self._next_s or self._closed:
             return False
-        self._next_s = now + self.period_s
+        # The next is due a period after this one was due, not after this offer: a run that offers
+        # 36 frames a second still gives 25, not every other one (18). Never closer than half a period.
+        self._next_s = max(self._next_s + self.period_s, now + 0.5 * self.period_s)
         controller = self.console.controller
         virtual = VirtualContacts.of_controller(controller) if controller is not None else None
         # A frame the page has not read yet is written over: dropped.
