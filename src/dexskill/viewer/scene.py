@@ -56,8 +56,8 @@ class SceneView:
         model: the world's model; its geoms are drawn.
         allegro: its hand is the Allegro: without a controller's own, the P_i and planes
             drawn are those of its commanded joints (none are drawn for another hand).
-        min_move_m: a body, pad or arrow moved by no more than this since it was last sent is not
-            sent again [m]; 0 sends every change.
+        min_move_m: a body or the pads moved by no more than this since last sent are not sent
+            again [m]; 0 sends every change.
         min_turn_rad: nor a body turned by no more than this [rad].
     """
 
