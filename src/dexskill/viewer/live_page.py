@@ -179,7 +179,9 @@ class LivePage:
                 continue
             seq = frame.seq
             if frame.generation == self._generation:
-                with self._lock:
+                # One batch a frame: each message sent outside one wakes viser's event loop
+                # through a socket (about 2 ms of CPU a wakeup on a loaded machine).
+                with self._lock, self.server.viser.atomic():
                     self._draw(frame)
                 self.drawn += 1
                 self._slot.set_count(DRAWN, self.drawn)
