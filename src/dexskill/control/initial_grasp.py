@@ -97,6 +97,14 @@ class GraspConfig:
     ``timeout_s`` it holds; beyond it the routine raises `SimulationError`. Closing takes about
     0.2 s of wall-clock time in the simulated world, so only a stalled hand reaches it."""
     closing: Closing = Closing.TOWARDS_THUMB
+    thumb_along_pad: bool = False
+    """Close the thumb along its pad's normal rather than towards index and middle.
+
+    Towards them the thumb pushes up to 39° off the surface's normal, and on random
+    objects its contact ends the closing at 0.92–0.99 of its friction cone while the
+    weld still holds: the object slides out once the weld lets go (docs/planning.md).
+    The planner's setups close this way; the shipped hand-searched setups do not.
+    """
     support_when_held: SupportMode = SupportMode.HOLD
     """What the thumb regulates once the grasp has settled (:meth:`ForceGrasp.hold`)."""
     share_load: bool = False
@@ -192,7 +200,9 @@ class ForceGrasp:
             tool = default_tool_point(finger)
             uv = in_plane_point(finger, qf, tool)
             others = [tips[f] for f in self.config.fingers if f is not finger]
-            if finger is Finger.THUMB and others:
+            if finger is Finger.THUMB and self.config.thumb_along_pad:
+                direction = self._pad_direction(finger, q)
+            elif finger is Finger.THUMB and others:
                 # The thumb closes towards the fingers it opposes; its two in-plane joints
                 # cannot hold the pad's orientation, so its own normal would soon leave reach.
                 direction = self._towards(finger, qf, np.mean(others, axis=0))

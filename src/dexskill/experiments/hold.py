@@ -124,7 +124,7 @@ def hold_grasp(
     setup = grasp_setup(spec)
     world = setup.world(spec, seed=seed)
     regulation = ForceRegulation() if regulation is None else regulation
-    routine = ForceGrasp(world, GraspConfig(regulation=regulation, share_load=share_load))
+    routine = ForceGrasp(world, setup.grasp_config(GraspConfig(regulation=regulation, share_load=share_load)))
     if prepare is not None:
         prepare(world)
     each = (lambda _forces: on_iteration(world)) if on_iteration is not None else None

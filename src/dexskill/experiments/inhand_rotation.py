@@ -250,7 +250,7 @@ class _Runner:
         self.sample("initial")
         h.step(round(0.05 / h.control_period_s))
         self.sample("initial")
-        routine = ForceGrasp(h, opts.grasp)
+        routine = ForceGrasp(h, self.setup.grasp_config(opts.grasp))
         outcome = routine.close(on_iteration=lambda _f: self.sample("grasp"))
         run.grasp_status = outcome.status.value
         if outcome.status is not GraspStatus.GRASPED:

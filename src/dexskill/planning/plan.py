@@ -21,7 +21,7 @@ from dexskill.planning.setup import GraspSetup
 from dexskill.planning.tripod import PadPlacement
 from dexskill.sim.objects import ObjectSpec
 
-PLANNER_VERSION = 7
+PLANNER_VERSION = 8
 """Part of every cache key: a change to the planner that changes its plans bumps it."""
 
 
@@ -114,6 +114,7 @@ class GraspPlan:
                     np.array(doc["q_preshape_rad"], dtype=float),
                     np.array(doc["object_pos_m"], dtype=float),
                     np.array(doc["object_quat_wxyz"], dtype=float),
+                    thumb_along_pad=True,
                 )
             contacts = tuple(
                 PadPlacement(

@@ -287,7 +287,7 @@ def _plan(
         object_name=spec.name,
         feasible=True,
         reason=None,
-        setup=GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat),
+        setup=GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True),
         contacts=tripod.contacts,
         epsilon=assessment.epsilon,
         statics_floor_n=assessment.statics_floor_n,
@@ -296,7 +296,7 @@ def _plan(
 
 
 def _setup(tripod: Tripod) -> GraspSetup:
-    return GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat)
+    return GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True)
 
 
 def _accepted(accept: Acceptance, setup: GraspSetup, say: Callable[[str], None]) -> bool:

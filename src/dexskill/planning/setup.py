@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dexskill.control import GraspConfig
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
 
@@ -18,11 +19,28 @@ class GraspSetup:
         q_preshape: the hand's open posture [rad]. (16,)
         object_pos: the object frame's origin in the palm frame [m]. (3,)
         object_quat: the object's orientation in the palm frame (w, x, y, z). (4,)
+        thumb_along_pad: the thumb closes along its pad's normal
+            (`GraspConfig.thumb_along_pad`); the planner's setups do, the shipped
+            hand-searched ones do not.
     """
 
     q_preshape: np.ndarray
     object_pos: np.ndarray
     object_quat: np.ndarray
+    thumb_along_pad: bool = False
+
+    def grasp_config(self, config: GraspConfig) -> GraspConfig:
+        """``config`` with the thumb closing as this setup wants.
+
+        Args:
+            config: the closing routine's parameters otherwise.
+
+        Returns:
+            ``config`` with ``thumb_along_pad`` set from this setup.
+        """
+        if config.thumb_along_pad == self.thumb_along_pad:
+            return config
+        return replace(config, thumb_along_pad=self.thumb_along_pad)
 
     def world(self, spec: ObjectSpec, *, seed: int = 0) -> World:
         """A world with ``spec`` held where this setup puts it and the hand open, commanded to stay.

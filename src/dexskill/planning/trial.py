@@ -75,7 +75,8 @@ def hold_trial(
     except ConfigError as exc:
         raise ConfigError(f"{exc} (after friction ×{friction_scale:g}, mass ×{mass_scale:g})") from None
     world = setup.world(scaled, seed=seed)
-    routine = ForceGrasp(world, GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True))
+    config = GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True)
+    routine = ForceGrasp(world, setup.grasp_config(config))
     outcome = routine.close()
     if outcome.status is not GraspStatus.GRASPED:
         return TrialResult(False, 0.0, f"the closing ended {outcome.status.value}")
