@@ -281,3 +281,42 @@ def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.Mo
             per_round[-1] += 1
     # The first round's best fill only their share; a fresh round's samples get the rest.
     assert per_round == [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]
+
+
+# The first allowed tripod of random object 16 (seed 0, a 7-sided prism at friction 0.63) in the
+# planner's second round (PLANNER_VERSION 7): statics allows it (floor 0 N), the world dropped it.
+PRISM_16_SETUP = dict(
+    q_preshape=np.array(
+        [
+            *(-0.17585521263087722, 0.08580737615305134, 1.709, 0.15888199579574858),
+            *(-0.2758552126308772, 0.16317010981060331, 1.709, 0.11925851781517682),
+            *(0.0, -0.19, -0.17, -0.22),
+            *(1.396, 0.41219078562744804, 0.14248144173614152, 1.1367147682764962),
+        ]
+    ),
+    object_pos=np.array([0.07899911530083127, 0.014932825912976799, 0.00580724851773873]),
+    object_quat=np.array([0.7239035969712581, -0.6524475856652653, 0.18402764165406096, 0.1280997945310026]),
+)
+
+
+def test_a_thumb_closing_along_its_pad_holds_what_closing_towards_the_fingers_lets_slide() -> None:
+    from dexskill.control import ForceGrasp, GraspConfig, GraspStatus
+    from dexskill.planning import GraspSetup
+    from dexskill.sim.random_objects import random_objects
+
+    spec = random_objects(17, 0)[16]
+    towards = GraspSetup(**PRISM_16_SETUP)
+    along = GraspSetup(**PRISM_16_SETUP, thumb_along_pad=True)
+    # Closing towards index and middle, the thumb ends at the edge of its friction cone while the
+    # weld still holds: the load the weld carries goes to a contact that cannot take more.
+    world = towards.world(spec)
+    assert ForceGrasp(world, towards.grasp_config(GraspConfig())).close().status is GraspStatus.GRASPED
+    thumb = [c for c in world.object_contacts() if c.pad == 3]
+    force = np.sum([c.force for c in thumb], axis=0)
+    normal_n = float(force @ thumb[0].normal)
+    tangential_n = float(np.linalg.norm(force - normal_n * thumb[0].normal))
+    assert tangential_n >= 0.95 * thumb[0].mu * normal_n
+    slid = hold_trial(spec, towards, hold_s=3.0)
+    held = hold_trial(spec, along, hold_s=3.0)
+    assert not slid and slid.slip_m > 1e-3
+    assert held and held.slip_m <= 1e-3
