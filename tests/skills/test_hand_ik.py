@@ -96,3 +96,40 @@ def test_bad_targets_are_refused_with_their_name() -> None:
         ik.solve(np.zeros((3, 3)), ALLEGRO.home_pose)
     with pytest.raises(ConfigError, match="finite"):
         ik.solve(np.full((4, 3), np.nan), ALLEGRO.home_pose)
+
+
+def test_a_human_finger_keeps_its_dip_with_its_pip() -> None:
+    """The glove drives θ1, θ2 and the DIP follows at ⅔ θ2: the IK keeps that, and still reaches."""
+    from dexskill.hands.human import DIP_PIP_COUPLING
+
+    ik = HandIK(human_hand(default_user()))
+    goal = np.zeros(16)
+    for finger, (mcp, pip) in enumerate([(0.7, 0.9), (0.8, 1.0), (0.75, 0.95), (0.9, 0.8)]):
+        goal[4 * finger + 1 : 4 * finger + 4] = [mcp, pip, DIP_PIP_COUPLING * pip]
+    start = goal.copy()
+    start[1::4] -= 0.2  # the MCPs off, the DIPs free to break the coupling
+    start[3::4] += 0.3
+    solution = ik.solve(ik.tips(goal), start, iterations=80)
+    assert solution.error_m.max() < 5e-4
+    np.testing.assert_allclose(solution.q[3::4], DIP_PIP_COUPLING * solution.q[2::4], atol=0.01)
+    np.testing.assert_allclose(solution.q, goal, atol=0.02)  # one posture does it: the demonstrator's
+    assert HandIK(ALLEGRO).coupling is None
+
+
+def test_the_servo_lag_is_what_a_finger_trails_a_ramp_by_in_the_world() -> None:
+    """(kv + d) / kp from the model against a joint of the world's Allegro following a ramp."""
+    from dexskill.sim import World
+
+    ik = HandIK(ALLEGRO)
+    world = World()
+    q = np.clip(ALLEGRO.home_pose.copy(), ik.lower, ik.upper)
+    rate = 0.5  # rad/s, on the index's PIP, for 0.3 s from rest
+    dt = world.control_period_s
+    lag = []
+    for i in range(100):
+        q[2] = ALLEGRO.home_pose[2] + rate * i * dt
+        world.command_joints(q)
+        world.step()
+        if i >= 60:  # past the transient, ~5 time constants
+            lag.append((q[2] - world.joint_positions()[2]) / rate)
+    assert float(np.mean(lag)) == pytest.approx(ik.servo_lag_s[2], rel=0.15)

@@ -58,6 +58,13 @@ def pinch(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -
     return extract(path, demo.episode, name="pinch-and-place")
 
 
+@pytest.fixture(scope="module")
+def roll(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Skill:
+    path: Path = tmp_path_factory.mktemp("transfer") / "roll.h5"
+    demo = demonstrate(starter_scripts()["rotate-ccw"], emulated_user(0, users=1), path)
+    return extract(path, demo.episode, name="rotate-ccw")
+
+
 def _check_physics(plan: TransferPlan) -> None:
     """W c = −f, the friction cones, contacts on the surface and tips a pad radius off it."""
     assert plan.feasible, plan.reason
@@ -148,6 +155,14 @@ def test_the_identity_run_reproduces_the_demonstrated_motion(skill: Skill) -> No
         "dropped",
     ):
         assert key in doc
+
+
+def test_the_identity_roll_turns_the_roller_as_demonstrated(roll: Skill) -> None:
+    """The counter-clockwise roll on its own hand: the fingers where the demonstrator's were, in time."""
+    run = run_skill(roll, hand_for(roll, "human"))
+    assert run.result is not None and run.completed, run.to_json()
+    assert run.result.position_rms_mm <= 2.0 and run.result.rotation_rms_deg <= 2.0
+    assert run.result.rotation_deg.max() >= 12.0  # it did turn (the skill turns ~15°)
 
 
 def test_the_allegro_carries_the_object_along_the_skill(allegro_plan: TransferPlan) -> None:

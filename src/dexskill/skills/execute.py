@@ -258,7 +258,11 @@ def execute(
     span = np.where(nexts > rows, plan.t_s[nexts] - plan.t_s[rows], 1.0)
     fracs = np.clip((times - plan.t_s[rows]) / span, 0.0, 1.0)
     fracs[nexts == rows] = 0.0
-    q_noms = (1 - fracs)[:, None] * plan.q[rows] + fracs[:, None] * plan.q[nexts]
+    # Each joint is set ahead of the plan by its servo's lag behind a moving set point, so
+    # that the fingers are where the plan has them (the demonstrator's did not lag its path).
+    q_noms = np.column_stack(
+        [np.interp(times + ik.servo_lag_s[j], plan.t_s, plan.q[:, j]) for j in range(plan.q.shape[1])]
+    )
     targets = (1 - fracs)[:, None] * plan.force_n[rows] + fracs[:, None] * plan.force_n[nexts]
     actives = np.where((fracs < 0.5)[:, None], plan.active[rows], plan.active[nexts])
     pushes = np.ascontiguousarray(

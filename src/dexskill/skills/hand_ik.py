@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 from dexskill.core.errors import ConfigError
 from dexskill.hands import HandModel
 from dexskill.hands.allegro import FINGERS, N_JOINTS
+from dexskill.hands.hand_model import HandKind
+from dexskill.hands.human import DIP_PIP_COUPLING
 from dexskill.sim.scene import SceneOptions, scene_mjcf
 from dexskill.sim.world_config import AXIS_ACROSS_FINGERS
 
@@ -37,6 +39,10 @@ STEP_TO_M = 0.05
 ALIGN_WEIGHT = 0.5
 """How much a pad's facing counts against the tip's position [-]: the pad's surface point
 off its aimed place by the pad radius weighs as half that distance of tip error."""
+
+COUPLING_WEIGHT_M = 0.1
+"""How much a human finger's DIP off :data:`DIP_PIP_COUPLING` times its PIP counts against the
+tip's position [m/rad]: a radian off weighs as 0.1 m of tip error, so the coupling holds."""
 
 
 @dataclass(frozen=True)
@@ -89,8 +95,20 @@ class HandIK:
             int(self.model.actuator_trnid[a, 0]): float(self.model.actuator_gainprm[a, 0])
             for a in range(self.model.nu)
         }
+        self.coupling = DIP_PIP_COUPLING if hand.kind is HandKind.HUMAN else None
+        """θ3 / θ2 of every finger where the hand's DIP follows its PIP (a human hand: the glove
+        drives θ1, θ2 and the demonstrator's DIP went with the PIP); None where each joint is free."""
         self.kp = np.array([by_joint.get(j, 1.0) for j in range(N_JOINTS)])
         """Each joint's position-servo stiffness [N m/rad] (16,)."""
+        # A position servo τ = kp (q* − q) − kv q̇, with the joint's own damping d, follows a
+        # ramp (kv + d) / kp behind its set point: that lag, per joint.
+        damping_by_joint = {
+            int(self.model.actuator_trnid[a, 0]): -float(self.model.actuator_biasprm[a, 2])
+            + float(self.model.dof_damping[self.model.jnt_dofadr[self.model.actuator_trnid[a, 0]]])
+            for a in range(self.model.nu)
+        }
+        self.servo_lag_s = np.array([damping_by_joint.get(j, 0.0) for j in range(N_JOINTS)]) / self.kp
+        """How far each joint's position servo trails a ramp of its set point [s] (16,): (kv + d) / kp."""
         mujoco.mj_forward(self.model, self.data)
         palm = self.model.body("palm").id
         geoms = np.flatnonzero(self.model.geom_bodyid == palm)
@@ -203,6 +221,10 @@ class HandIK:
                     worst = max(worst, error[i])
                     if error[i] < TOLERANCE_M:
                         continue
+                if self.coupling is not None:  # θ3 − c θ2 → 0 along with the tip
+                    w = COUPLING_WEIGHT_M
+                    e = np.append(e, w * (self.coupling * q[cols][2] - q[cols][3]))
+                    J = np.vstack([J, w * np.array([0.0, 0.0, -self.coupling, 1.0])])
                 before = q[cols].copy()
                 q[cols] = np.clip(
                     q[cols] + np.linalg.solve(J.T @ J + damping, J.T @ e), self.lower[cols], self.upper[cols]

@@ -53,6 +53,9 @@ PLAN_PERIOD_S = 0.02
 APPROACH_CLEARANCE_M = 0.012
 """How far off its contact a finger waits, along the normal, while its track does not touch [m]."""
 
+LIFT_OFF_M = 0.002
+"""How far off the surface a finger waits after it lets go while the others hold on [m]."""
+
 APPROACH_S = 0.3
 """How long a finger takes from its waiting place to its contact, and back [s]."""
 
@@ -246,6 +249,25 @@ def _long_runs(mask: NDArray[np.bool_], length: int) -> NDArray[np.bool_]:
     return out
 
 
+def _clearance_m(active: NDArray[np.bool_]) -> FloatArray:
+    """How far off its contact each column waits where it does not touch [m] (m, c).
+
+    :data:`APPROACH_CLEARANCE_M`, except after a column leaves while two others still hold
+    the object: that finger lifts off by :data:`LIFT_OFF_M`, as a demonstrator's finger
+    that loses its touch mid-grasp stays by the object rather than opening.
+    """
+    m, cols = active.shape
+    out = np.full((m, cols), APPROACH_CLEARANCE_M)
+    for col in range(cols):
+        on = np.flatnonzero(active[:, col])
+        if on.size == 0 or on[-1] + 1 >= m:
+            continue
+        others = np.delete(active, col, axis=1).sum(axis=1)
+        if others[on[-1] + 1] >= 2:
+            out[on[-1] + 1 :, col] = LIFT_OFF_M
+    return out
+
+
 def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
     """1 where a column touches, ramping over :data:`APPROACH_S` before it touches and after (m, c)."""
     weight = active.astype(float)
@@ -295,6 +317,19 @@ def _object_start(skill: Skill, hand: HandModel) -> tuple[FloatArray, FloatArray
         start = skill.provenance["object_start_palm"]
         return np.asarray(start[:3], dtype=float), np.asarray(start[3:], dtype=float)
     return np.asarray(hand.grasp_site_palm, dtype=float), AXIS_ACROSS_FINGERS.copy()
+
+
+def _start_posture(hand: HandModel) -> FloatArray:
+    """Where the reach search and the path's IK start [rad] (16,): a human hand's own tripod, else home.
+
+    A human finger's DIP follows its PIP (:class:`HandIK`), which leaves it two ways to put
+    its tip on a point; the demonstrator's tripod picks the one the demonstrator used.
+    """
+    q = np.asarray(hand.home_pose, dtype=float).copy()
+    if hand.grasp_theta_rad is not None:  # rows index, the others (middle and ring), thumb
+        for finger, row in enumerate((0, 1, 1, 2)):
+            q[4 * finger + 1 : 4 * finger + 4] = hand.grasp_theta_rad[row]
+    return np.clip(q, hand.lower_limits, hand.upper_limits)
 
 
 def transfer(
@@ -406,7 +441,7 @@ def transfer(
         pos0, quat0 = _object_start(skill, hand)
         own_start = _demonstrated_start(skill, hand)
         pos0 = pos0 + np.asarray(start_shift_m, dtype=float)
-        q_start = np.asarray(hand.home_pose, dtype=float)
+        q_start = _start_posture(hand)
 
     # The object's path in the palm: the skill's motion relative to its start, from this start.
     R0 = Rotation.from_quat(quat0, scalar_first=True)
@@ -424,11 +459,15 @@ def transfer(
             continue
         p_skill = plan_skill.points_obj[:, track]
         n_skill = plan_skill.normals_obj[:, track]
-        first = rows[0]
-        p_all = np.where(active[:, col, None], p_skill, p_skill[first])
-        n_all = np.where(active[:, col, None], n_skill, n_skill[first])
-        p_all = np.where(np.isfinite(p_all), p_all, p_skill[first])
-        n_all = np.where(np.isfinite(n_all), n_all, n_skill[first])
+        first, last_row = rows[0], rows[-1]
+        # Off contact, a finger waits over the point it will touch, or over the one it left.
+        after = (np.arange(m) > last_row)[:, None]
+        p_rest = np.where(after, p_skill[last_row], p_skill[first])
+        n_rest = np.where(after, n_skill[last_row], n_skill[first])
+        p_all = np.where(active[:, col, None], p_skill, p_rest)
+        n_all = np.where(active[:, col, None], n_skill, n_rest)
+        p_all = np.where(np.isfinite(p_all), p_all, p_rest)
+        n_all = np.where(np.isfinite(n_all), n_all, n_rest)
         sp, sn = surface_along(geometry, p_all, n_all)
         if not np.all(np.isfinite(sp)):
             return cannot(
@@ -474,9 +513,8 @@ def transfer(
     # Tip paths in the palm and the joints that reach them.
     pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
     nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
-    back = (
-        ik.pad_radius_m[np.array(fingers)][None, :]
-        + (1.0 - _contact_weight(t, active)) * APPROACH_CLEARANCE_M
+    back = ik.pad_radius_m[np.array(fingers)][None, :] + (1.0 - _contact_weight(t, active)) * _clearance_m(
+        active
     )
     tips = pts_palm - nrm_palm * back[..., None]
     q = np.zeros((m, 16))
