@@ -165,6 +165,23 @@ def test_the_identity_roll_turns_the_roller_as_demonstrated(roll: Skill) -> None
     assert run.result.rotation_deg.max() >= 12.0  # it did turn (the skill turns ~15°)
 
 
+def test_the_allegro_rolls_from_off_its_tripod_so_the_thumb_reaches_the_whole_path(roll: Skill) -> None:
+    """The roll carries the roller ~8 mm towards the wrist, out of the planned tripod's thumb."""
+    spec = skill_object(roll)
+    grasp = plan_grasp(spec, trials=0, use_cache=False)
+    assert grasp.setup is not None
+    plan = transfer(roll, ALLEGRO, grasp=grasp)
+    assert plan.feasible, plan.reason
+    travel = plan.object_pos_palm[-1] - plan.object_pos_palm[0]
+    np.testing.assert_allclose(plan.object_pos_palm[-1], grasp.setup.object_pos, atol=1e-9)
+    assert float(np.linalg.norm(travel)) > 0.005
+    assert any("planned tripod" in note for note in plan.notes)
+    assert plan.ik_error_m[plan.active].max() < 1e-3  # every tip on its contact, all along
+    solved = np.isfinite(plan.residual)
+    grasped = plan.active.sum(axis=1) >= 2
+    assert solved[grasped].mean() > 0.9 and np.all(plan.residual[solved] < 1e-8)  # W c = −f
+
+
 def test_the_allegro_carries_the_object_along_the_skill(allegro_plan: TransferPlan) -> None:
     result = execute(allegro_plan)
     assert result.completed and not result.dropped, result.reason

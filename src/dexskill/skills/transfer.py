@@ -10,6 +10,7 @@ forces on the new contacts. :func:`dexskill.skills.execute.execute` runs the pla
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -358,7 +359,8 @@ def transfer(
         grasp: the planner's grasp to use for ``planner`` placement; None plans it
             (:func:`dexskill.planning.plan_grasp`, cached per object).
         progress: called with a line on each stage of a grasp plan not in the cache.
-        start_shift_m: start the object this far from the hand's site, palm frame [m] (3,);
+        start_shift_m: start the object this far from the hand's site (or the planned tripod's
+            pose, the contacts moving with it), palm frame [m] (3,);
             the plan moves it itself while a link runs into the object.
 
     Returns:
@@ -416,7 +418,7 @@ def transfer(
         )
         use_planner = False
     if use_planner and grasp is not None and grasp.setup is not None:
-        pos0, quat0 = grasp.setup.object_pos, grasp.setup.object_quat
+        pos0, quat0 = grasp.setup.object_pos + start_shift_m, grasp.setup.object_quat
         q_start = np.asarray(grasp.setup.q_preshape, dtype=float)
         R_start = Rotation.from_quat(quat0, scalar_first=True).as_matrix()
         planned = {pad.finger.value: pad for pad in grasp.contacts}
@@ -436,7 +438,10 @@ def transfer(
         cols = len(keep)
         for col, f in enumerate(fingers):
             pad = planned[f]
-            preset[col] = (R_start.T @ (pad.point_palm - pos0), -(R_start.T @ pad.normal_palm))
+            preset[col] = (
+                R_start.T @ (pad.point_palm - grasp.setup.object_pos),
+                -(R_start.T @ pad.normal_palm),
+            )
     else:
         pos0, quat0 = _object_start(skill, hand)
         own_start = _demonstrated_start(skill, hand)
@@ -611,6 +616,31 @@ def transfer(
                 "site, clear of the links"
             )
     far = active & (error > REACH_TOLERANCE_M)
+    travel = object_pos[-1] - object_pos[0]
+    if far.any() and use_planner and not np.any(start_shift_m) and np.linalg.norm(travel) > REACH_TOLERANCE_M:
+        # The planned tripod holds the object where it starts; a path that carries it out of a
+        # finger's reach may lie within reach when it ends where the tripod was planned.
+        moved_plan = transfer(
+            skill,
+            hand,
+            spec=spec,
+            period_s=period_s,
+            f0_n=f0_n,
+            placement=placement,
+            grasp=grasp,
+            progress=progress,
+            start_shift_m=-travel,
+        )
+        if moved_plan.feasible:
+            return dataclasses.replace(
+                moved_plan,
+                notes=(
+                    *moved_plan.notes,
+                    f"the object starts {float(np.linalg.norm(travel)) * 1000:.0f} mm off the planned "
+                    "tripod's pose, so that the skill's path ends there: the fingers reach all of it",
+                ),
+                seconds=time.perf_counter() - started,
+            )
     if far.any():
         row, col = np.argwhere(far)[0]
         return cannot(
