@@ -448,6 +448,25 @@ def transfer(
         pos0 = pos0 + np.asarray(start_shift_m, dtype=float)
         q_start = _start_posture(hand)
 
+    # A robot hand's thumb stays on where the demonstrator's let go mid-grasp: the fingers
+    # alone, on one side of the object, hold it only against the demonstrator's palm.
+    held_on = np.zeros_like(active)
+    if not own_start:
+        for col, f in enumerate(fingers):
+            on = np.flatnonzero(active[:, col])
+            if FINGERS[f].label != "thumb" or on.size == 0:
+                continue
+            others = np.delete(active, col, axis=1).sum(axis=1)
+            row = int(on[-1]) + 1
+            while row < m and others[row] >= 2 and not active[row, col]:
+                held_on[row, col] = True
+                row += 1
+        if held_on.any():
+            active = active | held_on
+            notes.append(
+                f"the thumb stays on for {held_on.any(axis=1).sum() * period:.2f} s where the skill's let go"
+            )
+
     # The object's path in the palm: the skill's motion relative to its start, from this start.
     R0 = Rotation.from_quat(quat0, scalar_first=True)
     R_rel = Rotation.from_quat(plan_skill.object_quat, scalar_first=True)
@@ -459,7 +478,7 @@ def transfer(
     points = np.full((m, cols, 3), np.nan)
     normals = np.full((m, cols, 3), np.nan)
     for col, track in enumerate(tracks):
-        rows = np.flatnonzero(active[:, col])
+        rows = np.flatnonzero(active[:, col] & ~held_on[:, col])
         if rows.size == 0:
             continue
         p_skill = plan_skill.points_obj[:, track]
@@ -513,6 +532,7 @@ def transfer(
         tracks = tuple(tracks[c] for c in kept)
         fingers = tuple(fingers[c] for c in kept)
         active, points, normals = active[:, kept], points[:, kept], normals[:, kept]
+        held_on = held_on[:, kept]
         cols = len(kept)
 
     # Tip paths in the palm and the joints that reach them.
@@ -660,6 +680,12 @@ def transfer(
                 PhaseContact(tracks.index(pc.index), pc.state, pc.slip_obj)
                 for pc in phase.contacts
                 if pc.index in tracks
+            )
+            + tuple(
+                PhaseContact(col, ContactState.FIXED)
+                for col in range(cols)
+                if held_on[(t >= phase.t0_s) & (t < phase.t1_s), col].any()
+                and all(tracks.index(pc.index) != col for pc in phase.contacts if pc.index in tracks)
             ),
         )
         for phase in plan_skill.phases
