@@ -745,6 +745,16 @@ def transfer(
     palm_gap = palm_gap_m(ik, geometry, pos0, quat0)
     if palm_gap <= PALM_SUPPORT_M:  # this hand's palm is there to lean on, as the demonstrator's was
         unsolved &= ~(leaning | absurd)
+        # Where the demonstration leaned, this hand leans too: a fingertip-only balance there
+        # asks a squeeze (up to LEANING_FORCE_N) that the demonstrator's fingers did not give.
+        strained = (
+            leaning & two_or_more & (np.where(active, np.nan_to_num(forces.c[:, :, 0]), 0.0) > f0).any(axis=1)
+        )
+        forces = SkillForces(
+            np.where(strained[:, None, None], np.nan, forces.c),
+            forces.status,
+            np.where(strained, np.nan, forces.residual),
+        )
     # A balance lost for a sample or two (a phase's edge) is bridged from its neighbours.
     bridged = unsolved & ~_long_runs(unsolved, max(1, round(UNSOLVED_BRIDGE_S / period)))
     if bridged.any():
