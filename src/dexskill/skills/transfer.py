@@ -10,6 +10,7 @@ forces on the new contacts. :func:`dexskill.skills.execute.execute` runs the pla
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,6 +53,9 @@ PLAN_PERIOD_S = 0.02
 
 APPROACH_CLEARANCE_M = 0.012
 """How far off its contact a finger waits, along the normal, while its track does not touch [m]."""
+
+LIFT_OFF_M = 0.002
+"""How far off the surface a finger waits after it lets go while the others hold on [m]."""
 
 APPROACH_S = 0.3
 """How long a finger takes from its waiting place to its contact, and back [s]."""
@@ -246,6 +250,25 @@ def _long_runs(mask: NDArray[np.bool_], length: int) -> NDArray[np.bool_]:
     return out
 
 
+def _clearance_m(active: NDArray[np.bool_]) -> FloatArray:
+    """How far off its contact each column waits where it does not touch [m] (m, c).
+
+    :data:`APPROACH_CLEARANCE_M`, except after a column leaves while two others still hold
+    the object: that finger lifts off by :data:`LIFT_OFF_M`, as a demonstrator's finger
+    that loses its touch mid-grasp stays by the object rather than opening.
+    """
+    m, cols = active.shape
+    out = np.full((m, cols), APPROACH_CLEARANCE_M)
+    for col in range(cols):
+        on = np.flatnonzero(active[:, col])
+        if on.size == 0 or on[-1] + 1 >= m:
+            continue
+        others = np.delete(active, col, axis=1).sum(axis=1)
+        if others[on[-1] + 1] >= 2:
+            out[on[-1] + 1 :, col] = LIFT_OFF_M
+    return out
+
+
 def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
     """1 where a column touches, ramping over :data:`APPROACH_S` before it touches and after (m, c)."""
     weight = active.astype(float)
@@ -297,6 +320,19 @@ def _object_start(skill: Skill, hand: HandModel) -> tuple[FloatArray, FloatArray
     return np.asarray(hand.grasp_site_palm, dtype=float), AXIS_ACROSS_FINGERS.copy()
 
 
+def _start_posture(hand: HandModel) -> FloatArray:
+    """Where the reach search and the path's IK start [rad] (16,): a human hand's own tripod, else home.
+
+    A human finger's DIP follows its PIP (:class:`HandIK`), which leaves it two ways to put
+    its tip on a point; the demonstrator's tripod picks the one the demonstrator used.
+    """
+    q = np.asarray(hand.home_pose, dtype=float).copy()
+    if hand.grasp_theta_rad is not None:  # rows index, the others (middle and ring), thumb
+        for finger, row in enumerate((0, 1, 1, 2)):
+            q[4 * finger + 1 : 4 * finger + 4] = hand.grasp_theta_rad[row]
+    return np.clip(q, hand.lower_limits, hand.upper_limits)
+
+
 def transfer(
     skill: Skill,
     hand: HandModel,
@@ -323,7 +359,8 @@ def transfer(
         grasp: the planner's grasp to use for ``planner`` placement; None plans it
             (:func:`dexskill.planning.plan_grasp`, cached per object).
         progress: called with a line on each stage of a grasp plan not in the cache.
-        start_shift_m: start the object this far from the hand's site, palm frame [m] (3,);
+        start_shift_m: start the object this far from the hand's site (or the planned tripod's
+            pose, the contacts moving with it), palm frame [m] (3,);
             the plan moves it itself while a link runs into the object.
 
     Returns:
@@ -381,7 +418,7 @@ def transfer(
         )
         use_planner = False
     if use_planner and grasp is not None and grasp.setup is not None:
-        pos0, quat0 = grasp.setup.object_pos, grasp.setup.object_quat
+        pos0, quat0 = grasp.setup.object_pos + start_shift_m, grasp.setup.object_quat
         q_start = np.asarray(grasp.setup.q_preshape, dtype=float)
         R_start = Rotation.from_quat(quat0, scalar_first=True).as_matrix()
         planned = {pad.finger.value: pad for pad in grasp.contacts}
@@ -401,12 +438,34 @@ def transfer(
         cols = len(keep)
         for col, f in enumerate(fingers):
             pad = planned[f]
-            preset[col] = (R_start.T @ (pad.point_palm - pos0), -(R_start.T @ pad.normal_palm))
+            preset[col] = (
+                R_start.T @ (pad.point_palm - grasp.setup.object_pos),
+                -(R_start.T @ pad.normal_palm),
+            )
     else:
         pos0, quat0 = _object_start(skill, hand)
         own_start = _demonstrated_start(skill, hand)
         pos0 = pos0 + np.asarray(start_shift_m, dtype=float)
-        q_start = np.asarray(hand.home_pose, dtype=float)
+        q_start = _start_posture(hand)
+
+    # A robot hand's thumb stays on where the demonstrator's let go mid-grasp: the fingers
+    # alone, on one side of the object, hold it only against the demonstrator's palm.
+    held_on = np.zeros_like(active)
+    if not own_start:
+        for col, f in enumerate(fingers):
+            on = np.flatnonzero(active[:, col])
+            if FINGERS[f].label != "thumb" or on.size == 0:
+                continue
+            others = np.delete(active, col, axis=1).sum(axis=1)
+            row = int(on[-1]) + 1
+            while row < m and others[row] >= 2 and not active[row, col]:
+                held_on[row, col] = True
+                row += 1
+        if held_on.any():
+            active = active | held_on
+            notes.append(
+                f"the thumb stays on for {held_on.any(axis=1).sum() * period:.2f} s where the skill's let go"
+            )
 
     # The object's path in the palm: the skill's motion relative to its start, from this start.
     R0 = Rotation.from_quat(quat0, scalar_first=True)
@@ -419,16 +478,20 @@ def transfer(
     points = np.full((m, cols, 3), np.nan)
     normals = np.full((m, cols, 3), np.nan)
     for col, track in enumerate(tracks):
-        rows = np.flatnonzero(active[:, col])
+        rows = np.flatnonzero(active[:, col] & ~held_on[:, col])
         if rows.size == 0:
             continue
         p_skill = plan_skill.points_obj[:, track]
         n_skill = plan_skill.normals_obj[:, track]
-        first = rows[0]
-        p_all = np.where(active[:, col, None], p_skill, p_skill[first])
-        n_all = np.where(active[:, col, None], n_skill, n_skill[first])
-        p_all = np.where(np.isfinite(p_all), p_all, p_skill[first])
-        n_all = np.where(np.isfinite(n_all), n_all, n_skill[first])
+        first, last_row = rows[0], rows[-1]
+        # Off contact, a finger waits over the point it will touch, or over the one it left.
+        after = (np.arange(m) > last_row)[:, None]
+        p_rest = np.where(after, p_skill[last_row], p_skill[first])
+        n_rest = np.where(after, n_skill[last_row], n_skill[first])
+        p_all = np.where(active[:, col, None], p_skill, p_rest)
+        n_all = np.where(active[:, col, None], n_skill, n_rest)
+        p_all = np.where(np.isfinite(p_all), p_all, p_rest)
+        n_all = np.where(np.isfinite(n_all), n_all, n_rest)
         sp, sn = surface_along(geometry, p_all, n_all)
         if not np.all(np.isfinite(sp)):
             return cannot(
@@ -469,14 +532,14 @@ def transfer(
         tracks = tuple(tracks[c] for c in kept)
         fingers = tuple(fingers[c] for c in kept)
         active, points, normals = active[:, kept], points[:, kept], normals[:, kept]
+        held_on = held_on[:, kept]
         cols = len(kept)
 
     # Tip paths in the palm and the joints that reach them.
     pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
     nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
-    back = (
-        ik.pad_radius_m[np.array(fingers)][None, :]
-        + (1.0 - _contact_weight(t, active)) * APPROACH_CLEARANCE_M
+    back = ik.pad_radius_m[np.array(fingers)][None, :] + (1.0 - _contact_weight(t, active)) * _clearance_m(
+        active
     )
     tips = pts_palm - nrm_palm * back[..., None]
     q = np.zeros((m, 16))
@@ -573,6 +636,31 @@ def transfer(
                 "site, clear of the links"
             )
     far = active & (error > REACH_TOLERANCE_M)
+    travel = object_pos[-1] - object_pos[0]
+    if far.any() and use_planner and not np.any(start_shift_m) and np.linalg.norm(travel) > REACH_TOLERANCE_M:
+        # The planned tripod holds the object where it starts; a path that carries it out of a
+        # finger's reach may lie within reach when it ends where the tripod was planned.
+        moved_plan = transfer(
+            skill,
+            hand,
+            spec=spec,
+            period_s=period_s,
+            f0_n=f0_n,
+            placement=placement,
+            grasp=grasp,
+            progress=progress,
+            start_shift_m=-travel,
+        )
+        if moved_plan.feasible:
+            return dataclasses.replace(
+                moved_plan,
+                notes=(
+                    *moved_plan.notes,
+                    f"the object starts {float(np.linalg.norm(travel)) * 1000:.0f} mm off the planned "
+                    "tripod's pose, so that the skill's path ends there: the fingers reach all of it",
+                ),
+                seconds=time.perf_counter() - started,
+            )
     if far.any():
         row, col = np.argwhere(far)[0]
         return cannot(
@@ -592,6 +680,12 @@ def transfer(
                 PhaseContact(tracks.index(pc.index), pc.state, pc.slip_obj)
                 for pc in phase.contacts
                 if pc.index in tracks
+            )
+            + tuple(
+                PhaseContact(col, ContactState.FIXED)
+                for col in range(cols)
+                if held_on[(t >= phase.t0_s) & (t < phase.t1_s), col].any()
+                and all(tracks.index(pc.index) != col for pc in phase.contacts if pc.index in tracks)
             ),
         )
         for phase in plan_skill.phases
@@ -651,6 +745,16 @@ def transfer(
     palm_gap = palm_gap_m(ik, geometry, pos0, quat0)
     if palm_gap <= PALM_SUPPORT_M:  # this hand's palm is there to lean on, as the demonstrator's was
         unsolved &= ~(leaning | absurd)
+        # Where the demonstration leaned, this hand leans too: a fingertip-only balance there
+        # asks a squeeze (up to LEANING_FORCE_N) that the demonstrator's fingers did not give.
+        strained = (
+            leaning & two_or_more & (np.where(active, np.nan_to_num(forces.c[:, :, 0]), 0.0) > f0).any(axis=1)
+        )
+        forces = SkillForces(
+            np.where(strained[:, None, None], np.nan, forces.c),
+            forces.status,
+            np.where(strained, np.nan, forces.residual),
+        )
     # A balance lost for a sample or two (a phase's edge) is bridged from its neighbours.
     bridged = unsolved & ~_long_runs(unsolved, max(1, round(UNSOLVED_BRIDGE_S / period)))
     if bridged.any():
