@@ -1,4 +1,4 @@
-"""The glove filter: a causal Butterworth low-pass of θ, sample by sample, without a start transient."""
+"""The glove filter: a Butterworth low-pass of θ, causal (sample by sample) or zero-phase (a whole take)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,10 @@ import pytest
 from scipy import signal
 
 from dexskill.core.errors import ConfigError
+from dexskill.devices.glove_calibration import GloveCalibration
 from dexskill.devices.glove_emulator import EmulatedUser, GloveEmulator, calibrate
 from dexskill.devices.glove_filter import GloveFilter
-from dexskill.experiments.acquisition import GloveLog, acquire, acquisition_world, get_task
+from dexskill.experiments.acquisition import EndedBy, GloveLog, acquire, acquisition_world, get_task
 from dexskill.experiments.human_mapping import HumanMapping
 from dexskill.hands import human_hand
 
@@ -71,10 +72,18 @@ def test_values_out_of_range_are_refused_naming_the_field(kwargs: dict[str, floa
         GloveFilter(**kwargs)  # type: ignore[arg-type]
 
 
-def test_acquisition_drives_the_hand_with_the_filtered_angles_and_logs_the_operators_own() -> None:
+@pytest.fixture(scope="module")
+def operator() -> tuple[EmulatedUser, GloveCalibration]:
+    """A user and their calibration (most of an acquisition test's time), shared by this module's."""
     rng = np.random.default_rng(3)
     user = EmulatedUser.random(rng, hand_length_m=0.18)
-    calibration = calibrate(user, rng, n_patterns=12)
+    return user, calibrate(user, rng, n_patterns=12)
+
+
+def test_acquisition_drives_the_hand_with_the_filtered_angles_and_logs_the_operators_own(
+    operator: tuple[EmulatedUser, GloveCalibration],
+) -> None:
+    user, calibration = operator
     hand = human_hand(user.profile)
     task = get_task("free-motion")
     runs = {}
@@ -96,3 +105,71 @@ def test_acquisition_drives_the_hand_with_the_filtered_angles_and_logs_the_opera
     np.testing.assert_allclose(np.array(smooth.q_cmd), np.array(want), atol=1e-12)
     jitter = [np.std(np.diff(np.array(log.q_cmd)[:, 6], n=2)) for log in (raw, smooth)]
     assert jitter[1] < 0.5 * jitter[0]
+
+
+def _blend(t_s: np.ndarray, t0_s: float, t1_s: float) -> np.ndarray:
+    """The emulator's cosine blend from 0 to 1 between t0 and t1."""
+    s = np.clip((t_s - t0_s) / (t1_s - t0_s), 0.0, 1.0)
+    return 0.5 - 0.5 * np.cos(np.pi * s)
+
+
+def test_zero_phase_keeps_a_motions_timing_where_the_causal_filter_delays_it() -> None:
+    t_s = np.arange(0.0, 3.0, 1.0 / RATE_HZ)
+    x = _blend(t_s, 1.0, 1.5)
+    theta = np.repeat(x[:, None, None], 3, axis=1).repeat(3, axis=2)
+    zero, abduction = GloveFilter(3.0, zero_phase=True).filter_take(theta, x)
+    causal, _ = _run(GloveFilter(3.0), theta, x)
+    half = 1.25  # the blend passes 0.5 here
+    t_zero = np.interp(0.5, zero[:, 0, 0], t_s)
+    t_causal = np.interp(0.5, causal[:, 0, 0], t_s)
+    # Symmetric about its middle, the blend keeps it under a zero-phase filter; an order-2
+    # Butterworth at 3 Hz delays a slow motion by its group delay at DC, √2 / (2π fc) = 75 ms.
+    assert t_zero == pytest.approx(half, abs=0.002)
+    assert t_causal - half == pytest.approx(np.sqrt(2.0) / (2 * np.pi * 3.0), abs=0.01)
+    np.testing.assert_allclose(abduction, zero[:, 0, 0], atol=1e-12)
+    # The holds at the take's ends pass unchanged, to the filter's decay over a second.
+    np.testing.assert_allclose(zero[:10], 0.0, atol=1e-6)
+    np.testing.assert_allclose(zero[-10:], 1.0, atol=1e-6)
+
+
+def test_zero_phase_gain_is_the_square_of_the_butterworth_response() -> None:
+    cutoff_hz, t_s = 6.0, np.arange(0.0, 6.0, 1.0 / RATE_HZ)
+    for f_hz in (2.0, 6.0, 12.0):
+        x = np.sin(2 * np.pi * f_hz * t_s)
+        theta = np.repeat(x[:, None, None], 3, axis=1).repeat(3, axis=2)
+        smoothed, _ = GloveFilter(cutoff_hz, zero_phase=True).filter_take(theta, x)
+        middle = slice(200, 400)  # away from the take's ends
+        gain = float(np.dot(smoothed[middle, 2, 1], x[middle]) / np.dot(x[middle], x[middle]))
+        _, h = signal.freqz(*signal.butter(2, cutoff_hz, fs=RATE_HZ), worN=[f_hz], fs=RATE_HZ)
+        assert gain == pytest.approx(abs(h[0]) ** 2, rel=0.02), f_hz
+
+
+def test_a_zero_phase_filter_refuses_one_sample_at_a_time() -> None:
+    with pytest.raises(ConfigError, match="glove filter: a zero_phase filter filters a whole take"):
+        GloveFilter(3.0, zero_phase=True)(np.zeros((3, 3)), 0.0)
+
+
+def test_a_zero_phase_acquisition_drives_the_hand_with_the_whole_take_filtered(
+    operator: tuple[EmulatedUser, GloveCalibration],
+) -> None:
+    user, calibration = operator
+    hand = human_hand(user.profile)
+    task = get_task("free-motion")
+    world = acquisition_world(None, np.random.default_rng(0), hand=hand)
+    glove = GloveEmulator(user, task.motion_for(hand), np.random.default_rng(1), stall_after_s=1.0)
+    log = GloveLog()
+    result = acquire(
+        glove, calibration, world, task=task, log=log, glove_filter=GloveFilter(3.0, zero_phase=True)
+    )
+    # The take is read to its stall first; the replay stops there with the same error.
+    assert result.ended_by is EndedBy.STALLED and "t = 1.00 s" in result.error
+    assert len(log) == 100
+    # The operator's own θ is logged; the commands are the mapping of the whole take, filtered
+    # forwards and backwards (a second path: scipy's sosfiltfilt over the logged θ).
+    theta, psi = np.array(log.theta_rad), np.array(log.psi_rad)
+    x = np.column_stack([theta.reshape(-1, 9), psi[:, 5]])
+    y = signal.sosfiltfilt(signal.butter(2, 3.0, fs=RATE_HZ, output="sos"), x, axis=0)
+    want = [HumanMapping(hand).to_joints(row[:9].reshape(3, 3), row[9]) for row in y]
+    np.testing.assert_allclose(np.array(log.q_cmd), np.array(want), atol=1e-12)
+    # Every torque of the force display still reaches the glove.
+    assert len(glove.feedback) == len(log)

@@ -28,6 +28,7 @@ from dexskill.devices.glove import (
     FEEDBACK_JOINTS,
     N_CHANNELS,
     GloveFeedback,
+    GloveSample,
     GloveSource,
     GloveStalled,
 )
@@ -275,6 +276,68 @@ def acquisition_world(
     return world
 
 
+@dataclass
+class RecordedTake(GloveSource):
+    """A glove take read to its end first, then replayed: what an offline (zero-phase) filter needs.
+
+    The operator performs the whole take before the hand in the world follows it, so the
+    force display reaches the source only on the replay. A stall while reading ends the
+    replay at the same sample, with the same error.
+    """
+
+    source: GloveSource
+    samples: list[GloveSample]
+    stall: GloveStalled | None = None
+    _next: int = 0
+
+    @classmethod
+    def of(cls, source: GloveSource) -> RecordedTake:
+        """Read ``source`` until it ends or stalls.
+
+        Args:
+            source: the glove (or its emulator or a replayed file).
+
+        Returns:
+            The take, to be replayed.
+        """
+        samples: list[GloveSample] = []
+        try:
+            while (sample := source.read()) is not None:
+                samples.append(sample)
+        except GloveStalled as exc:
+            return cls(source, samples, exc)
+        return cls(source, samples)
+
+    @property
+    def description(self) -> str:
+        """The recorded source's description."""
+        return self.source.description
+
+    def read(self) -> GloveSample | None:
+        """The next sample of the take; None after its end.
+
+        Returns:
+            The sample, or None.
+
+        Raises:
+            GloveStalled: the take's source stalled here.
+        """
+        if self._next < len(self.samples):
+            self._next += 1
+            return self.samples[self._next - 1]
+        if self.stall is not None:
+            raise self.stall
+        return None
+
+    def send_feedback(self, feedback: GloveFeedback) -> None:
+        """Pass the torques on to the recorded source.
+
+        Args:
+            feedback: the torques for the feedback joints.
+        """
+        self.source.send_feedback(feedback)
+
+
 def acquire(
     source: GloveSource,
     calibration: GloveCalibration,
@@ -314,6 +377,8 @@ def acquire(
             instead (the assistant's completion). The log keeps the operator's own θ.
         glove_filter: a low-pass of the calibrated angles before they drive the hand (and
             ``steer``), reset at the first sample; None drives the hand with θ as calibrated.
+            A zero-phase one (``zero_phase``) reads the whole take first (:class:`RecordedTake`),
+            filters it, then drives the hand: an offline acquisition.
 
     Returns:
         How the run ended and what it measured.
@@ -324,6 +389,13 @@ def acquire(
     _require_every_finger(calibration)
     if glove_filter is not None:
         glove_filter.reset()
+    zero_phase: tuple[FloatArray, FloatArray] | None = None
+    if glove_filter is not None and glove_filter.zero_phase:
+        source = RecordedTake.of(source)
+        zero_phase = glove_filter.filter_take(
+            np.array([calibration.apply(x) for x in source.samples]).reshape(-1, 3, 3),
+            np.array([float(x.psi_rad[5]) for x in source.samples]),
+        )
     mapping = default_mapping(world.hand, user) if mapping is None else mapping
     log = GloveLog() if log is None else log
     dt = world.control_period_s
@@ -332,7 +404,7 @@ def acquire(
     hold_again_at = None if world.spec is None else task.hold_again_at_s
     ended_by, error = EndedBy.SOURCE_END, ""
     start_m = world.object_pose()[0] if world.spec is not None else None
-    steps = 0
+    steps = n_read = 0
     max_force = 0.0
     while True:
         try:
@@ -342,6 +414,7 @@ def acquire(
             break
         if sample is None:
             break
+        n_read += 1
         # Timed from the sample's arrival: waiting for the glove is not the loop's work.
         start = time.perf_counter()
         if t0 is None:
@@ -349,9 +422,12 @@ def acquire(
         t_rel = sample.t_s - t0
         theta = calibration.apply(sample)
         abduction = float(sample.psi_rad[5])
-        drive_theta, drive_abduction = (
-            (theta, abduction) if glove_filter is None else glove_filter(theta, abduction)
-        )
+        if zero_phase is not None:
+            drive_theta, drive_abduction = zero_phase[0][n_read - 1], float(zero_phase[1][n_read - 1])
+        elif glove_filter is not None:
+            drive_theta, drive_abduction = glove_filter(theta, abduction)
+        else:
+            drive_theta, drive_abduction = theta, abduction
         if steer is not None:
             drive_theta, drive_abduction = steer(t_rel, drive_theta, drive_abduction)
         q = (
@@ -529,6 +605,7 @@ def record_acquisition(
                     "source": source.description,
                     **world.episode_attrs(),  # the hand's (World.hand) and the object's
                     **({} if glove_filter is None else {"glove_filter_hz": glove_filter.cutoff_hz}),
+                    **({"glove_filter_zero_phase": True} if glove_filter and glove_filter.zero_phase else {}),
                 },
             )
             begun = True

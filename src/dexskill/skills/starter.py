@@ -41,6 +41,10 @@ from dexskill.skills.store import SkillStore
 USER_HAND_LENGTHS_M = (0.16, 0.22)
 """The emulated users' hand lengths [m]: the glove emulator's range."""
 
+STARTER_FILTER_HZ = 3.0
+"""The corner frequency [Hz] of the library's low-pass of the glove's angles, run zero-phase over
+each recorded take (:func:`demonstrate` ``zero_phase``); docs/skills.md has the 20-user figures."""
+
 
 @dataclass(frozen=True)
 class ExpectedPhase:
@@ -143,6 +147,7 @@ def demonstrate(
     calibration: GloveCalibration | None = None,
     task: Task | None = None,
     filter_hz: float | None = None,
+    zero_phase: bool = False,
 ) -> RecordedDemo:
     """Run a script for one emulated user on their own hand and record it.
 
@@ -157,8 +162,11 @@ def demonstrate(
         calibration: the user's calibration, when they have had one (a new session otherwise).
         task: the task as the user performs it (the script's own for their hand by default).
         filter_hz: low-pass the calibrated angles at this corner frequency [Hz]
-            (:class:`GloveFilter`) before the hand follows them; None (the library's
-            setting, docs/skills.md says why) drives the hand with θ as calibrated.
+            (:class:`GloveFilter`) before the hand follows them; None drives the hand with
+            θ as calibrated. The library (:func:`seed_library`) filters at
+            :data:`STARTER_FILTER_HZ`, zero-phase (docs/skills.md says why).
+        zero_phase: filter the whole take forwards and backwards (recorded first, then
+            replayed: no delay) instead of causally, sample by sample.
 
     Returns:
         Where the episode went and how the run ended.
@@ -174,7 +182,7 @@ def demonstrate(
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
-    glove_filter = None if filter_hz is None else GloveFilter(filter_hz)
+    glove_filter = None if filter_hz is None else GloveFilter(filter_hz, zero_phase=zero_phase)
     result = record_acquisition(
         source, calibration, world, task=task, path=path, episode=episode, glove_filter=glove_filter
     )
@@ -304,7 +312,9 @@ def seed_library(
             script = registry[name]
             label = f"{name} by {user.profile.name}"
             try:
-                demo = demonstrate(script, user, path, seed=seed)
+                demo = demonstrate(
+                    script, user, path, seed=seed, filter_hz=STARTER_FILTER_HZ, zero_phase=True
+                )
                 if not demo.result:
                     raise ConfigError(
                         f"the demonstration ended badly ({demo.result.to_json()['ended_by']}, "
