@@ -10,12 +10,13 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, HandModel, human_hand
-from dexskill.hands.allegro import PAD_RADIUS_M, Finger
+from dexskill.hands.allegro import FINGERS, PAD_RADIUS_M, Finger
 from dexskill.hands.human_mjcf import TRIPOD_OBJECT_RADIUS_M, TRIPOD_SQUEEZE_M
+from dexskill.sim.recording_reader import load_episode
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
 from dexskill.skills.scripts import rotate
-from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
+from dexskill.skills.starter import demonstrate, emulated_user, score_phases, starter_scripts
 
 USERS = 2
 
@@ -114,3 +115,26 @@ def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
     turning = [p for p in skill.phases if p.t1_s > rotate.TURN_SEEN_FROM_S and p.t0_s < rotate.TURN_SEEN_TO_S]
     assert any(p.state_of(thumb) is ContactState.SLIDING for p in turning)
     assert all(p.state_of(thumb) is not ContactState.ROLLING for p in turning)
+
+
+@pytest.mark.slow
+def test_user_9_of_20_grips_with_the_thumbs_margin_and_keeps_it_on_through_the_hold(
+    tmp_path: Path, shared_calibrations: None
+) -> None:
+    # Pressing only the tripod's squeeze, this user's thumb let go of the roller as the turn
+    # ended: its normal force was under 0.02 N in 72 % of the hold's samples, 0.37 N on
+    # average (docs/skills.md); with the margin 14 % and 2.1 N.
+    script = starter_scripts()["rotate-cw"]
+    demo = demonstrate(script, emulated_user(9, users=20), tmp_path / "demo.h5")
+    assert demo.result
+    episode = load_episode(tmp_path / "demo.h5", demo.episode)
+    t_s, force_n = np.asarray(episode.t_s), np.asarray(episode.truth_force_n)
+    thumb = [f.label for f in FINGERS].index("thumb")
+    hold = t_s >= rotate.TURN_SEEN_TO_S - 0.05
+    assert np.mean(force_n[hold, thumb] < 0.02) < 0.3
+    assert np.mean(force_n[hold, thumb]) > 1.0
+    skill = extract(tmp_path / "demo.h5", demo.episode, name="rotate-cw")
+    # The extracted skill ends with the thumb holding the roller, and its boundaries keep time.
+    assert _state(skill, "thumb", skill.duration_s) is ContactState.FIXED
+    score = score_phases(skill, script.expected(demo.hand))
+    assert max(score.boundary_errors_s) <= 0.1

@@ -21,7 +21,7 @@ FloatArray = NDArray[np.float64]
 
 GLOVE_CUTOFF_HZ = 6.0
 """The default corner frequency [Hz]: causal, a delay of about 38 ms, a third of the noise's σ left.
-The starter library filters zero-phase at 3 Hz (docs/skills.md has the 20-user figures)."""
+The starter library does not filter (docs/skills.md has the 20-user figures with it)."""
 
 
 @dataclass

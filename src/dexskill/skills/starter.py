@@ -41,10 +41,6 @@ from dexskill.skills.store import SkillStore
 USER_HAND_LENGTHS_M = (0.16, 0.22)
 """The emulated users' hand lengths [m]: the glove emulator's range."""
 
-STARTER_FILTER_HZ = 3.0
-"""The corner frequency [Hz] of the library's low-pass of the glove's angles, run zero-phase over
-each recorded take (:func:`demonstrate` ``zero_phase``); docs/skills.md has the 20-user figures."""
-
 
 @dataclass(frozen=True)
 class ExpectedPhase:
@@ -163,8 +159,8 @@ def demonstrate(
         task: the task as the user performs it (the script's own for their hand by default).
         filter_hz: low-pass the calibrated angles at this corner frequency [Hz]
             (:class:`GloveFilter`) before the hand follows them; None drives the hand with
-            θ as calibrated. The library (:func:`seed_library`) filters at
-            :data:`STARTER_FILTER_HZ`, zero-phase (docs/skills.md says why).
+            θ as calibrated (the library's setting: docs/skills.md has the figures with
+            and without).
         zero_phase: filter the whole take forwards and backwards (recorded first, then
             replayed: no delay) instead of causally, sample by sample.
 
@@ -312,9 +308,7 @@ def seed_library(
             script = registry[name]
             label = f"{name} by {user.profile.name}"
             try:
-                demo = demonstrate(
-                    script, user, path, seed=seed, filter_hz=STARTER_FILTER_HZ, zero_phase=True
-                )
+                demo = demonstrate(script, user, path, seed=seed)
                 if not demo.result:
                     raise ConfigError(
                         f"the demonstration ended badly ({demo.result.to_json()['ended_by']}, "

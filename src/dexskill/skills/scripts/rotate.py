@@ -44,6 +44,14 @@ APPROACH_GAP_M = 0.003
 THUMB_EXTRA_SQUEEZE_M = 0.004
 """How much deeper than the fingers the thumb's pad aims [m]: its lever is long and its press weak."""
 
+THUMB_GRIP_MARGIN = 1.4
+"""How many times the tripod's squeeze the thumb presses in while gripping and turning [-].
+
+People grip with a margin of 1.2-1.6 over the force at which an object slips (Johansson &
+Westling 1984). With the tripod's squeeze alone the thumb, whose lever is long, lets go of the
+roller as the turn ends (users 9 of seed 0, 5, 9, 15 and 19 of seed 1; docs/skills.md); the
+fingers keep the squeeze, since pressed harder the ring pivots instead of rolling."""
+
 TURN_RAD = np.deg2rad(16.0)
 """How far the script rolls the cylinder [rad] (its centre goes r times that along the palm)."""
 
@@ -186,6 +194,10 @@ def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
     approached = rolled_posture(hand, turn_rad=0.0, gap_m=APPROACH_GAP_M)
     grip = rolled_posture(hand, turn_rad=0.0)
     turned = rolled_posture(hand, turn_rad=turn_rad)
+    # The thumb, which alone lets go, presses with the margin; the fingers' rolling stays as fitted.
+    thumb, squeeze_m = CHAINS.index(Finger.THUMB), THUMB_GRIP_MARGIN * TRIPOD_SQUEEZE_M
+    grip[thumb] = rolled_posture(hand, turn_rad=0.0, gap_m=-squeeze_m)[thumb]
+    turned[thumb] = rolled_posture(hand, turn_rad=turn_rad, gap_m=-squeeze_m)[thumb]
     times = np.array([0.0, T_OPEN_S, T_APPROACHED_S, T_GRIPPED_S, T_TURN_START_S, T_TURN_END_S, T_END_S])
     # The DIP follows the script, not the user's habit: the fit puts the pads with θ3 = ⅔ θ2.
     postures = np.stack([open_, open_, approached, grip, grip, turned, turned])
