@@ -119,11 +119,12 @@ def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
 
 @pytest.mark.slow
 def test_user_9_of_20_grips_with_the_thumbs_margin_and_keeps_it_on_through_the_hold(
-    tmp_path: Path, shared_calibrations: None
+    tmp_path: Path, shared_calibrations: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # Pressing only the tripod's squeeze, this user's thumb let go of the roller as the turn
     # ended: its normal force was under 0.02 N in 72 % of the hold's samples, 0.37 N on
-    # average (docs/skills.md); with the margin 14 % and 2.1 N.
+    # average (docs/skills.md); with a margin of 1.4, 14 % and 2.1 N.
+    monkeypatch.setattr(rotate, "THUMB_GRIP_MARGIN", 1.4)
     script = starter_scripts()["rotate-cw"]
     demo = demonstrate(script, emulated_user(9, users=20), tmp_path / "demo.h5")
     assert demo.result

@@ -44,13 +44,14 @@ APPROACH_GAP_M = 0.003
 THUMB_EXTRA_SQUEEZE_M = 0.004
 """How much deeper than the fingers the thumb's pad aims [m]: its lever is long and its press weak."""
 
-THUMB_GRIP_MARGIN = 1.4
+THUMB_GRIP_MARGIN = 1.0
 """How many times the tripod's squeeze the thumb presses in while gripping and turning [-].
 
 People grip with a margin of 1.2-1.6 over the force at which an object slips (Johansson &
 Westling 1984). With the tripod's squeeze alone the thumb, whose lever is long, lets go of the
-roller as the turn ends (users 9 of seed 0, 5, 9, 15 and 19 of seed 1; docs/skills.md); the
-fingers keep the squeeze, since pressed harder the ring pivots instead of rolling."""
+roller as the turn ends (user 9 of seed 0; 5, 9, 15 and 19 of seed 1); at 1.4 it holds, but two
+more seed-0 users' thumbs slide on past the turn (docs/skills.md has the figures), so the
+library keeps 1.0. Only the thumb: pressed harder, the ring pivots instead of rolling."""
 
 TURN_RAD = np.deg2rad(16.0)
 """How far the script rolls the cylinder [rad] (its centre goes r times that along the palm)."""
