@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dexskill.core.errors import ConfigError
-from dexskill.skills.assist_grip import FINGERS, GripKeeper, GripSchedule
+from dexskill.skills.assist_grip import FINGERS, GripKeeper, GripSchedule, rolls
 from dexskill.skills.assistant import Assistant, AssistantConfig, Mode
 from dexskill.skills.extract import extract_demonstration
 from dexskill.skills.motion_model import N_FEATURES
@@ -147,3 +147,9 @@ def test_grip_settings_out_of_range_are_refused():
     for name in ("grip_force_n", "grip_gain", "grip_max_rad"):
         with pytest.raises(ConfigError, match=name):
             AssistantConfig(**{name: -1.0})
+
+
+def test_only_a_skill_that_rolls_its_object_gets_a_grip():
+    assert rolls(extract_demonstration(turning_cylinder_demo("rolling")))
+    assert not rolls(extract_demonstration(turning_cylinder_demo("sliding")))
+    assert not rolls(extract_demonstration(pen_demo()))  # held fixed, then slid: the postures carry it

@@ -1,14 +1,15 @@
-"""The grip of a completion: the skill's fingers press on its object as hard as the skill did.
+"""The grip of a completion: a rolling skill's fingers press on its object as hard as the skill did.
 
 A completion replays a skill's hand motion for the operator's hand length, but two hands
 of one length need different postures to reach the same object: replayed on a hand it
 was not recorded with, a grip can stop short of the object and the skill's roll never
 happens (docs/assistant.md). The skill model of seed 000 is the object's motion *and* the
-internal grasp forces, so a completion applies both: where the skill's contact tracks say
-a finger touches (:class:`GripSchedule`, from the stored skill), :class:`GripKeeper`
-closes that finger further along the direction it closed in, until the force it applies
-in the world reaches the skill's normal force, and opens it back to the skill's own
-posture where the skill lets go. It never opens a finger past the skill's posture.
+internal grasp forces, so a completion of a skill that rolls its object applies both:
+where the skill's contact tracks say a finger touches (:class:`GripSchedule`), :class:`GripKeeper`
+closes that finger along the way it closed in until its force in the world reaches the
+skill's, and opens it back to the skill's posture where the skill lets go. A grasp that
+holds its object fixed in the hand is left to the postures: the object goes where the
+hand goes once it is held at all, and pressing to another hand's forces twists it.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError
-from dexskill.skills.model import Skill
+from dexskill.skills.model import ContactState, Skill
 from dexskill.skills.motion_model import N_FEATURES
 from dexskill.skills.store import SkillStore
 
@@ -95,10 +96,22 @@ class GripSchedule:
         return np.where(on, self.force_n[near].min(axis=0), 0.0)
 
 
+def rolls(skill: Skill) -> bool:
+    """Whether a skill rolls its object under a finger (its grip force is then part of its motion).
+
+    Args:
+        skill: the skill.
+
+    Returns:
+        True when a contact of some phase is rolling.
+    """
+    return any(c.state is ContactState.ROLLING for phase in skill.phases for c in phase.contacts)
+
+
 def grip_schedules(
     store: SkillStore, names: Iterable[str], *, default_force_n: float
 ) -> dict[str, GripSchedule]:
-    """The schedules of stored skills by name (those with contact tracks).
+    """The schedules of the stored skills that roll their object (:func:`rolls`), by name.
 
     Args:
         store: the skill store.
@@ -115,7 +128,7 @@ def grip_schedules(
     for name in names:
         stored = store.get(name)
         skill = Skill.from_parts(stored.meta, stored.arrays, name=name)
-        if skill.contacts:
+        if rolls(skill):
             out[name] = GripSchedule.from_skill(skill, default_force_n=default_force_n)
     return out
 

@@ -31,7 +31,7 @@ from dexskill.experiments.acquisition import AcquisitionResult, Task, acquisitio
 from dexskill.hands import HandModel
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
-from dexskill.skills.assist_grip import GripSchedule
+from dexskill.skills.assist_grip import GripSchedule, rolls
 from dexskill.skills.assistant import Assistant, Event, EventKind, Mode, Step, learned_name
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
@@ -459,7 +459,7 @@ def learn_demonstration(
     except DexskillError as exc:
         return Learned(None, str(exc))
     force_n = assistant.config.grip_force_n
-    grip = GripSchedule.from_skill(skill, default_force_n=force_n) if skill.contacts else None
+    grip = GripSchedule.from_skill(skill, default_force_n=force_n) if rolls(skill) else None
     assistant.learn(stored.name, motion, grip=grip)
     return Learned(stored.name)
 
