@@ -603,6 +603,21 @@ def transfer(
     for row in range(m):
         for col, f in enumerate(fingers):
             compliance[row, col] = ik.jacobian(q[row], f).T / ik.kp[4 * f : 4 * f + 4, None]
+
+    def replanned(shift_m: FloatArray) -> TransferPlan:
+        """This transfer again, with the object's start moved by ``shift_m``."""
+        return transfer(
+            skill,
+            hand,
+            spec=spec,
+            period_s=period_s,
+            f0_n=f0_n,
+            placement=placement,
+            grasp=grasp,
+            progress=progress,
+            start_shift_m=shift_m,
+        )
+
     # The links, not only the pads: where one runs into the object, start the object farther
     # from the palm (the hand's own site is for an object of its own size) and plan again.
     if clearance is not None:
@@ -615,17 +630,7 @@ def transfer(
             step = push / max(float(np.linalg.norm(push)), 1e-9) * (depths[worst] + LINK_OVERLAP_M)
             moved = start_shift_m + step
             if float(np.linalg.norm(moved)) <= MAX_START_SHIFT_M:
-                return transfer(
-                    skill,
-                    hand,
-                    spec=spec,
-                    period_s=period_s,
-                    f0_n=f0_n,
-                    placement=placement,
-                    grasp=grasp,
-                    progress=progress,
-                    start_shift_m=moved,
-                )
+                return replanned(moved)
             return cannot(
                 f"{hand.name}'s links run {depths[worst] * 1000:.0f} mm into {spec.name} at "
                 f"t = {t[r]:.2f} s, with the object's start moved up to {MAX_START_SHIFT_M * 1000:.0f} mm"
@@ -640,17 +645,7 @@ def transfer(
     if far.any() and use_planner and not np.any(start_shift_m) and np.linalg.norm(travel) > REACH_TOLERANCE_M:
         # The planned tripod holds the object where it starts; a path that carries it out of a
         # finger's reach may lie within reach when it ends where the tripod was planned.
-        moved_plan = transfer(
-            skill,
-            hand,
-            spec=spec,
-            period_s=period_s,
-            f0_n=f0_n,
-            placement=placement,
-            grasp=grasp,
-            progress=progress,
-            start_shift_m=-travel,
-        )
+        moved_plan = replanned(-travel)
         if moved_plan.feasible:
             return dataclasses.replace(
                 moved_plan,
