@@ -66,8 +66,9 @@ def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)
     assert doc["skills"] == 3 and doc["users"] == 2 and doc["db_skills"] == 3
-    assert set(doc["top1_at"]) == set(doc["dtw_top1_at"]) == {"0.2", "0.4", "0.6", "1"}
-    assert doc["top1_at"]["1"] == 1.0  # three skills with different fingers
+    # The keys the issue names for the JSON document.
+    assert set(doc["top1_at"]) == set(doc["dtw_top1_at"]) == {"0.2", "0.4", "0.6", "1.0"}
+    assert doc["top1_at"]["1.0"] == 1.0  # three skills with different fingers
     assert 0.0 <= doc["known_flagged_unknown"] <= 1.0 and 0.0 <= doc["unknown_detected"] <= 1.0
     assert doc["completions"] == 3 and doc["completion_within_5mm_5deg"] == 1.0
     assert doc["veto_stop_ms"] <= 50.0

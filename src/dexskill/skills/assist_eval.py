@@ -126,8 +126,8 @@ class Evaluation:
         return {
             "skills": self.skills,
             "users": self.users,
-            "top1_at": {f"{f:g}": v for f, v in self.top1_at.items()},
-            "dtw_top1_at": {f"{f:g}": v for f, v in self.dtw_top1_at.items()},
+            "top1_at": {f"{f:.1f}": v for f, v in self.top1_at.items()},
+            "dtw_top1_at": {f"{f:.1f}": v for f, v in self.dtw_top1_at.items()},
             "unknown_detected": self.unknown_detected,
             "unknown_by_skill": self.unknown_by_skill,
             "known_flagged_unknown": self.known_flagged_unknown,
@@ -465,8 +465,8 @@ def evaluate(
         db_skills=len(store.motions()),
         wall_s=time.perf_counter() - started,
         glove_only={
-            "top1_at": {f"{f:g}": float(np.mean(v)) for f, v in tally.glove_top1.items()},
-            "dtw_top1_at": {f"{f:g}": float(np.mean(v)) for f, v in tally.glove_dtw.items()},
+            "top1_at": {f"{f:.1f}": float(np.mean(v)) for f, v in tally.glove_top1.items()},
+            "dtw_top1_at": {f"{f:.1f}": float(np.mean(v)) for f, v in tally.glove_dtw.items()},
             "unknown_detected": float(np.mean(tally.glove_unknown)),
             "known_flagged_unknown": float(np.mean(tally.glove_flagged_known)),
         },
