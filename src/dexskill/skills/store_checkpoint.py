@@ -17,7 +17,11 @@ from dexskill.skills.store_schema import WAL_CHECKPOINT_BYTES
 
 RESTART_WAIT_S = 1.0
 """How long the restarting checkpoint waits for readers and writers [s]; it holds writers back
-meanwhile, so a long reader elsewhere makes it give up (the log then grows until a later round)."""
+meanwhile, so a long reader elsewhere makes it give up (then it tries again, :data:`RESTART_TRIES`)."""
+
+RESTART_TRIES = 5
+"""How many times a round tries the restarting checkpoint before it leaves the log to the next round:
+in one fresh-clone CI run the log grew to 45 MB of 48 written, every round's restart having given up."""
 
 
 class Checkpointer:
@@ -78,7 +82,10 @@ class Checkpointer:
                 # puts' pages) holding it back, so that the next writer starts the log over
                 # and the log stays ~16 MB instead of growing while the copy chases it.
                 conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
-                conn.execute("PRAGMA wal_checkpoint(RESTART)")
+                for _ in range(RESTART_TRIES):
+                    busy = conn.execute("PRAGMA wal_checkpoint(RESTART)").fetchone()[0]
+                    if not busy or self._stop:
+                        break
         except sqlite3.DatabaseError:
             return  # the writer's own automatic checkpoint takes over
         finally:
