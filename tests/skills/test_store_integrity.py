@@ -128,8 +128,10 @@ def test_two_concurrent_importers_of_500_skills_end_with_1000(tmp_path: Path) ->
 def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: Path) -> None:
     # 48 MB of incompressible skills, three times the log's checkpoint size, and below the
     # writer's own fallback (64 MB): only the store's thread copying the log into the file and
-    # starting it over keeps it short (16 MB and what the writer adds while a copy runs: at a
-    # load average of 10 it reached 22 MB).
+    # starting it over keeps it short. A round ends in an fsync whose time is the disk's: after
+    # the rest of the suite's writes one took as long as the 48 puts (the log reached 45 MB),
+    # so the writer here lets a round under way finish before its next put, as a slow disk
+    # would make it wait in the end.
     from dexskill.skills.store_schema import WAL_CHECKPOINT_BYTES, WAL_FALLBACK_BYTES
 
     db = tmp_path / "skills.sqlite"
@@ -141,7 +143,9 @@ def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: 
         for i in range(48):
             store.put(f"s{i}", sample_meta(i), {"x": arrays[i % 4]["x"] + i}, sample_tags(i))
             largest_log = max(largest_log, db.with_name(db.name + "-wal").stat().st_size)
+            assert store._checkpointer.wait_idle(60.0)
         assert len(store) == 48
+        assert store._checkpointer.rounds >= 2  # the thread, not the writer's fallback, copied it
         back = store.get("s47").arrays["x"]
     assert np.array_equal(back, arrays[3]["x"] + 47)
     assert largest_log < 2.5 * WAL_CHECKPOINT_BYTES < 48 * 2**20

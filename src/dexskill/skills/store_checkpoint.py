@@ -44,6 +44,10 @@ class Checkpointer:
         self._threshold_bytes = threshold_bytes
         self._written_bytes = 0
         self._wake = threading.Event()
+        self._idle = threading.Event()
+        self._idle.set()
+        self.rounds = 0
+        """Rounds the thread has finished."""
         self._stop = False
         self._thread: threading.Thread | None = None
 
@@ -57,10 +61,22 @@ class Checkpointer:
         if self._written_bytes < self._threshold_bytes:
             return
         self._written_bytes = 0
+        self._idle.clear()
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, name="dexskill-store-checkpoint", daemon=True)
             self._thread.start()
         self._wake.set()
+
+    def wait_idle(self, timeout_s: float) -> bool:
+        """Wait until no round is due or under way.
+
+        Args:
+            timeout_s: the longest wait [s].
+
+        Returns:
+            Whether the thread was idle within ``timeout_s``.
+        """
+        return self._idle.wait(timeout_s)
 
     def close(self) -> None:
         """Stop the thread, after the checkpoint it is running (if any)."""
@@ -86,7 +102,11 @@ class Checkpointer:
                     busy = conn.execute("PRAGMA wal_checkpoint(RESTART)").fetchone()[0]
                     if not busy or self._stop:
                         break
+                self.rounds += 1
+                if not self._wake.is_set():
+                    self._idle.set()
         except sqlite3.DatabaseError:
             return  # the writer's own automatic checkpoint takes over
         finally:
+            self._idle.set()
             conn.close()
