@@ -61,6 +61,10 @@ class StarterScript:
         tags: the skill's tags besides user, hand and object.
         object_spec: the object, for a script whose object is not a shipped one (the task's
             ``object_name`` then only names it).
+        user_task: the task as an emulated user performs it who watches their own hand (their
+            glove's sensors and calibration fitted through); :func:`demonstrate` uses it where given.
+        take_filter_hz: where set, the take is recorded first and filtered forwards and backwards
+            at this corner [Hz] before it drives the hand (:class:`GloveFilter`, ``zero_phase``).
     """
 
     name: str
@@ -68,6 +72,8 @@ class StarterScript:
     expected: Callable[[HandModel], tuple[ExpectedPhase, ...]]
     tags: dict[str, str] = field(default_factory=dict)
     object_spec: Callable[[], ObjectSpec] | None = None
+    user_task: Callable[[HandModel, EmulatedUser, GloveCalibration], Task] | None = None
+    take_filter_hz: float | None = None
 
 
 STARTER_SCRIPTS: dict[str, StarterScript] = {}
@@ -156,11 +162,12 @@ def demonstrate(
         path: the recording (HDF5), appended to.
         seed: seeds the calibration session, the glove's noise and the tactile noise.
         calibration: the user's calibration, when they have had one (a new session otherwise).
-        task: the task as the user performs it (the script's own for their hand by default).
+        task: the task as the user performs it (by default the script's ``user_task`` for this
+            user and calibration where it has one, else its task for their hand).
         filter_hz: low-pass the calibrated angles at this corner frequency [Hz]
-            (:class:`GloveFilter`) before the hand follows them; None drives the hand with
-            θ as calibrated (the library's setting: docs/skills.md has the figures with
-            and without).
+            (:class:`GloveFilter`) before the hand follows them; None: the script's
+            ``take_filter_hz`` (zero-phase) where it has one, else θ as calibrated
+            (docs/skills.md has the figures with and without).
         zero_phase: filter the whole take forwards and backwards (recorded first, then
             replayed: no delay) instead of causally, sample by sample.
 
@@ -170,7 +177,8 @@ def demonstrate(
     if calibration is None:
         calibration = calibrate(user, np.random.default_rng([seed, 1]))
     hand = human_hand(user.profile)
-    task = script.task(hand) if task is None else task
+    if task is None:
+        task = script.task(hand) if script.user_task is None else script.user_task(hand, user, calibration)
     if script.object_spec is not None:
         spec: ObjectSpec | None = script.object_spec()
     else:
@@ -178,6 +186,8 @@ def demonstrate(
     world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
+    if filter_hz is None and script.take_filter_hz is not None:
+        filter_hz, zero_phase = script.take_filter_hz, True
     glove_filter = None if filter_hz is None else GloveFilter(filter_hz, zero_phase=zero_phase)
     result = record_acquisition(
         source, calibration, world, task=task, path=path, episode=episode, glove_filter=glove_filter
