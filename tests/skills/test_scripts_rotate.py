@@ -117,25 +117,31 @@ def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
     assert all(p.state_of(thumb) is not ContactState.ROLLING for p in turning)
 
 
+def _thumb_hold(path: Path, episode: str) -> tuple[float, float]:
+    """The thumb through the hold: the share of samples under 0.02 N, and its mean normal force [N]."""
+    recorded = load_episode(path, episode)
+    t_s, force_n = np.asarray(recorded.t_s), np.asarray(recorded.truth_force_n)
+    thumb = [f.label for f in FINGERS].index("thumb")
+    hold = t_s >= rotate.TURN_SEEN_TO_S - 0.05
+    return float(np.mean(force_n[hold, thumb] < 0.02)), float(np.mean(force_n[hold, thumb]))
+
+
 @pytest.mark.slow
-def test_user_9_of_20_grips_with_the_thumbs_margin_and_keeps_it_on_through_the_hold(
-    tmp_path: Path, shared_calibrations: None, monkeypatch: pytest.MonkeyPatch
+def test_user_9_of_20_who_puts_each_pad_where_it_is_fitted_keeps_the_thumb_on_through_the_hold(
+    tmp_path: Path, shared_calibrations: None
 ) -> None:
-    # Pressing only the tripod's squeeze, this user's thumb let go of the roller as the turn
-    # ended: its normal force was under 0.02 N in 72 % of the hold's samples, 0.37 N on
-    # average (docs/skills.md); with a margin of 1.4, 14 % and 2.1 N.
-    monkeypatch.setattr(rotate, "THUMB_GRIP_MARGIN", 1.4)
+    # Driving the glove with the fitted postures themselves, this user's calibration put the
+    # thumb's pad off the roller as the turn ended: its normal force was under 0.02 N in 72 %
+    # of the hold's samples, 0.37 N on average (docs/skills.md). Placing each pad through
+    # their own calibration (the script's user_task), the user keeps it on.
     script = starter_scripts()["rotate-cw"]
     demo = demonstrate(script, emulated_user(9, users=20), tmp_path / "demo.h5")
     assert demo.result
-    episode = load_episode(tmp_path / "demo.h5", demo.episode)
-    t_s, force_n = np.asarray(episode.t_s), np.asarray(episode.truth_force_n)
-    thumb = [f.label for f in FINGERS].index("thumb")
-    hold = t_s >= rotate.TURN_SEEN_TO_S - 0.05
-    assert np.mean(force_n[hold, thumb] < 0.02) < 0.3
-    assert np.mean(force_n[hold, thumb]) > 1.0
+    off_share, mean_n = _thumb_hold(tmp_path / "demo.h5", demo.episode)
+    assert off_share < 0.3
+    assert mean_n > 1.0
     skill = extract(tmp_path / "demo.h5", demo.episode, name="rotate-cw")
-    # The extracted skill ends with the thumb holding the roller, and its boundaries keep time.
     assert _state(skill, "thumb", skill.duration_s) is ContactState.FIXED
     score = score_phases(skill, script.expected(demo.hand))
+    assert score.count_matches
     assert max(score.boundary_errors_s) <= 0.1

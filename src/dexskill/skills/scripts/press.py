@@ -4,9 +4,11 @@ The human hand's joints are position servos: a target q* inside the object makes
 push with τ = kp (q* − q) + τ_I, the integral τ_I building up to its clamp. A target fitted
 only to a depth along the normal pushes off the normal wherever the finger's stiffness is
 not round, and at μ = 0.25 a push more than 14° off makes the pad slide (docs/skills.md).
-:func:`pressing_posture` solves for the glove posture (θ3 = ⅔ θ2, as the scripts drive it) whose
-servo equilibrium presses the pad at a chosen place on the surface with a chosen force
-along the normal only: kp (q* − q) + τ_I = Jᵀ n F, with the pad resting there in q.
+:func:`pressing_posture` solves for the glove posture whose servo equilibrium presses the pad
+at a chosen place on the surface with a chosen force along the normal (and a chosen push along
+it): kp (q* − q) + τ_I = J_cᵀ (F n + f_t t), the pad resting there in q. The glove posture
+reaches the hand through a user's DIP habit, sensors and calibration (:func:`user_command_maps`);
+:func:`through_glove` places pads of fitted postures through them.
 """
 
 from __future__ import annotations

@@ -9,12 +9,15 @@ seen from the cylinder's +z end (its axis runs along the palm's +y, towards the 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from dexskill.core.errors import ConfigError
-from dexskill.devices.glove_emulator import Motion
+from dexskill.devices.glove_calibration import GloveCalibration
+from dexskill.devices.glove_emulator import EmulatedUser, Motion
 from dexskill.experiments.acquisition import Task
 from dexskill.experiments.allegro_mapping import HUMAN_OPEN_DEG
 from dexskill.hands import HandModel
@@ -28,6 +31,7 @@ from dexskill.hands.human_mjcf import (
 )
 from dexskill.sim.objects import ObjectSpec, Shape
 from dexskill.skills.phases import ContactState
+from dexskill.skills.scripts.press import through_glove, user_command_maps
 from dexskill.skills.starter import ExpectedPhase, StarterScript, starter_script
 
 FloatArray = NDArray[np.float64]
@@ -235,6 +239,28 @@ def rotation_phases() -> tuple[ExpectedPhase, ...]:
     )
 
 
+def user_rotation_task(
+    hand: HandModel, user: EmulatedUser, calibration: GloveCalibration, *, name: str, turn_rad: float
+) -> Task:
+    """:func:`rotation_task` as an emulated user performs it who watches their hand: pads where fitted.
+
+    Args:
+        hand: the user's hand.
+        user: the emulated user.
+        calibration: their glove's calibration.
+        name: the task's name.
+        turn_rad: the turn [rad] (:func:`rotation_task`).
+
+    Returns:
+        The task, its keyframes the user's glove postures (their own DIP habit).
+    """
+    task = rotation_task(hand, name=name, turn_rad=turn_rad)
+    assert hand.user is not None  # rotation_task refuses a hand without a user
+    hand_postures = task.motion_for(hand).postures_rad  # the grip keyframes are the user's tripod
+    glove = through_glove(hand_postures, hand.user, user_command_maps(user, calibration))
+    return replace(task, motion=Motion(task.motion.times_s, glove), grasps=())
+
+
 def _rotate_script(name: str, turn_rad: float) -> StarterScript:
     return StarterScript(
         name,
@@ -242,6 +268,9 @@ def _rotate_script(name: str, turn_rad: float) -> StarterScript:
         lambda hand: rotation_phases(),
         {"task": "in-hand-rotation", "direction": name.removeprefix("rotate-")},
         object_spec=roller,
+        user_task=lambda hand, user, calibration: user_rotation_task(
+            hand, user, calibration, name=name, turn_rad=turn_rad
+        ),
     )
 
 
