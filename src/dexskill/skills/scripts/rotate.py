@@ -261,7 +261,7 @@ def user_rotation_task(
     return replace(task, motion=Motion(task.motion.times_s, glove), grasps=())
 
 
-def _rotate_script(name: str, turn_rad: float, *, through_glove: bool) -> StarterScript:
+def _rotate_script(name: str, turn_rad: float) -> StarterScript:
     def user_task(hand: HandModel, user: EmulatedUser, calibration: GloveCalibration) -> Task:
         return user_rotation_task(hand, user, calibration, name=name, turn_rad=turn_rad)
 
@@ -271,19 +271,17 @@ def _rotate_script(name: str, turn_rad: float, *, through_glove: bool) -> Starte
         lambda hand: rotation_phases(),
         {"task": "in-hand-rotation", "direction": name.removeprefix("rotate-")},
         object_spec=roller,
-        user_task=user_task if through_glove else None,
+        user_task=user_task,
     )
 
 
 @starter_script
 def rotate_cw() -> StarterScript:
     """Roll the cylinder clockwise: the pads sweep towards the fingertips."""
-    return _rotate_script("rotate-cw", TURN_RAD, through_glove=True)
+    return _rotate_script("rotate-cw", TURN_RAD)
 
 
 @starter_script
 def rotate_ccw() -> StarterScript:
     """Roll the cylinder counter-clockwise: the pads sweep towards the wrist."""
-    # Its fitted postures driven straight already meet its script (docs/skills.md); placed through
-    # the glove too it met it as often (seed 0), but its skill then moved a transfer test's bound.
-    return _rotate_script("rotate-ccw", -TURN_RAD, through_glove=False)
+    return _rotate_script("rotate-ccw", -TURN_RAD)
