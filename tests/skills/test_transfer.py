@@ -179,8 +179,7 @@ def test_the_allegro_rolls_from_off_its_tripod_so_the_thumb_reaches_the_whole_pa
     assert plan.ik_error_m[plan.active].max() < 1e-3  # every tip on its contact, all along
     solved = np.isfinite(plan.residual)
     grasped = plan.active.sum(axis=1) >= 2
-    # W c = −f to the force solver's precision (one sample of this roll solves to 3.6e-7 N).
-    assert solved[grasped].mean() > 0.9 and np.all(plan.residual[solved] < 1e-6)
+    assert solved[grasped].mean() > 0.9 and np.all(plan.residual[solved] < 1e-8)  # W c = −f
 
 
 def test_the_allegro_carries_the_object_along_the_skill(allegro_plan: TransferPlan) -> None:
