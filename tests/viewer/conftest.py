@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from dexskill.sim import Recorder, World, WorldConfig, load_object
+from dexskill.viewer.rotation_series import record_rotation
 from dexskill.viewer.virtual_contacts import PLANE_SERIES, POINT_SERIES, VirtualContacts
 from tests.viewer.browser import chromium_path
 
@@ -17,7 +18,15 @@ N_STEPS = 40
 SERIES_EVERY = 10
 """The recording's virtual contacts are written every this many steps, from step 10 on."""
 SERIES_OFFSET_M = np.array([0.0, 0.004, 0.0])
+TURN_RAD_PER_STEP = 0.01
+"""The recording's object turn: truth i·0.01 rad at step i, the touch estimate 0.9 of it (NaN at step 10)."""
 """The recorded P_i lie this far from the commanded joints' pads [m], so that a replay tells them apart."""
+
+
+def recorded_turn_rad(step: int) -> tuple[float, float]:
+    """The truth and the touch estimate the recording holds for ``step`` [rad]."""
+    truth = TURN_RAD_PER_STEP * step
+    return truth, (float("nan") if step == SERIES_EVERY else 0.9 * truth)
 
 
 def recorded_virtual(step: int, q_cmd: np.ndarray) -> VirtualContacts:
@@ -30,7 +39,8 @@ def recorded_virtual(step: int, q_cmd: np.ndarray) -> VirtualContacts:
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """40 steps of the Allegro closing its fingers (uncompiled world, about a second to make).
 
-    From step 10 on, every 10 steps, it holds the optional virtual contacts (:func:`recorded_virtual`).
+    From step 10 on, every 10 steps, it holds the optional virtual contacts (:func:`recorded_virtual`)
+    and the object's turn (:func:`recorded_turn_rad`).
     """
     path = tmp_path_factory.mktemp("viewer") / "recording.h5"
     world = World(load_object("bottle"), config=WorldConfig(compiled=False))
@@ -46,6 +56,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
                 virtual = recorded_virtual(i, world.q_target)
                 for name, value in ((POINT_SERIES, virtual.points_palm), (PLANE_SERIES, virtual.planes_palm)):
                     recorder.append_series(name, world.time_s, value, unit="m", frame="palm", description="-")
+                record_rotation(recorder, world.time_s, *recorded_turn_rad(i))
     return path
 
 

@@ -19,6 +19,7 @@ from dexskill.cli.view import LiveHook
 from dexskill.control import Direction
 from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.virtual_contact import VirtualContactConfig, VirtualContactController
+from dexskill.core.errors import ConfigError
 from dexskill.experiments.acquisition import acquisition_world
 from dexskill.hands import human_hand
 from dexskill.hands.allegro import FINGERS, Finger, forward_kinematics
@@ -26,6 +27,8 @@ from dexskill.hands.human import UserProfile
 from dexskill.sim import World, WorldConfig, load_object
 from dexskill.viewer import BindAddress, LiveView, open_replay
 from dexskill.viewer.console import FORCE_LABEL
+from dexskill.viewer.frame_slot import MAX_VALUES
+from dexskill.viewer.plots import GRASP_QUALITY_PLOT, ROTATION_PLOT, PlotSpec
 from tests.viewer.browser import ARTIFACTS, canvas_contrast, open_page, scene_box, set_number, wait_for
 from tests.viewer.conftest import SERIES_EVERY, recorded_virtual
 
@@ -67,8 +70,16 @@ def test_the_replay_renders_and_a_scrubbed_time_shows_the_recorded_pose(
         np.testing.assert_array_equal(shown.points_palm, expected.points_palm)
         # The page holds points as float16: within 0.1 mm, where the rows lie 4 mm apart.
         np.testing.assert_allclose(replay.scene.virtual_points_drawn, expected.points_palm, atol=1e-4)
+        # The page's turn plot holds the recorded truth and estimate.
+        assert replay.rotation_plot is not None and replay.stream.rotation is not None
+        np.testing.assert_array_equal(replay.rotation_plot.values, replay.stream.rotation[1])
         page.screenshot(path=str(ARTIFACTS / "replay-page.png"))
         page.close()
+
+
+def _run_values(k: int) -> tuple[float, ...]:
+    """What the stand-in run plots at its iteration ``k``: ε, margin, truth, estimate (a rotation's order)."""
+    return (0.001 * k, 0.002 * k, 0.003 * k, 0.004 * k)
 
 
 class _Run:
@@ -81,10 +92,10 @@ class _Run:
         self.thread.start()
 
     def _loop(self) -> None:
-        for direction in self.view.console.directions():
+        for k, direction in enumerate(self.view.console.directions()):
             self.seen.append((time.time(), direction))  # the wall clock the page's Date.now() reads
             self.world.step(1)
-            self.view.offer(self.world)
+            self.view.offer(self.world, values=_run_values(k))
             time.sleep(0.002)  # a run's iteration; the pause leaves the page's threads the interpreter
 
     def first_after(self, t0: float, direction: Direction) -> float | None:
@@ -94,7 +105,7 @@ class _Run:
 @pytest.fixture(scope="module")
 def live(browser: Any) -> Iterator[tuple[LiveView, World, _Run, Any]]:
     world = World(None, config=WorldConfig(compiled=False))
-    view = LiveView(world, address=BindAddress(port=PORT + 1))
+    view = LiveView(world, address=BindAddress(port=PORT + 1), plots=(GRASP_QUALITY_PLOT, ROTATION_PLOT))
     # A rotation controller on the open hand: bound, never iterated (there is nothing to turn).
     view.bind(VirtualContactController(world, world.q_target, VirtualContactConfig()))
     run = _Run(view, world)
@@ -206,3 +217,22 @@ def test_the_assistant_s_world_is_shown_live_and_its_next_world_replaces_it(brow
         page.close()
     finally:
         hook.close()
+
+
+def test_the_run_s_plots_take_their_own_values_of_a_frame(live: tuple[LiveView, World, _Run, Any]) -> None:
+    """ε and the margin, then the turn: each plot gets its labels' share of the values, in order."""
+    view, _world, _run, _page = live
+    wait_for(lambda: len(view.scene.plot_values(ROTATION_PLOT.title)) >= 3, 10.0, "three plotted frames")
+    quality = view.scene.plot_values(GRASP_QUALITY_PLOT.title)
+    turn = view.scene.plot_values(ROTATION_PLOT.title)
+    n = min(len(quality), len(turn))
+    k = np.rint(quality[:n, 0] / 0.001)
+    np.testing.assert_allclose(quality[:n], np.array([_run_values(int(i))[:2] for i in k]), atol=1e-12)
+    np.testing.assert_allclose(turn[:n], np.array([_run_values(int(i))[2:] for i in k]), atol=1e-12)
+
+
+def test_more_plotted_series_than_a_frame_carries_are_refused_before_a_page_starts() -> None:
+    world = World(None, config=WorldConfig(compiled=False))
+    many = PlotSpec("many", tuple(f"s{i}" for i in range(MAX_VALUES + 1)))
+    with pytest.raises(ConfigError, match=f"9 series, at most {MAX_VALUES}"):
+        LiveView(world, plots=(many,))

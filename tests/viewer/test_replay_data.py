@@ -17,7 +17,8 @@ from dexskill.sim.step_schema import FIELD_NAMES
 from dexskill.viewer import Kinematics, RecordingStream
 from dexskill.viewer.recording_stream import PLOT_POINTS
 from dexskill.viewer.replay import recorded_world
-from tests.viewer.conftest import N_STEPS, SERIES_EVERY, recorded_virtual
+from dexskill.viewer.rotation_series import rotation_series
+from tests.viewer.conftest import N_STEPS, SERIES_EVERY, recorded_turn_rad, recorded_virtual
 
 
 def test_a_streamed_step_is_the_step_the_reader_loads(recording: Path) -> None:
@@ -114,3 +115,23 @@ def test_a_series_sample_of_another_shape_is_refused_naming_the_series(tmp_path:
     assert found is not None
     np.testing.assert_array_equal(found[0], [0.0, 0.2])  # the refused sample left no row
     np.testing.assert_array_equal(found[1], [np.arange(3.0), np.ones(3)])
+
+
+def test_the_recorded_turn_is_read_back_in_degrees_and_strided_to_the_plot(recording: Path) -> None:
+    """Truth and touch estimate as written in radians, NaN kept; fewer rows when a plot holds fewer."""
+    steps = range(SERIES_EVERY, N_STEPS, SERIES_EVERY)
+    expected = np.degrees([recorded_turn_rad(i) for i in steps])
+    with RecordingStream(recording) as stream:
+        assert stream.rotation is not None
+        _, values = stream.rotation
+        np.testing.assert_allclose(values, expected, atol=1e-12)  # NaN where NaN was written
+        with h5py.File(recording, "r") as f:
+            strided = rotation_series(f[stream.episode], 2)
+    assert strided is not None
+    np.testing.assert_allclose(strided[1], expected[::2], atol=1e-12)
+    np.testing.assert_array_equal(strided[0], stream.rotation[0][::2])
+
+
+def test_a_recording_without_the_turn_has_none(old_recording: Path) -> None:
+    with RecordingStream(old_recording) as stream:
+        assert stream.rotation is None

@@ -30,6 +30,8 @@ from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.experiments.rotation_plot import plot_forces, plot_joints, plot_rotation
 from dexskill.experiments.rotation_run import RotationRun, Sample
 from dexskill.sim import Recorder, World, load_object, shipped_objects
+from dexskill.viewer.plots import GRASP_QUALITY_PLOT, ROTATION_PLOT
+from dexskill.viewer.rotation_series import record_rotation
 from dexskill.viewer.virtual_contacts import record_virtual_contacts
 
 
@@ -97,6 +99,7 @@ def run_one(
         def on_sample(world: World, sample: Sample) -> None:
             if recorder is not None and controllers and sample.stage != "release":
                 record_virtual_contacts(recorder, world.time_s, controllers[0])
+                record_rotation(recorder, world.time_s, sample.true_angle_rad, sample.estimated_angle_rad)
             if film:
                 turn = np.degrees(sample.true_angle_rad)
                 film[0].capture(f"{sample.stage}  t = {world.time_s:.2f} s  turn {turn:+.1f} deg")
@@ -105,7 +108,8 @@ def run_one(
             if live is not None:
                 target_n = float(sample.force_targets_n[0])  # the index finger's; NaN off the turn
                 target_n = target_n if np.isfinite(target_n) else options.regulation.targets_n[0]
-                live.offer(world, target_n=target_n, values=(sample.epsilon, sample.friction_margin_n))
+                turn = np.degrees([sample.true_angle_rad, sample.estimated_angle_rad])
+                live.offer(world, target_n=target_n, values=(sample.epsilon, sample.friction_margin_n, *turn))
 
         run = run_rotation(
             spec,
@@ -288,7 +292,7 @@ def rotate(
             raise ConfigError(
                 "--view turns one object by the page's console: give --object, not --all or --keyboard"
             )
-        with live_view(True, host, port, extra_plot=("ε", "friction margin [N]")) as live:
+        with live_view(True, host, port, plots=(GRASP_QUALITY_PLOT, ROTATION_PLOT)) as live:
             run = run_one(
                 names[0], options, out, video=film, directions=live.directions(), live=live, backend=backend
             )

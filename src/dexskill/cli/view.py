@@ -17,6 +17,7 @@ from dexskill.sim import World
 from dexskill.skills import SkillStore, db_path
 from dexskill.viewer import BindAddress, LiveView, SkillBrowser, open_replay
 from dexskill.viewer.address import DEFAULT_HOST, DEFAULT_PORT
+from dexskill.viewer.plots import PlotSpec
 
 HostOpt = Annotated[
     str, typer.Option(help="Interface to serve on; loopback by default (another host prints a warning).")
@@ -75,19 +76,19 @@ def view(
 
 
 @contextlib.contextmanager
-def live_view(enabled: bool, host: str, port: int, *, extra_plot: tuple[str, ...] = ()) -> Iterator[LiveHook]:
+def live_view(enabled: bool, host: str, port: int, *, plots: tuple[PlotSpec, ...] = ()) -> Iterator[LiveHook]:
     """The ``--view`` of a run: a page shown once the world exists, closed with the run.
 
     Args:
         enabled: ``--view``; False gives a hook that does nothing.
         host: ``--host``.
         port: ``--port``.
-        extra_plot: the labels of the run's own plot (ε, friction margin).
+        plots: the run's own plots (ε and the friction margin, the object's turn).
 
     Yields:
         The hook the run calls: ``attach`` with the world, ``offer`` each iteration.
     """
-    hook = LiveHook(bind_address(host, port) if enabled else None, extra_plot)
+    hook = LiveHook(bind_address(host, port) if enabled else None, plots)
     try:
         yield hook
     finally:
@@ -99,12 +100,12 @@ class LiveHook:
 
     Args:
         address: where to serve; None for no page.
-        extra_plot: the labels of the run's own plot.
+        plots: the run's own plots.
     """
 
-    def __init__(self, address: BindAddress | None, extra_plot: tuple[str, ...] = ()) -> None:
+    def __init__(self, address: BindAddress | None, plots: tuple[PlotSpec, ...] = ()) -> None:
         self.address = address
-        self.extra_plot = extra_plot
+        self.plots = plots
         self.view: LiveView | None = None
         self.world: World | None = None
 
@@ -118,7 +119,7 @@ class LiveHook:
             return
         self.world = world
         if self.view is None:
-            self.view = LiveView(world, address=self.address, extra_plot=self.extra_plot)
+            self.view = LiveView(world, address=self.address, plots=self.plots)
             err.print(f"live view: open {self.view.url}")
         else:
             self.view.show_world(world)
@@ -143,7 +144,7 @@ class LiveHook:
         Args:
             world: the running world.
             target_n: the force target to plot [N].
-            values: the run's own plot's values.
+            values: the run's own plots' values, in order.
         """
         if self.view is not None:
             self.view.offer(world, target_n=target_n, values=values)

@@ -26,12 +26,12 @@ import numpy as np
 
 from dexskill.control.virtual_contact import VirtualContactController
 from dexskill.core.config import as_float
-from dexskill.core.errors import SimulationError
+from dexskill.core.errors import ConfigError, SimulationError
 from dexskill.hands.hand_model import HandKind
 from dexskill.sim import World
 from dexskill.viewer.address import LOOPBACK, BindAddress, url
 from dexskill.viewer.console import ConsoleEvent, OperatorConsole
-from dexskill.viewer.frame_slot import CLIENTS, DRAWN, FrameSlot
+from dexskill.viewer.frame_slot import CLIENTS, DRAWN, MAX_VALUES, FrameSlot
 from dexskill.viewer.live_page import (
     PageAnswer,
     PageCommand,
@@ -41,6 +41,7 @@ from dexskill.viewer.live_page import (
     SceneQuery,
     serve_page,
 )
+from dexskill.viewer.plots import PlotSpec
 from dexskill.viewer.virtual_contacts import VirtualContacts
 
 DEFAULT_RATE_HZ = 25.0
@@ -110,6 +111,18 @@ class PageScene:
         """The number of bodies of the model drawn."""
         return int(self._ask(SceneQuery.NBODY))
 
+    def plot_values(self, title: str) -> np.ndarray:
+        """The values one of the run's own plots holds so far.
+
+        Args:
+            title: the plot's title (:attr:`PlotSpec.title`).
+
+        Returns:
+            One column per label, one row per frame plotted, (k, len(labels)).
+        """
+        values: np.ndarray = self._ask(SceneQuery.PLOT_VALUES, title)
+        return values
+
 
 class LiveView:
     """A page that follows a running world, with the operator console; served by its own process.
@@ -118,11 +131,11 @@ class LiveView:
         world: the world to show; its model's geoms are drawn.
         address: where to serve.
         rate_hz: most frames a second taken from the simulation (1 … 120).
-        extra_plot: labels of a third plot fed by :meth:`offer`'s ``values`` (ε, the friction
-            margin); none when empty.
+        plots: the run's own plots, fed in order by :meth:`offer`'s ``values`` (ε and the
+            friction margin, the object's turn); at most :data:`MAX_VALUES` labels in all.
 
     Raises:
-        ConfigError: ``rate_hz`` out of range.
+        ConfigError: ``rate_hz`` out of range, or more than :data:`MAX_VALUES` plotted series.
         SimulationError: the page's process did not start serving within :data:`START_TIMEOUT_S`.
     """
 
@@ -132,9 +145,12 @@ class LiveView:
         *,
         address: BindAddress = LOOPBACK,
         rate_hz: float = DEFAULT_RATE_HZ,
-        extra_plot: Sequence[str] = (),
+        plots: Sequence[PlotSpec] = (),
     ) -> None:
         self.period_s = 1.0 / as_float(rate_hz, "rate_hz", minimum=1.0, maximum=120.0, unit="Hz")
+        n_labels = sum(len(p.labels) for p in plots)
+        if n_labels > MAX_VALUES:
+            raise ConfigError(f"live view: the run's plots have {n_labels} series, at most {MAX_VALUES}")
         self.address = address
         self.model: mujoco.MjModel = world.model
         """The model of the world shown now."""
@@ -153,7 +169,7 @@ class LiveView:
             model=world.model,
             allegro=world.hand.kind is HandKind.ALLEGRO,
             hand=world.hand,
-            extra_plot=tuple(extra_plot),
+            plots=tuple(plots),
             poll_s=0.25 * self.period_s,
         )
         self.process = context.Process(
@@ -271,7 +287,7 @@ class LiveView:
         Args:
             world: the running world.
             target_n: the force target to plot [N].
-            values: the extra plot's values, one per label.
+            values: the run's own plots' values, one per label, the plots in order.
 
         Returns:
             Whether the frame was taken.

@@ -29,7 +29,7 @@ from dexskill.viewer.address import BindAddress
 from dexskill.viewer.console import ConsoleNotice
 from dexskill.viewer.console_panel import ConsolePanel
 from dexskill.viewer.frame_slot import CLIENTS, DRAWN, FrameSlot, LiveFrame
-from dexskill.viewer.plots import TimePlot
+from dexskill.viewer.plots import PlotSpec, TimePlot
 from dexskill.viewer.scene import SceneView
 from dexskill.viewer.server import ViewerServer
 from dexskill.viewer.tactile_panel import tactile_panel
@@ -64,6 +64,7 @@ class SceneQuery(enum.Enum):
     VIRTUAL_POINTS_DRAWN = "virtual_points_drawn"
     VIRTUAL_SHOWN = "virtual_shown"
     NBODY = "nbody"
+    PLOT_VALUES = "plot_values"
 
 
 @dataclass(frozen=True)
@@ -97,7 +98,7 @@ class PageSetup:
         model: the world's model, whose geoms are drawn.
         allegro: its hand is the Allegro (its commanded joints give P_i).
         hand: the hand, for the console's sliders.
-        extra_plot: the labels of the run's own plot; none when empty.
+        plots: the run's own plots, fed in order by a frame's values.
         poll_s: how long the page waits before it looks for a new frame again [s].
     """
 
@@ -106,7 +107,7 @@ class PageSetup:
     model: mujoco.MjModel
     allegro: bool
     hand: HandModel
-    extra_plot: Sequence[str]
+    plots: Sequence[PlotSpec]
     poll_s: float
 
 
@@ -150,9 +151,9 @@ class LivePage:
                 [f"cmd {j}" for j in range(4)] + [f"q {j}" for j in range(4)],
                 dashed=[f"cmd {j}" for j in range(4)],
             )
-            self.extra_plot = (
-                TimePlot(gui, "ε [-] and friction margin [N]", setup.extra_plot) if setup.extra_plot else None
-            )
+            self.run_plots = [TimePlot(gui, spec.title, spec.labels) for spec in setup.plots]
+            """The run's own plots, in the order a frame's values feed them."""
+            self._plot_titles = [spec.title for spec in setup.plots]
         self._panel = gui.add_image(tactile_panel(np.zeros((4, 8, 4))), label="tactile maps")
         self._panel_counts: np.ndarray | None = None
         """The tactile counts the panel shows: an unchanged map is not encoded again."""
@@ -221,6 +222,8 @@ class LivePage:
             return scene.virtual_points_drawn
         if query is SceneQuery.VIRTUAL_SHOWN:
             return scene.virtual_shown
+        if query is SceneQuery.PLOT_VALUES:
+            return self.run_plots[self._plot_titles.index(args[0])].values
         return scene.model.nbody
 
     def _draw(self, frame: LiveFrame) -> None:
@@ -229,12 +232,15 @@ class LivePage:
         t = step.t_s
         self.force_plot.append(t, [*step.contact_force_n, frame.target_n])
         self.joint_plot.append(t, [*step.q_cmd[:4], *step.q[:4]])
-        if self.extra_plot is not None and frame.values and np.all(np.isfinite(frame.values)):
-            self.extra_plot.append(t, frame.values)
+        start = 0
+        for plot in self.run_plots:
+            values = frame.values[start : start + len(plot.labels)]
+            start += len(plot.labels)
+            if len(values) == len(plot.labels) and np.all(np.isfinite(values)):
+                plot.append(t, values)
         if self.drawn % PLOT_EVERY == 0:
-            for plot in (self.force_plot, self.joint_plot, self.extra_plot):
-                if plot is not None:
-                    plot.show_until(t)
+            for plot in (self.force_plot, self.joint_plot, *self.run_plots):
+                plot.show_until(t)
             self.console.show_joints(step.q_cmd, step.q)
             counts = step.tactile_counts
             if self._panel_counts is None or not np.array_equal(counts, self._panel_counts):

@@ -8,10 +8,30 @@ cannot draw NaN: an unknown value is drawn as the last known one (0 before any).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import viser
 import viser.uplot as uplot
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """A run's own plot on the live page: its title and its series' labels.
+
+    Attributes:
+        title: the chart's title, with its unit.
+        labels: one label per series; a frame's values feed the plots in order.
+    """
+
+    title: str
+    labels: tuple[str, ...]
+
+
+GRASP_QUALITY_PLOT = PlotSpec("ε [-] and friction margin [N]", ("ε", "friction margin [N]"))
+"""The rotation run's grasp quality: Ferrari–Canny ε and the smallest friction margin."""
+ROTATION_PLOT = PlotSpec("object rotation [deg]: truth and touch estimate", ("truth", "touch estimate"))
+"""The object's turn since the rotation began: the simulator's truth and the controller's tactile estimate."""
 
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 

@@ -3,7 +3,8 @@
 Opening reads the episode's attributes and its time axis only, so a 10-minute
 recording opens as fast as a short one; a frame is one row of each dataset; a
 plot's series are read at most :data:`PLOT_POINTS` rows apart; the optional
-virtual contacts are read by the row too. The file opens through the recording
+virtual contacts are read by the row too, the object's recorded turn
+whole (strided like a plot). The file opens through the recording
 reader's safety checks, and nothing else is opened.
 """
 
@@ -21,6 +22,7 @@ from dexskill.sim import StepRecord
 from dexskill.sim.recording_file import episode_names, open_for_reading, python_attrs
 from dexskill.sim.recording_series import SERIES_GROUP
 from dexskill.sim.step_schema import FIELD_NAMES, STEP_FIELDS
+from dexskill.viewer.rotation_series import rotation_series
 from dexskill.viewer.virtual_contacts import MAX_SERIES_AGE_S, PLANE_SERIES, POINT_SERIES, VirtualContacts
 
 PLOT_POINTS = 2000
@@ -62,6 +64,8 @@ class RecordingStream:
             self.n_steps = min(d.shape[0] for d in self._datasets.values())
             self.t_s = np.asarray(self._datasets["t_s"][: self.n_steps], dtype=float)
             self._virtual = _virtual_series(group)
+            self.rotation = rotation_series(group, PLOT_POINTS)
+            """The recorded turn, truth and touch estimate [deg]: times (k,), values (k, 2); or None."""
         except (OSError, KeyError, RuntimeError) as exc:
             self._file.close()
             raise StoreError(f"cannot read {self.path} (corrupt?): {exc}") from exc

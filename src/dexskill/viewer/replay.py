@@ -24,7 +24,7 @@ from dexskill.sim import World, WorldConfig, object_from_dict
 from dexskill.sim.step_record import StepRecord
 from dexskill.skills.demonstration import episode_hand
 from dexskill.viewer.address import LOOPBACK, BindAddress
-from dexskill.viewer.plots import TimePlot
+from dexskill.viewer.plots import ROTATION_PLOT, TimePlot
 from dexskill.viewer.recording_stream import RecordingStream
 from dexskill.viewer.scene import SceneView
 from dexskill.viewer.server import ViewerServer
@@ -118,6 +118,8 @@ class ReplayViewer:
                 [f"cmd {j}" for j in range(4)] + [f"q {j}" for j in range(4)],
                 dashed=[f"cmd {j}" for j in range(4)],
             )
+            turn = self.stream.rotation is not None
+            self.rotation_plot = TimePlot(gui, ROTATION_PLOT.title, ROTATION_PLOT.labels) if turn else None
         self._fill_plots()
         self._tactile_panel = gui.add_image(
             np.zeros((8, 8, 3), np.uint8), label="tactile maps (index, middle, ring, thumb)"
@@ -138,6 +140,8 @@ class ReplayViewer:
         _, q_cmd = self.stream.series("q_cmd")
         _, q = self.stream.series("q")
         self.joint_plot.set_series(t, np.column_stack([q_cmd[:, :4], q[:, :4]]))
+        if self.rotation_plot is not None and self.stream.rotation is not None:
+            self.rotation_plot.set_series(*self.stream.rotation)
 
     @property
     def url(self) -> str:
@@ -177,6 +181,8 @@ class ReplayViewer:
                 self.time_slider.value = t  # type: ignore[misc]  # mypy cannot see viser's setter
             self.force_plot.show_until(t)
             self.joint_plot.show_until(t)
+            if self.rotation_plot is not None:
+                self.rotation_plot.show_until(t)
 
     def _show_panel(self, step: StepRecord) -> None:
         self._tactile_panel.image = tactile_panel(step.tactile_counts)
