@@ -9,6 +9,7 @@ loopback unless told otherwise (:class:`BindAddress`). docs/viewer.md is the gui
 from dexskill.viewer.address import BindAddress, is_loopback
 from dexskill.viewer.console import OperatorConsole
 from dexskill.viewer.live import LiveView
+from dexskill.viewer.plots import PlotSpec
 from dexskill.viewer.recording_stream import RecordingStream
 from dexskill.viewer.replay import ReplayViewer, open_replay
 from dexskill.viewer.server import ViewerServer
@@ -20,6 +21,7 @@ __all__ = [
     "Kinematics",
     "LiveView",
     "OperatorConsole",
+    "PlotSpec",
     "RecordingStream",
     "ReplayViewer",
     "SkillBrowser",
