@@ -48,15 +48,16 @@ def test_an_empty_database_learns_the_first_skill_and_recognises_it_the_second_t
 
 
 def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
+    # One trainer and one user: each emulated user's calibration is most of the run (about 11 s of CPU).
     result = run(
         "assist",
         "evaluate",
         "--db",
         str(db),
         "--users",
-        "2",
+        "1",
         "--train-users",
-        "2",
+        "1",
         "--completion-users",
         "1",
         "--scripts",
@@ -65,7 +66,7 @@ def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
     )
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)
-    assert doc["skills"] == 3 and doc["users"] == 2 and doc["db_skills"] == 3
+    assert doc["skills"] == 3 and doc["users"] == 1 and doc["db_skills"] == 3
     # The keys the issue names for the JSON document.
     assert set(doc["top1_at"]) == set(doc["dtw_top1_at"]) == {"0.2", "0.4", "0.6", "1.0"}
     assert doc["top1_at"]["1.0"] == 1.0  # three skills with different fingers

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,16 +13,13 @@ from dexskill.hands import LOWER_LIMITS, UPPER_LIMITS
 from dexskill.hands.human import default_user
 from dexskill.hands.retarget import ALLEGRO_JOINT_COLUMNS, HUMAN_POSE_COLUMNS, Retargeter
 from dexskill.hands.retarget_csv import read_poses_csv
+from tests.cli.runner import Result, run_process
+from tests.cli.runner import run as run_in_process
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dexskill", "retarget", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+def run(*args: str) -> Result:
+    """``dexskill retarget ARGS`` in this process: only the round trip pays a subprocess."""
+    return run_in_process("retarget", *args)
 
 
 def _poses(n: int) -> np.ndarray:
@@ -45,7 +40,7 @@ def test_round_trip_matches_the_library(tmp_path: Path) -> None:
     rows = [[f"{0.01 * i}", *(repr(float(v)) for v in reversed(p))] for i, p in enumerate(poses)]
     src = _write(tmp_path / "poses.csv", header, rows)
     out = tmp_path / "q.csv"
-    proc = run("--input", str(src), "--output", str(out), "--json")
+    proc = run_process("retarget", "--input", str(src), "--output", str(out), "--json")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["poses"] == 12 and summary["converged"] == 12

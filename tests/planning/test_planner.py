@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +17,7 @@ from dexskill.planning.tripod import GAP_M, PADS
 from dexskill.sim import World, load_object
 from dexskill.sim.objects import ObjectSpec, Shape
 from dexskill.sim.world_config import MAX_OBJECT_WIDTH_M
+from tests.cli.runner import run
 
 # A placement of the bottle the planner's samples reach (within its bounds).
 BOTTLE_PARAMS = TripodParams(0.1, 0.0, 0.2, 0.15, 1.15, 0.23, 0.14, -0.008, 0.0)
@@ -124,13 +123,7 @@ def test_an_object_just_inside_the_width_limit_is_built_by_the_world() -> None:
 def test_plan_grasp_cli_exits_2_in_one_line_for_an_object_it_cannot_hold(tmp_path: Path) -> None:
     path = tmp_path / "drum.toml"
     path.write_text('name = "drum"\nshape = "cylinder"\nradius = 0.044\nheight = 0.1\nmass = 0.2\n')
-    proc = subprocess.run(
-        [sys.executable, "-m", "dexskill", "plan-grasp", "--object", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+    proc = run("plan-grasp", "--object", str(path))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "too large" in lines[0] and "drum.toml" in lines[0]
@@ -188,9 +181,7 @@ def test_a_users_own_object_is_rotated_from_its_plan_and_the_json_says_so() -> N
     ],
 )
 def test_bad_options_exit_2_in_one_line_naming_the_option(args: list[str], message: str) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "dexskill", *args], capture_output=True, text=True, timeout=120, check=False
-    )
+    proc = run(*args)  # in this process: the entry point, its exit status and both streams
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], proc.stderr
