@@ -32,7 +32,9 @@ def _held_per_sample(release_at_s: float | None, hold_again_at_s: float | None) 
         held.append((w.time_s, w.object_held))
 
     glove = GloveEmulator(user, task.motion, np.random.default_rng(1))
-    acquire(glove, calibrate(user, rng, n_patterns=10), world, task=task, on_sample=on_sample)
+    # The weld's timing is the subject, not the calibration's accuracy: one weight decay, no cross-validation.
+    calibration = calibrate(user, rng, n_patterns=10, alpha=1e-2)
+    acquire(glove, calibration, world, task=task, on_sample=on_sample)
     return held
 
 

@@ -323,6 +323,7 @@ def calibrate(
     *,
     n_patterns: int = 30,
     seed: int = 0,
+    alpha: float | None = None,
 ) -> GloveCalibration:
     """A full calibration session of an emulated user: patterns and reference poses for every finger.
 
@@ -331,14 +332,19 @@ def calibrate(
         rng: the random source of the session.
         n_patterns: postures per finger.
         seed: seed of the network fit's restarts.
+        alpha: the networks' weight decay; None chooses it per finger by cross-validation
+            (:func:`~dexskill.devices.glove_fit.fit_network`; most of the session's time).
 
     Returns:
         The user's calibrations, each with its reference poses.
+
+    Raises:
+        ConfigError: ``alpha`` negative or not finite.
     """
     fingers = {}
     for finger in GLOVE_FINGERS:
         patterns = user.measure_patterns(finger, n_patterns, rng)
-        cal = fit_network(patterns, seed=seed)
+        cal = fit_network(patterns, seed=seed, alpha=alpha)
         fingers[finger] = cal.with_reference(user.reference_readings(finger, rng))
     return GloveCalibration(user.profile.name, fingers)
 
