@@ -334,3 +334,60 @@ def test_winkler_closed_form_matches_bisection() -> None:
         delta = _bisect_delta(gaps[p, finite], forces[p], k_area)
         np.testing.assert_allclose(loads[p], k_area * np.maximum(delta - gaps[p], 0.0), rtol=0, atol=1e-9)
         assert loads[p].sum() == pytest.approx(forces[p], rel=1e-12)
+
+
+def _cylinder_on_pad(across_m: float, radius_m: float = 0.03) -> np.ndarray:
+    """T_pad_object of a cylinder touching the pad at (across_m, 0), its axis along the pad's x, turned
+    with the surface: the thumb on a bottle's body, its patch ``across_m`` off the centre line."""
+    point, normal = pad_surface(np.array([across_m, 0.0]))
+    axis = np.array([1.0, 0.0, 0.0]) - normal * normal[0]
+    axis /= np.linalg.norm(axis)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([normal, np.cross(axis, normal), axis], axis=1)
+    T[:3, 3] = point + radius_m * normal
+    return T
+
+
+def test_two_by_two_samples_integrate_each_texel_as_a_fine_grid_does() -> None:
+    """A texel reads the pressure over its square: the 2 × 2 midpoint rule is within 0.1 N of 8 × 8 on
+    every texel, for a bottle-sized cylinder at the thumb's forces, centred or near the edge; the
+    default centre sample is not (it lights fewer texels, so more of them saturate)."""
+    geometry = ObjectGeometry.from_spec(_spec("cylinder"))
+    fine = TactileSynthesizer(geometry, PadModel(samples_per_texel=8))
+    default = TactileSynthesizer(geometry, PadModel(samples_per_texel=2))
+    centre_only = TactileSynthesizer(geometry)
+    worst_default, worst_centre = 0.0, 0.0
+    for across_m in (0.0, 0.002, 0.004, 0.006):
+        T_object = _cylinder_on_pad(across_m)
+        for force_n in (5.0, 7.5, 9.5):
+            want = fine.texel_forces(np.eye(4)[None], T_object, np.array([force_n]))
+            got = default.texel_forces(np.eye(4)[None], T_object, np.array([force_n]))
+            assert got.sum() == pytest.approx(force_n, rel=1e-9)
+            worst_default = max(worst_default, float(np.abs(got - want).max()))
+            coarse = centre_only.texel_forces(np.eye(4)[None], T_object, np.array([force_n]))
+            worst_centre = max(worst_centre, float(np.abs(coarse - want).max()))
+    assert worst_default < 0.1
+    assert worst_centre > 0.2
+
+
+def test_guard_cells_carry_the_part_of_a_patch_beyond_the_matrix_unread() -> None:
+    """With a ring of guard cells a patch centred on the matrix's edge reads less than its force (the
+    rest lies on the unread elastomer), and the compiled kernel agrees with the numpy path."""
+    geometry = ObjectGeometry.from_spec(_spec("cylinder"))
+    edge_m = COLUMNS / 2 * TEXEL_PITCH_M
+    T_object = _cylinder_on_pad(edge_m)
+    force = np.array([5.0])
+    crowded = TactileSynthesizer(geometry, PadModel(samples_per_texel=2)).texel_forces(
+        np.eye(4)[None], T_object, force
+    )
+    guarded_synth = TactileSynthesizer(geometry, PadModel(samples_per_texel=2, guard_texels=1))
+    guarded = guarded_synth.texel_forces(np.eye(4)[None], T_object, force)
+    assert crowded.sum() == pytest.approx(5.0, rel=1e-9)
+    assert 0.5 < guarded.sum() < 4.0  # about half the patch lies beyond the matrix
+    assert guarded[..., 0].sum() == 0.0 and guarded[..., -1].sum() > crowded[..., -1].sum() * 0.3
+    out = np.zeros((1, ROWS * COLUMNS))
+    guarded_synth.texel_forces_into(
+        np.zeros((1, 3)), np.eye(3).reshape(1, 9), np.array([0]),
+        T_object[:3, 3][None], T_object[:3, :3].reshape(1, 9), 0, force, out,
+    )  # fmt: skip
+    np.testing.assert_allclose(out.reshape(guarded.shape), guarded, rtol=0, atol=1e-9)

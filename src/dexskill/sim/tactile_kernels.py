@@ -97,7 +97,8 @@ def texel_forces(
         k_area_n_per_m: the layer's stiffness times a sample's area, kA [N/m].
         reach_m: the gap within which a pad is expected to find the object [m].
         inv_counts: 1 / m for m = 1 … S, (S,).
-        samples_per_texel: S / texels; the samples are stored texel by texel.
+        samples_per_texel: the samples of each texel; they come first, texel by texel, and any
+            after them (the unread guard cells of ``PadModel.guard_texels``) carry load unread.
         out: out, the texel forces [N] (P, texels); 0 for a pad with no force.
     """
     S = ray_origins.shape[0]

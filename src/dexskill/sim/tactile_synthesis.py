@@ -11,6 +11,7 @@ sampling and noise. The world guide gives the model and its measurements.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -31,12 +32,25 @@ class PadModel:
     n of the n × n sampling grid in each texel; ``noise_std_n`` the Gaussian
     noise per texel [N] (before quantisation); ``backoff_m`` how far behind
     the pad rays start, so an object that penetrates the pad is still found.
+
+    A texel reads the pressure integrated over its 3.8-mm square; the n × n samples
+    are that integral's midpoint rule. Two by two is converged: a 30-mm cylinder
+    pressed at 5–9.5 N 0–6 mm across the pad gives texel forces within 0.05 N of
+    8 × 8 samples, while the one centre sample (the default, which the shipped
+    results were made with) is up to 0.26 N off and lights fewer texels: centred at
+    7.5 N its peak texel is 1.44 N instead of 1.29 N, so it loses 0.8 N instead of
+    0.25 N to saturation (tests/sim/test_tactile_synthesis.py, docs/rotation.md).
     """
 
     stiffness_n_per_m3: float = 5.0e7
     samples_per_texel: int = 1
     noise_std_n: float = 0.002
     backoff_m: float = 0.004
+    guard_texels: int = 0
+    """Rings of texel-sized cells of elastomer around the sensing matrix that carry load but are not
+    read: a patch that lies partly beyond the matrix then loses that part instead of crowding it
+    onto the outermost texels. 0 (the default) keeps the shipped setups' results; with 1 the hand-
+    searched bottle's thumb, its patch 8 mm across, reads nothing (docs/rotation.md)."""
 
     def __post_init__(self) -> None:
         if not self.stiffness_n_per_m3 > 0:
@@ -47,6 +61,8 @@ class PadModel:
             raise ConfigError(f"noise_std_n must be ≥ 0 N, got {self.noise_std_n}")
         if not self.backoff_m > 0:
             raise ConfigError(f"backoff_m must be > 0 m, got {self.backoff_m}")
+        if not (isinstance(self.guard_texels, int) and 0 <= self.guard_texels <= 3):
+            raise ConfigError(f"guard_texels must be an integer in 0…3, got {self.guard_texels}")
 
 
 def _sample_grid(n: int) -> np.ndarray:
@@ -56,6 +72,28 @@ def _sample_grid(n: int) -> np.ndarray:
     du, dv = np.meshgrid(offsets, offsets, indexing="ij")
     sub = np.stack([du.ravel(), dv.ravel(), np.zeros(n * n)], axis=1) * TEXEL_PITCH_M
     return (centres[:, None, :] + sub[None, :, :]).reshape(-1, 3)
+
+
+def _guard_grid(n: int, rings: int) -> np.ndarray:
+    """Sample points in the pad frame (cells · n², 3) of ``rings`` rings of texel cells around the matrix."""
+    offsets = (np.arange(n) + 0.5) / n - 0.5
+    du, dv = np.meshgrid(offsets, offsets, indexing="ij")
+    cells = [
+        ((col - (COLUMNS - 1) / 2) * TEXEL_PITCH_M, (row - (ROWS - 1) / 2) * TEXEL_PITCH_M)
+        for row in range(-rings, ROWS + rings)
+        for col in range(-rings, COLUMNS + rings)
+        if not (0 <= row < ROWS and 0 <= col < COLUMNS)
+    ]
+    sub = list(zip(du.ravel(), dv.ravel(), strict=True))
+    points = [(x + a * TEXEL_PITCH_M, y + b * TEXEL_PITCH_M, 0.0) for x, y in cells for a, b in sub]
+    return np.array(points, dtype=float).reshape(-1, 3)
+
+
+@cache
+def _inv_counts(samples: int) -> np.ndarray:
+    """1 / m for m = 1 … ``samples``: the Winkler solution's divisors (shared: never written to;
+    writable, since numba types a read-only array apart and would compile the kernels again)."""
+    return 1.0 / np.arange(1, samples + 1)
 
 
 def winkler_loads(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> np.ndarray:
@@ -101,7 +139,7 @@ def _winkler(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> 
     order.sort(axis=1)
     level = order.cumsum(axis=1)
     level += (force_n / k_area_n_per_m)[:, None]
-    level *= _INV_COUNTS[S]
+    level *= _inv_counts(S)
     delta = np.minimum(level.min(axis=1), _HUGE_M)
     loads = np.subtract(delta[:, None], gaps_m)
     np.maximum(loads, 0.0, out=loads)
@@ -111,7 +149,6 @@ def _winkler(gaps_m: np.ndarray, force_n: np.ndarray, k_area_n_per_m: float) -> 
 
 _HUGE_M = 1e300
 _GAP_EXPECTED_M = 0.001  # the smallest gap of a loaded pad, at most (it is about 0: the pad touches)
-_INV_COUNTS = {s: 1.0 / np.arange(1, s + 1) for s in (ROWS * COLUMNS * n * n for n in range(1, 9))}
 
 
 class TactileSynthesizer:
@@ -127,7 +164,10 @@ class TactileSynthesizer:
     def __init__(self, geometry: ObjectGeometry, model: PadModel = PadModel()) -> None:
         self.geometry = geometry
         self.model = model
-        points_pad, normals_pad = pad_surface(_sample_grid(model.samples_per_texel))
+        n = model.samples_per_texel
+        # The texels' samples first, texel by texel; the unread guard cells' samples after them.
+        grid = np.concatenate([_sample_grid(n), _guard_grid(n, model.guard_texels)])
+        points_pad, normals_pad = pad_surface(grid)
         # Rays start backoff_m behind the pad surface; the Winkler solution is the same for
         # gaps all shifted by backoff_m (δ shifts with them), so the ray parameters are used as
         # the gaps and the shift is never subtracted.
@@ -180,7 +220,7 @@ class TactileSynthesizer:
         )
         if not ray_t.min(axis=1).max() <= reach:  # (a NaN recasts too)
             ray_t = self.geometry.cast_bundle(self._rays, T_object_pads, pieces=pieces)
-        loads = _winkler(ray_t, force, self._k_area)
+        loads = _winkler(ray_t, force, self._k_area)[:, : ROWS * COLUMNS * self._per_texel]
         if self._per_texel == 1:
             out[active] = loads
         else:  # samples are stored texel by texel (see _sample_grid), n² per texel
@@ -240,7 +280,7 @@ class TactileSynthesizer:
     @property
     def inv_counts(self) -> np.ndarray:
         """1 / m for m = 1 … S, the Winkler solution's divisors (S rays per pad)."""
-        return _INV_COUNTS[self._compiled.rays.shape[1]]
+        return _inv_counts(self._compiled.rays.shape[1])
 
 
 _KIND_OF_SHAPE = {
