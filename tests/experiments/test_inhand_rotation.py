@@ -124,29 +124,20 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
     what: str,
     friction: float,
     mass: float,
-    request: pytest.FixtureRequest,
     default_run: Callable[[str], RotationRun],
 ) -> None:
     """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2), the controller not told.
 
-    Measured with the statics thumb (the default): every other run turns 15.9–27.6°
-    clockwise and 17.8–53.6° counter-clockwise (docs/rotation.md). The bottle clears 15°
-    with 9° to spare; the curvy bottle and the jar with 0.9–3.1° — asserted here with 3°
-    of headroom against chaotic contact details.
+    Measured with the statics thumb (the default), the curvy bottle from its shipped
+    plan: every run turns 15.9–27.6° clockwise and 17.8–38.8° counter-clockwise
+    (docs/rotation.md). The bottles clear 15° with 2.5° or more to spare; the jar with
+    0.9–2.8°, asserted at 12° against chaotic contact details.
     """
-    if name == "curvy-bottle" and friction == 0.7:
-        # With the thumb at its statics target (the default) the thumb's patch slides off its
-        # sensing area at the end of the clockwise phase (-18.5 deg) and the counter-clockwise one
-        # cannot start; with the fixed 5 N target it turned both ways. A planned grasp
-        # is to put the thumb's patch on its sensing area; until then this variation fails.
-        request.applymarker(
-            pytest.mark.xfail(strict=True, reason="statics thumb: its touch slides off its pad")
-        )
     options = RotationOptions(friction_scale=friction, mass_scale=mass)
     run = default_run(name) if options == RotationOptions() else run_rotation(load_object(name), options)
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
-    need = 15.0 if name == "bottle" else 12.0
+    need = 12.0 if name == "flat-jar" else 15.0
     assert turns[Direction.CW] <= -need and turns[Direction.CCW] >= need, turns
     for phase in run.metrics()["phases"]:
         assert phase["ended_by"].startswith(("sensor edge", "workspace limit", "weak grip", "touch lost")), (
@@ -164,7 +155,7 @@ def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
     # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run
-    # (measured 0.9°, 0.6°, 0.4°; docs/rotation.md).
+    # (measured 1.7°, 0.3°, 0.2°; docs/rotation.md).
     assert run.metrics()["max_estimate_error_deg"] <= 3.0
     # The simulator's own contact forces balance the object, so they can never come closer to F_d
     # than the statics floor computed from the same contacts (an LP over every balanced force set).

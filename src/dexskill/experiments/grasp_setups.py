@@ -4,11 +4,14 @@ Seed 001 leaves the initial grasp to the operator ("using the graphical
 application to control individually each hand joint", §IV). A
 :class:`GraspSetup` stands for that: the open posture of the tripod and the
 object's pose in the palm frame while the user holds it. The closing routine
-then finds the contacts itself, from touch alone.
+then finds the contacts itself, from touch alone. A shipped object with a plan
+in ``data/plans`` (the curvy bottle) takes it (`shipped_plan`); the others keep
+their hand-searched setups (docs/rotation.md says why).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -17,6 +20,8 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control import TRIPOD_PRESHAPE, Direction, Phase
 from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
+from dexskill.core.io import read_text
+from dexskill.data import shipped
 from dexskill.hands import Finger, forward_kinematics
 from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.planning import GraspPlan, GraspSetup, plan_grasp, plan_key
@@ -35,7 +40,8 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 # across the fingers, tilted as the user would hand it over, and every pad sits 3-5 mm off it,
 # facing the direction it will close in. Then searched again with the whole rotation experiment in
 # the loop, over nominal and ×0.7 / ×1.5 friction and ×0.5 / ×2 mass, so that the contacts start
-# near the pads' centres and every variation turns 15° each way (docs/rotation.md).
+# near the pads' centres and every variation turns 15° each way (docs/rotation.md). The bottle and
+# the flat jar still use theirs; the curvy bottle's stays as the comparison for its shipped plan.
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
         q_preshape=_joints(
@@ -107,12 +113,122 @@ class TurnsBothWays:
         return not run.dropped and cw <= -self.min_turn_deg and ccw >= self.min_turn_deg
 
 
+SWEEP_VARIATIONS: tuple[tuple[float, float], ...] = (
+    (1.0, 1.0),
+    (0.7, 1.0),
+    (1.5, 1.0),
+    (1.0, 0.5),
+    (1.0, 2.0),
+)
+"""(friction scale, mass scale) of the rotation sweep: nominal, friction ×0.7 / ×1.5, mass ×0.5 / ×2."""
+
+
+@dataclass(frozen=True)
+class TurnsThroughSweep:
+    """The planner's further test for a shipped object: the rotation sweep turns it both ways.
+
+    The paper's protocol (each phase until its limit) at every one of
+    :data:`SWEEP_VARIATIONS`, the controller not told which; judged in that
+    order, so a tripod that fails the nominal run costs one run. Issue 15's
+    lines for the shipped objects: no drop, each phase at least
+    ``min_turn_deg``, and the touch-only estimate within ``max_estimate_error_deg``.
+
+    Attributes:
+        spec: the object.
+        min_turn_deg: how far each phase must turn in every variation [deg].
+        max_estimate_error_deg: the largest error of the rotation estimate in any variation [deg].
+    """
+
+    spec: ObjectSpec
+    min_turn_deg: float = 15.0
+    max_estimate_error_deg: float = 3.0
+
+    @property
+    def name(self) -> str:
+        """The test's name in the plan cache's key."""
+        return f"turns-through-sweep-{self.min_turn_deg:g}-estimate-{self.max_estimate_error_deg:g}-v1"
+
+    def __call__(self, setup: GraspSetup) -> bool:
+        """Whether every variation of the sweep, run from ``setup``, turns both ways without a drop.
+
+        Args:
+            setup: the planned setup.
+
+        Returns:
+            True when no variation lost the object, each phase of each turned at least
+            ``min_turn_deg`` and the estimate stayed within ``max_estimate_error_deg``.
+        """
+        from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation  # a cycle otherwise
+
+        for friction, mass in SWEEP_VARIATIONS:
+            options = RotationOptions(friction_scale=friction, mass_scale=mass, statics_floor=False)
+            run = run_rotation(self.spec, options, setup=setup)
+            turns = {p.direction: p.rotation_deg for p in run.phases}
+            cw, ccw = turns.get(Direction.CW, 0.0), turns.get(Direction.CCW, 0.0)
+            if run.dropped or cw > -self.min_turn_deg or ccw < self.min_turn_deg:
+                return False
+            if not run.metrics()["max_estimate_error_deg"] <= self.max_estimate_error_deg:
+                return False
+        return True
+
+
+SHIPPED_PLAN_FORCE_N = 5.0
+"""F_d of index and middle [N] the shipped objects' plans were made for (seed 001's)."""
+
+
+def plan_shipped(name: str) -> GraspPlan:
+    """Plan a shipped object afresh as its shipped plan was made: the sweep as the further test.
+
+    ``data/plans/<name>.json`` holds ``plan_shipped(name).to_json()`` for the shipped objects
+    that start from their plans (docs/rotation.md says which, and how to write one).
+
+    Args:
+        name: a shipped object's name.
+
+    Returns:
+        The plan (not read from or written to the cache); when no tripod tried passes the
+        sweep, the planner's fallback, the first that holds.
+
+    Raises:
+        ConfigError: ``name`` is no shipped object.
+    """
+    spec = load_object(name)
+    return plan_grasp(
+        spec, force_n=SHIPPED_PLAN_FORCE_N, accept=TurnsThroughSweep(spec), trials=20, use_cache=False
+    )
+
+
+def shipped_plan(spec: ObjectSpec) -> GraspPlan | None:
+    """The plan shipped for ``spec``, when it is a shipped object made exactly as its file says.
+
+    Args:
+        spec: the object.
+
+    Returns:
+        The plan from ``data/plans/<name>.json``, marked cached; None for any other object,
+        and for a shipped object without a shipped plan.
+
+    Raises:
+        ConfigError: the shipped plan file is malformed.
+    """
+    if spec.name not in shipped_objects():
+        return None
+    if plan_key(spec, SHIPPED_PLAN_FORCE_N, 0) != plan_key(load_object(spec.name), SHIPPED_PLAN_FORCE_N, 0):
+        return None
+    path = shipped("plans", ".json").get(spec.name)
+    if path is None:
+        return None
+    return GraspPlan.from_json(json.loads(read_text(path, what="shipped grasp plan")))
+
+
 def planned_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> tuple[GraspSetup, GraspPlan | None]:
     """Where ``spec`` goes in the hand, and the plan it came from.
 
-    A shipped object's hand-searched setup is used only when ``spec`` is made exactly
-    as the shipped file says (same content hash); any other object is planned
-    (:func:`dexskill.planning.plan_grasp` with `TurnsBothWays`, cached by content).
+    A shipped object, made exactly as the shipped file says, takes its shipped plan
+    (`shipped_plan`, planned with the rotation sweep in the loop) or, where none is
+    shipped (the bottle, the flat jar), its hand-searched setup. Any other object
+    is planned (:func:`dexskill.planning.plan_grasp` with `TurnsBothWays`, cached by
+    content).
 
     Args:
         spec: the object.
@@ -124,8 +240,11 @@ def planned_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> tuple[GraspSetup
     Raises:
         GraspError: no tripod the hand can form holds the object; the message says why.
     """
-    shipped = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
-    if shipped and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
+    shipped_one = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
+    if shipped_one and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
+        plan = shipped_plan(spec)
+        if plan is not None and plan.setup is not None:
+            return plan.setup, plan
         return SHIPPED_SETUPS[spec.name], None
     plan = plan_grasp(spec, force_n=force_n, accept=TurnsBothWays(spec))
     if plan.setup is None:
