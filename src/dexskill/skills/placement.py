@@ -254,3 +254,68 @@ def palm_gap_m(ik: HandIK, geometry: ObjectGeometry, pos: FloatArray, quat: Floa
     )
     lowest = float(np.min(pos[0] + corners @ R[0]))
     return lowest - ik.palm_top_m
+
+
+FACING_LIMIT_DEG = 30.0
+"""A contact counts as faced when the pad's direction is within this of its inward normal [deg]."""
+
+
+def facing_contacts(
+    ik: HandIK,
+    geometry: ObjectGeometry,
+    finger: int,
+    object_pos: FloatArray,
+    R_obj: FloatArray,
+    q_start: FloatArray,
+    *,
+    samples: int = 400,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The surface points ``finger`` reaches with its pad facing them, the object where it starts.
+
+    Surface points from rays at the object's origin over a Fibonacci sphere of directions;
+    each kept where the tip reaches it within :data:`REACH_TOLERANCE_M` / 3 with the pad
+    within :data:`FACING_LIMIT_DEG` of the contact's normal (the touch on the sensing area).
+
+    Args:
+        ik: the hand's kinematics.
+        geometry: the object.
+        finger: the finger (0 index … 3 thumb).
+        object_pos: the object's position, palm frame [m] (3,).
+        R_obj: its orientation, palm from object (3, 3).
+        q_start: the posture each search starts from [rad] (16,).
+        samples: how many directions are tried.
+
+    Returns:
+        The faced points, object frame [m] (k, 3), their inward normals (k, 3), and the
+        tip centres that reach them, palm frame [m] (k, 3); k may be 0.
+    """
+    i = np.arange(samples) + 0.5
+    polar = np.arccos(1.0 - 2.0 * i / samples)
+    azimuth = np.pi * (1.0 + 5.0**0.5) * i
+    dirs = np.column_stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)])
+    hit = geometry.ray_distance(dirs, -dirs)
+    ok = np.isfinite(hit)
+    points, normals = surface_along(geometry, dirs[ok] * (1.0 - hit[ok, None]), -dirs[ok])
+    found = np.isfinite(points).all(axis=1) & np.isfinite(normals).all(axis=1)
+    points, normals = points[found], normals[found]
+    radius = ik.pad_radius_m[finger]
+    mask = np.zeros(4, dtype=bool)
+    mask[finger] = True
+    limit = np.cos(np.radians(FACING_LIMIT_DEG))
+    target = np.zeros((4, 3))
+    facing = np.zeros((4, 3))
+    kept = []
+    tips = []
+    for k in range(points.shape[0]):
+        n_palm = R_obj @ normals[k]
+        target[finger] = object_pos + R_obj @ points[k] - n_palm * radius
+        facing[finger] = n_palm
+        solution = ik.solve(target, q_start, mask, normals_palm=facing, iterations=60)
+        if solution.error_m[finger] > REACH_TOLERANCE_M / 3:
+            continue
+        if float(ik.pad_directions(solution.q)[finger] @ n_palm) < limit:
+            continue
+        kept.append(k)
+        tips.append(target[finger].copy())
+    rows = np.array(kept, dtype=int)
+    return points[rows], normals[rows], np.array(tips).reshape(-1, 3)

@@ -26,18 +26,20 @@ from dexskill.hands import HandModel
 from dexskill.hands.allegro import FINGERS
 from dexskill.hands.hand_model import HandKind
 from dexskill.planning import GraspPlan, plan_grasp
+from dexskill.planning.planner import MIN_LENGTH_M
 from dexskill.sim import load_object
 from dexskill.sim.object_geometry import ObjectGeometry
-from dexskill.sim.objects import ObjectSpec, object_from_dict
+from dexskill.sim.objects import ObjectSpec, Shape, object_from_dict
 from dexskill.sim.world_config import AXIS_ACROSS_FINGERS
 from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import ContactState, PhaseContact, Role, tangent_frames
+from dexskill.skills.phases import ContactState, PhaseContact, Role, SkillContact, tangent_frames
 from dexskill.skills.placement import (
     LINK_OVERLAP_M,
     REACH_TOLERANCE_M,
+    facing_contacts,
     palm_gap_m,
     reachable_shift,
     surface_along,
@@ -88,6 +90,15 @@ UNSOLVED_BRIDGE_S = 0.1
 PALM_SUPPORT_M = 0.012
 """A hand whose palm lies within this below the object can lean it on the palm, as a
 demonstrator's hand did [m] (the object's bounding box, so a round object counts as nearer)."""
+
+ROLL_PASSES = 5
+"""How often a path with rolling contacts is solved again, the roll over the tips added
+(:func:`_rolled_over_m`)."""
+
+ROLL_RELAXATION = 0.6
+"""How far each pass moves the contacts towards the roll it asks for [-]: the roll they ask
+for shrinks as they move (their normals turn with them), so a full step overshoots."""
+
 
 FRICTION_MARGIN = 2.0
 """The plan solves the forces with μ divided by this: a margin against slip [-]."""
@@ -283,6 +294,258 @@ def _contact_weight(t: FloatArray, active: NDArray[np.bool_]) -> FloatArray:
     return weight
 
 
+SUPPORT_GAP_M = 0.003
+"""The least gap between the tip spheres of a pinch and its added support [m]."""
+
+SUPPORT_ADDED = "transfer_support_finger"
+"""The provenance key of a skill to which :func:`with_supporting_finger` added a track."""
+
+
+def with_supporting_finger(
+    skill: Skill,
+    beside: int,
+    point_obj: FloatArray,
+    normal_obj: FloatArray,
+    *,
+    finger: str = "middle",
+) -> Skill:
+    """The skill with one more contact track: ``finger`` at a point of its own, touching as ``beside`` does.
+
+    A two-finger pinch of point contacts holds no moment about the line between them; a
+    hand that pinches with fingertips adds a third, which touches when the track beside it
+    does, with its state, and no demonstrated load: the forces are solved again on the new
+    hand's contacts.
+
+    Args:
+        skill: the skill.
+        beside: the track whose timing and state the new finger takes (the pinch's finger).
+        point_obj: the new contact, object frame [m] (3,); it rides on the object.
+        normal_obj: its inward unit normal, object frame (3,).
+        finger: the new track's finger.
+
+    Returns:
+        The skill with the track appended (index ``len(skill.contacts)``); its provenance
+        names the finger under :data:`SUPPORT_ADDED`.
+
+    Raises:
+        ConfigError: ``beside`` is not a track of the skill.
+    """
+    k = len(skill.contacts)
+    if not 0 <= beside < k:
+        raise ConfigError(f"with_supporting_finger: beside must be a track 0..{k - 1}, got {beside}")
+    mu = skill.contacts[beside].mu
+
+    def append(values: Any, column: Any = None) -> Any:
+        column = values[:, beside] if column is None else column
+        return np.concatenate([values, np.asarray(column)[:, None]], axis=1)
+
+    on = skill.active[:, beside, None]
+    zero_c = np.where(on, 0.0, np.nan) * np.ones((1, 3))
+    points = np.where(on, np.asarray(point_obj, dtype=float)[None, :], np.nan)
+    normals = np.where(on, np.asarray(normal_obj, dtype=float)[None, :], np.nan)
+    phases = tuple(
+        dataclasses.replace(
+            phase,
+            contacts=phase.contacts
+            + tuple(PhaseContact(k, pc.state, pc.slip_obj) for pc in phase.contacts if pc.index == beside),
+        )
+        for phase in skill.phases
+    )
+    return dataclasses.replace(
+        skill,
+        contacts=(*skill.contacts, SkillContact(finger, Role.SUPPORTING, mu)),
+        active=append(skill.active),
+        points_obj=append(skill.points_obj, points),
+        normals_obj=append(skill.normals_obj, normals),
+        state_codes=append(skill.state_codes),
+        slip_obj=append(skill.slip_obj),
+        c=append(skill.c, zero_c),
+        tangents_obj=append(skill.tangents_obj),
+        phases=phases,
+        provenance={**skill.provenance, SUPPORT_ADDED: finger},
+    )
+
+
+def _under_load(skill: Skill, track: int, geometry: ObjectGeometry) -> tuple[FloatArray | None, FloatArray]:
+    """The surface point the skill's load pushes towards, object frame [m], and its inward normal.
+
+    Where a supporting finger carries the weight that a demonstrator's palm took: under the
+    object, along the mean external force while ``track`` touches.
+    """
+    on = skill.active[:, track]
+    force = skill.wrench_obj[on, :3].mean(axis=0) if on.any() else np.zeros(3)
+    size = float(np.linalg.norm(force))
+    if size < 1e-9:
+        return None, np.zeros(3)
+    down = force / size
+    hit = geometry.ray_distance((down * 1.0)[None], (-down)[None])
+    if not np.all(np.isfinite(hit)):
+        return None, np.zeros(3)
+    point, normal = surface_along(geometry, (down * (1.0 - float(hit[0])))[None], (-down)[None])
+    if not np.all(np.isfinite(point)):
+        return None, np.zeros(3)
+    return point[0], normal[0]
+
+
+def _pinch_with_support(
+    skill: Skill,
+    hand: HandModel,
+    geometry: ObjectGeometry,
+    tracks: tuple[int, ...],
+    fingers: tuple[int, ...],
+    pos0: FloatArray,
+    quat0: FloatArray,
+    q_start: FloatArray,
+) -> dict[int, tuple[FloatArray, FloatArray]]:
+    """Contacts for the thumb and the added support of a pinch, where this hand's pads face them.
+
+    The pinch's finger keeps the skill's contact; the thumb goes where its pad faces the
+    surface most nearly against that finger (the pinch's squeeze); the support goes where
+    its pad faces the surface most nearly against the load (under the object), clear of
+    the other two tips. A column keeps the skill's contact where its finger faces no point.
+
+    Returns:
+        The planned point and inward normal, object frame, of each column so placed.
+    """
+    ik = HandIK(hand)
+    R0 = Rotation.from_quat(quat0, scalar_first=True).as_matrix()
+    cols = {FINGERS[f].label: col for col, f in enumerate(fingers)}
+    pinch = cols["index"]
+    on = np.flatnonzero(skill.active[:, tracks[pinch]])
+    sp, _ = surface_along(
+        geometry, skill.points_obj[on[:1], tracks[pinch]], skill.normals_obj[on[:1], tracks[pinch]]
+    )
+    if not np.all(np.isfinite(sp)):
+        return {}
+    force = skill.wrench_obj[on, :3].mean(axis=0)
+    up = -force / max(float(np.linalg.norm(force)), 1e-9)
+    out: dict[int, tuple[FloatArray, FloatArray]] = {}
+    taken: list[FloatArray] = []
+    n_thumb = -up
+    scores_of = (
+        ("thumb", lambda n: float(n @ up)),  # pushing down the least
+        ("index", lambda n: -float(n @ n_thumb)),  # the squeeze against the thumb
+        ("middle", lambda n: -float(n @ n_thumb)),  # beside the index, against the thumb
+    )
+    for label, score_of in scores_of:
+        col = cols[label]
+        f = fingers[col]
+        points, normals, tips = facing_contacts(ik, geometry, f, pos0, R0, q_start)
+        if points.shape[0] == 0:
+            continue
+        clear = np.ones(points.shape[0], dtype=bool)
+        for tip in taken:
+            clear &= np.linalg.norm(tips - tip, axis=1) >= 2 * ik.pad_radius_m[f] + SUPPORT_GAP_M
+        if not clear.any():
+            continue
+        scores = np.where(clear, [score_of(n) for n in normals], -np.inf)
+        best = int(np.argmax(scores))
+        if label == "thumb":
+            n_thumb = normals[best]
+        out[col] = (points[best], normals[best])
+        taken.append(tips[best])
+    return out
+
+
+def _tripod_pose(
+    spec: ObjectSpec, progress: Callable[[str], None] | None
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """Where the Allegro's planned tripod holds a short cylinder: the pose and preshape for its pinch.
+
+    The grasp planner puts index and middle side by side along a cylinder's axis and so
+    plans none on one shorter than :data:`MIN_LENGTH_M`; its tripod on the same cylinder
+    lengthened to that places the object where the thumb and the fingers face it.
+
+    Returns:
+        The object's position [m] (3,) and orientation w x y z (4,), palm frame, and the
+        preshape [rad] (16,); None for another shape, or where no tripod is planned.
+    """
+    if spec.shape is not Shape.CYLINDER or spec.height is None or spec.height >= MIN_LENGTH_M:
+        return None
+    grasp = plan_grasp(
+        dataclasses.replace(spec, name=f"{spec.name}-long", height=MIN_LENGTH_M), progress=progress
+    )
+    if not grasp.feasible or grasp.setup is None:
+        return None
+    setup = grasp.setup
+    return (
+        np.asarray(setup.object_pos, dtype=float),
+        np.asarray(setup.object_quat, dtype=float),
+        np.asarray(setup.q_preshape, dtype=float),
+    )
+
+
+def _rolled_pad(normal_palm: FloatArray, drift_palm: FloatArray, radius_m: float) -> FloatArray:
+    """Where a tip's pad points after it has rolled ``drift_palm`` over the object without slip (3,).
+
+    Rolling without slip moves the contact over the tip's sphere as far as over the object,
+    so the pad (the tip's point that first touched) turns away from the contact's inward
+    normal by the drift over the tip's radius, back along the drift. A pad kept facing the
+    normal would drag the object along instead.
+
+    Args:
+        normal_palm: the contact's inward normal, palm frame (3,).
+        drift_palm: the contact's drift over the object since it began to roll, palm frame [m] (3,).
+        radius_m: the tip's radius [m].
+
+    Returns:
+        The pad's outward direction, palm frame, unit (3,).
+    """
+    along = drift_palm - (drift_palm @ normal_palm) * normal_palm
+    length = float(np.linalg.norm(along))
+    if length < 1e-9:
+        return normal_palm
+    angle = length / radius_m
+    return np.cos(angle) * normal_palm - np.sin(angle) * along / length
+
+
+def _rolled_over_m(
+    ik: HandIK,
+    q: FloatArray,
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    normals_obj: FloatArray,
+    R_t: Rotation,
+    aimed_palm: FloatArray,
+) -> FloatArray:
+    """How far each contact rolls over the object because its pad misses its aim, object frame [m] (m, c, 3).
+
+    A rigid tip sphere whose pad turns by less than it is aimed rolls on the object by the
+    tip's radius times the difference, along it: the object turns past the plan unless the
+    contact moves there (a ball's pad turned back by an angle has rolled forwards by the
+    radius times that angle). Counted from each column's first touching sample; after its
+    last one it keeps the last value, before its first it is zero.
+
+    Args:
+        ik: the hand's kinematics.
+        q: the planned joints [rad] (m, 16).
+        fingers: the finger of each column.
+        active: whether each column touches (m, c).
+        normals_obj: the contacts' inward normals, object frame (m, c, 3).
+        R_t: the object's orientation per sample.
+        aimed_palm: where the plan aimed each pad, palm frame (m, c, 3).
+
+    Returns:
+        The contacts' extra drift over the surface.
+    """
+    m, cols = active.shape
+    out = np.zeros((m, cols, 3))
+    pads = np.array([ik.pad_directions(q[row])[list(fingers)] for row in range(m)])  # (m, c, 3)
+    inverse = R_t.inv()
+    miss = np.zeros((m, cols, 3))
+    for col in range(cols):
+        miss[:, col] = inverse.apply(aimed_palm[:, col] - pads[:, col])
+    miss -= np.einsum("mcj,mcj->mc", miss, normals_obj)[..., None] * normals_obj
+    for col, f in enumerate(fingers):
+        on = np.flatnonzero(active[:, col])
+        if on.size == 0:
+            continue
+        drift = ik.pad_radius_m[f] * (miss[:, col] - miss[on[0], col])
+        out[on[0] :, col] = drift[on[0] :]
+        out[on[-1] + 1 :, col] = drift[on[-1]]
+    return out
+
+
 def skill_object(skill: Skill) -> ObjectSpec:
     """The object a skill was demonstrated on: its recorded description, else the shipped object it names.
 
@@ -344,6 +607,7 @@ def transfer(
     grasp: GraspPlan | None = None,
     progress: Callable[[str], None] | None = None,
     start_shift_m: FloatArray | None = None,
+    stick_slides: bool = False,
 ) -> TransferPlan:
     """Plan ``skill`` for ``hand`` on ``spec`` (the skill's own object when None).
 
@@ -362,6 +626,9 @@ def transfer(
         start_shift_m: start the object this far from the hand's site (or the planned tripod's
             pose, the contacts moving with it), palm frame [m] (3,);
             the plan moves it itself while a link runs into the object.
+        stick_slides: hold each sliding contact's point on the object (its drift while it
+            slides removed); the plan sets it itself on a robot hand where the forces hold
+            only with the slide solved as sticking, so that the fingers do what the forces say.
 
     Returns:
         The plan; ``feasible`` False with the reason when the hand cannot do the skill
@@ -393,6 +660,14 @@ def transfer(
         return cannot(str(exc))
     if len(tracks) < 2:
         return cannot(f"the skill touches with {len(tracks)} contact(s); a grasp needs two")
+    # The Allegro's pinch of thumb and index gets the middle beside the index: two point
+    # contacts hold no moment about their line, a planned tripod does.
+    if placement != "skill" and hand.kind is HandKind.ALLEGRO and set(fingers) == {0, 3}:
+        beside = tracks[fingers.index(0)]
+        point, normal = _under_load(skill, beside, geometry)
+        if point is not None:
+            skill = with_supporting_finger(skill, beside, point, normal)
+            tracks, fingers = assign_fingers(skill)
     plan_skill = skill.resample(period) if period < skill.duration_s else skill
     t = plan_skill.t_s
     m, cols = len(t), len(tracks)
@@ -402,6 +677,11 @@ def transfer(
     preset: dict[int, tuple[FloatArray, FloatArray]] = {}
     dropped: list[tuple[int, str]] = []
     notes: list[str] = []
+    if SUPPORT_ADDED in skill.provenance:
+        added = skill.provenance[SUPPORT_ADDED]
+        notes.append(
+            f"the {added} finger added beside the pinch's as a support, its force solved with the others"
+        )
     # The planner plans a tripod: it serves a skill whose contacts take index, middle and thumb.
     tripod_skill = {0, 1, 3} <= set(fingers)
     own_start = False
@@ -413,9 +693,10 @@ def transfer(
     if use_planner and grasp is not None and (not grasp.feasible or grasp.setup is None):
         if placement == "planner":
             return cannot(f"the grasp planner finds no tripod of {hand.name} for {spec.name}: {grasp.reason}")
-        notes.append(
-            f"the grasp planner finds no tripod for {spec.name} ({grasp.reason}): the skill's contacts"
-        )
+        if SUPPORT_ADDED not in skill.provenance:  # the pinch's own placement says where it goes
+            notes.append(
+                f"the grasp planner finds no tripod for {spec.name} ({grasp.reason}): the skill's contacts"
+            )
         use_planner = False
     if use_planner and grasp is not None and grasp.setup is not None:
         pos0, quat0 = grasp.setup.object_pos + start_shift_m, grasp.setup.object_quat
@@ -447,6 +728,15 @@ def transfer(
         own_start = _demonstrated_start(skill, hand)
         pos0 = pos0 + np.asarray(start_shift_m, dtype=float)
         q_start = _start_posture(hand)
+        if SUPPORT_ADDED in skill.provenance:
+            pose = _tripod_pose(spec, progress)
+            if pose is not None:
+                pos0, quat0, q_start = pose[0] + start_shift_m, pose[1], pose[2]
+                notes.append(
+                    f"the object starts where the planner's tripod holds {spec.name} lengthened to "
+                    f"{MIN_LENGTH_M * 1000:.0f} mm"
+                )
+            preset.update(_pinch_with_support(skill, hand, geometry, tracks, fingers, pos0, quat0, q_start))
 
     # A robot hand's thumb stays on where the demonstrator's let go mid-grasp: the fingers
     # alone, on one side of the object, hold it only against the demonstrator's palm.
@@ -484,6 +774,11 @@ def transfer(
         p_skill = plan_skill.points_obj[:, track]
         n_skill = plan_skill.normals_obj[:, track]
         first, last_row = rows[0], rows[-1]
+        if stick_slides:
+            sliding = plan_skill.state_codes[:, track] == ContactState.SLIDING.code
+            step = np.nan_to_num(np.diff(p_skill, axis=0, prepend=p_skill[:1]))
+            step[~sliding] = 0.0
+            p_skill = p_skill - np.cumsum(step, axis=0)
         # Off contact, a finger waits over the point it will touch, or over the one it left.
         after = (np.arange(m) > last_row)[:, None]
         p_rest = np.where(after, p_skill[last_row], p_skill[first])
@@ -536,69 +831,105 @@ def transfer(
         cols = len(kept)
 
     # Tip paths in the palm and the joints that reach them.
-    pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
-    nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
-    back = ik.pad_radius_m[np.array(fingers)][None, :] + (1.0 - _contact_weight(t, active)) * _clearance_m(
-        active
-    )
-    tips = pts_palm - nrm_palm * back[..., None]
-    q = np.zeros((m, 16))
-    error = np.zeros((m, cols))
-    q_prev = q_seed
-    mask = np.zeros(4, dtype=bool)
-    mask[list(fingers)] = True
-    target = np.zeros((4, 3))
-    facing = np.zeros((4, 3))
     codes = plan_skill.state_codes[:, np.array(tracks)]
+    # A robot's rigid tip sphere rolls as the plan says only if its pad turns as it rolls; the
+    # demonstrator's own soft pad did what the skill recorded.
+    rolling_tips = hand.kind is not HandKind.HUMAN
     moving = active & np.isin(codes, (ContactState.ROLLING.code, ContactState.SLIDING.code))
-    offset = np.zeros((cols, 3))
-    for row in range(m):
-        target[list(fingers)] = tips[row]
-        facing[list(fingers)] = nrm_palm[row]
-        solution = ik.solve(
-            target, q_prev, mask, normals_palm=facing, iterations=60 if row == 0 else WARM_ITERATIONS
-        )
-        if np.max(solution.error_m) > REACH_TOLERANCE_M / 3:
-            retry = ik.solve(target, q_seed, mask, normals_palm=facing, iterations=60)
-            better = retry.error_m < solution.error_m
-            if better.any():
-                merged = solution.q.copy()
-                for finger in np.flatnonzero(better):
-                    merged[4 * finger : 4 * finger + 4] = retry.q[4 * finger : 4 * finger + 4]
-                solution = IKSolution(
-                    merged, np.minimum(solution.error_m, retry.error_m), solution.iterations
-                )
-        # A rolling or sliding contact need not land where the skill's did: the surface point
-        # under the nearest tip is as good, and the contact goes on from there.
-        for col in np.flatnonzero(
-            moving[row] & (solution.error_m[list(fingers)] > REACH_TOLERANCE_M / 3)
-        ).tolist():
-            f = fingers[col]
-            R = R_t[row].as_matrix()
-            reached = R.T @ (ik.tips(solution.q)[f] - object_pos[row])
-            n_obj = normals[row, col]
-            radius = ik.pad_radius_m[f]
-            sp, sn = surface_along(geometry, (reached + n_obj * radius)[None], n_obj[None])
-            if not np.all(np.isfinite(sp)):
-                continue
-            offset[col] += sp[0] - points[row, col]
-            points[row, col], normals[row, col] = sp[0], sn[0]
-            tips[row, col] = object_pos[row] + R @ (sp[0] - sn[0] * radius)
-            nrm_palm[row, col] = R @ sn[0]
-            solution.error_m[f] = float(np.linalg.norm(ik.tips(solution.q)[f] - tips[row, col]))
-        q[row], q_prev = solution.q, solution.q
-        error[row] = solution.error_m[list(fingers)]
-        if row + 1 < m and np.any(offset != 0.0):
-            for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]).tolist():
-                R = R_t[row + 1].as_matrix()
-                sp, sn = surface_along(
-                    geometry, (points[row + 1, col] + offset[col])[None], normals[row + 1, col][None]
-                )
-                if np.all(np.isfinite(sp)):
-                    points[row + 1, col], normals[row + 1, col] = sp[0], sn[0]
-                    radius = ik.pad_radius_m[fingers[col]]
-                    tips[row + 1, col] = object_pos[row + 1] + R @ (sp[0] - sn[0] * radius)
-                    nrm_palm[row + 1, col] = R @ sn[0]
+    rolling = active & (codes == ContactState.ROLLING.code)
+
+    def solve_path(
+        points: FloatArray, normals: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Tips and joints along the contacts (changed where a moving contact lands elsewhere)."""
+        pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
+        nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
+        back = ik.pad_radius_m[np.array(fingers)][None, :] + (
+            1.0 - _contact_weight(t, active)
+        ) * _clearance_m(active)
+        tips = pts_palm - nrm_palm * back[..., None]
+        q = np.zeros((m, 16))
+        error = np.zeros((m, cols))
+        q_prev = q_seed
+        mask = np.zeros(4, dtype=bool)
+        mask[list(fingers)] = True
+        target = np.zeros((4, 3))
+        facing = np.zeros((4, 3))
+        offset = np.zeros((cols, 3))
+        rolled = np.zeros((cols, 3))  # each column's contact drift over the object while rolling [m]
+        aimed = np.zeros((m, cols, 3))  # where each pad is aimed, palm frame
+        for row in range(m):
+            target[list(fingers)] = tips[row]
+            facing[list(fingers)] = nrm_palm[row]
+            if row > 0 and rolling_tips:
+                step = np.where((rolling[row] & active[row - 1])[:, None], points[row] - points[row - 1], 0.0)
+                rolled += np.nan_to_num(step)
+                for col in np.flatnonzero(np.any(rolled != 0.0, axis=1) & active[row]).tolist():
+                    facing[fingers[col]] = _rolled_pad(
+                        nrm_palm[row, col], R_t[row].apply(rolled[col]), ik.pad_radius_m[fingers[col]]
+                    )
+            aimed[row] = facing[list(fingers)]
+            solution = ik.solve(
+                target, q_prev, mask, normals_palm=facing, iterations=60 if row == 0 else WARM_ITERATIONS
+            )
+            if np.max(solution.error_m) > REACH_TOLERANCE_M / 3:
+                retry = ik.solve(target, q_seed, mask, normals_palm=facing, iterations=60)
+                better = retry.error_m < solution.error_m
+                if better.any():
+                    merged = solution.q.copy()
+                    for finger in np.flatnonzero(better):
+                        merged[4 * finger : 4 * finger + 4] = retry.q[4 * finger : 4 * finger + 4]
+                    solution = IKSolution(
+                        merged, np.minimum(solution.error_m, retry.error_m), solution.iterations
+                    )
+            # A rolling or sliding contact need not land where the skill's did: the surface point
+            # under the nearest tip is as good, and the contact goes on from there.
+            for col in np.flatnonzero(
+                moving[row] & (solution.error_m[list(fingers)] > REACH_TOLERANCE_M / 3)
+            ).tolist():
+                f = fingers[col]
+                R = R_t[row].as_matrix()
+                reached = R.T @ (ik.tips(solution.q)[f] - object_pos[row])
+                n_obj = normals[row, col]
+                radius = ik.pad_radius_m[f]
+                sp, sn = surface_along(geometry, (reached + n_obj * radius)[None], n_obj[None])
+                if not np.all(np.isfinite(sp)):
+                    continue
+                offset[col] += sp[0] - points[row, col]
+                points[row, col], normals[row, col] = sp[0], sn[0]
+                tips[row, col] = object_pos[row] + R @ (sp[0] - sn[0] * radius)
+                nrm_palm[row, col] = R @ sn[0]
+                solution.error_m[f] = float(np.linalg.norm(ik.tips(solution.q)[f] - tips[row, col]))
+            q[row], q_prev = solution.q, solution.q
+            error[row] = solution.error_m[list(fingers)]
+            if row + 1 < m and np.any(offset != 0.0):
+                for col in np.flatnonzero(np.any(offset != 0.0, axis=1) & active[row + 1]).tolist():
+                    R = R_t[row + 1].as_matrix()
+                    sp, sn = surface_along(
+                        geometry, (points[row + 1, col] + offset[col])[None], normals[row + 1, col][None]
+                    )
+                    if np.all(np.isfinite(sp)):
+                        points[row + 1, col], normals[row + 1, col] = sp[0], sn[0]
+                        radius = ik.pad_radius_m[fingers[col]]
+                        tips[row + 1, col] = object_pos[row + 1] + R @ (sp[0] - sn[0] * radius)
+                        nrm_palm[row + 1, col] = R @ sn[0]
+        return points, normals, tips, q, error, aimed
+
+    points, normals, tips, q, error, aimed = solve_path(points, normals)
+    if rolling_tips and rolling.any():
+        # The contacts roll over the rigid tips by as much as each pad misses its aim:
+        # planned so, the fingers turn the object as far as the skill did, not farther.
+        base_points = points.copy()
+        for _ in range(ROLL_PASSES):
+            rolled_m = _rolled_over_m(ik, q, fingers, active, normals, R_t, aimed)
+            wanted = base_points + rolled_m
+            moved = points + ROLL_RELAXATION * (wanted - points)
+            p_new, n_new = surface_along(geometry, moved.reshape(-1, 3), normals.reshape(-1, 3))
+            p_new, n_new = p_new.reshape(m, cols, 3), n_new.reshape(m, cols, 3)
+            good = np.isfinite(p_new).all(axis=2, keepdims=True)
+            points, normals, tips, q, error, aimed = solve_path(
+                np.where(good, p_new, points), np.where(good, n_new, normals)
+            )
     compliance = np.zeros((m, cols, 4, 3))
     for row in range(m):
         for col, f in enumerate(fingers):
@@ -616,6 +947,7 @@ def transfer(
             grasp=grasp,
             progress=progress,
             start_shift_m=shift_m,
+            stick_slides=stick_slides,
         )
 
     # The links, not only the pads: where one runs into the object, start the object farther
@@ -719,7 +1051,27 @@ def transfer(
         )
         fixed_rows = still_short & np.isfinite(stuck.c[:, :, 0]).all(axis=1, where=active)
         if fixed_rows.any():
+            if not stick_slides and hand.kind is not HandKind.HUMAN:
+                # A slide the forces cannot carry is no slide: a finger that drags its pad along
+                # the object anyway pushes it with friction the balance does not have (a thumb
+                # sliding along a roller's axis tilts the roller about its cross axis).
+                stuck_plan = transfer(
+                    skill,
+                    hand,
+                    spec=spec,
+                    period_s=period_s,
+                    f0_n=f0_n,
+                    placement=placement,
+                    grasp=grasp,
+                    progress=progress,
+                    start_shift_m=start_shift_m,
+                    stick_slides=True,
+                )
+                if stuck_plan.feasible:
+                    return dataclasses.replace(stuck_plan, seconds=time.perf_counter() - started)
             notes.append(f"sliding contacts solved as sticking for {fixed_rows.sum() * period:.2f} s")
+            if stick_slides:
+                notes.append("their points held on the object while the skill's slid")
     two_or_more = active.sum(axis=1) >= 2
     # A grip that needs more than LEANING_FORCE_N is no grip: an ill-posed balance, not a target.
     absurd = two_or_more & (np.where(active, np.nan_to_num(forces.c[:, :, 0]), 0.0) > LEANING_FORCE_N).any(
