@@ -8,6 +8,7 @@ acceptance's bounds: 5 mm, 5° and 0.5 N RMS on a robot hand, 2 mm and 2° on th
 demonstrator's own.
 
     python bench/transfer_table.py [--seed 0] [--users 5] [--hands human,allegro,leap] [--cache DIR]
+        [--keep-support pen]
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ def main() -> None:
     parser.add_argument("--skills", default=",".join(SKILLS))
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--per-run", action="store_true", help="each run's errors over time")
+    parser.add_argument(
+        "--keep-support",
+        default="",
+        help="skills whose object stays on its support all through, as demonstrated (e.g. pen)",
+    )
     args = parser.parse_args()
     cache = args.cache or Path(tempfile.mkdtemp(prefix="transfer-table-"))
     cache.mkdir(parents=True, exist_ok=True)
@@ -81,7 +87,8 @@ def main() -> None:
         for index in range(args.users):
             skill = skill_of(name, index, seed=args.seed, users=args.users, cache=cache)
             for hand in args.hands.split(","):
-                run = run_skill(skill, hand_for(skill, hand))
+                kept = name in args.keep_support.split(",")
+                run = run_skill(skill, hand_for(skill, hand), keep_support=kept)
                 doc = run.to_json()
                 notes = doc.pop("plan").get("notes", [])
                 doc.update(user=index, met=met(doc, hand), notes=notes)

@@ -148,7 +148,12 @@ def _relative(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
 
 
 def _release_time(plan: TransferPlan) -> float:
-    """When the support lets go: every column that ever touches has touched for :data:`RELEASE_DELAY_S`."""
+    """When the support lets go: every column that ever touches has touched for :data:`RELEASE_DELAY_S`.
+
+    Never, for a plan whose object stays on its support (``support_kept``).
+    """
+    if plan.support_kept:
+        return float("inf")
     touching = plan.active.sum(axis=1)
     full = np.flatnonzero(touching == touching.max())
     return float(plan.t_s[full[0]]) + RELEASE_DELAY_S
@@ -375,7 +380,7 @@ def execute(
         gone = after_step(
             t,
             now,
-            bool(carried[i]),
+            bool(carried[i]) or plan.support_kept,  # a grip on a supported object can be lost too
             active,
             measured,
             touch_since,

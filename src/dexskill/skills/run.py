@@ -104,6 +104,7 @@ def run_skill(
     spec: ObjectSpec | None = None,
     seed: int = 0,
     placement: str = "auto",
+    keep_support: bool = False,
     progress: Callable[[float], None] | None = None,
     observer: Callable[[World], None] | None = None,
 ) -> SkillRun:
@@ -115,6 +116,8 @@ def run_skill(
         spec: the object; the skill's own when None.
         seed: the tactile noise's seed.
         placement: how the contacts are placed (:func:`dexskill.skills.transfer.transfer`).
+        keep_support: the object stays on its support all through, as the demonstration's
+            did (:func:`dexskill.skills.transfer.transfer`).
         progress: called with the fraction of the run done.
         observer: called with the world after every control period.
 
@@ -124,7 +127,7 @@ def run_skill(
     Raises:
         ConfigError: an object that cannot be loaded or built.
     """
-    plan = transfer(skill, hand, spec=spec, placement=placement)
+    plan = transfer(skill, hand, spec=spec, placement=placement, keep_support=keep_support)
     if not plan.feasible:
         return SkillRun(plan, None)
     return SkillRun(plan, execute(plan, seed=seed, progress=progress, observer=observer))

@@ -91,7 +91,7 @@ PALM_SUPPORT_M = 0.012
 """A hand whose palm lies within this below the object can lean it on the palm, as a
 demonstrator's hand did [m] (the object's bounding box, so a round object counts as nearer)."""
 
-ROLL_PASSES = 5
+ROLL_PASSES = 4
 """How often a path with rolling contacts is solved again, the roll over the tips added
 (:func:`_rolled_over_m`)."""
 
@@ -139,6 +139,8 @@ class TransferPlan:
         no_margin_s: how long the forces hold only with the full friction estimate, no
             margin (:data:`FRICTION_MARGIN`) [s].
         notes: how the placement was chosen where it was not the default.
+        support_kept: the object stays on the world's support all through (``keep_support``):
+            the fingers grip and move on it, and the support carries what they do not.
     """
 
     skill: str
@@ -165,6 +167,7 @@ class TransferPlan:
     tip_compliance: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 4, 3)))
     no_margin_s: float = 0.0
     notes: tuple[str, ...] = ()
+    support_kept: bool = False
 
     @property
     def duration_s(self) -> float:
@@ -198,6 +201,7 @@ class TransferPlan:
             )
             doc["no_margin_s"] = round(self.no_margin_s, 3)
             doc["notes"] = list(self.notes)
+            doc["support_kept"] = self.support_kept
             doc["dropped"] = [{"track": track, "reason": why} for track, why in self.dropped]
         return doc
 
@@ -607,7 +611,7 @@ def transfer(
     grasp: GraspPlan | None = None,
     progress: Callable[[str], None] | None = None,
     start_shift_m: FloatArray | None = None,
-    stick_slides: bool = False,
+    keep_support: bool = False,
 ) -> TransferPlan:
     """Plan ``skill`` for ``hand`` on ``spec`` (the skill's own object when None).
 
@@ -626,9 +630,11 @@ def transfer(
         start_shift_m: start the object this far from the hand's site (or the planned tripod's
             pose, the contacts moving with it), palm frame [m] (3,);
             the plan moves it itself while a link runs into the object.
-        stick_slides: hold each sliding contact's point on the object (its drift while it
-            slides removed); the plan sets it itself on a robot hand where the forces hold
-            only with the slide solved as sticking, so that the fingers do what the forces say.
+        keep_support: the object stays on its support, as a demonstration did whose object
+            lay on one (the pen of seed 000 §4.2, pressed from above at μ 0.25, which no
+            fingertip grip holds): where no grip of the fingertips balances the load, each
+            touching contact gets the plan's least force and the support carries the rest.
+            A skill does not record its object's support; the caller says so.
 
     Returns:
         The plan; ``feasible`` False with the reason when the hand cannot do the skill
@@ -764,6 +770,16 @@ def transfer(
     object_pos = pos0 + R0.apply(plan_skill.object_pos_m)
     object_quat = R_t.as_quat(scalar_first=True)
 
+    # A robot's rigid fingertip under position control does not slide on an object it carries:
+    # the executor regulates normal forces, not slide friction, and a dragged pad pushes the
+    # object (a thumb sliding along a roller's axis tilts it 5° about its cross axis). On the
+    # starter skills the forces of every such slide held only as sticking anyway.
+    stick_slides = hand.kind is not HandKind.HUMAN and not keep_support
+    slid = stick_slides and bool(
+        np.any(plan_skill.state_codes[:, np.array(tracks)] == ContactState.SLIDING.code)
+    )
+    if slid:
+        notes.append("the skill's sliding contacts stick: their points held on the object")
     # Contacts: the skill's point of each track moved onto this object, then its drift over the surface.
     points = np.full((m, cols, 3), np.nan)
     normals = np.full((m, cols, 3), np.nan)
@@ -774,7 +790,7 @@ def transfer(
         p_skill = plan_skill.points_obj[:, track]
         n_skill = plan_skill.normals_obj[:, track]
         first, last_row = rows[0], rows[-1]
-        if stick_slides:
+        if stick_slides:  # the contact holds its point on the object: its drift while sliding removed
             sliding = plan_skill.state_codes[:, track] == ContactState.SLIDING.code
             step = np.nan_to_num(np.diff(p_skill, axis=0, prepend=p_skill[:1]))
             step[~sliding] = 0.0
@@ -916,24 +932,6 @@ def transfer(
         return points, normals, tips, q, error, aimed
 
     points, normals, tips, q, error, aimed = solve_path(points, normals)
-    if rolling_tips and rolling.any():
-        # The contacts roll over the rigid tips by as much as each pad misses its aim:
-        # planned so, the fingers turn the object as far as the skill did, not farther.
-        base_points = points.copy()
-        for _ in range(ROLL_PASSES):
-            rolled_m = _rolled_over_m(ik, q, fingers, active, normals, R_t, aimed)
-            wanted = base_points + rolled_m
-            moved = points + ROLL_RELAXATION * (wanted - points)
-            p_new, n_new = surface_along(geometry, moved.reshape(-1, 3), normals.reshape(-1, 3))
-            p_new, n_new = p_new.reshape(m, cols, 3), n_new.reshape(m, cols, 3)
-            good = np.isfinite(p_new).all(axis=2, keepdims=True)
-            points, normals, tips, q, error, aimed = solve_path(
-                np.where(good, p_new, points), np.where(good, n_new, normals)
-            )
-    compliance = np.zeros((m, cols, 4, 3))
-    for row in range(m):
-        for col, f in enumerate(fingers):
-            compliance[row, col] = ik.jacobian(q[row], f).T / ik.kp[4 * f : 4 * f + 4, None]
 
     def replanned(shift_m: FloatArray) -> TransferPlan:
         """This transfer again, with the object's start moved by ``shift_m``."""
@@ -947,7 +945,7 @@ def transfer(
             grasp=grasp,
             progress=progress,
             start_shift_m=shift_m,
-            stick_slides=stick_slides,
+            keep_support=keep_support,
         )
 
     # The links, not only the pads: where one runs into the object, start the object farther
@@ -996,6 +994,25 @@ def transfer(
             f"({error[row, col] * 1000:.1f} mm short)"
         )
 
+    if rolling_tips and rolling.any():
+        # The contacts roll over the rigid tips by as much as each pad misses its aim:
+        # planned so, the fingers turn the object as far as the skill did, not farther.
+        base_points = points.copy()
+        for _ in range(ROLL_PASSES):
+            rolled_m = _rolled_over_m(ik, q, fingers, active, normals, R_t, aimed)
+            wanted = base_points + rolled_m
+            moved = points + ROLL_RELAXATION * (wanted - points)
+            p_new, n_new = surface_along(geometry, moved.reshape(-1, 3), normals.reshape(-1, 3))
+            p_new, n_new = p_new.reshape(m, cols, 3), n_new.reshape(m, cols, 3)
+            good = np.isfinite(p_new).all(axis=2, keepdims=True)
+            points, normals, tips, q, error, aimed = solve_path(
+                np.where(good, p_new, points), np.where(good, n_new, normals)
+            )
+    compliance = np.zeros((m, cols, 4, 3))
+    for row in range(m):
+        for col, f in enumerate(fingers):
+            compliance[row, col] = ik.jacobian(q[row], f).T / ik.kp[4 * f : 4 * f + 4, None]
+
     # The internal forces on the new contacts: the skill's wrench, scaled to this object's mass.
     mass_ratio = spec.mass_kg / skill.mass_kg if skill.mass_kg else 1.0
     wrench = plan_skill.wrench_obj * mass_ratio
@@ -1005,6 +1022,8 @@ def transfer(
             phase.t1_s,
             tuple(
                 PhaseContact(tracks.index(pc.index), pc.state, pc.slip_obj)
+                if not (stick_slides and pc.state is ContactState.SLIDING)
+                else PhaseContact(tracks.index(pc.index), ContactState.FIXED)
                 for pc in phase.contacts
                 if pc.index in tracks
             )
@@ -1051,27 +1070,8 @@ def transfer(
         )
         fixed_rows = still_short & np.isfinite(stuck.c[:, :, 0]).all(axis=1, where=active)
         if fixed_rows.any():
-            if not stick_slides and hand.kind is not HandKind.HUMAN:
-                # A slide the forces cannot carry is no slide: a finger that drags its pad along
-                # the object anyway pushes it with friction the balance does not have (a thumb
-                # sliding along a roller's axis tilts the roller about its cross axis).
-                stuck_plan = transfer(
-                    skill,
-                    hand,
-                    spec=spec,
-                    period_s=period_s,
-                    f0_n=f0_n,
-                    placement=placement,
-                    grasp=grasp,
-                    progress=progress,
-                    start_shift_m=start_shift_m,
-                    stick_slides=True,
-                )
-                if stuck_plan.feasible:
-                    return dataclasses.replace(stuck_plan, seconds=time.perf_counter() - started)
             notes.append(f"sliding contacts solved as sticking for {fixed_rows.sum() * period:.2f} s")
-            if stick_slides:
-                notes.append("their points held on the object while the skill's slid")
+
     two_or_more = active.sum(axis=1) >= 2
     # A grip that needs more than LEANING_FORCE_N is no grip: an ill-posed balance, not a target.
     absurd = two_or_more & (np.where(active, np.nan_to_num(forces.c[:, :, 0]), 0.0) > LEANING_FORCE_N).any(
@@ -1107,13 +1107,20 @@ def transfer(
     if bridged.any():
         notes.append(f"the balance bridged over {bridged.sum()} sample(s) from their neighbours")
         unsolved &= ~bridged
+    if unsolved.any() and keep_support:
+        notes.append(
+            f"the support carries the load for {unsolved.sum() * period:.2f} s, the fingers at "
+            f"{f0:g} N where their grip alone balances nothing"
+        )
+        unsolved[:] = False
     if unsolved.any():
         row = int(np.flatnonzero(unsolved)[0])
         if leaning[row]:
             return cannot(
                 f"the demonstration leaned on the palm or links at t = {t[row]:.2f} s, and no grip on "
                 f"{hand.name}'s fingertips alone carries the load there (its palm is "
-                f"{palm_gap * 1000:.0f} mm below the object)"
+                f"{palm_gap * 1000:.0f} mm below the object; an object that stayed on its support "
+                "runs with keep_support)"
             )
         return cannot(
             f"no grip on {hand.name}'s contacts balances the skill's load at t = {t[row]:.2f} s "
@@ -1151,4 +1158,5 @@ def transfer(
         compliance,
         no_margin_s,
         tuple(notes),
+        keep_support,
     )
