@@ -818,6 +818,23 @@ def transfer(
     shift, normals_new, short, q_seed = reachable_shift(
         ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start, clearance
     )
+    if hand.kind is not HandKind.HUMAN and np.any(short > REACH_TOLERANCE_M):
+        # A robot finger that reaches nothing near the skill's contact takes the faced surface
+        # point nearest it (the Allegro's thumb opposes from the palm's side, not the human's).
+        faced = dict(preset)
+        for col in np.flatnonzero(short > REACH_TOLERANCE_M).tolist():
+            first = firsts[col]
+            candidates, inward, _ = facing_contacts(
+                ik, geometry, fingers[col], object_pos[first], R_t[first].as_matrix(), q_start
+            )
+            if candidates.shape[0]:
+                best = int(np.argmin(np.linalg.norm(candidates - points[first, col], axis=1)))
+                faced[col] = (candidates[best], inward[best])
+        if len(faced) > len(preset):
+            shift, normals_new, short, q_seed = reachable_shift(
+                ik, geometry, fingers, firsts, points, normals, object_pos, R_t, faced, q_start, clearance
+            )
+            notes.append("a finger short of the skill's contact takes the nearest point its pad faces")
     for col in range(cols):
         first = firsts[col]
         p_new, n_new = points[first, col] + shift[col], normals_new[col]
