@@ -29,10 +29,11 @@ from dexskill.skills import (
     transfer,
 )
 from dexskill.skills.clearance import LinkClearance
+from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.phases import Role
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N
+from dexskill.skills.transfer import PLAN_F0_N, _rolled_over_m, _rolled_pad, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -180,6 +181,45 @@ def test_the_allegro_rolls_from_off_its_tripod_so_the_thumb_reaches_the_whole_pa
     solved = np.isfinite(plan.residual)
     grasped = plan.active.sum(axis=1) >= 2
     assert solved[grasped].mean() > 0.9 and np.all(plan.residual[solved] < 1e-8)  # W c = −f
+    # The thumb's slide along the axis sticks (dragged, it tilted the roller about its cross
+    # axis) and the contacts roll over the rigid tips: the roll within the acceptance.
+    assert any("sliding contacts stick" in note for note in plan.notes)
+    result = execute(plan)
+    assert result.completed and not result.dropped, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.force_error_rms_n <= 0.5
+
+
+def test_a_pad_aimed_to_roll_that_stays_unrolls_the_contact_by_its_drift() -> None:
+    """Two paths agree: the pad a roll of drift d aims (_rolled_pad), and the roll a missed aim makes.
+
+    A pad aimed as if its tip had rolled d over the object, that kept facing the contact
+    instead, has not rolled: the contact moves back by d (to first order in d / r).
+    """
+    ik = HandIK(ALLEGRO)
+    fingers = (0, 3)
+    pads = ik.pad_directions(ALLEGRO.home_pose)[list(fingers)]
+    q = np.tile(ALLEGRO.home_pose, (3, 1))
+    normals = np.tile(pads, (3, 1, 1))  # inward normals the pads face exactly (palm = object frame)
+    aimed = normals.copy()
+    drift = np.zeros((len(fingers), 3))
+    for col in range(len(fingers)):
+        along = np.cross(pads[col], [0.0, 1.0, 0.0])
+        drift[col] = 0.0005 * along / np.linalg.norm(along)
+        aimed[2, col] = _rolled_pad(pads[col], drift[col], ik.pad_radius_m[fingers[col]])
+    touching = np.ones((3, len(fingers)), dtype=bool)
+    rolled = _rolled_over_m(ik, q, fingers, touching, normals, Rotation.identity(3), aimed)
+    np.testing.assert_allclose(rolled[2], -drift, atol=1e-6)
+    np.testing.assert_allclose(rolled[:2], 0.0, atol=1e-12)
+
+
+def test_an_object_kept_on_its_support_is_never_released(allegro_plan: TransferPlan) -> None:
+    kept = dataclasses.replace(allegro_plan, support_kept=True)
+    result = execute(kept)
+    assert result.completed and not result.dropped, result.reason
+    assert not result.carried.any()  # the support held it all through
+    assert result.position_rms_mm < 0.5  # the object stays where the support has it
+    assert kept.to_json()["support_kept"] is True
 
 
 def test_the_allegro_carries_the_object_along_the_skill(allegro_plan: TransferPlan) -> None:
@@ -225,12 +265,44 @@ def test_the_leap_pinches_and_places_with_links_clear_of_the_puck(pinch: Skill) 
     assert result.force_error_rms_n <= 0.5
 
 
-def test_the_allegro_cannot_pinch_the_puck_and_says_why(pinch: Skill) -> None:
+def test_the_allegro_pinches_the_puck_with_the_middle_added_and_places_it(pinch: Skill) -> None:
+    """Thumb and index alone hold no moment about their line: the middle joins, each pad facing the puck."""
     plan = transfer(pinch, ALLEGRO)
-    assert not plan.feasible
-    assert plan.reason is not None and (
-        "leaned on the palm" in plan.reason or "reaches no point" in plan.reason
-    )
+    _check_physics(plan)
+    assert sorted(plan.fingers) == [0, 1, 3]
+    added = plan.fingers.index(1)
+    assert plan.tracks[added] == len(pinch.contacts)  # a track of the transfer's own, not the skill's
+    index = plan.fingers.index(0)
+    np.testing.assert_array_equal(plan.active[:, added], plan.active[:, index])
+    assert any("middle finger added" in note for note in plan.notes)
+    ik = HandIK(ALLEGRO)
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True)
+    for row in np.flatnonzero(plan.active.all(axis=1))[::10]:
+        pads = ik.pad_directions(plan.q[row])[list(plan.fingers)]
+        inward = R[row].apply(plan.normals_obj[row])
+        facing_deg = np.degrees(np.arccos(np.clip(np.einsum("cj,cj->c", pads, inward), -1.0, 1.0)))
+        assert facing_deg.max() < 35.0  # on the sensing area, not its rim
+    result = execute(plan)
+    assert result.completed and not result.dropped, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.force_error_rms_n <= 0.5
+    assert result.carried.any()
+
+
+def test_the_supporting_track_touches_with_the_pinch_and_carries_no_shown_load(pinch: Skill) -> None:
+    index = next(i for i, c in enumerate(pinch.contacts) if c.finger == "index")
+    point, normal = np.array([0.0, -0.031, 0.0]), np.array([0.0, 1.0, 0.0])
+    wider = with_supporting_finger(pinch, index, point, normal)
+    k = len(pinch.contacts)
+    assert wider.contacts[k].finger == "middle" and wider.contacts[k].role is Role.SUPPORTING
+    np.testing.assert_array_equal(wider.active[:, k], pinch.active[:, index])
+    np.testing.assert_array_equal(wider.state_codes[:, k], pinch.state_codes[:, index])
+    np.testing.assert_array_equal(wider.points_obj[wider.active[:, k], k][0], point)
+    assert np.all(wider.c[wider.active[:, k], k] == 0.0) and np.all(np.isnan(wider.c[~wider.active[:, k], k]))
+    for before, after in zip(pinch.phases, wider.phases, strict=True):
+        assert (before.state_of(index) is None) == (after.state_of(k) is None)
+    with pytest.raises(ConfigError, match="beside must be a track"):
+        with_supporting_finger(pinch, k, point, normal)
 
 
 def test_a_finger_that_reaches_nothing_leaves_its_load_to_the_others(skill: Skill) -> None:

@@ -100,6 +100,10 @@ ROLL_RELAXATION = 0.6
 for shrinks as they move (their normals turn with them), so a full step overshoots."""
 
 
+FACING_FALLBACK_M = 0.08
+"""A robot finger that falls short of the skill's contact by less than this looks for the
+nearest point its pad faces (:func:`dexskill.skills.placement.facing_contacts`) [m]."""
+
 FRICTION_MARGIN = 2.0
 """The plan solves the forces with μ divided by this: a margin against slip [-]."""
 
@@ -818,11 +822,12 @@ def transfer(
     shift, normals_new, short, q_seed = reachable_shift(
         ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start, clearance
     )
-    if hand.kind is not HandKind.HUMAN and np.any(short > REACH_TOLERANCE_M):
+    near_miss = (short > REACH_TOLERANCE_M) & (short < FACING_FALLBACK_M)
+    if hand.kind is not HandKind.HUMAN and near_miss.any():
         # A robot finger that reaches nothing near the skill's contact takes the faced surface
         # point nearest it (the Allegro's thumb opposes from the palm's side, not the human's).
         faced = dict(preset)
-        for col in np.flatnonzero(short > REACH_TOLERANCE_M).tolist():
+        for col in np.flatnonzero(near_miss).tolist():
             first = firsts[col]
             candidates, inward, _ = facing_contacts(
                 ik, geometry, fingers[col], object_pos[first], R_t[first].as_matrix(), q_start
