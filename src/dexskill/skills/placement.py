@@ -268,7 +268,7 @@ def facing_contacts(
     R_obj: FloatArray,
     q_start: FloatArray,
     *,
-    samples: int = 200,
+    samples: int = 400,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The surface points ``finger`` reaches with its pad facing them, the object where it starts.
 
