@@ -320,3 +320,72 @@ def test_a_thumb_closing_along_its_pad_holds_what_closing_towards_the_fingers_le
     held = hold_trial(spec, along, hold_s=3.0)
     assert not slid and slid.slip_m > 1e-3
     assert held and held.slip_m <= 1e-3
+
+
+# The tripod that random object 21 (seed 0, a body of revolution) was held by and turned only 5.8°
+# (PLANNER_VERSION 8): the middle turned with its joints 6 and 7 on their stops.
+REVOLUTION_21_PARAMS = TripodParams(
+    0.09632174206219024,
+    0.008112280031699554,
+    0.31567077392701515,
+    -0.15471242645562383,
+    1.3509662922359023,
+    -0.17132959169113376,
+    -0.07327016566830542,
+    0.006842791724377201,
+    0.0,
+)
+
+
+def test_a_tripod_whose_finger_would_turn_on_two_joint_stops_is_not_allowed() -> None:
+    from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
+    from dexskill.planning.mechanics import MIN_JOINT_MARGIN_RAD
+    from dexskill.sim.random_objects import random_objects
+
+    spec = random_objects(22, 0)[21]
+    judge = TripodJudge(spec)
+    tripod = design_tripod(judge.geometry, REVOLUTION_21_PARAMS)
+    assert not isinstance(tripod, str)
+    # Every other limit holds: planner version 8 allowed it, and the world held it 3 s.
+    violations = judge.assess(tripod).violations
+    assert {k: v for k, v in violations.items() if v > 0} == {
+        "a finger would turn at its joint limits": pytest.approx(1.0 - tripod.held_pitch_margin_rad / 0.05)
+    }
+    assert tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD
+    # As the rotation run found: the closed middle already rests on two stops, joint 6 at its
+    # upper limit and joint 7 at its lower (the planned preshape's nearest-to-square-on pitch).
+    closed = tripod.q_reach[0]
+    assert UPPER_LIMITS[6] - closed[6] < MIN_JOINT_MARGIN_RAD and closed[7] - LOWER_LIMITS[7] < 1e-9
+
+
+# A tripod of random object 32 (seed 0, a 73.5-mm box at friction 0.5) from the planner's wider
+# round: its axis tilted off the turning axis and the thumb's joint 12 below its limit.
+BOX_32_PARAMS = (
+    *(0.09196243649456247, -0.0014870267714928288, 0.19518596021480825, 0.023135648987351164),
+    *(1.1500264788495305, 0.34696397261139483, -0.15390155832765604, -0.0007734729970085147),
+    *(2.9082672804985554, -0.26620171209315724, 0.10099481869850199, 1.1471632376415002),
+)
+
+
+def test_the_wider_round_tilts_the_object_so_the_thumb_meets_a_box_face_on_its_pad() -> None:
+    from dexskill.planning.planner import _bounds
+    from dexskill.planning.tripod import THUMB_ROTATION_RAD
+    from dexskill.sim.random_objects import random_objects
+
+    spec = random_objects(33, 0)[32]
+    judge = TripodJudge(spec)
+    tilted = TripodParams.from_vector(np.array(BOX_32_PARAMS))
+    low, high = _bounds(spec, judge.geometry, wide=True)
+    assert np.all(tilted.vector() >= low) and np.all(tilted.vector() <= high)
+    first_low, first_high = _bounds(spec, judge.geometry)
+    assert np.all(first_low[9:] == first_high[9:])  # the first round keeps the axis and the thumb
+    tripod = design_tripod(judge.geometry, tilted)
+    assert not isinstance(tripod, str)
+    assessment = judge.assess(tripod)
+    assert assessment.violation == 0.0 and assessment.epsilon > 0.0
+    half = np.array([7.6e-3, 15.2e-3]) - np.array([2.5e-3, 5e-3])  # the strict margins hold
+    assert all(np.all(np.abs(c.pad_offset_m) <= half) for c in tripod.contacts)
+    flat = dataclasses.replace(
+        tilted, tilt_across_rad=0.0, tilt_out_rad=0.0, thumb_rotation_rad=THUMB_ROTATION_RAD
+    )
+    assert judge.assess(design_tripod(judge.geometry, flat)).violation > 0.0

@@ -26,10 +26,19 @@ MIN_PAD_CLEARANCE_M = 0.002
 """Closest a pad may come to the object in the preshape [m]: the hand closes onto it."""
 PATCH_MARGIN_M = np.array([0.0025, 0.005])
 """Room the contact patch needs inside the sensing area, across and along [m]."""
+WIDE_PATCH_MARGIN_M = np.array([0.0016, 0.005])
+"""The margin of the planner's wider rounds (`TripodJudge.widen`) [m]: a contact up to 6.0 mm
+across, on the outer texel column (3.8–7.6 mm, its centre 5.7 mm). The world counts a contact's
+force to 9.5 mm across, so the tactile sum still reads all of it; the barycentre reads such a
+contact about 1.5 mm nearer the centre (at 5 N; 0.9 mm at the 5.1 mm `PATCH_MARGIN_M` allows).
+Along, the margin is the room to roll while turning, and stays."""
 MAX_GAP_ERROR_M = 0.002
 """Largest difference of a pad's start gap from `GAP_M` where the surface curves under it [m]."""
 MIN_JOINT_MARGIN_RAD = 0.05
-"""Joints of the tripod that move while it rotates keep this much from their limits [rad]."""
+"""All but one of index's and of middle's in-plane joints keep this much from their limits [rad],
+turned as the rotation controller turns them (`Tripod.held_pitch_margin_rad`): random object 21
+of seed 0 was held with its middle's joints 6 and 7 on their stops; it could not press and
+stopped both turns at its weak grip."""
 TORSION_MU_M = 0.005
 """Torsional friction of a pad's contact [m], as the world's pads have."""
 WORST_FRICTION_SCALE = 0.7
@@ -109,6 +118,12 @@ class TripodJudge:
         self._qpos = ids.object_qpos
         self._fromto = np.zeros(6)
         self._last_placement: tuple[tuple[bytes, ...], _Placement] | None = None
+        self.patch_margin_m = PATCH_MARGIN_M
+
+    def widen(self) -> None:
+        """Allow contacts out to `WIDE_PATCH_MARGIN_M` across (the rounds after one with none allowed)."""
+        self.patch_margin_m = WIDE_PATCH_MARGIN_M
+        self._last_placement = None
 
     def clearances(self, tripod: Tripod) -> tuple[float, float]:
         """The smallest distance [m] from the object to a link, and to a pad, in the preshape.
@@ -207,7 +222,7 @@ class TripodJudge:
             kept, travel, links, pads = self._last_placement[1]
             return dict(kept), travel, links, pads
         violations: dict[str, float] = {}
-        travel = np.array([pad_travel_m(c.pad_offset_m) - PATCH_MARGIN_M for c in tripod.contacts])
+        travel = np.array([pad_travel_m(c.pad_offset_m) - self.patch_margin_m for c in tripod.contacts])
         half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
         violations["a contact lies off its pad's sensing area"] = float(
             np.sum(np.maximum(0.0, -travel) / half)
@@ -253,6 +268,9 @@ class TripodJudge:
                 joint_margin_rad=margin,
                 violations=violations,
             )
+        violations["a finger would turn at its joint limits"] = min(
+            1.0, max(0.0, MIN_JOINT_MARGIN_RAD - tripod.held_pitch_margin_rad) / MIN_JOINT_MARGIN_RAD
+        )
         quality = ferrari_canny_l1(self.contacts(tripod, WORST_FRICTION_SCALE))
         violations["no force closure"] = 0.0 if quality.force_closure else 1.0
         floor, thumb = self.statics(tripod)

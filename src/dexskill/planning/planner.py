@@ -31,7 +31,7 @@ from dexskill.planning.mechanics import (
 from dexskill.planning.plan import Acceptance, GraspPlan, cache_dir, plan_key
 from dexskill.planning.setup import GraspSetup
 from dexskill.planning.trial import hold_trial
-from dexskill.planning.tripod import Tripod, TripodParams, design_tripod
+from dexskill.planning.tripod import THUMB_ROTATION_RAD, Tripod, TripodParams, design_tripod
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, Shape
 from dexskill.sim.world_config import too_wide
@@ -63,12 +63,31 @@ SHORT_HOLD_TRIAL_S = 1.0
 """The first part of that trial [s], run before the further test: a tripod that fails it would
 fail the full trial, and only the tripod kept is held the full `HOLD_TRIAL_S`."""
 
-_LOW = np.array([0.06, -0.015, 0.1, -0.3, np.radians(25.0), np.radians(-30.0), np.radians(-30.0), 0.0, 0.0])
-_HIGH = np.array([0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.radians(30.0), 0.0, 0.0])
+_FIRST_LOW = [0.06, -0.015, 0.1, -0.3, np.radians(25.0), np.radians(-30.0), np.radians(-30.0), 0.0, 0.0]
+_FIRST_HIGH = [0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.radians(30.0), 0.0, 0.0]
+_LOW = np.array([*_FIRST_LOW, 0.0, 0.0, THUMB_ROTATION_RAD])  # the tilts and thumb joint 12 fixed
+_HIGH = np.array([*_FIRST_HIGH, 0.0, 0.0, THUMB_ROTATION_RAD])
+TILT_RAD = 0.5
+"""How far a round after one with no allowed tripod tilts the object's own axis off the turning
+axis, either way about each of the two directions across it [rad]."""
+THUMB_ROTATION_LOW_RAD = 1.0
+"""The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 
 
-def _bounds(spec: ObjectSpec, geometry: ObjectGeometry) -> tuple[np.ndarray, np.ndarray]:
+def _bounds(
+    spec: ObjectSpec, geometry: ObjectGeometry, *, wide: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """The variables' ranges; ``wide`` also frees the object's tilt and thumb joint 12.
+
+    The first round keeps the object's axis on the turning axis and the thumb's rotation at
+    its limit; a round after one whose search found no allowed tripod (its contacts off the
+    pads' sensing areas, most often: a slanted face across a pad, or a flat one at the thumb's
+    tip) lets the object tilt and the thumb's plane turn, so such faces can meet the pads centred.
+    """
     low, high = _LOW.copy(), _HIGH.copy()
+    if wide:
+        low[9:11], high[9:11] = -TILT_RAD, TILT_RAD
+        low[11] = THUMB_ROTATION_LOW_RAD
     length = _length(geometry)
     room = float(np.clip(0.5 * length - 0.03, 0.0, 0.015))
     low[7], high[7] = -room, room
@@ -151,7 +170,7 @@ def _search(judge: TripodJudge, low: np.ndarray, high: np.ndarray, seed: int) ->
     costs = np.array([search.cost(x) for x in samples])
     span = np.where(free, high - low, 0.0)
     for start in samples[np.argsort(costs)[:STARTS]]:
-        simplex = [start] + [np.clip(start + 0.15 * span * e, low, high) for e in np.eye(9)[free]]
+        simplex = [start] + [np.clip(start + 0.15 * span * e, low, high) for e in np.eye(len(low))[free]]
         reduced = np.array(simplex)[:, free]
 
         def on_free(y: np.ndarray, x0: np.ndarray = start) -> float:
@@ -237,19 +256,25 @@ def _plan(
     if why is not None:
         return GraspPlan(spec.name, False, why, None)
     judge = TripodJudge(spec, force_n, geometry)
-    low, high = _bounds(spec, geometry)
+    low, high = _bounds(spec, geometry, wide=True)
     span = np.maximum(high - low, 1e-9)
+    wide = False
     tried: list[tuple[float, Tripod, Assessment]] = []
     held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
     for round_ in range(ROUNDS):
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
-        search = _search(judge, low, high, seed + round_)
+        search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_)
         ranked = sorted(search.seen, key=lambda item: item[0])
         if ranked and (best is None or ranked[0][2].cost < best.cost):
             best = ranked[0][2]
-        fresh = _distinct([item for item in ranked if item[2].violation == 0.0], span, tried)
+        allowed = [item for item in ranked if item[2].violation == 0.0]
+        if not allowed and not wide:
+            say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
+            wide = True
+            judge.widen()
+        fresh = _distinct(allowed, span, tried)
         if trials == 0 and fresh:
             chosen = fresh[0]
             break

@@ -15,7 +15,14 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.control import TRIPOD_PRESHAPE
 from dexskill.hands import Finger, IKStatus, forward_kinematics
-from dexskill.hands.allegro import PAD_LENGTH_M, PAD_RADIUS_M, PAD_WIDTH_M, TIP_CENTRE_DISTAL
+from dexskill.hands.allegro import (
+    LOWER_LIMITS,
+    PAD_LENGTH_M,
+    PAD_RADIUS_M,
+    PAD_WIDTH_M,
+    TIP_CENTRE_DISTAL,
+    UPPER_LIMITS,
+)
 from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.planning.pitch_reach import reach_status, solve_nearest_pitch
 from dexskill.sim.object_geometry import ObjectGeometry
@@ -41,6 +48,11 @@ TURN_RAD = np.radians(15.0)
 TURN_STEP_RAD = np.radians(5.0)
 MAX_TURN_RAD = np.radians(25.0)
 """The turning room is searched in steps of `TURN_STEP_RAD` up to this much either way [rad]."""
+
+PRESS_TOWARDS_THUMB_M = 0.003
+"""How far past the closed pose, towards the thumb, index's and middle's tips must reach with
+their pitch held, in both 15° turns [m]: the rotation controller moves each point by Δd towards
+the thumb (at most 2 mm an iteration) and its in-plane IK holds the pitch."""
 
 MIN_RAY_FACING = 0.6
 """Smallest cosine between a pad's approach in its plane and the surface normal it meets."""
@@ -72,6 +84,12 @@ class TripodParams:
         half_stagger_rad: half the angle between index and middle about the axis [rad].
         axial_m: where along the object's axis (its local z) the tripod's middle lies [m].
         roll_rad: the object's turn about its own axis [rad].
+        tilt_across_rad: the object's own axis tilted off the turning axis, about the
+            palm-plane direction across it [rad]: a flat or slanted face can then meet a
+            pad square across it. 0 in the planner's first round.
+        tilt_out_rad: the same about the direction out of the palm [rad].
+        thumb_rotation_rad: thumb joint 12 [rad]; `THUMB_ROTATION_RAD`, its upper limit,
+            in the planner's first round.
     """
 
     axis_x_m: float
@@ -83,13 +101,16 @@ class TripodParams:
     half_stagger_rad: float
     axial_m: float
     roll_rad: float
+    tilt_across_rad: float = 0.0
+    tilt_out_rad: float = 0.0
+    thumb_rotation_rad: float = THUMB_ROTATION_RAD
 
     @classmethod
     def from_vector(cls, x: np.ndarray) -> TripodParams:
         """The parameters from a vector in field order.
 
         Args:
-            x: the 9 values, in the order of the fields.
+            x: the values in the order of the fields: 9, or all 12.
 
         Returns:
             The parameters.
@@ -97,7 +118,7 @@ class TripodParams:
         return cls(*(float(v) for v in x))
 
     def vector(self) -> np.ndarray:
-        """The fields in order, (9,)."""
+        """The fields in order, (12,)."""
         return np.array(
             [
                 self.axis_x_m,
@@ -109,6 +130,9 @@ class TripodParams:
                 self.half_stagger_rad,
                 self.axial_m,
                 self.roll_rad,
+                self.tilt_across_rad,
+                self.tilt_out_rad,
+                self.thumb_rotation_rad,
             ]
         )
 
@@ -148,6 +172,9 @@ class Tripod:
             preshape (1, 16) for a placement `design_tripod` did not finish.
         turn_room_rad: how far the closed tips can turn about the axis, counter-clockwise
             and clockwise, in steps of `TURN_STEP_RAD` up to `MAX_TURN_RAD` [rad]. (2,)
+        held_pitch_margin_rad: how far index's and middle's in-plane joints keep from their
+            limits, turned as the rotation controller turns them (`_held_pitch_margin`) [rad];
+            -inf where such a pose is out of reach, inf where it was not solved.
     """
 
     params: TripodParams
@@ -157,6 +184,7 @@ class Tripod:
     contacts: tuple[PadPlacement, ...]
     q_reach: np.ndarray
     turn_room_rad: np.ndarray
+    held_pitch_margin_rad: float = float("inf")
 
     @property
     def R_palm_object(self) -> np.ndarray:
@@ -179,7 +207,7 @@ def pad_travel_m(pad_offset_m: np.ndarray) -> np.ndarray:
 
 def _plane_frames(params: TripodParams) -> tuple[np.ndarray, dict[Finger, np.ndarray]]:
     q = np.array(TRIPOD_PRESHAPE, dtype=float)  # the ring finger stays as the preshape folds it
-    q[12], q[13] = THUMB_ROTATION_RAD, params.thumb_plane_rad
+    q[12], q[13] = params.thumb_rotation_rad, params.thumb_plane_rad
     q[0], q[4] = params.abduction_rad, params.abduction_rad + MIDDLE_ABDUCTION_OFFSET_RAD
     kin = forward_kinematics(q)
     return q, {f: kin.T_palm_plane(f) for f in PADS}
@@ -264,6 +292,8 @@ def design_tripod(
     c, s = np.cos(params.roll_rad), np.sin(params.roll_rad)
     x_obj = c * e1 + s * e2
     R = np.column_stack([x_obj, np.cross(axis, x_obj), axis])
+    if params.tilt_across_rad != 0.0 or params.tilt_out_rad != 0.0:
+        R = Rotation.from_rotvec(params.tilt_out_rad * e1 + params.tilt_across_rad * e2).as_matrix() @ R
     psi_thumb = params.thumb_angle_rad
     psi = np.array(
         [
@@ -342,7 +372,42 @@ def design_tripod(
         if angle < TURN_RAD - 1e-9:
             return f"no room to turn {'counter-' if sign > 0 else ''}clockwise"
         room[side] = angle
-    return Tripod(params, q, object_pos, quat, contacts, np.array([closed, *turned]), room)
+    held = _held_pitch_margin(planes, closed, crossings, pressed, axis)
+    return Tripod(params, q, object_pos, quat, contacts, np.array([closed, *turned]), room, held)
+
+
+def _held_pitch_margin(
+    planes: dict[Finger, np.ndarray],
+    closed: np.ndarray,
+    crossings: np.ndarray,
+    pressed: np.ndarray,
+    axis: np.ndarray,
+) -> float:
+    """Index's and middle's joint margin [rad] as the rotation controller would turn them.
+
+    Their closed tips turned `TURN_RAD` about the axis either way and moved
+    `PRESS_TOWARDS_THUMB_M` towards the thumb's, solved as the controller solves them: the
+    in-plane IK holding the closed pose's pitch, or where it cannot, running along a joint stop.
+    Per finger and pose the second-smallest distance of its three in-plane joints to a limit:
+    one joint may rest on its stop, the other two still place the tip; with two on their stops
+    the finger can neither press nor turn. -inf if a pose is out of reach.
+    """
+    margin = float("inf")
+    for sign in (1.0, -1.0):
+        moved = crossings + Rotation.from_rotvec(sign * TURN_RAD * axis).apply(pressed - crossings)
+        for k in (0, 1):
+            finger = PADS[k]
+            towards = moved[2] - moved[k]
+            target = moved[k] + PRESS_TOWARDS_THUMB_M * towards / np.linalg.norm(towards)
+            uv, _ = to_plane(planes[finger], target)
+            result = solve_in_plane(
+                finger, uv, closed[finger.joints], tool_distal=TIP_CENTRE_DISTAL[finger.value]
+            )
+            if result.q is None:
+                return float("-inf")
+            q, low, high = result.q[1:], LOWER_LIMITS[finger.joints][1:], UPPER_LIMITS[finger.joints][1:]
+            margin = min(margin, float(np.sort(np.minimum(q - low, high - q))[1]))
+    return margin
 
 
 def _reaches(planes: dict[Finger, np.ndarray], q: np.ndarray, tips: np.ndarray, normals: np.ndarray) -> bool:
