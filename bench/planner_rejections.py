@@ -76,13 +76,22 @@ def main() -> None:
             continue
         _Tally.counts = collections.Counter()
         judge = TripodJudge(spec, 5.0, geometry)
-        low, high = planner._bounds(spec, geometry)
+        low, high = planner._bounds(spec, geometry, wide=True)
         span = np.maximum(high - low, 1e-9)
         tried: list[tuple[float, object, object]] = []
-        for round_ in range(planner.ROUNDS):
-            search = planner._search(judge, low, high, args.seed + round_)
+        any_allowed = False  # as the planner: wide rounds when its rounds allowed none
+        for round_ in range(planner.ROUNDS + planner.WIDE_ROUNDS):
+            wide = round_ >= planner.ROUNDS
+            if wide and any_allowed:
+                break
+            if round_ == planner.ROUNDS:
+                judge.widen()
+            bounds = planner._bounds(spec, geometry, wide=wide)
+            search = planner._search(judge, *bounds, args.seed + round_ % planner.ROUNDS)
             ranked = sorted(search.seen, key=lambda item: item[0])
-            fresh = planner._distinct([it for it in ranked if it[2].violation == 0.0], span, tried)  # type: ignore[arg-type]
+            allowed = [it for it in ranked if it[2].violation == 0.0]
+            any_allowed = any_allowed or bool(allowed)
+            fresh = planner._distinct(allowed, span, tried)  # type: ignore[arg-type]
             print(f"  round {round_ + 1}: {len(fresh)} distinct allowed tripods")
             for _cost, tripod, a in fresh[: args.trials]:
                 tried.append((_cost, tripod, a))

@@ -337,7 +337,7 @@ REVOLUTION_21_PARAMS = TripodParams(
 )
 
 
-def test_a_tripod_whose_finger_would_turn_on_two_joint_stops_is_not_allowed() -> None:
+def test_a_tripod_whose_finger_would_turn_on_two_joint_stops_is_marked_pinned() -> None:
     from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS
     from dexskill.planning.mechanics import MIN_JOINT_MARGIN_RAD
     from dexskill.sim.random_objects import random_objects
@@ -346,16 +346,17 @@ def test_a_tripod_whose_finger_would_turn_on_two_joint_stops_is_not_allowed() ->
     judge = TripodJudge(spec)
     tripod = design_tripod(judge.geometry, REVOLUTION_21_PARAMS)
     assert not isinstance(tripod, str)
-    # Every other limit holds: planner version 8 allowed it, and the world held it 3 s.
-    violations = judge.assess(tripod).violations
-    assert {k: v for k, v in violations.items() if v > 0} == {
-        "a finger would turn at its joint limits": pytest.approx(1.0 - tripod.held_pitch_margin_rad / 0.05)
-    }
-    assert tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD
     # As the rotation run found: the closed middle already rests on two stops, joint 6 at its
-    # upper limit and joint 7 at its lower (the planned preshape's nearest-to-square-on pitch).
+    # upper limit and joint 7 at its lower (the planned preshape's nearest-to-square-on pitch),
+    # and the turned and pressed poses keep two of its joints there.
     closed = tripod.q_reach[0]
     assert UPPER_LIMITS[6] - closed[6] < MIN_JOINT_MARGIN_RAD and closed[7] - LOWER_LIMITS[7] < 1e-9
+    assert 0.0 <= tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD
+    # Every limit holds (planner version 8 kept it; the world held it 3 s): it is tried last.
+    assessment = judge.assess(tripod)
+    assert assessment.violation == 0.0 and assessment.pinned
+    bottle = design_tripod(TripodJudge(load_object("bottle")).geometry, BOTTLE_PARAMS)
+    assert not isinstance(bottle, str) and bottle.held_pitch_margin_rad >= MIN_JOINT_MARGIN_RAD
 
 
 # A tripod of random object 32 (seed 0, a 73.5-mm box at friction 0.5) from the planner's wider

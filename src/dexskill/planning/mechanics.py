@@ -38,7 +38,9 @@ MIN_JOINT_MARGIN_RAD = 0.05
 """All but one of index's and of middle's in-plane joints keep this much from their limits [rad],
 turned as the rotation controller turns them (`Tripod.held_pitch_margin_rad`): random object 21
 of seed 0 was held with its middle's joints 6 and 7 on their stops; it could not press and
-stopped both turns at its weak grip."""
+stopped both turns at its weak grip. A tripod below it (`Assessment.pinned`) is tried in the
+world after the others of its round; as a limit, or as a cost, it cost tripods that held and
+turned other objects (random objects 1 and 3 of seed 0)."""
 TORSION_MU_M = 0.005
 """Torsional friction of a pad's contact [m], as the world's pads have."""
 WORST_FRICTION_SCALE = 0.7
@@ -78,6 +80,9 @@ class Assessment:
         thumb_force_n: the thumb's normal force in that balance [N].
         joint_margin_rad: the moving joints' smallest distance to a limit [rad].
         pad_travel_m: the smallest room left on a pad before its edge [m].
+        violations: each limit's violation by name (0: it holds).
+        pinned: index or middle would turn with two in-plane joints within
+            `MIN_JOINT_MARGIN_RAD` of their stops (`Tripod.held_pitch_margin_rad`).
     """
 
     cost: float
@@ -91,6 +96,7 @@ class Assessment:
     joint_margin_rad: float = float("nan")
     pad_travel_m: float = float("nan")
     violations: dict[str, float] = field(default_factory=dict)
+    pinned: bool = False
 
 
 class TripodJudge:
@@ -268,9 +274,6 @@ class TripodJudge:
                 joint_margin_rad=margin,
                 violations=violations,
             )
-        violations["a finger would turn at its joint limits"] = min(
-            1.0, max(0.0, MIN_JOINT_MARGIN_RAD - tripod.held_pitch_margin_rad) / MIN_JOINT_MARGIN_RAD
-        )
         quality = ferrari_canny_l1(self.contacts(tripod, WORST_FRICTION_SCALE))
         violations["no force closure"] = 0.0 if quality.force_closure else 1.0
         floor, thumb = self.statics(tripod)
@@ -303,4 +306,5 @@ class TripodJudge:
             joint_margin_rad=margin,
             pad_travel_m=smallest_travel,
             violations=violations,
+            pinned=tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD,
         )

@@ -53,6 +53,10 @@ tripod that drops the object costs little; of random objects 0–19 two boxes tu
 the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
+WIDE_ROUNDS = 3
+"""Further rounds when none of the `ROUNDS` allowed a tripod: the object's axis tilted off the
+turning axis and thumb joint 12 free (`_bounds`), contacts allowed further across the pads
+(`TripodJudge.widen`)."""
 TRIALS_PER_ROUND = 8
 """How many of a round's tripods are tried before the next round samples afresh: the best of one
 round's samples often share one way of failing (random object 14, seed 0, dropped by all twelve
@@ -68,8 +72,8 @@ _FIRST_HIGH = [0.115, 0.05, 0.6, 0.3, np.radians(100.0), np.radians(20.0), np.ra
 _LOW = np.array([*_FIRST_LOW, 0.0, 0.0, THUMB_ROTATION_RAD])  # the tilts and thumb joint 12 fixed
 _HIGH = np.array([*_FIRST_HIGH, 0.0, 0.0, THUMB_ROTATION_RAD])
 TILT_RAD = 0.5
-"""How far a round after one with no allowed tripod tilts the object's own axis off the turning
-axis, either way about each of the two directions across it [rad]."""
+"""How far a wide round (`WIDE_ROUNDS`) tilts the object's own axis off the turning axis, either
+way about each of the two directions across it [rad]."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 
@@ -79,10 +83,10 @@ def _bounds(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The variables' ranges; ``wide`` also frees the object's tilt and thumb joint 12.
 
-    The first round keeps the object's axis on the turning axis and the thumb's rotation at
-    its limit; a round after one whose search found no allowed tripod (its contacts off the
-    pads' sensing areas, most often: a slanted face across a pad, or a flat one at the thumb's
-    tip) lets the object tilt and the thumb's plane turn, so such faces can meet the pads centred.
+    The `ROUNDS` keep the object's axis on the turning axis and the thumb's rotation at its
+    limit; the `WIDE_ROUNDS`, run when those allowed no tripod (its contacts off the pads'
+    sensing areas, most often: a slanted face across a pad, or a flat one at the thumb's tip),
+    let the object tilt and the thumb's plane turn, so such faces can meet the pads centred.
     """
     low, high = _LOW.copy(), _HIGH.copy()
     if wide:
@@ -258,22 +262,30 @@ def _plan(
     judge = TripodJudge(spec, force_n, geometry)
     low, high = _bounds(spec, geometry, wide=True)
     span = np.maximum(high - low, 1e-9)
-    wide = False
+    any_allowed = False
     tried: list[tuple[float, Tripod, Assessment]] = []
     held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
-    for round_ in range(ROUNDS):
+    for round_ in range(ROUNDS + WIDE_ROUNDS):
+        wide = round_ >= ROUNDS
+        if wide and any_allowed:
+            break
+        if round_ == ROUNDS:
+            say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
+            judge.widen()
+            best = None  # judged by the wider limits from here
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
-        search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_)
+        # The wide rounds draw the seeds of the first rounds again, in their larger space.
+        search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
         ranked = sorted(search.seen, key=lambda item: item[0])
         if ranked and (best is None or ranked[0][2].cost < best.cost):
             best = ranked[0][2]
-        allowed = [item for item in ranked if item[2].violation == 0.0]
-        if not allowed and not wide:
-            say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
-            wide = True
-            judge.widen()
+        # A tripod whose finger would turn on two joint stops is tried after the others.
+        allowed = sorted(
+            (item for item in ranked if item[2].violation == 0.0), key=lambda item: item[2].pinned
+        )
+        any_allowed = any_allowed or bool(allowed)
         fresh = _distinct(allowed, span, tried)
         if trials == 0 and fresh:
             chosen = fresh[0]
