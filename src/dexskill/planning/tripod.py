@@ -50,9 +50,9 @@ MAX_TURN_RAD = np.radians(25.0)
 """The turning room is searched in steps of `TURN_STEP_RAD` up to this much either way [rad]."""
 
 PRESS_TOWARDS_THUMB_M = 0.003
-"""How far past the closed pose, towards the thumb, index's and middle's tips must reach with
-their pitch held, in both 15° turns [m]: the rotation controller moves each point by Δd towards
-the thumb (at most 2 mm an iteration) and its in-plane IK holds the pitch."""
+"""How far past the closed pose, towards the thumb, `_held_pitch_margin` presses index's and
+middle's tips in both 15° turns [m]: the rotation controller moves each point by Δd towards the
+thumb (at most 2 mm an iteration) and its in-plane IK holds the pitch."""
 
 MIN_RAY_FACING = 0.6
 """Smallest cosine between a pad's approach in its plane and the surface normal it meets."""
@@ -86,10 +86,10 @@ class TripodParams:
         roll_rad: the object's turn about its own axis [rad].
         tilt_across_rad: the object's own axis tilted off the turning axis, about the
             palm-plane direction across it [rad]: a flat or slanted face can then meet a
-            pad square across it. 0 in the planner's first round.
+            pad square across it. 0 but in the planner's wide rounds.
         tilt_out_rad: the same about the direction out of the palm [rad].
         thumb_rotation_rad: thumb joint 12 [rad]; `THUMB_ROTATION_RAD`, its upper limit,
-            in the planner's first round.
+            but in the planner's wide rounds.
     """
 
     axis_x_m: float
