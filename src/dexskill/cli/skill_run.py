@@ -45,6 +45,14 @@ def run_command(
     ] = None,
     video: Annotated[bool, typer.Option("--video", help="Film the run into --out/video.mp4.")] = False,
     seed: Annotated[int, typer.Option("--seed", help="The tactile noise's seed (>= 0).")] = 0,
+    keep_support: Annotated[
+        bool,
+        typer.Option(
+            "--keep-support",
+            help="The object stays on its support all through, as in a demonstration whose object "
+            "never left it (the pen): the support carries what the fingertips alone cannot.",
+        ),
+    ] = False,
     db: Annotated[
         Path | None,
         typer.Option(
@@ -84,6 +92,7 @@ def run_command(
             target,
             spec=spec,
             seed=seed,
+            keep_support=keep_support,
             progress=lambda done: bar.update(task, completed=done),
             observer=observe if video else None,
         )
