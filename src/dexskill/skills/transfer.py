@@ -1058,7 +1058,9 @@ def transfer(
         )
         for phase in plan_skill.phases
     )
-    mu = [plan_skill.contacts[i].mu / FRICTION_MARGIN for i in tracks]
+    # The world's contacts slide at this object's friction (its geoms take priority over the
+    # pads'): a skill demonstrated on a grippier object grips this one no better than that.
+    mu = [min(plan_skill.contacts[i].mu, spec.friction) / FRICTION_MARGIN for i in tracks]
     tangents = tangent_frames(normals)
     forces = solve_skill_forces(t, phases, points, normals, tangents, mu, wrench, f0_n=f0)
     short_rows = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
