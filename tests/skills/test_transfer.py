@@ -190,6 +190,21 @@ def test_the_allegro_rolls_from_off_its_tripod_so_the_thumb_reaches_the_whole_pa
     assert result.force_error_rms_n <= 0.5
 
 
+def test_the_roll_on_a_heavier_slipperier_roller_grips_it_at_its_own_friction(roll: Skill) -> None:
+    """The roller at twice the mass and μ 0.6 (the skill's was 1.0): cones of 0.6, a firmer thumb."""
+    own = skill_object(roll)
+    grasp = plan_grasp(own, trials=0, use_cache=False)
+    spec = dataclasses.replace(own, name="heavy-roller", mass_kg=2 * own.mass_kg, friction=0.6)
+    plan = transfer(roll, ALLEGRO, spec=spec, grasp=grasp)
+    assert plan.feasible, plan.reason
+    rows = plan.active & np.isfinite(plan.residual)[:, None]
+    tangential = np.linalg.norm(plan.c[..., 1:], axis=-1)[rows]
+    assert np.all(tangential <= 0.6 * plan.c[..., 0][rows] + 1e-8)  # a plan at μ 1.0 reaches 0.71
+    assert plan.support_floor == 1.0 and transfer(roll, ALLEGRO, grasp=grasp).support_floor == 0.5
+    result = execute(plan)
+    assert result.completed and not result.dropped, result.reason  # the thumb at half: lost at 2.06 s
+
+
 def test_a_pad_aimed_to_roll_that_stays_unrolls_the_contact_by_its_drift() -> None:
     """Two paths agree: the pad a roll of drift d aims (_rolled_pad), and the roll a missed aim makes.
 

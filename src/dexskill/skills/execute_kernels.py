@@ -59,6 +59,7 @@ def control_period(
     target_n: FloatArray,
     support: BoolArray,
     support_on: bool,
+    support_floor: float,
     pads: FloatArray,
     touch_force_n: float,
     gain: float,
@@ -89,6 +90,7 @@ def control_period(
         target_n: each column's force target [N] (c,).
         support: whether each column is the support (the thumb) (c,).
         support_on: the support follows the leading fingers in this period.
+        support_floor: the share of its target the support keeps however little they push [-].
         pads: the pads' outward normals in the palm frame, from the joints (c, 3).
         touch_force_n: the press a column starts with [N].
         gain: the press's growth per newton of force error per period [-].
@@ -131,7 +133,7 @@ def control_period(
         along = 0.0
         for k in range(3):
             along += push[k] * pads[first, k]
-        value = max(along, 0.5 * target_n[first])
+        value = max(along, support_floor * target_n[first])
         for c in range(cols):
             if support[c]:
                 goal_n[c] = value

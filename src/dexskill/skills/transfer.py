@@ -107,6 +107,14 @@ nearest point its pad faces (:func:`dexskill.skills.placement.facing_contacts`) 
 FRICTION_MARGIN = 2.0
 """The plan solves the forces with μ divided by this: a margin against slip [-]."""
 
+SUPPORT_FLOOR = 0.5
+"""The share of its force target the supporting thumb keeps, however little the fingers push
+on it, for an object no heavier than the skill's [-]."""
+
+HEAVY_SUPPORT_FLOOR = 1.0
+"""The same for a heavier object [-]: its extra weight rests on the thumb, which at half its
+target backs off under it, and the object sinks 10 mm into the grip (0.22 kg for 0.15 kg)."""
+
 
 @dataclass(frozen=True, eq=False)
 class TransferPlan:
@@ -145,6 +153,8 @@ class TransferPlan:
         notes: how the placement was chosen where it was not the default.
         support_kept: the object stays on the world's support all through (``keep_support``):
             the fingers grip and move on it, and the support carries what they do not.
+        support_floor: the share of its force target the supporting thumb keeps [-]
+            (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the skill's).
     """
 
     skill: str
@@ -172,6 +182,7 @@ class TransferPlan:
     no_margin_s: float = 0.0
     notes: tuple[str, ...] = ()
     support_kept: bool = False
+    support_floor: float = SUPPORT_FLOOR
 
     @property
     def duration_s(self) -> float:
@@ -1183,4 +1194,5 @@ def transfer(
         no_margin_s,
         tuple(notes),
         keep_support,
+        SUPPORT_FLOOR if mass_ratio <= 1.0 else HEAVY_SUPPORT_FLOOR,
     )
