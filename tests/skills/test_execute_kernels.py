@@ -23,7 +23,7 @@ def test_the_texel_sum_is_numpys_to_the_last_bit(seed: int) -> None:
 
 
 def _numpy_period(
-    state: dict, pads_n: tuple, rows: np.ndarray, active, target, support, pads, q_nom, pushes, fingers
+    state: dict, pads_n: tuple, rows: np.ndarray, active, target, support, pads, q_nom, pushes, fingers, floor
 ):
     """The executor's period as it was written in numpy (before the kernel)."""
     press, was_active, touch_since = state["press"], state["was_active"], state["touch_since"]
@@ -39,7 +39,7 @@ def _numpy_period(
     leading = active & ~support
     if cols.size and leading.any() and active[cols].all():
         push = (measured[leading, None] * -pads[leading]).sum(axis=0)
-        goal[cols] = max(float(push @ pads[cols[0]]), 0.5 * float(target[cols[0]]))
+        goal[cols] = max(float(push @ pads[cols[0]]), floor * float(target[cols[0]]))
     press += np.where(active, 0.05 * (goal - measured), 0.0)
     np.clip(press, 0.0, 20.0, out=press)
     q_cmd = q_nom.copy()
@@ -51,6 +51,7 @@ def _numpy_period(
 @pytest.mark.parametrize("seed", range(5))
 def test_the_compiled_period_is_the_numpy_law(seed: int) -> None:
     rng = np.random.default_rng(seed)
+    floor = 0.5 if seed % 2 else 1.0  # the support's share of its target (TransferPlan.support_floor)
     cols = 4
     fingers = np.array([0, 1, 2, 3], dtype=np.intp)
     support = np.array([False, False, False, True])
@@ -72,7 +73,7 @@ def test_the_compiled_period_is_the_numpy_law(seed: int) -> None:
         pushes = rng.normal(scale=0.05, size=(cols, 4))
         support_on = bool((active & ~support).any() and active[support].all())
         measured_ref, goal_ref, q_ref = _numpy_period(
-            state, pads_n, fingers, active, target, support, pads, q_nom, pushes, fingers
+            state, pads_n, fingers, active, target, support, pads, q_nom, pushes, fingers, floor
         )
         measured, goal, q_cmd = np.zeros(cols), np.zeros(cols), np.zeros(16)
         control_period(
@@ -84,6 +85,7 @@ def test_the_compiled_period_is_the_numpy_law(seed: int) -> None:
             target,
             support,
             support_on,
+            floor,
             pads,
             0.5,
             0.05,
