@@ -373,3 +373,26 @@ def test_a_finger_whose_point_reached_the_thumbs_holds_it_instead_of_failing() -
     assert all(np.all(np.isfinite(p)) for p in controller.virtual_points.values())
     middle_after, _ = _plane_points(controller, Finger.MIDDLE)  # the other finger turns as ever
     assert np.linalg.norm(middle_after - middle_before) == pytest.approx(controller.config.zeta_m, rel=1e-6)
+
+
+def test_a_settle_holds_until_every_finger_clears_its_weak_grip_then_turns() -> None:
+    hand = WallHand(TRIPOD_PRESHAPE, gap_m=-2.0 / STIFFNESS_N_PER_M)  # every finger starts at 2 N
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, VirtualContactConfig(settle_iterations=10))
+    history = [controller.iterate(Direction.CCW) for _ in range(12)]
+    first_turn = next(i for i, r in enumerate(history) if r.status is StepStatus.MOVED)
+    assert 0 < first_turn <= 10
+    for report in history[:first_turn]:
+        assert report.status is StepStatus.HELD and "settling" in report.reason
+        assert min(report.forces_n.values()) < 5.0 - 1.5  # each held iteration had a weak finger
+    assert min(history[first_turn].forces_n.values()) >= 5.0 - 1.5  # and the first turn none
+    assert all(r.status is not StepStatus.WEAK_GRIP for r in history)
+
+
+def test_a_settle_that_runs_out_ends_on_the_weak_grip_and_a_reversal_settles_again() -> None:
+    hand = WallHand(TRIPOD_PRESHAPE, gap_m=-1.0 / STIFFNESS_N_PER_M)  # 1 N: two settle iterations do not do
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, VirtualContactConfig(settle_iterations=2))
+    statuses = [controller.iterate(Direction.CW).status for _ in range(3)]
+    assert statuses == [StepStatus.HELD, StepStatus.HELD, StepStatus.WEAK_GRIP]
+    assert controller.iterate(Direction.CCW).status is StepStatus.HELD  # a new direction settles anew
+    with pytest.raises(ConfigError, match="settle_iterations"):
+        VirtualContactConfig(settle_iterations=-1)

@@ -101,6 +101,10 @@ class VirtualContactController:
     _planes_key: bytes = field(init=False, default=b"")
     _plane_axes: dict[Finger, _PlaneAxes] = field(init=False, default_factory=dict)
     _pad_edge: PadEdgeWatch = field(init=False, default_factory=PadEdgeWatch)
+    _settling: Direction | None = field(init=False, default=None)
+    """The direction whose first turn waits for the grip; None once it turns (or never settles)."""
+    _settled_iterations: int = field(init=False, default=0)
+    _last_turn: Direction | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -211,12 +215,15 @@ class VirtualContactController:
         aims[SUPPORT] = cfg.target(SUPPORT) if self.thumb_target_n is None else self.thumb_target_n
         self._aims = aims
         weak = self._weak_fingers(forces, aims, direction)
+        settling = self._settle(direction, weak, over)
+        if settling:
+            weak = ()
         if over:
             targets, status = self._backoff_points(over), StepStatus.FORCE_CEILING
         else:
             # A finger without touch first closes in to find the object again; once it has lost its
             # touch it keeps its point, pressing where it is, and nothing turns.
-            turn = Direction.STOP if lost else direction
+            turn = Direction.STOP if lost or settling else direction
             targets, status = self._turn_points(turn, forces, aims, edge, weak, lost)
             if lost:
                 status = StepStatus.TOUCH_LOST
@@ -244,6 +251,8 @@ class VirtualContactController:
         if weak and not over:
             names = ", ".join(f"{f.label} {forces[f]:.1f} N" for f in weak)
             return self._report(direction, status, forces, weak, f"grip too weak to turn on ({names})")
+        if settling:
+            return self._report(direction, status, forces, reason="settling: the grip comes to its targets")
         return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
 
     def _update_planes(self) -> None:
@@ -281,6 +290,22 @@ class VirtualContactController:
         if cfg.regulation.thumb_from_statics:
             aims[SUPPORT] = min(aims[SUPPORT], cfg.target(SUPPORT))
         return tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
+
+    def _settle(self, direction: Direction, weak: tuple[Finger, ...], over: tuple[Finger, ...]) -> bool:
+        """Whether this iteration holds, before ``direction``'s first turn, for the grip to come to its
+        targets (``config.settle_iterations``); counts the hold iterations of that direction."""
+        if direction is Direction.STOP:
+            return False
+        if direction is not self._last_turn:
+            self._last_turn = direction
+            self._settling, self._settled_iterations = direction, 0
+        if self._settling is not direction:
+            return False
+        if not weak or over or self._settled_iterations >= self.config.settle_iterations:
+            self._settling = None
+            return False
+        self._settled_iterations += 1
+        return True
 
     def _turn_points(
         self,

@@ -34,6 +34,7 @@ class VirtualContactConfig:
         contact_floor_n: below this force [N] a finger has no contact.
         lost_iterations: that many iterations in a row without contact stop the controller.
         steps_per_iteration: control periods per iteration.
+        settle_iterations: at most that many hold iterations before a direction's first turn.
 
     Raises:
         ConfigError: a value out of range, or bounds that do not enclose every finger's F_d.
@@ -55,6 +56,14 @@ class VirtualContactConfig:
 
     Measured from each finger's own target, so a shared load or a lower thumb
     target does not stop every turn (docs/rotation.md says why 1.5 N).
+    """
+    settle_iterations: int = 0
+    """Before the first turn of each direction, hold (the points move only by Δd, along the normal)
+    while a finger is below its weak-grip threshold, for at most this many iterations; 0: none.
+
+    The closing ends within the deadband, but the weld's release and the first
+    steps move the load between the fingers; a weak grip judged before the
+    regulation has answered ends a phase that could have turned (docs/rotation.md).
     """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
@@ -98,6 +107,8 @@ class VirtualContactConfig:
                 f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
                 f"got {self.contact_floor_n}"
             )
+        if self.settle_iterations < 0:
+            raise ConfigError(f"settle_iterations must be at least 0, got {self.settle_iterations}")
         if self.lost_iterations < 1 or self.steps_per_iteration < 1 or self.statics_period_iterations < 1:
             raise ConfigError(
                 "lost_iterations, steps_per_iteration and statics_period_iterations must be at least 1"
