@@ -23,7 +23,11 @@ from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
 from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
 from dexskill.control.touch import contact_forces_n
-from dexskill.control.virtual_contact_config import WEAK_GRIP_MARGIN_N, VirtualContactConfig
+from dexskill.control.virtual_contact_config import (
+    RECENTRE_STEP_RAD,
+    WEAK_GRIP_MARGIN_N,
+    VirtualContactConfig,
+)
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -65,6 +69,9 @@ def _in_plane(x0: float, x1: float, x2: float, axes: _PlaneAxes) -> tuple[float,
         (x0 - o[0]) * c[0] + (x1 - o[1]) * c[1] + (x2 - o[2]) * c[2],
     )
 
+
+_PROBE_RAD = 1e-4
+"""The abduction increment [rad] of the finite difference that re-centring steers by."""
 
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 """The leading fingers, which turn the object about the thumb."""
@@ -218,6 +225,9 @@ class VirtualContactController:
         settling = self._settle(direction, weak, over)
         if settling:
             weak = ()
+        if cfg.recentre_across_m is not None and not lost and not over:
+            # Before the in-plane step, so that step is solved in the finger's new plane.
+            self._recentre_across(cfg.recentre_across_m)
         if over:
             targets, status = self._backoff_points(over), StepStatus.FORCE_CEILING
         else:
@@ -306,6 +316,37 @@ class VirtualContactController:
             return False
         self._settled_iterations += 1
         return True
+
+    def _recentre_across(self, margin_m: float) -> None:
+        """Turn each leading finger's abduction joint so its pad moves under a contact lying more than
+        ``margin_m`` [m] across, by the excess and at most ``RECENTRE_STEP_RAD``; the finger's plane
+        and virtual point follow the new joint."""
+        frames = self.hand.tactile_frames()
+        q = self.q_command.copy()
+        kin = forward_kinematics(q)
+        for finger in LEADING:
+            contact = frames[finger.value].contact()
+            if contact is None or abs(contact.point_pad[0]) <= margin_m:
+                continue
+            joint = finger.joints.start  # the abduction joint, the first of the finger's four
+            # How far the pad moves across itself per radian of abduction (a finite difference).
+            q_probe = q.copy()
+            q_probe[joint] += _PROBE_RAD
+            T_pad = kin.T_palm_pad(finger)
+            moved = forward_kinematics(q_probe).T_palm_pad(finger)[:3, 3] - T_pad[:3, 3]
+            across_m_per_rad = float(moved @ T_pad[:3, 0]) / _PROBE_RAD
+            if abs(across_m_per_rad) < 1e-3:
+                continue
+            excess_m = contact.point_pad[0] - np.sign(contact.point_pad[0]) * margin_m
+            step = float(np.clip(excess_m / across_m_per_rad, -RECENTRE_STEP_RAD, RECENTRE_STEP_RAD))
+            q[joint] = float(np.clip(q[joint] + step, LOWER_LIMITS[joint], UPPER_LIMITS[joint]))
+        if np.array_equal(q, self.q_command):
+            return
+        self.q_command = q
+        kin = forward_kinematics(q)
+        for finger in LEADING:
+            self._points[finger] = kin.point(finger, default_tool_point(finger))
+        self._update_planes()
 
     def _turn_points(
         self,

@@ -14,10 +14,16 @@ from dexskill.control.delta_law import DeltaLaw
 from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.support import SupportMode
 from dexskill.core.errors import ConfigError
+from dexskill.devices.tactile import COLUMNS, TEXEL_PITCH_M
 from dexskill.hands.allegro import Finger
 
 WEAK_GRIP_MARGIN_N = 1.5
 """How far below F_d a finger's force may sink before the turn stops (the default ``weak_grip_n``)."""
+
+RECENTRE_STEP_RAD = 0.01
+"""The largest abduction step [rad] of one re-centring iteration (``recentre_across_m``)."""
+ACROSS_EDGE_M = (COLUMNS - 1) / 2 * TEXEL_PITCH_M
+"""How far across [m] the outermost texel centres lie from the pad's centre line."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +71,15 @@ class VirtualContactConfig:
     steps move the load between the fingers; a weak grip judged before the
     regulation has answered ends a phase that could have turned (docs/rotation.md).
     """
+    recentre_across_m: float | None = None
+    """A leading finger whose tactile barycentre lies further than this [m] across its pad turns its
+    abduction joint, at most :data:`RECENTRE_STEP_RAD` an iteration, to bring the pad back under
+    the contact; None: the abduction joints stay where the closing left them.
+
+    After the weld lets go an object can settle a few millimetres along its axis, which
+    carries the leading contacts across their pads; turning then rolls them off the
+    sensing area's side (docs/rotation.md, "The middle's weak grip at the start").
+    """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
@@ -106,6 +121,13 @@ class VirtualContactConfig:
             raise ConfigError(
                 f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
                 f"got {self.contact_floor_n}"
+            )
+        if self.recentre_across_m is not None and not (
+            np.isfinite(self.recentre_across_m) and 0 < self.recentre_across_m < ACROSS_EDGE_M
+        ):
+            raise ConfigError(
+                f"recentre_across_m must lie in (0, {ACROSS_EDGE_M:g}) m, within the outermost texel "
+                f"centres, or be None, got {self.recentre_across_m}"
             )
         if self.settle_iterations < 0:
             raise ConfigError(f"settle_iterations must be at least 0, got {self.settle_iterations}")
