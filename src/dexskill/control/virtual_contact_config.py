@@ -78,7 +78,7 @@ class VirtualContactConfig:
 
     After the weld lets go an object can settle a few millimetres along its axis, which
     carries the leading contacts across their pads; turning then rolls them off the
-    sensing area's side (docs/rotation.md, "The middle's weak grip at the start").
+    sensing area's side (docs/rotation.md, "The shared hold and the re-centred contacts").
     """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""

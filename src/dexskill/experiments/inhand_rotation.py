@@ -112,6 +112,26 @@ class RotationOptions:
             controller=dataclasses.replace(self.controller, regulation=regulation),
         )
 
+    def with_shared_load(self, share: bool = True) -> RotationOptions:
+        """These options with index and middle sharing the force error with the thumb, or not.
+
+        The planner's hold trial (:func:`dexskill.planning.trial.hold_trial`) holds with the
+        shared load; without it, index and middle press at F_d against a thumb that keeps its
+        point, and on some random objects the object slides along its axis once the weld lets
+        go (docs/rotation.md, "The shared hold and the re-centred contacts").
+
+        Args:
+            share: whether the closing routine's hold and the controller share the load.
+
+        Returns:
+            A copy with ``share_load`` set in ``grasp`` and ``controller``.
+        """
+        return dataclasses.replace(
+            self,
+            grasp=dataclasses.replace(self.grasp, share_load=share),
+            controller=dataclasses.replace(self.controller, share_load=share),
+        )
+
 
 def twist_about_y(quat_now: np.ndarray, quat_start: np.ndarray) -> float:
     """The object's turn about the palm's y axis since a start pose: the twist of its swing–twist split.
