@@ -1,0 +1,90 @@
+"""Random objects turned from their plans with the default run and with the shared hold and re-centring.
+
+For each object (seed ``--seed``, objects ``--ids``) the plan the campaign uses
+(`plan_grasp` with `TurnsBothWays`, from the plan cache unless ``--cold``) is
+turned twice in the same process: the default `RotationOptions` (the baseline),
+and `RotationOptions.with_shared_load()` with `VirtualContactConfig.recentre_across_m`
+= 2 mm. Each phase runs until its limit, at most 30 iterations. One JSON line per
+object and variant; the last line counts the turned objects of each, with the load.
+
+    python bench/turn_held_objects.py --seed 0 --ids 0-19
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from campaign_random_objects import MIN_TURN_DEG, _ids
+from dexskill.control import Direction, Phase
+from dexskill.experiments.grasp_setups import TurnsBothWays
+from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
+from dexskill.planning import GraspSetup, plan_grasp
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.random_objects import random_objects
+
+RECENTRE_ACROSS_M = 0.002
+"""The re-centring margin the second variant runs with [m]."""
+
+
+def variants() -> dict[str, RotationOptions]:
+    """The baseline and the shared hold with re-centring, each phase until its limit (≤ 30 iterations)."""
+    protocol = (Phase(Direction.CW, iterations=30), Phase(Direction.CCW, iterations=30))
+    base = RotationOptions(protocol=protocol, statics_floor=False)
+    shared = base.with_shared_load()
+    shared = dataclasses.replace(
+        shared, controller=dataclasses.replace(shared.controller, recentre_across_m=RECENTRE_ACROSS_M)
+    )
+    return {"default": base, "shared+recentre": shared}
+
+
+def turn(spec: ObjectSpec, options: RotationOptions, setup: GraspSetup) -> dict[str, Any]:
+    """One run's row: turned, dropped, and each phase's turn and limit."""
+    run = run_rotation(spec, options, setup=setup)
+    turns = {p.direction: p.rotation_deg for p in run.phases}
+    return {
+        "turned": not run.dropped
+        and turns.get(Direction.CW, 0.0) <= -MIN_TURN_DEG
+        and turns.get(Direction.CCW, 0.0) >= MIN_TURN_DEG,
+        "dropped": bool(run.dropped),
+        "phases": [
+            f"{p.direction.name.lower()} {p.rotation_deg:+.1f}° {p.limit.value if p.limit else ''} "
+            f"{','.join(p.limit_fingers)}".strip()
+            for p in run.phases
+        ],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--ids", type=_ids, default=_ids("0-19"))
+    parser.add_argument("--cold", action="store_true", help="plan without the plan cache")
+    args = parser.parse_args()
+    specs = random_objects(max(args.ids) + 1, args.seed)
+    counts = dict.fromkeys(variants(), 0)
+    held = 0
+    for i in args.ids:
+        spec = specs[i]
+        plan = plan_grasp(spec, accept=TurnsBothWays(spec), use_cache=not args.cold)
+        if plan.setup is None:
+            print(json.dumps({"object": spec.name, "held": False, "reason": plan.reason}), flush=True)
+            continue
+        held += 1
+        for name, options in variants().items():
+            row = {"object": spec.name, "variant": name, **turn(spec, options, plan.setup)}
+            counts[name] += row["turned"]
+            print(json.dumps(row, ensure_ascii=False), flush=True)
+    summary = {"objects": len(args.ids), "held": held, "turned": counts, "load": os.getloadavg()}
+    print(json.dumps(summary), flush=True)
+
+
+if __name__ == "__main__":
+    main()
