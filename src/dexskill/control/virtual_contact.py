@@ -23,7 +23,11 @@ from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
 from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
 from dexskill.control.touch import contact_forces_n
-from dexskill.control.virtual_contact_config import WEAK_GRIP_MARGIN_N, VirtualContactConfig
+from dexskill.control.virtual_contact_config import (
+    RECENTRE_STEP_RAD,
+    WEAK_GRIP_MARGIN_N,
+    VirtualContactConfig,
+)
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
@@ -66,6 +70,9 @@ def _in_plane(x0: float, x1: float, x2: float, axes: _PlaneAxes) -> tuple[float,
     )
 
 
+_PROBE_RAD = 1e-4
+"""The abduction increment [rad] of the finite difference that re-centring steers by."""
+
 LEADING = (Finger.INDEX, Finger.MIDDLE)
 """The leading fingers, which turn the object about the thumb."""
 SUPPORT = Finger.THUMB
@@ -101,6 +108,10 @@ class VirtualContactController:
     _planes_key: bytes = field(init=False, default=b"")
     _plane_axes: dict[Finger, _PlaneAxes] = field(init=False, default_factory=dict)
     _pad_edge: PadEdgeWatch = field(init=False, default_factory=PadEdgeWatch)
+    _settling: Direction | None = field(init=False, default=None)
+    """The direction whose first turn waits for the grip; None once it turns (or never settles)."""
+    _settled_iterations: int = field(init=False, default=0)
+    _last_turn: Direction | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -211,12 +222,18 @@ class VirtualContactController:
         aims[SUPPORT] = cfg.target(SUPPORT) if self.thumb_target_n is None else self.thumb_target_n
         self._aims = aims
         weak = self._weak_fingers(forces, aims, direction)
+        settling = self._settle(direction, weak, over)
+        if settling:
+            weak = ()
+        if cfg.recentre_across_m is not None and not lost and not over:
+            # Before the in-plane step, so that step is solved in the finger's new plane.
+            self._recentre_across(cfg.recentre_across_m)
         if over:
             targets, status = self._backoff_points(over), StepStatus.FORCE_CEILING
         else:
             # A finger without touch first closes in to find the object again; once it has lost its
             # touch it keeps its point, pressing where it is, and nothing turns.
-            turn = Direction.STOP if lost else direction
+            turn = Direction.STOP if lost or settling else direction
             targets, status = self._turn_points(turn, forces, aims, edge, weak, lost)
             if lost:
                 status = StepStatus.TOUCH_LOST
@@ -244,6 +261,8 @@ class VirtualContactController:
         if weak and not over:
             names = ", ".join(f"{f.label} {forces[f]:.1f} N" for f in weak)
             return self._report(direction, status, forces, weak, f"grip too weak to turn on ({names})")
+        if settling:
+            return self._report(direction, status, forces, reason="settling: the grip comes to its targets")
         return self._report(direction, status, forces, over, "force above the ceiling" if over else "")
 
     def _update_planes(self) -> None:
@@ -281,6 +300,53 @@ class VirtualContactController:
         if cfg.regulation.thumb_from_statics:
             aims[SUPPORT] = min(aims[SUPPORT], cfg.target(SUPPORT))
         return tuple(f for f in REGULATED_FINGERS if forces[f] < cfg.weak_grip_threshold_n(aims[f]))
+
+    def _settle(self, direction: Direction, weak: tuple[Finger, ...], over: tuple[Finger, ...]) -> bool:
+        """Whether this iteration holds, before ``direction``'s first turn, for the grip to come to its
+        targets (``config.settle_iterations``); counts the hold iterations of that direction."""
+        if direction is Direction.STOP:
+            return False
+        if direction is not self._last_turn:
+            self._last_turn = direction
+            self._settling, self._settled_iterations = direction, 0
+        if self._settling is not direction:
+            return False
+        if not weak or over or self._settled_iterations >= self.config.settle_iterations:
+            self._settling = None
+            return False
+        self._settled_iterations += 1
+        return True
+
+    def _recentre_across(self, margin_m: float) -> None:
+        """Turn each leading finger's abduction joint so its pad moves under a contact lying more than
+        ``margin_m`` [m] across, by the excess and at most ``RECENTRE_STEP_RAD``; the finger's plane
+        and virtual point follow the new joint."""
+        frames = self.hand.tactile_frames()
+        q = self.q_command.copy()
+        kin = forward_kinematics(q)
+        for finger in LEADING:
+            contact = frames[finger.value].contact()
+            if contact is None or abs(contact.point_pad[0]) <= margin_m:
+                continue
+            joint = finger.joints.start  # the abduction joint, the first of the finger's four
+            # How far the pad moves across itself per radian of abduction (a finite difference).
+            q_probe = q.copy()
+            q_probe[joint] += _PROBE_RAD
+            T_pad = kin.T_palm_pad(finger)
+            moved = forward_kinematics(q_probe).T_palm_pad(finger)[:3, 3] - T_pad[:3, 3]
+            across_m_per_rad = float(moved @ T_pad[:3, 0]) / _PROBE_RAD
+            if abs(across_m_per_rad) < 1e-3:
+                continue
+            excess_m = contact.point_pad[0] - np.sign(contact.point_pad[0]) * margin_m
+            step = float(np.clip(excess_m / across_m_per_rad, -RECENTRE_STEP_RAD, RECENTRE_STEP_RAD))
+            q[joint] = float(np.clip(q[joint] + step, LOWER_LIMITS[joint], UPPER_LIMITS[joint]))
+        if np.array_equal(q, self.q_command):
+            return
+        self.q_command = q
+        kin = forward_kinematics(q)
+        for finger in LEADING:
+            self._points[finger] = kin.point(finger, default_tool_point(finger))
+        self._update_planes()
 
     def _turn_points(
         self,

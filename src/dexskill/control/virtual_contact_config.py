@@ -14,10 +14,16 @@ from dexskill.control.delta_law import DeltaLaw
 from dexskill.control.force_regulation import ForceRegulation
 from dexskill.control.support import SupportMode
 from dexskill.core.errors import ConfigError
+from dexskill.devices.tactile import COLUMNS, TEXEL_PITCH_M
 from dexskill.hands.allegro import Finger
 
 WEAK_GRIP_MARGIN_N = 1.5
 """How far below F_d a finger's force may sink before the turn stops (the default ``weak_grip_n``)."""
+
+RECENTRE_STEP_RAD = 0.01
+"""The largest abduction step [rad] of one re-centring iteration (``recentre_across_m``)."""
+ACROSS_EDGE_M = (COLUMNS - 1) / 2 * TEXEL_PITCH_M
+"""How far across [m] the outermost texel centres lie from the pad's centre line."""
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,7 @@ class VirtualContactConfig:
         contact_floor_n: below this force [N] a finger has no contact.
         lost_iterations: that many iterations in a row without contact stop the controller.
         steps_per_iteration: control periods per iteration.
+        settle_iterations: at most that many hold iterations before a direction's first turn.
 
     Raises:
         ConfigError: a value out of range, or bounds that do not enclose every finger's F_d.
@@ -55,6 +62,23 @@ class VirtualContactConfig:
 
     Measured from each finger's own target, so a shared load or a lower thumb
     target does not stop every turn (docs/rotation.md says why 1.5 N).
+    """
+    settle_iterations: int = 0
+    """Before the first turn of each direction, hold (the points move only by Δd, along the normal)
+    while a finger is below its weak-grip threshold, for at most this many iterations; 0: none.
+
+    The closing ends within the deadband, but the weld's release and the first
+    steps move the load between the fingers; a weak grip judged before the
+    regulation has answered ends a phase that could have turned (docs/rotation.md).
+    """
+    recentre_across_m: float | None = None
+    """A leading finger whose tactile barycentre lies further than this [m] across its pad turns its
+    abduction joint, at most :data:`RECENTRE_STEP_RAD` an iteration, to bring the pad back under
+    the contact; None: the abduction joints stay where the closing left them.
+
+    After the weld lets go an object can settle a few millimetres along its axis, which
+    carries the leading contacts across their pads; turning then rolls them off the
+    sensing area's side (docs/rotation.md, "The shared hold and the re-centred contacts").
     """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
@@ -98,6 +122,15 @@ class VirtualContactConfig:
                 f"contact_floor_n must lie in [0, {lowest_n:g}) N, below every F_d, "
                 f"got {self.contact_floor_n}"
             )
+        if self.recentre_across_m is not None and not (
+            np.isfinite(self.recentre_across_m) and 0 < self.recentre_across_m < ACROSS_EDGE_M
+        ):
+            raise ConfigError(
+                f"recentre_across_m must lie in (0, {ACROSS_EDGE_M:g}) m, within the outermost texel "
+                f"centres, or be None, got {self.recentre_across_m}"
+            )
+        if self.settle_iterations < 0:
+            raise ConfigError(f"settle_iterations must be at least 0, got {self.settle_iterations}")
         if self.lost_iterations < 1 or self.steps_per_iteration < 1 or self.statics_period_iterations < 1:
             raise ConfigError(
                 "lost_iterations, steps_per_iteration and statics_period_iterations must be at least 1"
