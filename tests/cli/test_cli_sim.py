@@ -79,7 +79,11 @@ def test_sim_grasp_holds_each_shipped_object(name: str, sim_grasp: Callable[...,
 
     The thumb, the supporting finger that keeps its point, carries what the fingers
     push; sharing the error (the default) puts index and middle as far below F_d as
-    the thumb sits above it: the mean leading force plus the thumb's is 2 F_d.
+    the thumb sits above it: the mean leading force plus the thumb's is 2 F_d. The
+    curvy bottle starts from its shipped plan, whose thumb carries 9.1 N with index and
+    middle at F_d (issue 15 judges each finger against what statics allows, not one F_d):
+    shared, the leading fingers sit 1.3 N below F_d, so the 5 ± 1 N band is asked only of
+    the hand-searched setups (test_without_sharing... checks the plan's F_d without sharing).
     """
     result = sim_grasp(name)
     assert result.returncode == 0, result.stderr
@@ -87,8 +91,11 @@ def test_sim_grasp_holds_each_shipped_object(name: str, sim_grasp: Callable[...,
     assert report["grasp"] == "grasped" and not report["dropped"]
     assert report["slip_mm"] <= 1.0
     rows = report["fingers"]
-    for finger in ("index", "middle", "thumb"):
-        assert rows[finger]["min_n"] >= 4.0 and rows[finger]["max_n"] <= 6.0, (finger, rows[finger])
+    if name != "curvy-bottle":  # the hand-searched setups
+        for finger in ("index", "middle", "thumb"):
+            assert rows[finger]["min_n"] >= 4.0 and rows[finger]["max_n"] <= 6.0, (finger, rows[finger])
+    # Index and middle share the same error: within 0.5 N of each other on every setup.
+    assert abs(rows["index"]["mean_n"] - rows["middle"]["mean_n"]) <= 0.5, rows
     mean = {f: 0.5 * (rows[f]["min_n"] + rows[f]["max_n"]) for f in rows}
     assert 0.5 * (mean["index"] + mean["middle"]) + mean["thumb"] == pytest.approx(10.0, abs=0.2)
     # What the pads sense is at most what they carry (the sensing area is part of the pad), and the
