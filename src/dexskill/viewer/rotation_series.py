@@ -11,7 +11,7 @@ import h5py
 import numpy as np
 
 from dexskill.sim import Recorder
-from dexskill.sim.recording_series import SERIES_GROUP
+from dexskill.sim.recording_series import read_series
 
 ROTATION_SERIES = "object_rotation_deg"
 """The series' name: (k, 2), the true turn and the tactile estimate [deg], NaN where unknown."""
@@ -53,14 +53,9 @@ def rotation_series(episode: h5py.Group, max_points: int) -> tuple[np.ndarray, n
         The times [s] (k,) and the truth and the estimate [deg] (k, 2); None when the episode
         holds no such series, or one of another shape.
     """
-    group = episode.get(f"{SERIES_GROUP}/{ROTATION_SERIES}")
-    if not isinstance(group, h5py.Group):
+    found = read_series(episode, ROTATION_SERIES)
+    if found is None or found[1].shape[1:] != (2,) or len(found[0]) == 0:
         return None
-    times, values = group.get("t_s"), group.get("value")
-    if not (isinstance(times, h5py.Dataset) and isinstance(values, h5py.Dataset)) or values.shape[1:] != (2,):
-        return None
-    n = min(times.shape[0], values.shape[0])
-    if n == 0:
-        return None
-    rows = slice(0, n, max(1, -(-n // max_points)))
-    return np.asarray(times[rows], dtype=float), np.asarray(values[rows], dtype=float)
+    t_s, values = found
+    rows = slice(0, len(t_s), max(1, -(-len(t_s) // max_points)))
+    return t_s[rows], values[rows]
