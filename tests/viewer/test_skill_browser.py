@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -43,6 +44,25 @@ def test_the_browser_lists_filters_and_shows_a_skill(store: SkillStore) -> None:
         np.testing.assert_array_equal(browser.c_plot.values[:, :k], skill.c[:, :k, 0])
 
 
+def test_the_skill_plays_at_the_chosen_speed(store: SkillStore) -> None:
+    with ViewerServer(BindAddress(port=8943)) as server:
+        start = time.monotonic()  # before the replay thread's first clock reading
+        skills = SkillBrowser(server.viser, store)
+        try:
+            skills.show("turn@1")
+            skills.speed.value = "0.1"
+            skills.toggle()
+            wait_for(lambda: skills.shown_index > 0, 10.0, "the skill's object moving")
+            time.sleep(0.3)
+            played_s = skills.play_time_s
+            wall_s = time.monotonic() - start
+            # Skill time can never run ahead of wall time x speed; at real time it would be ~10x this.
+            assert 0.0 < played_s <= 0.1 * wall_s + 1e-9
+            assert skills.playing
+        finally:
+            skills.close()
+
+
 def test_play_moves_the_object_along_the_skill_s_trajectory_in_the_browser(
     browser: Any, store: SkillStore
 ) -> None:
@@ -52,6 +72,9 @@ def test_play_moves_the_object_along_the_skill_s_trajectory_in_the_browser(
             skills.show("turn@1")
             skill = skills.shown
             assert skill is not None and skills.shown_index == 0
+            # At a tenth of real time the 2-s skill plays 20 s: the pause below lands inside it
+            # however slow the host (at real time it could end before the click).
+            skills.speed.value = "0.1"
             page = open_page(browser, server.url)
             page.get_by_role("button", name=PLAY_LABEL).click()
             wait_for(lambda: skills.shown_index > 0, 10.0, "the skill's object moving")

@@ -3,7 +3,8 @@
 :class:`SkillBrowser` reads a :class:`~dexskill.skills.SkillStore` (only the
 database file it was given) and draws the chosen skill's object trajectory in
 the scene, relative to where it starts, put at the hand's grasp site. Its play
-button replays the skill: the object moves along the trajectory in real time.
+button replays the skill: the object moves along the trajectory at the chosen
+speed (real time by default).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ PLAY_LABEL = "play skill"
 """The skill replay's button."""
 FRAME_PERIOD_S = 1.0 / 30.0
 """Wall time between drawn frames while a skill plays [s]."""
+SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5")
+"""The replay's speeds, x real time."""
 
 
 class SkillBrowser:
@@ -54,6 +57,7 @@ class SkillBrowser:
             self.filter = gui.add_text("filter", initial_value="")
             self.choice = gui.add_dropdown("skill", options=tuple(self.refs) or ("(none)",))
             self.play_button = gui.add_button(PLAY_LABEL)
+            self.speed = gui.add_dropdown("skill speed x", options=SPEEDS, initial_value="1")
             self.play_status = gui.add_markdown("")
             self.details = gui.add_markdown("")
             self.c_plot = TimePlot(
@@ -73,6 +77,11 @@ class SkillBrowser:
     def playing(self) -> bool:
         """The shown skill is playing."""
         return self._playing
+
+    @property
+    def play_time_s(self) -> float:
+        """Where in the shown skill the replay is [s]."""
+        return self._play_t_s
 
     def toggle(self) -> None:
         """Play the shown skill from its start (or from where it was paused), or pause it."""
@@ -112,7 +121,8 @@ class SkillBrowser:
             with self._lock:
                 if self._playing and self.shown is not None:
                     end_s = float(self.shown.t_s[-1])
-                    self._play_t_s = min(self._play_t_s + (now - last), end_s)
+                    step_s = (now - last) * float(self.speed.value)
+                    self._play_t_s = min(self._play_t_s + step_s, end_s)
                     self.show_at(self._play_t_s)
                     if self._play_t_s >= end_s:
                         self.toggle()
