@@ -150,3 +150,48 @@ def test_the_checkpoint_thread_keeps_the_log_short_and_the_file_whole(tmp_path: 
     assert np.array_equal(back, arrays[3]["x"] + 47)
     assert largest_log < 2.5 * WAL_CHECKPOINT_BYTES < 48 * 2**20
     assert integrity(db) == "ok"
+
+
+class _Rows(list[tuple[object, ...]]):
+    def fetchone(self) -> tuple[object, ...]:
+        return self[0]
+
+
+class _CreatedMeanwhile:
+    """A connection on which another opener creates the store right after the header is read."""
+
+    def __init__(self, conn: sqlite3.Connection, db: Path) -> None:
+        self._conn, self._db = conn, db
+        self.other: threading.Thread | None = None
+
+    @property
+    def in_transaction(self) -> bool:
+        return self._conn.in_transaction
+
+    def execute(self, sql: str) -> _Rows:
+        rows = _Rows(self._conn.execute(sql).fetchall())
+        if sql.startswith("PRAGMA application_id") and self.other is None:
+            self.other = threading.Thread(target=lambda: SkillStore(self._db).close())
+            self.other.start()
+            self.other.join(timeout=1.0)  # long enough for its migration to commit, if it can
+        return rows
+
+
+def test_a_store_another_process_is_creating_is_not_taken_for_a_foreign_file(tmp_path: Path) -> None:
+    from dexskill.skills.store_schema import _check_kind
+
+    # Read one at a time, the blank header and the other opener's new tables looked like a foreign
+    # file: "a SQLite file but not a dexskill skill store" (seen with two importers under load).
+    db = tmp_path / "skills.sqlite"
+    sqlite3.connect(db).close()
+    conn = sqlite3.connect(db, isolation_level=None)
+    meanwhile = _CreatedMeanwhile(conn, db)
+    try:
+        assert _check_kind(meanwhile, db) == 0  # type: ignore[arg-type]  # a new file, seen whole
+    finally:
+        conn.close()
+    assert meanwhile.other is not None
+    meanwhile.other.join(timeout=60.0)
+    assert not meanwhile.other.is_alive()
+    with SkillStore(db) as store:
+        assert len(store) == 0

@@ -184,7 +184,22 @@ def _set_up(conn: sqlite3.Connection, path: Path) -> None:
 
 
 def _check_kind(conn: sqlite3.Connection, path: Path) -> int:
-    """The file's schema version; refuse a foreign or newer file."""
+    """The file's schema version; refuse a foreign or newer file.
+
+    The header and the table list are read in one read transaction: read one at a time,
+    another process's first migration could commit between them, and its tables would
+    show beside the blank header read before it (a new store taken for a foreign file).
+    """
+    if conn.in_transaction:
+        return _read_kind(conn, path)
+    conn.execute("BEGIN")
+    try:
+        return _read_kind(conn, path)
+    finally:
+        conn.execute("COMMIT")
+
+
+def _read_kind(conn: sqlite3.Connection, path: Path) -> int:
     app_id = conn.execute("PRAGMA application_id").fetchone()[0]
     version = conn.execute("PRAGMA user_version").fetchone()[0]
     if app_id == APPLICATION_ID:
