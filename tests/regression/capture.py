@@ -94,7 +94,19 @@ def environment() -> dict[str, Any]:
         "python": ".".join(platform.python_version_tuple()[:2]),
         "packages": {p: metadata.version(p) for p in packages},
         "blas": blas,
+        "numpy_simd": numpy_simd(),
     }
+
+
+def numpy_simd() -> list[str]:
+    """The SIMD targets NumPy's ufuncs run on here (its dispatch picks them by CPU at import).
+
+    The same libraries round ``exp`` and ``log`` differently under AVX-512 (``X86_V4``) than
+    under AVX2 (``X86_V3``), enough to end the glove network's L-BFGS elsewhere.
+    """
+    from numpy.lib.introspect import opt_func_info
+
+    return sorted({target["current"] for func in opt_func_info().values() for target in func.values()})
 
 
 def tolerance_at(path: str, *, same_stack: bool) -> Tolerance | None:
