@@ -57,8 +57,11 @@ lint: $(DEV_STAMP)
 typecheck: $(DEV_STAMP)
 	$(BIN)/mypy
 
+# The suite runs one worker per core (CI's 2 cores halve its time); a test file stays on one worker,
+# so its module fixtures are built once. TEST_WORKERS=0 runs it in this process.
+TEST_WORKERS ?= auto
 test: sysdeps lint typecheck
-	MUJOCO_GL=egl $(BIN)/pytest
+	MUJOCO_GL=egl $(BIN)/pytest -n $(TEST_WORKERS) --dist loadfile
 
 bench: $(BENCH_STAMP)
 	$(BIN)/python bench/bench_force_solvers.py
