@@ -82,6 +82,8 @@ class ExecutionResult:
         force_n, target_n: tactile force and target per plan column [N] (n, c).
         active: whether each column touches (n, c).
         carried: whether the hand carries the object at each period (n,).
+        judged: the periods the motion errors are taken over (n,): carried, from the take on.
+        object_quat_palm, planned_quat_palm: achieved and planned orientations, w x y z (n, 4).
         press_n: each finger's commanded press along its contact normal [N] (n, c).
         fingers: the finger of each column, by name.
     """
@@ -113,6 +115,9 @@ class ExecutionResult:
     carried: NDArray[np.bool_] = field(repr=False)
     press_n: FloatArray = field(repr=False)
     fingers: tuple[str, ...] = ()
+    judged: NDArray[np.bool_] = field(repr=False, default_factory=lambda: np.zeros(0, dtype=bool))
+    object_quat_palm: FloatArray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
+    planned_quat_palm: FloatArray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
 
     def to_json(self) -> dict[str, Any]:
         """The run's figures: the keys of ``dexskill skill run --json``."""
@@ -460,4 +465,7 @@ def execute(
         carried[keep],
         rec_press[keep],
         tuple(f.label for f in fingers),
+        judged,
+        rec_quat[keep],
+        planned_quat,
     )
