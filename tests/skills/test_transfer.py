@@ -18,6 +18,8 @@ from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, LEAP
 from dexskill.planning import plan_grasp
 from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import Shape
+from dexskill.sim.random_objects import random_object
 from dexskill.skills import (
     Skill,
     TransferPlan,
@@ -30,10 +32,11 @@ from dexskill.skills import (
 )
 from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
+from dexskill.skills.other_object import turn_figures
 from dexskill.skills.phases import Role
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N, _rolled_over_m, _rolled_pad, with_supporting_finger
+from dexskill.skills.transfer import PLAN_F0_N, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -223,27 +226,24 @@ def test_the_roll_on_a_heavier_slipperier_roller_completes(
     assert result.completed and not result.dropped, result.reason  # the thumb at half: lost at 2.06 s
 
 
-def test_a_pad_aimed_to_roll_that_stays_unrolls_the_contact_by_its_drift() -> None:
-    """Two paths agree: the pad a roll of drift d aims (_rolled_pad), and the roll a missed aim makes.
+def test_the_roll_on_a_smaller_heavier_cylinder_turns_it_as_planned(roll: Skill) -> None:
+    """Issue 17's other object: a random-family cylinder 0.889x the roller's size, 2.2x its mass, μ 0.67.
 
-    A pad aimed as if its tip had rolled d over the object, that kept facing the contact
-    instead, has not rolled: the contact moves back by d (to first order in d / r).
+    The rigid tips roll without slip, so the object turns with the tips' material at the
+    contacts; planned with the tips' slip over the object taken out of the contacts, the
+    run turns the cylinder within 10 % of the plan (from where the grasp took it, about its
+    axis). With the roll planned from the pads' miss of their aim instead it turned 1.15
+    of the plan.
     """
-    ik = HandIK(ALLEGRO)
-    fingers = (0, 3)
-    pads = ik.pad_directions(ALLEGRO.home_pose)[list(fingers)]
-    q = np.tile(ALLEGRO.home_pose, (3, 1))
-    normals = np.tile(pads, (3, 1, 1))  # inward normals the pads face exactly (palm = object frame)
-    aimed = normals.copy()
-    drift = np.zeros((len(fingers), 3))
-    for col in range(len(fingers)):
-        along = np.cross(pads[col], [0.0, 1.0, 0.0])
-        drift[col] = 0.0005 * along / np.linalg.norm(along)
-        aimed[2, col] = _rolled_pad(pads[col], drift[col], ik.pad_radius_m[fingers[col]])
-    touching = np.ones((3, len(fingers)), dtype=bool)
-    rolled = _rolled_over_m(ik, q, fingers, touching, normals, Rotation.identity(3), aimed)
-    np.testing.assert_allclose(rolled[2], -drift, atol=1e-6)
-    np.testing.assert_allclose(rolled[:2], 0.0, atol=1e-12)
+    spec = random_object(np.random.default_rng([7, 2]), shape=Shape.CYLINDER, name="cyl-2")
+    assert spec.radius is not None and 0.8 <= 2 * spec.radius / 0.06 <= 0.9
+    plan = transfer(roll, ALLEGRO, spec=spec)
+    assert plan.feasible, plan.reason
+    result = execute(plan)
+    assert result.completed and not result.dropped, result.reason
+    turn = turn_figures(plan, result)
+    assert turn.planned_deg > 8.0  # a roll, counter-clockwise about the cylinder's axis
+    assert abs(turn.ratio - 1.0) <= 0.1, turn
 
 
 def test_an_object_kept_on_its_support_is_never_released(allegro_plan: TransferPlan) -> None:

@@ -140,6 +140,18 @@ class HandIK:
         self._set(np.asarray(q, dtype=float))
         return np.array(self.data.site_xpos[self._tip_sites])
 
+    def tip_frames(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The tip centres and their sites' orientations at ``q``, palm frame: [m] (4, 3) and (4, 3, 3).
+
+        The orientation turns with the distal link, so a tip's material motion (its roll
+        over a contact) is read from it.
+        """
+        self._set(np.asarray(q, dtype=float))
+        return (
+            np.array(self.data.site_xpos[self._tip_sites]),
+            np.array(self.data.site_xmat[self._tip_sites]).reshape(4, 3, 3),
+        )
+
     def pad_directions(self, q: FloatArray) -> FloatArray:
         """Each pad's outward direction at ``q``, tip centre to pad surface, palm frame (4, 3).
 

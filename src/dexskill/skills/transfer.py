@@ -92,12 +92,14 @@ PALM_SUPPORT_M = 0.012
 demonstrator's hand did [m] (the object's bounding box, so a round object counts as nearer)."""
 
 ROLL_PASSES = 4
-"""How often a path with rolling contacts is solved again, the roll over the tips added
-(:func:`_rolled_over_m`)."""
+"""How often a path with rolling contacts is solved again, its contacts moved back by part of
+the planned tips' slip over the object (:func:`_slipped_m`)."""
 
-ROLL_RELAXATION = 0.6
-"""How far each pass moves the contacts towards the roll it asks for [-]: the roll they ask
-for shrinks as they move (their normals turn with them), so a full step overshoots."""
+ROLL_STEP = 0.5
+"""The part of its tip's slip each pass moves a contact back by [-]. The slip shrinks by
+(1 + r/ρ − β) times the move (tip radius r, the object's radius of curvature ρ, β the
+share of its aim the pad turns by, 0–1): 0.4–1.4 on the rolls' roller and cylinders, so a
+whole step can overshoot and half a step cannot."""
 
 
 FACING_FALLBACK_M = 0.08
@@ -518,50 +520,55 @@ def _rolled_pad(normal_palm: FloatArray, drift_palm: FloatArray, radius_m: float
     return np.cos(angle) * normal_palm - np.sin(angle) * along / length
 
 
-def _rolled_over_m(
-    ik: HandIK,
-    q: FloatArray,
-    fingers: tuple[int, ...],
+def _slipped_m(
+    tip_centres: FloatArray,
+    tip_rotations: FloatArray,
     active: NDArray[np.bool_],
+    points_obj: FloatArray,
     normals_obj: FloatArray,
+    object_pos: FloatArray,
     R_t: Rotation,
-    aimed_palm: FloatArray,
 ) -> FloatArray:
-    """How far each contact rolls over the object because its pad misses its aim, object frame [m] (m, c, 3).
+    """How far each tip's material slips over the object at its contact, summed, object frame [m] (m, c, 3).
 
-    A rigid tip sphere whose pad turns by less than it is aimed rolls on the object by the
-    tip's radius times the difference, along it: the object turns past the plan unless the
-    contact moves there (a ball's pad turned back by an angle has rolled forwards by the
-    radius times that angle). Counted from each column's first touching sample; after its
-    last one it keeps the last value, before its first it is zero.
+    Rolling without slip moves a tip's material point at the contact with the object's. Of
+    each sample's step the difference of the two (the tip's from its pose, the object's from
+    its path), tangential to the surface, is summed from the column's first touching sample;
+    a step with either end off contact adds nothing.
 
     Args:
-        ik: the hand's kinematics.
-        q: the planned joints [rad] (m, 16).
-        fingers: the finger of each column.
+        tip_centres: each column's tip centre, palm frame [m] (m, c, 3).
+        tip_rotations: each column's tip orientation, palm frame (m, c, 3, 3); it turns with
+            the distal link.
         active: whether each column touches (m, c).
-        normals_obj: the contacts' inward normals, object frame (m, c, 3).
+        points_obj, normals_obj: the contacts and their inward normals, object frame (m, c, 3).
+        object_pos: the object's position, palm frame [m] (m, 3).
         R_t: the object's orientation per sample.
-        aimed_palm: where the plan aimed each pad, palm frame (m, c, 3).
 
     Returns:
-        The contacts' extra drift over the surface.
+        The summed slip of each tip over the object.
     """
     m, cols = active.shape
     out = np.zeros((m, cols, 3))
-    pads = np.array([ik.pad_directions(q[row])[list(fingers)] for row in range(m)])  # (m, c, 3)
-    inverse = R_t.inv()
-    miss = np.zeros((m, cols, 3))
+    if m < 2:
+        return out
+    R = R_t.as_matrix()
+    contact = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R, points_obj)
+    turn_obj = (R_t[1:] * R_t[:-1].inv()).as_rotvec()  # each step's turn [rad] (m - 1, 3)
+    o_mid = 0.5 * (object_pos[1:] + object_pos[:-1])
     for col in range(cols):
-        miss[:, col] = inverse.apply(aimed_palm[:, col] - pads[:, col])
-    miss -= np.einsum("mcj,mcj->mc", miss, normals_obj)[..., None] * normals_obj
-    for col, f in enumerate(fingers):
-        on = np.flatnonzero(active[:, col])
-        if on.size == 0:
-            continue
-        drift = ik.pad_radius_m[f] * (miss[:, col] - miss[on[0], col])
-        out[on[0] :, col] = drift[on[0] :]
-        out[on[-1] + 1 :, col] = drift[on[-1]]
+        c_mid = 0.5 * (contact[1:, col] + contact[:-1, col])
+        moved_obj = object_pos[1:] - object_pos[:-1] + np.cross(turn_obj, c_mid - o_mid)
+        steps = np.einsum("mij,mkj->mik", tip_rotations[1:, col], tip_rotations[:-1, col])
+        turn_tip = Rotation.from_matrix(steps).as_rotvec()
+        t_mid = 0.5 * (tip_centres[1:, col] + tip_centres[:-1, col])
+        moved_tip = tip_centres[1:, col] - tip_centres[:-1, col] + np.cross(turn_tip, c_mid - t_mid)
+        step = R_t[:-1].inv().apply(moved_tip - moved_obj)
+        n = normals_obj[:-1, col]
+        step -= np.einsum("mj,mj->m", step, n)[:, None] * n
+        on = active[1:, col] & active[:-1, col] & np.isfinite(step).all(axis=1)
+        step[~on] = 0.0
+        out[1:, col] = np.cumsum(step, axis=0)
     return out
 
 
@@ -889,7 +896,7 @@ def transfer(
 
     def solve_path(
         points: FloatArray, normals: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Tips and joints along the contacts (changed where a moving contact lands elsewhere)."""
         pts_palm = object_pos[:, None, :] + np.einsum("mij,mcj->mci", R_t.as_matrix(), points)
         nrm_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals)
@@ -906,7 +913,6 @@ def transfer(
         facing = np.zeros((4, 3))
         offset = np.zeros((cols, 3))
         rolled = np.zeros((cols, 3))  # each column's contact drift over the object while rolling [m]
-        aimed = np.zeros((m, cols, 3))  # where each pad is aimed, palm frame
         for row in range(m):
             target[list(fingers)] = tips[row]
             facing[list(fingers)] = nrm_palm[row]
@@ -917,7 +923,6 @@ def transfer(
                     facing[fingers[col]] = _rolled_pad(
                         nrm_palm[row, col], R_t[row].apply(rolled[col]), ik.pad_radius_m[fingers[col]]
                     )
-            aimed[row] = facing[list(fingers)]
             solution = ik.solve(
                 target, q_prev, mask, normals_palm=facing, iterations=60 if row == 0 else WARM_ITERATIONS
             )
@@ -962,9 +967,9 @@ def transfer(
                         radius = ik.pad_radius_m[fingers[col]]
                         tips[row + 1, col] = object_pos[row + 1] + R @ (sp[0] - sn[0] * radius)
                         nrm_palm[row + 1, col] = R @ sn[0]
-        return points, normals, tips, q, error, aimed
+        return points, normals, tips, q, error
 
-    points, normals, tips, q, error, aimed = solve_path(points, normals)
+    points, normals, tips, q, error = solve_path(points, normals)
 
     def replanned(shift_m: FloatArray) -> TransferPlan:
         """This transfer again, with the object's start moved by ``shift_m``."""
@@ -1028,17 +1033,21 @@ def transfer(
         )
 
     if rolling_tips and rolling.any():
-        # The contacts roll over the rigid tips by as much as each pad misses its aim:
-        # planned so, the fingers turn the object as far as the skill did, not farther.
-        base_points = points.copy()
+        # A rigid tip rolls without slip, so the object moves with each tip's material at its
+        # contact: where the planned joints make a tip slip over the object (a pad that turns
+        # by less than it is aimed, a contact moved where the finger reaches), the object turns
+        # other than planned, by the slip over its radius. Each pass moves the contacts back by
+        # part of their tips' slip and solves the joints again.
         for _ in range(ROLL_PASSES):
-            rolled_m = _rolled_over_m(ik, q, fingers, active, normals, R_t, aimed)
-            wanted = base_points + rolled_m
-            moved = points + ROLL_RELAXATION * (wanted - points)
+            frames = [ik.tip_frames(q[row]) for row in range(m)]
+            centres = np.array([c[list(fingers)] for c, _ in frames])
+            turns = np.array([r[list(fingers)] for _, r in frames])
+            slipped = _slipped_m(centres, turns, active, points, normals, object_pos, R_t)
+            moved = points - ROLL_STEP * slipped
             p_new, n_new = surface_along(geometry, moved.reshape(-1, 3), normals.reshape(-1, 3))
             p_new, n_new = p_new.reshape(m, cols, 3), n_new.reshape(m, cols, 3)
             good = np.isfinite(p_new).all(axis=2, keepdims=True)
-            points, normals, tips, q, error, aimed = solve_path(
+            points, normals, tips, q, error = solve_path(
                 np.where(good, p_new, points), np.where(good, n_new, normals)
             )
     compliance = np.zeros((m, cols, 4, 3))
