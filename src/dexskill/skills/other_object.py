@@ -98,12 +98,9 @@ def turn_figures(plan: TransferPlan, result: ExecutionResult) -> TurnFigures:
 
 
 def size_across_m(spec: ObjectSpec) -> float:
-    """The object's width across its axis [m]: a cylinder's or prism's diameter, a box's narrower side."""
-    if spec.radius is not None:
-        return 2.0 * float(spec.radius)
-    if spec.size is not None:
-        return float(min(spec.size[0], spec.size[1]))
-    raise ConfigError(f"object {spec.name!r}: no radius or size to take its width from")
+    """The object's width across its axis (its z) [m]: the narrower of its bounding box's x and y extents."""
+    half = np.asarray(spec.half_extents_m, dtype=float)
+    return float(2.0 * min(half[0], half[1]))
 
 
 @dataclass(frozen=True)
