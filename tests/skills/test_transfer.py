@@ -214,14 +214,14 @@ def test_the_roll_on_a_heavier_slipperier_roller_grips_it_at_its_own_friction(
     assert plan.support_floor == 1.0 and own.support_floor == 0.5
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with the starter's rotate-ccw placed through the glove (issue 16), user 0's roll on the "
-    "heavier, slipperier roller loses the thumb at 2.63 s (docs/transfer.md, 'Another object')",
-)
 def test_the_roll_on_a_heavier_slipperier_roller_completes(
     heavy_roll_plan: tuple[TransferPlan, TransferPlan],
 ) -> None:
+    """It lost the thumb at 2.63 s with the roll planned from the pads' miss of their aim.
+
+    It completes now, at 4.2 mm and 5.6° RMS (docs/transfer.md, "Another object"): outside
+    the acceptance's 5°, so only the completion is held here.
+    """
     result = execute(heavy_roll_plan[0])
     assert result.completed and not result.dropped, result.reason  # the thumb at half: lost at 2.06 s
 
@@ -237,7 +237,7 @@ def test_the_roll_on_a_smaller_heavier_cylinder_turns_it_as_planned(roll: Skill)
     """
     spec = random_object(np.random.default_rng([7, 2]), shape=Shape.CYLINDER, name="cyl-2")
     assert spec.radius is not None and 0.8 <= 2 * spec.radius / 0.06 <= 0.9
-    plan = transfer(roll, ALLEGRO, spec=spec)
+    plan = transfer(roll, ALLEGRO, spec=spec, grasp=plan_grasp(spec, trials=0, use_cache=False))
     assert plan.feasible, plan.reason
     result = execute(plan)
     assert result.completed and not result.dropped, result.reason
