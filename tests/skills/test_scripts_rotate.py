@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -12,6 +13,7 @@ from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, HandModel, human_hand
 from dexskill.hands.allegro import FINGERS, PAD_RADIUS_M, Finger
 from dexskill.hands.human_mjcf import TRIPOD_OBJECT_RADIUS_M, TRIPOD_SQUEEZE_M
+from dexskill.sim import World, WorldConfig
 from dexskill.sim.recording_reader import load_episode
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
@@ -144,4 +146,74 @@ def test_user_9_of_20_who_puts_each_pad_where_it_is_fitted_keeps_the_thumb_on_th
     assert _state(skill, "thumb", skill.duration_s) is ContactState.FIXED
     score = score_phases(skill, script.expected(demo.hand))
     assert score.count_matches
+    assert max(score.boundary_errors_s) <= 0.1
+
+
+def _palm_distal_edge_z(world: World) -> float:
+    """Where the palm's collision box ends towards the fingertips, palm frame z [m], from MuJoCo's model."""
+    palm = world.model.geom("palm_col").id
+    extent = np.abs(world.data.geom_xmat[palm].reshape(3, 3)) @ world.model.geom_size[palm]
+    return float(world.data.geom_xpos[palm][2] + extent[2])
+
+
+@pytest.mark.parametrize("seed, index", [(0, 0), (1, 1), (1, 5), (0, 19), (2, 10)])
+def test_the_clockwise_roll_starts_and_ends_with_the_axis_over_the_palm(seed: int, index: int) -> None:
+    # Rolled from the tripod, 4 mm inside the edge, the axis ended r β = 8.4 mm further on: past
+    # the palm's edge, where the roller rests on the box's edge (docs/skills.md).
+    hand = human_hand(emulated_user(index, seed=seed, users=20).profile)
+    script = starter_scripts()["rotate-cw"]
+    assert script.object_start_palm is not None
+    edge_z = _palm_distal_edge_z(World(rotate.roller(), config=WorldConfig(hand=hand)))
+    start = script.object_start_palm(hand)
+    end = rotate.roller_start_palm(hand, rotate.CW_START_RAD + rotate.TURN_RAD)
+    assert end[2] - start[2] == pytest.approx(TRIPOD_OBJECT_RADIUS_M * rotate.TURN_RAD)
+    assert end[2] < edge_z - 0.003
+    # The grip is the tripod rolled back, so the roll ends on the user's own tripod.
+    np.testing.assert_allclose(end, hand.grasp_site_palm)
+    grip = rotate.rolled_posture(hand, turn_rad=rotate.CW_START_RAD + rotate.TURN_RAD)
+    assert hand.grasp_theta_rad is not None
+    np.testing.assert_allclose(grip[:2], hand.grasp_theta_rad[:2], atol=np.deg2rad(0.5))
+
+
+@pytest.mark.slow
+def test_a_clockwise_roll_that_used_to_end_on_the_palms_edge_rests_on_its_face_and_matches_its_phases(
+    tmp_path: Path, shared_calibrations: None
+) -> None:
+    # Seed 1's user 1: rolled from the tripod, the roller's axis passed the palm's edge at 2.20 s;
+    # the palm's contacts there tilted 6.5° off its normal, pushed up to 0.87 μ N along the surface
+    # and the middle slid at the end of the roll, a phase too many (docs/skills.md).
+    script = starter_scripts()["rotate-cw"]
+    palm_contacts: list[tuple[float, float, float]] = []
+    axis_z: list[float] = []
+    edge: list[float] = []
+
+    def on_sample(world: World) -> None:
+        if not edge:
+            edge.append(_palm_distal_edge_z(world))
+        axis_z.append(float(world.object_pose()[0][2]))
+        palm = world.model.geom("palm_col").id
+        for i in range(world.data.ncon):
+            contact = world.data.contact[i]
+            if palm not in (contact.geom1, contact.geom2):
+                continue
+            wrench = np.zeros(6)
+            mujoco.mj_contactForce(world.model, world.data, i, wrench)
+            normal = contact.frame[:3] * (1.0 if contact.geom1 == palm else -1.0)
+            palm_contacts.append((float(normal[0]), wrench[0], float(np.hypot(wrench[1], wrench[2]))))
+
+    demo = demonstrate(
+        script, emulated_user(1, seed=1, users=20), tmp_path / "demo.h5", seed=1, on_sample=on_sample
+    )
+    assert demo.result
+    assert max(axis_z) < edge[0] - 0.001
+    contacts = np.array(palm_contacts)
+    assert len(contacts) > 50  # the roller rests on the palm from its release to the end
+    # Every palm contact pushes along the palm's normal (+x), within 1°, and inside its cone by 20 %.
+    assert np.all(contacts[:, 0] > np.cos(np.deg2rad(1.0)))
+    mu = rotate.roller().friction
+    assert np.all(contacts[:, 2] <= 0.8 * mu * contacts[:, 1])
+    skill = extract(tmp_path / "demo.h5", demo.episode, name="rotate-cw")
+    score = score_phases(skill, script.expected(demo.hand))
+    assert score.count_matches
+    assert score.state_matches == score.contact_phases
     assert max(score.boundary_errors_s) <= 0.1

@@ -249,6 +249,7 @@ def acquisition_world(
     *,
     control_period_s: float = ACQUISITION_CONTROL_PERIOD_S,
     hand: HandModel = ALLEGRO,
+    object_pos_palm: np.ndarray | None = None,
 ) -> World:
     """The world an acquisition drives: the hand open, the object held where the user put it.
 
@@ -260,6 +261,8 @@ def acquisition_world(
         rng: the tactile noise's generator.
         control_period_s: the world's control period [s]; the glove's 10 ms by default.
         hand: the hand in the world: the Allegro, or the operator's own (``human_hand(user)``).
+        object_pos_palm: where the object is held at the start, palm frame [m] (3,); the
+            hand's object site (``hand.grasp_site_palm``) when None.
 
     Returns:
         A world whose object (if any) is welded in place until the task releases it.
@@ -270,7 +273,7 @@ def acquisition_world(
         else HumanMapping(hand).to_joints(np.deg2rad(HUMAN_OPEN_DEG))
     )
     config = WorldConfig(control_period_s=control_period_s, hand=hand)
-    world = World(spec, config=config, q_initial=q0, rng=rng)
+    world = World(spec, config=config, q_initial=q0, rng=rng, object_pos=object_pos_palm)
     if spec is not None:
         world.hold_object(True)
     return world

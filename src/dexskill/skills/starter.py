@@ -29,7 +29,7 @@ from dexskill.experiments.acquisition import (
     record_acquisition,
 )
 from dexskill.hands import HandModel, human_hand
-from dexskill.sim import load_object
+from dexskill.sim import World, load_object
 from dexskill.sim.objects import ObjectSpec
 from dexskill.skills.extract import extract
 from dexskill.skills.model import Skill
@@ -65,6 +65,8 @@ class StarterScript:
             glove's sensors and calibration fitted through); :func:`demonstrate` uses it where given.
         take_filter_hz: where set, the take is recorded first and filtered forwards and backwards
             at this corner [Hz] before it drives the hand (:class:`GloveFilter`, ``zero_phase``).
+        object_start_palm: where the support holds the object at the start on a user's hand,
+            palm frame [m] (3,); the hand's object site when None.
     """
 
     name: str
@@ -74,6 +76,7 @@ class StarterScript:
     object_spec: Callable[[], ObjectSpec] | None = None
     user_task: Callable[[HandModel, EmulatedUser, GloveCalibration], Task] | None = None
     take_filter_hz: float | None = None
+    object_start_palm: Callable[[HandModel], np.ndarray] | None = None
 
 
 STARTER_SCRIPTS: dict[str, StarterScript] = {}
@@ -150,6 +153,7 @@ def demonstrate(
     task: Task | None = None,
     filter_hz: float | None = None,
     zero_phase: bool = False,
+    on_sample: Callable[[World], None] | None = None,
 ) -> RecordedDemo:
     """Run a script for one emulated user on their own hand and record it.
 
@@ -170,6 +174,7 @@ def demonstrate(
             (docs/skills.md has the figures with and without).
         zero_phase: filter the whole take forwards and backwards (recorded first, then
             replayed: no delay) instead of causally, sample by sample.
+        on_sample: called with the world after each glove sample (to read its contacts, say).
 
     Returns:
         Where the episode went and how the run ended.
@@ -183,14 +188,22 @@ def demonstrate(
         spec: ObjectSpec | None = script.object_spec()
     else:
         spec = load_object(task.object_name) if task.object_name else None
-    world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand)
+    start = None if script.object_start_palm is None else script.object_start_palm(hand)
+    world = acquisition_world(spec, np.random.default_rng([seed, 2]), hand=hand, object_pos_palm=start)
     source = GloveEmulator(user, task.motion_for(hand), np.random.default_rng([seed, 3]))
     episode = f"{script.name}-{user.profile.name}"
     if filter_hz is None and script.take_filter_hz is not None:
         filter_hz, zero_phase = script.take_filter_hz, True
     glove_filter = None if filter_hz is None else GloveFilter(filter_hz, zero_phase=zero_phase)
     result = record_acquisition(
-        source, calibration, world, task=task, path=path, episode=episode, glove_filter=glove_filter
+        source,
+        calibration,
+        world,
+        task=task,
+        path=path,
+        episode=episode,
+        glove_filter=glove_filter,
+        on_sample=on_sample,
     )
     return RecordedDemo(
         script.name, user.profile.name, user.profile.hand_length_m, Path(path), episode, result, hand

@@ -60,6 +60,16 @@ library keeps 1.0. Only the thumb: pressed harder, the ring pivots instead of ro
 TURN_RAD = np.deg2rad(16.0)
 """How far the script rolls the cylinder [rad] (its centre goes r times that along the palm)."""
 
+CW_START_RAD = -TURN_RAD
+"""Where the clockwise roll grips, as a turn from the user's tripod [rad]: a full turn back, so it ends there.
+
+The tripod holds the roller's axis 4 mm inside the palm's distal edge, and a clockwise roll
+carries it r β = 8.4 mm towards the fingertips. Rolled from the tripod, the axis went past the
+edge at about 2.2 s in every user's demonstration, the roller then rested on the palm box's edge
+(the contact normal tilted 6-10°, its axial force rocking by up to ±28 N against the fingers)
+and the fingers slipped 0.5-1.6 mm at their cones' edge: seed 0's user 0 and seed 1's users
+1, 2 and 5 each had a phase too many (docs/skills.md). Counter-clockwise rolls onto the palm."""
+
 # The script's keyframes [s]: open, pads just off the cylinder, grip, turn, hold. The support goes
 # once the turn is under way: released while the grip stands still, the cylinder settles onto
 # the palm under the thumb's pad, a slip of its own (~0.1 s) between the grip and the turn.
@@ -183,7 +193,20 @@ def rolled_posture(hand: HandModel, *, turn_rad: float, gap_m: float = -TRIPOD_S
     return out
 
 
-def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
+def roller_start_palm(hand: HandModel, start_rad: float) -> FloatArray:
+    """Where the roller's axis starts when the grip is the tripod rolled by ``start_rad``, palm frame [m].
+
+    Args:
+        hand: the user's hand (its object site).
+        start_rad: the grip's turn from the tripod [rad] (:func:`rolled_posture`).
+
+    Returns:
+        The object site moved r · ``start_rad`` along the palm's z [m] (3,).
+    """
+    return np.asarray(hand.grasp_site_palm + np.array([0.0, 0.0, TRIPOD_OBJECT_RADIUS_M * start_rad]))
+
+
+def rotation_task(hand: HandModel, *, name: str, turn_rad: float, start_rad: float = 0.0) -> Task:
     """Grip the roller, roll it by ``turn_rad`` under the pads as its support goes, hold.
 
     Args:
@@ -191,18 +214,21 @@ def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
         name: the task's name.
         turn_rad: the turn [rad]: positive clockwise (the pads go towards the fingertips),
             negative counter-clockwise (towards the wrist).
+        start_rad: where the grip is, as a turn from the user's tripod [rad]; the roller
+            starts there (:func:`roller_start_palm`) and the turn ends at ``start_rad + turn_rad``.
 
     Returns:
         The task.
     """
     open_ = np.deg2rad(HUMAN_OPEN_DEG)
-    approached = rolled_posture(hand, turn_rad=0.0, gap_m=APPROACH_GAP_M)
-    grip = rolled_posture(hand, turn_rad=0.0)
-    turned = rolled_posture(hand, turn_rad=turn_rad)
+    end_rad = start_rad + turn_rad
+    approached = rolled_posture(hand, turn_rad=start_rad, gap_m=APPROACH_GAP_M)
+    grip = rolled_posture(hand, turn_rad=start_rad)
+    turned = rolled_posture(hand, turn_rad=end_rad)
     # The thumb, which alone lets go, presses with the margin; the fingers' rolling stays as fitted.
     thumb, squeeze_m = CHAINS.index(Finger.THUMB), THUMB_GRIP_MARGIN * TRIPOD_SQUEEZE_M
-    grip[thumb] = rolled_posture(hand, turn_rad=0.0, gap_m=-squeeze_m)[thumb]
-    turned[thumb] = rolled_posture(hand, turn_rad=turn_rad, gap_m=-squeeze_m)[thumb]
+    grip[thumb] = rolled_posture(hand, turn_rad=start_rad, gap_m=-squeeze_m)[thumb]
+    turned[thumb] = rolled_posture(hand, turn_rad=end_rad, gap_m=-squeeze_m)[thumb]
     times = np.array([0.0, T_OPEN_S, T_APPROACHED_S, T_GRIPPED_S, T_TURN_START_S, T_TURN_END_S, T_END_S])
     # The DIP follows the script, not the user's habit: the fit puts the pads with θ3 = ⅔ θ2.
     postures = np.stack([open_, open_, approached, grip, grip, turned, turned])
@@ -215,7 +241,7 @@ def rotation_task(hand: HandModel, *, name: str, turn_rad: float) -> Task:
         f"open {T_OPEN_S} s, pads to the cylinder, grip by {T_GRIPPED_S} s; the pads roll it "
         f"{np.degrees(turn_rad):+.0f}° along the palm from {T_TURN_START_S} s to {T_TURN_END_S} s, "
         f"its support going at {RELEASE_AT_S} s; hold to {T_END_S} s",
-        grasps=(3, 4),
+        grasps=(3, 4) if start_rad == 0.0 else (),
     )
 
 
@@ -240,7 +266,13 @@ def rotation_phases() -> tuple[ExpectedPhase, ...]:
 
 
 def user_rotation_task(
-    hand: HandModel, user: EmulatedUser, calibration: GloveCalibration, *, name: str, turn_rad: float
+    hand: HandModel,
+    user: EmulatedUser,
+    calibration: GloveCalibration,
+    *,
+    name: str,
+    turn_rad: float,
+    start_rad: float = 0.0,
 ) -> Task:
     """:func:`rotation_task` as an emulated user performs it who watches their hand: pads where fitted.
 
@@ -250,35 +282,37 @@ def user_rotation_task(
         calibration: their glove's calibration.
         name: the task's name.
         turn_rad: the turn [rad] (:func:`rotation_task`).
+        start_rad: where the grip is, as a turn from the tripod [rad] (:func:`rotation_task`).
 
     Returns:
         The task, its keyframes the user's glove postures (their own DIP habit).
     """
-    task = rotation_task(hand, name=name, turn_rad=turn_rad)
+    task = rotation_task(hand, name=name, turn_rad=turn_rad, start_rad=start_rad)
     assert hand.user is not None  # rotation_task refuses a hand without a user
     hand_postures = task.motion_for(hand).postures_rad  # the grip keyframes are the user's tripod
     glove = through_glove(hand_postures, hand.user, user_command_maps(user, calibration))
     return replace(task, motion=Motion(task.motion.times_s, glove), grasps=())
 
 
-def _rotate_script(name: str, turn_rad: float) -> StarterScript:
+def _rotate_script(name: str, turn_rad: float, start_rad: float = 0.0) -> StarterScript:
     def user_task(hand: HandModel, user: EmulatedUser, calibration: GloveCalibration) -> Task:
-        return user_rotation_task(hand, user, calibration, name=name, turn_rad=turn_rad)
+        return user_rotation_task(hand, user, calibration, name=name, turn_rad=turn_rad, start_rad=start_rad)
 
     return StarterScript(
         name,
-        lambda hand: rotation_task(hand, name=name, turn_rad=turn_rad),
+        lambda hand: rotation_task(hand, name=name, turn_rad=turn_rad, start_rad=start_rad),
         lambda hand: rotation_phases(),
         {"task": "in-hand-rotation", "direction": name.removeprefix("rotate-")},
         object_spec=roller,
         user_task=user_task,
+        object_start_palm=None if start_rad == 0.0 else lambda hand: roller_start_palm(hand, start_rad),
     )
 
 
 @starter_script
 def rotate_cw() -> StarterScript:
-    """Roll the cylinder clockwise: the pads sweep towards the fingertips."""
-    return _rotate_script("rotate-cw", TURN_RAD)
+    """Roll the cylinder clockwise: the pads sweep towards the fingertips, ending on the tripod."""
+    return _rotate_script("rotate-cw", TURN_RAD, start_rad=CW_START_RAD)
 
 
 @starter_script
