@@ -4,7 +4,9 @@ The tripod closes on a cylinder lying across the fingers; the pads roll it along
 (the fingers extend while the thumb flexes, or the other way), its support going as the
 roll begins, so that it turns about its axis on the palm; then the hand holds it. Every posture is
 fitted to the user's own hand (:func:`rolled_posture`). Clockwise and counter-clockwise are
-seen from the cylinder's +z end (its axis runs along the palm's +y, towards the index).
+seen from the cylinder's +z end (its axis runs along the palm's +y, towards the index). The
+clockwise roll, which carries the cylinder towards the palm's distal edge, grips a turn back
+and ends on the user's tripod (:data:`CW_START_RAD`).
 """
 
 from __future__ import annotations
