@@ -13,12 +13,14 @@ import numpy as np
 
 from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.core.errors import ConfigError
+from dexskill.hands import Finger
 from dexskill.planning.setup import GraspSetup
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import RELEASE_RAMP_S
 
 SETTLE_S = 0.5
-"""How long the grasp settles after the weld has let go, before the hold is measured [s]."""
+"""How long the grasp settles after the weld has let go, before the fingers' touch is checked [s];
+slip is counted over it too, from the release's start."""
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,7 @@ class TrialResult:
 
     Attributes:
         held: the closing settled and no finger lost the object.
-        slip_m: the object's largest displacement while held [m].
+        slip_m: the object's largest displacement from where it was when the weld began to let go [m].
         reason: why it was not held; None when it was.
     """
 
@@ -80,10 +82,17 @@ def hold_trial(
     outcome = routine.close()
     if outcome.status is not GraspStatus.GRASPED:
         return TrialResult(False, 0.0, f"the closing ended {outcome.status.value}")
-    world.release_object()
-    routine.hold(RELEASE_RAMP_S + SETTLE_S)
+    # Slip counts from the release itself: an object that slides while the weld lets go and then
+    # stops (random object 21 of seed 0 slid 12 mm in the first 0.3 s) is not held where planned.
     start, _ = world.object_pose()
     slip = 0.0
+
+    def track(_forces: dict[Finger, float]) -> None:
+        nonlocal slip
+        slip = max(slip, float(np.linalg.norm(world.object_pose()[0] - start)))
+
+    world.release_object()
+    routine.hold(RELEASE_RAMP_S + SETTLE_S, on_iteration=track)
     threshold = routine.config.contact_threshold_n
     period = routine.config.steps_per_iteration * world.control_period_s
     for _ in range(max(1, round(hold_s / period))):
