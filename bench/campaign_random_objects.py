@@ -3,7 +3,8 @@
 Each object of the random family (seed ``--seed``, objects ``--ids``) is planned cold
 with the turning test `sim grasp` and `rotate` use (`TurnsBothWays`), then the
 rotation experiment is run from its plan, each phase until its limit but at most 30
-iterations. One JSON line per object goes to ``--out`` (appended, so two processes
+iterations. The plan's 3-s trial is run again for the object's slip from the weld's
+release. One JSON line per object goes to ``--out`` (appended, so two processes
 can share the 2 cores on halves of the list), with the plan's reason, the CPU
 seconds of the planning (`time.process_time`: the planner's own time on a shared
 machine), the load average, and each phase's turn and limit. ``--summary`` reads
@@ -30,7 +31,8 @@ from dexskill.control import Direction, Phase
 from dexskill.core.errors import DexskillError
 from dexskill.experiments.grasp_setups import TurnsBothWays
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
-from dexskill.planning import plan_grasp
+from dexskill.planning import hold_trial, plan_grasp
+from dexskill.planning.planner import HOLD_TRIAL_S
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.random_objects import random_objects
 
@@ -63,6 +65,10 @@ def run_one(spec: ObjectSpec) -> dict[str, Any]:
     }
     if plan.setup is None:
         return row
+    # The plan's own trial again, for its slip from the weld's release (not in the CPU seconds).
+    trial = hold_trial(spec, plan.setup, hold_s=HOLD_TRIAL_S)
+    row["release_slip_mm"] = round(trial.slip_m * 1000, 2)
+    row["hold_slip_mm"] = round(trial.hold_slip_m * 1000, 2)
     protocol = (Phase(Direction.CW, iterations=30), Phase(Direction.CCW, iterations=30))
     try:
         run = run_rotation(spec, RotationOptions(protocol=protocol, statics_floor=False), setup=plan.setup)
@@ -102,6 +108,13 @@ def summary(paths: list[Path]) -> None:
         mine = [r for r in rows if r["shape"] == shape]
         held_here, turned_here = sum(r["held"] for r in mine), sum(r["turned"] for r in mine)
         print(f"  {shape:11s} {len(mine):3d}: held {held_here}, turned {turned_here}")
+    slips = [r["release_slip_mm"] for r in rows if "release_slip_mm" in r]
+    if slips:
+        within = sum(s <= 1.0 for s in slips)
+        print(
+            f"slip from the weld's release, held: median {np.median(slips):.1f} mm "
+            f"({min(slips):.1f}–{max(slips):.1f}); within 1 mm: {within} of {n}"
+        )
     cpu = np.array([r["cpu_s"] for r in rows])
     loads = [r["load"] for r in rows]
     spread = f"{cpu.min():.1f}–{cpu.max():.1f}"

@@ -236,7 +236,8 @@ def test_the_short_hold_is_the_first_part_of_the_full_one() -> None:
     short = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=SHORT_HOLD_TRIAL_S)
     full = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=HOLD_TRIAL_S)
     assert full.held and short.held
-    assert 0.0 < short.slip_m <= full.slip_m <= 1e-3
+    assert 0.0 < short.hold_slip_m <= full.hold_slip_m <= 1e-3
+    assert short.slip_m <= full.slip_m
 
 
 def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -270,8 +271,12 @@ def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.Mo
             per_round.append(0)
         elif line.startswith("trying tripod"):
             per_round[-1] += 1
-    # The first round's best fill only their share; a fresh round's samples get the rest.
-    assert per_round == [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]
+    # The first round's best fill only their share; a fresh round's samples get the rest. With
+    # every one dropped the wide rounds follow, with trials of their own.
+    first = [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]
+    assert per_round[:2] == first
+    assert sum(per_round[2:]) == planner.WIDE_TRIALS and max(per_round) <= planner.TRIALS_PER_ROUND
+    assert any(line.startswith("no tried tripod held it") for line in lines)
 
 
 # The first allowed tripod of random object 16 (seed 0, a 7-sided prism at friction 0.63) in the
@@ -309,8 +314,39 @@ def test_a_thumb_closing_along_its_pad_holds_what_closing_towards_the_fingers_le
     assert tangential_n >= 0.95 * thumb[0].mu * normal_n
     slid = hold_trial(spec, towards, hold_s=3.0)
     held = hold_trial(spec, along, hold_s=3.0)
-    assert not slid and slid.slip_m > 1e-3
-    assert held and held.slip_m <= 1e-3
+    assert not slid and slid.hold_slip_m > 1e-3
+    assert held and held.hold_slip_m <= 1e-3
+
+
+def test_the_trials_slip_counts_from_the_weld_letting_go() -> None:
+    from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+    from dexskill.planning import GraspSetup
+    from dexskill.planning.trial import SETTLE_S
+    from dexskill.sim.random_objects import random_objects
+    from dexskill.sim.world import RELEASE_RAMP_S
+
+    spec = random_objects(17, 0)[16]
+    setup = GraspSetup(**PRISM_16_SETUP, thumb_along_pad=True)
+    trial = hold_trial(spec, setup, hold_s=1.0)
+    # The same close, release and hold followed on its own: the object's farthest point from
+    # where it was when the weld began to let go.
+    world = setup.world(spec, seed=0)
+    config = GraspConfig(regulation=ForceRegulation(target_n=5.0), share_load=True)
+    routine = ForceGrasp(world, setup.grasp_config(config))
+    assert routine.close().status is GraspStatus.GRASPED
+    released_at = world.object_pose()[0]
+    travel: list[float] = []
+    world.release_object()
+    routine.hold(
+        RELEASE_RAMP_S + SETTLE_S + 1.0,
+        on_iteration=lambda _f: travel.append(float(np.linalg.norm(world.object_pose()[0] - released_at))),
+    )
+    assert trial.slip_m == pytest.approx(max(travel), abs=2e-5)  # its hold runs in two parts
+    # Most of it happens while the weld lets go and the grip settles, which the hold alone misses.
+    assert trial.slip_m > trial.hold_slip_m + 2e-3
+    assert max(travel[: len(travel) // 4]) > 2e-3
+    bounded = hold_trial(spec, setup, hold_s=1.0, max_slide_m=2e-3)
+    assert not bounded and "from where it was let go" in str(bounded.reason)
 
 
 # The tripod that random object 21 (seed 0, a body of revolution) was held by and turned only 5.8°

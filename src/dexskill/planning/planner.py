@@ -54,9 +54,9 @@ the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
 WIDE_ROUNDS = 3
-"""Further rounds when none of the `ROUNDS` allowed a tripod: the object's axis tilted off the
-turning axis and thumb joint 12 free (`_bounds`), contacts allowed further across the pads
-(`TripodJudge.widen`)."""
+"""Further rounds when none of the `ROUNDS` allowed a tripod, or none of those tried held: the
+object's axis tilted off the turning axis and thumb joint 12 free (`_bounds`); when none was
+allowed, contacts also allowed further across the pads (`TripodJudge.widen`)."""
 TRIALS_PER_ROUND = 8
 """How many of a round's tripods are tried before the next round samples afresh: the best of one
 round's samples often share one way of failing (random object 14, seed 0, dropped by all twelve
@@ -74,6 +74,8 @@ _HIGH = np.array([*_FIRST_HIGH, 0.0, 0.0, THUMB_ROTATION_RAD])
 TILT_RAD = 0.5
 """How far a wide round (`WIDE_ROUNDS`) tilts the object's own axis off the turning axis, either
 way about each of the two directions across it [rad]."""
+WIDE_TRIALS = 8
+"""Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 
@@ -267,14 +269,23 @@ def _plan(
     held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
-    for round_ in range(ROUNDS + WIDE_ROUNDS):
+    round_ = 0
+    while round_ < ROUNDS + WIDE_ROUNDS:
         wide = round_ >= ROUNDS
-        if wide and any_allowed:
-            break
         if round_ == ROUNDS:
-            say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
-            judge.widen()
-            best = None  # judged by the wider limits from here
+            if held:
+                break  # a tripod held: it is the plan, though it failed the further test
+            if any_allowed:
+                # Every tripod the first rounds allowed was dropped: theirs is one way of failing,
+                # and the wider space holds other placements (random objects 22, 23, 40, seed 0).
+                say(
+                    "no tried tripod held it: the next rounds also tilt the object and turn the thumb's plane"
+                )
+            else:
+                say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
+                judge.widen()
+                best = None  # judged by the wider limits from here
+        budget = trials + (WIDE_TRIALS if wide else 0)
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         # The wide rounds draw the seeds of the first rounds again, in their larger space.
         search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
@@ -290,7 +301,7 @@ def _plan(
         if trials == 0 and fresh:
             chosen = fresh[0]
             break
-        for item in fresh[: max(min(trials - len(tried), TRIALS_PER_ROUND), 0)]:
+        for item in fresh[: max(min(budget - len(tried), TRIALS_PER_ROUND), 0)]:
             say(f"trying tripod {len(tried) + 1} in the simulated world")
             tried.append(item)
             setup = _setup(item[1])
@@ -309,8 +320,10 @@ def _plan(
             elif _holds(spec, setup, force_n):
                 chosen = item
                 break
-        if chosen is not None or len(tried) >= trials:
+        if chosen is not None or (len(tried) >= budget and (wide or held or trials == 0)):
             break
+        # The first rounds' trials spent and none held: on to the wide rounds.
+        round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
     if chosen is None:  # none passed the further test: the first tried that holds the full trial
         chosen = next((item for item in held if _holds(spec, _setup(item[1]), force_n)), None)
     if chosen is None:
