@@ -4,7 +4,10 @@ For each random object named (seed ``--seed``) the planner's own search rounds a
 (`dexskill.planning.planner._search`, the same samples and refinements `plan_grasp`
 makes) and every design is tallied: the reason `design_tripod` gave for none (a finger
 out of reach, no room to close or turn, a ray off the object) or, for a designed
-tripod, each limit of `TripodJudge.assess` it breaks (a tripod may break several).
+tripod, each limit of `TripodJudge.assess` it breaks (a tripod may break several), and of
+the designs with every contact on its sensing area how many had their force closure judged
+and had it (whether the hand, not the search, is the limit). The rounds follow the planner's:
+wide ones when the first allowed no tripod or none of those tried held the object.
 Then the first ``--trials`` distinct allowed tripods of each round are held 1 s in the
 simulated world (`hold_trial`), with their ε, statics floor and pad offsets.
 A diagnostic, not a benchmark: it reads the planner's private search.
@@ -30,6 +33,8 @@ from dexskill.planning.tripod import TripodParams, design_tripod
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.random_objects import random_objects
 
+OFF_AREA = "a contact lies off its pad's sensing area"
+
 
 class _Tally(planner._Search):
     """The planner's search, counting what rejects each design."""
@@ -48,6 +53,15 @@ class _Tally(planner._Search):
             for name, amount in assessment.violations.items():
                 self.counts[name] += amount > 0.0
             self.counts["allowed"] += assessment.violation == 0.0
+            # Whether the hand is the limit: of the designs with every contact on its sensing area,
+            # those whose force closure was judged (the solvers run only near the limits) and held.
+            if assessment.violations.get(OFF_AREA, 1.0) == 0.0:
+                self.counts["on the sensing areas"] += 1
+                if "no force closure" in assessment.violations:
+                    self.counts["on the sensing areas, force closure judged"] += 1
+                    self.counts["on the sensing areas, force closure"] += (
+                        assessment.violations["no force closure"] == 0.0
+                    )
         return assessment.cost
 
 
@@ -79,13 +93,15 @@ def main() -> None:
         low, high = planner._bounds(spec, geometry, wide=True)
         span = np.maximum(high - low, 1e-9)
         tried: list[tuple[float, object, object]] = []
-        any_allowed = False  # as the planner: wide rounds when its rounds allowed none
+        any_allowed = False  # as the planner: wide rounds when its rounds allowed none or held none
+        any_held = False
         for round_ in range(planner.ROUNDS + planner.WIDE_ROUNDS):
             wide = round_ >= planner.ROUNDS
-            if wide and any_allowed:
-                break
             if round_ == planner.ROUNDS:
-                judge.widen()
+                if any_held:
+                    break
+                if not any_allowed:
+                    judge.widen()
             bounds = planner._bounds(spec, geometry, wide=wide)
             search = planner._search(judge, *bounds, args.seed + round_ % planner.ROUNDS)
             ranked = sorted(search.seen, key=lambda item: item[0])
@@ -96,9 +112,11 @@ def main() -> None:
             for _cost, tripod, a in fresh[: args.trials]:
                 tried.append((_cost, tripod, a))
                 result = hold_trial(spec, planner._setup(tripod), hold_s=1.0)
+                any_held = any_held or result.held
                 offsets = [np.round(c.pad_offset_m * 1000, 1).tolist() for c in tripod.contacts]
                 print(
-                    f"    held 1 s: {result.held} (slip {result.slip_m * 1000:.2f} mm; {result.reason}); "
+                    f"    held 1 s: {result.held} (slip {result.hold_slip_m * 1000:.2f} mm settled, "
+                    f"{result.slip_m * 1000:.1f} mm from the release; {result.reason}); "
                     f"ε {a.epsilon:.3f}, floor {a.statics_floor_n:.2f} N, pad offsets I/M/T {offsets} mm"
                 )
         for name, count in sorted(_Tally.counts.items(), key=lambda kv: -kv[1]):
