@@ -417,3 +417,34 @@ def test_the_wider_round_tilts_the_object_so_the_thumb_meets_a_box_face_on_its_p
         tilted, tilt_across_rad=0.0, tilt_out_rad=0.0, thumb_rotation_rad=THUMB_ROTATION_RAD
     )
     assert judge.assess(design_tripod(judge.geometry, flat)).violation > 0.0
+
+
+# The tripod random object 36 (seed 0, an ellipsoid at friction 1.02) is planned with at
+# PLANNER_VERSION 10: the thirteenth tried, from its third wide round. Its first rounds allowed no
+# tripod; version 9 stopped after the first wide round that allowed one, whose four tried were all
+# dropped, and it had no plan.
+ELLIPSOID_36_PARAMS = [
+    *(0.09517209774290455, 0.0025366747228883126, 0.27940266893092425, 0.22345663372175853),
+    *(1.172831477780556, 0.3443210997214758, -0.08262493492693497, 0.00039340875298336233),
+    *(1.112278092353142, 0.16728247178864228, 0.05424606844961932, 1.202702778530862),
+]
+
+
+def test_an_object_without_a_plan_before_is_held_by_a_tripod_of_its_last_wide_round() -> None:
+    from dexskill.planning.planner import _bounds
+    from dexskill.planning.setup import GraspSetup
+    from dexskill.sim.random_objects import random_objects
+
+    spec = random_objects(37, 0)[36]
+    judge = TripodJudge(spec)
+    judge.widen()  # as its wide rounds: its first rounds allowed none
+    params = TripodParams.from_vector(np.array(ELLIPSOID_36_PARAMS))
+    first_low, first_high = _bounds(spec, judge.geometry)
+    outside_first = (params.vector() < first_low - 1e-12) | (params.vector() > first_high + 1e-12)
+    assert outside_first[9:].any()  # tilted and its thumb turned: beyond the first rounds' space
+    tripod = design_tripod(judge.geometry, params)
+    assert not isinstance(tripod, str)
+    assert judge.assess(tripod).violation == 0.0
+    setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True)
+    held = hold_trial(spec, setup, hold_s=3.0)
+    assert held and held.hold_slip_m <= 1e-3
