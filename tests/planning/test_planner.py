@@ -236,7 +236,8 @@ def test_the_short_hold_is_the_first_part_of_the_full_one() -> None:
     short = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=SHORT_HOLD_TRIAL_S)
     full = hold_trial(spec, SHIPPED_SETUPS["flat-jar"], hold_s=HOLD_TRIAL_S)
     assert full.held and short.held
-    assert 0.0 < short.slip_m <= full.slip_m <= 1e-3
+    assert 0.0 < short.hold_slip_m <= full.hold_slip_m <= 1e-3
+    assert short.slip_m <= full.slip_m
 
 
 def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -270,8 +271,12 @@ def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.Mo
             per_round.append(0)
         elif line.startswith("trying tripod"):
             per_round[-1] += 1
-    # The first round's best fill only their share; a fresh round's samples get the rest.
-    assert per_round == [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]
+    # The first round's best fill only their share; a fresh round's samples get the rest. With
+    # every one dropped the wide rounds follow, with trials of their own.
+    first = [planner.TRIALS_PER_ROUND, planner.TRIALS - planner.TRIALS_PER_ROUND]
+    assert per_round[:2] == first
+    assert sum(per_round[2:]) == planner.WIDE_TRIALS and max(per_round) <= planner.TRIALS_PER_ROUND
+    assert any(line.startswith("no tried tripod held it") for line in lines)
 
 
 # The first allowed tripod of random object 16 (seed 0, a 7-sided prism at friction 0.63) in the
@@ -309,8 +314,39 @@ def test_a_thumb_closing_along_its_pad_holds_what_closing_towards_the_fingers_le
     assert tangential_n >= 0.95 * thumb[0].mu * normal_n
     slid = hold_trial(spec, towards, hold_s=3.0)
     held = hold_trial(spec, along, hold_s=3.0)
-    assert not slid and slid.slip_m > 1e-3
-    assert held and held.slip_m <= 1e-3
+    assert not slid and slid.hold_slip_m > 1e-3
+    assert held and held.hold_slip_m <= 1e-3
+
+
+def test_the_trials_slip_counts_from_the_weld_letting_go() -> None:
+    from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+    from dexskill.planning import GraspSetup
+    from dexskill.planning.trial import SETTLE_S
+    from dexskill.sim.random_objects import random_objects
+    from dexskill.sim.world import RELEASE_RAMP_S
+
+    spec = random_objects(17, 0)[16]
+    setup = GraspSetup(**PRISM_16_SETUP, thumb_along_pad=True)
+    trial = hold_trial(spec, setup, hold_s=1.0)
+    # The same close, release and hold followed on its own: the object's farthest point from
+    # where it was when the weld began to let go.
+    world = setup.world(spec, seed=0)
+    config = GraspConfig(regulation=ForceRegulation(target_n=5.0), share_load=True)
+    routine = ForceGrasp(world, setup.grasp_config(config))
+    assert routine.close().status is GraspStatus.GRASPED
+    released_at = world.object_pose()[0]
+    travel: list[float] = []
+    world.release_object()
+    routine.hold(
+        RELEASE_RAMP_S + SETTLE_S + 1.0,
+        on_iteration=lambda _f: travel.append(float(np.linalg.norm(world.object_pose()[0] - released_at))),
+    )
+    assert trial.slip_m == pytest.approx(max(travel), abs=2e-5)  # its hold runs in two parts
+    # Most of it happens while the weld lets go and the grip settles, which the hold alone misses.
+    assert trial.slip_m > trial.hold_slip_m + 2e-3
+    assert max(travel[: len(travel) // 4]) > 2e-3
+    bounded = hold_trial(spec, setup, hold_s=1.0, max_slide_m=2e-3)
+    assert not bounded and "from where it was let go" in str(bounded.reason)
 
 
 # The tripod that random object 21 (seed 0, a body of revolution) was held by and turned only 5.8°
@@ -381,3 +417,34 @@ def test_the_wider_round_tilts_the_object_so_the_thumb_meets_a_box_face_on_its_p
         tilted, tilt_across_rad=0.0, tilt_out_rad=0.0, thumb_rotation_rad=THUMB_ROTATION_RAD
     )
     assert judge.assess(design_tripod(judge.geometry, flat)).violation > 0.0
+
+
+# The tripod random object 36 (seed 0, an ellipsoid at friction 1.02) is planned with at
+# PLANNER_VERSION 10: the thirteenth tried, from its third wide round. Its first rounds allowed no
+# tripod; version 9 stopped after the first wide round that allowed one, whose four tried were all
+# dropped, and it had no plan.
+ELLIPSOID_36_PARAMS = [
+    *(0.09517209774290455, 0.0025366747228883126, 0.27940266893092425, 0.22345663372175853),
+    *(1.172831477780556, 0.3443210997214758, -0.08262493492693497, 0.00039340875298336233),
+    *(1.112278092353142, 0.16728247178864228, 0.05424606844961932, 1.202702778530862),
+]
+
+
+def test_an_object_without_a_plan_before_is_held_by_a_tripod_of_its_last_wide_round() -> None:
+    from dexskill.planning.planner import _bounds
+    from dexskill.planning.setup import GraspSetup
+    from dexskill.sim.random_objects import random_objects
+
+    spec = random_objects(37, 0)[36]
+    judge = TripodJudge(spec)
+    judge.widen()  # as its wide rounds: its first rounds allowed none
+    params = TripodParams.from_vector(np.array(ELLIPSOID_36_PARAMS))
+    first_low, first_high = _bounds(spec, judge.geometry)
+    outside_first = (params.vector() < first_low - 1e-12) | (params.vector() > first_high + 1e-12)
+    assert outside_first[9:].any()  # tilted and its thumb turned: beyond the first rounds' space
+    tripod = design_tripod(judge.geometry, params)
+    assert not isinstance(tripod, str)
+    assert judge.assess(tripod).violation == 0.0
+    setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True)
+    held = hold_trial(spec, setup, hold_s=3.0)
+    assert held and held.hold_slip_m <= 1e-3
