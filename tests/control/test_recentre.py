@@ -93,3 +93,35 @@ def test_without_recentring_the_abduction_joints_stay_and_the_contact_stays_off_
 def test_a_recentring_margin_beyond_the_texel_centres_is_refused(margin_m: float) -> None:
     with pytest.raises(ConfigError, match="recentre_across_m"):
         VirtualContactConfig(recentre_across_m=margin_m)
+
+
+class DraggedContactHand(SideContactHand):
+    """The ridge moves with the pad, as an object the pad drags across by friction: the contact
+    stays ``OFFSET_M`` across however the abduction joint turns."""
+
+    def across_m(self, finger: Finger) -> float:
+        return OFFSET_M
+
+
+@pytest.mark.parametrize("slack_m", [0.0005, 0.0015])
+def test_a_contact_that_follows_the_pad_moves_it_across_no_further_than_the_slack(slack_m: float) -> None:
+    hand = DraggedContactHand()
+    config = VirtualContactConfig(recentre_across_m=0.002, recentre_slack_m=slack_m)
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config)
+    for _ in range(20):  # at 0.01 rad an iteration, unbounded it would turn 0.2 rad
+        controller.iterate(Direction.STOP)
+    start = forward_kinematics(TRIPOD_PRESHAPE)
+    now = forward_kinematics(controller.q_command)
+    for finger in (Finger.INDEX, Finger.MIDDLE):
+        # How far the pad moved across itself, by kinematics; one step may overshoot the slack.
+        T0 = start.T_palm_pad(finger)
+        travel_m = abs(float((now.T_palm_pad(finger)[:3, 3] - T0[:3, 3]) @ T0[:3, 0]))
+        one_step_m = 0.01 * 0.1  # RECENTRE_STEP_RAD at most 0.1 m from the abduction axis
+        assert 0.5 * slack_m < travel_m <= slack_m + one_step_m, finger
+        assert _sensed_across_m(hand, finger) == pytest.approx(OFFSET_M, abs=3e-4)
+
+
+@pytest.mark.parametrize("slack_m", [0.0, -0.001, float("inf"), float("nan")])
+def test_a_recentring_slack_that_is_not_a_positive_number_is_refused(slack_m: float) -> None:
+    with pytest.raises(ConfigError, match="recentre_slack_m"):
+        VirtualContactConfig(recentre_slack_m=slack_m)

@@ -61,3 +61,30 @@ def test_without_every_touch_there_is_no_statics_target() -> None:
     n = np.array([1.0, 0.0, 0.0])
     assert statics_support_n(regulation, {Finger.INDEX: None, Finger.MIDDLE: -n, Finger.THUMB: n}) is None
     assert statics_support_n(regulation, {Finger.INDEX: -n, Finger.MIDDLE: -n, Finger.THUMB: n}) == 10.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_with_the_leading_fingers_aiming_below_f_d_the_closed_form_is_the_lp_balance_at_their_aims(
+    seed: int,
+) -> None:
+    """Under ``share_load`` index and middle aim at 2 F_d / (1 + c), not F_d: the thumb balances those."""
+    rng = np.random.default_rng(100 + seed)
+    n_t = _unit(np.array([1.0, 0.0, 0.0]) + 0.3 * rng.normal(size=3))
+    n_i = _unit(np.array([-1.0, 0.4, 0.0]) + 0.3 * rng.normal(size=3))
+    n_m = _unit(np.array([-1.0, -0.4, 0.0]) + 0.3 * rng.normal(size=3))
+    regulation = ForceRegulation(target_n=5.0, thumb=ThumbTarget.STATICS)
+    aims = {Finger.INDEX: 3.6, Finger.MIDDLE: 3.9}
+    normals = {Finger.INDEX: n_i, Finger.MIDDLE: n_m, Finger.THUMB: n_t}
+    closed = statics_support_n(regulation, normals, leading_targets_n=aims)
+    origin = np.zeros(3)
+    contacts = [
+        Contact(origin, n_i, model=ContactModel.FRICTIONLESS),
+        Contact(origin, n_m, model=ContactModel.FRICTIONLESS),
+        Contact(origin, n_t, model=ContactModel.POINT_FRICTION, mu=MAX_MU),
+    ]
+    lp = nearest_to_targets(contacts, np.zeros(6), [3.6, 3.9], groups=[[0], [1]])
+    assert lp.spread_n == pytest.approx(0.0, abs=1e-6)
+    assert lp.c is not None
+    assert closed == pytest.approx(float(lp.c[2]), abs=1e-6)
+    at_f_d = statics_support_n(regulation, normals)
+    assert at_f_d is not None and closed is not None and closed < at_f_d  # lower aims, less to balance

@@ -396,3 +396,29 @@ def test_a_settle_that_runs_out_ends_on_the_weak_grip_and_a_reversal_settles_aga
     assert controller.iterate(Direction.CCW).status is StepStatus.HELD  # a new direction settles anew
     with pytest.raises(ConfigError, match="settle_iterations"):
         VirtualContactConfig(settle_iterations=-1)
+
+
+def test_a_statics_thumb_under_a_shared_load_balances_what_the_leading_fingers_aim_at() -> None:
+    """With ``share_load`` the leading fingers aim below F_d; a statics thumb pressing for their F_d
+    would ask a grip the three cannot reach together. Its target scales with their aims."""
+    from dexskill.control.force_regulation import ThumbTarget
+
+    statics = ForceRegulation(F_D, deadband_n=0.02, thumb=ThumbTarget.STATICS)
+    hand = CarryingThumbHand(0.0, 2.0, gap_m=PRESSED_M, held=True)  # c = 2: they aim at 3.33 N
+    shared = VirtualContactController(
+        hand, TRIPOD_PRESHAPE, VirtualContactConfig(share_load=True, regulation=statics)
+    )
+    alone = VirtualContactController(
+        CarryingThumbHand(0.0, 2.0, gap_m=PRESSED_M, held=True),
+        TRIPOD_PRESHAPE,
+        VirtualContactConfig(regulation=statics),
+    )
+    report, own = shared.iterate(Direction.STOP), alone.iterate(Direction.STOP)
+    aims = [report.targets_n[f] for f in (Finger.INDEX, Finger.MIDDLE)]
+    assert aims == pytest.approx([2 * F_D / 3] * 2, abs=1e-9)
+    assert [own.targets_n[f] for f in (Finger.INDEX, Finger.MIDDLE)] == [F_D, F_D]
+    # Both read the same normals (the same hand, the same first step); the balance is linear in
+    # the leading forces, so the thumb's target shrinks by their ratio.
+    assert report.targets_n[Finger.THUMB] == pytest.approx(
+        own.targets_n[Finger.THUMB] * aims[0] / F_D, rel=1e-9
+    )

@@ -58,6 +58,7 @@ def statics_support_n(
     regulation: ForceRegulation,
     normals_palm: Mapping[Finger, np.ndarray | None],
     support: Finger = Finger.THUMB,
+    leading_targets_n: Mapping[Finger, float] | None = None,
 ) -> float | None:
     r"""The support's normal force that balances the leading fingers at their F_d on the sensed contacts.
 
@@ -78,10 +79,13 @@ def statics_support_n(
             where it feels nothing (:func:`dexskill.control.touch.contact_normals_palm`);
             every finger but ``support`` leads.
         support: the supporting finger.
+        leading_targets_n: the leading fingers' targets [N] where they aim elsewhere than
+            their F_d (:func:`load_shared_targets`); a finger not named keeps its F_d.
 
     Returns:
         F_T,d [N]; None unless the support and every leading finger touch.
     """
+    aims = {} if leading_targets_n is None else leading_targets_n
     n_t = normals_palm.get(support)
     if n_t is None:
         return None
@@ -91,7 +95,8 @@ def statics_support_n(
             continue
         if n is None:
             return None
-        total -= regulation.target_for(finger) * float(n[0] * n_t[0] + n[1] * n_t[1] + n[2] * n_t[2])
+        target_n = aims[finger] if finger in aims else regulation.target_for(finger)
+        total -= target_n * float(n[0] * n_t[0] + n[1] * n_t[1] + n[2] * n_t[2])
     return total
 
 
@@ -206,6 +211,7 @@ def support_target(
     *,
     bounds_n: tuple[float, float] | None = None,
     regulation: ForceRegulation | None = None,
+    leading_targets_n: Mapping[Finger, float] | None = None,
 ) -> float | None:
     """The thumb's force target under ``mode``.
 
@@ -217,6 +223,8 @@ def support_target(
         bounds_n: (lowest, highest) [N] the balance is clipped to; None: not clipped.
         regulation: the fingers' targets; under FORCE with a ``statics`` thumb the
             target is estimated from the sensed normals. None: ``own_target_n``.
+        leading_targets_n: the leading fingers' targets [N] the statics balances, where they
+            are not their F_d (:func:`statics_support_n`).
 
     Returns:
         The target [N]: under FORCE the thumb's own number, or with a ``statics``
@@ -231,7 +239,7 @@ def support_target(
         if regulation is None or not regulation.thumb_from_statics:
             return own_target_n
         normals = contact_normals_palm(hand.joint_positions(), hand.tactile_frames(), fingers)
-        statics = statics_support_n(regulation, normals)
+        statics = statics_support_n(regulation, normals, leading_targets_n=leading_targets_n)
         if statics is None:
             return own_target_n
         return statics if bounds_n is None else min(max(statics, bounds_n[0]), bounds_n[1])

@@ -112,6 +112,11 @@ class VirtualContactController:
     """The direction whose first turn waits for the grip; None once it turns (or never settles)."""
     _settled_iterations: int = field(init=False, default=0)
     _last_turn: Direction | None = field(init=False, default=None)
+    _recentred: dict[Finger, tuple[float, float]] = field(init=False, default_factory=dict)
+    """Each leading finger's last re-centring step: its barycentre across [m] before it, and how far
+    [m] the step was to move the pad across (signed towards the centre line)."""
+    _unanswered_m: dict[Finger, float] = field(init=False, default_factory=dict)
+    """How much further [m] re-centring has moved each pad than its contact came back."""
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q_command, dtype=float)
@@ -130,7 +135,9 @@ class VirtualContactController:
         """The tactile contact force of each grasping finger [N] (0 without contact)."""
         return contact_forces_n(self.hand.tactile_frames(), REGULATED_FINGERS)
 
-    def support_target_n(self, forces: dict[Finger, float]) -> float | None:
+    def support_target_n(
+        self, forces: dict[Finger, float], leading_n: dict[Finger, float] | None = None
+    ) -> float | None:
         """The thumb's force target this iteration, under ``config.support`` and the regulation.
 
         With a ``statics`` regulation the target is re-estimated every
@@ -139,6 +146,8 @@ class VirtualContactController:
 
         Args:
             forces: the forces read this iteration [N] (the estimate reads the hand itself).
+            leading_n: the leading fingers' targets this iteration [N], which a ``statics``
+                thumb balances; None: their F_d.
 
         Returns:
             The target [N], clipped to the contact floor and the force ceiling;
@@ -154,6 +163,9 @@ class VirtualContactController:
         if reuse:
             return self.thumb_target_n
         bounds = (cfg.contact_floor_n, cfg.force_ceiling_n)
+        # A statics thumb balances the leading fingers at the targets they aim at: pressing for
+        # their F_d while they aim lower under ``share_load`` asks a grip the three cannot reach
+        # together, and every finger then misses its own target (docs/rotation.md).
         return support_target(
             cfg.support,
             self.hand,
@@ -161,6 +173,7 @@ class VirtualContactController:
             cfg.target(SUPPORT),
             bounds_n=bounds,
             regulation=cfg.regulation,
+            leading_targets_n=leading_n,
         )
 
     def leading_target_n(self, forces: dict[Finger, float], finger: Finger) -> float:
@@ -217,8 +230,8 @@ class VirtualContactController:
         edge = self._pad_edge.fingers_at_edge(
             self.hand.tactile_frames(), REGULATED_FINGERS, direction, cfg.edge_margin_m
         )
-        self.thumb_target_n = self.support_target_n(forces)
         aims = {f: self.leading_target_n(forces, f) for f in LEADING}
+        self.thumb_target_n = self.support_target_n(forces, aims)
         aims[SUPPORT] = cfg.target(SUPPORT) if self.thumb_target_n is None else self.thumb_target_n
         self._aims = aims
         weak = self._weak_fingers(forces, aims, direction)
@@ -326,7 +339,17 @@ class VirtualContactController:
         kin = forward_kinematics(q)
         for finger in LEADING:
             contact = frames[finger.value].contact()
-            if contact is None or abs(contact.point_pad[0]) <= margin_m:
+            if contact is None:
+                continue
+            across = float(contact.point_pad[0])
+            previous = self._recentred.pop(finger, None)
+            if previous is not None:
+                # What the last step asked of the contact against what it did: a contact the
+                # pad drags along stays put, and its finger's re-centring soon stops.
+                before, asked = previous
+                came_back = abs(before) - abs(across)
+                self._unanswered_m[finger] = self._unanswered_m.get(finger, 0.0) + max(asked - came_back, 0.0)
+            if abs(across) <= margin_m or self._unanswered_m.get(finger, 0.0) >= self.config.recentre_slack_m:
                 continue
             joint = finger.joints.start  # the abduction joint, the first of the finger's four
             # How far the pad moves across itself per radian of abduction (a finite difference).
@@ -337,9 +360,11 @@ class VirtualContactController:
             across_m_per_rad = float(moved @ T_pad[:3, 0]) / _PROBE_RAD
             if abs(across_m_per_rad) < 1e-3:
                 continue
-            excess_m = contact.point_pad[0] - np.sign(contact.point_pad[0]) * margin_m
+            excess_m = across - math.copysign(margin_m, across)
             step = float(np.clip(excess_m / across_m_per_rad, -RECENTRE_STEP_RAD, RECENTRE_STEP_RAD))
-            q[joint] = float(np.clip(q[joint] + step, LOWER_LIMITS[joint], UPPER_LIMITS[joint]))
+            turned = float(np.clip(q[joint] + step, LOWER_LIMITS[joint], UPPER_LIMITS[joint])) - q[joint]
+            q[joint] += turned
+            self._recentred[finger] = (across, abs(turned * across_m_per_rad))
         if np.array_equal(q, self.q_command):
             return
         self.q_command = q

@@ -80,6 +80,16 @@ class VirtualContactConfig:
     carries the leading contacts across their pads; turning then rolls them off the
     sensing area's side (docs/rotation.md, "The shared hold and the re-centred contacts").
     """
+    recentre_slack_m: float = 0.0015
+    """How much further [m] re-centring may move a pad across than its contact came back; beyond
+    it the finger's re-centring stops for the rest of the run.
+
+    A pad that drags the object across with it by friction sees its contact stay where
+    it was; re-centring at its full rate would then turn on until the finger lost the
+    object (the curvy bottle's middle turned 0.34 rad while its contact moved 0.8 mm,
+    docs/rotation.md). A contact that follows the pad's motion is re-centred as far as
+    the margin asks.
+    """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
@@ -129,6 +139,8 @@ class VirtualContactConfig:
                 f"recentre_across_m must lie in (0, {ACROSS_EDGE_M:g}) m, within the outermost texel "
                 f"centres, or be None, got {self.recentre_across_m}"
             )
+        if not (np.isfinite(self.recentre_slack_m) and self.recentre_slack_m > 0):
+            raise ConfigError(f"recentre_slack_m must be a finite number > 0, got {self.recentre_slack_m}")
         if self.settle_iterations < 0:
             raise ConfigError(f"settle_iterations must be at least 0, got {self.settle_iterations}")
         if self.lost_iterations < 1 or self.steps_per_iteration < 1 or self.statics_period_iterations < 1:
