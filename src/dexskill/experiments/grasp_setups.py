@@ -91,7 +91,8 @@ class TurnsBothWays:
     @property
     def name(self) -> str:
         """The test's name in the plan cache's key."""
-        return f"turns-both-ways-{self.min_turn_deg:g}-v2"
+        # v3: the run's defaults share the load and re-centre, so earlier acceptances do not carry over.
+        return f"turns-both-ways-{self.min_turn_deg:g}-v3"
 
     def __call__(self, setup: GraspSetup) -> bool:
         """Whether the rotation, run from ``setup``, turns the object both ways without a drop.
@@ -146,7 +147,8 @@ class TurnsThroughSweep:
     @property
     def name(self) -> str:
         """The test's name in the plan cache's key."""
-        return f"turns-through-sweep-{self.min_turn_deg:g}-estimate-{self.max_estimate_error_deg:g}-v1"
+        # v2: the run's defaults share the load and re-centre (as TurnsBothWays' v3).
+        return f"turns-through-sweep-{self.min_turn_deg:g}-estimate-{self.max_estimate_error_deg:g}-v2"
 
     def __call__(self, setup: GraspSetup) -> bool:
         """Whether every variation of the sweep, run from ``setup``, turns both ways without a drop.

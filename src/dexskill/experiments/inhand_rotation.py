@@ -53,6 +53,10 @@ _LIMITS = {
 DEFAULT_REGULATION = ForceRegulation(5.0, thumb=ThumbTarget.STATICS)
 """The run's default targets: F_d = 5 N on index and middle, the thumb at what statics asks of it."""
 
+RECENTRE_ACROSS_M = 0.002
+"""The run's default re-centring margin [m] (``VirtualContactConfig.recentre_across_m``): a leading
+contact further than this across its pad brings the pad back under it (docs/rotation.md)."""
+
 SETTLE_S = 0.3
 RELEASE_S = 0.3
 LOST_REPORT_S = 0.5
@@ -65,13 +69,21 @@ class RotationOptions:
     The closing routine and the controller regulate the same targets: ``grasp`` and
     ``controller`` must carry the same :class:`ForceRegulation`
     (:meth:`with_regulation` sets both); by default :data:`DEFAULT_REGULATION`.
+    By default both share the load (``share_load``: the hold after the weld lets go
+    as the planner's hold trial holds, and the turn) and the controller re-centres
+    its leading contacts across their pads (:data:`RECENTRE_ACROSS_M`), for every
+    object alike (docs/rotation.md, "The shared hold and the re-centred contacts").
     """
 
     protocol: tuple[Phase, ...] = PAPER_PROTOCOL
     controller: VirtualContactConfig = field(
-        default_factory=lambda: VirtualContactConfig(regulation=DEFAULT_REGULATION)
+        default_factory=lambda: VirtualContactConfig(
+            regulation=DEFAULT_REGULATION, share_load=True, recentre_across_m=RECENTRE_ACROSS_M
+        )
     )
-    grasp: GraspConfig = field(default_factory=lambda: GraspConfig(regulation=DEFAULT_REGULATION))
+    grasp: GraspConfig = field(
+        default_factory=lambda: GraspConfig(regulation=DEFAULT_REGULATION, share_load=True)
+    )
     seed: int = 0
     friction_scale: float = 1.0
     mass_scale: float = 1.0
