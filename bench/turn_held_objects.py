@@ -1,11 +1,12 @@
-"""Random objects turned from their plans with the default run and with the shared hold and re-centring.
+"""Random objects turned from their plans with the default run and with the run as it was before.
 
 For each object (seed ``--seed``, objects ``--ids``) the plan the campaign uses
 (`plan_grasp` with `TurnsBothWays`, from the plan cache unless ``--cold``) is
-turned twice in the same process: the default `RotationOptions` (the baseline),
-and `RotationOptions.with_shared_load()` with `VirtualContactConfig.recentre_across_m`
-= 2 mm. Each phase runs until its limit, at most 30 iterations. One JSON line per
-object and variant; the last line counts the turned objects of each, with the load.
+turned twice in the same process: the default `RotationOptions` (the shared load
+and re-centring, docs/rotation.md), and the options before they became the default
+(`with_shared_load(False)`, `VirtualContactConfig.recentre_across_m` None). Each phase
+runs until its limit, at most 30 iterations. One JSON line per object and variant;
+the last line counts the turned objects of each, with the load.
 
     python bench/turn_held_objects.py --seed 0 --ids 0-19
 """
@@ -28,19 +29,16 @@ from dexskill.planning import GraspSetup, plan_grasp
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.random_objects import random_objects
 
-RECENTRE_ACROSS_M = 0.002
-"""The re-centring margin the second variant runs with [m]."""
-
 
 def variants() -> dict[str, RotationOptions]:
-    """The baseline and the shared hold with re-centring, each phase until its limit (≤ 30 iterations)."""
+    """The default and the run before it shared the load, each phase until its limit (≤ 30 iterations)."""
     protocol = (Phase(Direction.CW, iterations=30), Phase(Direction.CCW, iterations=30))
     base = RotationOptions(protocol=protocol, statics_floor=False)
-    shared = base.with_shared_load()
-    shared = dataclasses.replace(
-        shared, controller=dataclasses.replace(shared.controller, recentre_across_m=RECENTRE_ACROSS_M)
+    before = base.with_shared_load(False)
+    before = dataclasses.replace(
+        before, controller=dataclasses.replace(before.controller, recentre_across_m=None)
     )
-    return {"default": base, "shared+recentre": shared}
+    return {"default": base, "unshared": before}
 
 
 def turn(spec: ObjectSpec, options: RotationOptions, setup: GraspSetup) -> dict[str, Any]:

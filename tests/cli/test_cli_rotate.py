@@ -167,11 +167,14 @@ def test_force_sets_f_d_of_the_closing_and_the_turn(tmp_path: pathlib.Path) -> N
     assert metrics["force_targets_n"] == {"index": 3.0, "middle": 3.0, "thumb": 3.0}
     assert metrics["phases"] and metrics["phases"][0]["iterations"] > 0
     # The errors are measured from 3 N: had the fingers kept 5 N, index's and middle's mean error
-    # would be near +2 N. The supporting thumb carries what they push (about 1.2 N more), still
-    # far below 5 N.
+    # would be near +2 N. They share the load with the thumb (the default): they aim at
+    # 2 F_d / (1 + c), between 2 and 3 N for the thumb's share c ≤ 2, and sit below 3 N by about
+    # as much as the thumb sits above it, still far below 5 N.
     errors = metrics["force_error_mean_n"]
-    assert abs(errors["index"]) < 0.5 and abs(errors["middle"]) < 0.5, errors
+    assert -1.0 < errors["index"] < 0.0 and -1.0 < errors["middle"] < 0.0, errors
     assert 0.0 < errors["thumb"] < 2.0, errors
+    aims = metrics["force_target_n"]
+    assert 2.0 <= aims["index"] <= 3.0 and 2.0 <= aims["middle"] <= 3.0, aims
 
 
 def test_sim_grasp_bounds_force_like_rotate() -> None:
