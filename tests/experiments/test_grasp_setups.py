@@ -83,3 +83,28 @@ def test_bad_requests_name_the_problem() -> None:
     far = GraspSetup(BOTTLE.q_preshape, BOTTLE.object_pos + np.array([0.1, 0.0, 0.0]), BOTTLE.object_quat)
     with pytest.raises(UnreachableTarget, match="out-of-reach"):
         staggered(far, {Finger.INDEX: 0.5})
+
+
+def _peak_contact_force_n(setup: GraspSetup, duration_s: float = 0.05) -> float:
+    """The largest true normal force [N] of any hand–object contact over each 3-ms step of the start."""
+    from dexskill.sim import load_object
+
+    world = setup.world(load_object("bottle"))
+    peak = 0.0
+    for _ in range(round(duration_s / world.control_period_s)):
+        world.step(1)
+        peak = max([peak, *(c.normal_force_n for c in world.object_contacts())])
+    return peak
+
+
+def test_the_bottle_starts_clear_of_every_link_and_the_first_50_ms_press_nothing() -> None:
+    """Issue 15: no start-up impact. Where the search put the bottle it overlapped the thumb's pad."""
+    import dataclasses
+
+    from dexskill.experiments.grasp_setups import BOTTLE_CLEARANCE_M
+
+    setup = SHIPPED_SETUPS["bottle"]
+    assert _peak_contact_force_n(setup) <= 0.5
+    thumb_normal = forward_kinematics(setup.q_preshape).T_palm_pad(Finger.THUMB)[:3, 2]
+    searched = dataclasses.replace(setup, object_pos=setup.object_pos - BOTTLE_CLEARANCE_M * thumb_normal)
+    assert _peak_contact_force_n(searched) > 10.0  # the impact the clearance removes

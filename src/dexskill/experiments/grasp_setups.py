@@ -33,6 +33,22 @@ def _joints(*, index: list[float], middle: list[float], ring: list[float], thumb
     return np.array(index + middle + ring + thumb)
 
 
+BOTTLE_CLEARANCE_M = 0.0035
+"""How far [m] the bottle lies out along the thumb pad's normal from where the search put it."""
+
+
+def _clear_of_thumb(q_preshape: np.ndarray, p_palm_object: np.ndarray, clearance_m: float) -> np.ndarray:
+    """``p_palm_object`` moved ``clearance_m`` [m] along the thumb pad's outward normal at ``q_preshape``."""
+    return p_palm_object + clearance_m * forward_kinematics(q_preshape).T_palm_pad(Finger.THUMB)[:3, 2]
+
+
+_BOTTLE_PRESHAPE = _joints(
+    index=[0.01907, -0.04438, 1.64205, -0.02428],
+    middle=[-0.09795, -0.08127, 1.59084, -0.10731],
+    ring=[0.00000, -0.19000, -0.17000, -0.22000],
+    thumb=[1.39600, 0.45145, 0.57064, 0.77996],
+)
+
 OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 """The generic open tripod around a 32-mm-radius object lying across the fingers (docs/world.md)."""
 
@@ -44,13 +60,12 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 # the flat jar still use theirs; the curvy bottle's stays as the comparison for its shipped plan.
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
-        q_preshape=_joints(
-            index=[0.01907, -0.04438, 1.64205, -0.02428],
-            middle=[-0.09795, -0.08127, 1.59084, -0.10731],
-            ring=[0.00000, -0.19000, -0.17000, -0.22000],
-            thumb=[1.39600, 0.45145, 0.57064, 0.77996],
+        q_preshape=_BOTTLE_PRESHAPE,
+        # Where the search put it overlapped the thumb's pad (69.7 N in the first 3 ms); clear of
+        # it the hand closes onto the bottle (issue 15). 2.5 and 3.0 mm still pressed 7.1 and 2.8 N.
+        object_pos=_clear_of_thumb(
+            _BOTTLE_PRESHAPE, np.array([0.07692, 0.00886, 0.02496]), BOTTLE_CLEARANCE_M
         ),
-        object_pos=np.array([0.07692, 0.00886, 0.02496]),
         object_quat=np.array([0.33875, -0.34298, -0.64559, -0.59231]),
     ),
     "curvy-bottle": GraspSetup(
