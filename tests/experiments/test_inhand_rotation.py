@@ -147,8 +147,9 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
     """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2), the controller not told.
 
     Measured with the statics thumb, the shared load and re-centring (the defaults), the
-    curvy bottle from its shipped plan: 14 of the 15 runs turn 15.5–27.3° clockwise and
-    22.3–44.2° counter-clockwise (docs/rotation.md); the jar at friction ×0.7 is lost.
+    curvy bottle from its shipped plan, the bottle from its clear start: 14 of the 15 runs
+    turn 15.5–29.9° clockwise and 22.1–49.8° counter-clockwise (docs/rotation.md); the jar
+    at friction ×0.7 is lost.
     The bottles clear 15° with 0.5° or more to spare; the jar with 0.9–2.4°, asserted
     at 12° against chaotic contact details.
     """
@@ -174,7 +175,7 @@ def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
     # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run
-    # (measured 1.7°, 0.3°, 0.2°; docs/rotation.md).
+    # (measured 0.7°, 0.3°, 0.2° with the shared load and re-centring; docs/rotation.md).
     assert run.metrics()["max_estimate_error_deg"] <= 3.0
     # The simulator's own contact forces balance the object, so they can never come closer to F_d
     # than the statics floor computed from the same contacts (an LP over every balanced force set).
