@@ -15,7 +15,8 @@ The shape is a truncated elliptic paraboloid in matrix coordinates,
     f(u, v) = \max\big(0,\; c_0 + c_1 u + c_2 v + c_3 u^2 + c_4 v^2\big),
     \qquad c_3, c_4 \le -\kappa_\text{flat},
 
-u across and v along the pad in texel pitches. It is what a Winkler layer
+u across and v along the pad in texel pitches, each texel at its centre's place on the
+fingertip's sphere seen along the pad's normal (the crest's tangent plane). It is what a Winkler layer
 (K. L. Johnson, *Contact Mechanics*, 1985, §5.8: pressure k(δ − g)) makes of
 the near-quadratic gap g between a rounded fingertip and a smooth convex
 object, the layer the simulated pad is (``dexskill.sim.tactile_synthesis``).
@@ -37,6 +38,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from dexskill.control import pad_force_kernel
 from dexskill.core.errors import ConfigError
 from dexskill.devices.tactile import (
     COLUMNS,
@@ -44,16 +46,18 @@ from dexskill.devices.tactile import (
     FULL_SCALE_FORCE_N,
     NEWTONS_PER_COUNT,
     ROWS,
+    TEXEL_PITCH_M,
     TactileFrame,
+    texel_centres_pad,
 )
+from dexskill.hands.allegro import PAD_RADIUS_M, pad_surface
 
-CURVATURE_FLAT_N = 0.48
-"""The field's least curvature −c₃, −c₄ [N per pitch²]: what a flat object makes on the 12-mm
-fingertip under the pad's 5·10⁷ N/m³ layer (k·A·R·(1/cos θ − 1) over the secant from half a pitch to
-1.5 pitches, A one texel's area: the rays leave the sphere along its normals). A convex object only
-adds curvature, so the fit holds the curvature at or above this, and leans to it where the texels
-leave it open. It is a property of the sensor, which a real one's calibration would measure;
-tests/control/test_pad_force.py checks it against the simulated pad."""
+CURVATURE_FLAT_N = 0.55
+"""The field's least curvature −c₃, −c₄ [N per pitch²]: what a flat object makes on the fingertip, a
+property of the pad (its layer's stiffness and the 12-mm sphere it covers) that a real sensor's
+calibration would measure by pressing a flat face on it. A convex object only adds curvature, so the
+fit holds the curvature at or above this, and leans to it where the texels leave it open.
+tests/control/test_pad_force.py measures it on the simulated pad (a box face at 6 N: 0.547)."""
 
 PRIOR_WEIGHT = 0.1
 """The prior's weight against one texel's residual [1]: it decides only where the texels do not."""
@@ -65,10 +69,13 @@ fit extrapolates from too far to be believed."""
 _ACTIVE_SET_ROUNDS = 6
 """Rounds of the active set: each adds the bounds the last fit broke; the shipped runs need 2–4."""
 
-_U = np.tile(np.arange(COLUMNS) - (COLUMNS - 1) / 2, ROWS)
-_V = np.repeat(np.arange(ROWS) - (ROWS - 1) / 2, COLUMNS)
-_BASIS = np.stack([np.ones(ROWS * COLUMNS), _U, _V, _U * _U, _V * _V], axis=1)
-"""The paraboloid's basis at each texel centre, row-major like the counts (ROWS · COLUMNS, 5)."""
+_U, _V = (pad_surface(texel_centres_pad().reshape(-1, 3))[1][:, :2] * (PAD_RADIUS_M / TEXEL_PITCH_M)).T
+"""Each texel centre's place on the fingertip seen along the pad's normal, row-major like the counts
+(ROWS · COLUMNS,) each, in pitches: the sphere's point projected on the plane tangent at the crest.
+The matrix wraps ±73° along the sphere, so towards the tip its texels lie closer in it than in
+matrix coordinates; a flat object's field is near a paraboloid in these coordinates, not in those."""
+_BASIS = np.ascontiguousarray(np.stack([np.ones(ROWS * COLUMNS), _U, _V, _U * _U, _V * _V], axis=1))
+"""The paraboloid's basis at each texel centre (ROWS · COLUMNS, 5)."""
 _BASIS.setflags(write=False)
 _RIDGE = 1e-6
 _CLIP_COUNTS = round(FULL_SCALE_FORCE_N / NEWTONS_PER_COUNT)
@@ -167,7 +174,11 @@ def _estimate(f: np.ndarray, clipped: np.ndarray, threshold_n: float, full_scale
     free = lit & ~clipped
     if not free.any():
         return PadForce(plain, plain, n_clipped, PadForceStatus.BOUND)
-    coef = _fit(f, free, clipped, ~lit, threshold_n, full_scale_n)
+    coef = np.empty(5)
+    pad_force_kernel.fit(
+        f, free, clipped, ~lit, _BASIS, threshold_n, full_scale_n,
+        CURVATURE_FLAT_N, PRIOR_WEIGHT, _RIDGE, _ACTIVE_SET_ROUNDS, coef,
+    )  # fmt: skip
     credited = np.clip(_BASIS[clipped] @ coef, full_scale_n, MAX_TEXEL_FORCE_N)
     force = plain - n_clipped * full_scale_n + float(credited.sum())
     return PadForce(force, plain, n_clipped, PadForceStatus.FITTED)
@@ -183,8 +194,10 @@ def _fit(
 ) -> np.ndarray:
     """The paraboloid's coefficients (5,): least squares on the ``free`` texels, within the bounds.
 
-    Normal equations of a 5-unknown problem, assembled from the texels in the fit
-    (the free ones and the bounds met so far) and the prior's two rows.
+    The numpy reference of :func:`dexskill.control.pad_force_kernel.fit`, which the estimate runs
+    (tests/control/test_pad_force.py holds the two together). Normal equations of a
+    5-unknown problem, assembled from the texels in the fit (the free ones and the
+    bounds met so far) and the prior's two rows.
     """
     w2 = PRIOR_WEIGHT * PRIOR_WEIGHT
     # A whisper on c0…c2 keeps M invertible when the free texels lie in a line.
