@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dexskill.control.pad_force import estimate_pad_force
 from dexskill.devices.tactile import TactileContact, TactileFrame
 from dexskill.hands.allegro import (
     PAD_RADIUS_M,
@@ -84,20 +85,43 @@ def sense_contacts(
     return out
 
 
-def contact_forces_n(frames: Sequence[TactileFrame], fingers: Iterable[Finger]) -> dict[Finger, float]:
+ESTIMATED_FINGERS = frozenset({Finger.THUMB})
+"""The fingers whose clipped pads the rotation controller reads through the saturation-aware
+estimate: the thumb, which at its statics targets (8–10 N) clips on nearly every iteration. Index
+and middle at F_d = 5 N clip mostly where their patch runs to the pad's edge and the fit
+extrapolates (docs/rotation.md, "Why the thumb saturates", gives the runs that chose this)."""
+
+
+def contact_forces_n(
+    frames: Sequence[TactileFrame],
+    fingers: Iterable[Finger],
+    *,
+    estimated: frozenset[Finger] = frozenset(),
+) -> dict[Finger, float]:
     """Each listed finger's tactile contact force, 0 where its pad feels nothing.
+
+    The plain sum of the pressed texels; on the fingers of ``estimated``, where
+    texels clip at full scale, the saturation-aware estimate of
+    :func:`dexskill.control.pad_force.estimate_pad_force`.
 
     Args:
         frames: the tactile frames, indexed by ``Finger.value``.
         fingers: the fingers to read.
+        estimated: the fingers read through the estimate (the rotation controller's
+            :data:`ESTIMATED_FINGERS`); the others read their plain sum.
 
     Returns:
         The force of each finger [N], in the order given.
     """
     out: dict[Finger, float] = {}
     for finger in fingers:
-        contact = frames[finger.value].contact()
-        out[finger] = 0.0 if contact is None else contact.force_n
+        frame = frames[finger.value]
+        contact = frame.contact()
+        if contact is None:
+            out[finger] = 0.0
+        else:
+            clipped = contact.saturated and finger in estimated
+            out[finger] = estimate_pad_force(frame).force_n if clipped else contact.force_n
     return out
 
 
