@@ -16,6 +16,7 @@ from dexskill.control.pad_force import (
     estimate_pad_force,
     estimate_texel_force,
 )
+from dexskill.control.touch import ESTIMATED_FINGERS, contact_forces_n
 from dexskill.core.errors import ConfigError, SafetyStop
 from dexskill.devices.tactile import (
     COLUMNS,
@@ -25,7 +26,7 @@ from dexskill.devices.tactile import (
     TactileFrame,
     texel_centres_pad,
 )
-from dexskill.hands.allegro import PAD_RADIUS_M, pad_surface
+from dexskill.hands.allegro import PAD_RADIUS_M, Finger, pad_surface
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import object_from_dict
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
@@ -184,3 +185,21 @@ def test_a_corrupt_frame_never_reaches_the_estimate() -> None:
     counts[2, 2] = np.nan
     with pytest.raises(SafetyStop, match="NaN"):
         estimate_pad_force(TactileFrame(counts))
+
+
+def test_the_controller_reads_the_estimate_only_on_the_fingers_it_names() -> None:
+    """contact_forces_n: a clipped pad reads the estimate on the fingers ``estimated`` names (the
+    rotation controller's thumb) and its plain sum elsewhere; an unclipped pad its sum everywhere."""
+    clipped = TactileFrame.from_forces(
+        np.minimum(_paraboloid(2.0, 0.2, 0.3, CURVATURE_FLAT_N, CURVATURE_FLAT_N), FULL_SCALE_FORCE_N)
+    )
+    unclipped = TactileFrame.from_forces(_paraboloid(1.0, 0.0, 0.0, CURVATURE_FLAT_N, CURVATURE_FLAT_N))
+    frames = [clipped, unclipped, TactileFrame.zeros(), clipped]
+    fingers = (Finger.INDEX, Finger.MIDDLE, Finger.RING, Finger.THUMB)
+    read = contact_forces_n(frames, fingers, estimated=ESTIMATED_FINGERS)
+    plain = contact_forces_n(frames, fingers)
+    assert frozenset({Finger.THUMB}) == ESTIMATED_FINGERS
+    assert read[Finger.THUMB] == estimate_pad_force(clipped).force_n > plain[Finger.THUMB] + 0.5
+    assert read[Finger.INDEX] == plain[Finger.INDEX] == plain[Finger.THUMB]
+    assert read[Finger.MIDDLE] == plain[Finger.MIDDLE] == unclipped.contact().force_n  # type: ignore[union-attr]
+    assert read[Finger.RING] == plain[Finger.RING] == 0.0
