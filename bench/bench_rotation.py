@@ -40,21 +40,30 @@ from dexskill.control import (
 )
 from dexskill.control.force_regulation import ThumbTarget
 from dexskill.devices import TactileFrame
-from dexskill.devices.tactile import COLUMNS, ROWS
+from dexskill.devices.tactile import COLUMNS, FULL_SCALE_FORCE_N, ROWS
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.sim import load_object, shipped_objects
 
 CYCLE_S = 0.003
 
 
-class NullHand:
-    """A HandInterface that costs nothing: fixed 5-N frames, joints where they were commanded."""
+_HALF_PATCH_N = [[0.0] * 4, [0.0] * 4, [0.0, 0.094, 0.094, 0.0], [0.641, 1.64, 1.64, 0.641]]
+CLIPPED_THUMB_N = np.array([*_HALF_PATCH_N, *_HALF_PATCH_N[::-1]])
+"""Texel forces [N] of the simulated pad under a 30-mm cylinder at 9.5 N, centred: 4 texels above full
+scale, so the thumb's reading goes through the saturation-aware estimate (tests/control/test_pad_force.py)."""
 
-    def __init__(self, q: np.ndarray) -> None:
+
+class NullHand:
+    """A HandInterface that costs nothing: fixed 5-N frames, joints where they were commanded; with
+    ``clipped_thumb`` the thumb's frame is :data:`CLIPPED_THUMB_N`, clipped at full scale."""
+
+    def __init__(self, q: np.ndarray, *, clipped_thumb: bool = False) -> None:
         self._q = np.array(q, dtype=float)
         forces = np.zeros((ROWS, COLUMNS))
         forces[2:6, :] = 5.0 / 16
         self._frames = [TactileFrame.from_forces(forces, 0.0) for _ in range(4)]
+        if clipped_thumb:
+            self._frames[3] = TactileFrame.from_forces(np.minimum(CLIPPED_THUMB_N, FULL_SCALE_FORCE_N), 0.0)
         self._t = 0.0
 
     @property
@@ -88,14 +97,22 @@ CONTROLLERS = {
     ),
 }
 """The controller iterations timed side by side: the thumb's fixed target, and its online statics estimate."""
+CLIPPED = "statics thumb target, every 4th iteration, the thumb's pad clipped"
+CONTROLLERS[CLIPPED] = CONTROLLERS["statics thumb target, every 4th iteration (default)"]
+"""The default again with the thumb's pad clipped, as it is on nearly every iteration of the shipped
+runs: its force is read through the saturation-aware estimate (a new frame each iteration, as a hand
+gives, so the estimate's cache never answers)."""
 
 
-def time_iterations(count: int, config: VirtualContactConfig | None = None) -> np.ndarray:
-    controller = VirtualContactController(
-        NullHand(TRIPOD_PRESHAPE), TRIPOD_PRESHAPE, config or VirtualContactConfig()
-    )
+def time_iterations(
+    count: int, config: VirtualContactConfig | None = None, *, clipped_thumb: bool = False
+) -> np.ndarray:
+    hand = NullHand(TRIPOD_PRESHAPE, clipped_thumb=clipped_thumb)
+    controller = VirtualContactController(hand, TRIPOD_PRESHAPE, config or VirtualContactConfig())
     out = np.empty(count)
     for k in range(count):
+        if clipped_thumb:  # a fresh frame object, as a hand gives each period
+            hand._frames[3] = TactileFrame(hand._frames[3].counts)
         direction = Direction.CW if (k // 10) % 2 == 0 else Direction.CCW
         t0 = time.perf_counter()
         controller.iterate(direction)
@@ -117,7 +134,7 @@ def main() -> None:
     sweeps: dict[str, list[np.ndarray]] = {name: [] for name in CONTROLLERS}
     for _ in range(max(1, args.repeats)):
         for name, config in CONTROLLERS.items():
-            sweeps[name].append(time_iterations(args.iterations, config))
+            sweeps[name].append(time_iterations(args.iterations, config, clipped_thumb=name == CLIPPED))
     baseline = None
     for name, runs in sweeps.items():
         medians = [float(np.median(t)) for t in runs]
