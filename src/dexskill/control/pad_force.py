@@ -8,16 +8,16 @@ them and adds, for each clipped texel, what the fit puts there instead of
 full scale. It reads the tactile frame alone; with nothing clipped it returns
 the plain sum unchanged.
 
-The shape is a truncated elliptic paraboloid in matrix coordinates,
+The shape is a truncated elliptic paraboloid,
 
 .. math::
 
     f(u, v) = \max\big(0,\; c_0 + c_1 u + c_2 v + c_3 u^2 + c_4 v^2\big),
     \qquad c_3, c_4 \le -\kappa_\text{flat},
 
-u across and v along the pad in texel pitches, each texel at its centre's place on the
-fingertip's sphere seen along the pad's normal (the crest's tangent plane). It is what a Winkler layer
-(K. L. Johnson, *Contact Mechanics*, 1985, §5.8: pressure k(δ − g)) makes of
+u across and v along the pad in texel pitches, each texel at its centre's place on
+the fingertip's sphere seen along the pad's normal (the crest's tangent plane). It is
+what a Winkler layer (K. L. Johnson, *Contact Mechanics*, 1985, §5.8: pressure k(δ − g)) makes of
 the near-quadratic gap g between a rounded fingertip and a smooth convex
 object, the layer the simulated pad is (``dexskill.sim.tactile_synthesis``).
 A real elastomer need not be: a half-space gives Hertz's √(1 − r²/a²), a thin
@@ -26,8 +26,10 @@ WTS-FT. On the 4-texel-wide matrix the peak is not always told apart from the
 curvature (a ring of texels around a 2 × 2 clipped core has u² + v² alike), so
 the curvature is held no lower than a flat object's (:data:`CURVATURE_FLAT_N`):
 on a convex object the estimate then lies between the plain sum and the force.
-docs/rotation.md ("Why the thumb saturates") gives what it reads on the shipped
-runs, and why the controller does not read it yet.
+Where the crest lies beyond the matrix no texel bounds the fit from above, and it
+is a guess. docs/rotation.md ("Reading through the clip") gives what it reads on
+the shipped runs and the random family, and where the controller reads it
+(:data:`dexskill.control.touch.ESTIMATED_FINGERS`).
 """
 
 from __future__ import annotations
@@ -67,7 +69,7 @@ MAX_TEXEL_FORCE_N = 3.0 * FULL_SCALE_FORCE_N
 fit extrapolates from too far to be believed."""
 
 _ACTIVE_SET_ROUNDS = 6
-"""Rounds of the active set: each adds the bounds the last fit broke; the shipped runs need 2–4."""
+"""Rounds of the active set at most: each adds the bounds the last fit broke."""
 
 _U, _V = (pad_surface(texel_centres_pad().reshape(-1, 3))[1][:, :2] * (PAD_RADIUS_M / TEXEL_PITCH_M)).T
 """Each texel centre's place on the fingertip seen along the pad's normal, row-major like the counts
