@@ -77,6 +77,10 @@ def run_one(spec: ObjectSpec) -> dict[str, Any]:
         return row
     row["dropped"] = bool(run.dropped)
     row["grasp"] = run.grasp_status  # the run's own closing: "grasped", or how it ended
+    metrics = run.metrics()
+    row["estimate_error_max_deg"] = round(float(metrics["max_estimate_error_deg"]), 2)
+    for key in ("force_error_vs_target_rms_n", "force_error_vs_target_max_n", "tactile_vs_true_rms_n"):
+        row[key] = {finger: round(float(v), 3) for finger, v in metrics[key].items()}
     row["phases"] = [
         {
             "direction": p.direction.name.lower(),
@@ -93,6 +97,28 @@ def run_one(spec: ObjectSpec) -> dict[str, Any]:
         and turns.get(Direction.CCW, 0.0) >= MIN_TURN_DEG
     )
     return row
+
+
+def _force_and_estimate(rows: list[dict[str, Any]]) -> None:
+    """Print issue 15's estimate and force lines over the turned objects (rows that record them)."""
+    turned = [r for r in rows if r["turned"] and "estimate_error_max_deg" in r]
+    if not turned:
+        return
+    estimate = np.array([r["estimate_error_max_deg"] for r in turned])
+    print(
+        f"estimate error max over {len(turned)} turned: median {np.median(estimate):.1f}°, "
+        f"largest {estimate.max():.1f}°, within 5° {int((estimate <= 5.0).sum())}"
+    )
+    for finger in ("index", "middle", "thumb"):
+        rms = np.array([r["force_error_vs_target_rms_n"][finger] for r in turned])
+        peak = np.array([r["force_error_vs_target_max_n"][finger] for r in turned])
+        tactile = np.array([r["tactile_vs_true_rms_n"][finger] for r in turned])
+        met = int(((rms <= 0.5) & (peak <= 1.5)).sum())
+        print(
+            f"  {finger:6s} true vs target RMS median {np.median(rms):.2f} N, max median "
+            f"{np.median(peak):.2f} N, within 0.5 / 1.5 N {met}; tactile vs true RMS median "
+            f"{np.median(tactile):.2f} N, within 0.5 N {int((tactile <= 0.5).sum())}"
+        )
 
 
 def summary(paths: list[Path]) -> None:
@@ -115,6 +141,7 @@ def summary(paths: list[Path]) -> None:
             f"slip from the weld's release, held: median {np.median(slips):.1f} mm "
             f"({min(slips):.1f}–{max(slips):.1f}); within 1 mm: {within} of {n}"
         )
+    _force_and_estimate(rows)
     cpu = np.array([r["cpu_s"] for r in rows])
     loads = [r["load"] for r in rows]
     spread = f"{cpu.min():.1f}–{cpu.max():.1f}"

@@ -203,3 +203,13 @@ def test_the_controller_reads_the_estimate_only_on_the_fingers_it_names() -> Non
     assert read[Finger.INDEX] == plain[Finger.INDEX] == plain[Finger.THUMB]
     assert read[Finger.MIDDLE] == plain[Finger.MIDDLE] == unclipped.contact().force_n  # type: ignore[union-attr]
     assert read[Finger.RING] == plain[Finger.RING] == 0.0
+
+
+def test_the_estimate_is_asked_for_in_the_controller_s_config_and_bad_fingers_are_refused() -> None:
+    from dexskill.control.virtual_contact_config import VirtualContactConfig
+    from dexskill.core.errors import ConfigError
+
+    assert VirtualContactConfig().estimated_fingers == frozenset()  # the plain sum by default
+    assert VirtualContactConfig(estimated_fingers=ESTIMATED_FINGERS).estimated_fingers == ESTIMATED_FINGERS
+    with pytest.raises(ConfigError, match="estimated_fingers must hold Finger values"):
+        VirtualContactConfig(estimated_fingers=frozenset({"thumb"}))  # type: ignore[arg-type]

@@ -86,10 +86,10 @@ def sense_contacts(
 
 
 ESTIMATED_FINGERS = frozenset({Finger.THUMB})
-"""The fingers whose clipped pads the rotation controller reads through the saturation-aware
-estimate: the thumb, which at its statics targets (8–10 N) clips on nearly every iteration. Index
-and middle at F_d = 5 N clip mostly where their patch runs to the pad's edge and the fit
-extrapolates (docs/rotation.md, "Why the thumb saturates", gives the runs that chose this)."""
+"""The fingers worth reading through the saturation-aware estimate when it is asked for
+(``VirtualContactConfig.estimated_fingers``): the thumb, which at its statics targets (8–10 N)
+clips on nearly every iteration. Index and middle at F_d = 5 N clip mostly where their patch runs
+to the pad's edge and the fit extrapolates (docs/rotation.md, "Reading through the clip")."""
 
 
 def contact_forces_n(

@@ -22,7 +22,7 @@ from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
 from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
-from dexskill.control.touch import ESTIMATED_FINGERS, contact_forces_n
+from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact_config import (
     RECENTRE_STEP_RAD,
     WEAK_GRIP_MARGIN_N,
@@ -132,9 +132,11 @@ class VirtualContactController:
     # ------------------------------------------------------------------ sensing and targets
 
     def forces(self) -> dict[Finger, float]:
-        """The tactile contact force of each grasping finger [N] (0 without contact); the thumb's
-        through the saturation-aware estimate where its texels clip (``touch.ESTIMATED_FINGERS``)."""
-        return contact_forces_n(self.hand.tactile_frames(), REGULATED_FINGERS, estimated=ESTIMATED_FINGERS)
+        """The tactile contact force of each grasping finger [N] (0 without contact); those of
+        ``config.estimated_fingers`` through the saturation-aware estimate where their texels clip."""
+        return contact_forces_n(
+            self.hand.tactile_frames(), REGULATED_FINGERS, estimated=self.config.estimated_fingers
+        )
 
     def support_target_n(
         self, forces: dict[Finger, float], leading_n: dict[Finger, float] | None = None

@@ -90,6 +90,16 @@ class VirtualContactConfig:
     docs/rotation.md). A contact that follows the pad's motion is re-centred as far as
     the margin asks.
     """
+    estimated_fingers: frozenset[Finger] = frozenset()
+    """The fingers whose pads, where texels clip at full scale, are read through the
+    saturation-aware estimate (`dexskill.control.pad_force`) instead of the plain sum, by the
+    controller and by the run's samples; empty: the plain sum everywhere.
+
+    Off by default: with the thumb estimated (``touch.ESTIMATED_FINGERS``) its reading comes
+    closer to its true force on every shipped run, but with the shared hold the bottle loses
+    index and middle at 7.2 s, and random object 5 stops turning (docs/rotation.md, "Reading
+    through the clip").
+    """
     edge_margin_m: float = 0.001
     """A barycentre this close to the outermost texel centres, and moving outwards, is at the pad's edge."""
     support: SupportMode = SupportMode.FORCE
@@ -138,6 +148,11 @@ class VirtualContactConfig:
             raise ConfigError(
                 f"recentre_across_m must lie in (0, {ACROSS_EDGE_M:g}) m, within the outermost texel "
                 f"centres, or be None, got {self.recentre_across_m}"
+            )
+        if not all(isinstance(f, Finger) for f in self.estimated_fingers):
+            raise ConfigError(
+                f"estimated_fingers must hold Finger values ({', '.join(f.name for f in Finger)}), "
+                f"got {sorted(map(str, self.estimated_fingers))}"
             )
         if not (np.isfinite(self.recentre_slack_m) and self.recentre_slack_m > 0):
             raise ConfigError(f"recentre_slack_m must be a finite number > 0, got {self.recentre_slack_m}")

@@ -25,7 +25,7 @@ from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.protocol import PAPER_PROTOCOL, Phase
 from dexskill.control.rotation_estimate import RotationEstimator
 from dexskill.control.rotation_estimate import twist_about_y as matrix_twist_about_y
-from dexskill.control.touch import ESTIMATED_FINGERS, contact_forces_n
+from dexskill.control.touch import contact_forces_n
 from dexskill.control.virtual_contact import (
     StepStatus,
     VirtualContactConfig,
@@ -248,8 +248,9 @@ class _Runner:
         targets_n: np.ndarray | None = None,
     ) -> None:
         w, h = self.world, self.hand
-        # What the rotation controller reads: the thumb's clipped pad through the estimate.
-        read = contact_forces_n(h.tactile_frames(), REGULATED_FINGERS, estimated=ESTIMATED_FINGERS)
+        # What the rotation controller reads (clipped pads through the estimate where it is asked for).
+        estimated = self.options.controller.estimated_fingers
+        read = contact_forces_n(h.tactile_frames(), REGULATED_FINGERS, estimated=estimated)
         forces = np.array(list(read.values()))
         truth = w.pad_contacts()
         eps, margin = health if health is not None else (float("nan"), float("nan"))
