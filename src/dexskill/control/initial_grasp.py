@@ -16,15 +16,17 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dexskill.control.force_regulation import REGULATED_FINGERS, ForceRegulation
 from dexskill.control.loop_guard import LoopGuard
 from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
-from dexskill.control.touch import contact_forces_n
+from dexskill.control.touch import SensedContact, contact_forces_n, sense_contacts
 from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.devices.hand_interface import HandInterface
 from dexskill.hands.allegro import LOWER_LIMITS, UPPER_LIMITS, Finger, forward_kinematics
+from dexskill.hands.allegro_mjcf import ServoGains
 from dexskill.hands.working_plane import (
     default_tool_point,
     in_plane_point,
@@ -60,11 +62,75 @@ spheres that face a common axis (docs/world.md).
 """
 
 
+FloatArray = NDArray[np.float64]
+
+SERVO_KP = ServoGains().kp
+"""The joint servo's stiffness [N m/rad]: the hand's own, which turns a joint offset into torque."""
+
+
 class Closing(Enum):
-    """Which way index and middle close (the thumb always closes towards them)."""
+    """Which way the fingers close.
+
+    ``TOWARDS_THUMB`` and ``PAD_NORMAL`` say how index and middle move in their planes (the
+    thumb closes towards them or along its pad, ``GraspConfig.thumb_along_pad``).
+    ``SENSED_NORMAL`` approaches as ``TOWARDS_THUMB``; from touch on, every finger's joints
+    push along the normal its touch reads, with forces that balance each other
+    (:func:`balanced_forces`), so that the pads, not the weld, hold the object
+    (docs/rotation.md, "The initial grasp").
+    """
 
     TOWARDS_THUMB = "towards-thumb"  # along the line to the thumb, like Algorithm 1's Δd
     PAD_NORMAL = "pad-normal"  # along the pad's own normal
+    SENSED_NORMAL = "sensed-normal"  # from touch on, every finger pushes along its sensed normal
+
+
+def balanced_forces(
+    p_palm: np.ndarray, n_palm: np.ndarray, wanted_n: np.ndarray, *, friction: float, weight: float = 0.05
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact forces with no net force or moment, near the wanted normal forces, least tangential.
+
+    Least squares over each contact's normal part (drawn towards ``wanted_n`` with ``weight``)
+    and its two tangential parts (drawn towards 0 with ``weight``), the six balance equations
+    exact up to that weight; moments are taken about the contacts' centre in units of their
+    spread, so that forces and moments weigh alike. Each tangential part is then bounded by
+    ``friction`` times its normal part.
+
+    Args:
+        p_palm: the contact points [m] (m, 3).
+        n_palm: their unit normals into the object (m, 3).
+        wanted_n: the normal force [N] each should have where the balance allows (m,).
+        friction: the tangential bound as a share of the normal force.
+        weight: how strongly the normal parts keep to ``wanted_n`` and the tangential ones to 0.
+
+    Returns:
+        The normal forces [N] (m,) and the tangential force vectors [N] (m, 3).
+    """
+    m = len(p_palm)
+    centre = p_palm.mean(axis=0)
+    spread = max(float(np.linalg.norm(p_palm - centre, axis=1).max()), 1e-3)
+    columns: list[FloatArray] = []
+    bases: list[tuple[FloatArray, FloatArray]] = []
+    for p, n in zip(p_palm, n_palm, strict=True):
+        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        bases.append((e1, e2))
+        r = (p - centre) / spread
+        columns.extend(np.concatenate([d, np.cross(r, d)]) for d in (n, e1, e2))
+    A = np.array(columns).T  # (6, 3m)
+    prior = np.zeros(3 * m)
+    prior[0::3] = wanted_n
+    x, *_ = np.linalg.lstsq(
+        np.vstack([A, weight * np.eye(3 * m)]), np.concatenate([np.zeros(6), weight * prior]), rcond=None
+    )
+    normals = np.maximum(x[0::3], 0.0)
+    tangentials = np.zeros((m, 3))
+    for k, (e1, e2) in enumerate(bases):
+        t = x[3 * k + 1] * e1 + x[3 * k + 2] * e2
+        size = float(np.linalg.norm(t))
+        limit = friction * normals[k]
+        tangentials[k] = t if size <= limit else t * (limit / size)
+    return normals, tangentials
 
 
 class GraspStatus(Enum):
@@ -105,6 +171,13 @@ class GraspConfig:
     weld still holds: the object slides out once the weld lets go (docs/planning.md).
     The planner's setups close this way; the shipped hand-searched setups do not.
     """
+    push_gain: float = 0.3
+    """Under ``Closing.SENSED_NORMAL``: the share of the force error added to the push per iteration."""
+    assumed_friction: float = 0.35
+    """Under ``Closing.SENSED_NORMAL``: the largest tangential push as a share of the normal one.
+
+    The object's friction is unknown to the hand; 0.35 is 0.7 of the least the random family
+    has (0.5), the planner's own margin on friction."""
     support_when_held: SupportMode = SupportMode.HOLD
     """What the thumb regulates once the grasp has settled (:meth:`ForceGrasp.hold`)."""
     share_load: bool = False
@@ -115,6 +188,8 @@ class GraspConfig:
     middle side by side, c ≈ 2 cos θ of their normals), so all three at F_d is not a
     static grasp; with this target the leading fingers sit as far below F_d as the thumb
     sits above it (:func:`dexskill.control.support.shared_leading_target`, docs/world.md).
+    After a ``Closing.SENSED_NORMAL`` closing that balanced the contacts, their balanced
+    targets stay instead.
     """
 
     def __post_init__(self) -> None:
@@ -127,6 +202,8 @@ class GraspConfig:
             "max_step_m",
             "timeout_s",
             "wall_limit_s",
+            "push_gain",
+            "assumed_friction",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -138,6 +215,11 @@ class GraspConfig:
         if unregulated:
             allowed = ", ".join(f.label for f in REGULATED_FINGERS)
             raise ConfigError(f"fingers: {', '.join(unregulated)} has no force target (allowed: {allowed})")
+        if self.push_gain > 1.0 or self.assumed_friction > 2.0:
+            raise ConfigError(
+                "push_gain must be ≤ 1 and assumed_friction ≤ 2, "
+                f"got {self.push_gain} and {self.assumed_friction}"
+            )
         if self.steps_per_iteration < 1 or self.settle_iterations < 1:
             raise ConfigError("steps_per_iteration and settle_iterations must be ≥ 1")
         if self.share_load and (
@@ -173,6 +255,8 @@ class _FingerState:
     direction_uv: np.ndarray
     q: np.ndarray
     blocked: bool = False
+    push_n: float | None = None
+    """Under ``Closing.SENSED_NORMAL``: the force [N] commanded along the sensed normal once touching."""
 
 
 @dataclass
@@ -186,6 +270,8 @@ class ForceGrasp:
     iterations: int = field(init=False, default=0)
     _targets: dict[Finger, float] = field(init=False, default_factory=dict)
     _held: bool = field(init=False, default=False)
+    _balancing: bool = field(init=False, default=False)
+    _balanced_targets: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
         self._targets = {f: self.config.regulation.target_for(f) for f in self.config.fingers}
@@ -245,9 +331,12 @@ class ForceGrasp:
         cfg = self.config
         forces = self.forces()
         dt = cfg.steps_per_iteration * self.hand.control_period_s
-        if self._held and cfg.share_load:
+        if self._held and cfg.share_load and not self._balanced_targets:
             self._share_load(forces)
+        pushed = self._push_along_normals(forces) if cfg.closing is Closing.SENSED_NORMAL else set()
         for state in self._states:
+            if state.finger in pushed:
+                continue
             force = forces[state.finger]
             if state.finger is Finger.THUMB and self._held:
                 support = self._support_target_n()
@@ -317,6 +406,9 @@ class ForceGrasp:
                     finger is Finger.THUMB
                     and saturated_below(cfg.regulation, frames, f, self._targets[finger])
                 )
+                # The balancing thumb is commanded its force, not regulated to a reading:
+                # its pad saturates below what the balance asks of it.
+                or (finger is Finger.THUMB and self._balancing and f >= cfg.contact_threshold_n)
                 for finger, f in forces.items()
             )
             settled = settled + 1 if ok else 0
@@ -325,6 +417,94 @@ class ForceGrasp:
         blocked = tuple(s.finger for s in self._states if s.blocked)
         status = GraspStatus.UNREACHABLE if blocked else GraspStatus.TIMEOUT
         return GraspOutcome(status, self.hand.time_s - start, self.iterations, forces, blocked)
+
+    def _push_along_normals(self, forces: dict[Finger, float]) -> set[Finger]:
+        """While closing, command each touching finger's joints to push along its sensed normal.
+
+        The servo's torque is kp (q* − q); with q* = q + Jᵀ F n / kp the fingertip's force
+        balances at F along the normal n its touch reads, with no push across it, whichever
+        way the finger approached (index, middle and thumb otherwise end at their friction
+        cones against the welded object, docs/planning.md). F follows the force error.
+        Once held, the fingers keep the joints this left them at and regulate as before.
+
+        Returns:
+            The fingers commanded here this iteration.
+        """
+        cfg = self.config
+        if self._held:
+            for state in self._states:
+                if state.push_n is not None:
+                    self._adopt_pose(state)
+            return set()
+        q = np.asarray(self.hand.joint_positions(), dtype=float)
+        sensed = sense_contacts(q, self.hand.tactile_frames(), (s.finger for s in self._states))
+        kin = forward_kinematics(q)
+        pushed: set[Finger] = set()
+        touching: dict[Finger, tuple[_FingerState, SensedContact]] = {}
+        for state in self._states:
+            contact = sensed[state.finger]
+            force = forces[state.finger]
+            if contact is None or force < cfg.contact_threshold_n:
+                if state.push_n is not None:
+                    self._adopt_pose(state)
+                continue
+            if state.push_n is None:
+                state.push_n = force
+            error = self._targets[state.finger] - force
+            if abs(error) > cfg.regulation.deadband_n:
+                state.push_n = max(0.0, state.push_n + cfg.push_gain * error)
+            touching[state.finger] = (state, contact)
+        vectors = {f: st.push_n * c.normal_palm for f, (st, c) in touching.items()}
+        # Balance once all three touch: with fewer the contacts cannot hold the object between them.
+        self._balancing = Finger.THUMB in touching and len(touching) == len(self._states) >= 3
+        if self._balancing:
+            vectors = self._balanced(touching)
+            self._balanced_targets = True
+        for finger, (_state, contact) in touching.items():
+            J = kin.point_jacobian(finger, contact.p_palm)
+            torque = J.T @ vectors[finger]
+            joints = finger.joints
+            q_cmd = np.clip(q[joints] + torque / SERVO_KP, LOWER_LIMITS[joints], UPPER_LIMITS[joints])
+            self._q_cmd[joints] = q_cmd
+            pushed.add(finger)
+        return pushed
+
+    def _balanced(
+        self, touching: dict[Finger, tuple[_FingerState, SensedContact]]
+    ) -> dict[Finger, FloatArray]:
+        """Each touching finger's force vector [N], from :func:`balanced_forces`.
+
+        Index's and middle's normal parts become their targets, which their pushes regulate by
+        touch; the thumb, whose pad saturates below such loads, is commanded its own open-loop.
+        """
+        cfg = self.config
+        fingers = list(touching)
+        contacts = [touching[f][1] for f in fingers]
+        wanted = [cfg.regulation.target_for(f) for f in fingers]
+        normals, tangentials = balanced_forces(
+            np.array([c.p_palm for c in contacts]),
+            np.array([c.normal_palm for c in contacts]),
+            np.array(wanted),
+            friction=cfg.assumed_friction,
+        )
+        out: dict[Finger, np.ndarray] = {}
+        for k, f in enumerate(fingers):
+            state, contact = touching[f]
+            target = float(np.clip(normals[k], 0.5 * wanted[k], 2.0 * wanted[k]))
+            self._targets[f] = target
+            if f is Finger.THUMB:
+                state.push_n = target
+            push = state.push_n
+            assert push is not None
+            # The tangential part grows with the push, which reaches its target over iterations.
+            out[f] = push * contact.normal_palm + tangentials[k] * (push / max(normals[k], 1e-9))
+        return out
+
+    def _adopt_pose(self, state: _FingerState) -> None:
+        """Carry on in the plane from the joints the push left: its IK seed and virtual point."""
+        state.push_n = None
+        state.q = self._q_cmd[state.finger.joints].copy()
+        state.target_uv = in_plane_point(state.finger, state.q, default_tool_point(state.finger))
 
     def _share_load(self, forces: dict[Finger, float]) -> None:
         """Set the leading fingers' target to 2 F_d / (1 + c) from the thumb's measured share c.
