@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dexskill.control import ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+from dexskill.control import Closing, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.core.errors import ConfigError
 from dexskill.hands import Finger
 from dexskill.planning.setup import GraspSetup
@@ -57,6 +57,7 @@ def hold_trial(
     max_slip_m: float = 0.001,
     max_slide_m: float = math.inf,
     seed: int = 0,
+    closing: Closing = Closing.TOWARDS_THUMB,
 ) -> TrialResult:
     """Close on ``spec`` from ``setup`` at F_d, let go, and hold it for ``hold_s``.
 
@@ -73,6 +74,9 @@ def hold_trial(
             the weld, so even the shipped setups, which turn the shipped objects, move
             7.7–10.7 mm as it lets go (docs/planning.md, "Slip from the release").
         seed: the tactile noise's seed.
+        closing: how the fingers close; ``Closing.SENSED_NORMAL`` pushes along each sensed
+            normal with the forces balanced, so the weld carries little more than the weight
+            when it lets go (docs/planning.md, "The closing that balances the object").
 
     Returns:
         Whether it held, its slip and otherwise why not.
@@ -87,7 +91,7 @@ def hold_trial(
     except ConfigError as exc:
         raise ConfigError(f"{exc} (after friction ×{friction_scale:g}, mass ×{mass_scale:g})") from None
     world = setup.world(scaled, seed=seed)
-    config = GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True)
+    config = GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True, closing=closing)
     routine = ForceGrasp(world, setup.grasp_config(config))
     outcome = routine.close()
     if outcome.status is not GraspStatus.GRASPED:
