@@ -145,6 +145,12 @@ class HandIK:
 
         The orientation turns with the distal link, so a tip's material motion (its roll
         over a contact) is read from it.
+
+        Args:
+            q: joint angles [rad] (16,).
+
+        Returns:
+            The tip centres (4, 3) [m] and their orientations (4, 3, 3), one per finger.
         """
         self._set(np.asarray(q, dtype=float))
         return (

@@ -98,7 +98,14 @@ def turn_figures(plan: TransferPlan, result: ExecutionResult) -> TurnFigures:
 
 
 def size_across_m(spec: ObjectSpec) -> float:
-    """The object's width across its axis (its z) [m]: the narrower of its bounding box's x and y extents."""
+    """The object's width across its axis (its z) [m]: the narrower of its bounding box's x and y extents.
+
+    Args:
+        spec: the object.
+
+    Returns:
+        The width [m].
+    """
     half = np.asarray(spec.half_extents_m, dtype=float)
     return float(2.0 * min(half[0], half[1]))
 
