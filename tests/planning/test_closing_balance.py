@@ -12,8 +12,10 @@ import pytest
 
 from dexskill.control import Closing, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
 from dexskill.control.initial_grasp import balanced_forces
+from dexskill.control.touch import sense_contacts
 from dexskill.core.errors import ConfigError
 from dexskill.experiments.grasp_setups import SHIPPED_SETUPS
+from dexskill.hands import Finger
 from dexskill.sim import load_object
 from dexskill.sim.world import World
 
@@ -62,6 +64,25 @@ def test_the_pads_balance_each_other_and_stay_inside_their_cones() -> None:
     pressed = _closed(Closing.TOWARDS_THUMB)
     assert _weld_force_n(pressed) > 3 * weight_n
     assert min(_cone_shares(pressed)) > 0.9
+
+
+def test_the_bottles_thumb_pushes_near_its_true_contact_normal() -> None:
+    """The bottle's thumb closes with its patch cut by its sensing area's side (truth: 36° across, the
+    outermost texel column at 27°). The balanced closing pushes along the cut-aware normal: within 8°
+    of the true contact's normal, where the barycentre's normal is more than 10° inside it."""
+    balanced = _closed(Closing.SENSED_NORMAL)
+    mine = [c for c in balanced.object_contacts() if c.pad == Finger.THUMB.value]
+    true_n = sum((c.normal * c.normal_force_n for c in mine), np.zeros(3))
+    true_n /= np.linalg.norm(true_n)
+    q, frames = balanced.joint_positions(), balanced.tactile_frames()
+
+    def off_deg(cut_aware: bool) -> float:
+        sensed = sense_contacts(q, frames, [Finger.THUMB], cut_aware=cut_aware)[Finger.THUMB]
+        assert sensed is not None
+        return float(np.degrees(np.arccos(np.clip(sensed.normal_palm @ true_n, -1.0, 1.0))))
+
+    assert off_deg(cut_aware=True) < 8.0
+    assert off_deg(cut_aware=False) > 10.0
 
 
 def _wrench(p: np.ndarray, f: np.ndarray) -> np.ndarray:

@@ -437,7 +437,11 @@ class ForceGrasp:
                     self._adopt_pose(state)
             return set()
         q = np.asarray(self.hand.joint_positions(), dtype=float)
-        sensed = sense_contacts(q, self.hand.tactile_frames(), (s.finger for s in self._states))
+        # The bottle's thumb closes with its patch cut by the area's side: along its barycentre's
+        # normal it pushed 12° inside the true one, the balance was off and the held bottle crept out.
+        sensed = sense_contacts(
+            q, self.hand.tactile_frames(), (s.finger for s in self._states), cut_aware=True
+        )
         kin = forward_kinematics(q)
         pushed: set[Finger] = set()
         touching: dict[Finger, tuple[_FingerState, SensedContact]] = {}

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dexskill.control.pad_force import estimate_pad_force
-from dexskill.devices.tactile import TactileContact, TactileFrame
+from dexskill.devices.tactile import COLUMNS, TEXEL_PITCH_M, TactileContact, TactileFrame
 from dexskill.hands.allegro import (
     PAD_RADIUS_M,
     Finger,
@@ -44,18 +44,54 @@ class SensedContact:
     saturated: bool
 
 
-def sense_contact(finger: Finger, contact: TactileContact, kin: HandKinematics) -> SensedContact:
+OUTER_COLUMN_M = (COLUMNS - 1) / 2 * TEXEL_PITCH_M
+"""How far across [m] the outermost texel columns' centres lie from the pad's centre line."""
+
+
+def cut_patch_point_pad(frame: TactileFrame, contact: TactileContact) -> np.ndarray:
+    """The contact's pad point (x, y) [m]: the barycentre, moved out to the outermost column where that
+    column is the patch's heaviest.
+
+    A patch whose heaviest column is an outermost one has its crest at or beyond that
+    column's centre, and the sensing area's side cuts what lies further: its
+    barycentre, pulled in by the inner column's share, reads the contact too far
+    inside (on the bottle's thumb 20° across where the true contact lies at 36°,
+    docs/planning.md). Beyond the column's centre nothing on the matrix says how far
+    the crest lies, so the point goes to the centre and no further. Along the pad,
+    and wherever the heaviest column is an inner one, it is the barycentre.
+
+    Args:
+        frame: the pad's frame.
+        contact: its contact (``frame.contact()``).
+
+    Returns:
+        (x, y) in the pad frame [m], (2,).
+    """
+    point = np.array(contact.point_pad[:2], dtype=float)
+    sums = frame.forces_n.sum(axis=0)  # (COLUMNS,)
+    heaviest = int(np.argmax(sums))
+    if heaviest == 0 and point[0] > -OUTER_COLUMN_M:
+        point[0] = -OUTER_COLUMN_M
+    elif heaviest == COLUMNS - 1 and point[0] < OUTER_COLUMN_M:
+        point[0] = OUTER_COLUMN_M
+    return point
+
+
+def sense_contact(
+    finger: Finger, contact: TactileContact, kin: HandKinematics, *, point_pad: np.ndarray | None = None
+) -> SensedContact:
     """Place one tactile contact with the kinematics of the measured joints.
 
     Args:
         finger: the finger whose pad felt it.
         contact: its pad's contact (barycentre in pad coordinates, force).
         kin: the forward kinematics of the measured joints.
+        point_pad: where on the pad (x, y) [m] (2,); None: the barycentre.
 
     Returns:
         The contact in the palm frame, with its point in the distal frame.
     """
-    point_pad, normal_pad = pad_surface(contact.point_pad[:2])
+    point_pad, normal_pad = pad_surface(contact.point_pad[:2] if point_pad is None else point_pad)
     T = kin.T_palm_pad(finger)
     p_palm = T[:3, :3] @ point_pad + T[:3, 3]
     normal = T[:3, :3] @ normal_pad
@@ -65,7 +101,7 @@ def sense_contact(finger: Finger, contact: TactileContact, kin: HandKinematics) 
 
 
 def sense_contacts(
-    q: np.ndarray, frames: Sequence[TactileFrame], fingers: Iterable[Finger]
+    q: np.ndarray, frames: Sequence[TactileFrame], fingers: Iterable[Finger], *, cut_aware: bool = False
 ) -> dict[Finger, SensedContact | None]:
     """Each listed finger's sensed contact, or None where its pad feels nothing.
 
@@ -73,6 +109,8 @@ def sense_contacts(
         q: the measured joint positions [rad] (16,).
         frames: the tactile frames, indexed by ``Finger.value``.
         fingers: the fingers to read.
+        cut_aware: place a patch that the sensing area's side cuts at its crest
+            (:func:`cut_patch_point_pad`) rather than at its barycentre.
 
     Returns:
         The contact of each finger, in the order given.
@@ -80,8 +118,13 @@ def sense_contacts(
     kin = forward_kinematics(q)
     out: dict[Finger, SensedContact | None] = {}
     for finger in fingers:
-        contact = frames[finger.value].contact()
-        out[finger] = None if contact is None else sense_contact(finger, contact, kin)
+        frame = frames[finger.value]
+        contact = frame.contact()
+        if contact is None:
+            out[finger] = None
+            continue
+        point = cut_patch_point_pad(frame, contact) if cut_aware else None
+        out[finger] = sense_contact(finger, contact, kin, point_pad=point)
     return out
 
 
