@@ -17,7 +17,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import REGULATED_FINGERS, ForceGrasp, ForceRegulation, GraspConfig, GraspStatus
+from dexskill.control import (
+    REGULATED_FINGERS,
+    Closing,
+    ForceGrasp,
+    ForceRegulation,
+    GraspConfig,
+    GraspStatus,
+)
 from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import ThumbTarget
 from dexskill.control.grasp_monitor import GraspMonitor
@@ -56,6 +63,15 @@ DEFAULT_REGULATION = ForceRegulation(5.0, thumb=ThumbTarget.STATICS)
 RECENTRE_ACROSS_M = 0.002
 """The run's default re-centring margin [m] (``VirtualContactConfig.recentre_across_m``): a leading
 contact further than this across its pad brings the pad back under it (docs/rotation.md)."""
+
+BALANCED_SETTLE_ITERATIONS = 10
+"""Hold iterations at most before each direction's first turn after a ``Closing.SENSED_NORMAL``
+closing (``VirtualContactConfig.settle_iterations``, set by :meth:`RotationOptions.with_closing`).
+
+The balance leaves index and middle where it put them (on the flat jar index at 2.6–2.8 N,
+near or below the weak-grip limit), and a weak grip judged at once would end the first
+turn before the controller's Δd has raised them; the settle holds the turn while a finger
+is weak, at most this long (docs/planning.md)."""
 
 SETTLE_S = 0.3
 RELEASE_S = 0.3
@@ -122,6 +138,26 @@ class RotationOptions:
             self,
             grasp=dataclasses.replace(self.grasp, regulation=regulation),
             controller=dataclasses.replace(self.controller, regulation=regulation),
+        )
+
+    def with_closing(self, closing: Closing) -> RotationOptions:
+        """These options with the closing routine closing by ``closing``.
+
+        After ``Closing.SENSED_NORMAL`` the controller settles before each direction's
+        first turn (:data:`BALANCED_SETTLE_ITERATIONS`, unless ``settle_iterations`` is set
+        already): the balance left the leading fingers below their targets.
+
+        Args:
+            closing: how the fingers close.
+
+        Returns:
+            A copy with ``closing`` in ``grasp`` and, for the balanced closing, the settle.
+        """
+        controller = self.controller
+        if closing is Closing.SENSED_NORMAL and controller.settle_iterations == 0:
+            controller = dataclasses.replace(controller, settle_iterations=BALANCED_SETTLE_ITERATIONS)
+        return dataclasses.replace(
+            self, grasp=dataclasses.replace(self.grasp, closing=closing), controller=controller
         )
 
     def with_shared_load(self, share: bool = True) -> RotationOptions:
