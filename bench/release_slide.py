@@ -51,6 +51,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ids", default="")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument(
+        "--closing",
+        choices=[c.value for c in (Closing.TOWARDS_THUMB, Closing.SENSED_NORMAL)],
+        action="append",
+        help="run only this closing (repeatable); default: both",
+    )
     args = ap.parse_args()
     cases: list[tuple[ObjectSpec, GraspSetup | None]] = []
     if args.shipped:
@@ -61,8 +67,11 @@ def main() -> None:
         family = random_objects(max(_ids(args.ids)) + 1, args.seed)
         for i in _ids(args.ids):
             cases.append((family[i], plan_grasp(family[i]).setup))
+    closings = (
+        [Closing(c) for c in args.closing] if args.closing else [Closing.TOWARDS_THUMB, Closing.SENSED_NORMAL]
+    )
     for spec, setup in cases:
-        for closing in (Closing.TOWARDS_THUMB, Closing.SENSED_NORMAL):
+        for closing in closings:
             row: dict[str, object] = {
                 "object": spec.name,
                 "closing": closing.value,

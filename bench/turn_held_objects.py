@@ -9,6 +9,9 @@ runs until its limit, at most 30 iterations. One JSON line per object and varian
 the last line counts the turned objects of each, with the load.
 
     python bench/turn_held_objects.py --seed 0 --ids 0-19
+
+With ``--compare sensed-normal`` the other variant is the default run closing by
+`Closing.SENSED_NORMAL` (`RotationOptions.with_closing`) instead, on the same plans.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import Any
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from campaign_random_objects import MIN_TURN_DEG, _ids
-from dexskill.control import Direction, Phase
+from dexskill.control import Closing, Direction, Phase
 from dexskill.experiments.grasp_setups import TurnsBothWays
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.planning import GraspSetup, plan_grasp
@@ -30,10 +33,16 @@ from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.random_objects import random_objects
 
 
-def variants() -> dict[str, RotationOptions]:
-    """The default and the run before it shared the load, each phase until its limit (≤ 30 iterations)."""
+def variants(compare: str = "unshared") -> dict[str, RotationOptions]:
+    """The default and another run, each phase until its limit (≤ 30 iterations).
+
+    ``compare`` names the other: ``unshared``, the run before it shared the load; or a
+    closing (``sensed-normal``, ``towards-thumb``), the default with the fingers closing so.
+    """
     protocol = (Phase(Direction.CW, iterations=30), Phase(Direction.CCW, iterations=30))
     base = RotationOptions(protocol=protocol, statics_floor=False)
+    if compare != "unshared":
+        return {"default": base, compare: base.with_closing(Closing(compare))}
     before = base.with_shared_load(False)
     before = dataclasses.replace(
         before, controller=dataclasses.replace(before.controller, recentre_across_m=None)
@@ -65,9 +74,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ids", type=_ids, default=_ids("0-19"))
     parser.add_argument("--cold", action="store_true", help="plan without the plan cache")
+    parser.add_argument(
+        "--compare",
+        default="unshared",
+        choices=["unshared", *(c.value for c in (Closing.TOWARDS_THUMB, Closing.SENSED_NORMAL))],
+        help="what the default is compared with: the run before the shared load, or a closing",
+    )
     args = parser.parse_args()
     specs = random_objects(max(args.ids) + 1, args.seed)
-    counts = dict.fromkeys(variants(), 0)
+    counts = dict.fromkeys(variants(args.compare), 0)
     held = 0
     for i in args.ids:
         spec = specs[i]
@@ -76,7 +91,7 @@ def main() -> None:
             print(json.dumps({"object": spec.name, "held": False, "reason": plan.reason}), flush=True)
             continue
         held += 1
-        for name, options in variants().items():
+        for name, options in variants(args.compare).items():
             row = {"object": spec.name, "variant": name, **turn(spec, options, plan.setup)}
             counts[name] += row["turned"]
             print(json.dumps(row, ensure_ascii=False), flush=True)
