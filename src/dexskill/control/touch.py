@@ -109,8 +109,8 @@ def sense_contacts(
         q: the measured joint positions [rad] (16,).
         frames: the tactile frames, indexed by ``Finger.value``.
         fingers: the fingers to read.
-        cut_aware: place a patch that the sensing area's side cuts at its crest
-            (:func:`cut_patch_point_pad`) rather than at its barycentre.
+        cut_aware: place a patch that the sensing area's side cuts at its outermost
+            column (:func:`cut_patch_point_pad`) rather than at its barycentre.
 
     Returns:
         The contact of each finger, in the order given.
