@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.experiments.pen import PenScenario
 from dexskill.skills.demonstration import Demonstration
+from dexskill.skills.phases import RestSource
 
 G = 9.81
 
@@ -144,4 +145,51 @@ def shaken_box_demo(
         mass_kg=0.2,
         mu=1.0,
         gravity_world=np.array([0.0, 0.0, -G]),
+    )
+
+
+def resting_roller_demo(
+    *,
+    radius_m: float = 0.015,
+    tip_radius_m: float = 0.01,
+    pad_angle_deg: float = 40.0,
+    palm_slip_m_s: float = 0.0,
+    duration_s: float = 1.0,
+    dt_s: float = 0.003,
+    mass_kg: float = 0.1,
+    mu: float = 0.6,
+) -> Demonstration:
+    """A roller (axis z) lying on a palm at −x, gravity along −x, two pads pressing on it from above.
+
+    The pads touch at ±``pad_angle_deg`` from +x, so both push it down with gravity: they
+    alone cannot hold it, and with the palm under it they need only f0. The roller moves
+    across, along +y, at ``palm_slip_m_s`` with the pads, so that it slides over the still palm only
+    (along its axis the palm's friction and the pads' would make a couple nothing balances).
+    """
+    t = np.arange(0.0, duration_s + 1e-9, dt_s)
+    n = len(t)
+    x_obj = np.outer(palm_slip_m_s * t, [0.0, 1.0, 0.0])
+    angles = np.deg2rad([pad_angle_deg, -pad_angle_deg])
+    directions = np.stack([np.cos(angles), np.sin(angles), np.zeros(2)], axis=1)
+    points = x_obj[:, None, :] + radius_m * directions[None]
+    normals = np.broadcast_to(-directions, (n, 2, 3)).copy()
+    centres = x_obj[:, None, :] + (radius_m + tip_radius_m) * directions[None]
+    tips = _poses(np.broadcast_to(np.eye(3), (n, 2, 3, 3)), centres)
+    palm_point = x_obj + np.array([-radius_m, 0.0, 0.0])
+    return Demonstration(
+        t_s=t,
+        object_pos_world=x_obj,
+        object_quat_world=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+        fingers=("index", "thumb"),
+        points_world=points,
+        normals_world=normals,
+        normal_force_n=np.ones((n, 2)),
+        T_world_tip=tips,
+        mass_kg=mass_kg,
+        mu=mu,
+        gravity_world=np.array([-G, 0.0, 0.0]),
+        rest_sources=(RestSource.PALM,),
+        rest_points_world=palm_point[:, None, :],
+        rest_normals_world=np.tile([1.0, 0.0, 0.0], (n, 1, 1)),
+        rest_depth_m=np.full((n, 1), 2e-4),
     )

@@ -41,6 +41,7 @@ from dexskill.experiments.retarget_mapping import RetargetMapping
 from dexskill.hands.allegro import N_JOINTS
 from dexskill.hands.hand_model import ALLEGRO, HandKind, HandModel
 from dexskill.hands.human import GLOVE_FINGERS, UserProfile, default_user
+from dexskill.sim.object_hold import RELEASE_RAMP_S
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.recorder import Recorder
 from dexskill.sim.world import World, WorldConfig
@@ -506,6 +507,25 @@ GLOVE_GROUP = "glove"
 GLOVE_SCHEMA = "glove/1"
 
 
+def _support_attrs(world: World, task: Task) -> dict[str, str | int | float | bool]:
+    """When the object's support (the hold weld) carries it, for skill extraction's rest contacts.
+
+    The weld is a constraint, not a contact: the recorded steps do not show it, so the
+    episode says it. ``support_held`` at the start; ``support_release_s`` when the task lets
+    go (the weld then softens for ``support_release_ramp_s``); ``support_hold_again_s`` when
+    it takes the object back. Times from the take's first sample [s].
+    """
+    if world.spec is None:
+        return {}
+    attrs: dict[str, str | int | float | bool] = {"support_held": True}
+    if task.release_at_s is not None:
+        attrs["support_release_s"] = float(task.release_at_s)
+        attrs["support_release_ramp_s"] = float(RELEASE_RAMP_S)
+    if task.hold_again_at_s is not None:
+        attrs["support_hold_again_s"] = float(task.hold_again_at_s)
+    return attrs
+
+
 def write_glove_group(
     path: str | Path,
     episode: str,
@@ -609,6 +629,7 @@ def record_acquisition(
                     **world.episode_attrs(),  # the hand's (World.hand) and the object's
                     **({} if glove_filter is None else {"glove_filter_hz": glove_filter.cutoff_hz}),
                     **({"glove_filter_zero_phase": True} if glove_filter and glove_filter.zero_phase else {}),
+                    **_support_attrs(world, task),
                 },
             )
             begun = True

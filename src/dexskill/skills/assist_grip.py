@@ -61,6 +61,9 @@ class GripSchedule:
         Returns:
             The schedule.
         """
+        # Its forces as the fingertips alone showed them, as before rest contacts were recorded:
+        # where they did not balance the load the default stands in, and the completion was tuned so.
+        skill = skill.without_rests()
         n = len(skill.t_s)
         touching = np.zeros((n, len(FINGERS)), dtype=bool)
         force = np.zeros((n, len(FINGERS)))

@@ -21,9 +21,9 @@ from dexskill.core.config import as_float
 from dexskill.core.errors import ConfigError
 from dexskill.grasp import Method
 from dexskill.skills.demonstration import DEFAULT_MU, Demonstration, demonstration_from_episode
-from dexskill.skills.forces import skill_from_geometry
+from dexskill.skills.forces import RestTracks, skill_from_geometry
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact
+from dexskill.skills.phases import ContactState, Phase, PhaseContact, RestContact, Role, SkillContact
 from dexskill.skills.signals import (
     debounce,
     debounce_codes,
@@ -68,6 +68,9 @@ class ExtractionSettings:
         noise_factor: a speed threshold is at least this many times the contact's own speed
             noise (measured from its positions' jitter), the off threshold 60 % of that.
         f0_n: the smallest normal force of a touching contact in c(t) [N] (eq. 17).
+        rest_on_m: the overlap of the palm's (or a support's) geoms with the object's that starts
+            a rest contact [m]; a recording holds no force for it, so its geometry decides.
+        rest_off_m: the overlap below which it ends [m].
         method: LP (the paper's friction box) or SOCP (the exact cone) for c(t).
     """
 
@@ -84,6 +87,8 @@ class ExtractionSettings:
     min_travel_m: float = 0.001
     noise_factor: float = 4.0
     f0_n: float = 0.1
+    rest_on_m: float = 5e-5
+    rest_off_m: float = 2e-5
     method: Method = Method.LP
 
     def __post_init__(self) -> None:
@@ -109,6 +114,10 @@ class ExtractionSettings:
             low = as_float(getattr(self, off), f"extraction {off}", minimum=0.0, maximum=high, unit="m/s")
             object.__setattr__(self, on, high)
             object.__setattr__(self, off, low)
+        high = as_float(self.rest_on_m, "extraction rest_on_m", minimum=0.0, maximum=0.01, unit="m")
+        low = as_float(self.rest_off_m, "extraction rest_off_m", minimum=0.0, maximum=high, unit="m")
+        object.__setattr__(self, "rest_on_m", high)
+        object.__setattr__(self, "rest_off_m", low)
         if self.touch_off_n > self.touch_on_n:
             raise ConfigError("extraction touch_off_n: must not exceed touch_on_n")
 
@@ -170,45 +179,23 @@ def extract_demonstration(
     points_w = interp_valid(t_raw, demo.points_world, t_raw)
     normals_w = interp_valid(t_raw, demo.normals_world, t_raw)
     k = len(demo.fingers)
-    codes_raw = np.zeros((len(t_raw), k), dtype=np.uint8)
-    slip_raw = np.full((len(t_raw), k, 3), np.nan)
-    points_raw = np.full((len(t_raw), k, 3), np.nan)
-    normals_raw = np.full((len(t_raw), k, 3), np.nan)
-    for j in range(k):
-        on = debounce(raw_active[:, j] & np.all(np.isfinite(points_w[:, j]), axis=1), raw_run)
-        R_tip = Rotation.from_matrix(demo.T_world_tip[:, j, :3, :3])
-        p_obj = R_raw.inv().apply(points_w[:, j] - x_raw)
-        p_tip = R_tip.inv().apply(points_w[:, j] - demo.T_world_tip[:, j, :3, 3])
-        n_obj = R_raw.inv().apply(normals_w[:, j])
-        for start, stop in true_runs(on):
-            span = slice(start, stop)
-            v_obj = derivative(p_obj[span], dt_raw, s.smooth_s)
-            v_tip = derivative(p_tip[span], dt_raw, s.smooth_s)
-            # Material points' relative velocity, object minus fingertip, object frame.
-            rel = R_raw[span].inv().apply(R_tip[span].apply(v_tip)) - v_obj
-            slide_speed = np.linalg.norm(rel, axis=1)
-            move_speed = np.linalg.norm(v_obj, axis=1)
-            # Thresholds stay above this contact's own noise floor (a glove's jitter, say).
-            noise_obj = speed_noise(p_obj[span], dt_raw, s.smooth_s)
-            noise_rel = float(np.hypot(noise_obj, speed_noise(p_tip[span], dt_raw, s.smooth_s)))
-            slide_on, slide_off = _thresholds(s.slide_on_m_s, s.slide_off_m_s, noise_rel, s.noise_factor)
-            move_on, move_off = _thresholds(s.move_on_m_s, s.move_off_m_s, noise_obj, s.noise_factor)
-            sliding = refine_runs(
-                debounce(hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed
-            )
-            sliding = drop_short_travel(sliding, slide_speed, dt_raw, s.min_travel_m)
-            moving = refine_runs(debounce(hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
-            moving = drop_short_travel(moving, move_speed, dt_raw, s.min_travel_m)
-            code = np.where(
-                sliding,
-                ContactState.SLIDING.code,
-                np.where(moving, ContactState.ROLLING.code, ContactState.FIXED.code),
-            ).astype(np.uint8)
-            codes_raw[span, j] = debounce_codes(code, raw_run)
-            slip_raw[span, j] = rel
-            points_raw[span, j] = smooth(p_obj[span], dt_raw, s.smooth_s)
-            n_s = smooth(n_obj[span], dt_raw, s.smooth_s)
-            normals_raw[span, j] = n_s / np.linalg.norm(n_s, axis=1, keepdims=True)
+    tracks = [
+        _track_states(
+            debounce(raw_active[:, j] & np.all(np.isfinite(points_w[:, j]), axis=1), raw_run),
+            points_w[:, j],
+            normals_w[:, j],
+            demo.T_world_tip[:, j],
+            R_raw,
+            x_raw,
+            dt_raw,
+            raw_run,
+            s,
+        )
+        for j in range(k)
+    ]
+    codes_raw, slip_raw, points_raw, normals_raw = (
+        np.stack(parts, axis=1) for parts in zip(*tracks, strict=True)
+    )
     states = codes_raw[nearest]
     slip = sample_rows(t_raw, slip_raw, t, nearest)
     points_obj = sample_rows(t_raw, points_raw, t, nearest)
@@ -235,6 +222,7 @@ def extract_demonstration(
                 slip_dirs[rows, pc.index] = pc.slip_obj
     mu = demo.mu if demo.mu is not None else DEFAULT_MU
     contacts = _contacts(demo.fingers, normals_obj, active, mu)
+    rests = _rest_tracks(demo, t_raw, R_raw, x_raw, dt_raw, raw_run, nearest, t, mu, s)
     wrench = _external_wrench(demo, t, rel_rot, rel_pos, R0, s)
     provenance = dict(demo.provenance)
     provenance["mu_source"] = "object" if demo.mu is not None else "default"
@@ -255,6 +243,136 @@ def extract_demonstration(
         provenance=provenance,
         name=name,
         method=s.method,
+        rests=rests,
+    )
+
+
+# ---------------------------------------------------------------------- one contact track
+
+
+def _track_states(
+    on: BoolArray,
+    points_w: FloatArray,
+    normals_w: FloatArray,
+    T_world_body: FloatArray,
+    R_raw: Rotation,
+    x_raw: FloatArray,
+    dt_raw: float,
+    raw_run: int,
+    s: ExtractionSettings,
+) -> tuple[NDArray[np.uint8], FloatArray, FloatArray, FloatArray]:
+    """One track's states, at the demonstration's rate, from its contact against a body of the hand.
+
+    Args:
+        on: where the track touches (n,).
+        points_w: its contact points, world [m] (n, 3).
+        normals_w: its inward normals, world (n, 3).
+        T_world_body: the pose of the body the contact lies on (a fingertip, the palm) (n, 4, 4).
+        R_raw: the object's orientation per sample.
+        x_raw: the object's position per sample [m] (n, 3).
+        dt_raw: the sample period [s].
+        raw_run: the shortest run kept [samples].
+        s: the settings.
+
+    Returns:
+        The state codes (n,), the material points' relative velocity (object minus body,
+        object frame) [m/s] (n, 3), the smoothed points (n, 3) and normals (n, 3), object
+        frame; NaN where not touching.
+    """
+    n = len(on)
+    codes = np.zeros(n, dtype=np.uint8)
+    slip = np.full((n, 3), np.nan)
+    points = np.full((n, 3), np.nan)
+    normals = np.full((n, 3), np.nan)
+    R_body = Rotation.from_matrix(T_world_body[:, :3, :3])
+    p_obj = R_raw.inv().apply(points_w - x_raw)
+    p_body = R_body.inv().apply(points_w - T_world_body[:, :3, 3])
+    n_obj = R_raw.inv().apply(normals_w)
+    for start, stop in true_runs(on):
+        span = slice(start, stop)
+        v_obj = derivative(p_obj[span], dt_raw, s.smooth_s)
+        v_body = derivative(p_body[span], dt_raw, s.smooth_s)
+        # Material points' relative velocity, object minus the body, object frame.
+        rel = R_raw[span].inv().apply(R_body[span].apply(v_body)) - v_obj
+        slide_speed = np.linalg.norm(rel, axis=1)
+        move_speed = np.linalg.norm(v_obj, axis=1)
+        # Thresholds stay above this contact's own noise floor (a glove's jitter, say).
+        noise_obj = speed_noise(p_obj[span], dt_raw, s.smooth_s)
+        noise_rel = float(np.hypot(noise_obj, speed_noise(p_body[span], dt_raw, s.smooth_s)))
+        slide_on, slide_off = _thresholds(s.slide_on_m_s, s.slide_off_m_s, noise_rel, s.noise_factor)
+        move_on, move_off = _thresholds(s.move_on_m_s, s.move_off_m_s, noise_obj, s.noise_factor)
+        sliding = refine_runs(debounce(hysteresis(slide_speed, slide_on, slide_off), raw_run), slide_speed)
+        sliding = drop_short_travel(sliding, slide_speed, dt_raw, s.min_travel_m)
+        moving = refine_runs(debounce(hysteresis(move_speed, move_on, move_off), raw_run), move_speed)
+        moving = drop_short_travel(moving, move_speed, dt_raw, s.min_travel_m)
+        code = np.where(
+            sliding,
+            ContactState.SLIDING.code,
+            np.where(moving, ContactState.ROLLING.code, ContactState.FIXED.code),
+        ).astype(np.uint8)
+        codes[span] = debounce_codes(code, raw_run)
+        slip[span] = rel
+        points[span] = smooth(p_obj[span], dt_raw, s.smooth_s)
+        n_s = smooth(n_obj[span], dt_raw, s.smooth_s)
+        normals[span] = n_s / np.linalg.norm(n_s, axis=1, keepdims=True)
+    return codes, slip, points, normals
+
+
+def _rest_tracks(
+    demo: Demonstration,
+    t_raw: FloatArray,
+    R_raw: Rotation,
+    x_raw: FloatArray,
+    dt_raw: float,
+    raw_run: int,
+    nearest: NDArray[np.intp],
+    t: FloatArray,
+    mu: float,
+    s: ExtractionSettings,
+) -> RestTracks:
+    """The palm's and the support's contacts on the skill's grid; only those that ever touch.
+
+    A rest contact touches while its bodies overlap by ``rest_on_m`` (until below
+    ``rest_off_m``): a recording holds no force for it. Its states come as a fingertip's do,
+    but are not merged with the fingertips' transitions: they make no phases.
+    """
+    assert demo.rest_depth_m is not None and demo.rest_points_world is not None
+    assert demo.rest_normals_world is not None and demo.T_world_rest is not None
+    kept = []
+    for j, source in enumerate(demo.rest_sources):
+        on = debounce(
+            hysteresis(demo.rest_depth_m[:, j], s.rest_on_m, s.rest_off_m)
+            & np.all(np.isfinite(demo.rest_points_world[:, j]), axis=1),
+            raw_run,
+        )
+        if not on.any():
+            continue
+        points_w = interp_valid(t_raw, demo.rest_points_world[:, j : j + 1], t_raw)[:, 0]
+        normals_w = interp_valid(t_raw, demo.rest_normals_world[:, j : j + 1], t_raw)[:, 0]
+        codes, rel, points, normals = _track_states(
+            on, points_w, normals_w, demo.T_world_rest[:, j], R_raw, x_raw, dt_raw, raw_run, s
+        )
+        kept.append(
+            (source, codes[nearest], *(sample_rows(t_raw, a, t, nearest) for a in (rel, points, normals)))
+        )
+    r = len(kept)
+    if r == 0:
+        return RestTracks.none(len(t))
+    codes = np.stack([row[1] for row in kept], axis=1)
+    active = codes > 0
+    rel = fill_nearest(np.stack([row[2] for row in kept], axis=1), active)
+    points = fill_nearest(np.stack([row[3] for row in kept], axis=1), active)
+    normals = fill_nearest(np.stack([row[4] for row in kept], axis=1), active)
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    speed = np.linalg.norm(rel, axis=-1, keepdims=True)
+    sliding = (codes == ContactState.SLIDING.code)[..., None]
+    slip = np.where(sliding & (speed > 1e-12), rel / np.maximum(speed, 1e-12), np.nan)
+    return RestTracks(
+        contacts=tuple(RestContact(source=row[0], mu=mu) for row in kept),
+        points_obj=points,
+        normals_obj=normals,
+        state_codes=codes,
+        slip_obj=slip,
     )
 
 

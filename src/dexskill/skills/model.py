@@ -10,7 +10,7 @@ docs/skills.md describes the model and its arrays.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,13 +24,30 @@ from dexskill.skills.phases import (
     ContactState,
     Phase,
     PhaseContact,
+    RestContact,
+    RestSource,
     Role,
     SkillContact,
     slip_per_sample,
     tangent_frames,
 )
 
+if TYPE_CHECKING:
+    from dexskill.skills.forces import RestTracks
+
 FloatArray = NDArray[np.float64]
+
+_REST_ARRAYS: tuple[tuple[str, tuple[int, ...], type], ...] = (
+    ("rest_points_obj", (3,), np.float64),
+    ("rest_normals_obj", (3,), np.float64),
+    ("rest_state_codes", (), np.uint8),
+    ("rest_slip_obj", (3,), np.float64),
+    ("rest_c", (3,), np.float64),
+)
+"""A skill's rest-contact arrays: name, trailing shape after (n, r), dtype."""
+
+_REST_PARTS = ("rest_points_obj", "rest_normals_obj", "rest_state_codes", "rest_slip_obj", "rest_c")
+"""The rest arrays a skill's parts keep: all of them, a rest's slip varying within a phase."""
 
 SKILL_FORMAT = 1
 """The version of the parts a skill writes (:meth:`Skill.to_parts`)."""
@@ -88,6 +105,12 @@ class Skill:
         mass_kg: the object's mass, None where unknown.
         provenance: where the skill came from (recording, episode, user, hand, calibration).
         name: the skill's name.
+        rests: the r rest contacts (the palm, a support), role supporting; they make no phases.
+        rest_points_obj: their points, object frame [m] (n, r, 3); NaN where not touching.
+        rest_normals_obj: their inward unit normals (n, r, 3).
+        rest_state_codes: their :attr:`ContactState.code` per sample (n, r).
+        rest_slip_obj: their unit slips where sliding, NaN elsewhere (n, r, 3).
+        rest_c: their intensities, as ``c`` [N] (n, r, 3), solved with the fingertips'.
     """
 
     t_s: FloatArray
@@ -107,12 +130,24 @@ class Skill:
     mass_kg: float | None
     provenance: dict[str, Any] = field(default_factory=dict)
     name: str = ""
+    rests: tuple[RestContact, ...] = ()
+    rest_points_obj: FloatArray | None = None
+    rest_normals_obj: FloatArray | None = None
+    rest_state_codes: NDArray[np.uint8] | None = None
+    rest_slip_obj: FloatArray | None = None
+    rest_c: FloatArray | None = None
     _position_spline: Any = field(init=False, repr=False)
     _rotation_spline: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.t_s.shape[0]
         k = len(self.contacts)
+        r = len(self.rests)
+        # A skill without rest contacts (one made before they were recorded) holds empty arrays.
+        for name, shape, dtype in _REST_ARRAYS:
+            if getattr(self, name) is None:
+                fill = 0 if dtype is np.uint8 else np.nan
+                object.__setattr__(self, name, np.full((n, r, *shape), fill, dtype=dtype))
         expected = {
             "object_pos_m": (n, 3),
             "object_quat": (n, 4),
@@ -124,6 +159,7 @@ class Skill:
             "wrench_obj": (n, 6),
             "c": (n, k, 3),
             "tangents_obj": (n, k, 2, 3),
+            **{name: (n, r, *shape) for name, shape, _ in _REST_ARRAYS},
         }
         for name, shape in expected.items():
             got = np.shape(getattr(self, name))
@@ -164,22 +200,72 @@ class Skill:
         total[bad] = np.nan
         return total
 
+    @property
+    def rest_active(self) -> NDArray[np.bool_]:
+        """Whether each rest contact touches (n, r)."""
+        assert self.rest_state_codes is not None
+        return self.rest_state_codes > 0
+
+    def rest_tracks(self) -> RestTracks:
+        """The rest contacts as :func:`dexskill.skills.forces.solve_skill_forces` takes them."""
+        from dexskill.skills.forces import RestTracks
+
+        assert self.rest_points_obj is not None and self.rest_normals_obj is not None
+        assert self.rest_state_codes is not None and self.rest_slip_obj is not None
+        return RestTracks(
+            self.rests, self.rest_points_obj, self.rest_normals_obj, self.rest_state_codes, self.rest_slip_obj
+        )
+
     def wrench_matrix(self, i: int) -> FloatArray:
-        """W at sample ``i`` over the touching contacts, in track order (6, 3·m).
+        """W at sample ``i`` over the touching contacts: the tracks in order, then the rests (6, 3·m).
 
         Args:
             i: the sample.
 
         Returns:
-            The columns normal, t1, t2 of each touching contact (seed 000 eq. 2).
+            The columns normal, t1, t2 of each touching contact (seed 000 eq. 2); the
+            intensities ``c[i]`` then ``rest_c[i]`` of the touching ones multiply it.
         """
-        idx = np.flatnonzero(self.active[i])
-        columns = []
-        for j in idx:
-            p, n = self.points_obj[i, j], self.normals_obj[i, j]
-            for d in (n, self.tangents_obj[i, j, 0], self.tangents_obj[i, j, 1]):
-                columns.append(np.concatenate([d, np.cross(p, d)]))
+        assert self.rest_points_obj is not None and self.rest_normals_obj is not None
+        rest_tangents = tangent_frames(self.rest_normals_obj[i])
+        touching = [
+            (self.points_obj[i, j], self.normals_obj[i, j], self.tangents_obj[i, j])
+            for j in np.flatnonzero(self.active[i])
+        ] + [
+            (self.rest_points_obj[i, j], self.rest_normals_obj[i, j], rest_tangents[j])
+            for j in np.flatnonzero(self.rest_active[i])
+        ]
+        columns = [np.concatenate([d, np.cross(p, d)]) for p, n, t in touching for d in (n, t[0], t[1])]
         return np.array(columns).T if columns else np.zeros((6, 0))
+
+    def without_rests(self) -> Skill:
+        """The skill as its fingertips alone show it: no rest contacts, c(t) solved again.
+
+        What a consumer that knows only fingertip contacts reads (the transfer, for now).
+
+        Returns:
+            The same skill without rests; itself when it has none.
+        """
+        if not self.rests:
+            return self
+        from dexskill.skills.forces import skill_from_geometry
+
+        return skill_from_geometry(
+            t_s=self.t_s,
+            object_pos_m=self.object_pos_m,
+            object_quat=self.object_quat,
+            contacts=self.contacts,
+            points_obj=self.points_obj,
+            normals_obj=self.normals_obj,
+            state_codes=self.state_codes,
+            slip_obj=self.slip_obj,
+            wrench_obj=self.wrench_obj,
+            phases=self.phases,
+            f0_n=self.f0_n,
+            mass_kg=self.mass_kg,
+            provenance=dict(self.provenance),
+            name=self.name,
+        )
 
     def grip_transform(self, i: int) -> FloatArray:
         """G at sample ``i`` (3m, 3m), NaN where W has rank below 6 (seed 000 eq. 6).
@@ -304,6 +390,7 @@ class Skill:
                     slip[i, pc.index] = pc.slip_obj
         return skill_from_geometry(
             t_s=t,
+            rests=self._rests_on(t),
             object_pos_m=np.asarray(self._position_spline(t), dtype=float),
             object_quat=self._rotation_spline(t).as_quat(scalar_first=True),
             contacts=self.contacts,
@@ -318,6 +405,27 @@ class Skill:
             provenance=dict(self.provenance),
             name=self.name,
         )
+
+    def _rests_on(self, t: FloatArray) -> RestTracks:
+        """The rest contacts on the times ``t``: geometry interpolated, states of the nearer sample."""
+        from dexskill.skills.forces import RestTracks
+
+        assert self.rest_points_obj is not None and self.rest_normals_obj is not None
+        assert self.rest_state_codes is not None and self.rest_slip_obj is not None
+        i = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
+        w = ((t - self.t_s[i]) / (self.t_s[i + 1] - self.t_s[i]))[:, None, None]
+        near = np.where(w[:, 0, 0] < 0.5, i, i + 1)
+        codes = self.rest_state_codes[near]
+        on = (codes > 0)[..., None]
+
+        def blend(values: FloatArray) -> FloatArray:
+            a, b = values[i], values[i + 1]
+            a, b = np.where(np.isfinite(a), a, b), np.where(np.isfinite(b), b, a)
+            return np.where(on, (1 - w) * a + w * b, np.nan)
+
+        normals = blend(self.rest_normals_obj)
+        normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-12)
+        return RestTracks(self.rests, blend(self.rest_points_obj), normals, codes, self.rest_slip_obj[near])
 
     def summary(self) -> dict[str, Any]:
         """The skill's summary: the body of ``skill show --json`` without the store's fields."""
@@ -370,7 +478,7 @@ class Skill:
                 phase_state[row, pc.index] = pc.state.code
                 if pc.slip_obj is not None:
                     phase_slip[row, pc.index] = pc.slip_obj
-        meta = {
+        meta: dict[str, Any] = {
             "format": SKILL_FORMAT,
             "contact_model": self.contact_model.value,
             "contacts": [{"finger": c.finger, "role": c.role.value, "mu": c.mu} for c in self.contacts],
@@ -392,6 +500,10 @@ class Skill:
             "phase_state": phase_state,
             "phase_slip_obj": phase_slip,
         }
+        if self.rests:
+            # Only a skill with rest contacts names them, so one without keeps its old parts and hash.
+            meta["rests"] = [{"source": c.source.value, "mu": c.mu} for c in self.rests]
+            arrays |= {key: getattr(self, key) for key in _REST_PARTS}
         return meta, {key: np.ascontiguousarray(value) for key, value in arrays.items()}
 
     @classmethod
@@ -431,6 +543,13 @@ class Skill:
                 phases.append(Phase(float(t0), float(t1), tuple(members)))
             t = np.asarray(arrays["t_s"], dtype=float)
             codes = np.asarray(arrays["state_codes"], dtype=np.uint8)
+            rests = tuple(
+                RestContact(source=RestSource(c["source"]), mu=float(c["mu"])) for c in meta.get("rests", ())
+            )
+            rest = {
+                key: np.asarray(arrays[key], dtype=np.uint8 if key == "rest_state_codes" else float)
+                for key in (_REST_PARTS if rests else ())
+            }
             normals = np.asarray(arrays["normals_obj"], dtype=float)
             return cls(
                 t_s=t,
@@ -450,6 +569,8 @@ class Skill:
                 mass_kg=None if meta.get("mass_kg") is None else float(meta["mass_kg"]),
                 provenance=dict(meta.get("provenance", {})),
                 name=name,
+                rests=rests,
+                **rest,
             )
         except (KeyError, TypeError, ValueError, ConfigError) as exc:
             raise StoreError(f"{where}: malformed parts ({type(exc).__name__}: {exc})") from None

@@ -101,6 +101,36 @@ class SkillContact:
     mu: float
 
 
+class RestSource(Enum):
+    """What an object rests on besides the fingertips: a contact the demonstrator did not steer."""
+
+    PALM = "palm"
+    """The demonstrating hand's palm: part of the hand, carrying load passively."""
+    SUPPORT = "support"
+    """The world's (the floor, a table): no hand's at all."""
+
+
+@dataclass(frozen=True)
+class RestContact:
+    """A non-fingertip contact track: the palm or a support the object lies on.
+
+    Its role is always :attr:`Role.SUPPORTING`; it takes no part in the phases, which are
+    the fingertips' (what a hand reproduces), and its state may change within a phase.
+
+    Attributes:
+        source: the palm or the world's support.
+        mu: the friction estimate [-].
+    """
+
+    source: RestSource
+    mu: float
+
+    @property
+    def role(self) -> Role:
+        """Always :attr:`Role.SUPPORTING`: it carries load, it does not grip."""
+        return Role.SUPPORTING
+
+
 @dataclass(frozen=True)
 class PhaseContact:
     """One contact within a phase: its track index, state and, when sliding, the slip.

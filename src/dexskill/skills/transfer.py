@@ -666,6 +666,9 @@ def transfer(
         ConfigError: an unknown object, or options out of range.
     """
     started = time.perf_counter()
+    # The plan reads the fingertips' c(t), and where it is unsolved takes the demonstrator to have
+    # leaned on its palm: a skill's rest contacts (docs/skills.md) are not yet part of the plan.
+    skill = skill.without_rests()
     start_shift_m = np.zeros(3) if start_shift_m is None else np.asarray(start_shift_m, dtype=float)
     period = as_float(period_s, "period_s", minimum=1e-3, maximum=0.2, unit="s")
     f0 = as_float(f0_n, "f0_n", minimum=0.0, maximum=20.0, unit="N")
