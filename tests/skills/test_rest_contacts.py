@@ -15,26 +15,33 @@ MASS_KG = 0.1
 MU = 0.6
 
 
-def _contact_forces(skill: Skill, i: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+def _contact_forces(
+    skill: Skill, i: int
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]]:
     """Each touching contact at sample i: its point, its force on the object (from c and the
     contact's own frame, not through W), its normal and μ."""
     out = []
     for j in np.flatnonzero(skill.active[i]):
         n, (t1, t2) = skill.normals_obj[i, j], skill.tangents_obj[i, j]
         c = skill.c[i, j]
-        out.append((skill.points_obj[i, j], c[0] * n + c[1] * t1 + c[2] * t2, n, skill.contacts[j].mu))
+        out.append((skill.points_obj[i, j], c[0] * n + c[1] * t1 + c[2] * t2, n, skill.contacts[j].mu, c))
     for j in np.flatnonzero(skill.rest_active[i]):
         n = skill.rest_normals_obj[i, j]
         t1, t2 = tangent_frames(n)  # the rest contact's tangents as the model defines them
         c = skill.rest_c[i, j]
-        out.append((skill.rest_points_obj[i, j], c[0] * n + c[1] * t1 + c[2] * t2, n, skill.rests[j].mu))
+        out.append((skill.rest_points_obj[i, j], c[0] * n + c[1] * t1 + c[2] * t2, n, skill.rests[j].mu, c))
     return out
 
 
 @pytest.fixture(scope="module", params=[Method.LP, Method.SOCP])
-def resting(request: pytest.FixtureRequest) -> Skill:
+def method(request: pytest.FixtureRequest) -> Method:
+    return Method(request.param)
+
+
+@pytest.fixture(scope="module")
+def resting(method: Method) -> Skill:
     demo = resting_roller_demo(mass_kg=MASS_KG, mu=MU)
-    return extract_demonstration(demo, name="rest", settings=ExtractionSettings(method=request.param))
+    return extract_demonstration(demo, name="rest", settings=ExtractionSettings(method=method))
 
 
 def test_the_palm_is_a_supporting_rest_contact_of_the_skill(resting: Skill) -> None:
@@ -48,22 +55,26 @@ def test_the_palm_is_a_supporting_rest_contact_of_the_skill(resting: Skill) -> N
     assert len(resting.phases) == 1
 
 
-def test_c_of_a_roller_on_the_palm_balances_the_weight_inside_every_cone(resting: Skill) -> None:
+def test_c_of_a_roller_on_the_palm_balances_the_weight_inside_every_cone(
+    resting: Skill, method: Method
+) -> None:
     assert np.all(np.isfinite(resting.c[:, :, 0])) and np.all(np.isfinite(resting.rest_c[:, 0, 0]))
     weight = np.array([-MASS_KG * G, 0.0, 0.0])
     for i in range(0, len(resting.t_s), 7):
         contacts = _contact_forces(resting, i)
-        force = sum(f for _, f, _, _ in contacts) + weight
-        moment = sum(np.cross(p, f) for p, f, _, _ in contacts)
+        force = sum(f for _, f, _, _, _ in contacts) + weight
+        moment = sum(np.cross(p, f) for p, f, _, _, _ in contacts)
         # The sum of the contacts' forces and moments against the weight: W c + f = 0, summed directly.
         np.testing.assert_allclose(force, 0.0, atol=1e-6)
         np.testing.assert_allclose(moment, 0.0, atol=1e-7)
-        for _, f, n, mu in contacts:
+        for _, f, n, mu, c in contacts:
             normal = float(f @ n)
-            tangential = float(np.linalg.norm(f - normal * n))
+            tangential = f - normal * n
             assert normal >= -1e-9
-            # The LP's friction box is inscribed in the cone at each tangent (|c_t,i| <= μ c_n / √2).
-            assert tangential <= mu * normal + 1e-7
+            if method is Method.SOCP:
+                assert float(np.linalg.norm(tangential)) <= mu * normal + 1e-7
+            else:  # the paper's friction box: each tangent within μ c_n
+                assert np.all(np.abs(c[1:]) <= mu * normal + 1e-7)
     # The palm carries the weight and the pads' push; the pads need no more than f0.
     np.testing.assert_allclose(resting.c[:, :, 0], resting.f0_n, atol=1e-6)
 
@@ -75,7 +86,8 @@ def test_the_pads_alone_cannot_hold_a_roller_they_press_onto_the_palm(resting: S
 
 
 def test_a_palm_that_slides_pushes_kinetic_friction_against_the_slip() -> None:
-    # Pads nearly level (80° from the top): at 40° the slide's friction would tip the roller over them.
+    # Pads nearly level (80° from the top): at 40° no forces balance the slide's friction, whose
+    # moment about the roller's axis the pads' friction must take (it needs μ²(1 + cos θ) < 1 − cos θ).
     demo = resting_roller_demo(mass_kg=MASS_KG, mu=MU, palm_slip_m_s=0.02, pad_angle_deg=80.0)
     skill = extract_demonstration(demo, name="slide", settings=ExtractionSettings(method=Method.SOCP))
     middle = slice(len(skill.t_s) // 4, 3 * len(skill.t_s) // 4)
@@ -85,8 +97,7 @@ def test_a_palm_that_slides_pushes_kinetic_friction_against_the_slip() -> None:
         skill.rest_slip_obj[middle, 0], np.tile([0.0, 1.0, 0.0], (codes.size, 1)), atol=1e-6
     )
     for i in range(middle.start, middle.stop, 11):
-        palm = _contact_forces(skill, i)[-1]
-        _, f, n, mu = palm
+        _, f, n, mu, _ = _contact_forces(skill, i)[-1]
         normal = float(f @ n)
         # On the cone's edge, against the slip (+y): the palm's friction on the object is μ c_n along −y.
         np.testing.assert_allclose(f - normal * n, [0.0, -mu * normal, 0.0], atol=1e-5 * max(1.0, normal))

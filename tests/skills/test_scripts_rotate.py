@@ -17,6 +17,7 @@ from dexskill.sim import World, WorldConfig
 from dexskill.sim.recording_reader import load_episode
 from dexskill.skills.extract import extract
 from dexskill.skills.model import ContactState, Skill
+from dexskill.skills.phases import RestSource
 from dexskill.skills.scripts import rotate
 from dexskill.skills.starter import demonstrate, emulated_user, score_phases, starter_scripts
 
@@ -117,6 +118,33 @@ def test_the_cylinder_turns_its_way_and_stays_in_the_hand(
     turning = [p for p in skill.phases if p.t1_s > rotate.TURN_SEEN_FROM_S and p.t0_s < rotate.TURN_SEEN_TO_S]
     assert any(p.state_of(thumb) is ContactState.SLIDING for p in turning)
     assert all(p.state_of(thumb) is not ContactState.ROLLING for p in turning)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["rotate-cw", "rotate-ccw"])
+@pytest.mark.parametrize("user", range(USERS))
+def test_the_rolls_forces_are_solved_at_every_sample_over_the_palm_and_the_support(
+    demos: dict[tuple[str, int], tuple[bool, Skill]], name: str, user: int
+) -> None:
+    # The roller lies on its support until the roll, then on the palm: the pads alone could not
+    # hold it (c(t) was NaN at 66-100 % of the touching samples, docs/skills.md).
+    _, skill = demos[name, user]
+    assert {r.source for r in skill.rests} == {RestSource.PALM, RestSource.SUPPORT}
+    assert skill.rest_active[:, [r.source for r in skill.rests].index(RestSource.PALM)][-1]
+    assert np.all(np.isfinite(skill.c[:, :, 0][skill.active]))
+    weight_n = float(np.linalg.norm(skill.wrench_obj[:, :3], axis=1).max())
+    for i in np.flatnonzero(skill.active.sum(axis=1) >= 3)[::5]:
+        c = np.concatenate([skill.c[i][skill.active[i]], skill.rest_c[i][skill.rest_active[i]]])
+        assert np.all(np.isfinite(c))
+        # Equilibrium, W c = -f, over the pads and the rests alike.
+        np.testing.assert_allclose(skill.wrench_matrix(i) @ c.reshape(-1), -skill.wrench_obj[i], atol=1e-6)
+        mu = [ct.mu for ct in np.array(skill.contacts)[skill.active[i]]] + [
+            rt.mu for rt in np.array(skill.rests)[skill.rest_active[i]]
+        ]
+        # Inside the LP's friction box (each tangent within μ c_n).
+        assert np.all(np.abs(c[:, 1:]) <= np.array(mu)[:, None] * c[:, :1] + 1e-6)
+    # With the load on the palm or the support, no pad squeezes beyond the object's weight.
+    assert np.nanmax(np.where(skill.active, skill.c[:, :, 0], np.nan)) <= weight_n
 
 
 def _thumb_hold(path: Path, episode: str) -> tuple[float, float]:

@@ -86,16 +86,17 @@ class Demonstration:
         n, p = self.t_s.shape[0], len(self.fingers)
         r = len(self.rest_sources)
         # A demonstration that names no rest contacts holds empty arrays for them.
-        for name, shape in (
-            ("rest_points_world", (n, r, 3)),
-            ("rest_normals_world", (n, r, 3)),
-            ("rest_depth_m", (n, r)),
-        ):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, np.full(shape, np.nan if r == 0 else 0.0))
+        empty: tuple[tuple[str, tuple[int, ...], float], ...] = (
+            ("rest_points_world", (n, r, 3), np.nan),
+            ("rest_normals_world", (n, r, 3), np.nan),
+            ("rest_depth_m", (n, r), 0.0),
+        )
+        for key, rest_shape, fill in empty:
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, np.full(rest_shape, fill))
         if self.T_world_rest is None:
             object.__setattr__(self, "T_world_rest", np.broadcast_to(np.eye(4), (n, r, 4, 4)).copy())
-        expected = {
+        expected: dict[str, tuple[int, ...]] = {
             "object_pos_world": (n, 3),
             "object_quat_world": (n, 4),
             "points_world": (n, p, 3),

@@ -23,7 +23,15 @@ from dexskill.grasp import Method
 from dexskill.skills.demonstration import DEFAULT_MU, Demonstration, demonstration_from_episode
 from dexskill.skills.forces import RestTracks, skill_from_geometry
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import ContactState, Phase, PhaseContact, RestContact, Role, SkillContact
+from dexskill.skills.phases import (
+    ContactState,
+    Phase,
+    PhaseContact,
+    RestContact,
+    RestSource,
+    Role,
+    SkillContact,
+)
 from dexskill.skills.signals import (
     debounce,
     debounce_codes,
@@ -338,7 +346,11 @@ def _rest_tracks(
     """
     assert demo.rest_depth_m is not None and demo.rest_points_world is not None
     assert demo.rest_normals_world is not None and demo.T_world_rest is not None
-    kept = []
+    sources: list[RestSource] = []
+    codes_k: list[NDArray[np.uint8]] = []
+    rel_k: list[FloatArray] = []
+    points_k: list[FloatArray] = []
+    normals_k: list[FloatArray] = []
     for j, source in enumerate(demo.rest_sources):
         on = debounce(
             hysteresis(demo.rest_depth_m[:, j], s.rest_on_m, s.rest_off_m)
@@ -349,26 +361,27 @@ def _rest_tracks(
             continue
         points_w = interp_valid(t_raw, demo.rest_points_world[:, j : j + 1], t_raw)[:, 0]
         normals_w = interp_valid(t_raw, demo.rest_normals_world[:, j : j + 1], t_raw)[:, 0]
-        codes, rel, points, normals = _track_states(
+        codes_j, rel_j, points_j, normals_j = _track_states(
             on, points_w, normals_w, demo.T_world_rest[:, j], R_raw, x_raw, dt_raw, raw_run, s
         )
-        kept.append(
-            (source, codes[nearest], *(sample_rows(t_raw, a, t, nearest) for a in (rel, points, normals)))
-        )
-    r = len(kept)
-    if r == 0:
+        sources.append(source)
+        codes_k.append(codes_j[nearest])
+        rel_k.append(sample_rows(t_raw, rel_j, t, nearest))
+        points_k.append(sample_rows(t_raw, points_j, t, nearest))
+        normals_k.append(sample_rows(t_raw, normals_j, t, nearest))
+    if not sources:
         return RestTracks.none(len(t))
-    codes = np.stack([row[1] for row in kept], axis=1)
+    codes = np.stack(codes_k, axis=1)
     active = codes > 0
-    rel = fill_nearest(np.stack([row[2] for row in kept], axis=1), active)
-    points = fill_nearest(np.stack([row[3] for row in kept], axis=1), active)
-    normals = fill_nearest(np.stack([row[4] for row in kept], axis=1), active)
+    rel = fill_nearest(np.stack(rel_k, axis=1), active)
+    points = fill_nearest(np.stack(points_k, axis=1), active)
+    normals = fill_nearest(np.stack(normals_k, axis=1), active)
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
     speed = np.linalg.norm(rel, axis=-1, keepdims=True)
     sliding = (codes == ContactState.SLIDING.code)[..., None]
     slip = np.where(sliding & (speed > 1e-12), rel / np.maximum(speed, 1e-12), np.nan)
     return RestTracks(
-        contacts=tuple(RestContact(source=row[0], mu=mu) for row in kept),
+        contacts=tuple(RestContact(source=source, mu=mu) for source in sources),
         points_obj=points,
         normals_obj=normals,
         state_codes=codes,
