@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from dexskill.grasp import Method
+from dexskill.skills import SkillStore
 from dexskill.skills.extract import ExtractionSettings, extract_demonstration
 from dexskill.skills.model import Skill
 from dexskill.skills.phases import ContactState, RestSource, Role, tangent_frames
@@ -126,3 +129,18 @@ def test_resample_keeps_the_rest_contacts_and_balances_again(resting: Skill) -> 
     np.testing.assert_allclose(
         fine.rest_c[:, 0, 0], np.interp(fine.t_s, resting.t_s, resting.rest_c[:, 0, 0]), rtol=1e-6
     )
+
+
+def test_a_skill_file_with_rest_contacts_round_trips_byte_identical(tmp_path: Path, resting: Skill) -> None:
+    meta, arrays = resting.to_parts()
+    with SkillStore(tmp_path / "a.sqlite") as store:
+        store.put("rest", meta, arrays, {"task": "rest"})
+        first = store.export("rest", tmp_path / "rest.skill.h5")
+    with SkillStore(tmp_path / "b.sqlite") as store:
+        imported = store.import_file(first)
+        again = store.export(imported.ref, tmp_path / "again.skill.h5")
+        stored = store.get(imported.ref)
+    assert again.read_bytes() == first.read_bytes()
+    back = Skill.from_parts(stored.meta, stored.arrays, name="rest")
+    assert back.rests == resting.rests
+    np.testing.assert_array_equal(back.rest_c, resting.rest_c)

@@ -42,7 +42,14 @@ class RestTracks:
 
     @classmethod
     def none(cls, n: int) -> RestTracks:
-        """No rest contacts over n samples."""
+        """No rest contacts over n samples.
+
+        Args:
+            n: the number of samples.
+
+        Returns:
+            Tracks with r = 0.
+        """
         return cls(
             (),
             np.zeros((n, 0, 3)),
