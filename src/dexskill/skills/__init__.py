@@ -21,7 +21,15 @@ from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill, SkillInstant
 from dexskill.skills.motion_model import MotionModel, motion_from_recording, motion_from_stream
 from dexskill.skills.operators import EmulatedOperator, Variability
-from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact
+from dexskill.skills.phases import (
+    ContactState,
+    Phase,
+    PhaseContact,
+    RestContact,
+    RestSource,
+    Role,
+    SkillContact,
+)
 from dexskill.skills.plot import plot_skill
 from dexskill.skills.recognise import Estimate, Recogniser, RecogniserConfig
 from dexskill.skills.repertoire import repertoire
@@ -53,6 +61,8 @@ __all__ = [
     "PhaseContact",
     "Recogniser",
     "RecogniserConfig",
+    "RestContact",
+    "RestSource",
     "Role",
     "SessionLog",
     "Skill",
