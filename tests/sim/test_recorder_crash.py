@@ -308,12 +308,9 @@ def _run_and_kill(
 @pytest.mark.slow
 def test_writers_killed_with_sigkill_keep_every_step_up_to_one_second_before(tmp_path: Path) -> None:
     repo = Path(__file__).resolve().parents[2]
-    # Two writers at a time: on a 2-core runner, four at once (one as fast as it goes) starve
-    # each other for longer than the bound being measured.
-    killed = [
-        *_run_and_kill(tmp_path, repo, KILLS[:2], 0),
-        *_run_and_kill(tmp_path, repo, KILLS[2:], 2),
-    ]
+    # One writer at a time: the suite runs a test on each of a 2-core runner's cores, and two
+    # writers beside the other worker's test starved one writer's flush for 1.7 s under load.
+    killed = [k for n, kill in enumerate(KILLS) for k in _run_and_kill(tmp_path, repo, [kill], n)]
     losses = {}
     for path, markers, kill in killed:
         info = inspect_recording(path)

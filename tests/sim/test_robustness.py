@@ -350,7 +350,9 @@ def test_a_hold_of_a_long_time_gets_a_wall_limit_in_proportion() -> None:
     routine = ForceGrasp(SlowHand(), GraspConfig(timeout_s=0.5, wall_limit_s=0.05))
     with pytest.raises(SimulationError, match=r"holding the grasp: still running .*wall_limit_s = 0\.2 s"):
         routine.hold(2.0)
-    assert 8 <= routine.iterations <= 14
+    # About 10 iterations of 20 ms fit in 0.2 s; the unscaled 0.05 s would end it after at most 3.
+    # A loaded host only lengthens an iteration (7 seen with another test on each core).
+    assert 4 <= routine.iterations <= 14
 
 
 def test_the_guard_reads_its_clock_and_names_the_hands_time() -> None:
