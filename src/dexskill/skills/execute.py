@@ -55,7 +55,49 @@ SETTLE_S = 0.2
 
 TAKE_S = 0.3
 """How long after the support has gone the grasp has taken the object, and its motion is judged [s]."""
-"""Force errors are judged once a contact has touched this long [s]."""
+
+ROLL_TRACK_EVERY = PAD_NORMAL_EVERY
+"""A rolling tip's material path is read from the joints every this many periods."""
+
+ROLL_TRACK_GAIN = 0.3
+"""The share of its rolling tip's lag behind its planned material path that each reading adds
+to the finger's joint offset [-] (an integral action: the servos give under the contact's load)."""
+
+
+LIMIT_MARGIN_RAD = 0.005
+"""A joint command this near its limit counts as at it [rad]."""
+
+ROLL_DAMPING_M2 = 2.5e-5
+"""The damping of the least-squares step from a tip's lag to its joints [m²] (5 mm squared)."""
+
+
+def material_path_m(
+    centres: FloatArray, rotations: FloatArray, normals: FloatArray, radius_m: float
+) -> FloatArray:
+    """How far a tip's material at its contact has moved, summed step by step, palm frame [m] (k, 3).
+
+    A rigid tip that rolls without slip carries the object's surface with its material at
+    the contact, a pad radius along the contact's inward normal from its centre: each step
+    adds the centre's motion and the tip's turn about it, taken at that point.
+
+    Args:
+        centres: the tip's centre [m] (k, 3).
+        rotations: the tip's orientation (k, 3, 3).
+        normals: the contact's inward normal (k, 3).
+        radius_m: the pad radius [m].
+
+    Returns:
+        The summed motion, zero at the first row.
+    """
+    out = np.zeros_like(centres)
+    if len(centres) < 2:
+        return out
+    steps = np.einsum("kij,kmj->kim", rotations[1:], rotations[:-1])
+    turn = Rotation.from_matrix(steps).as_rotvec()
+    contact = 0.5 * (centres[1:] + centres[:-1]) + radius_m * 0.5 * (normals[1:] + normals[:-1])
+    arm = contact - 0.5 * (centres[1:] + centres[:-1])
+    out[1:] = np.cumsum(centres[1:] - centres[:-1] + np.cross(turn, arm), axis=0)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,6 +211,109 @@ def _rehold_time(plan: TransferPlan, release_s: float) -> float:
     after = (plan.t_s > release_s) & (plan.active.sum(axis=1) < 2)
     rows = np.flatnonzero(after)
     return float(plan.t_s[rows[0]]) if rows.size else np.inf
+
+
+def surface_path_m(plan: TransferPlan) -> FloatArray:
+    """How far the object's surface at each planned contact moves, summed, palm frame [m] (m, c, 3).
+
+    The object's velocity at the contact point, not the contact's own motion over the
+    surface: a tip that rolls over the object without slip moves its material at the
+    contact as far as this. Steps where the contact is unknown (NaN) add nothing.
+
+    Args:
+        plan: the plan.
+
+    Returns:
+        The summed motion, zero at the first sample.
+    """
+    m, cols = plan.active.shape
+    out = np.zeros((m, cols, 3))
+    if m < 2:
+        return out
+    R_plan = Rotation.from_quat(plan.object_quat_palm, scalar_first=True)
+    pos = plan.object_pos_palm
+    contact = pos[:, None, :] + np.einsum("mij,mcj->mci", R_plan.as_matrix(), plan.points_obj)
+    turn = (R_plan[1:] * R_plan[:-1].inv()).as_rotvec()
+    centre = 0.5 * (pos[1:] + pos[:-1])
+    for col in range(cols):
+        arm = 0.5 * (contact[1:, col] + contact[:-1, col]) - centre
+        out[1:, col] = np.cumsum(np.nan_to_num(pos[1:] - pos[:-1] + np.cross(turn, arm)), axis=0)
+    return out
+
+
+def _track_tips(
+    ik: HandIK,
+    q_measured: FloatArray,
+    t_s: float,
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    normals_palm: FloatArray,
+    plan_t_s: FloatArray,
+    surface_path: FloatArray,
+    last_reading: list[tuple[float, FloatArray, FloatArray, FloatArray] | None],
+    lag: FloatArray,
+    offset: FloatArray,
+    q_nominal: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+) -> None:
+    """Read the tips' material motion from the joints; ``lag``, ``offset``, ``last_reading`` updated.
+
+    Args:
+        ik: the hand's kinematics.
+        q_measured: the measured joints [rad] (16,).
+        t_s: the period's time [s].
+        fingers: each column's finger.
+        active: whether each column touches now (c,).
+        normals_palm: the planned contact normals now, palm frame (c, 3).
+        plan_t_s: the plan's sample times [s] (m,).
+        surface_path: the object's planned surface motion at each contact
+            (:func:`surface_path_m`) [m] (m, c, 3).
+        last_reading: per column, the time, tip centre, orientation and normal of its last
+            reading; None where it did not touch.
+        lag: each column's summed lag behind the surface's planned motion [m] (c, 3).
+        offset: the joint offsets [rad] (16,).
+        q_nominal: the plan's joints now [rad] (16,).
+        lower, upper: the joint limits [rad] (16,).
+    """
+    centres, turns = ik.tip_frames(q_measured)
+    for col, f in enumerate(fingers):
+        joints = slice(4 * f, 4 * f + 4)
+        if not active[col]:
+            lag[col] = 0.0
+            offset[joints] = 0.0
+            last_reading[col] = None
+            continue
+        before, last_reading[col] = last_reading[col], (t_s, centres[f], turns[f], normals_palm[col])
+        if before is None:
+            continue
+        radius = float(ik.pad_radius_m[f])
+        moved = material_path_m(
+            np.stack([before[1], centres[f]]),
+            np.stack([before[2], turns[f]]),
+            np.stack([before[3], normals_palm[col]]),
+            radius,
+        )[1]
+        planned = [
+            np.interp(t_s, plan_t_s, surface_path[:, col, k])
+            - np.interp(before[0], plan_t_s, surface_path[:, col, k])
+            for k in range(3)
+        ]
+        lag[col] += np.asarray(planned) - moved
+        n = normals_palm[col]
+        tangential = lag[col] - (lag[col] @ n) * n  # the normal is the press's
+        J = ik.material_jacobian(q_measured, f, radius * n)
+        step = J.T @ np.linalg.solve(J @ J.T + ROLL_DAMPING_M2 * np.eye(3), tangential)
+        # A joint at its limit cannot take its share (the clockwise roll's PIP at 1.709 rad):
+        # the others take the step without it.
+        command = q_nominal[joints] + offset[joints]
+        stuck = ((command >= upper[joints] - LIMIT_MARGIN_RAD) & (step > 0)) | (
+            (command <= lower[joints] + LIMIT_MARGIN_RAD) & (step < 0)
+        )
+        if stuck.any() and not stuck.all():
+            J = np.where(stuck[None, :], 0.0, J)
+            step = J.T @ np.linalg.solve(J @ J.T + ROLL_DAMPING_M2 * np.eye(3), tangential)
+        offset[joints] += ROLL_TRACK_GAIN * step
 
 
 def plan_world(plan: TransferPlan, *, seed: int = 0) -> World:
@@ -286,6 +431,18 @@ def execute(
     measured = np.zeros(cols)
     goal = np.zeros(cols)
     q_cmd = np.zeros(plan.q.shape[1])
+    # A tip under load stands off its planned pose (its servos give under the contact's
+    # tangential load, and a joint at its limit cannot follow), while a rigid tip that rolls
+    # carries the object with its material at the contact: the object turns short of the plan
+    # (the clockwise roll 0.75-0.93). On a plan with a roll, once the support has gone, each
+    # touching tip's material motion is read from the joints against the object's planned
+    # surface motion at its contact, and the tangential lag is integrated into that finger's
+    # joint offset: closed on joints only, never on the object's pose.
+    tracking = plan.rolling.shape == plan.active.shape and bool(plan.rolling.any())
+    surface_path = surface_path_m(plan) if tracking else np.zeros((0, cols, 3))
+    roll_offset = np.zeros(plan.q.shape[1])
+    lag = np.zeros((cols, 3))
+    last_reading: list[tuple[float, FloatArray, FloatArray, FloatArray] | None] = [None] * cols
     frames = world.tactile_frames()
     # Compiled (or loaded from numba's cache) here, on copies, so that the loop's time is the run's.
     control_period(
@@ -341,6 +498,23 @@ def execute(
             # The support follows what the leading fingers push along its normal (seed 001's
             # balancing thumb), on the pads' normals from the joints: the grip stays internal.
             pads = ik.pad_directions(world.joint_positions())[list(plan.fingers)]
+        if tracking and released and i % ROLL_TRACK_EVERY == 0:
+            _track_tips(
+                ik,
+                world.joint_positions(),
+                t,
+                plan.fingers,
+                active,
+                normals_palm[rows[i]],
+                plan.t_s,
+                surface_path,
+                last_reading,
+                lag,
+                roll_offset,
+                q_noms[i],
+                lower,
+                upper,
+            )
         frames = world.tactile_frames()
         control_period(
             t,
@@ -357,7 +531,7 @@ def execute(
             PRESS_GAIN,
             PRESS_RANGE_N[0],
             PRESS_RANGE_N[1],
-            q_noms[i],
+            q_noms[i] + roll_offset if tracking else q_noms[i],
             pushes[i],
             finger_of_column,
             lower,

@@ -272,3 +272,24 @@ class HandIK:
         self._set(np.asarray(q, dtype=float))
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self._tip_sites[finger])
         return np.array(self._jac[:, 4 * finger : 4 * finger + 4])
+
+    def material_jacobian(self, q: FloatArray, finger: int, arm_palm: FloatArray) -> FloatArray:
+        """The Jacobian of the tip's material point ``arm_palm`` off its centre [m/rad] (3, 4).
+
+        A rolling tip carries the object with its material at the contact, which moves with
+        the centre and with the tip's turn about it: v = v_centre + ω × arm.
+
+        Args:
+            q: joint angles [rad] (16,).
+            finger: 0 index, 1 middle, 2 ring, 3 thumb.
+            arm_palm: the point from the tip centre, palm frame [m] (3,).
+
+        Returns:
+            d(point)/d(q of that finger's four joints), palm frame.
+        """
+        self._set(np.asarray(q, dtype=float))
+        jac_r = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, self._jac, jac_r, self._tip_sites[finger])
+        joints = slice(4 * finger, 4 * finger + 4)
+        arm = np.asarray(arm_palm, dtype=float)
+        return np.array(self._jac[:, joints] - np.cross(arm, jac_r[:, joints].T).T)

@@ -157,6 +157,9 @@ class TransferPlan:
             the fingers grip and move on it, and the support carries what they do not.
         support_floor: the share of its force target the supporting thumb keeps [-]
             (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the skill's).
+        rolling: where each column's contact rolls over a robot's rigid tip (m, c); empty for
+            a human hand, whose soft pads did what the skill recorded. The executor keeps these
+            tips' material at the contact on its planned path (:mod:`dexskill.skills.execute`).
     """
 
     skill: str
@@ -185,6 +188,7 @@ class TransferPlan:
     notes: tuple[str, ...] = ()
     support_kept: bool = False
     support_floor: float = SUPPORT_FLOOR
+    rolling: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
     @property
     def duration_s(self) -> float:
@@ -1204,4 +1208,5 @@ def transfer(
         tuple(notes),
         keep_support,
         SUPPORT_FLOOR if mass_ratio <= 1.0 else HEAVY_SUPPORT_FLOOR,
+        rolling if rolling_tips else np.zeros((0, 0), dtype=bool),
     )
