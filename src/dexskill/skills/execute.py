@@ -56,8 +56,10 @@ SETTLE_S = 0.2
 TAKE_S = 0.3
 """How long after the support has gone the grasp has taken the object, and its motion is judged [s]."""
 
-ROLL_TRACK_EVERY = PAD_NORMAL_EVERY
-"""A rolling tip's material path is read from the joints every this many periods."""
+ROLL_TRACK_EVERY = 5
+"""On a roll, the tips' material motion is read from the joints every this many periods (15 ms on
+the Allegro): every 10 left the counter-clockwise roll on seed 8's cyl-1 at 0.87-0.90 of its plan,
+the thumb's joint 12 at its limit; every 5, 0.98 (user 0)."""
 
 ROLL_TRACK_GAIN = 0.3
 """The share of its rolling tip's lag behind its planned material path that each reading adds
