@@ -94,25 +94,23 @@ def test_the_surface_under_a_contact_moving_over_a_still_object_stays() -> None:
     assert np.abs(surface_path_m(plan)).max() < 1e-12
 
 
-def test_the_material_jacobian_matches_forward_kinematics() -> None:
+def test_the_material_jacobians_match_forward_kinematics() -> None:
     ik = HandIK(ALLEGRO)
     q = np.clip(np.full(16, 0.5), ALLEGRO.lower_limits, ALLEGRO.upper_limits)
-    arm = np.array([0.004, -0.006, 0.009])
-    for finger in (0, 3):
-        centres, turns = ik.tip_frames(q)
-        fixed = turns[finger].T @ arm  # the material point in the tip's own frame
-        J = ik.material_jacobian(q, finger, arm)
+    arms = np.array([[0.004, -0.006, 0.009], [0.0, 0.012, 0.0], [-0.01, 0.0, 0.003], [0.005, 0.005, -0.008]])
+    centres, turns, jacobians = ik.material_jacobians(q, arms)
+    np.testing.assert_allclose(centres, ik.tip_frames(q)[0])
+    for finger in range(4):
+        fixed = turns[finger].T @ arms[finger]  # the material point in the tip's own frame
         numeric = np.zeros((3, 4))
         for j in range(4):
             dq = np.zeros(16)
             dq[4 * finger + j] = 1e-6
             (c_hi, r_hi), (c_lo, r_lo) = ik.tip_frames(q + dq), ik.tip_frames(q - dq)
-            hi = c_hi[finger] + r_hi[finger] @ fixed
-            lo = c_lo[finger] + r_lo[finger] @ fixed
-            numeric[:, j] = (hi - lo) / 2e-6
-        np.testing.assert_allclose(J, numeric, atol=1e-6)
+            numeric[:, j] = (c_hi[finger] + r_hi[finger] @ fixed - c_lo[finger] - r_lo[finger] @ fixed) / 2e-6
+        np.testing.assert_allclose(jacobians[finger], numeric, atol=1e-6)
         # The material point is not the centre: the tip's turn moves it too.
-        assert np.abs(J - ik.jacobian(q, finger)).max() > 1e-3
+        assert np.abs(jacobians[finger] - ik.jacobian(q, finger)).max() > 1e-3
 
 
 @pytest.mark.slow

@@ -73,6 +73,27 @@ ROLL_DAMPING_M2 = 2.5e-5
 """The damping of the least-squares step from a tip's lag to its joints [m²] (5 mm squared)."""
 
 
+def _rotvecs(rotations: FloatArray) -> FloatArray:
+    """The rotation vectors of rotation matrices turning by well under π [rad] (k, 3).
+
+    scipy's ``Rotation`` does the same in ten times the time, which a reading every few
+    periods cannot spare.
+    """
+    skew = np.stack(
+        [
+            rotations[:, 2, 1] - rotations[:, 1, 2],
+            rotations[:, 0, 2] - rotations[:, 2, 0],
+            rotations[:, 1, 0] - rotations[:, 0, 1],
+        ],
+        axis=1,
+    )
+    cos = np.clip((np.trace(rotations, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    sin = np.sin(angle)
+    scale = np.where(sin > 1e-9, angle / np.where(sin > 1e-9, 2.0 * sin, 1.0), 0.5)
+    return np.asarray(skew * scale[:, None])
+
+
 def material_path_m(
     centres: FloatArray, rotations: FloatArray, normals: FloatArray, radius_m: float
 ) -> FloatArray:
@@ -94,8 +115,7 @@ def material_path_m(
     out = np.zeros_like(centres)
     if len(centres) < 2:
         return out
-    steps = np.einsum("kij,kmj->kim", rotations[1:], rotations[:-1])
-    turn = Rotation.from_matrix(steps).as_rotvec()
+    turn = _rotvecs(np.einsum("kij,kmj->kim", rotations[1:], rotations[:-1]))
     contact = 0.5 * (centres[1:] + centres[:-1]) + radius_m * 0.5 * (normals[1:] + normals[:-1])
     arm = contact - 0.5 * (centres[1:] + centres[:-1])
     out[1:] = np.cumsum(centres[1:] - centres[:-1] + np.cross(turn, arm), axis=0)
@@ -252,7 +272,7 @@ def _track_tips(
     normals_palm: FloatArray,
     plan_t_s: FloatArray,
     surface_path: FloatArray,
-    last_reading: list[tuple[float, FloatArray, FloatArray, FloatArray] | None],
+    last_reading: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None],
     lag: FloatArray,
     offset: FloatArray,
     q_nominal: FloatArray,
@@ -271,14 +291,20 @@ def _track_tips(
         plan_t_s: the plan's sample times [s] (m,).
         surface_path: the object's planned surface motion at each contact
             (:func:`surface_path_m`) [m] (m, c, 3).
-        last_reading: per column, the time, tip centre, orientation and normal of its last
-            reading; None where it did not touch.
+        last_reading: per column, the planned surface motion, tip centre, orientation and
+            normal at its last reading; None where it did not touch.
         lag: each column's summed lag behind the surface's planned motion [m] (c, 3).
         offset: the joint offsets [rad] (16,).
         q_nominal: the plan's joints now [rad] (16,).
         lower, upper: the joint limits [rad] (16,).
     """
-    centres, turns = ik.tip_frames(q_measured)
+    arms = np.zeros((4, 3))
+    for col, f in enumerate(fingers):
+        arms[f] = ik.pad_radius_m[f] * normals_palm[col]
+    centres, turns, jacobians = ik.material_jacobians(q_measured, arms)
+    row = int(np.clip(np.searchsorted(plan_t_s, t_s, side="right") - 1, 0, len(plan_t_s) - 2))
+    frac = float(np.clip((t_s - plan_t_s[row]) / (plan_t_s[row + 1] - plan_t_s[row]), 0.0, 1.0))
+    surface_now = (1.0 - frac) * surface_path[row] + frac * surface_path[row + 1]
     for col, f in enumerate(fingers):
         joints = slice(4 * f, 4 * f + 4)
         if not active[col]:
@@ -286,25 +312,20 @@ def _track_tips(
             offset[joints] = 0.0
             last_reading[col] = None
             continue
-        before, last_reading[col] = last_reading[col], (t_s, centres[f], turns[f], normals_palm[col])
+        before = last_reading[col]
+        last_reading[col] = (surface_now[col], centres[f], turns[f], normals_palm[col])
         if before is None:
             continue
-        radius = float(ik.pad_radius_m[f])
         moved = material_path_m(
             np.stack([before[1], centres[f]]),
             np.stack([before[2], turns[f]]),
             np.stack([before[3], normals_palm[col]]),
-            radius,
+            float(ik.pad_radius_m[f]),
         )[1]
-        planned = [
-            np.interp(t_s, plan_t_s, surface_path[:, col, k])
-            - np.interp(before[0], plan_t_s, surface_path[:, col, k])
-            for k in range(3)
-        ]
-        lag[col] += np.asarray(planned) - moved
+        lag[col] += surface_now[col] - before[0] - moved
         n = normals_palm[col]
         tangential = lag[col] - (lag[col] @ n) * n  # the normal is the press's
-        J = ik.material_jacobian(q_measured, f, radius * n)
+        J = jacobians[f]
         step = J.T @ np.linalg.solve(J @ J.T + ROLL_DAMPING_M2 * np.eye(3), tangential)
         # A joint at its limit cannot take its share (the clockwise roll's PIP at 1.709 rad):
         # the others take the step without it.
@@ -444,7 +465,7 @@ def execute(
     surface_path = surface_path_m(plan) if tracking else np.zeros((0, cols, 3))
     roll_offset = np.zeros(plan.q.shape[1])
     lag = np.zeros((cols, 3))
-    last_reading: list[tuple[float, FloatArray, FloatArray, FloatArray] | None] = [None] * cols
+    last_reading: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None] = [None] * cols
     frames = world.tactile_frames()
     # Compiled (or loaded from numba's cache) here, on copies, so that the loop's time is the run's.
     control_period(

@@ -273,23 +273,33 @@ class HandIK:
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self._tip_sites[finger])
         return np.array(self._jac[:, 4 * finger : 4 * finger + 4])
 
-    def material_jacobian(self, q: FloatArray, finger: int, arm_palm: FloatArray) -> FloatArray:
-        """The Jacobian of the tip's material point ``arm_palm`` off its centre [m/rad] (3, 4).
+    def material_jacobians(
+        self, q: FloatArray, arms_palm: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The tips' frames and the Jacobians of their material points ``arms_palm`` off their centres.
 
         A rolling tip carries the object with its material at the contact, which moves with
-        the centre and with the tip's turn about it: v = v_centre + ω × arm.
+        the centre and with the tip's turn about it: v = v_centre + ω × arm. One forward
+        kinematics serves all four fingers.
 
         Args:
             q: joint angles [rad] (16,).
-            finger: 0 index, 1 middle, 2 ring, 3 thumb.
-            arm_palm: the point from the tip centre, palm frame [m] (3,).
+            arms_palm: each finger's point from its tip centre, palm frame [m] (4, 3).
 
         Returns:
-            d(point)/d(q of that finger's four joints), palm frame.
+            The tip centres [m] (4, 3), their orientations (4, 3, 3) and each point's Jacobian
+            over its finger's four joints, palm frame [m/rad] (4, 3, 4).
         """
         self._set(np.asarray(q, dtype=float))
         jac_r = np.zeros((3, self.model.nv))
-        mujoco.mj_jacSite(self.model, self.data, self._jac, jac_r, self._tip_sites[finger])
-        joints = slice(4 * finger, 4 * finger + 4)
-        arm = np.asarray(arm_palm, dtype=float)
-        return np.array(self._jac[:, joints] - np.cross(arm, jac_r[:, joints].T).T)
+        jacobians = np.zeros((4, 3, 4))
+        for finger, site in enumerate(self._tip_sites):
+            mujoco.mj_jacSite(self.model, self.data, self._jac, jac_r, site)
+            joints = slice(4 * finger, 4 * finger + 4)
+            arm = np.asarray(arms_palm[finger], dtype=float)
+            jacobians[finger] = self._jac[:, joints] - np.cross(arm, jac_r[:, joints].T).T
+        return (
+            np.array(self.data.site_xpos[self._tip_sites]),
+            np.array(self.data.site_xmat[self._tip_sites]).reshape(4, 3, 3),
+            jacobians,
+        )
