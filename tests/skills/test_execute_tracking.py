@@ -1,4 +1,4 @@
-"""The executor's tracking of rolling tips (issue 17): the material motion it reads, against kinematics by hand.
+"""The executor's tracking of rolling tips (issue 17): the material motion it reads, against hand kinematics.
 
 A rigid tip that rolls without slip moves its material at the contact with the object's
 surface there, so the executor reads each tip's material motion from the joints and keeps
