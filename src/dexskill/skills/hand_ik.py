@@ -158,6 +158,18 @@ class HandIK:
             np.array(self.data.site_xmat[self._tip_sites]).reshape(4, 3, 3),
         )
 
+    def pad_frames(self, q: FloatArray) -> FloatArray:
+        """Each pad frame's axes at ``q``, palm frame (4, 3, 3): x across, y towards the tip, z outward.
+
+        Args:
+            q: joint angles [rad] (16,).
+
+        Returns:
+            One rotation (palm from pad) per finger.
+        """
+        self._set(np.asarray(q, dtype=float))
+        return np.array(self.data.site_xmat[self._pad_sites]).reshape(4, 3, 3)
+
     def pad_directions(self, q: FloatArray) -> FloatArray:
         """Each pad's outward direction at ``q``, tip centre to pad surface, palm frame (4, 3).
 

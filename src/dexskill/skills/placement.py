@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from dexskill.sim.contact_kernels import SIN_HALF_ALONG, TAN_HALF_ACROSS
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
@@ -319,3 +320,33 @@ def facing_contacts(
         tips.append(target[finger].copy())
     rows = np.array(kept, dtype=int)
     return points[rows], normals[rows], np.array(tips).reshape(-1, 3)
+
+
+SENSING_HALF_ACROSS_RAD = float(np.arctan(TAN_HALF_ACROSS))
+"""How far across its pad, from the crest, a contact on the tip sphere still loads the WTS-FT's
+texels [rad] (45.4°: the four columns and half a pitch, over the 12-mm radius)."""
+
+SENSING_HALF_ALONG_RAD = float(np.arcsin(SIN_HALF_ALONG))
+"""The same along the pad, towards the tip or the base [rad] (81.6°)."""
+
+
+def outside_sensing_rad(pad_frames: FloatArray, normals_palm: FloatArray) -> FloatArray:
+    """How far each contact lies outside its pad's sensing area, on the tip sphere [rad].
+
+    A contact whose inward normal n meets the tip sphere at ``r n`` from its centre; in
+    the pad's axes that point is ``(across, along)`` off the crest. Outside the sensing
+    area the pad carries the force and reads nothing, so a finger closed on touch never
+    sees its contact.
+
+    Args:
+        pad_frames: each pad's axes, palm from pad (..., 3, 3) (:meth:`HandIK.pad_frames`).
+        normals_palm: each contact's inward unit normal, palm frame (..., 3).
+
+    Returns:
+        The larger of the across and along excesses over :data:`SENSING_HALF_ACROSS_RAD`
+        and :data:`SENSING_HALF_ALONG_RAD` (...,): negative inside the area, by the margin left.
+    """
+    v = np.einsum("...ji,...j->...i", pad_frames, normals_palm)
+    across = np.arctan2(np.abs(v[..., 0]), v[..., 2])
+    along = np.arcsin(np.clip(np.abs(v[..., 1]), 0.0, 1.0))
+    return np.asarray(np.maximum(across - SENSING_HALF_ACROSS_RAD, along - SENSING_HALF_ALONG_RAD))

@@ -40,6 +40,7 @@ from dexskill.skills.placement import (
     LINK_OVERLAP_M,
     REACH_TOLERANCE_M,
     facing_contacts,
+    outside_sensing_rad,
     palm_gap_m,
     reachable_shift,
     surface_along,
@@ -572,6 +573,42 @@ def _slipped_m(
     return out
 
 
+SENSING_MARGIN_RAD = float(np.radians(5.0))
+"""A robot finger whose contact comes within this of its pad's sensing area's edge looks for
+a point its pad faces [rad]; one outside the edge is a "cannot"."""
+
+
+def _fewer_unsensed(after: FloatArray, before: FloatArray) -> bool:
+    """Whether ``after`` leaves fewer contacts outside their pads' sensing areas than ``before``.
+
+    Or as many, none as far out. Both (m, c), from :func:`_sensing_miss`.
+    """
+    out_after, out_before = int((after.max(axis=0) > 0.0).sum()), int((before.max(axis=0) > 0.0).sum())
+    return out_after < out_before or (out_after == out_before and float(after.max()) < float(before.max()))
+
+
+def _sensing_miss(
+    ik: HandIK,
+    q: FloatArray,
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    normals_obj: FloatArray,
+    R_t: Rotation,
+) -> FloatArray:
+    """How far each touching contact lies outside its pad's sensing area at the planned joints [rad] (m, c).
+
+    -inf where a column does not touch (:func:`dexskill.skills.placement.outside_sensing_rad`).
+    """
+    m, cols = active.shape
+    out = np.full((m, cols), -np.inf)
+    normals_palm = np.einsum("mij,mcj->mci", R_t.as_matrix(), normals_obj)
+    for row in np.flatnonzero(active.any(axis=1)).tolist():
+        frames = ik.pad_frames(q[row])[list(fingers)]
+        miss = outside_sensing_rad(frames, np.nan_to_num(normals_palm[row]))
+        out[row] = np.where(active[row], miss, -np.inf)
+    return out
+
+
 def skill_object(skill: Skill) -> ObjectSpec:
     """The object a skill was demonstrated on: its recorded description, else the shipped object it names.
 
@@ -841,11 +878,12 @@ def transfer(
         ik, geometry, fingers, firsts, points, normals, object_pos, R_t, preset, q_start, clearance
     )
     near_miss = (short > REACH_TOLERANCE_M) & (short < FACING_FALLBACK_M)
-    if hand.kind is not HandKind.HUMAN and near_miss.any():
-        # A robot finger that reaches nothing near the skill's contact takes the faced surface
-        # point nearest it (the Allegro's thumb opposes from the palm's side, not the human's).
-        faced = dict(preset)
-        for col in np.flatnonzero(near_miss).tolist():
+    faced = dict(preset)
+
+    def face(columns: list[int]) -> bool:
+        """Give each of ``columns`` the surface point nearest its skill's contact that its pad faces."""
+        added = False
+        for col in columns:
             first = firsts[col]
             candidates, inward, _ = facing_contacts(
                 ik, geometry, fingers[col], object_pos[first], R_t[first].as_matrix(), q_start
@@ -853,19 +891,34 @@ def transfer(
             if candidates.shape[0]:
                 best = int(np.argmin(np.linalg.norm(candidates - points[first, col], axis=1)))
                 faced[col] = (candidates[best], inward[best])
-        if len(faced) > len(preset):
-            shift, normals_new, short, q_seed = reachable_shift(
-                ik, geometry, fingers, firsts, points, normals, object_pos, R_t, faced, q_start, clearance
-            )
-            notes.append("a finger short of the skill's contact takes the nearest point its pad faces")
-    for col in range(cols):
-        first = firsts[col]
-        p_new, n_new = points[first, col] + shift[col], normals_new[col]
-        if np.any(shift[col] != 0.0):
-            drift = points[:, col] - points[first, col]
-            turn = n_new + normals[:, col] - normals[first, col]
-            turn /= np.linalg.norm(turn, axis=1, keepdims=True)
-            points[:, col], normals[:, col] = surface_along(geometry, p_new + drift, turn)
+                added = True
+        return added
+
+    # A robot finger that reaches nothing near the skill's contact takes the faced surface
+    # point nearest it (the Allegro's thumb opposes from the palm's side, not the human's).
+    if hand.kind is not HandKind.HUMAN and near_miss.any() and face(np.flatnonzero(near_miss).tolist()):
+        shift, normals_new, short, q_seed = reachable_shift(
+            ik, geometry, fingers, firsts, points, normals, object_pos, R_t, faced, q_start, clearance
+        )
+        notes.append("a finger short of the skill's contact takes the nearest point its pad faces")
+
+    def walked(
+        points: FloatArray, normals: FloatArray, shift: FloatArray, normals_new: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The contacts moved by each column's shift at its first touch, their drift kept."""
+        points, normals = points.copy(), normals.copy()
+        for col in range(points.shape[1]):
+            first = firsts[col]
+            p_new, n_new = points[first, col] + shift[col], normals_new[col]
+            if np.any(shift[col] != 0.0):
+                drift = points[:, col] - points[first, col]
+                turn = n_new + normals[:, col] - normals[first, col]
+                turn /= np.linalg.norm(turn, axis=1, keepdims=True)
+                points[:, col], normals[:, col] = surface_along(geometry, p_new + drift, turn)
+        return points, normals
+
+    skill_points, skill_normals = points, normals
+    points, normals = walked(points, normals, shift, normals_new)
     # A finger that reaches no point of the surface leaves its load to the others, if a grasp remains.
     out_of_reach = (short > REACH_TOLERANCE_M) | ~np.isfinite(points).all(axis=(0, 2))
     thumb_col = [col for col, f in enumerate(fingers) if FINGERS[f].label == "thumb"]
@@ -1008,6 +1061,82 @@ def transfer(
                 f"the object starts {float(np.linalg.norm(start_shift_m)) * 1000:.0f} mm from the hand's "
                 "site, clear of the links"
             )
+    if rolling_tips and clearance is not None and cols == skill_points.shape[1]:
+        # A rigid tip touches its object where its joints let the pad face it; a contact
+        # outside the pad's sensing area loads the finger unseen, and a finger closed on
+        # touch presses on until the run ends for a contact it never read (the LEAP's ring
+        # on the pen: its PIP at its -0.506-rad stop, the touch 48° across its pad). Such a
+        # finger takes the nearest surface point its pad faces instead.
+        miss = _sensing_miss(ik, q, fingers, active, normals, R_t)
+        if (miss.max(axis=0) > -SENSING_MARGIN_RAD).any() and face(
+            np.flatnonzero(miss.max(axis=0) > -SENSING_MARGIN_RAD).tolist()
+        ):
+            shift2, normals2, short2, seed2 = reachable_shift(
+                ik,
+                geometry,
+                fingers,
+                firsts,
+                skill_points,
+                skill_normals,
+                object_pos,
+                R_t,
+                faced,
+                q_start,
+                clearance,
+            )
+            if np.all(short2 <= REACH_TOLERANCE_M):
+                q_seed, seed_before = seed2, q_seed
+                p2, n2 = walked(skill_points, skill_normals, shift2, normals2)
+                if np.isfinite(p2).all():
+                    path2 = solve_path(p2, n2)
+                    miss2 = _sensing_miss(ik, path2[3], fingers, active, path2[1], R_t)
+                    clear = all(
+                        clearance.deepest_m(path2[3][r], object_pos[r], object_quat[r]) <= LINK_OVERLAP_M
+                        for r in check
+                    )
+                    reached = np.max(path2[4][active], initial=0.0) <= REACH_TOLERANCE_M
+                    if reached and clear and _fewer_unsensed(miss2, miss):
+                        points, normals, tips, q, error = path2
+                        miss = miss2
+                        notes.append(
+                            "a finger whose pad met its contact off the sensing area takes a point it faces"
+                        )
+                    else:
+                        q_seed = seed_before
+        unsensed = miss.max(axis=0) > 0.0
+        if unsensed.any():
+            worst_row, worst_col = (int(k) for k in np.unravel_index(int(np.argmax(miss)), miss.shape))
+            why = (
+                f"the {FINGERS[fingers[worst_col]].label} finger of {hand.name} touches {spec.name} "
+                f"{np.degrees(miss[worst_row, worst_col]):.0f}° outside its pad's sensing area at "
+                f"t = {t[worst_row]:.2f} s "
+                "(its joints turn the pad no further), so its touch would go unsensed"
+            )
+            if any(unsensed[c] for c in thumb_col) or cols - int(unsensed.sum()) < 2:
+                return cannot(why)
+            # As a finger out of reach: its load goes to the others, and it stays open, off the object.
+            dropped += [(tracks[c], why) for c in np.flatnonzero(unsensed)]
+            kept = np.flatnonzero(~unsensed)
+            for c in np.flatnonzero(unsensed).tolist():
+                joints = slice(4 * fingers[c], 4 * fingers[c] + 4)
+                q_seed[joints] = np.asarray(hand.home_pose, dtype=float)[joints]
+            tracks = tuple(tracks[c] for c in kept)
+            fingers = tuple(fingers[c] for c in kept)
+            active, points, normals = active[:, kept], points[:, kept], normals[:, kept]
+            held_on, codes, moving, rolling = (
+                held_on[:, kept],
+                codes[:, kept],
+                moving[:, kept],
+                rolling[:, kept],
+            )
+            cols = len(kept)
+            points, normals, tips, q, error = solve_path(points, normals)
+            depths = [clearance.deepest_m(q[r], object_pos[r], object_quat[r]) for r in check]
+            if max(depths) > LINK_OVERLAP_M:
+                r = int(check[int(np.argmax(depths))])
+                return cannot(
+                    f"{why}; without it, {hand.name}'s links run into {spec.name} at t = {t[r]:.2f} s"
+                )
     far = active & (error > REACH_TOLERANCE_M)
     travel = object_pos[-1] - object_pos[0]
     if far.any() and use_planner and not np.any(start_shift_m) and np.linalg.norm(travel) > REACH_TOLERANCE_M:
