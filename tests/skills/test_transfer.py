@@ -16,7 +16,10 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, LEAP
+from dexskill.hands.allegro import FINGERS
+from dexskill.hands.leap import forward_kinematics
 from dexskill.planning import plan_grasp
+from dexskill.sim import World
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import Shape
 from dexskill.sim.random_objects import random_object
@@ -34,6 +37,7 @@ from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.other_object import turn_figures
 from dexskill.skills.phases import Role
+from dexskill.skills.placement import outside_sensing_rad
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
 from dexskill.skills.transfer import PLAN_F0_N, with_supporting_finger
@@ -67,6 +71,13 @@ def roll(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) ->
     path: Path = tmp_path_factory.mktemp("transfer") / "roll.h5"
     demo = demonstrate(starter_scripts()["rotate-ccw"], emulated_user(0, users=1), path)
     return extract(path, demo.episode, name="rotate-ccw")
+
+
+@pytest.fixture(scope="module")
+def pen(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Skill:
+    path: Path = tmp_path_factory.mktemp("transfer") / "pen.h5"
+    demo = demonstrate(starter_scripts()["pen"], emulated_user(0, users=1), path)
+    return extract(path, demo.episode, name="pen")
 
 
 def _check_physics(plan: TransferPlan) -> None:
@@ -351,3 +362,36 @@ def test_a_finger_that_reaches_nothing_leaves_its_load_to_the_others(skill: Skil
     ring = next(i for i, c in enumerate(skill.contacts) if c.finger == "ring")
     assert [track for track, _ in plan.dropped] == [ring]
     assert "ring finger of human reaches no point" in plan.dropped[0][1]
+
+
+def test_the_leap_presses_the_pen_only_with_pads_that_sense_their_touch(pen: Skill) -> None:
+    plan = transfer(pen, LEAP, keep_support=True)
+    assert plan.feasible, plan.reason
+    # The ring's PIP stop (-0.506 rad) leaves its pad 48° across the pen, outside the 45° the
+    # texels cover: it is left out, with that reason, and the others carry the press.
+    assert [FINGERS[f].label for f in plan.fingers] == ["index", "middle", "thumb"]
+    assert any("ring" in why and "sensing area" in why for _, why in plan.dropped), plan.dropped
+    # Every planned touch falls on its sensing area, the pads' axes from the URDF chain (not
+    # the MJCF the plan solved on).
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix()
+    for row in np.flatnonzero(plan.active.any(axis=1)):
+        kin = forward_kinematics(plan.q[row])
+        for col, f in enumerate(plan.fingers):
+            if plan.active[row, col]:
+                n_palm = R[row] @ plan.normals_obj[row, col]
+                assert outside_sensing_rad(kin.T_palm_pad(FINGERS[f])[:3, :3], n_palm) < 0.0
+    # In the world, the pads' force falls on their texels: what the fingers press, they read.
+    on_area, whole = np.zeros(4), np.zeros(4)
+
+    def observe(world: World) -> None:
+        for i, pad in enumerate(world.pad_contacts()):
+            on_area[i] += pad.sensed_force_n
+            whole[i] += pad.normal_force_n
+
+    result = execute(plan, observer=observe)
+    assert result.completed, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.force_error_rms_n <= 0.5
+    used = list(plan.fingers)
+    assert np.all(whole[used] > 0.0)
+    assert np.all(on_area[used] >= 0.95 * whole[used]), on_area / np.maximum(whole, 1e-9)
