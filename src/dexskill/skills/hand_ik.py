@@ -100,6 +100,13 @@ class HandIK:
         drives θ1, θ2 and the demonstrator's DIP went with the PIP); None where each joint is free."""
         self.kp = np.array([by_joint.get(j, 1.0) for j in range(N_JOINTS)])
         """Each joint's position-servo stiffness [N m/rad] (16,)."""
+        limit_by_joint = {
+            int(self.model.actuator_trnid[a, 0]): float(self.model.actuator_forcerange[a, 1])
+            for a in range(self.model.nu)
+            if self.model.actuator_forcelimited[a]
+        }
+        self.max_torque_nm = np.array([limit_by_joint.get(j, np.inf) for j in range(N_JOINTS)])
+        """The most torque each joint's servo gives [N m] (16,); inf where the model sets no limit."""
         # A position servo τ = kp (q* − q) − kv q̇, with the joint's own damping d, follows a
         # ramp (kv + d) / kp behind its set point: that lag, per joint.
         damping_by_joint = {

@@ -578,6 +578,46 @@ SENSING_MARGIN_RAD = float(np.radians(5.0))
 a point its pad faces [rad]; one outside the edge is a "cannot"."""
 
 
+def _servo_strain(
+    ik: HandIK,
+    q: FloatArray,
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    c: FloatArray,
+    force_n: FloatArray,
+    normals_obj: FloatArray,
+    tangents_obj: FloatArray,
+    R_t: Rotation,
+) -> tuple[float, int, int, int]:
+    """The joint torque the planned contact forces ask, where it is largest against its servo's limit.
+
+    Each touching contact's force on the object, ``c`` on its normal and tangents (its normal
+    target alone where ``c`` has no balance), is what its finger's tip must push with: the
+    joints give Jᵀ f of it.
+
+    Returns:
+        The torque [N m], and its sample, column and joint (0–15); 0 and zeros where nothing touches.
+    """
+    R = R_t.as_matrix()
+    worst = (0.0, 0, 0, 0)
+    ratio_worst = 0.0
+    for row in np.flatnonzero(active.any(axis=1)).tolist():
+        for col in np.flatnonzero(active[row]).tolist():
+            n, t1, t2 = normals_obj[row, col], tangents_obj[row, col, 0], tangents_obj[row, col, 1]
+            cc = c[row, col]
+            f_obj = cc[0] * n + cc[1] * t1 + cc[2] * t2 if np.all(np.isfinite(cc)) else force_n[row, col] * n
+            if not np.all(np.isfinite(f_obj)):
+                continue
+            f = fingers[col]
+            tau = np.abs(ik.jacobian(q[row], f).T @ (R[row] @ f_obj))
+            ratios = tau / ik.max_torque_nm[4 * f : 4 * f + 4]
+            j = int(np.argmax(ratios))
+            if ratios[j] > ratio_worst:
+                ratio_worst = float(ratios[j])
+                worst = (float(tau[j]), row, col, 4 * f + j)
+    return worst
+
+
 def _fewer_unsensed(after: FloatArray, before: FloatArray) -> bool:
     """Whether ``after`` leaves fewer contacts outside their pads' sensing areas than ``before``.
 
@@ -1306,6 +1346,18 @@ def transfer(
         if gaps.any() and solved.any():
             normal[gaps, col] = np.interp(t[gaps], t[solved], normal[solved, col])
     force = np.where(active, np.nan_to_num(normal, nan=f0), 0.0)
+    if rolling_tips:
+        # A position servo presses no harder than its motor's torque: a grip whose forces need
+        # more at some joint sags there, and the contacts it was to balance slip (the LEAP's
+        # thumb on one user's bottle: 49 N asked, its joint 14 at its 0.95 N m for 0.6 s, then
+        # the middle lost). What the joints must give is Jᵀ f of each planned contact force.
+        need, at, by, joint = _servo_strain(ik, q, fingers, active, forces.c, force, normals, tangents, R_t)
+        if need > ik.max_torque_nm[joint]:
+            return cannot(
+                f"the {FINGERS[fingers[by]].label} finger of {hand.name} would need {need:.2f} N m at its "
+                f"joint {joint} to press the planned {force[at, by]:.1f} N at t = {t[at]:.2f} s; its "
+                f"servo gives {ik.max_torque_nm[joint]:.2f} N m"
+            )
     return TransferPlan(
         skill.name,
         hand,
