@@ -17,7 +17,8 @@ from scipy.spatial.transform import Rotation
 from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, LEAP
 from dexskill.hands.allegro import FINGERS
-from dexskill.hands.leap import forward_kinematics
+from dexskill.hands.allegro import forward_kinematics as allegro_kinematics
+from dexskill.hands.leap import EFFORT_LIMIT_NM, forward_kinematics
 from dexskill.planning import plan_grasp
 from dexskill.sim import World
 from dexskill.sim.object_geometry import ObjectGeometry
@@ -36,11 +37,11 @@ from dexskill.skills import (
 from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.other_object import turn_figures
-from dexskill.skills.phases import Role
+from dexskill.skills.phases import Role, tangent_frames
 from dexskill.skills.placement import outside_sensing_rad
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N, with_supporting_finger
+from dexskill.skills.transfer import PLAN_F0_N, _servo_strain, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -395,3 +396,42 @@ def test_the_leap_presses_the_pen_only_with_pads_that_sense_their_touch(pen: Ski
     used = list(plan.fingers)
     assert np.all(whole[used] > 0.0)
     assert np.all(on_area[used] >= 0.95 * whole[used]), on_area / np.maximum(whole, 1e-9)
+
+
+def test_the_torque_a_planned_grip_asks_of_each_servo_agrees_between_two_kinematics(
+    skill: Skill, allegro_plan: TransferPlan
+) -> None:
+    # The servos' limit is the MJCF's actuator forcerange: the URDF's 0.95 N m on the LEAP.
+    np.testing.assert_allclose(HandIK(LEAP).max_torque_nm, EFFORT_LIMIT_NM)
+    limit = HandIK(ALLEGRO).max_torque_nm
+    assert np.all(np.isfinite(limit))
+    # What the planned grip asks of the Allegro's joints, Jᵀ f of each contact's force, from
+    # the numpy chain (not the MJCF the plan solved on).
+    plan = allegro_plan
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix()
+    asked = 0.0
+    for row in np.flatnonzero(plan.active.any(axis=1)):
+        kin = allegro_kinematics(plan.q[row])
+        for col, f in enumerate(plan.fingers):
+            if plan.active[row, col] and np.all(np.isfinite(plan.c[row, col])):
+                n = plan.normals_obj[row, col]
+                t1, t2 = tangent_frames(n)
+                force = R[row] @ (plan.c[row, col] @ np.array([n, t1, t2]))
+                tau = kin.point_jacobian(FINGERS[f], kin.tip_centre(FINGERS[f])).T @ force
+                asked = max(asked, float(np.max(np.abs(tau) / limit[4 * f : 4 * f + 4])))
+    assert 0.0 < asked < 1.0
+    # The plan's own reading (MuJoCo's Jacobians on the MJCF) agrees; a plan refuses where it
+    # exceeds 1, as the LEAP's grasp-and-lift of seed 0 user 3 did (4.28 N m asked of its thumb).
+    R_t = Rotation.from_quat(plan.object_quat_palm, scalar_first=True)
+    need, _, _, joint = _servo_strain(
+        HandIK(ALLEGRO),
+        plan.q,
+        plan.fingers,
+        plan.active,
+        plan.c,
+        plan.force_n,
+        plan.normals_obj,
+        tangent_frames(plan.normals_obj),
+        R_t,
+    )
+    assert need / limit[joint] == pytest.approx(asked, rel=1e-6)
