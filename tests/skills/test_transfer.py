@@ -421,7 +421,8 @@ def test_the_torque_a_planned_grip_asks_of_each_servo_agrees_between_two_kinemat
                 asked = max(asked, float(np.max(np.abs(tau) / limit[4 * f : 4 * f + 4])))
     assert 0.0 < asked < 1.0
     # The plan's own reading (MuJoCo's Jacobians on the MJCF) agrees; a plan refuses where it
-    # exceeds 1, as the LEAP's grasp-and-lift of seed 0 user 3 did (4.28 N m asked of its thumb).
+    # exceeds the friction margin, 2, as the LEAP's grasp-and-lift of seed 0 user 3 did (4.28 N m
+    # asked of its thumb's 0.95).
     R_t = Rotation.from_quat(plan.object_quat_palm, scalar_first=True)
     need, _, _, joint = _servo_strain(
         HandIK(ALLEGRO),

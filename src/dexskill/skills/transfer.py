@@ -1351,12 +1351,16 @@ def transfer(
         # more at some joint sags there, and the contacts it was to balance slip (the LEAP's
         # thumb on one user's bottle: 49 N asked, its joint 14 at its 0.95 N m for 0.6 s, then
         # the middle lost). What the joints must give is Jᵀ f of each planned contact force.
+        # The forces carry the friction margin, so a servo that gives a share 1 / FRICTION_MARGIN
+        # of them still gives the grip without it (the Allegro's roll of a roller twice as heavy at
+        # μ 0.6 asks 0.99 N m of its 0.7 at a thumb joint, and completes).
         need, at, by, joint = _servo_strain(ik, q, fingers, active, forces.c, force, normals, tangents, R_t)
-        if need > ik.max_torque_nm[joint]:
+        if need > FRICTION_MARGIN * ik.max_torque_nm[joint]:
             return cannot(
                 f"the {FINGERS[fingers[by]].label} finger of {hand.name} would need {need:.2f} N m at its "
                 f"joint {joint} to press the planned {force[at, by]:.1f} N at t = {t[at]:.2f} s; its "
-                f"servo gives {ik.max_torque_nm[joint]:.2f} N m"
+                f"servo gives {ik.max_torque_nm[joint]:.2f} N m, under 1/{FRICTION_MARGIN:g} of that "
+                "(the plan's friction margin)"
             )
     return TransferPlan(
         skill.name,
