@@ -16,7 +16,11 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.core.errors import ConfigError
 from dexskill.hands import ALLEGRO, LEAP
+from dexskill.hands.allegro import FINGERS
+from dexskill.hands.allegro import forward_kinematics as allegro_kinematics
+from dexskill.hands.leap import EFFORT_LIMIT_NM, forward_kinematics
 from dexskill.planning import plan_grasp
+from dexskill.sim import World
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import Shape
 from dexskill.sim.random_objects import random_object
@@ -33,10 +37,11 @@ from dexskill.skills import (
 from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.hand_ik import HandIK
 from dexskill.skills.other_object import turn_figures
-from dexskill.skills.phases import Role
+from dexskill.skills.phases import Role, tangent_frames
+from dexskill.skills.placement import outside_sensing_rad
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N, with_supporting_finger
+from dexskill.skills.transfer import PLAN_F0_N, _servo_strain, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -67,6 +72,13 @@ def roll(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) ->
     path: Path = tmp_path_factory.mktemp("transfer") / "roll.h5"
     demo = demonstrate(starter_scripts()["rotate-ccw"], emulated_user(0, users=1), path)
     return extract(path, demo.episode, name="rotate-ccw")
+
+
+@pytest.fixture(scope="module")
+def pen(tmp_path_factory: pytest.TempPathFactory, shared_calibrations: None) -> Skill:
+    path: Path = tmp_path_factory.mktemp("transfer") / "pen.h5"
+    demo = demonstrate(starter_scripts()["pen"], emulated_user(0, users=1), path)
+    return extract(path, demo.episode, name="pen")
 
 
 def _check_physics(plan: TransferPlan) -> None:
@@ -351,3 +363,76 @@ def test_a_finger_that_reaches_nothing_leaves_its_load_to_the_others(skill: Skil
     ring = next(i for i, c in enumerate(skill.contacts) if c.finger == "ring")
     assert [track for track, _ in plan.dropped] == [ring]
     assert "ring finger of human reaches no point" in plan.dropped[0][1]
+
+
+def test_the_leap_presses_the_pen_only_with_pads_that_sense_their_touch(pen: Skill) -> None:
+    plan = transfer(pen, LEAP, keep_support=True)
+    assert plan.feasible, plan.reason
+    # The ring's PIP stop (-0.506 rad) leaves its pad 48° across the pen, outside the 45° the
+    # texels cover: it is left out, with that reason, and the others carry the press.
+    assert [FINGERS[f].label for f in plan.fingers] == ["index", "middle", "thumb"]
+    assert any("ring" in why and "sensing area" in why for _, why in plan.dropped), plan.dropped
+    # Every planned touch falls on its sensing area, the pads' axes from the URDF chain (not
+    # the MJCF the plan solved on).
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix()
+    for row in np.flatnonzero(plan.active.any(axis=1)):
+        kin = forward_kinematics(plan.q[row])
+        for col, f in enumerate(plan.fingers):
+            if plan.active[row, col]:
+                n_palm = R[row] @ plan.normals_obj[row, col]
+                assert outside_sensing_rad(kin.T_palm_pad(FINGERS[f])[:3, :3], n_palm) < 0.0
+    # In the world, the pads' force falls on their texels: what the fingers press, they read.
+    on_area, whole = np.zeros(4), np.zeros(4)
+
+    def observe(world: World) -> None:
+        for i, pad in enumerate(world.pad_contacts()):
+            on_area[i] += pad.sensed_force_n
+            whole[i] += pad.normal_force_n
+
+    result = execute(plan, observer=observe)
+    assert result.completed, result.reason
+    assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
+    assert result.force_error_rms_n <= 0.5
+    used = list(plan.fingers)
+    assert np.all(whole[used] > 0.0)
+    assert np.all(on_area[used] >= 0.95 * whole[used]), on_area / np.maximum(whole, 1e-9)
+
+
+def test_the_torque_a_planned_grip_asks_of_each_servo_agrees_between_two_kinematics(
+    skill: Skill, allegro_plan: TransferPlan
+) -> None:
+    # The servos' limit is the MJCF's actuator forcerange: the URDF's 0.95 N m on the LEAP.
+    np.testing.assert_allclose(HandIK(LEAP).max_torque_nm, EFFORT_LIMIT_NM)
+    limit = HandIK(ALLEGRO).max_torque_nm
+    assert np.all(np.isfinite(limit))
+    # What the planned grip asks of the Allegro's joints, Jᵀ f of each contact's force, from
+    # the numpy chain (not the MJCF the plan solved on).
+    plan = allegro_plan
+    R = Rotation.from_quat(plan.object_quat_palm, scalar_first=True).as_matrix()
+    asked = 0.0
+    for row in np.flatnonzero(plan.active.any(axis=1)):
+        kin = allegro_kinematics(plan.q[row])
+        for col, f in enumerate(plan.fingers):
+            if plan.active[row, col] and np.all(np.isfinite(plan.c[row, col])):
+                n = plan.normals_obj[row, col]
+                t1, t2 = tangent_frames(n)
+                force = R[row] @ (plan.c[row, col] @ np.array([n, t1, t2]))
+                tau = kin.point_jacobian(FINGERS[f], kin.tip_centre(FINGERS[f])).T @ force
+                asked = max(asked, float(np.max(np.abs(tau) / limit[4 * f : 4 * f + 4])))
+    assert 0.0 < asked < 1.0
+    # The plan's own reading (MuJoCo's Jacobians on the MJCF) agrees; a plan refuses where it
+    # exceeds the friction margin, 2, as the LEAP's grasp-and-lift of seed 0 user 3 did (4.28 N m
+    # asked of its thumb's 0.95).
+    R_t = Rotation.from_quat(plan.object_quat_palm, scalar_first=True)
+    need, _, _, joint = _servo_strain(
+        HandIK(ALLEGRO),
+        plan.q,
+        plan.fingers,
+        plan.active,
+        plan.c,
+        plan.force_n,
+        plan.normals_obj,
+        tangent_frames(plan.normals_obj),
+        R_t,
+    )
+    assert need / limit[joint] == pytest.approx(asked, rel=1e-6)
