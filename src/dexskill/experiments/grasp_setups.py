@@ -4,16 +4,20 @@ Seed 001 leaves the initial grasp to the operator ("using the graphical
 application to control individually each hand joint", §IV). A
 :class:`GraspSetup` stands for that: the open posture of the tripod and the
 object's pose in the palm frame while the user holds it. The closing routine
-then finds the contacts itself, from touch alone. A shipped object with a plan
-in ``data/plans`` (the curvy bottle) takes it (`shipped_plan`); the others keep
-their hand-searched setups (docs/rotation.md says why).
+then finds the contacts itself, from touch alone. Every shipped object starts
+from its plan in ``data/plans`` (`shipped_plan`), planned with the rotation sweep
+in the loop; any other object is planned when it is first used. The hand-searched
+setups (`SHIPPED_SETUPS`) no run starts from: they stay as the comparison in tests
+and examples (docs/rotation.md).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -27,6 +31,9 @@ from dexskill.hands.working_plane import solve_in_plane, to_plane
 from dexskill.planning import GraspPlan, GraspSetup, plan_grasp, plan_key
 from dexskill.sim.objects import ObjectSpec, load_object, shipped_objects
 from dexskill.sim.world import AXIS_ACROSS_FINGERS, GRASP_SITE_PALM
+
+if TYPE_CHECKING:
+    from dexskill.experiments.rotation_run import RotationRun
 
 
 def _joints(*, index: list[float], middle: list[float], ring: list[float], thumb: list[float]) -> np.ndarray:
@@ -56,8 +63,8 @@ OPEN_TRIPOD = GraspSetup(TRIPOD_PRESHAPE, GRASP_SITE_PALM, AXIS_ACROSS_FINGERS)
 # across the fingers, tilted as the user would hand it over, and every pad sits 3-5 mm off it,
 # facing the direction it will close in. Then searched again with the whole rotation experiment in
 # the loop, over nominal and ×0.7 / ×1.5 friction and ×0.5 / ×2 mass, so that the contacts start
-# near the pads' centres and every variation turns 15° each way (docs/rotation.md). The bottle and
-# the flat jar still use theirs; the curvy bottle's stays as the comparison for its shipped plan.
+# near the pads' centres and every variation turns 15° each way (docs/rotation.md). No run starts
+# from them since each shipped object has its plan: they stay as the comparison in tests and examples.
 SHIPPED_SETUPS: dict[str, GraspSetup] = {
     "bottle": GraspSetup(
         q_preshape=_BOTTLE_PRESHAPE,
@@ -140,6 +147,55 @@ SWEEP_VARIATIONS: tuple[tuple[float, float], ...] = (
 
 
 @dataclass(frozen=True)
+class SweepRun:
+    """One variation of the sweep, judged against issue 15's lines for the shipped objects.
+
+    Attributes:
+        friction_scale: the variation's friction scale.
+        mass_scale: the variation's mass scale.
+        cw_deg: the clockwise phase's turn [deg] (negative).
+        ccw_deg: the counter-clockwise phase's turn [deg].
+        dropped: whether the object was lost.
+        estimate_error_deg: the largest error of the touch-only rotation estimate [deg].
+        force_rms_n: each finger's (index, middle, thumb) true normal force against its own
+            target while rotating, RMS [N].
+        force_max_n: the same, the largest [N].
+        tactile_rms_n: each finger's tactile sum against its true normal force, RMS [N].
+    """
+
+    friction_scale: float
+    mass_scale: float
+    cw_deg: float
+    ccw_deg: float
+    dropped: bool
+    estimate_error_deg: float
+    force_rms_n: tuple[float, float, float]
+    force_max_n: tuple[float, float, float]
+    tactile_rms_n: tuple[float, float, float]
+
+
+def _sweep_run(run: RotationRun, friction: float, mass: float) -> SweepRun:
+    turns = {p.direction: p.rotation_deg for p in run.phases}
+    m = run.metrics()
+
+    def three(key: str) -> tuple[float, float, float]:
+        d = m[key]
+        return (float(d["index"]), float(d["middle"]), float(d["thumb"]))
+
+    return SweepRun(
+        friction_scale=friction,
+        mass_scale=mass,
+        cw_deg=float(turns.get(Direction.CW, 0.0)),
+        ccw_deg=float(turns.get(Direction.CCW, 0.0)),
+        dropped=bool(run.dropped),
+        estimate_error_deg=float(m["max_estimate_error_deg"]),
+        force_rms_n=three("force_error_vs_target_rms_n"),
+        force_max_n=three("force_error_vs_target_max_n"),
+        tactile_rms_n=three("tactile_vs_true_rms_n"),
+    )
+
+
+@dataclass(frozen=True)
 class TurnsThroughSweep:
     """The planner's further test for a shipped object: the rotation sweep turns it both ways.
 
@@ -147,71 +203,195 @@ class TurnsThroughSweep:
     :data:`SWEEP_VARIATIONS`, the controller not told which; judged in that
     order, so a tripod that fails the nominal run costs one run. Issue 15's
     lines for the shipped objects: no drop, each phase at least
-    ``min_turn_deg``, and the touch-only estimate within ``max_estimate_error_deg``.
+    ``min_turn_deg``, the touch-only estimate within ``max_estimate_error_deg``
+    and, unless ``force_line`` is off, every finger's true normal force within
+    ``max_force_rms_n`` RMS and ``max_force_max_n`` at most of its own target,
+    and the thumb's tactile sum within ``max_thumb_tactile_rms_n`` RMS of its truth.
 
     Attributes:
         spec: the object.
         min_turn_deg: how far each phase must turn in every variation [deg].
         max_estimate_error_deg: the largest error of the rotation estimate in any variation [deg].
+        force_line: whether the force lines below are part of the test.
+        max_force_rms_n: each finger's true force against its target, RMS, at most [N].
+        max_force_max_n: the same, largest, at most [N].
+        max_thumb_tactile_rms_n: the thumb's tactile sum against its truth, RMS, at most [N].
     """
 
     spec: ObjectSpec
     min_turn_deg: float = 15.0
     max_estimate_error_deg: float = 3.0
+    force_line: bool = True
+    max_force_rms_n: float = 0.5
+    max_force_max_n: float = 1.5
+    max_thumb_tactile_rms_n: float = 0.5
 
     @property
     def name(self) -> str:
         """The test's name in the plan cache's key."""
         # v2: the run's defaults share the load and re-centre (as TurnsBothWays' v3).
-        return f"turns-through-sweep-{self.min_turn_deg:g}-estimate-{self.max_estimate_error_deg:g}-v2"
+        base = f"turns-through-sweep-{self.min_turn_deg:g}-estimate-{self.max_estimate_error_deg:g}-v2"
+        if not self.force_line:
+            return base
+        return (
+            f"{base}-force-{self.max_force_rms_n:g}-{self.max_force_max_n:g}"
+            f"-tactile-{self.max_thumb_tactile_rms_n:g}"
+        )
+
+    def passes(self, run: SweepRun) -> bool:
+        """Whether one variation meets every line of the test.
+
+        Args:
+            run: the variation's figures.
+
+        Returns:
+            True when it meets them all.
+        """
+        if run.dropped or run.cw_deg > -self.min_turn_deg or run.ccw_deg < self.min_turn_deg:
+            return False
+        if not run.estimate_error_deg <= self.max_estimate_error_deg:
+            return False
+        if not self.force_line:
+            return True
+        return (
+            all(e <= self.max_force_rms_n for e in run.force_rms_n)
+            and all(e <= self.max_force_max_n for e in run.force_max_n)
+            and run.tactile_rms_n[2] <= self.max_thumb_tactile_rms_n
+        )
+
+    def sweep(self, setup: GraspSetup, *, stop_at_failure: bool = True) -> list[SweepRun]:
+        """Run the sweep from ``setup``.
+
+        Args:
+            setup: the planned setup.
+            stop_at_failure: end at the first variation that fails the test.
+
+        Returns:
+            Each variation run, in the order of :data:`SWEEP_VARIATIONS`.
+        """
+        from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation  # a cycle otherwise
+
+        runs = []
+        for friction, mass in SWEEP_VARIATIONS:
+            options = RotationOptions(friction_scale=friction, mass_scale=mass, statics_floor=False)
+            runs.append(_sweep_run(run_rotation(self.spec, options, setup=setup), friction, mass))
+            if stop_at_failure and not self.passes(runs[-1]):
+                break
+        return runs
 
     def __call__(self, setup: GraspSetup) -> bool:
-        """Whether every variation of the sweep, run from ``setup``, turns both ways without a drop.
+        """Whether every variation of the sweep, run from ``setup``, meets the test's lines.
 
         Args:
             setup: the planned setup.
 
         Returns:
-            True when no variation lost the object, each phase of each turned at least
-            ``min_turn_deg`` and the estimate stayed within ``max_estimate_error_deg``.
+            True when every variation passes (`passes`).
         """
-        from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation  # a cycle otherwise
-
-        for friction, mass in SWEEP_VARIATIONS:
-            options = RotationOptions(friction_scale=friction, mass_scale=mass, statics_floor=False)
-            run = run_rotation(self.spec, options, setup=setup)
-            turns = {p.direction: p.rotation_deg for p in run.phases}
-            cw, ccw = turns.get(Direction.CW, 0.0), turns.get(Direction.CCW, 0.0)
-            if run.dropped or cw > -self.min_turn_deg or ccw < self.min_turn_deg:
-                return False
-            if not run.metrics()["max_estimate_error_deg"] <= self.max_estimate_error_deg:
-                return False
-        return True
+        runs = self.sweep(setup)
+        return len(runs) == len(SWEEP_VARIATIONS) and all(self.passes(r) for r in runs)
 
 
 SHIPPED_PLAN_FORCE_N = 5.0
 """F_d of index and middle [N] the shipped objects' plans were made for (seed 001's)."""
 
 
+SHIPPED_PLAN_SEEDS: dict[str, int] = {"bottle": 0, "curvy-bottle": 0, "flat-jar": 1}
+"""The planner's seed each shipped plan was made with (`plan_shipped`): of the flat jar's seed-0
+tripods none turned 15° each way in every variation of the sweep."""
+
+
+def force_shortfall(test: TurnsThroughSweep, runs: list[SweepRun]) -> float:
+    """How far a sweep lies from the force lines of ``test``: its worst figure over that figure's line.
+
+    Args:
+        test: the lines (each finger's force RMS and max against its target, the thumb's tactile RMS).
+        runs: the sweep's variations.
+
+    Returns:
+        The largest ratio of a figure to its line over every variation (1: on the line).
+    """
+    return max(
+        max(
+            *(e / test.max_force_rms_n for e in r.force_rms_n),
+            *(e / test.max_force_max_n for e in r.force_max_n),
+            r.tactile_rms_n[2] / test.max_thumb_tactile_rms_n,
+        )
+        for r in runs
+    )
+
+
+@dataclass(frozen=True)
+class _Recorded:
+    """`TurnsThroughSweep` that keeps every tripod's whole sweep (the planner sees only pass or fail)."""
+
+    test: TurnsThroughSweep
+    seen: list[tuple[np.ndarray, list[SweepRun]]]
+
+    @property
+    def name(self) -> str:
+        return self.test.name
+
+    def __call__(self, setup: GraspSetup) -> bool:
+        runs = self.test.sweep(setup, stop_at_failure=False)
+        self.seen.append((np.array(setup.q_preshape), runs))
+        return all(self.test.passes(r) for r in runs)
+
+
+@dataclass(frozen=True)
+class _Preshape:
+    """Passes the one tripod whose preshape is ``q``: the planner, run again, returns that tripod's plan."""
+
+    q: np.ndarray
+
+    @property
+    def name(self) -> str:
+        return "preshape"
+
+    def __call__(self, setup: GraspSetup) -> bool:
+        return bool(np.array_equal(setup.q_preshape, self.q))
+
+
 def plan_shipped(name: str) -> GraspPlan:
     """Plan a shipped object afresh as its shipped plan was made: the sweep as the further test.
 
-    ``data/plans/<name>.json`` holds ``plan_shipped(name).to_json()`` for the shipped objects
-    that start from their plans (docs/rotation.md says which, and how to write one).
+    ``data/plans/<name>.json`` holds ``plan_shipped(name).to_json()``. The planner
+    (seed `SHIPPED_PLAN_SEEDS`, up to 20 tripods) keeps the first tripod that meets
+    every line of `TurnsThroughSweep`. When none meets the force lines, of those that
+    meet the others (no drop, 15° each way, the estimate within 3°) the one whose worst
+    force figure lies least far over its line is planned again and kept
+    (docs/rotation.md, "The shipped objects through the planner").
 
     Args:
         name: a shipped object's name.
 
     Returns:
-        The plan (not read from or written to the cache); when no tripod tried passes the
-        sweep, the planner's fallback, the first that holds.
+        The plan (not read from or written to the cache); when no tripod tried passes even
+        the turns, the planner's fallback, the first that holds.
 
     Raises:
         ConfigError: ``name`` is no shipped object.
     """
     spec = load_object(name)
+    seed = SHIPPED_PLAN_SEEDS.get(name, 0)
+    test = TurnsThroughSweep(spec)
+    recorded = _Recorded(test, [])
+    plan = plan_grasp(
+        spec, force_n=SHIPPED_PLAN_FORCE_N, seed=seed, accept=recorded, trials=20, use_cache=False
+    )
+    if any(all(test.passes(r) for r in runs) for _q, runs in recorded.seen):
+        return plan
+    turning = dataclasses.replace(test, force_line=False)
+    near = [
+        (force_shortfall(test, runs), q)
+        for q, runs in recorded.seen
+        if len(runs) == len(SWEEP_VARIATIONS) and all(turning.passes(r) for r in runs)
+    ]
+    if not near:
+        return plan
+    best = min(near, key=lambda item: item[0])[1]
     return plan_grasp(
-        spec, force_n=SHIPPED_PLAN_FORCE_N, accept=TurnsThroughSweep(spec), trials=20, use_cache=False
+        spec, force_n=SHIPPED_PLAN_FORCE_N, seed=seed, accept=_Preshape(best), trials=20, use_cache=False
     )
 
 
@@ -242,8 +422,8 @@ def planned_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> tuple[GraspSetup
     """Where ``spec`` goes in the hand, and the plan it came from.
 
     A shipped object, made exactly as the shipped file says, takes its shipped plan
-    (`shipped_plan`, planned with the rotation sweep in the loop) or, where none is
-    shipped (the bottle, the flat jar), its hand-searched setup. Any other object
+    (`shipped_plan`, planned with the rotation sweep in the loop at F_d = 5 N, and
+    kept at any other ``force_n``: the user hands it over the same way). Any other object
     is planned (:func:`dexskill.planning.plan_grasp` with `TurnsBothWays`, cached by
     content).
 
@@ -252,17 +432,14 @@ def planned_setup(spec: ObjectSpec, *, force_n: float = 5.0) -> tuple[GraspSetup
         force_n: F_d of index and middle the plan is made for [N].
 
     Returns:
-        The setup, and the plan (None for a hand-searched setup).
+        The setup, and the plan.
 
     Raises:
         GraspError: no tripod the hand can form holds the object; the message says why.
     """
-    shipped_one = spec.name in SHIPPED_SETUPS and spec.name in shipped_objects()
-    if shipped_one and plan_key(spec, force_n, 0) == plan_key(load_object(spec.name), force_n, 0):
-        plan = shipped_plan(spec)
-        if plan is not None and plan.setup is not None:
-            return plan.setup, plan
-        return SHIPPED_SETUPS[spec.name], None
+    shipped_one = shipped_plan(spec)
+    if shipped_one is not None and shipped_one.setup is not None:
+        return shipped_one.setup, shipped_one
     plan = plan_grasp(spec, force_n=force_n, accept=TurnsBothWays(spec))
     if plan.setup is None:
         raise GraspError(f"{spec.where}: the hand cannot hold it: {plan.reason}")
