@@ -85,11 +85,11 @@ def test_bad_requests_name_the_problem() -> None:
         staggered(far, {Finger.INDEX: 0.5})
 
 
-def _peak_contact_force_n(setup: GraspSetup, duration_s: float = 0.05) -> float:
+def _peak_contact_force_n(setup: GraspSetup, name: str = "bottle", duration_s: float = 0.05) -> float:
     """The largest true normal force [N] of any hand–object contact over each 3-ms step of the start."""
     from dexskill.sim import load_object
 
-    world = setup.world(load_object("bottle"))
+    world = setup.world(load_object(name))
     peak = 0.0
     for _ in range(round(duration_s / world.control_period_s)):
         world.step(1)
@@ -97,8 +97,19 @@ def _peak_contact_force_n(setup: GraspSetup, duration_s: float = 0.05) -> float:
     return peak
 
 
-def test_the_bottle_starts_clear_of_every_link_and_the_first_50_ms_press_nothing() -> None:
-    """Issue 15: no start-up impact. Where the search put the bottle it overlapped the thumb's pad."""
+@pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
+def test_each_shipped_object_starts_clear_of_every_link_and_the_first_50_ms_press_nothing(name: str) -> None:
+    """Issue 15: no start-up impact. Each starts where its shipped plan puts it."""
+    from dexskill.experiments.grasp_setups import planned_setup
+    from dexskill.sim import load_object
+
+    setup, plan = planned_setup(load_object(name))
+    assert plan is not None
+    assert _peak_contact_force_n(setup, name) <= 0.5
+
+
+def test_where_the_search_put_the_bottle_it_overlapped_the_thumb() -> None:
+    """The comparison: the hand-searched bottle, unshifted, pressed the thumb's pad at once."""
     import dataclasses
 
     from dexskill.experiments.grasp_setups import BOTTLE_CLEARANCE_M
@@ -107,4 +118,4 @@ def test_the_bottle_starts_clear_of_every_link_and_the_first_50_ms_press_nothing
     assert _peak_contact_force_n(setup) <= 0.5
     thumb_normal = forward_kinematics(setup.q_preshape).T_palm_pad(Finger.THUMB)[:3, 2]
     searched = dataclasses.replace(setup, object_pos=setup.object_pos - BOTTLE_CLEARANCE_M * thumb_normal)
-    assert _peak_contact_force_n(searched) > 10.0  # the impact the clearance removes
+    assert _peak_contact_force_n(searched) > 10.0  # the impact the clearance removed
