@@ -116,22 +116,11 @@ SWEEP = [
 ]
 
 
-JAR_SNAP = pytest.mark.xfail(
-    strict=True,
-    reason="the octagonal jar at friction x0.7 snaps over a corner 19 deg into its counter-clockwise "
-    "turn and middle and thumb lose it; the same snap without the shared hold kept two contacts "
-    "(docs/rotation.md, 'The shared hold and the re-centred contacts as the default')",
-)
-
-
 def _sweep_cases() -> list[object]:
     cases: list[object] = []
     for what, friction, mass in SWEEP:
         for name in ("bottle", "curvy-bottle", "flat-jar"):
-            marks = [JAR_SNAP] if (name, friction) == ("flat-jar", 0.7) else []
-            cases.append(
-                pytest.param(name, what, friction, mass, marks=marks, id=f"{name}-{what}-{friction}-{mass}")
-            )
+            cases.append(pytest.param(name, what, friction, mass, id=f"{name}-{what}-{friction}-{mass}"))
     return cases
 
 
@@ -146,20 +135,23 @@ def test_every_object_and_variation_is_turned_both_ways_without_a_drop(
 ) -> None:
     """Issue 4's sweep (friction ×0.7 / ×1.5, mass ×0.5 / ×2), the controller not told.
 
-    Measured with the statics thumb, the shared load and re-centring (the defaults), the
-    curvy bottle from its shipped plan, the bottle from its clear start: 14 of the 15 runs
-    turn 15.5–29.9° clockwise and 22.1–49.8° counter-clockwise (docs/rotation.md); the jar
-    at friction ×0.7 is lost.
-    The bottles clear 15° with 0.5° or more to spare; the jar with 0.9–2.4°, asserted
-    at 12° against chaotic contact details.
+    Measured with the statics thumb, the shared load and re-centring (the defaults), each
+    object from its shipped plan: the 15 runs turn 25.4–33.8° clockwise and 25.0–54.0°
+    counter-clockwise (docs/rotation.md, "The shipped objects through the planner"), 10°
+    or more to spare over the 15° asserted.
     """
     options = RotationOptions(friction_scale=friction, mass_scale=mass)
     run = default_run(name) if options == RotationOptions() else run_rotation(load_object(name), options)
     assert run.grasped and not run.dropped, run.message
     turns = {p.direction: p.rotation_deg for p in run.phases}
-    need = 12.0 if name == "flat-jar" else 15.0
-    assert turns[Direction.CW] <= -need and turns[Direction.CCW] >= need, turns
-    for phase in run.metrics()["phases"]:
+    assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
+    metrics = run.metrics()
+    # Issue 15's force line, met by index and middle in every run (the thumb's is not: its
+    # 1-N deadband; docs/rotation.md): the true normal force against the finger's own target.
+    for finger in ("index", "middle"):
+        assert metrics["force_error_vs_target_rms_n"][finger] <= 0.5, metrics["force_error_vs_target_rms_n"]
+        assert metrics["force_error_vs_target_max_n"][finger] <= 1.5, metrics["force_error_vs_target_max_n"]
+    for phase in metrics["phases"]:
         assert phase["ended_by"].startswith(("sensor edge", "workspace limit", "weak grip", "touch lost")), (
             phase
         )
@@ -175,7 +167,7 @@ def test_each_shipped_object_turns_15_degrees_each_way_and_the_estimate_follows(
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert turns[Direction.CW] <= -15.0 and turns[Direction.CCW] >= 15.0, turns
     # Issue 4 asks the estimate from touch and joints to stay within 3° of the truth over the whole run
-    # (measured 0.7°, 0.3°, 0.2° with the shared load and re-centring; docs/rotation.md).
+    # (measured 0.5°, 1.6°, 0.5°, each from its shipped plan; docs/rotation.md).
     assert run.metrics()["max_estimate_error_deg"] <= 3.0
     # The simulator's own contact forces balance the object, so they can never come closer to F_d
     # than the statics floor computed from the same contacts (an LP over every balanced force set).

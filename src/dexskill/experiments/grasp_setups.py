@@ -299,6 +299,10 @@ SHIPPED_PLAN_FORCE_N = 5.0
 SHIPPED_PLAN_SEEDS: dict[str, int] = {"bottle": 0, "curvy-bottle": 0, "flat-jar": 1}
 """The planner's seed each shipped plan was made with (`plan_shipped`): of the flat jar's seed-0
 tripods none turned 15° each way in every variation of the sweep."""
+SHIPPED_PLAN_RANKS: dict[str, int] = {"bottle": 1}
+"""Which of the ranked tripods `plan_shipped` keeps when none meets the force lines (0: the nearest):
+from the bottle's nearest the hardware path's twin world loses it in a 12-iteration run
+(tests/cli/test_cli_hand.py), from the next it does not."""
 
 
 def force_shortfall(test: TurnsThroughSweep, runs: list[SweepRun]) -> float:
@@ -389,7 +393,8 @@ def plan_shipped(name: str) -> GraspPlan:
     ]
     if not near:
         return plan
-    best = min(near, key=lambda item: item[0])[1]
+    near.sort(key=lambda item: item[0])
+    best = near[min(SHIPPED_PLAN_RANKS.get(name, 0), len(near) - 1)][1]
     return plan_grasp(
         spec, force_n=SHIPPED_PLAN_FORCE_N, seed=seed, accept=_Preshape(best), trials=20, use_cache=False
     )
