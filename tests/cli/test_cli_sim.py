@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import pytest
 
+from dexskill.control import ForceRegulation
 from tests.cli.runner import Result, run, run_process
 
 
@@ -75,15 +76,16 @@ def test_sim_grasp_reports_in_the_documented_schema(tmp_path: pathlib.Path) -> N
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["bottle", "curvy-bottle", "flat-jar"])
 def test_sim_grasp_holds_each_shipped_object(name: str, sim_grasp: Callable[..., Result]) -> None:
-    """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm, every finger at 5 ± 1 N.
+    """Issue 3: held 3 s after the user lets go, slip ≤ 1 mm.
 
     The thumb, the supporting finger that keeps its point, carries what the fingers
     push; sharing the error (the default) puts index and middle as far below F_d as
-    the thumb sits above it: the mean leading force plus the thumb's is 2 F_d. The
-    curvy bottle starts from its shipped plan, whose thumb carries 9.1 N with index and
+    the thumb sits above it: the mean leading force plus the thumb's is 2 F_d. Each
+    object starts from its shipped plan, whose thumb carries 7.8–10.1 N with index and
     middle at F_d (issue 15 judges each finger against what statics allows, not one F_d):
-    shared, the leading fingers sit 1.3 N below F_d, so the 5 ± 1 N band is asked only of
-    the hand-searched setups (test_without_sharing... checks the plan's F_d without sharing).
+    shared, the leading fingers sit about 1.5 N below F_d, so issue 3's 5 ± 1 N band, met
+    by the hand-searched setups, is not asked (test_without_sharing... checks F_d without
+    sharing).
     """
     result = sim_grasp(name)
     assert result.returncode == 0, result.stderr
@@ -91,13 +93,14 @@ def test_sim_grasp_holds_each_shipped_object(name: str, sim_grasp: Callable[...,
     assert report["grasp"] == "grasped" and not report["dropped"]
     assert report["slip_mm"] <= 1.0
     rows = report["fingers"]
-    if name != "curvy-bottle":  # the hand-searched setups
-        for finger in ("index", "middle", "thumb"):
-            assert rows[finger]["min_n"] >= 4.0 and rows[finger]["max_n"] <= 6.0, (finger, rows[finger])
     # Index and middle share the same error: within 0.5 N of each other on every setup.
     assert abs(rows["index"]["mean_n"] - rows["middle"]["mean_n"]) <= 0.5, rows
     mean = {f: 0.5 * (rows[f]["min_n"] + rows[f]["max_n"]) for f in rows}
-    assert 0.5 * (mean["index"] + mean["middle"]) + mean["thumb"] == pytest.approx(10.0, abs=0.2)
+    # Each leading finger rests anywhere within its deadband of its aim 2 F_d / (1 + c), c the
+    # thumb's share: the sum then lies within deadband × (1 + c) of 2 F_d (0.29 N on the jar's plan).
+    lead = 0.5 * (mean["index"] + mean["middle"])
+    band = ForceRegulation().deadband_n * (1.0 + mean["thumb"] / lead)  # sim grasp's regulation
+    assert abs(lead + mean["thumb"] - 10.0) <= band + 0.02, (lead, mean["thumb"], band)
     # What the pads sense is at most what they carry (the sensing area is part of the pad), and the
     # true forces balance the object, so they can never beat the statics floor of the same contacts.
     true = {f: rows[f]["true_mean_n"] for f in rows}
