@@ -167,7 +167,11 @@ def test_a_users_own_object_is_rotated_from_its_plan_and_the_json_says_so() -> N
     assert doc["plan"]["epsilon"] > 0.0 and doc["plan"]["statics_floor_n"] <= 1.0
     turns = {p.direction: p.rotation_deg for p in run.phases}
     assert not run.dropped and turns[Direction.CW] <= -10.0 and turns[Direction.CCW] >= 10.0, turns
-    assert run_rotation(load_object("bottle")).to_json()["plan"] is None  # the hand-searched setup
+    from dexskill.experiments.grasp_setups import shipped_plan
+
+    shipped = run_rotation(load_object("bottle")).to_json()["plan"]  # the shipped file's plan
+    ships = shipped_plan(load_object("bottle"))
+    assert ships is not None and shipped["cached"] and shipped["epsilon"] == ships.epsilon
 
 
 @pytest.mark.parametrize(
