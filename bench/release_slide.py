@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from campaign_random_objects import _ids
 from dexskill.control import Closing, ForceGrasp, ForceRegulation, GraspConfig
 from dexskill.experiments.grasp_setups import grasp_setup
 from dexskill.planning import hold_trial, plan_grasp
@@ -25,14 +26,6 @@ from dexskill.planning.planner import HOLD_TRIAL_S
 from dexskill.planning.setup import GraspSetup
 from dexskill.sim.objects import ObjectSpec, load_object, shipped_objects
 from dexskill.sim.random_objects import random_objects
-
-
-def _ids(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        low, _, high = part.partition("-")
-        out.extend(range(int(low), int(high or low) + 1))
-    return out
 
 
 def weld_load(spec: ObjectSpec, setup: GraspSetup, closing: Closing) -> tuple[float, float]:
