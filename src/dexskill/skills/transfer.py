@@ -1256,14 +1256,13 @@ def transfer(
     )
     # The world's contacts slide at this object's friction (its geoms take priority over the
     # pads'): a skill demonstrated on a grippier object grips this one no better than that.
-    mu = [min(plan_skill.contacts[i].mu, spec.friction) / FRICTION_MARGIN for i in tracks]
+    mu_full = [min(plan_skill.contacts[i].mu, spec.friction) for i in tracks]
+    mu = [m_ / FRICTION_MARGIN for m_ in mu_full]
     tangents = tangent_frames(normals)
     forces = solve_skill_forces(t, phases, points, normals, tangents, mu, wrench, f0_n=f0)
     short_rows = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
     if short_rows.any():  # without the margin where the margin leaves no grip
-        full = solve_skill_forces(
-            t, phases, points, normals, tangents, [m_ * FRICTION_MARGIN for m_ in mu], wrench, f0_n=f0
-        )
+        full = solve_skill_forces(t, phases, points, normals, tangents, mu_full, wrench, f0_n=f0)
         c_all = np.where(short_rows[:, None, None], full.c, forces.c)
         residual = np.where(short_rows, full.residual, forces.residual)
         forces = SkillForces(c_all, forces.status, residual)
@@ -1280,9 +1279,7 @@ def transfer(
             )
             for phase in phases
         )
-        stuck = solve_skill_forces(
-            t, sticking, points, normals, tangents, [m_ * FRICTION_MARGIN for m_ in mu], wrench, f0_n=f0
-        )
+        stuck = solve_skill_forces(t, sticking, points, normals, tangents, mu_full, wrench, f0_n=f0)
         forces = SkillForces(
             np.where(still_short[:, None, None], stuck.c, forces.c),
             forces.status,
@@ -1344,7 +1341,7 @@ def transfer(
             )
         return cannot(
             f"no grip on {hand.name}'s contacts balances the skill's load at t = {t[row]:.2f} s "
-            f"(μ {min(mu) * FRICTION_MARGIN:.2f} with a margin of {FRICTION_MARGIN:g})"
+            f"(μ {min(mu_full):.2f} with a margin of {FRICTION_MARGIN:g})"
         )
     normal = forces.c[:, :, 0].copy()
     for col in range(cols):
