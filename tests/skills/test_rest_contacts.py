@@ -144,3 +144,15 @@ def test_a_skill_file_with_rest_contacts_round_trips_byte_identical(tmp_path: Pa
     back = Skill.from_parts(stored.meta, stored.arrays, name="rest")
     assert back.rests == resting.rests
     np.testing.assert_array_equal(back.rest_c, resting.rest_c)
+
+
+@pytest.mark.parametrize("key", ["state_codes", "rest_state_codes"])
+def test_parts_with_an_unknown_contact_state_code_are_refused_naming_the_array(
+    resting: Skill, key: str
+) -> None:
+    from dexskill.core.errors import StoreError
+
+    meta, arrays = resting.to_parts()
+    arrays = {**arrays, key: np.full_like(arrays[key], 99)}
+    with pytest.raises(StoreError, match=rf"skill {key}: contact state codes must be 0…3, got 99"):
+        Skill.from_parts(meta, arrays, name="bad")

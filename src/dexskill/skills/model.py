@@ -165,6 +165,11 @@ class Skill:
             got = np.shape(getattr(self, name))
             if got != shape:
                 raise ConfigError(f"skill {name}: expected shape {shape}, got {got}")
+        top = max(state.code for state in ContactState)
+        for name in ("state_codes", "rest_state_codes"):
+            codes = np.asarray(getattr(self, name))
+            if codes.size and int(codes.max()) > top:
+                raise ConfigError(f"skill {name}: contact state codes must be 0…{top}, got {int(codes.max())}")
         if n < 2 or np.any(np.diff(self.t_s) <= 0):
             raise ConfigError("skill t_s: needs at least two strictly increasing samples")
         if not self.phases:
