@@ -168,8 +168,9 @@ class Skill:
         top = max(state.code for state in ContactState)
         for name in ("state_codes", "rest_state_codes"):
             codes = np.asarray(getattr(self, name))
-            if codes.size and int(codes.max()) > top:
-                raise ConfigError(f"skill {name}: contact state codes must be 0…{top}, got {int(codes.max())}")
+            worst = int(codes.max()) if codes.size else 0
+            if worst > top:
+                raise ConfigError(f"skill {name}: contact state codes must be 0…{top}, got {worst}")
         if n < 2 or np.any(np.diff(self.t_s) <= 0):
             raise ConfigError("skill t_s: needs at least two strictly increasing samples")
         if not self.phases:
