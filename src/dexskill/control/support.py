@@ -100,6 +100,47 @@ def statics_support_n(
     return total
 
 
+def tangential_load_n(
+    forces_n: Mapping[Finger, float],
+    normals_palm: Mapping[Finger, np.ndarray | None],
+    support: Finger = Finger.THUMB,
+) -> float | None:
+    r"""What the contacts press on the support along its normal beyond the leading fingers' normal forces.
+
+    .. math::
+
+        F_T^\text{t} = F_T - \Big(-\sum_{i\,\text{leading}} F_i\, n_i \cdot n_T\Big)
+            = -\Big(\sum_{i\,\text{leading}} t_i + m g\Big) \cdot n_T
+
+    By the object's balance (quasi-static, no other contact) the support's normal
+    force is the leading fingers' normal balance plus this: their friction forces
+    t_i and the weight, which a pad sensing normal force alone cannot read. It
+    is read here as the residual of the sensed balance, so it carries the
+    support's own reading error (a clipped pad reads low). docs/rotation.md
+    ("The thumb's target and what the grip gives it") measures it.
+
+    Args:
+        forces_n: each finger's sensed normal force [N], ``support`` among them.
+        normals_palm: each finger's outward pad normal (3,) in the palm frame, None where it
+            feels nothing; every finger but ``support`` leads.
+        support: the supporting finger.
+
+    Returns:
+        F_T^t [N]; None unless the support and every leading finger touch.
+    """
+    n_t = normals_palm.get(support)
+    if n_t is None:
+        return None
+    total = forces_n[support]
+    for finger, n in normals_palm.items():
+        if finger is support:
+            continue
+        if n is None:
+            return None
+        total += forces_n[finger] * float(n[0] * n_t[0] + n[1] * n_t[1] + n[2] * n_t[2])
+    return total
+
+
 def saturated_below(
     regulation: ForceRegulation, frames: Sequence[TactileFrame], force_n: float, target_n: float
 ) -> bool:
@@ -212,6 +253,7 @@ def support_target(
     bounds_n: tuple[float, float] | None = None,
     regulation: ForceRegulation | None = None,
     leading_targets_n: Mapping[Finger, float] | None = None,
+    tangential_n: float = 0.0,
 ) -> float | None:
     """The thumb's force target under ``mode``.
 
@@ -225,6 +267,9 @@ def support_target(
             target is estimated from the sensed normals. None: ``own_target_n``.
         leading_targets_n: the leading fingers' targets [N] the statics balances, where they
             are not their F_d (:func:`statics_support_n`).
+        tangential_n: added to a ``statics`` target [N]: what the leading fingers' friction and the
+            weight press on the thumb beyond the normal balance (:func:`tangential_load_n`), so that
+            it asks a force the grip can give; 0: the normal balance alone.
 
     Returns:
         The target [N]: under FORCE the thumb's own number, or with a ``statics``
@@ -242,6 +287,7 @@ def support_target(
         statics = statics_support_n(regulation, normals, leading_targets_n=leading_targets_n)
         if statics is None:
             return own_target_n
+        statics += tangential_n
         return statics if bounds_n is None else min(max(statics, bounds_n[0]), bounds_n[1])
     balance = balance_force(sense_contacts(hand.joint_positions(), hand.tactile_frames(), fingers))
     if balance is None:

@@ -21,8 +21,14 @@ from dexskill.control.direction import Direction
 from dexskill.control.force_regulation import REGULATED_FINGERS
 from dexskill.control.iteration_report import IterationReport, StepStatus
 from dexskill.control.pad_edge import PadEdgeWatch
-from dexskill.control.support import SupportMode, load_shared_targets, saturated_below, support_target
-from dexskill.control.touch import contact_forces_n
+from dexskill.control.support import (
+    SupportMode,
+    load_shared_targets,
+    saturated_below,
+    support_target,
+    tangential_load_n,
+)
+from dexskill.control.touch import contact_forces_n, contact_normals_palm
 from dexskill.control.virtual_contact_config import (
     RECENTRE_STEP_RAD,
     WEAK_GRIP_MARGIN_N,
@@ -115,6 +121,8 @@ class VirtualContactController:
     _recentred: dict[Finger, tuple[float, float]] = field(init=False, default_factory=dict)
     """Each leading finger's last re-centring step: its barycentre across [m] before it, and how far
     [m] the step was to move the pad across (signed towards the centre line)."""
+    _tangential_n: float = field(init=False, default=0.0)
+    """The thumb's tangential load [N] last read on an unclipped pad (``config.statics_friction``)."""
     _unanswered_m: dict[Finger, float] = field(init=False, default_factory=dict)
     """How much further [m] re-centring has moved each pad than its contact came back."""
 
@@ -177,7 +185,21 @@ class VirtualContactController:
             bounds_n=bounds,
             regulation=cfg.regulation,
             leading_targets_n=leading_n,
+            tangential_n=self._tangential_load_n(forces) if cfg.statics_friction else 0.0,
         )
+
+    def _tangential_load_n(self, forces: dict[Finger, float]) -> float:
+        """What the leading fingers' friction and the weight press on the thumb [N], read from the
+        sensed balance while its pad does not clip; the last such reading while it does (a clipped
+        pad reads low, and the balance would put all it misses on friction), 0 before the first."""
+        frames = self.hand.tactile_frames()
+        contact = frames[SUPPORT.value].contact()
+        if contact is not None and not contact.saturated:
+            normals = contact_normals_palm(self.hand.joint_positions(), frames, REGULATED_FINGERS)
+            carried = tangential_load_n(forces, normals)
+            if carried is not None:
+                self._tangential_n = carried
+        return self._tangential_n
 
     def leading_target_n(self, forces: dict[Finger, float], finger: Finger) -> float:
         """A leading finger's force target this iteration.

@@ -107,6 +107,18 @@ class VirtualContactConfig:
     statics_period_iterations: int = 4
     """Iterations between two estimates of the thumb's statics target (a ``statics`` regulation);
     in between it keeps the last (every iteration cost 1.5× the fixed target's iteration; 4: 1.07×)."""
+    statics_friction: bool = False
+    """Add to a ``statics`` thumb target what the sensed forces show the leading fingers' friction and
+    the object's weight press on the thumb (:func:`dexskill.control.support.tangential_load_n`), read
+    while the thumb's pad does not clip and kept while it does.
+
+    The normal balance alone leaves them out, and the thumb cannot press them away: with index and
+    middle at their targets the object's balance fixes its normal force (on the bottle 0.01–0.15 N
+    per mm of its own step). Off by default: the target then follows the thumb's own reading, so its
+    force line measures the leading fingers' errors and that reading, and on the bottle the longer
+    turns it allows carry the index's contact off its pad (docs/rotation.md, "The thumb's target and
+    what the grip gives it").
+    """
     support_gain: float = 1.0
     """The thumb's Δd relative to the leading fingers' (λ × this); a slow thumb limits drift."""
     support_deadband_n: float | None = 1.0
