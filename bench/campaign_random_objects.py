@@ -12,6 +12,9 @@ such files back and prints the counts docs/rotation.md reports.
 
     python bench/campaign_random_objects.py --seed 0 --ids 0-19 --out out/campaign.jsonl
     python bench/campaign_random_objects.py --summary out/campaign.jsonl
+
+``--closing`` plans with that closing (`plan_grasp(..., closing=)`: the trials and the
+turning test close so), and the trial and the run from the plan close as it records.
 """
 
 from __future__ import annotations
@@ -27,12 +30,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from dexskill.control import Direction, Phase
+from dexskill.control import Closing, Direction, Phase
 from dexskill.core.errors import DexskillError
 from dexskill.experiments.grasp_setups import TurnsBothWays
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
 from dexskill.planning import hold_trial, plan_grasp
-from dexskill.planning.planner import HOLD_TRIAL_S
+from dexskill.planning.planner import DEFAULT_CLOSING, HOLD_TRIAL_S
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.random_objects import random_objects
 
@@ -49,12 +52,13 @@ def _ids(text: str) -> list[int]:
     return out
 
 
-def run_one(spec: ObjectSpec) -> dict[str, Any]:
-    """Plan ``spec`` cold and turn it from its plan; the row the campaign writes."""
+def run_one(spec: ObjectSpec, closing: Closing = DEFAULT_CLOSING) -> dict[str, Any]:
+    """Plan ``spec`` cold with ``closing`` and turn it from its plan; the row the campaign writes."""
     c0, t0 = time.process_time(), time.perf_counter()
-    plan = plan_grasp(spec, accept=TurnsBothWays(spec), use_cache=False)
+    plan = plan_grasp(spec, accept=TurnsBothWays(spec), use_cache=False, closing=closing)
     row: dict[str, Any] = {
         "object": spec.name,
+        "closing": closing.value,
         "shape": spec.shape.value,
         "held": plan.feasible,
         "reason": plan.reason,
@@ -167,6 +171,12 @@ def main() -> None:
     parser.add_argument("--ids", type=_ids, default=_ids("0-19"))
     parser.add_argument("--out", type=Path, default=Path("out") / "campaign_random_objects.jsonl")
     parser.add_argument("--summary", type=Path, nargs="+", help="only print the counts of these files")
+    parser.add_argument(
+        "--closing",
+        default=DEFAULT_CLOSING.value,
+        choices=[c.value for c in Closing],
+        help=f"the closing the plans are judged by and the runs use (default {DEFAULT_CLOSING.value})",
+    )
     args = parser.parse_args()
     if args.summary:
         summary(args.summary)
@@ -174,7 +184,7 @@ def main() -> None:
     specs = random_objects(max(args.ids) + 1, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for i in args.ids:
-        row = run_one(specs[i])
+        row = run_one(specs[i], Closing(args.closing))
         with args.out.open("a", encoding="utf-8") as file:
             file.write(json.dumps(row) + "\n")
         print(json.dumps(row), flush=True)

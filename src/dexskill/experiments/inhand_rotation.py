@@ -251,6 +251,10 @@ class _Runner:
     )
 
     def __post_init__(self) -> None:
+        # A run closes as its setup's plan was judged, unless the options name another closing.
+        closing = self.setup.closing_for(self.options.grasp.closing)
+        if closing is not self.options.grasp.closing:
+            self.options = self.options.with_closing(closing)
         opts = self.options
         try:
             spec = dataclasses.replace(

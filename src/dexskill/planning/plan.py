@@ -15,6 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from dexskill.control import Closing
 from dexskill.core.errors import ConfigError
 from dexskill.hands import Finger
 from dexskill.planning.setup import GraspSetup
@@ -77,6 +78,7 @@ class GraspPlan:
             "object_pos_m": setup.object_pos.tolist() if setup is not None else None,
             "object_quat_wxyz": setup.object_quat.tolist() if setup is not None else None,
             "q_preshape_rad": setup.q_preshape.tolist() if setup is not None else None,
+            "closing": setup.closing.value if setup is not None else None,
             "epsilon": self.epsilon,
             "statics_floor_n": self.statics_floor_n if np.isfinite(self.statics_floor_n) else None,
             "thumb_force_n": self.thumb_force_n if np.isfinite(self.thumb_force_n) else None,
@@ -102,7 +104,9 @@ class GraspPlan:
             doc: the parsed document.
 
         Returns:
-            The plan, marked cached.
+            The plan, marked cached. A document without ``closing`` (written before plans
+            recorded it, as the shipped ``data/plans`` files) closes towards the thumb, the
+            closing its trial used.
 
         Raises:
             ConfigError: a key is missing or malformed.
@@ -115,6 +119,7 @@ class GraspPlan:
                     np.array(doc["object_pos_m"], dtype=float),
                     np.array(doc["object_quat_wxyz"], dtype=float),
                     thumb_along_pad=True,
+                    closing=Closing(doc.get("closing") or Closing.TOWARDS_THUMB.value),
                 )
             contacts = tuple(
                 PadPlacement(
@@ -150,14 +155,22 @@ def cache_dir() -> Path:
     return (Path(root) if root else Path.home() / ".cache" / "dexskill") / "plans"
 
 
-def plan_key(spec: ObjectSpec, force_n: float, seed: int, accept: str = "") -> str:
-    """The cache key of a plan: a hash of what the object is made of, F_d, the seed and the planner.
+def plan_key(
+    spec: ObjectSpec,
+    force_n: float,
+    seed: int,
+    accept: str = "",
+    closing: Closing = Closing.TOWARDS_THUMB,
+) -> str:
+    """The cache key of a plan: a hash of what the object is made of, F_d, the seed, the closing and the planner.
 
     Args:
         spec: the object; its name and source do not enter the key, a mesh file's bytes do.
         force_n: F_d [N].
         seed: the planner's seed.
         accept: the name of the further acceptance test, if any.
+        closing: the closing the trial and the further test close by (a plan judged by one
+            closing says nothing of how another holds or turns it).
 
     Returns:
         24 hex digits.
@@ -171,6 +184,7 @@ def plan_key(spec: ObjectSpec, force_n: float, seed: int, accept: str = "") -> s
         force_n,
         seed,
         accept,
+        closing.value,
     ]
     fields += [np.asarray(spec.com_offset).tolist(), spec.radius, spec.height, spec.sides]
     for array in (spec.size, spec.profile):

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import minimize
 
-from dexskill.control import FORCE_RANGE_N
+from dexskill.control import FORCE_RANGE_N, Closing
 from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.core.io import atomic_write_text
@@ -78,6 +78,9 @@ WIDE_TRIALS = 8
 """Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
+DEFAULT_CLOSING = Closing.TOWARDS_THUMB
+"""The closing a new plan is judged by (its trial and the further test), and so the closing a
+run from it uses (``GraspSetup.closing``)."""
 
 
 def _bounds(
@@ -202,6 +205,7 @@ def plan_grasp(
     trials: int = TRIALS,
     accept: Acceptance | None = None,
     progress: Callable[[str], None] | None = None,
+    closing: Closing = DEFAULT_CLOSING,
 ) -> GraspPlan:
     """Plan the initial tripod for ``spec``: the object's pose in the palm and the open preshape.
 
@@ -217,6 +221,9 @@ def plan_grasp(
             passes one that turns the object both ways); its ``name`` enters the cache key.
             When no tried tripod passes it, the first that held is kept.
         progress: called with a line on each stage.
+        closing: how the fingers close in each tripod's trial and in the further test (a
+            run from the setup closes as ``accept`` ran it); the plan's setup records it, and
+            it enters the cache key.
 
     Returns:
         The plan; ``feasible`` False with a ``reason`` when no tripod holds.
@@ -229,7 +236,10 @@ def plan_grasp(
     seed = as_int(seed, "seed", minimum=0, maximum=2**32 - 1)
     trials = as_int(trials, "trials", minimum=0, maximum=20)
     started = time.perf_counter()
-    key = plan_key(spec, force_n, seed, accept.name if accept is not None else "")
+    if not isinstance(closing, Closing):
+        names = ", ".join(c.value for c in Closing)
+        raise ConfigError(f"closing must be one of {names}, got {closing!r}")
+    key = plan_key(spec, force_n, seed, accept.name if accept is not None else "", closing)
     path = cache_dir() / f"{key}.json"
     if use_cache and path.is_file():
         try:
@@ -237,7 +247,7 @@ def plan_grasp(
             return replace(plan, object_name=spec.name, seconds=time.perf_counter() - started)
         except (ConfigError, OSError, ValueError):
             pass  # a damaged cache entry is planned again and overwritten
-    plan = _plan(spec, force_n, seed, trials, accept, progress)
+    plan = _plan(spec, force_n, seed, trials, accept, progress, closing)
     plan = replace(plan, seconds=time.perf_counter() - started)
     if use_cache:
         try:
@@ -255,6 +265,7 @@ def _plan(
     trials: int,
     accept: Acceptance | None,
     progress: Callable[[str], None] | None,
+    closing: Closing = DEFAULT_CLOSING,
 ) -> GraspPlan:
     say = progress or (lambda _line: None)
     geometry = ObjectGeometry.from_spec(spec)
@@ -304,7 +315,7 @@ def _plan(
         for item in fresh[: max(min(budget - len(tried), TRIALS_PER_ROUND), 0)]:
             say(f"trying tripod {len(tried) + 1} in the simulated world")
             tried.append(item)
-            setup = _setup(item[1])
+            setup = _setup(item[1], closing)
             if accept is None:
                 if _holds(spec, setup, force_n):
                     chosen = item
@@ -325,7 +336,7 @@ def _plan(
         # The first rounds' trials spent and none held: on to the wide rounds.
         round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
     if chosen is None:  # none passed the further test: the first tried that holds the full trial
-        chosen = next((item for item in held if _holds(spec, _setup(item[1]), force_n)), None)
+        chosen = next((item for item in held if _holds(spec, _setup(item[1], closing), force_n)), None)
     if chosen is None:
         if tried:
             return GraspPlan(spec.name, False, "no planned tripod held it in the simulated world", None)
@@ -337,7 +348,7 @@ def _plan(
         object_name=spec.name,
         feasible=True,
         reason=None,
-        setup=GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True),
+        setup=_setup(tripod, closing),
         contacts=tripod.contacts,
         epsilon=assessment.epsilon,
         statics_floor_n=assessment.statics_floor_n,
@@ -345,8 +356,8 @@ def _plan(
     )
 
 
-def _setup(tripod: Tripod) -> GraspSetup:
-    return GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True)
+def _setup(tripod: Tripod, closing: Closing = DEFAULT_CLOSING) -> GraspSetup:
+    return GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True, closing=closing)
 
 
 def _accepted(accept: Acceptance, setup: GraspSetup, say: Callable[[str], None]) -> bool:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dexskill.control import GraspConfig
+from dexskill.control import Closing, GraspConfig
 from dexskill.sim.objects import ObjectSpec
 from dexskill.sim.world import World
 
@@ -22,25 +22,48 @@ class GraspSetup:
         thumb_along_pad: the thumb closes along its pad's normal
             (`GraspConfig.thumb_along_pad`); the planner's setups do, the shipped
             hand-searched ones do not.
+        closing: how the fingers close onto the object from here: the closing the planner's
+            trial and turning test closed by when they chose this setup, so that a run closes
+            as the plan was judged (docs/planning.md, "Plans judged by the closing they run
+            with"). The shipped hand-searched setups, and plans written before plans recorded
+            it, close towards the thumb.
     """
 
     q_preshape: np.ndarray
     object_pos: np.ndarray
     object_quat: np.ndarray
     thumb_along_pad: bool = False
+    closing: Closing = Closing.TOWARDS_THUMB
+
+    def closing_for(self, asked: Closing) -> Closing:
+        """The closing a run from this setup uses when its own parameters ask for ``asked``.
+
+        A caller that names a closing other than the default gets it (a comparison of
+        closings on the same setup); one that leaves the default closes as this setup was
+        judged. To close a balanced plan towards the thumb, replace the setup's ``closing``.
+
+        Args:
+            asked: the closing in the caller's `GraspConfig`.
+
+        Returns:
+            ``asked`` unless it is ``Closing.TOWARDS_THUMB``; then this setup's closing.
+        """
+        return asked if asked is not Closing.TOWARDS_THUMB else self.closing
 
     def grasp_config(self, config: GraspConfig) -> GraspConfig:
-        """``config`` with the thumb closing as this setup wants.
+        """``config`` with the thumb and the fingers closing as this setup wants.
 
         Args:
             config: the closing routine's parameters otherwise.
 
         Returns:
-            ``config`` with ``thumb_along_pad`` set from this setup.
+            ``config`` with ``thumb_along_pad`` set from this setup and its closing by
+            `closing_for`.
         """
-        if config.thumb_along_pad == self.thumb_along_pad:
+        closing = self.closing_for(config.closing)
+        if config.thumb_along_pad == self.thumb_along_pad and config.closing is closing:
             return config
-        return replace(config, thumb_along_pad=self.thumb_along_pad)
+        return replace(config, thumb_along_pad=self.thumb_along_pad, closing=closing)
 
     def world(self, spec: ObjectSpec, *, seed: int = 0) -> World:
         """A world with ``spec`` held where this setup puts it and the hand open, commanded to stay.

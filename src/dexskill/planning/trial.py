@@ -57,7 +57,7 @@ def hold_trial(
     max_slip_m: float = 0.001,
     max_slide_m: float = math.inf,
     seed: int = 0,
-    closing: Closing = Closing.TOWARDS_THUMB,
+    closing: Closing | None = None,
 ) -> TrialResult:
     """Close on ``spec`` from ``setup`` at F_d, let go, and hold it for ``hold_s``.
 
@@ -74,9 +74,11 @@ def hold_trial(
             the weld, so even the shipped setups, which turn the shipped objects, move
             7.7–10.7 mm as it lets go (docs/planning.md, "Slip from the release").
         seed: the tactile noise's seed.
-        closing: how the fingers close; ``Closing.SENSED_NORMAL`` pushes along each sensed
-            normal with the forces balanced, so the weld carries little more than the weight
-            when it lets go (docs/planning.md, "The closing that balances the object").
+        closing: how the fingers close; None: as ``setup`` says (``GraspSetup.closing``), which
+            is how the planner judges a setup by the closing a run from it will use.
+            ``Closing.SENSED_NORMAL`` pushes along each sensed normal with the forces balanced,
+            so the weld carries little more than the weight when it lets go (docs/planning.md,
+            "The closing that balances the object").
 
     Returns:
         Whether it held, its slip and otherwise why not.
@@ -90,8 +92,10 @@ def hold_trial(
         )
     except ConfigError as exc:
         raise ConfigError(f"{exc} (after friction ×{friction_scale:g}, mass ×{mass_scale:g})") from None
+    if closing is not None and closing is not setup.closing:
+        setup = dataclasses.replace(setup, closing=closing)  # named by the caller: it wins
     world = setup.world(scaled, seed=seed)
-    config = GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True, closing=closing)
+    config = GraspConfig(regulation=ForceRegulation(target_n=force_n), share_load=True, closing=setup.closing)
     routine = ForceGrasp(world, setup.grasp_config(config))
     outcome = routine.close()
     if outcome.status is not GraspStatus.GRASPED:
