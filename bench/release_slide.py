@@ -12,6 +12,7 @@ closing ends (the contacts' net force plus the weight, from the simulator's trut
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -30,6 +31,7 @@ from dexskill.sim.random_objects import random_objects
 
 def weld_load(spec: ObjectSpec, setup: GraspSetup, closing: Closing) -> tuple[float, float]:
     """The weld's force [N] and moment [N m] when the trial's closing ends (truth)."""
+    setup = dataclasses.replace(setup, closing=closing)  # a plan's own closing would win over the default
     world = setup.world(spec)
     config = GraspConfig(regulation=ForceRegulation(target_n=5.0), share_load=True, closing=closing)
     ForceGrasp(world, setup.grasp_config(config)).close()

@@ -11,7 +11,8 @@ the last line counts the turned objects of each, with the load.
     python bench/turn_held_objects.py --seed 0 --ids 0-19
 
 With ``--compare sensed-normal`` the other variant is the default run closing by
-`Closing.SENSED_NORMAL` (`RotationOptions.with_closing`) instead, on the same plans.
+`Closing.SENSED_NORMAL` (`RotationOptions.with_closing`, and the setup's own closing) instead,
+on the same plans; the plans close as they record (`GraspSetup.closing`) in the default run.
 """
 
 from __future__ import annotations
@@ -92,7 +93,11 @@ def main() -> None:
             continue
         held += 1
         for name, options in variants(args.compare).items():
-            row = {"object": spec.name, "variant": name, **turn(spec, options, plan.setup)}
+            setup = plan.setup
+            if name in {c.value for c in Closing}:
+                # On the setup too: a plan made for one closing closes so unless told otherwise by it.
+                setup = dataclasses.replace(setup, closing=Closing(name))
+            row = {"object": spec.name, "variant": name, **turn(spec, options, setup)}
             counts[name] += row["turned"]
             print(json.dumps(row, ensure_ascii=False), flush=True)
     summary = {"objects": len(args.ids), "held": held, "turned": counts, "load": os.getloadavg()}

@@ -18,8 +18,11 @@ from dexskill.core.errors import ConfigError
 from dexskill.data import shipped
 from dexskill.experiments.grasp_setups import shipped_plan
 from dexskill.experiments.inhand_rotation import RotationOptions, run_rotation
+from dexskill.experiments.rotation_run import RotationRun
 from dexskill.planning import GraspPlan, cache_dir, hold_trial, plan_grasp, plan_key
 from dexskill.sim import load_object
+from dexskill.sim.objects import ObjectSpec
+from dexskill.sim.random_objects import random_objects
 
 SHORT = (Phase(Direction.CW, iterations=3),)
 
@@ -44,19 +47,29 @@ def test_a_plan_with_an_unknown_closing_is_refused_naming_it() -> None:
         GraspPlan.from_json(doc)
 
 
-def test_a_plan_made_for_the_balanced_closing_records_it_and_keeps_it_apart_in_the_cache() -> None:
-    spec = load_object("bottle")
-    plan = plan_grasp(spec, trials=0, closing=Closing.SENSED_NORMAL)
+@pytest.fixture(scope="module")
+def object_22() -> tuple[ObjectSpec, GraspPlan]:
+    """Seed 0's random object 22 and its plan for the balanced closing (no turning test)."""
+    spec = random_objects(23, 0)[22]
+    return spec, plan_grasp(spec, closing=Closing.SENSED_NORMAL, use_cache=False)
+
+
+def test_a_plan_made_for_the_balanced_closing_records_it_and_keeps_it_apart_in_the_cache(
+    object_22: tuple[ObjectSpec, GraspPlan],
+) -> None:
+    spec, plan = object_22
     assert plan.setup is not None and plan.setup.closing is Closing.SENSED_NORMAL
     doc = json.loads(json.dumps(plan.to_json()))
     assert doc["closing"] == Closing.SENSED_NORMAL.value
     again = GraspPlan.from_json(doc)
     assert again.setup is not None and again.setup.closing is Closing.SENSED_NORMAL
-    # Cached under a key of its own: the default closing's plan is not this one.
+    # Cached under a key of its own: a plan for the default closing is never read from it.
     key = plan_key(spec, 5.0, 0, closing=Closing.SENSED_NORMAL)
     assert key != plan_key(spec, 5.0, 0)
-    assert [p.stem for p in cache_dir().glob("*.json")] == [key]
-    assert plan_grasp(spec, trials=0, closing=Closing.SENSED_NORMAL).cached
+    cache_dir().mkdir(parents=True)
+    (cache_dir() / f"{key}.json").write_text(json.dumps(doc), encoding="utf-8")
+    cached = plan_grasp(spec, trials=0, closing=Closing.SENSED_NORMAL)
+    assert cached.cached and cached.setup is not None and cached.setup.closing is Closing.SENSED_NORMAL
     with pytest.raises(ConfigError, match="closing must be one of"):
         plan_grasp(spec, trials=0, closing="sensed-normal")  # type: ignore[arg-type]
 
@@ -86,11 +99,26 @@ def test_a_run_from_a_balanced_plan_closes_balanced() -> None:
     by_options = run_rotation(spec, options.with_closing(Closing.SENSED_NORMAL), setup=plan.setup)
     default = run_rotation(spec, options, setup=plan.setup)
 
-    def forces(run: object) -> np.ndarray:
-        return np.array([s.true_forces_n for s in run.samples])  # type: ignore[attr-defined]
+    def forces(run: RotationRun) -> np.ndarray:
+        return np.array([s.true_forces_n for s in run.samples])
 
     # The run closes, settles and turns as the options' balanced closing would: the same truth.
     np.testing.assert_array_equal(forces(from_setup), forces(by_options))
     assert forces(from_setup).shape != forces(default).shape or not np.array_equal(
         forces(from_setup), forces(default)
     )
+
+
+def test_random_object_22_has_a_plan_the_balanced_closing_holds_and_the_default_slips_out_of(
+    object_22: tuple[ObjectSpec, GraspPlan],
+) -> None:
+    # Seed 0's object 22 had no plan: each tripod tried slid until a pad's patch left its sensing
+    # area once the weld let go (docs/planning.md, "Slip from the release").
+    spec, plan = object_22
+    assert plan.setup is not None, plan.reason
+    held = hold_trial(spec, plan.setup, hold_s=3.0)
+    assert held, held.reason
+    assert held.hold_slip_m <= 1e-3
+    towards = hold_trial(spec, plan.setup, hold_s=3.0, closing=Closing.TOWARDS_THUMB)
+    assert not towards
+    assert towards.reason == "the object slipped out while held"

@@ -162,7 +162,7 @@ def plan_key(
     accept: str = "",
     closing: Closing = Closing.TOWARDS_THUMB,
 ) -> str:
-    """The cache key of a plan: a hash of what the object is made of, F_d, the seed, the closing and the planner.
+    """The cache key of a plan: a hash of the object's make, F_d, the seed, the closing and the planner.
 
     Args:
         spec: the object; its name and source do not enter the key, a mesh file's bytes do.
