@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexskill.control import TRIPOD_PRESHAPE, Direction, Phase
+from dexskill.control import TRIPOD_PRESHAPE, Closing, Direction, Phase
 from dexskill.core.errors import ConfigError, GraspError, UnreachableTarget
 from dexskill.core.io import read_text
 from dexskill.data import shipped
@@ -296,6 +296,12 @@ SHIPPED_PLAN_FORCE_N = 5.0
 """F_d of index and middle [N] the shipped objects' plans were made for (seed 001's)."""
 
 
+SHIPPED_PLAN_CLOSING = Closing.TOWARDS_THUMB
+"""The closing the shipped objects' plans were made and swept with (their files, written before
+plans recorded a closing, mean it): the balanced closing turned the curvy bottle's hand-searched
+setup only 9.2–10.8° clockwise (docs/planning.md), and their sweep was not measured with it."""
+
+
 SHIPPED_PLAN_SEEDS: dict[str, int] = {"bottle": 0, "curvy-bottle": 0, "flat-jar": 1}
 """The planner's seed each shipped plan was made with (`plan_shipped`): of the flat jar's seed-0
 tripods none turned 15° each way in every variation of the sweep."""
@@ -381,7 +387,13 @@ def plan_shipped(name: str) -> GraspPlan:
     test = TurnsThroughSweep(spec)
     recorded = _Recorded(test, [])
     plan = plan_grasp(
-        spec, force_n=SHIPPED_PLAN_FORCE_N, seed=seed, accept=recorded, trials=20, use_cache=False
+        spec,
+        force_n=SHIPPED_PLAN_FORCE_N,
+        seed=seed,
+        accept=recorded,
+        trials=20,
+        use_cache=False,
+        closing=SHIPPED_PLAN_CLOSING,
     )
     if any(all(test.passes(r) for r in runs) for _q, runs in recorded.seen):
         return plan
@@ -396,7 +408,13 @@ def plan_shipped(name: str) -> GraspPlan:
     near.sort(key=lambda item: item[0])
     best = near[min(SHIPPED_PLAN_RANKS.get(name, 0), len(near) - 1)][1]
     return plan_grasp(
-        spec, force_n=SHIPPED_PLAN_FORCE_N, seed=seed, accept=_Preshape(best), trials=20, use_cache=False
+        spec,
+        force_n=SHIPPED_PLAN_FORCE_N,
+        seed=seed,
+        accept=_Preshape(best),
+        trials=20,
+        use_cache=False,
+        closing=SHIPPED_PLAN_CLOSING,
     )
 
 

@@ -78,9 +78,11 @@ WIDE_TRIALS = 8
 """Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
-DEFAULT_CLOSING = Closing.TOWARDS_THUMB
+DEFAULT_CLOSING = Closing.SENSED_NORMAL
 """The closing a new plan is judged by (its trial and the further test), and so the closing a
-run from it uses (``GraspSetup.closing``)."""
+run from it uses (``GraspSetup.closing``). The balanced closing: planned with it, seed 0's random
+objects 0–59 are held 57 times and turned 53 (53 and 52 with the towards-thumb closing), seed 1's
+0–19 19 and 18 (18 and 17) (docs/planning.md, "Plans judged by the closing they run with")."""
 
 
 def _bounds(
