@@ -264,7 +264,7 @@ def test_no_round_takes_every_trial_when_its_tripods_fail(monkeypatch: pytest.Mo
         return SimpleNamespace(seen=seen)
 
     monkeypatch.setattr(planner, "_search", search)
-    monkeypatch.setattr(planner, "_setup", lambda tripod: tripod)
+    monkeypatch.setattr(planner, "_setup", lambda tripod, *_closing: tripod)
     monkeypatch.setattr(planner, "_holds", lambda *args, **kwargs: False)  # every tripod drops it
     lines: list[str] = []
     plan = plan_grasp(load_object("bottle"), use_cache=False, progress=lines.append)
