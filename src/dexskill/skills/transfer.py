@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.core.config import as_float, parse_toml
 from dexskill.core.errors import ConfigError
+from dexskill.grasp import Method
 from dexskill.hands import HandModel
 from dexskill.hands.allegro import FINGERS
 from dexskill.hands.hand_model import HandKind
@@ -35,7 +36,7 @@ from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import ContactState, PhaseContact, Role, SkillContact, tangent_frames
+from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact, tangent_frames
 from dexskill.skills.placement import (
     LINK_OVERLAP_M,
     REACH_TOLERANCE_M,
@@ -620,6 +621,66 @@ def _servo_strain(
                 ratio_worst = float(ratios[j])
                 worst = (float(tau[j]), row, col, 4 * f + j)
     return worst
+
+
+CONE_MARGINS = (1.4, 1.2, 1.0)
+"""The friction margins tried, largest first, where a grip holds only in the exact cone [-]
+(the box's margin of :data:`FRICTION_MARGIN` leaving none)."""
+
+
+def _outside_cone(c: FloatArray, active: NDArray[np.bool_], mu: list[float]) -> NDArray[np.bool_]:
+    """The samples where a touching contact's solved force lies outside its Coulomb cone (m,).
+
+    Args:
+        c: the intensities, normal, t1, t2 [N] (m, k, 3); NaN where unsolved.
+        active: whether each contact touches (m, k).
+        mu: each contact's friction coefficient (k,).
+    """
+    tangential = np.linalg.norm(np.nan_to_num(c[:, :, 1:]), axis=2)
+    excess = tangential - np.asarray(mu)[None, :] * np.nan_to_num(c[:, :, 0])
+    return np.asarray(np.any(active & np.isfinite(c[:, :, 0]) & (excess > 1e-9), axis=1))
+
+
+def _exact_cone_forces(
+    forces: SkillForces,
+    rows: NDArray[np.bool_],
+    active: NDArray[np.bool_],
+    t: FloatArray,
+    phases: tuple[Phase, ...],
+    points: FloatArray,
+    normals: FloatArray,
+    tangents: FloatArray,
+    mu: list[float],
+    wrench: FloatArray,
+    f0: float,
+) -> SkillForces:
+    """``forces`` with ``rows`` solved again in the exact friction cone, at the largest margin that holds.
+
+    Each margin of :data:`CONE_MARGINS` in turn (SOCP, Clarabel) gives the rows it solves
+    their forces; rows that no margin solves become unsolved (NaN), so that the plan says no
+    grip balances the load there.
+    """
+    c, residual = forces.c.copy(), forces.residual.copy()
+    c[rows], residual[rows] = np.nan, np.nan
+    left = rows.copy()
+    for margin in CONE_MARGINS:
+        if not left.any():
+            break
+        cone = solve_skill_forces(
+            t,
+            phases,
+            points,
+            normals,
+            tangents,
+            [m_ / margin for m_ in mu],
+            wrench,
+            f0_n=f0,
+            method=Method.SOCP,
+        )
+        solved = left & np.isfinite(cone.c[:, :, 0]).all(axis=1, where=active)
+        c[solved], residual[solved] = cone.c[solved], cone.residual[solved]
+        left &= ~solved
+    return SkillForces(c, forces.status, residual)
 
 
 def _fewer_unsensed(after: FloatArray, before: FloatArray) -> bool:
@@ -1266,6 +1327,14 @@ def transfer(
         c_all = np.where(short_rows[:, None, None], full.c, forces.c)
         residual = np.where(short_rows, full.residual, forces.residual)
         forces = SkillForces(c_all, forces.status, residual)
+        # The LP's friction box admits a tangential force up to √2 μ c_n at its corners, and the
+        # least-force grip takes them: with the margin halving μ that stays inside the real
+        # cone, without it not (the LEAP's thumb high on the bottle, 1.19-1.41 μ c_n asked).
+        outside = short_rows & _outside_cone(forces.c, active, mu_full)
+        if outside.any():
+            forces = _exact_cone_forces(
+                forces, outside, active, t, phases, points, normals, tangents, mu_full, wrench, f0
+            )
     no_margin_s = float(short_rows.sum() * period)
     still_short = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
     if still_short.any():
