@@ -623,6 +623,46 @@ def _servo_strain(
     return worst
 
 
+def _thumb_opposed(
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    force_n: FloatArray,
+    normals_obj: FloatArray,
+    R_t: Rotation,
+) -> bool:
+    """Whether the fingers' planned forces push the thumb, along its normal, at least as hard as its own.
+
+    The executor's supporting thumb presses what the other touching fingers push along its
+    normal, kept to no less than a share of its target (:data:`SUPPORT_FLOOR`). That gives
+    its planned force only where it opposes them: the Allegro's tripod thumb gets 1.02-1.07
+    of its target so; the LEAP's, high on the bottle and 50° off the fingers' line, 0.34-0.66,
+    and the bottle slid out of the grip. True as well where no thumb touches with another.
+
+    Args:
+        fingers: each column's finger.
+        active: whether each column touches (m, c).
+        force_n: the planned normal forces [N] (m, c).
+        normals_obj: the inward normals, object frame (m, c, 3).
+        R_t: the object's orientation per sample.
+    """
+    thumbs = [col for col, f in enumerate(fingers) if FINGERS[f].label == "thumb"]
+    if not thumbs:
+        return True
+    k = thumbs[0]
+    rows = active[:, k] & (active.sum(axis=1) >= 2) & (force_n[:, k] > 0.0)
+    if not rows.any():
+        return True
+    normals = np.nan_to_num(np.einsum("mij,mcj->mci", R_t.as_matrix()[rows], normals_obj[rows]))
+    others = np.delete(np.arange(len(fingers)), k)
+    along = np.einsum(
+        "mc,mcj,mj->m",
+        np.where(active[rows][:, others], force_n[rows][:, others], 0.0),
+        -normals[:, others],
+        normals[:, k],
+    )
+    return bool(np.all(along >= force_n[rows, k]))
+
+
 CONE_MARGINS = (1.4, 1.2, 1.0)
 """The friction margins tried, largest first, where a grip holds only in the exact cone [-]
 (the box's margin of :data:`FRICTION_MARGIN` leaving none)."""
@@ -1461,6 +1501,8 @@ def transfer(
         no_margin_s,
         tuple(notes),
         keep_support,
-        SUPPORT_FLOOR if mass_ratio <= 1.0 else HEAVY_SUPPORT_FLOOR,
+        SUPPORT_FLOOR
+        if mass_ratio <= 1.0 and _thumb_opposed(fingers, active, force, normals, R_t)
+        else HEAVY_SUPPORT_FLOOR,
         rolling if rolling_tips else np.zeros((0, 0), dtype=bool),
     )
