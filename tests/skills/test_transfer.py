@@ -41,7 +41,7 @@ from dexskill.skills.phases import Role, tangent_frames
 from dexskill.skills.placement import outside_sensing_rad
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N, _servo_strain, with_supporting_finger
+from dexskill.skills.transfer import PLAN_F0_N, SUPPORT_FLOOR, _servo_strain, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -131,6 +131,9 @@ def test_the_allegro_plan_holds_on_the_planned_tripod(allegro_plan: TransferPlan
     # The planned tripod has index, middle and thumb; the skill's ring is left to them, with the reason.
     assert allegro_plan.fingers == (0, 1, 3)
     assert [why for _, why in allegro_plan.dropped] == ["the planned tripod of allegro has no ring finger"]
+    # The tripod's thumb opposes the fingers: they push it along its normal as hard as its
+    # plan, so it keeps the support's usual floor (the LEAP's, 50° off their line, does not).
+    assert allegro_plan.support_floor == SUPPORT_FLOOR
     # The object's path is the skill's, from the planned start.
     assert np.abs(np.diff(allegro_plan.object_pos_palm, axis=0)).max() < 1e-3
 

@@ -117,7 +117,8 @@ on it, for an object no heavier than the skill's [-]."""
 
 HEAVY_SUPPORT_FLOOR = 1.0
 """The same for a heavier object [-]: its extra weight rests on the thumb, which at half its
-target backs off under it, and the object sinks 10 mm into the grip (0.22 kg for 0.15 kg)."""
+target backs off under it, and the object sinks 10 mm into the grip (0.22 kg for 0.15 kg).
+Also for a thumb the fingers do not oppose (:func:`_thumb_opposed`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,7 +159,9 @@ class TransferPlan:
         support_kept: the object stays on the world's support all through (``keep_support``):
             the fingers grip and move on it, and the support carries what they do not.
         support_floor: the share of its force target the supporting thumb keeps [-]
-            (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the skill's).
+            (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the
+            skill's, or where the fingers' planned forces push the thumb less than its own along
+            its normal: :func:`_thumb_opposed`).
         rolling: where each column's contact rolls over a robot's rigid tip (m, c); empty for
             a human hand, whose soft pads did what the skill recorded. The executor keeps these
             tips' material at the contact on its planned path (:mod:`dexskill.skills.execute`).
@@ -668,6 +671,10 @@ CONE_MARGINS = (1.4, 1.2, 1.0)
 (the box's margin of :data:`FRICTION_MARGIN` leaving none)."""
 
 
+CONE_TOLERANCE_N = 1e-6
+"""A tangential force this far outside its cone still counts as inside it [N]."""
+
+
 def _outside_cone(c: FloatArray, active: NDArray[np.bool_], mu: list[float]) -> NDArray[np.bool_]:
     """The samples where a touching contact's solved force lies outside its Coulomb cone (m,).
 
@@ -678,7 +685,8 @@ def _outside_cone(c: FloatArray, active: NDArray[np.bool_], mu: list[float]) -> 
     """
     tangential = np.linalg.norm(np.nan_to_num(c[:, :, 1:]), axis=2)
     excess = tangential - np.asarray(mu)[None, :] * np.nan_to_num(c[:, :, 0])
-    return np.asarray(np.any(active & np.isfinite(c[:, :, 0]) & (excess > 1e-9), axis=1))
+    # The cone solver's own tolerance puts a grip on the cone's edge up to ~1e-8 N outside it.
+    return np.asarray(np.any(active & np.isfinite(c[:, :, 0]) & (excess > CONE_TOLERANCE_N), axis=1))
 
 
 def _exact_cone_forces(
