@@ -712,22 +712,24 @@ def _exact_cone_forces(
     c[rows], residual[rows] = np.nan, np.nan
     left = rows.copy()
     for margin in CONE_MARGINS:
-        if not left.any():
+        rows_left = np.flatnonzero(left)
+        if rows_left.size == 0:
             break
+        # Only the samples still unsolved: each is its own problem, and the cone's solver is slow.
         cone = solve_skill_forces(
-            t,
+            t[rows_left],
             phases,
-            points,
-            normals,
-            tangents,
+            points[rows_left],
+            normals[rows_left],
+            tangents[rows_left],
             [m_ / margin for m_ in mu],
-            wrench,
+            wrench[rows_left],
             f0_n=f0,
             method=Method.SOCP,
         )
-        solved = left & np.isfinite(cone.c[:, :, 0]).all(axis=1, where=active)
-        c[solved], residual[solved] = cone.c[solved], cone.residual[solved]
-        left &= ~solved
+        solved = np.isfinite(cone.c[:, :, 0]).all(axis=1, where=active[rows_left])
+        c[rows_left[solved]], residual[rows_left[solved]] = cone.c[solved], cone.residual[solved]
+        left[rows_left[solved]] = False
     return SkillForces(c, forces.status, residual)
 
 
