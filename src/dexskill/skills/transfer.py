@@ -640,6 +640,7 @@ def _thumb_opposed(
     its planned force only where it opposes them: the Allegro's tripod thumb gets 1.02-1.07
     of its target so; the LEAP's, high on the bottle and 50° off the fingers' line, 0.34-0.66,
     and the bottle slid out of the grip. True as well where no thumb touches with another.
+    The plan asks it of robot hands only: the demonstrator's own hand keeps its floor.
 
     Args:
         fingers: each column's finger.
@@ -1380,8 +1381,16 @@ def transfer(
         # The LP's friction box admits a tangential force up to √2 μ c_n at its corners, and the
         # least-force grip takes them: with the margin halving μ that stays inside the real
         # cone, without it not (the LEAP's thumb high on the bottle, 1.19-1.41 μ c_n asked).
-        outside = short_rows & _outside_cone(forces.c, active, mu_full)
+        # The demonstrator's own soft pads did what the skill recorded, corners and all.
+        outside = short_rows & _outside_cone(forces.c, active, mu_full) & (hand.kind is not HandKind.HUMAN)
         if outside.any():
+            asked = np.linalg.norm(forces.c[outside][:, :, 1:], axis=2) / (
+                np.asarray(mu_full) * forces.c[outside][:, :, 0]
+            )
+            notes.append(
+                f"the grip solved in the exact friction cone for {outside.sum() * period:.2f} s "
+                f"(the friction box at the full μ asked up to {np.nanmax(asked):.2f} μ of a contact)"
+            )
             forces = _exact_cone_forces(
                 forces, outside, active, t, phases, points, normals, tangents, mu_full, wrench, f0
             )
@@ -1512,7 +1521,8 @@ def transfer(
         tuple(notes),
         keep_support,
         SUPPORT_FLOOR
-        if mass_ratio <= 1.0 and _thumb_opposed(fingers, active, force, normals, R_t)
+        if mass_ratio <= 1.0
+        and (hand.kind is HandKind.HUMAN or _thumb_opposed(fingers, active, force, normals, R_t))
         else HEAVY_SUPPORT_FLOOR,
         rolling if rolling_tips else np.zeros((0, 0), dtype=bool),
     )
