@@ -226,7 +226,20 @@ def test_the_roll_on_a_heavier_slipperier_roller_grips_it_at_its_own_friction(
     rows = plan.active & np.isfinite(plan.residual)[:, None]
     tangential = np.linalg.norm(plan.c[..., 1:], axis=-1)[rows]
     assert np.all(tangential <= 0.6 * plan.c[..., 0][rows] + 1e-8)  # a plan at μ 1.0 reaches 0.71
-    assert plan.support_floor == 1.0 and own.support_floor == 0.5
+    assert plan.support_floor == 1.0
+    # On its own roller the floor follows the thumb's opposition: the fingers' planned forces
+    # push it along its normal by 0.97 of its target at the least, so it keeps all of it too.
+    R = Rotation.from_quat(own.object_quat_palm, scalar_first=True).as_matrix()
+    n = np.einsum("mij,mcj->mci", R, own.normals_obj)
+    thumb = [FINGERS[f].label for f in own.fingers].index("thumb")
+    rows = own.active[:, thumb] & (own.active.sum(axis=1) >= 2)
+    push = sum(
+        np.where(own.active[rows, c], own.force_n[rows, c], 0.0)
+        * np.einsum("mj,mj->m", -n[rows, c], n[rows, thumb])
+        for c in range(len(own.fingers))
+        if c != thumb
+    )
+    assert np.min(push / own.force_n[rows, thumb]) < 1.0 and own.support_floor == 1.0
 
 
 def test_the_roll_on_a_heavier_slipperier_roller_completes(
