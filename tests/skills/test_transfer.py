@@ -8,6 +8,7 @@ cannot do a skill say why.
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -299,6 +300,16 @@ def test_a_skill_the_hand_cannot_reach_is_refused_with_the_finger(skill: Skill) 
     assert not plan.feasible
     assert plan.reason is not None and "finger of allegro" in plan.reason and "reach" in plan.reason
     assert "cannot" in run_skill(skill, far, placement="skill").to_json()["reason"]
+
+
+def test_the_leaps_links_in_the_bottle_are_a_cannot_naming_them(skill: Skill) -> None:
+    # This demonstrator's contacts are ones the LEAP reaches only with its links 8 mm in the
+    # bottle, however far (up to 30 mm) the plan moves the object's start out of them.
+    plan = transfer(skill, LEAP)
+    assert not plan.feasible
+    found = re.search(r"leap's links run (\d+) mm into bottle at t = ([0-9.]+) s", plan.reason or "")
+    assert found, plan.reason
+    assert int(found[1]) > 2  # deeper than the 2 mm a posture may overlap
 
 
 def test_bad_options_are_named(skill: Skill) -> None:

@@ -8,6 +8,8 @@ whose bottle slid out of the grip before either, planned and run within the boun
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dexskill.hands import LEAP
-from dexskill.skills import Skill, execute, extract, transfer
+from dexskill.skills import Skill, execute, extract, skill_object, transfer
 from dexskill.skills.forces import solve_skill_forces
 from dexskill.skills.phases import ContactState, Phase, PhaseContact
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
@@ -167,3 +169,20 @@ def test_the_leap_lifts_the_bottle_within_the_bounds(lift: Skill) -> None:
     assert not result.dropped
     assert result.position_rms_mm <= 5.0 and result.rotation_rms_deg <= 5.0
     assert result.force_error_rms_n <= 0.5
+
+
+@pytest.mark.slow
+def test_a_leap_grip_its_servos_cannot_press_is_a_cannot_naming_the_joint(lift: Skill) -> None:
+    # The same grasp of a bottle ten times as heavy: every force the grip needs scales with
+    # the load, so the torques do too, past the friction margin's 2 × 0.95 N m.
+    heavy = dataclasses.replace(
+        skill_object(lift), name="heavy-bottle", mass_kg=10 * skill_object(lift).mass_kg
+    )
+    plan = transfer(lift, LEAP, spec=heavy)
+    assert not plan.feasible
+    found = re.search(
+        r"would need ([0-9.]+) N m at its joint (\d+) .* its servo gives ([0-9.]+) N m", plan.reason or ""
+    )
+    assert found, plan.reason
+    need, joint, limit = float(found[1]), int(found[2]), float(found[3])
+    assert limit == pytest.approx(0.95) and need > FRICTION_MARGIN * limit and 0 <= joint < 16
