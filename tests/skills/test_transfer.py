@@ -8,6 +8,7 @@ cannot do a skill say why.
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ from dexskill.skills.phases import Role, tangent_frames
 from dexskill.skills.placement import outside_sensing_rad
 from dexskill.skills.run import run_skill
 from dexskill.skills.starter import demonstrate, emulated_user, starter_scripts
-from dexskill.skills.transfer import PLAN_F0_N, _servo_strain, with_supporting_finger
+from dexskill.skills.transfer import PLAN_F0_N, SUPPORT_FLOOR, _servo_strain, with_supporting_finger
 
 pytestmark = pytest.mark.slow
 
@@ -131,6 +132,9 @@ def test_the_allegro_plan_holds_on_the_planned_tripod(allegro_plan: TransferPlan
     # The planned tripod has index, middle and thumb; the skill's ring is left to them, with the reason.
     assert allegro_plan.fingers == (0, 1, 3)
     assert [why for _, why in allegro_plan.dropped] == ["the planned tripod of allegro has no ring finger"]
+    # The tripod's thumb opposes the fingers: they push it along its normal as hard as its
+    # plan, so it keeps the support's usual floor (the LEAP's, 50° off their line, does not).
+    assert allegro_plan.support_floor == SUPPORT_FLOOR
     # The object's path is the skill's, from the planned start.
     assert np.abs(np.diff(allegro_plan.object_pos_palm, axis=0)).max() < 1e-3
 
@@ -223,7 +227,20 @@ def test_the_roll_on_a_heavier_slipperier_roller_grips_it_at_its_own_friction(
     rows = plan.active & np.isfinite(plan.residual)[:, None]
     tangential = np.linalg.norm(plan.c[..., 1:], axis=-1)[rows]
     assert np.all(tangential <= 0.6 * plan.c[..., 0][rows] + 1e-8)  # a plan at μ 1.0 reaches 0.71
-    assert plan.support_floor == 1.0 and own.support_floor == 0.5
+    assert plan.support_floor == 1.0
+    # On its own roller the floor follows the thumb's opposition: the fingers' planned forces
+    # push it along its normal by 0.97 of its target at the least, so it keeps all of it too.
+    R = Rotation.from_quat(own.object_quat_palm, scalar_first=True).as_matrix()
+    n = np.einsum("mij,mcj->mci", R, own.normals_obj)
+    thumb = [FINGERS[f].label for f in own.fingers].index("thumb")
+    rows = own.active[:, thumb] & (own.active.sum(axis=1) >= 2)
+    push = sum(
+        np.where(own.active[rows, c], own.force_n[rows, c], 0.0)
+        * np.einsum("mj,mj->m", -n[rows, c], n[rows, thumb])
+        for c in range(len(own.fingers))
+        if c != thumb
+    )
+    assert np.min(push / own.force_n[rows, thumb]) < 1.0 and own.support_floor == 1.0
 
 
 def test_the_roll_on_a_heavier_slipperier_roller_completes(
@@ -283,6 +300,16 @@ def test_a_skill_the_hand_cannot_reach_is_refused_with_the_finger(skill: Skill) 
     assert not plan.feasible
     assert plan.reason is not None and "finger of allegro" in plan.reason and "reach" in plan.reason
     assert "cannot" in run_skill(skill, far, placement="skill").to_json()["reason"]
+
+
+def test_the_leaps_links_in_the_bottle_are_a_cannot_naming_them(skill: Skill) -> None:
+    # This demonstrator's contacts are ones the LEAP reaches only with its links 8 mm in the
+    # bottle, however far (up to 30 mm) the plan moves the object's start out of them.
+    plan = transfer(skill, LEAP)
+    assert not plan.feasible
+    found = re.search(r"leap's links run (\d+) mm into bottle at t = ([0-9.]+) s", plan.reason or "")
+    assert found, plan.reason
+    assert int(found[1]) > 2  # deeper than the 2 mm a posture may overlap
 
 
 def test_bad_options_are_named(skill: Skill) -> None:

@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from dexskill.core.config import as_float, parse_toml
 from dexskill.core.errors import ConfigError
+from dexskill.grasp import Method
 from dexskill.hands import HandModel
 from dexskill.hands.allegro import FINGERS
 from dexskill.hands.hand_model import HandKind
@@ -35,7 +36,7 @@ from dexskill.skills.clearance import LinkClearance
 from dexskill.skills.forces import SkillForces, solve_skill_forces
 from dexskill.skills.hand_ik import HandIK, IKSolution
 from dexskill.skills.model import Skill
-from dexskill.skills.phases import ContactState, PhaseContact, Role, SkillContact, tangent_frames
+from dexskill.skills.phases import ContactState, Phase, PhaseContact, Role, SkillContact, tangent_frames
 from dexskill.skills.placement import (
     LINK_OVERLAP_M,
     REACH_TOLERANCE_M,
@@ -116,7 +117,8 @@ on it, for an object no heavier than the skill's [-]."""
 
 HEAVY_SUPPORT_FLOOR = 1.0
 """The same for a heavier object [-]: its extra weight rests on the thumb, which at half its
-target backs off under it, and the object sinks 10 mm into the grip (0.22 kg for 0.15 kg)."""
+target backs off under it, and the object sinks 10 mm into the grip (0.22 kg for 0.15 kg).
+Also for a thumb the fingers do not oppose (:func:`_thumb_opposed`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +159,9 @@ class TransferPlan:
         support_kept: the object stays on the world's support all through (``keep_support``):
             the fingers grip and move on it, and the support carries what they do not.
         support_floor: the share of its force target the supporting thumb keeps [-]
-            (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the skill's).
+            (:data:`SUPPORT_FLOOR`; :data:`HEAVY_SUPPORT_FLOOR` for an object heavier than the
+            skill's, or where the fingers' planned forces push the thumb less than its own along
+            its normal: :func:`_thumb_opposed`).
         rolling: where each column's contact rolls over a robot's rigid tip (m, c); empty for
             a human hand, whose soft pads did what the skill recorded. The executor keeps these
             tips' material at the contact on its planned path (:mod:`dexskill.skills.execute`).
@@ -620,6 +624,114 @@ def _servo_strain(
                 ratio_worst = float(ratios[j])
                 worst = (float(tau[j]), row, col, 4 * f + j)
     return worst
+
+
+def _thumb_opposed(
+    fingers: tuple[int, ...],
+    active: NDArray[np.bool_],
+    force_n: FloatArray,
+    normals_obj: FloatArray,
+    R_t: Rotation,
+) -> bool:
+    """Whether the fingers' planned forces push the thumb, along its normal, at least as hard as its own.
+
+    The executor's supporting thumb presses what the other touching fingers push along its
+    normal, kept to no less than a share of its target (:data:`SUPPORT_FLOOR`). That gives
+    its planned force only where it opposes them: the Allegro's tripod thumb gets 1.02-1.07
+    of its target so; the LEAP's, high on the bottle and 50° off the fingers' line, 0.34-0.66,
+    and the bottle slid out of the grip. True as well where no thumb touches with another.
+    The plan asks it of robot hands only: the demonstrator's own hand keeps its floor.
+
+    Args:
+        fingers: each column's finger.
+        active: whether each column touches (m, c).
+        force_n: the planned normal forces [N] (m, c).
+        normals_obj: the inward normals, object frame (m, c, 3).
+        R_t: the object's orientation per sample.
+    """
+    thumbs = [col for col, f in enumerate(fingers) if FINGERS[f].label == "thumb"]
+    if not thumbs:
+        return True
+    k = thumbs[0]
+    rows = active[:, k] & (active.sum(axis=1) >= 2) & (force_n[:, k] > 0.0)
+    if not rows.any():
+        return True
+    normals = np.nan_to_num(np.einsum("mij,mcj->mci", R_t.as_matrix()[rows], normals_obj[rows]))
+    others = np.delete(np.arange(len(fingers)), k)
+    along = np.einsum(
+        "mc,mcj,mj->m",
+        np.where(active[rows][:, others], force_n[rows][:, others], 0.0),
+        -normals[:, others],
+        normals[:, k],
+    )
+    return bool(np.all(along >= force_n[rows, k]))
+
+
+CONE_MARGINS = (1.4, 1.2, 1.0)
+"""The friction margins tried, largest first, where a grip holds only in the exact cone [-]
+(the box's margin of :data:`FRICTION_MARGIN` leaving none)."""
+
+
+CONE_TOLERANCE_N = 1e-6
+"""A tangential force this far outside its cone still counts as inside it [N]."""
+
+
+def _outside_cone(c: FloatArray, active: NDArray[np.bool_], mu: list[float]) -> NDArray[np.bool_]:
+    """The samples where a touching contact's solved force lies outside its Coulomb cone (m,).
+
+    Args:
+        c: the intensities, normal, t1, t2 [N] (m, k, 3); NaN where unsolved.
+        active: whether each contact touches (m, k).
+        mu: each contact's friction coefficient (k,).
+    """
+    tangential = np.linalg.norm(np.nan_to_num(c[:, :, 1:]), axis=2)
+    excess = tangential - np.asarray(mu)[None, :] * np.nan_to_num(c[:, :, 0])
+    # The cone solver's own tolerance puts a grip on the cone's edge up to ~1e-8 N outside it.
+    return np.asarray(np.any(active & np.isfinite(c[:, :, 0]) & (excess > CONE_TOLERANCE_N), axis=1))
+
+
+def _exact_cone_forces(
+    forces: SkillForces,
+    rows: NDArray[np.bool_],
+    active: NDArray[np.bool_],
+    t: FloatArray,
+    phases: tuple[Phase, ...],
+    points: FloatArray,
+    normals: FloatArray,
+    tangents: FloatArray,
+    mu: list[float],
+    wrench: FloatArray,
+    f0: float,
+) -> SkillForces:
+    """``forces`` with ``rows`` solved again in the exact friction cone, at the largest margin that holds.
+
+    Each margin of :data:`CONE_MARGINS` in turn (SOCP, Clarabel) gives the rows it solves
+    their forces; rows that no margin solves become unsolved (NaN), so that the plan says no
+    grip balances the load there.
+    """
+    c, residual = forces.c.copy(), forces.residual.copy()
+    c[rows], residual[rows] = np.nan, np.nan
+    left = rows.copy()
+    for margin in CONE_MARGINS:
+        rows_left = np.flatnonzero(left)
+        if rows_left.size == 0:
+            break
+        # Only the samples still unsolved: each is its own problem, and the cone's solver is slow.
+        cone = solve_skill_forces(
+            t[rows_left],
+            phases,
+            points[rows_left],
+            normals[rows_left],
+            tangents[rows_left],
+            [m_ / margin for m_ in mu],
+            wrench[rows_left],
+            f0_n=f0,
+            method=Method.SOCP,
+        )
+        solved = np.isfinite(cone.c[:, :, 0]).all(axis=1, where=active[rows_left])
+        c[rows_left[solved]], residual[rows_left[solved]] = cone.c[solved], cone.residual[solved]
+        left[rows_left[solved]] = False
+    return SkillForces(c, forces.status, residual)
 
 
 def _fewer_unsensed(after: FloatArray, before: FloatArray) -> bool:
@@ -1266,6 +1378,22 @@ def transfer(
         c_all = np.where(short_rows[:, None, None], full.c, forces.c)
         residual = np.where(short_rows, full.residual, forces.residual)
         forces = SkillForces(c_all, forces.status, residual)
+        # The LP's friction box admits a tangential force up to √2 μ c_n at its corners, and the
+        # least-force grip takes them: with the margin halving μ that stays inside the real
+        # cone, without it not (the LEAP's thumb high on the bottle, 1.19-1.41 μ c_n asked).
+        # The demonstrator's own soft pads did what the skill recorded, corners and all.
+        outside = short_rows & _outside_cone(forces.c, active, mu_full) & (hand.kind is not HandKind.HUMAN)
+        if outside.any():
+            asked = np.linalg.norm(forces.c[outside][:, :, 1:], axis=2) / (
+                np.asarray(mu_full) * forces.c[outside][:, :, 0]
+            )
+            notes.append(
+                f"the grip solved in the exact friction cone for {outside.sum() * period:.2f} s "
+                f"(the friction box at the full μ asked up to {np.nanmax(asked):.2f} μ of a contact)"
+            )
+            forces = _exact_cone_forces(
+                forces, outside, active, t, phases, points, normals, tangents, mu_full, wrench, f0
+            )
     no_margin_s = float(short_rows.sum() * period)
     still_short = (active.sum(axis=1) >= 2) & ~np.isfinite(forces.c[:, :, 0]).all(axis=1, where=active)
     if still_short.any():
@@ -1392,6 +1520,9 @@ def transfer(
         no_margin_s,
         tuple(notes),
         keep_support,
-        SUPPORT_FLOOR if mass_ratio <= 1.0 else HEAVY_SUPPORT_FLOOR,
+        SUPPORT_FLOOR
+        if mass_ratio <= 1.0
+        and (hand.kind is HandKind.HUMAN or _thumb_opposed(fingers, active, force, normals, R_t))
+        else HEAVY_SUPPORT_FLOOR,
         rolling if rolling_tips else np.zeros((0, 0), dtype=bool),
     )
