@@ -31,7 +31,22 @@ WIDE_PATCH_MARGIN_M = np.array([0.0016, 0.005])
 across, on the outer texel column (3.8–7.6 mm, its centre 5.7 mm). The world counts a contact's
 force to 9.5 mm across, so the tactile sum still reads all of it; the barycentre reads such a
 contact about 1.5 mm nearer the centre (at 5 N; 0.9 mm at the 5.1 mm `PATCH_MARGIN_M` allows).
-Along, the margin is the room to roll while turning, and stays."""
+Along, the wide rounds allow more (`sensed_along_limit_m`)."""
+SENSED_POINT_ERROR_M = 0.00175
+"""Largest error of the sensed contact point the pads' limits accept [m]: where the simulated pad's
+barycentre, put on the fingertip as the controller puts it (`hands.pad_surface`), lies from the
+true contact, over 2–9 N and four probes (cylinders 45 and 75 mm across lying across the finger,
+one lying along it, a box face; `bench/pad_sensing_error.py`). It is what `PATCH_MARGIN_M`'s corner
+(5.1 mm across, 10.2 mm along) already reads: 1.73 mm, at 9 N."""
+SENSED_ALONG_CENTRE_M = 0.0132
+"""How far along its pad a contact on the pad's centre line may lie in the wide rounds [m]: the
+barycentre reads it within `SENSED_POINT_ERROR_M` (1.47 mm at 9 N; 13.6 mm reads 1.82 mm). The
+margin along was the room to roll while turning; the turn itself is judged in the world (the
+planner's further test), so the limit along is what the pad reads."""
+OFF_SENSING_AREA = "a contact lies off its pad's sensing area"
+"""The name of the limit on where contacts lie on their pads (`sensing_room_m`)."""
+LINK_TOO_NEAR = "a link would touch the object"
+"""The name of the limit `MIN_LINK_CLEARANCE_M`."""
 MAX_GAP_ERROR_M = 0.002
 """Largest difference of a pad's start gap from `GAP_M` where the surface curves under it [m]."""
 MIN_JOINT_MARGIN_RAD = 0.05
@@ -83,6 +98,8 @@ class Assessment:
         violations: each limit's violation by name (0: it holds).
         pinned: index or middle would turn with two in-plane joints within
             `MIN_JOINT_MARGIN_RAD` of their stops (`Tripod.held_pitch_margin_rad`).
+        off_area: the contact farthest beyond its pad's limits, in words (which pad, how
+            far across or along, and the limit there); None when every contact is within.
     """
 
     cost: float
@@ -97,6 +114,56 @@ class Assessment:
     pad_travel_m: float = float("nan")
     violations: dict[str, float] = field(default_factory=dict)
     pinned: bool = False
+    off_area: str | None = None
+
+
+def sensed_along_limit_m(across_m: float) -> float:
+    """How far along its pad a contact may lie in the wide rounds [m], given its offset across [m].
+
+    A straight trade from `SENSED_ALONG_CENTRE_M` on the centre line to `PATCH_MARGIN_M`'s corner
+    (10.2 mm along at 5.1 mm across): a patch near the area's end and side is cut by both, and
+    along that line the simulated pad reads every contact within `SENSED_POINT_ERROR_M`
+    (tests/planning/test_sensing_limits.py). Beyond 5.1 mm across it stays 10.2 mm, the wide
+    rounds' limit before.
+    """
+    half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+    corner = half - PATCH_MARGIN_M
+    slope = (SENSED_ALONG_CENTRE_M - corner[1]) / corner[0]
+    return float(max(corner[1], SENSED_ALONG_CENTRE_M - slope * abs(across_m)))
+
+
+def _off_area_words(tripod: Tripod, room_m: np.ndarray) -> str | None:
+    """The contact farthest beyond its limits (``room_m``, (3, 2) [m]) in words; None if none is."""
+    half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+    beyond = -room_m / half  # as the violation weighs them
+    k, axis = np.unravel_index(int(np.argmax(beyond)), beyond.shape)
+    if beyond[k, axis] <= 0.0:
+        return None
+    contact = tripod.contacts[k]
+    offset = abs(float(contact.pad_offset_m[axis]))
+    limit = offset + float(room_m[k, axis])
+    direction = ("across", "along")[axis]
+    return (
+        f"the {contact.finger.label}'s contact lies {offset * 1000:.1f} mm {direction} its pad, "
+        f"where {limit * 1000:.1f} mm is allowed"
+    )
+
+
+def sensing_room_m(pad_offset_m: np.ndarray, *, wide: bool = False) -> np.ndarray:
+    """What is left, across and along, between a contact and its pad's limits [m].
+
+    Args:
+        pad_offset_m: the contact's offset from the pad's centre, across and along, (2,) [m].
+        wide: the wide rounds' limits (`WIDE_PATCH_MARGIN_M` across, `sensed_along_limit_m`
+            along) instead of `PATCH_MARGIN_M`.
+
+    Returns:
+        (2,) [m]; negative where the contact lies beyond a limit.
+    """
+    room = pad_travel_m(pad_offset_m) - (WIDE_PATCH_MARGIN_M if wide else PATCH_MARGIN_M)
+    if wide:
+        room[1] = sensed_along_limit_m(float(pad_offset_m[0])) - abs(float(pad_offset_m[1]))
+    return room
 
 
 class TripodJudge:
@@ -124,11 +191,12 @@ class TripodJudge:
         self._qpos = ids.object_qpos
         self._fromto = np.zeros(6)
         self._last_placement: tuple[tuple[bytes, ...], _Placement] | None = None
-        self.patch_margin_m = PATCH_MARGIN_M
+        self.wide = False
 
     def widen(self) -> None:
-        """Allow contacts out to `WIDE_PATCH_MARGIN_M` across (the rounds after one with none allowed)."""
-        self.patch_margin_m = WIDE_PATCH_MARGIN_M
+        """Allow contacts out to `WIDE_PATCH_MARGIN_M` across and `sensed_along_limit_m` along (the
+        rounds after one with none allowed)."""
+        self.wide = True
         self._last_placement = None
 
     def clearances(self, tripod: Tripod) -> tuple[float, float]:
@@ -228,19 +296,15 @@ class TripodJudge:
             kept, travel, links, pads = self._last_placement[1]
             return dict(kept), travel, links, pads
         violations: dict[str, float] = {}
-        travel = np.array([pad_travel_m(c.pad_offset_m) - self.patch_margin_m for c in tripod.contacts])
+        travel = np.array([sensing_room_m(c.pad_offset_m, wide=self.wide) for c in tripod.contacts])
         half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
-        violations["a contact lies off its pad's sensing area"] = float(
-            np.sum(np.maximum(0.0, -travel) / half)
-        )
+        violations[OFF_SENSING_AREA] = float(np.sum(np.maximum(0.0, -travel) / half))
         gap_error = max(abs(c.gap_m - GAP_M) for c in tripod.contacts)
         violations["the surface curves away under a pad"] = (
             max(0.0, gap_error - MAX_GAP_ERROR_M) / MAX_GAP_ERROR_M
         )
         links, pads = self.clearances(tripod)
-        violations["a link would touch the object"] = (
-            max(0.0, MIN_LINK_CLEARANCE_M - links) / MIN_LINK_CLEARANCE_M
-        )
+        violations[LINK_TOO_NEAR] = max(0.0, MIN_LINK_CLEARANCE_M - links) / MIN_LINK_CLEARANCE_M
         violations["a pad would touch the object before closing"] = (
             max(0.0, MIN_PAD_CLEARANCE_M - pads) / MIN_PAD_CLEARANCE_M
         )
@@ -273,6 +337,7 @@ class TripodJudge:
                 pads,
                 joint_margin_rad=margin,
                 violations=violations,
+                off_area=_off_area_words(tripod, travel),
             )
         quality = ferrari_canny_l1(self.contacts(tripod, WORST_FRICTION_SCALE))
         violations["no force closure"] = 0.0 if quality.force_closure else 1.0
@@ -307,4 +372,5 @@ class TripodJudge:
             pad_travel_m=smallest_travel,
             violations=violations,
             pinned=tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD,
+            off_area=_off_area_words(tripod, travel),
         )

@@ -1,0 +1,148 @@
+"""The planner's limits on where a contact may lie on its pad, against what the simulated pad reads.
+
+Probes are pressed into the world's pad model at known places and forces; the WTS-FT frame's point
+contact (summed force, barycentre put on the fingertip as the controller puts it) is compared
+with the truth. The limits hold if every contact they allow is read within the error bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dexskill.devices.tactile import TactileFrame
+from dexskill.hands.allegro import PAD_LENGTH_M, PAD_WIDTH_M, pad_surface
+from dexskill.planning import TripodParams, design_tripod
+from dexskill.planning.mechanics import (
+    PATCH_MARGIN_M,
+    SENSED_POINT_ERROR_M,
+    WIDE_PATCH_MARGIN_M,
+    TripodJudge,
+    sensed_along_limit_m,
+    sensing_room_m,
+)
+from dexskill.sim import load_object
+from dexskill.sim.object_geometry import ObjectGeometry
+from dexskill.sim.objects import object_from_dict
+from dexskill.sim.tactile_synthesis import TactileSynthesizer
+
+FORCES_N = (2.0, 5.0, 9.0)
+"""Index and middle regulate near F_d = 5 N; the thumb carries up to about 9 N."""
+
+# (fields, axis): a cylinder lying across the finger (axis 0: the pad's x) or along it (1), or a box
+# face (None). The random family is 45-75 mm across, laid across the fingers.
+_PROBES = (
+    ({"shape": "cylinder", "radius": 0.0225, "height": 0.11}, 0),
+    ({"shape": "cylinder", "radius": 0.0375, "height": 0.11}, 0),
+    ({"shape": "cylinder", "radius": 0.0225, "height": 0.11}, 1),
+    ({"shape": "box", "size": [0.06, 0.06, 0.11]}, None),
+)
+
+
+@pytest.fixture(scope="module")
+def probes() -> list[tuple[TactileSynthesizer, dict[str, object], int | None]]:
+    out = []
+    for fields, axis in _PROBES:
+        spec = object_from_dict({"name": "probe", "mass": 0.15, **fields}, base_dir=Path("."))
+        out.append((TactileSynthesizer(ObjectGeometry.from_spec(spec)), fields, axis))
+    return out
+
+
+def _read(
+    synth: TactileSynthesizer,
+    fields: dict[str, object],
+    axis: int | None,
+    offset_m: np.ndarray,
+    force_n: float,
+) -> tuple[float, float]:
+    """(the tactile sum's error [N], the sensed point's distance from the true contact [m])."""
+    point, normal = pad_surface(offset_m)
+    if axis is None:  # the box's x face is the tangent plane at the contact
+        y = np.array([1.0, 0.0, 0.0]) - normal * normal[0]
+        y /= np.linalg.norm(y)
+        R = np.stack([-normal, y, np.cross(-normal, y)], axis=1)
+        depth = 0.5 * float(fields["size"][0])  # type: ignore[index]
+    else:
+        along_axis = np.eye(3)[axis] - normal * normal[axis]
+        along_axis /= np.linalg.norm(along_axis)
+        R = np.stack([normal, np.cross(along_axis, normal), along_axis], axis=1)
+        depth = float(fields["radius"])  # type: ignore[arg-type]
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, point + depth * normal
+    frame = TactileFrame.from_forces(synth.texel_forces(np.eye(4)[None], T, np.array([force_n]))[0])
+    contact = frame.contact()
+    assert contact is not None
+    read, _ = pad_surface(contact.point_pad[:2])
+    return contact.force_n - force_n, float(np.linalg.norm(read - point))
+
+
+def _worst(probes: list, offset_m: np.ndarray) -> tuple[float, float]:
+    """The largest |sum error| [N] and point error [m] over the probes and `FORCES_N`."""
+    errors = np.array([_read(*probe, offset_m, f) for probe in probes for f in FORCES_N])
+    return float(np.max(np.abs(errors[:, 0]))), float(np.max(errors[:, 1]))
+
+
+def test_the_bound_is_what_the_strict_limits_already_read(probes: list) -> None:
+    """The strict rectangle's corner (5.1 mm across, 10.2 mm along) is read within the bound, and the
+    bound is not slack: that corner reads within 0.1 mm of it."""
+    corner = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M]) - PATCH_MARGIN_M
+    _sum, point = _worst(probes, corner)
+    assert SENSED_POINT_ERROR_M - 1e-4 <= point <= SENSED_POINT_ERROR_M
+
+
+def test_every_contact_the_wide_limits_allow_along_is_read_within_the_bound(probes: list) -> None:
+    """On the wide rounds' limit along, from the centre line to 5.1 mm across, on either side and
+    at either end of the pad, the sensed point lies within `SENSED_POINT_ERROR_M` of the truth; the
+    tactile sum is no worse there than at the pad's centre (what it loses is saturation)."""
+    centre_sum, _ = _worst(probes, np.zeros(2))
+    for across_m in (0.0, 0.001, 0.002, 0.003, 0.004, 0.0051):
+        along_m = sensed_along_limit_m(across_m)
+        for sign_x, sign_y in ((1, 1), (-1, -1)):
+            worst_sum, worst_point = _worst(probes, np.array([sign_x * across_m, sign_y * along_m]))
+            assert worst_point <= SENSED_POINT_ERROR_M, (across_m, along_m, worst_point)
+            assert worst_sum <= centre_sum + 0.05, (across_m, along_m, worst_sum)
+
+
+def test_the_limit_along_is_not_slack(probes: list) -> None:
+    """0.4 mm beyond the limit on the centre line the pad reads the point worse than the bound: a
+    wider limit along would allow contacts the pad misplaces."""
+    _sum, point = _worst(probes, np.array([0.0, sensed_along_limit_m(0.0) + 0.0004]))
+    assert point > SENSED_POINT_ERROR_M
+
+
+def test_the_wide_rounds_keep_every_contact_they_allowed_before() -> None:
+    """The wide rounds' region contains their old rectangle (6.0 mm across, 10.2 mm along) and the
+    strict rounds' limits are unchanged, so no plan that came from either loses its tripod."""
+    half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
+    strict = half - PATCH_MARGIN_M
+    assert np.all(sensing_room_m(strict) == pytest.approx(0.0, abs=1e-12))
+    assert sensing_room_m(np.array([0.0, strict[1] + 1e-4]))[1] < 0.0
+    old_wide = half - WIDE_PATCH_MARGIN_M
+    for across_m in np.linspace(0.0, old_wide[0], 13):
+        assert np.all(sensing_room_m(np.array([across_m, old_wide[1]]), wide=True) >= -1e-12)
+    assert sensing_room_m(np.array([0.0, 0.013]), wide=True)[1] > 0.0  # a thumb 13 mm along: allowed now
+    assert sensing_room_m(np.array([0.0, 0.0136]), wide=True)[1] < 0.0
+
+
+def test_an_assessment_names_the_pad_beyond_its_limits_and_by_how_much() -> None:
+    judge = TripodJudge(load_object("bottle"))
+    tripod = design_tripod(judge.geometry, TripodParams(0.1, 0.0, 0.2, 0.15, 1.15, 0.23, 0.14, -0.008, 0.0))
+    assert not isinstance(tripod, str), tripod
+    assert judge.assess(tripod).off_area is None  # the bottle's placement: every contact within
+    # The thumb's contact moved 14.6 mm along its pad, index's 5.5 mm across: the thumb is farther
+    # beyond its limit (in shares of the half-sizes the violation weighs), so it is the one named.
+    moved = list(tripod.contacts)
+    moved[0] = dataclasses.replace(moved[0], pad_offset_m=np.array([0.0055, 0.0]))
+    moved[2] = dataclasses.replace(moved[2], pad_offset_m=np.array([-0.0006, -0.0146]))
+    far = dataclasses.replace(tripod, contacts=tuple(moved))
+    judge = TripodJudge(judge.spec)  # a fresh one: a judge keeps its last placement by joints and points
+    strict = judge.assess(far)
+    assert strict.off_area == "the thumb's contact lies 14.6 mm along its pad, where 10.2 mm is allowed"
+    judge.widen()
+    limit_mm = sensed_along_limit_m(-0.0006) * 1000
+    assert judge.assess(far).off_area == (
+        f"the thumb's contact lies 14.6 mm along its pad, where {limit_mm:.1f} mm is allowed"
+    )
