@@ -72,6 +72,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ids", default="8,10,12,14,16")
     parser.add_argument("--trials", type=int, default=4, help="distinct allowed tripods held per round")
+    parser.add_argument(
+        "--plan-seed", type=int, default=0, help="the planner's own seed (plan_grasp's, 0 by default)"
+    )
     args = parser.parse_args()
     ids = [int(i) for i in args.ids.split(",")]
     specs = random_objects(max(ids) + 1, args.seed)
@@ -95,6 +98,8 @@ def main() -> None:
         tried: list[tuple[float, object, object]] = []
         any_allowed = False  # as the planner: wide rounds when its rounds allowed none or held none
         any_held = False
+        earlier: list = []  # the first rounds' designs, judged again when the limits widen
+        rejudged: list = []
         for round_ in range(planner.ROUNDS + planner.WIDE_ROUNDS):
             wide = round_ >= planner.ROUNDS
             if round_ == planner.ROUNDS:
@@ -102,13 +107,27 @@ def main() -> None:
                     break
                 if not any_allowed:
                     judge.widen()
+                    rejudged = planner._rejudge(judge, earlier)
+                    print(
+                        f"  the first rounds' designs judged again: {len(rejudged)}, allowed now "
+                        f"{sum(a.violation == 0.0 for _c, _t, a in rejudged)}"
+                    )
             bounds = planner._bounds(spec, geometry, wide=wide)
-            search = planner._search(judge, *bounds, args.seed + round_ % planner.ROUNDS)
-            ranked = sorted(search.seen, key=lambda item: item[0])
+            # The planner's rounds draw from its own seed, whichever family the object is of.
+            search = planner._search(judge, *bounds, args.plan_seed + round_ % planner.ROUNDS)
+            if not wide:
+                earlier.extend(item[1] for item in search.seen)
+            ranked = sorted(search.seen + rejudged, key=lambda item: item[0])
+            rejudged = []
             allowed = [it for it in ranked if it[2].violation == 0.0]
             any_allowed = any_allowed or bool(allowed)
             fresh = planner._distinct(allowed, span, tried)  # type: ignore[arg-type]
             print(f"  round {round_ + 1}: {len(fresh)} distinct allowed tripods")
+            if not allowed and ranked:  # what keeps the nearest designs out
+                for _cost, tripod, a in ranked[:3]:
+                    offsets = [np.round(c.pad_offset_m * 1000, 1).tolist() for c in tripod.contacts]
+                    broken = ", ".join(f"{k} {v:.2f}" for k, v in a.violations.items() if v > 0.0)
+                    print(f"    best: cost {a.cost:.2f}, pad offsets I/M/T {offsets} mm; {broken}")
             for _cost, tripod, a in fresh[: args.trials]:
                 tried.append((_cost, tripod, a))
                 result = hold_trial(spec, planner._setup(tripod), hold_s=1.0)

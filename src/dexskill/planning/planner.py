@@ -22,8 +22,11 @@ from dexskill.core.errors import ConfigError, DexskillError
 from dexskill.core.io import atomic_write_text
 from dexskill.planning.mechanics import (
     FAR_FROM_ALLOWED,
+    LINK_TOO_NEAR,
     MASS_SCALES,
     MAX_THUMB_FORCE_N,
+    MIN_LINK_CLEARANCE_M,
+    OFF_SENSING_AREA,
     WORST_FRICTION_SCALE,
     Assessment,
     TripodJudge,
@@ -141,6 +144,19 @@ def _infeasible_reason(best: Assessment, spec: ObjectSpec, force_n: float) -> st
         )
     if best.violations.get("no force closure", 0.0) > 0.0:
         return "no force-closure tripod: the reachable contacts cannot resist every wrench"
+    # Which pad or link, and how far: of the nearest tripod the search found, not a bound on all.
+    found = []
+    if best.violations.get(LINK_TOO_NEAR, 0.0) > 0.0:
+        found.append(
+            f"a link comes within {best.clearance_m * 1000:.1f} mm of the object, where "
+            f"{MIN_LINK_CLEARANCE_M * 1000:.0f} mm is kept"
+        )
+    if best.violations.get(OFF_SENSING_AREA, 0.0) > 0.0 and best.off_area is not None:
+        found.append(best.off_area)
+    if best.reason in (LINK_TOO_NEAR, OFF_SENSING_AREA) and found:
+        return (
+            f"no tripod the hand can form holds it ({best.reason}: in the nearest found, {'; '.join(found)})"
+        )
     return f"no tripod the hand can form holds it ({best.reason})"
 
 
@@ -269,6 +285,8 @@ def _plan(
     held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
+    earlier: list[Tripod] = []  # the first rounds' designs, judged again if the limits widen
+    rejudged: list[tuple[float, Tripod, Assessment]] = []
     round_ = 0
     while round_ < ROUNDS + WIDE_ROUNDS:
         wide = round_ >= ROUNDS
@@ -285,11 +303,15 @@ def _plan(
                 say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
                 judge.widen()
                 best = None  # judged by the wider limits from here
+                rejudged = _rejudge(judge, earlier)
         budget = trials + (WIDE_TRIALS if wide else 0)
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         # The wide rounds draw the seeds of the first rounds again, in their larger space.
         search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
-        ranked = sorted(search.seen, key=lambda item: item[0])
+        if not wide:
+            earlier.extend(item[1] for item in search.seen)
+        ranked = sorted(search.seen + rejudged, key=lambda item: item[0])
+        rejudged = []
         if ranked and (best is None or ranked[0][2].cost < best.cost):
             best = ranked[0][2]
         # A tripod whose finger would turn on two joint stops is tried after the others.
@@ -343,6 +365,21 @@ def _plan(
         statics_floor_n=assessment.statics_floor_n,
         thumb_force_n=assessment.thumb_force_n,
     )
+
+
+def _rejudge(judge: TripodJudge, tripods: list[Tripod]) -> list[tuple[float, Tripod, Assessment]]:
+    """``tripods`` assessed by ``judge``'s limits now, each with its cost; those whose room to close
+    and turn was never solved (their placement was far from allowed) are left out.
+
+    The wide rounds' limits allow what the first rounds' did and more, so a design those rounds
+    made may be allowed now (random object 14 of seed 1: the thumb 10.2 mm along its pad).
+    """
+    out = []
+    for tripod in tripods:
+        if tripod.q_reach.shape[0] > 1:
+            assessment = judge.assess(tripod)
+            out.append((assessment.cost, tripod, assessment))
+    return out
 
 
 def _setup(tripod: Tripod) -> GraspSetup:
