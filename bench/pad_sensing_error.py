@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import object_from_dict
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
 
-PROBES = {
+PROBES: dict[str, tuple[dict[str, Any], int]] = {
     # The random family is 45-75 mm across; a tripod lays its axis across the fingers.
     "cylinder 45 mm axis across": ({"shape": "cylinder", "radius": 0.0225, "height": 0.11}, 0),
     "cylinder 75 mm axis across": ({"shape": "cylinder", "radius": 0.0375, "height": 0.11}, 0),
@@ -65,7 +66,7 @@ def probe_synth(name: str) -> tuple[TactileSynthesizer, int, float]:
     """The synthesizer, the probe's kind and its size [m] for a `PROBES` name."""
     fields, kind = PROBES[name]
     spec = object_from_dict({"name": "probe", "mass": 0.15, **fields}, base_dir=Path("."))
-    size = float(fields["radius"]) if kind != 2 else 0.5 * float(fields["size"][0])  # type: ignore[index]
+    size = float(fields["radius"]) if kind != 2 else 0.5 * float(fields["size"][0])
     return TactileSynthesizer(ObjectGeometry.from_spec(spec)), kind, size
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from dexskill.planning.mechanics import (
     SENSED_POINT_ERROR_M,
     WIDE_PATCH_MARGIN_M,
     TripodJudge,
+    read_room_m,
     sensed_along_limit_m,
     sensing_room_m,
 )
@@ -34,7 +36,8 @@ FORCES_N = (2.0, 5.0, 9.0)
 
 # (fields, axis): a cylinder lying across the finger (axis 0: the pad's x) or along it (1), or a box
 # face (None). The random family is 45-75 mm across, laid across the fingers.
-_PROBES = (
+_Probe = tuple[TactileSynthesizer, dict[str, Any], int | None]
+_PROBES: tuple[tuple[dict[str, Any], int | None], ...] = (
     ({"shape": "cylinder", "radius": 0.0225, "height": 0.11}, 0),
     ({"shape": "cylinder", "radius": 0.0375, "height": 0.11}, 0),
     ({"shape": "cylinder", "radius": 0.0225, "height": 0.11}, 1),
@@ -43,8 +46,8 @@ _PROBES = (
 
 
 @pytest.fixture(scope="module")
-def probes() -> list[tuple[TactileSynthesizer, dict[str, object], int | None]]:
-    out = []
+def probes() -> list[_Probe]:
+    out: list[_Probe] = []
     for fields, axis in _PROBES:
         spec = object_from_dict({"name": "probe", "mass": 0.15, **fields}, base_dir=Path("."))
         out.append((TactileSynthesizer(ObjectGeometry.from_spec(spec)), fields, axis))
@@ -53,7 +56,7 @@ def probes() -> list[tuple[TactileSynthesizer, dict[str, object], int | None]]:
 
 def _read(
     synth: TactileSynthesizer,
-    fields: dict[str, object],
+    fields: dict[str, Any],
     axis: int | None,
     offset_m: np.ndarray,
     force_n: float,
@@ -64,12 +67,12 @@ def _read(
         y = np.array([1.0, 0.0, 0.0]) - normal * normal[0]
         y /= np.linalg.norm(y)
         R = np.stack([-normal, y, np.cross(-normal, y)], axis=1)
-        depth = 0.5 * float(fields["size"][0])  # type: ignore[index]
+        depth = 0.5 * float(fields["size"][0])
     else:
         along_axis = np.eye(3)[axis] - normal * normal[axis]
         along_axis /= np.linalg.norm(along_axis)
         R = np.stack([normal, np.cross(along_axis, normal), along_axis], axis=1)
-        depth = float(fields["radius"])  # type: ignore[arg-type]
+        depth = float(fields["radius"])
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, point + depth * normal
     frame = TactileFrame.from_forces(synth.texel_forces(np.eye(4)[None], T, np.array([force_n]))[0])
@@ -79,13 +82,13 @@ def _read(
     return contact.force_n - force_n, float(np.linalg.norm(read - point))
 
 
-def _worst(probes: list, offset_m: np.ndarray) -> tuple[float, float]:
+def _worst(probes: list[_Probe], offset_m: np.ndarray) -> tuple[float, float]:
     """The largest |sum error| [N] and point error [m] over the probes and `FORCES_N`."""
-    errors = np.array([_read(*probe, offset_m, f) for probe in probes for f in FORCES_N])
+    errors = np.array([_read(s, fields, axis, offset_m, f) for s, fields, axis in probes for f in FORCES_N])
     return float(np.max(np.abs(errors[:, 0]))), float(np.max(errors[:, 1]))
 
 
-def test_the_bound_is_what_the_strict_limits_already_read(probes: list) -> None:
+def test_the_bound_is_what_the_strict_limits_already_read(probes: list[_Probe]) -> None:
     """The strict rectangle's corner (5.1 mm across, 10.2 mm along) is read within the bound, and the
     bound is not slack: that corner reads within 0.1 mm of it."""
     corner = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M]) - PATCH_MARGIN_M
@@ -93,7 +96,7 @@ def test_the_bound_is_what_the_strict_limits_already_read(probes: list) -> None:
     assert SENSED_POINT_ERROR_M - 1e-4 <= point <= SENSED_POINT_ERROR_M
 
 
-def test_every_contact_the_wide_limits_allow_along_is_read_within_the_bound(probes: list) -> None:
+def test_every_contact_the_wide_limits_allow_along_is_read_within_the_bound(probes: list[_Probe]) -> None:
     """On the wide rounds' limit along, from the centre line to 5.1 mm across, on either side and
     at either end of the pad, the sensed point lies within `SENSED_POINT_ERROR_M` of the truth; the
     tactile sum is no worse there than at the pad's centre (what it loses is saturation)."""
@@ -106,25 +109,26 @@ def test_every_contact_the_wide_limits_allow_along_is_read_within_the_bound(prob
             assert worst_sum <= centre_sum + 0.05, (across_m, along_m, worst_sum)
 
 
-def test_the_limit_along_is_not_slack(probes: list) -> None:
+def test_the_limit_along_is_not_slack(probes: list[_Probe]) -> None:
     """0.4 mm beyond the limit on the centre line the pad reads the point worse than the bound: a
     wider limit along would allow contacts the pad misplaces."""
     _sum, point = _worst(probes, np.array([0.0, sensed_along_limit_m(0.0) + 0.0004]))
     assert point > SENSED_POINT_ERROR_M
 
 
-def test_the_wide_rounds_keep_every_contact_they_allowed_before() -> None:
-    """The wide rounds' region contains their old rectangle (6.0 mm across, 10.2 mm along) and the
-    strict rounds' limits are unchanged, so no plan that came from either loses its tripod."""
+def test_what_the_pad_reads_contains_every_contact_the_wide_rounds_allow() -> None:
+    """`read_room_m` contains the wide rounds' rectangle (6.0 mm across, 10.2 mm along) and reaches
+    further along only: a tripod it marks `read_along` is one the margin alone rejected."""
     half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
     strict = half - PATCH_MARGIN_M
     assert np.all(sensing_room_m(strict) == pytest.approx(0.0, abs=1e-12))
-    assert sensing_room_m(np.array([0.0, strict[1] + 1e-4]))[1] < 0.0
-    old_wide = half - WIDE_PATCH_MARGIN_M
-    for across_m in np.linspace(0.0, old_wide[0], 13):
-        assert np.all(sensing_room_m(np.array([across_m, old_wide[1]]), wide=True) >= -1e-12)
-    assert sensing_room_m(np.array([0.0, 0.013]), wide=True)[1] > 0.0  # a thumb 13 mm along: allowed now
-    assert sensing_room_m(np.array([0.0, 0.0136]), wide=True)[1] < 0.0
+    wide = half - WIDE_PATCH_MARGIN_M
+    for across_m in np.linspace(0.0, wide[0], 13):
+        assert np.all(read_room_m(np.array([across_m, wide[1]])) >= -1e-12)
+        assert read_room_m(np.array([across_m, 0.0]))[0] == pytest.approx(wide[0] - across_m)
+    assert read_room_m(np.array([wide[0] + 1e-4, 0.0]))[0] < 0.0
+    assert read_room_m(np.array([0.0, 0.013]))[1] > 0.0  # a thumb 13 mm along is read
+    assert read_room_m(np.array([0.0, 0.0136]))[1] < 0.0
 
 
 def test_an_assessment_names_the_pad_beyond_its_limits_and_by_how_much() -> None:
@@ -138,11 +142,17 @@ def test_an_assessment_names_the_pad_beyond_its_limits_and_by_how_much() -> None
     moved[0] = dataclasses.replace(moved[0], pad_offset_m=np.array([0.0055, 0.0]))
     moved[2] = dataclasses.replace(moved[2], pad_offset_m=np.array([-0.0006, -0.0146]))
     far = dataclasses.replace(tripod, contacts=tuple(moved))
-    judge = TripodJudge(judge.spec)  # a fresh one: a judge keeps its last placement by joints and points
     strict = judge.assess(far)
     assert strict.off_area == "the thumb's contact lies 14.6 mm along its pad, where 10.2 mm is allowed"
     judge.widen()
     limit_mm = sensed_along_limit_m(-0.0006) * 1000
-    assert judge.assess(far).off_area == (
-        f"the thumb's contact lies 14.6 mm along its pad, where {limit_mm:.1f} mm is allowed"
+    wide = judge.assess(far)
+    assert (
+        wide.off_area == f"the thumb's contact lies 14.6 mm along its pad, where {limit_mm:.1f} mm is allowed"
     )
+    assert not strict.read_along and not wide.read_along
+    # Only 12.0 mm along: beyond the margin (a violation still), within what the pad reads.
+    moved[2] = dataclasses.replace(moved[2], pad_offset_m=np.array([-0.0006, -0.012]))
+    near = judge.assess(dataclasses.replace(tripod, contacts=tuple(moved)))
+    assert near.violation > 0.0 and near.read_along and near.off_area is not None
+    assert "10.2 mm is allowed" in near.off_area

@@ -31,7 +31,7 @@ WIDE_PATCH_MARGIN_M = np.array([0.0016, 0.005])
 across, on the outer texel column (3.8–7.6 mm, its centre 5.7 mm). The world counts a contact's
 force to 9.5 mm across, so the tactile sum still reads all of it; the barycentre reads such a
 contact about 1.5 mm nearer the centre (at 5 N; 0.9 mm at the 5.1 mm `PATCH_MARGIN_M` allows).
-Along, the wide rounds allow more (`sensed_along_limit_m`)."""
+Along, the margin stays; `read_room_m` says how far the pad still reads a contact."""
 SENSED_POINT_ERROR_M = 0.00175
 """Largest error of the sensed contact point the pads' limits accept [m]: where the simulated pad's
 barycentre, put on the fingertip as the controller puts it (`hands.pad_surface`), lies from the
@@ -41,8 +41,9 @@ one lying along it, a box face; `bench/pad_sensing_error.py`). It is what `PATCH
 SENSED_ALONG_CENTRE_M = 0.0132
 """How far along its pad a contact on the pad's centre line may lie in the wide rounds [m]: the
 barycentre reads it within `SENSED_POINT_ERROR_M` (1.47 mm at 9 N; 13.6 mm reads 1.82 mm). The
-margin along was the room to roll while turning; the turn itself is judged in the world (the
-planner's further test), so the limit along is what the pad reads."""
+margin along (`PATCH_MARGIN_M`) is the room to roll while turning; a tripod with a contact beyond
+it but within this is tried only after every tripod within it (`Assessment.read_along`), and the
+turn itself is judged in the world (the planner's further test)."""
 OFF_SENSING_AREA = "a contact lies off its pad's sensing area"
 """The name of the limit on where contacts lie on their pads (`sensing_room_m`)."""
 LINK_TOO_NEAR = "a link would touch the object"
@@ -99,7 +100,10 @@ class Assessment:
         pinned: index or middle would turn with two in-plane joints within
             `MIN_JOINT_MARGIN_RAD` of their stops (`Tripod.held_pitch_margin_rad`).
         off_area: the contact farthest beyond its pad's limits, in words (which pad, how
-            far across or along, and the limit there); None when every contact is within.
+            far across or along, and the limit there; in the wide rounds the limits of
+            `read_room_m` where a contact lies beyond them); None when every contact is within.
+        read_along: in the wide rounds, every limit holds but that some contact lies further
+            along its pad than the margin allows and within `read_room_m`.
     """
 
     cost: float
@@ -115,16 +119,17 @@ class Assessment:
     violations: dict[str, float] = field(default_factory=dict)
     pinned: bool = False
     off_area: str | None = None
+    read_along: bool = False
 
 
 def sensed_along_limit_m(across_m: float) -> float:
-    """How far along its pad a contact may lie in the wide rounds [m], given its offset across [m].
+    """How far along its pad a contact may lie and be read well enough [m], given its offset across [m].
 
     A straight trade from `SENSED_ALONG_CENTRE_M` on the centre line to `PATCH_MARGIN_M`'s corner
     (10.2 mm along at 5.1 mm across): a patch near the area's end and side is cut by both, and
     along that line the simulated pad reads every contact within `SENSED_POINT_ERROR_M`
-    (tests/planning/test_sensing_limits.py). Beyond 5.1 mm across it stays 10.2 mm, the wide
-    rounds' limit before.
+    (tests/planning/test_sensing_limits.py). Beyond 5.1 mm across it stays 10.2 mm, where the
+    wide rounds allowed contacts before.
     """
     half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
     corner = half - PATCH_MARGIN_M
@@ -154,15 +159,26 @@ def sensing_room_m(pad_offset_m: np.ndarray, *, wide: bool = False) -> np.ndarra
 
     Args:
         pad_offset_m: the contact's offset from the pad's centre, across and along, (2,) [m].
-        wide: the wide rounds' limits (`WIDE_PATCH_MARGIN_M` across, `sensed_along_limit_m`
-            along) instead of `PATCH_MARGIN_M`.
+        wide: the wide rounds' margin across (`WIDE_PATCH_MARGIN_M`) instead of `PATCH_MARGIN_M`.
 
     Returns:
         (2,) [m]; negative where the contact lies beyond a limit.
     """
-    room = pad_travel_m(pad_offset_m) - (WIDE_PATCH_MARGIN_M if wide else PATCH_MARGIN_M)
-    if wide:
-        room[1] = sensed_along_limit_m(float(pad_offset_m[0])) - abs(float(pad_offset_m[1]))
+    return pad_travel_m(pad_offset_m) - (WIDE_PATCH_MARGIN_M if wide else PATCH_MARGIN_M)
+
+
+def read_room_m(pad_offset_m: np.ndarray) -> np.ndarray:
+    """What is left between a contact and where the pad still reads it well enough [m]: the wide
+    rounds' limit across, `sensed_along_limit_m` along.
+
+    Args:
+        pad_offset_m: the contact's offset from the pad's centre, across and along, (2,) [m].
+
+    Returns:
+        (2,) [m]; negative where the contact lies beyond a limit.
+    """
+    room = sensing_room_m(pad_offset_m, wide=True)
+    room[1] = sensed_along_limit_m(float(pad_offset_m[0])) - abs(float(pad_offset_m[1]))
     return room
 
 
@@ -194,8 +210,9 @@ class TripodJudge:
         self.wide = False
 
     def widen(self) -> None:
-        """Allow contacts out to `WIDE_PATCH_MARGIN_M` across and `sensed_along_limit_m` along (the
-        rounds after one with none allowed)."""
+        """Allow contacts out to `WIDE_PATCH_MARGIN_M` across (the rounds after one with none
+        allowed), and mark a tripod allowed but for contacts within `read_room_m` along as
+        `Assessment.read_along`."""
         self.wide = True
         self._last_placement = None
 
@@ -286,11 +303,13 @@ class TripodJudge:
         The last answer is kept: the planner asks of the placed tripod and then assesses it.
         """
         points = np.array([c.point_palm for c in tripod.contacts])
+        offsets = np.array([c.pad_offset_m for c in tripod.contacts])
         key = (
             tripod.q.tobytes(),
             tripod.object_pos.tobytes(),
             tripod.object_quat.tobytes(),
             points.tobytes(),
+            offsets.tobytes(),
         )
         if self._last_placement is not None and self._last_placement[0] == key:
             kept, travel, links, pads = self._last_placement[1]
@@ -323,6 +342,9 @@ class TripodJudge:
         if isinstance(tripod, str):
             return Assessment(cost=1e3, violation=1e3, reason=tripod)
         violations, travel, links, pads = self._placement(tripod)
+        # Where a contact lies beyond the pad's reading too, the reason names that limit.
+        read = np.array([read_room_m(c.pad_offset_m) for c in tripod.contacts]) if self.wide else travel
+        off_area = _off_area_words(tripod, read) or _off_area_words(tripod, travel)
         q = tripod.q_reach[:, MOVING_JOINTS]
         margin = float(np.min(np.minimum(q - LOWER_LIMITS[MOVING_JOINTS], UPPER_LIMITS[MOVING_JOINTS] - q)))
         half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
@@ -337,7 +359,7 @@ class TripodJudge:
                 pads,
                 joint_margin_rad=margin,
                 violations=violations,
-                off_area=_off_area_words(tripod, travel),
+                off_area=off_area,
             )
         quality = ferrari_canny_l1(self.contacts(tripod, WORST_FRICTION_SCALE))
         violations["no force closure"] = 0.0 if quality.force_closure else 1.0
@@ -348,6 +370,14 @@ class TripodJudge:
         )
         violation = sum(violations.values())
         worst = max(violations, key=lambda k: violations[k])
+        # Allowed but for contacts along their pads that the pad still reads (the search's cost is
+        # unchanged by it: such tripods are tried after every allowed one, `plan_grasp`).
+        read_along = (
+            self.wide
+            and violations[OFF_SENSING_AREA] > 0.0
+            and bool(np.all(read >= 0.0))
+            and all(v == 0.0 for k, v in violations.items() if k != OFF_SENSING_AREA)
+        )
         smallest_travel = float(travel.min())
         offsets = np.array([c.pad_offset_m for c in tripod.contacts])
         cost = (
@@ -372,5 +402,6 @@ class TripodJudge:
             pad_travel_m=smallest_travel,
             violations=violations,
             pinned=tripod.held_pitch_margin_rad < MIN_JOINT_MARGIN_RAD,
-            off_area=_off_area_words(tripod, travel),
+            off_area=off_area,
+            read_along=read_along,
         )

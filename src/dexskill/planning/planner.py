@@ -286,7 +286,10 @@ def _plan(
     best: Assessment | None = None
     chosen = None
     earlier: list[Tripod] = []  # the first rounds' designs, judged again if the limits widen
-    rejudged: list[tuple[float, Tripod, Assessment]] = []
+    # Tried only after every round: the wide rounds' tripods allowed but for a contact further along
+    # its pad than the margin and still read (`Assessment.read_along`), and the first rounds' designs
+    # that the widened limits allow. Every object planned before keeps its plan.
+    later: list[tuple[float, Tripod, Assessment]] = []
     round_ = 0
     while round_ < ROUNDS + WIDE_ROUNDS:
         wide = round_ >= ROUNDS
@@ -303,15 +306,15 @@ def _plan(
                 say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
                 judge.widen()
                 best = None  # judged by the wider limits from here
-                rejudged = _rejudge(judge, earlier)
+                later.extend(_rejudge(judge, earlier))
         budget = trials + (WIDE_TRIALS if wide else 0)
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         # The wide rounds draw the seeds of the first rounds again, in their larger space.
         search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
         if not wide:
             earlier.extend(item[1] for item in search.seen)
-        ranked = sorted(search.seen + rejudged, key=lambda item: item[0])
-        rejudged = []
+        ranked = sorted(search.seen, key=lambda item: item[0])
+        later.extend(item for item in ranked if item[2].read_along)
         if ranked and (best is None or ranked[0][2].cost < best.cost):
             best = ranked[0][2]
         # A tripod whose finger would turn on two joint stops is tried after the others.
@@ -346,6 +349,21 @@ def _plan(
             break
         # The first rounds' trials spent and none held: on to the wide rounds.
         round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
+    if chosen is None and trials > 0:
+        for item in _distinct(sorted(later, key=lambda item: item[0]), span, tried)[:WIDE_TRIALS]:
+            say(f"trying tripod {len(tried) + 1}, a contact further along its pad, in the simulated world")
+            tried.append(item)
+            setup = _setup(item[1])
+            if not _holds(spec, setup, force_n, SHORT_HOLD_TRIAL_S if accept is not None else HOLD_TRIAL_S):
+                continue
+            if accept is None:
+                chosen = item
+                break
+            if not _accepted(accept, setup, say):
+                held.append(item)  # after those held before: the first of them stays the plan
+            elif _holds(spec, setup, force_n):
+                chosen = item
+                break
     if chosen is None:  # none passed the further test: the first tried that holds the full trial
         chosen = next((item for item in held if _holds(spec, _setup(item[1]), force_n)), None)
     if chosen is None:
@@ -368,17 +386,19 @@ def _plan(
 
 
 def _rejudge(judge: TripodJudge, tripods: list[Tripod]) -> list[tuple[float, Tripod, Assessment]]:
-    """``tripods`` assessed by ``judge``'s limits now, each with its cost; those whose room to close
-    and turn was never solved (their placement was far from allowed) are left out.
+    """Those of ``tripods`` that ``judge``'s limits allow now (or allow but for a contact along its
+    pad that it still reads: `Assessment.read_along`), each with its cost. A design whose room to
+    close and turn was never solved (its placement was far from allowed) is left out.
 
     The wide rounds' limits allow what the first rounds' did and more, so a design those rounds
-    made may be allowed now (random object 14 of seed 1: the thumb 10.2 mm along its pad).
+    made may be allowed now.
     """
     out = []
     for tripod in tripods:
         if tripod.q_reach.shape[0] > 1:
             assessment = judge.assess(tripod)
-            out.append((assessment.cost, tripod, assessment))
+            if assessment.violation == 0.0 or assessment.read_along:
+                out.append((assessment.cost, tripod, assessment))
     return out
 
 
