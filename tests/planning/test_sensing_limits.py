@@ -16,7 +16,7 @@ import pytest
 
 from dexskill.devices.tactile import TactileFrame
 from dexskill.hands.allegro import PAD_LENGTH_M, PAD_WIDTH_M, pad_surface
-from dexskill.planning import TripodParams, design_tripod
+from dexskill.planning import GraspSetup, TripodParams, design_tripod, hold_trial
 from dexskill.planning.mechanics import (
     PATCH_MARGIN_M,
     SENSED_POINT_ERROR_M,
@@ -29,6 +29,7 @@ from dexskill.planning.mechanics import (
 from dexskill.sim import load_object
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import object_from_dict
+from dexskill.sim.random_objects import random_objects
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
 
 FORCES_N = (2.0, 5.0, 9.0)
@@ -156,3 +157,31 @@ def test_an_assessment_names_the_pad_beyond_its_limits_and_by_how_much() -> None
     near = judge.assess(dataclasses.replace(tripod, contacts=tuple(moved)))
     assert near.violation > 0.0 and near.read_along and near.off_area is not None
     assert "10.2 mm is allowed" in near.off_area
+
+
+# Random object 20 of seed 0 (a mesh 47 mm across, friction 0.73) had no plan through version 10:
+# its first rounds allowed no tripod and its wide rounds none either. Version 11 plans it with this
+# design of its first rounds, judged again by the wide limits: the middle 5.8 mm across its pad (the
+# wide rounds allow 6.0), the thumb 10.3 mm along (0.1 mm beyond the margin, within what the pad
+# reads). It holds; it does not turn (the rotation run loses it after 8.5°).
+MESH_20_PARAMS = [
+    *(0.0990051666543755, -0.0016655168525523904, 0.1710496322237967, 0.15392645899316548),
+    *(1.2357471923508765, 0.19335785620329093, -0.11650357923601229, -0.009313563969890047),
+    *(5.929805413068088, 0.0, 0.0, 1.396),
+]
+
+
+def test_an_object_whose_thumb_lies_just_beyond_the_margin_along_is_held() -> None:
+    spec = random_objects(21, 0)[20]
+    judge = TripodJudge(spec)
+    tripod = design_tripod(judge.geometry, TripodParams.from_vector(np.array(MESH_20_PARAMS)))
+    assert not isinstance(tripod, str), tripod
+    assert judge.assess(tripod).violation > 0.0  # the first rounds' limits reject it
+    judge.widen()
+    wide = judge.assess(tripod)
+    assert wide.violation > 0.0 and wide.read_along  # only the margin along: tried after all others
+    thumb_along_m = abs(float(tripod.contacts[2].pad_offset_m[1]))
+    assert 0.0102 < thumb_along_m <= sensed_along_limit_m(float(tripod.contacts[2].pad_offset_m[0]))
+    setup = GraspSetup(tripod.q, tripod.object_pos, tripod.object_quat, thumb_along_pad=True)
+    held = hold_trial(spec, setup, hold_s=3.0)
+    assert held and held.hold_slip_m <= 1e-3
