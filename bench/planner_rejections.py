@@ -7,7 +7,9 @@ out of reach, no room to close or turn, a ray off the object) or, for a designed
 tripod, each limit of `TripodJudge.assess` it breaks (a tripod may break several), and of
 the designs with every contact on its sensing area how many had their force closure judged
 and had it (whether the hand, not the search, is the limit). The rounds follow the planner's:
-wide ones when the first allowed no tripod or none of those tried held the object.
+wide ones when the first allowed no tripod or none of those tried held the object, and after
+them the tripods allowed but for the margin along (`Assessment.read_along`, and the first
+rounds' designs judged again).
 Then the first ``--trials`` distinct allowed tripods of each round are held 1 s in the
 simulated world (`hold_trial`), with their ε, statics floor and pad offsets.
 A diagnostic, not a benchmark: it reads the planner's private search.
@@ -99,7 +101,7 @@ def main() -> None:
         any_allowed = False  # as the planner: wide rounds when its rounds allowed none or held none
         any_held = False
         earlier: list = []  # the first rounds' designs, judged again when the limits widen
-        rejudged: list = []
+        later: list = []  # as the planner's: tried after every round
         for round_ in range(planner.ROUNDS + planner.WIDE_ROUNDS):
             wide = round_ >= planner.ROUNDS
             if round_ == planner.ROUNDS:
@@ -107,18 +109,17 @@ def main() -> None:
                     break
                 if not any_allowed:
                     judge.widen()
-                    rejudged = planner._rejudge(judge, earlier)
+                    later.extend(planner._rejudge(judge, earlier))
                     print(
-                        f"  the first rounds' designs judged again: {len(rejudged)}, allowed now "
-                        f"{sum(a.violation == 0.0 for _c, _t, a in rejudged)}"
+                        f"  the first rounds' designs the wide limits allow (or the pad reads): {len(later)}"
                     )
             bounds = planner._bounds(spec, geometry, wide=wide)
             # The planner's rounds draw from its own seed, whichever family the object is of.
             search = planner._search(judge, *bounds, args.plan_seed + round_ % planner.ROUNDS)
             if not wide:
                 earlier.extend(item[1] for item in search.seen)
-            ranked = sorted(search.seen + rejudged, key=lambda item: item[0])
-            rejudged = []
+            ranked = sorted(search.seen, key=lambda item: item[0])
+            later.extend(item for item in ranked if item[2].read_along)
             allowed = [it for it in ranked if it[2].violation == 0.0]
             any_allowed = any_allowed or bool(allowed)
             fresh = planner._distinct(allowed, span, tried)  # type: ignore[arg-type]
@@ -138,6 +139,14 @@ def main() -> None:
                     f"{result.slip_m * 1000:.1f} mm from the release; {result.reason}); "
                     f"ε {a.epsilon:.3f}, floor {a.statics_floor_n:.2f} N, pad offsets I/M/T {offsets} mm"
                 )
+        if not any_held and later:
+            fresh = planner._distinct(sorted(later, key=lambda item: item[0]), span, tried)  # type: ignore[arg-type]
+            print(f"  after the rounds: {len(fresh)} distinct tripods, tried as the planner tries them")
+            for _cost, tripod, a in fresh[: args.trials]:
+                tried.append((_cost, tripod, a))
+                result = hold_trial(spec, planner._setup(tripod), hold_s=1.0)
+                offsets = [np.round(c.pad_offset_m * 1000, 1).tolist() for c in tripod.contacts]
+                print(f"    held 1 s: {result.held} ({result.reason}); pad offsets I/M/T {offsets} mm")
         for name, count in sorted(_Tally.counts.items(), key=lambda kv: -kv[1]):
             print(f"  {count:5d}  {name}")
 
