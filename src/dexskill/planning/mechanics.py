@@ -39,7 +39,7 @@ true contact, over 2–9 N and four probes (cylinders 45 and 75 mm across lying 
 one lying along it, a box face; `bench/pad_sensing_error.py`). It is what `PATCH_MARGIN_M`'s corner
 (5.1 mm across, 10.2 mm along) already reads: 1.73 mm, at 9 N."""
 SENSED_ALONG_CENTRE_M = 0.0132
-"""How far along its pad a contact on the pad's centre line may lie in the wide rounds [m]: the
+"""How far along its pad a contact on the pad's centre line may lie and be read [m]: the
 barycentre reads it within `SENSED_POINT_ERROR_M` (1.47 mm at 9 N; 13.6 mm reads 1.82 mm). The
 margin along (`PATCH_MARGIN_M`) is the room to roll while turning; a tripod with a contact beyond
 it but within this is tried only after every tripod within it (`Assessment.read_along`), and the
