@@ -351,7 +351,7 @@ def _plan(
         round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
     if chosen is None and trials > 0:
         for item in _distinct(sorted(later, key=lambda item: item[0]), span, tried)[:WIDE_TRIALS]:
-            say(f"trying tripod {len(tried) + 1} (one the rounds' own limits passed over) in the simulated world")
+            say(f"trying tripod {len(tried) + 1} (one the rounds' limits passed over) in the world")
             tried.append(item)
             setup = _setup(item[1])
             if not _holds(spec, setup, force_n, SHORT_HOLD_TRIAL_S if accept is not None else HOLD_TRIAL_S):
