@@ -8,7 +8,17 @@ from pathlib import Path
 import pytest
 
 from dexskill.core.errors import ConfigError
-from dexskill.core.io import atomic_write, atomic_write_text, check_name, output_dir, output_file, read_text
+from dexskill.core.io import (
+    MAX_INPUT_BYTES,
+    atomic_write,
+    atomic_write_text,
+    check_name,
+    csv_rows,
+    output_dir,
+    output_file,
+    read_bytes,
+    read_text,
+)
 
 
 def test_a_byte_order_mark_is_not_part_of_the_first_field(tmp_path: Path) -> None:
@@ -33,6 +43,34 @@ def test_os_errors_on_reading_are_config_errors(tmp_path: Path, kind: str) -> No
         path.mkdir()
     with pytest.raises(ConfigError, match=r"x\.toml"):
         read_text(path, what="scenario")
+
+
+def test_a_file_over_the_limit_is_refused_naming_it(tmp_path: Path) -> None:
+    path = tmp_path / "big.toml"
+    path.write_bytes(b"#" * 1001)
+    assert read_bytes(path, max_bytes=1001) == b"#" * 1001
+    with pytest.raises(ConfigError, match=r"big\.toml: the TOML file is larger than 1000 bytes"):
+        read_bytes(path, what="TOML file", max_bytes=1000)
+
+
+def test_a_device_that_never_ends_is_refused_after_the_limit(tmp_path: Path) -> None:
+    # /dev/zero reports size 0 and never ends: read whole, it filled the memory (or hung).
+    path = tmp_path / "scenario.toml"
+    path.symlink_to("/dev/zero")
+    with pytest.raises(
+        ConfigError, match=rf"scenario\.toml: the TOML file is larger than {MAX_INPUT_BYTES >> 20} MiB"
+    ):
+        read_text(path, what="TOML file")
+
+
+def test_csv_rows_skip_comments_and_blank_lines() -> None:
+    assert csv_rows("# a comment\n\na,b\n  # indented\n1,2\n", source="x.csv") == [["a", "b"], ["1", "2"]]
+
+
+def test_a_cell_beyond_the_csv_field_limit_names_its_line() -> None:
+    text = "# header next\na,b\n1,2\n" + "3," + "9" * 200_000 + "\n"
+    with pytest.raises(ConfigError, match=r"^x\.csv: line 4 is not a CSV row: field larger than field limit"):
+        csv_rows(text, source="x.csv")
 
 
 @pytest.mark.parametrize("name", ["../x", "a/b", "", ".hidden", "-rf", "x" * 65, "é", "a b"])

@@ -70,6 +70,8 @@ PATTERN_FILES = {
     "latin-1": ("# é\n" + PATTERNS).encode("latin-1"),
     "a BOM on the header": b"\xef\xbb\xbf" + PATTERNS.encode(),
     "no psi2 column": PATTERNS.replace("psi2_deg", "psi_2").encode(),
+    # Past the csv module's 128-KiB field limit, which raised its own csv.Error (exit 3).
+    "a 200-KB cell": (PATTERNS + "1," + "9" * 200_000 + "\n").encode(),
 }
 
 
@@ -152,6 +154,26 @@ def test_sim_grasp_on_a_mutated_object_exits_2_in_one_line(
     check_exit(code, stderr)
     assert code == 2, stderr
     assert str(path) in stderr
+
+
+@pytest.mark.parametrize("case", ["a 200-KB cell", "a symlink to /dev/zero"])
+def test_glove_apply_on_readings_no_reader_can_take_exits_2(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    calibration = tmp_path / "fuzz.glove.json"
+    fit = ["glove", "calibrate", "--patterns", "table1_index.csv", "--user", "fuzz", "--alpha", "0.01"]
+    code, stderr = run_cli([*fit, "--finger", "thumb", "--out", str(calibration)], monkeypatch, capsys)
+    assert code == 0, stderr
+    readings = tmp_path / "readings.csv"
+    if case == "a symlink to /dev/zero":  # endless, and stat() says 0 bytes: it was read forever
+        readings.symlink_to("/dev/zero")
+    else:
+        readings.write_text("psi1_deg,psi2_deg\n10,20\n30," + "4" * 200_000 + "\n")
+    out = tmp_path / "angles.csv"
+    command = ["glove", "apply", "--calibration", str(calibration), "--finger", "thumb"]
+    code, stderr = run_cli([*command, "--input", str(readings), "--output", str(out)], monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2 and str(readings) in stderr and not out.exists(), stderr
 
 
 @pytest.mark.parametrize("case", sorted(PATTERN_FILES))

@@ -20,7 +20,15 @@ from rich.table import Table
 from dexskill.cli.output import JsonOpt, err, print_json, progress
 from dexskill.core.config import as_float, as_int
 from dexskill.core.errors import CalibrationError, ConfigError
-from dexskill.core.io import atomic_write, atomic_write_text, check_name, output_dir, output_file, read_text
+from dexskill.core.io import (
+    atomic_write,
+    atomic_write_text,
+    check_name,
+    csv_rows,
+    output_dir,
+    output_file,
+    read_text,
+)
 from dexskill.devices.glove import SENSOR_RANGE_DEG
 from dexskill.devices.glove_calibration import CalibrationModel, FingerCalibration, GloveCalibration
 from dexskill.devices.glove_fit import CrossValidation, fit_network
@@ -118,7 +126,7 @@ def calibrate(
 def _read_readings(path: Path) -> np.ndarray:
     """Readings (n, 2) [rad] from a CSV with the columns psi1_deg, psi2_deg."""
     text = read_text(path, what="readings CSV")
-    rows = [r for r in csv.reader(line for line in text.splitlines() if not line.startswith("#")) if r]
+    rows = csv_rows(text, source=str(path))
     header = [h.strip() for h in rows[0]] if rows else []
     if "psi1_deg" not in header or "psi2_deg" not in header:
         raise ConfigError(f"{path}: a readings CSV needs the columns psi1_deg,psi2_deg")

@@ -11,6 +11,7 @@ file and never destroys the previous one.
 from __future__ import annotations
 
 import contextlib
+import csv
 import os
 import re
 import tempfile
@@ -18,6 +19,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from dexskill.core.errors import ConfigError
+
+MAX_INPUT_BYTES = 64 * 2**20
+"""The largest file `read_bytes` and `read_text` accept [B]: every input dexskill reads as
+a whole (TOML, JSON, CSV, meshes) is far smaller, and the cap keeps a wrong file or a
+device from filling the memory."""
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 """What a user, object or episode name may be: it becomes part of a file name."""
@@ -34,7 +40,8 @@ def read_text(path: str | Path, *, what: str = "file") -> str:
         The decoded text.
 
     Raises:
-        ConfigError: the file is missing, a directory, unreadable or not UTF-8.
+        ConfigError: the file is missing, a directory, unreadable, larger than
+            `MAX_INPUT_BYTES` or not UTF-8.
     """
     return decode_text(read_bytes(path, what=what), source=str(path))
 
@@ -61,23 +68,27 @@ def decode_text(data: bytes, *, source: str) -> str:
         ) from None
 
 
-def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
-    """The bytes of a file.
+def read_bytes(path: str | Path, *, what: str = "file", max_bytes: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of a file, at most ``max_bytes`` of them.
 
     Args:
         path: the file.
         what: what the file is, for messages.
+        max_bytes: the largest file accepted [B].
 
     Returns:
         The file's content.
 
     Raises:
-        ConfigError: the file is missing, a directory, not readable, or another
-            OS error; the message names the file.
+        ConfigError: the file is missing, a directory, not readable, larger
+            than ``max_bytes``, or another OS error; the message names the file.
     """
     path = Path(path)
     try:
-        return path.read_bytes()
+        # Read one byte past the limit rather than trusting stat(): a device or a
+        # pipe (/dev/zero, <(...)) reports size 0 and would otherwise be read forever.
+        with path.open("rb") as f:
+            data = f.read(max_bytes + 1)
     except FileNotFoundError:
         raise ConfigError(f"{path}: {what} not found") from None
     except IsADirectoryError:
@@ -86,6 +97,41 @@ def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
         raise ConfigError(f"{path}: permission denied reading the {what}") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
+    except ValueError:  # a NUL byte in the name
+        raise ConfigError(f"{str(path)!r}: not a usable file name (it holds a NUL byte)") from None
+    if len(data) > max_bytes:
+        raise ConfigError(
+            f"{path}: the {what} is larger than {_mib(max_bytes)}, the most dexskill reads; "
+            "is it the right file?"
+        )
+    return data
+
+
+def _mib(n_bytes: int) -> str:
+    return f"{n_bytes / 2**20:g} MiB" if n_bytes >= 2**20 else f"{n_bytes} bytes"
+
+
+def csv_rows(text: str, *, source: str) -> list[list[str]]:
+    """The rows of CSV text, each a list of its cells; blank lines and ``#`` comment lines skipped.
+
+    Args:
+        text: the CSV text (from `read_text`).
+        source: where the text came from, named in the message.
+
+    Returns:
+        The non-empty rows, in order.
+
+    Raises:
+        ConfigError: a line the csv module cannot split (a cell longer than its
+            field limit of 128 KiB); the message names the line.
+    """
+    numbered = [(n, line) for n, line in enumerate(text.splitlines(), 1) if not line.lstrip().startswith("#")]
+    reader = csv.reader(line for _, line in numbered)
+    try:
+        return [row for row in reader if row]
+    except csv.Error as exc:
+        at = numbered[min(max(reader.line_num, 1), len(numbered)) - 1][0]
+        raise ConfigError(f"{source}: line {at} is not a CSV row: {exc}") from None
 
 
 def check_name(name: str, *, what: str) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dexskill.core.errors import ConfigError, DeviceError
-from dexskill.core.io import read_text
+from dexskill.core.io import csv_rows, read_text
 from dexskill.hands.human import GLOVE_FINGERS, GloveFinger
 
 FloatArray = NDArray[np.float64]
@@ -194,8 +194,7 @@ class CsvGloveSource(GloveSource):
     def __init__(self, path: str | Path) -> None:
         self._path = Path(path)
         text = read_text(self._path, what="glove CSV")
-        lines = (line for line in text.splitlines() if not line.startswith("#"))
-        rows = [r for r in csv.reader(lines) if r]
+        rows = csv_rows(text, source=str(self._path))
         if not rows:
             raise ConfigError(f"{self._path} is empty; expected the header {','.join(csv_header())}")
         header, body = [h.strip() for h in rows[0]], rows[1:]

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from dexskill.core.errors import CalibrationError, ConfigError
-from dexskill.core.io import decode_text, read_text
+from dexskill.core.io import csv_rows, decode_text, read_text
 from dexskill.data import locate, shipped
 from dexskill.devices.glove import SENSOR_RANGE_DEG
 from dexskill.hands.human import (
@@ -192,9 +192,7 @@ def parse_patterns_csv(
         ConfigError: a value out of range, or columns without spread.
     """
     text = text.removeprefix("\ufeff")
-    rows = [
-        r for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#")) if r
-    ]
+    rows = csv_rows(text, source=where)
     if not rows:
         raise CalibrationError(f"{where}: no header; expected {','.join(PATTERN_COLUMNS)}")
     header = [h.strip() for h in rows[0]]

@@ -365,7 +365,7 @@ def read_mesh(path: Path, *, where: str = "") -> trimesh.Trimesh:
             f"{head}{shown}: the file is {size / 2**20:.1f} MiB; allowed: up to "
             f"{MAX_MESH_FILE_BYTES / 2**20:.0f} MiB (simplify the mesh)"
         )
-    data = read_bytes(path, what="mesh file")
+    data = read_bytes(path, what="mesh file", max_bytes=MAX_MESH_FILE_BYTES)
     try:
         mesh = trimesh.load_mesh(io.BytesIO(data), file_type=path.suffix.lower()[1:])
     except Exception as exc:  # trimesh raises many types for a bad file; all are the user's file
