@@ -121,6 +121,8 @@ def test_export_import_delete(db: Path, tmp_path: Path, capsys, monkeypatch) -> 
     [
         (("show", "pen@9"), "versions 1, 2 of pen"),
         (("show", "pen@x"), "whole number >= 1"),
+        (("show", "pen@9223372036854775807"), "versions 1, 2 of pen"),
+        (("show", f"pen@{2**63}"), "at most 9223372036854775807"),  # was exit 3, an OverflowError
         (("delete", "cup"), "no skill 'cup'"),
         (("list", "--tag", "object"), "--tag 'object': write key=value"),
         (("list", "--tag", "ob ject=pen"), "tag key 'ob ject'"),

@@ -124,11 +124,16 @@ def test_a_missing_version_names_those_the_store_holds(store: SkillStore) -> Non
         ("../pen", "skill name"),
         ("", "skill name"),
         ("pen@1@2", "whole number"),
+        ("pen@٣", "whole number"),
+        # Past SQLite's integers (an OverflowError in the query) and int()'s 4300 digits.
+        (f"pen@{2**63}", "at most 9223372036854775807"),
+        ("pen@" + "9" * 5000, "at most 9223372036854775807"),
     ],
 )
 def test_a_bad_reference_names_what_is_allowed(ref: str, message: str) -> None:
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError, match=message) as info:
         parse_ref(ref)
+    assert len(str(info.value)) < 200
 
 
 def test_parse_ref_reads_name_and_version() -> None:

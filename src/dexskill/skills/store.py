@@ -62,6 +62,15 @@ def db_path(explicit: str | Path | None = None) -> Path:
     return Path(env) if env else default_db_path()
 
 
+_MAX_VERSION = 2**63 - 1
+"""The largest version a reference may name: SQLite's largest integer."""
+
+
+def _short_ref(ref: str) -> str:
+    text = repr(ref)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def parse_ref(ref: str) -> tuple[str, int | None]:
     """Split ``name@version`` (or a bare ``name``) into the name and the version.
 
@@ -78,10 +87,12 @@ def parse_ref(ref: str) -> tuple[str, int | None]:
     check_name(name, what="skill name")
     if not at:
         return name, None
-    if not (version_text.isdigit() and version_text.isascii() and int(version_text) >= 1):
+    # The length first: int() refuses more than 4300 digits, and SQLite integers end at 2**63 - 1.
+    digits = version_text.isdigit() and version_text.isascii() and len(version_text) <= 19
+    if not (digits and 1 <= int(version_text) <= _MAX_VERSION):
         raise ConfigError(
-            f"skill {ref!r}: the version after '@' must be a whole number >= 1 "
-            "(write name@version, or a bare name for the latest)"
+            f"skill {_short_ref(ref)}: the version after '@' must be a whole number >= 1 "
+            f"(at most {_MAX_VERSION}; write name@version, or a bare name for the latest)"
         )
     return name, int(version_text)
 
