@@ -130,3 +130,14 @@ def test_a_folder_that_refuses_new_files_is_a_config_error(tmp_path: Path) -> No
         target.parent.mkdir(mode=0o500)
     with pytest.raises(ConfigError, match="permission denied"):
         atomic_write_text(target, "{}")
+
+
+def test_output_file_refuses_a_file_the_command_reads_under_any_name(tmp_path: Path) -> None:
+    source = tmp_path / "poses.csv"
+    source.write_text("x\n")
+    (tmp_path / "link.csv").symlink_to(source)
+    for out in (source, tmp_path / "link.csv", tmp_path / "sub" / ".." / "poses.csv"):
+        with pytest.raises(ConfigError, match=r"is the --input this command reads"):
+            output_file(out, what="--output", reads={"--input": source, "--user": None})
+    assert output_file(tmp_path / "q.csv", reads={"--input": source}) == tmp_path / "q.csv"
+    assert source.read_text() == "x\n"

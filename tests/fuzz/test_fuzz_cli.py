@@ -9,7 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from dexskill.hands.retarget import HUMAN_POSE_COLUMNS
+from dexskill.skills import SkillStore
 from tests.fuzz.harness import TIMEOUT_S, Outcome, guarded
+from tests.fuzz.test_fuzz_recording import recording
+from tests.skills.sample import sample_arrays, sample_meta, sample_tags
 
 pytestmark = pytest.mark.fuzz
 
@@ -187,3 +191,72 @@ def test_glove_calibrate_on_mutated_patterns_exits_as_documented(
     code, stderr = run_cli(command, monkeypatch, capsys)
     check_exit(code, stderr)
     assert code in PATTERN_EXITS.get(case, BAD), stderr
+
+
+def _same_file_case(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> tuple[list[str], Callable[[], bool]]:
+    """(the command, whether the input it would have overwritten still reads as before)."""
+    if case == "skill export over its store":
+        db = tmp_path / "skills.sqlite"
+        with SkillStore(db) as store:
+            store.put("pen", sample_meta(), sample_arrays(), sample_tags())
+        link = tmp_path / "link.sqlite"  # the same file under another name
+        link.symlink_to(db)
+
+        def kept() -> bool:
+            with SkillStore(db) as store:
+                return [s.ref for s in store.find()] == ["pen@1"]
+
+        return ["skill", "export", "pen", "--out", str(link), "--db", str(db)], kept
+    if case == "export over its recording":
+        rec = tmp_path / "run.h5"
+        rec.write_bytes(recording())
+        command = ["export", str(rec), "--mcap", f"{tmp_path}/sub/../run.h5", "--overwrite"]
+        return command, lambda: rec.read_bytes() == recording()
+    if case == "retarget over its poses":
+        poses = tmp_path / "poses.csv"
+        text = ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0.2"] * 9 + ["0.0"]) + "\n"
+        poses.write_text(text)
+        return (
+            ["retarget", "--input", str(poses), "--output", str(poses)],
+            lambda: poses.read_text() == text,
+        )
+    calibration = tmp_path / "fuzz.glove.json"
+    fit = ["glove", "calibrate", "--patterns", "table1_index.csv", "--user", "fuzz", "--alpha", "0.01"]
+    code, stderr = run_cli([*fit, "--finger", "thumb", "--out", str(calibration)], monkeypatch, capsys)
+    assert code == 0, stderr
+    readings = tmp_path / "readings.csv"
+    text = "psi1_deg,psi2_deg\n10,20\n30,40\n"
+    readings.write_text(text)
+    command = [
+        "glove",
+        "apply",
+        "--calibration",
+        str(calibration),
+        "--finger",
+        "thumb",
+        "--input",
+        str(readings),
+    ]
+    return [*command, "--output", str(readings)], lambda: readings.read_text() == text
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "skill export over its store",
+        "export over its recording",
+        "retarget over its poses",
+        "glove apply over its readings",
+    ],
+)
+def test_an_output_that_is_the_commands_own_input_is_refused_and_the_input_kept(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Each of these exited 0 having replaced its input: the whole skill store became one .skill.h5 file.
+    command, kept = _same_file_case(case, tmp_path, monkeypatch, capsys)
+    code, stderr = run_cli(command, monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2 and "this command reads" in stderr, stderr
+    assert kept()

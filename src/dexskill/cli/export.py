@@ -26,7 +26,7 @@ def export(
         raise ConfigError("give --mcap OUT.mcap (the only export so far)")
     if mcap.exists() and not overwrite:
         raise ConfigError(f"--mcap {mcap} exists; pass --overwrite to replace it")
-    output_file(mcap, what="MCAP file")
+    output_file(mcap, what="MCAP file", reads={"recording": recording})
     from dexskill.sim.mcap_export import export_mcap  # mcap_ros2 is slow to import: only for this command
 
     result = export_mcap(recording, mcap, episode=episode)

@@ -157,7 +157,7 @@ def apply(
     json_out: JsonOpt = False,
 ) -> None:
     """Map sensor readings to joint angles with a user's calibration."""
-    target = output_file(output, what="--output")
+    target = output_file(output, what="--output", reads={"--calibration": calibration, "--input": input_csv})
     cal = GloveCalibration.load(calibration).finger(_finger(finger))
     theta = np.rad2deg(cal.apply(_read_readings(input_csv)))
     text = StringIO()

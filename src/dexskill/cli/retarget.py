@@ -52,7 +52,7 @@ def retarget(
     """
     if hand not in HANDS:
         raise ConfigError(f"--hand {hand!r}: use one of {', '.join(HANDS)}")
-    output_file(output_csv, what="--output")
+    output_file(output_csv, what="--output", reads={"--input": input_csv, "--user": user})
     poses = read_poses_csv(input_csv)
     retargeter = Retargeter(default_user() if user is None else load_user(user))
     parts: list[RetargetResult] = []

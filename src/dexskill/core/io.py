@@ -15,7 +15,7 @@ import csv
 import os
 import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from dexskill.core.errors import ConfigError
@@ -156,29 +156,47 @@ def check_name(name: str, *, what: str) -> str:
     return name
 
 
-def output_file(path: str | Path, *, what: str = "output file") -> Path:
+def output_file(
+    path: str | Path, *, what: str = "output file", reads: Mapping[str, str | Path | None] | None = None
+) -> Path:
     """Check that ``path`` can be written as a file; create its parent folder.
 
     Args:
         path: the file to be written.
         what: what the file is, for messages.
+        reads: the files the command reads (how the user named each → its path, None
+            when not given), which the output may not replace under any name.
 
     Returns:
         ``path`` as a `Path`.
 
     Raises:
-        ConfigError: the path is a directory, its parent is a file, or the
-            folder cannot be created or written.
+        ConfigError: the path is a directory, its parent is a file, it is one of
+            ``reads``, or the folder cannot be created or written.
     """
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"{path}: is a directory; the {what} must be a file path")
+    for source, read in (reads or {}).items():
+        if read is not None and _same_file(path, Path(read)):
+            raise ConfigError(
+                f"{path}: is the {source} this command reads; writing the {what} there would destroy it"
+            )
     _make_dir(path.parent, what=what)
     if not os.access(path.parent, os.W_OK):
         raise ConfigError(f"{path.parent}: permission denied writing the {what}")
     if path.exists() and not os.access(path, os.W_OK):
         raise ConfigError(f"{path}: permission denied writing the {what}")
     return path
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one existing file (a link, a hard link or another spelling included)."""
+    try:
+        # realpath first: samefile cannot stat "missing-folder/../file", which the write would reach.
+        return (os.path.realpath(a) == os.path.realpath(b) and b.exists()) or os.path.samefile(a, b)
+    except (OSError, ValueError):  # either is missing, or holds a NUL byte
+        return False
 
 
 def output_dir(

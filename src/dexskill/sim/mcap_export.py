@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from mcap_ros2.writer import Writer
 
-from dexskill.core.io import atomic_write
+from dexskill.core.io import atomic_write, output_file
 from dexskill.devices.tactile import COLUMNS, FULL_SCALE_COUNTS, ROWS, TEXEL_PITCH_M
 from dexskill.hands.allegro import FINGERS, N_JOINTS
 from dexskill.sim.recording_reader import load_episode
@@ -107,10 +107,10 @@ def export_mcap(recording: str | Path, out: str | Path, *, episode: str | None =
 
     Raises:
         StoreError: the recording cannot be read or lacks the episode.
-        ConfigError: ``out`` cannot be written.
+        ConfigError: ``out`` cannot be written, or is the recording itself.
     """
+    out_path = output_file(out, what="MCAP file", reads={"recording": recording})
     ep = load_episode(recording, episode)
-    out_path = Path(out)
     counts: dict[str, int] = {}
     with atomic_write(out_path, what="MCAP file") as tmp, tmp.open("wb") as f:
         writer = Writer(f)

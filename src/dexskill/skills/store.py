@@ -24,7 +24,7 @@ import numpy as np
 import platformdirs
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.core.io import check_name
+from dexskill.core.io import check_name, output_file
 from dexskill.skills.skill_file import SkillFile, read_skill_file, write_skill_file
 from dexskill.skills.store_checkpoint import Checkpointer
 from dexskill.skills.store_parts import (
@@ -579,9 +579,16 @@ class SkillStore:
             ``out`` as a `Path`.
 
         Raises:
-            ConfigError: ``ref`` is invalid or ``out`` cannot be written.
+            ConfigError: ``ref`` is invalid, or ``out`` cannot be written or is the store's
+                own file (or its write-ahead log).
             StoreError: no such skill.
         """
+        own = {
+            "skill store": self.path,
+            "skill store's write-ahead log": Path(f"{self.path}-wal"),
+            "skill store's shared-memory index": Path(f"{self.path}-shm"),
+        }
+        output_file(out, what="skill file", reads=own)
         data = self.get(ref)
         parts = SkillParts(data.meta, data.arrays, data.tags, data.stored.hash)
         return write_skill_file(out, name=data.stored.name, version=data.stored.version, parts=parts)
