@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sqlite3
 from pathlib import Path
 
@@ -160,3 +161,40 @@ def test_a_new_store_has_16_kb_pages_and_a_4_kb_one_keeps_its_own(tmp_path: Path
     assert pragma(old, "page_size") == 4096
     with SkillStore(old) as store:
         np.testing.assert_array_equal(store.get("pen").arrays["t_s"], sample_arrays()["t_s"])
+
+
+class _Folder:
+    """`os.statvfs` of a folder on a read-only or a full disk (as a tmpfs gives; tests cannot mount)."""
+
+    def __init__(self, *, read_only: bool, free_blocks: int) -> None:
+        self.f_flag = os.ST_RDONLY if read_only else 0
+        self.f_bavail = free_blocks
+        self.f_frsize = 4096
+
+
+@pytest.mark.parametrize(
+    ("folder", "hint"),
+    [
+        (None, None),
+        (_Folder(read_only=True, free_blocks=10**6), "its folder is read-only"),
+        (_Folder(read_only=False, free_blocks=0), "the disk holding it is full: 0 bytes free"),
+    ],
+)
+def test_a_store_that_cannot_open_says_what_its_folder_lacks(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, folder: _Folder | None, hint: str | None
+) -> None:
+    # On a full tmpfs SQLite said only "cannot commit - no transaction is active", and on a
+    # read-only one "unable to open database file": its WAL must write -shm even to read.
+    path = tmp_path / "skills.sqlite"
+    with SkillStore(path) as store:
+        store.put("pen", sample_meta(), sample_arrays())
+    (tmp_path / "skills.sqlite-wal").mkdir()  # a real failure to open, whatever the folder
+    if folder is not None:
+        monkeypatch.setattr(store_schema.os, "statvfs", lambda _: folder)
+    with pytest.raises(StoreError, match=r"cannot open the skill store") as info:
+        SkillStore(path)
+    message = str(info.value)
+    assert (hint in message) if hint else "(" not in message.split(": ", 2)[-1], message
+    (tmp_path / "skills.sqlite-wal").rmdir()
+    with SkillStore(path) as store:
+        assert [s.ref for s in store.find()] == ["pen@1"]

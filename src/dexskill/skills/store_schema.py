@@ -7,6 +7,7 @@ one write transaction, so a store is never left half migrated.
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import struct
 import time
@@ -149,12 +150,34 @@ def connect(path: Path) -> sqlite3.Connection:
     except sqlite3.DatabaseError as exc:
         if conn is not None:
             conn.close()
-        raise StoreError(f"{path}: cannot open the skill store: {exc}") from None
+        raise StoreError(f"{path}: cannot open the skill store: {exc}{_os_hint(path)}") from None
     except StoreError:
         if conn is not None:
             conn.close()
         raise
     return conn
+
+
+_FULL_DISK_BYTES = 1 << 20
+"""Free space below which a failed open is put down to a full disk [B]."""
+
+
+def _os_hint(path: Path) -> str:
+    """What the folder says about a failed open, which SQLite's own message hides.
+
+    A full disk reads as "cannot commit - no transaction is active" (the shared-memory
+    file beside the store could not grow), a read-only folder as "unable to open
+    database file" (WAL mode must write that file even to read).
+    """
+    try:
+        stats = os.statvfs(path.parent)
+    except OSError:
+        return ""
+    if stats.f_flag & os.ST_RDONLY or not os.access(path.parent, os.W_OK):
+        return f" (its folder is read-only; SQLite needs to write {path.name}-wal and -shm beside it)"
+    if stats.f_bavail * stats.f_frsize < _FULL_DISK_BYTES:
+        return f" (the disk holding it is full: {stats.f_bavail * stats.f_frsize} bytes free)"
+    return ""
 
 
 def _set_up(conn: sqlite3.Connection, path: Path) -> None:
