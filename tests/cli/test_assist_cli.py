@@ -95,6 +95,15 @@ def test_bad_input_is_one_line_and_exit_2(db: Path, args: list[str], message: st
     assert message in one_line(result.stderr)
 
 
+def test_evaluate_refuses_an_out_that_is_a_file_before_evaluating(db: Path, tmp_path: Path):
+    # It evaluated for minutes first, then ended in exit 3 (mkdir on the file).
+    blocker = tmp_path / "results"
+    blocker.write_text("x")
+    result = run("assist", "evaluate", "--users", "1", "--out", str(blocker), "--db", str(db))
+    assert result.returncode == 2 and str(blocker) in one_line(result.stderr)
+    assert blocker.read_text() == "x" and "evaluating" not in result.stderr
+
+
 def test_a_damaged_database_is_named_and_left_alone(tmp_path: Path):
     bad = tmp_path / "skills.sqlite"
     bad.write_bytes(b"not a database at all" * 10)

@@ -323,6 +323,8 @@ def evaluate_command(
     Scripts the database lacks are demonstrated by the training operators and stored first.
     """
     chosen = tuple(s.strip() for s in scripts.split(",") if s.strip()) if scripts is not None else None
+    # Before the minutes of evaluation: a --out that is a file failed only at the end, with exit 3.
+    metrics = None if out is None else output_file(out / "metrics.json", what="--out metrics.json")
     with (
         SkillStore(db_path(db)) as store,
         tempfile.TemporaryDirectory() as tmp,
@@ -344,10 +346,9 @@ def evaluate_command(
             progress=report,
         )
     doc = result.to_json()
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n", what="metrics")
-        note_saved(out / "metrics.json")
+    if metrics is not None:
+        atomic_write_text(metrics, json.dumps(doc, indent=2) + "\n", what="metrics")
+        note_saved(metrics)
     if json_out:
         print_json(doc)
         return
