@@ -47,7 +47,7 @@ def test_an_empty_database_learns_the_first_skill_and_recognises_it_the_second_t
     assert taken.returncode == 2 and "is taken" in one_line(taken.stderr)
 
 
-def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
+def test_evaluate_reports_the_protocol_with_its_baseline(db: Path, tmp_path: Path):
     # One trainer and one user: each emulated user's calibration is most of the run (about 11 s of CPU).
     result = run(
         "assist",
@@ -62,10 +62,13 @@ def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
         "1",
         "--scripts",
         "press,tap,pinch-and-place",
+        "--out",
+        str(tmp_path / "evaluation"),
         "--json",
     )
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)
+    assert json.loads((tmp_path / "evaluation" / "metrics.json").read_text()) == doc
     assert doc["skills"] == 3 and doc["users"] == 1 and doc["db_skills"] == 3
     # The keys the issue names for the JSON document.
     assert set(doc["top1_at"]) == set(doc["dtw_top1_at"]) == {"0.2", "0.4", "0.6", "1.0"}
