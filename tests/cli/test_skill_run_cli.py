@@ -71,6 +71,9 @@ def test_a_hand_that_cannot_exits_1_with_the_reason(
         (("--hand", "barrett"), "--hand: unknown hand 'barrett'"),
         (("--video",), "--video writes --out/video.mp4"),
         (("--seed", "-1"), "--seed must be >= 0"),
+        # A robot hand ran as if --user were not there (exit 0, the operator's hand unused).
+        (("--user", "default-user"), "--user applies to --hand human only; the allegro hand has one size"),
+        (("--hand", "leap", "--user", "default-user"), "--user applies to --hand human only"),
     ],
 )
 def test_bad_options_exit_2_on_one_line(

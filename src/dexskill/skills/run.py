@@ -44,9 +44,12 @@ def hand_for(skill: Skill, name: str, *, user: UserProfile | None = None) -> Han
         The hand.
 
     Raises:
-        ConfigError: an unknown hand, or ``human`` for a skill that does not record the
-            demonstrator's hand and no ``user``.
+        ConfigError: an unknown hand, a ``user`` for a robot hand (which has one size),
+            or ``human`` for a skill that does not record the demonstrator's hand and no ``user``.
     """
+    if user is not None and name in ("allegro", "leap"):
+        # Silently dropped before: the run went on with the robot hand as if no --user were given.
+        raise ConfigError(f"--user applies to --hand human only; the {name} hand has one size")
     if name == "allegro":
         return ALLEGRO
     if name == "leap":
