@@ -260,3 +260,32 @@ def test_an_output_that_is_the_commands_own_input_is_refused_and_the_input_kept(
     check_exit(code, stderr)
     assert code == 2 and "this command reads" in stderr, stderr
     assert kept()
+
+
+@pytest.mark.parametrize("case", ["a --record that is no recording", "--extract into a damaged store"])
+def test_acquire_refuses_its_outputs_before_calibrating_and_running(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Both were refused only after the emulated user's calibration and the whole run (8-18 s);
+    # the damaged store after the run had written the recording.
+    acquire_cli = import_module("dexskill.cli.acquire")
+
+    def too_early(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("calibrated before the outputs were checked")
+
+    monkeypatch.setattr(acquire_cli, "calibrate", too_early)
+    record, db = tmp_path / "acq.h5", tmp_path / "skills.sqlite"
+    garbage = b"not a recording nor a store" * 40
+    command = ["acquire", "--user", "default-user", "--source", "emulator", "--record", str(record)]
+    if case == "a --record that is no recording":
+        record.write_bytes(garbage)
+        command += ["--task", "free-motion"]
+    else:
+        db.write_bytes(garbage)
+        command += ["--task", "grasp-and-lift", "--extract", "lift", "--db", str(db)]
+    code, stderr = run_cli(command, monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2, stderr
+    assert str(record if case.startswith("a --record") else db) in stderr
+    assert (record.read_bytes() == garbage) if case.startswith("a --record") else not record.exists()
+    assert not db.exists() or db.read_bytes() == garbage

@@ -38,7 +38,8 @@ from dexskill.sim import (
     World,
     load_object,
 )
-from dexskill.skills import StoredSkill
+from dexskill.sim.recording_create import check_appendable
+from dexskill.skills import SkillStore, StoredSkill, db_path
 
 
 def _source(
@@ -119,8 +120,13 @@ def acquire(
         raise ConfigError(f"--hand {hand!r}: use one of {', '.join(kinds)}")
     kind = HandKind(hand)
     record = output_file(record, what="--record")
+    check_appendable(record, overwrite=overwrite)  # not after the calibration and the run
     if video is not None:
         video = output_file(video, what="--video")
+    if extract_name is not None:
+        if object_name is None and chosen.object_name is None:
+            raise ConfigError(f"--extract: task {chosen.name!r} moves no object, so it holds no skill")
+        SkillStore(db_path(db)).close()  # a damaged store is named now, not after the run
     profile = load_user(user)
     hand_model = human_hand(profile) if kind is HandKind.HUMAN else ALLEGRO
     glove, emulated = _source(source, profile, seed, chosen.motion_for(hand_model), realtime)

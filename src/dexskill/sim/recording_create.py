@@ -102,6 +102,26 @@ def open_for_writing(path: Path, *, mode: str, overwrite: bool) -> h5py.File:
     """
     if overwrite or mode != "a" or not path.exists():
         return _create_file(path, exclusive=mode == "x" and not overwrite)
+    check_appendable(path, overwrite=overwrite)
+    return _open_existing(path)
+
+
+def check_appendable(path: Path, *, overwrite: bool) -> None:
+    """Refuse, before any work, a file that a writer in mode ``"a"`` would refuse.
+
+    A command that runs for a while first (a calibration, a simulation) calls this
+    so that a wrong ``--record`` is named at once, not after the run.
+
+    Args:
+        path: the recording file.
+        overwrite: the file will be replaced, so anything there is accepted.
+
+    Raises:
+        ConfigError: a recording its writer did not close.
+        StoreError: a file that is not a readable recording.
+    """
+    if overwrite or not path.exists():
+        return
     hint = "pass --overwrite (overwrite=True) to replace it, or choose another file"
     try:
         info = inspect_recording(path)
@@ -111,4 +131,3 @@ def open_for_writing(path: Path, *, mode: str, overwrite: bool) -> h5py.File:
         raise ConfigError(
             f"{info.describe()}; it may still be being written, or its writer was killed: {hint}"
         )
-    return _open_existing(path)
