@@ -81,6 +81,35 @@ def test_a_damaged_blob_is_a_store_error_naming_the_skill(store: SkillStore) -> 
         store.get("pen")
 
 
+def test_a_version_whose_arrays_row_is_gone_is_a_store_error(store: SkillStore) -> None:
+    # A damaged file the fuzz tests made: the skills row survived, its blobs row did not (TypeError).
+    store.put("pen", sample_meta(), sample_arrays())
+    with sqlite3.connect(store.path) as raw:
+        raw.execute("DELETE FROM blobs")
+    with pytest.raises(StoreError, match=r"pen@1 has no arrays; the store is damaged"):
+        store.get("pen")
+
+
+@pytest.mark.parametrize(
+    ("meta", "tags", "where"),
+    [
+        ({"provenance": {"user": "ann\ud800"}}, {}, r"meta\['provenance'\]\['user'\]"),
+        ({"provenance": {"\udca0": "ann"}}, {}, r"meta\['provenance'\]: a key"),
+        ({}, {"user": "ann\udca0"}, r"tag user"),
+    ],
+)
+def test_a_lone_surrogate_is_refused_before_sqlite_sees_it(
+    store: SkillStore, meta: dict[str, object], tags: dict[str, str], where: str
+) -> None:
+    # JSON's "\ud800" escape and h5py's decoding of a damaged skill file make such strings;
+    # SQLite stores UTF-8 and raised UnicodeEncodeError inside the insert.
+    base = sample_meta()
+    full = {**base, "provenance": {**base["provenance"], **meta.get("provenance", {})}}
+    with pytest.raises(ConfigError, match=rf"{where} holds a lone surrogate"):
+        store.put("pen", full, sample_arrays(), tags)
+    assert len(store) == 0
+
+
 def test_the_same_content_and_tags_add_nothing_new_content_adds_a_version(store: SkillStore) -> None:
     first = store.put("pen", sample_meta(), sample_arrays(), sample_tags())
     again = store.put("pen", sample_meta(), sample_arrays(), sample_tags())

@@ -18,6 +18,7 @@ import numpy as np
 
 from dexskill.core.errors import ConfigError, StoreError
 from dexskill.core.io import atomic_write
+from dexskill.sim.recording_file import probe_metadata
 from dexskill.skills.store_parts import SkillParts, canonical_json, check_parts
 
 FORMAT = "dexskill.skill"
@@ -87,6 +88,11 @@ def _attr(f: h5py.File, key: str, kind: type, path: Path) -> Any:
     value = value.item() if isinstance(value, np.generic) else value
     if kind is str and isinstance(value, bytes):
         value = value.decode("utf-8", "replace")
+    if isinstance(value, str) and not value.isascii():
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:  # h5py keeps undecodable bytes as lone surrogates
+            raise StoreError(f"{path}: attribute {key!r} is not UTF-8 text") from None
     if not isinstance(value, kind) or isinstance(value, bool):
         raise StoreError(f"{path}: attribute {key!r} is {value!r}; expected a {kind.__name__}")
     return value
@@ -107,7 +113,9 @@ def read_skill_file(path: str | Path) -> SkillFile:
     """
     path = Path(path)
     if not path.is_file():
-        raise StoreError(f"{path}: skill file not found")
+        raise StoreError(f"{path}: skill file not found" if not path.exists() else f"{path}: not a file")
+    # libhdf5 loops forever on some damaged files (found by the fuzz tests): a child reads first.
+    probe_metadata(path, swmr=False)
     try:
         with h5py.File(path, "r") as f:
             if _attr(f, "format", str, path) != FORMAT:
@@ -131,10 +139,10 @@ def read_skill_file(path: str | Path) -> SkillFile:
                 if not isinstance(dataset, h5py.Dataset):
                     raise StoreError(f"{path}: arrays/{key} is not a dataset")
                 arrays[key] = np.asarray(dataset[()])
-    except OSError as exc:
-        raise StoreError(f"{path}: not a readable HDF5 file ({exc})") from None
     except json.JSONDecodeError as exc:
         raise StoreError(f"{path}: attribute 'meta' or 'tags' is not JSON ({exc})") from None
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:  # h5py's verdicts on a damaged file
+        raise StoreError(f"{path}: not a readable HDF5 file ({' '.join(str(exc).split())})") from None
     if not isinstance(tags, dict):
         raise StoreError(f"{path}: attribute 'tags' must be a JSON object of strings")
     try:

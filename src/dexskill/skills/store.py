@@ -452,7 +452,10 @@ class SkillStore:
         with self._guard():
             skill_id, stored = self._resolve(ref)
             query = "SELECT arrays FROM blobs WHERE skill_id = ?"
-            (blob,) = self._conn.execute(query, (skill_id,)).fetchone()
+            row = self._conn.execute(query, (skill_id,)).fetchone()
+        if row is None:  # only a damaged file lacks it: put writes both rows in one transaction
+            raise StoreError(f"{self.path}: {stored.ref} has no arrays; the store is damaged")
+        (blob,) = row
         return SkillData(stored, unpack_arrays(blob, source=f"{self.path}: {stored.ref}"))
 
     def info(self, ref: str) -> StoredSkill:

@@ -78,8 +78,22 @@ def canonical_json(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
 
 
+def _check_text(text: str, where: str) -> None:
+    """Refuse a lone surrogate: JSON's "\\ud800" escape or h5py's decoding makes one, and
+    SQLite, which stores UTF-8, cannot take it (a UnicodeEncodeError in the insert)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ConfigError(
+            f"{where} holds a lone surrogate (U+{ord(text[exc.start]):04X}); allowed: Unicode text"
+        ) from None
+
+
 def _check_json(value: Any, where: str) -> None:
-    if value is None or isinstance(value, str | bool | int):
+    if isinstance(value, str):
+        _check_text(value, where)
+        return
+    if value is None or isinstance(value, bool | int):
         return
     if isinstance(value, float):
         if not math.isfinite(value):
@@ -93,6 +107,7 @@ def _check_json(value: Any, where: str) -> None:
         for key, item in value.items():
             if not isinstance(key, str):
                 raise ConfigError(f"{where} has the key {key!r}; allowed: str keys only")
+            _check_text(key, f"{where}: a key")
             _check_json(item, f"{where}[{key!r}]")
         return
     raise ConfigError(
@@ -186,6 +201,7 @@ def check_tags(tags: Mapping[str, str]) -> dict[str, str]:
                 f"tag {key}={value!r} is not allowed: the value must be 1-{TAG_VALUE_MAX_CHARS} "
                 "characters without control characters"
             )
+        _check_text(value, f"tag {key}")
         checked[key] = value
     return dict(sorted(checked.items()))
 
