@@ -82,7 +82,12 @@ def test_object_loader_and_world_end_in_a_result_or_one_error_line(tmp_path: Pat
     path = tmp_path / "object.toml"
     # The first world of a fresh checkout compiles the numba kernels (seconds, more on a
     # loaded machine): done here, outside the per-input timer, so it cannot count as a hang.
+    # A mesh object compiles its own (5 s of CPU, 32 s of wall time at load 8 on 2 cores,
+    # which counted the valid cube as a hang).
     World(load_object("bottle")).step(5)
+    (tmp_path / "part.stl").write_text(cube_stl())
+    path.write_text(toml_document(MESH_OBJECT))
+    World(load_object(path)).step(5)
 
     def build(case: tuple[bytes, bytes]) -> None:
         toml, mesh = case
