@@ -47,7 +47,7 @@ def test_an_empty_database_learns_the_first_skill_and_recognises_it_the_second_t
     assert taken.returncode == 2 and "is taken" in one_line(taken.stderr)
 
 
-def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
+def test_evaluate_reports_the_protocol_with_its_baseline(db: Path, tmp_path: Path):
     # One trainer and one user: each emulated user's calibration is most of the run (about 11 s of CPU).
     result = run(
         "assist",
@@ -62,10 +62,13 @@ def test_evaluate_reports_the_protocol_with_its_baseline(db: Path):
         "1",
         "--scripts",
         "press,tap,pinch-and-place",
+        "--out",
+        str(tmp_path / "evaluation"),
         "--json",
     )
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)
+    assert json.loads((tmp_path / "evaluation" / "metrics.json").read_text()) == doc
     assert doc["skills"] == 3 and doc["users"] == 1 and doc["db_skills"] == 3
     # The keys the issue names for the JSON document.
     assert set(doc["top1_at"]) == set(doc["dtw_top1_at"]) == {"0.2", "0.4", "0.6", "1.0"}
@@ -93,6 +96,15 @@ def test_bad_input_is_one_line_and_exit_2(db: Path, args: list[str], message: st
     )
     assert result.returncode == 2
     assert message in one_line(result.stderr)
+
+
+def test_evaluate_refuses_an_out_that_is_a_file_before_evaluating(db: Path, tmp_path: Path):
+    # It evaluated for minutes first, then ended in exit 3 (mkdir on the file).
+    blocker = tmp_path / "results"
+    blocker.write_text("x")
+    result = run("assist", "evaluate", "--users", "1", "--out", str(blocker), "--db", str(db))
+    assert result.returncode == 2 and str(blocker) in one_line(result.stderr)
+    assert blocker.read_text() == "x" and "evaluating" not in result.stderr
 
 
 def test_a_damaged_database_is_named_and_left_alone(tmp_path: Path):

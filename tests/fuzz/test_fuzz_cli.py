@@ -9,7 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from dexskill.hands.retarget import HUMAN_POSE_COLUMNS
+from dexskill.skills import SkillStore
 from tests.fuzz.harness import TIMEOUT_S, Outcome, guarded
+from tests.fuzz.test_fuzz_recording import recording
+from tests.skills.sample import sample_arrays, sample_meta, sample_tags
 
 pytestmark = pytest.mark.fuzz
 
@@ -70,6 +74,8 @@ PATTERN_FILES = {
     "latin-1": ("# é\n" + PATTERNS).encode("latin-1"),
     "a BOM on the header": b"\xef\xbb\xbf" + PATTERNS.encode(),
     "no psi2 column": PATTERNS.replace("psi2_deg", "psi_2").encode(),
+    # Past the csv module's 128-KiB field limit, which raised its own csv.Error (exit 3).
+    "a 200-KB cell": (PATTERNS + "1," + "9" * 200_000 + "\n").encode(),
 }
 
 
@@ -154,6 +160,26 @@ def test_sim_grasp_on_a_mutated_object_exits_2_in_one_line(
     assert str(path) in stderr
 
 
+@pytest.mark.parametrize("case", ["a 200-KB cell", "a symlink to /dev/zero"])
+def test_glove_apply_on_readings_no_reader_can_take_exits_2(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    calibration = tmp_path / "fuzz.glove.json"
+    fit = ["glove", "calibrate", "--patterns", "table1_index.csv", "--user", "fuzz", "--alpha", "0.01"]
+    code, stderr = run_cli([*fit, "--finger", "thumb", "--out", str(calibration)], monkeypatch, capsys)
+    assert code == 0, stderr
+    readings = tmp_path / "readings.csv"
+    if case == "a symlink to /dev/zero":  # endless, and stat() says 0 bytes: it was read forever
+        readings.symlink_to("/dev/zero")
+    else:
+        readings.write_text("psi1_deg,psi2_deg\n10,20\n30," + "4" * 200_000 + "\n")
+    out = tmp_path / "angles.csv"
+    command = ["glove", "apply", "--calibration", str(calibration), "--finger", "thumb"]
+    code, stderr = run_cli([*command, "--input", str(readings), "--output", str(out)], monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2 and str(readings) in stderr and not out.exists(), stderr
+
+
 @pytest.mark.parametrize("case", sorted(PATTERN_FILES))
 def test_glove_calibrate_on_mutated_patterns_exits_as_documented(
     case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
@@ -165,3 +191,101 @@ def test_glove_calibrate_on_mutated_patterns_exits_as_documented(
     code, stderr = run_cli(command, monkeypatch, capsys)
     check_exit(code, stderr)
     assert code in PATTERN_EXITS.get(case, BAD), stderr
+
+
+def _same_file_case(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> tuple[list[str], Callable[[], bool]]:
+    """(the command, whether the input it would have overwritten still reads as before)."""
+    if case == "skill export over its store":
+        db = tmp_path / "skills.sqlite"
+        with SkillStore(db) as store:
+            store.put("pen", sample_meta(), sample_arrays(), sample_tags())
+        link = tmp_path / "link.sqlite"  # the same file under another name
+        link.symlink_to(db)
+
+        def kept() -> bool:
+            with SkillStore(db) as store:
+                return [s.ref for s in store.find()] == ["pen@1"]
+
+        return ["skill", "export", "pen", "--out", str(link), "--db", str(db)], kept
+    if case == "export over its recording":
+        rec = tmp_path / "run.h5"
+        rec.write_bytes(recording())
+        command = ["export", str(rec), "--mcap", f"{tmp_path}/sub/../run.h5", "--overwrite"]
+        return command, lambda: rec.read_bytes() == recording()
+    if case == "retarget over its poses":
+        poses = tmp_path / "poses.csv"
+        text = ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0.2"] * 9 + ["0.0"]) + "\n"
+        poses.write_text(text)
+        return (
+            ["retarget", "--input", str(poses), "--output", str(poses)],
+            lambda: poses.read_text() == text,
+        )
+    calibration = tmp_path / "fuzz.glove.json"
+    fit = ["glove", "calibrate", "--patterns", "table1_index.csv", "--user", "fuzz", "--alpha", "0.01"]
+    code, stderr = run_cli([*fit, "--finger", "thumb", "--out", str(calibration)], monkeypatch, capsys)
+    assert code == 0, stderr
+    readings = tmp_path / "readings.csv"
+    text = "psi1_deg,psi2_deg\n10,20\n30,40\n"
+    readings.write_text(text)
+    command = [
+        "glove",
+        "apply",
+        "--calibration",
+        str(calibration),
+        "--finger",
+        "thumb",
+        "--input",
+        str(readings),
+    ]
+    return [*command, "--output", str(readings)], lambda: readings.read_text() == text
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "skill export over its store",
+        "export over its recording",
+        "retarget over its poses",
+        "glove apply over its readings",
+    ],
+)
+def test_an_output_that_is_the_commands_own_input_is_refused_and_the_input_kept(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Each of these exited 0 having replaced its input: the whole skill store became one .skill.h5 file.
+    command, kept = _same_file_case(case, tmp_path, monkeypatch, capsys)
+    code, stderr = run_cli(command, monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2 and "this command reads" in stderr, stderr
+    assert kept()
+
+
+@pytest.mark.parametrize("case", ["a --record that is no recording", "--extract into a damaged store"])
+def test_acquire_refuses_its_outputs_before_calibrating_and_running(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Both were refused only after the emulated user's calibration and the whole run (8-18 s);
+    # the damaged store after the run had written the recording.
+    acquire_cli = import_module("dexskill.cli.acquire")
+
+    def too_early(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("calibrated before the outputs were checked")
+
+    monkeypatch.setattr(acquire_cli, "calibrate", too_early)
+    record, db = tmp_path / "acq.h5", tmp_path / "skills.sqlite"
+    garbage = b"not a recording nor a store" * 40
+    command = ["acquire", "--user", "default-user", "--source", "emulator", "--record", str(record)]
+    if case == "a --record that is no recording":
+        record.write_bytes(garbage)
+        command += ["--task", "free-motion"]
+    else:
+        db.write_bytes(garbage)
+        command += ["--task", "grasp-and-lift", "--extract", "lift", "--db", str(db)]
+    code, stderr = run_cli(command, monkeypatch, capsys)
+    check_exit(code, stderr)
+    assert code == 2, stderr
+    assert str(record if case.startswith("a --record") else db) in stderr
+    assert (record.read_bytes() == garbage) if case.startswith("a --record") else not record.exists()
+    assert not db.exists() or db.read_bytes() == garbage

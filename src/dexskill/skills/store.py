@@ -24,7 +24,7 @@ import numpy as np
 import platformdirs
 
 from dexskill.core.errors import ConfigError, StoreError
-from dexskill.core.io import check_name
+from dexskill.core.io import check_name, output_file
 from dexskill.skills.skill_file import SkillFile, read_skill_file, write_skill_file
 from dexskill.skills.store_checkpoint import Checkpointer
 from dexskill.skills.store_parts import (
@@ -62,6 +62,15 @@ def db_path(explicit: str | Path | None = None) -> Path:
     return Path(env) if env else default_db_path()
 
 
+_MAX_VERSION = 2**63 - 1
+"""The largest version a reference may name: SQLite's largest integer."""
+
+
+def _short_ref(ref: str) -> str:
+    text = repr(ref)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def parse_ref(ref: str) -> tuple[str, int | None]:
     """Split ``name@version`` (or a bare ``name``) into the name and the version.
 
@@ -78,10 +87,12 @@ def parse_ref(ref: str) -> tuple[str, int | None]:
     check_name(name, what="skill name")
     if not at:
         return name, None
-    if not (version_text.isdigit() and version_text.isascii() and int(version_text) >= 1):
+    # The length first: int() refuses more than 4300 digits, and SQLite integers end at 2**63 - 1.
+    digits = version_text.isdigit() and version_text.isascii() and len(version_text) <= 19
+    if not (digits and 1 <= int(version_text) <= _MAX_VERSION):
         raise ConfigError(
-            f"skill {ref!r}: the version after '@' must be a whole number >= 1 "
-            "(write name@version, or a bare name for the latest)"
+            f"skill {_short_ref(ref)}: the version after '@' must be a whole number >= 1 "
+            f"(at most {_MAX_VERSION}; write name@version, or a bare name for the latest)"
         )
     return name, int(version_text)
 
@@ -441,7 +452,10 @@ class SkillStore:
         with self._guard():
             skill_id, stored = self._resolve(ref)
             query = "SELECT arrays FROM blobs WHERE skill_id = ?"
-            (blob,) = self._conn.execute(query, (skill_id,)).fetchone()
+            row = self._conn.execute(query, (skill_id,)).fetchone()
+        if row is None:  # only a damaged file lacks it: put writes both rows in one transaction
+            raise StoreError(f"{self.path}: {stored.ref} has no arrays; the store is damaged")
+        (blob,) = row
         return SkillData(stored, unpack_arrays(blob, source=f"{self.path}: {stored.ref}"))
 
     def info(self, ref: str) -> StoredSkill:
@@ -568,9 +582,16 @@ class SkillStore:
             ``out`` as a `Path`.
 
         Raises:
-            ConfigError: ``ref`` is invalid or ``out`` cannot be written.
+            ConfigError: ``ref`` is invalid, or ``out`` cannot be written or is the store's
+                own file (or its write-ahead log).
             StoreError: no such skill.
         """
+        own = {
+            "skill store": self.path,
+            "skill store's write-ahead log": Path(f"{self.path}-wal"),
+            "skill store's shared-memory index": Path(f"{self.path}-shm"),
+        }
+        output_file(out, what="skill file", reads=own)
         data = self.get(ref)
         parts = SkillParts(data.meta, data.arrays, data.tags, data.stored.hash)
         return write_skill_file(out, name=data.stored.name, version=data.stored.version, parts=parts)
