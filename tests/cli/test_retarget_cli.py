@@ -78,6 +78,11 @@ def test_round_trip_matches_the_library(tmp_path: Path) -> None:
             ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 6 + ["57.3"] + ["0"] * 3) + "\n",
             "line 2, column thumb_theta1_rad: '57.3' rad is no joint angle",
         ),
+        # A cell past the csv module's 128-KiB field limit: csv.Error, exit 3 before.
+        (
+            ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 9) + ",\"" + "1" * 140_000 + "\"\n",
+            "line 2: not a CSV row",
+        ),
     ],
 )
 def test_bad_input_names_the_file_line_and_column(tmp_path: Path, content: str, expected: str) -> None:

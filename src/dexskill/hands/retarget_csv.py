@@ -41,7 +41,11 @@ def read_poses_csv(path: str | Path) -> FloatArray:
             cell that is not a finite number (the message names the line and column).
     """
     text = read_text(path, what="poses CSV")
-    rows = list(csv.reader(io.StringIO(text)))
+    reader = csv.reader(io.StringIO(text))
+    try:
+        rows = list(reader)
+    except csv.Error as exc:  # a cell past the csv module's field limit (128 KiB)
+        raise ConfigError(f"{path} line {reader.line_num}: not a CSV row: {exc}") from None
     if not rows or not any(cell.strip() for cell in rows[0]):
         raise ConfigError(
             f"{path}: empty file; the first line must name the columns {', '.join(HUMAN_POSE_COLUMNS)}"
