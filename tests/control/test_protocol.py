@@ -38,6 +38,10 @@ def test_a_protocol_file_is_read(tmp_path: Path) -> None:
         ('[[phase]]\ndirection = "up"\n', "unknown 'up'"),
         ('[[phase]]\ndirection = "cw"\nuntil = "forever"\n', "until"),
         ('[[phase]]\ndirection = "cw"\niterations = 0\n', "at least one iteration"),
+        (
+            '[[phase]]\ndirection = "stop"\nuntil = "iterations"\niterations = 100000000000000000000\n',
+            "at most 100000",
+        ),
         ('[[phase]]\ndirection = "cw"\nspeed = 2\n', "unknown key"),
         ('[[phase]]\ndirection = "stop"\nuntil = "limit"\n', "stop phase"),
         ("[[phase]\n", "malformed TOML"),

@@ -17,6 +17,10 @@ from dexskill.control.direction import Direction
 from dexskill.core.config import load_toml
 from dexskill.core.errors import ConfigError
 
+MAX_PHASE_ITERATIONS = 100_000
+"""The most iterations one phase may have: 100 minutes at 60 ms an iteration (a phase of
+10^20 would run a ``stop`` or ``until = "iterations"`` phase for ever)."""
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -28,7 +32,8 @@ class Phase:
         iterations: the count, or the cap.
 
     Raises:
-        ConfigError: fewer than one iteration, or a stop phase until the limit.
+        ConfigError: fewer than one iteration or more than :data:`MAX_PHASE_ITERATIONS`, or a stop
+            phase until the limit.
     """
 
     direction: Direction
@@ -38,6 +43,11 @@ class Phase:
     def __post_init__(self) -> None:
         if self.iterations < 1:
             raise ConfigError(f"a phase needs at least one iteration, got {self.iterations}")
+        if self.iterations > MAX_PHASE_ITERATIONS:
+            raise ConfigError(
+                f"a phase has at most {MAX_PHASE_ITERATIONS} iterations "
+                f"(100 min at 60 ms each), got {self.iterations}"
+            )
         if self.direction is Direction.STOP and self.until_limit:
             raise ConfigError("a stop phase cannot run until the workspace limit; give iterations")
 
