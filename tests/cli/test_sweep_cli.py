@@ -62,6 +62,7 @@ def test_a_failed_episode_exits_0_and_1_under_strict(tmp_path: Path) -> None:
     ("args", "needle"),
     [
         (["--workers", "0"], "--workers"),
+        (["--workers", "1000000"], "--workers"),
         (["--ray", "127.0.0.1:9"], "--ray 127.0.0.1:9: nothing listens there"),
     ],
 )

@@ -169,3 +169,16 @@ def test_a_sample_larger_than_the_grid_and_a_missing_object_axis_are_refused(tmp
     with pytest.raises(ConfigError, match=r"\[axes\] needs 'object'"):
         load_sweep_spec(write_spec(tmp_path, "seed = [0]", name="n.toml"))
     assert AXES[0] == "object" and AXES[-1] == "seed"
+
+
+def test_a_grid_past_the_limits_is_refused_before_any_episode(tmp_path: Path) -> None:
+    many = ", ".join(str(i) for i in range(1001))
+    # 1,001 × 1,001 seeds and F_d values: past the grid's limit, and past the episodes' without a sample.
+    forces = ", ".join(str(1 + i / 1000) for i in range(1001))
+    big = f'object = ["bottle"]\nseed = [{many}]\nforce_n = [{forces}]'
+    with pytest.raises(ConfigError, match=r"the grid holds 1002001 episodes, at most 1000000"):
+        load_sweep_spec(write_spec(tmp_path, big))
+    wide = f'object = ["bottle"]\nseed = [{", ".join(str(i) for i in range(100_001))}]'
+    with pytest.raises(ConfigError, match=r"runs 100001 episodes, at most 100000"):
+        load_sweep_spec(write_spec(tmp_path, wide, name="wide.toml"))
+    assert load_sweep_spec(write_spec(tmp_path, wide, head="sample = 10", name="s.toml")).sample == 10

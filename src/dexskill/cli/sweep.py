@@ -30,6 +30,9 @@ from dexskill.experiments.sweep_episode import EpisodeResult
 from dexskill.experiments.sweep_report import report_sweep
 from dexskill.experiments.sweep_spec import EpisodeParams, load_sweep_spec
 
+MAX_WORKERS = 256
+"""The most local worker processes (or a local Ray instance's CPUs): 10^6 was accepted and forked."""
+
 
 class _RunByDefault(TyperGroup):
     """A group whose first word, when it names no subcommand, is the spec of ``run``."""
@@ -61,7 +64,9 @@ class _RateColumn(ProgressColumn):
 def run_command(
     spec_file: Annotated[Path, typer.Argument(help="The sweep specification (TOML).", metavar="SPEC.toml")],
     out: Annotated[Path, typer.Option("--out", help="The results folder.")],
-    workers: Annotated[int, typer.Option(min=1, help="Local worker processes, one BLAS thread each.")] = 1,
+    workers: Annotated[
+        int, typer.Option(min=1, max=MAX_WORKERS, help="Local worker processes, one BLAS thread each.")
+    ] = 1,
     ray: Annotated[
         str | None,
         typer.Option(

@@ -45,6 +45,12 @@ AXES = (
 )
 """The axes of a sweep, in the grid's order: ``object`` varies slowest, ``seed`` fastest."""
 
+MAX_GRID_EPISODES = 1_000_000
+"""The largest grid a spec may describe: listing it takes about 25 s."""
+MAX_EPISODES = 100_000
+"""The most episodes one sweep runs (the grid, or its sample): some 12 days on 2 cores at 10 s each.
+A grid past it (a 200,000-value axis) stalled the sweep before its first episode."""
+
 DEFAULTS: dict[str, Any] = {
     "protocol": "paper",
     "friction_scale": 1.0,
@@ -463,9 +469,18 @@ def sweep_spec_from_dict(data: Mapping[str, Any], *, base_dir: Path, source: str
         success_deg=as_float(head.get("success_deg", 10.0), f"{source}: sweep.success_deg", minimum=0.0),
         runtime_env=runtime_env,
     )
-    if spec.sample > spec.grid_size():
+    grid = spec.grid_size()
+    if spec.sample > grid:
+        raise ConfigError(f"{source}: sweep.sample ({spec.sample}) exceeds the grid's {grid} episodes")
+    if grid > MAX_GRID_EPISODES:
         raise ConfigError(
-            f"{source}: sweep.sample ({spec.sample}) exceeds the grid's {spec.grid_size()} episodes"
+            f"{source}: the grid holds {grid} episodes, at most {MAX_GRID_EPISODES} are listed; "
+            "give the axes fewer values"
+        )
+    if (spec.sample or grid) > MAX_EPISODES:
+        raise ConfigError(
+            f"{source}: the sweep runs {spec.sample or grid} episodes, at most {MAX_EPISODES}; "
+            "give the axes fewer values or set sweep.sample"
         )
     return spec
 
