@@ -398,3 +398,10 @@ def test_acquire_refuses_a_profile_name_that_is_not_a_file_name_and_odd_outputs(
         run(*args, "--user", str(user), "--record", str(tmp_path / "r.h5"), "--seed", "-1")
     )
     assert line == "error: --seed: must be >= 0, got -1"
+
+
+def test_more_folds_than_patterns_exit_2_naming_both(run: Callable[..., Result]) -> None:
+    n = len(table1_patterns())
+    # It ran leave-one-out and reported the folds asked for.
+    line = _one_error_line(run("glove", "compare", "--patterns", TABLE1, "--folds", str(n + 1)))
+    assert f"--folds {n + 1} exceeds the {n} patterns of {TABLE1}" in line

@@ -196,6 +196,11 @@ def compare(
     folder = output_dir(plot, overwrite=True, what="--plot") if plot is not None else None
     f = _finger(finger)
     data = read_patterns_csv(patterns, finger=f)
+    if folds > len(data):
+        raise ConfigError(
+            f"--folds {folds} exceeds the {len(data)} patterns of {patterns}; "
+            f"give at most {len(data)}, or 0 for leave-one-out"
+        )
     profile = default_user() if user is None else load_user(user)
     comparison = compare_models(
         data, profile.chain(f), folds=None if folds == 0 else folds, seed=seed, alpha=alpha
