@@ -17,6 +17,9 @@ from tests.cli.runner import run
         (["view", "{rec}", "--host", "a b"], "--host"),
         (["view", "{rec}", "--port", "80"], "--port"),
         (["rotate", "--all", "--view"], "--view"),
+        # Without --view the port went unchecked: rotate ran on with --port -1.
+        (["rotate", "--object", "bottle", "--port", "-1"], "--port"),
+        (["sim", "grasp", "--object", "bottle", "--port", "70000"], "--port"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(

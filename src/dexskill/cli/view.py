@@ -22,7 +22,11 @@ from dexskill.viewer.plots import PlotSpec
 HostOpt = Annotated[
     str, typer.Option(help="Interface to serve on; loopback by default (another host prints a warning).")
 ]
-PortOpt = Annotated[int, typer.Option(help="First port to try; the next free one is taken when it is busy.")]
+PortOpt = Annotated[
+    int,
+    typer.Option(min=1024, max=65535, help="First port to try; the next free one is taken when it is busy."),
+]
+"""Checked on every command that takes it, with or without ``--view`` (1024 … 65535, as `BindAddress`)."""
 ViewOpt = Annotated[
     bool, typer.Option("--view", help="Show the run live in the browser, with the operator console.")
 ]
