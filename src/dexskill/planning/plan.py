@@ -22,7 +22,7 @@ from dexskill.planning.setup import GraspSetup
 from dexskill.planning.tripod import PadPlacement
 from dexskill.sim.objects import ObjectSpec
 
-PLANNER_VERSION = 10
+PLANNER_VERSION = 11
 """Part of every cache key: a change to the planner that changes its plans bumps it."""
 
 

@@ -76,6 +76,11 @@ TILT_RAD = 0.5
 way about each of the two directions across it [rad]."""
 WIDE_TRIALS = 8
 """Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
+TURN_TRIALS = 4
+"""Further world trials the wide rounds may make when tripods of the first rounds held but none
+passed the further test: the first rounds of random objects 8 and 43 (seed 0) allowed one tripod
+each, which held and did not turn, and was the plan; the first held stays the plan when none of
+these passes either (docs/planning.md, "Tripods that hold but do not turn")."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 DEFAULT_CLOSING = Closing.SENSED_NORMAL
@@ -282,13 +287,19 @@ def _plan(
     held: list[tuple[float, Tripod, Assessment]] = []
     best: Assessment | None = None
     chosen = None
+    wide_budget = trials + WIDE_TRIALS
     round_ = 0
     while round_ < ROUNDS + WIDE_ROUNDS:
         wide = round_ >= ROUNDS
         if round_ == ROUNDS:
             if held:
-                break  # a tripod held: it is the plan, though it failed the further test
-            if any_allowed:
+                # Held, but none turned: the wider space's placements get a few trials of their
+                # own before the first held one is the plan (the fallback below).
+                wide_budget = len(tried) + TURN_TRIALS
+                say(
+                    "no held tripod passed the further test: the next rounds also tilt the object and turn the thumb's plane"
+                )
+            elif any_allowed:
                 # Every tripod the first rounds allowed was dropped: theirs is one way of failing,
                 # and the wider space holds other placements (random objects 22, 23, 40, seed 0).
                 say(
@@ -298,7 +309,7 @@ def _plan(
                 say("no allowed tripod: the next rounds also tilt the object and turn the thumb's plane")
                 judge.widen()
                 best = None  # judged by the wider limits from here
-        budget = trials + (WIDE_TRIALS if wide else 0)
+        budget = wide_budget if wide else trials
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         # The wide rounds draw the seeds of the first rounds again, in their larger space.
         search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
@@ -333,9 +344,9 @@ def _plan(
             elif _holds(spec, setup, force_n):
                 chosen = item
                 break
-        if chosen is not None or (len(tried) >= budget and (wide or held or trials == 0)):
+        if chosen is not None or (len(tried) >= budget and (wide or trials == 0)):
             break
-        # The first rounds' trials spent and none held: on to the wide rounds.
+        # The first rounds' trials spent and none passed: on to the wide rounds.
         round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
     if chosen is None:  # none passed the further test: the first tried that holds the full trial
         chosen = next((item for item in held if _holds(spec, _setup(item[1], closing), force_n)), None)
