@@ -297,7 +297,8 @@ def _plan(
                 # own before the first held one is the plan (the fallback below).
                 wide_budget = len(tried) + TURN_TRIALS
                 say(
-                    "no held tripod passed the further test: the next rounds also tilt the object and turn the thumb's plane"
+                    "no held tripod passed the further test:"
+                    " the next rounds also tilt the object and turn the thumb's plane"
                 )
             elif any_allowed:
                 # Every tripod the first rounds allowed was dropped: theirs is one way of failing,
