@@ -54,9 +54,10 @@ the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
 WIDE_ROUNDS = 3
-"""Further rounds when none of the `ROUNDS` allowed a tripod, or none of those tried held: the
-object's axis tilted off the turning axis and thumb joint 12 free (`_bounds`); when none was
-allowed, contacts also allowed further across the pads (`TripodJudge.widen`)."""
+"""Further rounds when none of the `ROUNDS` allowed a tripod, none of those tried held, or those
+that held did not pass the further test (`TURN_TRIALS`): the object's axis tilted off the
+turning axis and thumb joint 12 free (`_bounds`); when none was allowed, contacts also allowed
+further across the pads (`TripodJudge.widen`)."""
 TRIALS_PER_ROUND = 8
 """How many of a round's tripods are tried before the next round samples afresh: the best of one
 round's samples often share one way of failing (random object 14, seed 0, dropped by all twelve
