@@ -93,8 +93,26 @@ PRISM_8_SETUP = dict(
     object_quat=np.array([0.6894807903463045, -0.6691371271070736, 0.03194065601938566, 0.2754115817524357]),
 )
 
+# Random object 27 (seed 0, a box), its fifth wide-round tripod after eleven of the first rounds held
+# and none turned (each lost middle's touch clockwise).
+BOX_27_SETUP = dict(
+    q_preshape=np.array(
+        [
+            *(0.27275758689356144, -0.15107776834846876, 1.637894725985726, -0.227),
+            *(0.17275758689356144, 0.13117612749900198, 1.6787917029991855, -0.227),
+            *(0.0, -0.19, -0.17, -0.22),
+            *(1.2398594757208996, 0.407215856968386, 0.1137660644592513, 1.3810780780335374),
+        ]
+    ),
+    object_pos=np.array([0.07598214064875904, 0.04628971643995046, 0.023039678412856715]),
+    object_quat=np.array([0.08756068061054138, -0.3452738179110347, 0.541457326297184, 0.7615399409586218]),
+)
 
-def test_random_object_8_turns_both_ways_from_its_wide_rounds_tripod() -> None:
-    spec = random_objects(9, seed=0)[8]
-    setup = GraspSetup(**PRISM_8_SETUP, thumb_along_pad=True, closing=Closing.SENSED_NORMAL)
-    assert TurnsBothWays(spec)(setup)
+
+@pytest.mark.parametrize(
+    ("index", "setup"), [(8, PRISM_8_SETUP), (27, BOX_27_SETUP)], ids=["prism-8", "box-27"]
+)
+def test_a_random_object_turns_both_ways_from_its_wide_rounds_tripod(index: int, setup: dict) -> None:
+    spec = random_objects(index + 1, seed=0)[index]
+    planned = GraspSetup(**setup, thumb_along_pad=True, closing=Closing.SENSED_NORMAL)
+    assert TurnsBothWays(spec)(planned)

@@ -77,11 +77,12 @@ TILT_RAD = 0.5
 way about each of the two directions across it [rad]."""
 WIDE_TRIALS = 8
 """Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
-TURN_TRIALS = 4
+TURN_TRIALS = 8
 """Further world trials the wide rounds may make when tripods of the first rounds held but none
-passed the further test: the first rounds of random objects 8 and 43 (seed 0) allowed one tripod
-each, which held and did not turn, and was the plan; the first held stays the plan when none of
-these passes either (docs/planning.md, "Tripods that hold but do not turn")."""
+passed the further test: the first rounds of random object 8 (seed 0) allowed one tripod, which
+held and did not turn, and was the plan; its fourth wide tripod turns, and object 27's fifth
+(after eleven of the first rounds). The first held stays the plan when none of these passes
+either (docs/planning.md, "Tripods that hold but do not turn")."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 DEFAULT_CLOSING = Closing.SENSED_NORMAL
