@@ -57,9 +57,10 @@ the eleventh tried (docs/benchmarks.md)."""
 ROUNDS = 3
 """Search rounds, each with fresh samples, while no tried tripod has passed (held, and the further test)."""
 WIDE_ROUNDS = 3
-"""Further rounds when none of the `ROUNDS` allowed a tripod, or none of those tried held: the
-object's axis tilted off the turning axis and thumb joint 12 free (`_bounds`); when none was
-allowed, contacts also allowed further across the pads (`TripodJudge.widen`)."""
+"""Further rounds when none of the `ROUNDS` allowed a tripod, none of those tried held, or those
+that held did not pass the further test (`TURN_TRIALS`): the object's axis tilted off the
+turning axis and thumb joint 12 free (`_bounds`); when none was allowed, contacts also allowed
+further across the pads (`TripodJudge.widen`)."""
 TRIALS_PER_ROUND = 8
 """How many of a round's tripods are tried before the next round samples afresh: the best of one
 round's samples often share one way of failing (random object 14, seed 0, dropped by all twelve
@@ -79,6 +80,12 @@ TILT_RAD = 0.5
 way about each of the two directions across it [rad]."""
 WIDE_TRIALS = 8
 """Further world trials the wide rounds may make when every tripod of the first rounds was dropped."""
+TURN_TRIALS = 8
+"""Further world trials the wide rounds may make when tripods of the first rounds held but none
+passed the further test: the first rounds of random object 8 (seed 0) allowed one tripod, which
+held and did not turn, and was the plan; its fourth wide tripod turns, and object 27's fifth
+(after eleven of the first rounds). The first held stays the plan when none of these passes
+either (docs/planning.md, "Tripods that hold but do not turn")."""
 THUMB_ROTATION_LOW_RAD = 1.0
 """The lowest thumb joint 12 such a round tries [rad] (its upper limit is the first round's)."""
 DEFAULT_CLOSING = Closing.SENSED_NORMAL
@@ -303,13 +310,20 @@ def _plan(
     # its pad than the margin and still read (`Assessment.read_along`), and the first rounds' designs
     # that the widened limits allow. Every object planned before keeps its plan.
     later: list[tuple[float, Tripod, Assessment]] = []
+    wide_budget = trials + WIDE_TRIALS
     round_ = 0
     while round_ < ROUNDS + WIDE_ROUNDS:
         wide = round_ >= ROUNDS
         if round_ == ROUNDS:
             if held:
-                break  # a tripod held: it is the plan, though it failed the further test
-            if any_allowed:
+                # Held, but none turned: the wider space's placements get a few trials of their
+                # own before the first held one is the plan (the fallback below).
+                wide_budget = len(tried) + TURN_TRIALS
+                say(
+                    "no held tripod passed the further test:"
+                    " the next rounds also tilt the object and turn the thumb's plane"
+                )
+            elif any_allowed:
                 # Every tripod the first rounds allowed was dropped: theirs is one way of failing,
                 # and the wider space holds other placements (random objects 22, 23, 40, seed 0).
                 say(
@@ -320,7 +334,7 @@ def _plan(
                 judge.widen()
                 best = None  # judged by the wider limits from here
                 later.extend(_rejudge(judge, earlier))
-        budget = trials + (WIDE_TRIALS if wide else 0)
+        budget = wide_budget if wide else trials
         say(f"round {round_ + 1}: sampling {SAMPLES} placements and refining the best {STARTS}")
         # The wide rounds draw the seeds of the first rounds again, in their larger space.
         search = _search(judge, *_bounds(spec, geometry, wide=wide), seed + round_ % ROUNDS)
@@ -358,9 +372,9 @@ def _plan(
             elif _holds(spec, setup, force_n):
                 chosen = item
                 break
-        if chosen is not None or (len(tried) >= budget and (wide or held or trials == 0)):
+        if chosen is not None or (len(tried) >= budget and (wide or trials == 0)):
             break
-        # The first rounds' trials spent and none held: on to the wide rounds.
+        # The first rounds' trials spent and none passed: on to the wide rounds.
         round_ = ROUNDS if not wide and len(tried) >= budget else round_ + 1
     if chosen is None and trials > 0:
         for item in _distinct(sorted(later, key=lambda item: item[0]), span, tried)[:WIDE_TRIALS]:
