@@ -483,3 +483,35 @@ def encoded(draw: st.DrawFn, text: str) -> bytes:
         return data[:at] + draw(st.binary(min_size=1, max_size=16)) + data[at:]
     assert how == "random"
     return draw(st.binary(max_size=512))
+
+
+@st.composite
+def damaged_binary(draw: st.DrawFn, data: bytes, header_bytes: int) -> bytes:
+    """A binary file (HDF5, SQLite) with up to three edits: bytes flipped, zeroed, cut, inserted or
+    deleted, half of them within its first ``header_bytes`` (superblock, root group, page one)."""
+    out = bytearray(data)
+    for _ in range(draw(st.integers(0, 3))):
+        how = weighted(
+            draw,
+            [
+                (4, st.just("flip")),
+                (1, st.just("zero")),
+                (1, st.just("truncate")),
+                (1, st.just("insert")),
+                (1, st.just("delete")),
+            ],
+        )
+        span = len(out) if draw(st.booleans()) else min(len(out), header_bytes)
+        at = position(draw, max(span, 1))
+        if how == "flip" and out:
+            out[at] = draw(st.integers(0, 255))
+        elif how == "zero":
+            n = draw(st.sampled_from((8, 64, 512)))
+            out[at : at + n] = bytes(len(out[at : at + n]))
+        elif how == "truncate":
+            del out[at:]
+        elif how == "insert":
+            out[at:at] = draw(st.binary(min_size=1, max_size=16))
+        else:
+            del out[at : at + draw(st.integers(1, 64))]
+    return bytes(out)

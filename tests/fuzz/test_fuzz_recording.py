@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import strategies as st
 
 from dexskill.sim import Recorder, StepRecord, list_episodes, load_episode
 from tests.fuzz.harness import IsolatedCall, fuzz
-from tests.fuzz.mutations import position, weighted
+from tests.fuzz.mutations import damaged_binary
 
 pytestmark = pytest.mark.fuzz
 
@@ -53,38 +52,6 @@ def recording() -> bytes:
         return path.read_bytes()
 
 
-@st.composite
-def corrupt_recordings(draw: st.DrawFn) -> bytes:
-    """The recording with bytes flipped (mostly in its metadata), zeroed, cut, inserted or deleted."""
-    data = bytearray(recording())
-    for _ in range(draw(st.integers(0, 3))):
-        how = weighted(
-            draw,
-            [
-                (4, st.just("flip")),
-                (1, st.just("zero")),
-                (1, st.just("truncate")),
-                (1, st.just("insert")),
-                (1, st.just("delete")),
-            ],
-        )
-        # Half the edits land in the first 4 KiB: the superblock, the root group and its attributes.
-        span = len(data) if draw(st.booleans()) else min(len(data), 4096)
-        at = position(draw, max(span, 1))
-        if how == "flip" and data:
-            data[at] = draw(st.integers(0, 255))
-        elif how == "zero":
-            n = draw(st.sampled_from((8, 64, 512)))
-            data[at : at + n] = bytes(len(data[at : at + n]))
-        elif how == "truncate":
-            del data[at:]
-        elif how == "insert":
-            data[at:at] = draw(st.binary(min_size=1, max_size=16))
-        else:
-            del data[at : at + draw(st.integers(1, 64))]
-    return bytes(data)
-
-
 def read_recording(case: tuple[str, bytes]) -> None:
     """What a user's tools do with a recording: list it, load every episode, reopen it to append."""
     folder, data = case
@@ -100,5 +67,6 @@ def read_recording(case: tuple[str, bytes]) -> None:
 
 def test_recording_reader_ends_in_episodes_or_one_error_line(tmp_path: Path) -> None:
     call = IsolatedCall(f"{__name__}:read_recording")
-    cases = corrupt_recordings().map(lambda data: (str(tmp_path), data))
+    # Half the edits land in the first 4 KiB: the superblock, the root group and its attributes.
+    cases = damaged_binary(recording(), 4096).map(lambda data: (str(tmp_path), data))
     fuzz("hdf5 recording", cases, call, describe=lambda case: f"{len(case[1])} bytes, {case[1][:64]!r}...")

@@ -10,11 +10,10 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import strategies as st
 
 from dexskill.skills import SkillStore, read_skill_file
 from tests.fuzz.harness import IsolatedCall, fuzz
-from tests.fuzz.mutations import position, weighted
+from tests.fuzz.mutations import damaged_binary
 from tests.skills.sample import sample_arrays, sample_meta, sample_tags
 
 pytestmark = pytest.mark.fuzz
@@ -31,29 +30,6 @@ def valid_files() -> tuple[bytes, bytes]:
             store.export("pen@1", file)
         # Closing the last connection checkpoints the log into the file: the bytes are the store.
         return db.read_bytes(), file.read_bytes()
-
-
-@st.composite
-def damaged(draw: st.DrawFn, data: bytes, header_bytes: int) -> bytes:
-    """``data`` with bytes flipped (half of them in its header), zeroed, cut, inserted or deleted."""
-    out = bytearray(data)
-    for _ in range(draw(st.integers(0, 3))):
-        how = weighted(
-            draw,
-            [(4, st.just("flip")), (1, st.just("zero")), (1, st.just("truncate")), (1, st.just("insert"))],
-        )
-        span = len(out) if draw(st.booleans()) else min(len(out), header_bytes)
-        at = position(draw, max(span, 1))
-        if how == "flip" and out:
-            out[at] = draw(st.integers(0, 255))
-        elif how == "zero":
-            n = draw(st.sampled_from((8, 64, 512)))
-            out[at : at + n] = bytes(len(out[at : at + n]))
-        elif how == "truncate":
-            del out[at:]
-        else:
-            out[at:at] = draw(st.binary(min_size=1, max_size=16))
-    return bytes(out)
 
 
 def use_store(case: tuple[str, bytes]) -> None:
@@ -88,11 +64,11 @@ def _describe(case: tuple[str, bytes]) -> str:
 def test_the_skill_store_ends_in_its_skills_or_one_error_line(tmp_path: Path) -> None:
     call = IsolatedCall(f"{__name__}:use_store")
     # SQLite's header is its first 100 bytes; the schema lives in page 1 (16 KiB pages).
-    cases = damaged(valid_files()[0], 16384).map(lambda data: (str(tmp_path), data))
+    cases = damaged_binary(valid_files()[0], 16384).map(lambda data: (str(tmp_path), data))
     fuzz("skill store sqlite", cases, call, describe=_describe)
 
 
 def test_a_skill_file_ends_in_an_import_or_one_error_line(tmp_path: Path) -> None:
     call = IsolatedCall(f"{__name__}:use_skill_file")
-    cases = damaged(valid_files()[1], 4096).map(lambda data: (str(tmp_path), data))
+    cases = damaged_binary(valid_files()[1], 4096).map(lambda data: (str(tmp_path), data))
     fuzz("skill file h5", cases, call, describe=_describe)
