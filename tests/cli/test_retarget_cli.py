@@ -80,7 +80,7 @@ def test_round_trip_matches_the_library(tmp_path: Path) -> None:
         ),
         # A cell past the csv module's 128-KiB field limit: csv.Error, exit 3 before.
         (
-            ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 9) + ",\"" + "1" * 140_000 + "\"\n",
+            ",".join(HUMAN_POSE_COLUMNS) + "\n" + ",".join(["0"] * 9) + ',"' + "1" * 140_000 + '"\n',
             "line 2: not a CSV row",
         ),
     ],
