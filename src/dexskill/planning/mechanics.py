@@ -130,6 +130,12 @@ def sensed_along_limit_m(across_m: float) -> float:
     along that line the simulated pad reads every contact within `SENSED_POINT_ERROR_M`
     (tests/planning/test_sensing_limits.py). Beyond 5.1 mm across it stays 10.2 mm, where the
     wide rounds allowed contacts before.
+
+    Args:
+        across_m: the contact's offset across its pad from the centre line [m], either side.
+
+    Returns:
+        The largest offset along the pad [m] at which it is read within the bound.
     """
     half = 0.5 * np.array([PAD_WIDTH_M, PAD_LENGTH_M])
     corner = half - PATCH_MARGIN_M
