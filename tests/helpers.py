@@ -72,3 +72,18 @@ position = [-0.03, 0.0, 0.0]
 normal = [1.0, 0.0, 0.0]
 mu = 0.5
 """
+
+
+def cylinder_on_pad(across_m: float, radius_m: float, axis: int) -> np.ndarray:
+    """T_pad_object (4, 4) of a cylinder of ``radius_m`` [m] touching the fingertip's pad ``across_m``
+    [m] across its centre line, its axis along the pad frame's x (``axis`` 0) or y (1), turned with
+    the surface so that it touches along that line."""
+    from dexskill.hands.allegro import pad_surface
+
+    point, normal = pad_surface(np.array([across_m, 0.0]))
+    direction = np.eye(3)[axis] - normal * normal[axis]
+    direction /= np.linalg.norm(direction)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([normal, np.cross(direction, normal), direction], axis=1)
+    T[:3, 3] = point + radius_m * normal
+    return T

@@ -9,20 +9,15 @@ import numpy as np
 
 from dexskill.control.touch import OUTER_COLUMN_M, cut_patch_point_pad
 from dexskill.devices.tactile import TactileFrame
-from dexskill.hands.allegro import pad_surface
 from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import object_from_dict
 from dexskill.sim.tactile_synthesis import TactileSynthesizer
+from tests.helpers import cylinder_on_pad
 
 
 def _pressed(synth: TactileSynthesizer, radius_m: float, across_m: float, force_n: float) -> TactileFrame:
     """The frame of a cylinder lying along the pad, touching it ``across_m`` [m] across its crest."""
-    point, normal = pad_surface(np.array([across_m, 0.0]))
-    axis = np.array([0.0, 1.0, 0.0]) - normal * normal[1]
-    axis /= np.linalg.norm(axis)
-    T_pad_object = np.eye(4)
-    T_pad_object[:3, :3] = np.stack([normal, np.cross(axis, normal), axis], axis=1)
-    T_pad_object[:3, 3] = point + radius_m * normal
+    T_pad_object = cylinder_on_pad(across_m, radius_m, axis=1)
     return TactileFrame.from_forces(synth.texel_forces(np.eye(4)[None], T_pad_object, np.array([force_n]))[0])
 
 

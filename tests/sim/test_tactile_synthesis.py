@@ -23,6 +23,7 @@ from dexskill.sim.object_geometry import ObjectGeometry
 from dexskill.sim.objects import ObjectSpec, load_object, object_from_dict
 from dexskill.sim.ray_casting import RayBundle
 from dexskill.sim.tactile_synthesis import PadModel, TactileSynthesizer, winkler_loads
+from tests.helpers import cylinder_on_pad
 
 INLINE: dict[str, dict[str, Any]] = {
     "cylinder": {"shape": "cylinder", "radius": 0.03, "height": 0.11},
@@ -339,13 +340,7 @@ def test_winkler_closed_form_matches_bisection() -> None:
 def _cylinder_on_pad(across_m: float, radius_m: float = 0.03) -> np.ndarray:
     """T_pad_object of a cylinder touching the pad at (across_m, 0), its axis along the pad's x, turned
     with the surface: the thumb on a bottle's body, its patch ``across_m`` off the centre line."""
-    point, normal = pad_surface(np.array([across_m, 0.0]))
-    axis = np.array([1.0, 0.0, 0.0]) - normal * normal[0]
-    axis /= np.linalg.norm(axis)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([normal, np.cross(axis, normal), axis], axis=1)
-    T[:3, 3] = point + radius_m * normal
-    return T
+    return cylinder_on_pad(across_m, radius_m, axis=0)
 
 
 def test_two_by_two_samples_integrate_each_texel_as_a_fine_grid_does() -> None:
